@@ -1,0 +1,8 @@
+# Ground truth of the payload, for people and the recorder only (no agent subscribes).
+std_msgs/Header header            # stamp: sim time; frame_id: world
+uint64 tick
+geometry_msgs/Pose pose           # CoM position (m) and attitude (body to world)
+geometry_msgs/Twist twist         # linear: CoM velocity (m/s, world); angular: body rates (rad/s)
+float64 azimuth                   # rad, azimuth of the body z axis (normal of the anchor plane)
+float64 elevation                 # rad, elevation of the body z axis
+float64[] cable_tensions          # N, tension of each agent's cable at its anchor (0 when slack)

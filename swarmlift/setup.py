@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = 'swarmlift'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    package_data={'swarmlift': ['*.xml']},
+    zip_safe=False,
+    maintainer='swarmlift maintainers',
+    maintainer_email='swarmlift@example.com',
+    description='Shared pieces of swarmlift',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+
+        ],
+    },
+)

@@ -1,0 +1,147 @@
+"""Keep every ROS process of swarmlift off the network.
+
+DDS discovery multicasts by default. Every ROS process this repository starts runs inside a
+private network namespace that holds only a loopback interface, with
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a domain id of the run's own, so nothing leaves
+the machine and parallel runs never see each other.
+
+``ensure_isolated(argv)`` re-executes the calling program inside such a namespace
+(``unshare --net``, then ``ip link set lo up``) unless it already runs in one; children started
+from there inherit the namespace. ``require_isolated()`` is the guard every node calls first.
+A user who really wants agents on several hosts opts out with ``SWARMLIFT_NETWORK=1`` (or the
+scripts' ``--network`` flag) and sets ``ROS_AUTOMATIC_DISCOVERY_RANGE``/``ROS_STATIC_PEERS``.
+
+This module does not import rclpy.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import shutil
+import socket
+import subprocess
+import sys
+from typing import NoReturn, Sequence
+
+OUTER = 'SWARMLIFT_OUTER_NETNS'     # the namespace the run was started from (for checks)
+MARK = 'SWARMLIFT_ISOLATION'        # 'netns' inside a namespace, 'network' when opted out
+OPT_OUT = 'SWARMLIFT_NETWORK'       # '1': the user asks for real networking
+PROFILE = pathlib.Path(__file__).with_name('fastdds_udp_only.xml')
+
+
+class IsolationError(RuntimeError):
+    """The process cannot be isolated, or a ROS process was about to start without it."""
+
+
+def interfaces() -> list[str]:
+    """Names of the network interfaces this process can see."""
+    return sorted(name for _, name in socket.if_nameindex())
+
+
+def in_private_netns() -> bool:
+    """True when only the loopback interface is visible (a private namespace of ours)."""
+    return interfaces() == ['lo']
+
+
+def opted_out() -> bool:
+    return os.environ.get(OPT_OUT, '') == '1'
+
+
+def is_isolated() -> bool:
+    """True when this process may start ROS: isolated, or explicitly opted out."""
+    mark = os.environ.get(MARK)
+    if mark == 'network':
+        return True
+    return mark == 'netns' and in_private_netns() and \
+        os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST' and \
+        'ROS_DOMAIN_ID' in os.environ
+
+
+def ros_env(domain_id: int | None = None) -> dict[str, str]:
+    """Environment variables every isolated ROS process gets."""
+    if domain_id is None:
+        domain_id = int(os.environ.get('ROS_DOMAIN_ID', 1 + os.getpid() % 100))
+    return {
+        MARK: 'netns',
+        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+        'ROS_DOMAIN_ID': str(domain_id),
+        'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp',
+        # UDP on loopback only: no shared-memory lock files left in /dev/shm by killed agents.
+        'FASTRTPS_DEFAULT_PROFILES_FILE': str(PROFILE),
+        'FASTDDS_DEFAULT_PROFILES_FILE': str(PROFILE),
+    }
+
+
+def ensure_isolated(argv: Sequence[str] | None = None) -> None:
+    """Return if this process may start ROS; otherwise re-exec ``argv`` isolated (no return).
+
+    ``argv`` defaults to the interpreter's own command line (``sys.orig_argv``).
+    """
+    if is_isolated():
+        return
+    if opted_out():
+        os.environ[MARK] = 'network'
+        print('swarmlift: SWARMLIFT_NETWORK=1: running on the real network, not isolated',
+              file=sys.stderr)
+        return
+    argv = list(argv if argv is not None else sys.orig_argv)
+    exec_isolated(argv)
+
+
+def exec_isolated(argv: Sequence[str], domain_id: int | None = None) -> NoReturn:
+    """Replace this process with ``argv`` run in a fresh loopback-only network namespace."""
+    unshare = shutil.which('unshare')
+    if unshare is None:
+        raise IsolationError('unshare not found (util-linux); cannot isolate ROS processes. '
+                             'Install util-linux or opt in to networking with '
+                             f'{OPT_OUT}=1')
+    if shutil.which('ip') is None:
+        raise IsolationError('ip not found (iproute2); cannot bring up loopback in the '
+                             f'namespace. Install iproute2 or set {OPT_OUT}=1')
+    if os.geteuid() != 0:
+        # An unprivileged user namespace can hold the network namespace.
+        pre = [unshare, '--user', '--map-root-user', '--net', '--']
+    else:
+        pre = [unshare, '--net', '--']
+    env = dict(os.environ)
+    env.update(ros_env(domain_id))
+    env.pop(MARK, None)
+    env[OUTER] = os.readlink('/proc/self/ns/net')
+    inner = [sys.executable, '-m', 'swarmlift.isolation', '--inner', '--', *argv]
+    sys.stdout.flush()
+    sys.stderr.flush()
+    try:
+        os.execvpe(pre[0], pre + inner, env)
+    except OSError as exc:
+        raise IsolationError(f'could not exec {pre[0]}: {exc}') from exc
+
+
+def require_isolated(what: str = 'this ROS process') -> None:
+    """Refuse to start ROS outside an isolated environment (the guard of every node)."""
+    if not is_isolated():
+        raise IsolationError(
+            f'{what} refuses to start outside a loopback-only network namespace: start it '
+            'through the scripts in scripts/ (or tests), or set '
+            f'{OPT_OUT}=1 and {MARK}=network to use the real network on purpose')
+
+
+def _inner(argv: list[str]) -> NoReturn:
+    """Inside the new namespace: bring up loopback, check, then exec the real program."""
+    subprocess.run(['ip', 'link', 'set', 'lo', 'up'], check=True)
+    if not in_private_netns():
+        raise IsolationError(f'namespace is not private: interfaces {interfaces()}')
+    os.environ[MARK] = 'netns'
+    os.execvp(argv[0], argv)
+
+
+if __name__ == '__main__':
+    args = sys.argv[1:]
+    if args[:2] != ['--inner', '--'] or len(args) < 3:
+        # Plain use: python -m swarmlift.isolation -- CMD ... runs CMD isolated.
+        if args[:1] == ['--']:
+            args = args[1:]
+        if not args:
+            sys.exit('usage: python -m swarmlift.isolation -- CMD [ARGS...]')
+        exec_isolated(args)
+    _inner(args[2:])

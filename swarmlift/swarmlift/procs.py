@@ -1,0 +1,99 @@
+"""Start and stop the OS processes of a run: each in its own process group, ended by its PGID.
+
+Nothing here ever signals a process it did not start. ``ProcessGroup.start`` refuses to start a
+process unless this one is isolated (``swarmlift.isolation``), so no ROS process of the repo can
+reach the network.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+from typing import IO, Mapping, Sequence
+
+from swarmlift.isolation import require_isolated
+
+
+@dataclass
+class Child:
+    name: str
+    popen: subprocess.Popen
+    argv: list[str]
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+
+@dataclass
+class ProcessGroup:
+    """The processes of one run. Use as a context manager; ``stop_all`` ends every child."""
+
+    children: dict[str, Child] = field(default_factory=dict)
+
+    def start(self, name: str, argv: Sequence[str], env: Mapping[str, str] | None = None,
+              stdout: IO | int | None = None, stderr: IO | int | None = None) -> Child:
+        require_isolated(f'process {name!r}')
+        if name in self.children and self.children[name].alive():
+            raise RuntimeError(f'process {name!r} is already running (pid {self.children[name].pid})')
+        full_env = dict(os.environ)
+        if env:
+            full_env.update(env)
+        popen = subprocess.Popen(list(argv), env=full_env, stdout=stdout, stderr=stderr,
+                                 stdin=subprocess.DEVNULL, start_new_session=True)
+        child = Child(name, popen, list(argv))
+        self.children[name] = child
+        return child
+
+    def signal(self, name: str, sig: int) -> None:
+        """Send ``sig`` to the process group of child ``name`` (if it still runs)."""
+        child = self.children[name]
+        if child.alive():
+            try:
+                os.killpg(child.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def stop(self, name: str, timeout: float = 5.0) -> int | None:
+        """SIGINT, then SIGTERM, then SIGKILL the child's group; return its exit code."""
+        child = self.children[name]
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+            if not child.alive():
+                break
+            self.signal(name, sig)
+            try:
+                child.popen.wait(wait)
+            except subprocess.TimeoutExpired:
+                continue
+        # The group may hold grandchildren that outlived the leader.
+        try:
+            os.killpg(child.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        return child.popen.poll()
+
+    def stop_all(self, timeout: float = 5.0) -> None:
+        names = [n for n, c in self.children.items() if c.alive()]
+        for name in names:
+            self.signal(name, signal.SIGINT)
+        deadline = time.monotonic() + timeout
+        for name in names:
+            child = self.children[name]
+            try:
+                child.popen.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        for name in list(self.children):
+            self.stop(name, timeout=0.5)
+
+    def __enter__(self) -> 'ProcessGroup':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop_all()

@@ -1,0 +1,107 @@
+"""Test harness: the whole suite runs inside a loopback-only network namespace.
+
+On import, if this pytest process is not isolated, it re-executes itself through
+``swarmlift.isolation`` (unshare --net, lo up, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a
+domain id of its own). It also becomes a child subreaper, so every process a test starts, and
+every grandchild, stays findable; a fixture fails a test that leaves one behind.
+"""
+
+import ctypes
+import os
+import pathlib
+import signal
+import sys
+import time
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+for sub in ('swarmlift', 'sim_node', 'agent_node'):
+    if str(ROOT / sub) not in sys.path:
+        sys.path.insert(0, str(ROOT / sub))
+
+from swarmlift import isolation  # noqa: E402
+
+PR_SET_CHILD_SUBREAPER = 36
+
+
+def pytest_configure(config):
+    if not isolation.is_isolated():
+        # Give the real stdout/stderr back before the exec, else the output is lost.
+        capman = config.pluginmanager.getplugin('capturemanager')
+        if capman is not None:
+            capman.stop_global_capturing()
+        isolation.ensure_isolated()
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
+
+
+def descendants(pid: int | None = None) -> set[int]:
+    """PIDs of all live (non-zombie) descendants of ``pid`` (default: this process)."""
+    root = os.getpid() if pid is None else pid
+    parent = {}
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = pathlib.Path('/proc', entry, 'stat').read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(')', 1)[1].split()
+        if fields[0] == 'Z':
+            continue
+        parent[int(entry)] = int(fields[1])
+    found = set()
+    frontier = {root}
+    while frontier:
+        frontier = {p for p, pp in parent.items() if pp in frontier} - found
+        found |= frontier
+    return found
+
+
+def _reap() -> None:
+    while True:
+        try:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return
+        if pid == 0:
+            return
+
+
+@pytest.fixture(autouse=True)
+def no_process_left_behind():
+    """Every process a test starts must be gone when it ends (checked by PID)."""
+    before = descendants()
+    yield
+    deadline = time.monotonic() + 3.0
+    left = descendants() - before
+    while left and time.monotonic() < deadline:
+        time.sleep(0.05)
+        _reap()
+        left = descendants() - before
+    for pid in left:  # our own descendants only: clean up, then fail
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    _reap()
+    assert not left, f'processes left behind by the test: {sorted(left)}'
+
+
+@pytest.fixture
+def procs():
+    from swarmlift.procs import ProcessGroup
+    group = ProcessGroup()
+    yield group
+    group.stop_all()
+
+
+@pytest.fixture
+def ros_context():
+    """An rclpy Context of the test's own (in this isolated process)."""
+    import rclpy
+    isolation.require_isolated('the test')
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)

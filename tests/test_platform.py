@@ -1,0 +1,116 @@
+"""Platform: isolation of the harness, a real ROS 2 round trip between processes, clean-up."""
+
+import os
+import pathlib
+import subprocess
+import sys
+import time
+
+import pytest
+
+from swarmlift import isolation
+
+HELPERS = pathlib.Path(__file__).parent / 'helpers'
+
+
+def test_suite_runs_in_private_loopback_namespace():
+    # Only lo is visible, and the namespace is not the one the suite was started from.
+    assert isolation.interfaces() == ['lo']
+    assert os.readlink('/proc/self/ns/net') != os.environ[isolation.OUTER]
+    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    assert os.environ[isolation.MARK] == 'netns'
+    assert 1 <= int(os.environ['ROS_DOMAIN_ID']) <= 101
+
+
+def test_children_inherit_isolation(procs):
+    probe = ('import os, socket, json; print(json.dumps({"ifs": [n for _, n in '
+             'socket.if_nameindex()], "ns": os.readlink("/proc/self/ns/net"), '
+             '"dom": os.environ["ROS_DOMAIN_ID"], '
+             '"range": os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}))')
+    child = procs.start('probe', [sys.executable, '-c', probe], stdout=subprocess.PIPE)
+    out, _ = child.popen.communicate(timeout=30)
+    import json
+    seen = json.loads(out)
+    assert seen['ifs'] == ['lo']
+    assert seen['ns'] == os.readlink('/proc/self/ns/net')
+    assert seen['dom'] == os.environ['ROS_DOMAIN_ID']
+    assert seen['range'] == 'LOCALHOST'
+
+
+def test_guard_refuses_unisolated_ros_process():
+    env = {k: v for k, v in os.environ.items() if k != isolation.MARK}
+    res = subprocess.run([sys.executable, str(HELPERS / 'echo_agent.py')], env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode != 0
+    assert 'refuses to start outside a loopback-only network namespace' in res.stderr
+
+
+def test_isolation_module_makes_a_fresh_namespace():
+    # Nested use makes yet another namespace with only loopback, up.
+    res = subprocess.run([sys.executable, '-m', 'swarmlift.isolation', '--', sys.executable,
+                          '-c', 'import os,socket;print(os.readlink("/proc/self/ns/net"),'
+                          '[n for _,n in socket.if_nameindex()],os.environ["SWARMLIFT_ISOLATION"])'],
+                         capture_output=True, text=True, timeout=60, check=True)
+    ns, rest = res.stdout.split(' ', 1)
+    assert ns != os.readlink('/proc/self/ns/net')
+    assert "['lo'] netns" in rest
+    flags = pathlib.Path('/sys/class/net/lo/flags')
+    assert flags.exists()
+
+
+@pytest.mark.ros
+def test_message_round_trip_between_processes(procs, ros_context):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from payload_msgs.msg import AgentCommand, AgentState, NeighbourState
+    from swarmlift import qos
+
+    child = procs.start('echo', [sys.executable, str(HELPERS / 'echo_agent.py')])
+    node = rclpy.create_node('tester', context=ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    got = []
+    node.create_subscription(AgentCommand, '/agent_1/cmd', got.append, qos.COMMAND)
+    pub = node.create_publisher(AgentState, '/agent_1/state', qos.STATE)
+    deadline = time.monotonic() + 20
+    while pub.get_subscription_count() == 0 or node.count_publishers('/agent_1/cmd') == 0:
+        assert time.monotonic() < deadline, 'echo process never appeared on the graph'
+        assert child.alive(), 'echo process died'
+        ex.spin_once(timeout_sec=0.05)
+    for tick in range(1, 6):
+        msg = AgentState(tick=tick, agent_id=1)
+        msg.position.x, msg.position.y, msg.position.z = 1.0 * tick, -2.0, 0.5
+        msg.neighbours = [NeighbourState(agent_id=2), NeighbourState(agent_id=3)]
+        pub.publish(msg)
+        deadline = time.monotonic() + 10
+        while len(got) < tick:
+            assert time.monotonic() < deadline, f'no answer to tick {tick}'
+            ex.spin_once(timeout_sec=0.05)
+        ans = got[-1]
+        assert (ans.tick, ans.agent_id) == (tick, 1)
+        assert (ans.force.x, ans.force.y, ans.force.z) == (2.0 * tick, -4.0, 3.0)
+    ex.shutdown()
+    node.destroy_node()
+    procs.stop('echo')
+    assert not child.alive()
+
+
+def test_leftover_process_is_detected():
+    # The fixture's own machinery: a detached grandchild is still found as a descendant.
+    from conftest import descendants
+    p = subprocess.Popen(['sh', '-c', 'sleep 30 & echo $!'], stdout=subprocess.PIPE, text=True)
+    grandchild = int(p.stdout.readline())
+    p.wait()
+    try:
+        assert grandchild in descendants()
+    finally:
+        os.kill(grandchild, 9)
+    deadline = time.monotonic() + 5
+    while grandchild in descendants() and time.monotonic() < deadline:
+        try:
+            os.waitpid(grandchild, os.WNOHANG)
+        except ChildProcessError:
+            pass
+        time.sleep(0.02)
+    assert grandchild not in descendants()
