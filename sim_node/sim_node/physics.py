@@ -1,0 +1,531 @@
+"""Physics core of swarmlift: rigid payload, lumped-mass cables that go slack, point-mass agents.
+
+Implements Eq. 29-38 of the paper. World frame: x, y horizontal, z up; gravity (0, 0, -g).
+The payload is a rigid body (Eq. 35-37) with body-frame angular velocity; each agent k hangs
+the payload by a cable of ``t_n`` lumped masses ``m_t`` joined by ``t_n + 1`` spring-dampers
+(``k_t``, ``b_t``, rest length ``l_free``) that transmit nothing when shorter than ``l_free``
+(the switch alpha of Eq. 29). Agents are point masses with linear drag and a control force u_k
+(Eq. 38); u_k = 0 is loss of control.
+
+State: one flat float64 array; ``Layout.view`` gives named views of it:
+
+    r_P (3)        payload CoM position, m, world
+    v_P (3)        payload CoM velocity, m/s, world
+    R (3, 3)       attitude, body to world (columns b_x, b_y, b_z of Eq. 27)
+    w (3)          payload angular velocity, rad/s, body frame
+    r_a (n, 3)     agent positions, m            v_a (n, 3)  agent velocities, m/s
+    s (n, t_n, 3)  cable element positions, m    sd (n, t_n, 3) their velocities, m/s
+                   (element 1 next to the payload, element t_n next to the agent)
+
+``rhs(t, x, u, params)`` is dx/dt of these equations (for scipy's ``solve_ivp``; R evolves by
+dR/dt = R [w]x, Eq. 37). ``Stepper`` integrates the same accelerations with a fixed-step
+semi-implicit (symplectic) Euler scheme and an exact rotation update, compiled with numba.
+This module never imports rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, NamedTuple
+
+import numba
+import numpy as np
+
+G_DEFAULT = 9.8
+
+
+class PhysicsError(ValueError):
+    """A physical parameter or input is out of its allowed range; the message names it."""
+
+
+def _check_positive(name: str, value: float, allow_zero: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise PhysicsError(f'{name} must be a number, got {value!r}') from None
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        rng = '>= 0' if allow_zero else '> 0'
+        raise PhysicsError(f'{name} must be finite and {rng}, got {value!r}')
+    return v
+
+
+def ring_anchors(n: int, radius: float) -> np.ndarray:
+    """Anchors c_k^B, (n, 3) m, body frame: equally spaced on a circle in the body x-y plane
+    through the CoM, anchor k (1-based) at angle 2 pi (k - 1) / n from body x."""
+    ang = 2.0 * np.pi * np.arange(n) / n
+    return np.stack([radius * np.cos(ang), radius * np.sin(ang), np.zeros(n)], axis=1)
+
+
+@dataclass(frozen=True)
+class PhysicsParams:
+    """Physical parameters (SI units). Table 1 of the paper plus the drag the paper leaves open.
+
+    ``anchors`` (n, 3): c_k^B in the payload body frame; ``inertia`` (3,) principal moments or
+    (3, 3) tensor, kg m^2, body frame.
+    """
+
+    n: int = 7
+    t_n: int = 2
+    m_P: float = 20.0
+    inertia: np.ndarray = field(default_factory=lambda: np.array([291.67, 291.67, 250.0]))
+    m: float = 1.3
+    m_t: float = 0.003
+    l_free: float = 1.5
+    k_t: float = 10073.0
+    b_t: float = 0.1
+    c_agent: float = 1.0
+    c_payload: float = 1.0
+    g: float = G_DEFAULT
+    anchors: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        for name in ('n', 't_n'):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise PhysicsError(f'{name} must be an integer >= 1, got {v!r}')
+            object.__setattr__(self, name, int(v))
+        for name in ('m_P', 'm', 'm_t', 'l_free', 'k_t'):
+            object.__setattr__(self, name, _check_positive(name, getattr(self, name)))
+        for name in ('b_t', 'c_agent', 'c_payload', 'g'):
+            object.__setattr__(self, name, _check_positive(name, getattr(self, name), True))
+        inertia = np.asarray(self.inertia, dtype=float)
+        if inertia.shape == (3,):
+            inertia = np.diag(inertia)
+        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+            raise PhysicsError(f'inertia must be 3 finite moments or a 3x3 tensor, got '
+                               f'shape {inertia.shape}')
+        if not np.allclose(inertia, inertia.T) or np.linalg.eigvalsh(inertia).min() <= 0:
+            raise PhysicsError('inertia must be symmetric positive definite, got '
+                               f'{inertia.tolist()}')
+        object.__setattr__(self, 'inertia', inertia)
+        anchors = ring_anchors(self.n, 5.0) if self.anchors is None else \
+            np.asarray(self.anchors, dtype=float)
+        if anchors.shape != (self.n, 3) or not np.all(np.isfinite(anchors)):
+            raise PhysicsError(f'anchors must be finite with shape ({self.n}, 3), got shape '
+                               f'{anchors.shape}')
+        object.__setattr__(self, 'anchors', anchors)
+
+    @property
+    def cable_length(self) -> float:
+        """L = l_free (t_n + 1), the unstretched cable length, m."""
+        return self.l_free * (self.t_n + 1)
+
+    @property
+    def u_hover(self) -> float:
+        """Gravity compensation magnitude of one agent, N: (m_P / n + m + t_n m_t) g.
+
+        Eq. 56 of the paper is the m_t -> 0 limit; the term t_n m_t g (from the derivation
+        before Eq. 113) makes the hover an exact equilibrium of the lumped-mass model.
+        """
+        return (self.m_P / self.n + self.m + self.t_n * self.m_t) * self.g
+
+    def packed(self) -> np.ndarray:
+        """Scalars in the order the compiled kernels read them."""
+        return np.array([self.n, self.t_n, self.m_P, self.m, self.m_t, self.l_free, self.k_t,
+                         self.b_t, self.c_agent, self.c_payload, self.g], dtype=np.float64)
+
+
+class State(NamedTuple):
+    r_P: np.ndarray
+    v_P: np.ndarray
+    R: np.ndarray
+    w: np.ndarray
+    r_a: np.ndarray
+    v_a: np.ndarray
+    s: np.ndarray
+    sd: np.ndarray
+
+
+class Layout:
+    """Offsets of the named parts in the flat state of n agents with t_n elements each."""
+
+    def __init__(self, n: int, t_n: int) -> None:
+        self.n, self.t_n = n, t_n
+        sizes = [('r_P', 3), ('v_P', 3), ('R', 9), ('w', 3), ('r_a', 3 * n), ('v_a', 3 * n),
+                 ('s', 3 * n * t_n), ('sd', 3 * n * t_n)]
+        self.slices: dict[str, slice] = {}
+        i = 0
+        for name, size in sizes:
+            self.slices[name] = slice(i, i + size)
+            i += size
+        self.size = i
+        self._shapes = {'r_P': (3,), 'v_P': (3,), 'R': (3, 3), 'w': (3,), 'r_a': (n, 3),
+                        'v_a': (n, 3), 's': (n, t_n, 3), 'sd': (n, t_n, 3)}
+
+    def view(self, x: np.ndarray) -> State:
+        """Named views (not copies) into ``x``; writing to them writes ``x``."""
+        if x.shape != (self.size,):
+            raise PhysicsError(f'state must have shape ({self.size},), got {x.shape}')
+        return State(*(x[self.slices[k]].reshape(self._shapes[k]) for k in State._fields))
+
+    def zeros(self) -> np.ndarray:
+        x = np.zeros(self.size)
+        x[self.slices['R']] = np.eye(3).ravel()
+        return x
+
+
+# --- compiled kernels ------------------------------------------------------------------------
+# Offsets: r_P 0, v_P 3, R 6, w 15, r_a 18, v_a 18+3n, s 18+6n, sd 18+6n+3n t_n.
+
+@numba.njit(cache=True, inline='always')
+def _segment(plx, ply, plz, vlx, vly, vlz, pux, puy, puz, vux, vuy, vuz, k_t, b_t, l_free):
+    """Tension (N) and unit vector lower->upper of one spring-damper (Eq. 29; 0 when slack)."""
+    d0 = pux - plx
+    d1 = puy - ply
+    d2 = puz - plz
+    length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    u0 = d0 / length
+    u1 = d1 / length
+    u2 = d2 / length
+    stretch = length - l_free
+    if stretch > 0.0:
+        rate = u0 * (vux - vlx) + u1 * (vuy - vly) + u2 * (vuz - vlz)
+        tension = k_t * stretch + b_t * rate
+    else:
+        tension = 0.0
+    return tension, u0, u1, u2
+
+
+@numba.njit(cache=True)
+def _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, out, tensions):
+    """dx/dt of the full model into ``out``; segment tensions (n, t_n + 1) into ``tensions``."""
+    n = int(prm[0])
+    tn = int(prm[1])
+    m_P = prm[2]
+    m = prm[3]
+    m_t = prm[4]
+    l_free = prm[5]
+    k_t = prm[6]
+    b_t = prm[7]
+    c_a = prm[8]
+    c_P = prm[9]
+    g = prm[10]
+    o_ra = 18
+    o_va = 18 + 3 * n
+    o_s = 18 + 6 * n
+    o_sd = o_s + 3 * n * tn
+    r00, r01, r02 = x[6], x[7], x[8]
+    r10, r11, r12 = x[9], x[10], x[11]
+    r20, r21, r22 = x[12], x[13], x[14]
+    w0, w1, w2 = x[15], x[16], x[17]
+    # kinematics: positions change with velocities, dR/dt = R [w]x (Eq. 37)
+    for i in range(3):
+        out[i] = x[3 + i]
+        ri0, ri1, ri2 = x[6 + 3 * i], x[7 + 3 * i], x[8 + 3 * i]
+        out[6 + 3 * i] = ri1 * w2 - ri2 * w1
+        out[7 + 3 * i] = ri2 * w0 - ri0 * w2
+        out[8 + 3 * i] = ri0 * w1 - ri1 * w0
+    for i in range(o_ra, o_va):
+        out[i] = x[i + 3 * n]
+    for i in range(o_s, o_sd):
+        out[i] = x[i + 3 * n * tn]
+    # payload: drag, gravity, wind (Eq. 35)
+    Fx = -c_P * x[3] + f_ext[0]
+    Fy = -c_P * x[4] + f_ext[1]
+    Fz = -c_P * x[5] + f_ext[2] - m_P * g
+    tx = 0.0  # moment about the CoM, world frame
+    ty = 0.0
+    tz = 0.0
+    # angular velocity in the world frame, for anchor velocities (Eq. 33)
+    wx = r00 * w0 + r01 * w1 + r02 * w2
+    wy = r10 * w0 + r11 * w1 + r12 * w2
+    wz = r20 * w0 + r21 * w1 + r22 * w2
+    for k in range(n):
+        # anchor c_k^I and its velocity (Eq. 32-33)
+        ax = r00 * anchors[k, 0] + r01 * anchors[k, 1] + r02 * anchors[k, 2]
+        ay = r10 * anchors[k, 0] + r11 * anchors[k, 1] + r12 * anchors[k, 2]
+        az = r20 * anchors[k, 0] + r21 * anchors[k, 1] + r22 * anchors[k, 2]
+        plx = x[0] + ax
+        ply = x[1] + ay
+        plz = x[2] + az
+        vlx = x[3] + wy * az - wz * ay
+        vly = x[4] + wz * ax - wx * az
+        vlz = x[5] + wx * ay - wy * ax
+        acc_prev = -1  # slot in out of the lower node's acceleration (-1: the payload)
+        for j in range(tn + 1):
+            if j < tn:
+                base = o_s + 3 * (k * tn + j)
+                a = o_sd + 3 * (k * tn + j)  # acceleration slot = the velocity's slot
+            else:
+                base = o_ra + 3 * k
+                a = o_va + 3 * k
+            pux, puy, puz = x[base], x[base + 1], x[base + 2]
+            vux, vuy, vuz = x[a], x[a + 1], x[a + 2]
+            T, u0, u1, u2 = _segment(plx, ply, plz, vlx, vly, vlz, pux, puy, puz,
+                                     vux, vuy, vuz, k_t, b_t, l_free)
+            tensions[k, j] = T
+            fx = T * u0
+            fy = T * u1
+            fz = T * u2
+            if acc_prev < 0:  # force on the anchor: payload force and moment (Eq. 35-36)
+                Fx += fx
+                Fy += fy
+                Fz += fz
+                tx += ay * fz - az * fy
+                ty += az * fx - ax * fz
+                tz += ax * fy - ay * fx
+            else:  # force on the lower cable element (Eq. 30, 34)
+                out[acc_prev] += fx / m_t
+                out[acc_prev + 1] += fy / m_t
+                out[acc_prev + 2] += fz / m_t
+            # the upper node: the opposite force, plus its own gravity (and drag, input)
+            if j < tn:
+                out[a] = -fx / m_t
+                out[a + 1] = -fy / m_t
+                out[a + 2] = -fz / m_t - g
+            else:  # the agent (Eq. 38)
+                out[a] = (-fx - c_a * vux + u[k, 0]) / m
+                out[a + 1] = (-fy - c_a * vuy + u[k, 1]) / m
+                out[a + 2] = (-fz - c_a * vuz + u[k, 2]) / m - g
+            acc_prev = a
+            plx, ply, plz = pux, puy, puz
+            vlx, vly, vlz = vux, vuy, vuz
+    out[3] = Fx / m_P
+    out[4] = Fy / m_P
+    out[5] = Fz / m_P
+    # Euler's equation in the body frame (Eq. 36): I dw/dt = -w x (I w) + M_B, M_B = R^T M
+    tb0 = r00 * tx + r10 * ty + r20 * tz
+    tb1 = r01 * tx + r11 * ty + r21 * tz
+    tb2 = r02 * tx + r12 * ty + r22 * tz
+    Iw0 = inertia[0, 0] * w0 + inertia[0, 1] * w1 + inertia[0, 2] * w2
+    Iw1 = inertia[1, 0] * w0 + inertia[1, 1] * w1 + inertia[1, 2] * w2
+    Iw2 = inertia[2, 0] * w0 + inertia[2, 1] * w1 + inertia[2, 2] * w2
+    e0 = tb0 - (w1 * Iw2 - w2 * Iw1)
+    e1 = tb1 - (w2 * Iw0 - w0 * Iw2)
+    e2 = tb2 - (w0 * Iw1 - w1 * Iw0)
+    for i in range(3):
+        out[15 + i] = inertia_inv[i, 0] * e0 + inertia_inv[i, 1] * e1 + inertia_inv[i, 2] * e2
+
+
+@numba.njit(cache=True)
+def _rotate(x, dt):
+    """R <- R exp([w dt]x) (Rodrigues) on the flat state, exact for a constant body rate."""
+    t0 = x[15] * dt
+    t1 = x[16] * dt
+    t2 = x[17] * dt
+    th2 = t0 * t0 + t1 * t1 + t2 * t2
+    if th2 < 1e-24:
+        return
+    if th2 < 1e-8:
+        a = 1.0 - th2 / 6.0
+        b = 0.5 - th2 / 24.0
+    else:
+        th = math.sqrt(th2)
+        a = math.sin(th) / th
+        b = (1.0 - math.cos(th)) / th2
+    # E = I + a K + b K^2 with K = [t]x; K^2 = t t^T - |t|^2 I
+    e00 = 1.0 + b * (t0 * t0 - th2)
+    e11 = 1.0 + b * (t1 * t1 - th2)
+    e22 = 1.0 + b * (t2 * t2 - th2)
+    e01 = -a * t2 + b * t0 * t1
+    e10 = a * t2 + b * t0 * t1
+    e02 = a * t1 + b * t0 * t2
+    e20 = -a * t1 + b * t0 * t2
+    e12 = -a * t0 + b * t1 * t2
+    e21 = a * t0 + b * t1 * t2
+    for i in range(3):
+        o = 6 + 3 * i
+        ri0, ri1, ri2 = x[o], x[o + 1], x[o + 2]
+        x[o] = ri0 * e00 + ri1 * e10 + ri2 * e20
+        x[o + 1] = ri0 * e01 + ri1 * e11 + ri2 * e21
+        x[o + 2] = ri0 * e02 + ri1 * e12 + ri2 * e22
+
+
+@numba.njit(cache=True)
+def _orthonormalize(R):
+    """Nearest-rotation fix of round-off (Gram-Schmidt on the columns)."""
+    c0 = R[:, 0] / math.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2 + R[2, 0] ** 2)
+    c1 = R[:, 1] - np.sum(c0 * R[:, 1]) * c0
+    c1 = c1 / math.sqrt(np.sum(c1 * c1))
+    c2 = np.array([c0[1] * c1[2] - c0[2] * c1[1], c0[2] * c1[0] - c0[0] * c1[2],
+                   c0[0] * c1[1] - c0[1] * c1[0]])
+    R[:, 0] = c0
+    R[:, 1] = c1
+    R[:, 2] = c2
+
+
+@numba.njit(cache=True)
+def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tensions):
+    """nsteps of semi-implicit Euler: velocities from accelerations at the current state, then
+    positions from the new velocities, attitude by the exact rotation of the new body rate."""
+    n = int(prm[0])
+    tn = int(prm[1])
+    o_va = 18 + 3 * n
+    o_s = 18 + 6 * n
+    o_sd = o_s + 3 * n * tn
+    size = x.shape[0]
+    xd = np.empty(size)
+    for _ in range(nsteps):
+        _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, xd, tensions)
+        for i in range(3, 6):
+            x[i] += dt * xd[i]
+        for i in range(15, 18):
+            x[i] += dt * xd[i]
+        for i in range(o_va, o_s):
+            x[i] += dt * xd[i]
+        for i in range(o_sd, size):
+            x[i] += dt * xd[i]
+        for i in range(3):
+            x[i] += dt * x[3 + i]
+        for i in range(18, o_va):
+            x[i] += dt * x[i + 3 * n]
+        for i in range(o_s, o_sd):
+            x[i] += dt * x[i + 3 * n * tn]
+        _rotate(x, dt)
+    R = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = x[6 + 3 * i + j]
+    _orthonormalize(R)
+    for i in range(3):
+        for j in range(3):
+            x[6 + 3 * i + j] = R[i, j]
+
+
+# --- public API ------------------------------------------------------------------------------
+
+class Model:
+    """The equations of one system (parameters fixed): rhs, fixed-step stepper, diagnostics."""
+
+    def __init__(self, params: PhysicsParams) -> None:
+        self.params = params
+        self.layout = Layout(params.n, params.t_n)
+        self._prm = params.packed()
+        self._anchors = np.ascontiguousarray(params.anchors)
+        self._inertia = np.ascontiguousarray(params.inertia)
+        self._inertia_inv = np.ascontiguousarray(np.linalg.inv(params.inertia))
+        self._tensions = np.zeros((params.n, params.t_n + 1))
+        self._zero_u = np.zeros((params.n, 3))
+
+    def _check_u(self, u: np.ndarray | None) -> np.ndarray:
+        if u is None:
+            return self._zero_u
+        u = np.ascontiguousarray(u, dtype=np.float64)
+        if u.shape != (self.params.n, 3):
+            raise PhysicsError(f'u must have shape ({self.params.n}, 3), got {u.shape}')
+        if not np.all(np.isfinite(u)):
+            raise PhysicsError('u must be finite')
+        return u
+
+    def rhs(self, t: float, x: np.ndarray, u: np.ndarray | None = None,
+            f_ext: np.ndarray | Callable[[float], np.ndarray] | None = None) -> np.ndarray:
+        """dx/dt at time t (s) for inputs u (n, 3) N and external payload force f_ext (3,) N
+        (or a function of t). Usable as ``solve_ivp(lambda t, x: model.rhs(t, x, u), ...)``."""
+        fe = np.zeros(3) if f_ext is None else np.asarray(
+            f_ext(t) if callable(f_ext) else f_ext, dtype=np.float64)
+        out = np.zeros_like(x)
+        _xdot(np.ascontiguousarray(x, dtype=np.float64), self._check_u(u), fe, self._prm,
+              self._anchors, self._inertia, self._inertia_inv, out, self._tensions)
+        return out
+
+    def tensions(self, x: np.ndarray) -> np.ndarray:
+        """Segment tensions (n, t_n + 1), N; segment 0 at the anchor, t_n at the agent."""
+        self.rhs(0.0, x)
+        return self._tensions.copy()
+
+    def energy(self, x: np.ndarray, u_const: np.ndarray | None = None) -> float:
+        """Total mechanical energy, J: kinetic + gravity + springs (- u.r for a constant u)."""
+        p = self.params
+        st = self.layout.view(x)
+        ke = 0.5 * p.m_P * st.v_P @ st.v_P + 0.5 * st.w @ p.inertia @ st.w
+        ke += 0.5 * p.m * np.sum(st.v_a ** 2) + 0.5 * p.m_t * np.sum(st.sd ** 2)
+        pe = p.g * (p.m_P * st.r_P[2] + p.m * st.r_a[:, 2].sum() + p.m_t * st.s[..., 2].sum())
+        nodes = self.node_positions(x)
+        lengths = np.linalg.norm(np.diff(nodes, axis=1), axis=2)
+        stretch = np.maximum(lengths - p.l_free, 0.0)
+        pe += 0.5 * p.k_t * np.sum(stretch ** 2)
+        if u_const is not None:
+            pe -= np.sum(u_const * st.r_a)
+        return float(ke + pe)
+
+    def node_positions(self, x: np.ndarray) -> np.ndarray:
+        """(n, t_n + 2, 3): anchor, cable elements 1..t_n, agent, per cable, m, world."""
+        st = self.layout.view(x)
+        anchors = st.r_P + self.params.anchors @ st.R.T
+        return np.concatenate([anchors[:, None], st.s, st.r_a[:, None]], axis=1)
+
+    def hover_state(self, r_P: np.ndarray = (0.0, 0.0, 0.0)) -> np.ndarray:
+        """The static equilibrium under u_k = u_hover z: payload level at rest at r_P, cables
+        vertical over their anchors, each segment at its static tension m_P g / n + j m_t g."""
+        p = self.params
+        x = self.layout.zeros()
+        st = self.layout.view(x)
+        st.r_P[:] = r_P
+        tension = p.m_P * p.g / p.n + np.arange(p.t_n + 1) * p.m_t * p.g
+        heights = np.cumsum(p.l_free + tension / p.k_t)  # node j+1 above the anchor
+        anchors = st.r_P + p.anchors
+        st.s[:] = anchors[:, None, :]
+        st.s[..., 2] += heights[None, :p.t_n]
+        st.r_a[:] = anchors
+        st.r_a[:, 2] += heights[p.t_n]
+        return x
+
+    def hover_input(self) -> np.ndarray:
+        u = np.zeros((self.params.n, 3))
+        u[:, 2] = self.params.u_hover
+        return u
+
+
+def check_rates(dt: float, control_period: float) -> int:
+    """Number of physics steps per control period; the step must divide the period."""
+    _check_positive('physics dt', dt)
+    _check_positive('control period', control_period)
+    if dt > control_period:
+        raise PhysicsError(f'physics dt ({dt} s) must not exceed the control period '
+                           f'({control_period} s)')
+    ratio = control_period / dt
+    steps = int(round(ratio))
+    if abs(ratio - steps) > 1e-9 * ratio:
+        raise PhysicsError(f'physics dt ({dt} s) must divide the control period '
+                           f'({control_period} s) exactly; ratio is {ratio:.6g}')
+    return steps
+
+
+class Stepper:
+    """Fixed-step integration of a Model, commands held over each control period.
+
+    ``dt`` default 0.25 ms: the explicit stability limit of the cable's axial mode
+    (omega = sqrt(2 k_t / m_t) ~ 2,600 rad/s for Table 1) is 2 / omega ~ 0.77 ms.
+    """
+
+    def __init__(self, model: Model, dt: float = 2.5e-4, control_period: float = 0.01) -> None:
+        self.model = model
+        self.dt = float(dt)
+        self.control_period = float(control_period)
+        self.substeps = check_rates(self.dt, self.control_period)
+
+    def advance(self, x: np.ndarray, u: np.ndarray | None = None,
+                f_ext: np.ndarray | None = None, periods: int = 1) -> np.ndarray:
+        """Integrate ``x`` in place over ``periods`` control periods with u, f_ext held."""
+        if x.shape != (self.model.layout.size,):
+            raise PhysicsError(f'state must have shape ({self.model.layout.size},), '
+                               f'got {x.shape}')
+        fe = np.zeros(3) if f_ext is None else np.ascontiguousarray(f_ext, dtype=np.float64)
+        m = self.model
+        _integrate(x, m._check_u(u), fe, m._prm, m._anchors, m._inertia, m._inertia_inv,
+                   self.dt, self.substeps * periods, m._tensions)
+        if not np.all(np.isfinite(x)):
+            raise PhysicsError('state became non-finite: physics dt too large for the '
+                               f'cable stiffness? (dt = {self.dt} s)')
+        return x
+
+    def steps(self, x: np.ndarray, nsteps: int, u: np.ndarray | None = None,
+              f_ext: np.ndarray | None = None) -> np.ndarray:
+        """Integrate ``x`` in place over ``nsteps`` physics steps (no control period)."""
+        fe = np.zeros(3) if f_ext is None else np.ascontiguousarray(f_ext, dtype=np.float64)
+        m = self.model
+        _integrate(x, m._check_u(u), fe, m._prm, m._anchors, m._inertia, m._inertia_inv,
+                   self.dt, int(nsteps), m._tensions)
+        return x
+
+    @property
+    def last_tensions(self) -> np.ndarray:
+        """Segment tensions at the start of the last physics step, (n, t_n + 1), N."""
+        return self.model._tensions.copy()
+
+
+def attitude_angles(R: np.ndarray) -> tuple[float, float]:
+    """Azimuth and elevation (rad) of the body z axis (normal of the anchor plane), Eq. 42."""
+    bz = R[:, 2]
+    return float(np.arctan2(bz[1], bz[0])), float(np.arctan2(bz[2], np.hypot(bz[0], bz[1])))
