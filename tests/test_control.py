@@ -1,0 +1,265 @@
+"""Control core (Eq. 5, 40-45, 56, 64-66), sensing, scenario validation, the paper's cases."""
+
+import copy
+import math
+import subprocess
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+from agent_node.controller import (AgentController, ControlError, ControlParams, Mission,
+                                   centre_rate, height_offset, repulsion, transport_field,
+                                   transport_field_slope)
+from sim_node.physics import PhysicsParams
+from sim_node.sensing import sense
+from swarmlift import scenario as scn
+
+PRM = ControlParams()
+MISSION = Mission(goal=[15, 15, 10], azimuth=math.radians(-60), elevation=math.radians(60),
+                  n=7)
+
+
+def test_control_core_does_not_import_rclpy():
+    code = ('import sys; import agent_node.controller, swarmlift.scenario, swarmlift.metrics, '
+            'swarmlift.inprocess; sys.exit(1 if "rclpy" in sys.modules else 0)')
+    assert subprocess.run([sys.executable, '-c', code]).returncode == 0
+
+
+def test_transport_field_eq_64():
+    rho = np.linspace(0, 20, 2001)  # beyond ~35 m, 1 - f is below double precision
+    f = transport_field(rho, 2.0)
+    assert f[0] == 0.0
+    assert np.all(f >= 0) and np.all(f < 1)
+    assert np.all(np.diff(f) > 0)
+    assert transport_field(50.0, 2.0) == pytest.approx(1.0, abs=1e-12)  # saturates at 1
+    # its slope is the derivative
+    for r in (0.3, 2.0, 5.0):
+        h = 1e-6
+        fd = (transport_field(r + h, 2.0) - transport_field(r - h, 2.0)) / (2 * h)
+        assert transport_field_slope(r, 2.0) == pytest.approx(fd, rel=1e-6)
+
+
+def test_height_offsets_eq_43():
+    level = np.array([0.0, 0.0, 1.0])
+    assert height_offset(level, 3.0, -4.0) == 0.0
+    n = MISSION.normal
+    np.testing.assert_allclose(n, [0.25, -math.sqrt(3) / 4, math.sqrt(3) / 2], atol=1e-12)
+    # the offset puts the point on the plane through p with normal n' (Eq. 42)
+    for dx, dy in [(5, 0), (0, 5), (-3, 2)]:
+        dz = height_offset(n, dx, dy)
+        assert np.dot(n, [dx, dy, dz]) == pytest.approx(0.0, abs=1e-12)
+    # an agent 5 m along the azimuth direction sits tan(30 deg) * 5 lower
+    assert height_offset(n, 5 * math.cos(-math.pi / 3), 5 * math.sin(-math.pi / 3)) == \
+        pytest.approx(-5 * math.tan(math.radians(30)))
+
+
+@pytest.mark.parametrize('C,L', [(0.1, 1.0), (500.0, 3.0)])
+def test_repulsion_is_minus_gradient_of_eq_6_and_45(C, L):
+    rng = np.random.default_rng(1)
+    r = rng.normal(size=3)
+    pts = rng.normal(size=(4, 3)) * 3
+
+    def U(q):
+        return np.sum(C * np.exp(-np.linalg.norm(q - pts, axis=1) / L))
+
+    h = 1e-6
+    grad = np.array([(U(r + h * e) - U(r - h * e)) / (2 * h) for e in np.eye(3)])
+    np.testing.assert_allclose(repulsion(r, pts, C, L), -grad, rtol=1e-6, atol=1e-9)
+    assert np.all(repulsion(r, np.zeros((0, 3)), C, L) == 0)
+
+
+def test_centre_moves_toward_goal_and_stops():
+    ctrl = AgentController(PRM, MISSION, 0.01)
+    dists = []
+    for j in range(0, 40001, 100):  # 400 s
+        ctrl._advance_centre(j)
+        dists.append(np.linalg.norm(MISSION.goal - ctrl.centre))
+    assert np.all(np.diff(dists) <= 1e-12)
+    assert dists[-1] < 1e-3
+    # z responds first (Eq. 65's diag(e^-|zeta_z|, ., 1)): at 10 s, z is mostly done, x-y not
+    c = AgentController(PRM, MISSION, 0.01)
+    c._advance_centre(1000)
+    assert c.centre[2] > 8.0 and c.centre[0] < 1.0
+    assert np.all(centre_rate(MISSION.goal, MISSION.goal, PRM.C_S, PRM.L_S) == 0)
+
+
+def test_u_g_at_equilibrium_is_eq_56():
+    # An agent exactly at its formation place (on the tilted plane through p = goal, a cable
+    # length above it), at rest, sees f_A = 0: u = u_g z = (m_P / n + m + t_n m_t) g z
+    p = PhysicsParams()
+    prm = ControlParams(u_g=p.u_hover, cable_length=p.cable_length)
+    mission = Mission(goal=[15, 15, 10], azimuth=0.3, elevation=1.2, n=7,
+                      start_centre=[15, 15, 10])
+    ctrl = AgentController(prm, mission, 0.01)
+    r = np.array([15.0, 15.0, 10.0 + p.cable_length])
+    u = ctrl.update(0.0, r, np.zeros(3))
+    np.testing.assert_allclose(u, [0, 0, (20 / 7 + 1.3 + 2 * 0.003) * 9.8], atol=1e-12)
+    assert p.u_hover == pytest.approx((p.m_P / p.n + p.m + p.t_n * p.m_t) * p.g)
+
+
+def test_pid_terms():
+    prm = ControlParams(Kp=[2, 2, 4], Ki=[0, 0, 0.5], Kd=[0, 0, 8], k_z=2.0, u_g=0.0)
+    mission = Mission(goal=[0, 0, 0], azimuth=0, elevation=math.pi / 2, n=3)
+    ctrl = AgentController(prm, mission, 0.01)
+    # 1 m too high, moving up at 0.5 m/s: f_z = k_z (z - (p_z + L)) = 2, d f_z/dt = 1
+    u = ctrl.update(0.0, np.array([0, 0, prm.cable_length + 1.0]), np.array([0, 0, 0.5]))
+    assert u[2] == pytest.approx(-4 * 2 - 8 * 1.0)
+    u = ctrl.update(0.01, np.array([0, 0, prm.cable_length + 1.0]), np.zeros(3))
+    assert u[2] == pytest.approx(-4 * 2 + 0.5 * (-2 * 0.01))  # the integral has one step
+    # x-y: pulled toward p by Kp_xy f_xy, directed along -Delta
+    u = ctrl.update(0.02, np.array([3.0, 4.0, prm.cable_length]), np.zeros(3))
+    f = transport_field(5.0, prm.beta)
+    np.testing.assert_allclose(u[:2], -2 * f * np.array([0.6, 0.8]), rtol=1e-12)
+
+
+def test_restarted_controller_rebuilds_centre():
+    a = AgentController(PRM, MISSION, 0.01)
+    for j in range(3001):
+        a.update(j * 0.01, np.array([0, 0, 4.5]), np.zeros(3))
+    b = AgentController(PRM, MISSION, 0.01)
+    b.update(30.0, np.array([0, 0, 4.5]), np.zeros(3))
+    np.testing.assert_array_equal(a.centre, b.centre)
+    with pytest.raises(ControlError, match='backwards'):
+        b.update(29.0, np.zeros(3), np.zeros(3))
+
+
+def test_sensing_model():
+    r = np.array([[0, 0, 0], [5, 0, 0], [0, 6.5, 0], [20, 0, 0]], dtype=float)
+    obs = np.array([[6, 0, 3], [100, 0, 0]], dtype=float)
+    seen = sense(r, obs, 6.0, 7.0)
+    assert [list(x) for x in seen.neighbours] == [[1], [0], [], []]
+    assert [list(x) for x in seen.obstacles] == [[0], [0], [], []]
+
+
+def test_bad_mission_and_gains():
+    with pytest.raises(ControlError, match='n must be >= 3'):
+        Mission(goal=[0, 0, 0], azimuth=0, elevation=1, n=2)
+    with pytest.raises(ControlError, match='elevation'):
+        Mission(goal=[0, 0, 0], azimuth=0, elevation=0.0, n=3)
+    with pytest.raises(ControlError, match='Kp'):
+        ControlParams(Kp=[1, -1, 1])
+    with pytest.raises(ControlError, match='goal'):
+        Mission(goal=[0, float('nan'), 0], azimuth=0, elevation=1, n=3)
+
+
+# --- scenarios ---------------------------------------------------------------------------
+
+def _bad(mutate):
+    data = scn.read_raw('nominal')
+    data = copy.deepcopy(data)
+    mutate(data)
+    return scn.validate(data)
+
+
+@pytest.mark.parametrize('mutate,needle', [
+    (lambda d: d['physics'].update(n=2), 'physics.n: must be an integer >= 3'),
+    (lambda d: d['physics'].update(m_P=-20.0), 'physics.m_P: must be > 0'),
+    (lambda d: d['physics'].update(k_t=float('nan')), 'physics.k_t: must be a finite number'),
+    (lambda d: d['control'].update(Kp=[1, 2]), 'control.Kp: must be a list of 3'),
+    (lambda d: d['control'].update(gain=3), 'control.gain: unknown key'),
+    (lambda d: d.update(extra={}), 'extra: unknown section'),
+    (lambda d: d['sim'].update(physics_dt=0.0003), 'sim.physics_dt: physics dt (0.0003 s) '
+                                                   'must divide the control period'),
+    (lambda d: d['mission'].update(elevation_deg=120), 'mission.elevation_deg: must be in'),
+    (lambda d: d['mission'].pop('goal'), 'mission.goal: missing'),
+    (lambda d: d.update(failures=[{'agent': 9, 'at': 1}]), 'failures[0].agent'),
+    (lambda d: d['world'].update(wind={'amplitude': 1}), 'world.wind.frequency: missing'),
+    (lambda d: d['world'].update(obstacles=[[1, 2]]), 'world.obstacles[0]'),
+])
+def test_scenario_validation_names_field_value_and_range(mutate, needle):
+    errors = _bad(mutate)
+    assert any(needle in e for e in errors), errors
+
+
+def test_scenario_reports_all_errors_at_once(tmp_path):
+    f = tmp_path / 'bad.yaml'
+    f.write_text('extends: %s\nphysics: {n: 1, m: -1}\ncontrol: {L_S: 0}\n' %
+                 (scn.SCENARIO_DIR / 'nominal.yaml'))
+    with pytest.raises(scn.ScenarioError) as exc:
+        scn.load(f)
+    assert len(exc.value.errors) == 3
+    with pytest.raises(scn.ScenarioError, match='shipped'):
+        scn.load('no_such_scenario')
+
+
+def test_shipped_scenarios_load_with_paper_values():
+    sc = scn.load('case1_obstacle')
+    assert sc.physics.n == 7 and sc.physics.k_t == 10073 and sc.substeps == 40
+    np.testing.assert_array_equal(sc.obstacles, [[6, 11, 10]])
+    np.testing.assert_array_equal(sc.control.Kd, [0, 0, 8])
+    assert sc.control.cable_length == 4.5
+    assert scn.load('case2_wind').wind.force(50.5) == pytest.approx(
+        20 * np.array([1, -1, 0]) / math.sqrt(2))
+    assert scn.load('case3_failure').failures[0].agent == 1
+
+
+# --- the paper's three cases, 150 s each (in-process) -----------------------------------
+
+def _run(name):
+    from swarmlift import inprocess
+    sc = scn.load(name)
+    res = inprocess.run(sc)
+    return name, res.traj, res.summary
+
+
+@pytest.fixture(scope='module')
+def paper_runs():
+    names = ['nominal', 'case1_obstacle', 'case2_wind', 'case3_failure']
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        out = {name: (traj, summ) for name, traj, summ in pool.map(_run, names)}
+    return out
+
+
+def _common_bands(s, pos_tol):
+    assert s.final_position_error <= pos_tol
+    assert abs(s.final_azimuth_deg - (-60)) <= 1.0
+    assert abs(s.final_elevation_deg - 60) <= 3.0
+
+
+@pytest.mark.slow
+def test_nominal_meets_bands(paper_runs):
+    traj, s = paper_runs['nominal']
+    _common_bands(s, 0.1)
+    assert s.duration == pytest.approx(150.0)
+    assert 80 < s.settle_time_position < 120  # about 100 s (design.md)
+
+
+@pytest.mark.slow
+def test_case1_obstacle_avoided(paper_runs):
+    traj, s = paper_runs['case1_obstacle']
+    _common_bands(s, 0.1)
+    assert s.min_obstacle_to_payload > 0.0  # never inside the payload cylinder
+    assert s.min_obstacle_to_agents > 1.0
+    # the swarm did swerve: the path differs from the nominal one by metres
+    dev = np.linalg.norm(traj['r_P'] - paper_runs['nominal'][0]['r_P'], axis=1)
+    assert dev.max() > 2.0
+
+
+@pytest.mark.slow
+def test_case2_gust_deviation_decays(paper_runs):
+    traj, s = paper_runs['case2_wind']
+    _common_bands(s, 0.1)
+    nom = paper_runs['nominal'][0]
+    t = traj['t']
+    dev = np.linalg.norm(traj['r_P'] - nom['r_P'], axis=1)
+    assert dev[t < 50].max() == 0.0             # identical before the gust
+    peak = dev[(t >= 50) & (t <= 62)].max()
+    print(f'case 2: peak deviation from the nominal path {peak:.3f} m')
+    assert peak > 0.1                            # the gust did push the payload
+    assert dev[t >= 100].max() <= 0.05           # and the swarm brought it back
+
+
+@pytest.mark.slow
+def test_case3_failure_survived(paper_runs):
+    traj, s = paper_runs['case3_failure']
+    assert s.final_position_error <= 1.5
+    assert abs(s.final_azimuth_deg - (-60)) <= 2.0
+    assert abs(s.final_elevation_deg - 60) <= 3.0
+    assert s.agents_lost == 1
+    assert traj['R'][:, 2, 2].min() > 0.0        # never flips
+    t, nodes = traj['t'], traj['nodes']
+    after = t >= 20.0
+    # agent 1 hangs a cable length below its anchor
+    assert np.all(nodes[after, 0, -1, 2] < nodes[after, 0, 0, 2] - 4.0)
