@@ -6,3 +6,4 @@ geometry_msgs/Twist twist         # linear: CoM velocity (m/s, world); angular: 
 float64 azimuth                   # rad, azimuth of the body z axis (normal of the anchor plane)
 float64 elevation                 # rad, elevation of the body z axis
 float64[] cable_tensions          # N, tension of each agent's cable at its anchor (0 when slack)
+geometry_msgs/Point[] cable_points  # m, the t_n elements of every cable, cable 1 first, anchor side first

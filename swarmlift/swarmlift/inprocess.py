@@ -16,8 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agent_node.controller import AgentController
-from sim_node.physics import Model, Stepper
-from sim_node.sensing import sense
+from sim_node.world import Recorder, World
 from swarmlift import metrics
 from swarmlift.scenario import Scenario, ScenarioError, load
 
@@ -29,38 +28,9 @@ class RunResult:
     wall_time: float
 
 
-class Recorder:
-    """Trajectory samples in the layout of swarmlift.metrics."""
-
-    def __init__(self) -> None:
-        self.rows: dict[str, list] = {k: [] for k in metrics.TRAJECTORY_KEYS}
-
-    def add(self, t: float, model: Model, x: np.ndarray, tensions: np.ndarray,
-            p: np.ndarray, lost: np.ndarray) -> None:
-        st = model.layout.view(x)
-        r = self.rows
-        r['t'].append(t)
-        r['r_P'].append(st.r_P.copy())
-        r['R'].append(st.R.copy())
-        r['w'].append(st.w.copy())
-        r['r_a'].append(st.r_a.copy())
-        r['nodes'].append(model.node_positions(x))
-        r['p'].append(p.copy())
-        r['tensions'].append(tensions[:, 0].copy())
-        r['lost'].append(lost.copy())
-
-    def arrays(self) -> dict:
-        return {k: np.asarray(v) for k, v in self.rows.items()}
-
-
 def make_controllers(sc: Scenario) -> list[AgentController]:
     return [AgentController(sc.control, sc.mission, sc.control_period)
             for _ in range(sc.physics.n)]
-
-
-def sensed_inputs(sc: Scenario, x_view, k: int, seen) -> tuple[np.ndarray, np.ndarray]:
-    """Neighbour positions and obstacle points agent k (0-based) senses."""
-    return x_view.r_a[seen.neighbours[k]], sc.obstacles[seen.obstacles[k]]
 
 
 def summarize(sc: Scenario, traj: dict, rejected: int = 0, rtf: float = math.nan):
@@ -70,45 +40,44 @@ def summarize(sc: Scenario, traj: dict, rejected: int = 0, rtf: float = math.nan
 
 
 def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult:
-    """Run the scenario; ``progress(t, x_view, lost)`` is called about once per sim second."""
-    model = Model(sc.physics)
-    stepper = Stepper(model, sc.physics_dt, sc.control_period)
-    x = model.hover_state(sc.mission.start_centre)
-    st = model.layout.view(x)
+    """Run the scenario; ``progress(t, world)`` is called once per sim second."""
+    world = World(sc)
+    st = world.view
     ctrls = make_controllers(sc)
     n = sc.physics.n
-    lost = np.zeros(n, dtype=bool)
     ticks = int(round((sc.duration if duration is None else duration) / sc.control_period))
     every = max(1, int(round(1.0 / (sc.output_rate * sc.control_period))))
+    per_second = int(round(1.0 / sc.control_period))
     rec = Recorder()
     u = np.zeros((n, 3))
     p_rec = sc.mission.start_centre.copy()
-    rec.add(0.0, model, x, model.tensions(x), p_rec, lost)
+    rec.add(world, p_rec)
     wall0 = time.perf_counter()
-    for j in range(ticks):
-        t = j * sc.control_period
-        for f in sc.failures:
+    for _ in range(ticks):
+        t = world.t
+        for f in sc.failures:  # scheduled loss of control (and restarts)
             k = f.agent - 1
-            if not lost[k] and f.at <= t + 1e-9 and (f.restart_at is None or t < f.restart_at):
-                lost[k] = True
-            elif lost[k] and f.restart_at is not None and t + 1e-9 >= f.restart_at:
-                lost[k] = False
+            if not world.lost[k] and f.at <= t + 1e-9 and \
+                    (f.restart_at is None or t < f.restart_at):
+                world.lost[k] = True
+            elif world.lost[k] and f.restart_at is not None and t + 1e-9 >= f.restart_at:
+                world.lost[k] = False
                 ctrls[k] = AgentController(sc.control, sc.mission, sc.control_period)
-        seen = sense(st.r_a, sc.obstacles, sc.sensing_radius, sc.detection_radius)
+        seen = world.sense()
         for k in range(n):
-            if lost[k]:
+            if world.lost[k]:
                 u[k] = 0.0
                 continue
-            nb, ob = sensed_inputs(sc, st, k, seen)
-            u[k] = ctrls[k].update(t, st.r_a[k], st.v_a[k], nb, ob)
-        live = np.flatnonzero(~lost)
+            u[k] = ctrls[k].update(t, st.r_a[k], st.v_a[k], st.r_a[seen.neighbours[k]],
+                                   sc.obstacles[seen.obstacles[k]])
+        live = np.flatnonzero(~world.lost)
         if live.size:
             p_rec = ctrls[live[0]].centre
-        stepper.advance(x, u, sc.wind_force(t))
-        if (j + 1) % every == 0:
-            rec.add((j + 1) * sc.control_period, model, x, stepper.last_tensions, p_rec, lost)
-        if progress is not None and (j + 1) % int(round(1.0 / sc.control_period)) == 0:
-            progress((j + 1) * sc.control_period, st, lost)
+        world.step(u)
+        if world.tick % every == 0:
+            rec.add(world, p_rec)
+        if progress is not None and world.tick % per_second == 0:
+            progress(world.t, world)
     wall = time.perf_counter() - wall0
     traj = rec.arrays()
     sim_time = ticks * sc.control_period
@@ -138,10 +107,11 @@ def main(argv: list[str] | None = None) -> int:
     dur = sc.duration if args.duration is None else args.duration
     wall0 = time.perf_counter()
 
-    def progress(t, st, lost):
+    def progress(t, world):
         if args.quiet or (round(t) % 10 and t < dur - 1e-6):
             return
-        err = np.linalg.norm(st.r_P - sc.mission.goal)
+        lost = world.lost
+        err = np.linalg.norm(world.view.r_P - sc.mission.goal)
         rtf = t / max(time.perf_counter() - wall0, 1e-9)
         print(f'[{sc.name}] t = {t:6.1f} / {dur:.0f} s  rtf {rtf:6.1f}  payload error '
               f'{err:6.2f} m  agents live {int((~lost).sum())}/{len(lost)}', flush=True)

@@ -1,0 +1,116 @@
+"""agent_node: one agent of the swarm, one OS process, in namespace agent_<k>.
+
+Subscribes only to its own ``state`` (payload_msgs/AgentState), ``/mission`` (latched) and
+``/clock``; publishes only its ``cmd`` (payload_msgs/AgentCommand). The law is
+agent_node.controller; this node converts messages and checks them.
+
+    ros2 run agent_node agent_node --ros-args -r __ns:=/agent_1 --params-file agent_1.yaml
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from agent_node.controller import AgentController, ControlError, ControlParams
+from payload_msgs.msg import AgentCommand, AgentState
+from payload_msgs.msg import Mission as MissionMsg
+from swarmlift import convert, qos
+from swarmlift.isolation import require_isolated
+
+VECTORS = ('C_S', 'Kp', 'Ki', 'Kd')
+SCALARS = ('L_S', 'beta', 'C_R', 'L_R', 'C_o', 'L_o', 'k_z', 'cable_length', 'u_g')
+
+
+class AgentNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('agent', **kwargs)
+        defaults = ControlParams()
+        self.declare_parameter('agent_id', 1, ParameterDescriptor(
+            description='1-based index of this agent; must match the namespace agent_<k>',
+            integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)]))
+        self.declare_parameter('control_period', 0.01, ParameterDescriptor(
+            description='control period T_c, s',
+            floating_point_range=[FloatingPointRange(from_value=1e-4, to_value=1.0)]))
+        for name in VECTORS:
+            self.declare_parameter(name, [float(v) for v in getattr(defaults, name)],
+                                   ParameterDescriptor(description=f'{name} diagonal (Table 1)'))
+        for name in SCALARS:
+            self.declare_parameter(name, float(getattr(defaults, name)),
+                                   ParameterDescriptor(description=f'{name} (Table 1 / Eq. 5, '
+                                                       '56)'))
+        gp = self.get_parameter
+        self.agent_id = gp('agent_id').value
+        self.control_period = gp('control_period').value
+        self.params = ControlParams(**{n: np.array(gp(n).value, dtype=float) for n in VECTORS},
+                                    **{n: gp(n).value for n in SCALARS})
+        self.controller: AgentController | None = None
+        self.rejected = 0
+        self.answered = 0
+        self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
+        self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION)
+        self.create_subscription(AgentState, 'state', self._on_state, qos.STATE)
+        self.get_logger().info(f'agent {self.agent_id} up in {self.get_namespace()}')
+
+    def _on_mission(self, msg: MissionMsg) -> None:
+        try:
+            mission = convert.mission_from_msg(msg)
+        except ControlError as exc:
+            self.get_logger().error(f'mission rejected: {exc}')
+            return
+        # A restarted agent rebuilds p(t) from the mission start on its first state (Eq. 65).
+        self.controller = AgentController(self.params, mission, self.control_period)
+        self.get_logger().info(f'mission: goal {mission.goal.tolist()}, azimuth '
+                               f'{math.degrees(mission.azimuth):.1f} deg, elevation '
+                               f'{math.degrees(mission.elevation):.1f} deg, n {mission.n}')
+
+    def _reject(self, why: str) -> None:
+        self.rejected += 1
+        self.get_logger().warn(f'state dropped ({self.rejected} so far): {why}',
+                               throttle_duration_sec=2.0)
+
+    def _on_state(self, msg: AgentState) -> None:
+        if msg.agent_id != self.agent_id:
+            self._reject(f'agent_id {msg.agent_id}, expected {self.agent_id}')
+            return
+        if self.controller is None:
+            self._reject('no mission received yet')
+            return
+        t, r, v, nb, ob = convert.agent_state_arrays(msg)
+        if not (np.all(np.isfinite(r)) and np.all(np.isfinite(v)) and
+                np.all(np.isfinite(nb)) and np.all(np.isfinite(ob))):
+            self._reject('non-finite values')
+            return
+        try:
+            u = self.controller.update(t, r, v, nb, ob)
+        except ControlError as exc:
+            self._reject(str(exc))
+            return
+        cmd = convert.agent_command(self.agent_id, msg.tick, msg.header.stamp, u)
+        cmd.centre.x, cmd.centre.y, cmd.centre.z = (float(c) for c in self.controller.centre)
+        self._pub.publish(cmd)
+        self.answered += 1
+
+
+def main(args=None) -> None:
+    require_isolated('agent_node')
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = AgentNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

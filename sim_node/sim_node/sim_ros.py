@@ -1,0 +1,295 @@
+"""sim_node: the central physics node, the only node that knows the whole world.
+
+Steps sim_node.world (the same object the in-process runner steps) and plays each agent's
+sensors: at every control tick it publishes ``/agent_<k>/state`` (own state, neighbours inside
+the sensing radius, obstacle points inside the detection radius) and takes the answers on
+``/agent_<k>/cmd``. It also publishes ``/clock``, ``/mission`` (transient local),
+``/payload/state``, ``/swarm/markers`` and ``/sim/events``.
+
+Lock-step (default): tick j's states go out, the sim waits until every live agent answered tick
+j, then integrates one control period. An agent silent for ``loss_timeout`` wall seconds is
+declared lost: from then on its input is zero (loss of complete control). A lost agent that
+answers again (a restarted process) is taken live again. Real time (``mode: realtime``): the
+sim integrates at the wall clock's pace with each agent's latest command.
+
+    ros2 run sim_node sim_node --ros-args --params-file sim.yaml
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+import time
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from visualization_msgs.msg import MarkerArray
+
+from payload_msgs.msg import AgentCommand, AgentState, PayloadState, SimEvent
+from payload_msgs.msg import Mission as MissionMsg
+from sim_node.world import Recorder, World
+from swarmlift import convert, metrics, qos
+from swarmlift.isolation import require_isolated
+from swarmlift.scenario import ScenarioError, load
+
+
+class SimNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('sim', **kwargs)
+
+        def fdesc(text, lo=0.0, hi=1e9):
+            return ParameterDescriptor(description=text, floating_point_range=[
+                FloatingPointRange(from_value=lo, to_value=hi)])
+
+        self.declare_parameter('scenario', 'case1_obstacle', ParameterDescriptor(
+            description='scenario file, or the name of a shipped scenario'))
+        self.declare_parameter('mode', 'lockstep', ParameterDescriptor(
+            description='lockstep (deterministic, as fast as the agents answer) or realtime'))
+        self.declare_parameter('duration', 0.0, fdesc('sim seconds to run; 0: the scenario'))
+        self.declare_parameter('loss_timeout', 0.5, fdesc('wall s of silence before an agent '
+                                                          'is declared lost', 0.01, 60.0))
+        self.declare_parameter('startup_timeout', 60.0, fdesc('wall s to wait for all agents '
+                                                              'at the start', 0.1, 600.0))
+        self.declare_parameter('marker_rate', 5.0, fdesc('Hz of /swarm/markers; 0: off', 0, 100))
+        self.declare_parameter('max_force', 500.0, fdesc('N; larger commands are rejected'))
+        self.declare_parameter('run_dir', '', ParameterDescriptor(
+            description='folder for trajectory.npz and summary.json; empty: none'))
+        gp = self.get_parameter
+        try:
+            self.sc = load(gp('scenario').value)
+        except ScenarioError as exc:
+            raise SystemExit(f'sim_node: {exc}') from None
+        self.mode = gp('mode').value
+        if self.mode not in ('lockstep', 'realtime'):
+            raise SystemExit(f"sim_node: mode must be 'lockstep' or 'realtime', got "
+                             f'{self.mode!r}')
+        dur = gp('duration').value
+        self.duration = dur if dur > 0 else self.sc.duration
+        self.loss_timeout = gp('loss_timeout').value
+        self.startup_timeout = gp('startup_timeout').value
+        self.marker_every = 0 if gp('marker_rate').value <= 0 else max(
+            1, int(round(1.0 / (gp('marker_rate').value * self.sc.control_period))))
+        self.max_force = gp('max_force').value
+        self.run_dir = pathlib.Path(gp('run_dir').value) if gp('run_dir').value else None
+
+        self.world = World(self.sc)
+        n = self.world.n
+        self.cmd = np.zeros((n, 3))
+        self.answered = np.full(n, -1, dtype=np.int64)     # last tick answered per agent
+        self.last_heard = np.full(n, time.monotonic())     # wall time of the last good command
+        self.centres = np.tile(self.sc.mission.start_centre, (n, 1))
+        self.gid: list[bytes | None] = [None] * n
+        self.rejected = 0
+        self.rejected_by_reason: dict[str, int] = {}
+        self.events: list[dict] = []
+
+        self.pub_clock = self.create_publisher(Clock, '/clock', qos.CLOCK)
+        self.pub_mission = self.create_publisher(MissionMsg, '/mission', qos.MISSION)
+        self.pub_payload = self.create_publisher(PayloadState, '/payload/state', qos.OBSERVER)
+        self.pub_markers = self.create_publisher(MarkerArray, '/swarm/markers', qos.OBSERVER)
+        self.pub_events = self.create_publisher(SimEvent, '/sim/events', qos.EVENTS)
+        self.pub_state = [self.create_publisher(AgentState, f'/agent_{k + 1}/state', qos.STATE)
+                          for k in range(n)]
+        for k in range(n):
+            self.create_subscription(AgentCommand, f'/agent_{k + 1}/cmd',
+                                     lambda msg, info, k=k: self._on_cmd(k, msg, info),
+                                     qos.COMMAND)
+        self.executor_ = SingleThreadedExecutor(context=self.context)
+        self.executor_.add_node(self)
+
+    # --- commands --------------------------------------------------------------------------
+    def _reject(self, k: int, reason: str, detail: str) -> None:
+        self.rejected += 1
+        self.rejected_by_reason[reason] = self.rejected_by_reason.get(reason, 0) + 1
+        self.get_logger().warn(f'command on /agent_{k + 1}/cmd rejected ({reason}): {detail}',
+                               throttle_duration_sec=2.0)
+        self._event(SimEvent.COMMAND_REJECTED, k + 1, f'{reason}: {detail}')
+
+    def _on_cmd(self, k: int, msg: AgentCommand, info: dict) -> None:
+        gid = bytes(info.get('publisher_gid', {}).get('data', b'')) if isinstance(
+            info.get('publisher_gid'), dict) else bytes(info.get('publisher_gid') or b'')
+        if self.gid[k] is not None and gid != self.gid[k]:
+            self._reject(k, 'foreign publisher', 'a second publisher on this topic')
+            return
+        if msg.agent_id != k + 1:
+            self._reject(k, 'wrong agent id', f'agent_id {msg.agent_id}, expected {k + 1}')
+            return
+        u = convert.xyz(msg.force)
+        if not np.all(np.isfinite(u)):
+            self._reject(k, 'not finite', f'force {u.tolist()}')
+            return
+        if np.linalg.norm(u) > self.max_force:
+            self._reject(k, 'too large', f'|force| {np.linalg.norm(u):.1f} N > '
+                         f'{self.max_force} N')
+            return
+        expected = self.world.tick
+        if self.mode == 'lockstep' and msg.tick != expected:
+            self._reject(k, 'stale tick', f'tick {msg.tick}, current {expected}')
+            return
+        if self.gid[k] is None:
+            self.gid[k] = gid  # lock the topic to its first publisher
+        self.cmd[k] = u
+        self.answered[k] = msg.tick
+        self.centres[k] = convert.xyz(msg.centre)
+        self.last_heard[k] = time.monotonic()
+        if self.world.lost[k]:
+            self.world.lost[k] = False
+            self._event(SimEvent.AGENT_RECOVERED, k + 1, f'agent {k + 1} answers again')
+
+    # --- events and outputs ---------------------------------------------------------------
+    def _event(self, kind: int, agent_id: int, detail: str) -> None:
+        ev = SimEvent(kind=kind, agent_id=agent_id, detail=detail)
+        ev.header.stamp = convert.to_time(self.world.t)
+        ev.header.frame_id = convert.FRAME
+        self.pub_events.publish(ev)
+        if kind != SimEvent.COMMAND_REJECTED:
+            self.events.append({'t': self.world.t, 'kind': int(kind), 'agent': agent_id,
+                                'detail': detail})
+            self.get_logger().info(f't = {self.world.t:.2f} s: {detail}')
+
+    def _declare_lost(self, k: int) -> None:
+        self.world.lost[k] = True
+        self.gid[k] = None  # a restarted process publishes with a new GID
+        self.cmd[k] = 0.0
+        self._event(SimEvent.AGENT_LOST, k + 1,
+                    f'agent {k + 1} lost (silent for {self.loss_timeout} s)')
+
+    def _publish_states(self) -> None:
+        w = self.world
+        seen = w.sense()
+        st = w.view
+        for k in range(w.n):
+            self.pub_state[k].publish(convert.agent_state(
+                k, w.tick, w.t, st.r_a, st.v_a, seen.neighbours[k],
+                self.sc.obstacles[seen.obstacles[k]]))
+
+    def _publish_world(self) -> None:
+        w = self.world
+        st = w.view
+        self.pub_clock.publish(Clock(clock=convert.to_time(w.t)))
+        msg = convert.payload_state(w.tick, w.t, st.r_P, st.v_P, st.R, st.w, w.tensions[:, 0])
+        msg.cable_points = [convert._pt(q) for q in st.s.reshape(-1, 3)]
+        self.pub_payload.publish(msg)
+        if self.marker_every and w.tick % self.marker_every == 0:
+            self.pub_markers.publish(convert.markers(
+                w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, self.sc.mission.goal,
+                self.sc.obstacles, self.sc.payload_radius, self.sc.payload_length))
+
+    def _wait_for_agents(self) -> None:
+        deadline = time.monotonic() + self.startup_timeout
+        while time.monotonic() < deadline:
+            ready = all(p.get_subscription_count() > 0 for p in self.pub_state) and all(
+                self.count_publishers(f'/agent_{k + 1}/cmd') > 0 for k in range(self.world.n))
+            if ready:
+                return
+            self.executor_.spin_once(timeout_sec=0.05)
+        self.get_logger().warn('not every agent appeared before the startup timeout')
+
+    def _p_of_live(self) -> np.ndarray:
+        live = np.flatnonzero(~self.world.lost)
+        return self.centres[live[0]] if live.size else self.centres[0]
+
+    # --- the loop ---------------------------------------------------------------------------
+    def run(self) -> int:
+        w = self.world
+        ticks = int(round(self.duration / self.sc.control_period))
+        every = max(1, int(round(1.0 / (self.sc.output_rate * self.sc.control_period))))
+        rec = Recorder()
+        self.pub_mission.publish(convert.mission_msg(self.sc.mission))
+        self._publish_world()
+        self.get_logger().info(f'scenario {self.sc.name}: n = {w.n}, {ticks} ticks, '
+                               f'{self.mode}; waiting for agents')
+        self._wait_for_agents()
+        rec.add(w, self.sc.mission.start_centre)
+        wall0 = time.monotonic()
+        self.last_heard[:] = wall0
+        for _ in range(ticks):
+            if self.mode == 'lockstep':
+                self._lockstep_tick(first=(w.tick == 0))
+            else:
+                self._realtime_tick(wall0)
+            p = self._p_of_live()
+            w.step(self.cmd)
+            self._publish_world()
+            if w.tick % every == 0:
+                rec.add(w, p)
+        wall = time.monotonic() - wall0
+        rtf = w.t / wall if wall > 0 else math.nan
+        self._event(SimEvent.MISSION_COMPLETE, 0, f'mission complete at t = {w.t:.2f} s, '
+                    f'real-time factor {rtf:.2f}')
+        traj = rec.arrays()
+        summary = metrics.summarize(traj, self.sc.mission.goal, self.sc.mission.azimuth,
+                                    self.sc.mission.elevation, self.sc.obstacles,
+                                    self.sc.payload_radius, self.sc.payload_length,
+                                    commands_rejected=self.rejected, real_time_factor=rtf)
+        if self.run_dir is not None:
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            np.savez_compressed(self.run_dir / 'trajectory.npz', **traj,
+                                goal=self.sc.mission.goal, azimuth=self.sc.mission.azimuth,
+                                elevation=self.sc.mission.elevation,
+                                obstacles=self.sc.obstacles, scenario=self.sc.name)
+            (self.run_dir / 'summary.json').write_text(json.dumps({
+                'summary': summary.as_dict(), 'events': self.events,
+                'rejected_by_reason': self.rejected_by_reason}, indent=1))
+        # let the last messages (events, clock) drain before the node goes away
+        end = time.monotonic() + 0.3
+        while time.monotonic() < end:
+            self.executor_.spin_once(timeout_sec=0.05)
+        return 0
+
+    def _lockstep_tick(self, first: bool) -> None:
+        w = self.world
+        self._publish_states()
+        timeout = self.startup_timeout if first else self.loss_timeout
+        deadline = time.monotonic() + timeout
+        while True:
+            pending = np.flatnonzero(~w.lost & (self.answered != w.tick))
+            if pending.size == 0:
+                break
+            left = deadline - time.monotonic()
+            if left <= 0:
+                for k in pending:
+                    self._declare_lost(int(k))
+                break
+            self.executor_.spin_once(timeout_sec=min(left, 0.1))
+        # answers of recovering agents that arrived with the others
+        self.executor_.spin_once(timeout_sec=0.0)
+
+    def _realtime_tick(self, wall0: float) -> None:
+        w = self.world
+        self._publish_states()
+        due = wall0 + (w.tick + 1) * self.sc.control_period
+        while True:
+            left = due - time.monotonic()
+            if left <= 0:
+                break
+            self.executor_.spin_once(timeout_sec=left)
+        now = time.monotonic()
+        for k in np.flatnonzero(~w.lost & (now - self.last_heard > self.loss_timeout)):
+            self._declare_lost(int(k))
+
+
+def main(args=None) -> None:
+    require_isolated('sim_node')
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = SimNode()
+        code = node.run()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 130
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    raise SystemExit(code)
+
+
+if __name__ == '__main__':
+    main()

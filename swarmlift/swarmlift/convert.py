@@ -1,0 +1,193 @@
+"""Message conversion: numpy arrays <-> payload_msgs / std messages. The one home for it.
+
+Floats go through float64 fields unchanged, so a distributed run sees exactly the numbers an
+in-process run uses.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import Point, Vector3
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from agent_node.controller import Mission
+from payload_msgs.msg import AgentCommand, AgentState, NeighbourState, PayloadState
+from payload_msgs.msg import Mission as MissionMsg
+
+FRAME = 'world'
+
+
+def to_time(t: float) -> Time:
+    sec = math.floor(t)
+    nsec = int(round((t - sec) * 1e9))
+    if nsec >= 1_000_000_000:
+        sec, nsec = sec + 1, nsec - 1_000_000_000
+    return Time(sec=int(sec), nanosec=nsec)
+
+
+def from_time(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _pt(v) -> Point:
+    return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def _vec(v) -> Vector3:
+    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def xyz(m) -> np.ndarray:
+    return np.array([m.x, m.y, m.z])
+
+
+def rotation_to_quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation matrix (Shepperd's method)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        return ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s,
+                0.25 * s)
+    i = int(np.argmax([R[0, 0], R[1, 1], R[2, 2]]))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+    q = [0.0, 0.0, 0.0]
+    q[i] = 0.25 * s
+    q[j] = (R[j, i] + R[i, j]) / s
+    q[k] = (R[k, i] + R[i, k]) / s
+    return q[0], q[1], q[2], (R[k, j] - R[j, k]) / s
+
+
+def quaternion_to_rotation(x: float, y: float, z: float, w: float) -> np.ndarray:
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+# --- agent state and command ----------------------------------------------------------------
+
+def agent_state(k: int, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
+                neighbours: np.ndarray, obstacles: np.ndarray) -> AgentState:
+    """What agent k (0-based) senses; ``neighbours`` indices of agents, ``obstacles`` points."""
+    msg = AgentState()
+    msg.header.stamp = to_time(t)
+    msg.header.frame_id = FRAME
+    msg.tick = int(tick)
+    msg.agent_id = k + 1
+    msg.position = _pt(r_a[k])
+    msg.velocity = _vec(v_a[k])
+    msg.neighbours = [NeighbourState(agent_id=int(j) + 1, position=_pt(r_a[j]),
+                                     velocity=_vec(v_a[j])) for j in neighbours]
+    msg.obstacles = [_pt(o) for o in obstacles]
+    return msg
+
+
+def agent_state_arrays(msg: AgentState):
+    """(t, r, v, neighbour positions (k, 3), obstacle points (m, 3)) of an AgentState."""
+    nb = np.array([[m.position.x, m.position.y, m.position.z] for m in msg.neighbours],
+                  dtype=float).reshape(-1, 3)
+    ob = np.array([[p.x, p.y, p.z] for p in msg.obstacles], dtype=float).reshape(-1, 3)
+    return from_time(msg.header.stamp), xyz(msg.position), xyz(msg.velocity), nb, ob
+
+
+def agent_command(agent_id: int, tick: int, stamp: Time, u: np.ndarray) -> AgentCommand:
+    msg = AgentCommand()
+    msg.header.stamp = stamp
+    msg.header.frame_id = FRAME
+    msg.tick = int(tick)
+    msg.agent_id = int(agent_id)
+    msg.force = _vec(u)
+    return msg
+
+
+# --- payload, mission -------------------------------------------------------------------------
+
+def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor) -> PayloadState:
+    msg = PayloadState()
+    msg.header.stamp = to_time(t)
+    msg.header.frame_id = FRAME
+    msg.tick = int(tick)
+    msg.pose.position = _pt(r_P)
+    qx, qy, qz, qw = rotation_to_quaternion(R)
+    msg.pose.orientation.x, msg.pose.orientation.y = qx, qy
+    msg.pose.orientation.z, msg.pose.orientation.w = qz, qw
+    msg.twist.linear = _vec(v_P)
+    msg.twist.angular = _vec(w)
+    bz = R[:, 2]
+    msg.azimuth = float(math.atan2(bz[1], bz[0]))
+    msg.elevation = float(math.atan2(bz[2], math.hypot(bz[0], bz[1])))
+    msg.cable_tensions = [float(v) for v in tensions_at_anchor]
+    return msg
+
+
+def mission_msg(m: Mission) -> MissionMsg:
+    msg = MissionMsg()
+    msg.header.stamp = to_time(m.start_time)
+    msg.header.frame_id = FRAME
+    msg.goal = _pt(m.goal)
+    msg.azimuth = float(m.azimuth)
+    msg.elevation = float(m.elevation)
+    msg.swarm_size = int(m.n)
+    msg.start_time = to_time(m.start_time)
+    msg.start_centre = _pt(m.start_centre)
+    return msg
+
+
+def mission_from_msg(msg: MissionMsg) -> Mission:
+    return Mission(goal=xyz(msg.goal), azimuth=msg.azimuth, elevation=msg.elevation,
+                   n=msg.swarm_size, start_time=from_time(msg.start_time),
+                   start_centre=xyz(msg.start_centre))
+
+
+# --- markers for Foxglove / RViz ---------------------------------------------------------------
+
+def _marker(mid: int, ns: str, kind: int, stamp: Time, rgba, scale) -> Marker:
+    m = Marker()
+    m.header.stamp = stamp
+    m.header.frame_id = FRAME
+    m.ns = ns
+    m.id = mid
+    m.type = kind
+    m.action = Marker.ADD
+    m.pose.orientation.w = 1.0
+    m.scale = _vec(scale)
+    m.color.r, m.color.g, m.color.b, m.color.a = rgba
+    m.lifetime = Duration(sec=0)
+    return m
+
+
+def markers(t: float, nodes: np.ndarray, r_P, R, lost: np.ndarray, goal, obstacles,
+            payload_radius: float, payload_length: float) -> MarkerArray:
+    """Agents (red when lost), cables, the payload cylinder, obstacles and the goal."""
+    stamp = to_time(t)
+    out = MarkerArray()
+    ag = _marker(0, 'agents', Marker.SPHERE_LIST, stamp, (0.1, 0.4, 1.0, 1.0), (0.5,) * 3)
+    ag.points = [_pt(pos) for pos in nodes[:, -1]]
+    ag.colors = [ColorRGBA(r=1.0, g=0.1, b=0.1, a=1.0) if lost[k] else
+                 ColorRGBA(r=0.1, g=0.4, b=1.0, a=1.0) for k in range(len(nodes))]
+    out.markers.append(ag)
+    cab = _marker(1, 'cables', Marker.LINE_LIST, stamp, (0.2, 0.2, 0.2, 1.0), (0.03, 0, 0))
+    for chain in nodes:
+        for a, b in zip(chain[:-1], chain[1:]):
+            cab.points.extend([_pt(a), _pt(b)])
+    out.markers.append(cab)
+    pay = _marker(2, 'payload', Marker.CYLINDER, stamp, (0.9, 0.6, 0.1, 0.8),
+                  (2 * payload_radius, 2 * payload_radius, payload_length))
+    pay.pose.position = _pt(r_P)
+    qx, qy, qz, qw = rotation_to_quaternion(R)
+    pay.pose.orientation.x, pay.pose.orientation.y = qx, qy
+    pay.pose.orientation.z, pay.pose.orientation.w = qz, qw
+    out.markers.append(pay)
+    obs = _marker(3, 'obstacles', Marker.SPHERE_LIST, stamp, (0.0, 0.0, 0.0, 1.0), (0.6,) * 3)
+    obs.points = [_pt(o) for o in obstacles]
+    if obs.points:
+        out.markers.append(obs)
+    gm = _marker(4, 'goal', Marker.SPHERE, stamp, (0.1, 0.8, 0.1, 0.6), (0.8,) * 3)
+    gm.pose.position = _pt(goal)
+    out.markers.append(gm)
+    return out
