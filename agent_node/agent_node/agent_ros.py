@@ -29,6 +29,8 @@ SCALARS = ('L_S', 'beta', 'C_R', 'L_R', 'C_o', 'L_o', 'k_z', 'cable_length', 'u_
 
 class AgentNode(Node):
     def __init__(self, **kwargs) -> None:
+        # No parameter services: they would add six services to every wait of the executor.
+        kwargs.setdefault('start_parameter_services', False)
         super().__init__('agent', **kwargs)
         defaults = ControlParams()
         self.declare_parameter('agent_id', 1, ParameterDescriptor(

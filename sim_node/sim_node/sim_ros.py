@@ -38,6 +38,14 @@ from swarmlift.isolation import require_isolated
 from swarmlift.scenario import ScenarioError, load
 
 
+def _gid(info: dict) -> bytes:
+    """The publisher GID of a received message (rclpy's message info)."""
+    gid = info.get('publisher_gid')
+    if isinstance(gid, dict):
+        gid = gid.get('data', b'')
+    return bytes(gid or b'')
+
+
 class SimNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('sim', **kwargs)
@@ -56,6 +64,10 @@ class SimNode(Node):
         self.declare_parameter('startup_timeout', 60.0, fdesc('wall s to wait for all agents '
                                                               'at the start', 0.1, 600.0))
         self.declare_parameter('marker_rate', 5.0, fdesc('Hz of /swarm/markers; 0: off', 0, 100))
+        self.declare_parameter('clock_rate', 100.0, fdesc(
+            'Hz of /clock (sim time); at most the control rate. Every message wakes every '
+            'node that uses sim time, so a lower rate runs a lock-step sim faster', 0.1, 1e4))
+        self.declare_parameter('payload_rate', 100.0, fdesc('Hz of /payload/state', 0.1, 1e4))
         self.declare_parameter('max_force', 500.0, fdesc('N; larger commands are rejected'))
         self.declare_parameter('run_dir', '', ParameterDescriptor(
             description='folder for trajectory.npz and summary.json; empty: none'))
@@ -75,6 +87,8 @@ class SimNode(Node):
         self.marker_every = 0 if gp('marker_rate').value <= 0 else max(
             1, int(round(1.0 / (gp('marker_rate').value * self.sc.control_period))))
         self.max_force = gp('max_force').value
+        self.clock_every = self._every(gp('clock_rate').value)
+        self.payload_every = self._every(gp('payload_rate').value)
         self.run_dir = pathlib.Path(gp('run_dir').value) if gp('run_dir').value else None
 
         self.world = World(self.sc)
@@ -95,12 +109,20 @@ class SimNode(Node):
         self.pub_events = self.create_publisher(SimEvent, '/sim/events', qos.EVENTS)
         self.pub_state = [self.create_publisher(AgentState, f'/agent_{k + 1}/state', qos.STATE)
                           for k in range(n)]
+        # The command subscriptions live on an inner node of their own: the tick loop spins
+        # only it, so each wait does not walk every publisher's QoS event handlers.
+        self.cmd_node = rclpy.create_node('sim_commands', context=self.context)
         for k in range(n):
-            self.create_subscription(AgentCommand, f'/agent_{k + 1}/cmd',
-                                     lambda msg, info, k=k: self._on_cmd(k, msg, info),
-                                     qos.COMMAND)
+            self.cmd_node.create_subscription(
+                AgentCommand, f'/agent_{k + 1}/cmd',
+                lambda msg, info, k=k: self._on_cmd(k, msg, info), qos.COMMAND)
         self.executor_ = SingleThreadedExecutor(context=self.context)
-        self.executor_.add_node(self)
+        self.executor_.add_node(self.cmd_node)
+        self.service_executor = SingleThreadedExecutor(context=self.context)
+        self.service_executor.add_node(self)
+
+    def _every(self, rate: float) -> int:
+        return max(1, int(round(1.0 / (rate * self.sc.control_period))))
 
     # --- commands --------------------------------------------------------------------------
     def _reject(self, k: int, reason: str, detail: str) -> None:
@@ -111,11 +133,6 @@ class SimNode(Node):
         self._event(SimEvent.COMMAND_REJECTED, k + 1, f'{reason}: {detail}')
 
     def _on_cmd(self, k: int, msg: AgentCommand, info: dict) -> None:
-        gid = bytes(info.get('publisher_gid', {}).get('data', b'')) if isinstance(
-            info.get('publisher_gid'), dict) else bytes(info.get('publisher_gid') or b'')
-        if self.gid[k] is not None and gid != self.gid[k]:
-            self._reject(k, 'foreign publisher', 'a second publisher on this topic')
-            return
         if msg.agent_id != k + 1:
             self._reject(k, 'wrong agent id', f'agent_id {msg.agent_id}, expected {k + 1}')
             return
@@ -126,6 +143,10 @@ class SimNode(Node):
         if np.linalg.norm(u) > self.max_force:
             self._reject(k, 'too large', f'|force| {np.linalg.norm(u):.1f} N > '
                          f'{self.max_force} N')
+            return
+        gid = _gid(info)
+        if self.gid[k] is not None and gid != self.gid[k]:
+            self._reject(k, 'foreign publisher', 'a second publisher on this topic')
             return
         expected = self.world.tick
         if self.mode == 'lockstep' and msg.tick != expected:
@@ -171,10 +192,12 @@ class SimNode(Node):
     def _publish_world(self) -> None:
         w = self.world
         st = w.view
-        self.pub_clock.publish(Clock(clock=convert.to_time(w.t)))
-        msg = convert.payload_state(w.tick, w.t, st.r_P, st.v_P, st.R, st.w, w.tensions[:, 0])
-        msg.cable_points = [convert._pt(q) for q in st.s.reshape(-1, 3)]
-        self.pub_payload.publish(msg)
+        if w.tick % self.clock_every == 0:
+            self.pub_clock.publish(Clock(clock=convert.to_time(w.t)))
+        if w.tick % self.payload_every == 0:
+            msg = convert.payload_state(w.tick, w.t, st.r_P, st.v_P, st.R, st.w, w.tensions[:, 0])
+            msg.cable_points = [convert._pt(q) for q in st.s.reshape(-1, 3)]
+            self.pub_payload.publish(msg)
         if self.marker_every and w.tick % self.marker_every == 0:
             self.pub_markers.publish(convert.markers(
                 w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, self.sc.mission.goal,
@@ -185,6 +208,7 @@ class SimNode(Node):
         while time.monotonic() < deadline:
             ready = all(p.get_subscription_count() > 0 for p in self.pub_state) and all(
                 self.count_publishers(f'/agent_{k + 1}/cmd') > 0 for k in range(self.world.n))
+            self.service_executor.spin_once(timeout_sec=0.0)
             if ready:
                 return
             self.executor_.spin_once(timeout_sec=0.05)
@@ -215,6 +239,8 @@ class SimNode(Node):
                 self._realtime_tick(wall0)
             p = self._p_of_live()
             w.step(self.cmd)
+            if w.tick % 10 == 0:  # parameter services of the sim node
+                self.service_executor.spin_once(timeout_sec=0.0)
             self._publish_world()
             if w.tick % every == 0:
                 rec.add(w, p)
@@ -286,6 +312,7 @@ def main(args=None) -> None:
         code = 130
     finally:
         if node is not None:
+            node.cmd_node.destroy_node()
             node.destroy_node()
         rclpy.try_shutdown()
     raise SystemExit(code)

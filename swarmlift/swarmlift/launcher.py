@@ -41,10 +41,12 @@ def agent_params(sc: Scenario, k: int) -> dict:
     return {f'/agent_{k}/agent': {'ros__parameters': prm}}
 
 
-def sim_params(sc: Scenario, run_dir: pathlib.Path, mode: str, duration: float) -> dict:
+def sim_params(sc: Scenario, run_dir: pathlib.Path, mode: str, duration: float,
+               clock_rate: float) -> dict:
     return {'/sim': {'ros__parameters': {
         'scenario': sc.source, 'mode': mode, 'duration': float(duration),
-        'loss_timeout': sc.loss_timeout, 'run_dir': str(run_dir)}}}
+        'loss_timeout': sc.loss_timeout, 'run_dir': str(run_dir),
+        'clock_rate': float(clock_rate)}}}
 
 
 def agent_argv(run_dir: pathlib.Path, k: int) -> list[str]:
@@ -96,7 +98,8 @@ class Launcher:
         sc = self.sc
         mode = 'realtime' if self.args.realtime else 'lockstep'
         (self.run_dir / 'sim.yaml').write_text(
-            yaml.safe_dump(sim_params(sc, self.run_dir, mode, self.duration)))
+            yaml.safe_dump(sim_params(sc, self.run_dir, mode, self.duration,
+                                      self.args.clock_rate)))
         for k in range(1, sc.physics.n + 1):
             (self.run_dir / f'agent_{k}.yaml').write_text(yaml.safe_dump(agent_params(sc, k)))
         (self.run_dir / 'env.json').write_text(json.dumps(
@@ -255,6 +258,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     metavar=('K', 'T'), type=float,
                     help='start agent K\'s process again at sim time T (repeatable)')
     ap.add_argument('--duration', type=float, help='sim seconds (default: the scenario)')
+    ap.add_argument('--clock-rate', type=float, default=100.0,
+                    help='Hz of /clock (default 100: every control tick); lower runs faster')
     ap.add_argument('--realtime', action='store_true', help='pace the sim with the wall clock')
     ap.add_argument('--no-record', dest='record', action='store_false',
                     help='do not record run.mcap')

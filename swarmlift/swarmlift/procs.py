@@ -7,6 +7,7 @@ reach the network.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
@@ -15,6 +16,16 @@ from dataclasses import dataclass, field
 from typing import IO, Mapping, Sequence
 
 from swarmlift.isolation import require_isolated
+
+
+PR_SET_PDEATHSIG = 1
+_libc = ctypes.CDLL(None, use_errno=True)
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: get SIGTERM when the parent dies, so that a killed launcher
+    or test never leaves its processes behind."""
+    _libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
 
 
 @dataclass
@@ -46,7 +57,8 @@ class ProcessGroup:
         if env:
             full_env.update(env)
         popen = subprocess.Popen(list(argv), env=full_env, stdout=stdout, stderr=stderr,
-                                 stdin=subprocess.DEVNULL, start_new_session=True)
+                                 stdin=subprocess.DEVNULL, start_new_session=True,
+                                 preexec_fn=_die_with_parent)
         child = Child(name, popen, list(argv))
         self.children[name] = child
         return child
