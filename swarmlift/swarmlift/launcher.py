@@ -59,9 +59,10 @@ def sim_argv(run_dir: pathlib.Path) -> list[str]:
             str(run_dir / 'sim.yaml')]
 
 
-def recorder_argv(run_dir: pathlib.Path, n: int) -> list[str]:
+def recorder_argv(run_dir: pathlib.Path, sc: Scenario, zstd: bool) -> list[str]:
     return [sys.executable, '-m', 'swarmlift.recorder', '--out', str(run_dir / 'run.mcap'),
-            '--swarm-size', str(n)]
+            '--swarm-size', str(sc.physics.n), '--scenario', sc.source] + \
+        (['--zstd'] if zstd else [])
 
 
 class Launcher:
@@ -148,7 +149,7 @@ class Launcher:
         self.say(f'scenario {self.sc.name}: n = {n}, {self.duration:.0f} s, run folder '
                  f'{self.run_dir}')
         if self.args.record:
-            self.procs.start('recorder', recorder_argv(self.run_dir, n),
+            self.procs.start('recorder', recorder_argv(self.run_dir, self.sc, self.args.zstd),
                              stdout=self._log('recorder'), stderr=subprocess_stdout())
         for k in range(1, n + 1):
             self.start_agent(k)
@@ -226,6 +227,11 @@ class Launcher:
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
+            # the recorder last, so that it takes everything the others sent
+            for name in [m for m in self.procs.children if m != 'recorder']:
+                self.procs.signal(name, signal.SIGINT)
+            for name in [m for m in self.procs.children if m != 'recorder']:
+                self.procs.stop(name)
             self.procs.stop_all()
             for f in self.log.values():
                 f.close()
@@ -240,6 +246,8 @@ class Launcher:
         for line in Summary(**summary['summary']).lines():
             print(line)
         print(f'run folder: {self.run_dir}')
+        if self.args.record:
+            print(f'bag: {self.run_dir / "run.mcap"}')
         return 0
 
 
@@ -263,6 +271,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--realtime', action='store_true', help='pace the sim with the wall clock')
     ap.add_argument('--no-record', dest='record', action='store_false',
                     help='do not record run.mcap')
+    ap.add_argument('--zstd', action='store_true', help='zstd-compress the bag')
     ap.add_argument('--run-dir', help='run folder (default: runs/<scenario>-<time>-<pid>)')
     ap.add_argument('--progress-every', type=float, default=5.0, help='wall s between lines')
     ap.add_argument('--quiet', action='store_true')

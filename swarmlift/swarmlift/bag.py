@@ -1,0 +1,250 @@
+"""MCAP files in the layout ``ros2 bag record -s mcap`` writes in Jazzy (rosbag2 is not on PyPI).
+
+- header profile ``ros2``; chunked (optionally zstd), with summary and indexes;
+- one schema per type, name ``pkg/msg/Type``, encoding ``ros2msg``: the type's .msg text, then
+  for each nested type (depth-first, each once) a line of 80 ``=``, ``MSG: pkg/Type`` and its
+  .msg text;
+- channels with ``message_encoding: cdr`` and metadata ``offered_qos_profiles`` (YAML) and
+  ``topic_type_hash`` (RIHS01, from ``share/<pkg>/msg/<Type>.json``);
+- a metadata record ``rosbag2`` holding ``serialized_metadata`` (bag metadata YAML, version 9).
+
+This module does not import rclpy: it writes and reads bytes; the recorder node feeds it.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import re
+from dataclasses import dataclass, field
+from typing import IO
+
+import yaml
+from ament_index_python.packages import get_package_share_directory
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+
+SEPARATOR = '=' * 80
+PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
+              'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
+INFINITE = {'sec': 9223372036, 'nsec': 854775807}
+
+
+def _msg_file(type_name: str) -> pathlib.Path:
+    pkg, _, name = _split(type_name)
+    return pathlib.Path(get_package_share_directory(pkg), 'msg', f'{name}.msg')
+
+
+def _split(type_name: str) -> tuple[str, str, str]:
+    parts = type_name.split('/')
+    if len(parts) == 3:
+        return parts[0], parts[1], parts[2]
+    if len(parts) == 2:
+        return parts[0], 'msg', parts[1]
+    raise ValueError(f'not a ROS type name: {type_name!r}')
+
+
+def _nested(text: str, pkg: str) -> list[str]:
+    """Types of the fields of a .msg text, as pkg/Type, in order of appearance."""
+    out = []
+    for line in text.splitlines():
+        line = line.split('#', 1)[0].strip()
+        if not line:
+            continue
+        tokens = line.split()
+        if len(tokens) < 2 or '=' in tokens[1] or (len(tokens) > 2 and tokens[2].startswith('=')):
+            continue  # a constant
+        base = re.sub(r'\[.*\]$', '', tokens[0])
+        base = re.sub(r'<=\d+$', '', base)
+        if base in PRIMITIVES:
+            continue
+        out.append(base if '/' in base else f'{pkg}/{base}')
+    return out
+
+
+def schema_text(type_name: str) -> str:
+    """The ros2msg schema data of a message type (full nested definitions)."""
+    pkg, _, _ = _split(type_name)
+    main = _msg_file(type_name).read_text()
+    parts = [main.rstrip('\n')]
+    seen: set[str] = set()
+
+    def visit(text: str, package: str) -> None:
+        for dep in _nested(text, package):
+            if dep in seen:
+                continue
+            seen.add(dep)
+            dpkg, _, dname = _split(dep)
+            dtext = _msg_file(dep).read_text()
+            parts.append(f'{SEPARATOR}\nMSG: {dpkg}/{dname}\n{dtext.rstrip(chr(10))}')
+            visit(dtext, dpkg)
+
+    visit(main, pkg)
+    return '\n'.join(parts) + '\n'
+
+
+def type_hash(type_name: str) -> str:
+    pkg, sub, name = _split(type_name)
+    path = pathlib.Path(get_package_share_directory(pkg), sub, f'{name}.json')
+    data = json.loads(path.read_text())
+    full = f'{pkg}/{sub}/{name}'
+    for entry in data['type_hashes']:
+        if entry['type_name'] == full:
+            return entry['hash_string']
+    raise ValueError(f'no type hash for {full} in {path}')
+
+
+def qos_yaml(profiles: list[dict]) -> str:
+    """offered_qos_profiles as rosbag2 (Jazzy) writes it: a YAML list of QoS mappings."""
+    out = []
+    for p in profiles:
+        out.append({
+            'history': p.get('history', 'keep_last'), 'depth': int(p.get('depth', 10)),
+            'reliability': p.get('reliability', 'reliable'),
+            'durability': p.get('durability', 'volatile'),
+            'deadline': p.get('deadline', INFINITE), 'lifespan': p.get('lifespan', INFINITE),
+            'liveliness': p.get('liveliness', 'automatic'),
+            'liveliness_lease_duration': p.get('liveliness_lease_duration', INFINITE),
+            'avoid_ros_namespace_conventions': bool(p.get('avoid_ros_namespace_conventions',
+                                                          False)),
+        })
+    return yaml.safe_dump(out, sort_keys=False)
+
+
+def parse_qos(text: str) -> list[dict]:
+    return yaml.safe_load(text) or []
+
+
+@dataclass
+class TopicInfo:
+    name: str
+    type: str
+    qos: list[dict]
+    channel_id: int
+    count: int = 0
+    first_ns: int | None = None
+    last_ns: int | None = None
+
+
+@dataclass
+class BagWriter:
+    """Writes one MCAP file in rosbag2's layout. ``flush()`` closes the chunk in progress, so a
+    SIGKILL loses at most what came after the last flush."""
+
+    path: pathlib.Path
+    compression: str = 'none'  # 'none' or 'zstd'
+    custom_data: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.path = pathlib.Path(self.path)
+        self._file: IO[bytes] = open(self.path, 'wb')
+        comp = CompressionType.ZSTD if self.compression == 'zstd' else CompressionType.NONE
+        self._writer = Writer(self._file, chunk_size=1 << 20, compression=comp)
+        self._writer.start(profile='ros2', library='swarmlift recorder')
+        self._schemas: dict[str, int] = {}
+        self.topics: dict[str, TopicInfo] = {}
+        self._finished = False
+
+    def add_topic(self, name: str, type_name: str, qos: list[dict]) -> TopicInfo:
+        if name in self.topics:
+            return self.topics[name]
+        if type_name not in self._schemas:
+            self._schemas[type_name] = self._writer.register_schema(
+                name=type_name, encoding='ros2msg', data=schema_text(type_name).encode())
+        cid = self._writer.register_channel(
+            topic=name, message_encoding='cdr', schema_id=self._schemas[type_name],
+            metadata={'offered_qos_profiles': qos_yaml(qos),
+                      'topic_type_hash': type_hash(type_name)})
+        info = TopicInfo(name, type_name, qos, cid)
+        self.topics[name] = info
+        return info
+
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
+        info = self.topics[topic]
+        self._writer.add_message(channel_id=info.channel_id, log_time=log_time_ns, data=data,
+                                 publish_time=publish_time_ns, sequence=info.count)
+        info.count += 1
+        if info.first_ns is None:
+            info.first_ns = log_time_ns
+        info.last_ns = log_time_ns
+
+    def flush(self) -> None:
+        self._writer.flush()
+
+    def metadata(self) -> dict:
+        firsts = [t.first_ns for t in self.topics.values() if t.first_ns is not None]
+        lasts = [t.last_ns for t in self.topics.values() if t.last_ns is not None]
+        start = min(firsts) if firsts else 0
+        duration = (max(lasts) - start) if lasts else 0
+        total = sum(t.count for t in self.topics.values())
+        return {'rosbag2_bagfile_information': {
+            'version': 9, 'storage_identifier': 'mcap',
+            'duration': {'nanoseconds': duration},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': total,
+            'topics_with_message_count': [{
+                'topic_metadata': {'name': t.name, 'type': t.type,
+                                   'serialization_format': 'cdr',
+                                   'offered_qos_profiles': qos_yaml(t.qos),
+                                   'type_description_hash': type_hash(t.type)},
+                'message_count': t.count} for t in self.topics.values()],
+            'compression_format': '', 'compression_mode': '',
+            'relative_file_paths': [self.path.name],
+            'files': [{'path': self.path.name,
+                       'starting_time': {'nanoseconds_since_epoch': start},
+                       'duration': {'nanoseconds': duration}, 'message_count': total}],
+            'custom_data': {str(k): str(v) for k, v in self.custom_data.items()},
+            'ros_distro': 'jazzy'}}
+
+    def finish(self) -> None:
+        if self._finished:
+            return
+        self._finished = True
+        self._writer.add_metadata('rosbag2', {
+            'serialized_metadata': yaml.safe_dump(self.metadata(), sort_keys=False)})
+        self._writer.finish()
+        self._file.close()
+
+
+def read_metadata(path: str | pathlib.Path) -> dict:
+    with open(path, 'rb') as f:
+        reader = make_reader(f)
+        for rec in reader.iter_metadata():
+            if rec.name == 'rosbag2':
+                return yaml.safe_load(rec.metadata['serialized_metadata'])
+    return {}
+
+
+def recover(src: str | pathlib.Path, dst: str | pathlib.Path) -> dict[str, int]:
+    """Copy every complete message of a truncated (never finished) MCAP file into a new,
+    finished and indexed one. Returns message counts per topic."""
+    from mcap.records import Channel, Message, Schema
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    custom: dict = {}
+    out = None
+    counts: dict[str, int] = {}
+    with open(src, 'rb') as f:
+        reader = StreamReader(f, skip_magic=False)
+        try:
+            for rec in reader.records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = rec
+                elif isinstance(rec, Message):
+                    ch = channels[rec.channel_id]
+                    if out is None:
+                        out = BagWriter(pathlib.Path(dst), custom_data=custom)
+                    if ch.topic not in out.topics:
+                        out.add_topic(ch.topic, schemas[ch.schema_id].name,
+                                      parse_qos(ch.metadata.get('offered_qos_profiles', '')))
+                    out.write(ch.topic, rec.data, rec.log_time, rec.publish_time)
+                    counts[ch.topic] = counts.get(ch.topic, 0) + 1
+        except Exception:  # the truncated tail: everything complete before it is kept
+            pass
+    if out is None:
+        out = BagWriter(pathlib.Path(dst))
+    out.finish()
+    return counts

@@ -1,0 +1,171 @@
+"""recorder: record swarm topics to MCAP in rosbag2's layout (swarmlift.bag).
+
+    scripts/record --out run.mcap [--swarm-size N] [--topics /a /b ...] [--zstd]
+
+Subscribes raw (serialized CDR) and writes the bytes as received, with sim time (``/clock``) as
+log time and the sender's timestamp as publish time. The chunk in progress is closed every
+``--flush-every`` wall seconds, so a SIGKILL loses at most that much. On SIGINT or SIGTERM it
+takes what is still queued, finishes the file (summary, indexes, rosbag2 metadata) and prints
+the message count of every topic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import signal
+import sys
+import time
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from swarmlift.bag import BagWriter
+from swarmlift.isolation import require_isolated
+
+BASE_TOPICS = {
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/mission': 'payload_msgs/msg/Mission',
+    '/payload/state': 'payload_msgs/msg/PayloadState',
+    '/swarm/markers': 'visualization_msgs/msg/MarkerArray',
+    '/sim/events': 'payload_msgs/msg/SimEvent',
+}
+
+
+def swarm_topics(n: int) -> dict[str, str]:
+    topics = dict(BASE_TOPICS)
+    for k in range(1, n + 1):
+        topics[f'/agent_{k}/state'] = 'payload_msgs/msg/AgentState'
+        topics[f'/agent_{k}/cmd'] = 'payload_msgs/msg/AgentCommand'
+    return topics
+
+
+def _msg_class(type_name: str):
+    import importlib
+    pkg, sub, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
+
+
+def _policy(value) -> str:
+    name = getattr(value, 'name', str(value)).lower()
+    return {'system_default': 'system_default'}.get(name, name)
+
+
+def qos_dict(q) -> dict:
+    def dur(d):
+        ns = d.nanoseconds
+        if ns <= 0 or ns >= 9223372036854775807:
+            return {'sec': 9223372036, 'nsec': 854775807}
+        return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
+    return {'history': _policy(q.history), 'depth': q.depth,
+            'reliability': _policy(q.reliability), 'durability': _policy(q.durability),
+            'deadline': dur(q.deadline), 'lifespan': dur(q.lifespan),
+            'liveliness': _policy(q.liveliness),
+            'liveliness_lease_duration': dur(q.liveliness_lease_duration),
+            'avoid_ros_namespace_conventions': q.avoid_ros_namespace_conventions}
+
+
+class Recorder(Node):
+    def __init__(self, out: pathlib.Path, topics: dict[str, str | None], compression: str,
+                 flush_every: float, custom_data: dict) -> None:
+        super().__init__('recorder', parameter_overrides=[
+            Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+        self.bag = BagWriter(out, compression=compression, custom_data=custom_data)
+        self.wanted = dict(topics)
+        self.subscribed: set[str] = set()
+        self.received = 0
+        self.create_timer(flush_every, self.bag.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(0.2, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._discover()
+
+    def _discover(self) -> None:
+        """Subscribe to each wanted topic once its type is known (given, or from the graph)."""
+        graph = dict(self.get_topic_names_and_types())
+        for topic, type_name in self.wanted.items():
+            if topic in self.subscribed:
+                continue
+            if type_name is None:
+                types = graph.get(topic)
+                if not types:
+                    continue
+                type_name = types[0]
+                self.wanted[topic] = type_name
+            durability = DurabilityPolicy.TRANSIENT_LOCAL if topic == '/mission' else \
+                DurabilityPolicy.VOLATILE
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                             reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+            self.create_subscription(_msg_class(type_name), topic,
+                                     lambda data, info, topic=topic: self._on_msg(topic, data,
+                                                                                  info),
+                                     qos, raw=True)
+            self.subscribed.add(topic)
+
+    def _on_msg(self, topic: str, data: bytes, info: dict) -> None:
+        if topic not in self.bag.topics:
+            pubs = self.get_publishers_info_by_topic(topic)
+            self.bag.add_topic(topic, self.wanted[topic], [qos_dict(p.qos_profile)
+                                                           for p in pubs])
+        log_ns = self.get_clock().now().nanoseconds
+        pub_ns = int(info.get('source_timestamp', 0))
+        self.bag.write(topic, data, log_ns, pub_ns)
+        self.received += 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    require_isolated('recorder')
+    ap = argparse.ArgumentParser(prog='record', description=__doc__.splitlines()[0])
+    ap.add_argument('--out', required=True, help='the .mcap file to write')
+    ap.add_argument('--swarm-size', type=int, default=7,
+                    help='record the swarm topics of this many agents (default 7)')
+    ap.add_argument('--topics', nargs='+', help='record only these topics (types from the '
+                    'graph when not swarm topics)')
+    ap.add_argument('--zstd', action='store_true', help='zstd-compress the chunks')
+    ap.add_argument('--flush-every', type=float, default=0.5, help='wall s between chunks')
+    ap.add_argument('--scenario', help='scenario file to store in the bag metadata')
+    args = ap.parse_args(argv)
+    known = swarm_topics(args.swarm_size)
+    topics = {t: known.get(t) for t in args.topics} if args.topics else known
+    custom = {}
+    if args.scenario:
+        custom['swarmlift.scenario'] = pathlib.Path(args.scenario).read_text()
+    stop = {'now': False}
+
+    def on_signal(signum, frame):
+        stop['now'] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = Recorder(pathlib.Path(args.out), topics, 'zstd' if args.zstd else 'none',
+                    args.flush_every, custom)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        while not stop['now']:
+            ex.spin_once(timeout_sec=0.1)
+        # take what is still queued before finishing the file
+        quiet_since = time.monotonic()
+        while time.monotonic() - quiet_since < 0.3:
+            before = node.received
+            ex.spin_once(timeout_sec=0.05)
+            if node.received != before:
+                quiet_since = time.monotonic()
+    finally:
+        node.bag.finish()
+        counts = {t: i.count for t, i in node.bag.topics.items()}
+        node.destroy_node()
+        rclpy.try_shutdown()
+    print(f'recorder: wrote {args.out}: {sum(counts.values())} messages')
+    for topic in sorted(counts):
+        print(f'  {topic:24s} {counts[topic]:8d}')
+    sys.stdout.flush()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
