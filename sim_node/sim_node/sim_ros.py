@@ -246,8 +246,9 @@ class SimNode(Node):
                 rec.add(w, p)
         wall = time.monotonic() - wall0
         rtf = w.t / wall if wall > 0 else math.nan
+        self._publish_states()  # the agents' positions at the end, for observers and bags
         self._event(SimEvent.MISSION_COMPLETE, 0, f'mission complete at t = {w.t:.2f} s, '
-                    f'real-time factor {rtf:.2f}')
+                    f'real-time factor {rtf:.2f}; rtf={rtf!r} rejected={self.rejected}')
         traj = rec.arrays()
         summary = metrics.summarize(traj, self.sc.mission.goal, self.sc.mission.azimuth,
                                     self.sc.mission.elevation, self.sc.obstacles,

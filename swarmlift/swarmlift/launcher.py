@@ -44,7 +44,7 @@ def agent_params(sc: Scenario, k: int) -> dict:
 def sim_params(sc: Scenario, run_dir: pathlib.Path, mode: str, duration: float,
                clock_rate: float) -> dict:
     return {'/sim': {'ros__parameters': {
-        'scenario': sc.source, 'mode': mode, 'duration': float(duration),
+        'scenario': str(run_dir / 'scenario.yaml'), 'mode': mode, 'duration': float(duration),
         'loss_timeout': sc.loss_timeout, 'run_dir': str(run_dir),
         'clock_rate': float(clock_rate)}}}
 
@@ -61,7 +61,7 @@ def sim_argv(run_dir: pathlib.Path) -> list[str]:
 
 def recorder_argv(run_dir: pathlib.Path, sc: Scenario, zstd: bool) -> list[str]:
     return [sys.executable, '-m', 'swarmlift.recorder', '--out', str(run_dir / 'run.mcap'),
-            '--swarm-size', str(sc.physics.n), '--scenario', sc.source] + \
+            '--swarm-size', str(sc.physics.n), '--scenario', str(run_dir / 'scenario.yaml')] + \
         (['--zstd'] if zstd else [])
 
 
@@ -98,6 +98,8 @@ class Launcher:
     def _write_files(self) -> None:
         sc = self.sc
         mode = 'realtime' if self.args.realtime else 'lockstep'
+        # the scenario as merged and validated: what the sim runs and the bag keeps
+        (self.run_dir / 'scenario.yaml').write_text(yaml.safe_dump(sc.raw, sort_keys=False))
         (self.run_dir / 'sim.yaml').write_text(
             yaml.safe_dump(sim_params(sc, self.run_dir, mode, self.duration,
                                       self.args.clock_rate)))

@@ -1,0 +1,150 @@
+"""A recorded run read back: the trajectory (swarmlift.metrics layout) and the run summary from
+a bag alone, and ``scripts/summary BAG``.
+
+The bag carries the merged scenario in its rosbag2 metadata (``custom_data``), the payload
+ground truth on ``/payload/state``, every agent's position on its ``/agent_<k>/state``, its
+p(t) on ``/agent_<k>/cmd``, and losses, rejections and the real-time factor on
+``/sim/events``. The samples are the ticks the sim's own recorder samples (the scenario's
+output rate), so the summary is the one the launcher printed.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import re
+import sys
+
+import numpy as np
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from swarmlift import metrics
+from swarmlift.bag import read_metadata
+from swarmlift.convert import quaternion_to_rotation
+from swarmlift.scenario import Scenario, build
+
+AGENT_TOPIC = re.compile(r'^/agent_(\d+)/(state|cmd)$')
+AGENT_LOST, AGENT_RECOVERED, COMMAND_REJECTED, MISSION_COMPLETE = 1, 2, 3, 4
+
+
+def bag_scenario(path: str | pathlib.Path) -> Scenario:
+    meta = read_metadata(path)
+    custom = meta.get('rosbag2_bagfile_information', {}).get('custom_data', {}) or {}
+    if 'swarmlift.scenario' not in custom:
+        raise ValueError(f'{path}: no swarmlift scenario in the bag metadata (custom_data)')
+    return build(yaml.safe_load(custom['swarmlift.scenario']), str(path))
+
+
+def _t(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def load_bag(path: str | pathlib.Path) -> tuple[dict, dict]:
+    """(trajectory, info) of a recorded run; info has goal, azimuth, elevation, obstacles,
+    title, rejected, rtf, scenario."""
+    sc = bag_scenario(path)
+    n, tn = sc.physics.n, sc.physics.t_n
+    every = max(1, int(round(1.0 / (sc.output_rate * sc.control_period))))
+    payload: dict[int, object] = {}
+    agents: dict[int, np.ndarray] = {}
+    centres: dict[int, dict[int, np.ndarray]] = {}
+    events = []
+    rtf = math.nan
+    with open(path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages(
+                topics=['/payload/state', '/sim/events'] +
+                [f'/agent_{k}/{kind}' for k in range(1, n + 1) for kind in ('state', 'cmd')]):
+            topic = channel.topic
+            if topic == '/payload/state':
+                if msg.tick % every == 0:
+                    payload[msg.tick] = msg
+            elif topic == '/sim/events':
+                events.append((_t(msg.header.stamp), msg.kind, msg.agent_id, msg.detail))
+                if msg.kind == MISSION_COMPLETE:
+                    m = re.search(r'rtf=(\S+)', msg.detail)
+                    rtf = float(m.group(1)) if m else math.nan
+            else:
+                k, kind = AGENT_TOPIC.match(topic).groups()
+                k = int(k) - 1
+                if msg.tick % every:
+                    continue
+                if kind == 'state':
+                    agents.setdefault(msg.tick, np.full((n, 3), np.nan))[k] = \
+                        (msg.position.x, msg.position.y, msg.position.z)
+                else:
+                    centres.setdefault(msg.tick, {})[k] = np.array(
+                        (msg.centre.x, msg.centre.y, msg.centre.z))
+    ticks = sorted(t for t in payload if t in agents)
+    if not ticks:
+        raise ValueError(f'{path}: no payload and agent states of the same tick')
+    lost_now = np.zeros(n, dtype=bool)
+    ev_sorted = sorted(e for e in events if e[1] in (AGENT_LOST, AGENT_RECOVERED))
+    traj = {k: [] for k in metrics.TRAJECTORY_KEYS}
+    anchors_b = sc.physics.anchors
+    ei = 0
+    for tick in ticks:
+        t = tick * sc.control_period
+        # an event stamped with tick j's time changes what the samples after tick j hold
+        while ei < len(ev_sorted) and round(ev_sorted[ei][0] / sc.control_period) < tick:
+            _, kind, agent, _ = ev_sorted[ei]
+            lost_now[agent - 1] = kind == AGENT_LOST
+            ei += 1
+        m = payload[tick]
+        o = m.pose.orientation
+        R = quaternion_to_rotation(o.x, o.y, o.z, o.w)
+        r_P = np.array([m.pose.position.x, m.pose.position.y, m.pose.position.z])
+        cables = np.array([[q.x, q.y, q.z] for q in m.cable_points]).reshape(n, tn, 3)
+        r_a = agents[tick]
+        nodes = np.concatenate([(r_P + anchors_b @ R.T)[:, None], cables, r_a[:, None]],
+                               axis=1)
+        live = [k for k in range(n) if not lost_now[k] and k in centres.get(tick, {})]
+        p = centres[tick][live[0]] if live else np.full(3, np.nan)
+        traj['t'].append(t)
+        traj['r_P'].append(r_P)
+        traj['R'].append(R)
+        traj['w'].append([m.twist.angular.x, m.twist.angular.y, m.twist.angular.z])
+        traj['r_a'].append(r_a)
+        traj['nodes'].append(nodes)
+        traj['p'].append(p)
+        traj['tensions'].append(list(m.cable_tensions))
+        traj['lost'].append(lost_now.copy())
+    traj = {k: np.asarray(v) for k, v in traj.items()}
+    rejected = sum(1 for e in events if e[1] == COMMAND_REJECTED)
+    info = {'goal': sc.mission.goal, 'azimuth': sc.mission.azimuth,
+            'elevation': sc.mission.elevation, 'obstacles': sc.obstacles,
+            'title': sc.name, 'rejected': rejected, 'rtf': rtf, 'scenario': sc,
+            'events': events}
+    return traj, info
+
+
+def bag_summary(path: str | pathlib.Path) -> metrics.Summary:
+    traj, info = load_bag(path)
+    sc = info['scenario']
+    return metrics.summarize(traj, sc.mission.goal, sc.mission.azimuth, sc.mission.elevation,
+                             sc.obstacles, sc.payload_radius, sc.payload_length,
+                             commands_rejected=info['rejected'],
+                             real_time_factor=info['rtf'])
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    ap = argparse.ArgumentParser(prog='summary', description='The run summary from a bag.')
+    ap.add_argument('bag', help='a run.mcap written by the recorder')
+    args = ap.parse_args(argv)
+    try:
+        s = bag_summary(args.bag)
+        name = bag_scenario(args.bag).name
+    except (OSError, ValueError) as exc:
+        print(f'summary: error: {exc}', file=sys.stderr)
+        return 2
+    print(f'--- run summary: {name} (from {args.bag}) ---')
+    for line in s.lines():
+        print(line)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,105 @@
+"""replay: publish a bag's serialized messages again, with their recorded timing and QoS.
+
+    scripts/replay BAG [--rate R] [--topics /a /b] [--loop] [--clock] [--wait S]
+
+Messages go out as recorded (raw CDR, ``publish(bytes)``), spaced by their log-time gaps
+divided by R. ``/clock`` is republished only with ``--clock`` (then other nodes can run on the
+bag's sim time). Before the first message it waits up to ``--wait`` s for subscribers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+
+import rclpy
+from mcap.reader import make_reader
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from swarmlift.bag import parse_qos
+from swarmlift.isolation import require_isolated
+
+
+def qos_of(profiles: list[dict]) -> QoSProfile:
+    p = profiles[0] if profiles else {}
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL if p.get('history') == 'keep_all' else
+        HistoryPolicy.KEEP_LAST, depth=max(int(p.get('depth', 10)), 10),
+        reliability=ReliabilityPolicy.BEST_EFFORT if p.get('reliability') == 'best_effort'
+        else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if p.get('durability') ==
+        'transient_local' else DurabilityPolicy.VOLATILE)
+
+
+def msg_class(type_name: str):
+    pkg, sub, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
+
+
+def main(argv: list[str] | None = None) -> int:
+    require_isolated('replay')
+    ap = argparse.ArgumentParser(prog='replay', description=__doc__.splitlines()[0])
+    ap.add_argument('bag')
+    ap.add_argument('--rate', type=float, default=1.0, help='speed factor (default 1)')
+    ap.add_argument('--topics', nargs='+', help='only these topics')
+    ap.add_argument('--loop', action='store_true', help='start over at the end')
+    ap.add_argument('--clock', action='store_true', help='republish /clock too')
+    ap.add_argument('--wait', type=float, default=3.0, help='s to wait for subscribers')
+    args = ap.parse_args(argv)
+    if args.rate <= 0:
+        print('replay: error: --rate must be > 0', file=sys.stderr)
+        return 2
+    rclpy.init()
+    node = rclpy.create_node('replay')
+    pubs = {}
+    try:
+        with open(args.bag, 'rb') as f:
+            summary = make_reader(f).get_summary()
+        for ch in summary.channels.values():
+            if args.topics and ch.topic not in args.topics:
+                continue
+            if ch.topic == '/clock' and not args.clock:
+                continue
+            schema = summary.schemas[ch.schema_id]
+            pubs[ch.topic] = node.create_publisher(
+                msg_class(schema.name), ch.topic,
+                qos_of(parse_qos(ch.metadata.get('offered_qos_profiles', ''))))
+        deadline = time.monotonic() + args.wait
+        while time.monotonic() < deadline and not any(
+                p.get_subscription_count() for p in pubs.values()):
+            rclpy.spin_once(node, timeout_sec=0.05)
+        sent = 0
+        while True:
+            with open(args.bag, 'rb') as f:
+                reader = make_reader(f)
+                t0 = wall0 = None
+                for _, channel, message in reader.iter_messages(topics=list(pubs),
+                                                                log_time_order=True):
+                    if t0 is None:
+                        t0, wall0 = message.log_time, time.monotonic()
+                    due = wall0 + (message.log_time - t0) * 1e-9 / args.rate
+                    delay = due - time.monotonic()
+                    if delay > 0:
+                        time.sleep(delay)
+                    pubs[channel.topic].publish(message.data)
+                    sent += 1
+            if not args.loop:
+                break
+        # let reliable readers take the tail before the publishers go away
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        print(f'replay: published {sent} messages on {len(pubs)} topics')
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
