@@ -10,6 +10,7 @@ import ctypes
 import os
 import pathlib
 import signal
+import subprocess
 import sys
 import time
 
@@ -105,3 +106,34 @@ def ros_context():
     rclpy.init(context=ctx)
     yield ctx
     rclpy.try_shutdown(context=ctx)
+
+
+def launch(procs, name, args, run_dir):
+    """Start scripts/run_mission (the user's command) as a child of the test."""
+    return procs.start(name, [str(ROOT / 'scripts' / 'run_mission'), *args, '--run-dir',
+                              str(run_dir), '--progress-every', '10'],
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+
+def finish(child, timeout):
+    out, _ = child.popen.communicate(timeout=timeout)
+    text = out.decode()
+    assert child.popen.returncode == 0, text[-3000:]
+    return text
+
+
+@pytest.fixture(scope='session')
+def case1_bag(tmp_path_factory):
+    """A recorded 150 s case 1 run, with a foreign publisher injecting bad commands on
+    /agent_2/cmd from 5 s on. Returns the run folder and what the launcher printed."""
+    from swarmlift.procs import ProcessGroup
+    run_dir = tmp_path_factory.mktemp('case1') / 'run'
+    with ProcessGroup() as group:
+        child = launch(group, 'launcher', ['case1_obstacle'], run_dir)
+        intruder = group.start('intruder', [sys.executable,
+                                            str(ROOT / 'tests/helpers/foreign_commands.py'),
+                                            '5'],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        out = finish(child, 900)
+        intruder.popen.communicate(timeout=60)
+    return run_dir, out

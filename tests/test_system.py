@@ -1,0 +1,176 @@
+"""System tests: the launcher's real processes, real topics, real signals (issue 5).
+
+Each test starts ``scripts/run_mission`` (inside the suite's loopback-only namespace) and reads
+what it printed and wrote in its run folder.
+"""
+
+import json
+import math
+import os
+import pathlib
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import finish, launch
+from swarmlift import inprocess, scenario
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+HELPERS = ROOT / 'tests' / 'helpers'
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def run_summary(run_dir):
+    return json.loads((pathlib.Path(run_dir) / 'summary.json').read_text())
+
+
+def test_agents_use_only_their_own_topics_and_ctrl_c_cleans_up(procs, ros_context, tmp_path):
+    import rclpy
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--no-record'], run_dir)
+    node = rclpy.create_node('graph_probe', context=ros_context)
+    n = 7
+    deadline = time.monotonic() + 60
+    names = set()
+    while time.monotonic() < deadline:
+        names = set(node.get_fully_qualified_node_names())
+        if all(f'/agent_{k}/agent' in names for k in range(1, n + 1)) and '/sim' in names:
+            break
+        time.sleep(0.2)
+    assert all(f'/agent_{k}/agent' in names for k in range(1, n + 1)), names
+    time.sleep(2.0)  # let every endpoint be discovered
+    infrastructure = {'/rosout', '/parameter_events'}  # ROS logging; no world data
+    for k in range(1, n + 1):
+        subs = {t for t, _ in node.get_subscriber_names_and_types_by_node('agent',
+                                                                            f'/agent_{k}')}
+        pubs = {t for t, _ in node.get_publisher_names_and_types_by_node('agent',
+                                                                          f'/agent_{k}')}
+        assert subs == {f'/agent_{k}/state', '/mission', '/clock'}, (k, subs)
+        assert pubs - infrastructure == {f'/agent_{k}/cmd'}, (k, pubs)
+    # nobody but observers reads the payload's state; every state topic has one reader
+    readers = {i.node_namespace for i in node.get_subscriptions_info_by_topic('/payload/state')}
+    assert not any(ns.startswith('/agent_') for ns in readers)
+    for k in range(1, n + 1):
+        info = node.get_subscriptions_info_by_topic(f'/agent_{k}/state')
+        assert [i.node_namespace for i in info] == [f'/agent_{k}']
+    node.destroy_node()
+    # Ctrl-C of the launcher: every process it started is gone, by PID
+    pids = json.loads((run_dir / 'pids.json').read_text())
+    assert len(pids) == n + 1
+    os.kill(child.pid, signal.SIGINT)
+    out, _ = child.popen.communicate(timeout=30)
+    assert child.popen.returncode != 0
+    assert 'interrupted' in out.decode()
+    for name, pid in pids.items():
+        assert not pathlib.Path(f'/proc/{pid}').exists() or \
+            pathlib.Path(f'/proc/{pid}/stat').read_text().split()[2] == 'Z', name
+
+
+def test_lockstep_run_equals_inprocess_run(procs, tmp_path):
+    scen = tmp_path / 'nominal_100hz.yaml'
+    scen.write_text(f'extends: {ROOT / "scenarios/nominal.yaml"}\nname: nominal_100hz\n'
+                    'sim: {output_rate: 100.0}\n')
+    run_dir = tmp_path / 'run'
+    finish(launch(procs, 'launcher', [str(scen), '--duration', '20', '--no-record'], run_dir),
+           300)
+    dist = np.load(run_dir / 'trajectory.npz')
+    ref = inprocess.run(scenario.load(scen), duration=20.0).traj
+    assert dist['t'].shape == (2001,)  # every control tick of 20 s
+    for key in ('r_P', 'R', 'w', 'r_a', 'nodes', 'tensions'):
+        assert np.abs(dist[key] - ref[key]).max() <= 1e-9, key
+
+
+def test_case3_kill_is_detected_and_the_swarm_copes(procs, tmp_path):
+    run_dir = tmp_path / 'run'
+    out = finish(launch(procs, 'launcher', ['case3_failure', '--no-record'], run_dir), 900)
+    m = re.search(r'killed agent 1 \(SIGKILL, pid \d+\) at t = ([\d.]+) s', out)
+    assert m, out
+    t_kill = float(m.group(1))
+    data = run_summary(run_dir)
+    lost = [e for e in data['events'] if e['kind'] == 1]
+    assert [e['agent'] for e in lost] == [1]
+    assert 0.0 <= lost[0]['t'] - t_kill <= 0.5, (t_kill, lost)
+    s = data['summary']
+    assert s['duration'] == pytest.approx(150.0)
+    assert s['agents_lost'] == 1
+    assert s['final_position_error'] <= 1.5
+    assert abs(s['final_azimuth_deg'] + 60) <= 2.0
+    assert abs(s['final_elevation_deg'] - 60) <= 3.0
+    traj = np.load(run_dir / 'trajectory.npz')
+    assert traj['R'][:, 2, 2].min() > 0.0
+    after = traj['t'] >= 20.0
+    assert np.all(traj['nodes'][after, 0, -1, 2] < traj['nodes'][after, 0, 0, 2] - 4.0)
+
+
+def test_killed_agent_restarts_and_rejoins(procs, tmp_path):
+    run_dir = tmp_path / 'run'
+    out = finish(launch(procs, 'launcher', ['nominal', '--no-record', '--kill-agent', '3', '20',
+                                            '--restart-agent', '3', '40'], run_dir), 900)
+    assert 'restarting agent 3' in out
+    data = run_summary(run_dir)
+    kinds = [(e['kind'], e['agent']) for e in data['events'] if e['kind'] in (1, 2)]
+    assert kinds == [(1, 3), (2, 3)], data['events']
+    lost_t = data['events'][0]['t']
+    back_t = [e['t'] for e in data['events'] if e['kind'] == 2][0]
+    assert 20.0 <= lost_t <= 21.0 and back_t >= 40.0
+    s = data['summary']
+    assert s['final_position_error'] <= 0.1
+    assert abs(s['final_azimuth_deg'] + 60) <= 1.0
+    assert abs(s['final_elevation_deg'] - 60) <= 3.0
+    traj = np.load(run_dir / 'trajectory.npz')
+    assert not traj['lost'][-1].any()  # agent 3 flies with the swarm again at the end
+
+
+def test_scripts_kill_agent_and_start_agent(procs, tmp_path):
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--no-record', '--duration', '60'], run_dir)
+    deadline = time.monotonic() + 60
+    while not (run_dir / 'pids.json').exists() or len(json.loads(
+            (run_dir / 'pids.json').read_text())) < 8:
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
+    time.sleep(5.0)
+    old = json.loads((run_dir / 'pids.json').read_text())['agent_5']
+    res = subprocess.run([str(ROOT / 'scripts' / 'kill_agent'), '5', '--run-dir', str(run_dir)],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and f'pid {old}' in res.stdout, res.stderr
+    time.sleep(3.0)
+    res = subprocess.run([str(ROOT / 'scripts' / 'start_agent'), '5', '--run-dir',
+                          str(run_dir)], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    new = json.loads((run_dir / 'pids.json').read_text())['agent_5']
+    assert new != old
+    finish(child, 600)
+    kinds = [(e['kind'], e['agent']) for e in run_summary(run_dir)['events'] if e['kind'] < 3]
+    assert kinds == [(1, 5), (2, 5)]
+
+
+def test_bad_commands_are_rejected_and_counted(case1_bag):
+    run_dir, out = case1_bag
+    data = run_summary(run_dir)
+    reasons = data['rejected_by_reason']
+    assert reasons.get('not finite', 0) >= 5, reasons
+    assert reasons.get('wrong agent id', 0) >= 5, reasons
+    assert reasons.get('foreign publisher', 0) >= 5, reasons
+    s = data['summary']
+    assert s['commands_rejected'] == sum(reasons.values())
+    assert s['final_position_error'] <= 0.1
+    assert abs(s['final_azimuth_deg'] + 60) <= 1.0
+    assert abs(s['final_elevation_deg'] - 60) <= 3.0
+    assert s['min_obstacle_to_payload'] > 0.0 and s['min_obstacle_to_agents'] > 1.0
+    assert s['agents_lost'] == 0
+
+
+def test_launcher_summary_matches_in_process_summary(case1_bag):
+    run_dir, _ = case1_bag
+    dist = run_summary(run_dir)['summary']
+    ref = inprocess.run(scenario.load('case1_obstacle')).summary.as_dict()
+    for key in ('final_position_error', 'final_azimuth_deg', 'final_elevation_deg',
+                'min_obstacle_to_payload', 'min_agent_separation'):
+        assert dist[key] == pytest.approx(ref[key], rel=1e-9, abs=1e-12), key
+    assert not math.isnan(dist['real_time_factor'])
