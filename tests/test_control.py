@@ -263,3 +263,42 @@ def test_case3_failure_survived(paper_runs):
     after = t >= 20.0
     # agent 1 hangs a cable length below its anchor
     assert np.all(nodes[after, 0, -1, 2] < nodes[after, 0, 0, 2] - 4.0)
+
+
+# --- the sim's command checks (pure parts of sim_node.sim_ros) ---------------------------
+
+def test_command_checks():
+    from payload_msgs.msg import AgentCommand
+    from sim_node.sim_ros import command_problem
+
+    def cmd(**kw):
+        m = AgentCommand(tick=kw.pop('tick', 7), agent_id=kw.pop('agent_id', 2))
+        m.force.x, m.force.y, m.force.z = kw.pop('force', (0.0, 0.0, 40.0))
+        return m
+
+    assert command_problem(cmd(), 2, 500.0, 7) is None
+    assert command_problem(cmd(agent_id=3), 2, 500.0, 7)[0] == 'wrong agent id'
+    assert command_problem(cmd(force=(math.nan, 0, 0)), 2, 500.0, 7)[0] == 'not finite'
+    assert command_problem(cmd(force=(0, math.inf, 0)), 2, 500.0, 7)[0] == 'not finite'
+    assert command_problem(cmd(force=(0, 0, 600)), 2, 500.0, 7)[0] == 'too large'
+    assert command_problem(cmd(tick=6), 2, 500.0, 7)[0] == 'stale tick'
+    assert command_problem(cmd(tick=6), 2, 500.0, None) is None  # real time: any tick
+
+
+def test_sender_lock():
+    from sim_node.sim_ros import SenderLock
+    lock = SenderLock()
+    graph = [b'agent']
+    assert lock.accept(1, lambda: graph)
+    assert lock.accept(2, lambda: graph)
+    graph.append(b'intruder')
+    assert not lock.accept(1, lambda: graph)       # the intruder's own sequence
+    assert lock.accept(3, lambda: graph)            # the agent goes on
+    assert not lock.accept(3, lambda: graph)        # a repeat is not the locked writer
+    # the agent is lost; its dead endpoint lingers on the graph
+    lock.release(lambda: graph)
+    graph.append(b'restarted')
+    assert lock.accept(1, lambda: graph)            # the only new writer takes the lock
+    assert lock.gid == b'restarted'
+    two = SenderLock()
+    assert not two.accept(1, lambda: [b'a', b'b'])  # first publisher unknown

@@ -38,12 +38,60 @@ from swarmlift.isolation import require_isolated
 from swarmlift.scenario import ScenarioError, load
 
 
-def _gid(info: dict) -> bytes:
-    """The publisher GID of a received message (rclpy's message info)."""
-    gid = info.get('publisher_gid')
-    if isinstance(gid, dict):
-        gid = gid.get('data', b'')
-    return bytes(gid or b'')
+def command_problem(msg: AgentCommand, agent_id: int, max_force: float,
+                    tick: int | None) -> tuple[str, str] | None:
+    """Why a command must be dropped (reason, detail), or None when it is sane."""
+    if msg.agent_id != agent_id:
+        return 'wrong agent id', f'agent_id {msg.agent_id}, expected {agent_id}'
+    u = convert.xyz(msg.force)
+    if not np.all(np.isfinite(u)):
+        return 'not finite', f'force {u.tolist()}'
+    if np.linalg.norm(u) > max_force:
+        return 'too large', f'|force| {np.linalg.norm(u):.1f} N > {max_force} N'
+    if tick is not None and msg.tick != tick:
+        return 'stale tick', f'tick {msg.tick}, current {tick}'
+    return None
+
+
+class SenderLock:
+    """Locks a command topic to its first publisher.
+
+    rclpy's message info carries no publisher GID here, but it carries the writer's own
+    sequence number, which grows by one with every message of that writer. The lock takes the
+    GID of the only publisher on the topic when the first command arrives, then accepts a
+    message only if it continues the locked writer's sequence and the locked GID is still on
+    the graph. ``release`` when the agent is lost: the publishers seen then are remembered as
+    stale (a killed writer stays on the graph until its lease ends), and the next writer that
+    is alone apart from them takes the lock.
+    """
+
+    def __init__(self) -> None:
+        self.gid: bytes | None = None
+        self.seq: int | None = None
+        self._known: frozenset[bytes] = frozenset()
+        self._stale: frozenset[bytes] = frozenset()
+
+    def release(self, publishers) -> None:
+        self._stale = frozenset(publishers())
+        self.gid = self.seq = None
+
+    def accept(self, seq: int | None, publishers) -> bool:
+        if seq is None:
+            return True  # an rmw without sequence numbers: no lock possible
+        if self.gid is None:
+            pubs = frozenset(publishers()) - self._stale
+            if len(pubs) != 1:
+                return False  # who was first is unknown while several publish
+            self.gid, self.seq, self._known = next(iter(pubs)), seq, pubs
+            return True
+        if seq != self.seq + 1:
+            return False
+        if seq % 50 == 0:  # a graph look-up is costly: now and then
+            self._known = frozenset(publishers())
+        if self.gid not in self._known:
+            return False
+        self.seq = seq
+        return True
 
 
 class SimNode(Node):
@@ -97,7 +145,7 @@ class SimNode(Node):
         self.answered = np.full(n, -1, dtype=np.int64)     # last tick answered per agent
         self.last_heard = np.full(n, time.monotonic())     # wall time of the last good command
         self.centres = np.tile(self.sc.mission.start_centre, (n, 1))
-        self.gid: list[bytes | None] = [None] * n
+        self.locks = [SenderLock() for _ in range(n)]
         self.rejected = 0
         self.rejected_by_reason: dict[str, int] = {}
         self.events: list[dict] = []
@@ -133,27 +181,18 @@ class SimNode(Node):
         self._event(SimEvent.COMMAND_REJECTED, k + 1, f'{reason}: {detail}')
 
     def _on_cmd(self, k: int, msg: AgentCommand, info: dict) -> None:
-        if msg.agent_id != k + 1:
-            self._reject(k, 'wrong agent id', f'agent_id {msg.agent_id}, expected {k + 1}')
+        topic = f'/agent_{k + 1}/cmd'
+        if not self.locks[k].accept(info.get('publication_sequence_number'), lambda: [
+                bytes(p.endpoint_gid) for p in
+                self.cmd_node.get_publishers_info_by_topic(topic)]):
+            self._reject(k, 'foreign publisher', 'not the first publisher of this topic')
+            return
+        problem = command_problem(msg, k + 1, self.max_force,
+                                  self.world.tick if self.mode == 'lockstep' else None)
+        if problem is not None:
+            self._reject(k, *problem)
             return
         u = convert.xyz(msg.force)
-        if not np.all(np.isfinite(u)):
-            self._reject(k, 'not finite', f'force {u.tolist()}')
-            return
-        if np.linalg.norm(u) > self.max_force:
-            self._reject(k, 'too large', f'|force| {np.linalg.norm(u):.1f} N > '
-                         f'{self.max_force} N')
-            return
-        gid = _gid(info)
-        if self.gid[k] is not None and gid != self.gid[k]:
-            self._reject(k, 'foreign publisher', 'a second publisher on this topic')
-            return
-        expected = self.world.tick
-        if self.mode == 'lockstep' and msg.tick != expected:
-            self._reject(k, 'stale tick', f'tick {msg.tick}, current {expected}')
-            return
-        if self.gid[k] is None:
-            self.gid[k] = gid  # lock the topic to its first publisher
         self.cmd[k] = u
         self.answered[k] = msg.tick
         self.centres[k] = convert.xyz(msg.centre)
@@ -175,7 +214,9 @@ class SimNode(Node):
 
     def _declare_lost(self, k: int) -> None:
         self.world.lost[k] = True
-        self.gid[k] = None  # a restarted process publishes with a new GID
+        topic = f'/agent_{k + 1}/cmd'
+        self.locks[k].release(lambda: [bytes(p.endpoint_gid) for p in
+                                       self.cmd_node.get_publishers_info_by_topic(topic)])
         self.cmd[k] = 0.0
         self._event(SimEvent.AGENT_LOST, k + 1,
                     f'agent {k + 1} lost (silent for {self.loss_timeout} s)')

@@ -1,0 +1,205 @@
+"""Recording, replay and analysis of bags (issue 6): independent readers, rosbag2's layout,
+replay timing, signals and recovery, summary and figures from a bag alone."""
+
+import json
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import finish, launch
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+HELPERS = ROOT / 'tests' / 'helpers'
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def _mcap_reader(path):
+    from mcap.reader import make_reader
+    f = open(path, 'rb')
+    return f, make_reader(f)
+
+
+def test_independent_readers_decode_every_message_without_gaps(case1_bag):
+    from mcap_ros2.decoder import DecoderFactory
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+    bag = case1_bag[0] / 'run.mcap'
+    ticks: dict[str, list[int]] = {}
+    with AnyReader([bag]) as reader:
+        total = 0
+        for conn, _, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            total += 1
+            if hasattr(msg, 'tick'):
+                ticks.setdefault(conn.topic, []).append(msg.tick)
+        assert total == reader.message_count
+    with open(bag, 'rb') as f:
+        decoded = sum(1 for _ in make_reader(f, decoder_factories=[DecoderFactory()])
+                      .iter_decoded_messages())
+    assert decoded == total
+    n_ticks = 15000  # 150 s at 100 Hz
+    for k in range(1, 8):
+        # the sim published every tick's state (and a final one): none missing, in order
+        assert ticks[f'/agent_{k}/state'] == list(range(n_ticks + 1))
+        cmd = ticks[f'/agent_{k}/cmd']
+        # each agent answered every tick once (the intruder's rejected ones also show on k=2)
+        assert set(range(n_ticks)) <= set(cmd)
+    assert ticks['/payload/state'] == list(range(n_ticks + 1))
+
+
+def test_layout_is_rosbag2s(case1_bag):
+    from mcap.reader import make_reader
+    bag = case1_bag[0] / 'run.mcap'
+    with open(bag, 'rb') as f:
+        reader = make_reader(f)
+        header = reader.get_header()
+        summary = reader.get_summary()
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert header.profile == 'ros2'
+    assert summary.chunk_indexes and summary.statistics.message_count > 0
+    schemas = {s.name: s for s in summary.schemas.values()}
+    assert set(schemas) >= {'payload_msgs/msg/AgentState', 'payload_msgs/msg/AgentCommand',
+                            'payload_msgs/msg/PayloadState', 'rosgraph_msgs/msg/Clock',
+                            'visualization_msgs/msg/MarkerArray', 'payload_msgs/msg/SimEvent'}
+    sep = '=' * 80
+    text = schemas['payload_msgs/msg/AgentState'].data.decode()
+    assert all(s.encoding == 'ros2msg' for s in schemas.values())
+    own = (ROOT / 'payload_msgs/msg/AgentState.msg').read_text().rstrip('\n')
+    assert text.startswith(own)
+    # nested definitions depth-first, each once
+    nested = [line[5:] for line in text.splitlines() if line.startswith('MSG: ')]
+    assert nested == ['std_msgs/Header', 'builtin_interfaces/Time', 'geometry_msgs/Point',
+                      'geometry_msgs/Vector3', 'payload_msgs/NeighbourState']
+    assert text.count(sep) == len(nested)
+    assert f'{sep}\nMSG: payload_msgs/NeighbourState\n' in text
+    for ch in summary.channels.values():
+        assert ch.message_encoding == 'cdr'
+        assert ch.metadata['topic_type_hash'].startswith('RIHS01_')
+        qos = yaml.safe_load(ch.metadata['offered_qos_profiles'])
+        assert isinstance(qos, list) and qos and qos[0]['reliability'] == 'reliable'
+    mission = [c for c in summary.channels.values() if c.topic == '/mission'][0]
+    assert yaml.safe_load(mission.metadata['offered_qos_profiles'])[0]['durability'] == \
+        'transient_local'
+    info = yaml.safe_load(meta['rosbag2']['serialized_metadata'])['rosbag2_bagfile_information']
+    assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in info['topics_with_message_count']}
+    stats = summary.statistics.channel_message_counts
+    assert counts == {summary.channels[cid].topic: n for cid, n in stats.items()}
+    assert 'swarmlift.scenario' in info['custom_data']
+
+
+def test_summary_from_bag_equals_launchers(case1_bag):
+    run_dir, out = case1_bag
+    printed = out[out.index('--- run summary'):].splitlines()[1:14]
+    res = subprocess.run([str(ROOT / 'scripts' / 'summary'), str(run_dir / 'run.mcap')],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    from_bag = res.stdout.splitlines()[1:14]
+    assert from_bag == printed
+
+
+def test_plots_from_bag(case1_bag, tmp_path):
+    run_dir, _ = case1_bag
+    res = subprocess.run([str(ROOT / 'scripts' / 'plot'), str(run_dir / 'run.mcap'),
+                          '--out-dir', str(tmp_path)], capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    pngs = sorted(tmp_path.glob('*.png'))
+    assert [p.name for p in pngs] == sorted(['payload_trajectory.png', 'swarm_trajectory.png',
+                                             'attitude.png', 'angular_velocity.png',
+                                             'cable_tensions.png'])
+    for p in pngs:
+        assert p.stat().st_size > 20_000 and p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+@pytest.fixture(scope='module')
+def short_bag(tmp_path_factory):
+    from swarmlift.procs import ProcessGroup
+    run_dir = tmp_path_factory.mktemp('short') / 'run'
+    with ProcessGroup() as group:
+        finish(launch(group, 'launcher', ['nominal', '--duration', '4'], run_dir), 300)
+    return run_dir / 'run.mcap'
+
+
+def _bag_messages(bag, topics):
+    from mcap.reader import make_reader
+    with open(bag, 'rb') as f:
+        return [(c.topic, m.log_time * 1e-9, m.data) for _, c, m in
+                make_reader(f).iter_messages(topics=topics, log_time_order=True)]
+
+
+@pytest.mark.parametrize('rate', [1.0, 4.0])
+def test_replay_reproduces_messages_and_timing(short_bag, procs, tmp_path, rate):
+    topics = ['/payload/state', '/agent_1/state']
+    out = tmp_path / 'got.jsonl'
+    listener = procs.start('listener', [
+        sys.executable, str(HELPERS / 'raw_listener.py'), str(out),
+        'payload_msgs/msg/PayloadState:/payload/state',
+        'payload_msgs/msg/AgentState:/agent_1/state'], stdout=subprocess.PIPE)
+    assert listener.popen.stdout.readline().strip() == b'ready'
+    res = subprocess.run([sys.executable, '-m', 'swarmlift.replay', str(short_bag), '--rate',
+                          str(rate), '--topics', *topics], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr
+    listener.popen.wait(timeout=60)
+    got = [json.loads(line) for line in out.read_text().splitlines()]
+    want = _bag_messages(short_bag, topics)
+    for topic in topics:
+        g = [bytes.fromhex(h) for _, t, h in got if t == topic]
+        w = [d for t, _, d in want if t == topic]
+        assert g == w, topic  # identical messages, in order
+    # timing: receive time against recorded log time has slope 1 / rate (within 5 %)
+    recv = np.array([r for r, t, _ in got if t == '/payload/state'])
+    logt = np.array([lt for t, lt, _ in want if t == '/payload/state'])
+    slope = np.polyfit(logt, recv, 1)[0]
+    assert slope == pytest.approx(1.0 / rate, rel=0.05)
+
+
+def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, tmp_path):
+    from rosbags.highlevel import AnyReader
+    from swarmlift.bag import recover
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '60', '--no-record'], run_dir)
+    recs = {}
+    for name in ('int', 'term', 'kill'):
+        recs[name] = procs.start(f'rec_{name}', [
+            sys.executable, '-m', 'swarmlift.recorder', '--out', str(tmp_path / f'{name}.mcap'),
+            '--flush-every', '0.5'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 90
+    while not (run_dir / 'pids.json').exists():
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
+    time.sleep(12.0)
+    procs.signal('rec_kill', signal.SIGKILL)
+    procs.signal('rec_int', signal.SIGINT)
+    procs.signal('rec_term', signal.SIGTERM)
+    for name in ('int', 'term'):
+        out, _ = recs[name].popen.communicate(timeout=30)
+        assert recs[name].popen.returncode == 0, out
+        assert b'/payload/state' in out  # the per-topic counts
+    recs['kill'].popen.wait(timeout=10)
+    os_kill_launcher = child.pid
+    import os
+    os.kill(os_kill_launcher, signal.SIGINT)
+    child.popen.communicate(timeout=60)
+    counts = {}
+    for name in ('int', 'term'):
+        with AnyReader([tmp_path / f'{name}.mcap']) as r:  # finished and indexed
+            counts[name] = sum(c.msgcount for c in r.connections if c.topic == '/payload/state')
+            assert counts[name] > 200
+    with pytest.raises(Exception):
+        with AnyReader([tmp_path / 'kill.mcap']):
+            pass  # never finished: indexed readers reject it
+    got = recover(tmp_path / 'kill.mcap', tmp_path / 'fixed.mcap')
+    with AnyReader([tmp_path / 'fixed.mcap']) as r:
+        fixed = sum(c.msgcount for c in r.connections if c.topic == '/payload/state')
+        assert sum(c.msgcount for c in r.connections) == sum(got.values())
+    # at most about 1 s of data (100 payload states per sim second) is lost
+    assert counts['int'] - 150 <= fixed <= counts['int'] + 5, (fixed, counts)
