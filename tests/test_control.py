@@ -302,3 +302,10 @@ def test_sender_lock():
     assert lock.gid == b'restarted'
     two = SenderLock()
     assert not two.accept(1, lambda: [b'a', b'b'])  # first publisher unknown
+    lag = SenderLock()
+    assert lag.accept(5, lambda: [])                 # the graph lags the first message
+    assert lag.gid is None and lag.accept(6, lambda: [b'w'])
+    assert lag.gid == b'w' and not lag.accept(1, lambda: [b'w', b'x'])
+    # a live agent declared lost (too slow) takes its topic back
+    lag.release(lambda: [b'w'])
+    assert lag.accept(7, lambda: [b'w']) and lag.accept(8, lambda: [b'w'])

@@ -57,39 +57,46 @@ class SenderLock:
     """Locks a command topic to its first publisher.
 
     rclpy's message info carries no publisher GID here, but it carries the writer's own
-    sequence number, which grows by one with every message of that writer. The lock takes the
-    GID of the only publisher on the topic when the first command arrives, then accepts a
-    message only if it continues the locked writer's sequence and the locked GID is still on
-    the graph. ``release`` when the agent is lost: the publishers seen then are remembered as
-    stale (a killed writer stays on the graph until its lease ends), and the next writer that
-    is alone apart from them takes the lock.
+    sequence number, which grows by one with every message of that writer. The first command
+    locks the topic to its writer's sequence, and to the GID of the only publisher the graph
+    shows (the graph can lag behind the first message: then the GID is taken at a later look).
+    Afterwards a message must continue the locked sequence, and the locked GID must still be
+    on the graph. ``release`` when the agent is lost: the publishers seen then are remembered
+    as stale (a killed writer stays on the graph until its lease ends), and the next writer
+    takes the lock.
     """
 
     def __init__(self) -> None:
+        self.locked = False
         self.gid: bytes | None = None
         self.seq: int | None = None
-        self._known: frozenset[bytes] = frozenset()
         self._stale: frozenset[bytes] = frozenset()
 
     def release(self, publishers) -> None:
         self._stale = frozenset(publishers())
+        self.locked = False
         self.gid = self.seq = None
+
+    def _look(self, publishers) -> bool:
+        pubs = frozenset(publishers())
+        fresh = pubs - self._stale
+        if self.gid is None and len(fresh) == 1:
+            self.gid = next(iter(fresh))
+        return self.gid is None or self.gid in pubs
 
     def accept(self, seq: int | None, publishers) -> bool:
         if seq is None:
             return True  # an rmw without sequence numbers: no lock possible
-        if self.gid is None:
-            pubs = frozenset(publishers()) - self._stale
-            if len(pubs) != 1:
-                return False  # who was first is unknown while several publish
-            self.gid, self.seq, self._known = next(iter(pubs)), seq, pubs
+        if not self.locked:
+            if len(frozenset(publishers()) - self._stale) > 1:
+                return False  # who was first is unknown while several new writers publish
+            self.locked, self.seq = True, seq
+            self._look(publishers)
             return True
         if seq != self.seq + 1:
             return False
-        if seq % 50 == 0:  # a graph look-up is costly: now and then
-            self._known = frozenset(publishers())
-        if self.gid not in self._known:
-            return False
+        if (self.gid is None or seq % 50 == 0) and not self._look(publishers):
+            return False  # the locked writer is gone from the graph
         self.seq = seq
         return True
 
@@ -116,6 +123,9 @@ class SimNode(Node):
             'Hz of /clock (sim time); at most the control rate. Every message wakes every '
             'node that uses sim time, so a lower rate runs a lock-step sim faster', 0.1, 1e4))
         self.declare_parameter('payload_rate', 100.0, fdesc('Hz of /payload/state', 0.1, 1e4))
+        self.declare_parameter('wait_for_recorder', False, ParameterDescriptor(
+            description='before tick 0, wait until a node named recorder subscribes to every '
+            'swarm topic, so that the bag has the run from its first tick'))
         self.declare_parameter('max_force', 500.0, fdesc('N; larger commands are rejected'))
         self.declare_parameter('run_dir', '', ParameterDescriptor(
             description='folder for trajectory.npz and summary.json; empty: none'))
@@ -135,6 +145,7 @@ class SimNode(Node):
         self.marker_every = 0 if gp('marker_rate').value <= 0 else max(
             1, int(round(1.0 / (gp('marker_rate').value * self.sc.control_period))))
         self.max_force = gp('max_force').value
+        self.wait_for_recorder = gp('wait_for_recorder').value
         self.clock_every = self._every(gp('clock_rate').value)
         self.payload_every = self._every(gp('payload_rate').value)
         self.run_dir = pathlib.Path(gp('run_dir').value) if gp('run_dir').value else None
@@ -244,16 +255,29 @@ class SimNode(Node):
                 w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, self.sc.mission.goal,
                 self.sc.obstacles, self.sc.payload_radius, self.sc.payload_length))
 
+    def _recorder_ready(self) -> bool:
+        topics = ['/clock', '/mission', '/payload/state', '/sim/events'] + [
+            f'/agent_{k + 1}/{kind}' for k in range(self.world.n) for kind in ('state', 'cmd')]
+        return all(any(i.node_name == 'recorder' for i in
+                       self.get_subscriptions_info_by_topic(t)) for t in topics)
+
     def _wait_for_agents(self) -> None:
         deadline = time.monotonic() + self.startup_timeout
         while time.monotonic() < deadline:
             ready = all(p.get_subscription_count() > 0 for p in self.pub_state) and all(
                 self.count_publishers(f'/agent_{k + 1}/cmd') > 0 for k in range(self.world.n))
+            if ready and self.wait_for_recorder:
+                ready = self._recorder_ready()
             self.service_executor.spin_once(timeout_sec=0.0)
             if ready:
+                # the graph shows an endpoint a little before every peer has matched it
+                end = time.monotonic() + 1.0
+                while time.monotonic() < end:
+                    self.executor_.spin_once(timeout_sec=0.05)
                 return
             self.executor_.spin_once(timeout_sec=0.05)
-        self.get_logger().warn('not every agent appeared before the startup timeout')
+        self.get_logger().warn('not every agent (or the recorder) appeared before the '
+                               'startup timeout')
 
     def _p_of_live(self) -> np.ndarray:
         live = np.flatnonzero(~self.world.lost)
@@ -266,10 +290,10 @@ class SimNode(Node):
         every = max(1, int(round(1.0 / (self.sc.output_rate * self.sc.control_period))))
         rec = Recorder()
         self.pub_mission.publish(convert.mission_msg(self.sc.mission))
-        self._publish_world()
         self.get_logger().info(f'scenario {self.sc.name}: n = {w.n}, {ticks} ticks, '
                                f'{self.mode}; waiting for agents')
         self._wait_for_agents()
+        self._publish_world()
         rec.add(w, self.sc.mission.start_centre)
         wall0 = time.monotonic()
         self.last_heard[:] = wall0

@@ -42,11 +42,11 @@ def agent_params(sc: Scenario, k: int) -> dict:
 
 
 def sim_params(sc: Scenario, run_dir: pathlib.Path, mode: str, duration: float,
-               clock_rate: float) -> dict:
+               clock_rate: float, record: bool) -> dict:
     return {'/sim': {'ros__parameters': {
         'scenario': str(run_dir / 'scenario.yaml'), 'mode': mode, 'duration': float(duration),
         'loss_timeout': sc.loss_timeout, 'run_dir': str(run_dir),
-        'clock_rate': float(clock_rate)}}}
+        'clock_rate': float(clock_rate), 'wait_for_recorder': bool(record)}}}
 
 
 def agent_argv(run_dir: pathlib.Path, k: int) -> list[str]:
@@ -102,7 +102,7 @@ class Launcher:
         (self.run_dir / 'scenario.yaml').write_text(yaml.safe_dump(sc.raw, sort_keys=False))
         (self.run_dir / 'sim.yaml').write_text(
             yaml.safe_dump(sim_params(sc, self.run_dir, mode, self.duration,
-                                      self.args.clock_rate)))
+                                      self.args.clock_rate, self.args.record)))
         for k in range(1, sc.physics.n + 1):
             (self.run_dir / f'agent_{k}.yaml').write_text(yaml.safe_dump(agent_params(sc, k)))
         (self.run_dir / 'env.json').write_text(json.dumps(

@@ -148,9 +148,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         while not stop['now']:
             ex.spin_once(timeout_sec=0.1)
-        # take what is still queued before finishing the file
-        quiet_since = time.monotonic()
-        while time.monotonic() - quiet_since < 0.3:
+        # take what is still queued (0.3 s of quiet, 2 s at most) before finishing the file
+        quiet_since = start = time.monotonic()
+        while time.monotonic() - quiet_since < 0.3 and time.monotonic() - start < 2.0:
             before = node.received
             ex.spin_once(timeout_sec=0.05)
             if node.received != before:
