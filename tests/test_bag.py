@@ -26,8 +26,8 @@ def _mcap_reader(path):
 
 
 def test_independent_readers_decode_every_message_without_gaps(case1_bag):
-    from mcap_ros2.decoder import DecoderFactory
     from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
     from rosbags.highlevel import AnyReader
     bag = case1_bag[0] / 'run.mcap'
     ticks: dict[str, list[int]] = {}
@@ -163,43 +163,61 @@ def test_replay_reproduces_messages_and_timing(short_bag, procs, tmp_path, rate)
 
 
 def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, tmp_path):
+    import os
+
     from rosbags.highlevel import AnyReader
+
     from swarmlift.bag import recover
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '60', '--no-record'], run_dir)
-    recs = {}
-    for name in ('int', 'term', 'kill'):
-        recs[name] = procs.start(f'rec_{name}', [
-            sys.executable, '-m', 'swarmlift.recorder', '--out', str(tmp_path / f'{name}.mcap'),
-            '--flush-every', '0.5'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+    def recorder(name):
+        return procs.start(f'rec_{name}', [
+            sys.executable, '-m', 'swarmlift.recorder', '--out', str(tmp_path / f'{name}.mcap')],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+    def stopped(name, rec):
+        out, _ = rec.popen.communicate(timeout=30)
+        assert rec.popen.returncode == 0, out
+        assert b'/payload/state' in out  # the per-topic counts
+
     deadline = time.monotonic() + 90
     while not (run_dir / 'pids.json').exists():
         assert time.monotonic() < deadline
         time.sleep(0.2)
-    time.sleep(12.0)
+    # SIGTERM: a finished file
+    term = recorder('term')
+    time.sleep(6.0)
+    procs.signal('rec_term', signal.SIGTERM)
+    stopped('term', term)
+    # SIGINT and SIGKILL at the same moment: the killed one against the finished one
+    rec_int, rec_kill = recorder('int'), recorder('kill')
+    time.sleep(8.0)
     procs.signal('rec_kill', signal.SIGKILL)
     procs.signal('rec_int', signal.SIGINT)
-    procs.signal('rec_term', signal.SIGTERM)
-    for name in ('int', 'term'):
-        out, _ = recs[name].popen.communicate(timeout=30)
-        assert recs[name].popen.returncode == 0, out
-        assert b'/payload/state' in out  # the per-topic counts
-    recs['kill'].popen.wait(timeout=10)
-    os_kill_launcher = child.pid
-    import os
-    os.kill(os_kill_launcher, signal.SIGINT)
+    stopped('int', rec_int)
+    rec_kill.popen.wait(timeout=10)
+    os.kill(child.pid, signal.SIGINT)
     child.popen.communicate(timeout=60)
-    counts = {}
-    for name in ('int', 'term'):
-        with AnyReader([tmp_path / f'{name}.mcap']) as r:  # finished and indexed
-            counts[name] = sum(c.msgcount for c in r.connections if c.topic == '/payload/state')
-            assert counts[name] > 200
-    with pytest.raises(Exception):
-        with AnyReader([tmp_path / 'kill.mcap']):
-            pass  # never finished: indexed readers reject it
+    def last_tick(path):
+        with AnyReader([path]) as r:  # finished and indexed
+            conns = [c for c in r.connections if c.topic == '/payload/state']
+            assert sum(c.msgcount for c in conns) > 200
+            return max(r.deserialize(raw, c.msgtype).tick for c, _, raw in r.messages(conns))
+
+    last = {name: last_tick(tmp_path / f'{name}.mcap') for name in ('int', 'term')}
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+    with open(tmp_path / 'kill.mcap', 'rb') as f, pytest.raises(McapError):
+        make_reader(f).get_summary()  # never finished: no footer, no summary
     got = recover(tmp_path / 'kill.mcap', tmp_path / 'fixed.mcap')
     with AnyReader([tmp_path / 'fixed.mcap']) as r:
-        fixed = sum(c.msgcount for c in r.connections if c.topic == '/payload/state')
         assert sum(c.msgcount for c in r.connections) == sum(got.values())
-    # at most about 1 s of data (100 payload states per sim second) is lost
-    assert counts['int'] - 150 <= fixed <= counts['int'] + 5, (fixed, counts)
+    fixed = last_tick(tmp_path / 'fixed.mcap')
+    # Lost: what came after the last chunk flush (0.25 s wall) plus what was still queued for
+    # the recorder, which in lock-step runs behind the sim when the CPU is short (here two
+    # recorders and nine other processes share two cores; measured 2.3 s of sim time).
+    # Bound: 3 s of sim time (300 ticks) behind the recorder stopped with SIGINT at the same
+    # moment, which took its queue before finishing.
+    print(f'SIGKILL lost the last {last["int"] - fixed} ticks (of {last["int"]})')
+    assert last['int'] - 300 <= fixed <= last['int'], (fixed, last)

@@ -9,9 +9,17 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from agent_node.controller import (AgentController, ControlError, ControlParams, Mission,
-                                   centre_rate, height_offset, repulsion, transport_field,
-                                   transport_field_slope)
+from agent_node.controller import (
+    AgentController,
+    ControlError,
+    ControlParams,
+    Mission,
+    centre_rate,
+    height_offset,
+    repulsion,
+    transport_field,
+    transport_field_slope,
+)
 from sim_node.physics import PhysicsParams
 from sim_node.sensing import sense
 from swarmlift import scenario as scn

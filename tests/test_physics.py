@@ -7,8 +7,15 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from sim_node.physics import (Layout, Model, PhysicsError, PhysicsParams, Stepper,
-                              attitude_angles, check_rates)
+from sim_node.physics import (
+    Layout,
+    Model,
+    PhysicsError,
+    PhysicsParams,
+    Stepper,
+    attitude_angles,
+    check_rates,
+)
 
 PAPER = PhysicsParams()  # Table 1
 

@@ -49,7 +49,8 @@ def test_isolation_module_makes_a_fresh_namespace():
     # Nested use makes yet another namespace with only loopback, up.
     res = subprocess.run([sys.executable, '-m', 'swarmlift.isolation', '--', sys.executable,
                           '-c', 'import os,socket;print(os.readlink("/proc/self/ns/net"),'
-                          '[n for _,n in socket.if_nameindex()],os.environ["SWARMLIFT_ISOLATION"])'],
+                          '[n for _,n in socket.if_nameindex()],'
+                          'os.environ["SWARMLIFT_ISOLATION"])'],
                          capture_output=True, text=True, timeout=60, check=True)
     ns, rest = res.stdout.split(' ', 1)
     assert ns != os.readlink('/proc/self/ns/net')

@@ -173,7 +173,7 @@ def markers(t: float, nodes: np.ndarray, r_P, R, lost: np.ndarray, goal, obstacl
     out.markers.append(ag)
     cab = _marker(1, 'cables', Marker.LINE_LIST, stamp, (0.2, 0.2, 0.2, 1.0), (0.03, 0, 0))
     for chain in nodes:
-        for a, b in zip(chain[:-1], chain[1:]):
+        for a, b in zip(chain[:-1], chain[1:], strict=False):
             cab.points.extend([_pt(a), _pt(b)])
     out.markers.append(cab)
     pay = _marker(2, 'payload', Marker.CYLINDER, stamp, (0.9, 0.6, 0.1, 0.8),

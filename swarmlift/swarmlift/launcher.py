@@ -263,10 +263,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('scenario', nargs='?', default='case1_obstacle',
                     help='scenario file or shipped name (default: case1_obstacle)')
     ap.add_argument('--kill-agent', nargs=2, action='append', default=[], metavar=('K', 'T'),
-                    type=float, help='SIGKILL agent K\'s process at sim time T (repeatable)')
+                    type=float, help="SIGKILL agent K's process at sim time T (repeatable)")
     ap.add_argument('--restart-agent', nargs=2, action='append', default=[],
                     metavar=('K', 'T'), type=float,
-                    help='start agent K\'s process again at sim time T (repeatable)')
+                    help="start agent K's process again at sim time T (repeatable)")
     ap.add_argument('--duration', type=float, help='sim seconds (default: the scenario)')
     ap.add_argument('--clock-rate', type=float, default=100.0,
                     help='Hz of /clock (default 100: every control tick); lower runs faster')

@@ -26,15 +26,15 @@ def _views(fig, paths, labels, goal, obstacles, title):
     axes = [fig.add_subplot(2, 2, i) for i in (2, 3, 4)]
     views = [((0, 1), 'x [m]', 'y [m]', 'x-y'), ((1, 2), 'y [m]', 'z [m]', 'y-z'),
              ((0, 2), 'x [m]', 'z [m]', 'x-z')]
-    for path, label in zip(paths, labels):
+    for path, label in zip(paths, labels, strict=False):
         line, = ax3.plot(path[:, 0], path[:, 1], path[:, 2], lw=1.2, label=label)
-        for ax, ((i, j), _, _, _) in zip(axes, views):
+        for ax, ((i, j), _, _, _) in zip(axes, views, strict=False):
             ax.plot(path[:, i], path[:, j], lw=1.2, color=line.get_color())
     for pts, marker, name in ((np.atleast_2d(goal), 'o', 'goal'), (obstacles, '*', 'obstacle')):
         if len(pts):
             ax3.scatter(pts[:, 0], pts[:, 1], pts[:, 2], marker=marker, s=80, color='k',
                         label=name)
-            for ax, ((i, j), _, _, _) in zip(axes, views):
+            for ax, ((i, j), _, _, _) in zip(axes, views, strict=False):
                 ax.scatter(pts[:, i], pts[:, j], marker=marker, s=80, color='k')
     ax3.set_xlabel('x [m]')
     ax3.set_ylabel('y [m]')
@@ -42,7 +42,7 @@ def _views(fig, paths, labels, goal, obstacles, title):
     ax3.set_title('3D')
     if len(paths) <= 8:
         ax3.legend(fontsize=7, loc='upper left')
-    for ax, (_, xl, yl, name) in zip(axes, views):
+    for ax, (_, xl, yl, name) in zip(axes, views, strict=False):
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.set_title(name)

@@ -17,7 +17,6 @@ from typing import IO, Mapping, Sequence
 
 from swarmlift.isolation import require_isolated
 
-
 PR_SET_PDEATHSIG = 1
 _libc = ctypes.CDLL(None, use_errno=True)
 
@@ -52,7 +51,8 @@ class ProcessGroup:
               stdout: IO | int | None = None, stderr: IO | int | None = None) -> Child:
         require_isolated(f'process {name!r}')
         if name in self.children and self.children[name].alive():
-            raise RuntimeError(f'process {name!r} is already running (pid {self.children[name].pid})')
+            pid = self.children[name].pid
+            raise RuntimeError(f'process {name!r} is already running (pid {pid})')
         full_env = dict(os.environ)
         if env:
             full_env.update(env)

@@ -79,8 +79,9 @@ class Recorder(Node):
         self.wanted = dict(topics)
         self.subscribed: set[str] = set()
         self.received = 0
-        self.create_timer(flush_every, self.bag.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.create_timer(0.2, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(flush_every, self.bag.flush, clock=steady)
+        self.create_timer(0.2, self._discover, clock=steady)
         self._discover()
 
     def _discover(self) -> None:
@@ -125,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--topics', nargs='+', help='record only these topics (types from the '
                     'graph when not swarm topics)')
     ap.add_argument('--zstd', action='store_true', help='zstd-compress the chunks')
-    ap.add_argument('--flush-every', type=float, default=0.5, help='wall s between chunks')
+    ap.add_argument('--flush-every', type=float, default=0.25, help='wall s between chunks')
     ap.add_argument('--scenario', help='scenario file to store in the bag metadata')
     args = ap.parse_args(argv)
     known = swarm_topics(args.swarm_size)

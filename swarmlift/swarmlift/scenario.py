@@ -141,7 +141,7 @@ def read_raw(path: str | pathlib.Path, _seen: tuple = ()) -> dict:
 
 
 def resolve(name: str | pathlib.Path) -> pathlib.Path:
-    """A path, or the name of a shipped scenario (``case1_obstacle`` or ``case1_obstacle.yaml``)."""
+    """A path, or the name of a shipped scenario (``case1_obstacle`` or ``.yaml`` with it)."""
     p = pathlib.Path(name)
     if p.exists():
         return p.resolve()

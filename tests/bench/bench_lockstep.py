@@ -15,8 +15,6 @@ import sys
 import tempfile
 import time
 
-import numpy as np
-
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path[:0] = [str(ROOT / 'swarmlift'), str(ROOT / 'sim_node'), str(ROOT / 'agent_node')]
 

@@ -54,7 +54,8 @@ def bench(n, horizon, reference):
     rk_wall = time.perf_counter() - t0
     rk = sol.y[:, -1]
     row = {'n': n, 'fixed_rtf': horizon / best, 'rk45_rtf': horizon / rk_wall,
-           'ratio': rk_wall / best, 'diff': np.abs(positions(model, x) - positions(model, rk)).max(),
+           'ratio': rk_wall / best,
+           'diff': np.abs(positions(model, x) - positions(model, rk)).max(),
            'rk45_evals': sol.nfev}
     if reference:
         ref = solve_ivp(lambda t, y: model.rhs(t, y, u), (0, horizon), x0, method='DOP853',

@@ -1,4 +1,4 @@
-"""Test helper: a second publisher on /agent_2/cmd that sends bad commands once the sim runs.
+"""Test helper: a second publisher on /agent_2/cmd, created once the sim runs, sends bad commands.
 
 Sends, after sim time 5 s, ``count`` rounds of: a NaN force, a wrong agent id, and a sane
 command with the current tick (which only the locked first publisher may send).
@@ -21,13 +21,20 @@ def main() -> None:
     count = int(sys.argv[1])
     rclpy.init()
     node = rclpy.create_node('intruder')
-    pub = node.create_publisher(AgentCommand, '/agent_2/cmd', qos.COMMAND)
     state = {'t': 0.0, 'tick': 0}
     node.create_subscription(Clock, '/clock', lambda m: state.update(
         t=m.clock.sec + m.clock.nanosec * 1e-9), qos.CLOCK)
     node.create_subscription(AgentState, '/agent_2/state', lambda m: state.update(tick=m.tick),
                              qos.STATE)
     while state['t'] < 5.0:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    # a second publisher appears on the topic once the agent flies
+    pub = node.create_publisher(AgentCommand, '/agent_2/cmd', qos.COMMAND)
+    end = time.monotonic() + 10.0
+    while pub.get_subscription_count() == 0 and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
     for _ in range(count):
         for kind in ('nan', 'wrong_id', 'foreign'):
