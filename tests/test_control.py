@@ -317,3 +317,22 @@ def test_sender_lock():
     # a live agent declared lost (too slow) takes its topic back
     lag.release(lambda: [b'w'])
     assert lag.accept(7, lambda: [b'w']) and lag.accept(8, lambda: [b'w'])
+
+
+def test_simulate_writes_trajectories_and_plot_makes_figures(tmp_path):
+    import pathlib
+    root = pathlib.Path(__file__).resolve().parents[1]
+    out = tmp_path / 'run.npz'
+    res = subprocess.run([str(root / 'scripts' / 'simulate'), 'case1_obstacle', '--duration',
+                          '3', '--out', str(out)], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert '--- run summary: case1_obstacle (in-process) ---' in res.stdout
+    data = np.load(out)
+    assert data['t'].shape == (31,) and data['nodes'].shape == (31, 7, 4, 3)  # 10 Hz
+    res = subprocess.run([str(root / 'scripts' / 'plot'), str(out), '--out-dir',
+                          str(tmp_path / 'png')], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert len(list((tmp_path / 'png').glob('*.png'))) == 5
+    bad = subprocess.run([str(root / 'scripts' / 'simulate'), 'no_such'], capture_output=True,
+                         text=True, timeout=300)
+    assert bad.returncode == 2 and 'shipped' in bad.stderr

@@ -117,6 +117,41 @@ def exec_isolated(argv: Sequence[str], domain_id: int | None = None) -> NoReturn
         raise IsolationError(f'could not exec {pre[0]}: {exc}') from exc
 
 
+def running_mission(run_dir: str | os.PathLike) -> dict | None:
+    """The env.json of a mission whose launcher still runs, or None."""
+    import json
+    path = pathlib.Path(run_dir) / 'env.json'
+    try:
+        info = json.loads(path.read_text())
+        cmdline = pathlib.Path(f'/proc/{info["launcher_pid"]}/cmdline').read_bytes()
+    except (OSError, ValueError, KeyError):
+        return None
+    if b'swarmlift.launcher' not in cmdline or \
+            not json.loads((pathlib.Path(run_dir) / 'pids.json').read_text() or '{}'):
+        return None
+    return info
+
+
+def exec_joined(run_dir: str | os.PathLike, argv: Sequence[str]) -> NoReturn:
+    """Replace this process with ``argv`` run inside the network namespace of the running
+    mission of ``run_dir`` (its launcher's), with that mission's ROS environment."""
+    info = running_mission(run_dir)
+    if info is None:
+        raise IsolationError(f'no running mission in {run_dir}')
+    nsenter = shutil.which('nsenter')
+    if nsenter is None:
+        raise IsolationError('nsenter not found (util-linux); cannot join the mission')
+    env = dict(os.environ)
+    env.update({k: str(v) for k, v in info.items() if k in ros_env()})
+    env.pop(MARK, None)
+    env[OUTER] = os.readlink('/proc/self/ns/net')
+    inner = [sys.executable, '-m', 'swarmlift.isolation', '--inner', '--', *argv]
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execvpe(nsenter, [nsenter, f'--net=/proc/{info["launcher_pid"]}/ns/net', '--', *inner],
+               env)
+
+
 def require_isolated(what: str = 'this ROS process') -> None:
     """Refuse to start ROS outside an isolated environment (the guard of every node)."""
     if not is_isolated():
@@ -137,11 +172,13 @@ def _inner(argv: list[str]) -> NoReturn:
 
 if __name__ == '__main__':
     args = sys.argv[1:]
+    if args[:1] == ['--join'] and len(args) >= 4 and args[2] == '--':
+        exec_joined(args[1], args[3:])
     if args[:2] != ['--inner', '--'] or len(args) < 3:
         # Plain use: python -m swarmlift.isolation -- CMD ... runs CMD isolated.
         if args[:1] == ['--']:
             args = args[1:]
         if not args:
-            sys.exit('usage: python -m swarmlift.isolation -- CMD [ARGS...]')
+            sys.exit('usage: python -m swarmlift.isolation [--join RUN_DIR] -- CMD [ARGS...]')
         exec_isolated(args)
     _inner(args[2:])

@@ -26,7 +26,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from swarmlift.bag import BagWriter
-from swarmlift.isolation import require_isolated
+from swarmlift.isolation import exec_joined, is_isolated, require_isolated, running_mission
+
+RUNS_LATEST = pathlib.Path(__file__).resolve().parents[2] / 'runs' / 'latest'
 
 BASE_TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
@@ -98,7 +100,8 @@ class Recorder(Node):
                 self.wanted[topic] = type_name
             durability = DurabilityPolicy.TRANSIENT_LOCAL if topic == '/mission' else \
                 DurabilityPolicy.VOLATILE
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+            # KEEP_ALL: a slow moment of the recorder must not overwrite what DDS delivered
+            qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000,
                              reliability=ReliabilityPolicy.RELIABLE, durability=durability)
             self.create_subscription(_msg_class(type_name), topic,
                                      lambda data, info, topic=topic: self._on_msg(topic, data,
@@ -118,8 +121,10 @@ class Recorder(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    require_isolated('recorder')
     ap = argparse.ArgumentParser(prog='record', description=__doc__.splitlines()[0])
+    ap.add_argument('--join', metavar='RUN_DIR', default=str(RUNS_LATEST),
+                    help='record the running mission of this run folder (default: runs/latest)'
+                    "; started outside a mission's namespace, the recorder joins it")
     ap.add_argument('--out', required=True, help='the .mcap file to write')
     ap.add_argument('--swarm-size', type=int, default=7,
                     help='record the swarm topics of this many agents (default 7)')
@@ -129,6 +134,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--flush-every', type=float, default=0.25, help='wall s between chunks')
     ap.add_argument('--scenario', help='scenario file to store in the bag metadata')
     args = ap.parse_args(argv)
+    if not is_isolated():
+        if running_mission(args.join) is None:
+            print(f'record: error: no running mission in {args.join}; start scripts/run_mission'
+                  ' first (it records by itself), or give --join RUN_DIR', file=sys.stderr)
+            return 2
+        exec_joined(args.join, sys.orig_argv)
+    require_isolated('recorder')
     known = swarm_topics(args.swarm_size)
     topics = {t: known.get(t) for t in args.topics} if args.topics else known
     custom = {}

@@ -20,7 +20,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from swarmlift.bag import parse_qos
-from swarmlift.isolation import require_isolated
+from swarmlift.isolation import ensure_isolated, exec_joined, is_isolated, require_isolated
 
 
 def qos_of(profiles: list[dict]) -> QoSProfile:
@@ -40,8 +40,9 @@ def msg_class(type_name: str):
 
 
 def main(argv: list[str] | None = None) -> int:
-    require_isolated('replay')
     ap = argparse.ArgumentParser(prog='replay', description=__doc__.splitlines()[0])
+    ap.add_argument('--join', metavar='RUN_DIR', help='publish into the network namespace of '
+                    'the running mission of this run folder (default: a namespace of its own)')
     ap.add_argument('bag')
     ap.add_argument('--rate', type=float, default=1.0, help='speed factor (default 1)')
     ap.add_argument('--topics', nargs='+', help='only these topics')
@@ -49,6 +50,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--clock', action='store_true', help='republish /clock too')
     ap.add_argument('--wait', type=float, default=3.0, help='s to wait for subscribers')
     args = ap.parse_args(argv)
+    if not is_isolated():
+        if args.join:
+            exec_joined(args.join, sys.orig_argv)
+        ensure_isolated()
+    require_isolated('replay')
     if args.rate <= 0:
         print('replay: error: --rate must be > 0', file=sys.stderr)
         return 2

@@ -1,0 +1,74 @@
+"""Recorder benchmark: throughput and loss of the recorder during lock-step missions.
+
+    scripts/bench_recorder [--sizes 7 30] [--duration S]
+
+For each n, with and without zstd: messages recorded per wall second, MB per sim minute, and
+loss: how many of the messages the sim and agents sent (one state and one command per agent
+and tick, one /payload/state and /clock per tick) are missing from the bag.
+"""
+
+import argparse
+import json
+import pathlib
+import platform
+import subprocess
+import sys
+import tempfile
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+sys.path[:0] = [str(ROOT / 'swarmlift'), str(ROOT / 'sim_node'), str(ROOT / 'agent_node')]
+
+from swarmlift import isolation  # noqa: E402
+
+
+def run(n, duration, zstd):
+    from mcap.reader import make_reader
+    with tempfile.TemporaryDirectory() as tmp:
+        scen = pathlib.Path(tmp) / f'nominal_n{n}.yaml'
+        scen.write_text(f'extends: {ROOT / "scenarios/nominal.yaml"}\nname: nominal_n{n}\n'
+                        f'physics: {{n: {n}}}\n')
+        run_dir = pathlib.Path(tmp) / 'run'
+        cmd = [sys.executable, '-m', 'swarmlift.launcher', str(scen), '--duration',
+               str(duration), '--run-dir', str(run_dir), '--quiet'] + (['--zstd'] if zstd else [])
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            raise RuntimeError(res.stdout[-2000:] + res.stderr[-2000:])
+        summary = json.loads((run_dir / 'summary.json').read_text())['summary']
+        bag = run_dir / 'run.mcap'
+        with open(bag, 'rb') as f:
+            stats = make_reader(f).get_summary()
+        counts = {stats.channels[c].topic: k
+                  for c, k in stats.statistics.channel_message_counts.items()}
+        ticks = int(round(duration * 100))
+        expected = {'/payload/state': ticks + 1, '/clock': ticks + 1}
+        for k in range(1, n + 1):
+            expected[f'/agent_{k}/state'] = ticks + 1   # every tick and the final one
+            expected[f'/agent_{k}/cmd'] = ticks          # at least every tick answered
+        missing = sum(max(0, want - counts.get(t, 0)) for t, want in expected.items())
+        total = sum(counts.values())
+        wall = duration / summary['real_time_factor']
+        return total / wall, bag.stat().st_size / 1e6 / (duration / 60), missing, \
+            sum(expected.values())
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--sizes', type=int, nargs='+', default=[7, 30])
+    ap.add_argument('--duration', type=float, default=20.0)
+    args = ap.parse_args()
+    isolation.ensure_isolated()
+    cpu = next((ln.split(':', 1)[1].strip() for ln in
+                pathlib.Path('/proc/cpuinfo').read_text().splitlines()
+                if ln.startswith('model name')), platform.processor())
+    print(f'machine: {cpu}; lock-step missions of {args.duration} s sim')
+    print('| n | compression | messages/s recorded | MB per sim minute | messages lost |')
+    print('|---|---|---|---|---|')
+    for n in args.sizes:
+        for zstd in (False, True):
+            rate, mb, missing, expected = run(n, args.duration, zstd)
+            print(f'| {n} | {"zstd" if zstd else "none"} | {rate:.0f} | {mb:.1f} | '
+                  f'{missing} of {expected} |', flush=True)
+
+
+if __name__ == '__main__':
+    main()
