@@ -303,6 +303,8 @@ def test_sender_lock():
     assert not lock.accept(1, lambda: graph)       # the intruder's own sequence
     assert lock.accept(3, lambda: graph)            # the agent goes on
     assert not lock.accept(3, lambda: graph)        # a repeat is not the locked writer
+    assert lock.accept(6, lambda: graph)            # a gap (messages a slow reader lost)
+    assert not lock.accept(2000, lambda: graph)     # but not a jump into another sequence
     # the agent is lost; its dead endpoint lingers on the graph
     lock.release(lambda: graph)
     graph.append(b'restarted')

@@ -60,11 +60,13 @@ class SenderLock:
     sequence number, which grows by one with every message of that writer. The first command
     locks the topic to its writer's sequence, and to the GID of the only publisher the graph
     shows (the graph can lag behind the first message: then the GID is taken at a later look).
-    Afterwards a message must continue the locked sequence, and the locked GID must still be
-    on the graph. ``release`` when the agent is lost: the publishers seen then are remembered
-    as stale (a killed writer stays on the graph until its lease ends), and the next writer
-    takes the lock.
+    Afterwards a message must continue the locked sequence (a gap of up to MAX_GAP: a reader
+    that fell behind may have lost some), and the locked GID must still be on the graph.
+    ``release`` when the agent is lost: the publishers seen then are remembered as stale (a
+    killed writer stays on the graph until its lease ends), and the next writer takes the lock.
     """
+
+    MAX_GAP = 1000  # a lagging reader may miss messages of the locked writer (real-time mode)
 
     def __init__(self) -> None:
         self.locked = False
@@ -93,7 +95,7 @@ class SenderLock:
             self.locked, self.seq = True, seq
             self._look(publishers)
             return True
-        if seq != self.seq + 1:
+        if not 0 < seq - self.seq <= self.MAX_GAP:
             return False
         if (self.gid is None or seq % 50 == 0) and not self._look(publishers):
             return False  # the locked writer is gone from the graph

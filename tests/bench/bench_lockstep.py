@@ -15,10 +15,9 @@ import sys
 import tempfile
 import time
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-sys.path[:0] = [str(ROOT / 'swarmlift'), str(ROOT / 'sim_node'), str(ROOT / 'agent_node')]
+from _mission import ROOT, launcher, nominal_with
 
-from swarmlift import isolation  # noqa: E402
+from swarmlift import isolation
 from swarmlift.procs import ProcessGroup  # noqa: E402
 
 
@@ -31,7 +30,7 @@ def ceiling(n, rounds=600):
     from swarmlift import qos
     with ProcessGroup() as procs:
         for k in range(1, n + 1):
-            procs.start(f'echo_{k}', [sys.executable, str(ROOT / 'tests/helpers/echo_swarm.py'),
+            procs.start(f'echo_{k}', [sys.executable, str(ROOT / 'tests/helpers/echo_agent.py'),
                                       str(k)])
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
@@ -77,13 +76,9 @@ def rss_mb(pid):
 def system(n, duration, clock_rate=100.0):
     """Run the nominal mission with n agents; return (rtf, max agent RSS MB, final error)."""
     with tempfile.TemporaryDirectory() as tmp:
-        scen = pathlib.Path(tmp) / f'nominal_n{n}.yaml'
-        scen.write_text(f'extends: {ROOT / "scenarios/nominal.yaml"}\nname: nominal_n{n}\n'
-                        f'physics: {{n: {n}}}\n')
         run_dir = pathlib.Path(tmp) / 'run'
-        cmd = [sys.executable, '-m', 'swarmlift.launcher', str(scen), '--duration',
-               str(duration), '--no-record', '--run-dir', str(run_dir), '--quiet',
-               '--clock-rate', str(clock_rate)]
+        cmd = launcher(nominal_with(tmp, n), duration, run_dir, '--no-record', '--clock-rate',
+                       str(clock_rate))
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 text=True)
         rss = []

@@ -12,24 +12,18 @@ import json
 import pathlib
 import platform
 import subprocess
-import sys
 import tempfile
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-sys.path[:0] = [str(ROOT / 'swarmlift'), str(ROOT / 'sim_node'), str(ROOT / 'agent_node')]
+from _mission import launcher, nominal_with
 
-from swarmlift import isolation  # noqa: E402
+from swarmlift import isolation
 
 
 def run(n, duration, zstd):
     from mcap.reader import make_reader
     with tempfile.TemporaryDirectory() as tmp:
-        scen = pathlib.Path(tmp) / f'nominal_n{n}.yaml'
-        scen.write_text(f'extends: {ROOT / "scenarios/nominal.yaml"}\nname: nominal_n{n}\n'
-                        f'physics: {{n: {n}}}\n')
         run_dir = pathlib.Path(tmp) / 'run'
-        cmd = [sys.executable, '-m', 'swarmlift.launcher', str(scen), '--duration',
-               str(duration), '--run-dir', str(run_dir), '--quiet'] + (['--zstd'] if zstd else [])
+        cmd = launcher(nominal_with(tmp, n), duration, run_dir, *(['--zstd'] if zstd else []))
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode != 0:
             raise RuntimeError(res.stdout[-2000:] + res.stderr[-2000:])

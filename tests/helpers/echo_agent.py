@@ -1,7 +1,13 @@
-"""Test helper process: answers every AgentState on /agent_1/state with an AgentCommand.
+"""Test and benchmark helper process: answers every AgentState on /agent_<k>/state with an
+AgentCommand on /agent_<k>/cmd, with no control law (the middleware alone).
 
-The force is the received position times 2, so a test can check the round trip end to end.
+    echo_agent.py [K]      (default 1)
+
+The force is the received position times 2 (z: plus the number of neighbours), so a test can
+check the round trip end to end.
 """
+
+import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -14,7 +20,8 @@ from swarmlift.isolation import require_isolated
 def main() -> None:
     require_isolated('echo_agent')
     rclpy.init()
-    node = rclpy.create_node('echo_agent', namespace='agent_1')
+    k = int(sys.argv[1]) if len(sys.argv) > 1 else 1
+    node = rclpy.create_node('echo_agent', namespace=f'agent_{k}')
     pub = node.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
 
     def on_state(msg: AgentState) -> None:
