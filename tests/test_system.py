@@ -80,8 +80,10 @@ def test_lockstep_run_equals_inprocess_run(procs, tmp_path):
     dist = np.load(run_dir / 'trajectory.npz')
     ref = inprocess.run(scenario.load(scen), duration=20.0).traj
     assert dist['t'].shape == (2001,)  # every control tick of 20 s
-    for key in ('r_P', 'R', 'w', 'r_a', 'nodes', 'tensions'):
-        assert np.abs(dist[key] - ref[key]).max() <= 1e-9, key
+    diffs = {key: float(np.abs(dist[key] - ref[key]).max())
+             for key in ('r_P', 'R', 'w', 'r_a', 'nodes', 'tensions')}
+    print(f'distributed - in-process, max over 2001 ticks: {diffs}')
+    assert max(diffs.values()) <= 1e-9, diffs
 
 
 def test_case3_kill_is_detected_and_the_swarm_copes(procs, tmp_path):

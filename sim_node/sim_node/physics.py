@@ -510,15 +510,6 @@ class Stepper:
                                f'cable stiffness? (dt = {self.dt} s)')
         return x
 
-    def steps(self, x: np.ndarray, nsteps: int, u: np.ndarray | None = None,
-              f_ext: np.ndarray | None = None) -> np.ndarray:
-        """Integrate ``x`` in place over ``nsteps`` physics steps (no control period)."""
-        fe = np.zeros(3) if f_ext is None else np.ascontiguousarray(f_ext, dtype=np.float64)
-        m = self.model
-        _integrate(x, m._check_u(u), fe, m._prm, m._anchors, m._inertia, m._inertia_inv,
-                   self.dt, int(nsteps), m._tensions)
-        return x
-
     @property
     def last_tensions(self) -> np.ndarray:
         """Segment tensions at the start of the last physics step, (n, t_n + 1), N."""
