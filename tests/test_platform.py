@@ -115,3 +115,25 @@ def test_leftover_process_is_detected():
             pass
         time.sleep(0.02)
     assert grandchild not in descendants()
+
+
+def test_run_files_are_replaced_atomically(tmp_path):
+    # pids.json is polled by scripts while the launcher rewrites it: a reader in another
+    # process must see a whole file every time (a plain write_text is seen empty or cut).
+    from swarmlift.files import write_atomic
+    target = tmp_path / 'pids.json'
+    big = '{' + ', '.join(f'"agent_{k}": {100000 + k}' for k in range(2000)) + '}'
+    write_atomic(target, big)
+    reader = subprocess.Popen(
+        [sys.executable, '-c',
+         'import json, sys, time\n'
+         'end = time.monotonic() + 2.0; n = 0\n'
+         'while time.monotonic() < end:\n'
+         f'    json.loads(open({str(target)!r}).read()); n += 1\n'
+         'print(n)\n'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    while reader.poll() is None:
+        write_atomic(target, big)
+    out, err = reader.communicate()
+    assert reader.returncode == 0, err
+    assert int(out) > 100
+    assert [p.name for p in tmp_path.iterdir()] == ['pids.json']

@@ -23,6 +23,7 @@ import time
 import yaml
 
 from swarmlift import isolation
+from swarmlift.files import write_atomic
 from swarmlift.procs import ProcessGroup
 from swarmlift.scenario import ROOT, Scenario, ScenarioError, load
 
@@ -105,7 +106,7 @@ class Launcher:
                                       self.args.clock_rate, self.args.record)))
         for k in range(1, sc.physics.n + 1):
             (self.run_dir / f'agent_{k}.yaml').write_text(yaml.safe_dump(agent_params(sc, k)))
-        (self.run_dir / 'env.json').write_text(json.dumps(
+        write_atomic(self.run_dir / 'env.json', json.dumps(
             {k: os.environ[k] for k in isolation.ros_env() if k in os.environ} |
             {'launcher_pid': os.getpid()}, indent=1))
         latest = RUNS / 'latest'
@@ -116,7 +117,7 @@ class Launcher:
 
     def _write_pids(self) -> None:
         pids = {name: c.pid for name, c in self.procs.children.items() if c.alive()}
-        (self.run_dir / 'pids.json').write_text(json.dumps(pids, indent=1))
+        write_atomic(self.run_dir / 'pids.json', json.dumps(pids, indent=1))
 
     def start_agent(self, k: int) -> None:
         name = f'agent_{k}'
@@ -237,7 +238,7 @@ class Launcher:
             self.procs.stop_all()
             for f in self.log.values():
                 f.close()
-            (self.run_dir / 'pids.json').write_text('{}')
+            write_atomic(self.run_dir / 'pids.json', '{}')
         if code != 0:
             if code != 130:
                 self.say(f'sim exited with {code}; see {self.run_dir}/sim.log')
