@@ -214,10 +214,15 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
     with AnyReader([tmp_path / 'fixed.mcap']) as r:
         assert sum(c.msgcount for c in r.connections) == sum(got.values())
     fixed = last_tick(tmp_path / 'fixed.mcap')
-    # Lost: what came after the last chunk flush (0.25 s wall) plus what was still queued for
-    # the recorder, which in lock-step runs behind the sim when the CPU is short (here two
-    # recorders and nine other processes share two cores; measured 2.3 s of sim time).
-    # Bound: 3 s of sim time (300 ticks) behind the recorder stopped with SIGINT at the same
-    # moment, which took its queue before finishing.
-    print(f'SIGKILL lost the last {last["int"] - fixed} ticks (of {last["int"]})')
-    assert last['int'] - 300 <= fixed <= last['int'], (fixed, last)
+    # Lost: what came after the last chunk flush (0.25 s wall) plus what DDS still held for the
+    # recorder. Back-pressure bounds the second: the lock-step sim runs at most recorder_lead
+    # (0.5 s) ahead of the slowest recorder, and stops there until a killed one has been silent
+    # for recorder_timeout. The sim logs the sim time at which it stopped waiting for the
+    # killed recorder: the sim time of the kill. Bound: 1.5 s of sim time (150 ticks).
+    # (The recorder stopped with SIGINT drains for up to 2 s more, so it ends later.)
+    kill_name = f'recorder {rec_kill.pid}: '
+    line = next(ln for ln in (run_dir / 'sim.log').read_text().splitlines()
+                if kill_name in ln and 'no longer waited for' in ln)
+    at_kill = round(float(line.rsplit('t = ', 1)[1].split()[0]) * 100)
+    print(f'SIGKILL lost the last {at_kill - fixed} ticks (of {at_kill})')
+    assert at_kill - 150 <= fixed <= at_kill <= last['int'], (fixed, at_kill, last)

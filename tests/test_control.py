@@ -338,3 +338,20 @@ def test_simulate_writes_trajectories_and_plot_makes_figures(tmp_path):
     bad = subprocess.run([str(root / 'scripts' / 'simulate'), 'no_such'], capture_output=True,
                          text=True, timeout=300)
     assert bad.returncode == 2 and 'shipped' in bad.stderr
+
+
+@pytest.mark.parametrize('bad', ['position', 'velocity', 'neighbour', 'obstacle'])
+def test_controller_refuses_non_finite_inputs(bad):
+    # the agent node drops such a state: the law must never turn it into a command
+    ctrl = AgentController(PRM, MISSION, 0.01)
+    r, v = [0.0, 0.0, 4.5], [0.0, 0.0, 0.0]
+    nb, ob = [(1.0, 0.0, 4.5)], [(3.0, 0.0, 0.0)]
+    {'position': r, 'velocity': v}.get(bad, [0.0])[0] = math.nan
+    if bad == 'neighbour':
+        nb = [(math.inf, 0.0, 4.5)]
+    if bad == 'obstacle':
+        ob = [(3.0, math.nan, 0.0)]
+    with pytest.raises(ControlError, match='finite'):
+        ctrl.update(0.0, r, v, nb, ob)
+    assert np.all(np.isfinite(AgentController(PRM, MISSION, 0.01).update(
+        0.0, [0.0, 0.0, 4.5], [0.0] * 3, [(1.0, 0.0, 4.5)], [(3.0, 0.0, 0.0)])))

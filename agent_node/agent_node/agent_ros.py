@@ -54,9 +54,13 @@ class AgentNode(Node):
         self.controller: AgentController | None = None
         self.rejected = 0
         self.answered = 0
-        self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
-        self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION)
-        self.create_subscription(AgentState, 'state', self._on_state, qos.STATE)
+        self._cmd = AgentCommand()
+        self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND,
+                                          event_callbacks=qos.quiet_publisher())
+        self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION,
+                                 event_callbacks=qos.quiet_subscription())
+        self.create_subscription(AgentState, 'state', self._on_state, qos.STATE,
+                                 event_callbacks=qos.quiet_subscription())
         self.get_logger().info(f'agent {self.agent_id} up in {self.get_namespace()}')
 
     def _on_mission(self, msg: MissionMsg) -> None:
@@ -83,18 +87,14 @@ class AgentNode(Node):
         if self.controller is None:
             self._reject('no mission received yet')
             return
-        t, r, v, nb, ob = convert.agent_state_arrays(msg)
-        if not (np.all(np.isfinite(r)) and np.all(np.isfinite(v)) and
-                np.all(np.isfinite(nb)) and np.all(np.isfinite(ob))):
-            self._reject('non-finite values')
-            return
+        t, r, v, nb, ob = convert.agent_state_values(msg)
         try:
-            u = self.controller.update(t, r, v, nb, ob)
+            u = self.controller.update(t, r, v, nb, ob)   # checks that every input is finite
         except ControlError as exc:
             self._reject(str(exc))
             return
-        cmd = convert.agent_command(self.agent_id, msg.tick, msg.header.stamp, u)
-        cmd.centre.x, cmd.centre.y, cmd.centre.z = (float(c) for c in self.controller.centre)
+        cmd = convert.agent_command(self.agent_id, msg.tick, msg.header.stamp, u,
+                                    self.controller.centre, out=self._cmd)
         self._pub.publish(cmd)
         self.answered += 1
 

@@ -106,8 +106,9 @@ class Mission:
 
 def transport_field(rho: float | np.ndarray, beta: float) -> float | np.ndarray:
     """f_xy of Eq. 64 at horizontal distance rho (m) from p: 0 at 0, increasing, in [0, 1)."""
-    a = (1.0 + np.exp(beta)) ** 2
-    return 1.0 - a / ((1.0 + np.exp(beta - rho)) * (1.0 + np.exp(beta + rho)))
+    exp = math.exp if isinstance(rho, float) else np.exp
+    a = (1.0 + math.exp(beta)) ** 2
+    return 1.0 - a / ((1.0 + exp(beta - rho)) * (1.0 + exp(beta + rho)))
 
 
 def transport_field_slope(rho: float, beta: float) -> float:
@@ -122,26 +123,42 @@ def height_offset(normal: np.ndarray, dx: float, dy: float) -> float:
     return (-normal[0] * dx - normal[1] * dy) / normal[2]
 
 
+def _centre_rate(px: float, py: float, pz: float, goal: tuple, C_S: tuple, L_S: float
+                 ) -> tuple[float, float, float]:
+    """dp/dt of Eq. 65 on plain floats (the agent evaluates it five times a tick)."""
+    zx, zy, zz = goal[0] - px, goal[1] - py, goal[2] - pz
+    dist = math.sqrt(zx * zx + zy * zy + zz * zz)
+    if dist < 1e-12:
+        return 0.0, 0.0, 0.0
+    ez = math.exp(-abs(zz))
+    gain = (1.0 - math.exp(-dist / L_S)) / L_S / dist
+    return gain * ez * C_S[0] * zx, gain * ez * C_S[1] * zy, gain * C_S[2] * zz
+
+
 def centre_rate(p: np.ndarray, goal: np.ndarray, C_S: np.ndarray, L_S: float) -> np.ndarray:
     """dp/dt of Eq. 65 with zeta = r_g - p and the sign that moves p toward the goal."""
-    zeta = goal - p
-    dist = float(np.linalg.norm(zeta))
-    if dist < 1e-12:
-        return np.zeros(3)
-    ez = math.exp(-abs(zeta[2]))
-    gain = (1.0 - math.exp(-dist / L_S)) / L_S
-    return gain * np.array([ez, ez, 1.0]) * C_S * zeta / dist
+    return np.array(_centre_rate(float(p[0]), float(p[1]), float(p[2]),
+                                 tuple(map(float, goal)), tuple(map(float, C_S)), L_S))
+
+
+def _repulsion(rx: float, ry: float, rz: float, points, C: float, L: float
+               ) -> tuple[float, float, float]:
+    """-grad of sum C exp(-|r - r_j| / L) over ``points`` (rows of 3), on plain floats."""
+    ax = ay = az = 0.0
+    for px, py, pz in points:
+        dx, dy, dz = rx - px, ry - py, rz - pz
+        dist = max(math.sqrt(dx * dx + dy * dy + dz * dz), 1e-9)
+        w = (C / L) * math.exp(-dist / L) / dist
+        ax += w * dx
+        ay += w * dy
+        az += w * dz
+    return ax, ay, az
 
 
 def repulsion(r: np.ndarray, points: np.ndarray, C: float, L: float) -> np.ndarray:
     """-grad of sum C exp(-|r - r_j| / L) over ``points`` (k, 3) (Eq. 6 and 45), N."""
-    if points.size == 0:
-        return np.zeros(3)
-    d = r - points
-    dist = np.linalg.norm(d, axis=1)
-    dist = np.maximum(dist, 1e-9)
-    w = (C / L) * np.exp(-dist / L) / dist
-    return (w[:, None] * d).sum(axis=0)
+    return np.array(_repulsion(float(r[0]), float(r[1]), float(r[2]),
+                               np.asarray(points, dtype=float).reshape(-1, 3).tolist(), C, L))
 
 
 class AgentController:
@@ -153,82 +170,102 @@ class AgentController:
         self.params = params
         self.mission = mission
         self.control_period = float(control_period)
-        self._normal = mission.normal
-        self._p = mission.start_centre.copy()
+        self._normal = tuple(float(c) for c in mission.normal)
+        self._p = tuple(float(c) for c in mission.start_centre)
         self._p_tick = 0           # p holds p(start_time + _p_tick * T_c)
-        self.integral = np.zeros(3)
+        self._goal = tuple(float(v) for v in mission.goal)
+        self._C_S = tuple(float(v) for v in params.C_S)
+        self._gains = tuple(tuple(float(v) for v in g) for g in (params.Kp, params.Ki,
+                                                                 params.Kd))
+        self._integral = (0.0, 0.0, 0.0)   # of the PID error e = -f_A, per axis
+
+    @property
+    def integral(self) -> np.ndarray:
+        """The PID's integral of its error e = -[f_A]_k, per axis."""
+        return np.array(self._integral)
 
     @property
     def centre(self) -> np.ndarray:
         """The agent's own swarm centre p at the last tick, m."""
-        return self._p.copy()
+        return np.array(self._p)
 
     def _tick_of(self, t: float) -> int:
         return int(round((t - self.mission.start_time) / self.control_period))
 
     def _advance_centre(self, tick: int) -> None:
         """Integrate Eq. 65 (RK4 on the tick grid) up to ``tick``; identical in every agent."""
-        m, prm, h = self.mission, self.params, self.control_period
+        g, c, L, h = self._goal, self._C_S, self.params.L_S, self.control_period
+        x, y, z = self._p
         while self._p_tick < tick:
-            p = self._p
-            k1 = centre_rate(p, m.goal, prm.C_S, prm.L_S)
-            k2 = centre_rate(p + 0.5 * h * k1, m.goal, prm.C_S, prm.L_S)
-            k3 = centre_rate(p + 0.5 * h * k2, m.goal, prm.C_S, prm.L_S)
-            k4 = centre_rate(p + h * k3, m.goal, prm.C_S, prm.L_S)
-            self._p = p + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+            a = _centre_rate(x, y, z, g, c, L)
+            b = _centre_rate(x + 0.5 * h * a[0], y + 0.5 * h * a[1], z + 0.5 * h * a[2], g, c, L)
+            d = _centre_rate(x + 0.5 * h * b[0], y + 0.5 * h * b[1], z + 0.5 * h * b[2], g, c, L)
+            e = _centre_rate(x + h * d[0], y + h * d[1], z + h * d[2], g, c, L)
+            x += (h / 6.0) * (a[0] + 2 * b[0] + 2 * d[0] + e[0])
+            y += (h / 6.0) * (a[1] + 2 * b[1] + 2 * d[1] + e[1])
+            z += (h / 6.0) * (a[2] + 2 * b[2] + 2 * d[2] + e[2])
             self._p_tick += 1
+        self._p = (x, y, z)
 
-    def attractive_field(self, r: np.ndarray, v: np.ndarray
-                         ) -> tuple[np.ndarray, np.ndarray]:
+    def _attractive(self, rx: float, ry: float, rz: float, vx: float, vy: float, vz: float):
         """[f_A]_k of Eq. 66 and its time derivative, from own state and own p, dp/dt."""
         prm = self.params
-        p = self._p
-        p_dot = centre_rate(p, self.mission.goal, prm.C_S, prm.L_S)
-        dx, dy = r[0] - p[0], r[1] - p[1]
-        ddx, ddy = v[0] - p_dot[0], v[1] - p_dot[1]
+        px, py, pz = self._p
+        p_dot = _centre_rate(px, py, pz, self._goal, self._C_S, prm.L_S)
+        dx, dy = rx - px, ry - py
+        ddx, ddy = vx - p_dot[0], vy - p_dot[1]
         rho = math.hypot(dx, dy)
-        f = np.zeros(3)
-        f_dot = np.zeros(3)
+        fx = fy = fdx = fdy = 0.0
         if rho > 1e-9:
-            g = float(transport_field(rho, prm.beta)) / rho          # f_xy / rho
+            g = transport_field(rho, prm.beta) / rho                     # f_xy / rho
             g_slope = (transport_field_slope(rho, prm.beta) - g) / rho
             rho_dot = (dx * ddx + dy * ddy) / rho
-            f[0], f[1] = g * dx, g * dy
-            f_dot[0] = g * ddx + g_slope * rho_dot * dx
-            f_dot[1] = g * ddy + g_slope * rho_dot * dy
+            fx, fy = g * dx, g * dy
+            fdx = g * ddx + g_slope * rho_dot * dx
+            fdy = g * ddy + g_slope * rho_dot * dy
         n = self._normal
         delta = height_offset(n, dx, dy)
         delta_dot = height_offset(n, ddx, ddy)
-        z_target = p[2] + prm.cable_length + delta                      # Eq. 5, z_g = p_z
-        f[2] = prm.k_z * (r[2] - z_target)
-        f_dot[2] = prm.k_z * (v[2] - p_dot[2] - delta_dot)
-        return f, f_dot
+        z_target = pz + prm.cable_length + delta                           # Eq. 5, z_g = p_z
+        fz = prm.k_z * (rz - z_target)
+        fdz = prm.k_z * (vz - p_dot[2] - delta_dot)
+        return (fx, fy, fz), (fdx, fdy, fdz)
 
-    def update(self, t: float, r: np.ndarray, v: np.ndarray,
-               neighbours: np.ndarray | None = None,
-               obstacles: np.ndarray | None = None) -> np.ndarray:
+    def update(self, t: float, r, v, neighbours=None, obstacles=None) -> np.ndarray:
         """u_k (3,), N, world frame, for tick time t (s), own position r (m) and velocity v
-        (m/s), neighbour positions (k, 3) and obstacle points (m, 3) as sensed."""
-        r = np.asarray(r, dtype=float)
-        v = np.asarray(v, dtype=float)
-        if r.shape != (3,) or v.shape != (3,) or not (np.all(np.isfinite(r)) and
-                                                     np.all(np.isfinite(v))):
-            raise ControlError('own position and velocity must be 3 finite numbers each')
+        (m/s), neighbour positions (k, 3) and obstacle points (m, 3) as sensed (arrays or
+        sequences of rows)."""
+        try:
+            rx, ry, rz = float(r[0]), float(r[1]), float(r[2])
+            vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+            if len(r) != 3 or len(v) != 3:
+                raise ValueError
+        except (TypeError, ValueError, IndexError):
+            raise ControlError('own position and velocity must be 3 numbers each') from None
+        if not all(map(math.isfinite, (rx, ry, rz, vx, vy, vz))):
+            raise ControlError('own position and velocity must be finite')
         tick = self._tick_of(t)
         if tick < self._p_tick:
             raise ControlError(f'time went backwards: tick {tick} after {self._p_tick}')
         self._advance_centre(tick)
         prm = self.params
-        f, f_dot = self.attractive_field(r, v)
-        e = -f
-        u_pid = prm.Kp * e + prm.Ki * self.integral - prm.Kd * f_dot
-        self.integral += e * self.control_period
-        u = u_pid
-        u[2] += prm.u_g                                                     # Eq. 56
-        if neighbours is not None and len(neighbours):
-            u += repulsion(r, np.asarray(neighbours, dtype=float).reshape(-1, 3),
-                           prm.C_R, prm.L_R)                                # Eq. 6
-        if obstacles is not None and len(obstacles):
-            u += repulsion(r, np.asarray(obstacles, dtype=float).reshape(-1, 3),
-                           prm.C_o, prm.L_o)                                # Eq. 45
-        return u
+        f, f_dot = self._attractive(rx, ry, rz, vx, vy, vz)
+        kp, ki, kd = self._gains
+        i = self._integral
+        # the PID on e = -f_A: Kp e + Ki int(e) + Kd de/dt
+        ux = kp[0] * -f[0] + ki[0] * i[0] - kd[0] * f_dot[0]
+        uy = kp[1] * -f[1] + ki[1] * i[1] - kd[1] * f_dot[1]
+        uz = kp[2] * -f[2] + ki[2] * i[2] - kd[2] * f_dot[2]
+        h = self.control_period
+        self._integral = (i[0] + -f[0] * h, i[1] + -f[1] * h, i[2] + -f[2] * h)
+        uz += prm.u_g                                                       # Eq. 56
+        for points, C, L in ((neighbours, prm.C_R, prm.L_R),                # Eq. 6
+                             (obstacles, prm.C_o, prm.L_o)):                # Eq. 45
+            if points is not None and len(points):
+                if isinstance(points, np.ndarray):
+                    points = points.reshape(-1, 3).tolist()
+                ax, ay, az = _repulsion(rx, ry, rz, points, C, L)
+                ux, uy, uz = ux + ax, uy + ay, uz + az
+        if not (math.isfinite(ux) and math.isfinite(uy) and math.isfinite(uz)):
+            raise ControlError('neighbour or obstacle positions must be finite')
+        return np.array((ux, uy, uz))

@@ -4,7 +4,9 @@ Steps sim_node.world (the same object the in-process runner steps) and plays eac
 sensors: at every control tick it publishes ``/agent_<k>/state`` (own state, neighbours inside
 the sensing radius, obstacle points inside the detection radius) and takes the answers on
 ``/agent_<k>/cmd``. It also publishes ``/clock``, ``/mission`` (transient local),
-``/payload/state``, ``/swarm/markers`` and ``/sim/events``.
+``/payload/state``, ``/swarm/markers``, ``/sim/events`` and, once per sim second, a
+``/diagnostics`` status (sim time, real-time factor, payload error, agents live, commands
+rejected) for the launcher's progress line and rqt_robot_monitor.
 
 Lock-step (default): tick j's states go out, the sim waits until every live agent answered tick
 j, then integrates one control period. An agent silent for ``loss_timeout`` wall seconds is
@@ -24,6 +26,7 @@ import time
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -35,6 +38,7 @@ from payload_msgs.msg import Mission as MissionMsg
 from sim_node.world import Recorder, World
 from swarmlift import convert, metrics, qos
 from swarmlift.isolation import require_isolated
+from swarmlift.recorder import recorder_progress
 from swarmlift.scenario import ScenarioError, load
 
 
@@ -43,11 +47,13 @@ def command_problem(msg: AgentCommand, agent_id: int, max_force: float,
     """Why a command must be dropped (reason, detail), or None when it is sane."""
     if msg.agent_id != agent_id:
         return 'wrong agent id', f'agent_id {msg.agent_id}, expected {agent_id}'
-    u = convert.xyz(msg.force)
-    if not np.all(np.isfinite(u)):
-        return 'not finite', f'force {u.tolist()}'
-    if np.linalg.norm(u) > max_force:
-        return 'too large', f'|force| {np.linalg.norm(u):.1f} N > {max_force} N'
+    f = msg.force
+    fx, fy, fz = f.x, f.y, f.z
+    if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)):
+        return 'not finite', f'force {[fx, fy, fz]}'
+    size = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if size > max_force:
+        return 'too large', f'|force| {size:.1f} N > {max_force} N'
     if tick is not None and msg.tick != tick:
         return 'stale tick', f'tick {msg.tick}, current {tick}'
     return None
@@ -121,14 +127,21 @@ class SimNode(Node):
         self.declare_parameter('startup_timeout', 60.0, fdesc('wall s to wait for all agents '
                                                               'at the start', 0.1, 600.0))
         self.declare_parameter('marker_rate', 5.0, fdesc('Hz of /swarm/markers; 0: off', 0, 100))
-        self.declare_parameter('clock_rate', 100.0, fdesc(
+        self.declare_parameter('clock_rate', 10.0, fdesc(
             'Hz of /clock (sim time); at most the control rate. Every message wakes every '
             'node that uses sim time, so a lower rate runs a lock-step sim faster', 0.1, 1e4))
         self.declare_parameter('payload_rate', 100.0, fdesc('Hz of /payload/state', 0.1, 1e4))
+        self.declare_parameter('diagnostics_rate', 1.0, fdesc('Hz (sim time) of /diagnostics',
+                                                              0.01, 100))
         self.declare_parameter('wait_for_recorder', False, ParameterDescriptor(
             description='before tick 0, wait until a node named recorder subscribes to every '
             'swarm topic, so that the bag has the run from its first tick'))
         self.declare_parameter('max_force', 500.0, fdesc('N; larger commands are rejected'))
+        self.declare_parameter('recorder_lead', 0.5, fdesc(
+            'lock-step: sim s the sim may run ahead of the slowest recorder that reports its '
+            'progress on /diagnostics; 0: never wait for recorders', 0.0, 1e6))
+        self.declare_parameter('recorder_timeout', 1.0, fdesc(
+            'wall s of silence after which a recorder is no longer waited for', 0.1, 60.0))
         self.declare_parameter('run_dir', '', ParameterDescriptor(
             description='folder for trajectory.npz and summary.json; empty: none'))
         gp = self.get_parameter
@@ -148,8 +161,17 @@ class SimNode(Node):
             1, int(round(1.0 / (gp('marker_rate').value * self.sc.control_period))))
         self.max_force = gp('max_force').value
         self.wait_for_recorder = gp('wait_for_recorder').value
+        self.recorder_lead = gp('recorder_lead').value
+        self.recorder_timeout = gp('recorder_timeout').value
+        self.recorders: dict[str, tuple[float, float]] = {}  # name: (reaches, wall heard)
         self.clock_every = self._every(gp('clock_rate').value)
+        if self.recorder_lead > 0:
+            # a recorder can only reach the newest /clock sent: never wait for more than that
+            self.recorder_lead = max(self.recorder_lead,
+                                     2 * self.clock_every * self.sc.control_period)
         self.payload_every = self._every(gp('payload_rate').value)
+        self.diag_every = self._every(gp('diagnostics_rate').value)
+        self.wall0 = time.monotonic()
         self.run_dir = pathlib.Path(gp('run_dir').value) if gp('run_dir').value else None
 
         self.world = World(self.sc)
@@ -168,15 +190,23 @@ class SimNode(Node):
         self.pub_payload = self.create_publisher(PayloadState, '/payload/state', qos.OBSERVER)
         self.pub_markers = self.create_publisher(MarkerArray, '/swarm/markers', qos.OBSERVER)
         self.pub_events = self.create_publisher(SimEvent, '/sim/events', qos.EVENTS)
-        self.pub_state = [self.create_publisher(AgentState, f'/agent_{k + 1}/state', qos.STATE)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.EVENTS)
+        self.pub_state = [self.create_publisher(AgentState, f'/agent_{k + 1}/state', qos.STATE,
+                                                event_callbacks=qos.quiet_publisher())
                           for k in range(n)]
+        self.states = convert.AgentStates(n, self.sc.obstacles)
         # The command subscriptions live on an inner node of their own: the tick loop spins
         # only it, so each wait does not walk every publisher's QoS event handlers.
-        self.cmd_node = rclpy.create_node('sim_commands', context=self.context)
+        self.cmd_node = rclpy.create_node('sim_commands', context=self.context,
+                                          start_parameter_services=False)
         for k in range(n):
             self.cmd_node.create_subscription(
                 AgentCommand, f'/agent_{k + 1}/cmd',
-                lambda msg, info, k=k: self._on_cmd(k, msg, info), qos.COMMAND)
+                lambda msg, info, k=k: self._on_cmd(k, msg, info), qos.COMMAND,
+                event_callbacks=qos.quiet_subscription())
+        if self.mode == 'lockstep' and self.recorder_lead > 0:
+            self.cmd_node.create_subscription(DiagnosticArray, '/diagnostics',
+                                              self._on_diagnostics, qos.EVENTS)
         self.executor_ = SingleThreadedExecutor(context=self.context)
         self.executor_.add_node(self.cmd_node)
         self.service_executor = SingleThreadedExecutor(context=self.context)
@@ -205,14 +235,39 @@ class SimNode(Node):
         if problem is not None:
             self._reject(k, *problem)
             return
-        u = convert.xyz(msg.force)
-        self.cmd[k] = u
+        f, c = msg.force, msg.centre
+        self.cmd[k] = f.x, f.y, f.z
         self.answered[k] = msg.tick
-        self.centres[k] = convert.xyz(msg.centre)
+        self.centres[k] = c.x, c.y, c.z
         self.last_heard[k] = time.monotonic()
         if self.world.lost[k]:
             self.world.lost[k] = False
             self._event(SimEvent.AGENT_RECOVERED, k + 1, f'agent {k + 1} answers again')
+
+    # --- back-pressure of recorders ----------------------------------------------------------
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        now = time.monotonic()
+        for name, reaches in recorder_progress(msg).items():
+            if reaches < 0:
+                continue  # nothing in its bag yet
+            if name not in self.recorders:
+                self.get_logger().info(f'{name}: its bag is waited for (lead '
+                                       f'{self.recorder_lead} s)')
+            self.recorders[name] = (reaches, now)
+
+    def _recorder_behind(self) -> bool:
+        """Whether a live recorder's bag is more than recorder_lead behind the sim."""
+        if not self.recorders:
+            return False
+        now = time.monotonic()
+        for name, (reaches, heard) in list(self.recorders.items()):
+            if now - heard > self.recorder_timeout:
+                del self.recorders[name]
+                self.get_logger().warn(f'{name}: silent for {self.recorder_timeout} s, no '
+                                       f'longer waited for (at t = {self.world.t:.2f} s)')
+            elif self.world.t - reaches > self.recorder_lead:
+                return True
+        return False
 
     # --- events and outputs ---------------------------------------------------------------
     def _event(self, kind: int, agent_id: int, detail: str) -> None:
@@ -238,24 +293,45 @@ class SimNode(Node):
         w = self.world
         seen = w.sense()
         st = w.view
-        for k in range(w.n):
-            self.pub_state[k].publish(convert.agent_state(
-                k, w.tick, w.t, st.r_a, st.v_a, seen.neighbours[k],
-                self.sc.obstacles[seen.obstacles[k]]))
+        for pub, msg in zip(self.pub_state, self.states.fill(
+                w.tick, w.t, st.r_a, st.v_a, seen.neighbours, seen.obstacles), strict=True):
+            pub.publish(msg)
 
     def _publish_world(self) -> None:
         w = self.world
         st = w.view
         if w.tick % self.clock_every == 0:
             self.pub_clock.publish(Clock(clock=convert.to_time(w.t)))
-        if w.tick % self.payload_every == 0:
+        # observer topics are built only when someone listens (the recorder always does)
+        if w.tick % self.payload_every == 0 and self.pub_payload.get_subscription_count():
             msg = convert.payload_state(w.tick, w.t, st.r_P, st.v_P, st.R, st.w, w.tensions[:, 0])
             msg.cable_points = [convert._pt(q) for q in st.s.reshape(-1, 3)]
             self.pub_payload.publish(msg)
-        if self.marker_every and w.tick % self.marker_every == 0:
+        if self.marker_every and w.tick % self.marker_every == 0 and \
+                self.pub_markers.get_subscription_count():
             self.pub_markers.publish(convert.markers(
                 w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, self.sc.mission.goal,
                 self.sc.obstacles, self.sc.payload_radius, self.sc.payload_length))
+        if w.tick % self.diag_every == 0:
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        w = self.world
+        wall = time.monotonic() - self.wall0
+        rtf = w.t / wall if wall > 0 else 0.0
+        err = float(np.linalg.norm(w.view.r_P - self.sc.mission.goal))
+        live = int(w.n - w.lost.sum())
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.OK if live == w.n else DiagnosticStatus.WARN,
+            name='sim_node: swarm', hardware_id='swarmlift',
+            message=f't = {w.t:.2f} s, payload error {err:.2f} m, agents live {live}/{w.n}')
+        status.values = [KeyValue(key=k, value=v) for k, v in (
+            ('sim_time', repr(w.t)), ('real_time_factor', repr(rtf)),
+            ('payload_position_error', repr(err)), ('agents_live', str(live)),
+            ('swarm_size', str(w.n)), ('commands_rejected', str(self.rejected)))]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = convert.to_time(w.t)
+        self.pub_diag.publish(msg)
 
     def _recorder_ready(self) -> bool:
         topics = ['/clock', '/mission', '/payload/state', '/sim/events'] + [
@@ -297,23 +373,27 @@ class SimNode(Node):
         self._wait_for_agents()
         self._publish_world()
         rec.add(w, self.sc.mission.start_centre)
-        wall0 = time.monotonic()
+        wall0 = self.wall0 = time.monotonic()
         self.last_heard[:] = wall0
+        self._publish_states()
         for _ in range(ticks):
             if self.mode == 'lockstep':
-                self._lockstep_tick(first=(w.tick == 0))
+                self._await_answers(first=(w.tick == 0))
             else:
-                self._realtime_tick(wall0)
+                self._await_due(wall0)
             p = self._p_of_live()
             w.step(self.cmd)
-            if w.tick % 10 == 0:  # parameter services of the sim node
+            # the new tick's states go out at once: the agents compute while the sim
+            # publishes the observer topics and records (after the last tick: the agents'
+            # final positions, for observers and bags)
+            self._publish_states()
+            if w.tick % 50 == 0:  # parameter services of the sim node
                 self.service_executor.spin_once(timeout_sec=0.0)
             self._publish_world()
             if w.tick % every == 0:
                 rec.add(w, p)
         wall = time.monotonic() - wall0
         rtf = w.t / wall if wall > 0 else math.nan
-        self._publish_states()  # the agents' positions at the end, for observers and bags
         self._event(SimEvent.MISSION_COMPLETE, 0, f'mission complete at t = {w.t:.2f} s, '
                     f'real-time factor {rtf:.2f}; rtf={rtf!r} rejected={self.rejected}')
         traj = rec.arrays()
@@ -336,27 +416,30 @@ class SimNode(Node):
             self.executor_.spin_once(timeout_sec=0.05)
         return 0
 
-    def _lockstep_tick(self, first: bool) -> None:
+    def _await_answers(self, first: bool) -> None:
+        """Lock-step: until every live agent answered this tick, or the loss timeout."""
         w = self.world
-        self._publish_states()
         timeout = self.startup_timeout if first else self.loss_timeout
         deadline = time.monotonic() + timeout
         while True:
             pending = np.flatnonzero(~w.lost & (self.answered != w.tick))
             if pending.size == 0:
-                break
+                if not self._recorder_behind():
+                    break
+                self.executor_.spin_once(timeout_sec=0.05)  # the agents have answered
+                continue
             left = deadline - time.monotonic()
             if left <= 0:
                 for k in pending:
                     self._declare_lost(int(k))
                 break
             self.executor_.spin_once(timeout_sec=min(left, 0.1))
-        # answers of recovering agents that arrived with the others
-        self.executor_.spin_once(timeout_sec=0.0)
+        if w.lost.any():  # answers of recovering agents that arrived with the others
+            self.executor_.spin_once(timeout_sec=0.0)
 
-    def _realtime_tick(self, wall0: float) -> None:
+    def _await_due(self, wall0: float) -> None:
+        """Real time: take commands until the wall clock reaches the next tick."""
         w = self.world
-        self._publish_states()
         due = wall0 + (w.tick + 1) * self.sc.control_period
         while True:
             left = due - time.monotonic()

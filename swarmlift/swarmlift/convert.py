@@ -87,21 +87,61 @@ def agent_state(k: int, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
     return msg
 
 
-def agent_state_arrays(msg: AgentState):
-    """(t, r, v, neighbour positions (k, 3), obstacle points (m, 3)) of an AgentState."""
-    nb = np.array([[m.position.x, m.position.y, m.position.z] for m in msg.neighbours],
-                  dtype=float).reshape(-1, 3)
-    ob = np.array([[p.x, p.y, p.z] for p in msg.obstacles], dtype=float).reshape(-1, 3)
-    return from_time(msg.header.stamp), xyz(msg.position), xyz(msg.velocity), nb, ob
+class AgentStates:
+    """The n AgentState messages of every tick, filled into message objects made once.
+
+    The sim sends n of these per control tick; building them afresh (``agent_state``) costs
+    about ten times as much. Each agent's NeighbourState is made once and shared by every
+    message that lists it (publish serializes at once, so sharing is safe).
+    """
+
+    def __init__(self, n: int, obstacles: np.ndarray) -> None:
+        self.msgs = [AgentState(agent_id=k + 1) for k in range(n)]
+        for m in self.msgs:
+            m.header.frame_id = FRAME
+        self._nb = [NeighbourState(agent_id=j + 1) for j in range(n)]
+        self._ob = [_pt(o) for o in np.asarray(obstacles, dtype=float).reshape(-1, 3)]
+
+    def fill(self, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
+             neighbours: list[np.ndarray], obstacles: list[np.ndarray]) -> list[AgentState]:
+        """The messages of one tick: ``neighbours[k]``, ``obstacles[k]`` index arrays."""
+        stamp = to_time(t)
+        tick = int(tick)
+        r, v = r_a.tolist(), v_a.tolist()
+        for j, nb in enumerate(self._nb):
+            nb.position.x, nb.position.y, nb.position.z = r[j]
+            nb.velocity.x, nb.velocity.y, nb.velocity.z = v[j]
+        for k, m in enumerate(self.msgs):
+            m.header.stamp = stamp
+            m.tick = tick
+            m.position.x, m.position.y, m.position.z = r[k]
+            m.velocity.x, m.velocity.y, m.velocity.z = v[k]
+            m.neighbours = [self._nb[j] for j in neighbours[k].tolist()]
+            m.obstacles = [self._ob[i] for i in obstacles[k].tolist()]
+        return self.msgs
 
 
-def agent_command(agent_id: int, tick: int, stamp: Time, u: np.ndarray) -> AgentCommand:
-    msg = AgentCommand()
+def agent_state_values(msg: AgentState):
+    """(t, r, v, neighbour positions, obstacle points) of an AgentState as plain floats:
+    r, v 3-tuples, the others lists of 3-tuples (what AgentController.update takes)."""
+    p, q = msg.position, msg.velocity
+    nb = [(m.position.x, m.position.y, m.position.z) for m in msg.neighbours]
+    ob = [(o.x, o.y, o.z) for o in msg.obstacles]
+    return from_time(msg.header.stamp), (p.x, p.y, p.z), (q.x, q.y, q.z), nb, ob
+
+
+def agent_command(agent_id: int, tick: int, stamp: Time, u, centre=(0.0, 0.0, 0.0),
+                  out: AgentCommand | None = None) -> AgentCommand:
+    """The command answering ``tick``; filled into ``out`` when given (an agent reuses one)."""
+    msg = AgentCommand() if out is None else out
     msg.header.stamp = stamp
-    msg.header.frame_id = FRAME
+    if msg.header.frame_id != FRAME:
+        msg.header.frame_id = FRAME
     msg.tick = int(tick)
     msg.agent_id = int(agent_id)
-    msg.force = _vec(u)
+    f, c = msg.force, msg.centre
+    f.x, f.y, f.z = float(u[0]), float(u[1]), float(u[2])
+    c.x, c.y, c.z = float(centre[0]), float(centre[1]), float(centre[2])
     return msg
 
 

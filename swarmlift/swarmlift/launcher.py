@@ -140,11 +140,12 @@ class Launcher:
 
     def run(self) -> int:
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
         from rosgraph_msgs.msg import Clock
 
-        from payload_msgs.msg import PayloadState, SimEvent
+        from payload_msgs.msg import SimEvent
         from swarmlift import qos
 
         self._write_files()
@@ -161,17 +162,19 @@ class Launcher:
         self._write_pids()
 
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        node = rclpy.create_node('run_mission_monitor')
+        node = rclpy.create_node('run_mission_monitor', start_parameter_services=False)
         ex = SingleThreadedExecutor()
         ex.add_node(node)
 
         def on_clock(msg):
             self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
 
-        def on_payload(msg):
-            p = msg.pose.position
-            g = self.sc.mission.goal
-            self.payload_err = math.dist((p.x, p.y, p.z), g)
+        def on_diagnostics(msg):
+            # the sim's once-a-second status; the payload error is the sim's to know
+            for status in msg.status:
+                if status.name == 'sim_node: swarm':
+                    values = {kv.key: kv.value for kv in status.values}
+                    self.payload_err = float(values.get('payload_position_error', 'nan'))
 
         def on_event(msg):
             if msg.kind == SimEvent.AGENT_LOST:
@@ -182,15 +185,23 @@ class Launcher:
                 self.lost.discard(msg.agent_id)
                 self.say(f'sim: agent {msg.agent_id} live again')
 
-        node.create_subscription(Clock, '/clock', on_clock, qos.CLOCK)
-        node.create_subscription(PayloadState, '/payload/state', on_payload, qos.OBSERVER)
+        node.create_subscription(Clock, '/clock', on_clock, qos.CLOCK,
+                                 event_callbacks=qos.quiet_subscription())
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, qos.EVENTS)
         node.create_subscription(SimEvent, '/sim/events', on_event, qos.EVENTS)
         wall0 = time.monotonic()
         last_print = 0.0
         code = 1
+        next_look = 0.0
         try:
             while True:
-                ex.spin_once(timeout_sec=0.02)
+                # woken by /clock (10 Hz sim time by default) and events; the monitor is one
+                # more process on the sim's cores, so it looks around at most 10 times a second
+                ex.spin_once(timeout_sec=0.1)
+                now = time.monotonic()
+                if now < next_look and not self.kills and not self.restarts:
+                    continue
+                next_look = now + 0.1
                 while self.kills and self.sim_time >= self.kills[0][0]:
                     self.kill_agent(self.kills.pop(0)[1])
                 while self.restarts and self.sim_time >= self.restarts[0][0]:
@@ -269,8 +280,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     metavar=('K', 'T'), type=float,
                     help="start agent K's process again at sim time T (repeatable)")
     ap.add_argument('--duration', type=float, help='sim seconds (default: the scenario)')
-    ap.add_argument('--clock-rate', type=float, default=100.0,
-                    help='Hz of /clock (default 100: every control tick); lower runs faster')
+    ap.add_argument('--clock-rate', type=float, default=10.0,
+                    help='Hz of /clock in sim time (default 10; at most the control rate). The '
+                    'law runs on the state stamps; every /clock message wakes every node')
     ap.add_argument('--realtime', action='store_true', help='pace the sim with the wall clock')
     ap.add_argument('--no-record', dest='record', action='store_false',
                     help='do not record run.mcap')

@@ -1,5 +1,6 @@
 """The named QoS profiles of swarmlift: one home, used by every node, the recorder and replay."""
 
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # Lock-step state and command traffic: nothing may be lost, only the newest matters.
@@ -20,3 +21,19 @@ OBSERVER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
 EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
+
+
+def quiet_subscription() -> SubscriptionEventCallbacks:
+    """Event callbacks for the per-tick state and command endpoints: none.
+
+    rclpy gives every endpoint default QoS-event handlers (incompatible QoS, incompatible
+    type) that only log, and each one is walked on every executor wait: at 100 Hz in eight
+    processes that is measurable (tests/bench/bench_lockstep.py). The profiles above are the
+    one home of swarmlift's QoS, so its own endpoints cannot be incompatible.
+    """
+    return SubscriptionEventCallbacks(use_default_callbacks=False)
+
+
+def quiet_publisher() -> PublisherEventCallbacks:
+    """See quiet_subscription."""
+    return PublisherEventCallbacks(use_default_callbacks=False)

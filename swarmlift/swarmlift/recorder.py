@@ -7,17 +7,25 @@ log time and the sender's timestamp as publish time. The chunk in progress is cl
 ``--flush-every`` wall seconds, so a SIGKILL loses at most that much. On SIGINT or SIGTERM it
 takes what is still queued, finishes the file (summary, indexes, rosbag2 metadata) and prints
 the message count of every topic.
+
+Back-pressure: ten times a second the recorder reports on ``/diagnostics`` how far its bag
+reaches (the sim time of the newest ``/clock`` message written). A lock-step sim does not run
+more than its ``recorder_lead`` ahead of any recorder that reports, so a slow recorder slows
+the run instead of building a backlog that a SIGKILL would lose.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import signal
+import struct
 import sys
 import time
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -25,6 +33,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from swarmlift import qos as swarm_qos
 from swarmlift.bag import BagWriter
 from swarmlift.isolation import exec_joined, is_isolated, require_isolated, running_mission
 
@@ -36,7 +45,33 @@ BASE_TOPICS = {
     '/payload/state': 'payload_msgs/msg/PayloadState',
     '/swarm/markers': 'visualization_msgs/msg/MarkerArray',
     '/sim/events': 'payload_msgs/msg/SimEvent',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
+
+
+# the recorder's status on /diagnostics: its name starts so, and this key holds the sim time
+# (s) of the newest /clock message in its bag
+STATUS_PREFIX = 'recorder '
+RECORDED_UNTIL = 'recorded_until'
+
+
+def clock_seconds(cdr: bytes) -> float:
+    """The time of a serialized rosgraph_msgs/Clock (CDR: 4-byte header, int32 sec, uint32
+    nanosec, in the byte order the header names)."""
+    order = '<' if cdr[1] & 1 else '>'
+    sec, nanosec = struct.unpack_from(order + 'iI', cdr, 4)
+    return sec + nanosec * 1e-9
+
+
+def recorder_progress(msg) -> dict[str, float]:
+    """{recorder status name: sim time its bag reaches} of a DiagnosticArray."""
+    out = {}
+    for status in msg.status:
+        if status.name.startswith(STATUS_PREFIX):
+            for kv in status.values:
+                if kv.key == RECORDED_UNTIL:
+                    out[status.name] = float(kv.value)
+    return out
 
 
 def swarm_topics(n: int) -> dict[str, str]:
@@ -81,8 +116,13 @@ class Recorder(Node):
         self.wanted = dict(topics)
         self.subscribed: set[str] = set()
         self.received = 0
+        self.recorded_until = -1.0
+        self.status_name = f'{STATUS_PREFIX}{os.getpid()}: {out}'
+        self.pub_status = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                                swarm_qos.EVENTS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(flush_every, self.bag.flush, clock=steady)
+        self.create_timer(0.1, self._report, clock=steady)
         self.create_timer(0.2, self._discover, clock=steady)
         self._discover()
 
@@ -109,6 +149,19 @@ class Recorder(Node):
                                      qos, raw=True)
             self.subscribed.add(topic)
 
+    def _report(self) -> None:
+        if '/clock' not in self.wanted:
+            return  # no measure of progress: no back-pressure from this recorder
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.status_name,
+                                  hardware_id='swarmlift',
+                                  message=f'{self.received} messages, bag reaches t = '
+                                  f'{self.recorded_until:.2f} s')
+        status.values = [KeyValue(key=RECORDED_UNTIL, value=repr(self.recorded_until)),
+                         KeyValue(key='messages', value=str(self.received))]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pub_status.publish(msg)
+
     def _on_msg(self, topic: str, data: bytes, info: dict) -> None:
         if topic not in self.bag.topics:
             pubs = self.get_publishers_info_by_topic(topic)
@@ -118,6 +171,8 @@ class Recorder(Node):
         pub_ns = int(info.get('source_timestamp', 0))
         self.bag.write(topic, data, log_ns, pub_ns)
         self.received += 1
+        if topic == '/clock':
+            self.recorded_until = clock_seconds(data)
 
 
 def main(argv: list[str] | None = None) -> int:

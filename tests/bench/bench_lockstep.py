@@ -3,13 +3,21 @@ n agents, next to the bare middleware ceiling measured in the same run (a hub th
 state-sized AgentState to each of n processes and waits for all n replies), and the RSS of the
 agent processes.
 
-    scripts/bench_lockstep [--sizes 7 15 30] [--duration S]
+The ceiling's hub and echo processes use the same lean endpoints as the sim and the agents (no
+QoS-event handlers on the per-tick topics, no parameter services in the echo), so the ratio
+measures what the system adds to the middleware: physics, sensing, the law, the checks. On two
+cores one measurement moves by 10-20 % from run to run, so ceiling and system runs alternate
+``--repeats`` times and the table gives medians (and the range of the per-repeat ratios).
+
+    scripts/bench_lockstep [--sizes 7 15 30] [--duration S] [--repeats R] [--full]
 """
 
 import argparse
 import json
+import os
 import pathlib
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -34,15 +42,17 @@ def ceiling(n, rounds=600):
                                       str(k)])
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
-        node = rclpy.create_node('hub', context=ctx)
+        node = rclpy.create_node('hub', context=ctx, start_parameter_services=False)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         got = set()
-        pubs = [node.create_publisher(AgentState, f'/agent_{k}/state', qos.STATE)
+        pubs = [node.create_publisher(AgentState, f'/agent_{k}/state', qos.STATE,
+                                      event_callbacks=qos.quiet_publisher())
                 for k in range(1, n + 1)]
         for k in range(1, n + 1):
             node.create_subscription(AgentCommand, f'/agent_{k}/cmd',
-                                     lambda m: got.add((m.agent_id, m.tick)), qos.COMMAND)
+                                     lambda m: got.add((m.agent_id, m.tick)), qos.COMMAND,
+                                     event_callbacks=qos.quiet_subscription())
         deadline = time.monotonic() + 60
         while any(p.get_subscription_count() == 0 for p in pubs) or any(
                 node.count_publishers(f'/agent_{k}/cmd') == 0 for k in range(1, n + 1)):
@@ -73,7 +83,7 @@ def rss_mb(pid):
     return float('nan')
 
 
-def system(n, duration, clock_rate=100.0):
+def system(n, duration, clock_rate=10.0):
     """Run the nominal mission with n agents; return (rtf, max agent RSS MB, final error)."""
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = pathlib.Path(tmp) / 'run'
@@ -97,31 +107,48 @@ def system(n, duration, clock_rate=100.0):
             s['final_position_error']
 
 
+def share(rates, ceil):
+    """'median rate | median rate / median ceiling (range of the per-repeat ratios)'."""
+    ratios = [r / q for r, q in zip(rates, ceil, strict=True)]
+    m = statistics.median(rates)
+    return f'{m:.0f} | {m / statistics.median(ceil):.2f} ({min(ratios):.2f}-{max(ratios):.2f})'
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--sizes', type=int, nargs='+', default=[7, 15, 30])
     ap.add_argument('--duration', type=float, default=20.0, help='sim s per system run')
-    ap.add_argument('--full', action='store_true', help='n = 30 runs the whole 150 s mission')
+    ap.add_argument('--repeats', type=int, default=3, help='alternating measurements per n')
+    ap.add_argument('--full', action='store_true',
+                    help='the largest n also runs the whole 150 s mission once')
     args = ap.parse_args()
     isolation.ensure_isolated()
     cpu = next((ln.split(':', 1)[1].strip() for ln in
                 pathlib.Path('/proc/cpuinfo').read_text().splitlines()
                 if ln.startswith('model name')), platform.processor())
-    import os
     print(f'machine: {cpu}, {os.cpu_count()} cores; python {platform.python_version()}; '
-          f'Fast DDS UDPv4 on loopback; control 100 Hz; system runs {args.duration} s sim')
-    print('| n | middleware ceiling (rounds/s) | system ticks/s, /clock 100 Hz | share of '
-          'ceiling | system ticks/s, /clock 10 Hz | share of ceiling | max agent RSS (MB) |')
+          f'Fast DDS UDPv4 on loopback; control 100 Hz; system runs {args.duration} s sim; '
+          f'medians of {args.repeats} alternating repeats')
+    print('| n | middleware ceiling (rounds/s) | system ticks/s, /clock 10 Hz (default) | share '
+          'of ceiling (range) | system ticks/s, /clock 100 Hz | share of ceiling (range) | '
+          'max agent RSS (MB) |')
     print('|---|---|---|---|---|---|---|')
     for n in args.sizes:
-        c = ceiling(n)
-        dur = 150.0 if (args.full and n == max(args.sizes)) else args.duration
-        rtf, rss, err = system(n, args.duration)
-        rtf10, rss10, err10 = system(n, dur, clock_rate=10.0)
-        extra = f' (150 s mission at 10 Hz clock: final error {err10:.2f} m)' \
-            if dur == 150.0 else ''
-        print(f'| {n} | {c:.0f} | {100 * rtf:.0f} | {100 * rtf / c:.2f} | {100 * rtf10:.0f} | '
-              f'{100 * rtf10 / c:.2f} | {max(rss, rss10):.0f} |{extra}', flush=True)
+        ceil, sys10, sys100, rss = [], [], [], []
+        for _ in range(args.repeats):
+            ceil.append(ceiling(n))
+            for rates, clock in ((sys10, 10.0), (sys100, 100.0)):
+                rtf, mem, _ = system(n, args.duration, clock_rate=clock)
+                rates.append(100 * rtf)
+                rss.append(mem)
+        c = statistics.median(ceil)
+        print(f'| {n} | {c:.0f} | {share(sys10, ceil)} | {share(sys100, ceil)} | '
+              f'{max(rss):.0f} |', flush=True)
+    if args.full:
+        n = max(args.sizes)
+        rtf, mem, err = system(n, 150.0)
+        print(f'n = {n}, the whole 150 s nominal mission: {100 * rtf:.0f} ticks/s, final '
+              f'position error {err:.2f} m, max agent RSS {mem:.0f} MB')
 
 
 if __name__ == '__main__':
