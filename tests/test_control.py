@@ -205,19 +205,39 @@ def test_shipped_scenarios_load_with_paper_values():
 
 # --- the paper's three cases, 150 s each (in-process) -----------------------------------
 
-def _run(name):
+def _run(job):
     from swarmlift import inprocess
-    sc = scn.load(name)
-    res = inprocess.run(sc)
-    return name, res.traj, res.summary
+    name, changes = job
+    raw = scn.read_raw(name)
+    for section, values in changes.items():
+        raw[section] = values if section == 'failures' else {**raw.get(section, {}), **values}
+    res = inprocess.run(scn.build(raw))
+    return job, res.traj, res.summary
+
+
+NO_LEAK = {'control': {'integral_leak_time': 0.0}}
+LEAK = {'control': {'integral_leak_time': 100.0}}
+PAPER = ['nominal', 'case1_obstacle', 'case2_wind', 'case3_failure']
+# agent 3 rejoins at the worst time of scripts/restart_scan with the paper's PID
+LATE_REJOIN = {'failures': [{'agent': 3, 'at': 20.0, 'restart_at': 42.4}]}
 
 
 @pytest.fixture(scope='module')
 def paper_runs():
-    names = ['nominal', 'case1_obstacle', 'case2_wind', 'case3_failure']
+    """The paper's cases (as shipped), the same with the integral leak of restart.yaml, and
+    restarts with and without the leak."""
+    jobs = [(name, {}) for name in PAPER] + [(name, LEAK) for name in PAPER] + [
+        ('restart', {}), ('restart', {**LATE_REJOIN, **NO_LEAK}), ('restart', LATE_REJOIN)]
     with ProcessPoolExecutor(max_workers=2) as pool:
-        out = {name: (traj, summ) for name, traj, summ in pool.map(_run, names)}
+        out = {}
+        for (name, changes), traj, summ in pool.map(_run, jobs):
+            key = name if not changes else (name, repr(changes))
+            out[key] = (traj, summ)
     return out
+
+
+def _leak_key(name, changes=LEAK):
+    return (name, repr(changes))
 
 
 def _common_bands(s, pos_tol):
@@ -271,6 +291,35 @@ def test_case3_failure_survived(paper_runs):
     after = t >= 20.0
     # agent 1 hangs a cable length below its anchor
     assert np.all(nodes[after, 0, -1, 2] < nodes[after, 0, 0, 2] - 4.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('name', PAPER)
+def test_paper_cases_keep_their_bands_with_the_integral_leak(paper_runs, name):
+    # restart.yaml's departure from the paper costs none of the paper's claims
+    _, s = paper_runs[_leak_key(name)]
+    if name == 'case3_failure':
+        assert s.final_position_error <= 1.5
+        assert abs(s.final_azimuth_deg + 60) <= 2.0 and abs(s.final_elevation_deg - 60) <= 3.0
+    else:
+        _common_bands(s, 0.1)
+
+
+@pytest.mark.slow
+def test_restart_meets_nominal_bands_with_the_leak_and_not_without(paper_runs):
+    equal_share = 28.0  # N: the static tension of one cable, m_P g / n plus two elements
+    for key in ('restart', _leak_key('restart', LATE_REJOIN)):
+        traj, s = paper_runs[key]
+        _common_bands(s, 0.1)
+        assert not traj['lost'][-1].any()
+        assert traj['tensions'][-1][2] > 0.7 * equal_share, key
+    # the paper's PID: the split of the load is a neutral mode of the integrals; the rejoined
+    # agent keeps a small share and the payload ends off the goal by more than the band
+    traj, s = paper_runs[_leak_key('restart', {**LATE_REJOIN, **NO_LEAK})]
+    print(f'paper PID, rejoin at 42.4 s: error {s.final_position_error:.3f} m, agent 3 '
+          f'carries {traj["tensions"][-1][2]:.1f} N')
+    assert traj['tensions'][-1][2] < 0.4 * equal_share
+    assert s.final_position_error > 0.1
 
 
 # --- the sim's command checks (pure parts of sim_node.sim_ros) ---------------------------

@@ -109,9 +109,9 @@ def test_case3_kill_is_detected_and_the_swarm_copes(procs, tmp_path):
 
 
 def test_killed_agent_restarts_and_rejoins(procs, tmp_path):
+    # scenarios/restart.yaml: agent 3's process SIGKILLed at 20 s and started again at 40 s
     run_dir = tmp_path / 'run'
-    out = finish(launch(procs, 'launcher', ['nominal', '--no-record', '--kill-agent', '3', '20',
-                                            '--restart-agent', '3', '40'], run_dir), 900)
+    out = finish(launch(procs, 'launcher', ['restart', '--no-record'], run_dir), 900)
     assert 'restarting agent 3' in out
     data = run_summary(run_dir)
     kinds = [(e['kind'], e['agent']) for e in data['events'] if e['kind'] in (1, 2)]
@@ -120,16 +120,14 @@ def test_killed_agent_restarts_and_rejoins(procs, tmp_path):
     back_t = [e['t'] for e in data['events'] if e['kind'] == 2][0]
     assert 20.0 <= lost_t <= 21.0 and back_t >= 40.0
     s = data['summary']
-    # The nominal 0.1 m band is not met for every rejoin time: the restarted agent settles
-    # into an uneven share of the load (3-8 N instead of 28 N) and the payload ends 0.07-0.21 m
-    # off, depending on when the new process answers (scripts/restart_scan). Asserted here:
-    # the bound of that scan, and the nominal attitude bands.
-    assert s['final_position_error'] <= 0.25
+    # the nominal bands (with the scenario's integral leak; test_control shows the paper's
+    # PID without it misses the position band)
+    assert s['final_position_error'] <= 0.1
     assert abs(s['final_azimuth_deg'] + 60) <= 1.0
     assert abs(s['final_elevation_deg'] - 60) <= 3.0
     traj = np.load(run_dir / 'trajectory.npz')
     assert not traj['lost'][-1].any()  # agent 3 flies with the swarm again at the end
-    assert traj['tensions'][-1][2] > 1.0  # and carries part of the payload
+    assert traj['tensions'][-1][2] > 18.0  # and carries a fair part of the payload (28 N)
 
 
 def test_scripts_kill_agent_and_start_agent(procs, tmp_path):

@@ -17,14 +17,17 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from agent_node.controller import AgentController, ControlError, ControlParams
+from agent_node.controller import (
+    PARAM_SCALARS,
+    PARAM_VECTORS,
+    AgentController,
+    ControlError,
+    ControlParams,
+)
 from payload_msgs.msg import AgentCommand, AgentState
 from payload_msgs.msg import Mission as MissionMsg
 from swarmlift import convert, qos
 from swarmlift.isolation import require_isolated
-
-VECTORS = ('C_S', 'Kp', 'Ki', 'Kd')
-SCALARS = ('L_S', 'beta', 'C_R', 'L_R', 'C_o', 'L_o', 'k_z', 'cable_length', 'u_g')
 
 
 class AgentNode(Node):
@@ -39,18 +42,19 @@ class AgentNode(Node):
         self.declare_parameter('control_period', 0.01, ParameterDescriptor(
             description='control period T_c, s',
             floating_point_range=[FloatingPointRange(from_value=1e-4, to_value=1.0)]))
-        for name in VECTORS:
+        for name in PARAM_VECTORS:
             self.declare_parameter(name, [float(v) for v in getattr(defaults, name)],
                                    ParameterDescriptor(description=f'{name} diagonal (Table 1)'))
-        for name in SCALARS:
+        for name in PARAM_SCALARS:
             self.declare_parameter(name, float(getattr(defaults, name)),
                                    ParameterDescriptor(description=f'{name} (Table 1 / Eq. 5, '
                                                        '56)'))
         gp = self.get_parameter
         self.agent_id = gp('agent_id').value
         self.control_period = gp('control_period').value
-        self.params = ControlParams(**{n: np.array(gp(n).value, dtype=float) for n in VECTORS},
-                                    **{n: gp(n).value for n in SCALARS})
+        self.params = ControlParams(
+            **{n: np.array(gp(n).value, dtype=float) for n in PARAM_VECTORS},
+            **{n: gp(n).value for n in PARAM_SCALARS})
         self.controller: AgentController | None = None
         self.rejected = 0
         self.answered = 0

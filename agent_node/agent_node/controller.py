@@ -35,10 +35,22 @@ def _vec3(name: str, value) -> np.ndarray:
     return arr
 
 
+# the fields of ControlParams: 3-vectors (diagonals) and scalars; the agent's ROS parameters
+PARAM_VECTORS = ('C_S', 'Kp', 'Ki', 'Kd')
+PARAM_SCALARS = ('L_S', 'beta', 'C_R', 'L_R', 'C_o', 'L_o', 'k_z', 'integral_leak_time',
+                 'cable_length', 'u_g')
+
+
 @dataclass(frozen=True)
 class ControlParams:
     """Gains of Table 1 (diagonals as 3-vectors), k_z of Eq. 5, and what the agent knows of
-    the system it is part of: cable length L (m) and its gravity compensation u_g (N)."""
+    the system it is part of: cable length L (m) and its gravity compensation u_g (N).
+
+    ``integral_leak_time`` tau (s) is not the paper's: with tau > 0 the PID integral leaks,
+    dI/dt = e - I / tau. The paper's law (tau = 0, no leak) leaves the split of the load among
+    the agents a neutral mode of the integrals: after an agent rejoins, the others keep the
+    share they took while it was gone, for good. A leak makes the split unique again.
+    """
 
     C_S: np.ndarray = field(default_factory=lambda: np.array([2.0, 2.0, 20.0]))
     L_S: float = 5.0
@@ -51,6 +63,7 @@ class ControlParams:
     C_o: float = 500.0
     L_o: float = 3.0
     k_z: float = 2.0
+    integral_leak_time: float = 0.0
     cable_length: float = 4.5
     u_g: float = (20.0 / 7 + 1.3 + 2 * 0.003) * 9.8
 
@@ -65,7 +78,7 @@ class ControlParams:
             if not math.isfinite(v) or v <= 0:
                 raise ControlError(f'{name} must be finite and > 0, got {v!r}')
             object.__setattr__(self, name, v)
-        for name in ('beta', 'C_R', 'C_o', 'k_z', 'u_g'):
+        for name in ('beta', 'C_R', 'C_o', 'k_z', 'u_g', 'integral_leak_time'):
             v = float(getattr(self, name))
             if not math.isfinite(v) or v < 0:
                 raise ControlError(f'{name} must be finite and >= 0, got {v!r}')
@@ -178,6 +191,8 @@ class AgentController:
         self._gains = tuple(tuple(float(v) for v in g) for g in (params.Kp, params.Ki,
                                                                  params.Kd))
         self._integral = (0.0, 0.0, 0.0)   # of the PID error e = -f_A, per axis
+        leak = params.integral_leak_time
+        self._leak_rate = 1.0 / leak if leak > 0 else 0.0
 
     @property
     def integral(self) -> np.ndarray:
@@ -256,8 +271,9 @@ class AgentController:
         ux = kp[0] * -f[0] + ki[0] * i[0] - kd[0] * f_dot[0]
         uy = kp[1] * -f[1] + ki[1] * i[1] - kd[1] * f_dot[1]
         uz = kp[2] * -f[2] + ki[2] * i[2] - kd[2] * f_dot[2]
-        h = self.control_period
-        self._integral = (i[0] + -f[0] * h, i[1] + -f[1] * h, i[2] + -f[2] * h)
+        h, q = self.control_period, self._leak_rate     # dI/dt = e - I / tau (tau 0: none)
+        self._integral = (i[0] + (-f[0] - q * i[0]) * h, i[1] + (-f[1] - q * i[1]) * h,
+                          i[2] + (-f[2] - q * i[2]) * h)
         uz += prm.u_g                                                       # Eq. 56
         for points, C, L in ((neighbours, prm.C_R, prm.L_R),                # Eq. 6
                              (obstacles, prm.C_o, prm.L_o)):                # Eq. 45

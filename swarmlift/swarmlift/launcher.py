@@ -22,14 +22,13 @@ import time
 
 import yaml
 
+from agent_node.controller import PARAM_SCALARS, PARAM_VECTORS
 from swarmlift import isolation
 from swarmlift.files import write_atomic
 from swarmlift.procs import ProcessGroup
 from swarmlift.scenario import ROOT, Scenario, ScenarioError, load
 
 RUNS = ROOT / 'runs'
-VECTORS = ('C_S', 'Kp', 'Ki', 'Kd')
-SCALARS = ('L_S', 'beta', 'C_R', 'L_R', 'C_o', 'L_o', 'k_z', 'cable_length', 'u_g')
 
 
 def agent_params(sc: Scenario, k: int) -> dict:
@@ -37,8 +36,8 @@ def agent_params(sc: Scenario, k: int) -> dict:
     state. Floats are written with repr, so they load back bit for bit."""
     c = sc.control
     prm = {'use_sim_time': True, 'agent_id': k, 'control_period': sc.control_period}
-    prm.update({n: [float(v) for v in getattr(c, n)] for n in VECTORS})
-    prm.update({n: float(getattr(c, n)) for n in SCALARS})
+    prm.update({n: [float(v) for v in getattr(c, n)] for n in PARAM_VECTORS})
+    prm.update({n: float(getattr(c, n)) for n in PARAM_SCALARS})
     return {f'/agent_{k}/agent': {'ros__parameters': prm}}
 
 

@@ -41,7 +41,8 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     'control': {
         'C_S': ('vec3nonneg',), 'L_S': ('pos',), 'beta': ('nonneg',), 'Kp': ('vec3nonneg',),
         'Ki': ('vec3nonneg',), 'Kd': ('vec3nonneg',), 'C_R': ('nonneg',), 'L_R': ('pos',),
-        'C_o': ('nonneg',), 'L_o': ('pos',), 'k_z': ('nonneg',), 'sensing_radius': ('pos',),
+        'C_o': ('nonneg',), 'L_o': ('pos',), 'k_z': ('nonneg',),
+        'integral_leak_time': ('nonneg',), 'sensing_radius': ('pos',),
         'detection_radius': ('pos',),
     },
     'mission': {
