@@ -3,7 +3,7 @@
 #
 # With the paper's PID (no leak), how the load is split among the agents is a neutral mode of
 # their integrals: the six that carried agent 3's share while it was gone keep it, the
-# restarted agent ends with 5-9 N instead of 28 N, and the payload ends 0.06-0.12 m off
+# restarted agent ends with 3-10 N instead of 28 N, and the payload ends 0.06-0.18 m off
 # depending on when the new process answers (scripts/restart_scan --leak 0). A slow leak of
 # the integral (tau = 100 s, dI/dt = e - I / tau) makes the split unique: 0.011-0.012 m for
 # every rejoin time (scripts/restart_scan --leak 100), and the paper's four cases still meet

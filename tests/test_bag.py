@@ -226,3 +226,20 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
     at_kill = round(float(line.rsplit('t = ', 1)[1].split()[0]) * 100)
     print(f'SIGKILL lost the last {at_kill - fixed} ticks (of {at_kill})')
     assert at_kill - 150 <= fixed <= at_kill <= last['int'], (fixed, at_kill, last)
+
+
+def test_recorder_progress_is_the_oldest_pacing_topic():
+    # back-pressure: the sim waits for the slowest queue of a recorder, never for commands
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from payload_msgs.msg import AgentState
+    from swarmlift.recorder import leading_stamp, paces_the_sim
+    assert leading_stamp(serialize_message(Clock(clock=Time(sec=12, nanosec=500_000_000)))) \
+        == 12.5
+    state = AgentState()
+    state.header.stamp = Time(sec=3, nanosec=10_000_000)
+    assert leading_stamp(serialize_message(state)) == pytest.approx(3.01, abs=1e-12)
+    assert paces_the_sim('/agent_12/state') and paces_the_sim('/clock')
+    assert not paces_the_sim('/agent_1/cmd') and not paces_the_sim('/sim/events')

@@ -404,3 +404,15 @@ def test_controller_refuses_non_finite_inputs(bad):
         ctrl.update(0.0, r, v, nb, ob)
     assert np.all(np.isfinite(AgentController(PRM, MISSION, 0.01).update(
         0.0, [0.0, 0.0, 4.5], [0.0] * 3, [(1.0, 0.0, 4.5)], [(3.0, 0.0, 0.0)])))
+
+
+def test_trajectory_samples_hold_the_world_and_p_of_the_same_tick():
+    from swarmlift import inprocess
+    sc = scn.load('nominal')
+    traj = inprocess.run(sc, duration=3.0).traj
+    ticks = np.round(traj['t'] / sc.control_period).astype(int)
+    assert ticks[0] == 0 and ticks[-1] == 300
+    ref = AgentController(sc.control, sc.mission, sc.control_period)
+    for j, p in zip(ticks, traj['p'], strict=True):
+        ref._advance_centre(int(j))
+        np.testing.assert_array_equal(p, ref.centre)   # p(t_j), not p(t_j - T_c)

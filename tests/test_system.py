@@ -81,7 +81,7 @@ def test_lockstep_run_equals_inprocess_run(procs, tmp_path):
     ref = inprocess.run(scenario.load(scen), duration=20.0).traj
     assert dist['t'].shape == (2001,)  # every control tick of 20 s
     diffs = {key: float(np.abs(dist[key] - ref[key]).max())
-             for key in ('r_P', 'R', 'w', 'r_a', 'nodes', 'tensions')}
+             for key in ('r_P', 'R', 'w', 'r_a', 'nodes', 'tensions', 'p')}
     print(f'distributed - in-process, max over 2001 ticks: {diffs}')
     assert max(diffs.values()) <= 1e-9, diffs
 

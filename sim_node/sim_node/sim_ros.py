@@ -372,16 +372,18 @@ class SimNode(Node):
                                f'{self.mode}; waiting for agents')
         self._wait_for_agents()
         self._publish_world()
-        rec.add(w, self.sc.mission.start_centre)
         wall0 = self.wall0 = time.monotonic()
         self.last_heard[:] = wall0
         self._publish_states()
-        for _ in range(ticks):
+        while True:  # ticks 0..ticks: the answers of the last one only give the agents' p there
             if self.mode == 'lockstep':
                 self._await_answers(first=(w.tick == 0))
             else:
                 self._await_due(wall0)
-            p = self._p_of_live()
+            if w.tick % every == 0:  # the world and the agents' p of the same tick
+                rec.add(w, self._p_of_live())
+            if w.tick == ticks:
+                break
             w.step(self.cmd)
             # the new tick's states go out at once: the agents compute while the sim
             # publishes the observer topics and records (after the last tick: the agents'
@@ -390,8 +392,6 @@ class SimNode(Node):
             if w.tick % 50 == 0:  # parameter services of the sim node
                 self.service_executor.spin_once(timeout_sec=0.0)
             self._publish_world()
-            if w.tick % every == 0:
-                rec.add(w, p)
         wall = time.monotonic() - wall0
         rtf = w.t / wall if wall > 0 else math.nan
         self._event(SimEvent.MISSION_COMPLETE, 0, f'mission complete at t = {w.t:.2f} s, '

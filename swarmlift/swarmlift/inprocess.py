@@ -51,9 +51,8 @@ def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult
     rec = Recorder()
     u = np.zeros((n, 3))
     p_rec = sc.mission.start_centre.copy()
-    rec.add(world, p_rec)
     wall0 = time.perf_counter()
-    for _ in range(ticks):
+    while True:  # ticks 0..ticks: the last one only to record the agents' p there
         t = world.t
         for f in sc.failures:  # scheduled loss of control (and restarts)
             k = f.agent - 1
@@ -73,9 +72,11 @@ def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult
         live = np.flatnonzero(~world.lost)
         if live.size:
             p_rec = ctrls[live[0]].centre
-        world.step(u)
-        if world.tick % every == 0:
+        if world.tick % every == 0:  # the world and the agents' p of the same tick
             rec.add(world, p_rec)
+        if world.tick == ticks:
+            break
+        world.step(u)
         if progress is not None and world.tick % per_second == 0:
             progress(world.t, world)
     wall = time.perf_counter() - wall0

@@ -9,9 +9,11 @@ takes what is still queued, finishes the file (summary, indexes, rosbag2 metadat
 the message count of every topic.
 
 Back-pressure: ten times a second the recorder reports on ``/diagnostics`` how far its bag
-reaches (the sim time of the newest ``/clock`` message written). A lock-step sim does not run
-more than its ``recorder_lead`` ahead of any recorder that reports, so a slow recorder slows
-the run instead of building a backlog that a SIGKILL would lose.
+reaches: the oldest of the newest stamps of the topics the sim itself sends every tick (agent
+states, ``/payload/state``) and of ``/clock`` (not the commands: a lost agent sends none).
+Each topic has its own queue, so one topic's newest stamp says nothing of another's. A
+lock-step sim does not run more than its ``recorder_lead`` ahead of any recorder that reports,
+so a slow recorder slows the run instead of building a backlog that a SIGKILL would lose.
 """
 
 from __future__ import annotations
@@ -55,12 +57,20 @@ STATUS_PREFIX = 'recorder '
 RECORDED_UNTIL = 'recorded_until'
 
 
-def clock_seconds(cdr: bytes) -> float:
-    """The time of a serialized rosgraph_msgs/Clock (CDR: 4-byte header, int32 sec, uint32
-    nanosec, in the byte order the header names)."""
+def leading_stamp(cdr: bytes) -> float:
+    """The time (s) a serialized message starts with: rosgraph_msgs/Clock, and every message
+    that starts with a std_msgs/Header (CDR: 4-byte header, int32 sec, uint32 nanosec, in the
+    byte order the header names)."""
     order = '<' if cdr[1] & 1 else '>'
     sec, nanosec = struct.unpack_from(order + 'iI', cdr, 4)
     return sec + nanosec * 1e-9
+
+
+def paces_the_sim(topic: str) -> bool:
+    """Topics the sim itself sends every tick (/clock: at a steady rate), lost agents or not:
+    the recorder's progress is the oldest of their newest stamps."""
+    return topic in ('/clock', '/payload/state') or (
+        topic.startswith('/agent_') and topic.endswith('/state'))
 
 
 def recorder_progress(msg) -> dict[str, float]:
@@ -116,7 +126,7 @@ class Recorder(Node):
         self.wanted = dict(topics)
         self.subscribed: set[str] = set()
         self.received = 0
-        self.recorded_until = -1.0
+        self.newest: dict[str, float] = {}   # topic that paces the sim: newest stamp written
         self.status_name = f'{STATUS_PREFIX}{os.getpid()}: {out}'
         self.pub_status = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                 swarm_qos.EVENTS)
@@ -149,8 +159,16 @@ class Recorder(Node):
                                      qos, raw=True)
             self.subscribed.add(topic)
 
+    @property
+    def recorded_until(self) -> float:
+        """Sim time up to which every pacing topic is in the bag (-1: not all seen yet)."""
+        paced = [t for t in self.wanted if paces_the_sim(t)]
+        if not paced or any(t not in self.newest for t in paced):
+            return -1.0
+        return min(self.newest[t] for t in paced)
+
     def _report(self) -> None:
-        if '/clock' not in self.wanted:
+        if not any(paces_the_sim(t) for t in self.wanted):
             return  # no measure of progress: no back-pressure from this recorder
         status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.status_name,
                                   hardware_id='swarmlift',
@@ -171,8 +189,8 @@ class Recorder(Node):
         pub_ns = int(info.get('source_timestamp', 0))
         self.bag.write(topic, data, log_ns, pub_ns)
         self.received += 1
-        if topic == '/clock':
-            self.recorded_until = clock_seconds(data)
+        if paces_the_sim(topic):
+            self.newest[topic] = leading_stamp(data)
 
 
 def main(argv: list[str] | None = None) -> int:

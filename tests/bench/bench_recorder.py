@@ -4,7 +4,7 @@
 
 For each n, with and without zstd: messages recorded per wall second, MB per sim minute, and
 loss: how many of the messages the sim and agents sent (one state and one command per agent
-and tick, one /payload/state and /clock per tick) are missing from the bag.
+and tick, one /payload/state per tick, /clock at 10 Hz) are missing from the bag.
 """
 
 import argparse
@@ -23,7 +23,8 @@ def run(n, duration, zstd):
     from mcap.reader import make_reader
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = pathlib.Path(tmp) / 'run'
-        cmd = launcher(nominal_with(tmp, n), duration, run_dir, *(['--zstd'] if zstd else []))
+        cmd = launcher(nominal_with(tmp, n), duration, run_dir, '--clock-rate', '10',
+                       *(['--zstd'] if zstd else []))
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode != 0:
             raise RuntimeError(res.stdout[-2000:] + res.stderr[-2000:])
@@ -34,11 +35,15 @@ def run(n, duration, zstd):
         counts = {stats.channels[c].topic: k
                   for c, k in stats.statistics.channel_message_counts.items()}
         ticks = int(round(duration * 100))
-        expected = {'/payload/state': ticks + 1, '/clock': ticks + 1}
+        expected = {'/payload/state': ticks + 1, '/clock': ticks // 10 + 1}
         for k in range(1, n + 1):
             expected[f'/agent_{k}/state'] = ticks + 1   # every tick and the final one
-            expected[f'/agent_{k}/cmd'] = ticks          # at least every tick answered
-        missing = sum(max(0, want - counts.get(t, 0)) for t, want in expected.items())
+            expected[f'/agent_{k}/cmd'] = ticks + 1     # every one answered
+        short = {t: want - counts.get(t, 0) for t, want in expected.items()
+                 if counts.get(t, 0) < want}
+        if short:
+            print(f'n = {n}, zstd {zstd}: missing per topic {short}', flush=True)
+        missing = sum(short.values())
         total = sum(counts.values())
         wall = duration / summary['real_time_factor']
         return total / wall, bag.stat().st_size / 1e6 / (duration / 60), missing, \
