@@ -41,6 +41,9 @@ from swarmlift.isolation import require_isolated
 from swarmlift.recorder import recorder_progress
 from swarmlift.scenario import ScenarioError, load
 
+# the name of the sim's status in /diagnostics (the launcher's progress line reads it)
+SIM_STATUS = 'sim_node: swarm'
+
 
 def command_problem(msg: AgentCommand, agent_id: int, max_force: float,
                     tick: int | None) -> tuple[str, str] | None:
@@ -323,7 +326,7 @@ class SimNode(Node):
         live = int(w.n - w.lost.sum())
         status = DiagnosticStatus(
             level=DiagnosticStatus.OK if live == w.n else DiagnosticStatus.WARN,
-            name='sim_node: swarm', hardware_id='swarmlift',
+            name=SIM_STATUS, hardware_id='swarmlift',
             message=f't = {w.t:.2f} s, payload error {err:.2f} m, agents live {live}/{w.n}')
         status.values = [KeyValue(key=k, value=v) for k, v in (
             ('sim_time', repr(w.t)), ('real_time_factor', repr(rtf)),

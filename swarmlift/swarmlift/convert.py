@@ -71,28 +71,12 @@ def quaternion_to_rotation(x: float, y: float, z: float, w: float) -> np.ndarray
 
 # --- agent state and command ----------------------------------------------------------------
 
-def agent_state(k: int, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
-                neighbours: np.ndarray, obstacles: np.ndarray) -> AgentState:
-    """What agent k (0-based) senses; ``neighbours`` indices of agents, ``obstacles`` points."""
-    msg = AgentState()
-    msg.header.stamp = to_time(t)
-    msg.header.frame_id = FRAME
-    msg.tick = int(tick)
-    msg.agent_id = k + 1
-    msg.position = _pt(r_a[k])
-    msg.velocity = _vec(v_a[k])
-    msg.neighbours = [NeighbourState(agent_id=int(j) + 1, position=_pt(r_a[j]),
-                                     velocity=_vec(v_a[j])) for j in neighbours]
-    msg.obstacles = [_pt(o) for o in obstacles]
-    return msg
-
-
 class AgentStates:
     """The n AgentState messages of every tick, filled into message objects made once.
 
-    The sim sends n of these per control tick; building them afresh (``agent_state``) costs
-    about ten times as much. Each agent's NeighbourState is made once and shared by every
-    message that lists it (publish serializes at once, so sharing is safe).
+    The sim sends n of these per control tick; building them afresh each tick costs about ten
+    times as much. Each agent's NeighbourState is made once and shared by every message that
+    lists it (publish serializes at once, so sharing is safe).
     """
 
     def __init__(self, n: int, obstacles: np.ndarray) -> None:

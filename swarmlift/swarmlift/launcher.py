@@ -145,6 +145,7 @@ class Launcher:
         from rosgraph_msgs.msg import Clock
 
         from payload_msgs.msg import SimEvent
+        from sim_node.sim_ros import SIM_STATUS
         from swarmlift import qos
 
         self._write_files()
@@ -171,7 +172,7 @@ class Launcher:
         def on_diagnostics(msg):
             # the sim's once-a-second status; the payload error is the sim's to know
             for status in msg.status:
-                if status.name == 'sim_node: swarm':
+                if status.name == SIM_STATUS:
                     values = {kv.key: kv.value for kv in status.values}
                     self.payload_err = float(values.get('payload_position_error', 'nan'))
 

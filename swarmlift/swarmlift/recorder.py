@@ -52,7 +52,7 @@ BASE_TOPICS = {
 
 
 # the recorder's status on /diagnostics: its name starts so, and this key holds the sim time
-# (s) of the newest /clock message in its bag
+# (s) its bag reaches (Recorder.recorded_until)
 STATUS_PREFIX = 'recorder '
 RECORDED_UNTIL = 'recorded_until'
 
@@ -126,6 +126,7 @@ class Recorder(Node):
         self.wanted = dict(topics)
         self.subscribed: set[str] = set()
         self.received = 0
+        self.paced = [t for t in self.wanted if paces_the_sim(t)]
         self.newest: dict[str, float] = {}   # topic that paces the sim: newest stamp written
         self.status_name = f'{STATUS_PREFIX}{os.getpid()}: {out}'
         self.pub_status = self.create_publisher(DiagnosticArray, '/diagnostics',
@@ -162,19 +163,19 @@ class Recorder(Node):
     @property
     def recorded_until(self) -> float:
         """Sim time up to which every pacing topic is in the bag (-1: not all seen yet)."""
-        paced = [t for t in self.wanted if paces_the_sim(t)]
-        if not paced or any(t not in self.newest for t in paced):
+        if not self.paced or any(t not in self.newest for t in self.paced):
             return -1.0
-        return min(self.newest[t] for t in paced)
+        return min(self.newest[t] for t in self.paced)
 
     def _report(self) -> None:
-        if not any(paces_the_sim(t) for t in self.wanted):
+        if not self.paced:
             return  # no measure of progress: no back-pressure from this recorder
+        reaches = self.recorded_until
         status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.status_name,
                                   hardware_id='swarmlift',
                                   message=f'{self.received} messages, bag reaches t = '
-                                  f'{self.recorded_until:.2f} s')
-        status.values = [KeyValue(key=RECORDED_UNTIL, value=repr(self.recorded_until)),
+                                  f'{reaches:.2f} s')
+        status.values = [KeyValue(key=RECORDED_UNTIL, value=repr(reaches)),
                          KeyValue(key='messages', value=str(self.received))]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
