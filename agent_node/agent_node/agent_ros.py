@@ -4,6 +4,12 @@ Subscribes only to its own ``state`` (payload_msgs/AgentState), ``/mission`` (la
 ``/clock``; publishes only its ``cmd`` (payload_msgs/AgentCommand). The law is
 agent_node.controller; this node converts messages and checks them.
 
+The executor waits on the state subscription alone, the only per-tick traffic; ``/mission``
+(once per run) and ``/clock`` (rclpy's TimeSource under use_sim_time, 10 Hz sim time by
+default) are taken between ticks: every POLL_EVERY ticks, and every POLL_WAIT until the
+mission is in. Each entity in the wait set costs every one of the 100 Hz waits
+(tests/bench/bench_lockstep.py).
+
     ros2 run agent_node agent_node --ros-args -r __ns:=/agent_1 --params-file agent_1.yaml
 """
 
@@ -14,8 +20,8 @@ import math
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
+from rclpy.callback_groups import CallbackGroup, MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from agent_node.controller import (
     PARAM_SCALARS,
@@ -30,10 +36,44 @@ from swarmlift import convert, qos
 from swarmlift.isolation import require_isolated
 
 
-class AgentNode(Node):
+POLL_EVERY = 10   # states between two takes of the polled subscriptions
+POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission
+
+
+class PolledGroup(CallbackGroup):
+    """Subscriptions that no executor waits on or runs: their owner takes them (``poll``)."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+    def poll(self, subscriptions) -> int:
+        """Take and handle every waiting message of this group's subscriptions; how many."""
+        done = 0
+        for sub in subscriptions:
+            if not self.has_entity(sub):
+                continue
+            while True:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    break
+                sub.callback(taken[0])
+                done += 1
+        return done
+
+
+class AgentNode(qos.LeanNode):
     def __init__(self, **kwargs) -> None:
-        # No parameter services: they would add six services to every wait of the executor.
-        kwargs.setdefault('start_parameter_services', False)
+        # every subscription made without a group, TimeSource's /clock among them (made in
+        # Node.__init__), is polled; the state subscription alone is waited on
+        self.polled = PolledGroup()
+        self.waited = MutuallyExclusiveCallbackGroup()
         super().__init__('agent', **kwargs)
         defaults = ControlParams()
         self.declare_parameter('agent_id', 1, ParameterDescriptor(
@@ -59,13 +99,20 @@ class AgentNode(Node):
         self.rejected = 0
         self.answered = 0
         self._cmd = AgentCommand()
-        self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND,
-                                          event_callbacks=qos.quiet_publisher())
-        self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION,
-                                 event_callbacks=qos.quiet_subscription())
+        self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
+        self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION)
         self.create_subscription(AgentState, 'state', self._on_state, qos.STATE,
-                                 event_callbacks=qos.quiet_subscription())
+                                 callback_group=self.waited)
         self.get_logger().info(f'agent {self.agent_id} up in {self.get_namespace()}')
+
+    def create_subscription(self, *args, **kwargs):
+        if kwargs.get('callback_group') is None:
+            kwargs['callback_group'] = self.polled
+        return super().create_subscription(*args, **kwargs)
+
+    def poll(self) -> int:
+        """Take what waits on /mission and /clock."""
+        return self.polled.poll(self.subscriptions)
 
     def _on_mission(self, msg: MissionMsg) -> None:
         try:
@@ -85,6 +132,8 @@ class AgentNode(Node):
                                throttle_duration_sec=2.0)
 
     def _on_state(self, msg: AgentState) -> None:
+        if self.controller is None or msg.tick % POLL_EVERY == 0:
+            self.poll()
         if msg.agent_id != self.agent_id:
             self._reject(f'agent_id {msg.agent_id}, expected {self.agent_id}')
             return
@@ -109,7 +158,14 @@ def main(args=None) -> None:
     node = None
     try:
         node = AgentNode()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            if node.controller is None:  # until the mission is in: wake up to take it
+                executor.spin_once(timeout_sec=POLL_WAIT)
+                node.poll()
+            else:  # then only a state wakes the agent (which polls every POLL_EVERY ticks)
+                executor.spin_once()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

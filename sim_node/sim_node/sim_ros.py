@@ -43,6 +43,8 @@ from swarmlift.scenario import ScenarioError, load
 
 # the name of the sim's status in /diagnostics (the launcher's progress line reads it)
 SIM_STATUS = 'sim_node: swarm'
+# wall s of one executor wait while the sim waits for answers (the loss timeout's resolution)
+WAIT_STEP = 0.02
 
 
 def command_problem(msg: AgentCommand, agent_id: int, max_force: float,
@@ -181,6 +183,7 @@ class SimNode(Node):
         n = self.world.n
         self.cmd = np.zeros((n, 3))
         self.answered = np.full(n, -1, dtype=np.int64)     # last tick answered per agent
+        self.fresh = 0                                     # good answers to the current tick
         self.last_heard = np.full(n, time.monotonic())     # wall time of the last good command
         self.centres = np.tile(self.sc.mission.start_centre, (n, 1))
         self.locks = [SenderLock() for _ in range(n)]
@@ -194,19 +197,17 @@ class SimNode(Node):
         self.pub_markers = self.create_publisher(MarkerArray, '/swarm/markers', qos.OBSERVER)
         self.pub_events = self.create_publisher(SimEvent, '/sim/events', qos.EVENTS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.EVENTS)
-        self.pub_state = [self.create_publisher(AgentState, f'/agent_{k + 1}/state', qos.STATE,
-                                                event_callbacks=qos.quiet_publisher())
+        self.pub_state = [self.create_publisher(AgentState, f'/agent_{k + 1}/state', qos.STATE)
                           for k in range(n)]
         self.states = convert.AgentStates(n, self.sc.obstacles)
-        # The command subscriptions live on an inner node of their own: the tick loop spins
-        # only it, so each wait does not walk every publisher's QoS event handlers.
-        self.cmd_node = rclpy.create_node('sim_commands', context=self.context,
-                                          start_parameter_services=False)
+        # The command subscriptions live on a lean inner node of their own: the tick loop
+        # spins only it, so each wait does not walk the sim node's publishers, their QoS event
+        # handlers and its parameter services.
+        self.cmd_node = qos.LeanNode('sim_commands', context=self.context)
         for k in range(n):
             self.cmd_node.create_subscription(
                 AgentCommand, f'/agent_{k + 1}/cmd',
-                lambda msg, info, k=k: self._on_cmd(k, msg, info), qos.COMMAND,
-                event_callbacks=qos.quiet_subscription())
+                lambda msg, info, k=k: self._on_cmd(k, msg, info), qos.COMMAND)
         if self.mode == 'lockstep' and self.recorder_lead > 0:
             self.cmd_node.create_subscription(DiagnosticArray, '/diagnostics',
                                               self._on_diagnostics, qos.EVENTS)
@@ -241,6 +242,7 @@ class SimNode(Node):
         f, c = msg.force, msg.centre
         self.cmd[k] = f.x, f.y, f.z
         self.answered[k] = msg.tick
+        self.fresh += msg.tick == self.world.tick
         self.centres[k] = c.x, c.y, c.z
         self.last_heard[k] = time.monotonic()
         if self.world.lost[k]:
@@ -388,6 +390,7 @@ class SimNode(Node):
             if w.tick == ticks:
                 break
             w.step(self.cmd)
+            self.fresh = 0
             # the new tick's states go out at once: the agents compute while the sim
             # publishes the observer topics and records (after the last tick: the agents'
             # final positions, for observers and bags)
@@ -424,19 +427,19 @@ class SimNode(Node):
         w = self.world
         timeout = self.startup_timeout if first else self.loss_timeout
         deadline = time.monotonic() + timeout
+        live = w.n - int(w.lost.sum())
         while True:
-            pending = np.flatnonzero(~w.lost & (self.answered != w.tick))
-            if pending.size == 0:
+            # the count of good answers only saves the exact look until it can succeed
+            if self.fresh >= live and not (~w.lost & (self.answered != w.tick)).any():
                 if not self._recorder_behind():
                     break
-                self.executor_.spin_once(timeout_sec=0.05)  # the agents have answered
-                continue
-            left = deadline - time.monotonic()
-            if left <= 0:
-                for k in pending:
+            elif time.monotonic() >= deadline:
+                for k in np.flatnonzero(~w.lost & (self.answered != w.tick)):
                     self._declare_lost(int(k))
                 break
-            self.executor_.spin_once(timeout_sec=min(left, 0.1))
+            # one timeout for every call: the executor then keeps its generator of ready
+            # work from one call to the next instead of building a new wait set each time
+            self.executor_.spin_once(timeout_sec=WAIT_STEP)
         if w.lost.any():  # answers of recovering agents that arrived with the others
             self.executor_.spin_once(timeout_sec=0.0)
 

@@ -162,7 +162,7 @@ class Launcher:
         self._write_pids()
 
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        node = rclpy.create_node('run_mission_monitor', start_parameter_services=False)
+        node = qos.LeanNode('run_mission_monitor')
         ex = SingleThreadedExecutor()
         ex.add_node(node)
 
@@ -175,6 +175,7 @@ class Launcher:
                 if status.name == SIM_STATUS:
                     values = {kv.key: kv.value for kv in status.values}
                     self.payload_err = float(values.get('payload_position_error', 'nan'))
+                    self.sim_time = max(self.sim_time, float(values.get('sim_time', 0.0)))
 
         def on_event(msg):
             if msg.kind == SimEvent.AGENT_LOST:
@@ -185,8 +186,10 @@ class Launcher:
                 self.lost.discard(msg.agent_id)
                 self.say(f'sim: agent {msg.agent_id} live again')
 
-        node.create_subscription(Clock, '/clock', on_clock, qos.CLOCK,
-                                 event_callbacks=qos.quiet_subscription())
+        # /clock only while a kill or a restart waits for its sim time: otherwise the sim's
+        # once-a-second status is enough for the progress line, and the monitor stays asleep
+        clock_sub = node.create_subscription(Clock, '/clock', on_clock, qos.CLOCK) \
+            if self.kills or self.restarts else None
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, qos.EVENTS)
         node.create_subscription(SimEvent, '/sim/events', on_event, qos.EVENTS)
         wall0 = time.monotonic()
@@ -195,8 +198,9 @@ class Launcher:
         next_look = 0.0
         try:
             while True:
-                # woken by /clock (10 Hz sim time by default) and events; the monitor is one
-                # more process on the sim's cores, so it looks around at most 10 times a second
+                # woken by events, the sim's status and (while a kill or restart waits) /clock;
+                # the monitor is one more process on the sim's cores, so it looks around at
+                # most 10 times a second
                 ex.spin_once(timeout_sec=0.1)
                 now = time.monotonic()
                 if now < next_look and not self.kills and not self.restarts:
@@ -208,6 +212,9 @@ class Launcher:
                     k = self.restarts.pop(0)[1]
                     self.say(f'restarting agent {k} at t = {self.sim_time:.2f} s')
                     self.start_agent(k)
+                if clock_sub is not None and not self.kills and not self.restarts:
+                    node.destroy_subscription(clock_sub)
+                    clock_sub = None
                 for req in sorted((self.run_dir / 'requests').glob('start_*')):
                     k = int(req.name.split('_')[1])
                     req.unlink()

@@ -1,6 +1,7 @@
 """The named QoS profiles of swarmlift: one home, used by every node, the recorder and replay."""
 
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # Lock-step state and command traffic: nothing may be lost, only the newest matters.
@@ -37,3 +38,26 @@ def quiet_subscription() -> SubscriptionEventCallbacks:
 def quiet_publisher() -> PublisherEventCallbacks:
     """See quiet_subscription."""
     return PublisherEventCallbacks(use_default_callbacks=False)
+
+
+class LeanNode(Node):
+    """A node for the processes on the lock-step path (agents, the sim's command node, the
+    launcher's monitor, the benchmark's hub and echo processes).
+
+    Its endpoints carry no QoS-event handlers unless they are given some, including the ones
+    rclpy makes itself (/parameter_events, and TimeSource's /clock subscription under
+    use_sim_time), and it starts no parameter services unless asked to: every executor wait
+    walks each of them.
+    """
+
+    def __init__(self, node_name: str, **kwargs) -> None:
+        kwargs.setdefault('start_parameter_services', False)
+        super().__init__(node_name, **kwargs)
+
+    def create_publisher(self, *args, **kwargs):
+        kwargs.setdefault('event_callbacks', quiet_publisher())
+        return super().create_publisher(*args, **kwargs)
+
+    def create_subscription(self, *args, **kwargs):
+        kwargs.setdefault('event_callbacks', quiet_subscription())
+        return super().create_subscription(*args, **kwargs)

@@ -42,17 +42,15 @@ def ceiling(n, rounds=600):
                                       str(k)])
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
-        node = rclpy.create_node('hub', context=ctx, start_parameter_services=False)
+        node = qos.LeanNode('hub', context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         got = set()
-        pubs = [node.create_publisher(AgentState, f'/agent_{k}/state', qos.STATE,
-                                      event_callbacks=qos.quiet_publisher())
+        pubs = [node.create_publisher(AgentState, f'/agent_{k}/state', qos.STATE)
                 for k in range(1, n + 1)]
         for k in range(1, n + 1):
             node.create_subscription(AgentCommand, f'/agent_{k}/cmd',
-                                     lambda m: got.add((m.agent_id, m.tick)), qos.COMMAND,
-                                     event_callbacks=qos.quiet_subscription())
+                                     lambda m: got.add((m.agent_id, m.tick)), qos.COMMAND)
         deadline = time.monotonic() + 60
         while any(p.get_subscription_count() == 0 for p in pubs) or any(
                 node.count_publishers(f'/agent_{k}/cmd') == 0 for k in range(1, n + 1)):

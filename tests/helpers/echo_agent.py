@@ -21,12 +21,10 @@ def main() -> None:
     require_isolated('echo_agent')
     rclpy.init()
     k = int(sys.argv[1]) if len(sys.argv) > 1 else 1
-    # the same lean node as agent_node (no parameter services), so that the benchmark's
-    # ceiling is the middleware's best, not a handicapped one
-    node = rclpy.create_node('echo_agent', namespace=f'agent_{k}',
-                             start_parameter_services=False)
-    pub = node.create_publisher(AgentCommand, 'cmd', qos.COMMAND,
-                                event_callbacks=qos.quiet_publisher())
+    # the same lean node as agent_node, so that the benchmark's ceiling is the middleware's
+    # best, not a handicapped one
+    node = qos.LeanNode('echo_agent', namespace=f'agent_{k}')
+    pub = node.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
 
     def on_state(msg: AgentState) -> None:
         out = AgentCommand()
@@ -38,8 +36,7 @@ def main() -> None:
         out.force.z = 2.0 * msg.position.z + len(msg.neighbours)
         pub.publish(out)
 
-    node.create_subscription(AgentState, 'state', on_state, qos.STATE,
-                             event_callbacks=qos.quiet_subscription())
+    node.create_subscription(AgentState, 'state', on_state, qos.STATE)
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
