@@ -35,7 +35,6 @@ from payload_msgs.msg import Mission as MissionMsg
 from swarmlift import convert, qos
 from swarmlift.isolation import require_isolated
 
-
 POLL_EVERY = 10   # states between two takes of the polled subscriptions
 POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission
 
