@@ -11,7 +11,6 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools'],
-    package_data={'swarmlift': ['*.xml']},
     zip_safe=False,
     maintainer='swarmlift maintainers',
     maintainer_email='swarmlift@example.com',

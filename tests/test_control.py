@@ -141,6 +141,47 @@ def test_sensing_model():
     assert [list(x) for x in seen.obstacles] == [[0], [0], [], []]
 
 
+def test_sensing_matches_a_plain_numpy_rule():
+    """The compiled sensing equals the rule written out in numpy (3D distance <= radius,
+    never oneself), for random swarms with and without obstacles."""
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        n, m = int(rng.integers(3, 35)), int(rng.integers(0, 4))
+        r = rng.uniform(-10, 10, (n, 3))
+        obs = rng.uniform(-10, 10, (m, 3))
+        d = np.linalg.norm(r[:, None, :] - r[None, :, :], axis=2)
+        want_nb = [np.flatnonzero(row) for row in (d <= 6.0) & ~np.eye(n, dtype=bool)]
+        do = np.linalg.norm(r[:, None, :] - obs[None, :, :], axis=2).reshape(n, m)
+        want_ob = [np.flatnonzero(row) for row in do <= 7.0]
+        seen = sense(r, obs, 6.0, 7.0)
+        assert [x.tolist() for x in seen.neighbours] == [x.tolist() for x in want_nb]
+        assert [x.tolist() for x in seen.obstacles] == [x.tolist() for x in want_ob]
+
+
+def test_state_messages_follow_changing_neighbour_sets():
+    """The sim's reused AgentState messages: lists set only when they change, so a change
+    (and a change back) must reach the message, with the neighbours' current states."""
+    from swarmlift.convert import AgentStates
+    obs = np.array([[0.0, 0.0, 9.0]])
+    states = AgentStates(3, obs)
+    r = np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0]])
+    v = np.array([[0.0, 0, 1], [0, 0, 2], [0, 0, 3]])
+    ix = np.array
+    plan = [([ix([1]), ix([0, 2]), ix([1])], [ix([]), ix([0]), ix([])]),
+            ([ix([1, 2]), ix([0, 2]), ix([0, 1])], [ix([]), ix([0]), ix([0])]),
+            ([ix([1]), ix([0, 2]), ix([1])], [ix([0]), ix([]), ix([])])]
+    for tick, (nb, ob) in enumerate(plan):
+        r = r + 0.5
+        msgs = states.fill(tick, 0.01 * tick, r, v, nb, [x.astype(int) for x in ob])
+        for k, m in enumerate(msgs):
+            assert m.tick == tick and m.agent_id == k + 1
+            assert [x.agent_id - 1 for x in m.neighbours] == nb[k].tolist()
+            assert [x.position.x for x in m.neighbours] == r[nb[k], 0].tolist()
+            assert [x.velocity.z for x in m.neighbours] == v[nb[k], 2].tolist()
+            assert len(m.obstacles) == len(ob[k])
+            assert m.position.x == r[k, 0]
+
+
 def test_bad_mission_and_gains():
     with pytest.raises(ControlError, match='n must be >= 3'):
         Mission(goal=[0, 0, 0], azimuth=0, elevation=1, n=2)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 
@@ -18,17 +19,38 @@ class Sensed(NamedTuple):
     obstacles: list[np.ndarray]    # per agent: indices of the obstacle points it detects
 
 
+@numba.njit(cache=True)
+def _within(r_a, points, radius, skip_self, idx, count):  # pragma: no cover - compiled
+    """idx[k, :count[k]]: the points within ``radius`` of agent k, in index order."""
+    for k in range(r_a.shape[0]):
+        c = 0
+        for j in range(points.shape[0]):
+            if skip_self and j == k:
+                continue
+            dx = r_a[k, 0] - points[j, 0]
+            dy = r_a[k, 1] - points[j, 1]
+            dz = r_a[k, 2] - points[j, 2]
+            if np.sqrt(dx * dx + dy * dy + dz * dz) <= radius:
+                idx[k, c] = j
+                c += 1
+        count[k] = c
+
+
+def _rows(r_a: np.ndarray, points: np.ndarray, radius: float, skip_self: bool) -> list:
+    n = r_a.shape[0]
+    idx = np.empty((n, points.shape[0]), dtype=np.int64)
+    count = np.empty(n, dtype=np.int64)
+    _within(r_a, points, float(radius), skip_self, idx, count)
+    return [idx[k, :count[k]] for k in range(n)]
+
+
 def sense(r_a: np.ndarray, obstacles: np.ndarray, sensing_radius: float,
           detection_radius: float) -> Sensed:
-    """Who sees whom. ``r_a`` (n, 3) agent positions, m; ``obstacles`` (m, 3) points, m."""
-    n = r_a.shape[0]
-    d = np.linalg.norm(r_a[:, None, :] - r_a[None, :, :], axis=2)
-    seen = (d <= sensing_radius) & ~np.eye(n, dtype=bool)
-    neighbours = [np.flatnonzero(row) for row in seen]
-    if obstacles.size:
-        do = np.linalg.norm(r_a[:, None, :] - obstacles[None, :, :], axis=2)
-        det = do <= detection_radius
-        obst = [np.flatnonzero(row) for row in det]
-    else:
-        obst = [np.zeros(0, dtype=int) for _ in range(n)]
-    return Sensed(neighbours, obst)
+    """Who sees whom. ``r_a`` (n, 3) agent positions, m; ``obstacles`` (m, 3) points, m.
+
+    Compiled (the sim runs it every control tick on its critical path); the rule is the
+    3D distance ``<=`` the radius, checked against a plain numpy version in the tests."""
+    r_a = np.ascontiguousarray(r_a, dtype=np.float64)
+    obstacles = np.ascontiguousarray(obstacles, dtype=np.float64).reshape(-1, 3)
+    return Sensed(_rows(r_a, r_a, sensing_radius, True),
+                  _rows(r_a, obstacles, detection_radius, False))

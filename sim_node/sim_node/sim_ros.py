@@ -158,6 +158,7 @@ class SimNode(Node):
         if self.mode not in ('lockstep', 'realtime'):
             raise SystemExit(f"sim_node: mode must be 'lockstep' or 'realtime', got "
                              f'{self.mode!r}')
+        self.lockstep = self.mode == 'lockstep'
         dur = gp('duration').value
         self.duration = dur if dur > 0 else self.sc.duration
         self.loss_timeout = gp('loss_timeout').value
@@ -176,6 +177,7 @@ class SimNode(Node):
                                      2 * self.clock_every * self.sc.control_period)
         self.payload_every = self._every(gp('payload_rate').value)
         self.diag_every = self._every(gp('diagnostics_rate').value)
+        self._listeners: tuple[int, int] | None = None  # of /payload/state, /swarm/markers
         self.wall0 = time.monotonic()
         self.run_dir = pathlib.Path(gp('run_dir').value) if gp('run_dir').value else None
 
@@ -187,6 +189,7 @@ class SimNode(Node):
         self.last_heard = np.full(n, time.monotonic())     # wall time of the last good command
         self.centres = np.tile(self.sc.mission.start_centre, (n, 1))
         self.locks = [SenderLock() for _ in range(n)]
+        self._cmd_graph = [lambda k=k: self._cmd_publishers(k) for k in range(n)]
         self.rejected = 0
         self.rejected_by_reason: dict[str, int] = {}
         self.events: list[dict] = []
@@ -208,7 +211,7 @@ class SimNode(Node):
             self.cmd_node.create_subscription(
                 AgentCommand, f'/agent_{k + 1}/cmd',
                 lambda msg, info, k=k: self._on_cmd(k, msg, info), qos.COMMAND)
-        if self.mode == 'lockstep' and self.recorder_lead > 0:
+        if self.lockstep and self.recorder_lead > 0:
             self.cmd_node.create_subscription(DiagnosticArray, '/diagnostics',
                                               self._on_diagnostics, qos.EVENTS)
         self.executor_ = SingleThreadedExecutor(context=self.context)
@@ -227,26 +230,29 @@ class SimNode(Node):
                                throttle_duration_sec=2.0)
         self._event(SimEvent.COMMAND_REJECTED, k + 1, f'{reason}: {detail}')
 
+    def _cmd_publishers(self, k: int) -> list[bytes]:
+        """The GIDs of the publishers the graph shows on agent k's command topic."""
+        return [bytes(p.endpoint_gid) for p in
+                self.cmd_node.get_publishers_info_by_topic(f'/agent_{k + 1}/cmd')]
+
     def _on_cmd(self, k: int, msg: AgentCommand, info: dict) -> None:
-        topic = f'/agent_{k + 1}/cmd'
-        if not self.locks[k].accept(info.get('publication_sequence_number'), lambda: [
-                bytes(p.endpoint_gid) for p in
-                self.cmd_node.get_publishers_info_by_topic(topic)]):
+        if not self.locks[k].accept(info.get('publication_sequence_number'),
+                                    self._cmd_graph[k]):
             self._reject(k, 'foreign publisher', 'not the first publisher of this topic')
             return
-        problem = command_problem(msg, k + 1, self.max_force,
-                                  self.world.tick if self.mode == 'lockstep' else None)
+        w = self.world
+        problem = command_problem(msg, k + 1, self.max_force, w.tick if self.lockstep else None)
         if problem is not None:
             self._reject(k, *problem)
             return
         f, c = msg.force, msg.centre
         self.cmd[k] = f.x, f.y, f.z
         self.answered[k] = msg.tick
-        self.fresh += msg.tick == self.world.tick
+        self.fresh += msg.tick == w.tick
         self.centres[k] = c.x, c.y, c.z
         self.last_heard[k] = time.monotonic()
-        if self.world.lost[k]:
-            self.world.lost[k] = False
+        if w.lost[k]:
+            w.lost[k] = False
             self._event(SimEvent.AGENT_RECOVERED, k + 1, f'agent {k + 1} answers again')
 
     # --- back-pressure of recorders ----------------------------------------------------------
@@ -287,9 +293,7 @@ class SimNode(Node):
 
     def _declare_lost(self, k: int) -> None:
         self.world.lost[k] = True
-        topic = f'/agent_{k + 1}/cmd'
-        self.locks[k].release(lambda: [bytes(p.endpoint_gid) for p in
-                                       self.cmd_node.get_publishers_info_by_topic(topic)])
+        self.locks[k].release(self._cmd_graph[k])
         self.cmd[k] = 0.0
         self._event(SimEvent.AGENT_LOST, k + 1,
                     f'agent {k + 1} lost (silent for {self.loss_timeout} s)')
@@ -307,13 +311,16 @@ class SimNode(Node):
         st = w.view
         if w.tick % self.clock_every == 0:
             self.pub_clock.publish(Clock(clock=convert.to_time(w.t)))
-        # observer topics are built only when someone listens (the recorder always does)
-        if w.tick % self.payload_every == 0 and self.pub_payload.get_subscription_count():
+        # observer topics are built only when someone listens (the recorder always does;
+        # the graph is asked once a sim second)
+        if w.tick % self.diag_every == 0 or self._listeners is None:
+            self._listeners = (self.pub_payload.get_subscription_count(),
+                               self.pub_markers.get_subscription_count())
+        if w.tick % self.payload_every == 0 and self._listeners[0]:
             msg = convert.payload_state(w.tick, w.t, st.r_P, st.v_P, st.R, st.w, w.tensions[:, 0])
             msg.cable_points = [convert._pt(q) for q in st.s.reshape(-1, 3)]
             self.pub_payload.publish(msg)
-        if self.marker_every and w.tick % self.marker_every == 0 and \
-                self.pub_markers.get_subscription_count():
+        if self.marker_every and w.tick % self.marker_every == 0 and self._listeners[1]:
             self.pub_markers.publish(convert.markers(
                 w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, self.sc.mission.goal,
                 self.sc.obstacles, self.sc.payload_radius, self.sc.payload_length))
@@ -381,7 +388,7 @@ class SimNode(Node):
         self.last_heard[:] = wall0
         self._publish_states()
         while True:  # ticks 0..ticks: the answers of the last one only give the agents' p there
-            if self.mode == 'lockstep':
+            if self.lockstep:
                 self._await_answers(first=(w.tick == 0))
             else:
                 self._await_due(wall0)

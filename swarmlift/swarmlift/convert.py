@@ -85,6 +85,10 @@ class AgentStates:
             m.header.frame_id = FRAME
         self._nb = [NeighbourState(agent_id=j + 1) for j in range(n)]
         self._ob = [_pt(o) for o in np.asarray(obstacles, dtype=float).reshape(-1, 3)]
+        # the index lists last put into each message: a list is only set (and checked by
+        # the message's setter) when it changes
+        self._nb_of: list[list[int] | None] = [None] * n
+        self._ob_of: list[list[int] | None] = [None] * n
 
     def fill(self, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
              neighbours: list[np.ndarray], obstacles: list[np.ndarray]) -> list[AgentState]:
@@ -100,8 +104,13 @@ class AgentStates:
             m.tick = tick
             m.position.x, m.position.y, m.position.z = r[k]
             m.velocity.x, m.velocity.y, m.velocity.z = v[k]
-            m.neighbours = [self._nb[j] for j in neighbours[k].tolist()]
-            m.obstacles = [self._ob[i] for i in obstacles[k].tolist()]
+            nb, ob = neighbours[k].tolist(), obstacles[k].tolist()
+            if nb != self._nb_of[k]:
+                m.neighbours = [self._nb[j] for j in nb]
+                self._nb_of[k] = nb
+            if ob != self._ob_of[k]:
+                m.obstacles = [self._ob[i] for i in ob]
+                self._ob_of[k] = ob
         return self.msgs
 
 

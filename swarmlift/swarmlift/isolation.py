@@ -27,7 +27,6 @@ from typing import NoReturn, Sequence
 OUTER = 'SWARMLIFT_OUTER_NETNS'     # the namespace the run was started from (for checks)
 MARK = 'SWARMLIFT_ISOLATION'        # 'netns' inside a namespace, 'network' when opted out
 OPT_OUT = 'SWARMLIFT_NETWORK'       # '1': the user asks for real networking
-PROFILE = pathlib.Path(__file__).with_name('fastdds_udp_only.xml')
 
 
 class IsolationError(RuntimeError):
@@ -66,10 +65,11 @@ def ros_env(domain_id: int | None = None) -> dict[str, str]:
         MARK: 'netns',
         'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
         'ROS_DOMAIN_ID': str(domain_id),
+        # Under the LOCALHOST range rmw_fastrtps picks the transports itself: discovery on
+        # loopback UDP, the data over Fast DDS's shared memory (segments in /dev/shm, which
+        # Fast DDS reclaims from dead processes). An XML profile asking for UDPv4 only had no
+        # effect here (session 3: dds.shm threads carried the traffic either way).
         'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp',
-        # UDP on loopback only: no shared-memory lock files left in /dev/shm by killed agents.
-        'FASTRTPS_DEFAULT_PROFILES_FILE': str(PROFILE),
-        'FASTDDS_DEFAULT_PROFILES_FILE': str(PROFILE),
     }
 
 

@@ -125,8 +125,8 @@ def main():
                 pathlib.Path('/proc/cpuinfo').read_text().splitlines()
                 if ln.startswith('model name')), platform.processor())
     print(f'machine: {cpu}, {os.cpu_count()} cores; python {platform.python_version()}; '
-          f'Fast DDS UDPv4 on loopback; control 100 Hz; system runs {args.duration} s sim; '
-          f'medians of {args.repeats} alternating repeats')
+          f'Fast DDS (shared memory, discovery on loopback); control 100 Hz; system runs '
+          f'{args.duration} s sim; medians of {args.repeats} alternating repeats')
     print('| n | middleware ceiling (rounds/s) | system ticks/s, /clock 10 Hz (default) | share '
           'of ceiling (range) | system ticks/s, /clock 100 Hz | share of ceiling (range) | '
           'max agent RSS (MB) |')
