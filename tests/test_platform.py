@@ -137,3 +137,62 @@ def test_run_files_are_replaced_atomically(tmp_path):
     assert reader.returncode == 0, err
     assert int(out) > 100
     assert [p.name for p in tmp_path.iterdir()] == ['pids.json']
+
+
+def test_agent_takes_mission_and_clock_between_ticks(ros_context):
+    """The agent's /mission and /clock are in a group no executor runs (its wait set holds the
+    state subscription alone); the agent takes them itself: before the first state and
+    every POLL_EVERY ticks."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+
+    from agent_node.agent_ros import POLL_EVERY, AgentNode
+    from payload_msgs.msg import AgentCommand, AgentState
+    from payload_msgs.msg import Mission as MissionMsg
+    from swarmlift import convert, qos
+    from swarmlift.scenario import load
+
+    agent = AgentNode(context=ros_context, namespace='agent_1',
+                      parameter_overrides=[Parameter('use_sim_time', value=True)])
+    tester = rclpy.create_node('tester', context=ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(agent)
+    ex.add_node(tester)
+    got = []
+    tester.create_subscription(AgentCommand, '/agent_1/cmd', got.append, qos.COMMAND)
+    pub_state = tester.create_publisher(AgentState, '/agent_1/state', qos.STATE)
+    pub_clock = tester.create_publisher(Clock, '/clock', qos.CLOCK)
+    pub_mission = tester.create_publisher(MissionMsg, '/mission', qos.MISSION)
+
+    def spin(seconds, until=lambda: False):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not until():
+            ex.spin_once(timeout_sec=0.02)
+
+    spin(10, lambda: min(p.get_subscription_count() for p in (pub_state, pub_clock,
+                                                              pub_mission)) > 0)
+    pub_mission.publish(convert.mission_msg(load('nominal').mission))
+    pub_clock.publish(Clock(clock=convert.to_time(12.5)))
+    spin(1.0)
+    assert agent.controller is None, 'an executor ran a polled subscription'
+    assert agent.get_clock().now().nanoseconds == 0
+    assert agent.poll() == 2
+    assert agent.controller is not None
+    assert agent.get_clock().now().nanoseconds == 12_500_000_000
+
+    pub_clock.publish(Clock(clock=convert.to_time(20.0)))
+    spin(0.5)
+    for tick in (POLL_EVERY + 1, 2 * POLL_EVERY):  # the clock is taken on the second one
+        msg = AgentState(tick=tick, agent_id=1)
+        msg.header.stamp = convert.to_time(0.01 * tick)
+        msg.position.z = 4.5
+        pub_state.publish(msg)
+        spin(5, lambda: got and got[-1].tick == tick)
+        assert got and got[-1].tick == tick, f'no answer to tick {tick}'
+        want = 12.5 if tick % POLL_EVERY else 20.0
+        assert agent.get_clock().now().nanoseconds == int(want * 1e9)
+    ex.shutdown()
+    agent.destroy_node()
+    tester.destroy_node()
