@@ -189,7 +189,7 @@ def test_agent_takes_mission_and_clock_between_ticks(ros_context):
         msg.header.stamp = convert.to_time(0.01 * tick)
         msg.position.z = 4.5
         pub_state.publish(msg)
-        spin(5, lambda: got and got[-1].tick == tick)
+        spin(5, lambda tick=tick: got and got[-1].tick == tick)
         assert got and got[-1].tick == tick, f'no answer to tick {tick}'
         want = 12.5 if tick % POLL_EVERY else 20.0
         assert agent.get_clock().now().nanoseconds == int(want * 1e9)
