@@ -178,6 +178,7 @@ class SimNode(Node):
         self.payload_every = self._every(gp('payload_rate').value)
         self.diag_every = self._every(gp('diagnostics_rate').value)
         self._listeners: tuple[int, int] | None = None  # of /payload/state, /swarm/markers
+        self.listeners_every = self._every(1.0)            # ticks between two looks
         self.wall0 = time.monotonic()
         self.run_dir = pathlib.Path(gp('run_dir').value) if gp('run_dir').value else None
 
@@ -313,7 +314,7 @@ class SimNode(Node):
             self.pub_clock.publish(Clock(clock=convert.to_time(w.t)))
         # observer topics are built only when someone listens (the recorder always does;
         # the graph is asked once a sim second)
-        if w.tick % self.diag_every == 0 or self._listeners is None:
+        if w.tick % self.listeners_every == 0 or self._listeners is None:
             self._listeners = (self.pub_payload.get_subscription_count(),
                                self.pub_markers.get_subscription_count())
         if w.tick % self.payload_every == 0 and self._listeners[0]:

@@ -7,7 +7,9 @@ The ceiling's hub and echo processes use the same lean endpoints as the sim and 
 QoS-event handlers on the per-tick topics, no parameter services in the echo), so the ratio
 measures what the system adds to the middleware: physics, sensing, the law, the checks. On two
 cores one measurement moves by 10-20 % from run to run, so ceiling and system runs alternate
-``--repeats`` times and the table gives medians (and the range of the per-repeat ratios).
+``--repeats`` times and the table gives medians (and the range of the per-repeat ratios). The
+ceiling runs as many rounds as the system runs ticks: short ceiling windows scattered far more
+(600 rounds: 318-440 rounds/s in three runs; 3000 rounds: 355-369).
 
     scripts/bench_lockstep [--sizes 7 15 30] [--duration S] [--repeats R] [--full]
 """
@@ -27,9 +29,10 @@ from _mission import ROOT, launcher, nominal_with
 
 from swarmlift import isolation
 from swarmlift.procs import ProcessGroup  # noqa: E402
+from swarmlift.scenario import load
 
 
-def ceiling(n, rounds=600):
+def ceiling(n, rounds=2000):
     """Rounds per second of hub -> n echo processes -> hub, state-sized messages."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -131,10 +134,11 @@ def main():
           'of ceiling (range) | system ticks/s, /clock 100 Hz | share of ceiling (range) | '
           'max agent RSS (MB) |')
     print('|---|---|---|---|---|---|---|')
+    ticks = int(round(args.duration / load('nominal').control_period))  # per system run
     for n in args.sizes:
         ceil, sys10, sys100, rss = [], [], [], []
         for _ in range(args.repeats):
-            ceil.append(ceiling(n))
+            ceil.append(ceiling(n, rounds=ticks))
             for rates, clock in ((sys10, 10.0), (sys100, 100.0)):
                 rtf, mem, _ = system(n, args.duration, clock_rate=clock)
                 rates.append(100 * rtf)
