@@ -20,7 +20,7 @@ import math
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.callback_groups import CallbackGroup, MutuallyExclusiveCallbackGroup
+from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from agent_node.controller import (
@@ -72,7 +72,6 @@ class AgentNode(qos.LeanNode):
         # every subscription made without a group, TimeSource's /clock among them (made in
         # Node.__init__), is polled; the state subscription alone is waited on
         self.polled = PolledGroup()
-        self.waited = MutuallyExclusiveCallbackGroup()
         super().__init__('agent', **kwargs)
         defaults = ControlParams()
         self.declare_parameter('agent_id', 1, ParameterDescriptor(
@@ -101,7 +100,7 @@ class AgentNode(qos.LeanNode):
         self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
         self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION)
         self.create_subscription(AgentState, 'state', self._on_state, qos.STATE,
-                                 callback_group=self.waited)
+                                 callback_group=self.default_callback_group)
         self.get_logger().info(f'agent {self.agent_id} up in {self.get_namespace()}')
 
     def create_subscription(self, *args, **kwargs):

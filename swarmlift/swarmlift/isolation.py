@@ -66,9 +66,9 @@ def ros_env(domain_id: int | None = None) -> dict[str, str]:
         'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
         'ROS_DOMAIN_ID': str(domain_id),
         # Under the LOCALHOST range rmw_fastrtps picks the transports itself: discovery on
-        # loopback UDP, the data over Fast DDS's shared memory (segments in /dev/shm, which
-        # Fast DDS reclaims from dead processes). An XML profile asking for UDPv4 only had no
-        # effect here (session 3: dds.shm threads carried the traffic either way).
+        # loopback UDP, the data over Fast DDS's shared memory (segments in /dev/shm). An XML
+        # profile asking for UDPv4 only had no effect here (Fast DDS's dds.shm threads carried
+        # the traffic either way).
         'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp',
     }
 

@@ -24,22 +24,6 @@ EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                     durability=DurabilityPolicy.VOLATILE)
 
 
-def quiet_subscription() -> SubscriptionEventCallbacks:
-    """Event callbacks for the per-tick state and command endpoints: none.
-
-    rclpy gives every endpoint default QoS-event handlers (incompatible QoS, incompatible
-    type) that only log, and each one is walked on every executor wait: at 100 Hz in eight
-    processes that is measurable (tests/bench/bench_lockstep.py). The profiles above are the
-    one home of swarmlift's QoS, so its own endpoints cannot be incompatible.
-    """
-    return SubscriptionEventCallbacks(use_default_callbacks=False)
-
-
-def quiet_publisher() -> PublisherEventCallbacks:
-    """See quiet_subscription."""
-    return PublisherEventCallbacks(use_default_callbacks=False)
-
-
 class LeanNode(Node):
     """A node for the processes on the lock-step path (agents, the sim's command node, the
     launcher's monitor, the benchmark's hub and echo processes).
@@ -47,7 +31,9 @@ class LeanNode(Node):
     Its endpoints carry no QoS-event handlers unless they are given some, including the ones
     rclpy makes itself (/parameter_events, and TimeSource's /clock subscription under
     use_sim_time), and it starts no parameter services unless asked to: every executor wait
-    walks each of them.
+    walks each of them (tests/bench/bench_lockstep.py). rclpy's default handlers only log
+    incompatible QoS or types; the profiles above are the one home of swarmlift's QoS, so its
+    own endpoints cannot be incompatible.
     """
 
     def __init__(self, node_name: str, **kwargs) -> None:
@@ -55,9 +41,10 @@ class LeanNode(Node):
         super().__init__(node_name, **kwargs)
 
     def create_publisher(self, *args, **kwargs):
-        kwargs.setdefault('event_callbacks', quiet_publisher())
+        kwargs.setdefault('event_callbacks', PublisherEventCallbacks(use_default_callbacks=False))
         return super().create_publisher(*args, **kwargs)
 
     def create_subscription(self, *args, **kwargs):
-        kwargs.setdefault('event_callbacks', quiet_subscription())
+        kwargs.setdefault('event_callbacks',
+                          SubscriptionEventCallbacks(use_default_callbacks=False))
         return super().create_subscription(*args, **kwargs)

@@ -3,13 +3,13 @@ n agents, next to the bare middleware ceiling measured in the same run (a hub th
 state-sized AgentState to each of n processes and waits for all n replies), and the RSS of the
 agent processes.
 
-The ceiling's hub and echo processes use the same lean endpoints as the sim and the agents (no
-QoS-event handlers on the per-tick topics, no parameter services in the echo), so the ratio
-measures what the system adds to the middleware: physics, sensing, the law, the checks. On two
+The ceiling's hub and echo processes are the same qos.LeanNode as the sim's command node and
+the agents, on the same executor, so the ratio measures what the system adds to the
+middleware: physics, sensing, the law, the checks, /mission and /clock. On two
 cores one measurement moves by 10-20 % from run to run, so ceiling and system runs alternate
 ``--repeats`` times and the table gives medians (and the range of the per-repeat ratios). The
-ceiling runs as many rounds as the system runs ticks: short ceiling windows scattered far more
-(600 rounds: 318-440 rounds/s in three runs; 3000 rounds: 355-369).
+ceiling runs as many rounds as the system runs ticks (short ceiling windows scattered far
+more).
 
     scripts/bench_lockstep [--sizes 7 15 30] [--duration S] [--repeats R] [--full]
 """
