@@ -154,8 +154,8 @@ def test_sensing_matches_a_plain_numpy_rule():
         do = np.linalg.norm(r[:, None, :] - obs[None, :, :], axis=2).reshape(n, m)
         want_ob = [np.flatnonzero(row) for row in do <= 7.0]
         seen = sense(r, obs, 6.0, 7.0)
-        assert [x.tolist() for x in seen.neighbours] == [x.tolist() for x in want_nb]
-        assert [x.tolist() for x in seen.obstacles] == [x.tolist() for x in want_ob]
+        assert seen.neighbours == [x.tolist() for x in want_nb]
+        assert seen.obstacles == [x.tolist() for x in want_ob]
 
 
 def test_state_messages_follow_changing_neighbour_sets():
@@ -172,7 +172,8 @@ def test_state_messages_follow_changing_neighbour_sets():
             ([ix([1]), ix([0, 2]), ix([1])], [ix([0]), ix([]), ix([])])]
     for tick, (nb, ob) in enumerate(plan):
         r = r + 0.5
-        msgs = states.fill(tick, 0.01 * tick, r, v, nb, [x.astype(int) for x in ob])
+        msgs = states.fill(tick, 0.01 * tick, r, v, [x.tolist() for x in nb],
+                           [x.astype(int).tolist() for x in ob])
         for k, m in enumerate(msgs):
             assert m.tick == tick and m.agent_id == k + 1
             assert [x.agent_id - 1 for x in m.neighbours] == nb[k].tolist()

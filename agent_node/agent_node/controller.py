@@ -124,11 +124,17 @@ def transport_field(rho: float | np.ndarray, beta: float) -> float | np.ndarray:
     return 1.0 - a / ((1.0 + exp(beta - rho)) * (1.0 + exp(beta + rho)))
 
 
+def _transport(rho: float, beta: float, a: float) -> tuple[float, float]:
+    """f_xy and d f_xy / d rho at rho, with a = (1 + e^beta)^2; each exponential once (the
+    same arithmetic as transport_field)."""
+    em, ep = math.exp(beta - rho), math.exp(beta + rho)
+    d = (1.0 + em) * (1.0 + ep)
+    return 1.0 - a / d, a * (ep - em) / (d * d)
+
+
 def transport_field_slope(rho: float, beta: float) -> float:
     """d f_xy / d rho."""
-    a = (1.0 + math.exp(beta)) ** 2
-    d = (1.0 + math.exp(beta - rho)) * (1.0 + math.exp(beta + rho))
-    return a * (math.exp(beta + rho) - math.exp(beta - rho)) / (d * d)
+    return _transport(rho, beta, (1.0 + math.exp(beta)) ** 2)[1]
 
 
 def height_offset(normal: np.ndarray, dx: float, dy: float) -> float:
@@ -191,6 +197,8 @@ class AgentController:
         self._gains = tuple(tuple(float(v) for v in g) for g in (params.Kp, params.Ki,
                                                                  params.Kd))
         self._integral = (0.0, 0.0, 0.0)   # of the PID error e = -f_A, per axis
+        self._p_rate: tuple[float, float, float] | None = None  # dp/dt at _p, once known
+        self._a = (1.0 + math.exp(params.beta)) ** 2            # the constant of Eq. 64
         leak = params.integral_leak_time
         self._leak_rate = 1.0 / leak if leak > 0 else 0.0
 
@@ -200,9 +208,9 @@ class AgentController:
         return np.array(self._integral)
 
     @property
-    def centre(self) -> np.ndarray:
+    def centre(self) -> tuple[float, float, float]:
         """The agent's own swarm centre p at the last tick, m."""
-        return np.array(self._p)
+        return self._p
 
     def _tick_of(self, t: float) -> int:
         return int(round((t - self.mission.start_time) / self.control_period))
@@ -212,7 +220,9 @@ class AgentController:
         g, c, L, h = self._goal, self._C_S, self.params.L_S, self.control_period
         x, y, z = self._p
         while self._p_tick < tick:
-            a = _centre_rate(x, y, z, g, c, L)
+            # dp/dt at p: the last tick's law already had it (the same function of the same p)
+            a = self._p_rate if self._p_rate is not None else _centre_rate(x, y, z, g, c, L)
+            self._p_rate = None
             b = _centre_rate(x + 0.5 * h * a[0], y + 0.5 * h * a[1], z + 0.5 * h * a[2], g, c, L)
             d = _centre_rate(x + 0.5 * h * b[0], y + 0.5 * h * b[1], z + 0.5 * h * b[2], g, c, L)
             e = _centre_rate(x + h * d[0], y + h * d[1], z + h * d[2], g, c, L)
@@ -226,14 +236,17 @@ class AgentController:
         """[f_A]_k of Eq. 66 and its time derivative, from own state and own p, dp/dt."""
         prm = self.params
         px, py, pz = self._p
-        p_dot = _centre_rate(px, py, pz, self._goal, self._C_S, prm.L_S)
+        p_dot = self._p_rate
+        if p_dot is None:
+            p_dot = self._p_rate = _centre_rate(px, py, pz, self._goal, self._C_S, prm.L_S)
         dx, dy = rx - px, ry - py
         ddx, ddy = vx - p_dot[0], vy - p_dot[1]
         rho = math.hypot(dx, dy)
         fx = fy = fdx = fdy = 0.0
         if rho > 1e-9:
-            g = transport_field(rho, prm.beta) / rho                     # f_xy / rho
-            g_slope = (transport_field_slope(rho, prm.beta) - g) / rho
+            f_xy, slope = _transport(rho, prm.beta, self._a)
+            g = f_xy / rho                                               # f_xy / rho
+            g_slope = (slope - g) / rho
             rho_dot = (dx * ddx + dy * ddy) / rho
             fx, fy = g * dx, g * dy
             fdx = g * ddx + g_slope * rho_dot * dx
@@ -246,9 +259,10 @@ class AgentController:
         fdz = prm.k_z * (vz - p_dot[2] - delta_dot)
         return (fx, fy, fz), (fdx, fdy, fdz)
 
-    def update(self, t: float, r, v, neighbours=None, obstacles=None) -> np.ndarray:
-        """u_k (3,), N, world frame, for tick time t (s), own position r (m) and velocity v
-        (m/s), neighbour positions (k, 3) and obstacle points (m, 3) as sensed (arrays or
+    def update(self, t: float, r, v, neighbours=None, obstacles=None
+               ) -> tuple[float, float, float]:
+        """u_k (x, y, z), N, world frame, for tick time t (s), own position r (m) and velocity
+        v (m/s), neighbour positions (k, 3) and obstacle points (m, 3) as sensed (arrays or
         sequences of rows)."""
         try:
             rx, ry, rz = float(r[0]), float(r[1]), float(r[2])
@@ -284,4 +298,4 @@ class AgentController:
                 ux, uy, uz = ux + ax, uy + ay, uz + az
         if not (math.isfinite(ux) and math.isfinite(uy) and math.isfinite(uz)):
             raise ControlError('neighbour or obstacle positions must be finite')
-        return np.array((ux, uy, uz))
+        return ux, uy, uz

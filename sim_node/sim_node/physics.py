@@ -383,6 +383,16 @@ def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tens
             x[6 + 3 * i + j] = R[i, j]
 
 
+@numba.njit(cache=True)
+def _all_finite(a):  # pragma: no cover - compiled
+    """Whether every element of ``a`` is finite (np.all(np.isfinite(a)) without temporaries:
+    the sim asks it twice a control period)."""
+    for v in a.flat:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
 # --- public API ------------------------------------------------------------------------------
 
 class Model:
@@ -404,7 +414,7 @@ class Model:
         u = np.ascontiguousarray(u, dtype=np.float64)
         if u.shape != (self.params.n, 3):
             raise PhysicsError(f'u must have shape ({self.params.n}, 3), got {u.shape}')
-        if not np.all(np.isfinite(u)):
+        if not _all_finite(u):
             raise PhysicsError('u must be finite')
         return u
 
@@ -505,7 +515,7 @@ class Stepper:
         m = self.model
         _integrate(x, m._check_u(u), fe, m._prm, m._anchors, m._inertia, m._inertia_inv,
                    self.dt, self.substeps * periods, m._tensions)
-        if not np.all(np.isfinite(x)):
+        if not _all_finite(x):
             raise PhysicsError('state became non-finite: physics dt too large for the '
                                f'cable stiffness? (dt = {self.dt} s)')
         return x

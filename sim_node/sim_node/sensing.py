@@ -15,8 +15,8 @@ import numpy as np
 
 
 class Sensed(NamedTuple):
-    neighbours: list[np.ndarray]   # per agent: indices (0-based) of the agents it sees
-    obstacles: list[np.ndarray]    # per agent: indices of the obstacle points it detects
+    neighbours: list[list[int]]    # per agent: indices (0-based) of the agents it sees
+    obstacles: list[list[int]]     # per agent: indices of the obstacle points it detects
 
 
 @numba.njit(cache=True)
@@ -41,7 +41,7 @@ def _rows(r_a: np.ndarray, points: np.ndarray, radius: float, skip_self: bool) -
     idx = np.empty((n, points.shape[0]), dtype=np.int64)
     count = np.empty(n, dtype=np.int64)
     _within(r_a, points, float(radius), skip_self, idx, count)
-    return [idx[k, :count[k]] for k in range(n)]
+    return [row[:c] for row, c in zip(idx.tolist(), count.tolist(), strict=True)]
 
 
 def sense(r_a: np.ndarray, obstacles: np.ndarray, sensing_radius: float,

@@ -91,8 +91,10 @@ class AgentStates:
         self._ob_of: list[list[int] | None] = [None] * n
 
     def fill(self, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
-             neighbours: list[np.ndarray], obstacles: list[np.ndarray]) -> list[AgentState]:
-        """The messages of one tick: ``neighbours[k]``, ``obstacles[k]`` index arrays."""
+             neighbours: list[list[int]], obstacles: list[list[int]]):
+        """The messages of one tick, agent 1 first: ``neighbours[k]``, ``obstacles[k]`` index
+        lists (sim_node.sensing.Sensed). A generator: each message is filled as it is asked
+        for, so the sim sends the first before it fills the others."""
         stamp = to_time(t)
         tick = int(tick)
         r, v = r_a.tolist(), v_a.tolist()
@@ -104,14 +106,14 @@ class AgentStates:
             m.tick = tick
             m.position.x, m.position.y, m.position.z = r[k]
             m.velocity.x, m.velocity.y, m.velocity.z = v[k]
-            nb, ob = neighbours[k].tolist(), obstacles[k].tolist()
+            nb, ob = neighbours[k], obstacles[k]
             if nb != self._nb_of[k]:
                 m.neighbours = [self._nb[j] for j in nb]
                 self._nb_of[k] = nb
             if ob != self._ob_of[k]:
                 m.obstacles = [self._ob[i] for i in ob]
                 self._ob_of[k] = ob
-        return self.msgs
+            yield m
 
 
 def agent_state_values(msg: AgentState):

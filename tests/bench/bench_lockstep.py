@@ -6,10 +6,11 @@ agent processes.
 The ceiling's hub and echo processes are the same qos.LeanNode as the sim's command node and
 the agents, on the same executor, so the ratio measures what the system adds to the
 middleware: physics, sensing, the law, the checks, /mission and /clock. On two
-cores one measurement moves by 10-20 % from run to run, so ceiling and system runs alternate
-``--repeats`` times and the table gives medians (and the range of the per-repeat ratios). The
-ceiling runs as many rounds as the system runs ticks (short ceiling windows scattered far
-more).
+cores one measurement moves by 10-20 % from run to run, and the machine's speed drifts over
+minutes, so ceiling and system runs alternate ``--repeats`` times: each system run is divided
+by the ceiling measured just before it, and the share is the median of those ratios (with
+their range); the rates are medians. The ceiling runs as many rounds as the system runs ticks
+(short ceiling windows scattered far more).
 
     scripts/bench_lockstep [--sizes 7 15 30] [--duration S] [--repeats R] [--full]
 """
@@ -109,17 +110,17 @@ def system(n, duration, clock_rate=10.0):
 
 
 def share(rates, ceil):
-    """'median rate | median rate / median ceiling (range of the per-repeat ratios)'."""
+    """'median rate | median of the per-repeat ratios rate / ceiling (their range)'."""
     ratios = [r / q for r, q in zip(rates, ceil, strict=True)]
-    m = statistics.median(rates)
-    return f'{m:.0f} | {m / statistics.median(ceil):.2f} ({min(ratios):.2f}-{max(ratios):.2f})'
+    return (f'{statistics.median(rates):.0f} | {statistics.median(ratios):.2f} '
+            f'({min(ratios):.2f}-{max(ratios):.2f})')
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--sizes', type=int, nargs='+', default=[7, 15, 30])
     ap.add_argument('--duration', type=float, default=20.0, help='sim s per system run')
-    ap.add_argument('--repeats', type=int, default=3, help='alternating measurements per n')
+    ap.add_argument('--repeats', type=int, default=5, help='alternating measurements per n')
     ap.add_argument('--full', action='store_true',
                     help='the largest n also runs the whole 150 s mission once')
     args = ap.parse_args()
@@ -129,7 +130,8 @@ def main():
                 if ln.startswith('model name')), platform.processor())
     print(f'machine: {cpu}, {os.cpu_count()} cores; python {platform.python_version()}; '
           f'Fast DDS (shared memory, discovery on loopback); control 100 Hz; system runs '
-          f'{args.duration} s sim; medians of {args.repeats} alternating repeats')
+          f'{args.duration} s sim; {args.repeats} alternating repeats: median rates, median '
+          f'(range) of the per-repeat shares')
     print('| n | middleware ceiling (rounds/s) | system ticks/s, /clock 10 Hz (default) | share '
           'of ceiling (range) | system ticks/s, /clock 100 Hz | share of ceiling (range) | '
           'max agent RSS (MB) |')
