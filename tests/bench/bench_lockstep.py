@@ -32,9 +32,27 @@ from swarmlift import isolation
 from swarmlift.procs import ProcessGroup  # noqa: E402
 from swarmlift.scenario import load
 
+STALL = 5.0  # wall s: a ceiling round without every reply by then is stalled
+
+
+class Stalled(RuntimeError):
+    """A ceiling round did not get every reply within STALL (the measurement is void)."""
+
+
+def _stalled(tick, n, got, subs):
+    missing = [k for k in range(1, n + 1) if (k, tick) not in got]
+    queued = []
+    for k in missing:  # is the reply there, only never announced to the executor?
+        with subs[k - 1].handle:
+            if subs[k - 1].handle.take_message(subs[k - 1].msg_type, False) is not None:
+                queued.append(k)
+    return Stalled(f'ceiling({n}) round {tick}: no reply from echo {missing} within {STALL} s; '
+                   f'queued at the hub but never woke its executor: {queued or "none"}')
+
 
 def ceiling(n, rounds=2000):
-    """Rounds per second of hub -> n echo processes -> hub, state-sized messages."""
+    """Rounds per second of hub -> n echo processes -> hub, state-sized messages. Raises
+    Stalled when a round gets no reply from some echo within STALL."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -52,9 +70,9 @@ def ceiling(n, rounds=2000):
         got = set()
         pubs = [node.create_publisher(AgentState, f'/agent_{k}/state', qos.STATE)
                 for k in range(1, n + 1)]
-        for k in range(1, n + 1):
-            node.create_subscription(AgentCommand, f'/agent_{k}/cmd',
-                                     lambda m: got.add((m.agent_id, m.tick)), qos.COMMAND)
+        subs = [node.create_subscription(AgentCommand, f'/agent_{k}/cmd',
+                                         lambda m: got.add((m.agent_id, m.tick)), qos.COMMAND)
+                for k in range(1, n + 1)]
         deadline = time.monotonic() + 60
         while any(p.get_subscription_count() == 0 for p in pubs) or any(
                 node.count_publishers(f'/agent_{k}/cmd') == 0 for k in range(1, n + 1)):
@@ -64,18 +82,33 @@ def ceiling(n, rounds=2000):
         template = AgentState()
         template.neighbours = [NeighbourState(), NeighbourState()]
         t0 = None
-        for tick in range(rounds + 50):
-            if tick == 50:
-                t0 = time.perf_counter()
-            for k, p in enumerate(pubs, 1):
-                template.tick, template.agent_id = tick, k
-                p.publish(template)
-            while sum(1 for k in range(1, n + 1) if (k, tick) in got) < n:
-                ex.spin_once(timeout_sec=1.0)
-        rate = rounds / (time.perf_counter() - t0)
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        try:
+            for tick in range(rounds + 50):
+                if tick == 50:
+                    t0 = time.perf_counter()
+                for k, p in enumerate(pubs, 1):
+                    template.tick, template.agent_id = tick, k
+                    p.publish(template)
+                stall = time.monotonic() + STALL
+                while sum(1 for k in range(1, n + 1) if (k, tick) in got) < n:
+                    ex.spin_once(timeout_sec=1.0)
+                    if time.monotonic() > stall:
+                        raise _stalled(tick, n, got, subs)
+            rate = rounds / (time.perf_counter() - t0)
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown(context=ctx)
     return rate
+
+
+def measured_ceiling(n, rounds, tries=3):
+    """ceiling(n, rounds), measured again (and said on stderr) when a round stalls."""
+    for _ in range(tries - 1):
+        try:
+            return ceiling(n, rounds)
+        except Stalled as exc:
+            print(f'{exc}: measured again', file=sys.stderr, flush=True)
+    return ceiling(n, rounds)
 
 
 def rss_mb(pid):
@@ -140,7 +173,7 @@ def main():
     for n in args.sizes:
         ceil, sys10, sys100, rss = [], [], [], []
         for _ in range(args.repeats):
-            ceil.append(ceiling(n, rounds=ticks))
+            ceil.append(measured_ceiling(n, ticks))
             for rates, clock in ((sys10, 10.0), (sys100, 100.0)):
                 rtf, mem, _ = system(n, args.duration, clock_rate=clock)
                 rates.append(100 * rtf)
