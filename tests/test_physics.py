@@ -294,6 +294,28 @@ def test_bad_rates_and_inputs():
         Stepper(model).advance(np.zeros(5))
 
 
+def test_one_bad_number_is_caught():
+    """The compiled finiteness check: one NaN or inf anywhere in u is refused, and a state
+    that blows up (dt far beyond the cable's stability limit) raises instead of going on."""
+    from sim_node.physics import _all_finite
+    model = Model(PAPER)
+    rng = np.random.default_rng(3)
+    for bad in (np.nan, np.inf, -np.inf):
+        for _ in range(20):
+            u = model.hover_input()
+            u[rng.integers(7), rng.integers(3)] = bad
+            with pytest.raises(PhysicsError, match='u must be finite'):
+                Stepper(model).advance(model.hover_state(), u)
+            x = rng.normal(size=50)
+            assert _all_finite(x)
+            x[rng.integers(50)] = bad
+            assert not _all_finite(x)
+    x = model.hover_state()
+    x[model.layout.slices['r_a']][0] += 0.5   # a stretched cable, released
+    with pytest.raises(PhysicsError, match='non-finite'):
+        Stepper(model, dt=5e-3).advance(x, model.hover_input(), periods=200)
+
+
 def test_attitude_angles():
     # the body z axis at azimuth -60 deg, elevation 60 deg (Eq. 42)
     psi, theta = np.radians(-60), np.radians(60)
