@@ -144,9 +144,11 @@ def test_replay_reproduces_messages_and_timing(short_bag, procs, tmp_path, rate)
         'payload_msgs/msg/PayloadState:/payload/state',
         'payload_msgs/msg/AgentState:/agent_1/state'], stdout=subprocess.PIPE)
     assert listener.popen.stdout.readline().strip() == b'ready'
+    # the listener's two subscriptions matched before the first message: a busy machine can
+    # match one topic long before the other (this test lost /agent_1/state's first messages)
     res = subprocess.run([sys.executable, '-m', 'swarmlift.replay', str(short_bag), '--rate',
-                          str(rate), '--topics', *topics], capture_output=True, text=True,
-                         timeout=120)
+                          str(rate), '--topics', *topics, '--wait-for-subscribers', '1',
+                          '--wait', '60'], capture_output=True, text=True, timeout=180)
     assert res.returncode == 0, res.stderr
     listener.popen.wait(timeout=60)
     got = [json.loads(line) for line in out.read_text().splitlines()]

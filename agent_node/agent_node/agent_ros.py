@@ -16,6 +16,7 @@ mission is in. Each entity in the wait set costs every one of the 100 Hz waits
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import rclpy
@@ -34,6 +35,7 @@ from payload_msgs.msg import AgentCommand, AgentState
 from payload_msgs.msg import Mission as MissionMsg
 from swarmlift import convert, qos
 from swarmlift.isolation import require_isolated
+from swarmlift.procs import arm_exit_deadline
 
 POLL_EVERY = 10   # states between two takes of the polled subscriptions
 POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission
@@ -87,7 +89,17 @@ class AgentNode(qos.LeanNode):
             self.declare_parameter(name, float(getattr(defaults, name)),
                                    ParameterDescriptor(description=f'{name} (Table 1 / Eq. 5, '
                                                        '56)'))
+        self.declare_parameter('cmd_subscribers', 1, ParameterDescriptor(
+            description='readers of cmd (the sim, and a recorder if one records) that the '
+            'publisher must have matched before the first command goes out: a volatile '
+            'reader gets nothing sent before the writer matched it',
+            integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
+        self.declare_parameter('match_timeout', 10.0, ParameterDescriptor(
+            description='wall s to wait for cmd_subscribers before answering anyway',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=600.0)]))
         gp = self.get_parameter
+        self.cmd_subscribers = gp('cmd_subscribers').value
+        self.match_timeout = gp('match_timeout').value
         self.agent_id = gp('agent_id').value
         self.control_period = gp('control_period').value
         self.params = ControlParams(
@@ -124,6 +136,22 @@ class AgentNode(qos.LeanNode):
                                f'{math.degrees(mission.azimuth):.1f} deg, elevation '
                                f'{math.degrees(mission.elevation):.1f} deg, n {mission.n}')
 
+    def _await_match(self) -> None:
+        """Before the first command: until the cmd publisher matched cmd_subscribers readers
+        (a restarted agent does the same; the sim waits for its first answer)."""
+        start = time.monotonic()
+        while self._pub.get_subscription_count() < self.cmd_subscribers:
+            if time.monotonic() - start >= self.match_timeout:
+                self.get_logger().warn(
+                    f'cmd matched {self._pub.get_subscription_count()} of '
+                    f'{self.cmd_subscribers} readers after {self.match_timeout} s; answering')
+                return
+            time.sleep(0.005)
+        waited = time.monotonic() - start
+        if waited > 0.05:
+            self.get_logger().info(f'first command held {waited:.2f} s until cmd matched '
+                                   f'{self.cmd_subscribers} readers')
+
     def _reject(self, why: str) -> None:
         self.rejected += 1
         self.get_logger().warn(f'state dropped ({self.rejected} so far): {why}',
@@ -146,6 +174,8 @@ class AgentNode(qos.LeanNode):
             return
         cmd = convert.agent_command(self.agent_id, msg.tick, msg.header.stamp, u,
                                     self.controller.centre, out=self._cmd)
+        if not self.answered:
+            self._await_match()
         self._pub.publish(cmd)
         self.answered += 1
 
@@ -167,6 +197,7 @@ def main(args=None) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        arm_exit_deadline()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -6,4 +6,7 @@ uint8 MISSION_COMPLETE=4
 std_msgs/Header header            # stamp: sim time of the event
 uint8 kind
 uint32 agent_id                   # 0 when no agent is concerned
+uint32 count                      # COMMAND_REJECTED: rejections this event stands for (at most
+                                  # one event per agent and wall second); else 1
+float64 real_time_factor          # MISSION_COMPLETE: sim s per wall s of the run; else 0
 string detail

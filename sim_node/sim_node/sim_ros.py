@@ -38,6 +38,7 @@ from payload_msgs.msg import Mission as MissionMsg
 from sim_node.world import Recorder, World
 from swarmlift import convert, metrics, qos
 from swarmlift.isolation import require_isolated
+from swarmlift.procs import arm_exit_deadline
 from swarmlift.recorder import recorder_progress
 from swarmlift.scenario import ScenarioError, load
 
@@ -45,6 +46,8 @@ from swarmlift.scenario import ScenarioError, load
 SIM_STATUS = 'sim_node: swarm'
 # wall s of one executor wait while the sim waits for answers (the loss timeout's resolution)
 WAIT_STEP = 0.02
+# wall s between two COMMAND_REJECTED events of one agent (each carries its count)
+REJECT_EVENT_EVERY = 1.0
 
 
 def command_problem(msg: AgentCommand, agent_id: int, max_force: float,
@@ -126,7 +129,9 @@ class SimNode(Node):
             description='scenario file, or the name of a shipped scenario'))
         self.declare_parameter('mode', 'lockstep', ParameterDescriptor(
             description='lockstep (deterministic, as fast as the agents answer) or realtime'))
-        self.declare_parameter('duration', 0.0, fdesc('sim seconds to run; 0: the scenario'))
+        # no range on duration: a bad value is refused below with a message, not a traceback
+        self.declare_parameter('duration', 0.0, ParameterDescriptor(
+            description='sim seconds to run; 0: the scenario'))
         self.declare_parameter('loss_timeout', 0.5, fdesc('wall s of silence before an agent '
                                                           'is declared lost', 0.01, 60.0))
         self.declare_parameter('startup_timeout', 60.0, fdesc('wall s to wait for all agents '
@@ -160,6 +165,9 @@ class SimNode(Node):
                              f'{self.mode!r}')
         self.lockstep = self.mode == 'lockstep'
         dur = gp('duration').value
+        if not math.isfinite(dur) or dur < 0:
+            raise SystemExit(f"sim_node: duration must be >= 0 s (0: the scenario's), got "
+                             f'{dur!r}')
         self.duration = dur if dur > 0 else self.sc.duration
         self.loss_timeout = gp('loss_timeout').value
         self.startup_timeout = gp('startup_timeout').value
@@ -171,11 +179,12 @@ class SimNode(Node):
         self.recorder_timeout = gp('recorder_timeout').value
         self.recorders: dict[str, tuple[float, float]] = {}  # name: (reaches, wall heard)
         self.clock_every = self._every(gp('clock_rate').value)
-        if self.recorder_lead > 0:
-            # a recorder can only reach the newest /clock sent: never wait for more than that
-            self.recorder_lead = max(self.recorder_lead,
-                                     2 * self.clock_every * self.sc.control_period)
         self.payload_every = self._every(gp('payload_rate').value)
+        if self.recorder_lead > 0:
+            # a recorder can only reach the newest /clock and /payload/state sent (it paces on
+            # both): never wait for more than two periods of the slower one, else it never can
+            self.recorder_lead = max(self.recorder_lead, 2 * max(
+                self.clock_every, self.payload_every) * self.sc.control_period)
         self.diag_every = self._every(gp('diagnostics_rate').value)
         self._listeners: tuple[int, int] | None = None  # of /payload/state, /swarm/markers
         self.listeners_every = self._every(1.0)            # ticks between two looks
@@ -193,7 +202,15 @@ class SimNode(Node):
         self._cmd_graph = [lambda k=k: self._cmd_publishers(k) for k in range(n)]
         self.rejected = 0
         self.rejected_by_reason: dict[str, int] = {}
+        # rejections not yet in a /sim/events message, per agent: (count, last reason),
+        # and the wall time of the agent's last rejection event
+        self._unreported: dict[int, tuple[int, str]] = {}
+        self._reported_at = np.full(n, -math.inf)
         self.events: list[dict] = []
+        self.events_file = None
+        if self.run_dir is not None:
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            self.events_file = open(self.run_dir / 'events.jsonl', 'a', buffering=1)
 
         self.pub_clock = self.create_publisher(Clock, '/clock', qos.CLOCK)
         self.pub_mission = self.create_publisher(MissionMsg, '/mission', qos.MISSION)
@@ -225,11 +242,24 @@ class SimNode(Node):
 
     # --- commands --------------------------------------------------------------------------
     def _reject(self, k: int, reason: str, detail: str) -> None:
+        """Count a rejected command; /sim/events carries at most one rejection event per
+        agent and REJECT_EVENT_EVERY wall seconds (with the count it stands for), so that a
+        sender's rate never becomes event and bag traffic on the tick path."""
         self.rejected += 1
         self.rejected_by_reason[reason] = self.rejected_by_reason.get(reason, 0) + 1
         self.get_logger().warn(f'command on /agent_{k + 1}/cmd rejected ({reason}): {detail}',
                                throttle_duration_sec=2.0)
-        self._event(SimEvent.COMMAND_REJECTED, k + 1, f'{reason}: {detail}')
+        count = self._unreported.get(k, (0, ''))[0] + 1
+        self._unreported[k] = (count, f'{reason}: {detail}')
+        now = time.monotonic()
+        if now - self._reported_at[k] >= REJECT_EVENT_EVERY:
+            self._report_rejections(k, now)
+
+    def _report_rejections(self, k: int, now: float) -> None:
+        count, detail = self._unreported.pop(k, (0, ''))
+        if count:
+            self._reported_at[k] = now
+            self._event(SimEvent.COMMAND_REJECTED, k + 1, detail, count=count)
 
     def _cmd_publishers(self, k: int) -> list[bytes]:
         """The GIDs of the publishers the graph shows on agent k's command topic."""
@@ -282,14 +312,18 @@ class SimNode(Node):
         return False
 
     # --- events and outputs ---------------------------------------------------------------
-    def _event(self, kind: int, agent_id: int, detail: str) -> None:
-        ev = SimEvent(kind=kind, agent_id=agent_id, detail=detail)
+    def _event(self, kind: int, agent_id: int, detail: str, count: int = 1,
+               rtf: float = 0.0) -> None:
+        ev = SimEvent(kind=kind, agent_id=agent_id, detail=detail, count=count,
+                      real_time_factor=rtf)
         ev.header.stamp = convert.to_time(self.world.t)
         ev.header.frame_id = convert.FRAME
         self.pub_events.publish(ev)
         if kind != SimEvent.COMMAND_REJECTED:
-            self.events.append({'t': self.world.t, 'kind': int(kind), 'agent': agent_id,
-                                'detail': detail})
+            record = {'t': self.world.t, 'kind': int(kind), 'agent': agent_id, 'detail': detail}
+            self.events.append(record)
+            if self.events_file is not None:  # as it happens: what a kill of the sim leaves
+                self.events_file.write(json.dumps(record) + '\n')
             self.get_logger().info(f't = {self.world.t:.2f} s: {detail}')
 
     def _declare_lost(self, k: int) -> None:
@@ -347,10 +381,19 @@ class SimNode(Node):
         self.pub_diag.publish(msg)
 
     def _recorder_ready(self) -> bool:
-        topics = ['/clock', '/mission', '/payload/state', '/sim/events'] + [
-            f'/agent_{k + 1}/{kind}' for k in range(self.world.n) for kind in ('state', 'cmd')]
+        """Whether a recorder subscribes to every topic and each of the sim's writers has
+        matched every reader the graph shows on it (the graph shows a reader before the
+        writer has matched it, and a writer sends a volatile reader nothing from before).
+        The agents' writers are the agents' to match (agent_node's cmd_subscribers)."""
+        for pub in (self.pub_clock, self.pub_mission, self.pub_payload, self.pub_events,
+                    self.pub_diag, *self.pub_state):
+            readers = self.get_subscriptions_info_by_topic(pub.topic_name)
+            if not any(i.node_name == 'recorder' for i in readers) or \
+                    pub.get_subscription_count() < len(readers):
+                return False
         return all(any(i.node_name == 'recorder' for i in
-                       self.get_subscriptions_info_by_topic(t)) for t in topics)
+                       self.get_subscriptions_info_by_topic(f'/agent_{k + 1}/cmd'))
+                   for k in range(self.world.n))
 
     def _wait_for_agents(self) -> None:
         deadline = time.monotonic() + self.startup_timeout
@@ -408,8 +451,10 @@ class SimNode(Node):
             self._publish_world()
         wall = time.monotonic() - wall0
         rtf = w.t / wall if wall > 0 else math.nan
+        for k in list(self._unreported):
+            self._report_rejections(k, time.monotonic())
         self._event(SimEvent.MISSION_COMPLETE, 0, f'mission complete at t = {w.t:.2f} s, '
-                    f'real-time factor {rtf:.2f}; rtf={rtf!r} rejected={self.rejected}')
+                    f'real-time factor {rtf:.2f}, {self.rejected} commands rejected', rtf=rtf)
         traj = rec.arrays()
         summary = metrics.summarize(traj, self.sc.mission.goal, self.sc.mission.azimuth,
                                     self.sc.mission.elevation, self.sc.obstacles,
@@ -476,7 +521,10 @@ def main(args=None) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130
     finally:
+        arm_exit_deadline()
         if node is not None:
+            if node.events_file is not None:
+                node.events_file.close()
             node.cmd_node.destroy_node()
             node.destroy_node()
         rclpy.try_shutdown()

@@ -1,57 +1,89 @@
-"""scripts/kill_agent and scripts/start_agent: act on the agents of a running mission.
+"""scripts/kill_agent and scripts/start_agent: act on the processes of a running mission.
 
 ``kill K`` signals agent K's process group by the PID in the run folder's ``pids.json``.
 ``start K`` asks the running launcher (through the run folder) to start agent K again, so the
-new process stays inside the run's network namespace and under the launcher's care.
+new process stays inside the run's network namespace and under the launcher's care; ``start
+recorder`` starts a recorder again after one was killed (it writes ``run.<i>.mcap``). The
+launcher answers every request; a bad one is refused with its reason, and never ends the
+mission.
+
+Exit codes: 0 done; 1 refused by the launcher, or no answer; 2 bad input or no mission.
 """
+
+from __future__ import annotations
 
 import argparse
 import json
 import os
-import pathlib
 import signal
 import sys
 import time
 
-from swarmlift.launcher import RUNS
+from swarmlift.runfolder import LATEST, RunFolder
+
+REPLY_TIMEOUT = 10.0  # wall s; the launcher looks at requests ten times a second
+
+
+def target_name(target: str, swarm_size: int | None) -> tuple[str | None, str]:
+    """(process name, '') for ``K`` or ``recorder``, or (None, why not)."""
+    if target == 'recorder':
+        return 'recorder', ''
+    try:
+        k = int(target)
+    except ValueError:
+        return None, f'{target!r} is neither an agent index nor "recorder"'
+    if swarm_size is not None and not 1 <= k <= swarm_size:
+        return None, f'there is no agent {k}: this mission has agents 1..{swarm_size}'
+    if k < 1:
+        return None, f'there is no agent {k}: agents are numbered from 1'
+    return f'agent_{k}', ''
+
+
+def wait_reply(path, timeout: float = REPLY_TIMEOUT) -> dict | None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError):
+            time.sleep(0.05)
+    return None
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='agentctl')
     ap.add_argument('action', choices=['kill', 'start'])
-    ap.add_argument('agent', type=int, help='1-based agent index')
-    ap.add_argument('--signal', default='KILL', choices=['KILL', 'TERM', 'INT'])
-    ap.add_argument('--run-dir', default=str(RUNS / 'latest'))
+    ap.add_argument('target', help='1-based agent index (or "recorder")')
+    ap.add_argument('--signal', default='KILL', choices=['KILL', 'TERM', 'INT', 'STOP', 'CONT'])
+    ap.add_argument('--run-dir', default=str(LATEST))
     args = ap.parse_args(argv)
-    run = pathlib.Path(args.run_dir)
-    try:
-        pids = json.loads((run / 'pids.json').read_text())
-    except (OSError, ValueError):
-        print(f'{args.action}_agent: error: no running mission in {run} (no pids.json)',
-              file=sys.stderr)
+    prog = f'{args.action}_agent'
+    run = RunFolder(args.run_dir)
+    pids, env = run.pids(), run.env()
+    if not pids or env is None:
+        print(f'{prog}: error: no running mission in {run.path}', file=sys.stderr)
         return 2
-    name = f'agent_{args.agent}'
+    name, why = target_name(args.target, env.get('swarm_size'))
+    if name is None:
+        print(f'{prog}: error: {why}', file=sys.stderr)
+        return 2
     if args.action == 'kill':
         if name not in pids:
-            print(f'kill_agent: error: {name} is not running in {run}', file=sys.stderr)
+            print(f'{prog}: error: {name} is not running in {run.path}', file=sys.stderr)
             return 1
-        os.killpg(pids[name], getattr(signal, f'SIG{args.signal}'))
-        print(f'kill_agent: sent SIG{args.signal} to {name} (pid {pids[name]})')
+        try:
+            os.killpg(pids[name], getattr(signal, f'SIG{args.signal}'))
+        except ProcessLookupError:
+            print(f'{prog}: error: {name} (pid {pids[name]}) has just ended', file=sys.stderr)
+            return 1
+        print(f'{prog}: sent SIG{args.signal} to {name} (pid {pids[name]})')
         return 0
-    if not pids:
-        print(f'start_agent: error: the mission in {run} is not running', file=sys.stderr)
+    reply = wait_reply(run.request_start(name))
+    if reply is None:
+        print(f'{prog}: error: the launcher did not answer within {REPLY_TIMEOUT:g} s (is the '
+              f'mission in {run.path} still running?)', file=sys.stderr)
         return 1
-    (run / 'requests' / f'start_{args.agent}').touch()
-    deadline = time.monotonic() + 10
-    while time.monotonic() < deadline:
-        now = json.loads((run / 'pids.json').read_text())
-        if now.get(name) not in (None, pids.get(name)):
-            print(f'start_agent: {name} started (pid {now[name]})')
-            return 0
-        time.sleep(0.1)
-    print(f'start_agent: error: the launcher did not start {name} within 10 s',
-          file=sys.stderr)
-    return 1
+    print(f'{prog}: {reply["message"]}', file=sys.stdout if reply['ok'] else sys.stderr)
+    return 0 if reply['ok'] else 1
 
 
 if __name__ == '__main__':

@@ -6,7 +6,10 @@
   .msg text;
 - channels with ``message_encoding: cdr`` and metadata ``offered_qos_profiles`` (YAML) and
   ``topic_type_hash`` (RIHS01, from ``share/<pkg>/msg/<Type>.json``);
-- a metadata record ``rosbag2`` holding ``serialized_metadata`` (bag metadata YAML, version 9).
+- a metadata record ``rosbag2`` holding ``serialized_metadata`` (bag metadata YAML, version 9),
+  written when the bag is finished;
+- a metadata record ``swarmlift`` written first, holding the same ``custom_data`` (the merged
+  scenario), so that a bag whose recorder was killed still says what it recorded.
 
 This module does not import rclpy: it writes and reads bytes; the recorder node feeds it.
 """
@@ -26,6 +29,41 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 SEPARATOR = '=' * 80
+MAGIC = b'\x89MCAP0\r\n'
+EARLY_METADATA = 'swarmlift'
+
+
+class UnfinishedBag(ValueError):
+    """A bag that its recorder never finished (killed): no summary, no index."""
+
+    def __init__(self, path) -> None:
+        super().__init__(f'{path}: the bag was never finished (was its recorder killed?); make '
+                         f'a finished copy with: scripts/recover {path}')
+
+
+def is_finished(path: str | pathlib.Path) -> bool:
+    """Whether an MCAP file was finished: it ends with the footer's magic and has a summary."""
+    from mcap.exceptions import McapError
+    path = pathlib.Path(path)
+    try:
+        with open(path, 'rb') as f:
+            f.seek(0, 2)
+            if f.tell() < 2 * len(MAGIC):
+                return False
+            f.seek(-len(MAGIC), 2)
+            if f.read() != MAGIC:
+                return False
+            f.seek(0)
+            return make_reader(f).get_summary() is not None
+    except (OSError, McapError, ValueError, EOFError):
+        return False
+
+
+def require_finished(path: str | pathlib.Path) -> None:
+    if not is_finished(path):
+        if not pathlib.Path(path).exists():
+            raise FileNotFoundError(f'{path}: no such bag')
+        raise UnfinishedBag(path)
 PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
               'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
 INFINITE = {'sec': 9223372036, 'nsec': 854775807}
@@ -142,6 +180,10 @@ class BagWriter:
         comp = CompressionType.ZSTD if self.compression == 'zstd' else CompressionType.NONE
         self._writer = Writer(self._file, chunk_size=1 << 20, compression=comp)
         self._writer.start(profile='ros2', library='swarmlift recorder')
+        if self.custom_data:
+            self._writer.add_metadata(EARLY_METADATA,
+                                      {str(k): str(v) for k, v in self.custom_data.items()})
+            self.flush()
         self._schemas: dict[str, int] = {}
         self.topics: dict[str, TopicInfo] = {}
         self._finished = False
@@ -208,6 +250,8 @@ class BagWriter:
 
 
 def read_metadata(path: str | pathlib.Path) -> dict:
+    """The rosbag2 metadata of a finished bag (UnfinishedBag for one never finished)."""
+    require_finished(path)
     with open(path, 'rb') as f:
         reader = make_reader(f)
         for rec in reader.iter_metadata():
@@ -216,10 +260,24 @@ def read_metadata(path: str | pathlib.Path) -> dict:
     return {}
 
 
+def custom_data(path: str | pathlib.Path) -> dict:
+    """The bag's custom_data: from its rosbag2 metadata, else its early ``swarmlift`` record
+    (a bag recovered from one never finished, or written by an older recorder)."""
+    meta = read_metadata(path)
+    custom = meta.get('rosbag2_bagfile_information', {}).get('custom_data') or {}
+    if custom:
+        return dict(custom)
+    with open(path, 'rb') as f:
+        for rec in make_reader(f).iter_metadata():
+            if rec.name == EARLY_METADATA:
+                return dict(rec.metadata)
+    return {}
+
+
 def recover(src: str | pathlib.Path, dst: str | pathlib.Path) -> dict[str, int]:
     """Copy every complete message of a truncated (never finished) MCAP file into a new,
     finished and indexed one. Returns message counts per topic."""
-    from mcap.records import Channel, Message, Schema
+    from mcap.records import Channel, Message, Metadata, Schema
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     custom: dict = {}
@@ -229,7 +287,9 @@ def recover(src: str | pathlib.Path, dst: str | pathlib.Path) -> dict[str, int]:
         reader = StreamReader(f, skip_magic=False)
         try:
             for rec in reader.records:
-                if isinstance(rec, Schema):
+                if isinstance(rec, Metadata) and rec.name == EARLY_METADATA and out is None:
+                    custom.update(rec.metadata)
+                elif isinstance(rec, Schema):
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
                     channels[rec.id] = rec
@@ -245,6 +305,6 @@ def recover(src: str | pathlib.Path, dst: str | pathlib.Path) -> dict[str, int]:
         except Exception:  # the truncated tail: everything complete before it is kept
             pass
     if out is None:
-        out = BagWriter(pathlib.Path(dst))
+        out = BagWriter(pathlib.Path(dst), custom_data=custom)
     out.finish()
     return counts

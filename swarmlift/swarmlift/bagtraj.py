@@ -21,17 +21,17 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from swarmlift import metrics
-from swarmlift.bag import read_metadata
+from swarmlift.bag import custom_data
 from swarmlift.convert import quaternion_to_rotation
 from swarmlift.scenario import Scenario, build
 
 AGENT_TOPIC = re.compile(r'^/agent_(\d+)/(state|cmd)$')
+# payload_msgs/SimEvent's kinds (this module reads bags without the message package)
 AGENT_LOST, AGENT_RECOVERED, COMMAND_REJECTED, MISSION_COMPLETE = 1, 2, 3, 4
 
 
 def bag_scenario(path: str | pathlib.Path) -> Scenario:
-    meta = read_metadata(path)
-    custom = meta.get('rosbag2_bagfile_information', {}).get('custom_data', {}) or {}
+    custom = custom_data(path)
     if 'swarmlift.scenario' not in custom:
         raise ValueError(f'{path}: no swarmlift scenario in the bag metadata (custom_data)')
     return build(yaml.safe_load(custom['swarmlift.scenario']), str(path))
@@ -51,6 +51,7 @@ def load_bag(path: str | pathlib.Path) -> tuple[dict, dict]:
     agents: dict[int, np.ndarray] = {}
     centres: dict[int, dict[int, np.ndarray]] = {}
     events = []
+    rejected = 0
     rtf = math.nan
     with open(path, 'rb') as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
@@ -63,9 +64,10 @@ def load_bag(path: str | pathlib.Path) -> tuple[dict, dict]:
                     payload[msg.tick] = msg
             elif topic == '/sim/events':
                 events.append((_t(msg.header.stamp), msg.kind, msg.agent_id, msg.detail))
-                if msg.kind == MISSION_COMPLETE:
-                    m = re.search(r'rtf=(\S+)', msg.detail)
-                    rtf = float(m.group(1)) if m else math.nan
+                if msg.kind == COMMAND_REJECTED:
+                    rejected += msg.count
+                elif msg.kind == MISSION_COMPLETE:
+                    rtf = msg.real_time_factor
             else:
                 k, kind = AGENT_TOPIC.match(topic).groups()
                 k = int(k) - 1
@@ -112,7 +114,6 @@ def load_bag(path: str | pathlib.Path) -> tuple[dict, dict]:
         traj['tensions'].append(list(m.cable_tensions))
         traj['lost'].append(lost_now.copy())
     traj = {k: np.asarray(v) for k, v in traj.items()}
-    rejected = sum(1 for e in events if e[1] == COMMAND_REJECTED)
     info = {'goal': sc.mission.goal, 'azimuth': sc.mission.azimuth,
             'elevation': sc.mission.elevation, 'obstacles': sc.obstacles,
             'title': sc.name, 'rejected': rejected, 'rtf': rtf, 'scenario': sc,

@@ -18,7 +18,14 @@ import numpy as np
 from agent_node.controller import AgentController
 from sim_node.world import Recorder, World
 from swarmlift import metrics
-from swarmlift.scenario import Scenario, ScenarioError, load
+from swarmlift.scenario import (
+    FailureKind,
+    FailureSchedule,
+    Scenario,
+    ScenarioError,
+    check_duration,
+    load,
+)
 
 
 @dataclass
@@ -41,6 +48,9 @@ def summarize(sc: Scenario, traj: dict, rejected: int = 0, rtf: float = math.nan
 
 def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult:
     """Run the scenario; ``progress(t, world)`` is called once per sim second."""
+    problem = check_duration(duration)
+    if problem:
+        raise ValueError(problem)
     world = World(sc)
     st = world.view
     ctrls = make_controllers(sc)
@@ -49,17 +59,17 @@ def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult
     every = max(1, int(round(1.0 / (sc.output_rate * sc.control_period))))
     per_second = int(round(1.0 / sc.control_period))
     rec = Recorder()
+    failures = FailureSchedule(sc.failures)
     u = np.zeros((n, 3))
     p_rec = sc.mission.start_centre.copy()
     wall0 = time.perf_counter()
     while True:  # ticks 0..ticks: the last one only to record the agents' p there
         t = world.t
-        for f in sc.failures:  # scheduled loss of control (and restarts)
-            k = f.agent - 1
-            if not world.lost[k] and f.at <= t + 1e-9 and \
-                    (f.restart_at is None or t < f.restart_at):
+        for ev in failures.due(t):  # scheduled loss of control (and restarts)
+            k = ev.agent - 1
+            if ev.kind is FailureKind.LOSE:
                 world.lost[k] = True
-            elif world.lost[k] and f.restart_at is not None and t + 1e-9 >= f.restart_at:
+            else:
                 world.lost[k] = False
                 ctrls[k] = AgentController(sc.control, sc.mission, sc.control_period)
         seen = world.sense()
@@ -104,6 +114,10 @@ def main(argv: list[str] | None = None) -> int:
         sc = load(args.scenario)
     except ScenarioError as exc:
         print(f'simulate: error: {exc}', file=sys.stderr)
+        return 2
+    problem = check_duration(args.duration, '--duration')
+    if problem:
+        print(f'simulate: error: {problem}', file=sys.stderr)
         return 2
     dur = sc.duration if args.duration is None else args.duration
     wall0 = time.perf_counter()

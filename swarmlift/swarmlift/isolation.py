@@ -5,11 +5,16 @@ private network namespace that holds only a loopback interface, with
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a domain id of the run's own, so nothing leaves
 the machine and parallel runs never see each other.
 
+The namespace comes with a mount namespace of its own whose ``/dev/shm`` is a fresh tmpfs: Fast
+DDS keeps its shared-memory segments and semaphores there, and a SIGKILLed process cannot
+unlink them. When the run's last process ends, the tmpfs goes with the namespace, so nothing of
+a run is left in the machine's ``/dev/shm``, however its processes died.
+
 ``ensure_isolated(argv)`` re-executes the calling program inside such a namespace
-(``unshare --net``, then ``ip link set lo up``) unless it already runs in one; children started
-from there inherit the namespace. ``require_isolated()`` is the guard every node calls first.
-A user who really wants agents on several hosts opts out with ``SWARMLIFT_NETWORK=1`` (or the
-scripts' ``--network`` flag) and sets ``ROS_AUTOMATIC_DISCOVERY_RANGE``/``ROS_STATIC_PEERS``.
+(``unshare --net --mount``, then ``ip link set lo up`` and the tmpfs) unless it already runs in
+one; children started from there inherit the namespace. ``require_isolated()`` is the guard
+every node calls first. A user who really wants agents on several hosts opts out with
+``SWARMLIFT_NETWORK=1`` and sets ``ROS_AUTOMATIC_DISCOVERY_RANGE``/``ROS_STATIC_PEERS``.
 
 This module does not import rclpy.
 """
@@ -25,8 +30,10 @@ import sys
 from typing import NoReturn, Sequence
 
 OUTER = 'SWARMLIFT_OUTER_NETNS'     # the namespace the run was started from (for checks)
+OUTER_MNT = 'SWARMLIFT_OUTER_MNTNS'  # the mount namespace it was started from
 MARK = 'SWARMLIFT_ISOLATION'        # 'netns' inside a namespace, 'network' when opted out
 OPT_OUT = 'SWARMLIFT_NETWORK'       # '1': the user asks for real networking
+JOINED = 'SWARMLIFT_JOINED'         # set while joining a running mission's namespaces
 
 
 class IsolationError(RuntimeError):
@@ -101,13 +108,16 @@ def exec_isolated(argv: Sequence[str], domain_id: int | None = None) -> NoReturn
                              f'namespace. Install iproute2 or set {OPT_OUT}=1')
     if os.geteuid() != 0:
         # An unprivileged user namespace can hold the network namespace.
-        pre = [unshare, '--user', '--map-root-user', '--net', '--']
+        pre = [unshare, '--user', '--map-root-user', '--net', '--mount', '--']
     else:
-        pre = [unshare, '--net', '--']
+        # --mount makes mount propagation private: the tmpfs stays inside
+        pre = [unshare, '--net', '--mount', '--']
     env = dict(os.environ)
     env.update(ros_env(domain_id))
     env.pop(MARK, None)
+    env.pop(JOINED, None)
     env[OUTER] = os.readlink('/proc/self/ns/net')
+    env[OUTER_MNT] = os.readlink('/proc/self/ns/mnt')
     inner = [sys.executable, '-m', 'swarmlift.isolation', '--inner', '--', *argv]
     sys.stdout.flush()
     sys.stderr.flush()
@@ -117,17 +127,23 @@ def exec_isolated(argv: Sequence[str], domain_id: int | None = None) -> NoReturn
         raise IsolationError(f'could not exec {pre[0]}: {exc}') from exc
 
 
+def namespaces(pid: int | str = 'self') -> dict[str, str]:
+    """The network and mount namespaces of a process (``net:[inode]``), to record and check."""
+    return {kind: os.readlink(f'/proc/{pid}/ns/{kind}') for kind in ('net', 'mnt')}
+
+
 def running_mission(run_dir: str | os.PathLike) -> dict | None:
-    """The env.json of a mission whose launcher still runs, or None."""
+    """The env.json of a mission whose launcher still runs and has processes up, or None
+    (also while the launcher is still writing its run files)."""
     import json
-    path = pathlib.Path(run_dir) / 'env.json'
+    run = pathlib.Path(run_dir)
     try:
-        info = json.loads(path.read_text())
+        info = json.loads((run / 'env.json').read_text())
         cmdline = pathlib.Path(f'/proc/{info["launcher_pid"]}/cmdline').read_bytes()
-    except (OSError, ValueError, KeyError):
+        pids = json.loads((run / 'pids.json').read_text() or '{}')
+    except (OSError, ValueError, KeyError, TypeError):
         return None
-    if b'swarmlift.launcher' not in cmdline or \
-            not json.loads((pathlib.Path(run_dir) / 'pids.json').read_text() or '{}'):
+    if b'swarmlift.launcher' not in cmdline or not pids:
         return None
     return info
 
@@ -145,11 +161,15 @@ def exec_joined(run_dir: str | os.PathLike, argv: Sequence[str]) -> NoReturn:
     env.update({k: str(v) for k, v in info.items() if k in ros_env()})
     env.pop(MARK, None)
     env[OUTER] = os.readlink('/proc/self/ns/net')
+    env[OUTER_MNT] = os.readlink('/proc/self/ns/mnt')
+    env[JOINED] = '1'
     inner = [sys.executable, '-m', 'swarmlift.isolation', '--inner', '--', *argv]
     sys.stdout.flush()
     sys.stderr.flush()
-    os.execvpe(nsenter, [nsenter, f'--net=/proc/{info["launcher_pid"]}/ns/net', '--', *inner],
-               env)
+    pid = info['launcher_pid']
+    # the mount namespace too: Fast DDS's shared memory of the mission lives in its /dev/shm
+    os.execvpe(nsenter, [nsenter, f'--net=/proc/{pid}/ns/net', f'--mount=/proc/{pid}/ns/mnt',
+                         f'--wd={os.getcwd()}', '--', *inner], env)
 
 
 def require_isolated(what: str = 'this ROS process') -> None:
@@ -163,7 +183,10 @@ def require_isolated(what: str = 'this ROS process') -> None:
 
 def _inner(argv: list[str]) -> NoReturn:
     """Inside the new namespace: bring up loopback, check, then exec the real program."""
-    subprocess.run(['ip', 'link', 'set', 'lo', 'up'], check=True)
+    if os.environ.pop(JOINED, None) is None:  # a fresh namespace: set it up
+        subprocess.run(['ip', 'link', 'set', 'lo', 'up'], check=True)
+        subprocess.run(['mount', '-t', 'tmpfs', '-o', 'mode=1777', 'swarmlift-shm', '/dev/shm'],
+                       check=True)
     if not in_private_netns():
         raise IsolationError(f'namespace is not private: interfaces {interfaces()}')
     os.environ[MARK] = 'netns'

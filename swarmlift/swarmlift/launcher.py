@@ -1,22 +1,28 @@
 """Launch a mission: the sim node, one agent process per agent (and the recorder), all inside
 one loopback-only network namespace; print progress and the run summary.
 
-    scripts/run_mission [SCENARIO] [--kill-agent K --at T] [--restart-agent K --at T] ...
+    scripts/run_mission [SCENARIO] [--kill-agent K T] [--restart-agent K T] ...
 
 Every process is started by swarmlift.procs in its own process group and stopped by its PGID
-on exit, Ctrl-C or a crash. The run folder (``runs/<scenario>-<time>/``, and ``runs/latest``)
-holds the parameter files, logs, ``pids.json`` (for scripts/kill_agent), the sim's
-``trajectory.npz`` and ``summary.json``, and the bag.
+on exit, Ctrl-C or a crash. The run folder (swarmlift.runfolder) holds the parameter files,
+logs, ``pids.json`` (for scripts/kill_agent), the sim's events, ``trajectory.npz`` and
+``summary.json``, and the bag.
+
+Exit codes (ExitCode): 0 the mission completed and every bag is finished; 1 a process failed
+on its own (an agent crashed, or a process could not be started); 2 bad input; 3 the mission
+completed but a bag was never finished (its recorder was killed): a recovered copy was made
+beside it; 4 the sim died (killed or failed): no summary, the bags are kept; 130 interrupted
+(Ctrl-C or SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import enum
 import math
 import os
-import pathlib
 import signal
+import subprocess
 import sys
 import time
 
@@ -24,261 +30,384 @@ import yaml
 
 from agent_node.controller import PARAM_SCALARS, PARAM_VECTORS
 from swarmlift import isolation
-from swarmlift.files import write_atomic
-from swarmlift.procs import ProcessGroup
-from swarmlift.scenario import ROOT, Scenario, ScenarioError, load
+from swarmlift.procs import ProcessGroup, arm_exit_deadline
+from swarmlift.runfolder import RunFolder
+from swarmlift.scenario import (
+    FailureEvent,
+    FailureKind,
+    FailureSchedule,
+    Scenario,
+    ScenarioError,
+    check_duration,
+    load,
+)
 
-RUNS = ROOT / 'runs'
+RECORDER = 'recorder'
+# wall s the launcher itself has to end once it began stopping (its children take <= 9 s each)
+LAUNCHER_EXIT_DEADLINE = 60.0
 
 
-def agent_params(sc: Scenario, k: int) -> dict:
+class ExitCode(enum.IntEnum):
+    OK = 0
+    PROCESS_FAILED = 1
+    BAD_INPUT = 2
+    BAG_RECOVERED = 3
+    SIM_DIED = 4
+    INTERRUPTED = 130
+
+
+def agent_params(sc: Scenario, k: int, cmd_subscribers: int = 1) -> dict:
     """The params file of agent k (1-based): the scenario's law, nothing about the payload's
     state. Floats are written with repr, so they load back bit for bit."""
     c = sc.control
-    prm = {'use_sim_time': True, 'agent_id': k, 'control_period': sc.control_period}
+    prm = {'use_sim_time': True, 'agent_id': k, 'control_period': sc.control_period,
+           'cmd_subscribers': cmd_subscribers}
     prm.update({n: [float(v) for v in getattr(c, n)] for n in PARAM_VECTORS})
     prm.update({n: float(getattr(c, n)) for n in PARAM_SCALARS})
     return {f'/agent_{k}/agent': {'ros__parameters': prm}}
 
 
-def sim_params(sc: Scenario, run_dir: pathlib.Path, mode: str, duration: float,
-               clock_rate: float, record: bool) -> dict:
+def sim_params(sc: Scenario, run: RunFolder, mode: str, duration: float, clock_rate: float,
+               payload_rate: float, record: bool) -> dict:
     return {'/sim': {'ros__parameters': {
-        'scenario': str(run_dir / 'scenario.yaml'), 'mode': mode, 'duration': float(duration),
-        'loss_timeout': sc.loss_timeout, 'run_dir': str(run_dir),
-        'clock_rate': float(clock_rate), 'wait_for_recorder': bool(record)}}}
+        'scenario': str(run.scenario), 'mode': mode, 'duration': float(duration),
+        'loss_timeout': sc.loss_timeout, 'run_dir': str(run.path),
+        'clock_rate': float(clock_rate), 'payload_rate': float(payload_rate),
+        'wait_for_recorder': bool(record)}}}
 
 
-def agent_argv(run_dir: pathlib.Path, k: int) -> list[str]:
+def agent_argv(run: RunFolder, k: int, cmd_subscribers: int | None = None) -> list[str]:
+    extra = [] if cmd_subscribers is None else ['-p', f'cmd_subscribers:={cmd_subscribers}']
     return [sys.executable, '-m', 'agent_node.agent_ros', '--ros-args', '-r',
-            f'__ns:=/agent_{k}', '--params-file', str(run_dir / f'agent_{k}.yaml')]
+            f'__ns:=/agent_{k}', '--params-file', str(run.agent_params(k)), *extra]
 
 
-def sim_argv(run_dir: pathlib.Path) -> list[str]:
+def sim_argv(run: RunFolder) -> list[str]:
     return [sys.executable, '-m', 'sim_node.sim_ros', '--ros-args', '--params-file',
-            str(run_dir / 'sim.yaml')]
+            str(run.sim_params)]
 
 
-def recorder_argv(run_dir: pathlib.Path, sc: Scenario, zstd: bool) -> list[str]:
-    return [sys.executable, '-m', 'swarmlift.recorder', '--out', str(run_dir / 'run.mcap'),
-            '--swarm-size', str(sc.physics.n), '--scenario', str(run_dir / 'scenario.yaml')] + \
+def recorder_argv(run: RunFolder, sc: Scenario, zstd: bool, index: int) -> list[str]:
+    return [sys.executable, '-m', 'swarmlift.recorder', '--out', str(run.bag(index)),
+            '--swarm-size', str(sc.physics.n), '--scenario', str(run.scenario)] + \
         (['--zstd'] if zstd else [])
+
+
+def describe_exit(code: int | None) -> str:
+    if code is None:
+        return 'still running'
+    if code < 0:
+        try:
+            return f'killed by {signal.Signals(-code).name}'
+        except ValueError:
+            return f'killed by signal {-code}'
+    return f'exit code {code}'
+
+
+class Monitor:
+    """The launcher's ROS node: sim time and payload error from the sim's status, losses and
+    recoveries from its events; ``/clock`` only while a scheduled kill or restart waits."""
+
+    def __init__(self, say, with_clock: bool) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        from payload_msgs.msg import SimEvent
+        from swarmlift import qos
+
+        self.say = say
+        self.sim_time = 0.0
+        self.payload_err = math.nan
+        self.lost: set[int] = set()
+        self._kinds = SimEvent
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        self.node = qos.LeanNode('run_mission_monitor')
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self._clock_sub = None
+        if with_clock:
+            from rosgraph_msgs.msg import Clock
+            self._clock_sub = self.node.create_subscription(Clock, '/clock', self._on_clock,
+                                                            qos.CLOCK)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                                      qos.EVENTS)
+        self.node.create_subscription(SimEvent, '/sim/events', self._on_event, qos.EVENTS)
+
+    def spin(self, timeout: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def drop_clock(self) -> None:
+        """No scheduled kill or restart left: the sim's 1 Hz status is enough from now on."""
+        if self._clock_sub is not None:
+            self.node.destroy_subscription(self._clock_sub)
+            self._clock_sub = None
+
+    def close(self) -> None:
+        import rclpy
+        self.node.destroy_node()
+        rclpy.try_shutdown()
+
+    def _on_clock(self, msg) -> None:
+        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def _on_diagnostics(self, msg) -> None:
+        from sim_node.sim_ros import SIM_STATUS
+        for status in msg.status:
+            if status.name == SIM_STATUS:
+                values = {kv.key: kv.value for kv in status.values}
+                self.payload_err = float(values.get('payload_position_error', 'nan'))
+                self.sim_time = max(self.sim_time, float(values.get('sim_time', 0.0)))
+
+    def _on_event(self, msg) -> None:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if msg.kind == self._kinds.AGENT_LOST:
+            self.lost.add(msg.agent_id)
+            self.say(f'sim: agent {msg.agent_id} lost at t = {t:.2f} s')
+        elif msg.kind == self._kinds.AGENT_RECOVERED:
+            self.lost.discard(msg.agent_id)
+            self.say(f'sim: agent {msg.agent_id} live again at t = {t:.2f} s')
 
 
 class Launcher:
     def __init__(self, sc: Scenario, args: argparse.Namespace) -> None:
         self.sc = sc
         self.args = args
+        self.n = sc.physics.n
         self.procs = ProcessGroup()
-        stamp = time.strftime('%Y%m%d-%H%M%S')
-        self.run_dir = pathlib.Path(args.run_dir) if args.run_dir else \
-            RUNS / f'{sc.name}-{stamp}-{os.getpid()}'
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        (self.run_dir / 'requests').mkdir(exist_ok=True)
-        self.duration = args.duration or sc.duration
-        self.kills = sorted((t, k) for k, t in args.kill_agent)
-        self.restarts = sorted((t, k) for k, t in args.restart_agent)
-        for f in sc.failures:
-            self.kills.append((f.at, f.agent))
-            if f.restart_at is not None:
-                self.restarts.append((f.restart_at, f.agent))
-        self.kills.sort()
-        self.restarts.sort()
+        self.run_folder = RunFolder(args.run_dir) if args.run_dir else RunFolder.new(sc.name)
+        self.run_folder.create()
+        self.duration = sc.duration if args.duration is None else args.duration
+        extra = [FailureEvent(t, k, FailureKind.LOSE) for k, t in args.kill_agent] + \
+            [FailureEvent(t, k, FailureKind.RESTART) for k, t in args.restart_agent]
+        self.schedule = FailureSchedule(sc.failures, extra)
         self.killed_by_us: set[str] = set()
-        self.sim_time = 0.0
-        self.payload_err = math.nan
-        self.lost: set[int] = set()
-        self.log = {}
+        self.recorder_starts = 0
+        self.sim_time = 0.0  # as the monitor last heard it
+        self.logs: dict[str, object] = {}
 
-    def _log(self, name: str):
-        f = open(self.run_dir / f'{name}.log', 'ab')
-        self.log[name] = f
-        return f
-
-    def _write_files(self) -> None:
-        sc = self.sc
-        mode = 'realtime' if self.args.realtime else 'lockstep'
-        # the scenario as merged and validated: what the sim runs and the bag keeps
-        (self.run_dir / 'scenario.yaml').write_text(yaml.safe_dump(sc.raw, sort_keys=False))
-        (self.run_dir / 'sim.yaml').write_text(
-            yaml.safe_dump(sim_params(sc, self.run_dir, mode, self.duration,
-                                      self.args.clock_rate, self.args.record)))
-        for k in range(1, sc.physics.n + 1):
-            (self.run_dir / f'agent_{k}.yaml').write_text(yaml.safe_dump(agent_params(sc, k)))
-        write_atomic(self.run_dir / 'env.json', json.dumps(
-            {k: os.environ[k] for k in isolation.ros_env() if k in os.environ} |
-            {'launcher_pid': os.getpid()}, indent=1))
-        latest = RUNS / 'latest'
-        if self.run_dir.parent == RUNS:
-            if latest.is_symlink() or latest.exists():
-                latest.unlink()
-            latest.symlink_to(self.run_dir.name)
-
-    def _write_pids(self) -> None:
-        pids = {name: c.pid for name, c in self.procs.children.items() if c.alive()}
-        write_atomic(self.run_dir / 'pids.json', json.dumps(pids, indent=1))
-
-    def start_agent(self, k: int) -> None:
-        name = f'agent_{k}'
-        self.procs.start(name, agent_argv(self.run_dir, k), stdout=self._log(name),
-                         stderr=subprocess_stdout())
-        self.killed_by_us.discard(name)
-        self._write_pids()
-
-    def kill_agent(self, k: int) -> None:
-        name = f'agent_{k}'
-        if name in self.procs.children and self.procs.children[name].alive():
-            self.killed_by_us.add(name)
-            self.procs.signal(name, signal.SIGKILL)
-            self.say(f'killed agent {k} (SIGKILL, pid {self.procs.children[name].pid}) at '
-                     f't = {self.sim_time:.2f} s')
+    @property
+    def run_dir(self):
+        return self.run_folder.path
 
     def say(self, text: str) -> None:
         if not self.args.quiet:
             print(f'[run_mission] {text}', flush=True)
 
+    # --- files and processes -----------------------------------------------------------------
+    def _write_files(self) -> None:
+        sc, run = self.sc, self.run_folder
+        mode = 'realtime' if self.args.realtime else 'lockstep'
+        # the scenario as merged and validated: what the sim runs and the bag keeps
+        run.scenario.write_text(yaml.safe_dump(sc.raw, sort_keys=False))
+        run.sim_params.write_text(yaml.safe_dump(sim_params(
+            sc, run, mode, self.duration, self.args.clock_rate, self.args.payload_rate,
+            self.args.record)))
+        readers = 2 if self.args.record else 1  # the sim (and the recorder) read every cmd
+        for k in range(1, self.n + 1):
+            run.agent_params(k).write_text(yaml.safe_dump(agent_params(sc, k, readers)))
+        run.write_env({k: os.environ[k] for k in isolation.ros_env() if k in os.environ} |
+                      {'launcher_pid': os.getpid(), 'swarm_size': self.n,
+                       'namespaces': isolation.namespaces()})
+        run.mark_latest()
+
+    def _write_pids(self) -> None:
+        self.run_folder.write_pids({name: c.pid for name, c in self.procs.children.items()
+                                    if c.alive()})
+
+    def _log(self, name: str):
+        if name not in self.logs:
+            self.logs[name] = open(self.run_folder.log(name), 'ab')
+        return self.logs[name]
+
+    def _start(self, name: str, argv: list[str]) -> int:
+        child = self.procs.start(name, argv, stdout=self._log(name), stderr=subprocess.STDOUT)
+        self.killed_by_us.discard(name)
+        self._write_pids()
+        return child.pid
+
+    def alive(self, name: str) -> bool:
+        child = self.procs.children.get(name)
+        return child is not None and child.alive()
+
+    def start_agent(self, k: int) -> int:
+        # a restarted agent waits for the recorder's match only while one runs
+        readers = None if self.alive(RECORDER) or not self.args.record else 1
+        return self._start(f'agent_{k}', agent_argv(self.run_folder, k, readers))
+
+    def start_recorder(self) -> int:
+        index = self.recorder_starts
+        self.recorder_starts += 1
+        return self._start(RECORDER, recorder_argv(self.run_folder, self.sc, self.args.zstd,
+                                                   index))
+
+    def kill_agent(self, k: int, sim_time: float) -> None:
+        name = f'agent_{k}'
+        if self.alive(name):
+            self.killed_by_us.add(name)
+            self.procs.signal(name, signal.SIGKILL)
+            self.say(f'killed agent {k} (SIGKILL, pid {self.procs.children[name].pid}) at '
+                     f't = {sim_time:.2f} s')
+
+    # --- the run -------------------------------------------------------------------------------
     def run(self) -> int:
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
-        from rosgraph_msgs.msg import Clock
-
-        from payload_msgs.msg import SimEvent
-        from sim_node.sim_ros import SIM_STATUS
-        from swarmlift import qos
-
         self._write_files()
-        n = self.sc.physics.n
-        self.say(f'scenario {self.sc.name}: n = {n}, {self.duration:.0f} s, run folder '
+        self.say(f'scenario {self.sc.name}: n = {self.n}, {self.duration:g} s, run folder '
                  f'{self.run_dir}')
         if self.args.record:
-            self.procs.start('recorder', recorder_argv(self.run_dir, self.sc, self.args.zstd),
-                             stdout=self._log('recorder'), stderr=subprocess_stdout())
-        for k in range(1, n + 1):
+            self.start_recorder()
+        for k in range(1, self.n + 1):
             self.start_agent(k)
-        self.procs.start('sim', sim_argv(self.run_dir), stdout=self._log('sim'),
-                         stderr=subprocess_stdout())
-        self._write_pids()
-
-        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        node = qos.LeanNode('run_mission_monitor')
-        ex = SingleThreadedExecutor()
-        ex.add_node(node)
-
-        def on_clock(msg):
-            self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
-
-        def on_diagnostics(msg):
-            # the sim's once-a-second status; the payload error is the sim's to know
-            for status in msg.status:
-                if status.name == SIM_STATUS:
-                    values = {kv.key: kv.value for kv in status.values}
-                    self.payload_err = float(values.get('payload_position_error', 'nan'))
-                    self.sim_time = max(self.sim_time, float(values.get('sim_time', 0.0)))
-
-        def on_event(msg):
-            if msg.kind == SimEvent.AGENT_LOST:
-                self.lost.add(msg.agent_id)
-                self.say(f'sim: agent {msg.agent_id} lost at t = '
-                         f'{msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9:.2f} s')
-            elif msg.kind == SimEvent.AGENT_RECOVERED:
-                self.lost.discard(msg.agent_id)
-                self.say(f'sim: agent {msg.agent_id} live again')
-
-        # /clock only while a kill or a restart waits for its sim time: otherwise the sim's
-        # once-a-second status is enough for the progress line, and the monitor stays asleep
-        clock_sub = node.create_subscription(Clock, '/clock', on_clock, qos.CLOCK) \
-            if self.kills or self.restarts else None
-        node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, qos.EVENTS)
-        node.create_subscription(SimEvent, '/sim/events', on_event, qos.EVENTS)
-        wall0 = time.monotonic()
-        last_print = 0.0
-        code = 1
-        next_look = 0.0
+        self._start('sim', sim_argv(self.run_folder))
+        monitor = Monitor(self.say, with_clock=bool(self.schedule))
         try:
-            while True:
-                # woken by events, the sim's status and (while a kill or restart waits) /clock;
-                # the monitor is one more process on the sim's cores, so it looks around at
-                # most 10 times a second
-                ex.spin_once(timeout_sec=0.1)
-                now = time.monotonic()
-                if now < next_look and not self.kills and not self.restarts:
-                    continue
-                next_look = now + 0.1
-                while self.kills and self.sim_time >= self.kills[0][0]:
-                    self.kill_agent(self.kills.pop(0)[1])
-                while self.restarts and self.sim_time >= self.restarts[0][0]:
-                    k = self.restarts.pop(0)[1]
-                    self.say(f'restarting agent {k} at t = {self.sim_time:.2f} s')
-                    self.start_agent(k)
-                if clock_sub is not None and not self.kills and not self.restarts:
-                    node.destroy_subscription(clock_sub)
-                    clock_sub = None
-                for req in sorted((self.run_dir / 'requests').glob('start_*')):
-                    k = int(req.name.split('_')[1])
-                    req.unlink()
-                    if not self.procs.children[f'agent_{k}'].alive():
-                        self.say(f'start request: agent {k}')
-                        self.start_agent(k)
-                now = time.monotonic()
-                if now - last_print >= self.args.progress_every:
-                    last_print = now
-                    rtf = self.sim_time / max(now - wall0, 1e-9)
-                    self.say(f't = {self.sim_time:7.2f} / {self.duration:.0f} s  rtf {rtf:5.2f}'
-                             f'  payload error {self.payload_err:6.2f} m  agents live '
-                             f'{n - len(self.lost)}/{n}')
-                sim = self.procs.children['sim']
-                if not sim.alive():
-                    code = sim.popen.returncode
-                    break
-                crashed = [name for name, c in self.procs.children.items()
-                           if name.startswith('agent_') and not c.alive() and
-                           name not in self.killed_by_us and c.popen.returncode not in
-                           (0, -signal.SIGKILL, -signal.SIGTERM, -signal.SIGINT)]
-                if crashed:
-                    rc = self.procs.children[crashed[0]].popen.returncode
-                    self.say(f'{crashed[0]} crashed (exit {rc}); see '
-                             f'{self.run_dir}/{crashed[0]}.log')
-                    code = 1
-                    break
+            code = self._watch(monitor)
         except KeyboardInterrupt:
             self.say('interrupted: stopping every process')
-            code = 130
+            code = ExitCode.INTERRUPTED
         finally:
-            node.destroy_node()
-            rclpy.try_shutdown()
-            # the recorder last, so that it takes everything the others sent
-            for name in [m for m in self.procs.children if m != 'recorder']:
-                self.procs.signal(name, signal.SIGINT)
-            for name in [m for m in self.procs.children if m != 'recorder']:
-                self.procs.stop(name)
-            self.procs.stop_all()
-            for f in self.log.values():
-                f.close()
-            write_atomic(self.run_dir / 'pids.json', '{}')
-        if code != 0:
-            if code != 130:
-                self.say(f'sim exited with {code}; see {self.run_dir}/sim.log')
-            return code
-        summary = json.loads((self.run_dir / 'summary.json').read_text())
-        print(f'--- run summary: {self.sc.name} (distributed, {n} agent processes) ---')
+            arm_exit_deadline(LAUNCHER_EXIT_DEADLINE)
+            monitor.close()
+            self._stop_all()
+        return self._report(code)
+
+    def _watch(self, monitor: Monitor) -> ExitCode:
+        """Until the sim ends or an agent crashes: scheduled failures, start requests and the
+        progress line, at most ten times a second (the monitor shares the sim's cores)."""
+        wall0 = time.monotonic()
+        last_print = last_status = 0.0
+        while True:
+            monitor.spin(0.1)
+            for ev in self.schedule.due(monitor.sim_time):
+                if ev.kind is FailureKind.LOSE:
+                    self.kill_agent(ev.agent, monitor.sim_time)
+                elif not self.alive(f'agent_{ev.agent}'):
+                    self.say(f'restarting agent {ev.agent} at t = {monitor.sim_time:.2f} s')
+                    self.start_agent(ev.agent)
+            if not self.schedule:
+                monitor.drop_clock()
+            self._answer_requests()
+            now = time.monotonic()
+            if now - last_print >= self.args.progress_every:
+                last_print = now
+                rtf = monitor.sim_time / max(now - wall0, 1e-9)
+                self.say(f't = {monitor.sim_time:7.2f} / {self.duration:g} s  rtf {rtf:5.2f}'
+                         f'  payload error {monitor.payload_err:6.2f} m  agents live '
+                         f'{self.n - len(monitor.lost)}/{self.n}')
+            if monitor.sim_time != self.sim_time and now - last_status >= 0.5:
+                last_status = now
+                self.run_folder.write_status({'sim_time': monitor.sim_time,
+                                              'agents_live': self.n - len(monitor.lost)})
+            self.sim_time = monitor.sim_time
+            sim = self.procs.children['sim']
+            if not sim.alive():
+                return ExitCode.OK if sim.popen.returncode == 0 else ExitCode.SIM_DIED
+            crashed = self._crashed_agent()
+            if crashed:
+                rc = self.procs.children[crashed].popen.returncode
+                self.say(f'{crashed} crashed ({describe_exit(rc)}); see '
+                         f'{self.run_folder.log(crashed)}')
+                return ExitCode.PROCESS_FAILED
+
+    def _crashed_agent(self) -> str | None:
+        """An agent that ended on its own with an error (a signal means someone ended it)."""
+        for name, c in self.procs.children.items():
+            if name.startswith('agent_') and not c.alive() and name not in self.killed_by_us \
+                    and c.popen.returncode > 0:
+                return name
+        return None
+
+    def _answer_requests(self) -> None:
+        """Start requests from scripts/start_agent (and the chaos test): each is answered, a
+        bad one with its reason; none can end the mission."""
+        for name, request in self.run_folder.pending_requests():
+            try:
+                ok, message, pid = self._start_on_request(name)
+            except Exception as exc:  # noqa: BLE001 - a request must never end the mission
+                ok, message, pid = False, f'could not start {name}: {exc}', None
+            self.say(f'start request for {name}: {message}')
+            self.run_folder.answer(request, ok, message, pid)
+
+    def _start_on_request(self, name: str) -> tuple[bool, str, int | None]:
+        if name == RECORDER:
+            if not self.args.record:
+                return False, 'this mission does not record (--no-record)', None
+            if self.alive(RECORDER):
+                return False, f'the recorder is running (pid {self.procs.children[name].pid})', \
+                    None
+            pid = self.start_recorder()
+            return True, f'recorder started (pid {pid}), writing ' \
+                f'{self.run_folder.bag(self.recorder_starts - 1).name}', pid
+        k = name[len('agent_'):] if name.startswith('agent_') else ''
+        if not k.isdigit() or not 1 <= int(k) <= self.n:
+            return False, f'no such process {name!r}: agents are agent_1..agent_{self.n}, ' \
+                f'or {RECORDER}', None
+        if self.alive(name):
+            return False, f'{name} is running (pid {self.procs.children[name].pid}); kill it ' \
+                'first', None
+        pid = self.start_agent(int(k))
+        return True, f'{name} started (pid {pid})', pid
+
+    def _stop_all(self) -> None:
+        # the recorder last, so that it takes everything the others sent
+        self.procs.stop_many([m for m in self.procs.children if m != RECORDER])
+        self.procs.stop_all()
+        for f in self.logs.values():
+            f.close()
+        self.run_folder.write_pids({})
+
+    # --- what the user is told at the end ------------------------------------------------------
+    def _report(self, code: ExitCode) -> int:
+        run = self.run_folder
+        if code == ExitCode.SIM_DIED:
+            rc = self.procs.children['sim'].popen.returncode
+            self.say(f'the sim died ({describe_exit(rc)}) at about t = {self.sim_time:.2f} s: '
+                     f"no trajectory and no summary. Kept: the sim's events in {run.events}, "
+                     f'the logs in {run.path} (see {run.log("sim")})')
+        bags_ok = self._check_bags()
+        if code != ExitCode.OK:
+            return int(code)
+        data = self._summary()
+        if data is None:
+            self.say(f'the sim ended without writing {run.summary}; see {run.log("sim")}')
+            return int(ExitCode.SIM_DIED)
+        print(f'--- run summary: {self.sc.name} (distributed, {self.n} agent processes) ---')
         from swarmlift.metrics import Summary
-        for line in Summary(**summary['summary']).lines():
+        for line in Summary(**data['summary']).lines():
             print(line)
-        print(f'run folder: {self.run_dir}')
-        if self.args.record:
-            print(f'bag: {self.run_dir / "run.mcap"}')
-        return 0
+        print(f'run folder: {run.path}')
+        return int(ExitCode.OK if bags_ok else ExitCode.BAG_RECOVERED)
 
+    def _summary(self) -> dict | None:
+        import json
+        try:
+            return json.loads(self.run_folder.summary.read_text())
+        except (OSError, ValueError):
+            return None
 
-def subprocess_stdout():
-    import subprocess
-    return subprocess.STDOUT
+    def _check_bags(self) -> bool:
+        """Say what each bag of the run is; recover the ones never finished. True when every
+        bag was finished by its recorder."""
+        from swarmlift.bag import is_finished, recover
+        all_finished = True
+        for bag in self.run_folder.bags():
+            if is_finished(bag):
+                print(f'bag: {bag}')
+                continue
+            all_finished = False
+            fixed = bag.with_name(bag.stem + '.recovered.mcap')
+            counts = recover(bag, fixed)
+            print(f'bag: {bag} was never finished (its recorder was killed); recovered '
+                  f'{sum(counts.values())} messages into {fixed}')
+        return all_finished
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    ap = argparse.ArgumentParser(prog='run_mission', description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog='run_mission', description=__doc__.splitlines()[0],
+                                 epilog='exit codes: 0 complete; 1 a process failed; 2 bad '
+                                 'input; 3 complete, a bag had to be recovered; 4 the sim died; '
+                                 '130 interrupted')
     ap.add_argument('scenario', nargs='?', default='case1_obstacle',
                     help='scenario file or shipped name (default: case1_obstacle)')
     ap.add_argument('--kill-agent', nargs=2, action='append', default=[], metavar=('K', 'T'),
@@ -290,6 +419,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--clock-rate', type=float, default=10.0,
                     help='Hz of /clock in sim time (default 10; at most the control rate). The '
                     'law runs on the state stamps; every /clock message wakes every node')
+    ap.add_argument('--payload-rate', type=float, default=100.0,
+                    help='Hz of /payload/state in sim time (default 100)')
     ap.add_argument('--realtime', action='store_true', help='pace the sim with the wall clock')
     ap.add_argument('--no-record', dest='record', action='store_false',
                     help='do not record run.mcap')
@@ -303,18 +434,35 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
+def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
+    """Every problem of the command line against the scenario (empty: fine)."""
+    problems = [p for p in (check_duration(args.duration, '--duration'),) if p]
+    for flag, rate in (('--clock-rate', args.clock_rate), ('--payload-rate', args.payload_rate)):
+        if not math.isfinite(rate) or not 0 < rate <= 1.0 / sc.control_period:
+            problems.append(f'{flag} must be in (0, {1.0 / sc.control_period:g}] Hz (the control '
+                            f'rate), got {rate!r}')
+    for flag, pairs in (('--kill-agent', args.kill_agent),
+                        ('--restart-agent', args.restart_agent)):
+        for k, t in pairs:
+            if not 1 <= k <= sc.physics.n:
+                problems.append(f'{flag}: agent {k} does not exist (1..{sc.physics.n})')
+            if not math.isfinite(t) or t < 0:
+                problems.append(f'{flag} {k}: the time must be >= 0 s, got {t!r}')
+    return problems
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         sc = load(args.scenario)
     except ScenarioError as exc:
         print(f'run_mission: error: {exc}', file=sys.stderr)
-        return 2
-    for k, _ in args.kill_agent + args.restart_agent:
-        if not 1 <= k <= sc.physics.n:
-            print(f'run_mission: error: agent {k} does not exist (1..{sc.physics.n})',
-                  file=sys.stderr)
-            return 2
+        return ExitCode.BAD_INPUT
+    problems = check_args(args, sc)
+    if problems:
+        for p in problems:
+            print(f'run_mission: error: {p}', file=sys.stderr)
+        return ExitCode.BAD_INPUT
     isolation.ensure_isolated()
     signal.signal(signal.SIGTERM, _terminate)
     return Launcher(sc, args).run()

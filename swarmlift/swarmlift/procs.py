@@ -21,10 +21,27 @@ PR_SET_PDEATHSIG = 1
 _libc = ctypes.CDLL(None, use_errno=True)
 
 
+# wall s a node process has to end once its shutdown began (arm_exit_deadline)
+EXIT_DEADLINE = 5.0
+
+
 def _die_with_parent() -> None:
     """In the child before exec: get SIGTERM when the parent dies, so that a killed launcher
     or test never leaves its processes behind."""
     _libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+
+
+def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
+    """From now on this process has ``seconds`` to exit, whoever its parent is (also when
+    the parent that would escalate to SIGKILL is dead).
+
+    Called by every node as its shutdown begins. A node's shutdown can hang in C code (seen:
+    Fast DDS's ``set_listener`` in ``destroy_node`` waiting on a mutex held by one of its
+    threads, after the SIGTERM of a dead parent), where no Python handler ever runs again; a
+    SIGALRM whose action is the default one ends the process from the kernel, like a SIGKILL
+    (exit status -14)."""
+    signal.signal(signal.SIGALRM, signal.SIG_DFL)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
 
 
 @dataclass
@@ -74,35 +91,33 @@ class ProcessGroup:
 
     def stop(self, name: str, timeout: float = 5.0) -> int | None:
         """SIGINT, then SIGTERM, then SIGKILL the child's group; return its exit code."""
-        child = self.children[name]
+        self.stop_many([name], timeout)
+        return self.children[name].popen.poll()
+
+    def stop_many(self, names: Sequence[str], timeout: float = 5.0) -> None:
+        """End the children ``names`` together: SIGINT once to each (a second one would break
+        into its shutdown), ``timeout`` s for all, then SIGTERM and 2 s, then SIGKILL; last,
+        SIGKILL each group, which may hold grandchildren that outlived their leader."""
         for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
-            if not child.alive():
+            running = [n for n in names if self.children[n].alive()]
+            if not running:
                 break
-            self.signal(name, sig)
+            for name in running:
+                self.signal(name, sig)
+            deadline = time.monotonic() + wait
+            for name in running:
+                try:
+                    self.children[name].popen.wait(max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        for name in names:
             try:
-                child.popen.wait(wait)
-            except subprocess.TimeoutExpired:
-                continue
-        # The group may hold grandchildren that outlived the leader.
-        try:
-            os.killpg(child.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        return child.popen.poll()
+                os.killpg(self.children[name].pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
 
     def stop_all(self, timeout: float = 5.0) -> None:
-        names = [n for n, c in self.children.items() if c.alive()]
-        for name in names:
-            self.signal(name, signal.SIGINT)
-        deadline = time.monotonic() + timeout
-        for name in names:
-            child = self.children[name]
-            try:
-                child.popen.wait(max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                pass
-        for name in list(self.children):
-            self.stop(name, timeout=0.5)
+        self.stop_many(list(self.children), timeout)
 
     def __enter__(self) -> 'ProcessGroup':
         return self

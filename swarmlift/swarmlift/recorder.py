@@ -38,8 +38,11 @@ from rclpy.signals import SignalHandlerOptions
 from swarmlift import qos as swarm_qos
 from swarmlift.bag import BagWriter
 from swarmlift.isolation import exec_joined, is_isolated, require_isolated, running_mission
+from swarmlift.procs import arm_exit_deadline
+from swarmlift.runfolder import LATEST
 
-RUNS_LATEST = pathlib.Path(__file__).resolve().parents[2] / 'runs' / 'latest'
+# wall s from SIGINT/SIGTERM to the recorder's end, whatever hangs
+RECORDER_EXIT_DEADLINE = 10.0
 
 BASE_TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
@@ -196,7 +199,7 @@ class Recorder(Node):
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='record', description=__doc__.splitlines()[0])
-    ap.add_argument('--join', metavar='RUN_DIR', default=str(RUNS_LATEST),
+    ap.add_argument('--join', metavar='RUN_DIR', default=str(LATEST),
                     help='record the running mission of this run folder (default: runs/latest)'
                     "; started outside a mission's namespace, the recorder joins it")
     ap.add_argument('--out', required=True, help='the .mcap file to write')
@@ -223,6 +226,8 @@ def main(argv: list[str] | None = None) -> int:
     stop = {'now': False}
 
     def on_signal(signum, frame):
+        if not stop['now']:  # draining takes 2 s at most, finishing the file less
+            arm_exit_deadline(RECORDER_EXIT_DEADLINE)
         stop['now'] = True
 
     signal.signal(signal.SIGINT, on_signal)

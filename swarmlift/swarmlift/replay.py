@@ -1,10 +1,14 @@
 """replay: publish a bag's serialized messages again, with their recorded timing and QoS.
 
     scripts/replay BAG [--rate R] [--topics /a /b] [--loop] [--clock] [--wait S]
+                       [--wait-for-subscribers N]
 
 Messages go out as recorded (raw CDR, ``publish(bytes)``), spaced by their log-time gaps
 divided by R. ``/clock`` is republished only with ``--clock`` (then other nodes can run on the
-bag's sim time). Before the first message it waits up to ``--wait`` s for subscribers.
+bag's sim time). Before the first message it waits up to ``--wait`` s for a subscriber; with
+``--wait-for-subscribers N`` it waits until every topic's publisher has matched N subscribers
+(a volatile subscriber gets nothing published before its match), and fails if they are not
+there within ``--wait`` s.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from mcap.reader import make_reader
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from swarmlift.bag import parse_qos
+from swarmlift.bag import parse_qos, require_finished
 from swarmlift.isolation import ensure_isolated, exec_joined, is_isolated, require_isolated
 
 
@@ -39,6 +43,21 @@ def msg_class(type_name: str):
     return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
 
 
+def wait_for_subscribers(node, pubs: dict, n: int, timeout: float) -> list[str]:
+    """Wait until every publisher matched n subscribers (n = 0: until any has one, at most
+    ``timeout`` s, never an error). Returns the topics still short of n."""
+    deadline = time.monotonic() + timeout
+
+    def short() -> list[str]:
+        if n <= 0:
+            return [] if any(p.get_subscription_count() for p in pubs.values()) else list(pubs)
+        return sorted(t for t, p in pubs.items() if p.get_subscription_count() < n)
+
+    while short() and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    return short() if n > 0 else []
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='replay', description=__doc__.splitlines()[0])
     ap.add_argument('--join', metavar='RUN_DIR', help='publish into the network namespace of '
@@ -49,14 +68,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--loop', action='store_true', help='start over at the end')
     ap.add_argument('--clock', action='store_true', help='republish /clock too')
     ap.add_argument('--wait', type=float, default=3.0, help='s to wait for subscribers')
+    ap.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
+                    help='start only once every topic has N matched subscribers (exit 1 if '
+                    'not within --wait s)')
     args = ap.parse_args(argv)
     if not is_isolated():
         if args.join:
             exec_joined(args.join, sys.orig_argv)
         ensure_isolated()
     require_isolated('replay')
-    if args.rate <= 0:
+    if not args.rate > 0:
         print('replay: error: --rate must be > 0', file=sys.stderr)
+        return 2
+    try:
+        require_finished(args.bag)
+    except (OSError, ValueError) as exc:
+        print(f'replay: error: {exc}', file=sys.stderr)
         return 2
     rclpy.init()
     node = rclpy.create_node('replay')
@@ -73,10 +100,11 @@ def main(argv: list[str] | None = None) -> int:
             pubs[ch.topic] = node.create_publisher(
                 msg_class(schema.name), ch.topic,
                 qos_of(parse_qos(ch.metadata.get('offered_qos_profiles', ''))))
-        deadline = time.monotonic() + args.wait
-        while time.monotonic() < deadline and not any(
-                p.get_subscription_count() for p in pubs.values()):
-            rclpy.spin_once(node, timeout_sec=0.05)
+        missing = wait_for_subscribers(node, pubs, args.wait_for_subscribers, args.wait)
+        if missing:
+            print(f'replay: error: after {args.wait:g} s, fewer than {args.wait_for_subscribers}'
+                  f' subscribers matched on {", ".join(missing)}', file=sys.stderr)
+            return 1
         sent = 0
         while True:
             with open(args.bag, 'rb') as f:

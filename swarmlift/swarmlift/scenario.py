@@ -8,9 +8,11 @@ merged over those of the other file, key by key.
 
 from __future__ import annotations
 
+import collections
+import enum
 import math
 import pathlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import yaml
@@ -84,6 +86,82 @@ class Failure:
     restart_at: float | None = None
 
 
+class FailureKind(enum.Enum):
+    LOSE = 'lose'        # the agent loses all control (its process is SIGKILLed)
+    RESTART = 'restart'  # it comes back with a fresh controller (a new process)
+
+
+@dataclass(frozen=True, order=True)
+class FailureEvent:
+    t: float          # s, sim time
+    agent: int        # 1-based
+    kind: FailureKind = field(compare=False)
+
+
+class FailureSchedule:
+    """The failures of a run as one time-ordered list of events, read alike by the in-process
+    runner and the launcher: ``due(t)`` pops every event at or before sim time t.
+
+    ``failures`` are the scenario's (validated: one agent's intervals never overlap); ``extra``
+    adds events of the launcher's command line."""
+
+    TOLERANCE = 1e-9  # s: an event at t is due at the tick of time t despite rounding
+
+    def __init__(self, failures=(), extra=()) -> None:
+        events = list(extra)
+        for f in failures:
+            events.append(FailureEvent(f.at, f.agent, FailureKind.LOSE))
+            if f.restart_at is not None:
+                events.append(FailureEvent(f.restart_at, f.agent, FailureKind.RESTART))
+        self._events = collections.deque(sorted(events))
+
+    def __bool__(self) -> bool:
+        return bool(self._events)
+
+    def __len__(self) -> int:
+        return len(self._events)
+
+    def due(self, t: float) -> list[FailureEvent]:
+        out = []
+        while self._events and self._events[0].t <= t + self.TOLERANCE:
+            out.append(self._events.popleft())
+        return out
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """YAML's safe loader, but a key given twice in one mapping is an error (plain YAML keeps
+    the last value silently)."""
+
+
+def _unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False):
+    seen: dict = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        try:
+            first = seen.get(key)
+        except TypeError:  # an unhashable key: the base constructor says so
+            break
+        line = key_node.start_mark.line + 1
+        if first is not None:
+            raise ScenarioError(str(loader.name), [
+                f'{key}: given twice in one mapping (lines {first} and {line})'])
+        seen[key] = line
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
+                                 _unique_mapping)
+
+
+def check_duration(value: float | None, what: str = 'duration') -> str | None:
+    """Why a duration override (s) is unusable, or None (None: the scenario's own)."""
+    if value is None:
+        return None
+    if not math.isfinite(value) or value <= 0:
+        return f'{what} must be a finite number of seconds > 0, got {value!r}'
+    return None
+
+
 @dataclass(frozen=True)
 class Scenario:
     name: str
@@ -130,7 +208,12 @@ def read_raw(path: str | pathlib.Path, _seen: tuple = ()) -> dict:
     if path in _seen:
         raise ScenarioError(str(path), [f'extends: cycle through {path.name}'])
     try:
-        data = yaml.safe_load(path.read_text())
+        loader = _UniqueKeyLoader(path.read_text())
+        loader.name = str(path)
+        try:
+            data = loader.get_single_data()
+        finally:
+            loader.dispose()
     except yaml.YAMLError as exc:
         raise ScenarioError(str(path), [f'not valid YAML: {exc}']) from None
     if not isinstance(data, dict):
@@ -208,6 +291,28 @@ def _check(where: str, kind: tuple, value, errors: list[str]):
                 _check(f'{where}.{key}', (kk,), value[key], errors)
 
 
+def _overlapping_failures(fails: list) -> list[str]:
+    """One agent's failure intervals [at, restart_at) must not overlap: while it is lost it
+    cannot be lost again, and a later entry must not undo an earlier permanent loss."""
+    spans: dict[int, list[tuple[float, float, int]]] = {}
+    for i, f in enumerate(fails):
+        if not isinstance(f, dict) or _num(f.get('at')) is None or \
+                not isinstance(f.get('agent'), int):
+            continue
+        end = f.get('restart_at')
+        end = math.inf if _num(end) is None else float(end)
+        spans.setdefault(f['agent'], []).append((float(f['at']), end, i))
+    errors = []
+    for agent, items in sorted(spans.items()):
+        items.sort()
+        for (a0, a1, i), (b0, _, j) in zip(items, items[1:], strict=False):
+            if b0 < a1:
+                lost = 'for good' if math.isinf(a1) else f'until {a1}'
+                errors.append(f'failures[{j}]: agent {agent} is already lost at {b0} '
+                              f'(failures[{i}]: from {a0} {lost})')
+    return errors
+
+
 def validate(data: dict, source: str = '<scenario>') -> list[str]:
     errors: list[str] = []
     for key in data:
@@ -253,6 +358,7 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
                     f['restart_at'] <= f['at']:
                 errors.append(f'failures[{i}].restart_at: must be after at ({f["at"]}), got '
                               f'{f["restart_at"]!r}')
+    errors += _overlapping_failures(fails)
     sim = data.get('sim') or {}
     if isinstance(sim, dict) and not errors:
         try:

@@ -1,10 +1,12 @@
 """Recorder benchmark: throughput and loss of the recorder during lock-step missions.
 
-    scripts/bench_recorder [--sizes 7 30] [--duration S]
+    scripts/bench_recorder [--sizes 7 30] [--duration S] [--load]
 
 For each n, with and without zstd: messages recorded per wall second, MB per sim minute, and
 loss: how many of the messages the sim and agents sent (one state and one command per agent
-and tick, one /payload/state per tick, /clock at 10 Hz) are missing from the bag.
+and tick, one /payload/state per tick, /clock at 10 Hz) are missing from the bag. With
+``--load`` every row is measured again with the machine busy: two CPU hogs (busy loops)
+started in this benchmark's own session, so the scheduler does not shield the mission.
 """
 
 import argparse
@@ -12,6 +14,7 @@ import json
 import pathlib
 import platform
 import subprocess
+import sys
 import tempfile
 
 from _mission import launcher, nominal_with
@@ -50,23 +53,37 @@ def run(n, duration, zstd):
             sum(expected.values())
 
 
+def hogs(count: int = 2) -> list[subprocess.Popen]:
+    return [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(count)]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--sizes', type=int, nargs='+', default=[7, 30])
     ap.add_argument('--duration', type=float, default=20.0)
+    ap.add_argument('--load', action='store_true', help='also with two CPU hogs running')
     args = ap.parse_args()
     isolation.ensure_isolated()
     cpu = next((ln.split(':', 1)[1].strip() for ln in
                 pathlib.Path('/proc/cpuinfo').read_text().splitlines()
                 if ln.startswith('model name')), platform.processor())
     print(f'machine: {cpu}; lock-step missions of {args.duration} s sim')
-    print('| n | compression | messages/s recorded | MB per sim minute | messages lost |')
-    print('|---|---|---|---|---|')
+    print('| n | compression | machine | messages/s recorded | MB per sim minute | '
+          'messages lost |')
+    print('|---|---|---|---|---|---|')
     for n in args.sizes:
         for zstd in (False, True):
-            rate, mb, missing, expected = run(n, args.duration, zstd)
-            print(f'| {n} | {"zstd" if zstd else "none"} | {rate:.0f} | {mb:.1f} | '
-                  f'{missing} of {expected} |', flush=True)
+            for loaded in (False, True) if args.load else (False,):
+                busy = hogs() if loaded else []
+                try:
+                    rate, mb, missing, expected = run(n, args.duration, zstd)
+                finally:
+                    for h in busy:
+                        h.kill()
+                        h.wait()
+                print(f'| {n} | {"zstd" if zstd else "none"} | '
+                      f'{"2 CPU hogs" if loaded else "idle"} | {rate:.0f} | {mb:.1f} | '
+                      f'{missing} of {expected} |', flush=True)
 
 
 if __name__ == '__main__':

@@ -1,7 +1,10 @@
 """Test helper: a second publisher on /agent_2/cmd, created once the sim runs, sends bad commands.
 
-Sends, after sim time 5 s, ``count`` rounds of: a NaN force, a wrong agent id, and a sane
-command with the current tick (which only the locked first publisher may send).
+    foreign_commands.py COUNT [PAUSE]
+
+Sends, after sim time 5 s, COUNT rounds of: a NaN force, a wrong agent id, and a sane
+command with the current tick (which only the locked first publisher may send), PAUSE wall
+seconds apart (default 0.2; 0: a flood).
 """
 
 import math
@@ -19,6 +22,7 @@ from swarmlift.isolation import require_isolated
 def main() -> None:
     require_isolated('foreign_commands')
     count = int(sys.argv[1])
+    pause = float(sys.argv[2]) if len(sys.argv) > 2 else 0.2
     rclpy.init()
     node = rclpy.create_node('intruder')
     state = {'t': 0.0, 'tick': 0}
@@ -45,9 +49,11 @@ def main() -> None:
             elif kind == 'wrong_id':
                 msg.agent_id = 5
             pub.publish(msg)
-        end = time.monotonic() + 0.2
-        while time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.02)
+        end = time.monotonic() + pause
+        while True:
+            rclpy.spin_once(node, timeout_sec=0.0 if pause == 0 else 0.02)
+            if time.monotonic() >= end:
+                break
     end = time.monotonic() + 1.0
     while time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)

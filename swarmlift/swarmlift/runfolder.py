@@ -1,0 +1,158 @@
+"""The run folder of a mission: one home for its paths, and for the files through which other
+processes (scripts/kill_agent, start_agent, record, the chaos test) talk to a running launcher.
+
+    runs/<scenario>-<time>-<pid>/
+        scenario.yaml  sim.yaml  agent_<k>.yaml   parameter files
+        <process>.log                             one log per process
+        env.json       the mission's ROS environment, namespaces, launcher pid, swarm size
+        pids.json      the processes running now ({} once the launcher has stopped them)
+        status.json    sim time and agents live as the launcher last heard (twice a second)
+        requests/      start requests (start_agent_<k>, start_recorder) and their replies
+        events.jsonl   the sim's events (lost, recovered, complete) as they happen
+        trajectory.npz summary.json                the sim's record, when the mission completed
+        run.mcap (run.<i>.mcap for restarted recorders)   the bags
+
+This module does not import rclpy.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import time
+
+from swarmlift.files import write_atomic
+from swarmlift.scenario import ROOT
+
+RUNS = ROOT / 'runs'
+LATEST = RUNS / 'latest'
+REPLY = '.reply'
+
+
+class RunFolder:
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = pathlib.Path(path)
+
+    @classmethod
+    def new(cls, scenario_name: str) -> 'RunFolder':
+        stamp = time.strftime('%Y%m%d-%H%M%S')
+        return cls(RUNS / f'{scenario_name}-{stamp}-{os.getpid()}')
+
+    def create(self) -> None:
+        self.requests.mkdir(parents=True, exist_ok=True)
+
+    def mark_latest(self) -> None:
+        """Point runs/latest here (only for folders under runs/)."""
+        if self.path.parent != RUNS:
+            return
+        if LATEST.is_symlink() or LATEST.exists():
+            LATEST.unlink()
+        LATEST.symlink_to(self.path.name)
+
+    def __truediv__(self, name: str) -> pathlib.Path:
+        return self.path / name
+
+    # --- the files -----------------------------------------------------------------------
+    @property
+    def scenario(self) -> pathlib.Path:
+        return self.path / 'scenario.yaml'
+
+    @property
+    def sim_params(self) -> pathlib.Path:
+        return self.path / 'sim.yaml'
+
+    def agent_params(self, k: int) -> pathlib.Path:
+        return self.path / f'agent_{k}.yaml'
+
+    def log(self, name: str) -> pathlib.Path:
+        return self.path / f'{name}.log'
+
+    @property
+    def requests(self) -> pathlib.Path:
+        return self.path / 'requests'
+
+    @property
+    def events(self) -> pathlib.Path:
+        return self.path / 'events.jsonl'
+
+    @property
+    def summary(self) -> pathlib.Path:
+        return self.path / 'summary.json'
+
+    @property
+    def trajectory(self) -> pathlib.Path:
+        return self.path / 'trajectory.npz'
+
+    def bag(self, index: int = 0) -> pathlib.Path:
+        """The bag of the index-th recorder of the run (0: the first, run.mcap)."""
+        return self.path / ('run.mcap' if index == 0 else f'run.{index}.mcap')
+
+    def bags(self) -> list[pathlib.Path]:
+        return sorted((p for p in self.path.glob('run*.mcap') if '.recovered' not in p.name),
+                      key=lambda p: (len(p.name), p.name))
+
+    # --- live state ------------------------------------------------------------------------
+    def write_pids(self, pids: dict[str, int]) -> None:
+        write_atomic(self.path / 'pids.json', json.dumps(pids, indent=1))
+
+    def pids(self) -> dict[str, int] | None:
+        """The processes running now; None when the file is missing or unreadable."""
+        try:
+            data = json.loads((self.path / 'pids.json').read_text() or '{}')
+        except (OSError, ValueError):
+            return None
+        return data if isinstance(data, dict) else None
+
+    def write_status(self, status: dict) -> None:
+        write_atomic(self.path / 'status.json', json.dumps(status))
+
+    def status(self) -> dict:
+        try:
+            return json.loads((self.path / 'status.json').read_text())
+        except (OSError, ValueError):
+            return {}
+
+    def write_env(self, env: dict) -> None:
+        write_atomic(self.path / 'env.json', json.dumps(env, indent=1))
+
+    def env(self) -> dict | None:
+        try:
+            data = json.loads((self.path / 'env.json').read_text())
+        except (OSError, ValueError):
+            return None
+        return data if isinstance(data, dict) else None
+
+    def read_events(self) -> list[dict]:
+        """The sim's events so far (a line cut short by a kill is skipped)."""
+        try:
+            lines = self.events.read_text().splitlines()
+        except OSError:
+            return []
+        out = []
+        for line in lines:
+            try:
+                out.append(json.loads(line))
+            except ValueError:
+                continue
+        return out
+
+    # --- requests to the launcher ----------------------------------------------------------
+    def request_start(self, name: str) -> pathlib.Path:
+        """Ask the running launcher to start process ``name`` (agent_<k> or recorder); returns
+        the path its reply will be written to."""
+        reply = self.requests / f'start_{name}{REPLY}'
+        reply.unlink(missing_ok=True)
+        (self.requests / f'start_{name}').touch()
+        return reply
+
+    def pending_requests(self) -> list[tuple[str, pathlib.Path]]:
+        """(process name, request file) of every start request not yet answered."""
+        return [(p.name[len('start_'):], p) for p in sorted(self.requests.glob('start_*'))
+                if not p.name.endswith(REPLY) and not p.name.startswith('.')]
+
+    def answer(self, request: pathlib.Path, ok: bool, message: str,
+               pid: int | None = None) -> None:
+        write_atomic(request.with_name(request.name + REPLY),
+                     json.dumps({'ok': ok, 'message': message, 'pid': pid}))
+        request.unlink(missing_ok=True)

@@ -1,0 +1,335 @@
+"""Nothing lost, nothing left behind, no input that ends a mission (issue 11).
+
+The first part needs no ROS: scenario files, durations, the failure schedule, run files and
+bags. The second starts the system with the user's scripts and attacks it: bad start requests,
+a flood of foreign commands, a killed sim, a killed and restarted recorder, a slow observer
+rate, and a busy machine at startup.
+"""
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, launch
+from swarmlift import scenario
+from swarmlift.scenario import FailureKind, FailureSchedule, ScenarioError
+
+HELPERS = ROOT / 'tests' / 'helpers'
+NOMINAL = ROOT / 'scenarios' / 'nominal.yaml'
+
+
+def _scenario(tmp_path, text, name='s.yaml'):
+    path = tmp_path / name
+    path.write_text(f'extends: {NOMINAL}\n{text}')
+    return path
+
+
+# --- scenario files ---------------------------------------------------------------------------
+def test_a_key_given_twice_is_an_error_naming_it_and_both_lines(tmp_path):
+    path = tmp_path / 'dup.yaml'
+    path.write_text(f'extends: {NOMINAL}\nphysics:\n  k_t: 10073.0\n  m: 1.3\n  k_t: 5.0\n')
+    with pytest.raises(ScenarioError) as err:
+        scenario.load(path)
+    assert 'k_t: given twice in one mapping (lines 3 and 5)' in str(err.value)
+    assert str(path) in str(err.value)
+    # the same key in two different mappings is fine
+    path.write_text(f'extends: {NOMINAL}\nphysics: {{n: 7}}\nmission: {{duration: 5.0}}\n'
+                    'sim: {loss_timeout: 0.5}\ncontrol: {k_z: 2.0}\n')
+    assert scenario.load(path).physics.n == 7
+
+
+def test_overlapping_failures_of_one_agent_are_refused(tmp_path):
+    path = _scenario(tmp_path, 'failures:\n  - {agent: 1, at: 30}\n'
+                     '  - {agent: 1, at: 10, restart_at: 20}\n  - {agent: 1, at: 15}\n'
+                     '  - {agent: 2, at: 10, restart_at: 20}\n  - {agent: 2, at: 20}\n')
+    with pytest.raises(ScenarioError) as err:
+        scenario.load(path)
+    # agent 1: lost 10-20 (entry 1), 15 falls inside, and from 15 on it is lost for good;
+    # agent 2 back at 20 and lost again at 20: fine
+    assert err.value.errors == [
+        'failures[2]: agent 1 is already lost at 15.0 (failures[1]: from 10.0 until 20.0)',
+        'failures[0]: agent 1 is already lost at 30.0 (failures[2]: from 15.0 for good)']
+
+
+def test_one_failure_schedule_for_both_runners(tmp_path):
+    sc = scenario.load(_scenario(tmp_path, 'failures:\n  - {agent: 1, at: 3.0}\n'
+                                 '  - {agent: 1, at: 1.0, restart_at: 2.0}\n'))
+    sched = FailureSchedule(sc.failures)
+    assert [(e.t, e.agent, e.kind) for e in sched.due(10.0)] == [
+        (1.0, 1, FailureKind.LOSE), (2.0, 1, FailureKind.RESTART), (3.0, 1, FailureKind.LOSE)]
+    assert not sched
+    # in-process: lost from 1 to 2 s, flying again, lost for good from 3 s (before: the second
+    # entry cleared the loss of the first on every tick, so the agent flew after 3 s)
+    from swarmlift import inprocess
+    lost = inprocess.run(sc, duration=4.0).traj['lost'][:, 0]
+    t = np.arange(lost.size) * 0.1
+    want = ((t >= 1.0 - 1e-9) & (t < 2.0 - 1e-9)) | (t >= 3.0 - 1e-9)
+    np.testing.assert_array_equal(lost, want)
+
+
+@pytest.mark.parametrize('argv', [['--duration', '-1'], ['--duration', '0'],
+                                  ['--duration', 'nan']])
+def test_simulate_refuses_durations_that_are_not_positive(argv):
+    res = subprocess.run([str(ROOT / 'scripts' / 'simulate'), 'nominal', *argv],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2, res.stdout[-500:]
+    assert 'simulate: error: --duration must be a finite number of seconds > 0' in res.stderr
+
+
+@pytest.mark.parametrize('argv, needle', [
+    (['--duration', '0'], '--duration must be a finite number of seconds > 0, got 0.0'),
+    (['--duration', '-1'], '--duration must be a finite number of seconds > 0, got -1.0'),
+    (['--kill-agent', '9', '1'], '--kill-agent: agent 9 does not exist (1..7)'),
+    (['--restart-agent', '1', '-2'], '--restart-agent 1: the time must be >= 0 s, got -2.0'),
+    (['--payload-rate', '0'], '--payload-rate must be in (0, 100] Hz'),
+])
+def test_run_mission_refuses_bad_arguments_before_starting_anything(argv, needle, tmp_path):
+    run_dir = tmp_path / 'run'
+    res = subprocess.run([sys.executable, '-m', 'swarmlift.launcher', 'nominal', *argv,
+                          '--run-dir', str(run_dir)], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 2 and needle in res.stderr, res.stderr
+    assert not run_dir.exists()  # nothing started, nothing written
+
+
+# --- run files ----------------------------------------------------------------------------------
+def test_a_mission_that_is_still_starting_is_not_running(tmp_path):
+    from swarmlift.isolation import running_mission
+    run = tmp_path / 'run'
+    run.mkdir()
+    assert running_mission(run) is None  # nothing yet
+    (run / 'env.json').write_text(json.dumps({'launcher_pid': os.getpid()}))
+    assert running_mission(run) is None  # env.json, no pids.json yet: no crash
+    (run / 'pids.json').write_text('{"sim": 1')  # a torn file
+    assert running_mission(run) is None
+
+
+def test_start_and_kill_targets_are_checked_before_asking(tmp_path):
+    from swarmlift.agentctl import target_name
+    assert target_name('3', 7) == ('agent_3', '')
+    assert target_name('recorder', 7) == ('recorder', '')
+    assert target_name('99', 7)[0] is None and 'agents 1..7' in target_name('99', 7)[1]
+    assert target_name('0', 7)[0] is None
+    assert target_name('x', 7)[0] is None
+    res = subprocess.run([str(ROOT / 'scripts' / 'start_agent'), '3', '--run-dir',
+                          str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and 'no running mission' in res.stderr
+
+
+# --- bags ---------------------------------------------------------------------------------------
+def _write_bag(path, finish: bool, scenario_text: str = 'name: x\n'):
+    from swarmlift.bag import BagWriter
+    bag = BagWriter(path, custom_data={'swarmlift.scenario': scenario_text})
+    bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock', [])
+    for i in range(50):
+        bag.write('/clock', bytes([0, 1, 0, 0]) + i.to_bytes(4, 'little') + bytes(4),
+                  i * 10**7, i * 10**7)
+    bag.flush()
+    if finish:
+        bag.finish()
+    else:
+        bag._file.flush()  # as a SIGKILL leaves it: no summary, no footer
+        bag._file.close()
+
+
+def test_a_killed_bag_keeps_its_scenario_and_says_how_to_recover(tmp_path):
+    from swarmlift.bag import UnfinishedBag, custom_data, is_finished, recover
+    text = NOMINAL.read_text()
+    _write_bag(tmp_path / 'done.mcap', True, text)
+    _write_bag(tmp_path / 'killed.mcap', False, text)
+    assert is_finished(tmp_path / 'done.mcap')
+    assert not is_finished(tmp_path / 'killed.mcap')
+    with pytest.raises(UnfinishedBag, match='scripts/recover'):
+        custom_data(tmp_path / 'killed.mcap')
+    counts = recover(tmp_path / 'killed.mcap', tmp_path / 'fixed.mcap')
+    assert counts == {'/clock': 50}
+    assert is_finished(tmp_path / 'fixed.mcap')
+    # the scenario, written first, survives the kill and the recovery
+    assert custom_data(tmp_path / 'fixed.mcap')['swarmlift.scenario'] == text
+    res = subprocess.run([str(ROOT / 'scripts' / 'summary'), str(tmp_path / 'killed.mcap')],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2
+    assert 'never finished' in res.stderr and 'scripts/recover' in res.stderr
+    assert 'Traceback' not in res.stderr
+
+
+# --- the system, attacked -----------------------------------------------------------------------
+def _wait_for(pred, timeout, what):
+    deadline = time.monotonic() + timeout
+    while not pred():
+        assert time.monotonic() < deadline, f'timed out waiting for {what}'
+        time.sleep(0.1)
+
+
+def _pids(run_dir):
+    try:
+        return json.loads((run_dir / 'pids.json').read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _events(run_dir):
+    from swarmlift.runfolder import RunFolder
+    return [(e['kind'], e['agent']) for e in RunFolder(run_dir).read_events()]
+
+
+def _bag_events(bag):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with open(bag, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        return [m for _, _, _, m in reader.iter_decoded_messages(topics=['/sim/events'])]
+
+
+def _script(name, *args, run_dir):
+    return subprocess.run([str(ROOT / 'scripts' / name), *map(str, args), '--run-dir',
+                           str(run_dir)], capture_output=True, text=True, timeout=60)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_bad_requests_and_a_command_flood_never_end_the_mission(procs, tmp_path):
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '25'], run_dir)
+    _wait_for(lambda: len(_pids(run_dir)) == 9, 60, 'the processes')
+    flood = procs.start('intruder', [sys.executable, str(HELPERS / 'foreign_commands.py'),
+                                     '400', '0'], stdout=subprocess.PIPE,
+                        stderr=subprocess.STDOUT)
+    for target in (99, 0):
+        res = _script('start_agent', target, run_dir=run_dir)
+        assert res.returncode == 2 and f'there is no agent {target}' in res.stderr, res.stderr
+    res = _script('start_agent', 3, run_dir=run_dir)
+    assert res.returncode == 1 and 'agent_3 is running (pid' in res.stderr, res.stderr
+    # a request written by hand, past the script's checks: answered, the mission goes on
+    (run_dir / 'requests' / 'start_agent_99').touch()
+    _wait_for(lambda: (run_dir / 'requests' / 'start_agent_99.reply').exists(), 10, 'a reply')
+    reply = json.loads((run_dir / 'requests' / 'start_agent_99.reply').read_text())
+    assert not reply['ok'] and 'no such process' in reply['message']
+    assert child.alive()
+    flood.popen.communicate(timeout=120)
+    out, _ = child.popen.communicate(timeout=600)
+    assert child.popen.returncode == 0, out.decode()[-3000:]
+    data = json.loads((run_dir / 'summary.json').read_text())
+    rejected = data['summary']['commands_rejected']
+    # 1200 sent as fast as they go; the command topic keeps the last 10 (KEEP_LAST) for a
+    # reader that falls behind, so the sim sees and rejects some of them
+    assert 10 < rejected == sum(data['rejected_by_reason'].values()) <= 1200
+    # the flood reaches the bag as a few events that count it all, not a message for each
+    rejections = [m for m in _bag_events(run_dir / 'run.mcap') if m.kind == 3]
+    assert sum(m.count for m in rejections) == rejected
+    assert 1 <= len(rejections) <= 10, [(m.header.stamp.sec, m.count) for m in rejections]
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_killed_sim_ends_the_mission_with_its_own_exit_code(procs, tmp_path):
+    from swarmlift.bag import is_finished
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '60'], run_dir)
+    _wait_for(lambda: len(_pids(run_dir)) == 9, 60, 'the processes')
+    time.sleep(4.0)
+    os.kill(_pids(run_dir)['sim'], signal.SIGKILL)
+    t0 = time.monotonic()
+    out, _ = child.popen.communicate(timeout=60)
+    text = out.decode()
+    assert child.popen.returncode == 4, text[-2000:]
+    assert time.monotonic() - t0 < 20
+    assert 'the sim died (killed by SIGKILL)' in text and 'no summary' in text
+    assert is_finished(run_dir / 'run.mcap')  # the recorder was stopped, its bag finished
+    assert f'bag: {run_dir / "run.mcap"}' in text
+    assert not (run_dir / 'summary.json').exists()
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(procs, tmp_path):
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '20'], run_dir)
+    _wait_for(lambda: len(_pids(run_dir)) == 9, 60, 'the processes')
+    time.sleep(4.0)
+    os.kill(_pids(run_dir)['recorder'], signal.SIGKILL)
+    time.sleep(1.5)
+    res = _script('start_agent', 'recorder', run_dir=run_dir)
+    assert res.returncode == 0 and 'writing run.1.mcap' in res.stdout, res.stderr
+    out, _ = child.popen.communicate(timeout=600)
+    text = out.decode()
+    assert child.popen.returncode == 3, text[-3000:]  # complete, a bag had to be recovered
+    assert 'run.mcap was never finished' in text and 'run.recovered.mcap' in text
+    assert '--- run summary' in text
+    assert f'bag: {run_dir / "run.1.mcap"}' in text  # the restarted recorder's, finished
+    res = subprocess.run([str(ROOT / 'scripts' / 'summary'),
+                          str(run_dir / 'run.recovered.mcap')], capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert 'run summary: nominal' in res.stdout
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_slow_payload_rate_does_not_stall_the_recorded_lockstep_run(procs, tmp_path):
+    # the recorder paces on /payload/state too: at 1 Hz its bag lags up to 1 s behind the
+    # sim, more than the recorder lead of 0.5 s
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '6', '--payload-rate', '1'],
+                   run_dir)
+    out, _ = child.popen.communicate(timeout=120)
+    assert child.popen.returncode == 0, out.decode()[-3000:]
+
+
+def _cpu_hogs(procs, count=2):
+    """Busy loops started in the test's own session, so the scheduler does not shield the
+    mission from them."""
+    return [procs.start(f'hog{i}', [sys.executable, '-c', 'while True: pass'])
+            for i in range(count)]
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_the_bag_has_every_command_from_tick_0_on_a_busy_machine(procs, tmp_path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    _cpu_hogs(procs)
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '5'], run_dir)
+    out, _ = child.popen.communicate(timeout=600)
+    assert child.popen.returncode == 0, out.decode()[-3000:]
+    ticks: dict[str, list[int]] = {}
+    with open(run_dir / 'run.mcap', 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, ch, _, m in reader.iter_decoded_messages():
+            if ch.topic.startswith('/agent_'):
+                ticks.setdefault(ch.topic, []).append(m.tick)
+    assert len(ticks) == 14
+    for topic, got in ticks.items():
+        assert got == list(range(501)), (topic, len(got), got[:3])
+
+
+def test_the_suite_has_a_shared_memory_of_its_own():
+    # /dev/shm of the namespace is a tmpfs of its own, in a mount namespace of its own: what a
+    # killed process leaves there goes with the namespace
+    from swarmlift import isolation
+    assert isolation.namespaces()['mnt'] != os.environ[isolation.OUTER_MNT]
+    mounts = [line.split() for line in pathlib.Path('/proc/self/mountinfo').read_text()
+              .splitlines()]
+    shm = [m for m in mounts if m[4] == '/dev/shm']
+    sep = shm[-1].index('-')  # the last mount on /dev/shm is the one seen
+    assert shm[-1][sep + 1:sep + 3] == ['tmpfs', 'swarmlift-shm'], shm
+
+
+def test_a_hung_shutdown_ends_within_the_exit_deadline():
+    # a process whose shutdown hangs where no Python handler runs (a blocking C call) is
+    # ended by the deadline, from the kernel
+    code = ('import time, ctypes; from swarmlift.procs import arm_exit_deadline; '
+            'arm_exit_deadline(0.5); ctypes.CDLL(None).sleep(30)')
+    t0 = time.monotonic()
+    res = subprocess.run([sys.executable, '-c', code], timeout=20,
+                         env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
+    assert res.returncode == -signal.SIGALRM
+    assert time.monotonic() - t0 < 5.0
