@@ -1,6 +1,6 @@
 """scripts/chaos: missions under random faults, and the invariants checked after each one.
 
-    scripts/chaos [--runs N] [--seed S] [--duration D] [--load] [--out DIR]
+    scripts/chaos [--runs N] [--seed S | --seeds S ...] [--duration D] [--load] [--out DIR]
 
 Run i (seed S + i) starts ``scripts/run_mission`` in a network and mount namespace of its own
 and, at random sim times drawn from its seed, SIGKILLs agents (and starts some again through
@@ -133,7 +133,7 @@ class Run:
         self.folder = RunFolder(out / f'run-{seed}')
         self.faults, self.ending = plan(seed, 7, args.duration)
         self.expected: dict[int, list[int]] = {k: [] for k in range(1, 8)}
-        self.done: list[str] = []
+        self.done: list[dict] = []   # {'t': sim s, 'kind': ..., 'target': ...}
         self.violations: list[str] = []
         self.recorder_killed = False
         self.launcher: subprocess.Popen | None = None
@@ -158,6 +158,10 @@ class Run:
             if e['kind'] in (LOST, RECOVERED):
                 got[e['agent']].append(e['kind'])
         return got
+
+    def did(self, kind: str, target: str = '', detail: str = '') -> None:
+        self.done.append({'t': round(self.sim_time(), 2), 'kind': kind, 'target': target,
+                          'detail': detail})
 
     def wait(self, pred, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
@@ -191,10 +195,10 @@ class Run:
         if f.kind == 'kill_recorder':
             if self.signal('recorder', signal.SIGKILL):
                 self.recorder_killed = True
-                self.done.append(f'{f.at:.1f}s kill recorder')
+                self.did('kill recorder', 'recorder')
                 time.sleep(f.restart_after)
                 if self.start('recorder'):
-                    self.done.append('restart recorder')
+                    self.did('restart recorder', 'recorder')
                     # a bag with nothing in it says nothing: let it take a few seconds
                     self.wait(lambda: False, 3.0)
             return
@@ -207,7 +211,7 @@ class Run:
             if not self.signal(name, signal.SIGKILL):
                 return
             self.expected[k].append(LOST)
-            self.done.append(f'{f.at:.1f}s kill {name}')
+            self.did('kill agent', name)
             if f.restart_after:
                 # restart once the sim has seen the loss (else nothing tells the two apart)
                 lost = len(self.expected[k])
@@ -215,15 +219,16 @@ class Run:
                 time.sleep(f.restart_after)
                 if self.start(name):
                     self.expected[k].append(RECOVERED)
-                    self.done.append(f'restart {name}')
+                    self.did('restart agent', name)
                     self.wait(lambda: self._recorded(k) >= lost + 1, 30.0)
         else:
             if not self.signal(name, signal.SIGSTOP):
                 return
             time.sleep(f.stop_for)
             self.signal(name, signal.SIGCONT)
-            self.done.append(f'{f.at:.1f}s stop {name} {f.stop_for:.2f}s')
-            if f.stop_for >= LONG_STOP[0]:
+            long = f.stop_for >= LONG_STOP[0]
+            self.did(f'stop agent {"long" if long else "short"}', name, f'{f.stop_for:.2f} s')
+            if long:
                 self.expected[k] += [LOST, RECOVERED]
                 self.wait(lambda: self._recorded(k) >= len(self.expected[k]), 30.0)
 
@@ -252,8 +257,7 @@ class Run:
                 if self.launcher.poll() is None:
                     sig = signal.SIGINT if self.ending == 'sigint' else signal.SIGKILL
                     os.kill(self.launcher.pid, sig)
-                    self.done.append(f'{self.sim_time():.1f}s {signal.Signals(sig).name} '
-                                     'launcher')
+                    self.did(f'{signal.Signals(sig).name} launcher', 'launcher')
             try:
                 return self.launcher.wait(wall_budget)
             except subprocess.TimeoutExpired:
@@ -341,6 +345,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='chaos', description=__doc__.splitlines()[0])
     ap.add_argument('--runs', type=int, default=10)
     ap.add_argument('--seed', type=int, default=1, help='seed of the first run (then +1 each)')
+    ap.add_argument('--seeds', type=int, nargs='+', help='run exactly these seeds')
     ap.add_argument('--duration', type=float, default=30.0, help='sim s of each mission')
     ap.add_argument('--scenario', default='nominal')
     ap.add_argument('--load', action='store_true', help='two CPU hogs during every mission')
@@ -353,11 +358,12 @@ def main(argv: list[str] | None = None) -> int:
     ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
     out = pathlib.Path(args.out) if args.out else pathlib.Path(tempfile.mkdtemp(prefix='chaos-'))
     out.mkdir(parents=True, exist_ok=True)
+    seeds = args.seeds or [args.seed + i for i in range(args.runs)]
+    args.runs = len(seeds)
     results = []
     faults = violations = 0
     t0 = time.monotonic()
-    for i in range(args.runs):
-        seed = args.seed + i
+    for i, seed in enumerate(seeds):
         shm_before = set(os.listdir('/dev/shm'))
         run = Run(seed, args, out)
         started = time.monotonic()
@@ -368,14 +374,20 @@ def main(argv: list[str] | None = None) -> int:
         results.append({'seed': seed, 'ending': run.ending, 'exit': code, 'done': run.done,
                         'violations': run.violations})
         verdict = 'ok' if not run.violations else 'VIOLATED: ' + '; '.join(run.violations)
-        print(f'chaos: run {i + 1}/{args.runs} seed {seed}: {len(run.done)} faults '
-              f'({", ".join(run.done)}), ending {run.ending}, exit {code}, '
-              f'{time.monotonic() - started:.0f} s: {verdict}', flush=True)
-    summary = {'runs': args.runs, 'faults': faults, 'violations': violations,
+        what = ', '.join(f'{d["t"]:.1f} s {d["kind"]} {d["target"]}'.rstrip() for d in run.done)
+        print(f'chaos: run {i + 1}/{args.runs} seed {seed}: {len(run.done)} faults ({what}), '
+              f'ending {run.ending}, exit {code}, {time.monotonic() - started:.0f} s: {verdict}',
+              flush=True)
+    kinds: dict[str, int] = {}
+    for r in results:
+        for d in r['done']:
+            kinds[d['kind']] = kinds.get(d['kind'], 0) + 1
+    summary = {'runs': args.runs, 'faults': faults, 'violations': violations, 'kinds': kinds,
                'load': args.load, 'duration': args.duration, 'results': results}
     (out / 'chaos.json').write_text(json.dumps(summary, indent=1))
     print(f'chaos: {args.runs} runs, {faults} faults injected, {violations} invariant '
           f'violations, {time.monotonic() - t0:.0f} s; details in {out / "chaos.json"}')
+    print('chaos: faults by kind: ' + ', '.join(f'{k} {v}' for k, v in sorted(kinds.items())))
     return 1 if violations else 0
 
 

@@ -1,0 +1,30 @@
+"""The chaos test, bounded (issue 11): three missions under random faults, chosen by seed so
+that between them they kill agents (restarted or not), stop agents shorter and much longer
+than the loss timeout, kill and restart the recorder, and end by completing, by Ctrl-C and by
+a SIGKILL of the launcher. ``scripts/chaos`` checks its invariants after each run (see
+swarmlift/chaos.py); the test fails on any violation, and if the seeds stop covering every
+kind of fault and ending."""
+
+import json
+import subprocess
+
+import pytest
+
+from conftest import ROOT
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+SEEDS = ['11', '12', '33']
+
+
+def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):
+    res = subprocess.run([str(ROOT / 'scripts' / 'chaos'), '--seeds', *SEEDS, '--duration',
+                          '20', '--out', str(tmp_path)], capture_output=True, text=True,
+                         timeout=900)
+    print(res.stdout)
+    report = json.loads((tmp_path / 'chaos.json').read_text())
+    assert res.returncode == 0 and report['violations'] == 0, res.stdout + res.stderr[-3000:]
+    assert {r['ending'] for r in report['results']} == {'complete', 'sigint', 'sigkill'}
+    assert {'kill agent', 'restart agent', 'stop agent short', 'stop agent long',
+            'kill recorder', 'restart recorder', 'SIGINT launcher',
+            'SIGKILL launcher'} <= set(report['kinds']), report['kinds']
