@@ -183,8 +183,9 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
         assert rec.popen.returncode == 0, out
         assert b'/payload/state' in out  # the per-topic counts
 
+    from swarmlift.runfolder import RunFolder
     deadline = time.monotonic() + 90
-    while not (run_dir / 'pids.json').exists():
+    while RunFolder(run_dir).status().get('sim_time', 0.0) < 1.0:  # the mission flies
         assert time.monotonic() < deadline
         time.sleep(0.2)
     # SIGTERM: a finished file

@@ -175,9 +175,9 @@ def _pids(run_dir):
         return {}
 
 
-def _events(run_dir):
+def _sim_time(run_dir):
     from swarmlift.runfolder import RunFolder
-    return [(e['kind'], e['agent']) for e in RunFolder(run_dir).read_events()]
+    return RunFolder(run_dir).status().get('sim_time', 0.0)
 
 
 def _bag_events(bag):
@@ -252,8 +252,7 @@ def test_a_killed_sim_ends_the_mission_with_its_own_exit_code(procs, tmp_path):
 def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(procs, tmp_path):
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '20'], run_dir)
-    _wait_for(lambda: len(_pids(run_dir)) == 9, 60, 'the processes')
-    time.sleep(4.0)
+    _wait_for(lambda: _sim_time(run_dir) >= 4.0, 120, 'the mission to fly')
     os.kill(_pids(run_dir)['recorder'], signal.SIGKILL)
     time.sleep(1.5)
     res = _script('start_agent', 'recorder', run_dir=run_dir)
