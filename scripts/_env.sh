@@ -8,5 +8,5 @@ export PATH="$VIRTUAL_ENV/bin:$PATH"
 export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 # shellcheck disable=SC1091
 set +u; source "$SWARMLIFT_ROOT/ros_ws/install/setup.bash"; set -u
-# Run the Python packages from the source tree, so an edit needs no rebuild.
-export PYTHONPATH="$SWARMLIFT_ROOT/swarmlift:$SWARMLIFT_ROOT/sim_node:$SWARMLIFT_ROOT/agent_node${PYTHONPATH:+:$PYTHONPATH}"
+# The workspace is built with --symlink-install: its Python packages point at the source tree,
+# so an edit needs no rebuild (a new file or entry point does: scripts/setup sees it).

@@ -4,17 +4,17 @@ package_name = 'sim_node'
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='swarmlift maintainers',
     maintainer_email='swarmlift@example.com',
-    description='Central physics node of swarmlift: payload, cables and agents (Eq. 29-38)',
+    description='Central physics node of swarmlift',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

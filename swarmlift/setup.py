@@ -1,24 +1,26 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 package_name = 'swarmlift'
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/scenarios', sorted(glob('scenarios/*.yaml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
     maintainer='swarmlift maintainers',
     maintainer_email='swarmlift@example.com',
-    description='Shared pieces of swarmlift',
+    description='The pure core of swarmlift (no ROS)',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'recorder = swarmlift.recorder:main',
         ],
     },
 )

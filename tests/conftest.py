@@ -1,7 +1,7 @@
 """Test harness: the whole suite runs inside a loopback-only network namespace.
 
 On import, if this pytest process is not isolated, it re-executes itself through
-``swarmlift.isolation`` (unshare --net, lo up, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a
+``swarmlift_ros.isolation`` (unshare --net, lo up, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a
 domain id of its own). It also becomes a child subreaper, so every process a test starts, and
 every grandchild, stays findable; a fixture fails a test that leaves one behind.
 """
@@ -16,12 +16,9 @@ import time
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-for sub in ('swarmlift', 'sim_node', 'agent_node'):
-    if str(ROOT / sub) not in sys.path:
-        sys.path.insert(0, str(ROOT / sub))
+from swarmlift_ros import isolation
 
-from swarmlift import isolation  # noqa: E402
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 PR_SET_CHILD_SUBREAPER = 36
 
@@ -91,7 +88,7 @@ def no_process_left_behind():
 
 @pytest.fixture
 def procs():
-    from swarmlift.procs import ProcessGroup
+    from swarmlift_bringup.procs import ProcessGroup
     group = ProcessGroup()
     yield group
     group.stop_all()
@@ -126,7 +123,7 @@ def finish(child, timeout):
 def case1_bag(tmp_path_factory):
     """A recorded 150 s case 1 run, with a foreign publisher injecting bad commands on
     /agent_2/cmd from 5 s on. Returns the run folder and what the launcher printed."""
-    from swarmlift.procs import ProcessGroup
+    from swarmlift_bringup.procs import ProcessGroup
     run_dir = tmp_path_factory.mktemp('case1') / 'run'
     with ProcessGroup() as group:
         child = launch(group, 'launcher', ['case1_obstacle'], run_dir)

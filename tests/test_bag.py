@@ -121,7 +121,7 @@ def test_plots_from_bag(case1_bag, tmp_path):
 
 @pytest.fixture(scope='module')
 def short_bag(tmp_path_factory):
-    from swarmlift.procs import ProcessGroup
+    from swarmlift_bringup.procs import ProcessGroup
     run_dir = tmp_path_factory.mktemp('short') / 'run'
     with ProcessGroup() as group:
         finish(launch(group, 'launcher', ['nominal', '--duration', '4'], run_dir), 300)
@@ -146,8 +146,8 @@ def test_replay_reproduces_messages_and_timing(short_bag, procs, tmp_path, rate)
     assert listener.popen.stdout.readline().strip() == b'ready'
     # the listener's two subscriptions matched before the first message: a busy machine can
     # match one topic long before the other (this test lost /agent_1/state's first messages)
-    res = subprocess.run([sys.executable, '-m', 'swarmlift.replay', str(short_bag), '--rate',
-                          str(rate), '--topics', *topics, '--wait-for-subscribers', '1',
+    res = subprocess.run([sys.executable, '-m', 'swarmlift_bringup.replay', str(short_bag),
+                          '--rate', str(rate), '--topics', *topics, '--wait-for-subscribers', '1',
                           '--wait', '60'], capture_output=True, text=True, timeout=180)
     assert res.returncode == 0, res.stderr
     listener.popen.wait(timeout=60)
@@ -169,13 +169,14 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
 
     from rosbags.highlevel import AnyReader
 
-    from swarmlift.bag import recover
+    from swarmlift_bringup.bag import recover
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '60', '--no-record'], run_dir)
 
     def recorder(name):
         return procs.start(f'rec_{name}', [
-            sys.executable, '-m', 'swarmlift.recorder', '--out', str(tmp_path / f'{name}.mcap')],
+            sys.executable, '-m', 'swarmlift_bringup.recorder', '--out',
+            str(tmp_path / f'{name}.mcap')],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
 
     def stopped(name, rec):
@@ -183,7 +184,7 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
         assert rec.popen.returncode == 0, out
         assert b'/payload/state' in out  # the per-topic counts
 
-    from swarmlift.runfolder import RunFolder
+    from swarmlift_bringup.runfolder import RunFolder
     deadline = time.monotonic() + 90
     while RunFolder(run_dir).status().get('sim_time', 0.0) < 1.0:  # the mission flies
         assert time.monotonic() < deadline
@@ -238,7 +239,7 @@ def test_recorder_progress_is_the_oldest_pacing_topic():
     from rosgraph_msgs.msg import Clock
 
     from payload_msgs.msg import AgentState
-    from swarmlift.recorder import leading_stamp, paces_the_sim
+    from swarmlift_bringup.recorder import leading_stamp, paces_the_sim
     assert leading_stamp(serialize_message(Clock(clock=Time(sec=12, nanosec=500_000_000)))) \
         == 12.5
     state = AgentState()

@@ -9,7 +9,8 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from agent_node.controller import (
+from swarmlift import scenario as scn
+from swarmlift.controller import (
     AgentController,
     ControlError,
     ControlParams,
@@ -20,9 +21,9 @@ from agent_node.controller import (
     transport_field,
     transport_field_slope,
 )
-from sim_node.physics import PhysicsParams
-from sim_node.sensing import sense
-from swarmlift import scenario as scn
+from swarmlift.physics import PhysicsParams
+from swarmlift.sensing import sense
+from swarmlift_ros import scenarios as shipped
 
 PRM = ControlParams()
 MISSION = Mission(goal=[15, 15, 10], azimuth=math.radians(-60), elevation=math.radians(60),
@@ -30,8 +31,8 @@ MISSION = Mission(goal=[15, 15, 10], azimuth=math.radians(-60), elevation=math.r
 
 
 def test_control_core_does_not_import_rclpy():
-    code = ('import sys; import agent_node.controller, swarmlift.scenario, swarmlift.metrics, '
-            'swarmlift.inprocess; sys.exit(1 if "rclpy" in sys.modules else 0)')
+    code = ('import sys; import swarmlift.controller, swarmlift.scenario, swarmlift.metrics, '
+            'swarmlift_bringup.inprocess; sys.exit(1 if "rclpy" in sys.modules else 0)')
     assert subprocess.run([sys.executable, '-c', code]).returncode == 0
 
 
@@ -161,7 +162,7 @@ def test_sensing_matches_a_plain_numpy_rule():
 def test_state_messages_follow_changing_neighbour_sets():
     """The sim's reused AgentState messages: lists set only when they change, so a change
     (and a change back) must reach the message, with the neighbours' current states."""
-    from swarmlift.convert import AgentStates
+    from swarmlift_ros.convert import AgentStates
     obs = np.array([[0.0, 0.0, 9.0]])
     states = AgentStates(3, obs)
     r = np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0]])
@@ -197,7 +198,7 @@ def test_bad_mission_and_gains():
 # --- scenarios ---------------------------------------------------------------------------
 
 def _bad(mutate):
-    data = scn.read_raw('nominal')
+    data = scn.read_raw(shipped.resolve('nominal'))
     data = copy.deepcopy(data)
     mutate(data)
     return scn.validate(data)
@@ -226,31 +227,31 @@ def test_scenario_validation_names_field_value_and_range(mutate, needle):
 def test_scenario_reports_all_errors_at_once(tmp_path):
     f = tmp_path / 'bad.yaml'
     f.write_text('extends: %s\nphysics: {n: 1, m: -1}\ncontrol: {L_S: 0}\n' %
-                 (scn.SCENARIO_DIR / 'nominal.yaml'))
+                 (shipped.shipped_dir() / 'nominal.yaml'))
     with pytest.raises(scn.ScenarioError) as exc:
         scn.load(f)
     assert len(exc.value.errors) == 3
     with pytest.raises(scn.ScenarioError, match='shipped'):
-        scn.load('no_such_scenario')
+        shipped.load('no_such_scenario')
 
 
 def test_shipped_scenarios_load_with_paper_values():
-    sc = scn.load('case1_obstacle')
+    sc = shipped.load('case1_obstacle')
     assert sc.physics.n == 7 and sc.physics.k_t == 10073 and sc.substeps == 40
     np.testing.assert_array_equal(sc.obstacles, [[6, 11, 10]])
     np.testing.assert_array_equal(sc.control.Kd, [0, 0, 8])
     assert sc.control.cable_length == 4.5
-    assert scn.load('case2_wind').wind.force(50.5) == pytest.approx(
+    assert shipped.load('case2_wind').wind.force(50.5) == pytest.approx(
         20 * np.array([1, -1, 0]) / math.sqrt(2))
-    assert scn.load('case3_failure').failures[0].agent == 1
+    assert shipped.load('case3_failure').failures[0].agent == 1
 
 
 # --- the paper's three cases, 150 s each (in-process) -----------------------------------
 
 def _run(job):
-    from swarmlift import inprocess
+    from swarmlift_bringup import inprocess
     name, changes = job
-    raw = scn.read_raw(name)
+    raw = scn.read_raw(shipped.resolve(name))
     for section, values in changes.items():
         raw[section] = values if section == 'failures' else {**raw.get(section, {}), **values}
     res = inprocess.run(scn.build(raw))
@@ -449,8 +450,8 @@ def test_controller_refuses_non_finite_inputs(bad):
 
 
 def test_trajectory_samples_hold_the_world_and_p_of_the_same_tick():
-    from swarmlift import inprocess
-    sc = scn.load('nominal')
+    from swarmlift_bringup import inprocess
+    sc = shipped.load('nominal')
     traj = inprocess.run(sc, duration=3.0).traj
     ticks = np.round(traj['t'] / sc.control_period).astype(int)
     assert ticks[0] == 0 and ticks[-1] == 300

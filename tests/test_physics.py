@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from sim_node.physics import (
+from swarmlift.physics import (
     Layout,
     Model,
     PhysicsError,
@@ -22,7 +22,7 @@ PAPER = PhysicsParams()  # Table 1
 
 def test_core_does_not_import_rclpy():
     import subprocess
-    code = ('import sys; import sim_node.physics, sim_node.sensing; '
+    code = ('import sys; import swarmlift.physics, swarmlift.sensing; '
             'sys.exit(1 if "rclpy" in sys.modules else 0)')
     assert subprocess.run([sys.executable, '-c', code]).returncode == 0
 
@@ -297,7 +297,7 @@ def test_bad_rates_and_inputs():
 def test_one_bad_number_is_caught():
     """The compiled finiteness check: one NaN or inf anywhere in u is refused, and a state
     that blows up (dt far beyond the cable's stability limit) raises instead of going on."""
-    from sim_node.physics import _all_finite
+    from swarmlift.physics import _all_finite
     model = Model(PAPER)
     rng = np.random.default_rng(3)
     for bad in (np.nan, np.inf, -np.inf):

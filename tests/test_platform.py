@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from swarmlift import isolation
+from swarmlift_ros import isolation
 
 HELPERS = pathlib.Path(__file__).parent / 'helpers'
 
@@ -47,7 +47,7 @@ def test_guard_refuses_unisolated_ros_process():
 
 def test_isolation_module_makes_a_fresh_namespace():
     # Nested use makes yet another namespace with only loopback, up.
-    res = subprocess.run([sys.executable, '-m', 'swarmlift.isolation', '--', sys.executable,
+    res = subprocess.run([sys.executable, '-m', 'swarmlift_ros.isolation', '--', sys.executable,
                           '-c', 'import os,socket;print(os.readlink("/proc/self/ns/net"),'
                           '[n for _,n in socket.if_nameindex()],'
                           'os.environ["SWARMLIFT_ISOLATION"])'],
@@ -65,7 +65,7 @@ def test_message_round_trip_between_processes(procs, ros_context):
     from rclpy.executors import SingleThreadedExecutor
 
     from payload_msgs.msg import AgentCommand, AgentState, NeighbourState
-    from swarmlift import qos
+    from swarmlift_ros import qos
 
     child = procs.start('echo', [sys.executable, str(HELPERS / 'echo_agent.py')])
     node = rclpy.create_node('tester', context=ros_context)
@@ -120,7 +120,7 @@ def test_leftover_process_is_detected():
 def test_run_files_are_replaced_atomically(tmp_path):
     # pids.json is polled by scripts while the launcher rewrites it: a reader in another
     # process must see a whole file every time (a plain write_text is seen empty or cut).
-    from swarmlift.files import write_atomic
+    from swarmlift_bringup.files import write_atomic
     target = tmp_path / 'pids.json'
     big = '{' + ', '.join(f'"agent_{k}": {100000 + k}' for k in range(2000)) + '}'
     write_atomic(target, big)
@@ -151,8 +151,8 @@ def test_agent_takes_mission_and_clock_between_ticks(ros_context):
     from agent_node.agent_ros import POLL_EVERY, AgentNode
     from payload_msgs.msg import AgentCommand, AgentState
     from payload_msgs.msg import Mission as MissionMsg
-    from swarmlift import convert, qos
-    from swarmlift.scenario import load
+    from swarmlift_ros import convert, qos
+    from swarmlift_ros.scenarios import load
 
     agent = AgentNode(context=ros_context, namespace='agent_1',
                       parameter_overrides=[Parameter('use_sim_time', value=True)])

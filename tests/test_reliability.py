@@ -22,7 +22,7 @@ from swarmlift import scenario
 from swarmlift.scenario import FailureKind, FailureSchedule, ScenarioError
 
 HELPERS = ROOT / 'tests' / 'helpers'
-NOMINAL = ROOT / 'scenarios' / 'nominal.yaml'
+NOMINAL = ROOT / 'swarmlift' / 'scenarios' / 'nominal.yaml'
 
 
 def _scenario(tmp_path, text, name='s.yaml'):
@@ -67,7 +67,7 @@ def test_one_failure_schedule_for_both_runners(tmp_path):
     assert not sched
     # in-process: lost from 1 to 2 s, flying again, lost for good from 3 s (before: the second
     # entry cleared the loss of the first on every tick, so the agent flew after 3 s)
-    from swarmlift import inprocess
+    from swarmlift_bringup import inprocess
     lost = inprocess.run(sc, duration=4.0).traj['lost'][:, 0]
     t = np.arange(lost.size) * 0.1
     want = ((t >= 1.0 - 1e-9) & (t < 2.0 - 1e-9)) | (t >= 3.0 - 1e-9)
@@ -92,7 +92,7 @@ def test_simulate_refuses_durations_that_are_not_positive(argv):
 ])
 def test_run_mission_refuses_bad_arguments_before_starting_anything(argv, needle, tmp_path):
     run_dir = tmp_path / 'run'
-    res = subprocess.run([sys.executable, '-m', 'swarmlift.launcher', 'nominal', *argv,
+    res = subprocess.run([sys.executable, '-m', 'swarmlift_bringup.launcher', 'nominal', *argv,
                           '--run-dir', str(run_dir)], capture_output=True, text=True,
                          timeout=120)
     assert res.returncode == 2 and needle in res.stderr, res.stderr
@@ -101,7 +101,7 @@ def test_run_mission_refuses_bad_arguments_before_starting_anything(argv, needle
 
 # --- run files ----------------------------------------------------------------------------------
 def test_a_mission_that_is_still_starting_is_not_running(tmp_path):
-    from swarmlift.isolation import running_mission
+    from swarmlift_ros.isolation import running_mission
     run = tmp_path / 'run'
     run.mkdir()
     assert running_mission(run) is None  # nothing yet
@@ -112,7 +112,7 @@ def test_a_mission_that_is_still_starting_is_not_running(tmp_path):
 
 
 def test_start_and_kill_targets_are_checked_before_asking(tmp_path):
-    from swarmlift.agentctl import target_name
+    from swarmlift_bringup.agentctl import target_name
     assert target_name('3', 7) == ('agent_3', '')
     assert target_name('recorder', 7) == ('recorder', '')
     assert target_name('99', 7)[0] is None and 'agents 1..7' in target_name('99', 7)[1]
@@ -125,7 +125,7 @@ def test_start_and_kill_targets_are_checked_before_asking(tmp_path):
 
 # --- bags ---------------------------------------------------------------------------------------
 def _write_bag(path, finish: bool, scenario_text: str = 'name: x\n'):
-    from swarmlift.bag import BagWriter
+    from swarmlift_bringup.bag import BagWriter
     bag = BagWriter(path, custom_data={'swarmlift.scenario': scenario_text})
     bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock', [])
     for i in range(50):
@@ -140,7 +140,7 @@ def _write_bag(path, finish: bool, scenario_text: str = 'name: x\n'):
 
 
 def test_a_killed_bag_keeps_its_scenario_and_says_how_to_recover(tmp_path):
-    from swarmlift.bag import UnfinishedBag, custom_data, is_finished, recover
+    from swarmlift_bringup.bag import UnfinishedBag, custom_data, is_finished, recover
     text = NOMINAL.read_text()
     _write_bag(tmp_path / 'done.mcap', True, text)
     _write_bag(tmp_path / 'killed.mcap', False, text)
@@ -176,7 +176,7 @@ def _pids(run_dir):
 
 
 def _sim_time(run_dir):
-    from swarmlift.runfolder import RunFolder
+    from swarmlift_bringup.runfolder import RunFolder
     return RunFolder(run_dir).status().get('sim_time', 0.0)
 
 
@@ -230,7 +230,7 @@ def test_bad_requests_and_a_command_flood_never_end_the_mission(procs, tmp_path)
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_killed_sim_ends_the_mission_with_its_own_exit_code(procs, tmp_path):
-    from swarmlift.bag import is_finished
+    from swarmlift_bringup.bag import is_finished
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '60'], run_dir)
     _wait_for(lambda: len(_pids(run_dir)) == 9, 60, 'the processes')
@@ -313,7 +313,7 @@ def test_the_bag_has_every_command_from_tick_0_on_a_busy_machine(procs, tmp_path
 def test_the_suite_has_a_shared_memory_of_its_own():
     # /dev/shm of the namespace is a tmpfs of its own, in a mount namespace of its own: what a
     # killed process leaves there goes with the namespace
-    from swarmlift import isolation
+    from swarmlift_ros import isolation
     assert isolation.namespaces()['mnt'] != os.environ[isolation.OUTER_MNT]
     mounts = [line.split() for line in pathlib.Path('/proc/self/mountinfo').read_text()
               .splitlines()]
@@ -325,7 +325,7 @@ def test_the_suite_has_a_shared_memory_of_its_own():
 def test_a_hung_shutdown_ends_within_the_exit_deadline():
     # a process whose shutdown hangs where no Python handler runs (a blocking C call) is
     # ended by the deadline, from the kernel
-    code = ('import time, ctypes; from swarmlift.procs import arm_exit_deadline; '
+    code = ('import time, ctypes; from swarmlift_ros.process import arm_exit_deadline; '
             'arm_exit_deadline(0.5); ctypes.CDLL(None).sleep(30)')
     t0 = time.monotonic()
     res = subprocess.run([sys.executable, '-c', code], timeout=20,

@@ -17,7 +17,9 @@ import numpy as np
 import pytest
 
 from conftest import finish, launch
-from swarmlift import inprocess, scenario
+from swarmlift import scenario
+from swarmlift_bringup import inprocess
+from swarmlift_ros import scenarios as shipped
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 HELPERS = ROOT / 'tests' / 'helpers'
@@ -72,7 +74,7 @@ def test_agents_use_only_their_own_topics_and_ctrl_c_cleans_up(procs, ros_contex
 
 def test_lockstep_run_equals_inprocess_run(procs, tmp_path):
     scen = tmp_path / 'nominal_100hz.yaml'
-    scen.write_text(f'extends: {ROOT / "scenarios/nominal.yaml"}\nname: nominal_100hz\n'
+    scen.write_text(f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_100hz\n'
                     'sim: {output_rate: 100.0}\n')
     run_dir = tmp_path / 'run'
     finish(launch(procs, 'launcher', [str(scen), '--duration', '20', '--no-record'], run_dir),
@@ -172,7 +174,7 @@ def test_bad_commands_are_rejected_and_counted(case1_bag):
 def test_launcher_summary_matches_in_process_summary(case1_bag):
     run_dir, _ = case1_bag
     dist = run_summary(run_dir)['summary']
-    ref = inprocess.run(scenario.load('case1_obstacle')).summary.as_dict()
+    ref = inprocess.run(shipped.load('case1_obstacle')).summary.as_dict()
     for key in ('final_position_error', 'final_azimuth_deg', 'final_elevation_deg',
                 'min_obstacle_to_payload', 'min_agent_separation'):
         assert dist[key] == pytest.approx(ref[key], rel=1e-9, abs=1e-12), key

@@ -2,7 +2,7 @@
 
 Subscribes only to its own ``state`` (payload_msgs/AgentState), ``/mission`` (latched) and
 ``/clock``; publishes only its ``cmd`` (payload_msgs/AgentCommand). The law is
-agent_node.controller; this node converts messages and checks them.
+swarmlift.controller; this node converts messages and checks them.
 
 The executor waits on the state subscription alone, the only per-tick traffic; ``/mission``
 (once per run) and ``/clock`` (rclpy's TimeSource under use_sim_time, 10 Hz sim time by
@@ -24,18 +24,18 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from agent_node.controller import (
+from payload_msgs.msg import AgentCommand, AgentState
+from payload_msgs.msg import Mission as MissionMsg
+from swarmlift.controller import (
     PARAM_SCALARS,
     PARAM_VECTORS,
     AgentController,
     ControlError,
     ControlParams,
 )
-from payload_msgs.msg import AgentCommand, AgentState
-from payload_msgs.msg import Mission as MissionMsg
-from swarmlift import convert, qos
-from swarmlift.isolation import require_isolated
-from swarmlift.procs import arm_exit_deadline
+from swarmlift_ros import convert, qos
+from swarmlift_ros.isolation import require_isolated
+from swarmlift_ros.process import arm_exit_deadline
 
 POLL_EVERY = 10   # states between two takes of the polled subscriptions
 POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission

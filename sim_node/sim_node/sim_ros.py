@@ -1,6 +1,6 @@
 """sim_node: the central physics node, the only node that knows the whole world.
 
-Steps sim_node.world (the same object the in-process runner steps) and plays each agent's
+Steps swarmlift.world (the same object the in-process runner steps) and plays each agent's
 sensors: at every control tick it publishes ``/agent_<k>/state`` (own state, neighbours inside
 the sensing radius, obstacle points inside the detection radius) and takes the answers on
 ``/agent_<k>/cmd``. It also publishes ``/clock``, ``/mission`` (transient local),
@@ -35,15 +35,14 @@ from visualization_msgs.msg import MarkerArray
 
 from payload_msgs.msg import AgentCommand, AgentState, PayloadState, SimEvent
 from payload_msgs.msg import Mission as MissionMsg
-from sim_node.world import Recorder, World
-from swarmlift import convert, metrics, qos
-from swarmlift.isolation import require_isolated
-from swarmlift.procs import arm_exit_deadline
-from swarmlift.recorder import recorder_progress
-from swarmlift.scenario import ScenarioError, load
+from swarmlift import metrics
+from swarmlift.scenario import ScenarioError
+from swarmlift.world import Recorder, World
+from swarmlift_ros import convert, diagnostics, qos
+from swarmlift_ros.isolation import require_isolated
+from swarmlift_ros.process import arm_exit_deadline
+from swarmlift_ros.scenarios import load
 
-# the name of the sim's status in /diagnostics (the launcher's progress line reads it)
-SIM_STATUS = 'sim_node: swarm'
 # wall s of one executor wait while the sim waits for answers (the loss timeout's resolution)
 WAIT_STEP = 0.02
 # wall s between two COMMAND_REJECTED events of one agent (each carries its count)
@@ -289,7 +288,7 @@ class SimNode(Node):
     # --- back-pressure of recorders ----------------------------------------------------------
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         now = time.monotonic()
-        for name, reaches in recorder_progress(msg).items():
+        for name, reaches in diagnostics.recorder_progress(msg).items():
             if reaches < 0:
                 continue  # nothing in its bag yet
             if name not in self.recorders:
@@ -370,12 +369,13 @@ class SimNode(Node):
         live = int(w.n - w.lost.sum())
         status = DiagnosticStatus(
             level=DiagnosticStatus.OK if live == w.n else DiagnosticStatus.WARN,
-            name=SIM_STATUS, hardware_id='swarmlift',
+            name=diagnostics.SIM_STATUS, hardware_id='swarmlift',
             message=f't = {w.t:.2f} s, payload error {err:.2f} m, agents live {live}/{w.n}')
         status.values = [KeyValue(key=k, value=v) for k, v in (
-            ('sim_time', repr(w.t)), ('real_time_factor', repr(rtf)),
-            ('payload_position_error', repr(err)), ('agents_live', str(live)),
-            ('swarm_size', str(w.n)), ('commands_rejected', str(self.rejected)))]
+            (diagnostics.SIM_TIME, repr(w.t)), (diagnostics.REAL_TIME_FACTOR, repr(rtf)),
+            (diagnostics.PAYLOAD_ERROR, repr(err)), (diagnostics.AGENTS_LIVE, str(live)),
+            (diagnostics.SWARM_SIZE, str(w.n)),
+            (diagnostics.COMMANDS_REJECTED, str(self.rejected)))]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = convert.to_time(w.t)
         self.pub_diag.publish(msg)

@@ -3,7 +3,8 @@ the nodes' parameter files. A file is validated as a whole before anything runs;
 names the field, the value and what is allowed. Never imports rclpy.
 
 A scenario may start with ``extends: other.yaml`` (a path relative to it): its mappings are
-merged over those of the other file, key by key.
+merged over those of the other file, key by key. This module reads files; the shipped
+scenarios are found by name through the ament index (swarmlift_ros.scenarios).
 """
 
 from __future__ import annotations
@@ -17,11 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import yaml
 
-from agent_node.controller import ControlError, ControlParams, Mission
-from sim_node.physics import PhysicsError, PhysicsParams, check_rates, ring_anchors
-
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-SCENARIO_DIR = ROOT / 'scenarios'
+from swarmlift.controller import ControlError, ControlParams, Mission
+from swarmlift.physics import PhysicsError, PhysicsParams, check_rates, ring_anchors
 
 
 class ScenarioError(ValueError):
@@ -224,17 +222,12 @@ def read_raw(path: str | pathlib.Path, _seen: tuple = ()) -> dict:
     return data
 
 
-def resolve(name: str | pathlib.Path) -> pathlib.Path:
-    """A path, or the name of a shipped scenario (``case1_obstacle`` or ``.yaml`` with it)."""
-    p = pathlib.Path(name)
-    if p.exists():
-        return p.resolve()
-    for cand in (SCENARIO_DIR / p.name, SCENARIO_DIR / f'{p.name}.yaml'):
-        if cand.exists():
-            return cand.resolve()
-    shipped = ', '.join(sorted(q.stem for q in SCENARIO_DIR.glob('*.yaml')))
-    raise ScenarioError(str(name), [f'no such file and no shipped scenario of that name '
-                                    f'(shipped: {shipped})'])
+def resolve(path: str | pathlib.Path) -> pathlib.Path:
+    """An existing scenario file (shipped scenarios by name: swarmlift_ros.scenarios)."""
+    p = pathlib.Path(path)
+    if not p.is_file():
+        raise ScenarioError(str(path), ['no such scenario file'])
+    return p.resolve()
 
 
 def _num(x) -> float | None:

@@ -28,9 +28,9 @@ import time
 
 from _mission import ROOT, launcher, nominal_with
 
-from swarmlift import isolation
-from swarmlift.procs import ProcessGroup  # noqa: E402
-from swarmlift.scenario import load
+from swarmlift_bringup.procs import ProcessGroup  # noqa: E402
+from swarmlift_ros import isolation
+from swarmlift_ros.scenarios import load
 
 STALL = 5.0  # wall s: a ceiling round without every reply by then is stalled
 
@@ -57,7 +57,7 @@ def ceiling(n, rounds=2000):
     from rclpy.executors import SingleThreadedExecutor
 
     from payload_msgs.msg import AgentCommand, AgentState, NeighbourState
-    from swarmlift import qos
+    from swarmlift_ros import qos
     with ProcessGroup() as procs:
         for k in range(1, n + 1):
             procs.start(f'echo_{k}', [sys.executable, str(ROOT / 'tests/helpers/echo_agent.py'),

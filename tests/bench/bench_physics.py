@@ -15,7 +15,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from sim_node.physics import Model, PhysicsParams, Stepper
+from swarmlift.physics import Model, PhysicsParams, Stepper
 
 
 def start_state(model):

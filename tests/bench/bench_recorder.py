@@ -19,7 +19,7 @@ import tempfile
 
 from _mission import launcher, nominal_with
 
-from swarmlift import isolation
+from swarmlift_ros import isolation
 
 
 def run(n, duration, zstd):

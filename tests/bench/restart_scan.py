@@ -12,12 +12,14 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from swarmlift import inprocess, scenario
+from swarmlift import scenario
+from swarmlift_bringup import inprocess
+from swarmlift_ros.scenarios import resolve
 
 
 def one(args):
     restart_at, leak = args
-    raw = scenario.read_raw('nominal')
+    raw = scenario.read_raw(resolve('nominal'))
     raw['control']['integral_leak_time'] = leak
     raw['failures'] = [{'agent': 3, 'at': 20.0, 'restart_at': restart_at}]
     sc = scenario.build(raw)

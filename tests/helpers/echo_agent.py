@@ -13,8 +13,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 
 from payload_msgs.msg import AgentCommand, AgentState
-from swarmlift import qos
-from swarmlift.isolation import require_isolated
+from swarmlift_ros import qos
+from swarmlift_ros.isolation import require_isolated
 
 
 def main() -> None:

@@ -15,8 +15,8 @@ import rclpy
 from rosgraph_msgs.msg import Clock
 
 from payload_msgs.msg import AgentCommand, AgentState
-from swarmlift import qos
-from swarmlift.isolation import require_isolated
+from swarmlift_ros import qos
+from swarmlift_ros.isolation import require_isolated
 
 
 def main() -> None:

@@ -21,9 +21,9 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from swarmlift import metrics
-from swarmlift.bag import custom_data
-from swarmlift.convert import quaternion_to_rotation
 from swarmlift.scenario import Scenario, build
+from swarmlift_bringup.bag import custom_data
+from swarmlift_ros.convert import quaternion_to_rotation
 
 AGENT_TOPIC = re.compile(r'^/agent_(\d+)/(state|cmd)$')
 # payload_msgs/SimEvent's kinds (this module reads bags without the message package)

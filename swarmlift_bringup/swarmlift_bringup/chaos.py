@@ -15,8 +15,8 @@ After each run it checks:
 - nothing left: no process of the run (this process is their subreaper, so orphans stay
   visible), and no process in the run's network or mount namespace; with the mount namespace
   goes its ``/dev/shm``, and this process's own ``/dev/shm`` gained nothing;
-- bags: every bag is finished, or recoverable (``swarmlift.bag.recover``) and then
-  summarizable (``swarmlift.bagtraj``), and so is every finished one;
+- bags: every bag is finished, or recoverable (``swarmlift_bringup.bag.recover``) and then
+  summarizable (``swarmlift_bringup.bag_trajectory``), and so is every finished one;
 - the record: for every agent, the sim's lost and recovered events (``events.jsonl``) are
   exactly the ones the faults done call for.
 
@@ -39,9 +39,8 @@ import sys
 import tempfile
 import time
 
-from swarmlift import isolation
-from swarmlift.runfolder import RunFolder
-from swarmlift.scenario import ROOT
+from swarmlift_bringup.runfolder import RunFolder
+from swarmlift_ros import isolation
 
 PR_SET_CHILD_SUBREAPER = 36
 LOST, RECOVERED = 1, 2          # payload_msgs/SimEvent kinds (no ROS in this process)
@@ -239,8 +238,9 @@ class Run:
         if self.args.load:
             self.hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
                          for _ in range(2)]
-        cmd = [sys.executable, '-m', 'swarmlift.isolation', '--', str(ROOT / 'scripts' /
-               'run_mission'), self.args.scenario, '--duration', str(self.args.duration),
+        cmd = [sys.executable, '-m', 'swarmlift_ros.isolation', '--', sys.executable, '-m',
+               'swarmlift_bringup.launcher', self.args.scenario, '--duration',
+               str(self.args.duration),
                '--run-dir', str(self.folder.path), '--quiet']
         log = open(self.folder.path.parent / f'run-{self.seed}.out', 'wb')
         # its own session: a Ctrl-C of ours reaches the launcher alone, as a user's would
@@ -309,8 +309,8 @@ class Run:
             self.violations.append(f'/dev/shm gained {sorted(gained)}')
 
     def _check_bags(self) -> None:
-        from swarmlift.bag import is_finished, recover
-        from swarmlift.bagtraj import bag_summary
+        from swarmlift_bringup.bag import is_finished, recover
+        from swarmlift_bringup.bag_trajectory import bag_summary
         for bag in self.folder.bags():
             target = bag
             if not is_finished(bag):

@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim_node.physics import Model, Stepper
-from sim_node.sensing import Sensed, sense
 from swarmlift.metrics import TRAJECTORY_KEYS
+from swarmlift.physics import Model, Stepper
 from swarmlift.scenario import Scenario
+from swarmlift.sensing import Sensed, sense
 
 
 class World:

@@ -1,8 +1,8 @@
 """Start and stop the OS processes of a run: each in its own process group, ended by its PGID.
 
 Nothing here ever signals a process it did not start. ``ProcessGroup.start`` refuses to start a
-process unless this one is isolated (``swarmlift.isolation``), so no ROS process of the repo can
-reach the network.
+process unless this one is isolated (``swarmlift_ros.isolation``), so no ROS process of the
+repo can reach the network.
 """
 
 from __future__ import annotations
@@ -15,33 +15,16 @@ import time
 from dataclasses import dataclass, field
 from typing import IO, Mapping, Sequence
 
-from swarmlift.isolation import require_isolated
+from swarmlift_ros.isolation import require_isolated
 
 PR_SET_PDEATHSIG = 1
 _libc = ctypes.CDLL(None, use_errno=True)
-
-
-# wall s a node process has to end once its shutdown began (arm_exit_deadline)
-EXIT_DEADLINE = 5.0
 
 
 def _die_with_parent() -> None:
     """In the child before exec: get SIGTERM when the parent dies, so that a killed launcher
     or test never leaves its processes behind."""
     _libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
-
-
-def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
-    """From now on this process has ``seconds`` to exit, whoever its parent is (also when
-    the parent that would escalate to SIGKILL is dead).
-
-    Called by every node as its shutdown begins. A node's shutdown can hang in C code (seen:
-    Fast DDS's ``set_listener`` in ``destroy_node`` waiting on a mutex held by one of its
-    threads, after the SIGTERM of a dead parent), where no Python handler ever runs again; a
-    SIGALRM whose action is the default one ends the process from the kernel, like a SIGKILL
-    (exit status -14)."""
-    signal.signal(signal.SIGALRM, signal.SIG_DFL)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
 
 
 @dataclass

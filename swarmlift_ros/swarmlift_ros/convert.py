@@ -14,9 +14,9 @@ from geometry_msgs.msg import Point, Vector3
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from agent_node.controller import Mission
 from payload_msgs.msg import AgentCommand, AgentState, NeighbourState, PayloadState
 from payload_msgs.msg import Mission as MissionMsg
+from swarmlift.controller import Mission
 
 FRAME = 'world'
 
@@ -93,7 +93,7 @@ class AgentStates:
     def fill(self, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
              neighbours: list[list[int]], obstacles: list[list[int]]):
         """The messages of one tick, agent 1 first: ``neighbours[k]``, ``obstacles[k]`` index
-        lists (sim_node.sensing.Sensed). A generator: each message is filled as it is asked
+        lists (swarmlift.sensing.Sensed). A generator: each message is filled as it is asked
         for, so the sim sends the first before it fills the others."""
         stamp = to_time(t)
         tick = int(tick)

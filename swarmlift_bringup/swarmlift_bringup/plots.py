@@ -144,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     if src.suffix == '.npz':
         traj, info = load_npz(src)
     else:
-        from swarmlift.bagtraj import load_bag
+        from swarmlift_bringup.bag_trajectory import load_bag
         traj, info = load_bag(src)
     out = pathlib.Path(args.out_dir) if args.out_dir else src.with_name(src.stem + '_plots')
     for path in write_figures(traj, out, info['goal'], info['azimuth'], info['elevation'],

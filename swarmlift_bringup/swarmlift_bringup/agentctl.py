@@ -19,7 +19,7 @@ import signal
 import sys
 import time
 
-from swarmlift.runfolder import LATEST, RunFolder
+from swarmlift_bringup.runfolder import RunFolder, latest
 
 REPLY_TIMEOUT = 10.0  # wall s; the launcher looks at requests ten times a second
 
@@ -54,7 +54,8 @@ def main(argv=None) -> int:
     ap.add_argument('action', choices=['kill', 'start'])
     ap.add_argument('target', help='1-based agent index (or "recorder")')
     ap.add_argument('--signal', default='KILL', choices=['KILL', 'TERM', 'INT', 'STOP', 'CONT'])
-    ap.add_argument('--run-dir', default=str(LATEST))
+    ap.add_argument('--run-dir', default=str(latest()),
+                    help='run folder of the mission (default: runs/latest)')
     args = ap.parse_args(argv)
     prog = f'{args.action}_agent'
     run = RunFolder(args.run_dir)

@@ -1,7 +1,7 @@
 """The run folder of a mission: one home for its paths, and for the files through which other
 processes (scripts/kill_agent, start_agent, record, the chaos test) talk to a running launcher.
 
-    runs/<scenario>-<time>-<pid>/
+    runs/<scenario>-<time>-<pid>/     (runs/: see runs_root; runs/latest points at the newest)
         scenario.yaml  sim.yaml  agent_<k>.yaml   parameter files
         <process>.log                             one log per process
         env.json       the mission's ROS environment, namespaces, launcher pid, swarm size
@@ -22,12 +22,20 @@ import os
 import pathlib
 import time
 
-from swarmlift.files import write_atomic
-from swarmlift.scenario import ROOT
+from swarmlift_bringup.files import write_atomic
 
-RUNS = ROOT / 'runs'
-LATEST = RUNS / 'latest'
+RUNS_ENV = 'SWARMLIFT_RUNS'
 REPLY = '.reply'
+
+
+def runs_root() -> pathlib.Path:
+    """Where run folders go: ``$SWARMLIFT_RUNS``, else ``runs/`` in the current directory
+    (where the user runs the command, as ``ros2 bag record`` writes its bag there)."""
+    return pathlib.Path(os.environ.get(RUNS_ENV) or 'runs')
+
+
+def latest() -> pathlib.Path:
+    return runs_root() / 'latest'
 
 
 class RunFolder:
@@ -37,18 +45,19 @@ class RunFolder:
     @classmethod
     def new(cls, scenario_name: str) -> 'RunFolder':
         stamp = time.strftime('%Y%m%d-%H%M%S')
-        return cls(RUNS / f'{scenario_name}-{stamp}-{os.getpid()}')
+        return cls(runs_root() / f'{scenario_name}-{stamp}-{os.getpid()}')
 
     def create(self) -> None:
         self.requests.mkdir(parents=True, exist_ok=True)
 
     def mark_latest(self) -> None:
         """Point runs/latest here (only for folders under runs/)."""
-        if self.path.parent != RUNS:
+        link = latest()
+        if self.path.parent.resolve() != link.parent.resolve():
             return
-        if LATEST.is_symlink() or LATEST.exists():
-            LATEST.unlink()
-        LATEST.symlink_to(self.path.name)
+        if link.is_symlink() or link.exists():
+            link.unlink()
+        link.symlink_to(self.path.name)
 
     def __truediv__(self, name: str) -> pathlib.Path:
         return self.path / name

@@ -1,7 +1,7 @@
 """The in-process reference run: the physics core and n controller objects stepped in one
 Python loop, no ROS. A lock-step distributed run must reproduce it to round-off.
 
-    python -m swarmlift.inprocess SCENARIO [--out run.npz] [--duration S] [--quiet]
+    python -m swarmlift_bringup.inprocess SCENARIO [--out run.npz] [--duration S] [--quiet]
 """
 
 from __future__ import annotations
@@ -15,17 +15,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agent_node.controller import AgentController
-from sim_node.world import Recorder, World
 from swarmlift import metrics
+from swarmlift.controller import AgentController
 from swarmlift.scenario import (
     FailureKind,
     FailureSchedule,
     Scenario,
     ScenarioError,
     check_duration,
-    load,
 )
+from swarmlift.world import Recorder, World
+from swarmlift_ros.scenarios import load
 
 
 @dataclass

@@ -3,10 +3,10 @@ one loopback-only network namespace; print progress and the run summary.
 
     scripts/run_mission [SCENARIO] [--kill-agent K T] [--restart-agent K T] ...
 
-Every process is started by swarmlift.procs in its own process group and stopped by its PGID
-on exit, Ctrl-C or a crash. The run folder (swarmlift.runfolder) holds the parameter files,
-logs, ``pids.json`` (for scripts/kill_agent), the sim's events, ``trajectory.npz`` and
-``summary.json``, and the bag.
+Every process is started by swarmlift_bringup.procs in its own process group and stopped by
+its PGID on exit, Ctrl-C or a crash. The run folder (swarmlift_bringup.runfolder) holds the
+parameter files, logs, ``pids.json`` (for scripts/kill_agent), the sim's events,
+``trajectory.npz`` and ``summary.json``, and the bag.
 
 Exit codes (ExitCode): 0 the mission completed and every bag is finished; 1 a process failed
 on its own (an agent crashed, or a process could not be started); 2 bad input; 3 the mission
@@ -28,10 +28,7 @@ import time
 
 import yaml
 
-from agent_node.controller import PARAM_SCALARS, PARAM_VECTORS
-from swarmlift import isolation
-from swarmlift.procs import ProcessGroup, arm_exit_deadline
-from swarmlift.runfolder import RunFolder
+from swarmlift.controller import PARAM_SCALARS, PARAM_VECTORS
 from swarmlift.scenario import (
     FailureEvent,
     FailureKind,
@@ -39,8 +36,12 @@ from swarmlift.scenario import (
     Scenario,
     ScenarioError,
     check_duration,
-    load,
 )
+from swarmlift_bringup.procs import ProcessGroup
+from swarmlift_bringup.runfolder import RunFolder
+from swarmlift_ros import diagnostics, isolation
+from swarmlift_ros.process import arm_exit_deadline
+from swarmlift_ros.scenarios import load
 
 RECORDER = 'recorder'
 # wall s the launcher itself has to end once it began stopping (its children take <= 9 s each)
@@ -88,7 +89,7 @@ def sim_argv(run: RunFolder) -> list[str]:
 
 
 def recorder_argv(run: RunFolder, sc: Scenario, zstd: bool, index: int) -> list[str]:
-    return [sys.executable, '-m', 'swarmlift.recorder', '--out', str(run.bag(index)),
+    return [sys.executable, '-m', 'swarmlift_bringup.recorder', '--out', str(run.bag(index)),
             '--swarm-size', str(sc.physics.n), '--scenario', str(run.scenario)] + \
         (['--zstd'] if zstd else [])
 
@@ -115,7 +116,7 @@ class Monitor:
         from rclpy.signals import SignalHandlerOptions
 
         from payload_msgs.msg import SimEvent
-        from swarmlift import qos
+        from swarmlift_ros import qos
 
         self.say = say
         self.sim_time = 0.0
@@ -153,12 +154,10 @@ class Monitor:
         self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
 
     def _on_diagnostics(self, msg) -> None:
-        from sim_node.sim_ros import SIM_STATUS
-        for status in msg.status:
-            if status.name == SIM_STATUS:
-                values = {kv.key: kv.value for kv in status.values}
-                self.payload_err = float(values.get('payload_position_error', 'nan'))
-                self.sim_time = max(self.sim_time, float(values.get('sim_time', 0.0)))
+        values = diagnostics.sim_status(msg)
+        if values is not None:
+            self.payload_err = float(values.get(diagnostics.PAYLOAD_ERROR, 'nan'))
+            self.sim_time = max(self.sim_time, float(values.get(diagnostics.SIM_TIME, 0.0)))
 
     def _on_event(self, msg) -> None:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -389,7 +388,7 @@ class Launcher:
     def _check_bags(self) -> bool:
         """Say what each bag of the run is; recover the ones never finished. True when every
         bag was finished by its recorder."""
-        from swarmlift.bag import is_finished, recover
+        from swarmlift_bringup.bag import is_finished, recover
         all_finished = True
         for bag in self.run_folder.bags():
             if is_finished(bag):

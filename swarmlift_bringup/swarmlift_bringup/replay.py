@@ -23,8 +23,8 @@ from mcap.reader import make_reader
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from swarmlift.bag import parse_qos, require_finished
-from swarmlift.isolation import ensure_isolated, exec_joined, is_isolated, require_isolated
+from swarmlift_bringup.bag import parse_qos, require_finished
+from swarmlift_ros.isolation import ensure_isolated, exec_joined, is_isolated, require_isolated
 
 
 def qos_of(profiles: list[dict]) -> QoSProfile:

@@ -1,4 +1,4 @@
-"""recorder: record swarm topics to MCAP in rosbag2's layout (swarmlift.bag).
+"""recorder: record swarm topics to MCAP in rosbag2's layout (swarmlift_bringup.bag).
 
     scripts/record --out run.mcap [--swarm-size N] [--topics /a /b ...] [--zstd]
 
@@ -35,11 +35,12 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from swarmlift import qos as swarm_qos
-from swarmlift.bag import BagWriter
-from swarmlift.isolation import exec_joined, is_isolated, require_isolated, running_mission
-from swarmlift.procs import arm_exit_deadline
-from swarmlift.runfolder import LATEST
+from swarmlift_bringup.bag import BagWriter
+from swarmlift_bringup.runfolder import latest
+from swarmlift_ros import diagnostics
+from swarmlift_ros import qos as swarm_qos
+from swarmlift_ros.isolation import exec_joined, is_isolated, require_isolated, running_mission
+from swarmlift_ros.process import arm_exit_deadline
 
 # wall s from SIGINT/SIGTERM to the recorder's end, whatever hangs
 RECORDER_EXIT_DEADLINE = 10.0
@@ -52,12 +53,6 @@ BASE_TOPICS = {
     '/sim/events': 'payload_msgs/msg/SimEvent',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
-
-
-# the recorder's status on /diagnostics: its name starts so, and this key holds the sim time
-# (s) its bag reaches (Recorder.recorded_until)
-STATUS_PREFIX = 'recorder '
-RECORDED_UNTIL = 'recorded_until'
 
 
 def leading_stamp(cdr: bytes) -> float:
@@ -74,17 +69,6 @@ def paces_the_sim(topic: str) -> bool:
     the recorder's progress is the oldest of their newest stamps."""
     return topic in ('/clock', '/payload/state') or (
         topic.startswith('/agent_') and topic.endswith('/state'))
-
-
-def recorder_progress(msg) -> dict[str, float]:
-    """{recorder status name: sim time its bag reaches} of a DiagnosticArray."""
-    out = {}
-    for status in msg.status:
-        if status.name.startswith(STATUS_PREFIX):
-            for kv in status.values:
-                if kv.key == RECORDED_UNTIL:
-                    out[status.name] = float(kv.value)
-    return out
 
 
 def swarm_topics(n: int) -> dict[str, str]:
@@ -131,7 +115,7 @@ class Recorder(Node):
         self.received = 0
         self.paced = [t for t in self.wanted if paces_the_sim(t)]
         self.newest: dict[str, float] = {}   # topic that paces the sim: newest stamp written
-        self.status_name = f'{STATUS_PREFIX}{os.getpid()}: {out}'
+        self.status_name = f'{diagnostics.RECORDER_PREFIX}{os.getpid()}: {out}'
         self.pub_status = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                 swarm_qos.EVENTS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -178,8 +162,8 @@ class Recorder(Node):
                                   hardware_id='swarmlift',
                                   message=f'{self.received} messages, bag reaches t = '
                                   f'{reaches:.2f} s')
-        status.values = [KeyValue(key=RECORDED_UNTIL, value=repr(reaches)),
-                         KeyValue(key='messages', value=str(self.received))]
+        status.values = [KeyValue(key=diagnostics.RECORDED_UNTIL, value=repr(reaches)),
+                         KeyValue(key=diagnostics.MESSAGES, value=str(self.received))]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_status.publish(msg)
@@ -199,7 +183,7 @@ class Recorder(Node):
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='record', description=__doc__.splitlines()[0])
-    ap.add_argument('--join', metavar='RUN_DIR', default=str(LATEST),
+    ap.add_argument('--join', metavar='RUN_DIR', default=str(latest()),
                     help='record the running mission of this run folder (default: runs/latest)'
                     "; started outside a mission's namespace, the recorder joins it")
     ap.add_argument('--out', required=True, help='the .mcap file to write')

@@ -118,7 +118,7 @@ def exec_isolated(argv: Sequence[str], domain_id: int | None = None) -> NoReturn
     env.pop(JOINED, None)
     env[OUTER] = os.readlink('/proc/self/ns/net')
     env[OUTER_MNT] = os.readlink('/proc/self/ns/mnt')
-    inner = [sys.executable, '-m', 'swarmlift.isolation', '--inner', '--', *argv]
+    inner = [sys.executable, '-m', 'swarmlift_ros.isolation', '--inner', '--', *argv]
     sys.stdout.flush()
     sys.stderr.flush()
     try:
@@ -143,7 +143,7 @@ def running_mission(run_dir: str | os.PathLike) -> dict | None:
         pids = json.loads((run / 'pids.json').read_text() or '{}')
     except (OSError, ValueError, KeyError, TypeError):
         return None
-    if b'swarmlift.launcher' not in cmdline or not pids:
+    if b'swarmlift_bringup.launcher' not in cmdline or not pids:
         return None
     return info
 
@@ -163,7 +163,7 @@ def exec_joined(run_dir: str | os.PathLike, argv: Sequence[str]) -> NoReturn:
     env[OUTER] = os.readlink('/proc/self/ns/net')
     env[OUTER_MNT] = os.readlink('/proc/self/ns/mnt')
     env[JOINED] = '1'
-    inner = [sys.executable, '-m', 'swarmlift.isolation', '--inner', '--', *argv]
+    inner = [sys.executable, '-m', 'swarmlift_ros.isolation', '--inner', '--', *argv]
     sys.stdout.flush()
     sys.stderr.flush()
     pid = info['launcher_pid']
@@ -198,10 +198,10 @@ if __name__ == '__main__':
     if args[:1] == ['--join'] and len(args) >= 4 and args[2] == '--':
         exec_joined(args[1], args[3:])
     if args[:2] != ['--inner', '--'] or len(args) < 3:
-        # Plain use: python -m swarmlift.isolation -- CMD ... runs CMD isolated.
+        # Plain use: python -m swarmlift_ros.isolation -- CMD ... runs CMD isolated.
         if args[:1] == ['--']:
             args = args[1:]
         if not args:
-            sys.exit('usage: python -m swarmlift.isolation [--join RUN_DIR] -- CMD [ARGS...]')
+            sys.exit('usage: python -m swarmlift_ros.isolation [--join RUN_DIR] -- CMD [ARGS...]')
         exec_isolated(args)
     _inner(args[2:])

@@ -1,0 +1,2 @@
+"""sim_node: the central physics node (sim_ros), its command guard (command_guard) and its
+recorder back-pressure (backpressure)."""

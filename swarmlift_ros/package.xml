@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>swarmlift_ros</name>
+  <version>0.2.0</version>
+  <description>The thin ROS layer of swarmlift: message conversion, QoS profiles and the lean node, the isolation guard, process lifetime, shared diagnostics names, shipped scenarios through the ament index.</description>
+  <maintainer email="swarmlift@example.com">swarmlift maintainers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>payload_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>swarmlift</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,43 @@
+"""The shipped scenarios, by name: the files the swarmlift package installs under
+``share/swarmlift/scenarios``, found through the ament index (so they work from any install
+space, as ``ros2 run`` users expect), and loaded by the core (swarmlift.scenario)."""
+
+from __future__ import annotations
+
+import pathlib
+
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+from swarmlift.scenario import Scenario, ScenarioError
+from swarmlift.scenario import load as load_file
+
+
+def shipped_dir() -> pathlib.Path:
+    try:
+        return pathlib.Path(get_package_share_directory('swarmlift')) / 'scenarios'
+    except PackageNotFoundError:
+        raise ScenarioError('swarmlift', ['the swarmlift package is not in the ament index: '
+                                          'source the workspace (install/setup.bash)']) from None
+
+
+def shipped() -> list[str]:
+    return sorted(p.stem for p in shipped_dir().glob('*.yaml'))
+
+
+def resolve(name: str | pathlib.Path) -> pathlib.Path:
+    """A scenario file: ``name`` itself when it is a file, else the shipped scenario of that
+    name (``case1_obstacle`` or ``case1_obstacle.yaml``)."""
+    p = pathlib.Path(name)
+    if p.is_file():
+        return p.resolve()
+    folder = shipped_dir()
+    for cand in (folder / p.name, folder / f'{p.name}.yaml'):
+        if cand.is_file():
+            return cand.resolve()
+    raise ScenarioError(str(name), ['no such file and no shipped scenario of that name '
+                                    f'(shipped: {", ".join(shipped())})'])
+
+
+def load(name: str | pathlib.Path) -> Scenario:
+    """Read, merge, validate and build a scenario file or shipped scenario."""
+    return load_file(resolve(name))
