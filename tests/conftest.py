@@ -88,8 +88,8 @@ def no_process_left_behind():
 
 @pytest.fixture
 def procs():
-    from swarmlift_bringup.procs import ProcessGroup
-    group = ProcessGroup()
+    from swarmlift_bringup.procs import ChildProcesses
+    group = ChildProcesses()
     yield group
     group.stop_all()
 
@@ -123,9 +123,9 @@ def finish(child, timeout):
 def case1_bag(tmp_path_factory):
     """A recorded 150 s case 1 run, with a foreign publisher injecting bad commands on
     /agent_2/cmd from 5 s on. Returns the run folder and what the launcher printed."""
-    from swarmlift_bringup.procs import ProcessGroup
+    from swarmlift_bringup.procs import ChildProcesses
     run_dir = tmp_path_factory.mktemp('case1') / 'run'
-    with ProcessGroup() as group:
+    with ChildProcesses() as group:
         child = launch(group, 'launcher', ['case1_obstacle'], run_dir)
         intruder = group.start('intruder', [sys.executable,
                                             str(ROOT / 'tests/helpers/foreign_commands.py'),

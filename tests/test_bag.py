@@ -121,9 +121,9 @@ def test_plots_from_bag(case1_bag, tmp_path):
 
 @pytest.fixture(scope='module')
 def short_bag(tmp_path_factory):
-    from swarmlift_bringup.procs import ProcessGroup
+    from swarmlift_bringup.procs import ChildProcesses
     run_dir = tmp_path_factory.mktemp('short') / 'run'
-    with ProcessGroup() as group:
+    with ChildProcesses() as group:
         finish(launch(group, 'launcher', ['nominal', '--duration', '4'], run_dir), 300)
     return run_dir / 'run.mcap'
 

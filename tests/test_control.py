@@ -369,7 +369,7 @@ def test_restart_meets_nominal_bands_with_the_leak_and_not_without(paper_runs):
 
 def test_command_checks():
     from payload_msgs.msg import AgentCommand
-    from sim_node.sim_ros import command_problem
+    from sim_node.command_guard import command_problem
 
     def cmd(**kw):
         m = AgentCommand(tick=kw.pop('tick', 7), agent_id=kw.pop('agent_id', 2))
@@ -386,7 +386,7 @@ def test_command_checks():
 
 
 def test_sender_lock():
-    from sim_node.sim_ros import SenderLock
+    from sim_node.command_guard import SenderLock
     lock = SenderLock()
     graph = [b'agent']
     assert lock.accept(1, lambda: graph)

@@ -7,13 +7,13 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
+from swarmlift.attitude import angles
 from swarmlift.physics import (
     Layout,
     Model,
     PhysicsError,
     PhysicsParams,
     Stepper,
-    attitude_angles,
     check_rates,
 )
 
@@ -321,6 +321,6 @@ def test_attitude_angles():
     psi, theta = np.radians(-60), np.radians(60)
     n = np.array([np.cos(theta) * np.cos(psi), np.cos(theta) * np.sin(psi), np.sin(theta)])
     rot, _ = Rotation.align_vectors([n], [[0, 0, 1]])
-    az, el = attitude_angles(rot.as_matrix())
+    az, el = angles(rot.as_matrix())
     assert az == pytest.approx(psi, abs=1e-9)
     assert el == pytest.approx(theta, abs=1e-9)

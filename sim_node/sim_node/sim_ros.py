@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import json
 import math
-import pathlib
 import time
 
 import numpy as np
@@ -35,9 +34,13 @@ from visualization_msgs.msg import MarkerArray
 
 from payload_msgs.msg import AgentCommand, AgentState, PayloadState, SimEvent
 from payload_msgs.msg import Mission as MissionMsg
-from swarmlift import metrics
+from sim_node.backpressure import RecorderPacing, effective_lead
+from sim_node.command_guard import Rejections, SenderLock, command_problem
+from sim_node.settings import Mode, SettingsError, SimSettings
+from swarmlift import metrics, trajectory
 from swarmlift.scenario import ScenarioError
-from swarmlift.world import Recorder, World
+from swarmlift.trajectory import TrajectoryLog, first_live
+from swarmlift.world import World
 from swarmlift_ros import convert, diagnostics, qos
 from swarmlift_ros.isolation import require_isolated
 from swarmlift_ros.process import arm_exit_deadline
@@ -45,171 +48,86 @@ from swarmlift_ros.scenarios import load
 
 # wall s of one executor wait while the sim waits for answers (the loss timeout's resolution)
 WAIT_STEP = 0.02
-# wall s between two COMMAND_REJECTED events of one agent (each carries its count)
-REJECT_EVENT_EVERY = 1.0
 
 
-def command_problem(msg: AgentCommand, agent_id: int, max_force: float,
-                    tick: int | None) -> tuple[str, str] | None:
-    """Why a command must be dropped (reason, detail), or None when it is sane."""
-    if msg.agent_id != agent_id:
-        return 'wrong agent id', f'agent_id {msg.agent_id}, expected {agent_id}'
-    f = msg.force
-    fx, fy, fz = f.x, f.y, f.z
-    if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)):
-        return 'not finite', f'force {[fx, fy, fz]}'
-    size = math.sqrt(fx * fx + fy * fy + fz * fz)
-    if size > max_force:
-        return 'too large', f'|force| {size:.1f} N > {max_force} N'
-    if tick is not None and msg.tick != tick:
-        return 'stale tick', f'tick {msg.tick}, current {tick}'
-    return None
+def _range(text: str, lo: float = 0.0, hi: float = 1e9) -> ParameterDescriptor:
+    return ParameterDescriptor(description=text, floating_point_range=[
+        FloatingPointRange(from_value=lo, to_value=hi)])
 
 
-class SenderLock:
-    """Locks a command topic to its first publisher.
-
-    rclpy's message info carries no publisher GID here, but it carries the writer's own
-    sequence number, which grows by one with every message of that writer. The first command
-    locks the topic to its writer's sequence, and to the GID of the only publisher the graph
-    shows (the graph can lag behind the first message: then the GID is taken at a later look).
-    Afterwards a message must continue the locked sequence (a gap of up to MAX_GAP: a reader
-    that fell behind may have lost some), and the locked GID must still be on the graph.
-    ``release`` when the agent is lost: the publishers seen then are remembered as stale (a
-    killed writer stays on the graph until its lease ends), and the next writer takes the lock.
-    """
-
-    MAX_GAP = 1000  # a lagging reader may miss messages of the locked writer (real-time mode)
-
-    def __init__(self) -> None:
-        self.locked = False
-        self.gid: bytes | None = None
-        self.seq: int | None = None
-        self._stale: frozenset[bytes] = frozenset()
-
-    def release(self, publishers) -> None:
-        self._stale = frozenset(publishers())
-        self.locked = False
-        self.gid = self.seq = None
-
-    def _look(self, publishers) -> bool:
-        pubs = frozenset(publishers())
-        fresh = pubs - self._stale
-        if self.gid is None and len(fresh) == 1:
-            self.gid = next(iter(fresh))
-        return self.gid is None or self.gid in pubs
-
-    def accept(self, seq: int | None, publishers) -> bool:
-        if seq is None:
-            return True  # an rmw without sequence numbers: no lock possible
-        if not self.locked:
-            if len(frozenset(publishers()) - self._stale) > 1:
-                return False  # who was first is unknown while several new writers publish
-            self.locked, self.seq = True, seq
-            self._look(publishers)
-            return True
-        if not 0 < seq - self.seq <= self.MAX_GAP:
-            return False
-        if (self.gid is None or seq % 50 == 0) and not self._look(publishers):
-            return False  # the locked writer is gone from the graph
-        self.seq = seq
-        return True
+# name: (default, descriptor); read once into sim_node.settings.SimSettings
+PARAMETERS = {
+    'scenario': ('case1_obstacle', ParameterDescriptor(
+        description='scenario file, or the name of a shipped scenario')),
+    'mode': (Mode.LOCKSTEP.value, ParameterDescriptor(
+        description='lockstep (deterministic, as fast as the agents answer) or realtime')),
+    # no range on duration: a bad value is refused with a message, not a traceback
+    'duration': (0.0, ParameterDescriptor(description='sim seconds to run; 0: the scenario')),
+    'loss_timeout': (0.5, _range('wall s of silence before an agent is declared lost',
+                                 0.01, 60.0)),
+    'startup_timeout': (60.0, _range('wall s to wait for all agents at the start', 0.1,
+                                     600.0)),
+    'marker_rate': (5.0, _range('Hz of /swarm/markers; 0: off', 0, 100)),
+    'clock_rate': (10.0, _range(
+        'Hz of /clock (sim time); at most the control rate. Every message wakes every node '
+        'that uses sim time, so a lower rate runs a lock-step sim faster', 0.1, 1e4)),
+    'payload_rate': (100.0, _range('Hz of /payload/state', 0.1, 1e4)),
+    'diagnostics_rate': (1.0, _range('Hz (sim time) of /diagnostics', 0.01, 100)),
+    'wait_for_recorder': (False, ParameterDescriptor(
+        description='before tick 0, wait until a node named recorder subscribes to every '
+        'swarm topic and the sim has matched it, so that the bag has the run from its first '
+        'tick')),
+    'max_force': (500.0, _range('N; larger commands are rejected')),
+    'recorder_lead': (0.5, _range(
+        'lock-step: sim s the sim may run ahead of the slowest recorder that reports its '
+        'progress on /diagnostics; 0: never wait for recorders', 0.0, 1e6)),
+    'recorder_timeout': (1.0, _range(
+        'wall s of silence after which a recorder is no longer waited for', 0.1, 60.0)),
+    'run_dir': ('', ParameterDescriptor(
+        description='folder for events.jsonl, trajectory.npz and summary.json; empty: none')),
+}
 
 
 class SimNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('sim', **kwargs)
-
-        def fdesc(text, lo=0.0, hi=1e9):
-            return ParameterDescriptor(description=text, floating_point_range=[
-                FloatingPointRange(from_value=lo, to_value=hi)])
-
-        self.declare_parameter('scenario', 'case1_obstacle', ParameterDescriptor(
-            description='scenario file, or the name of a shipped scenario'))
-        self.declare_parameter('mode', 'lockstep', ParameterDescriptor(
-            description='lockstep (deterministic, as fast as the agents answer) or realtime'))
-        # no range on duration: a bad value is refused below with a message, not a traceback
-        self.declare_parameter('duration', 0.0, ParameterDescriptor(
-            description='sim seconds to run; 0: the scenario'))
-        self.declare_parameter('loss_timeout', 0.5, fdesc('wall s of silence before an agent '
-                                                          'is declared lost', 0.01, 60.0))
-        self.declare_parameter('startup_timeout', 60.0, fdesc('wall s to wait for all agents '
-                                                              'at the start', 0.1, 600.0))
-        self.declare_parameter('marker_rate', 5.0, fdesc('Hz of /swarm/markers; 0: off', 0, 100))
-        self.declare_parameter('clock_rate', 10.0, fdesc(
-            'Hz of /clock (sim time); at most the control rate. Every message wakes every '
-            'node that uses sim time, so a lower rate runs a lock-step sim faster', 0.1, 1e4))
-        self.declare_parameter('payload_rate', 100.0, fdesc('Hz of /payload/state', 0.1, 1e4))
-        self.declare_parameter('diagnostics_rate', 1.0, fdesc('Hz (sim time) of /diagnostics',
-                                                              0.01, 100))
-        self.declare_parameter('wait_for_recorder', False, ParameterDescriptor(
-            description='before tick 0, wait until a node named recorder subscribes to every '
-            'swarm topic, so that the bag has the run from its first tick'))
-        self.declare_parameter('max_force', 500.0, fdesc('N; larger commands are rejected'))
-        self.declare_parameter('recorder_lead', 0.5, fdesc(
-            'lock-step: sim s the sim may run ahead of the slowest recorder that reports its '
-            'progress on /diagnostics; 0: never wait for recorders', 0.0, 1e6))
-        self.declare_parameter('recorder_timeout', 1.0, fdesc(
-            'wall s of silence after which a recorder is no longer waited for', 0.1, 60.0))
-        self.declare_parameter('run_dir', '', ParameterDescriptor(
-            description='folder for trajectory.npz and summary.json; empty: none'))
-        gp = self.get_parameter
+        for name, (default, descriptor) in PARAMETERS.items():
+            self.declare_parameter(name, default, descriptor)
         try:
-            self.sc = load(gp('scenario').value)
-        except ScenarioError as exc:
+            cfg = self.cfg = SimSettings.from_values(
+                {name: self.get_parameter(name).value for name in PARAMETERS})
+            self.sc = load(cfg.scenario)
+        except (SettingsError, ScenarioError) as exc:
             raise SystemExit(f'sim_node: {exc}') from None
-        self.mode = gp('mode').value
-        if self.mode not in ('lockstep', 'realtime'):
-            raise SystemExit(f"sim_node: mode must be 'lockstep' or 'realtime', got "
-                             f'{self.mode!r}')
-        self.lockstep = self.mode == 'lockstep'
-        dur = gp('duration').value
-        if not math.isfinite(dur) or dur < 0:
-            raise SystemExit(f"sim_node: duration must be >= 0 s (0: the scenario's), got "
-                             f'{dur!r}')
-        self.duration = dur if dur > 0 else self.sc.duration
-        self.loss_timeout = gp('loss_timeout').value
-        self.startup_timeout = gp('startup_timeout').value
-        self.marker_every = 0 if gp('marker_rate').value <= 0 else max(
-            1, int(round(1.0 / (gp('marker_rate').value * self.sc.control_period))))
-        self.max_force = gp('max_force').value
-        self.wait_for_recorder = gp('wait_for_recorder').value
-        self.recorder_lead = gp('recorder_lead').value
-        self.recorder_timeout = gp('recorder_timeout').value
-        self.recorders: dict[str, tuple[float, float]] = {}  # name: (reaches, wall heard)
-        self.clock_every = self._every(gp('clock_rate').value)
-        self.payload_every = self._every(gp('payload_rate').value)
-        if self.recorder_lead > 0:
-            # a recorder can only reach the newest /clock and /payload/state sent (it paces on
-            # both): never wait for more than two periods of the slower one, else it never can
-            self.recorder_lead = max(self.recorder_lead, 2 * max(
-                self.clock_every, self.payload_every) * self.sc.control_period)
-        self.diag_every = self._every(gp('diagnostics_rate').value)
+        sc = self.sc
+        self.duration = cfg.duration if cfg.duration > 0 else sc.duration
+        self.marker_every = 0 if cfg.marker_rate <= 0 else sc.every(cfg.marker_rate)
+        self.clock_every = sc.every(cfg.clock_rate)
+        self.payload_every = sc.every(cfg.payload_rate)
+        self.diag_every = sc.every(cfg.diagnostics_rate)
+        self.listeners_every = sc.every(1.0)            # ticks between two looks
         self._listeners: tuple[int, int] | None = None  # of /payload/state, /swarm/markers
-        self.listeners_every = self._every(1.0)            # ticks between two looks
+        self.pacing = RecorderPacing(
+            effective_lead(cfg.recorder_lead, [self.clock_every * sc.control_period,
+                                               self.payload_every * sc.control_period]),
+            cfg.recorder_timeout, self.get_logger().info, self.get_logger().warn)
         self.wall0 = time.monotonic()
-        self.run_dir = pathlib.Path(gp('run_dir').value) if gp('run_dir').value else None
 
-        self.world = World(self.sc)
+        self.world = World(sc)
         n = self.world.n
         self.cmd = np.zeros((n, 3))
         self.answered = np.full(n, -1, dtype=np.int64)     # last tick answered per agent
         self.fresh = 0                                     # good answers to the current tick
         self.last_heard = np.full(n, time.monotonic())     # wall time of the last good command
-        self.centres = np.tile(self.sc.mission.start_centre, (n, 1))
+        self.centres = np.tile(sc.mission.start_centre, (n, 1))
         self.locks = [SenderLock() for _ in range(n)]
         self._cmd_graph = [lambda k=k: self._cmd_publishers(k) for k in range(n)]
-        self.rejected = 0
-        self.rejected_by_reason: dict[str, int] = {}
-        # rejections not yet in a /sim/events message, per agent: (count, last reason),
-        # and the wall time of the agent's last rejection event
-        self._unreported: dict[int, tuple[int, str]] = {}
-        self._reported_at = np.full(n, -math.inf)
+        self.rejections = Rejections()
         self.events: list[dict] = []
         self.events_file = None
-        if self.run_dir is not None:
-            self.run_dir.mkdir(parents=True, exist_ok=True)
-            self.events_file = open(self.run_dir / 'events.jsonl', 'a', buffering=1)
+        if cfg.run_dir is not None:
+            cfg.run_dir.mkdir(parents=True, exist_ok=True)
+            self.events_file = open(cfg.run_dir / 'events.jsonl', 'a', buffering=1)
 
         self.pub_clock = self.create_publisher(Clock, '/clock', qos.CLOCK)
         self.pub_mission = self.create_publisher(MissionMsg, '/mission', qos.MISSION)
@@ -219,7 +137,7 @@ class SimNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.EVENTS)
         self.pub_state = [self.create_publisher(AgentState, f'/agent_{k + 1}/state', qos.STATE)
                           for k in range(n)]
-        self.states = convert.AgentStates(n, self.sc.obstacles)
+        self.states = convert.AgentStates(n, sc.obstacles)
         # The command subscriptions live on a lean inner node of their own: the tick loop
         # spins only it, so each wait does not walk the sim node's publishers, their QoS event
         # handlers and its parameter services.
@@ -228,37 +146,21 @@ class SimNode(Node):
             self.cmd_node.create_subscription(
                 AgentCommand, f'/agent_{k + 1}/cmd',
                 lambda msg, info, k=k: self._on_cmd(k, msg, info), qos.COMMAND)
-        if self.lockstep and self.recorder_lead > 0:
+        if cfg.lockstep and self.pacing.lead > 0:
             self.cmd_node.create_subscription(DiagnosticArray, '/diagnostics',
                                               self._on_diagnostics, qos.EVENTS)
-        self.executor_ = SingleThreadedExecutor(context=self.context)
-        self.executor_.add_node(self.cmd_node)
+        self.command_executor = SingleThreadedExecutor(context=self.context)
+        self.command_executor.add_node(self.cmd_node)
         self.service_executor = SingleThreadedExecutor(context=self.context)
         self.service_executor.add_node(self)
 
-    def _every(self, rate: float) -> int:
-        return max(1, int(round(1.0 / (rate * self.sc.control_period))))
-
     # --- commands --------------------------------------------------------------------------
     def _reject(self, k: int, reason: str, detail: str) -> None:
-        """Count a rejected command; /sim/events carries at most one rejection event per
-        agent and REJECT_EVENT_EVERY wall seconds (with the count it stands for), so that a
-        sender's rate never becomes event and bag traffic on the tick path."""
-        self.rejected += 1
-        self.rejected_by_reason[reason] = self.rejected_by_reason.get(reason, 0) + 1
         self.get_logger().warn(f'command on /agent_{k + 1}/cmd rejected ({reason}): {detail}',
                                throttle_duration_sec=2.0)
-        count = self._unreported.get(k, (0, ''))[0] + 1
-        self._unreported[k] = (count, f'{reason}: {detail}')
-        now = time.monotonic()
-        if now - self._reported_at[k] >= REJECT_EVENT_EVERY:
-            self._report_rejections(k, now)
-
-    def _report_rejections(self, k: int, now: float) -> None:
-        count, detail = self._unreported.pop(k, (0, ''))
-        if count:
-            self._reported_at[k] = now
-            self._event(SimEvent.COMMAND_REJECTED, k + 1, detail, count=count)
+        report = self.rejections.add(k + 1, reason, detail, time.monotonic())
+        if report is not None:
+            self._event(SimEvent.COMMAND_REJECTED, k + 1, report[1], count=report[0])
 
     def _cmd_publishers(self, k: int) -> list[bytes]:
         """The GIDs of the publishers the graph shows on agent k's command topic."""
@@ -271,7 +173,8 @@ class SimNode(Node):
             self._reject(k, 'foreign publisher', 'not the first publisher of this topic')
             return
         w = self.world
-        problem = command_problem(msg, k + 1, self.max_force, w.tick if self.lockstep else None)
+        problem = command_problem(msg, k + 1, self.cfg.max_force,
+                                  w.tick if self.cfg.lockstep else None)
         if problem is not None:
             self._reject(k, *problem)
             return
@@ -285,30 +188,8 @@ class SimNode(Node):
             w.lost[k] = False
             self._event(SimEvent.AGENT_RECOVERED, k + 1, f'agent {k + 1} answers again')
 
-    # --- back-pressure of recorders ----------------------------------------------------------
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        now = time.monotonic()
-        for name, reaches in diagnostics.recorder_progress(msg).items():
-            if reaches < 0:
-                continue  # nothing in its bag yet
-            if name not in self.recorders:
-                self.get_logger().info(f'{name}: its bag is waited for (lead '
-                                       f'{self.recorder_lead} s)')
-            self.recorders[name] = (reaches, now)
-
-    def _recorder_behind(self) -> bool:
-        """Whether a live recorder's bag is more than recorder_lead behind the sim."""
-        if not self.recorders:
-            return False
-        now = time.monotonic()
-        for name, (reaches, heard) in list(self.recorders.items()):
-            if now - heard > self.recorder_timeout:
-                del self.recorders[name]
-                self.get_logger().warn(f'{name}: silent for {self.recorder_timeout} s, no '
-                                       f'longer waited for (at t = {self.world.t:.2f} s)')
-            elif self.world.t - reaches > self.recorder_lead:
-                return True
-        return False
+        self.pacing.heard(diagnostics.recorder_progress(msg), time.monotonic())
 
     # --- events and outputs ---------------------------------------------------------------
     def _event(self, kind: int, agent_id: int, detail: str, count: int = 1,
@@ -330,7 +211,7 @@ class SimNode(Node):
         self.locks[k].release(self._cmd_graph[k])
         self.cmd[k] = 0.0
         self._event(SimEvent.AGENT_LOST, k + 1,
-                    f'agent {k + 1} lost (silent for {self.loss_timeout} s)')
+                    f'agent {k + 1} lost (silent for {self.cfg.loss_timeout} s)')
 
     def _publish_states(self) -> None:
         w = self.world
@@ -352,7 +233,7 @@ class SimNode(Node):
                                self.pub_markers.get_subscription_count())
         if w.tick % self.payload_every == 0 and self._listeners[0]:
             msg = convert.payload_state(w.tick, w.t, st.r_P, st.v_P, st.R, st.w, w.tensions[:, 0])
-            msg.cable_points = [convert._pt(q) for q in st.s.reshape(-1, 3)]
+            msg.cable_points = [convert.point(q) for q in st.s.reshape(-1, 3)]
             self.pub_payload.publish(msg)
         if self.marker_every and w.tick % self.marker_every == 0 and self._listeners[1]:
             self.pub_markers.publish(convert.markers(
@@ -375,11 +256,21 @@ class SimNode(Node):
             (diagnostics.SIM_TIME, repr(w.t)), (diagnostics.REAL_TIME_FACTOR, repr(rtf)),
             (diagnostics.PAYLOAD_ERROR, repr(err)), (diagnostics.AGENTS_LIVE, str(live)),
             (diagnostics.SWARM_SIZE, str(w.n)),
-            (diagnostics.COMMANDS_REJECTED, str(self.rejected)))]
+            (diagnostics.COMMANDS_REJECTED, str(self.rejections.total)))]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = convert.to_time(w.t)
         self.pub_diag.publish(msg)
 
+    def _write_outputs(self, traj: dict, summary: metrics.Summary) -> None:
+        run_dir = self.cfg.run_dir
+        if run_dir is None:
+            return
+        trajectory.save(run_dir / 'trajectory.npz', traj, self.sc)
+        (run_dir / 'summary.json').write_text(json.dumps({
+            'summary': summary.as_dict(), 'events': self.events,
+            'rejected_by_reason': self.rejections.by_reason}, indent=1))
+
+    # --- start ------------------------------------------------------------------------------
     def _recorder_ready(self) -> bool:
         """Whether a recorder subscribes to every topic and each of the sim's writers has
         matched every reader the graph shows on it (the graph shows a reader before the
@@ -396,48 +287,44 @@ class SimNode(Node):
                    for k in range(self.world.n))
 
     def _wait_for_agents(self) -> None:
-        deadline = time.monotonic() + self.startup_timeout
+        deadline = time.monotonic() + self.cfg.startup_timeout
         while time.monotonic() < deadline:
             ready = all(p.get_subscription_count() > 0 for p in self.pub_state) and all(
                 self.count_publishers(f'/agent_{k + 1}/cmd') > 0 for k in range(self.world.n))
-            if ready and self.wait_for_recorder:
+            if ready and self.cfg.wait_for_recorder:
                 ready = self._recorder_ready()
             self.service_executor.spin_once(timeout_sec=0.0)
             if ready:
                 # the graph shows an endpoint a little before every peer has matched it
                 end = time.monotonic() + 1.0
                 while time.monotonic() < end:
-                    self.executor_.spin_once(timeout_sec=0.05)
+                    self.command_executor.spin_once(timeout_sec=0.05)
                 return
-            self.executor_.spin_once(timeout_sec=0.05)
+            self.command_executor.spin_once(timeout_sec=0.05)
         self.get_logger().warn('not every agent (or the recorder) appeared before the '
                                'startup timeout')
 
-    def _p_of_live(self) -> np.ndarray:
-        live = np.flatnonzero(~self.world.lost)
-        return self.centres[live[0]] if live.size else self.centres[0]
-
     # --- the loop ---------------------------------------------------------------------------
     def run(self) -> int:
-        w = self.world
-        ticks = int(round(self.duration / self.sc.control_period))
-        every = max(1, int(round(1.0 / (self.sc.output_rate * self.sc.control_period))))
-        rec = Recorder()
-        self.pub_mission.publish(convert.mission_msg(self.sc.mission))
-        self.get_logger().info(f'scenario {self.sc.name}: n = {w.n}, {ticks} ticks, '
-                               f'{self.mode}; waiting for agents')
+        w, sc = self.world, self.sc
+        ticks = sc.ticks_in(self.duration)
+        every = sc.every(sc.output_rate)
+        log = TrajectoryLog()
+        self.pub_mission.publish(convert.mission_msg(sc.mission))
+        self.get_logger().info(f'scenario {sc.name}: n = {w.n}, {ticks} ticks, '
+                               f'{self.cfg.mode.value}; waiting for agents')
         self._wait_for_agents()
         self._publish_world()
         wall0 = self.wall0 = time.monotonic()
         self.last_heard[:] = wall0
         self._publish_states()
         while True:  # ticks 0..ticks: the answers of the last one only give the agents' p there
-            if self.lockstep:
+            if self.cfg.lockstep:
                 self._await_answers(first=(w.tick == 0))
             else:
                 self._await_due(wall0)
             if w.tick % every == 0:  # the world and the agents' p of the same tick
-                rec.add(w, self._p_of_live())
+                log.add(w, first_live(w.lost, self.centres, self.centres[0]))
             if w.tick == ticks:
                 break
             w.step(self.cmd)
@@ -451,40 +338,32 @@ class SimNode(Node):
             self._publish_world()
         wall = time.monotonic() - wall0
         rtf = w.t / wall if wall > 0 else math.nan
-        for k in list(self._unreported):
-            self._report_rejections(k, time.monotonic())
+        for agent, count, detail in self.rejections.flush():
+            self._event(SimEvent.COMMAND_REJECTED, agent, detail, count=count)
         self._event(SimEvent.MISSION_COMPLETE, 0, f'mission complete at t = {w.t:.2f} s, '
-                    f'real-time factor {rtf:.2f}, {self.rejected} commands rejected', rtf=rtf)
-        traj = rec.arrays()
-        summary = metrics.summarize(traj, self.sc.mission.goal, self.sc.mission.azimuth,
-                                    self.sc.mission.elevation, self.sc.obstacles,
-                                    self.sc.payload_radius, self.sc.payload_length,
-                                    commands_rejected=self.rejected, real_time_factor=rtf)
-        if self.run_dir is not None:
-            self.run_dir.mkdir(parents=True, exist_ok=True)
-            np.savez_compressed(self.run_dir / 'trajectory.npz', **traj,
-                                goal=self.sc.mission.goal, azimuth=self.sc.mission.azimuth,
-                                elevation=self.sc.mission.elevation,
-                                obstacles=self.sc.obstacles, scenario=self.sc.name)
-            (self.run_dir / 'summary.json').write_text(json.dumps({
-                'summary': summary.as_dict(), 'events': self.events,
-                'rejected_by_reason': self.rejected_by_reason}, indent=1))
+                    f'real-time factor {rtf:.2f}, {self.rejections.total} commands rejected',
+                    rtf=rtf)
+        traj = log.arrays()
+        self._write_outputs(traj, metrics.summarize_run(
+            sc, traj, commands_rejected=self.rejections.total, real_time_factor=rtf))
         # let the last messages (events, clock) drain before the node goes away
         end = time.monotonic() + 0.3
         while time.monotonic() < end:
-            self.executor_.spin_once(timeout_sec=0.05)
+            self.command_executor.spin_once(timeout_sec=0.05)
         return 0
 
     def _await_answers(self, first: bool) -> None:
         """Lock-step: until every live agent answered this tick, or the loss timeout."""
         w = self.world
-        timeout = self.startup_timeout if first else self.loss_timeout
+        timeout = self.cfg.startup_timeout if first else self.cfg.loss_timeout
         deadline = time.monotonic() + timeout
         live = w.n - int(w.lost.sum())
         while True:
-            # the count of good answers only saves the exact look until it can succeed
+            # counting good answers lets the exact check (an array scan) wait until it can
+            # succeed
             if self.fresh >= live and not (~w.lost & (self.answered != w.tick)).any():
-                if not self._recorder_behind():
+                if not self.pacing.recorders or \
+                        not self.pacing.behind(w.t, time.monotonic()):
                     break
             elif time.monotonic() >= deadline:
                 for k in np.flatnonzero(~w.lost & (self.answered != w.tick)):
@@ -492,9 +371,9 @@ class SimNode(Node):
                 break
             # one timeout for every call: the executor then keeps its generator of ready
             # work from one call to the next instead of building a new wait set each time
-            self.executor_.spin_once(timeout_sec=WAIT_STEP)
+            self.command_executor.spin_once(timeout_sec=WAIT_STEP)
         if w.lost.any():  # answers of recovering agents that arrived with the others
-            self.executor_.spin_once(timeout_sec=0.0)
+            self.command_executor.spin_once(timeout_sec=0.0)
 
     def _await_due(self, wall0: float) -> None:
         """Real time: take commands until the wall clock reaches the next tick."""
@@ -504,10 +383,16 @@ class SimNode(Node):
             left = due - time.monotonic()
             if left <= 0:
                 break
-            self.executor_.spin_once(timeout_sec=left)
+            self.command_executor.spin_once(timeout_sec=left)
         now = time.monotonic()
-        for k in np.flatnonzero(~w.lost & (now - self.last_heard > self.loss_timeout)):
+        for k in np.flatnonzero(~w.lost & (now - self.last_heard > self.cfg.loss_timeout)):
             self._declare_lost(int(k))
+
+    def close(self) -> None:
+        if self.events_file is not None:
+            self.events_file.close()
+        self.cmd_node.destroy_node()
+        self.destroy_node()
 
 
 def main(args=None) -> None:
@@ -523,10 +408,7 @@ def main(args=None) -> None:
     finally:
         arm_exit_deadline()
         if node is not None:
-            if node.events_file is not None:
-                node.events_file.close()
-            node.cmd_node.destroy_node()
-            node.destroy_node()
+            node.close()
         rclpy.try_shutdown()
     raise SystemExit(code)
 

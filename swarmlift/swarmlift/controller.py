@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swarmlift.attitude import normal_of
+
 
 class ControlError(ValueError):
     """A control parameter or input is invalid; the message names it."""
@@ -112,9 +114,7 @@ class Mission:
     @property
     def normal(self) -> np.ndarray:
         """n' of Eq. 42."""
-        c = math.cos(self.elevation)
-        return np.array([c * math.cos(self.azimuth), c * math.sin(self.azimuth),
-                         math.sin(self.elevation)])
+        return normal_of(self.azimuth, self.elevation)
 
 
 def transport_field(rho: float | np.ndarray, beta: float) -> float | np.ndarray:

@@ -1,11 +1,5 @@
-"""The run summary of a mission, computed from a trajectory alone (the same function serves the
-in-process runner, the launcher and a bag). Never imports rclpy.
-
-A trajectory is a mapping of arrays sampled at times ``t`` (N,):
-``r_P`` (N, 3) m, ``R`` (N, 3, 3) body to world, ``w`` (N, 3) rad/s body, ``r_a`` (N, n, 3) m,
-``nodes`` (N, n, t_n + 2, 3) m (anchor, cable elements, agent), ``p`` (N, 3) m (an agent's own
-swarm centre, NaN where unknown), ``tensions`` (N, n) N at the anchors, ``lost`` (N, n) bool.
-"""
+"""The run summary of a mission, computed from a trajectory (swarmlift.trajectory) alone: the
+same function serves the in-process runner, the sim node and a bag. Never imports rclpy."""
 
 from __future__ import annotations
 
@@ -14,7 +8,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-TRAJECTORY_KEYS = ('t', 'r_P', 'R', 'w', 'r_a', 'nodes', 'p', 'tensions', 'lost')
+from swarmlift.attitude import angles, normal_of
 
 
 @dataclass
@@ -59,18 +53,6 @@ class Summary:
         return asdict(self)
 
 
-def normal_of(azimuth: float, elevation: float) -> np.ndarray:
-    return np.array([math.cos(elevation) * math.cos(azimuth),
-                     math.cos(elevation) * math.sin(azimuth), math.sin(elevation)])
-
-
-def angles(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Azimuth and elevation (rad) of the body z axis for R (..., 3, 3)."""
-    bz = R[..., :, 2]
-    return np.arctan2(bz[..., 1], bz[..., 0]), np.arctan2(bz[..., 2],
-                                                          np.hypot(bz[..., 0], bz[..., 1]))
-
-
 def cylinder_distance(points: np.ndarray, r_P: np.ndarray, R: np.ndarray, radius: float,
                       length: float) -> np.ndarray:
     """Distance (m) of world points (..., 3) to a solid cylinder along body z, centred at the
@@ -97,6 +79,15 @@ def _settle_time(t: np.ndarray, err: np.ndarray, tol: float) -> float:
     if bad[-1] == len(t) - 1:
         return math.nan
     return float(t[bad[-1] + 1])
+
+
+def summarize_run(sc, traj: dict, commands_rejected: int = 0,
+                  real_time_factor: float = math.nan) -> Summary:
+    """The summary of a run of scenario ``sc`` (a swarmlift.scenario.Scenario): the one call
+    of the in-process runner, the sim node and a bag's summary."""
+    return summarize(traj, sc.mission.goal, sc.mission.azimuth, sc.mission.elevation,
+                     sc.obstacles, sc.payload_radius, sc.payload_length,
+                     commands_rejected=commands_rejected, real_time_factor=real_time_factor)
 
 
 def summarize(traj: dict, goal: np.ndarray, azimuth: float, elevation: float,

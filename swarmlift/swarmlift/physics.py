@@ -137,19 +137,31 @@ class State(NamedTuple):
     sd: np.ndarray
 
 
+# The flat state, one home for its offsets: Layout's named views and the compiled kernels both
+# read these. r_P, v_P (3 each), R (9, row-major), w (3), then per agent r_a, v_a (3 n each),
+# then per cable element s, sd (3 n t_n each).
+O_RP, O_VP, O_R, O_W, O_RA = 0, 3, 6, 15, 18
+
+
+@numba.njit(cache=True, inline='always')
+def _offsets(n, tn):
+    """Offsets of v_a, s, sd and the size of the flat state of n agents, t_n elements each."""
+    o_va = O_RA + 3 * n
+    o_s = o_va + 3 * n
+    o_sd = o_s + 3 * n * tn
+    return o_va, o_s, o_sd, o_sd + 3 * n * tn
+
+
 class Layout:
     """Offsets of the named parts in the flat state of n agents with t_n elements each."""
 
     def __init__(self, n: int, t_n: int) -> None:
         self.n, self.t_n = n, t_n
-        sizes = [('r_P', 3), ('v_P', 3), ('R', 9), ('w', 3), ('r_a', 3 * n), ('v_a', 3 * n),
-                 ('s', 3 * n * t_n), ('sd', 3 * n * t_n)]
-        self.slices: dict[str, slice] = {}
-        i = 0
-        for name, size in sizes:
-            self.slices[name] = slice(i, i + size)
-            i += size
-        self.size = i
+        o_va, o_s, o_sd, self.size = _offsets.py_func(n, t_n)
+        starts = [('r_P', O_RP, O_VP), ('v_P', O_VP, O_R), ('R', O_R, O_W), ('w', O_W, O_RA),
+                  ('r_a', O_RA, o_va), ('v_a', o_va, o_s), ('s', o_s, o_sd),
+                  ('sd', o_sd, self.size)]
+        self.slices: dict[str, slice] = {name: slice(a, b) for name, a, b in starts}
         self._shapes = {'r_P': (3,), 'v_P': (3,), 'R': (3, 3), 'w': (3,), 'r_a': (n, 3),
                         'v_a': (n, 3), 's': (n, t_n, 3), 'sd': (n, t_n, 3)}
 
@@ -166,7 +178,7 @@ class Layout:
 
 
 # --- compiled kernels ------------------------------------------------------------------------
-# Offsets: r_P 0, v_P 3, R 6, w 15, r_a 18, v_a 18+3n, s 18+6n, sd 18+6n+3n t_n.
+# (the offsets of the flat state are the O_* constants and _offsets above)
 
 @numba.njit(cache=True, inline='always')
 def _segment(plx, ply, plz, vlx, vly, vlz, pux, puy, puz, vux, vuy, vuz, k_t, b_t, l_free):
@@ -201,29 +213,27 @@ def _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, out, tensions):
     c_a = prm[8]
     c_P = prm[9]
     g = prm[10]
-    o_ra = 18
-    o_va = 18 + 3 * n
-    o_s = 18 + 6 * n
-    o_sd = o_s + 3 * n * tn
-    r00, r01, r02 = x[6], x[7], x[8]
-    r10, r11, r12 = x[9], x[10], x[11]
-    r20, r21, r22 = x[12], x[13], x[14]
-    w0, w1, w2 = x[15], x[16], x[17]
+    o_ra = O_RA
+    o_va, o_s, o_sd, _ = _offsets(n, tn)
+    r00, r01, r02 = x[O_R], x[O_R + 1], x[O_R + 2]
+    r10, r11, r12 = x[O_R + 3], x[O_R + 4], x[O_R + 5]
+    r20, r21, r22 = x[O_R + 6], x[O_R + 7], x[O_R + 8]
+    w0, w1, w2 = x[O_W], x[O_W + 1], x[O_W + 2]
     # kinematics: positions change with velocities, dR/dt = R [w]x (Eq. 37)
     for i in range(3):
-        out[i] = x[3 + i]
-        ri0, ri1, ri2 = x[6 + 3 * i], x[7 + 3 * i], x[8 + 3 * i]
-        out[6 + 3 * i] = ri1 * w2 - ri2 * w1
-        out[7 + 3 * i] = ri2 * w0 - ri0 * w2
-        out[8 + 3 * i] = ri0 * w1 - ri1 * w0
+        out[O_RP + i] = x[O_VP + i]
+        ri0, ri1, ri2 = x[O_R + 3 * i], x[O_R + 1 + 3 * i], x[O_R + 2 + 3 * i]
+        out[O_R + 3 * i] = ri1 * w2 - ri2 * w1
+        out[O_R + 1 + 3 * i] = ri2 * w0 - ri0 * w2
+        out[O_R + 2 + 3 * i] = ri0 * w1 - ri1 * w0
     for i in range(o_ra, o_va):
         out[i] = x[i + 3 * n]
     for i in range(o_s, o_sd):
         out[i] = x[i + 3 * n * tn]
     # payload: drag, gravity, wind (Eq. 35)
-    Fx = -c_P * x[3] + f_ext[0]
-    Fy = -c_P * x[4] + f_ext[1]
-    Fz = -c_P * x[5] + f_ext[2] - m_P * g
+    Fx = -c_P * x[O_VP] + f_ext[0]
+    Fy = -c_P * x[O_VP + 1] + f_ext[1]
+    Fz = -c_P * x[O_VP + 2] + f_ext[2] - m_P * g
     tx = 0.0  # moment about the CoM, world frame
     ty = 0.0
     tz = 0.0
@@ -236,12 +246,12 @@ def _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, out, tensions):
         ax = r00 * anchors[k, 0] + r01 * anchors[k, 1] + r02 * anchors[k, 2]
         ay = r10 * anchors[k, 0] + r11 * anchors[k, 1] + r12 * anchors[k, 2]
         az = r20 * anchors[k, 0] + r21 * anchors[k, 1] + r22 * anchors[k, 2]
-        plx = x[0] + ax
-        ply = x[1] + ay
-        plz = x[2] + az
-        vlx = x[3] + wy * az - wz * ay
-        vly = x[4] + wz * ax - wx * az
-        vlz = x[5] + wx * ay - wy * ax
+        plx = x[O_RP] + ax
+        ply = x[O_RP + 1] + ay
+        plz = x[O_RP + 2] + az
+        vlx = x[O_VP] + wy * az - wz * ay
+        vly = x[O_VP + 1] + wz * ax - wx * az
+        vlz = x[O_VP + 2] + wx * ay - wy * ax
         acc_prev = -1  # slot in out of the lower node's acceleration (-1: the payload)
         for j in range(tn + 1):
             if j < tn:
@@ -281,9 +291,9 @@ def _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, out, tensions):
             acc_prev = a
             plx, ply, plz = pux, puy, puz
             vlx, vly, vlz = vux, vuy, vuz
-    out[3] = Fx / m_P
-    out[4] = Fy / m_P
-    out[5] = Fz / m_P
+    out[O_VP] = Fx / m_P
+    out[O_VP + 1] = Fy / m_P
+    out[O_VP + 2] = Fz / m_P
     # Euler's equation in the body frame (Eq. 36): I dw/dt = -w x (I w) + M_B, M_B = R^T M
     tb0 = r00 * tx + r10 * ty + r20 * tz
     tb1 = r01 * tx + r11 * ty + r21 * tz
@@ -295,15 +305,15 @@ def _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, out, tensions):
     e1 = tb1 - (w2 * Iw0 - w0 * Iw2)
     e2 = tb2 - (w0 * Iw1 - w1 * Iw0)
     for i in range(3):
-        out[15 + i] = inertia_inv[i, 0] * e0 + inertia_inv[i, 1] * e1 + inertia_inv[i, 2] * e2
+        out[O_W + i] = inertia_inv[i, 0] * e0 + inertia_inv[i, 1] * e1 + inertia_inv[i, 2] * e2
 
 
 @numba.njit(cache=True)
 def _rotate(x, dt):
     """R <- R exp([w dt]x) (Rodrigues) on the flat state, exact for a constant body rate."""
-    t0 = x[15] * dt
-    t1 = x[16] * dt
-    t2 = x[17] * dt
+    t0 = x[O_W] * dt
+    t1 = x[O_W + 1] * dt
+    t2 = x[O_W + 2] * dt
     th2 = t0 * t0 + t1 * t1 + t2 * t2
     if th2 < 1e-24:
         return
@@ -325,7 +335,7 @@ def _rotate(x, dt):
     e12 = -a * t0 + b * t1 * t2
     e21 = a * t0 + b * t1 * t2
     for i in range(3):
-        o = 6 + 3 * i
+        o = O_R + 3 * i
         ri0, ri1, ri2 = x[o], x[o + 1], x[o + 2]
         x[o] = ri0 * e00 + ri1 * e10 + ri2 * e20
         x[o + 1] = ri0 * e01 + ri1 * e11 + ri2 * e21
@@ -351,24 +361,21 @@ def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tens
     positions from the new velocities, attitude by the exact rotation of the new body rate."""
     n = int(prm[0])
     tn = int(prm[1])
-    o_va = 18 + 3 * n
-    o_s = 18 + 6 * n
-    o_sd = o_s + 3 * n * tn
-    size = x.shape[0]
+    o_va, o_s, o_sd, size = _offsets(n, tn)
     xd = np.empty(size)
     for _ in range(nsteps):
         _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, xd, tensions)
-        for i in range(3, 6):
+        for i in range(O_VP, O_VP + 3):
             x[i] += dt * xd[i]
-        for i in range(15, 18):
+        for i in range(O_W, O_W + 3):
             x[i] += dt * xd[i]
         for i in range(o_va, o_s):
             x[i] += dt * xd[i]
         for i in range(o_sd, size):
             x[i] += dt * xd[i]
         for i in range(3):
-            x[i] += dt * x[3 + i]
-        for i in range(18, o_va):
+            x[O_RP + i] += dt * x[O_VP + i]
+        for i in range(O_RA, o_va):
             x[i] += dt * x[i + 3 * n]
         for i in range(o_s, o_sd):
             x[i] += dt * x[i + 3 * n * tn]
@@ -376,11 +383,11 @@ def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tens
     R = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
-            R[i, j] = x[6 + 3 * i + j]
+            R[i, j] = x[O_R + 3 * i + j]
     _orthonormalize(R)
     for i in range(3):
         for j in range(3):
-            x[6 + 3 * i + j] = R[i, j]
+            x[O_R + 3 * i + j] = R[i, j]
 
 
 @numba.njit(cache=True)
@@ -395,20 +402,31 @@ def _all_finite(a):  # pragma: no cover - compiled
 
 # --- public API ------------------------------------------------------------------------------
 
+class KernelConstants(NamedTuple):
+    """What the compiled kernels take of a Model besides the state: packed parameters
+    (PhysicsParams.packed), anchors (n, 3) m body, inertia and its inverse (3, 3)."""
+
+    prm: np.ndarray
+    anchors: np.ndarray
+    inertia: np.ndarray
+    inertia_inv: np.ndarray
+
+
 class Model:
     """The equations of one system (parameters fixed): rhs, fixed-step stepper, diagnostics."""
 
     def __init__(self, params: PhysicsParams) -> None:
         self.params = params
         self.layout = Layout(params.n, params.t_n)
-        self._prm = params.packed()
-        self._anchors = np.ascontiguousarray(params.anchors)
-        self._inertia = np.ascontiguousarray(params.inertia)
-        self._inertia_inv = np.ascontiguousarray(np.linalg.inv(params.inertia))
-        self._tensions = np.zeros((params.n, params.t_n + 1))
+        self.constants = KernelConstants(
+            params.packed(), np.ascontiguousarray(params.anchors),
+            np.ascontiguousarray(params.inertia),
+            np.ascontiguousarray(np.linalg.inv(params.inertia)))
+        self._tensions = np.zeros((params.n, params.t_n + 1))  # rhs's, copied out
         self._zero_u = np.zeros((params.n, 3))
 
-    def _check_u(self, u: np.ndarray | None) -> np.ndarray:
+    def check_u(self, u: np.ndarray | None) -> np.ndarray:
+        """u (n, 3) N as the kernels take it (contiguous float64); None: zero input."""
         if u is None:
             return self._zero_u
         u = np.ascontiguousarray(u, dtype=np.float64)
@@ -425,8 +443,8 @@ class Model:
         fe = np.zeros(3) if f_ext is None else np.asarray(
             f_ext(t) if callable(f_ext) else f_ext, dtype=np.float64)
         out = np.zeros_like(x)
-        _xdot(np.ascontiguousarray(x, dtype=np.float64), self._check_u(u), fe, self._prm,
-              self._anchors, self._inertia, self._inertia_inv, out, self._tensions)
+        _xdot(np.ascontiguousarray(x, dtype=np.float64), self.check_u(u), fe, *self.constants,
+              out, self._tensions)
         return out
 
     def tensions(self, x: np.ndarray) -> np.ndarray:
@@ -504,6 +522,8 @@ class Stepper:
         self.dt = float(dt)
         self.control_period = float(control_period)
         self.substeps = check_rates(self.dt, self.control_period)
+        # the stepper's own: no other call of the model overwrites it
+        self._tensions = np.zeros((model.params.n, model.params.t_n + 1))
 
     def advance(self, x: np.ndarray, u: np.ndarray | None = None,
                 f_ext: np.ndarray | None = None, periods: int = 1) -> np.ndarray:
@@ -513,8 +533,8 @@ class Stepper:
                                f'got {x.shape}')
         fe = np.zeros(3) if f_ext is None else np.ascontiguousarray(f_ext, dtype=np.float64)
         m = self.model
-        _integrate(x, m._check_u(u), fe, m._prm, m._anchors, m._inertia, m._inertia_inv,
-                   self.dt, self.substeps * periods, m._tensions)
+        _integrate(x, m.check_u(u), fe, *m.constants, self.dt, self.substeps * periods,
+                   self._tensions)
         if not _all_finite(x):
             raise PhysicsError('state became non-finite: physics dt too large for the '
                                f'cable stiffness? (dt = {self.dt} s)')
@@ -522,11 +542,5 @@ class Stepper:
 
     @property
     def last_tensions(self) -> np.ndarray:
-        """Segment tensions at the start of the last physics step, (n, t_n + 1), N."""
-        return self.model._tensions.copy()
-
-
-def attitude_angles(R: np.ndarray) -> tuple[float, float]:
-    """Azimuth and elevation (rad) of the body z axis (normal of the anchor plane), Eq. 42."""
-    bz = R[:, 2]
-    return float(np.arctan2(bz[1], bz[0])), float(np.arctan2(bz[2], np.hypot(bz[0], bz[1])))
+        """Segment tensions at the start of the last physics step, (n, t_n + 1), N (a copy)."""
+        return self._tensions.copy()

@@ -30,7 +30,10 @@ class ScenarioError(ValueError):
         super().__init__(f'{source}: ' + ('; '.join(errors)))
 
 
-# field -> (kind, extra) ; kind: 'pos' > 0, 'nonneg' >= 0, 'int1' int >= 1, 'vec3', 'any'
+# section -> field -> (kind, *bounds). Kinds: 'pos' a finite number > 0, 'nonneg' >= 0,
+# ('range', lo, hi) in [lo, hi], ('int', lo) an integer >= lo, 'vec3' three finite numbers
+# ('vec3pos' each > 0, 'vec3nonneg' each >= 0), 'points' a list of vec3, 'wind' the mapping of
+# WIND_KEYS. 'failures' is checked on its own (validate).
 SCHEMA: dict[str, dict[str, tuple]] = {
     'physics': {
         'n': ('int', 3), 't_n': ('int', 1), 'm_P': ('pos',), 'inertia': ('vec3pos',),
@@ -183,7 +186,16 @@ class Scenario:
 
     @property
     def ticks(self) -> int:
-        return int(round(self.duration / self.control_period))
+        """Control ticks of the mission's duration."""
+        return self.ticks_in(self.duration)
+
+    def ticks_in(self, seconds: float) -> int:
+        """Control ticks in ``seconds`` of sim time."""
+        return int(round(seconds / self.control_period))
+
+    def every(self, rate: float) -> int:
+        """Control ticks between two samples or messages at ``rate`` Hz (at least 1)."""
+        return max(1, int(round(1.0 / (rate * self.control_period))))
 
     @property
     def substeps(self) -> int:

@@ -20,14 +20,14 @@ import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from swarmlift import metrics
+from payload_msgs.msg import SimEvent
+from swarmlift import metrics, trajectory
+from swarmlift.attitude import quaternion_to_rotation
 from swarmlift.scenario import Scenario, build
 from swarmlift_bringup.bag import custom_data
-from swarmlift_ros.convert import quaternion_to_rotation
+from swarmlift_ros.convert import from_time
 
 AGENT_TOPIC = re.compile(r'^/agent_(\d+)/(state|cmd)$')
-# payload_msgs/SimEvent's kinds (this module reads bags without the message package)
-AGENT_LOST, AGENT_RECOVERED, COMMAND_REJECTED, MISSION_COMPLETE = 1, 2, 3, 4
 
 
 def bag_scenario(path: str | pathlib.Path) -> Scenario:
@@ -37,16 +37,12 @@ def bag_scenario(path: str | pathlib.Path) -> Scenario:
     return build(yaml.safe_load(custom['swarmlift.scenario']), str(path))
 
 
-def _t(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
 def load_bag(path: str | pathlib.Path) -> tuple[dict, dict]:
     """(trajectory, info) of a recorded run; info has goal, azimuth, elevation, obstacles,
     title, rejected, rtf, scenario."""
     sc = bag_scenario(path)
     n, tn = sc.physics.n, sc.physics.t_n
-    every = max(1, int(round(1.0 / (sc.output_rate * sc.control_period))))
+    every = sc.every(sc.output_rate)
     payload: dict[int, object] = {}
     agents: dict[int, np.ndarray] = {}
     centres: dict[int, dict[int, np.ndarray]] = {}
@@ -63,10 +59,11 @@ def load_bag(path: str | pathlib.Path) -> tuple[dict, dict]:
                 if msg.tick % every == 0:
                     payload[msg.tick] = msg
             elif topic == '/sim/events':
-                events.append((_t(msg.header.stamp), msg.kind, msg.agent_id, msg.detail))
-                if msg.kind == COMMAND_REJECTED:
+                events.append((from_time(msg.header.stamp), msg.kind, msg.agent_id,
+                               msg.detail))
+                if msg.kind == SimEvent.COMMAND_REJECTED:
                     rejected += msg.count
-                elif msg.kind == MISSION_COMPLETE:
+                elif msg.kind == SimEvent.MISSION_COMPLETE:
                     rtf = msg.real_time_factor
             else:
                 k, kind = AGENT_TOPIC.match(topic).groups()
@@ -83,8 +80,9 @@ def load_bag(path: str | pathlib.Path) -> tuple[dict, dict]:
     if not ticks:
         raise ValueError(f'{path}: no payload and agent states of the same tick')
     lost_now = np.zeros(n, dtype=bool)
-    ev_sorted = sorted(e for e in events if e[1] in (AGENT_LOST, AGENT_RECOVERED))
-    traj = {k: [] for k in metrics.TRAJECTORY_KEYS}
+    ev_sorted = sorted(e for e in events if e[1] in (SimEvent.AGENT_LOST,
+                                                     SimEvent.AGENT_RECOVERED))
+    traj = {k: [] for k in trajectory.KEYS}
     anchors_b = sc.physics.anchors
     ei = 0
     for tick in ticks:
@@ -92,7 +90,7 @@ def load_bag(path: str | pathlib.Path) -> tuple[dict, dict]:
         # an event stamped with tick j's time changes what the samples after tick j hold
         while ei < len(ev_sorted) and round(ev_sorted[ei][0] / sc.control_period) < tick:
             _, kind, agent, _ = ev_sorted[ei]
-            lost_now[agent - 1] = kind == AGENT_LOST
+            lost_now[agent - 1] = kind == SimEvent.AGENT_LOST
             ei += 1
         m = payload[tick]
         o = m.pose.orientation
@@ -102,8 +100,7 @@ def load_bag(path: str | pathlib.Path) -> tuple[dict, dict]:
         r_a = agents[tick]
         nodes = np.concatenate([(r_P + anchors_b @ R.T)[:, None], cables, r_a[:, None]],
                                axis=1)
-        live = [k for k in range(n) if not lost_now[k] and k in centres.get(tick, {})]
-        p = centres[tick][live[0]] if live else np.full(3, np.nan)
+        p = trajectory.first_live(lost_now, centres.get(tick, {}), np.full(3, np.nan))
         traj['t'].append(t)
         traj['r_P'].append(r_P)
         traj['R'].append(R)
@@ -123,11 +120,8 @@ def load_bag(path: str | pathlib.Path) -> tuple[dict, dict]:
 
 def bag_summary(path: str | pathlib.Path) -> metrics.Summary:
     traj, info = load_bag(path)
-    sc = info['scenario']
-    return metrics.summarize(traj, sc.mission.goal, sc.mission.azimuth, sc.mission.elevation,
-                             sc.obstacles, sc.payload_radius, sc.payload_length,
-                             commands_rejected=info['rejected'],
-                             real_time_factor=info['rtf'])
+    return metrics.summarize_run(info['scenario'], traj, commands_rejected=info['rejected'],
+                                 real_time_factor=info['rtf'])
 
 
 def main(argv: list[str] | None = None) -> int:

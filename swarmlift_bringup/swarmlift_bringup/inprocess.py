@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import argparse
 import math
-import pathlib
 import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from swarmlift import metrics
+from swarmlift import metrics, trajectory
 from swarmlift.controller import AgentController
 from swarmlift.scenario import (
     FailureKind,
@@ -24,7 +23,8 @@ from swarmlift.scenario import (
     ScenarioError,
     check_duration,
 )
-from swarmlift.world import Recorder, World
+from swarmlift.trajectory import TrajectoryLog, first_live
+from swarmlift.world import World
 from swarmlift_ros.scenarios import load
 
 
@@ -40,12 +40,6 @@ def make_controllers(sc: Scenario) -> list[AgentController]:
             for _ in range(sc.physics.n)]
 
 
-def summarize(sc: Scenario, traj: dict, rejected: int = 0, rtf: float = math.nan):
-    return metrics.summarize(traj, sc.mission.goal, sc.mission.azimuth, sc.mission.elevation,
-                             sc.obstacles, sc.payload_radius, sc.payload_length,
-                             commands_rejected=rejected, real_time_factor=rtf)
-
-
 def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult:
     """Run the scenario; ``progress(t, world)`` is called once per sim second."""
     problem = check_duration(duration)
@@ -55,13 +49,13 @@ def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult
     st = world.view
     ctrls = make_controllers(sc)
     n = sc.physics.n
-    ticks = int(round((sc.duration if duration is None else duration) / sc.control_period))
-    every = max(1, int(round(1.0 / (sc.output_rate * sc.control_period))))
-    per_second = int(round(1.0 / sc.control_period))
-    rec = Recorder()
+    ticks = sc.ticks if duration is None else sc.ticks_in(duration)
+    every = sc.every(sc.output_rate)
+    per_second = sc.every(1.0)
+    log = TrajectoryLog()
     failures = FailureSchedule(sc.failures)
     u = np.zeros((n, 3))
-    p_rec = sc.mission.start_centre.copy()
+    nowhere = np.full(3, np.nan)
     wall0 = time.perf_counter()
     while True:  # ticks 0..ticks: the last one only to record the agents' p there
         t = world.t
@@ -79,27 +73,18 @@ def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult
                 continue
             u[k] = ctrls[k].update(t, st.r_a[k], st.v_a[k], st.r_a[seen.neighbours[k]],
                                    sc.obstacles[seen.obstacles[k]])
-        live = np.flatnonzero(~world.lost)
-        if live.size:
-            p_rec = ctrls[live[0]].centre
         if world.tick % every == 0:  # the world and the agents' p of the same tick
-            rec.add(world, p_rec)
+            log.add(world, first_live(world.lost, [c.centre for c in ctrls], nowhere))
         if world.tick == ticks:
             break
         world.step(u)
         if progress is not None and world.tick % per_second == 0:
             progress(world.t, world)
     wall = time.perf_counter() - wall0
-    traj = rec.arrays()
+    traj = log.arrays()
     sim_time = ticks * sc.control_period
-    return RunResult(traj, summarize(sc, traj, 0, sim_time / wall if wall > 0 else math.nan),
-                     wall)
-
-
-def save(path: str | pathlib.Path, result: RunResult, sc: Scenario) -> None:
-    np.savez_compressed(path, **result.traj, goal=sc.mission.goal,
-                        azimuth=sc.mission.azimuth, elevation=sc.mission.elevation,
-                        obstacles=sc.obstacles, scenario=sc.name)
+    rtf = sim_time / wall if wall > 0 else math.nan
+    return RunResult(traj, metrics.summarize_run(sc, traj, 0, rtf), wall)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -136,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     for line in res.summary.lines():
         print(line)
     if args.out:
-        save(args.out, res, sc)
+        trajectory.save(args.out, res.traj, sc)
         print(f'trajectories written to {args.out}')
     return 0
 

@@ -37,9 +37,9 @@ from swarmlift.scenario import (
     ScenarioError,
     check_duration,
 )
-from swarmlift_bringup.procs import ProcessGroup
+from swarmlift_bringup.procs import ChildProcesses
 from swarmlift_bringup.runfolder import RunFolder
-from swarmlift_ros import diagnostics, isolation
+from swarmlift_ros import convert, diagnostics, isolation
 from swarmlift_ros.process import arm_exit_deadline
 from swarmlift_ros.scenarios import load
 
@@ -151,7 +151,7 @@ class Monitor:
         rclpy.try_shutdown()
 
     def _on_clock(self, msg) -> None:
-        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.sim_time = convert.from_time(msg.clock)
 
     def _on_diagnostics(self, msg) -> None:
         values = diagnostics.sim_status(msg)
@@ -160,7 +160,7 @@ class Monitor:
             self.sim_time = max(self.sim_time, float(values.get(diagnostics.SIM_TIME, 0.0)))
 
     def _on_event(self, msg) -> None:
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t = convert.from_time(msg.header.stamp)
         if msg.kind == self._kinds.AGENT_LOST:
             self.lost.add(msg.agent_id)
             self.say(f'sim: agent {msg.agent_id} lost at t = {t:.2f} s')
@@ -174,7 +174,7 @@ class Launcher:
         self.sc = sc
         self.args = args
         self.n = sc.physics.n
-        self.procs = ProcessGroup()
+        self.procs = ChildProcesses()
         self.run_folder = RunFolder(args.run_dir) if args.run_dir else RunFolder.new(sc.name)
         self.run_folder.create()
         self.duration = sc.duration if args.duration is None else args.duration

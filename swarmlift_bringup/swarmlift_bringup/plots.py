@@ -1,4 +1,4 @@
-"""The paper's figures from a trajectory (the mapping of swarmlift.metrics), as PNG files.
+"""The paper's figures from a trajectory (swarmlift.trajectory), as PNG files.
 
     payload_trajectory.png  payload CoM path in 3D with x-y, y-z and x-z projections (Fig. 19)
     swarm_trajectory.png    every agent's path, same views (Fig. 20)
@@ -18,7 +18,8 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from swarmlift.metrics import angles  # noqa: E402
+from swarmlift import trajectory  # noqa: E402
+from swarmlift.attitude import angles  # noqa: E402
 
 
 def _views(fig, paths, labels, goal, obstacles, title):
@@ -118,17 +119,6 @@ def write_figures(traj: dict, out_dir: str | pathlib.Path, goal: np.ndarray,
     return written
 
 
-def load_npz(path: str | pathlib.Path) -> tuple[dict, dict]:
-    """A trajectory written by scripts/simulate --out, and its mission (goal, angles, ...)."""
-    data = np.load(path, allow_pickle=False)
-    traj = {k: data[k] for k in data.files if k in
-            ('t', 'r_P', 'R', 'w', 'r_a', 'nodes', 'p', 'tensions', 'lost')}
-    info = {'goal': data['goal'], 'azimuth': float(data['azimuth']),
-            'elevation': float(data['elevation']), 'obstacles': data['obstacles'],
-            'title': str(data['scenario'])}
-    return traj, info
-
-
 def main(argv: list[str] | None = None) -> int:
     import argparse
     import sys
@@ -141,11 +131,15 @@ def main(argv: list[str] | None = None) -> int:
     if not src.exists():
         print(f'plot: error: {src} does not exist', file=sys.stderr)
         return 2
-    if src.suffix == '.npz':
-        traj, info = load_npz(src)
-    else:
-        from swarmlift_bringup.bag_trajectory import load_bag
-        traj, info = load_bag(src)
+    try:
+        if src.suffix == '.npz':
+            traj, info = trajectory.load(src)
+        else:
+            from swarmlift_bringup.bag_trajectory import load_bag
+            traj, info = load_bag(src)
+    except (OSError, ValueError) as exc:
+        print(f'plot: error: {exc}', file=sys.stderr)
+        return 2
     out = pathlib.Path(args.out_dir) if args.out_dir else src.with_name(src.stem + '_plots')
     for path in write_figures(traj, out, info['goal'], info['azimuth'], info['elevation'],
                               info['obstacles'], info['title']):

@@ -1,7 +1,7 @@
 """Start and stop the OS processes of a run: each in its own process group, ended by its PGID.
 
-Nothing here ever signals a process it did not start. ``ProcessGroup.start`` refuses to start a
-process unless this one is isolated (``swarmlift_ros.isolation``), so no ROS process of the
+Nothing here ever signals a process it did not start. ``ChildProcesses.start`` refuses to start
+a process unless this one is isolated (``swarmlift_ros.isolation``), so no ROS process of the
 repo can reach the network.
 """
 
@@ -42,8 +42,10 @@ class Child:
 
 
 @dataclass
-class ProcessGroup:
-    """The processes of one run. Use as a context manager; ``stop_all`` ends every child."""
+class ChildProcesses:
+    """The child processes of one run, by name, each the leader of a process group of its own
+    (so a signal reaches what it started too). Use as a context manager; ``stop_all`` ends
+    every child."""
 
     children: dict[str, Child] = field(default_factory=dict)
 
@@ -102,7 +104,7 @@ class ProcessGroup:
     def stop_all(self, timeout: float = 5.0) -> None:
         self.stop_many(list(self.children), timeout)
 
-    def __enter__(self) -> 'ProcessGroup':
+    def __enter__(self) -> 'ChildProcesses':
         return self
 
     def __exit__(self, *exc) -> None:

@@ -39,6 +39,7 @@ from swarmlift_bringup.bag import BagWriter
 from swarmlift_bringup.runfolder import latest
 from swarmlift_ros import diagnostics
 from swarmlift_ros import qos as swarm_qos
+from swarmlift_ros.convert import message_class
 from swarmlift_ros.isolation import exec_joined, is_isolated, require_isolated, running_mission
 from swarmlift_ros.process import arm_exit_deadline
 
@@ -77,12 +78,6 @@ def swarm_topics(n: int) -> dict[str, str]:
         topics[f'/agent_{k}/state'] = 'payload_msgs/msg/AgentState'
         topics[f'/agent_{k}/cmd'] = 'payload_msgs/msg/AgentCommand'
     return topics
-
-
-def _msg_class(type_name: str):
-    import importlib
-    pkg, sub, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
 
 
 def _policy(value) -> str:
@@ -141,7 +136,7 @@ class Recorder(Node):
             # KEEP_ALL: a slow moment of the recorder must not overwrite what DDS delivered
             qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000,
                              reliability=ReliabilityPolicy.RELIABLE, durability=durability)
-            self.create_subscription(_msg_class(type_name), topic,
+            self.create_subscription(message_class(type_name), topic,
                                      lambda data, info, topic=topic: self._on_msg(topic, data,
                                                                                   info),
                                      qos, raw=True)

@@ -14,7 +14,6 @@ there within ``--wait`` s.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 import time
 
@@ -24,6 +23,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from swarmlift_bringup.bag import parse_qos, require_finished
+from swarmlift_ros.convert import message_class
 from swarmlift_ros.isolation import ensure_isolated, exec_joined, is_isolated, require_isolated
 
 
@@ -36,11 +36,6 @@ def qos_of(profiles: list[dict]) -> QoSProfile:
         else ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if p.get('durability') ==
         'transient_local' else DurabilityPolicy.VOLATILE)
-
-
-def msg_class(type_name: str):
-    pkg, sub, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
 
 
 def wait_for_subscribers(node, pubs: dict, n: int, timeout: float) -> list[str]:
@@ -98,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             schema = summary.schemas[ch.schema_id]
             pubs[ch.topic] = node.create_publisher(
-                msg_class(schema.name), ch.topic,
+                message_class(schema.name), ch.topic,
                 qos_of(parse_qos(ch.metadata.get('offered_qos_profiles', ''))))
         missing = wait_for_subscribers(node, pubs, args.wait_for_subscribers, args.wait)
         if missing:

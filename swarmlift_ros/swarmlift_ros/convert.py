@@ -6,6 +6,7 @@ in-process run uses.
 
 from __future__ import annotations
 
+import importlib
 import math
 
 import numpy as np
@@ -16,9 +17,17 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from payload_msgs.msg import AgentCommand, AgentState, NeighbourState, PayloadState
 from payload_msgs.msg import Mission as MissionMsg
+from swarmlift.attitude import rotation_to_quaternion
 from swarmlift.controller import Mission
 
 FRAME = 'world'
+
+
+def message_class(type_name: str):
+    """The Python class of a ROS message type ``pkg/msg/Type`` (rosidl_runtime_py, which has
+    ``get_message`` for this, is not among the PyPI wheels)."""
+    pkg, sub, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
 
 
 def to_time(t: float) -> Time:
@@ -33,7 +42,7 @@ def from_time(stamp: Time) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def _pt(v) -> Point:
+def point(v) -> Point:
     return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
@@ -43,30 +52,6 @@ def _vec(v) -> Vector3:
 
 def xyz(m) -> np.ndarray:
     return np.array([m.x, m.y, m.z])
-
-
-def rotation_to_quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of a rotation matrix (Shepperd's method)."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    if tr > 0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        return ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s,
-                0.25 * s)
-    i = int(np.argmax([R[0, 0], R[1, 1], R[2, 2]]))
-    j, k = (i + 1) % 3, (i + 2) % 3
-    s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-    q = [0.0, 0.0, 0.0]
-    q[i] = 0.25 * s
-    q[j] = (R[j, i] + R[i, j]) / s
-    q[k] = (R[k, i] + R[i, k]) / s
-    return q[0], q[1], q[2], (R[k, j] - R[j, k]) / s
-
-
-def quaternion_to_rotation(x: float, y: float, z: float, w: float) -> np.ndarray:
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 # --- agent state and command ----------------------------------------------------------------
@@ -84,7 +69,7 @@ class AgentStates:
         for m in self.msgs:
             m.header.frame_id = FRAME
         self._nb = [NeighbourState(agent_id=j + 1) for j in range(n)]
-        self._ob = [_pt(o) for o in np.asarray(obstacles, dtype=float).reshape(-1, 3)]
+        self._ob = [point(o) for o in np.asarray(obstacles, dtype=float).reshape(-1, 3)]
         # the index lists last put into each message: a list is only set (and checked by
         # the message's setter) when it changes
         self._nb_of: list[list[int] | None] = [None] * n
@@ -147,7 +132,7 @@ def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor) -> Pa
     msg.header.stamp = to_time(t)
     msg.header.frame_id = FRAME
     msg.tick = int(tick)
-    msg.pose.position = _pt(r_P)
+    msg.pose.position = point(r_P)
     qx, qy, qz, qw = rotation_to_quaternion(R)
     msg.pose.orientation.x, msg.pose.orientation.y = qx, qy
     msg.pose.orientation.z, msg.pose.orientation.w = qz, qw
@@ -164,12 +149,12 @@ def mission_msg(m: Mission) -> MissionMsg:
     msg = MissionMsg()
     msg.header.stamp = to_time(m.start_time)
     msg.header.frame_id = FRAME
-    msg.goal = _pt(m.goal)
+    msg.goal = point(m.goal)
     msg.azimuth = float(m.azimuth)
     msg.elevation = float(m.elevation)
     msg.swarm_size = int(m.n)
     msg.start_time = to_time(m.start_time)
-    msg.start_centre = _pt(m.start_centre)
+    msg.start_centre = point(m.start_centre)
     return msg
 
 
@@ -202,27 +187,27 @@ def markers(t: float, nodes: np.ndarray, r_P, R, lost: np.ndarray, goal, obstacl
     stamp = to_time(t)
     out = MarkerArray()
     ag = _marker(0, 'agents', Marker.SPHERE_LIST, stamp, (0.1, 0.4, 1.0, 1.0), (0.5,) * 3)
-    ag.points = [_pt(pos) for pos in nodes[:, -1]]
+    ag.points = [point(pos) for pos in nodes[:, -1]]
     ag.colors = [ColorRGBA(r=1.0, g=0.1, b=0.1, a=1.0) if lost[k] else
                  ColorRGBA(r=0.1, g=0.4, b=1.0, a=1.0) for k in range(len(nodes))]
     out.markers.append(ag)
     cab = _marker(1, 'cables', Marker.LINE_LIST, stamp, (0.2, 0.2, 0.2, 1.0), (0.03, 0, 0))
     for chain in nodes:
         for a, b in zip(chain[:-1], chain[1:], strict=False):
-            cab.points.extend([_pt(a), _pt(b)])
+            cab.points.extend([point(a), point(b)])
     out.markers.append(cab)
     pay = _marker(2, 'payload', Marker.CYLINDER, stamp, (0.9, 0.6, 0.1, 0.8),
                   (2 * payload_radius, 2 * payload_radius, payload_length))
-    pay.pose.position = _pt(r_P)
+    pay.pose.position = point(r_P)
     qx, qy, qz, qw = rotation_to_quaternion(R)
     pay.pose.orientation.x, pay.pose.orientation.y = qx, qy
     pay.pose.orientation.z, pay.pose.orientation.w = qz, qw
     out.markers.append(pay)
     obs = _marker(3, 'obstacles', Marker.SPHERE_LIST, stamp, (0.0, 0.0, 0.0, 1.0), (0.6,) * 3)
-    obs.points = [_pt(o) for o in obstacles]
+    obs.points = [point(o) for o in obstacles]
     if obs.points:
         out.markers.append(obs)
     gm = _marker(4, 'goal', Marker.SPHERE, stamp, (0.1, 0.8, 0.1, 0.6), (0.8,) * 3)
-    gm.pose.position = _pt(goal)
+    gm.pose.position = point(goal)
     out.markers.append(gm)
     return out

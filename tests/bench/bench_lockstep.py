@@ -28,7 +28,7 @@ import time
 
 from _mission import ROOT, launcher, nominal_with
 
-from swarmlift_bringup.procs import ProcessGroup  # noqa: E402
+from swarmlift_bringup.procs import ChildProcesses  # noqa: E402
 from swarmlift_ros import isolation
 from swarmlift_ros.scenarios import load
 
@@ -58,7 +58,7 @@ def ceiling(n, rounds=2000):
 
     from payload_msgs.msg import AgentCommand, AgentState, NeighbourState
     from swarmlift_ros import qos
-    with ProcessGroup() as procs:
+    with ChildProcesses() as procs:
         for k in range(1, n + 1):
             procs.start(f'echo_{k}', [sys.executable, str(ROOT / 'tests/helpers/echo_agent.py'),
                                       str(k)])

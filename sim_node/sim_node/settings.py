@@ -1,0 +1,58 @@
+"""The sim node's settings: its parameters, read once and checked, in one object. Pure (no
+rclpy): sim_ros declares the parameters and builds this from their values."""
+
+from __future__ import annotations
+
+import enum
+import math
+import pathlib
+from dataclasses import dataclass
+
+
+class Mode(enum.Enum):
+    LOCKSTEP = 'lockstep'   # deterministic: tick j+1 only once every live agent answered j
+    REALTIME = 'realtime'   # paced by the wall clock, each agent's latest command held
+
+
+class SettingsError(ValueError):
+    """A parameter of the sim node has a value it cannot run with."""
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    scenario: str
+    mode: Mode
+    duration: float          # sim s; 0: the scenario's
+    loss_timeout: float      # wall s
+    startup_timeout: float   # wall s
+    marker_rate: float       # Hz; 0: off
+    clock_rate: float        # Hz
+    payload_rate: float      # Hz
+    diagnostics_rate: float  # Hz
+    wait_for_recorder: bool
+    max_force: float         # N
+    recorder_lead: float     # sim s; 0: never wait
+    recorder_timeout: float  # wall s
+    run_dir: pathlib.Path | None
+
+    @classmethod
+    def from_values(cls, v: dict) -> 'SimSettings':
+        try:
+            mode = Mode(v['mode'])
+        except ValueError:
+            raise SettingsError(f"mode must be 'lockstep' or 'realtime', got "
+                                f"{v['mode']!r}") from None
+        dur = v['duration']
+        if not math.isfinite(dur) or dur < 0:
+            raise SettingsError(f"duration must be >= 0 s (0: the scenario's), got {dur!r}")
+        return cls(scenario=v['scenario'], mode=mode, duration=float(dur),
+                   loss_timeout=v['loss_timeout'], startup_timeout=v['startup_timeout'],
+                   marker_rate=v['marker_rate'], clock_rate=v['clock_rate'],
+                   payload_rate=v['payload_rate'], diagnostics_rate=v['diagnostics_rate'],
+                   wait_for_recorder=bool(v['wait_for_recorder']), max_force=v['max_force'],
+                   recorder_lead=v['recorder_lead'], recorder_timeout=v['recorder_timeout'],
+                   run_dir=pathlib.Path(v['run_dir']) if v['run_dir'] else None)
+
+    @property
+    def lockstep(self) -> bool:
+        return self.mode is Mode.LOCKSTEP

@@ -1,0 +1,80 @@
+"""Trajectories: the log both runners keep of a mission, and its ``.npz`` file. Pure (no rclpy).
+
+A trajectory is a mapping of arrays sampled at times ``t`` (N,): ``r_P`` (N, 3) m, ``R``
+(N, 3, 3) body to world, ``w`` (N, 3) rad/s body, ``r_a`` (N, n, 3) m, ``nodes``
+(N, n, t_n + 2, 3) m (anchor, cable elements, agent), ``p`` (N, 3) m (the swarm centre p(t)
+of the first live agent, Eq. 65; NaN where none is known), ``tensions`` (N, n) N at the
+anchors, ``lost`` (N, n) bool. swarmlift.metrics summarizes one.
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+
+KEYS = ('t', 'r_P', 'R', 'w', 'r_a', 'nodes', 'p', 'tensions', 'lost')
+
+
+def first_live(lost: np.ndarray, values, default):
+    """values[k] of the first agent k that is not lost (the one whose p(t) a trajectory
+    holds), or ``default`` when every agent is lost. ``values`` may be a sequence or a
+    mapping of agent index to value (agents missing from it count as unknown)."""
+    for k in np.flatnonzero(~np.asarray(lost)):
+        if not isinstance(values, dict) or int(k) in values:
+            return values[int(k)]
+    return default
+
+
+class TrajectoryLog:
+    """The samples of a run in the trajectory layout, taken by the in-process runner and the
+    sim node alike.
+
+    ``add`` keeps copies of the raw state (the sim calls it between the last answer of a tick
+    and the next states, on its critical path); ``arrays`` derives the named parts."""
+
+    def __init__(self) -> None:
+        self._model = None
+        self._t: list[float] = []
+        self._x: list[np.ndarray] = []
+        self._p: list[np.ndarray] = []
+        self._tensions: list[np.ndarray] = []
+        self._lost: list[np.ndarray] = []
+
+    def add(self, world, p) -> None:
+        """The world's state at its tick (a swarmlift.world.World) and p of that tick."""
+        self._model = world.model
+        self._t.append(world.t)
+        self._x.append(world.x.copy())
+        self._p.append(np.array(p, dtype=float))
+        self._tensions.append(world.tensions[:, 0].copy())
+        self._lost.append(world.lost.copy())
+
+    def arrays(self) -> dict:
+        rows: dict[str, list] = {k: [] for k in KEYS}
+        for x in self._x:
+            st = self._model.layout.view(x)
+            for k in ('r_P', 'R', 'w', 'r_a'):
+                rows[k].append(getattr(st, k))
+            rows['nodes'].append(self._model.node_positions(x))
+        rows.update(t=self._t, p=self._p, tensions=self._tensions, lost=self._lost)
+        return {k: np.asarray(v) for k, v in rows.items()}
+
+
+def save(path: str | pathlib.Path, traj: dict, sc) -> None:
+    """A trajectory and its mission (goal, commanded angles, obstacles, scenario name) as
+    ``.npz``; ``sc`` is the swarmlift.scenario.Scenario it ran."""
+    np.savez_compressed(path, **traj, goal=sc.mission.goal, azimuth=sc.mission.azimuth,
+                        elevation=sc.mission.elevation, obstacles=sc.obstacles,
+                        scenario=sc.name)
+
+
+def load(path: str | pathlib.Path) -> tuple[dict, dict]:
+    """(trajectory, mission info: goal, azimuth, elevation, obstacles, title) of a file that
+    ``save`` wrote."""
+    data = np.load(path, allow_pickle=False)
+    traj = {k: data[k] for k in data.files if k in KEYS}
+    info = {'goal': data['goal'], 'azimuth': float(data['azimuth']),
+            'elevation': float(data['elevation']), 'obstacles': data['obstacles'],
+            'title': str(data['scenario'])}
+    return traj, info
