@@ -39,11 +39,12 @@ import sys
 import tempfile
 import time
 
+from payload_msgs.msg import SimEvent
 from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import isolation
 
 PR_SET_CHILD_SUBREAPER = 36
-LOST, RECOVERED = 1, 2          # payload_msgs/SimEvent kinds (no ROS in this process)
+LOST, RECOVERED = SimEvent.AGENT_LOST, SimEvent.AGENT_RECOVERED
 SHORT_STOP = (0.05, 0.15)       # wall s: well under the loss timeout (0.5 s)
 LONG_STOP = (1.5, 2.5)          # wall s: well over it
 MIN_FLYING = 4

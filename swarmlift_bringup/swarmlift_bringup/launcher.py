@@ -28,6 +28,7 @@ import time
 
 import yaml
 
+from sim_node.settings import Mode
 from swarmlift.controller import PARAM_SCALARS, PARAM_VECTORS
 from swarmlift.scenario import (
     FailureEvent,
@@ -197,7 +198,7 @@ class Launcher:
     # --- files and processes -----------------------------------------------------------------
     def _write_files(self) -> None:
         sc, run = self.sc, self.run_folder
-        mode = 'realtime' if self.args.realtime else 'lockstep'
+        mode = (Mode.REALTIME if self.args.realtime else Mode.LOCKSTEP).value
         # the scenario as merged and validated: what the sim runs and the bag keeps
         run.scenario.write_text(yaml.safe_dump(sc.raw, sort_keys=False))
         run.sim_params.write_text(yaml.safe_dump(sim_params(

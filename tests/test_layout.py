@@ -1,0 +1,200 @@
+"""The workspace's layout (issue 12): packages by role, their dependencies a DAG that
+package.xml declares, and a pure core.
+
+    payload_msgs        interfaces
+    swarmlift           the pure core: no ROS package at all
+    swarmlift_ros       the thin ROS layer
+    sim_node, agent_node   the nodes
+    swarmlift_bringup   the launcher and the tools
+
+Every module's imports are read (ast, including imports inside functions); an import of a ROS
+package (one of the workspace's, or one the ament index knows) that its package.xml does not
+declare fails, and so does any cycle among the workspace's packages.
+"""
+
+import ast
+import os
+import pathlib
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from conftest import ROOT
+
+PACKAGES = ['payload_msgs', 'swarmlift', 'swarmlift_ros', 'sim_node', 'agent_node',
+            'swarmlift_bringup']
+PYTHON_PACKAGES = PACKAGES[1:]
+# Python libraries by the rosdep key package.xml declares them with
+PYTHON_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'numba': 'python3-numba',
+               'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib'}
+PURE = {'swarmlift'}
+# allowed layer of each package: a package may depend only on lower layers
+LAYER = {'payload_msgs': 0, 'swarmlift': 0, 'swarmlift_ros': 1, 'sim_node': 2,
+         'agent_node': 2, 'swarmlift_bringup': 3}
+
+
+def declared(pkg: str) -> set[str]:
+    root = ET.parse(ROOT / pkg / 'package.xml').getroot()
+    tags = ('depend', 'exec_depend', 'build_depend', 'build_export_depend')
+    return {e.text.strip() for tag in tags for e in root.findall(tag)}
+
+
+def ros_packages() -> set[str]:
+    """Every package the ament index knows (the venv's ROS wheels and this workspace)."""
+    found = set()
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        index = pathlib.Path(prefix, 'share', 'ament_index', 'resource_index', 'packages')
+        if index.is_dir():
+            found |= {p.name for p in index.iterdir()}
+    return found
+
+
+def modules(pkg: str):
+    yield from sorted((ROOT / pkg / pkg).rglob('*.py'))
+
+
+def imported(path: pathlib.Path) -> set[str]:
+    """Top-level names of every module a file imports (absolute imports)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out |= {a.name.split('.')[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            out.add(node.module.split('.')[0])
+    return out
+
+
+def test_every_python_package_installs_its_modules():
+    from setuptools import find_packages
+    for pkg in PYTHON_PACKAGES:
+        assert find_packages(str(ROOT / pkg), exclude=['test']) == [pkg], pkg
+        assert (ROOT / pkg / 'resource' / pkg).is_file(), pkg
+
+
+def test_every_ros_import_is_declared_and_the_core_needs_no_ros_package():
+    ros = ros_packages() | set(PACKAGES)
+    problems = []
+    for pkg in PYTHON_PACKAGES:
+        deps = declared(pkg)
+        for path in modules(pkg):
+            for name in sorted(imported(path) - {pkg}):
+                if name in ros and name not in deps:
+                    problems.append(f'{path.relative_to(ROOT)} imports {name}, which '
+                                    f'{pkg}/package.xml does not declare')
+                if name in PYTHON_KEYS and PYTHON_KEYS[name] not in deps:
+                    problems.append(f'{path.relative_to(ROOT)} imports {name}: declare '
+                                    f'{PYTHON_KEYS[name]} in {pkg}/package.xml')
+                if pkg in PURE and name in ros:
+                    problems.append(f'{path.relative_to(ROOT)}: the pure core imports the ROS '
+                                    f'package {name}')
+        if pkg in PURE:
+            problems += [f'{pkg}/package.xml declares the ROS package {d}'
+                         for d in sorted(deps & ros)]
+    assert not problems, '\n'.join(problems)
+
+
+def test_the_workspace_dependencies_are_a_layered_dag():
+    graph = {pkg: declared(pkg) & set(PACKAGES) for pkg in PACKAGES}
+    for pkg, deps in graph.items():
+        for dep in deps:
+            assert LAYER[dep] < LAYER[pkg], f'{pkg} depends on {dep}, a layer not below it'
+    # and no cycle (implied by the layers; checked on its own so that a change of LAYER
+    # cannot hide one)
+    state: dict[str, int] = {}
+
+    def visit(p, path):
+        assert state.get(p) != 1, f'dependency cycle: {" -> ".join(path + [p])}'
+        if state.get(p) == 2:
+            return
+        state[p] = 1
+        for d in sorted(graph[p]):
+            visit(d, path + [p])
+        state[p] = 2
+
+    for pkg in PACKAGES:
+        visit(pkg, [])
+
+
+def test_the_checks_see_an_undeclared_import(tmp_path):
+    # the import reader finds imports inside functions too (the launcher's are)
+    src = tmp_path / 'm.py'
+    src.write_text('import os\n\ndef f():\n    from sim_node.settings import Mode\n')
+    assert imported(src) == {'os', 'sim_node'}
+
+
+@pytest.mark.parametrize('modules_', [
+    'swarmlift.physics swarmlift.sensing swarmlift.world swarmlift.controller '
+    'swarmlift.scenario swarmlift.metrics swarmlift.trajectory swarmlift.attitude',
+    'sim_node.command_guard sim_node.backpressure sim_node.settings',
+    'swarmlift_bringup.inprocess swarmlift_bringup.runfolder swarmlift_bringup.files',
+])
+def test_pure_modules_do_not_import_rclpy(modules_):
+    code = (f'import sys, importlib; [importlib.import_module(m) for m in {modules_.split()!r}]; '
+            'sys.exit(1 if "rclpy" in sys.modules else 0)')
+    assert subprocess.run([sys.executable, '-c', code]).returncode == 0
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_an_installed_workspace_runs_without_the_source_tree(tmp_path):
+    """A plain ``colcon build`` (no --symlink-install) into a fresh install base; then a short
+    mission, the in-process runner and a bag summary from the installed entry points alone,
+    run from a folder of their own, with no source folder on PYTHONPATH."""
+    venv = pathlib.Path(sys.prefix)
+    install, work = tmp_path / 'install', tmp_path / 'work'
+    work.mkdir()
+    # the environment without the developer workspace: no variable names the source tree
+    # (the venv with the ROS wheels may live inside it, as .venv does)
+    def source_tree(part):
+        return str(ROOT) in part and str(venv) not in part
+
+    env = {}
+    for key, value in os.environ.items():
+        if key in ('PYTHONPATH', 'AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'VIRTUAL_ENV') or \
+                key.startswith('COLCON'):
+            continue
+        kept = [part for part in value.split(os.pathsep) if not source_tree(part)]
+        if kept:
+            env[key] = os.pathsep.join(kept)
+    env.update(PATH=f'{venv}/bin:{env["PATH"]}', AMENT_PREFIX_PATH=str(venv),
+               CMAKE_PREFIX_PATH=str(venv))
+    # the same colcon call as scripts/setup, without --symlink-install
+    build = subprocess.run(
+        [str(venv / 'bin' / 'colcon'), '--log-base', str(tmp_path / 'log'), 'build',
+         '--base-paths', str(ROOT / 'ros_ws' / 'src'), '--build-base', str(tmp_path / 'build'),
+         '--install-base', str(install), '--cmake-args', f'-DPython3_EXECUTABLE={sys.executable}',
+         '-DBUILD_TESTING=OFF', '--event-handlers', 'console_cohesion-', 'summary-'],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
+    assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
+    for pkg in PYTHON_PACKAGES:  # real copies, not links into the source tree
+        site = next((install / pkg / 'lib').glob('python3*/site-packages'))
+        assert (site / pkg / '__init__.py').is_file() and \
+            not (site / pkg / '__init__.py').is_symlink(), pkg
+    assert (install / 'swarmlift' / 'share' / 'swarmlift' / 'scenarios' / 'nominal.yaml'
+            ).is_file()
+
+    def run(*cmd, timeout=600):
+        script = f'source {install}/setup.bash && exec "$@"'
+        return subprocess.run(['bash', '-c', script, 'run', *map(str, cmd)], cwd=work, env=env,
+                              capture_output=True, text=True, timeout=timeout)
+
+    where = run('python', '-c', 'import sim_node.sim_ros, swarmlift_bringup.launcher, swarmlift;'
+                'print(sim_node.sim_ros.__file__, swarmlift.__file__)')
+    assert where.returncode == 0, where.stderr
+    assert str(ROOT) not in where.stdout and str(install) in where.stdout, where.stdout
+    leaks = run('env')
+    assert not [line for line in leaks.stdout.splitlines() if any(
+        source_tree(part) for part in line.split(os.pathsep))], 'the source tree leaks in'
+    bin_ = install / 'swarmlift_bringup' / 'lib' / 'swarmlift_bringup'
+    mission = run(bin_ / 'run_mission', 'nominal', '--duration', '3')
+    assert mission.returncode == 0, mission.stdout[-3000:] + mission.stderr[-3000:]
+    run_dir = (work / 'runs' / 'latest').resolve()  # runs/ where the command was run
+    assert (run_dir / 'summary.json').is_file() and (run_dir / 'run.mcap').is_file()
+    summary = run(bin_ / 'summary', run_dir / 'run.mcap')
+    assert summary.returncode == 0 and 'run summary: nominal' in summary.stdout, summary.stderr
+    simulate = run(bin_ / 'simulate', 'case1_obstacle', '--duration', '2', '--out', 'c1.npz')
+    assert simulate.returncode == 0 and (work / 'c1.npz').is_file(), simulate.stderr
+    for node in ('sim_node', 'agent_node'):  # what ros2 run would start
+        assert (install / node / 'lib' / node / node).is_file(), node
