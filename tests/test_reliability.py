@@ -101,14 +101,22 @@ def test_run_mission_refuses_bad_arguments_before_starting_anything(argv, needle
 
 # --- run files ----------------------------------------------------------------------------------
 def test_a_mission_that_is_still_starting_is_not_running(tmp_path):
-    from swarmlift_ros.isolation import running_mission
+    from swarmlift_bringup.runfolder import RunFolder
+    from swarmlift_ros.isolation import namespaces
     run = tmp_path / 'run'
     run.mkdir()
-    assert running_mission(run) is None  # nothing yet
-    (run / 'env.json').write_text(json.dumps({'launcher_pid': os.getpid()}))
-    assert running_mission(run) is None  # env.json, no pids.json yet: no crash
+    folder = RunFolder(run)
+    assert folder.running() is None  # nothing yet
+    (run / 'env.json').write_text(json.dumps({'launcher_pid': os.getpid(),
+                                              'namespaces': namespaces()}))
+    assert folder.running() is None  # env.json, no pids.json yet: no crash
     (run / 'pids.json').write_text('{"sim": 1')  # a torn file
-    assert running_mission(run) is None
+    assert folder.running() is None
+    (run / 'pids.json').write_text('{"sim": 1}')
+    assert folder.running()['launcher_pid'] == os.getpid()  # now it runs
+    (run / 'env.json').write_text(json.dumps({'launcher_pid': os.getpid(),
+                                              'namespaces': {'net': 'net:[1]'}}))
+    assert folder.running() is None  # a PID that is not the launcher's any more
 
 
 def test_start_and_kill_targets_are_checked_before_asking(tmp_path):

@@ -36,11 +36,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from swarmlift_bringup.bag import BagWriter
-from swarmlift_bringup.runfolder import latest
+from swarmlift_bringup.runfolder import RunFolder, latest
 from swarmlift_ros import diagnostics
 from swarmlift_ros import qos as swarm_qos
 from swarmlift_ros.convert import message_class
-from swarmlift_ros.isolation import exec_joined, is_isolated, require_isolated, running_mission
+from swarmlift_ros.isolation import is_isolated, require_isolated
 from swarmlift_ros.process import arm_exit_deadline
 
 # wall s from SIGINT/SIGTERM to the recorder's end, whatever hangs
@@ -191,11 +191,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--scenario', help='scenario file to store in the bag metadata')
     args = ap.parse_args(argv)
     if not is_isolated():
-        if running_mission(args.join) is None:
+        run = RunFolder(args.join)
+        if run.running() is None:
             print(f'record: error: no running mission in {args.join}; start scripts/run_mission'
                   ' first (it records by itself), or give --join RUN_DIR', file=sys.stderr)
             return 2
-        exec_joined(args.join, sys.orig_argv)
+        run.join(sys.orig_argv)
     require_isolated('recorder')
     known = swarm_topics(args.swarm_size)
     topics = {t: known.get(t) for t in args.topics} if args.topics else known

@@ -23,8 +23,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from swarmlift_bringup.bag import parse_qos, require_finished
+from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros.convert import message_class
-from swarmlift_ros.isolation import ensure_isolated, exec_joined, is_isolated, require_isolated
+from swarmlift_ros.isolation import IsolationError, ensure_isolated, is_isolated, require_isolated
 
 
 def qos_of(profiles: list[dict]) -> QoSProfile:
@@ -69,7 +70,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if not is_isolated():
         if args.join:
-            exec_joined(args.join, sys.orig_argv)
+            try:
+                RunFolder(args.join).join(sys.orig_argv)
+            except IsolationError as exc:
+                print(f'replay: error: {exc}', file=sys.stderr)
+                return 2
         ensure_isolated()
     require_isolated('replay')
     if not args.rate > 0:

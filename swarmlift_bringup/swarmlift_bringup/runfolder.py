@@ -23,6 +23,7 @@ import pathlib
 import time
 
 from swarmlift_bringup.files import write_atomic
+from swarmlift_ros import isolation
 
 RUNS_ENV = 'SWARMLIFT_RUNS'
 REPLY = '.reply'
@@ -131,6 +132,27 @@ class RunFolder:
         except (OSError, ValueError):
             return None
         return data if isinstance(data, dict) else None
+
+    def running(self) -> dict | None:
+        """The env.json of this folder's mission while its launcher runs and has processes
+        up, else None (also while the launcher is still writing its run files). The launcher
+        is recognized by its network namespace, so a reused PID is not taken for it."""
+        env, pids = self.env(), self.pids()
+        if not env or not pids:
+            return None
+        try:
+            alive = isolation.namespaces(env['launcher_pid'])['net'] == env['namespaces']['net']
+        except (OSError, KeyError, TypeError):
+            return None
+        return env if alive else None
+
+    def join(self, argv: list[str]) -> None:
+        """Replace this process with ``argv`` inside this folder's running mission (its
+        namespaces and ROS environment); IsolationError when it is not running."""
+        env = self.running()
+        if env is None:
+            raise isolation.IsolationError(f'no running mission in {self.path}')
+        isolation.exec_joined(env['launcher_pid'], env, argv)
 
     def read_events(self) -> list[dict]:
         """The sim's events so far (a line cut short by a kill is skipped)."""

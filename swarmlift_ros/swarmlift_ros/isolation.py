@@ -22,7 +22,6 @@ This module does not import rclpy.
 from __future__ import annotations
 
 import os
-import pathlib
 import shutil
 import socket
 import subprocess
@@ -132,33 +131,15 @@ def namespaces(pid: int | str = 'self') -> dict[str, str]:
     return {kind: os.readlink(f'/proc/{pid}/ns/{kind}') for kind in ('net', 'mnt')}
 
 
-def running_mission(run_dir: str | os.PathLike) -> dict | None:
-    """The env.json of a mission whose launcher still runs and has processes up, or None
-    (also while the launcher is still writing its run files)."""
-    import json
-    run = pathlib.Path(run_dir)
-    try:
-        info = json.loads((run / 'env.json').read_text())
-        cmdline = pathlib.Path(f'/proc/{info["launcher_pid"]}/cmdline').read_bytes()
-        pids = json.loads((run / 'pids.json').read_text() or '{}')
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-    if b'swarmlift_bringup.launcher' not in cmdline or not pids:
-        return None
-    return info
-
-
-def exec_joined(run_dir: str | os.PathLike, argv: Sequence[str]) -> NoReturn:
-    """Replace this process with ``argv`` run inside the network namespace of the running
-    mission of ``run_dir`` (its launcher's), with that mission's ROS environment."""
-    info = running_mission(run_dir)
-    if info is None:
-        raise IsolationError(f'no running mission in {run_dir}')
+def exec_joined(pid: int, ros: dict, argv: Sequence[str]) -> NoReturn:
+    """Replace this process with ``argv`` run inside the network and mount namespaces of
+    process ``pid`` (a running mission's launcher), with that mission's ROS environment
+    ``ros`` (its ros_env() values)."""
     nsenter = shutil.which('nsenter')
     if nsenter is None:
         raise IsolationError('nsenter not found (util-linux); cannot join the mission')
     env = dict(os.environ)
-    env.update({k: str(v) for k, v in info.items() if k in ros_env()})
+    env.update({k: str(v) for k, v in ros.items() if k in ros_env()})
     env.pop(MARK, None)
     env[OUTER] = os.readlink('/proc/self/ns/net')
     env[OUTER_MNT] = os.readlink('/proc/self/ns/mnt')
@@ -166,7 +147,6 @@ def exec_joined(run_dir: str | os.PathLike, argv: Sequence[str]) -> NoReturn:
     inner = [sys.executable, '-m', 'swarmlift_ros.isolation', '--inner', '--', *argv]
     sys.stdout.flush()
     sys.stderr.flush()
-    pid = info['launcher_pid']
     # the mount namespace too: Fast DDS's shared memory of the mission lives in its /dev/shm
     os.execvpe(nsenter, [nsenter, f'--net=/proc/{pid}/ns/net', f'--mount=/proc/{pid}/ns/mnt',
                          f'--wd={os.getcwd()}', '--', *inner], env)
@@ -195,13 +175,11 @@ def _inner(argv: list[str]) -> NoReturn:
 
 if __name__ == '__main__':
     args = sys.argv[1:]
-    if args[:1] == ['--join'] and len(args) >= 4 and args[2] == '--':
-        exec_joined(args[1], args[3:])
     if args[:2] != ['--inner', '--'] or len(args) < 3:
         # Plain use: python -m swarmlift_ros.isolation -- CMD ... runs CMD isolated.
         if args[:1] == ['--']:
             args = args[1:]
         if not args:
-            sys.exit('usage: python -m swarmlift_ros.isolation [--join RUN_DIR] -- CMD [ARGS...]')
+            sys.exit('usage: python -m swarmlift_ros.isolation -- CMD [ARGS...]')
         exec_isolated(args)
     _inner(args[2:])

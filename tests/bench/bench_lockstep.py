@@ -13,6 +13,11 @@ their range); the rates are medians. The ceiling runs as many rounds as the syst
 (short ceiling windows scattered far more).
 
     scripts/bench_lockstep [--sizes 7 15 30] [--duration S] [--repeats R] [--full]
+                           [--compare-tree OTHER_CHECKOUT]
+
+With ``--compare-tree`` every repeat also runs the system (/clock 10 Hz) of another checkout
+(with its own scripts/setup done), right after this one's, in the same namespace: a before and
+after of a change in one run, as the median of the per-repeat ratios this / other.
 """
 
 import argparse
@@ -118,14 +123,33 @@ def rss_mb(pid):
     return float('nan')
 
 
-def system(n, duration, clock_rate=10.0):
-    """Run the nominal mission with n agents; return (rtf, max agent RSS MB, final error)."""
+def other_tree_env(tree: pathlib.Path) -> dict:
+    """This environment without this checkout's workspace (its venv stays only as a path the
+    other checkout's scripts replace with their own)."""
+    env = {}
+    for key, value in os.environ.items():
+        if key in ('PYTHONPATH', 'AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'VIRTUAL_ENV') or \
+                key.startswith('COLCON'):
+            continue
+        kept = [part for part in value.split(os.pathsep) if str(ROOT) not in part]
+        if kept:
+            env[key] = os.pathsep.join(kept)
+    return env
+
+
+def system(n, duration, clock_rate=10.0, tree=None):
+    """Run the nominal mission with n agents (of another checkout ``tree``: through its
+    scripts/run_mission); return (rtf, max agent RSS MB, final error)."""
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = pathlib.Path(tmp) / 'run'
         cmd = launcher(nominal_with(tmp, n), duration, run_dir, '--no-record', '--clock-rate',
                        str(clock_rate))
+        env = None
+        if tree is not None:
+            cmd = [str(tree / 'scripts' / 'run_mission'), *cmd[3:]]
+            env = other_tree_env(tree)
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                text=True)
+                                text=True, env=env)
         rss = []
         while proc.poll() is None:
             time.sleep(1.0)
@@ -156,6 +180,8 @@ def main():
     ap.add_argument('--repeats', type=int, default=5, help='alternating measurements per n')
     ap.add_argument('--full', action='store_true',
                     help='the largest n also runs the whole 150 s mission once')
+    ap.add_argument('--compare-tree', type=pathlib.Path, metavar='CHECKOUT',
+                    help='also run the system of this other checkout in every repeat')
     args = ap.parse_args()
     isolation.ensure_isolated()
     cpu = next((ln.split(':', 1)[1].strip() for ln in
@@ -170,17 +196,31 @@ def main():
           'max agent RSS (MB) |')
     print('|---|---|---|---|---|---|---|')
     ticks = int(round(args.duration / load('nominal').control_period))  # per system run
+    compared = []
     for n in args.sizes:
-        ceil, sys10, sys100, rss = [], [], [], []
+        ceil, sys10, sys100, rss, other = [], [], [], [], []
         for _ in range(args.repeats):
             ceil.append(measured_ceiling(n, ticks))
             for rates, clock in ((sys10, 10.0), (sys100, 100.0)):
                 rtf, mem, _ = system(n, args.duration, clock_rate=clock)
                 rates.append(100 * rtf)
                 rss.append(mem)
+            if args.compare_tree:
+                other.append(100 * system(n, args.duration, tree=args.compare_tree)[0])
         c = statistics.median(ceil)
         print(f'| {n} | {c:.0f} | {share(sys10, ceil)} | {share(sys100, ceil)} | '
               f'{max(rss):.0f} |', flush=True)
+        if other:
+            compared.append((n, sys10, other))
+    if compared:
+        print(f'\nthis checkout against {args.compare_tree} (/clock 10 Hz, same repeats):')
+        print('| n | this (ticks/s) | other (ticks/s) | this / other, median of repeats '
+              '(range) |')
+        print('|---|---|---|---|')
+        for n, mine, theirs in compared:
+            ratios = [a / b for a, b in zip(mine, theirs, strict=True)]
+            print(f'| {n} | {statistics.median(mine):.0f} | {statistics.median(theirs):.0f} | '
+                  f'{statistics.median(ratios):.2f} ({min(ratios):.2f}-{max(ratios):.2f}) |')
     if args.full:
         n = max(args.sizes)
         rtf, mem, err = system(n, 150.0)
