@@ -12,11 +12,25 @@ import pytest
 
 from conftest import ROOT
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
-
 SEEDS = ['11', '12', '33']
 
 
+def test_the_record_check_tells_stalls_from_missing_or_foreign_events():
+    from swarmlift_bringup.chaos import LOST as L
+    from swarmlift_bringup.chaos import RECOVERED as R
+    from swarmlift_bringup.chaos import match
+    assert match([L, R], [L, R]) == (True, 0, True)
+    assert match([L, R, L, R], [L, R]) == (True, 1, True)            # one stall after
+    assert match([L, R, L, R, L, R], [L, R, L, R]) == (True, 1, True)
+    assert match([L], [L, R]) == (True, 0, False)                    # still to come
+    assert match([L, R, L], [L, R]) == (True, 0, False)              # a stall under way
+    assert match([], [L]) == (True, 0, False)
+    assert match([R], []) == (False, 0, False)                       # never lost
+    assert match([L, R], [])[:2] == (True, 1)                        # a stall is no fault
+
+
+@pytest.mark.ros
+@pytest.mark.slow
 def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):
     res = subprocess.run([str(ROOT / 'scripts' / 'chaos'), '--seeds', *SEEDS, '--duration',
                           '20', '--out', str(tmp_path)], capture_output=True, text=True,

@@ -340,3 +340,35 @@ def test_a_hung_shutdown_ends_within_the_exit_deadline():
                          env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
     assert res.returncode == -signal.SIGALRM
     assert time.monotonic() - t0 < 5.0
+
+
+def test_a_child_that_will_not_end_is_killed_after_its_parent_dies():
+    # a child that ignores SIGTERM and hangs in C code (as a node stuck in Fast DDS did), under
+    # a parent that is SIGKILLed: its guard tells it, then ends it within the deadline
+    from conftest import _reap
+    hang = ('import signal, ctypes; signal.signal(signal.SIGTERM, signal.SIG_IGN); '
+            'signal.signal(signal.SIGINT, signal.SIG_IGN); print("up", flush=True); '
+            'ctypes.CDLL(None).sleep(60)')
+    parent_code = ('import sys, time; from swarmlift_bringup.procs import ChildProcesses; '
+                   'c = ChildProcesses(); '
+                   f'ch = c.start("hang", [sys.executable, "-c", {hang!r}], deadline=1.0); '
+                   'print(ch.pid, ch.popen.pid, flush=True); time.sleep(60)')
+    parent = subprocess.Popen([sys.executable, '-c', parent_code], stdout=subprocess.PIPE,
+                              text=True)
+    pid, guard_pid = map(int, parent.stdout.readline().split())
+    time.sleep(0.5)
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    t0 = time.monotonic()
+
+    def alive(p):
+        try:
+            return pathlib.Path(f'/proc/{p}/stat').read_text().split()[2] != 'Z'
+        except OSError:
+            return False
+
+    while (alive(pid) or alive(guard_pid)) and time.monotonic() - t0 < 10:
+        time.sleep(0.05)
+        _reap()
+    assert not alive(pid) and not alive(guard_pid), 'the hung child outlived its deadline'
+    assert time.monotonic() - t0 < 5.0

@@ -127,7 +127,7 @@ class SimNode(Node):
         self.events_file = None
         if cfg.run_dir is not None:
             cfg.run_dir.mkdir(parents=True, exist_ok=True)
-            self.events_file = open(cfg.run_dir / 'events.jsonl', 'a', buffering=1)
+            self.events_file = open(cfg.run_dir / 'events.jsonl', 'w', buffering=1)
 
         self.pub_clock = self.create_publisher(Clock, '/clock', qos.CLOCK)
         self.pub_mission = self.create_publisher(MissionMsg, '/mission', qos.MISSION)

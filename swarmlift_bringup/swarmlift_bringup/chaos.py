@@ -17,8 +17,11 @@ After each run it checks:
   goes its ``/dev/shm``, and this process's own ``/dev/shm`` gained nothing;
 - bags: every bag is finished, or recoverable (``swarmlift_bringup.bag.recover``) and then
   summarizable (``swarmlift_bringup.bag_trajectory``), and so is every finished one;
-- the record: for every agent, the sim's lost and recovered events (``events.jsonl``) are
-  exactly the ones the faults done call for.
+- the record: for every agent, the sim's lost and recovered events (``events.jsonl``) hold
+  the ones the faults done call for, in order. Anything else must be a stall: a lost event
+  followed at once by a recovered one, an agent silent for more than the loss timeout with no
+  fault of ours (a busy machine does that, and the sim is right to say so); stalls are counted
+  and reported apart, anything else is a violation.
 
 Prints one line per run and the totals, writes ``chaos.json`` in ``--out``; exit 1 if any
 invariant was violated. The processes it signals are the ones of its own runs, by PID.
@@ -80,6 +83,23 @@ def plan(seed: int, n: int, duration: float) -> tuple[list[Fault], str]:
     return sorted(faults, key=lambda f: f.at), rng.choice(ENDINGS)
 
 
+def match(got: list[int], expected: list[int]) -> tuple[bool, int, bool]:
+    """(consistent, stalls, complete): whether ``got`` is ``expected`` with stalls (an extra
+    LOST at once followed by RECOVERED) between its events, how many stalls, and whether every
+    expected event is there (consistent but not complete: the rest may still come)."""
+    i = j = stalls = 0
+    while i < len(got):
+        if j < len(expected) and got[i] == expected[j]:
+            i, j = i + 1, j + 1
+        elif got[i:i + 2] == [LOST, RECOVERED]:
+            i, stalls = i + 2, stalls + 1
+        elif got[i:] == [LOST] and j == len(expected):
+            return True, stalls, False  # a stall under way
+        else:
+            return False, stalls, False
+    return True, stalls, j == len(expected)
+
+
 def descendants() -> set[int]:
     me = os.getpid()
     parent = {}
@@ -135,6 +155,7 @@ class Run:
         self.expected: dict[int, list[int]] = {k: [] for k in range(1, 8)}
         self.done: list[dict] = []   # {'t': sim s, 'kind': ..., 'target': ...}
         self.violations: list[str] = []
+        self.stalls = 0
         self.recorder_killed = False
         self.launcher: subprocess.Popen | None = None
         self.hogs: list[subprocess.Popen] = []
@@ -147,7 +168,8 @@ class Run:
         """Agents the sim counts live, whose every expected event the sim has recorded."""
         out = []
         for k, got in self.record().items():
-            if got == self.expected[k] and (not got or got[-1] == RECOVERED):
+            consistent, _, complete = match(got, self.expected[k])
+            if consistent and complete and (not got or got[-1] == RECOVERED):
                 out.append(k)
         return out
 
@@ -233,7 +255,12 @@ class Run:
                 self.wait(lambda: self._recorded(k) >= len(self.expected[k]), 30.0)
 
     def _recorded(self, k: int) -> int:
-        return len(self.record()[k])
+        """How many of agent k's expected events the sim has recorded so far."""
+        got, want = self.record()[k], self.expected[k]
+        for n in range(len(want), -1, -1):
+            if match(got, want[:n])[2]:
+                return n
+        return 0
 
     def drive(self) -> int | None:
         if self.args.load:
@@ -329,7 +356,9 @@ class Run:
 
     def _check_record(self) -> None:
         for k, got in self.record().items():
-            if got != self.expected[k]:
+            consistent, stalls, complete = match(got, self.expected[k])
+            self.stalls += stalls
+            if not consistent or not complete:
                 self.violations.append(f'agent {k}: the sim recorded {got}, the faults call '
                                        f'for {self.expected[k]}')
 
@@ -362,7 +391,7 @@ def main(argv: list[str] | None = None) -> int:
     seeds = args.seeds or [args.seed + i for i in range(args.runs)]
     args.runs = len(seeds)
     results = []
-    faults = violations = 0
+    faults = violations = stalls = 0
     t0 = time.monotonic()
     for i, seed in enumerate(seeds):
         shm_before = set(os.listdir('/dev/shm'))
@@ -372,22 +401,26 @@ def main(argv: list[str] | None = None) -> int:
         run.check(code, shm_before)
         faults += len(run.done)
         violations += len(run.violations)
+        stalls += run.stalls
         results.append({'seed': seed, 'ending': run.ending, 'exit': code, 'done': run.done,
-                        'violations': run.violations})
+                        'violations': run.violations, 'stalls': run.stalls})
         verdict = 'ok' if not run.violations else 'VIOLATED: ' + '; '.join(run.violations)
         what = ', '.join(f'{d["t"]:.1f} s {d["kind"]} {d["target"]}'.rstrip() for d in run.done)
+        stalled = f', {run.stalls} stalls' if run.stalls else ''
         print(f'chaos: run {i + 1}/{args.runs} seed {seed}: {len(run.done)} faults ({what}), '
-              f'ending {run.ending}, exit {code}, {time.monotonic() - started:.0f} s: {verdict}',
-              flush=True)
+              f'ending {run.ending}, exit {code}{stalled}, {time.monotonic() - started:.0f} s: '
+              f'{verdict}', flush=True)
     kinds: dict[str, int] = {}
     for r in results:
         for d in r['done']:
             kinds[d['kind']] = kinds.get(d['kind'], 0) + 1
-    summary = {'runs': args.runs, 'faults': faults, 'violations': violations, 'kinds': kinds,
+    summary = {'runs': args.runs, 'faults': faults, 'violations': violations, 'stalls': stalls,
+               'kinds': kinds,
                'load': args.load, 'duration': args.duration, 'results': results}
     (out / 'chaos.json').write_text(json.dumps(summary, indent=1))
     print(f'chaos: {args.runs} runs, {faults} faults injected, {violations} invariant '
-          f'violations, {time.monotonic() - t0:.0f} s; details in {out / "chaos.json"}')
+          f'violations, {stalls} stalls (an agent silent > loss timeout with no fault), '
+          f'{time.monotonic() - t0:.0f} s; details in {out / "chaos.json"}')
     print('chaos: faults by kind: ' + ', '.join(f'{k} {v}' for k, v in sorted(kinds.items())))
     return 1 if violations else 0
 

@@ -1,4 +1,5 @@
-"""Start and stop the OS processes of a run: each in its own process group, ended by its PGID.
+"""Start and stop the OS processes of a run: each in its own process group, ended by its PGID,
+each under a guard (swarmlift_bringup.guard) that bounds its end whoever its parent is.
 
 Nothing here ever signals a process it did not start. ``ChildProcesses.start`` refuses to start
 a process unless this one is isolated (``swarmlift_ros.isolation``), so no ROS process of the
@@ -9,33 +10,50 @@ from __future__ import annotations
 
 import ctypes
 import os
+import pathlib
 import signal
 import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import IO, Mapping, Sequence
 
+from swarmlift_bringup import guard
 from swarmlift_ros.isolation import require_isolated
 
 PR_SET_PDEATHSIG = 1
 _libc = ctypes.CDLL(None, use_errno=True)
+# wall s a child has to end once it was told to (by its guard, also when the launcher is dead)
+DEADLINE = 10.0
 
 
-def _die_with_parent() -> None:
-    """In the child before exec: get SIGTERM when the parent dies, so that a killed launcher
-    or test never leaves its processes behind."""
-    _libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+def _guard_dies_with_parent() -> None:
+    """In the guard before exec: get PARENT_DIED when the parent dies, so that a killed
+    launcher or test never leaves its processes behind (the guard tells its child)."""
+    _libc.prctl(PR_SET_PDEATHSIG, guard.PARENT_DIED, 0, 0, 0)
+
+
+def _guarded_pid(guard_pid: int, timeout: float = 10.0) -> int:
+    """The PID of the guard's child, once the guard has started it."""
+    path = pathlib.Path(f'/proc/{guard_pid}/task/{guard_pid}/children')
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            kids = path.read_text().split()
+        except OSError:
+            kids = []
+        if kids:
+            return int(kids[0])
+        time.sleep(0.002)
+    raise RuntimeError(f'the guard {guard_pid} started no child within {timeout} s')
 
 
 @dataclass
 class Child:
     name: str
-    popen: subprocess.Popen
+    popen: subprocess.Popen   # the guard
     argv: list[str]
-
-    @property
-    def pid(self) -> int:
-        return self.popen.pid
+    pid: int                  # the process itself, leader of its process group
 
     def alive(self) -> bool:
         return self.popen.poll() is None
@@ -50,7 +68,8 @@ class ChildProcesses:
     children: dict[str, Child] = field(default_factory=dict)
 
     def start(self, name: str, argv: Sequence[str], env: Mapping[str, str] | None = None,
-              stdout: IO | int | None = None, stderr: IO | int | None = None) -> Child:
+              stdout: IO | int | None = None, stderr: IO | int | None = None,
+              deadline: float = DEADLINE) -> Child:
         require_isolated(f'process {name!r}')
         if name in self.children and self.children[name].alive():
             pid = self.children[name].pid
@@ -58,10 +77,18 @@ class ChildProcesses:
         full_env = dict(os.environ)
         if env:
             full_env.update(env)
-        popen = subprocess.Popen(list(argv), env=full_env, stdout=stdout, stderr=stderr,
+        guarded = [sys.executable, '-m', 'swarmlift_bringup.guard', repr(float(deadline)),
+                   '--', *argv]
+        popen = subprocess.Popen(guarded, env=full_env, stdout=stdout, stderr=stderr,
                                  stdin=subprocess.DEVNULL, start_new_session=True,
-                                 preexec_fn=_die_with_parent)
-        child = Child(name, popen, list(argv))
+                                 preexec_fn=_guard_dies_with_parent)
+        try:
+            pid = _guarded_pid(popen.pid)
+        except RuntimeError:
+            popen.kill()
+            popen.wait()
+            raise
+        child = Child(name, popen, list(argv), pid)
         self.children[name] = child
         return child
 
@@ -96,10 +123,11 @@ class ChildProcesses:
                 except subprocess.TimeoutExpired:
                     pass
         for name in names:
-            try:
-                os.killpg(self.children[name].pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
+            for pgid in (self.children[name].pid, self.children[name].popen.pid):
+                try:
+                    os.killpg(pgid, signal.SIGKILL)
+                except (ProcessLookupError, PermissionError):
+                    pass
 
     def stop_all(self, timeout: float = 5.0) -> None:
         self.stop_many(list(self.children), timeout)

@@ -1,7 +1,8 @@
 """How a ROS process of swarmlift ends: within a bounded time, whatever hangs.
 
-Every node calls ``arm_exit_deadline`` as its shutdown begins (the launcher starts its children
-with PR_SET_PDEATHSIG, so they get SIGTERM when it dies, and begin their shutdown then).
+Every node calls ``arm_exit_deadline`` as its shutdown begins. The launcher starts every node
+under a guard (swarmlift_bringup.guard) that SIGTERMs it when the launcher dies and SIGKILLs
+it if it has not ended in time; this deadline is the node's own second line.
 """
 
 from __future__ import annotations
@@ -23,3 +24,7 @@ def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
     (exit status -14)."""
     signal.signal(signal.SIGALRM, signal.SIG_DFL)
     signal.setitimer(signal.ITIMER_REAL, seconds)
+    # the shutdown is under way and bounded: a second Ctrl-C or SIGTERM would only break
+    # into it (a KeyboardInterrupt inside destroy_node)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
