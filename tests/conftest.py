@@ -16,6 +16,8 @@ import time
 
 import pytest
 
+from swarmlift_bringup.procs import descendants  # noqa: F401 (tests import it from here)
+from swarmlift_bringup.procs import reap as _reap
 from swarmlift_ros import isolation
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -31,39 +33,6 @@ def pytest_configure(config):
             capman.stop_global_capturing()
         isolation.ensure_isolated()
     ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
-
-
-def descendants(pid: int | None = None) -> set[int]:
-    """PIDs of all live (non-zombie) descendants of ``pid`` (default: this process)."""
-    root = os.getpid() if pid is None else pid
-    parent = {}
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit():
-            continue
-        try:
-            stat = pathlib.Path('/proc', entry, 'stat').read_text()
-        except OSError:
-            continue
-        fields = stat.rsplit(')', 1)[1].split()
-        if fields[0] == 'Z':
-            continue
-        parent[int(entry)] = int(fields[1])
-    found = set()
-    frontier = {root}
-    while frontier:
-        frontier = {p for p, pp in parent.items() if pp in frontier} - found
-        found |= frontier
-    return found
-
-
-def _reap() -> None:
-    while True:
-        try:
-            pid, _ = os.waitpid(-1, os.WNOHANG)
-        except ChildProcessError:
-            return
-        if pid == 0:
-            return
 
 
 @pytest.fixture(autouse=True)

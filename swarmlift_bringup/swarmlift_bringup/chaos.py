@@ -43,6 +43,7 @@ import tempfile
 import time
 
 from payload_msgs.msg import SimEvent
+from swarmlift_bringup.procs import descendants, reap
 from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import isolation
 
@@ -100,25 +101,6 @@ def match(got: list[int], expected: list[int]) -> tuple[bool, int, bool]:
     return True, stalls, j == len(expected)
 
 
-def descendants() -> set[int]:
-    me = os.getpid()
-    parent = {}
-    for entry in os.listdir('/proc'):
-        if entry.isdigit():
-            try:
-                stat = pathlib.Path('/proc', entry, 'stat').read_text()
-            except OSError:
-                continue
-            fields = stat.rsplit(')', 1)[1].split()
-            if fields[0] != 'Z':
-                parent[int(entry)] = int(fields[1])
-    found, frontier = set(), {me}
-    while frontier:
-        frontier = {p for p, pp in parent.items() if pp in frontier} - found
-        found |= frontier
-    return found
-
-
 def in_namespaces(spaces: dict[str, str]) -> set[int]:
     """PIDs of processes in any of the given namespaces ({'net': 'net:[..]', ...})."""
     out = set()
@@ -132,16 +114,6 @@ def in_namespaces(spaces: dict[str, str]) -> set[int]:
             except OSError:
                 pass
     return out
-
-
-def reap() -> None:
-    while True:
-        try:
-            pid, _ = os.waitpid(-1, os.WNOHANG)
-        except ChildProcessError:
-            return
-        if pid == 0:
-            return
 
 
 class Run:

@@ -48,6 +48,40 @@ def _guarded_pid(guard_pid: int, timeout: float = 10.0) -> int:
     raise RuntimeError(f'the guard {guard_pid} started no child within {timeout} s')
 
 
+def descendants(pid: int | None = None) -> set[int]:
+    """PIDs of all live (non-zombie) descendants of ``pid`` (default: this process). With
+    PR_SET_CHILD_SUBREAPER set, orphans of its children count too."""
+    root = os.getpid() if pid is None else pid
+    parent = {}
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = pathlib.Path('/proc', entry, 'stat').read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(')', 1)[1].split()
+        if fields[0] != 'Z':
+            parent[int(entry)] = int(fields[1])
+    found: set[int] = set()
+    frontier = {root}
+    while frontier:
+        frontier = {p for p, pp in parent.items() if pp in frontier} - found
+        found |= frontier
+    return found
+
+
+def reap() -> None:
+    """Collect every child of this process that has ended (orphans a subreaper inherits)."""
+    while True:
+        try:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return
+        if pid == 0:
+            return
+
+
 @dataclass
 class Child:
     name: str
