@@ -27,6 +27,7 @@ def test_the_record_check_tells_stalls_from_missing_or_foreign_events():
     assert match([], [L]) == (True, 0, False)
     assert match([R], []) == (False, 0, False)                       # never lost
     assert match([L, R], [])[:2] == (True, 1)                        # a stall is no fault
+    assert match([L, R, L, R, L], [L, R, L]) == (True, 1, True)      # a stall in between
 
 
 @pytest.mark.ros

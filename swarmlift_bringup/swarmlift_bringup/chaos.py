@@ -52,6 +52,7 @@ LOST, RECOVERED = SimEvent.AGENT_LOST, SimEvent.AGENT_RECOVERED
 SHORT_STOP = (0.05, 0.15)       # wall s: well under the loss timeout (0.5 s)
 LONG_STOP = (1.5, 2.5)          # wall s: well over it
 MIN_FLYING = 4
+LAST_FAULT = 0.7                # of the mission: no fault later, its outcome must show
 ENDINGS = ('complete', 'sigint', 'sigkill')
 LEFTOVER_WAIT = 15.0            # wall s for orphans to end (PDEATHSIG + the exit deadline)
 
@@ -86,19 +87,29 @@ def plan(seed: int, n: int, duration: float) -> tuple[list[Fault], str]:
 
 def match(got: list[int], expected: list[int]) -> tuple[bool, int, bool]:
     """(consistent, stalls, complete): whether ``got`` is ``expected`` with stalls (an extra
-    LOST at once followed by RECOVERED) between its events, how many stalls, and whether every
-    expected event is there (consistent but not complete: the rest may still come)."""
-    i = j = stalls = 0
-    while i < len(got):
+    LOST at once followed by RECOVERED) between its events, how many stalls (the fewest that
+    explain it), and whether every expected event is there (consistent but not complete: the
+    rest may still come, or a stall is under way)."""
+    best: tuple[bool, int, bool] = (False, 0, False)
+
+    def walk(i: int, j: int, stalls: int) -> None:
+        nonlocal best
+        if i == len(got):
+            found = (True, stalls, j == len(expected))
+            if (found[2], -found[1]) > (best[2], -best[1]) or not best[0]:
+                best = found
+            return
         if j < len(expected) and got[i] == expected[j]:
-            i, j = i + 1, j + 1
-        elif got[i:i + 2] == [LOST, RECOVERED]:
-            i, stalls = i + 2, stalls + 1
-        elif got[i:] == [LOST] and j == len(expected):
-            return True, stalls, False  # a stall under way
-        else:
-            return False, stalls, False
-    return True, stalls, j == len(expected)
+            walk(i + 1, j + 1, stalls)
+        if got[i:i + 2] == [LOST, RECOVERED]:
+            walk(i + 2, j, stalls + 1)
+        elif got[i:] == [LOST]:  # a stall under way at the end
+            found = (True, stalls, False)
+            if not best[0]:
+                best = found
+
+    walk(0, 0, 0)
+    return best
 
 
 def in_namespaces(spaces: dict[str, str]) -> set[int]:
@@ -128,6 +139,8 @@ class Run:
         self.done: list[dict] = []   # {'t': sim s, 'kind': ..., 'target': ...}
         self.violations: list[str] = []
         self.stalls = 0
+        self.cut_short = False  # the mission ended while a fault's outcome was awaited
+        self.ended_by_us = False
         self.recorder_killed = False
         self.launcher: subprocess.Popen | None = None
         self.hogs: list[subprocess.Popen] = []
@@ -160,7 +173,10 @@ class Run:
     def wait(self, pred, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
         while not pred():
-            if time.monotonic() >= deadline or self.launcher.poll() is not None:
+            if self.launcher.poll() is not None:
+                self.cut_short = True
+                return pred()
+            if time.monotonic() >= deadline:
                 return pred()
             time.sleep(0.05)
         return True
@@ -251,12 +267,15 @@ class Run:
             for f in self.faults:
                 if not self.wait(lambda f=f: self.sim_time() >= f.at, wall_budget):
                     break
+                if self.sim_time() > LAST_FAULT * self.args.duration:
+                    break  # too late to see its outcome before the mission ends
                 self.inject(f)
             if self.ending != 'complete':
                 self.wait(lambda: self.sim_time() >= 0.9 * self.args.duration, wall_budget)
                 if self.launcher.poll() is None:
                     sig = signal.SIGINT if self.ending == 'sigint' else signal.SIGKILL
                     os.kill(self.launcher.pid, sig)
+                    self.ended_by_us = True
                     self.did(f'{signal.Signals(sig).name} launcher', 'launcher')
             try:
                 return self.launcher.wait(wall_budget)
@@ -272,10 +291,13 @@ class Run:
 
     # --- the invariants ------------------------------------------------------------------------
     def check(self, code: int | None, shm_before: set[str]) -> None:
-        want = {'complete': {3} if self.recorder_killed else {0}, 'sigint': {130},
+        completed = {3} if self.recorder_killed else {0}
+        want = {'complete': completed, 'sigint': {130},
                 'sigkill': {-signal.SIGKILL}}[self.ending]
-        if self.ending == 'sigint' and code == 0:
-            want = {0}  # the mission completed before the Ctrl-C arrived
+        if self.ending != 'complete' and not self.ended_by_us:
+            want = completed  # the mission completed before its ending was due
+        elif self.ending == 'sigint':
+            want = want | completed  # it completed while the Ctrl-C was on its way
         if code not in want:
             self.violations.append(f'launcher exit {code}, expected {sorted(want)}')
         self._check_leftovers(shm_before)
@@ -330,7 +352,7 @@ class Run:
         for k, got in self.record().items():
             consistent, stalls, complete = match(got, self.expected[k])
             self.stalls += stalls
-            if not consistent or not complete:
+            if not consistent or not (complete or self.cut_short):
                 self.violations.append(f'agent {k}: the sim recorded {got}, the faults call '
                                        f'for {self.expected[k]}')
 
