@@ -33,8 +33,10 @@ def test_the_record_check_tells_stalls_from_missing_or_foreign_events():
 @pytest.mark.ros
 @pytest.mark.slow
 def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):
+    # 30 s missions: the faults come by sim time, their outcomes take wall time, and a faster
+    # machine flies further meanwhile (20 s left too little room for the last ones)
     res = subprocess.run([str(ROOT / 'scripts' / 'chaos'), '--seeds', *SEEDS, '--duration',
-                          '20', '--out', str(tmp_path)], capture_output=True, text=True,
+                          '30', '--out', str(tmp_path)], capture_output=True, text=True,
                          timeout=900)
     print(res.stdout)
     report = json.loads((tmp_path / 'chaos.json').read_text())
