@@ -22,6 +22,7 @@ import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.callback_groups import CallbackGroup
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from payload_msgs.msg import AgentCommand, AgentState
@@ -39,6 +40,7 @@ from swarmlift_ros.process import arm_exit_deadline
 
 POLL_EVERY = 10   # states between two takes of the polled subscriptions
 POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission
+ACK_WAIT = 2.0    # wall s at most, at the end, for the readers to acknowledge every command
 
 
 class PolledGroup(CallbackGroup):
@@ -199,6 +201,13 @@ def main(args=None) -> None:
     finally:
         arm_exit_deadline()
         if node is not None:
+            # what a slow reader (a recorder on a busy machine) has not acknowledged yet goes
+            # away with the writer (the sim waits for its own readers' acks before it ends, so
+            # this is a second line; after a signal the context may be gone already)
+            try:
+                node._pub.wait_for_all_acked(Duration(seconds=ACK_WAIT))
+            except Exception:  # noqa: BLE001 - an invalid context: nothing left to wait for
+                pass
             node.destroy_node()
         rclpy.try_shutdown()
 

@@ -27,6 +27,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -48,6 +49,8 @@ from swarmlift_ros.scenarios import load
 
 # wall s of one executor wait while the sim waits for answers (the loss timeout's resolution)
 WAIT_STEP = 0.02
+# wall s at most the sim waits at the end for its readers to acknowledge everything
+ACK_WAIT = 3.0
 
 
 def _range(text: str, lo: float = 0.0, hi: float = 1e9) -> ParameterDescriptor:
@@ -346,11 +349,21 @@ class SimNode(Node):
         traj = log.arrays()
         self._write_outputs(traj, metrics.summarize_run(
             sc, traj, commands_rejected=self.rejections.total, real_time_factor=rtf))
-        # let the last messages (events, clock) drain before the node goes away
-        end = time.monotonic() + 0.3
-        while time.monotonic() < end:
-            self.command_executor.spin_once(timeout_sec=0.05)
+        self.await_acks(ACK_WAIT)
         return 0
+
+    def await_acks(self, budget: float) -> None:
+        """Until every reader of every topic has acknowledged what the sim sent (``budget``
+        wall s at most in all): a writer that goes away takes with it what a slow reader (a
+        recorder on a busy machine) has not acknowledged yet."""
+        deadline = time.monotonic() + budget
+        for pub in (*self.pub_state, self.pub_clock, self.pub_payload, self.pub_events,
+                    self.pub_diag, self.pub_markers, self.pub_mission):
+            left = deadline - time.monotonic()
+            if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                self.get_logger().warn(f'not every reader acknowledged {pub.topic_name} '
+                                       f'within {budget} s')
+                return
 
     def _await_answers(self, first: bool) -> None:
         """Lock-step: until every live agent answered this tick, or the loss timeout."""

@@ -124,14 +124,17 @@ def rss_mb(pid):
 
 
 def other_tree_env(tree: pathlib.Path) -> dict:
-    """This environment without this checkout's workspace (its venv stays only as a path the
-    other checkout's scripts replace with their own)."""
+    """This environment for another checkout: this checkout's venv becomes the other's (its
+    libraries are on LD_LIBRARY_PATH), the rest of this checkout's workspace goes; the other
+    checkout's scripts source their own."""
+    venv, other = str(ROOT / '.venv'), str(tree / '.venv')
     env = {}
     for key, value in os.environ.items():
         if key in ('PYTHONPATH', 'AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'VIRTUAL_ENV') or \
                 key.startswith('COLCON'):
             continue
-        kept = [part for part in value.split(os.pathsep) if str(ROOT) not in part]
+        kept = [part.replace(venv, other) for part in value.split(os.pathsep)
+                if part.startswith(venv) or str(ROOT) not in part]
         if kept:
             env[key] = os.pathsep.join(kept)
     return env
