@@ -54,7 +54,7 @@ LONG_STOP = (1.5, 2.5)          # wall s: well over it
 MIN_FLYING = 4
 LAST_FAULT = 0.7                # of the mission: no fault later, its outcome must show
 ENDINGS = ('complete', 'sigint', 'sigkill')
-LEFTOVER_WAIT = 15.0            # wall s for orphans to end (PDEATHSIG + the exit deadline)
+LEFTOVER_WAIT = 25.0            # wall s for orphans to end (the guards, recorder: 20 s)
 
 
 @dataclasses.dataclass

@@ -38,13 +38,17 @@ from swarmlift.scenario import (
     ScenarioError,
     check_duration,
 )
-from swarmlift_bringup.procs import ChildProcesses
+from swarmlift_bringup.procs import DEADLINE, ChildProcesses
 from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import convert, diagnostics, isolation
 from swarmlift_ros.process import arm_exit_deadline
 from swarmlift_ros.scenarios import load
 
 RECORDER = 'recorder'
+# wall s the recorder has from SIGINT to its end before SIGTERM (its drain takes up to 10 s),
+# and its guard's deadline
+RECORDER_STOP = 14.0
+RECORDER_DEADLINE = 20.0
 # wall s the launcher itself has to end once it began stopping (its children take <= 9 s each)
 LAUNCHER_EXIT_DEADLINE = 60.0
 
@@ -221,8 +225,9 @@ class Launcher:
             self.logs[name] = open(self.run_folder.log(name), 'ab')
         return self.logs[name]
 
-    def _start(self, name: str, argv: list[str]) -> int:
-        child = self.procs.start(name, argv, stdout=self._log(name), stderr=subprocess.STDOUT)
+    def _start(self, name: str, argv: list[str], deadline: float = DEADLINE) -> int:
+        child = self.procs.start(name, argv, stdout=self._log(name), stderr=subprocess.STDOUT,
+                                 deadline=deadline)
         self.killed_by_us.discard(name)
         self._write_pids()
         return child.pid
@@ -240,7 +245,7 @@ class Launcher:
         index = self.recorder_starts
         self.recorder_starts += 1
         return self._start(RECORDER, recorder_argv(self.run_folder, self.sc, self.args.zstd,
-                                                   index))
+                                                   index), deadline=RECORDER_DEADLINE)
 
     def kill_agent(self, k: int, sim_time: float) -> None:
         name = f'agent_{k}'
@@ -352,6 +357,8 @@ class Launcher:
     def _stop_all(self) -> None:
         # the recorder last, so that it takes everything the others sent
         self.procs.stop_many([m for m in self.procs.children if m != RECORDER])
+        if RECORDER in self.procs.children:  # it drains what is queued, then finishes the bag
+            self.procs.stop(RECORDER, timeout=RECORDER_STOP)
         self.procs.stop_all()
         for f in self.logs.values():
             f.close()

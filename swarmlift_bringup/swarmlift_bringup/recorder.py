@@ -44,7 +44,11 @@ from swarmlift_ros.isolation import is_isolated, require_isolated
 from swarmlift_ros.process import arm_exit_deadline
 
 # wall s from SIGINT/SIGTERM to the recorder's end, whatever hangs
-RECORDER_EXIT_DEADLINE = 10.0
+RECORDER_EXIT_DEADLINE = 15.0
+# wall s at most of taking what is still queued after SIGINT/SIGTERM: a recorder kept behind
+# by a busy machine holds up to recorder_lead of every topic (n = 30, zstd, two CPU hogs: more
+# than the 2 s this once was, and the last messages were lost)
+DRAIN_MAX = 10.0
 
 BASE_TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
@@ -220,9 +224,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         while not stop['now']:
             ex.spin_once(timeout_sec=0.1)
-        # take what is still queued (0.3 s of quiet, 2 s at most) before finishing the file
+        # take what is still queued (0.3 s of quiet, DRAIN_MAX at most) before finishing
         quiet_since = start = time.monotonic()
-        while time.monotonic() - quiet_since < 0.3 and time.monotonic() - start < 2.0:
+        while time.monotonic() - quiet_since < 0.3 and time.monotonic() - start < DRAIN_MAX:
             before = node.received
             ex.spin_once(timeout_sec=0.05)
             if node.received != before:
