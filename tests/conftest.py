@@ -12,13 +12,14 @@ import pathlib
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import pytest
 
 from swarmlift_bringup.procs import descendants  # noqa: F401 (tests import it from here)
 from swarmlift_bringup.procs import reap as _reap
-from swarmlift_ros import isolation
+from swarmlift_ros import isolation, rosnet
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -26,12 +27,16 @@ PR_SET_CHILD_SUBREAPER = 36
 
 
 def pytest_configure(config):
+    # a network a developer has up (scripts/rosnet) is not the suite's: scripts the tests start
+    # outside the suite's namespace look for one in a folder of the suite's own
+    if not isolation.is_isolated() or rosnet.HOME_ENV not in os.environ:
+        os.environ[rosnet.HOME_ENV] = tempfile.mkdtemp(prefix='swarmlift-test-rosnet-')
     if not isolation.is_isolated():
         # Give the real stdout/stderr back before the exec, else the output is lost.
         capman = config.pluginmanager.getplugin('capturemanager')
         if capman is not None:
             capman.stop_global_capturing()
-        isolation.ensure_isolated()
+        isolation.ensure_isolated(shared=False)
     ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
 
 

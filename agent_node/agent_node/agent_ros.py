@@ -111,7 +111,7 @@ class AgentNode(qos.LeanNode):
         self.rejected = 0
         self.answered = 0
         self._cmd = AgentCommand()
-        self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
+        self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND_WRITER)
         self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION)
         self.create_subscription(AgentState, 'state', self._on_state, qos.STATE,
                                  callback_group=self.default_callback_group)

@@ -51,6 +51,7 @@ from swarmlift_ros.scenarios import load
 WAIT_STEP = 0.02
 # wall s at most the sim waits at the end for its readers to acknowledge everything
 ACK_WAIT = 3.0
+WAIT_REPEAT = 5.0  # wall s between two 'waiting for' lines that say the same
 
 
 def _range(text: str, lo: float = 0.0, hi: float = 1e9) -> ParameterDescriptor:
@@ -114,6 +115,11 @@ class SimNode(Node):
             effective_lead(cfg.recorder_lead, [self.clock_every * sc.control_period,
                                                self.payload_every * sc.control_period]),
             cfg.recorder_timeout, self.get_logger().info, self.get_logger().warn)
+        if self.pacing.lead > qos.TICK_HISTORY // 2 * sc.control_period:
+            self.get_logger().warn(
+                f'recorder_lead {self.pacing.lead:g} s is more than half of the '
+                f'{qos.TICK_HISTORY} ticks a writer keeps for a slow reader: a recorder that '
+                'far behind may lose messages that are not repaired in time')
         self.wall0 = time.monotonic()
 
         self.world = World(sc)
@@ -138,7 +144,8 @@ class SimNode(Node):
         self.pub_markers = self.create_publisher(MarkerArray, '/swarm/markers', qos.OBSERVER)
         self.pub_events = self.create_publisher(SimEvent, '/sim/events', qos.EVENTS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.EVENTS)
-        self.pub_state = [self.create_publisher(AgentState, f'/agent_{k + 1}/state', qos.STATE)
+        self.pub_state = [self.create_publisher(AgentState, f'/agent_{k + 1}/state',
+                                                qos.STATE_WRITER)
                           for k in range(n)]
         self.states = convert.AgentStates(n, sc.obstacles)
         # The command subscriptions live on a lean inner node of their own: the tick loop
@@ -289,15 +296,31 @@ class SimNode(Node):
                        self.get_subscriptions_info_by_topic(f'/agent_{k + 1}/cmd'))
                    for k in range(self.world.n))
 
+    def _missing_agents(self) -> list[int]:
+        """The agents (1-based) whose state nobody reads or whose cmd nobody publishes yet."""
+        return [k + 1 for k in range(self.world.n)
+                if self.pub_state[k].get_subscription_count() == 0 or
+                self.count_publishers(f'/agent_{k + 1}/cmd') == 0]
+
     def _wait_for_agents(self) -> None:
         deadline = time.monotonic() + self.cfg.startup_timeout
+        said, said_at = None, 0.0
         while time.monotonic() < deadline:
-            ready = all(p.get_subscription_count() > 0 for p in self.pub_state) and all(
-                self.count_publishers(f'/agent_{k + 1}/cmd') > 0 for k in range(self.world.n))
+            missing = self._missing_agents()
+            ready = not missing
             if ready and self.cfg.wait_for_recorder:
                 ready = self._recorder_ready()
+                missing = [] if ready else ['the recorder']
+            now = time.monotonic()
+            if missing and (missing != said or now - said_at >= WAIT_REPEAT):
+                # a person starting the agents by hand sees whom the sim still waits for
+                self.get_logger().info('waiting for ' + (
+                    'agents ' + ', '.join(map(str, missing)) if isinstance(missing[0], int)
+                    else missing[0]))
+                said, said_at = missing, now
             self.service_executor.spin_once(timeout_sec=0.0)
             if ready:
+                self.get_logger().info(f'all {self.world.n} agents are in: flying')
                 # the graph shows an endpoint a little before every peer has matched it
                 end = time.monotonic() + 1.0
                 while time.monotonic() < end:

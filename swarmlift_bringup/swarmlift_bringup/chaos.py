@@ -378,7 +378,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.runs < 1 or not args.duration >= 10:
         print('chaos: error: --runs must be >= 1 and --duration >= 10 s', file=sys.stderr)
         return 2
-    isolation.ensure_isolated()  # each run nests a namespace of its own inside this one
+    # each run nests a namespace of its own inside this one
+    isolation.ensure_isolated(shared=False)
     ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
     out = pathlib.Path(args.out) if args.out else pathlib.Path(tempfile.mkdtemp(prefix='chaos-'))
     out.mkdir(parents=True, exist_ok=True)

@@ -29,7 +29,6 @@ import time
 import yaml
 
 from sim_node.settings import Mode
-from swarmlift.controller import PARAM_SCALARS, PARAM_VECTORS
 from swarmlift.scenario import (
     FailureEvent,
     FailureKind,
@@ -38,9 +37,10 @@ from swarmlift.scenario import (
     ScenarioError,
     check_duration,
 )
+from swarmlift_bringup.params import agent_params, rate_problems, sim_params
 from swarmlift_bringup.procs import DEADLINE, ChildProcesses
 from swarmlift_bringup.runfolder import RunFolder
-from swarmlift_ros import convert, diagnostics, isolation
+from swarmlift_ros import convert, diagnostics, isolation, rosnet
 from swarmlift_ros.process import arm_exit_deadline
 from swarmlift_ros.scenarios import load
 
@@ -60,26 +60,6 @@ class ExitCode(enum.IntEnum):
     BAG_RECOVERED = 3
     SIM_DIED = 4
     INTERRUPTED = 130
-
-
-def agent_params(sc: Scenario, k: int, cmd_subscribers: int = 1) -> dict:
-    """The params file of agent k (1-based): the scenario's law, nothing about the payload's
-    state. Floats are written with repr, so they load back bit for bit."""
-    c = sc.control
-    prm = {'use_sim_time': True, 'agent_id': k, 'control_period': sc.control_period,
-           'cmd_subscribers': cmd_subscribers}
-    prm.update({n: [float(v) for v in getattr(c, n)] for n in PARAM_VECTORS})
-    prm.update({n: float(getattr(c, n)) for n in PARAM_SCALARS})
-    return {f'/agent_{k}/agent': {'ros__parameters': prm}}
-
-
-def sim_params(sc: Scenario, run: RunFolder, mode: str, duration: float, clock_rate: float,
-               payload_rate: float, record: bool) -> dict:
-    return {'/sim': {'ros__parameters': {
-        'scenario': str(run.scenario), 'mode': mode, 'duration': float(duration),
-        'loss_timeout': sc.loss_timeout, 'run_dir': str(run.path),
-        'clock_rate': float(clock_rate), 'payload_rate': float(payload_rate),
-        'wait_for_recorder': bool(record)}}}
 
 
 def agent_argv(run: RunFolder, k: int, cmd_subscribers: int | None = None) -> list[str]:
@@ -206,8 +186,8 @@ class Launcher:
         # the scenario as merged and validated: what the sim runs and the bag keeps
         run.scenario.write_text(yaml.safe_dump(sc.raw, sort_keys=False))
         run.sim_params.write_text(yaml.safe_dump(sim_params(
-            sc, run, mode, self.duration, self.args.clock_rate, self.args.payload_rate,
-            self.args.record)))
+            sc, run.scenario, run.path, mode, self.duration, self.args.clock_rate,
+            self.args.payload_rate, self.args.record)))
         readers = 2 if self.args.record else 1  # the sim (and the recorder) read every cmd
         for k in range(1, self.n + 1):
             run.agent_params(k).write_text(yaml.safe_dump(agent_params(sc, k, readers)))
@@ -444,10 +424,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
     """Every problem of the command line against the scenario (empty: fine)."""
     problems = [p for p in (check_duration(args.duration, '--duration'),) if p]
-    for flag, rate in (('--clock-rate', args.clock_rate), ('--payload-rate', args.payload_rate)):
-        if not math.isfinite(rate) or not 0 < rate <= 1.0 / sc.control_period:
-            problems.append(f'{flag} must be in (0, {1.0 / sc.control_period:g}] Hz (the control '
-                            f'rate), got {rate!r}')
+    problems += rate_problems(sc, {'--clock-rate': args.clock_rate,
+                                   '--payload-rate': args.payload_rate})
     for flag, pairs in (('--kill-agent', args.kill_agent),
                         ('--restart-agent', args.restart_agent)):
         for k, t in pairs:
@@ -470,9 +448,24 @@ def main(argv: list[str] | None = None) -> int:
         for p in problems:
             print(f'run_mission: error: {p}', file=sys.stderr)
         return ExitCode.BAD_INPUT
+    busy = running_sims()
+    if busy:
+        print(f'run_mission: error: a sim already runs in the network of scripts/rosnet (pid '
+              f'{busy[0]}); one mission at a time per network: stop it, or `scripts/rosnet '
+              'down` first', file=sys.stderr)
+        return ExitCode.BAD_INPUT
     isolation.ensure_isolated()
     signal.signal(signal.SIGTERM, _terminate)
     return Launcher(sc, args).run()
+
+
+def running_sims() -> list[int]:
+    """PIDs of the sims in the network of scripts/rosnet that this launcher would join."""
+    if isolation.is_isolated():
+        return []
+    net = rosnet.current()
+    return [] if net is None else [pid for pid, what in net.members() if what.startswith(
+        ('sim_node.sim_ros', 'swarmlift_bringup.nodes sim'))]
 
 
 def _terminate(signum, frame):

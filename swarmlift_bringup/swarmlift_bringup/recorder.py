@@ -1,6 +1,7 @@
 """recorder: record swarm topics to MCAP in rosbag2's layout (swarmlift_bringup.bag).
 
-    scripts/record --out run.mcap [--swarm-size N] [--topics /a /b ...] [--zstd]
+    scripts/recorder [--out run.mcap] [--swarm-size N] [--topics /a /b ...] [--zstd]
+    (scripts/record is the same command)
 
 Subscribes raw (serialized CDR) and writes the bytes as received, with sim time (``/clock``) as
 log time and the sender's timestamp as publish time. The chunk in progress is closed every
@@ -36,11 +37,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from swarmlift_bringup.bag import BagWriter
-from swarmlift_bringup.runfolder import RunFolder, latest
-from swarmlift_ros import diagnostics
+from swarmlift_bringup.runfolder import RunFolder, latest, runs_root
+from swarmlift_ros import diagnostics, rosnet
 from swarmlift_ros import qos as swarm_qos
 from swarmlift_ros.convert import message_class
-from swarmlift_ros.isolation import is_isolated, require_isolated
+from swarmlift_ros.isolation import ensure_isolated, is_isolated, require_isolated
 from swarmlift_ros.process import arm_exit_deadline
 
 # wall s from SIGINT/SIGTERM to the recorder's end, whatever hangs
@@ -184,8 +185,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='record', description=__doc__.splitlines()[0])
     ap.add_argument('--join', metavar='RUN_DIR', default=str(latest()),
                     help='record the running mission of this run folder (default: runs/latest)'
-                    "; started outside a mission's namespace, the recorder joins it")
-    ap.add_argument('--out', required=True, help='the .mcap file to write')
+                    "; started outside a mission's namespace, the recorder joins it (while "
+                    'scripts/rosnet holds a network, it joins that instead)')
+    ap.add_argument('--out', help='the .mcap file to write (default: '
+                    'runs/recording-<time>.mcap)')
     ap.add_argument('--swarm-size', type=int, default=7,
                     help='record the swarm topics of this many agents (default 7)')
     ap.add_argument('--topics', nargs='+', help='record only these topics (types from the '
@@ -194,13 +197,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--flush-every', type=float, default=0.25, help='wall s between chunks')
     ap.add_argument('--scenario', help='scenario file to store in the bag metadata')
     args = ap.parse_args(argv)
+    if args.out is None:
+        args.out = str(runs_root() / f'recording-{time.strftime("%Y%m%d-%H%M%S")}.mcap')
+        pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        argv = [*sys.orig_argv, '--out', args.out]  # the same name after the re-exec
+    else:
+        argv = sys.orig_argv
     if not is_isolated():
+        if rosnet.current() is not None:
+            ensure_isolated(argv)  # joins the network (no return)
         run = RunFolder(args.join)
         if run.running() is None:
             print(f'record: error: no running mission in {args.join}; start scripts/run_mission'
-                  ' first (it records by itself), or give --join RUN_DIR', file=sys.stderr)
+                  ' first (it records by itself), give --join RUN_DIR, or start a network '
+                  '(scripts/rosnet up) and the nodes in it', file=sys.stderr)
             return 2
-        run.join(sys.orig_argv)
+        run.join(argv)
     require_isolated('recorder')
     known = swarm_topics(args.swarm_size)
     topics = {t: known.get(t) for t in args.topics} if args.topics else known

@@ -12,8 +12,9 @@ a run is left in the machine's ``/dev/shm``, however its processes died.
 
 ``ensure_isolated(argv)`` re-executes the calling program inside such a namespace
 (``unshare --net --mount``, then ``ip link set lo up`` and the tmpfs) unless it already runs in
-one; children started from there inherit the namespace. ``require_isolated()`` is the guard
-every node calls first. A user who really wants agents on several hosts opts out with
+one; children started from there inherit the namespace. While ``scripts/rosnet up`` holds a
+shared one (``swarmlift_ros.rosnet``), the scripts join that instead. ``require_isolated()``
+is the guard every node calls first. A user who really wants agents on several hosts opts out with
 ``SWARMLIFT_NETWORK=1`` and sets ``ROS_AUTOMATIC_DISCOVERY_RANGE``/``ROS_STATIC_PEERS``.
 
 This module does not import rclpy.
@@ -79,8 +80,10 @@ def ros_env(domain_id: int | None = None) -> dict[str, str]:
     }
 
 
-def ensure_isolated(argv: Sequence[str] | None = None) -> None:
-    """Return if this process may start ROS; otherwise re-exec ``argv`` isolated (no return).
+def ensure_isolated(argv: Sequence[str] | None = None, shared: bool = True) -> None:
+    """Return if this process may start ROS; otherwise re-exec ``argv`` isolated (no return):
+    inside the local network of ``scripts/rosnet`` when one is up and ``shared``, else in a
+    fresh namespace of its own (benchmarks, tests and the chaos test pass ``shared=False``).
 
     ``argv`` defaults to the interpreter's own command line (``sys.orig_argv``).
     """
@@ -92,6 +95,11 @@ def ensure_isolated(argv: Sequence[str] | None = None) -> None:
               file=sys.stderr)
         return
     argv = list(argv if argv is not None else sys.orig_argv)
+    if shared:
+        from swarmlift_ros import rosnet
+        net = rosnet.current()
+        if net is not None:
+            net.join(argv)
     exec_isolated(argv)
 
 

@@ -4,10 +4,21 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-# Lock-step state and command traffic: nothing may be lost, only the newest matters.
+# Lock-step state and command traffic: nothing may be lost, only the newest matters to the
+# sim and the agents (their readers keep the last 10).
 STATE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 COMMAND = STATE
+# ... but a writer keeps more: a sample a reader missed (its shared-memory port full, the
+# recorder on a busy machine) is sent again only while it is still in the writer's history.
+# With 10, two CPU hogs and n = 30, a bag lost single ticks of up to 30 topics at once
+# (scripts/bench_recorder --sizes 30 --compression zstd --load); the repair comes later than
+# 10 ticks. TICK_HISTORY ticks is 2 s of sim time, more than the recorder's lead (0.5 s).
+TICK_HISTORY = 200
+STATE_WRITER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=TICK_HISTORY,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+COMMAND_WRITER = STATE_WRITER
 # The mission is latched: an agent that starts (or restarts) late still receives it.
 MISSION = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
@@ -16,7 +27,7 @@ MISSION = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 # Observers (payload state, markers) and events.
-OBSERVER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+OBSERVER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=TICK_HISTORY,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,

@@ -186,7 +186,7 @@ def main():
     ap.add_argument('--compare-tree', type=pathlib.Path, metavar='CHECKOUT',
                     help='also run the system of this other checkout in every repeat')
     args = ap.parse_args()
-    isolation.ensure_isolated()
+    isolation.ensure_isolated(shared=False)
     cpu = next((ln.split(':', 1)[1].strip() for ln in
                 pathlib.Path('/proc/cpuinfo').read_text().splitlines()
                 if ln.startswith('model name')), platform.processor())

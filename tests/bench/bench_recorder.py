@@ -1,6 +1,7 @@
 """Recorder benchmark: throughput and loss of the recorder during lock-step missions.
 
-    scripts/bench_recorder [--sizes 7 30] [--duration S] [--load]
+    scripts/bench_recorder [--sizes 7 30] [--duration S] [--compression none zstd] [--load]
+                           [--repeat K]
 
 For each n, with and without zstd: messages recorded per wall second, MB per sim minute, and
 loss: how many of the messages the sim and agents sent (one state and one command per agent
@@ -45,12 +46,36 @@ def run(n, duration, zstd):
         short = {t: want - counts.get(t, 0) for t, want in expected.items()
                  if counts.get(t, 0) < want}
         if short:
-            print(f'n = {n}, zstd {zstd}: missing per topic {short}', flush=True)
+            print(f'n = {n}, zstd {zstd}: missing per topic {short}; ticks missing: '
+                  f'{missing_ticks(bag, short, ticks)}', flush=True)
         missing = sum(short.values())
         total = sum(counts.values())
         wall = duration / summary['real_time_factor']
         return total / wall, bag.stat().st_size / 1e6 / (duration / 60), missing, \
             sum(expected.values())
+
+
+def missing_ticks(bag: pathlib.Path, topics, ticks: int) -> dict[str, str]:
+    """Which ticks (stamp x 100) of each short topic are not in the bag, as ranges."""
+    from mcap.reader import make_reader
+
+    from swarmlift_bringup.recorder import leading_stamp
+    seen = {t: set() for t in topics}
+    with open(bag, 'rb') as f:
+        for _, channel, message in make_reader(f).iter_messages(topics=list(topics)):
+            seen[channel.topic].add(round(leading_stamp(message.data) * 100))
+    out = {}
+    for topic, got in seen.items():
+        step = 10 if topic == '/clock' else 1
+        gone = [k for k in range(0, ticks + 1, step) if k not in got]
+        ranges, start = [], None
+        for i, k in enumerate(gone):
+            start = k if start is None else start
+            if i + 1 == len(gone) or gone[i + 1] != k + step:
+                ranges.append(f'{start}' if start == k else f'{start}-{k}')
+                start = None
+        out[topic] = ','.join(ranges)
+    return out
 
 
 def hogs(count: int = 2) -> list[subprocess.Popen]:
@@ -61,9 +86,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--sizes', type=int, nargs='+', default=[7, 30])
     ap.add_argument('--duration', type=float, default=20.0)
+    ap.add_argument('--compression', nargs='+', choices=['none', 'zstd'],
+                    default=['none', 'zstd'])
     ap.add_argument('--load', action='store_true', help='also with two CPU hogs running')
+    ap.add_argument('--repeat', type=int, default=1, help='measure every row this many times')
     args = ap.parse_args()
-    isolation.ensure_isolated()
+    isolation.ensure_isolated(shared=False)
     cpu = next((ln.split(':', 1)[1].strip() for ln in
                 pathlib.Path('/proc/cpuinfo').read_text().splitlines()
                 if ln.startswith('model name')), platform.processor())
@@ -72,8 +100,9 @@ def main():
           'messages lost |')
     print('|---|---|---|---|---|---|')
     for n in args.sizes:
-        for zstd in (False, True):
-            for loaded in (False, True) if args.load else (False,):
+        for zstd in [c == 'zstd' for c in args.compression]:
+            for loaded in [x for x in ((False, True) if args.load else (False,))
+                           for _ in range(args.repeat)]:
                 busy = hogs() if loaded else []
                 try:
                     rate, mb, missing, expected = run(n, args.duration, zstd)

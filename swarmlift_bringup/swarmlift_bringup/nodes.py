@@ -1,0 +1,169 @@
+"""One node per terminal, as ``ros2 run`` starts it: the front ends of scripts/sim_node and
+scripts/agent_node (scripts/recorder is swarmlift_bringup.recorder itself).
+
+    scripts/sim_node [SCENARIO] [--lockstep | --realtime] [--duration S] [--wait-for-recorder]
+    scripts/agent_node K [--scenario S | --params-file F] [--cmd-subscribers N]
+
+Each runs in the foreground with its log on the terminal; Ctrl-C stops it cleanly. Started
+while ``scripts/rosnet up`` holds a network, each joins it, so nodes started in separate
+terminals see each other; otherwise each makes a namespace of its own (and sees nobody). Extra
+ROS arguments go after ``--ros-args``, as with ``ros2 run``.
+
+A lock-step sim waits, saying whom it waits for, until every agent of the scenario is in, then
+flies; an agent started late, or again after Ctrl-C, joins as a restarted agent does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import sys
+import tempfile
+
+import yaml
+
+from sim_node.settings import Mode
+from swarmlift.scenario import ScenarioError, check_duration
+from swarmlift_bringup.params import agent_params, rate_problems, sim_params
+from swarmlift_bringup.runfolder import RunFolder
+from swarmlift_ros import isolation
+from swarmlift_ros.scenarios import load
+
+HAND_STARTUP_TIMEOUT = 600.0  # wall s a sim started by hand waits for its agents
+
+
+def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
+    """The script's own arguments, and ``--ros-args ...`` (everything from it on)."""
+    if '--ros-args' in argv:
+        i = argv.index('--ros-args')
+        return argv[:i], argv[i:]
+    return argv, []
+
+
+def _fail(prog: str, problems: list[str]) -> int:
+    for p in problems:
+        print(f'{prog}: error: {p}', file=sys.stderr)
+    return 2
+
+
+def sim(argv: list[str] | None = None) -> int:
+    own, ros = split_ros_args(list(sys.argv[1:] if argv is None else argv))
+    ap = argparse.ArgumentParser(prog='sim_node', description='the physics node in the '
+                                 'foreground; Ctrl-C stops it', epilog='ROS arguments go '
+                                 'after --ros-args (e.g. -p loss_timeout:=1.0)')
+    ap.add_argument('scenario', nargs='?', default='case1_obstacle',
+                    help='scenario file or shipped name (default: case1_obstacle)')
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument('--lockstep', dest='mode', action='store_const',
+                      const=Mode.LOCKSTEP.value, help='wait for every answer (the default)')
+    mode.add_argument('--realtime', dest='mode', action='store_const',
+                      const=Mode.REALTIME.value, help='pace the sim with the wall clock')
+    ap.add_argument('--duration', type=float, help='sim seconds (default: the scenario)')
+    ap.add_argument('--clock-rate', type=float, default=10.0, help='Hz of /clock (default 10)')
+    ap.add_argument('--payload-rate', type=float, default=100.0,
+                    help='Hz of /payload/state (default 100)')
+    ap.add_argument('--wait-for-recorder', action='store_true',
+                    help='fly only once a recorder records every topic (start scripts/recorder '
+                    'first), so that its bag has the run from tick 0')
+    ap.add_argument('--startup-timeout', type=float, default=HAND_STARTUP_TIMEOUT,
+                    help=f'wall s to wait for the agents (default {HAND_STARTUP_TIMEOUT:g})')
+    ap.add_argument('--run-dir', help='folder for the events, trajectory and summary '
+                    '(default: runs/<scenario>-<time>-<pid>)')
+    args = ap.parse_args(own)
+    try:
+        sc = load(args.scenario)
+    except ScenarioError as exc:
+        return _fail('sim_node', [str(exc)])
+    problems = [p for p in (check_duration(args.duration, '--duration'),) if p]
+    problems += rate_problems(sc, {'--clock-rate': args.clock_rate,
+                                   '--payload-rate': args.payload_rate})
+    if not 0.1 <= args.startup_timeout <= 600:
+        problems.append(f'--startup-timeout must be in [0.1, 600] s, got {args.startup_timeout}')
+    if problems:
+        return _fail('sim_node', problems)
+    isolation.ensure_isolated()
+    run = RunFolder(args.run_dir) if args.run_dir else RunFolder.new(sc.name)
+    run.create()
+    run.scenario.write_text(yaml.safe_dump(sc.raw, sort_keys=False))
+    duration = sc.duration if args.duration is None else args.duration
+    run.sim_params.write_text(yaml.safe_dump(sim_params(
+        sc, run.scenario, run.path, args.mode or Mode.LOCKSTEP.value, duration,
+        args.clock_rate, args.payload_rate, args.wait_for_recorder, args.startup_timeout)))
+    print(f'sim_node: scenario {sc.name}, n = {sc.physics.n}, {duration:g} s, '
+          f'{args.mode or Mode.LOCKSTEP.value}; domain {os.environ["ROS_DOMAIN_ID"]}'
+          f'; run folder {run.path}', flush=True)
+    from sim_node import sim_ros
+    try:
+        sim_ros.main(args=['sim_node', '--ros-args', '--params-file', str(run.sim_params),
+                           *ros[1:]])
+        code = 0
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+        if not isinstance(exc.code, int) and exc.code is not None:
+            print(exc.code, file=sys.stderr)
+    if code == 0 and run.summary.exists():
+        from swarmlift.metrics import Summary
+        data = json.loads(run.summary.read_text())
+        print(f'--- run summary: {sc.name} (sim_node; agents started by hand) ---')
+        for line in Summary(**data['summary']).lines():
+            print(line)
+        print(f'run folder: {run.path}')
+    return code
+
+
+def agent(argv: list[str] | None = None) -> int:
+    own, ros = split_ros_args(list(sys.argv[1:] if argv is None else argv))
+    ap = argparse.ArgumentParser(prog='agent_node', description='one agent in the foreground; '
+                                 'Ctrl-C stops it', epilog='ROS arguments go after --ros-args')
+    ap.add_argument('k', type=int, help='the agent (1-based): it runs in /agent_K')
+    src = ap.add_mutually_exclusive_group()
+    src.add_argument('--scenario', default='case1_obstacle',
+                     help="take the law's gains from this scenario (default: case1_obstacle)")
+    src.add_argument('--params-file', help='a ROS params file for node /agent_K/agent instead')
+    ap.add_argument('--cmd-subscribers', type=int, default=1,
+                    help='readers of cmd to match before the first command: 1 (the sim), 2 '
+                    'when a recorder records (default 1)')
+    args = ap.parse_args(own)
+    problems = []
+    if args.k < 1:
+        problems.append(f'K must be >= 1, got {args.k}')
+    if not 0 <= args.cmd_subscribers <= 100:
+        problems.append(f'--cmd-subscribers must be in [0, 100], got {args.cmd_subscribers}')
+    params = None
+    if args.params_file:
+        params = pathlib.Path(args.params_file)
+        if not params.is_file():
+            problems.append(f'--params-file {params}: no such file')
+    else:
+        try:
+            sc = load(args.scenario)
+        except ScenarioError as exc:
+            problems.append(str(exc))
+        else:
+            if args.k > sc.physics.n:
+                print(f'agent_node: warning: {args.scenario} has {sc.physics.n} agents; '
+                      f'agent {args.k} will get no state from its sim', file=sys.stderr)
+    if problems:
+        return _fail('agent_node', problems)
+    isolation.ensure_isolated()
+    from agent_node import agent_ros
+    with tempfile.TemporaryDirectory(prefix=f'agent_{args.k}-') as tmp:
+        if params is None:
+            params = pathlib.Path(tmp) / 'params.yaml'
+            params.write_text(yaml.safe_dump(agent_params(sc, args.k, args.cmd_subscribers)))
+        try:
+            agent_ros.main(args=['agent_node', '--ros-args', '-r', f'__ns:=/agent_{args.k}',
+                                 '--params-file', str(params), '-p', f'agent_id:={args.k}',
+                                 '-p', f'cmd_subscribers:={args.cmd_subscribers}', *ros[1:]])
+        except SystemExit as exc:
+            return exc.code if isinstance(exc.code, int) else 1
+    return 0
+
+
+if __name__ == '__main__':
+    if len(sys.argv) < 2 or sys.argv[1] not in ('sim', 'agent'):
+        sys.exit('usage: python -m swarmlift_bringup.nodes sim|agent ...')
+    which = sys.argv.pop(1)
+    sys.exit(sim() if which == 'sim' else agent())

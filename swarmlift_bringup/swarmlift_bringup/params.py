@@ -1,0 +1,39 @@
+"""The parameter files of the nodes, made from a scenario: one home for the launcher and the
+node scripts (scripts/sim_node, scripts/agent_node). This module does not import rclpy."""
+
+from __future__ import annotations
+
+import math
+
+from swarmlift.controller import PARAM_SCALARS, PARAM_VECTORS
+from swarmlift.scenario import Scenario
+
+
+def agent_params(sc: Scenario, k: int, cmd_subscribers: int = 1) -> dict:
+    """The params file of agent k (1-based): the scenario's law, nothing about the payload's
+    state. Floats are written with repr, so they load back bit for bit."""
+    c = sc.control
+    prm = {'use_sim_time': True, 'agent_id': k, 'control_period': sc.control_period,
+           'cmd_subscribers': cmd_subscribers}
+    prm.update({n: [float(v) for v in getattr(c, n)] for n in PARAM_VECTORS})
+    prm.update({n: float(getattr(c, n)) for n in PARAM_SCALARS})
+    return {f'/agent_{k}/agent': {'ros__parameters': prm}}
+
+
+def sim_params(sc: Scenario, scenario_file: str, run_dir: str, mode: str, duration: float,
+               clock_rate: float, payload_rate: float, record: bool,
+               startup_timeout: float | None = None) -> dict:
+    prm = {'scenario': str(scenario_file), 'mode': mode, 'duration': float(duration),
+           'loss_timeout': sc.loss_timeout, 'run_dir': str(run_dir),
+           'clock_rate': float(clock_rate), 'payload_rate': float(payload_rate),
+           'wait_for_recorder': bool(record)}
+    if startup_timeout is not None:
+        prm['startup_timeout'] = float(startup_timeout)
+    return {'/sim': {'ros__parameters': prm}}
+
+
+def rate_problems(sc: Scenario, rates: dict[str, float]) -> list[str]:
+    """Rates (flag: Hz) that are not in (0, control rate]."""
+    return [f'{flag} must be in (0, {1.0 / sc.control_period:g}] Hz (the control rate), got '
+            f'{rate!r}' for flag, rate in rates.items()
+            if not math.isfinite(rate) or not 0 < rate <= 1.0 / sc.control_period]

@@ -1,0 +1,221 @@
+"""Nodes started by hand (scripts/rosnet, scripts/sim_node, agent_node, recorder), each in a
+process tree of its own, as from separate terminals, with the environment a user's shell has
+(not the suite's isolation mark): they find each other only through the network that
+``rosnet up`` holds."""
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from swarmlift import scenario
+from swarmlift_bringup import inprocess
+from swarmlift_bringup.bag import is_finished
+from swarmlift_ros import isolation, rosnet
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SCRIPTS = ROOT / 'scripts'
+NOMINAL = ROOT / 'swarmlift/scenarios/nominal.yaml'
+
+pytestmark = pytest.mark.slow
+
+
+class Terminals:
+    """Scripts started as a user starts them in terminals of their own."""
+
+    def __init__(self, tmp: pathlib.Path) -> None:
+        self.tmp = tmp
+        self.env = {k: v for k, v in os.environ.items()
+                    if k not in (isolation.MARK, isolation.JOINED)}
+        self.env[rosnet.HOME_ENV] = str(tmp / 'rosnet')
+        self.env['SWARMLIFT_RUNS'] = str(tmp / 'runs')
+        self.started: dict[str, subprocess.Popen] = {}
+
+    def run(self, *argv: str, timeout: float = 60) -> subprocess.CompletedProcess:
+        return subprocess.run([str(SCRIPTS / argv[0]), *argv[1:]], env=self.env, text=True,
+                              capture_output=True, timeout=timeout, cwd=self.tmp)
+
+    def start(self, name: str, *argv: str) -> subprocess.Popen:
+        log = open(self.tmp / f'{name}.log', 'w')
+        cmd = [str(SCRIPTS / argv[0])] if not argv[0].endswith('.py') else \
+            [str(SCRIPTS / 'rosnet'), 'shell', '--', sys.executable, argv[0]]
+        p = subprocess.Popen([*cmd, *argv[1:]], env=self.env, stdout=log,
+                             stderr=subprocess.STDOUT, start_new_session=True, cwd=self.tmp)
+        log.close()
+        self.started[name] = p
+        return p
+
+    def log(self, name: str) -> str:
+        return (self.tmp / f'{name}.log').read_text()
+
+    def wait_for(self, what, timeout: float, why: str):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            got = what()
+            if got:
+                return got
+            time.sleep(0.1)
+        raise AssertionError(f'{why} not within {timeout} s; logs: ' + ' | '.join(
+            f'{n}: {self.log(n)[-600:]}' for n in self.started))
+
+    def ctrl_c(self, name: str, timeout: float = 20) -> int:
+        p = self.started[name]
+        os.killpg(p.pid, signal.SIGINT)  # what Ctrl-C in its terminal does
+        return p.wait(timeout=timeout)
+
+    def stop_everything(self) -> None:
+        self.run('rosnet', 'down')
+        for p in self.started.values():
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+
+
+@pytest.fixture
+def terminals(tmp_path):
+    t = Terminals(tmp_path)
+    yield t
+    t.stop_everything()
+
+
+def events(run_dir: pathlib.Path) -> list[tuple[int, int]]:
+    try:
+        lines = (run_dir / 'events.jsonl').read_text().splitlines()
+    except OSError:
+        return []
+    return [(e['kind'], e['agent']) for e in map(json.loads, lines) if e['kind'] < 3]
+
+
+LOST, RECOVERED = 1, 2
+
+
+def net_namespace_of(t: Terminals) -> str:
+    out = t.run('rosnet', 'shell', '--', 'readlink', '/proc/self/ns/net')
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
+def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, tmp_path):
+    t = terminals
+    up = t.run('rosnet', 'up')
+    assert up.returncode == 0, up.stdout + up.stderr
+    net = rosnet.Network(**{k: v for k, v in json.loads(
+        (tmp_path / 'rosnet/rosnet.json').read_text()).items()})
+    assert net_namespace_of(t) == net.namespaces['net']
+    run_dir = tmp_path / 'run'
+    t.start('recorder', 'recorder', '--out', str(tmp_path / 'hand.mcap'), '--swarm-size', '7')
+    t.start('sim', 'sim_node', str(NOMINAL), '--duration', '3', '--wait-for-recorder',
+            '--run-dir', str(run_dir))
+    for k in range(1, 8):
+        if k == 5:  # the sim says whom it still waits for
+            t.wait_for(lambda: 'waiting for agents 5, 6, 7' in t.log('sim'), 120,
+                       'the waiting line')
+        t.start(f'agent_{k}', 'agent_node', str(k), '--scenario', str(NOMINAL),
+                '--cmd-subscribers', '2')
+    assert t.started['sim'].wait(timeout=240) == 0, t.log('sim')
+    assert 'all 7 agents are in: flying' in t.log('sim')
+    assert '--- run summary: nominal' in t.log('sim')
+    # the distributed run of hand-started nodes is the in-process run, bit for bit
+    dist = np.load(run_dir / 'trajectory.npz')
+    ref = inprocess.run(scenario.load(NOMINAL), duration=3.0).traj
+    for key in ('r_P', 'R', 'w', 'r_a', 'nodes', 'tensions', 'p'):
+        assert np.array_equal(dist[key], ref[key]), key
+    status = t.run('rosnet', 'status')
+    assert status.returncode == 0
+    for name in ('/agent_3/agent', '/recorder', 'nodes agent 7', 'swarmlift_bringup.recorder',
+                 '/agent_7/cmd  [payload_msgs/msg/AgentCommand]  1 publishers, 1 subscribers'):
+        assert name in status.stdout, status.stdout
+    # Ctrl-C on the recorder finishes its bag: every command of every tick from tick 0 on
+    assert t.ctrl_c('recorder') == 0, t.log('recorder')
+    assert is_finished(tmp_path / 'hand.mcap')
+    from mcap.reader import make_reader
+    with open(tmp_path / 'hand.mcap', 'rb') as f:
+        summary = make_reader(f).get_summary()
+    counts = {summary.channels[c].topic: n
+              for c, n in summary.statistics.channel_message_counts.items()}
+    assert all(counts[f'/agent_{k}/cmd'] == 301 for k in range(1, 8)), counts
+    # down: every process in the network ends, then the network with its namespace
+    members = {pid for pid, _ in net.members()}
+    assert {p.pid for n, p in t.started.items() if n.startswith('agent_')} <= members
+    down = t.run('rosnet', 'down')
+    assert down.returncode == 0, down.stdout + down.stderr
+    assert 'rosnet: down' in down.stdout
+    for name, p in t.started.items():
+        assert p.wait(timeout=5) == 0, (name, t.log(name))
+    assert not net.alive() and not net.members()
+    assert not (tmp_path / 'rosnet/rosnet.json').exists()
+    assert not any(os.readlink(f'/proc/{pid}/ns/net') == net.namespaces['net']
+                   for pid in map(int, filter(str.isdigit, os.listdir('/proc')))
+                   if os.path.exists(f'/proc/{pid}/ns/net'))
+
+
+def test_ctrl_c_on_an_agent_and_an_own_node_in_its_place(terminals, tmp_path):
+    t = terminals
+    assert t.run('rosnet', 'up').returncode == 0
+    run_dir = tmp_path / 'run'
+    t.start('sim', 'sim_node', str(NOMINAL), '--realtime', '--duration', '40', '--run-dir',
+            str(run_dir))
+    for k in range(1, 8):
+        t.start(f'agent_{k}', 'agent_node', str(k), '--scenario', str(NOMINAL))
+    t.wait_for(lambda: 'flying' in t.log('sim'), 120, 'the sim flying')
+    time.sleep(2.0)
+    # Ctrl-C on agent 3's terminal: it ends cleanly, the sim declares it lost
+    assert t.ctrl_c('agent_3') == 0, t.log('agent_3')
+    t.wait_for(lambda: (LOST, 3) in events(run_dir), 10, 'agent 3 lost')
+    # the same script again: agent 3 answers again
+    t.start('agent_3', 'agent_node', '3', '--scenario', str(NOMINAL))
+    t.wait_for(lambda: (RECOVERED, 3) in events(run_dir), 30, 'agent 3 recovered')
+    assert t.ctrl_c('agent_3') == 0
+    t.wait_for(lambda: events(run_dir).count((LOST, 3)) == 2, 10, 'agent 3 lost again')
+    # a node of one's own takes its place (the lock went with the loss) ...
+    t.start('hover', str(ROOT / 'docs/examples/hover_agent.py'), '3')
+    t.wait_for(lambda: events(run_dir).count((RECOVERED, 3)) == 2, 30, 'the hover node taken')
+    # ... and a second publisher on the same topic is refused while the first is in place
+    t.start('intruder', str(ROOT / 'docs/examples/hover_agent.py'), '3')
+    t.wait_for(lambda: 'hovering in place of agent 3' in t.log('intruder'), 30, 'intruder up')
+    assert t.started['sim'].wait(timeout=120) == 0, t.log('sim')
+    data = json.loads((run_dir / 'summary.json').read_text())
+    assert data['rejected_by_reason'].get('foreign publisher', 0) > 0, data['rejected_by_reason']
+    # the hover node was never lost
+    assert [e for e in events(run_dir) if e[1] == 3] == [(LOST, 3), (RECOVERED, 3)] * 2
+    assert t.run('rosnet', 'down').returncode == 0
+
+
+def test_without_a_network_every_script_makes_its_own(terminals, tmp_path):
+    t = terminals
+    assert t.run('rosnet', 'status').returncode == 3
+    assert 'no network is up' in t.run('rosnet', 'shell', '--', 'true').stderr
+    rec = t.run('recorder', '--out', str(tmp_path / 'x.mcap'))
+    assert rec.returncode == 2 and 'no running mission' in rec.stderr
+    # two programs at once (a freed namespace's inode number may come back)
+    probe = [sys.executable, '-c', 'from swarmlift_ros import isolation; '
+             'isolation.ensure_isolated(); import os, time; '
+             'print(os.readlink("/proc/self/ns/net"), flush=True); time.sleep(2)']
+
+    def where() -> list[str]:
+        ps = [subprocess.Popen(probe, env=t.env, stdout=subprocess.PIPE, text=True)
+              for _ in range(2)]
+        outs = [p.communicate(timeout=60)[0].strip() for p in ps]
+        assert all(p.returncode == 0 for p in ps)
+        return outs
+
+    a, b = where()
+    assert a != b  # a namespace each
+    assert t.run('rosnet', 'up').returncode == 0
+    net = rosnet.Network(**json.loads((tmp_path / 'rosnet/rosnet.json').read_text()))
+    assert where() == [net.namespaces['net']] * 2
+    assert t.run('rosnet', 'up').stdout.startswith('rosnet: already up')
+    assert t.run('rosnet', 'down').returncode == 0
+    a, b = where()
+    assert a != b
+    # a record left by a holder that died is no network
+    (tmp_path / 'rosnet').mkdir(exist_ok=True)
+    (tmp_path / 'rosnet/rosnet.json').write_text(json.dumps(
+        {'pid': 999999, 'namespaces': isolation.namespaces(), 'ros': {}, 'started': 0}))
+    assert t.run('rosnet', 'status').returncode == 3
