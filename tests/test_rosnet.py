@@ -219,3 +219,23 @@ def test_without_a_network_every_script_makes_its_own(terminals, tmp_path):
     (tmp_path / 'rosnet/rosnet.json').write_text(json.dumps(
         {'pid': 999999, 'namespaces': isolation.namespaces(), 'ros': {}, 'started': 0}))
     assert t.run('rosnet', 'status').returncode == 3
+
+
+def test_run_mission_runs_inside_a_network_that_is_up(terminals, tmp_path):
+    t = terminals
+    assert t.run('rosnet', 'up').returncode == 0
+    net = rosnet.Network(**json.loads((tmp_path / 'rosnet/rosnet.json').read_text()))
+    run_dir = tmp_path / 'run'
+    t.start('mission', 'run_mission', str(NOMINAL), '--duration', '30', '--no-record',
+            '--run-dir', str(run_dir))
+    t.wait_for(lambda: (run_dir / 'pids.json').exists() and
+               len(json.loads((run_dir / 'pids.json').read_text())) == 8, 120, 'the mission')
+    pids = json.loads((run_dir / 'pids.json').read_text())
+    assert set(pids.values()) <= {pid for pid, _ in net.members()}
+    status = t.run('rosnet', 'status')
+    assert '/sim' in status.stdout and '/agent_7/agent' in status.stdout, status.stdout
+    # one mission at a time per network
+    second = t.run('run_mission', str(NOMINAL), '--duration', '1', '--no-record')
+    assert second.returncode == 2 and 'a sim already runs' in second.stderr, second.stderr
+    assert t.started['mission'].wait(timeout=240) == 0, t.log('mission')
+    assert t.run('rosnet', 'down').returncode == 0
