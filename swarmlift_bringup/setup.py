@@ -6,6 +6,7 @@ setup(
     name=package_name,
     version='0.2.0',
     packages=find_packages(exclude=['test']),
+    package_data={package_name: ['campaigns/*.yaml']},  # the shipped campaign specs
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -26,6 +27,8 @@ setup(
             'plot = swarmlift_bringup.plots:main',
             'agentctl = swarmlift_bringup.agentctl:main',
             'chaos = swarmlift_bringup.chaos:main',
+            'campaign = swarmlift_bringup.campaign:main',
+            'campaign-report = swarmlift_bringup.campaign_report:main',
         ],
     },
 )

@@ -1,0 +1,255 @@
+"""Campaigns on Dask (scripts/campaign, campaign-report): reproducible rows, real clusters
+(local, and a scheduler with workers started as separate processes on loopback in the suite's
+namespace), Ctrl-C and --resume, dying workers, cases that raise, bad specs."""
+
+import json
+import math
+import os
+import pathlib
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import pyarrow.parquet as pq
+import pytest
+import yaml
+
+from swarmlift_bringup import campaign, campaign_report
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+NOMINAL = ROOT / 'swarmlift/scenarios/nominal.yaml'
+VOLATILE = {'wall_s', 'worker_pid', 's.real_time_factor', 'traceback'}
+
+
+def spec_file(tmp: pathlib.Path, cases: int = 8, **extra) -> pathlib.Path:
+    spec = {'name': 'small', 'base': str(NOMINAL), 'seed': 7, 'cases': cases,
+            'duration': 4.0,
+            'vary': {'failures': {'count': {'int': [0, 2]}, 'at': {'uniform': [0.5, 3.0]}},
+                     'mission.azimuth_deg': {'grid': [-60.0, 0.0]},
+                     'world.wind': {'amplitude': {'uniform': [0.0, 40.0]},
+                                    'frequency': {'choice': [0.1, 0.5]},
+                                    'direction': [1.0, -1.0, 0.0], 'start': 1.0, 'end': 3.0}},
+            'success': {'final_position_error': 30.0, 'final_tilt_error_deg': 30.0,
+                        'never_flipped': True}}
+    spec.update(extra)
+    path = tmp / 'spec.yaml'
+    path.write_text(yaml.safe_dump(spec, sort_keys=False))
+    return path
+
+
+def campaign_cmd(*args: str) -> list[str]:
+    return [str(ROOT / 'scripts' / 'campaign'), *args, '--quiet']
+
+
+def rows_of(out: pathlib.Path) -> list[dict]:
+    rows = pq.read_table(out / 'results.parquet').to_pylist()
+    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
+
+
+def same(a: list[dict], b: list[dict]) -> bool:
+    def norm(v):
+        return 'nan' if isinstance(v, float) and math.isnan(v) else v
+    return [{k: norm(v) for k, v in r.items()} for r in a] == \
+        [{k: norm(v) for k, v in r.items()} for r in b]
+
+
+def test_a_case_is_the_same_draw_whatever_the_order(tmp_path):
+    spec = campaign.load_spec(spec_file(tmp_path))
+    forward = [campaign.case_scenario(spec, i) for i in range(8)]
+    backward = [campaign.case_scenario(spec, i) for i in reversed(range(8))][::-1]
+    assert forward == backward
+    assert [d['mission.azimuth_deg'] for d, _ in forward] == [-60.0, 0.0] * 4  # the grid
+    other = campaign.load_spec(spec_file(tmp_path, seed=8))
+    assert [campaign.case_scenario(other, i) for i in range(8)] != forward
+    for d, data in forward:  # every draw is in the scenario the case runs
+        assert len(data['failures']) == d['failures.count']
+        assert data['world']['wind']['amplitude'] == d['world.wind.amplitude']
+
+
+def test_wilson_interval():
+    lo, hi = campaign_report.wilson(5, 10)
+    assert (round(lo, 4), round(hi, 4)) == (0.2366, 0.7634)
+    assert campaign_report.wilson(0, 10)[0] == 0.0 and campaign_report.wilson(10, 10)[1] == 1.0
+    lo, hi = campaign_report.wilson(81, 100)
+    assert (round(lo, 3), round(hi, 3)) == (0.722, 0.875)
+
+
+@pytest.mark.slow
+def test_same_rows_on_one_and_two_workers_and_the_report_counts_them(tmp_path):
+    spec = spec_file(tmp_path)
+    for workers in ('1', '2'):
+        res = subprocess.run(campaign_cmd(str(spec), '--out', str(tmp_path / workers),
+                                          '--workers', workers), capture_output=True,
+                             text=True, timeout=600)
+        assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    one, two = rows_of(tmp_path / '1'), rows_of(tmp_path / '2')
+    assert [r['index'] for r in one] == list(range(8))
+    assert same(one, two)
+    assert (tmp_path / '1/spec.yaml').exists() and \
+        json.loads((tmp_path / '1/version.json').read_text())['dask']
+    # the report, rebuilt from the results alone, counts what the rows say
+    (tmp_path / '1/report.md').unlink()
+    rep = subprocess.run([str(ROOT / 'scripts/campaign-report'), str(tmp_path / '1')],
+                         capture_output=True, text=True, timeout=120)
+    assert rep.returncode == 0, rep.stderr
+    text = (tmp_path / '1/report.md').read_text()
+    k = sum(r['success'] for r in one)
+    assert f'| all | 8 | {k} |' in text
+    for count in (0, 1, 2):
+        members = [r for r in one if r['p.failures.count'] == count]
+        if members:
+            assert f'| {count} | {len(members)} | {sum(r["success"] for r in members)} |' \
+                in text
+    assert (tmp_path / '1/success_by_failures_count.png').stat().st_size > 1000
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.slow
+def test_a_separate_scheduler_and_workers_and_a_worker_killed(tmp_path):
+    dask = str(ROOT / '.venv/bin/dask')
+    port = free_port()
+    address = f'tcp://127.0.0.1:{port}'
+    procs = [subprocess.Popen([dask, 'scheduler', '--host', '127.0.0.1', '--port', str(port),
+                               '--no-dashboard'], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, start_new_session=True)]
+    try:
+        for _ in range(2):
+            procs.append(subprocess.Popen(
+                [dask, 'worker', address, '--nthreads', '1', '--no-nanny', '--no-dashboard',
+                 '--host', '127.0.0.1'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                start_new_session=True))
+        out = tmp_path / 'out'
+        child = subprocess.Popen(campaign_cmd(str(spec_file(tmp_path, cases=20, duration=15.0)),
+                                              '--out', str(out), '--scheduler', address),
+                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        journal = out / 'rows.jsonl'
+        deadline = time.monotonic() + 300
+        while not (journal.exists() and journal.read_text().count('\n') >= 2):
+            assert time.monotonic() < deadline and child.poll() is None
+            time.sleep(0.1)
+        victim = json.loads(journal.read_text().splitlines()[0])['worker_pid']
+        assert victim in (procs[1].pid, procs[2].pid)
+        os.kill(victim, signal.SIGKILL)  # a worker dies, maybe in the middle of a case
+        text, _ = child.communicate(timeout=600)
+        assert child.returncode == 0, text[-3000:]
+        assert f'dask scheduler {address}, 2 workers' in text
+        rows = rows_of(out)
+        assert [r['index'] for r in rows] == list(range(20))
+        assert not any(r['error'] for r in rows), [r['error'] for r in rows]
+        ref = campaign.run_case(yaml.safe_load((out / 'spec.yaml').read_text()),
+                                campaign.load_spec(out / 'spec.yaml').base_raw, str(NOMINAL), 5)
+        assert same([{k: v for k, v in ref.items() if k not in VOLATILE}], [rows[5]])
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_the_rows_and_resume_runs_each_case_once(tmp_path):
+    spec = spec_file(tmp_path, cases=16, duration=20.0)
+    out = tmp_path / 'out'
+    child = subprocess.Popen(campaign_cmd(str(spec), '--out', str(out)),
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    journal = out / 'rows.jsonl'
+    deadline = time.monotonic() + 300
+    while not (journal.exists() and journal.read_text().count('\n') >= 3):
+        assert time.monotonic() < deadline and child.poll() is None
+        time.sleep(0.05)
+    child.send_signal(signal.SIGINT)
+    text, _ = child.communicate(timeout=120)
+    assert child.returncode == 130, text[-2000:]
+    kept = [json.loads(line)['index'] for line in journal.read_text().splitlines()]
+    assert 3 <= len(kept) < 16 and len(set(kept)) == len(kept)
+    assert len(pq.read_table(out / 'results.parquet')) == len(kept)  # what was done is kept
+    again = subprocess.run(campaign_cmd(str(spec), '--out', str(out)), capture_output=True,
+                           text=True, timeout=60)
+    assert again.returncode == 2 and '--resume' in again.stderr  # never silently redone
+    res = subprocess.run(campaign_cmd(str(spec), '--out', str(out), '--resume'),
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    indexes = [json.loads(line)['index'] for line in journal.read_text().splitlines()]
+    assert sorted(indexes) == list(range(16))  # every case exactly once
+    assert [r['index'] for r in rows_of(out)] == list(range(16))
+
+
+@pytest.mark.slow
+def test_a_case_that_raises_or_kills_its_worker_is_a_row(tmp_path, monkeypatch):
+    # k_t of 1e9 N/m blows the fixed-step physics up: the case raises
+    spec = spec_file(tmp_path, cases=6, vary={'physics.k_t': {'choice': [10073.0, 1e9]}})
+    monkeypatch.setenv(campaign.DIE_ON, '4')  # case 4's worker dies, again on its retry
+    out = tmp_path / 'out'
+    res = subprocess.run(campaign_cmd(str(spec), '--out', str(out)), capture_output=True,
+                         text=True, timeout=600)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    rows = {r['index']: r for r in rows_of(out)}
+    assert sorted(rows) == list(range(6))
+    blown = [i for i, r in rows.items() if r['p.physics.k_t'] == 1e9 and i != 4]
+    assert blown and all(rows[i]['error'] and not rows[i]['success'] for i in blown)
+    assert 'KilledWorker' in rows[4]['error'] and not rows[4]['success']
+    assert all(not rows[i]['error'] for i in rows if rows[i]['p.physics.k_t'] != 1e9 and i != 4)
+    assert 'Cases that raised: ' in (out / 'report.md').read_text()
+
+
+def test_a_bad_spec_names_every_problem_and_starts_nothing(tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text(yaml.safe_dump({
+        'base': str(NOMINAL), 'seed': -1, 'cases': 0, 'colour': 'red',
+        'vary': {'mission.azimuth_deg': {'uniform': [10, 0]}, 'azimuth': 1,
+                 'failures': {'count': {'poisson': 3}}},
+        'success': {'final_position_error': 'small', 'happiness': 1}}))
+    out = tmp_path / 'out'
+    res = subprocess.run(campaign_cmd(str(path), '--out', str(out)), capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 2
+    for problem in ('colour: unknown key', 'seed: must be an integer >= 0',
+                    'cases: must be an integer >= 1', 'vary.mission.azimuth_deg.uniform: hi '
+                    'must be >= lo', 'vary.azimuth: a scenario key', 'vary.failures.at: missing',
+                    'vary.failures.count: a distribution is one of',
+                    'success.final_position_error: must be a number',
+                    'success.happiness: unknown criterion'):
+        assert problem in res.stderr, (problem, res.stderr)
+    assert not out.exists()
+    # a value the scenario refuses is named with its case
+    path.write_text(yaml.safe_dump({'base': str(NOMINAL), 'cases': 3,
+                                    'vary': {'physics.m_P': {'uniform': [-5.0, -1.0]}},
+                                    'success': {'never_flipped': True}}))
+    res = subprocess.run(campaign_cmd(str(path), '--out', str(out)), capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 2 and 'case 0: physics.m_P: must be > 0' in res.stderr, res.stderr
+    assert not out.exists()
+
+
+def test_the_shipped_campaigns_are_valid():
+    folder = ROOT / 'swarmlift_bringup/swarmlift_bringup/campaigns'
+    specs = sorted(folder.glob('*.yaml'))
+    assert {p.stem for p in specs} >= {'agent_failures', 'wind'}
+    for p in specs:
+        spec = campaign.load_spec(p)
+        assert spec.cases >= 300, p
+    assert sys.modules['swarmlift_bringup.campaign'] is campaign
+
+
+@pytest.mark.slow
+def test_verify_distributed_runs_cases_through_the_ros_system(tmp_path):
+    spec = spec_file(tmp_path, cases=3, duration=3.0)
+    out = tmp_path / 'out'
+    res = subprocess.run(campaign_cmd(str(spec), '--out', str(out), '--verify-distributed', '2'),
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert 'verify: 2 of 2 cases equal through the ROS system' in res.stdout
+    assert res.stdout.count('distributed summary equals the in-process one') == 2
+    assert len(list((out / 'verify').glob('case_*/summary.json'))) == 2
