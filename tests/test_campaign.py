@@ -105,6 +105,16 @@ def test_same_rows_on_one_and_two_workers_and_the_report_counts_them(tmp_path):
     assert (tmp_path / '1/success_by_failures_count.png').stat().st_size > 1000
 
 
+def wait_for_rows(out: pathlib.Path, k: int, child: subprocess.Popen) -> pathlib.Path:
+    """Until the campaign's journal holds k rows (the campaign still running)."""
+    journal = out / 'rows.jsonl'
+    deadline = time.monotonic() + 300
+    while not (journal.exists() and journal.read_text().count('\n') >= k):
+        assert time.monotonic() < deadline and child.poll() is None
+        time.sleep(0.05)
+    return journal
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(('127.0.0.1', 0))
@@ -129,11 +139,7 @@ def test_a_separate_scheduler_and_workers_and_a_worker_killed(tmp_path):
         child = subprocess.Popen(campaign_cmd(str(spec_file(tmp_path, cases=20, duration=15.0)),
                                               '--out', str(out), '--scheduler', address),
                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        journal = out / 'rows.jsonl'
-        deadline = time.monotonic() + 300
-        while not (journal.exists() and journal.read_text().count('\n') >= 2):
-            assert time.monotonic() < deadline and child.poll() is None
-            time.sleep(0.1)
+        journal = wait_for_rows(out, 2, child)
         victim = json.loads(journal.read_text().splitlines()[0])['worker_pid']
         assert victim in (procs[1].pid, procs[2].pid)
         os.kill(victim, signal.SIGKILL)  # a worker dies, maybe in the middle of a case
@@ -164,11 +170,7 @@ def test_ctrl_c_keeps_the_rows_and_resume_runs_each_case_once(tmp_path):
     out = tmp_path / 'out'
     child = subprocess.Popen(campaign_cmd(str(spec), '--out', str(out)),
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    journal = out / 'rows.jsonl'
-    deadline = time.monotonic() + 300
-    while not (journal.exists() and journal.read_text().count('\n') >= 3):
-        assert time.monotonic() < deadline and child.poll() is None
-        time.sleep(0.05)
+    journal = wait_for_rows(out, 3, child)
     child.send_signal(signal.SIGINT)
     text, _ = child.communicate(timeout=120)
     assert child.returncode == 130, text[-2000:]

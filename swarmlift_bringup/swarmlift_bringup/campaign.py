@@ -71,6 +71,8 @@ SPEC_KEYS = {'name', 'description', 'base', 'seed', 'cases', 'duration', 'vary',
 DIST_KINDS = {'uniform', 'int', 'choice', 'grid'}
 FAILURE_KEYS = {'count', 'at', 'restart_after', 'restart_probability', 'agents'}
 OBSTACLE_KEYS = {'count', 'low', 'high'}
+GENERATORS = {'failures': (FAILURE_KEYS, {'count', 'at'}),   # allowed, required
+              'obstacles': (OBSTACLE_KEYS, OBSTACLE_KEYS)}
 CRITERIA = {'final_position_error': 'm at most', 'final_tilt_error_deg': 'deg at most',
             'never_flipped': 'true or false', 'min_clearance': 'm at least',
             'settle_time': 's at most'}
@@ -191,22 +193,14 @@ def load_spec(path: str | os.PathLike) -> Spec:
         errors.append(f'vary: must be a mapping, got {vary!r}')
         vary = {}
     for key, v in vary.items():
-        if key == 'failures':
+        if key in GENERATORS:
+            allowed, required = GENERATORS[key]
             if not isinstance(v, dict):
-                errors.append(f'vary.failures: must be a mapping of {sorted(FAILURE_KEYS)}')
+                errors.append(f'vary.{key}: must be a mapping of {sorted(allowed)}')
                 continue
-            errors += [f'vary.failures.{k}: unknown key (allowed: {sorted(FAILURE_KEYS)})'
-                       for k in v if k not in FAILURE_KEYS]
-            for k in ('count', 'at'):
-                if k not in v:
-                    errors.append(f'vary.failures.{k}: missing')
-        elif key == 'obstacles':
-            if not isinstance(v, dict):
-                errors.append(f'vary.obstacles: must be a mapping of {sorted(OBSTACLE_KEYS)}')
-                continue
-            errors += [f'vary.obstacles.{k}: unknown key (allowed: {sorted(OBSTACLE_KEYS)})'
-                       for k in v if k not in OBSTACLE_KEYS]
-            errors += [f'vary.obstacles.{k}: missing' for k in OBSTACLE_KEYS if k not in v]
+            errors += [f'vary.{key}.{k}: unknown key (allowed: {sorted(allowed)})'
+                       for k in v if k not in allowed]
+            errors += [f'vary.{key}.{k}: missing' for k in sorted(required) if k not in v]
         elif '.' not in key:
             errors.append(f'vary.{key}: a scenario key (section.field, e.g. '
                           f'mission.azimuth_deg), failures or obstacles')
@@ -503,6 +497,7 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
         print(f'campaign: dask scheduler {client.scheduler.address}, {workers} workers',
               flush=True)
         signal.signal(signal.SIGTERM, _terminate)
+        started = time.time()
         try:
             with open(journal.path, 'a') as f:
                 futures = [client.submit(run_case, spec.raw, spec.base_raw, str(spec.base), i,
@@ -523,6 +518,10 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
             print(f'\ncampaign: interrupted: {len(done)} of {total} rows kept; --resume goes '
                   'on', file=sys.stderr)
         finally:
+            # how long the cases took on this cluster (its start excluded): bench_campaign
+            (out / 'timing.json').write_text(json.dumps({
+                'start': started, 'end': time.time(), 'cases': progress.new,
+                'workers': workers}))
             client.close()
             if cluster is not None:
                 cluster.close()
