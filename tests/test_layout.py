@@ -20,6 +20,7 @@ import sys
 import xml.etree.ElementTree as ET
 
 import pytest
+from workspace_env import without_workspace
 
 from conftest import ROOT
 
@@ -150,14 +151,7 @@ def test_an_installed_workspace_runs_without_the_source_tree(tmp_path):
     def source_tree(part):
         return str(ROOT) in part and str(venv) not in part
 
-    env = {}
-    for key, value in os.environ.items():
-        if key in ('PYTHONPATH', 'AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'VIRTUAL_ENV') or \
-                key.startswith('COLCON'):
-            continue
-        kept = [part for part in value.split(os.pathsep) if not source_tree(part)]
-        if kept:
-            env[key] = os.pathsep.join(kept)
+    env = without_workspace(ROOT, venv)
     env.update(PATH=f'{venv}/bin:{env["PATH"]}', AMENT_PREFIX_PATH=str(venv),
                CMAKE_PREFIX_PATH=str(venv))
     # the same colcon call as scripts/setup, without --symlink-install

@@ -33,6 +33,9 @@ import time
 
 from _mission import ROOT, launcher, nominal_with
 
+sys.path.insert(0, str(ROOT / 'tests'))
+from workspace_env import without_workspace  # noqa: E402
+
 from swarmlift_bringup.procs import ChildProcesses  # noqa: E402
 from swarmlift_ros import isolation
 from swarmlift_ros.scenarios import load
@@ -127,17 +130,7 @@ def other_tree_env(tree: pathlib.Path) -> dict:
     """This environment for another checkout: this checkout's venv becomes the other's (its
     libraries are on LD_LIBRARY_PATH), the rest of this checkout's workspace goes; the other
     checkout's scripts source their own."""
-    venv, other = str(ROOT / '.venv'), str(tree / '.venv')
-    env = {}
-    for key, value in os.environ.items():
-        if key in ('PYTHONPATH', 'AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'VIRTUAL_ENV') or \
-                key.startswith('COLCON'):
-            continue
-        kept = [part.replace(venv, other) for part in value.split(os.pathsep)
-                if part.startswith(venv) or str(ROOT) not in part]
-        if kept:
-            env[key] = os.pathsep.join(kept)
-    return env
+    return without_workspace(ROOT, ROOT / '.venv', tree / '.venv')
 
 
 def system(n, duration, clock_rate=10.0, tree=None):
