@@ -109,7 +109,8 @@ def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, 
         (tmp_path / 'rosnet/rosnet.json').read_text()).items()})
     assert net_namespace_of(t) == net.namespaces['net']
     run_dir = tmp_path / 'run'
-    t.start('recorder', 'recorder', '--out', str(tmp_path / 'hand.mcap'), '--swarm-size', '7')
+    t.start('recorder', 'recorder', '--out', str(tmp_path / 'hand.mcap'), '--swarm-size', '7',
+            '--scenario', str(NOMINAL))
     t.start('sim', 'sim_node', str(NOMINAL), '--duration', '3', '--wait-for-recorder',
             '--run-dir', str(run_dir))
     for k in range(1, 8):
@@ -140,6 +141,9 @@ def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, 
     counts = {summary.channels[c].topic: n
               for c, n in summary.statistics.channel_message_counts.items()}
     assert all(counts[f'/agent_{k}/cmd'] == 301 for k in range(1, 8)), counts
+    summary = t.run('summary', str(tmp_path / 'hand.mcap'))
+    assert summary.returncode == 0 and 'final payload position error' in summary.stdout, \
+        summary.stdout + summary.stderr
     # down: every process in the network ends, then the network with its namespace
     members = {pid for pid, _ in net.members()}
     assert {p.pid for n, p in t.started.items() if n.startswith('agent_')} <= members

@@ -33,7 +33,8 @@ AGENT_TOPIC = re.compile(r'^/agent_(\d+)/(state|cmd)$')
 def bag_scenario(path: str | pathlib.Path) -> Scenario:
     custom = custom_data(path)
     if 'swarmlift.scenario' not in custom:
-        raise ValueError(f'{path}: no swarmlift scenario in the bag metadata (custom_data)')
+        raise ValueError(f'{path}: no swarmlift scenario in the bag metadata (custom_data); '
+                         'a recorder started by hand stores it with --scenario')
     return build(yaml.safe_load(custom['swarmlift.scenario']), str(path))
 
 

@@ -28,6 +28,7 @@ import sys
 import time
 
 import rclpy
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
@@ -36,6 +37,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from swarmlift.scenario import ScenarioError
 from swarmlift_bringup.bag import BagWriter
 from swarmlift_bringup.runfolder import RunFolder, latest, runs_root
 from swarmlift_ros import diagnostics, rosnet
@@ -43,6 +45,7 @@ from swarmlift_ros import qos as swarm_qos
 from swarmlift_ros.convert import message_class
 from swarmlift_ros.isolation import ensure_isolated, is_isolated, require_isolated
 from swarmlift_ros.process import arm_exit_deadline
+from swarmlift_ros.scenarios import load as load_scenario
 
 # wall s from SIGINT/SIGTERM to the recorder's end, whatever hangs
 RECORDER_EXIT_DEADLINE = 15.0
@@ -195,7 +198,8 @@ def main(argv: list[str] | None = None) -> int:
                     'graph when not swarm topics)')
     ap.add_argument('--zstd', action='store_true', help='zstd-compress the chunks')
     ap.add_argument('--flush-every', type=float, default=0.25, help='wall s between chunks')
-    ap.add_argument('--scenario', help='scenario file to store in the bag metadata')
+    ap.add_argument('--scenario', help='the scenario (file or shipped name) to store in the bag '
+                    'metadata, so that scripts/summary can read the bag')
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = str(runs_root() / f'recording-{time.strftime("%Y%m%d-%H%M%S")}.mcap')
@@ -217,8 +221,13 @@ def main(argv: list[str] | None = None) -> int:
     known = swarm_topics(args.swarm_size)
     topics = {t: known.get(t) for t in args.topics} if args.topics else known
     custom = {}
-    if args.scenario:
-        custom['swarmlift.scenario'] = pathlib.Path(args.scenario).read_text()
+    if args.scenario:  # as merged and validated: what scripts/summary rebuilds the run from
+        try:
+            custom['swarmlift.scenario'] = yaml.safe_dump(load_scenario(args.scenario).raw,
+                                                          sort_keys=False)
+        except ScenarioError as exc:
+            print(f'record: error: {exc}', file=sys.stderr)
+            return 2
     stop = {'now': False}
 
     def on_signal(signum, frame):

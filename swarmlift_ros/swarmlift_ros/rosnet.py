@@ -36,7 +36,9 @@ from swarmlift_ros import isolation
 
 HOME_ENV = 'SWARMLIFT_ROSNET'
 UP_TIMEOUT = 10.0     # wall s for the holder to write its record
-STOP_WAIT = (10.0, 5.0, 5.0)  # wall s after SIGINT, SIGTERM and SIGKILL of the members
+# wall s after SIGINT, SIGTERM and SIGKILL of the members (after SIGINT a recorder drains
+# and finishes its bag within its own 15 s deadline)
+STOP_WAIT = (20.0, 5.0, 5.0)
 
 
 def home() -> pathlib.Path:
