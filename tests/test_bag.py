@@ -189,14 +189,29 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
     while RunFolder(run_dir).status().get('sim_time', 0.0) < 1.0:  # the mission flies
         assert time.monotonic() < deadline
         time.sleep(0.2)
+
+    def fly(seconds, *recording):
+        """Until the recorders write data, then until the mission has flown this much further
+        (a busy machine is slow)."""
+        deadline = time.monotonic() + 120
+        while any(not (tmp_path / f'{name}.mcap').exists() or
+                  (tmp_path / f'{name}.mcap').stat().st_size < 20000 for name in recording):
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+        t0 = RunFolder(run_dir).status().get('sim_time', 0.0)
+        deadline = time.monotonic() + 120
+        while RunFolder(run_dir).status().get('sim_time', 0.0) < t0 + seconds:
+            assert time.monotonic() < deadline
+            time.sleep(0.2)
+
     # SIGTERM: a finished file
     term = recorder('term')
-    time.sleep(6.0)
+    fly(3.0, 'term')
     procs.signal('rec_term', signal.SIGTERM)
     stopped('term', term)
     # SIGINT and SIGKILL at the same moment: the killed one against the finished one
     rec_int, rec_kill = recorder('int'), recorder('kill')
-    time.sleep(8.0)
+    fly(4.0, 'int', 'kill')
     procs.signal('rec_kill', signal.SIGKILL)
     procs.signal('rec_int', signal.SIGINT)
     stopped('int', rec_int)
