@@ -297,6 +297,7 @@ def case_scenario(spec: Spec, index: int) -> tuple[dict, dict]:
         d['failures.agents_failed'] = chosen
         d['failures.times'] = [f['at'] for f in fails]
         d['failures.first_at'] = min(d['failures.times'], default=math.nan)
+        d.pop('failures.at')  # the first agent's draw; times and first_at say it all
         d['failures.restarted'] = sum('restart_at' in f for f in fails)
     if 'vary' in spec.raw and 'obstacles' in spec.vary:
         count = int(d['obstacles.count'])
