@@ -105,6 +105,33 @@ def test_summary_from_bag_equals_launchers(case1_bag):
     assert from_bag == printed
 
 
+def test_a_bag_shorter_than_one_output_period_still_gives_a_summary(case1_bag, tmp_path):
+    """What a recorder killed soon after its start leaves (the chaos campaign found one: ticks
+    871-873 only, no tick of the 10 Hz output grid): sampled at every tick it holds."""
+    from mcap.reader import make_reader
+
+    from swarmlift_bringup.bag import BagWriter, custom_data
+    from swarmlift_bringup.bag_trajectory import bag_summary, load_bag
+    from swarmlift_bringup.recorder import leading_stamp
+    run_dir, _ = case1_bag
+    src = run_dir / 'run.mcap'
+    short = tmp_path / 'short.mcap'
+    writer = BagWriter(short, compression='none', custom_data=custom_data(src))
+    with open(src, 'rb') as f:
+        for schema, channel, message in make_reader(f).iter_messages():
+            if channel.topic in ('/clock', '/mission', '/diagnostics', '/sim/events',
+                                 '/swarm/markers') or \
+                    not 871 <= round(leading_stamp(message.data) * 100) <= 873:
+                continue
+            if channel.topic not in writer.topics:
+                writer.add_topic(channel.topic, schema.name, [])
+            writer.write(channel.topic, message.data, message.log_time, message.publish_time)
+    writer.finish()
+    traj, _ = load_bag(short)
+    assert np.allclose(traj['t'], [8.71, 8.72, 8.73])
+    assert bag_summary(short).duration == pytest.approx(0.02)
+
+
 def test_plots_from_bag(case1_bag, tmp_path):
     run_dir, _ = case1_bag
     res = subprocess.run([str(ROOT / 'scripts' / 'plot'), str(run_dir / 'run.mcap'),

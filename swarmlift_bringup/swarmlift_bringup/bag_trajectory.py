@@ -38,12 +38,14 @@ def bag_scenario(path: str | pathlib.Path) -> Scenario:
     return build(yaml.safe_load(custom['swarmlift.scenario']), str(path))
 
 
-def load_bag(path: str | pathlib.Path) -> tuple[dict, dict]:
-    """(trajectory, info) of a recorded run; info has goal, azimuth, elevation, obstacles,
-    title, rejected, rtf, scenario."""
+def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, dict]:
+    """(trajectory, info) of a recorded run, sampled at the scenario's output rate (or every
+    ``every`` ticks); info has goal, azimuth, elevation, obstacles, title, rejected, rtf,
+    scenario. A bag that holds no whole output period (a recorder killed soon after it
+    started) is sampled at every tick it holds."""
     sc = bag_scenario(path)
     n, tn = sc.physics.n, sc.physics.t_n
-    every = sc.every(sc.output_rate)
+    every = sc.every(sc.output_rate) if every is None else every
     payload: dict[int, object] = {}
     agents: dict[int, np.ndarray] = {}
     centres: dict[int, dict[int, np.ndarray]] = {}
@@ -78,6 +80,8 @@ def load_bag(path: str | pathlib.Path) -> tuple[dict, dict]:
                     centres.setdefault(msg.tick, {})[k] = np.array(
                         (msg.centre.x, msg.centre.y, msg.centre.z))
     ticks = sorted(t for t in payload if t in agents)
+    if not ticks and every > 1:
+        return load_bag(path, every=1)
     if not ticks:
         raise ValueError(f'{path}: no payload and agent states of the same tick')
     lost_now = np.zeros(n, dtype=bool)

@@ -57,7 +57,8 @@ def groups(rows: list[dict], key: str) -> list[tuple[str, list[dict]]]:
     vals = [r.get(key) for r in rows]
     distinct = sorted({v for v in vals if v is not None}, key=lambda v: (str(type(v)), v))
     numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in distinct)
-    if not numeric or len(distinct) <= 8:
+    # a value per group where values repeat (grids, choices, counts), else quantile bins
+    if not numeric or (len(distinct) <= 8 and len(distinct) <= len(rows) / 2):
         return [(str(v), [r for r in rows if r.get(key) == v]) for v in distinct]
     x = np.array([float(v) for v in vals if v is not None])
     edges = np.unique(np.quantile(x, np.linspace(0, 1, BINS + 1)))
