@@ -20,7 +20,7 @@ from swarmlift_bringup import campaign, campaign_report
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / 'swarmlift/scenarios/nominal.yaml'
-VOLATILE = {'wall_s', 'worker_pid', 's.real_time_factor', 'traceback'}
+VOLATILE = {'wall_s', 'worker_pid', 's.real_time_factor', 'traceback', 'received_at'}
 
 
 def spec_file(tmp: pathlib.Path, cases: int = 8, **extra) -> pathlib.Path:

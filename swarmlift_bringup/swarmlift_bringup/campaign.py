@@ -511,6 +511,7 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
                         index = int(str(fut.key).rsplit('-', 1)[1])
                         row = {'index': index, 'success': False,
                                'error': f'{type(exc).__name__}: {exc}'}
+                    row['received_at'] = time.time()  # wall clock, for bench_campaign
                     journal.add(f, row)
                     done[row['index']] = row
                     progress.step(row)

@@ -5,12 +5,14 @@ efficiency, and the same campaign on a scheduler and 2 workers started as separa
     scripts/bench_campaign [--cases K] [--duration S]
 
 Every configuration runs the same cases (the agent_failures spec's first K, each S sim s);
-the rows must be identical across them (checked). Each rate counts from the first submitted
-case to the last row, the cluster's start excluded.
+the rows must be identical across them (checked). Each rate counts the cases that arrive once
+every worker has delivered its first one (so a worker's start, imports and loading of the
+compiled physics are left out), up to the last.
 """
 
 import argparse
 import json
+import math
 import os
 import pathlib
 import platform
@@ -27,15 +29,21 @@ from swarmlift_bringup import campaign
 from swarmlift_ros import isolation
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-VOLATILE = {'wall_s', 'worker_pid', 's.real_time_factor', 'traceback'}
+VOLATILE = {'wall_s', 'worker_pid', 's.real_time_factor', 'traceback', 'received_at'}
 
 
 def rate(out: pathlib.Path) -> tuple[float, list[dict]]:
+    """Cases per minute once every worker is warm (has delivered its first case: imports and
+    the compiled physics loaded), and the rows without their machine-dependent fields."""
     rows = [json.loads(line) for line in (out / 'rows.jsonl').read_text().splitlines()]
-    log = json.loads((out / 'timing.json').read_text())
-    return len(rows) / (log['end'] - log['start']) * 60, sorted(
-        ({k: v for k, v in r.items() if k not in VOLATILE} for r in rows),
-        key=lambda r: r['index'])
+    first = {}
+    for r in rows:
+        first[r['worker_pid']] = min(first.get(r['worker_pid'], math.inf), r['received_at'])
+    warm = max(first.values())
+    steady = [r['received_at'] for r in rows if r['received_at'] > warm]
+    per_minute = len(steady) / (max(steady) - warm) * 60
+    return per_minute, sorted(({k: v for k, v in r.items() if k not in VOLATILE} for r in rows),
+                              key=lambda r: r['index'])
 
 
 def run(spec: pathlib.Path, out: pathlib.Path, *where: str) -> None:
@@ -48,7 +56,7 @@ def run(spec: pathlib.Path, out: pathlib.Path, *where: str) -> None:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--cases', type=int, default=40)
+    ap.add_argument('--cases', type=int, default=60)
     ap.add_argument('--duration', type=float, default=60.0)
     args = ap.parse_args()
     isolation.ensure_isolated(shared=False)
