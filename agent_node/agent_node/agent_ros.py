@@ -41,6 +41,7 @@ from swarmlift_ros.process import arm_exit_deadline
 POLL_EVERY = 10   # states between two takes of the polled subscriptions
 POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission
 ACK_WAIT = 2.0    # wall s at most, at the end, for the readers to acknowledge every command
+STATE_SILENCE = 2.0  # wall s without a state after which the agent logs that it hears nothing
 
 
 class PolledGroup(CallbackGroup):
@@ -110,6 +111,9 @@ class AgentNode(qos.LeanNode):
         self.controller: AgentController | None = None
         self.rejected = 0
         self.answered = 0
+        self.last_state = time.monotonic()   # wall time of the last state taken
+        self.last_tick = -1
+        self.silent = False
         self._cmd = AgentCommand()
         self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND_WRITER)
         self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION)
@@ -154,12 +158,25 @@ class AgentNode(qos.LeanNode):
             self.get_logger().info(f'first command held {waited:.2f} s until cmd matched '
                                    f'{self.cmd_subscribers} readers')
 
+    def check_silence(self) -> None:
+        """Log once when no state came for STATE_SILENCE (a sim that ended or is gone, or a
+        link that broke), and again when states come back."""
+        quiet = time.monotonic() - self.last_state
+        if quiet >= STATE_SILENCE and not self.silent:
+            self.silent = True
+            self.get_logger().warn(f'no state for {quiet:.1f} s (last tick {self.last_tick})')
+
     def _reject(self, why: str) -> None:
         self.rejected += 1
         self.get_logger().warn(f'state dropped ({self.rejected} so far): {why}',
                                throttle_duration_sec=2.0)
 
     def _on_state(self, msg: AgentState) -> None:
+        self.last_state = time.monotonic()
+        if self.silent:
+            self.silent = False
+            self.get_logger().info(f'states again (tick {msg.tick}, last {self.last_tick})')
+        self.last_tick = msg.tick
         if self.controller is None or msg.tick % POLL_EVERY == 0:
             self.poll()
         if msg.agent_id != self.agent_id:
@@ -194,8 +211,10 @@ def main(args=None) -> None:
             if node.controller is None:  # until the mission is in: wake up to take it
                 executor.spin_once(timeout_sec=POLL_WAIT)
                 node.poll()
-            else:  # then only a state wakes the agent (which polls every POLL_EVERY ticks)
-                executor.spin_once()
+            else:  # then only a state wakes the agent (which polls every POLL_EVERY ticks),
+                # or a silence of STATE_SILENCE, which it says in its log once
+                executor.spin_once(timeout_sec=STATE_SILENCE)
+                node.check_silence()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
