@@ -66,6 +66,10 @@ def test_a_case_is_the_same_draw_whatever_the_order(tmp_path):
     for d, data in forward:  # every draw is in the scenario the case runs
         assert len(data['failures']) == d['failures.count']
         assert data['world']['wind']['amplitude'] == d['world.wind.amplitude']
+        agents = sorted(f['agent'] for f in data['failures'])
+        if len(agents) == 2:  # neighbours on the ring of 7 anchors: 1; 1 and 7 are neighbours
+            gap = abs(agents[0] - agents[1])
+            assert d['failures.min_ring_gap'] == min(gap, 7 - gap)
 
 
 def test_wilson_interval():

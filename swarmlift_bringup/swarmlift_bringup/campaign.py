@@ -299,6 +299,11 @@ def case_scenario(spec: Spec, index: int) -> tuple[dict, dict]:
         d['failures.first_at'] = min(d['failures.times'], default=math.nan)
         d.pop('failures.at')  # the first agent's draw; times and first_at say it all
         d['failures.restarted'] = sum('restart_at' in f for f in fails)
+        # how close the failed agents sit on the anchor ring (agent k hangs from anchor k,
+        # the anchors equally spaced): 1 for neighbours; None for fewer than two
+        d['failures.min_ring_gap'] = min(
+            (min(abs(a - b), n - abs(a - b)) for a, b in itertools.combinations(chosen, 2)),
+            default=None)
     if 'vary' in spec.raw and 'obstacles' in spec.vary:
         count = int(d['obstacles.count'])
         lo = np.asarray(d['obstacles.low'], dtype=float)
