@@ -466,7 +466,13 @@ class Progress:
 def client_for(args):
     import dask
     from distributed import Client, LocalCluster
-    dask.config.set({'distributed.scheduler.allowed-failures': ALLOWED_FAILURES})
+    # allowed-failures: a case whose worker died is retried once. worker-saturation 1.0: a
+    # worker holds only the case it runs (with the default 1.1 a one-thread worker is also
+    # given the next one, and a death counts against both: an innocent case was reported as
+    # KilledWorker). Both are the scheduler's settings: a scheduler of one's own
+    # (--scheduler) keeps its own.
+    dask.config.set({'distributed.scheduler.allowed-failures': ALLOWED_FAILURES,
+                     'distributed.scheduler.worker-saturation': 1.0})
     if args.scheduler:
         return Client(args.scheduler, timeout='30s'), None
     cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
