@@ -72,12 +72,19 @@ def groups(rows: list[dict], key: str) -> list[tuple[str, list[dict]]]:
     return out
 
 
+def _worst(members: list[dict], field: str) -> float:
+    vals = [r[field] for r in members if isinstance(r.get(field), float) and
+            not math.isnan(r[field])]
+    return max(vals) if vals else math.nan
+
+
 def rate_line(label: str, members: list[dict]) -> str:
     k = sum(bool(r.get('success')) for r in members)
     n = len(members)
     lo, hi = wilson(k, n)
     return f'| {label} | {n} | {k} | {100 * k / n if n else math.nan:.1f} % | ' \
-        f'{100 * lo:.1f}-{100 * hi:.1f} % |'
+        f'{100 * lo:.1f}-{100 * hi:.1f} % | {_worst(members, "s.final_position_error"):.2f} | ' \
+        f'{_worst(members, "s.final_tilt_error_deg"):.1f} |'
 
 
 def report(out: pathlib.Path) -> str:
@@ -86,7 +93,8 @@ def report(out: pathlib.Path) -> str:
     rows = load_rows(out)
     spec = yaml.safe_load((out / 'spec.yaml').read_text()) if (out / 'spec.yaml').exists() \
         else {}
-    head = '| group | cases | successful | rate | 95 % Wilson |\n|---|---|---|---|---|'
+    head = '| group | cases | successful | rate | 95 % Wilson | worst final error (m) | ' \
+        'worst tilt error (deg) |\n|---|---|---|---|---|---|---|'
     lines = [f'# Campaign {spec.get("name", out.name)}', '',
              f'base scenario `{spec.get("base")}`, seed {spec.get("seed")}, {len(rows)} cases; '
              f'success: {spec.get("success")}', '', '## Overall', '', head,
