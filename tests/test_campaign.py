@@ -170,7 +170,8 @@ def test_a_separate_scheduler_and_workers_and_a_worker_killed(tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_keeps_the_rows_and_resume_runs_each_case_once(tmp_path):
-    spec = spec_file(tmp_path, cases=16, duration=20.0)
+    # enough cases that the Ctrl-C lands in the middle on a busy machine too
+    spec = spec_file(tmp_path, cases=40, duration=20.0)
     out = tmp_path / 'out'
     child = subprocess.Popen(campaign_cmd(str(spec), '--out', str(out)),
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -179,7 +180,7 @@ def test_ctrl_c_keeps_the_rows_and_resume_runs_each_case_once(tmp_path):
     text, _ = child.communicate(timeout=120)
     assert child.returncode == 130, text[-2000:]
     kept = [json.loads(line)['index'] for line in journal.read_text().splitlines()]
-    assert 3 <= len(kept) < 16 and len(set(kept)) == len(kept)
+    assert 3 <= len(kept) < 40 and len(set(kept)) == len(kept)
     assert len(pq.read_table(out / 'results.parquet')) == len(kept)  # what was done is kept
     again = subprocess.run(campaign_cmd(str(spec), '--out', str(out)), capture_output=True,
                            text=True, timeout=60)
@@ -188,8 +189,8 @@ def test_ctrl_c_keeps_the_rows_and_resume_runs_each_case_once(tmp_path):
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
     indexes = [json.loads(line)['index'] for line in journal.read_text().splitlines()]
-    assert sorted(indexes) == list(range(16))  # every case exactly once
-    assert [r['index'] for r in rows_of(out)] == list(range(16))
+    assert sorted(indexes) == list(range(40))  # every case exactly once
+    assert [r['index'] for r in rows_of(out)] == list(range(40))
 
 
 @pytest.mark.slow
