@@ -115,11 +115,6 @@ class SimNode(Node):
             effective_lead(cfg.recorder_lead, [self.clock_every * sc.control_period,
                                                self.payload_every * sc.control_period]),
             cfg.recorder_timeout, self.get_logger().info, self.get_logger().warn)
-        if self.pacing.lead > qos.TICK_HISTORY // 2 * sc.control_period:
-            self.get_logger().warn(
-                f'recorder_lead {self.pacing.lead:g} s is more than half of the '
-                f'{qos.TICK_HISTORY} ticks a writer keeps for a slow reader: a recorder that '
-                'far behind may lose messages that are not repaired in time')
         self.wall0 = time.monotonic()
 
         self.world = World(sc)

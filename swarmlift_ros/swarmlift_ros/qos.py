@@ -9,16 +9,13 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 STATE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 COMMAND = STATE
-# ... but a writer keeps more: a sample a reader missed (its shared-memory port full, the
-# recorder on a busy machine) is sent again only while it is still in the writer's history.
-# With 10, two CPU hogs and n = 30, a bag lost single ticks of up to 30 topics at once
-# (scripts/bench_recorder --sizes 30 --compression zstd --load); the repair comes later than
-# 10 ticks. TICK_HISTORY ticks is 2 s of sim time, more than the recorder's lead (0.5 s).
-TICK_HISTORY = 200
-STATE_WRITER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=TICK_HISTORY,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
-COMMAND_WRITER = STATE_WRITER
+# The writers keep the same 10. Keeping 200 (to repair what a slow recorder's shared-memory
+# port dropped: n = 30 under two CPU hogs then lost nothing in 13 runs) made agents go silent
+# for good under heavy load (chaos seeds 140 and 11: lost with no fault, never back; a
+# reliable reader waits for the repair of every gap the writer still holds). Reverted;
+# suspected, not proved.
+STATE_WRITER = STATE
+COMMAND_WRITER = COMMAND
 # The mission is latched: an agent that starts (or restarts) late still receives it.
 MISSION = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
@@ -27,7 +24,7 @@ MISSION = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 # Observers (payload state, markers) and events.
-OBSERVER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=TICK_HISTORY,
+OBSERVER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
