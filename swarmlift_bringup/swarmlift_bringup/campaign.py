@@ -508,8 +508,20 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
         workers = len(client.scheduler_info()['workers'])
         print(f'campaign: dask scheduler {client.scheduler.address}, {workers} workers',
               flush=True)
-        signal.signal(signal.SIGTERM, _terminate)
+        # Ctrl-C or SIGTERM: a flag the loop reads at every finished case (a KeyboardInterrupt
+        # raised inside Dask's wait was lost once: the campaign ran on); a second one stops
+        # at once
+        stop = {'asked': False}
+
+        def on_signal(signum, frame):
+            if stop['asked']:
+                raise KeyboardInterrupt
+            stop['asked'] = True
+
+        signal.signal(signal.SIGTERM, on_signal)
+        signal.signal(signal.SIGINT, on_signal)
         started = time.time()
+        futures = []
         try:
             with open(journal.path, 'a') as f:
                 futures = [client.submit(run_case, spec.raw, spec.base_raw, str(spec.base), i,
@@ -526,8 +538,11 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
                     journal.add(f, row)
                     done[row['index']] = row
                     progress.step(row)
+                    if stop['asked']:
+                        raise KeyboardInterrupt
         except KeyboardInterrupt:
             interrupted = True
+            client.cancel(futures)
             print(f'\ncampaign: interrupted: {len(done)} of {total} rows kept; --resume goes '
                   'on', file=sys.stderr)
         finally:
@@ -547,10 +562,6 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
     if args.verify_distributed:
         return verify_distributed(spec, out, rows, args.verify_distributed)
     return 0
-
-
-def _terminate(signum, frame):
-    raise KeyboardInterrupt
 
 
 # fields of a summary that the lock-step ROS run must reproduce exactly
