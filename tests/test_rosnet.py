@@ -236,8 +236,10 @@ def test_run_mission_runs_inside_a_network_that_is_up(terminals, tmp_path):
                len(json.loads((run_dir / 'pids.json').read_text())) == 8, 120, 'the mission')
     pids = json.loads((run_dir / 'pids.json').read_text())
     assert set(pids.values()) <= {pid for pid, _ in net.members()}
-    status = t.run('rosnet', 'status')
-    assert '/sim' in status.stdout and '/agent_7/agent' in status.stdout, status.stdout
+    # a process that is up may not be a node in the graph yet (a busy machine imports slowly)
+    t.wait_for(lambda: all(n in t.run('rosnet', 'status').stdout
+                           for n in ('/sim', '/agent_1/agent', '/agent_7/agent')),
+               120, 'every node in rosnet status')
     # one mission at a time per network
     second = t.run('run_mission', str(NOMINAL), '--duration', '1', '--no-record')
     assert second.returncode == 2 and 'a sim already runs' in second.stderr, second.stderr
