@@ -8,6 +8,7 @@ find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/Seal.msg"
   "msg/NeighbourState.msg"
   "msg/AgentState.msg"
   "msg/AgentCommand.msg"

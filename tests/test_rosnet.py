@@ -230,7 +230,7 @@ def test_run_mission_runs_inside_a_network_that_is_up(terminals, tmp_path):
     assert t.run('rosnet', 'up').returncode == 0
     net = rosnet.Network(**json.loads((tmp_path / 'rosnet/rosnet.json').read_text()))
     run_dir = tmp_path / 'run'
-    t.start('mission', 'run_mission', str(NOMINAL), '--duration', '30', '--no-record',
+    t.start('mission', 'run_mission', str(NOMINAL), '--duration', '150', '--no-record',
             '--run-dir', str(run_dir))
     t.wait_for(lambda: (run_dir / 'pids.json').exists() and
                len(json.loads((run_dir / 'pids.json').read_text())) == 8, 120, 'the mission')
@@ -243,5 +243,8 @@ def test_run_mission_runs_inside_a_network_that_is_up(terminals, tmp_path):
     # one mission at a time per network
     second = t.run('run_mission', str(NOMINAL), '--duration', '1', '--no-record')
     assert second.returncode == 2 and 'a sim already runs' in second.stderr, second.stderr
-    assert t.started['mission'].wait(timeout=240) == 0, t.log('mission')
+    # Ctrl-C on the mission's terminal ends it, and the network stays up
+    assert t.ctrl_c('mission', timeout=60) == 130, t.log('mission')
+    assert 'interrupted' in t.log('mission')
+    assert t.run('rosnet', 'status').returncode == 0
     assert t.run('rosnet', 'down').returncode == 0

@@ -4,6 +4,7 @@ Each test starts ``scripts/run_mission`` (inside the suite's loopback-only names
 what it printed and wrote in its run folder.
 """
 
+import ast
 import json
 import math
 import os
@@ -11,6 +12,7 @@ import pathlib
 import re
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -72,13 +74,39 @@ def test_agents_use_only_their_own_topics_and_ctrl_c_cleans_up(procs, ros_contex
             pathlib.Path(f'/proc/{pid}/stat').read_text().split()[2] == 'Z', name
 
 
-def test_lockstep_run_equals_inprocess_run(procs, tmp_path):
+def dropped_by(log: pathlib.Path) -> dict:
+    """What an agent's final log line says it dropped, by reason."""
+    m = re.findall(r'messages dropped in all: (\{.*\})', log.read_text())
+    return ast.literal_eval(m[-1]) if m else {}
+
+
+def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path):
+    """An intruder without the run's key forges and replays states to agent 2, forges its
+    commands and the mission: all dropped and counted, the run is the in-process one."""
     scen = tmp_path / 'nominal_100hz.yaml'
     scen.write_text(f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_100hz\n'
                     'sim: {output_rate: 100.0}\n')
     run_dir = tmp_path / 'run'
-    finish(launch(procs, 'launcher', [str(scen), '--duration', '20', '--no-record'], run_dir),
-           300)
+    child = launch(procs, 'launcher', [str(scen), '--duration', '20', '--no-record'], run_dir)
+    intruder = procs.start('intruder', [sys.executable, str(HELPERS / 'intruder.py'), '2', '20'],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    finish(child, 300)
+    out = intruder.popen.communicate(timeout=60)[0].decode()
+    sent = json.loads(out.strip().splitlines()[-1])
+    assert sent == {'forged_states': 20, 'replayed_states': 20, 'forged_commands': 20,
+                    'forged_missions': 20}, out
+    assert (run_dir / 'auth.key').stat().st_mode & 0o777 == 0o600
+    # dropped on both sides (a reader keeps the last 10: a burst may lose some before they
+    # are taken; most must come through to be dropped)
+    reasons = run_summary(run_dir)['rejected_by_reason']
+    assert set(reasons) == {'unauthenticated'} and reasons['unauthenticated'] >= 10, reasons
+    agent_2 = dropped_by(run_dir / 'agent_2.log')
+    assert set(agent_2) == {'unauthenticated', 'replayed'}, agent_2
+    assert agent_2['replayed'] >= 10 and agent_2['unauthenticated'] >= 20, agent_2
+    for k in (1, 3, 7):  # the forged missions, dropped by every agent (the mission's reader
+        # keeps the last one only, polled between ticks)
+        dropped = dropped_by(run_dir / f'agent_{k}.log')
+        assert set(dropped) == {'unauthenticated'} and dropped['unauthenticated'] >= 1, k
     dist = np.load(run_dir / 'trajectory.npz')
     ref = inprocess.run(scenario.load(scen), duration=20.0).traj
     assert dist['t'].shape == (2001,)  # every control tick of 20 s
@@ -132,36 +160,12 @@ def test_killed_agent_restarts_and_rejoins(procs, tmp_path):
     assert traj['tensions'][-1][2] > 18.0  # and carries a fair part of the payload (28 N)
 
 
-def test_scripts_kill_agent_and_start_agent(procs, tmp_path):
-    run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--no-record', '--duration', '60'], run_dir)
-    deadline = time.monotonic() + 60
-    while not (run_dir / 'pids.json').exists() or len(json.loads(
-            (run_dir / 'pids.json').read_text())) < 8:
-        assert time.monotonic() < deadline
-        time.sleep(0.2)
-    time.sleep(5.0)
-    old = json.loads((run_dir / 'pids.json').read_text())['agent_5']
-    res = subprocess.run([str(ROOT / 'scripts' / 'kill_agent'), '5', '--run-dir', str(run_dir)],
-                         capture_output=True, text=True, timeout=60)
-    assert res.returncode == 0 and f'pid {old}' in res.stdout, res.stderr
-    time.sleep(3.0)
-    res = subprocess.run([str(ROOT / 'scripts' / 'start_agent'), '5', '--run-dir',
-                          str(run_dir)], capture_output=True, text=True, timeout=60)
-    assert res.returncode == 0, res.stderr
-    new = json.loads((run_dir / 'pids.json').read_text())['agent_5']
-    assert new != old
-    finish(child, 600)
-    kinds = [(e['kind'], e['agent']) for e in run_summary(run_dir)['events'] if e['kind'] < 3]
-    assert kinds == [(1, 5), (2, 5)]
-
-
 def test_bad_commands_are_rejected_and_counted(case1_bag):
     run_dir, out = case1_bag
     data = run_summary(run_dir)
     reasons = data['rejected_by_reason']
     # 5 rounds of NaN, wrong id and a sane command, all from a second publisher
-    assert reasons == {'foreign publisher': 15}, reasons
+    assert reasons == {'unauthenticated': 15}, reasons  # it has not the run's key
     s = data['summary']
     assert s['commands_rejected'] == sum(reasons.values())
     assert s['final_position_error'] <= 0.1
@@ -190,24 +194,40 @@ def test_realtime_mode_keeps_pace_with_the_wall_clock(procs, tmp_path):
     assert s['agents_lost'] == 0 and s['commands_rejected'] == 0
 
 
-def test_scripts_record_joins_the_running_mission(procs, tmp_path):
+def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, tmp_path):
+    """The scripts a user runs beside a mission (one mission for the three, to save time):
+    scripts/record joins it, scripts/kill_agent and scripts/start_agent end and restart
+    agent 5 by the launcher's record of its PID."""
     from rosbags.highlevel import AnyReader
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '60', '--no-record'], run_dir)
     deadline = time.monotonic() + 90
-    while not (run_dir / 'pids.json').exists():
+    while not (run_dir / 'pids.json').exists() or len(json.loads(
+            (run_dir / 'pids.json').read_text())) < 8:
         assert time.monotonic() < deadline
         time.sleep(0.2)
     env = {k: v for k, v in os.environ.items() if k != 'SWARMLIFT_ISOLATION'}  # as a user
     rec = subprocess.Popen([str(ROOT / 'scripts' / 'record'), '--out', str(tmp_path / 'j.mcap'),
                             '--join', str(run_dir)], env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, start_new_session=True)
-    time.sleep(15.0)
+    time.sleep(5.0)
+    old = json.loads((run_dir / 'pids.json').read_text())['agent_5']
+    res = subprocess.run([str(ROOT / 'scripts' / 'kill_agent'), '5', '--run-dir', str(run_dir)],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and f'pid {old}' in res.stdout, res.stderr
+    time.sleep(3.0)
+    res = subprocess.run([str(ROOT / 'scripts' / 'start_agent'), '5', '--run-dir',
+                          str(run_dir)], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    new = json.loads((run_dir / 'pids.json').read_text())['agent_5']
+    assert new != old
+    time.sleep(5.0)
     os.killpg(rec.pid, signal.SIGINT)
     out, _ = rec.communicate(timeout=60)
     assert rec.returncode == 0, out
-    os.kill(child.pid, signal.SIGINT)
-    child.popen.communicate(timeout=60)
+    finish(child, 600)
+    kinds = [(e['kind'], e['agent']) for e in run_summary(run_dir)['events'] if e['kind'] < 3]
+    assert kinds == [(1, 5), (2, 5)]
     with AnyReader([tmp_path / 'j.mcap']) as r:
         counts = {c.topic: c.msgcount for c in r.connections}
     assert counts.get('/payload/state', 0) > 50 and counts.get('/agent_7/cmd', 0) > 50, counts

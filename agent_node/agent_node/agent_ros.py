@@ -24,6 +24,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.callback_groups import CallbackGroup
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.serialization import deserialize_message, serialize_message
 
 from payload_msgs.msg import AgentCommand, AgentState
 from payload_msgs.msg import Mission as MissionMsg
@@ -34,7 +35,7 @@ from swarmlift.controller import (
     ControlError,
     ControlParams,
 )
-from swarmlift_ros import convert, qos
+from swarmlift_ros import auth, convert, qos
 from swarmlift_ros.isolation import require_isolated
 from swarmlift_ros.process import arm_exit_deadline
 
@@ -100,7 +101,15 @@ class AgentNode(qos.LeanNode):
         self.declare_parameter('match_timeout', 10.0, ParameterDescriptor(
             description='wall s to wait for cmd_subscribers before answering anyway',
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=600.0)]))
+        self.declare_parameter('auth_key_file', '', ParameterDescriptor(
+            description="the run's key file (swarmlift_ros.auth; owner-only mode): states and "
+            "the mission are taken only when sealed with it, commands are sealed with it. '' "
+            'takes and sends unsealed messages'))
         gp = self.get_parameter
+        try:
+            self.sealer = auth.sealer_from(gp('auth_key_file').value)
+        except auth.AuthError as exc:
+            raise SystemExit(f'agent_node: {exc}') from None
         self.cmd_subscribers = gp('cmd_subscribers').value
         self.match_timeout = gp('match_timeout').value
         self.agent_id = gp('agent_id').value
@@ -110,15 +119,20 @@ class AgentNode(qos.LeanNode):
             **{n: gp(n).value for n in PARAM_SCALARS})
         self.controller: AgentController | None = None
         self.rejected = 0
+        self.rejected_by_reason: dict[str, int] = {}
+        self.run = 0                         # the id of the run whose mission this agent flies
         self.answered = 0
         self.last_state = time.monotonic()   # wall time of the last state taken
         self.last_tick = -1
         self.silent = False
         self._cmd = AgentCommand()
-        self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND_WRITER)
-        self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION)
-        self.create_subscription(AgentState, 'state', self._on_state, qos.STATE,
-                                 callback_group=self.default_callback_group)
+        self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
+        # raw: a sealed message is checked on the bytes that came, then deserialized
+        self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION,
+                                 raw=True)
+        state = self.create_subscription(AgentState, 'state', self._on_state, qos.STATE,
+                                         callback_group=self.default_callback_group, raw=True)
+        self.state_topic, self.cmd_topic = state.topic_name, self._pub.topic_name
         self.get_logger().info(f'agent {self.agent_id} up in {self.get_namespace()}')
 
     def create_subscription(self, *args, **kwargs):
@@ -130,12 +144,24 @@ class AgentNode(qos.LeanNode):
         """Take what waits on /mission and /clock."""
         return self.polled.poll(self.subscriptions)
 
-    def _on_mission(self, msg: MissionMsg) -> None:
+    def _on_mission(self, data: bytes) -> None:
+        if self.sealer is not None and not self.sealer.genuine('/mission', data):
+            self._reject('unauthenticated', 'a mission not sealed with the run key')
+            return
+        msg = deserialize_message(data, MissionMsg)
+        if self.controller is not None and msg.seal.run == self.run:
+            return  # the same mission again (a writer that matched anew)
+        if self.controller is not None and not self.silent:
+            # the sim of this run still sends: a mission of another run is a replay
+            self._reject('another run', f'a mission of run {msg.seal.run:x} while run '
+                         f'{self.run:x} is live')
+            return
         try:
             mission = convert.mission_from_msg(msg)
         except ControlError as exc:
             self.get_logger().error(f'mission rejected: {exc}')
             return
+        self.run, self.last_tick = msg.seal.run, -1
         # A restarted agent rebuilds p(t) from the mission start on its first state (Eq. 65).
         self.controller = AgentController(self.params, mission, self.control_period)
         self.get_logger().info(f'mission: goal {mission.goal.tolist()}, azimuth '
@@ -166,36 +192,53 @@ class AgentNode(qos.LeanNode):
             self.silent = True
             self.get_logger().warn(f'no state for {quiet:.1f} s (last tick {self.last_tick})')
 
-    def _reject(self, why: str) -> None:
+    def _reject(self, reason: str, detail: str) -> None:
         self.rejected += 1
-        self.get_logger().warn(f'state dropped ({self.rejected} so far): {why}',
-                               throttle_duration_sec=2.0)
+        self.rejected_by_reason[reason] = self.rejected_by_reason.get(reason, 0) + 1
+        self.get_logger().warn(f'dropped ({self.rejected} so far: {self.rejected_by_reason}): '
+                               f'{reason}: {detail}', throttle_duration_sec=2.0)
 
-    def _on_state(self, msg: AgentState) -> None:
+    def _on_state(self, data: bytes) -> None:
+        if self.sealer is not None and not self.sealer.genuine(self.state_topic, data):
+            self._reject('unauthenticated', 'a state not sealed with the run key')
+            return
+        msg = deserialize_message(data, AgentState)
+        if self.controller is None or msg.tick % POLL_EVERY == 0:
+            self.poll()
+        if msg.agent_id != self.agent_id:
+            self._reject('wrong agent id', f'agent_id {msg.agent_id}, expected '
+                         f'{self.agent_id}')
+            return
+        if self.controller is None:
+            self._reject('no mission', 'no mission received yet')
+            return
+        if msg.seal.run != self.run:
+            self._reject('another run', f'a state of run {msg.seal.run:x}, flying run '
+                         f'{self.run:x}')
+            return
+        if msg.tick <= self.last_tick:
+            self._reject('replayed', f'tick {msg.tick} after tick {self.last_tick}')
+            return
         self.last_state = time.monotonic()
         if self.silent:
             self.silent = False
             self.get_logger().info(f'states again (tick {msg.tick}, last {self.last_tick})')
         self.last_tick = msg.tick
-        if self.controller is None or msg.tick % POLL_EVERY == 0:
-            self.poll()
-        if msg.agent_id != self.agent_id:
-            self._reject(f'agent_id {msg.agent_id}, expected {self.agent_id}')
-            return
-        if self.controller is None:
-            self._reject('no mission received yet')
-            return
         t, r, v, nb, ob = convert.agent_state_values(msg)
         try:
             u = self.controller.update(t, r, v, nb, ob)   # checks that every input is finite
         except ControlError as exc:
-            self._reject(str(exc))
+            self._reject('bad state', str(exc))
             return
         cmd = convert.agent_command(self.agent_id, msg.tick, msg.header.stamp, u,
                                     self.controller.centre, out=self._cmd)
+        cmd.seal.run = self.run
         if not self.answered:
             self._await_match()
-        self._pub.publish(cmd)
+        if self.sealer is None:
+            self._pub.publish(cmd)
+        else:
+            self._pub.publish(self.sealer.seal(self.cmd_topic, serialize_message(cmd)))
         self.answered += 1
 
 
@@ -220,6 +263,9 @@ def main(args=None) -> None:
     finally:
         arm_exit_deadline()
         if node is not None:
+            if node.rejected:
+                node.get_logger().warn(f'{node.rejected} messages dropped in all: '
+                                       f'{node.rejected_by_reason}')
             # what a slow reader (a recorder on a busy machine) has not acknowledged yet goes
             # away with the writer (the sim waits for its own readers' acks before it ends, so
             # this is a second line; after a signal the context may be gone already)

@@ -8,12 +8,17 @@ The whole interface between the sim and agent K (payload_msgs, see payload_msgs/
 - publish ``/agent_K/cmd`` (AgentCommand) once per state: the same ``tick`` and
   ``header.stamp``, ``agent_id`` = K, ``force`` in N in the world frame with gravity included,
   ``centre`` = the agent's swarm centre p(t) (observers only; here its own hold point);
-- QoS of both: reliable, volatile, keep last 10 (a writer may keep more).
+- QoS of both: reliable, volatile, keep last 10 (a writer may keep more);
+- the seal (payload_msgs/Seal, the last field of both): ``seal.run`` echoes the state's run
+  id, and when the network seals its traffic ($SWARMLIFT_AUTH_KEY names the key file; set in
+  ``scripts/rosnet shell``) ``seal.mac`` is the HMAC-SHA256 of the serialized message before
+  it, under HMAC(secret, 'swarmlift topic /agent_K/cmd') (swarmlift_ros.auth does it). The
+  node checks the state's seal the same way: a state that is not the sim's is dropped.
 The sim rejects (and counts) a command with a wrong id, a stale tick, a non-finite or too large
-force, or from a second publisher while the first one is in place; it takes a new publisher
+force, a missing or wrong seal, or from a second publisher while the first one is in place; it takes a new publisher
 once it has declared agent K lost (``loss_timeout`` of silence).
 
-Plain rclpy, nothing of swarmlift but its messages. It refuses to start outside a swarmlift
+Plain rclpy, nothing of swarmlift but its messages and its seal. It refuses to start outside a swarmlift
 network namespace (scripts/rosnet shell, or the test suite), as every node of this repository
 does: DDS discovery would otherwise reach the machine's network.
 """
@@ -25,23 +30,32 @@ import sys
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
 
 from payload_msgs.msg import AgentCommand, AgentState
+from swarmlift_ros import auth
 
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 
 class HoverAgent(Node):
-    def __init__(self, k: int, hover_force: float, kp: float, kd: float) -> None:
+    def __init__(self, k: int, hover_force: float, kp: float, kd: float,
+                 sealer: auth.Sealer | None) -> None:
         super().__init__('hover_agent', namespace=f'agent_{k}')
         self.k, self.hover_force, self.kp, self.kd = k, hover_force, kp, kd
+        self.sealer = sealer
         self.hold = None  # where the first state found the agent
         self.pub = self.create_publisher(AgentCommand, 'cmd', QOS)
-        self.create_subscription(AgentState, 'state', self.on_state, QOS)
-        self.get_logger().info(f'hovering in place of agent {k}')
+        # raw bytes: the seal is checked on what came
+        self.create_subscription(AgentState, 'state', self.on_state, QOS, raw=True)
+        self.get_logger().info(f'hovering in place of agent {k} '
+                               f'({"sealed" if sealer else "unsealed"})')
 
-    def on_state(self, s: AgentState) -> None:
+    def on_state(self, data: bytes) -> None:
+        if self.sealer and not self.sealer.genuine(f'/agent_{self.k}/state', data):
+            return  # not the sim's
+        s = deserialize_message(data, AgentState)
         p, v = s.position, s.velocity
         if self.hold is None:
             self.hold = (p.x, p.y, p.z)
@@ -54,7 +68,11 @@ class HoverAgent(Node):
         cmd.force.y = self.kp * (hy - p.y) - self.kd * v.y
         cmd.force.z = self.hover_force + self.kp * (hz - p.z) - self.kd * v.z
         cmd.centre.x, cmd.centre.y, cmd.centre.z = hx, hy, hz
-        self.pub.publish(cmd)
+        cmd.seal.run = s.seal.run
+        if self.sealer is None:
+            self.pub.publish(cmd)
+        else:
+            self.pub.publish(self.sealer.seal(f'/agent_{self.k}/cmd', serialize_message(cmd)))
 
 
 def main() -> None:
@@ -67,8 +85,9 @@ def main() -> None:
     args = ap.parse_args()
     if os.environ.get('SWARMLIFT_ISOLATION') not in ('netns', 'network'):
         sys.exit('hover_agent: run me inside scripts/rosnet shell')
+    key = os.environ.get('SWARMLIFT_AUTH_KEY', '')
     rclpy.init()
-    node = HoverAgent(args.k, args.hover_force, args.kp, args.kd)
+    node = HoverAgent(args.k, args.hover_force, args.kp, args.kd, auth.sealer_from(key))
     try:
         rclpy.spin(node)
     except KeyboardInterrupt:

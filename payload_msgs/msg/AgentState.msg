@@ -7,3 +7,4 @@ geometry_msgs/Point position      # own position, m, world frame (z up)
 geometry_msgs/Vector3 velocity    # own velocity, m/s, world frame
 NeighbourState[] neighbours       # agents inside the sensing radius
 geometry_msgs/Point[] obstacles   # obstacle points inside the detection radius, world frame
+Seal seal                         # last: its mac closes the serialized message

@@ -6,3 +6,4 @@ float64 elevation                 # rad, desired elevation theta of the anchor-p
 uint32 swarm_size                 # n (assumption 5)
 builtin_interfaces/Time start_time  # sim time at which p(t) starts evolving (Eq. 65)
 geometry_msgs/Point start_centre  # p(start_time), m
+Seal seal                         # last: its mac closes the serialized message

@@ -34,6 +34,7 @@ class SimSettings:
     recorder_lead: float     # sim s; 0: never wait
     recorder_timeout: float  # wall s
     run_dir: pathlib.Path | None
+    auth_key_file: str       # '' : unsealed traffic (swarmlift_ros.auth)
 
     @classmethod
     def from_values(cls, v: dict) -> 'SimSettings':
@@ -51,7 +52,8 @@ class SimSettings:
                    payload_rate=v['payload_rate'], diagnostics_rate=v['diagnostics_rate'],
                    wait_for_recorder=bool(v['wait_for_recorder']), max_force=v['max_force'],
                    recorder_lead=v['recorder_lead'], recorder_timeout=v['recorder_timeout'],
-                   run_dir=pathlib.Path(v['run_dir']) if v['run_dir'] else None)
+                   run_dir=pathlib.Path(v['run_dir']) if v['run_dir'] else None,
+                   auth_key_file=v['auth_key_file'])
 
     @property
     def lockstep(self) -> bool:

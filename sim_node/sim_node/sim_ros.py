@@ -30,6 +30,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import MarkerArray
 
@@ -42,7 +43,7 @@ from swarmlift import metrics, trajectory
 from swarmlift.scenario import ScenarioError
 from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
-from swarmlift_ros import convert, diagnostics, qos
+from swarmlift_ros import auth, convert, diagnostics, qos
 from swarmlift_ros.isolation import require_isolated
 from swarmlift_ros.process import arm_exit_deadline
 from swarmlift_ros.scenarios import load
@@ -89,6 +90,10 @@ PARAMETERS = {
         'wall s of silence after which a recorder is no longer waited for', 0.1, 60.0)),
     'run_dir': ('', ParameterDescriptor(
         description='folder for events.jsonl, trajectory.npz and summary.json; empty: none')),
+    'auth_key_file': ('', ParameterDescriptor(
+        description="the run's key file (swarmlift_ros.auth; owner-only mode): the states "
+        'and the mission are sealed with it, commands are taken only when sealed with it; '
+        "'' sends and takes unsealed messages")),
 }
 
 
@@ -101,7 +106,8 @@ class SimNode(Node):
             cfg = self.cfg = SimSettings.from_values(
                 {name: self.get_parameter(name).value for name in PARAMETERS})
             self.sc = load(cfg.scenario)
-        except (SettingsError, ScenarioError) as exc:
+            self.sealer = auth.sealer_from(cfg.auth_key_file)
+        except (SettingsError, ScenarioError, auth.AuthError) as exc:
             raise SystemExit(f'sim_node: {exc}') from None
         sc = self.sc
         self.duration = cfg.duration if cfg.duration > 0 else sc.duration
@@ -140,9 +146,11 @@ class SimNode(Node):
         self.pub_events = self.create_publisher(SimEvent, '/sim/events', qos.EVENTS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.EVENTS)
         self.pub_state = [self.create_publisher(AgentState, f'/agent_{k + 1}/state',
-                                                qos.STATE_WRITER)
+                                                qos.STATE)
                           for k in range(n)]
-        self.states = convert.AgentStates(n, sc.obstacles)
+        self.run_id = auth.new_run_id()   # in every state and the mission: a replay guard
+        self.states = convert.AgentStates(n, sc.obstacles, self.run_id)
+        self.state_topics = [pub.topic_name for pub in self.pub_state]
         # The command subscriptions live on a lean inner node of their own: the tick loop
         # spins only it, so each wait does not walk the sim node's publishers, their QoS event
         # handlers and its parameter services.
@@ -150,7 +158,7 @@ class SimNode(Node):
         for k in range(n):
             self.cmd_node.create_subscription(
                 AgentCommand, f'/agent_{k + 1}/cmd',
-                lambda msg, info, k=k: self._on_cmd(k, msg, info), qos.COMMAND)
+                lambda data, info, k=k: self._on_cmd(k, data, info), qos.COMMAND, raw=True)
         if cfg.lockstep and self.pacing.lead > 0:
             self.cmd_node.create_subscription(DiagnosticArray, '/diagnostics',
                                               self._on_diagnostics, qos.EVENTS)
@@ -172,12 +180,23 @@ class SimNode(Node):
         return [bytes(p.endpoint_gid) for p in
                 self.cmd_node.get_publishers_info_by_topic(f'/agent_{k + 1}/cmd')]
 
-    def _on_cmd(self, k: int, msg: AgentCommand, info: dict) -> None:
+    def _on_cmd(self, k: int, data: bytes, info: dict) -> None:
+        # the seal first: a writer without the key never takes the topic's lock
+        if self.sealer is not None and not self.sealer.genuine(f'/agent_{k + 1}/cmd', data):
+            self._reject(k, 'unauthenticated', 'a command not sealed with the run key')
+            return
         if not self.locks[k].accept(info.get('publication_sequence_number'),
                                     self._cmd_graph[k]):
             self._reject(k, 'foreign publisher', 'not the first publisher of this topic')
             return
+        msg = deserialize_message(data, AgentCommand)
+        if msg.seal.run != self.run_id:
+            self._reject(k, 'another run', f'run {msg.seal.run:x}, this is {self.run_id:x}')
+            return
         w = self.world
+        if msg.tick <= self.answered[k]:
+            self._reject(k, 'replayed', f'tick {msg.tick} after tick {self.answered[k]}')
+            return
         problem = command_problem(msg, k + 1, self.cfg.max_force,
                                   w.tick if self.cfg.lockstep else None)
         if problem is not None:
@@ -222,9 +241,14 @@ class SimNode(Node):
         w = self.world
         seen = w.sense()
         st = w.view
-        for pub, msg in zip(self.pub_state, self.states.fill(
-                w.tick, w.t, st.r_a, st.v_a, seen.neighbours, seen.obstacles), strict=True):
-            pub.publish(msg)
+        msgs = self.states.fill(w.tick, w.t, st.r_a, st.v_a, seen.neighbours, seen.obstacles)
+        if self.sealer is None:
+            for pub, msg in zip(self.pub_state, msgs, strict=True):
+                pub.publish(msg)
+            return
+        seal = self.sealer.seal
+        for pub, topic, msg in zip(self.pub_state, self.state_topics, msgs, strict=True):
+            pub.publish(seal(topic, serialize_message(msg)))
 
     def _publish_world(self) -> None:
         w = self.world
@@ -331,7 +355,10 @@ class SimNode(Node):
         ticks = sc.ticks_in(self.duration)
         every = sc.every(sc.output_rate)
         log = TrajectoryLog()
-        self.pub_mission.publish(convert.mission_msg(sc.mission))
+        mission = convert.mission_msg(sc.mission)
+        mission.seal.run = self.run_id
+        self.pub_mission.publish(mission if self.sealer is None else
+                                 self.sealer.seal('/mission', serialize_message(mission)))
         self.get_logger().info(f'scenario {sc.name}: n = {w.n}, {ticks} ticks, '
                                f'{self.cfg.mode.value}; waiting for agents')
         self._wait_for_agents()

@@ -21,6 +21,7 @@ import argparse
 import enum
 import math
 import os
+import pathlib
 import signal
 import subprocess
 import sys
@@ -40,7 +41,7 @@ from swarmlift.scenario import (
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params
 from swarmlift_bringup.procs import DEADLINE, ChildProcesses
 from swarmlift_bringup.runfolder import RunFolder
-from swarmlift_ros import convert, diagnostics, isolation, rosnet
+from swarmlift_ros import auth, convert, diagnostics, isolation, rosnet
 from swarmlift_ros.process import arm_exit_deadline
 from swarmlift_ros.scenarios import load
 
@@ -185,16 +186,26 @@ class Launcher:
         mode = (Mode.REALTIME if self.args.realtime else Mode.LOCKSTEP).value
         # the scenario as merged and validated: what the sim runs and the bag keeps
         run.scenario.write_text(yaml.safe_dump(sc.raw, sort_keys=False))
+        key = self._key_file()
         run.sim_params.write_text(yaml.safe_dump(sim_params(
             sc, run.scenario, run.path, mode, self.duration, self.args.clock_rate,
-            self.args.payload_rate, self.args.record)))
+            self.args.payload_rate, self.args.record, auth_key_file=key)))
         readers = 2 if self.args.record else 1  # the sim (and the recorder) read every cmd
         for k in range(1, self.n + 1):
-            run.agent_params(k).write_text(yaml.safe_dump(agent_params(sc, k, readers)))
+            run.agent_params(k).write_text(yaml.safe_dump(agent_params(sc, k, readers, key)))
         run.write_env({k: os.environ[k] for k in isolation.ros_env() if k in os.environ} |
                       {'launcher_pid': os.getpid(), 'swarm_size': self.n,
                        'namespaces': isolation.namespaces()})
         run.mark_latest()
+
+    def _key_file(self) -> str:
+        """The run's key file: the operator's (--auth-key), else a new secret in the run
+        folder (mode 600); '' with --no-auth."""
+        if not self.args.auth:
+            return ''
+        if self.args.auth_key:
+            return str(pathlib.Path(self.args.auth_key).resolve())
+        return str(auth.write_secret(self.run_folder.path / 'auth.key'))
 
     def _write_pids(self) -> None:
         self.run_folder.write_pids({name: c.pid for name, c in self.procs.children.items()
@@ -415,6 +426,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--run-dir', help='run folder (default: runs/<scenario>-<time>-<pid>)')
     ap.add_argument('--progress-every', type=float, default=5.0, help='wall s between lines')
     ap.add_argument('--quiet', action='store_true')
+    ap.add_argument('--auth-key', metavar='FILE', help='the key file that seals the per-tick '
+                    'traffic and the mission (owner-only mode; python -m swarmlift_ros.auth '
+                    'new FILE makes one); default: a new secret in the run folder')
+    ap.add_argument('--no-auth', dest='auth', action='store_false',
+                    help='send and take unsealed messages (anything on the network may then '
+                    'steer an agent)')
     args = ap.parse_args(argv)
     args.kill_agent = [(int(k), t) for k, t in args.kill_agent]
     args.restart_agent = [(int(k), t) for k, t in args.restart_agent]
@@ -433,6 +450,11 @@ def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
                 problems.append(f'{flag}: agent {k} does not exist (1..{sc.physics.n})')
             if not math.isfinite(t) or t < 0:
                 problems.append(f'{flag} {k}: the time must be >= 0 s, got {t!r}')
+    if args.auth and args.auth_key:
+        try:
+            auth.read_secret(args.auth_key)
+        except auth.AuthError as exc:
+            problems.append(f'--auth-key: {exc}')
     return problems
 
 

@@ -9,6 +9,9 @@ while ``scripts/rosnet up`` holds a network, each joins it, so nodes started in 
 terminals see each other; otherwise each makes a namespace of its own (and sees nobody). Extra
 ROS arguments go after ``--ros-args``, as with ``ros2 run``.
 
+Started in a network of scripts/rosnet, the sim and the agents seal their traffic with the
+network's secret (swarmlift_ros.auth); --auth-key names another, --no-auth sends it unsealed.
+
 A lock-step sim waits, saying whom it waits for, until every agent of the scenario is in, then
 flies; an agent started late, or again after Ctrl-C, joins as a restarted agent does.
 """
@@ -28,7 +31,7 @@ from sim_node.settings import Mode
 from swarmlift.scenario import ScenarioError, check_duration
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params
 from swarmlift_bringup.runfolder import RunFolder
-from swarmlift_ros import isolation
+from swarmlift_ros import auth, isolation, rosnet
 from swarmlift_ros.scenarios import load
 
 HAND_STARTUP_TIMEOUT = 600.0  # wall s a sim started by hand waits for its agents
@@ -40,6 +43,28 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
         i = argv.index('--ros-args')
         return argv[:i], argv[i:]
     return argv, []
+
+
+def add_auth_flags(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument('--auth-key', metavar='FILE', help="the run's key file (owner-only mode): "
+                    'sim and agents seal their traffic with it (default: the network\'s, '
+                    'made by scripts/rosnet up)')
+    ap.add_argument('--no-auth', dest='auth', action='store_false',
+                    help='send and take unsealed messages')
+
+
+def auth_key(args: argparse.Namespace, problems: list[str]) -> str:
+    """The key file a node seals with ('' : none), its problem added to ``problems``."""
+    if not args.auth:
+        return ''
+    key = args.auth_key or rosnet.network_key()
+    if key:
+        try:
+            auth.read_secret(key)
+        except auth.AuthError as exc:
+            problems.append(f'--auth-key: {exc}')
+        key = str(pathlib.Path(key).resolve())
+    return key
 
 
 def _fail(prog: str, problems: list[str]) -> int:
@@ -71,6 +96,7 @@ def sim(argv: list[str] | None = None) -> int:
                     help=f'wall s to wait for the agents (default {HAND_STARTUP_TIMEOUT:g})')
     ap.add_argument('--run-dir', help='folder for the events, trajectory and summary '
                     '(default: runs/<scenario>-<time>-<pid>)')
+    add_auth_flags(ap)
     args = ap.parse_args(own)
     try:
         sc = load(args.scenario)
@@ -81,6 +107,7 @@ def sim(argv: list[str] | None = None) -> int:
                                    '--payload-rate': args.payload_rate})
     if not 0.1 <= args.startup_timeout <= 600:
         problems.append(f'--startup-timeout must be in [0.1, 600] s, got {args.startup_timeout}')
+    key = auth_key(args, problems)
     if problems:
         return _fail('sim_node', problems)
     isolation.ensure_isolated()
@@ -90,10 +117,12 @@ def sim(argv: list[str] | None = None) -> int:
     duration = sc.duration if args.duration is None else args.duration
     run.sim_params.write_text(yaml.safe_dump(sim_params(
         sc, run.scenario, run.path, args.mode or Mode.LOCKSTEP.value, duration,
-        args.clock_rate, args.payload_rate, args.wait_for_recorder, args.startup_timeout)))
+        args.clock_rate, args.payload_rate, args.wait_for_recorder, args.startup_timeout,
+        auth_key_file=key)))
     print(f'sim_node: scenario {sc.name}, n = {sc.physics.n}, {duration:g} s, '
           f'{args.mode or Mode.LOCKSTEP.value}; domain {os.environ["ROS_DOMAIN_ID"]}'
-          f'; run folder {run.path}', flush=True)
+          f'; {"sealed with " + key if key else "unsealed"}; run folder {run.path}',
+          flush=True)
     from sim_node import sim_ros
     try:
         sim_ros.main(args=['sim_node', '--ros-args', '--params-file', str(run.sim_params),
@@ -125,6 +154,7 @@ def agent(argv: list[str] | None = None) -> int:
     ap.add_argument('--cmd-subscribers', type=int, default=1,
                     help='readers of cmd to match before the first command: 1 (the sim), 2 '
                     'when a recorder records (default 1)')
+    add_auth_flags(ap)
     args = ap.parse_args(own)
     problems = []
     if args.k < 1:
@@ -145,6 +175,7 @@ def agent(argv: list[str] | None = None) -> int:
             if args.k > sc.physics.n:
                 print(f'agent_node: warning: {args.scenario} has {sc.physics.n} agents; '
                       f'agent {args.k} will get no state from its sim', file=sys.stderr)
+    key = auth_key(args, problems)
     if problems:
         return _fail('agent_node', problems)
     isolation.ensure_isolated()
@@ -156,7 +187,8 @@ def agent(argv: list[str] | None = None) -> int:
         try:
             agent_ros.main(args=['agent_node', '--ros-args', '-r', f'__ns:=/agent_{args.k}',
                                  '--params-file', str(params), '-p', f'agent_id:={args.k}',
-                                 '-p', f'cmd_subscribers:={args.cmd_subscribers}', *ros[1:]])
+                                 '-p', f'cmd_subscribers:={args.cmd_subscribers}',
+                                 *(['-p', f'auth_key_file:={key}'] if key else []), *ros[1:]])
         except SystemExit as exc:
             return exc.code if isinstance(exc.code, int) else 1
     return 0

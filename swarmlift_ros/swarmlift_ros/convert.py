@@ -64,10 +64,11 @@ class AgentStates:
     lists it (publish serializes at once, so sharing is safe).
     """
 
-    def __init__(self, n: int, obstacles: np.ndarray) -> None:
+    def __init__(self, n: int, obstacles: np.ndarray, run: int = 0) -> None:
         self.msgs = [AgentState(agent_id=k + 1) for k in range(n)]
         for m in self.msgs:
             m.header.frame_id = FRAME
+            m.seal.run = run
         self._nb = [NeighbourState(agent_id=j + 1) for j in range(n)]
         self._ob = [point(o) for o in np.asarray(obstacles, dtype=float).reshape(-1, 3)]
         # the index lists last put into each message: a list is only set (and checked by

@@ -13,6 +13,7 @@ import time
 
 from swarmlift_ros import isolation
 
+STABLE = 3.5   # wall s without a change before the graph is taken as complete
 NAME = '_swarmlift_graph'   # a leading underscore: hidden, as ros2 node list hides it
 
 
@@ -43,16 +44,18 @@ def main(argv: list[str] | None = None) -> int:
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     try:
-        # until the graph has not changed for half a second (args.wait at least, 4x at most)
+        # until the graph has not changed for STABLE s (args.wait at least, 10 s at most): a
+        # participant that the new one's first announcements missed announces itself again
+        # only every 3 s (Fast DDS's default period)
         start = time.monotonic()
         seen, stable_since = None, start
-        while time.monotonic() - start < 4 * args.wait:
+        while time.monotonic() - start < max(args.wait, 10.0):
             ex.spin_once(timeout_sec=0.05)
             now = snapshot(node)
             if now != seen:
                 seen, stable_since = now, time.monotonic()
             elif time.monotonic() - start >= args.wait and \
-                    time.monotonic() - stable_since >= 0.5:
+                    time.monotonic() - stable_since >= STABLE:
                 break
         nodes, topics = seen
         print(f'nodes ({len(nodes)}):')

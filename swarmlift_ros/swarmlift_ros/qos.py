@@ -9,13 +9,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 STATE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 COMMAND = STATE
-# The writers keep the same 10. Keeping 200 (to repair what a slow recorder's shared-memory
-# port dropped: n = 30 under two CPU hogs then lost nothing in 13 runs) made agents go silent
-# for good under heavy load (chaos seeds 140 and 11: lost with no fault, never back; a
-# reliable reader waits for the repair of every gap the writer still holds). Reverted;
-# suspected, not proved.
-STATE_WRITER = STATE
-COMMAND_WRITER = COMMAND
+# The writers keep the same 10 (keeping 200 made agents go silent for good under heavy load:
+# chaos seeds 140 and 11, lost with no fault, never back; suspected, not proved; reverted).
 # The mission is latched: an agent that starts (or restarts) late still receives it.
 MISSION = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,

@@ -8,6 +8,10 @@
     scripts/rosnet down      stops every process in it (SIGINT, then SIGTERM, then SIGKILL),
                              then the holder: the namespace, its mounts and its shared memory go
 
+`up` also makes the network's secret (``auth.key``, mode 600): the sim and agents started in
+it seal their traffic with it (swarmlift_ros.auth), and `shell` names it in
+``$SWARMLIFT_AUTH_KEY`` for a user's own node.
+
 While a network is up, every script of the repository joins it instead of making a namespace
 of its own (``isolation.ensure_isolated``), so a sim, agents and a recorder started in separate
 terminals see each other and nobody else; the benchmarks, the chaos test and the test suite
@@ -35,6 +39,7 @@ import time
 from swarmlift_ros import isolation
 
 HOME_ENV = 'SWARMLIFT_ROSNET'
+KEY_ENV = 'SWARMLIFT_AUTH_KEY'   # set in `shell`: the key file a user's own node seals with
 UP_TIMEOUT = 10.0     # wall s for the holder to write its record
 # wall s after SIGINT, SIGTERM and SIGKILL of the members (after SIGINT a recorder drains
 # and finishes its bag within its own 15 s deadline)
@@ -47,6 +52,16 @@ def home() -> pathlib.Path:
 
 def record_path() -> pathlib.Path:
     return home() / 'rosnet.json'
+
+
+def key_path() -> pathlib.Path:
+    """The network's secret (swarmlift_ros.auth), made by `up`, gone with `down`."""
+    return home() / 'auth.key'
+
+
+def network_key() -> str:
+    """The key file the nodes of the network that is up seal with ('' when none is up)."""
+    return str(key_path()) if current() is not None and key_path().exists() else ''
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,6 +160,8 @@ def up() -> int:
 def _hold() -> int:
     """The holder: make the namespace, write the record, wait for SIGTERM."""
     isolation.ensure_isolated(shared=False)
+    from swarmlift_ros import auth
+    auth.write_secret(key_path())   # every node started in this network seals with it
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM, signal.SIGINT, signal.SIGHUP})
     record = {'pid': os.getpid(), 'namespaces': isolation.namespaces(),
               'ros': {k: os.environ[k] for k in isolation.ros_env()},
@@ -155,6 +172,7 @@ def _hold() -> int:
     while signal.sigwait({signal.SIGTERM, signal.SIGINT, signal.SIGHUP}) == signal.SIGHUP:
         pass
     record_path().unlink(missing_ok=True)
+    key_path().unlink(missing_ok=True)
     return 0
 
 
@@ -208,6 +226,7 @@ def down() -> int:
               f'left {left + [p for p, _ in late]})', file=sys.stderr)
         return 1
     record_path().unlink(missing_ok=True)
+    key_path().unlink(missing_ok=True)
     print(f'rosnet: down (domain {net.domain_id}): {len(members)} processes stopped')
     return 0
 
@@ -239,8 +258,10 @@ def shell(argv: list[str]) -> int:
         rc.write_text(
             '[ -f ~/.bashrc ] && source ~/.bashrc\n'
             f'export PATH={shlex.quote(os.environ.get("PATH", ""))}\n'
+            f'export {KEY_ENV}={shlex.quote(network_key())}\n'
             f'PS1="(rosnet {net.domain_id}) ${{PS1:-\\$ }}"\n')
         argv = [os.environ.get('SHELL_FOR_ROSNET', 'bash'), '--rcfile', str(rc), '-i']
+    os.environ[KEY_ENV] = network_key()
     net.join(argv)
     return 0  # not reached
 

@@ -24,7 +24,7 @@ def main() -> None:
     # the same lean node as agent_node, so that the benchmark's ceiling is the middleware's
     # best, not a handicapped one
     node = qos.LeanNode('echo_agent', namespace=f'agent_{k}')
-    pub = node.create_publisher(AgentCommand, 'cmd', qos.COMMAND_WRITER)
+    pub = node.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
 
     def on_state(msg: AgentState) -> None:
         out = AgentCommand()

@@ -1,0 +1,85 @@
+"""Test helper: a participant without the run's key that attacks agent K while the sim flies.
+
+    intruder.py K ROUNDS
+
+After sim time 2 s it sends ROUNDS rounds of:
+- a forged state on /agent_K/state (the current tick + 1, the agent 10 m off), unsealed;
+- a genuine state of the sim, captured earlier, sent again (a replay);
+- a forged command on /agent_K/cmd (the current tick, a sane force), unsealed;
+- a forged mission (another goal) on /mission, unsealed;
+then prints what it sent as one JSON line. With authentication on, the agent must drop the
+forged and the replayed states and the forged missions, and the sim the forged commands: the
+run equals the in-process run of the same scenario.
+"""
+
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+
+from payload_msgs.msg import AgentCommand, AgentState
+from payload_msgs.msg import Mission as MissionMsg
+from swarmlift_ros import qos
+from swarmlift_ros.isolation import require_isolated
+
+
+def main() -> None:
+    require_isolated('intruder')
+    k, rounds = int(sys.argv[1]), int(sys.argv[2])
+    rclpy.init()
+    node = rclpy.create_node('intruder')
+    seen = {'t': 0.0, 'tick': 0, 'raw': []}
+
+    def on_state(data: bytes) -> None:
+        from rclpy.serialization import deserialize_message
+        seen['tick'] = deserialize_message(data, AgentState).tick
+        seen['raw'] = (seen['raw'] + [data])[-5:]
+
+    node.create_subscription(Clock, '/clock', lambda m: seen.update(
+        t=m.clock.sec + m.clock.nanosec * 1e-9), qos.CLOCK)
+    node.create_subscription(AgentState, f'/agent_{k}/state', on_state, qos.STATE, raw=True)
+    while seen['t'] < 2.0:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    pub_state = node.create_publisher(AgentState, f'/agent_{k}/state', qos.STATE)
+    pub_cmd = node.create_publisher(AgentCommand, f'/agent_{k}/cmd', qos.COMMAND)
+    pub_mission = node.create_publisher(MissionMsg, '/mission', qos.MISSION)
+    end = time.monotonic() + 10.0
+    while (pub_state.get_subscription_count() == 0 or pub_cmd.get_subscription_count() == 0) \
+            and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    sent = {'forged_states': 0, 'replayed_states': 0, 'forged_commands': 0,
+            'forged_missions': 0}
+    for _ in range(rounds):
+        rclpy.spin_once(node, timeout_sec=0.02)
+        old = seen['raw'][0]
+        forged = AgentState(tick=seen['tick'] + 1, agent_id=k)
+        forged.position.x = forged.position.z = 10.0
+        forged.seal.run = 1   # a guess: the run id is not secret, the key is
+        pub_state.publish(forged)
+        sent['forged_states'] += 1
+        pub_state.publish(old)   # genuine bytes, an old tick
+        sent['replayed_states'] += 1
+        cmd = AgentCommand(tick=seen['tick'], agent_id=k)
+        cmd.force.z = 40.0
+        pub_cmd.publish(serialize_message(cmd))
+        sent['forged_commands'] += 1
+        mission = MissionMsg(swarm_size=7)
+        mission.goal.x = 100.0
+        pub_mission.publish(mission)
+        sent['forged_missions'] += 1
+        end = time.monotonic() + 0.1
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.02)
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    print(json.dumps(sent), flush=True)
+
+
+if __name__ == '__main__':
+    main()
