@@ -75,7 +75,8 @@ def test_layout_is_rosbag2s(case1_bag):
     # nested definitions depth-first, each once
     nested = [line[5:] for line in text.splitlines() if line.startswith('MSG: ')]
     assert nested == ['std_msgs/Header', 'builtin_interfaces/Time', 'geometry_msgs/Point',
-                      'geometry_msgs/Vector3', 'payload_msgs/NeighbourState']
+                      'geometry_msgs/Vector3', 'payload_msgs/NeighbourState',
+                      'payload_msgs/Seal']
     assert text.count(sep) == len(nested)
     assert f'{sep}\nMSG: payload_msgs/NeighbourState\n' in text
     for ch in summary.channels.values():

@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import yaml
@@ -20,7 +21,7 @@ from swarmlift_bringup import campaign, campaign_report
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / 'swarmlift/scenarios/nominal.yaml'
-VOLATILE = {'wall_s', 'worker_pid', 's.real_time_factor', 'traceback', 'received_at'}
+VOLATILE = campaign_report.VOLATILE
 
 
 def spec_file(tmp: pathlib.Path, cases: int = 8, **extra) -> pathlib.Path:
@@ -91,6 +92,16 @@ def test_same_rows_on_one_and_two_workers_and_the_report_counts_them(tmp_path):
     one, two = rows_of(tmp_path / '1'), rows_of(tmp_path / '2')
     assert [r['index'] for r in one] == list(range(8))
     assert same(one, two)
+    # scripts/campaign-report --compare says so too, and finds a changed value
+    cmp = [str(ROOT / 'scripts/campaign-report'), str(tmp_path / '1'), '--compare']
+    res = subprocess.run([*cmp, str(tmp_path / '2')], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0 and 'identical: 8 cases' in res.stdout, res.stdout + res.stderr
+    table = pq.read_table(tmp_path / '2/results.parquet').to_pylist()
+    table[3]['s.final_position_error'] += 1e-12
+    (tmp_path / '3').mkdir()
+    pq.write_table(pa.Table.from_pylist(table), tmp_path / '3/results.parquet')
+    res = subprocess.run([*cmp, str(tmp_path / '3')], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 1 and 'case 3: s.final_position_error' in res.stdout, res.stdout
     assert (tmp_path / '1/spec.yaml').exists() and \
         json.loads((tmp_path / '1/version.json').read_text())['dask']
     # the report, rebuilt from the results alone, counts what the rows say
@@ -153,8 +164,7 @@ def test_a_separate_scheduler_and_workers_and_a_worker_killed(tmp_path):
         rows = rows_of(out)
         assert [r['index'] for r in rows] == list(range(20))
         assert not any(r['error'] for r in rows), [r['error'] for r in rows]
-        ref = campaign.run_case(yaml.safe_load((out / 'spec.yaml').read_text()),
-                                campaign.load_spec(out / 'spec.yaml').base_raw, str(NOMINAL), 5)
+        ref = campaign.run_case(campaign.load_spec(out / 'spec.yaml'), 5)
         assert same([{k: v for k, v in ref.items() if k not in VOLATILE}], [rows[5]])
     finally:
         for p in procs:

@@ -93,6 +93,7 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path):
     finish(child, 300)
     out = intruder.popen.communicate(timeout=60)[0].decode()
     sent = json.loads(out.strip().splitlines()[-1])
+    early = sent.pop('early_commands')   # before the sim's first tick (timing: 0 or more)
     assert sent == {'forged_states': 20, 'replayed_states': 20, 'forged_commands': 20,
                     'forged_missions': 20}, out
     assert (run_dir / 'auth.key').stat().st_mode & 0o777 == 0o600
@@ -100,6 +101,7 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path):
     # are taken; most must come through to be dropped)
     reasons = run_summary(run_dir)['rejected_by_reason']
     assert set(reasons) == {'unauthenticated'} and reasons['unauthenticated'] >= 10, reasons
+    print(f'the intruder sent {early} commands before tick 0; the sim rejected {reasons}')
     agent_2 = dropped_by(run_dir / 'agent_2.log')
     assert set(agent_2) == {'unauthenticated', 'replayed'}, agent_2
     assert agent_2['replayed'] >= 10 and agent_2['unauthenticated'] >= 20, agent_2
@@ -114,6 +116,23 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path):
              for key in ('r_P', 'R', 'w', 'r_a', 'nodes', 'tensions', 'p')}
     print(f'distributed - in-process, max over 2001 ticks: {diffs}')
     assert max(diffs.values()) <= 1e-9, diffs
+
+
+def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path):
+    """What the seals buy: with --no-auth the same intruder's states reach agent 2 and its
+    answers (or the intruder's commands) reach the sim, and the run leaves the in-process
+    one."""
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '8', '--no-record',
+                                       '--no-auth'], run_dir)
+    intruder = procs.start('intruder', [sys.executable, str(HELPERS / 'intruder.py'), '2', '20'],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    finish(child, 300)
+    intruder.popen.communicate(timeout=60)
+    assert not (run_dir / 'auth.key').exists()
+    dist = np.load(run_dir / 'trajectory.npz')
+    ref = inprocess.run(shipped.load('nominal'), duration=8.0).traj
+    assert float(np.abs(dist['r_a'] - ref['r_a']).max()) > 1e-3
 
 
 def test_case3_kill_is_detected_and_the_swarm_copes(procs, tmp_path):

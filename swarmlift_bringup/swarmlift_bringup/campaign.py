@@ -321,15 +321,26 @@ def case_scenario(spec: Spec, index: int) -> tuple[dict, dict]:
 
 # --- running a case (on a worker) --------------------------------------------------------------
 
+OBSTACLE_DISTANCES = ('min_obstacle_to_payload', 'min_obstacle_to_agents',
+                      'min_obstacle_to_cables')
+
+
+def clearance(get) -> float:
+    """The smallest obstacle distance of a run (payload, agents, cables; ``get(field)`` of the
+    summary), NaN when the run had no obstacle."""
+    vals = [v for v in (get(f) for f in OBSTACLE_DISTANCES)
+            if v is not None and not math.isnan(v)]
+    return min(vals) if vals else math.nan
+
+
 def verdicts(success: dict, s: dict, min_bz: float) -> dict:
     ok = {}
     for k, v in success.items():
         if k == 'never_flipped':
             ok[k] = (min_bz > 0.0) if v else True
         elif k == 'min_clearance':
-            vals = [s[f] for f in ('min_obstacle_to_payload', 'min_obstacle_to_agents',
-                                   'min_obstacle_to_cables') if not math.isnan(s[f])]
-            ok[k] = not vals or min(vals) >= v
+            c = clearance(s.get)
+            ok[k] = math.isnan(c) or c >= v
         elif k == 'settle_time':
             ok[k] = all(not math.isnan(s[f]) and s[f] <= v
                         for f in ('settle_time_position', 'settle_time_attitude'))
@@ -338,13 +349,9 @@ def verdicts(success: dict, s: dict, min_bz: float) -> dict:
     return ok
 
 
-def run_case(spec_raw: dict, base_raw: dict, base: str, index: int) -> dict:
+def run_case(spec: Spec, index: int) -> dict:
     """One case, as a row; never raises (an exception is the row's error)."""
     from swarmlift_bringup import inprocess
-    spec = Spec(str(spec_raw.get('name', 'campaign')), pathlib.Path(base),
-                int(spec_raw.get('seed', 0)), int(spec_raw.get('cases', 1)),
-                None if spec_raw.get('duration') is None else float(spec_raw['duration']),
-                spec_raw.get('vary') or {}, spec_raw.get('success') or {}, spec_raw, base_raw)
     if str(index) in os.environ.get(DIE_ON, '').split(','):
         os._exit(70)  # fault injection (tests): the worker process dies in this case
     row = {'index': index, 'error': None, 'worker_pid': os.getpid()}
@@ -524,7 +531,7 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
         futures = []
         try:
             with open(journal.path, 'a') as f:
-                futures = [client.submit(run_case, spec.raw, spec.base_raw, str(spec.base), i,
+                futures = [client.submit(run_case, spec, i,
                                          key=f'case-{spec.name}-{spec.seed}-{i}', pure=False)
                            for i in todo]
                 for fut in as_completed(futures):

@@ -18,6 +18,8 @@ import sys
 
 import numpy as np
 
+from swarmlift_bringup.campaign import clearance
+
 Z95 = 1.959963984540054
 BINS = 5
 
@@ -155,14 +157,8 @@ def _plots(out: pathlib.Path, rows: list[dict], facs: list[str]) -> list[pathlib
     for field, xlabel in (('s.final_position_error', 'final position error, m'),
                           ('clearance', 'min clearance to obstacles, m')):
         if field == 'clearance':
-            vals = [min(v for v in (r.get('s.min_obstacle_to_payload'),
-                                    r.get('s.min_obstacle_to_agents'),
-                                    r.get('s.min_obstacle_to_cables'))
-                        if v is not None and not math.isnan(v))
-                    for r in rows if any(r.get(f) is not None and not math.isnan(r[f]) for f in
-                                         ('s.min_obstacle_to_payload',
-                                          's.min_obstacle_to_agents',
-                                          's.min_obstacle_to_cables'))]
+            vals = [c for c in (clearance(lambda f, r=r: r.get(f's.{f}')) for r in rows)
+                    if not math.isnan(c)]
         else:
             vals = [r[field] for r in rows if r.get(field) is not None and
                     math.isfinite(r[field])]
@@ -181,13 +177,51 @@ def _plots(out: pathlib.Path, rows: list[dict], facs: list[str]) -> list[pathlib
     return made
 
 
+# what a row holds that depends on the machine, the load or the worker, not on the case
+VOLATILE = frozenset({'wall_s', 'worker_pid', 's.real_time_factor', 'traceback',
+                      'received_at'})
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
+
+
+def compare(a: pathlib.Path, b: pathlib.Path) -> list[str]:
+    """How two result sets differ, case by case, beyond the VOLATILE fields (empty: the
+    same cases with the same values)."""
+    rows_a = {r['index']: r for r in load_rows(a)}
+    rows_b = {r['index']: r for r in load_rows(b)}
+    out = [f'case {i}: only in {a if i in rows_a else b}'
+           for i in sorted(set(rows_a) ^ set(rows_b))]
+    for i in sorted(set(rows_a) & set(rows_b)):
+        ra, rb = rows_a[i], rows_b[i]
+        for key in sorted((set(ra) | set(rb)) - VOLATILE):
+            if not _same(ra.get(key), rb.get(key)):
+                out.append(f'case {i}: {key} {ra.get(key)!r} != {rb.get(key)!r}')
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='campaign-report', description=__doc__.splitlines()[0])
     ap.add_argument('dir', help='a campaign results folder (holds results.parquet)')
+    ap.add_argument('--compare', metavar='DIR2', help='instead of a report: check that DIR2 '
+                    'holds the same cases with the same values (all but ' +
+                    ', '.join(sorted(VOLATILE)) + '); exit 1 and list what differs if not')
     args = ap.parse_args(argv)
-    if not (pathlib.Path(args.dir) / 'results.parquet').is_file():
-        print(f'campaign-report: error: no results.parquet in {args.dir}', file=sys.stderr)
-        return 2
+    for d in [args.dir] + ([args.compare] if args.compare else []):
+        if not (pathlib.Path(d) / 'results.parquet').is_file():
+            print(f'campaign-report: error: no results.parquet in {d}', file=sys.stderr)
+            return 2
+    if args.compare:
+        diffs = compare(pathlib.Path(args.dir), pathlib.Path(args.compare))
+        for line in diffs[:50]:
+            print(line)
+        n = len(load_rows(pathlib.Path(args.dir)))
+        print(f'{len(diffs)} differences' + (' (first 50 shown)' if len(diffs) > 50 else '')
+              if diffs else f'identical: {n} cases, every field but the volatile ones')
+        return 1 if diffs else 0
     report(pathlib.Path(args.dir))
     return 0
 

@@ -13,7 +13,10 @@ their range); the rates are medians. The ceiling runs as many rounds as the syst
 (short ceiling windows scattered far more).
 
     scripts/bench_lockstep [--sizes 7 15 30] [--duration S] [--repeats R] [--full]
-                           [--compare-tree OTHER_CHECKOUT]
+                           [--compare-tree OTHER_CHECKOUT] [--auth-cost]
+
+``--auth-cost`` measures only what the seals of swarmlift_ros.auth cost: the system sealed (the
+default) and unsealed (--no-auth), alternating.
 
 With ``--compare-tree`` every repeat also runs the system (/clock 10 Hz) of another checkout
 (with its own scripts/setup done), right after this one's, in the same namespace: a before and
@@ -133,13 +136,13 @@ def other_tree_env(tree: pathlib.Path) -> dict:
     return without_workspace(ROOT, ROOT / '.venv', tree / '.venv')
 
 
-def system(n, duration, clock_rate=10.0, tree=None):
+def system(n, duration, clock_rate=10.0, tree=None, extra=()):
     """Run the nominal mission with n agents (of another checkout ``tree``: through its
     scripts/run_mission); return (rtf, max agent RSS MB, final error)."""
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = pathlib.Path(tmp) / 'run'
         cmd = launcher(nominal_with(tmp, n), duration, run_dir, '--no-record', '--clock-rate',
-                       str(clock_rate))
+                       str(clock_rate), *extra)
         env = None
         if tree is not None:
             cmd = [str(tree / 'scripts' / 'run_mission'), *cmd[3:]]
@@ -169,6 +172,64 @@ def share(rates, ceil):
             f'({min(ratios):.2f}-{max(ratios):.2f})')
 
 
+def seal_costs(rounds=20000):
+    """(extra us per sealed publish, us per check) in this process: publish(msg) against
+    publish(seal(serialize(msg))) of a 2-neighbour AgentState, alternating, and
+    Sealer.genuine."""
+    import timeit
+
+    import rclpy
+    from geometry_msgs.msg import Point
+    from rclpy.serialization import serialize_message
+
+    from payload_msgs.msg import AgentState, NeighbourState
+    from swarmlift_ros import auth, qos
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('seal_cost', context=ctx)
+    try:
+        pub = node.create_publisher(AgentState, '/seal_cost', qos.STATE)
+        msg = AgentState(tick=5, agent_id=3)
+        msg.neighbours = [NeighbourState(agent_id=2), NeighbourState(agent_id=4)]
+        msg.obstacles = [Point(x=6.0, y=11.0, z=10.0)]
+        sealer = auth.Sealer(auth.new_secret())
+        sealed = sealer.seal('/seal_cost', serialize_message(msg))
+        typed, raw = [], []
+        for _ in range(5):
+            typed.append(timeit.timeit(lambda: pub.publish(msg), number=rounds) / rounds)
+            raw.append(timeit.timeit(lambda: pub.publish(
+                sealer.seal('/seal_cost', serialize_message(msg))), number=rounds) / rounds)
+        check = timeit.timeit(lambda: sealer.genuine('/seal_cost', sealed),
+                              number=rounds) / rounds
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    return 1e6 * (statistics.median(raw) - statistics.median(typed)), 1e6 * check
+
+
+def auth_cost(args):
+    """Sealed against unsealed ticks/s, alternating, as the median of per-repeat ratios;
+    then the seal's own cost per message, and what it makes per tick."""
+    extra, check = seal_costs()
+    print(f'per message: a sealed publish costs {extra:.1f} us more than a typed one, a check '
+          f'{check:.1f} us; per tick the sim seals and checks n messages, an agent one each')
+    print('| n | sealed (ticks/s) | unsealed --no-auth (ticks/s) | sealed / unsealed, median '
+          'of repeats (range) | seal work on the tick path, (n + 1) x per-message cost |')
+    print('|---|---|---|---|---|')
+    for n in args.sizes:
+        sealed, unsealed = [], []
+        for _ in range(args.repeats):
+            sealed.append(100 * system(n, args.duration)[0])
+            unsealed.append(100 * system(n, args.duration, extra=('--no-auth',))[0])
+        ratios = [a / b for a, b in zip(sealed, unsealed, strict=True)]
+        tick_us = 1e6 / statistics.median(sealed)
+        budget = (n + 1) * (extra + check)   # the sim's n, then one agent's, in series
+        print(f'| {n} | {statistics.median(sealed):.0f} | {statistics.median(unsealed):.0f} | '
+              f'{statistics.median(ratios):.3f} ({min(ratios):.3f}-{max(ratios):.3f}) | '
+              f'{budget:.0f} us of a {tick_us:.0f} us tick ({100 * budget / tick_us:.1f} %) |',
+              flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--sizes', type=int, nargs='+', default=[7, 15, 30])
@@ -178,6 +239,9 @@ def main():
                     help='the largest n also runs the whole 150 s mission once')
     ap.add_argument('--compare-tree', type=pathlib.Path, metavar='CHECKOUT',
                     help='also run the system of this other checkout in every repeat')
+    ap.add_argument('--auth-cost', action='store_true',
+                    help='only the cost of the seals: sealed (the default) and unsealed '
+                    '(--no-auth) system runs alternating, /clock 10 Hz')
     args = ap.parse_args()
     isolation.ensure_isolated(shared=False)
     cpu = next((ln.split(':', 1)[1].strip() for ln in
@@ -187,6 +251,8 @@ def main():
           f'Fast DDS (shared memory, discovery on loopback); control 100 Hz; system runs '
           f'{args.duration} s sim; {args.repeats} alternating repeats: median rates, median '
           f'(range) of the per-repeat shares')
+    if args.auth_cost:
+        return auth_cost(args)
     print('| n | middleware ceiling (rounds/s) | system ticks/s, /clock 10 Hz (default) | share '
           'of ceiling (range) | system ticks/s, /clock 100 Hz | share of ceiling (range) | '
           'max agent RSS (MB) |')

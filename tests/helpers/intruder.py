@@ -2,7 +2,9 @@
 
     intruder.py K ROUNDS
 
-After sim time 2 s it sends ROUNDS rounds of:
+From its start until sim time 2 s: commands for tick 0 on /agent_K/cmd, unsealed (to take the
+topic's first-publisher lock before agent K is up). After sim time 2 s it sends ROUNDS rounds
+of:
 - a forged state on /agent_K/state (the current tick + 1, the agent 10 m off), unsealed;
 - a genuine state of the sim, captured earlier, sent again (a replay);
 - a forged command on /agent_K/cmd (the current tick, a sane force), unsealed;
@@ -41,17 +43,24 @@ def main() -> None:
     node.create_subscription(Clock, '/clock', lambda m: seen.update(
         t=m.clock.sec + m.clock.nanosec * 1e-9), qos.CLOCK)
     node.create_subscription(AgentState, f'/agent_{k}/state', on_state, qos.STATE, raw=True)
+    # from the start, before agent K is up: commands for tick 0, to take the topic's lock
+    pub_cmd = node.create_publisher(AgentCommand, f'/agent_{k}/cmd', qos.COMMAND)
+    early = 0
     while seen['t'] < 2.0:
         rclpy.spin_once(node, timeout_sec=0.05)
+        if seen['t'] == 0.0 and pub_cmd.get_subscription_count():
+            cmd = AgentCommand(tick=0, agent_id=k)
+            cmd.force.z = 40.0
+            pub_cmd.publish(cmd)
+            early += 1
     pub_state = node.create_publisher(AgentState, f'/agent_{k}/state', qos.STATE)
-    pub_cmd = node.create_publisher(AgentCommand, f'/agent_{k}/cmd', qos.COMMAND)
     pub_mission = node.create_publisher(MissionMsg, '/mission', qos.MISSION)
     end = time.monotonic() + 10.0
     while (pub_state.get_subscription_count() == 0 or pub_cmd.get_subscription_count() == 0) \
             and time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
-    sent = {'forged_states': 0, 'replayed_states': 0, 'forged_commands': 0,
-            'forged_missions': 0}
+    sent = {'early_commands': early, 'forged_states': 0, 'replayed_states': 0,
+            'forged_commands': 0, 'forged_missions': 0}
     for _ in range(rounds):
         rclpy.spin_once(node, timeout_sec=0.02)
         old = seen['raw'][0]
