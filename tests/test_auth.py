@@ -13,8 +13,9 @@ pytestmark = pytest.mark.ros   # rclpy's serialization (no node, no network)
 
 
 def sealed_messages():
-    from payload_msgs.msg import AgentCommand, AgentState, Mission, NeighbourState
     from geometry_msgs.msg import Point
+
+    from payload_msgs.msg import AgentCommand, AgentState, Mission, NeighbourState
     state = AgentState(tick=123456, agent_id=3)
     state.header.frame_id = 'world'
     state.position.x = 1.5

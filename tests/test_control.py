@@ -404,6 +404,12 @@ def test_sender_lock():
     assert lock.gid == b'restarted'
     two = SenderLock()
     assert not two.accept(1, lambda: [b'a', b'b'])  # first publisher unknown
+    # ... unless the command was sealed: an unsealed writer on the topic (an intruder that
+    # came first) does not keep agent K's sealed commands out
+    sealed = SenderLock()
+    assert sealed.accept(1, lambda: [b'a', b'b'], sealed=True)
+    assert sealed.accept(2, lambda: [b'a', b'b'], sealed=True)
+    assert not sealed.accept(1, lambda: [b'a', b'b'], sealed=True)  # another sequence
     lag = SenderLock()
     assert lag.accept(5, lambda: [])                 # the graph lags the first message
     assert lag.gid is None and lag.accept(6, lambda: [b'w'])

@@ -258,6 +258,31 @@ def test_a_killed_sim_ends_the_mission_with_its_own_exit_code(procs, tmp_path):
 
 @pytest.mark.ros
 @pytest.mark.slow
+def test_a_stopped_sim_calls_nobody_lost_and_sigint_works_when_it_was_ignored(procs, tmp_path):
+    """A sim that did not run for 1.5 s (SIGSTOP: a busy machine at its worst) takes the
+    answers that came meanwhile before it calls anyone silent (it called all seven lost in a
+    campaign's --verify-distributed on a slow machine); and a launcher started with SIGINT
+    ignored (``cmd &`` in a script, a CI step) still stops on SIGINT."""
+    run_dir = tmp_path / 'run'
+    cmd = f'trap "" INT; exec {ROOT}/scripts/run_mission nominal --no-record --run-dir {run_dir}'
+    child = procs.start('launcher', ['bash', '-c', cmd], stdout=subprocess.PIPE,
+                        stderr=subprocess.STDOUT)
+    _wait_for(lambda: _sim_time(run_dir) >= 3.0, 120, 'the mission flying')
+    sim = _pids(run_dir)['sim']
+    for _ in range(3):
+        os.kill(sim, signal.SIGSTOP)
+        time.sleep(1.5)
+        os.kill(sim, signal.SIGCONT)
+        time.sleep(1.0)
+    os.kill(child.pid, signal.SIGINT)
+    out, _ = child.popen.communicate(timeout=60)
+    assert child.popen.returncode == 130 and 'interrupted' in out.decode(), out.decode()[-2000:]
+    events = [json.loads(line) for line in (run_dir / 'events.jsonl').read_text().splitlines()]
+    assert [e for e in events if e['kind'] in (1, 2)] == [], events
+
+
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(procs, tmp_path):
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '20'], run_dir)

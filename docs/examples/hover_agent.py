@@ -15,12 +15,12 @@ The whole interface between the sim and agent K (payload_msgs, see payload_msgs/
   it, under HMAC(secret, 'swarmlift topic /agent_K/cmd') (swarmlift_ros.auth does it). The
   node checks the state's seal the same way: a state that is not the sim's is dropped.
 The sim rejects (and counts) a command with a wrong id, a stale tick, a non-finite or too large
-force, a missing or wrong seal, or from a second publisher while the first one is in place; it takes a new publisher
-once it has declared agent K lost (``loss_timeout`` of silence).
+force, a missing or wrong seal, or from a second publisher while the first one is in place;
+it takes a new publisher once it has declared agent K lost (``loss_timeout`` of silence).
 
-Plain rclpy, nothing of swarmlift but its messages and its seal. It refuses to start outside a swarmlift
-network namespace (scripts/rosnet shell, or the test suite), as every node of this repository
-does: DDS discovery would otherwise reach the machine's network.
+Plain rclpy, nothing of swarmlift but its messages and its seal. It refuses to start outside a
+swarmlift network namespace (scripts/rosnet shell, or the test suite), as every node of this
+repository does: DDS discovery would otherwise reach the machine's network.
 """
 
 import argparse

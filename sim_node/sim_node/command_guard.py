@@ -64,11 +64,14 @@ class SenderLock:
             self.gid = next(iter(fresh))
         return self.gid is None or self.gid in pubs
 
-    def accept(self, seq: int | None, publishers: Publishers) -> bool:
+    def accept(self, seq: int | None, publishers: Publishers, sealed: bool = False) -> bool:
+        """Whether a command (its writer's sequence number) passes the lock. ``sealed``: its
+        seal was checked (swarmlift_ros.auth), so it is agent K's whoever else publishes: the
+        first sealed writer locks the topic even while other (unsealed) writers are on it."""
         if seq is None:
             return True  # an rmw without sequence numbers: no lock possible
         if not self.locked:
-            if len(frozenset(publishers()) - self._stale) > 1:
+            if not sealed and len(frozenset(publishers()) - self._stale) > 1:
                 return False  # who was first is unknown while several new writers publish
             self.locked, self.seq = True, seq
             self._look(publishers)

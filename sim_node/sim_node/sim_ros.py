@@ -50,6 +50,9 @@ from swarmlift_ros.scenarios import load
 
 # wall s of one executor wait while the sim waits for answers (the loss timeout's resolution)
 WAIT_STEP = 0.02
+# wall s between two looks at the answers beyond which the sim itself was not running: the gap
+# is not counted towards any agent's loss timeout
+NOT_RUNNING = 0.1
 # wall s at most the sim waits at the end for its readers to acknowledge everything
 ACK_WAIT = 3.0
 WAIT_REPEAT = 5.0  # wall s between two 'waiting for' lines that say the same
@@ -128,6 +131,7 @@ class SimNode(Node):
         self.cmd = np.zeros((n, 3))
         self.answered = np.full(n, -1, dtype=np.int64)     # last tick answered per agent
         self.fresh = 0                                     # good answers to the current tick
+        self.taken = 0                                     # commands taken, good or not
         self.last_heard = np.full(n, time.monotonic())     # wall time of the last good command
         self.centres = np.tile(sc.mission.start_centre, (n, 1))
         self.locks = [SenderLock() for _ in range(n)]
@@ -181,12 +185,13 @@ class SimNode(Node):
                 self.cmd_node.get_publishers_info_by_topic(f'/agent_{k + 1}/cmd')]
 
     def _on_cmd(self, k: int, data: bytes, info: dict) -> None:
+        self.taken += 1
         # the seal first: a writer without the key never takes the topic's lock
         if self.sealer is not None and not self.sealer.genuine(f'/agent_{k + 1}/cmd', data):
             self._reject(k, 'unauthenticated', 'a command not sealed with the run key')
             return
         if not self.locks[k].accept(info.get('publication_sequence_number'),
-                                    self._cmd_graph[k]):
+                                    self._cmd_graph[k], sealed=self.sealer is not None):
             self._reject(k, 'foreign publisher', 'not the first publisher of this topic')
             return
         msg = deserialize_message(data, AgentCommand)
@@ -414,7 +419,8 @@ class SimNode(Node):
         """Lock-step: until every live agent answered this tick, or the loss timeout."""
         w = self.world
         timeout = self.cfg.startup_timeout if first else self.cfg.loss_timeout
-        deadline = time.monotonic() + timeout
+        last = time.monotonic()
+        deadline = last + timeout
         live = w.n - int(w.lost.sum())
         while True:
             # counting good answers lets the exact check (an array scan) wait until it can
@@ -423,15 +429,37 @@ class SimNode(Node):
                 if not self.pacing.recorders or \
                         not self.pacing.behind(w.t, time.monotonic()):
                     break
-            elif time.monotonic() >= deadline:
-                for k in np.flatnonzero(~w.lost & (self.answered != w.tick)):
-                    self._declare_lost(int(k))
-                break
+            else:
+                now = time.monotonic()
+                if now - last > NOT_RUNNING:
+                    # this process did not run meanwhile (stopped, or starved on a busy
+                    # machine): that time is nobody's silence, and an answer sent meanwhile
+                    # may need the middleware's repair: a whole timeout from now
+                    deadline = max(deadline + now - last - WAIT_STEP, now + timeout)
+                last = now
+                if now >= deadline:
+                    # answers that came while this process was not running are taken before
+                    # anyone is declared silent
+                    if self._drain():
+                        continue
+                    for k in np.flatnonzero(~w.lost & (self.answered != w.tick)):
+                        self._declare_lost(int(k))
+                    break
             # one timeout for every call: the executor then keeps its generator of ready
             # work from one call to the next instead of building a new wait set each time
             self.command_executor.spin_once(timeout_sec=WAIT_STEP)
         if w.lost.any():  # answers of recovering agents that arrived with the others
             self.command_executor.spin_once(timeout_sec=0.0)
+
+    def _drain(self) -> int:
+        """Take every command that waits already (no waiting); how many were taken."""
+        before = self.taken
+        for _ in range(4 * self.world.n + 4):
+            seen = self.taken
+            self.command_executor.spin_once(timeout_sec=0.0)
+            if self.taken == seen:
+                break
+        return self.taken - before
 
     def _await_due(self, wall0: float) -> None:
         """Real time: take commands until the wall clock reaches the next tick."""
@@ -443,6 +471,8 @@ class SimNode(Node):
                 break
             self.command_executor.spin_once(timeout_sec=left)
         now = time.monotonic()
+        if (~w.lost & (now - self.last_heard > self.cfg.loss_timeout)).any():
+            self._drain()   # what waits is taken first (see _await_answers)
         for k in np.flatnonzero(~w.lost & (now - self.last_heard > self.cfg.loss_timeout)):
             self._declare_lost(int(k))
 

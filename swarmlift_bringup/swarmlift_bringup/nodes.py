@@ -47,7 +47,7 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
 
 def add_auth_flags(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--auth-key', metavar='FILE', help="the run's key file (owner-only mode): "
-                    'sim and agents seal their traffic with it (default: the network\'s, '
+                    "sim and agents seal their traffic with it (default: the network's, "
                     'made by scripts/rosnet up)')
     ap.add_argument('--no-auth', dest='auth', action='store_false',
                     help='send and take unsealed messages')

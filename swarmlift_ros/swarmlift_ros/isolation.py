@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -86,7 +87,14 @@ def ensure_isolated(argv: Sequence[str] | None = None, shared: bool = True) -> N
     fresh namespace of its own (benchmarks, tests and the chaos test pass ``shared=False``).
 
     ``argv`` defaults to the interpreter's own command line (``sys.orig_argv``).
+
+    Ctrl-C (SIGINT) is made to work first: a program started in the background of a
+    non-interactive shell (``cmd &`` in a script, a CI step) inherits SIGINT ignored, Python
+    then never raises KeyboardInterrupt, and a launcher told to stop with SIGINT flies on (as
+    its children would: an ignored signal stays ignored across exec, a handled one does not).
     """
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     if is_isolated():
         return
     if opted_out():
