@@ -93,14 +93,20 @@ def finish(child, timeout):
     return text
 
 
+CASE1_BAG_S = 60.0   # sim s of the recorded case 1 run the bag tests share
+
+
 @pytest.fixture(scope='session')
 def case1_bag(tmp_path_factory):
-    """A recorded 150 s case 1 run, with a foreign publisher injecting bad commands on
-    /agent_2/cmd from 5 s on. Returns the run folder and what the launcher printed."""
+    """A recorded case 1 run of CASE1_BAG_S (of the scenario's 150: the suite's time; the
+    paper's bands at 150 s are checked in-process in test_control), with a foreign publisher
+    injecting bad commands on /agent_2/cmd from 5 s on, the obstacle passed by then. Returns
+    the run folder and what the launcher printed."""
     from swarmlift_bringup.procs import ChildProcesses
     run_dir = tmp_path_factory.mktemp('case1') / 'run'
     with ChildProcesses() as group:
-        child = launch(group, 'launcher', ['case1_obstacle'], run_dir)
+        child = launch(group, 'launcher', ['case1_obstacle', '--duration', str(CASE1_BAG_S)],
+                       run_dir)
         intruder = group.start('intruder', [sys.executable,
                                             str(ROOT / 'tests/helpers/foreign_commands.py'),
                                             '5'],

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import finish, launch
+from conftest import CASE1_BAG_S, finish, launch
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 HELPERS = ROOT / 'tests' / 'helpers'
@@ -43,7 +43,7 @@ def test_independent_readers_decode_every_message_without_gaps(case1_bag):
         decoded = sum(1 for _ in make_reader(f, decoder_factories=[DecoderFactory()])
                       .iter_decoded_messages())
     assert decoded == total
-    n_ticks = 15000  # 150 s at 100 Hz
+    n_ticks = round(CASE1_BAG_S * 100)  # at 100 Hz
     for k in range(1, 8):
         # the sim published every tick's state (and a final one): none missing, in order
         assert ticks[f'/agent_{k}/state'] == list(range(n_ticks + 1))

@@ -78,8 +78,10 @@ class SenderLock:
             return True
         if not 0 < seq - self.seq <= self.MAX_GAP:
             return False
-        if (self.gid is None or seq % 50 == 0) and not self._look(publishers):
-            return False  # the locked writer is gone from the graph
+        if not sealed and (self.gid is None or seq % 50 == 0) and not self._look(publishers):
+            return False  # the locked writer is gone from the graph (sealed: the sequence
+            # and the seal suffice; the graph, asked at every command while an intruder's
+            # writer keeps the GID unknown, cost the tick path dearly)
         self.seq = seq
         return True
 

@@ -1,6 +1,6 @@
 """Test helper: a participant without the run's key that attacks agent K while the sim flies.
 
-    intruder.py K ROUNDS
+    intruder.py K ROUNDS [--no-early]
 
 From its start until sim time 2 s: commands for tick 0 on /agent_K/cmd, unsealed (to take the
 topic's first-publisher lock before agent K is up). After sim time 2 s it sends ROUNDS rounds
@@ -31,6 +31,7 @@ from swarmlift_ros.isolation import require_isolated
 def main() -> None:
     require_isolated('intruder')
     k, rounds = int(sys.argv[1]), int(sys.argv[2])
+    early_on = sys.argv[3:4] != ['--no-early']
     rclpy.init()
     node = rclpy.create_node('intruder')
     seen = {'t': 0.0, 'tick': 0, 'raw': []}
@@ -48,7 +49,7 @@ def main() -> None:
     early = 0
     while seen['t'] < 2.0:
         rclpy.spin_once(node, timeout_sec=0.05)
-        if seen['t'] == 0.0 and pub_cmd.get_subscription_count():
+        if early_on and seen['t'] == 0.0 and pub_cmd.get_subscription_count():
             cmd = AgentCommand(tick=0, agent_id=k)
             cmd.force.z = 40.0
             pub_cmd.publish(cmd)
