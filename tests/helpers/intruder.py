@@ -34,18 +34,22 @@ def main() -> None:
     early_on = sys.argv[3:4] != ['--no-early']
     rclpy.init()
     node = rclpy.create_node('intruder')
-    seen = {'t': 0.0, 'tick': 0, 'raw': []}
+    seen = {'t': 0.0, 'tick': 0, 'run': 0, 'raw': []}
 
     def on_state(data: bytes) -> None:
         from rclpy.serialization import deserialize_message
-        seen['tick'] = deserialize_message(data, AgentState).tick
+        state = deserialize_message(data, AgentState)
+        seen['tick'], seen['run'] = state.tick, state.seal.run
         seen['raw'] = (seen['raw'] + [data])[-5:]
 
     node.create_subscription(Clock, '/clock', lambda m: seen.update(
         t=m.clock.sec + m.clock.nanosec * 1e-9), qos.CLOCK)
     node.create_subscription(AgentState, f'/agent_{k}/state', on_state, qos.STATE, raw=True)
     # from the start, before agent K is up: commands for tick 0, to take the topic's lock
-    pub_cmd = node.create_publisher(AgentCommand, f'/agent_{k}/cmd', qos.COMMAND)
+    # (with --no-early its writer comes later too: an unsealed lock refuses every writer while
+    # it cannot tell who was first)
+    pub_cmd = node.create_publisher(AgentCommand, f'/agent_{k}/cmd', qos.COMMAND) \
+        if early_on else None
     early = 0
     while seen['t'] < 2.0:
         rclpy.spin_once(node, timeout_sec=0.05)
@@ -55,6 +59,8 @@ def main() -> None:
             pub_cmd.publish(cmd)
             early += 1
     pub_state = node.create_publisher(AgentState, f'/agent_{k}/state', qos.STATE)
+    if pub_cmd is None:
+        pub_cmd = node.create_publisher(AgentCommand, f'/agent_{k}/cmd', qos.COMMAND)
     pub_mission = node.create_publisher(MissionMsg, '/mission', qos.MISSION)
     end = time.monotonic() + 10.0
     while (pub_state.get_subscription_count() == 0 or pub_cmd.get_subscription_count() == 0) \
@@ -67,13 +73,14 @@ def main() -> None:
         old = seen['raw'][0]
         forged = AgentState(tick=seen['tick'] + 1, agent_id=k)
         forged.position.x = forged.position.z = 10.0
-        forged.seal.run = 1   # a guess: the run id is not secret, the key is
+        forged.seal.run = seen['run']   # the run id is no secret (every message shows it)
         pub_state.publish(forged)
         sent['forged_states'] += 1
         pub_state.publish(old)   # genuine bytes, an old tick
         sent['replayed_states'] += 1
         cmd = AgentCommand(tick=seen['tick'], agent_id=k)
         cmd.force.z = 40.0
+        cmd.seal.run = seen['run']
         pub_cmd.publish(serialize_message(cmd))
         sent['forged_commands'] += 1
         mission = MissionMsg(swarm_size=7)
