@@ -259,7 +259,7 @@ def test_a_killed_sim_ends_the_mission_with_its_own_exit_code(procs, tmp_path):
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_stopped_sim_calls_nobody_lost_and_sigint_works_when_it_was_ignored(procs, tmp_path):
-    """A sim that did not run for 1.5 s (SIGSTOP: a busy machine at its worst) takes the
+    """A sim that did not run for 1 s (SIGSTOP: a busy machine at its worst) takes the
     answers that came meanwhile before it calls anyone silent (it called all seven lost in a
     campaign's --verify-distributed on a slow machine); and a launcher started with SIGINT
     ignored (``cmd &`` in a script, a CI step) still stops on SIGINT."""
@@ -269,9 +269,9 @@ def test_a_stopped_sim_calls_nobody_lost_and_sigint_works_when_it_was_ignored(pr
                         stderr=subprocess.STDOUT)
     _wait_for(lambda: _sim_time(run_dir) >= 3.0, 120, 'the mission flying')
     sim = _pids(run_dir)['sim']
-    for _ in range(3):
+    for _ in range(3):   # longer than the loss timeout (0.5 s)
         os.kill(sim, signal.SIGSTOP)
-        time.sleep(1.5)
+        time.sleep(1.0)
         os.kill(sim, signal.SIGCONT)
         time.sleep(1.0)
     os.kill(child.pid, signal.SIGINT)

@@ -53,6 +53,7 @@ WAIT_STEP = 0.02
 # wall s between two looks at the answers beyond which the sim itself was not running: the gap
 # is not counted towards any agent's loss timeout
 NOT_RUNNING = 0.1
+AFTER_NOT_RUNNING = 1.0  # wall s at least, after such a gap, before anyone is declared lost
 # wall s at most the sim waits at the end for its readers to acknowledge everything
 ACK_WAIT = 3.0
 WAIT_REPEAT = 5.0  # wall s between two 'waiting for' lines that say the same
@@ -434,8 +435,9 @@ class SimNode(Node):
                 if now - last > NOT_RUNNING:
                     # this process did not run meanwhile (stopped, or starved on a busy
                     # machine): that time is nobody's silence, and an answer sent meanwhile
-                    # may need the middleware's repair: a whole timeout from now
-                    deadline = max(deadline + now - last - WAIT_STEP, now + timeout)
+                    # may need the middleware's repair (seen: 0.5 s after a 1.5 s stop)
+                    deadline = max(deadline + now - last - WAIT_STEP,
+                                   now + max(timeout, AFTER_NOT_RUNNING))
                 last = now
                 if now >= deadline:
                     # answers that came while this process was not running are taken before
