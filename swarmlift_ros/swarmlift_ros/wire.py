@@ -1,0 +1,313 @@
+"""The per-tick messages on the wire: AgentState and AgentCommand as serialized CDR bytes.
+
+The lock-step tick path (sim_node, agent_node) sends and takes bytes. Two codecs turn them into
+the same plain values and back:
+
+- ``FastCodec``, the default: our own encoder and decoder of the two types' CDR (XCDR1, little
+  endian, as Fast DDS writes it for rmw_fastrtps), one precompiled ``struct`` per message shape.
+  ``tests/test_wire.py`` checks it against rclpy's own serialization for every field, both
+  ways, so a changed message definition or CDR layout fails there, not in flight.
+- ``TypedCodec``, the fallback (``tick_path: typed``): rclpy's ``serialize_message`` /
+  ``deserialize_message`` and the message classes of payload_msgs (swarmlift_ros.convert).
+
+Floats go through as float64 bit for bit in both, so either path flies the in-process run.
+A message that does not decode raises ``Malformed``. The seal (swarmlift_ros.auth) is the last
+32 bytes of each message; the codecs write it zero, the sealer fills it.
+"""
+
+from __future__ import annotations
+
+import functools
+import struct
+from typing import NamedTuple
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from rclpy.serialization import deserialize_message, serialize_message
+
+from payload_msgs.msg import AgentCommand, AgentState
+from swarmlift_ros import convert
+
+FRAME = convert.FRAME
+ENCAPSULATION = b'\x00\x01\x00\x00'  # CDR, little endian (XCDR1), no options
+MAC_SIZE = 32
+Vec = tuple[float, float, float]
+
+
+class Malformed(ValueError):
+    """Bytes that are not a message of the expected type."""
+
+
+class State(NamedTuple):
+    """An AgentState's values (what an agent senses at one tick)."""
+    sec: int
+    nanosec: int
+    frame_id: str
+    tick: int
+    agent_id: int
+    position: Vec
+    velocity: Vec
+    neighbours: list[tuple[int, Vec, Vec]]   # (agent_id, position, velocity)
+    obstacles: list[Vec]
+    run: int
+    mac: bytes
+
+    @property
+    def t(self) -> float:
+        """Sim time of the stamp, as swarmlift_ros.convert.from_time computes it."""
+        return self.sec + self.nanosec * 1e-9
+
+
+class Command(NamedTuple):
+    """An AgentCommand's values (one agent's answer to one tick)."""
+    sec: int
+    nanosec: int
+    frame_id: str
+    tick: int
+    agent_id: int
+    force: Vec
+    centre: Vec
+    run: int
+    mac: bytes
+
+
+# --- CDR layouts ------------------------------------------------------------------------------
+
+class _Layout:
+    """Builds the struct format of one message shape: CDR aligns each primitive to its own size
+    (8 at most), counted from the end of the 4-byte encapsulation header."""
+
+    def __init__(self) -> None:
+        self.fmt = ['<']
+        self.size = 0
+
+    def _align(self, n: int) -> None:
+        pad = -self.size % n
+        if pad:
+            self.fmt.append(f'{pad}x')
+            self.size += pad
+
+    def prim(self, code: str, count: int = 1) -> _Layout:
+        if count == 0:
+            return self
+        width = struct.calcsize('<' + code)
+        self._align(width)
+        self.fmt.append(f'{count}{code}' if count > 1 else code)
+        self.size += width * count
+        return self
+
+    def string(self, length: int) -> _Layout:
+        """A string of ``length`` bytes: its uint32 length (the NUL counted), bytes, NUL."""
+        self.prim('I')
+        self.fmt.append(f'{length + 1}s')
+        self.size += length + 1
+        return self
+
+    def header(self, frame_len: int) -> _Layout:
+        return self.prim('i').prim('I').string(frame_len)   # std_msgs/Header
+
+    def seal(self) -> _Layout:
+        self.prim('Q')
+        self.fmt.append(f'{MAC_SIZE}s')
+        self.size += MAC_SIZE
+        return self
+
+    def compile(self) -> struct.Struct:
+        return struct.Struct(''.join(self.fmt))
+
+
+def _state_layout(frame_len: int, n_nb: int, n_ob: int) -> struct.Struct:
+    lay = _Layout().header(frame_len).prim('Q').prim('I').prim('d', 6).prim('I')
+    for _ in range(n_nb):   # NeighbourState: agent_id, position, velocity
+        lay.prim('I').prim('d', 6)
+    return lay.prim('I').prim('d', 3 * n_ob).seal().compile()
+
+
+def _command_layout(frame_len: int) -> struct.Struct:
+    return _Layout().header(frame_len).prim('Q').prim('I').prim('d', 6).seal().compile()
+
+
+@functools.cache
+def _prefix(frame_len: int) -> int:
+    """Offset (past the encapsulation) of what follows the header."""
+    return _Layout().header(frame_len).size
+
+
+_U32 = struct.Struct('<I')
+
+
+def _aligned(at: int, n: int) -> int:
+    return at + (-at % n)
+
+
+class _Layouts(dict):
+    def __init__(self, make) -> None:
+        super().__init__()
+        self.make = make
+
+    def __missing__(self, key):
+        value = self[key] = self.make(*key)
+        return value
+
+
+_STATES = _Layouts(_state_layout)
+_COMMANDS = _Layouts(_command_layout)
+
+
+# --- the fast codec ---------------------------------------------------------------------------
+
+def _frame_len(data: bytes) -> int:
+    if len(data) < 16 or data[:2] != ENCAPSULATION[:2]:
+        raise Malformed('not little-endian CDR')
+    return _U32.unpack_from(data, 12)[0] - 1
+
+
+def _frame(raw: bytes) -> str:
+    if not raw.endswith(b'\x00'):
+        raise Malformed('frame_id without its terminating NUL')
+    return raw[:-1].decode()
+
+
+def encode_state(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int,
+                 position, velocity, neighbours, obstacles, run: int,
+                 mac: bytes = bytes(MAC_SIZE)) -> bytes:
+    """The CDR bytes of an AgentState. ``neighbours``: (agent_id, position, velocity) each;
+    ``obstacles``: points; vectors are 3-sequences of floats."""
+    frame = frame_id.encode()
+    values = [sec, nanosec, len(frame) + 1, frame + b'\x00', tick, agent_id, *position,
+              *velocity, len(neighbours)]
+    for j, p, v in neighbours:
+        values += (j, *p, *v)
+    values.append(len(obstacles))
+    for o in obstacles:
+        values += o
+    values += (run, mac)
+    return ENCAPSULATION + _STATES[len(frame), len(neighbours), len(obstacles)].pack(*values)
+
+
+def decode_state(data: bytes) -> State:
+    try:
+        flen = _frame_len(data)
+        at = _aligned(_prefix(flen), 8) + 12          # past tick and agent_id
+        at = _aligned(at, 8) + 48                     # past position and velocity
+        n_nb = _U32.unpack_from(data, 4 + at)[0]
+        at += 4
+        for _ in range(n_nb):                         # NeighbourState: id, 6 aligned doubles
+            at = _aligned(_aligned(at, 4) + 4, 8) + 48
+        at = _aligned(at, 4)
+        n_ob = _U32.unpack_from(data, 4 + at)[0]
+        lay = _STATES[flen, n_nb, n_ob]
+        if len(data) != 4 + lay.size:
+            raise Malformed(f'{len(data)} bytes, an AgentState of that shape has '
+                            f'{4 + lay.size}')
+        v = lay.unpack_from(data, 4)
+    except (struct.error, UnicodeDecodeError, IndexError) as exc:
+        raise Malformed(f'not an AgentState: {exc}') from None
+    nbs = [(v[i], v[i + 1:i + 4], v[i + 4:i + 7]) for i in range(13, 13 + 7 * n_nb, 7)]
+    at = 14 + 7 * n_nb
+    obs = [v[i:i + 3] for i in range(at, at + 3 * n_ob, 3)]
+    return State(v[0], v[1], _frame(v[3]), v[4], v[5], v[6:9], v[9:12], nbs, obs,
+                 v[-2], v[-1])
+
+
+def encode_command(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int,
+                   force, centre, run: int, mac: bytes = bytes(MAC_SIZE)) -> bytes:
+    frame = frame_id.encode()
+    return ENCAPSULATION + _COMMANDS[(len(frame),)].pack(
+        sec, nanosec, len(frame) + 1, frame + b'\x00', tick, agent_id, *force, *centre, run,
+        mac)
+
+
+def decode_command(data: bytes) -> Command:
+    try:
+        lay = _COMMANDS[(_frame_len(data),)]
+        if len(data) != 4 + lay.size:
+            raise Malformed(f'{len(data)} bytes, an AgentCommand has {4 + lay.size}')
+        v = lay.unpack_from(data, 4)
+    except (struct.error, UnicodeDecodeError, IndexError) as exc:
+        raise Malformed(f'not an AgentCommand: {exc}') from None
+    return Command(v[0], v[1], _frame(v[3]), v[4], v[5], v[6:9], v[9:12], v[12], v[13])
+
+
+# --- the codecs the nodes use -----------------------------------------------------------------
+
+class FastCodec:
+    """The sim's n states of every tick, and both sides' decoding, by this module's CDR."""
+
+    name = 'fast'
+
+    def __init__(self, n: int, obstacles: np.ndarray, run: int = 0) -> None:
+        self.n, self.run = n, run
+        self._ob = [tuple(o) for o in np.asarray(obstacles, dtype=float).reshape(-1, 3).tolist()]
+
+    def states(self, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
+               neighbours: list[list[int]], obstacles: list[list[int]]):
+        """The bytes of one tick's states, agent 1 first (a generator: the first goes out
+        before the others are made). ``neighbours[k]``, ``obstacles[k]``: index lists
+        (swarmlift.sensing.Sensed)."""
+        stamp = convert.to_time(t)
+        sec, nsec, tick, run = stamp.sec, stamp.nanosec, int(tick), self.run
+        r, v = r_a.tolist(), v_a.tolist()
+        ob = self._ob
+        for k in range(self.n):
+            yield encode_state(sec, nsec, FRAME, tick, k + 1, r[k], v[k],
+                               [(j + 1, r[j], v[j]) for j in neighbours[k]],
+                               [ob[i] for i in obstacles[k]], run)
+
+    @staticmethod
+    def command(agent_id: int, tick: int, sec: int, nanosec: int, u, centre, run: int) -> bytes:
+        return encode_command(sec, nanosec, FRAME, tick, agent_id,
+                              (float(u[0]), float(u[1]), float(u[2])),
+                              (float(centre[0]), float(centre[1]), float(centre[2])), run)
+
+    decode_state = staticmethod(decode_state)
+    decode_command = staticmethod(decode_command)
+
+
+class TypedCodec(FastCodec):
+    """The same, through rclpy's serialization and payload_msgs' classes (the fallback)."""
+
+    name = 'typed'
+
+    def __init__(self, n: int, obstacles: np.ndarray, run: int = 0) -> None:
+        super().__init__(n, obstacles, run)
+        self._msgs = convert.AgentStates(n, obstacles, run)
+        self._cmd = AgentCommand()
+
+    def states(self, tick, t, r_a, v_a, neighbours, obstacles):
+        for msg in self._msgs.fill(tick, t, r_a, v_a, neighbours, obstacles):
+            yield serialize_message(msg)
+
+    def command(self, agent_id, tick, sec, nanosec, u, centre, run) -> bytes:
+        msg = convert.agent_command(agent_id, tick, Time(sec=sec, nanosec=nanosec), u,
+                                    centre, out=self._cmd)
+        msg.seal.run = run
+        return serialize_message(msg)
+
+    @staticmethod
+    def decode_state(data: bytes) -> State:
+        try:
+            m = deserialize_message(data, AgentState)
+        except Exception as exc:  # noqa: BLE001 - rclpy raises several kinds
+            raise Malformed(f'not an AgentState: {exc}') from None
+        return State(m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id, m.tick,
+                     m.agent_id, _xyz(m.position), _xyz(m.velocity),
+                     [(s.agent_id, _xyz(s.position), _xyz(s.velocity)) for s in m.neighbours],
+                     [_xyz(o) for o in m.obstacles], m.seal.run, bytes(m.seal.mac))
+
+    @staticmethod
+    def decode_command(data: bytes) -> Command:
+        try:
+            m = deserialize_message(data, AgentCommand)
+        except Exception as exc:  # noqa: BLE001 - rclpy raises several kinds
+            raise Malformed(f'not an AgentCommand: {exc}') from None
+        return Command(m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id, m.tick,
+                       m.agent_id, _xyz(m.force), _xyz(m.centre), m.seal.run,
+                       bytes(m.seal.mac))
+
+
+def _xyz(m) -> Vec:
+    return (m.x, m.y, m.z)
+
+
+CODECS = {c.name: c for c in (FastCodec, TypedCodec)}
