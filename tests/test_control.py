@@ -368,13 +368,11 @@ def test_restart_meets_nominal_bands_with_the_leak_and_not_without(paper_runs):
 # --- the sim's command checks (pure parts of sim_node.sim_ros) ---------------------------
 
 def test_command_checks():
-    from payload_msgs.msg import AgentCommand
     from sim_node.command_guard import command_problem
+    from swarmlift_ros.wire import Command
 
-    def cmd(**kw):
-        m = AgentCommand(tick=kw.pop('tick', 7), agent_id=kw.pop('agent_id', 2))
-        m.force.x, m.force.y, m.force.z = kw.pop('force', (0.0, 0.0, 40.0))
-        return m
+    def cmd(tick=7, agent_id=2, force=(0.0, 0.0, 40.0)):
+        return Command(0, 0, 'world', tick, agent_id, force, (0.0, 0.0, 0.0), 1, bytes(32))
 
     assert command_problem(cmd(), 2, 500.0, 7) is None
     assert command_problem(cmd(agent_id=3), 2, 500.0, 7)[0] == 'wrong agent id'

@@ -85,9 +85,10 @@ def same_but_padding(ours: bytes, theirs: bytes, fmt: str) -> bool:
     """Equal bytes, but where CDR pads (rclpy leaves the pad bytes as its buffer had them;
     ours are zero)."""
     pads = {4 + i for i in padding(fmt)}
-    return len(ours) == len(theirs) and all(a == b for i, (a, b) in
-                                            enumerate(zip(ours, theirs)) if i not in pads) \
-        and all(ours[i] == 0 for i in pads)
+    if len(ours) != len(theirs):
+        return False
+    return all(a == b for i, (a, b) in enumerate(zip(ours, theirs, strict=True))
+               if i not in pads) and all(ours[i] == 0 for i in pads)
 
 
 SHAPES = [(nb, ob, frame) for nb in (0, 1, 2, 3, 6, 29) for ob in (0, 1, 2, 5)

@@ -24,7 +24,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.callback_groups import CallbackGroup
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 
 from payload_msgs.msg import AgentCommand, AgentState
 from payload_msgs.msg import Mission as MissionMsg
@@ -35,9 +35,10 @@ from swarmlift.controller import (
     ControlError,
     ControlParams,
 )
-from swarmlift_ros import auth, convert, qos
+from swarmlift_ros import auth, convert, qos, wire
 from swarmlift_ros.isolation import require_isolated
 from swarmlift_ros.process import arm_exit_deadline
+from swarmlift_ros.waitset import TickWait
 
 POLL_EVERY = 10   # states between two takes of the polled subscriptions
 POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission
@@ -105,7 +106,15 @@ class AgentNode(qos.LeanNode):
             description="the run's key file (swarmlift_ros.auth; owner-only mode): states and "
             "the mission are taken only when sealed with it, commands are sealed with it. '' "
             'takes and sends unsealed messages'))
+        self.declare_parameter('tick_path', 'fast', ParameterDescriptor(
+            description="the per-tick topics: 'fast' (swarmlift_ros.wire's CDR codec and a wait "
+            "set without an executor) or 'typed' (rclpy's serialization and executor)"))
         gp = self.get_parameter
+        self.tick_path = gp('tick_path').value
+        if self.tick_path not in wire.CODECS:
+            raise SystemExit(f"agent_node: tick_path must be one of {', '.join(wire.CODECS)}, "
+                             f'got {self.tick_path!r}')
+        self.codec = wire.CODECS[self.tick_path]()
         try:
             self.sealer = auth.sealer_from(gp('auth_key_file').value)
         except auth.AuthError as exc:
@@ -125,14 +134,14 @@ class AgentNode(qos.LeanNode):
         self.last_state = time.monotonic()   # wall time of the last state taken
         self.last_tick = -1
         self.silent = False
-        self._cmd = AgentCommand()
         self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
         # raw: a sealed message is checked on the bytes that came, then deserialized
         self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION,
                                  raw=True)
-        state = self.create_subscription(AgentState, 'state', self._on_state, qos.STATE,
-                                         callback_group=self.default_callback_group, raw=True)
-        self.state_topic, self.cmd_topic = state.topic_name, self._pub.topic_name
+        self.state_sub = self.create_subscription(
+            AgentState, 'state', self._on_state, qos.STATE,
+            callback_group=self.default_callback_group, raw=True)
+        self.state_topic, self.cmd_topic = self.state_sub.topic_name, self._pub.topic_name
         self.get_logger().info(f'agent {self.agent_id} up in {self.get_namespace()}')
 
     def create_subscription(self, *args, **kwargs):
@@ -202,7 +211,11 @@ class AgentNode(qos.LeanNode):
         if self.sealer is not None and not self.sealer.genuine(self.state_topic, data):
             self._reject('unauthenticated', 'a state not sealed with the run key')
             return
-        msg = deserialize_message(data, AgentState)
+        try:
+            msg = self.codec.decode_state(data)
+        except wire.Malformed as exc:
+            self._reject('malformed', str(exc))
+            return
         if self.controller is None or msg.tick % POLL_EVERY == 0:
             self.poll()
         if msg.agent_id != self.agent_id:
@@ -212,8 +225,8 @@ class AgentNode(qos.LeanNode):
         if self.controller is None:
             self._reject('no mission', 'no mission received yet')
             return
-        if msg.seal.run != self.run:
-            self._reject('another run', f'a state of run {msg.seal.run:x}, flying run '
+        if msg.run != self.run:
+            self._reject('another run', f'a state of run {msg.run:x}, flying run '
                          f'{self.run:x}')
             return
         if msg.tick <= self.last_tick:
@@ -224,32 +237,32 @@ class AgentNode(qos.LeanNode):
             self.silent = False
             self.get_logger().info(f'states again (tick {msg.tick}, last {self.last_tick})')
         self.last_tick = msg.tick
-        t, r, v, nb, ob = convert.agent_state_values(msg)
-        try:
-            u = self.controller.update(t, r, v, nb, ob)   # checks that every input is finite
+        try:   # checks that every input is finite
+            u = self.controller.update(msg.t, msg.position, msg.velocity,
+                                       [p for _, p, _ in msg.neighbours], msg.obstacles)
         except ControlError as exc:
             self._reject('bad state', str(exc))
             return
-        cmd = convert.agent_command(self.agent_id, msg.tick, msg.header.stamp, u,
-                                    self.controller.centre, out=self._cmd)
-        cmd.seal.run = self.run
+        cmd = self.codec.command(self.agent_id, msg.tick, msg.sec, msg.nanosec, u,
+                                 self.controller.centre, self.run)
         if not self.answered:
             self._await_match()
-        if self.sealer is None:
-            self._pub.publish(cmd)
-        else:
-            self._pub.publish(self.sealer.seal(self.cmd_topic, serialize_message(cmd)))
+        self._pub.publish(cmd if self.sealer is None else self.sealer.seal(self.cmd_topic, cmd))
         self.answered += 1
 
 
 def main(args=None) -> None:
     require_isolated('agent_node')
     rclpy.init(args=args)
-    node = None
+    node = executor = None
     try:
         node = AgentNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
+        if node.tick_path == 'fast':   # only the state is waited on (see the module's doc)
+            executor = TickWait(node.context, [(node.state_sub,
+                                                lambda data, info: node._on_state(data))])
+        else:
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
         while rclpy.ok():
             if node.controller is None:  # until the mission is in: wake up to take it
                 executor.spin_once(timeout_sec=POLL_WAIT)
@@ -273,6 +286,8 @@ def main(args=None) -> None:
                 node._pub.wait_for_all_acked(Duration(seconds=ACK_WAIT))
             except Exception:  # noqa: BLE001 - an invalid context: nothing left to wait for
                 pass
+            if isinstance(executor, TickWait):
+                executor.destroy()
             node.destroy_node()
         rclpy.try_shutdown()
 

@@ -1,6 +1,6 @@
 """The sim's guard on the agents' commands: which commands are sane, whose they are, and how
-rejections are counted and reported. Pure (no rclpy): a command is anything with the fields of
-payload_msgs/AgentCommand; the graph is a callable that returns the publishers' GIDs.
+rejections are counted and reported. Pure (no rclpy): a command is a swarmlift_ros.wire.Command
+(or anything with its fields); the graph is a callable that returns the publishers' GIDs.
 """
 
 from __future__ import annotations
@@ -19,8 +19,7 @@ def command_problem(msg, agent_id: int, max_force: float,
     """Why a command must be dropped (reason, detail), or None when it is sane."""
     if msg.agent_id != agent_id:
         return 'wrong agent id', f'agent_id {msg.agent_id}, expected {agent_id}'
-    f = msg.force
-    fx, fy, fz = f.x, f.y, f.z
+    fx, fy, fz = msg.force
     if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)):
         return 'not finite', f'force {[fx, fy, fz]}'
     size = math.sqrt(fx * fx + fy * fy + fz * fz)

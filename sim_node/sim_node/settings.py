@@ -14,6 +14,11 @@ class Mode(enum.Enum):
     REALTIME = 'realtime'   # paced by the wall clock, each agent's latest command held
 
 
+# the per-tick topics: 'fast', our CDR codec (swarmlift_ros.wire) and a wait set without an
+# executor (swarmlift_ros.waitset); 'typed', rclpy's serialization and executor (the fallback)
+TICK_PATHS = ('fast', 'typed')
+
+
 class SettingsError(ValueError):
     """A parameter of the sim node has a value it cannot run with."""
 
@@ -35,6 +40,7 @@ class SimSettings:
     recorder_timeout: float  # wall s
     run_dir: pathlib.Path | None
     auth_key_file: str       # '' : unsealed traffic (swarmlift_ros.auth)
+    tick_path: str = 'fast'  # swarmlift_ros.wire codec and waitset, or 'typed' (rclpy's)
 
     @classmethod
     def from_values(cls, v: dict) -> 'SimSettings':
@@ -43,6 +49,9 @@ class SimSettings:
         except ValueError:
             raise SettingsError(f"mode must be 'lockstep' or 'realtime', got "
                                 f"{v['mode']!r}") from None
+        if v.get('tick_path', 'fast') not in TICK_PATHS:
+            raise SettingsError(f"tick_path must be one of {', '.join(TICK_PATHS)}, got "
+                                f"{v['tick_path']!r}")
         dur = v['duration']
         if not math.isfinite(dur) or dur < 0:
             raise SettingsError(f"duration must be >= 0 s (0: the scenario's), got {dur!r}")
@@ -53,7 +62,7 @@ class SimSettings:
                    wait_for_recorder=bool(v['wait_for_recorder']), max_force=v['max_force'],
                    recorder_lead=v['recorder_lead'], recorder_timeout=v['recorder_timeout'],
                    run_dir=pathlib.Path(v['run_dir']) if v['run_dir'] else None,
-                   auth_key_file=v['auth_key_file'])
+                   auth_key_file=v['auth_key_file'], tick_path=v.get('tick_path', 'fast'))
 
     @property
     def lockstep(self) -> bool:

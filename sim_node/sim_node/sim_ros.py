@@ -19,6 +19,7 @@ sim integrates at the wall clock's pace with each agent's latest command.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -30,7 +31,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import MarkerArray
 
@@ -43,10 +44,11 @@ from swarmlift import metrics, trajectory
 from swarmlift.scenario import ScenarioError
 from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
-from swarmlift_ros import auth, convert, diagnostics, qos
+from swarmlift_ros import auth, convert, diagnostics, qos, wire
 from swarmlift_ros.isolation import require_isolated
 from swarmlift_ros.process import arm_exit_deadline
 from swarmlift_ros.scenarios import load
+from swarmlift_ros.waitset import TickWait
 
 # wall s of one executor wait while the sim waits for answers (the loss timeout's resolution)
 WAIT_STEP = 0.02
@@ -94,6 +96,9 @@ PARAMETERS = {
         'wall s of silence after which a recorder is no longer waited for', 0.1, 60.0)),
     'run_dir': ('', ParameterDescriptor(
         description='folder for events.jsonl, trajectory.npz and summary.json; empty: none')),
+    'tick_path': ('fast', ParameterDescriptor(
+        description="the per-tick topics: 'fast' (swarmlift_ros.wire's CDR codec and a wait set "
+        "without an executor) or 'typed' (rclpy's serialization and executor, the fallback)")),
     'auth_key_file': ('', ParameterDescriptor(
         description="the run's key file (swarmlift_ros.auth; owner-only mode): the states "
         'and the mission are sealed with it, commands are taken only when sealed with it; '
@@ -154,21 +159,27 @@ class SimNode(Node):
                                                 qos.STATE)
                           for k in range(n)]
         self.run_id = auth.new_run_id()   # in every state and the mission: a replay guard
-        self.states = convert.AgentStates(n, sc.obstacles, self.run_id)
+        self.codec = wire.CODECS[cfg.tick_path](n, sc.obstacles, self.run_id)
         self.state_topics = [pub.topic_name for pub in self.pub_state]
         # The command subscriptions live on a lean inner node of their own: the tick loop
         # spins only it, so each wait does not walk the sim node's publishers, their QoS event
         # handlers and its parameter services.
+        # (the 'fast' tick path waits on them without an executor: swarmlift_ros.waitset)
         self.cmd_node = qos.LeanNode('sim_commands', context=self.context)
+        waited = []
         for k in range(n):
-            self.cmd_node.create_subscription(
-                AgentCommand, f'/agent_{k + 1}/cmd',
-                lambda data, info, k=k: self._on_cmd(k, data, info), qos.COMMAND, raw=True)
+            handler = functools.partial(self._on_cmd, k)
+            waited.append((self.cmd_node.create_subscription(
+                AgentCommand, f'/agent_{k + 1}/cmd', handler, qos.COMMAND, raw=True), handler))
         if cfg.lockstep and self.pacing.lead > 0:
-            self.cmd_node.create_subscription(DiagnosticArray, '/diagnostics',
-                                              self._on_diagnostics, qos.EVENTS)
-        self.command_executor = SingleThreadedExecutor(context=self.context)
-        self.command_executor.add_node(self.cmd_node)
+            waited.append((self.cmd_node.create_subscription(
+                DiagnosticArray, '/diagnostics', self._on_diagnostics, qos.EVENTS),
+                lambda msg, info: self._on_diagnostics(msg)))
+        if cfg.tick_path == 'fast':
+            self.command_executor = TickWait(self.context, waited)
+        else:
+            self.command_executor = SingleThreadedExecutor(context=self.context)
+            self.command_executor.add_node(self.cmd_node)
         self.service_executor = SingleThreadedExecutor(context=self.context)
         self.service_executor.add_node(self)
 
@@ -195,9 +206,13 @@ class SimNode(Node):
                                     self._cmd_graph[k], sealed=self.sealer is not None):
             self._reject(k, 'foreign publisher', 'not the first publisher of this topic')
             return
-        msg = deserialize_message(data, AgentCommand)
-        if msg.seal.run != self.run_id:
-            self._reject(k, 'another run', f'run {msg.seal.run:x}, this is {self.run_id:x}')
+        try:
+            msg = self.codec.decode_command(data)
+        except wire.Malformed as exc:
+            self._reject(k, 'malformed', str(exc))
+            return
+        if msg.run != self.run_id:
+            self._reject(k, 'another run', f'run {msg.run:x}, this is {self.run_id:x}')
             return
         w = self.world
         if msg.tick <= self.answered[k]:
@@ -208,11 +223,10 @@ class SimNode(Node):
         if problem is not None:
             self._reject(k, *problem)
             return
-        f, c = msg.force, msg.centre
-        self.cmd[k] = f.x, f.y, f.z
+        self.cmd[k] = msg.force
         self.answered[k] = msg.tick
         self.fresh += msg.tick == w.tick
-        self.centres[k] = c.x, c.y, c.z
+        self.centres[k] = msg.centre
         self.last_heard[k] = time.monotonic()
         if w.lost[k]:
             w.lost[k] = False
@@ -247,14 +261,15 @@ class SimNode(Node):
         w = self.world
         seen = w.sense()
         st = w.view
-        msgs = self.states.fill(w.tick, w.t, st.r_a, st.v_a, seen.neighbours, seen.obstacles)
+        states = self.codec.states(w.tick, w.t, st.r_a, st.v_a, seen.neighbours,
+                                   seen.obstacles)
         if self.sealer is None:
-            for pub, msg in zip(self.pub_state, msgs, strict=True):
-                pub.publish(msg)
+            for pub, data in zip(self.pub_state, states, strict=True):
+                pub.publish(data)
             return
         seal = self.sealer.seal
-        for pub, topic, msg in zip(self.pub_state, self.state_topics, msgs, strict=True):
-            pub.publish(seal(topic, serialize_message(msg)))
+        for pub, topic, data in zip(self.pub_state, self.state_topics, states, strict=True):
+            pub.publish(seal(topic, data))
 
     def _publish_world(self) -> None:
         w = self.world
@@ -481,6 +496,8 @@ class SimNode(Node):
     def close(self) -> None:
         if self.events_file is not None:
             self.events_file.close()
+        if isinstance(self.command_executor, TickWait):
+            self.command_executor.destroy()
         self.cmd_node.destroy_node()
         self.destroy_node()
 

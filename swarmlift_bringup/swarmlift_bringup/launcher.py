@@ -189,10 +189,12 @@ class Launcher:
         key = self._key_file()
         run.sim_params.write_text(yaml.safe_dump(sim_params(
             sc, run.scenario, run.path, mode, self.duration, self.args.clock_rate,
-            self.args.payload_rate, self.args.record, auth_key_file=key)))
+            self.args.payload_rate, self.args.record, auth_key_file=key,
+            tick_path=self.args.tick_path)))
         readers = 2 if self.args.record else 1  # the sim (and the recorder) read every cmd
         for k in range(1, self.n + 1):
-            run.agent_params(k).write_text(yaml.safe_dump(agent_params(sc, k, readers, key)))
+            run.agent_params(k).write_text(yaml.safe_dump(agent_params(sc, k, readers, key,
+                                                                     self.args.tick_path)))
         run.write_env({k: os.environ[k] for k in isolation.ros_env() if k in os.environ} |
                       {'launcher_pid': os.getpid(), 'swarm_size': self.n,
                        'namespaces': isolation.namespaces()})
@@ -426,6 +428,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--run-dir', help='run folder (default: runs/<scenario>-<time>-<pid>)')
     ap.add_argument('--progress-every', type=float, default=5.0, help='wall s between lines')
     ap.add_argument('--quiet', action='store_true')
+    ap.add_argument('--tick-path', choices=('fast', 'typed'), default='fast',
+                    help="how the sim and the agents move the per-tick messages: 'fast' (our "
+                    "CDR codec, a wait set without an executor) or 'typed' (rclpy's "
+                    'serialization and executor, the fallback)')
     ap.add_argument('--auth-key', metavar='FILE', help='the key file that seals the per-tick '
                     'traffic and the mission (owner-only mode; python -m swarmlift_ros.auth '
                     'new FILE makes one); default: a new secret in the run folder')

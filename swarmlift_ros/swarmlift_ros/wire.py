@@ -236,7 +236,7 @@ class FastCodec:
 
     name = 'fast'
 
-    def __init__(self, n: int, obstacles: np.ndarray, run: int = 0) -> None:
+    def __init__(self, n: int = 0, obstacles=(), run: int = 0) -> None:
         self.n, self.run = n, run
         self._ob = [tuple(o) for o in np.asarray(obstacles, dtype=float).reshape(-1, 3).tolist()]
 
@@ -269,7 +269,7 @@ class TypedCodec(FastCodec):
 
     name = 'typed'
 
-    def __init__(self, n: int, obstacles: np.ndarray, run: int = 0) -> None:
+    def __init__(self, n: int = 0, obstacles=(), run: int = 0) -> None:
         super().__init__(n, obstacles, run)
         self._msgs = convert.AgentStates(n, obstacles, run)
         self._cmd = AgentCommand()

@@ -1,16 +1,18 @@
 """Lock-step benchmark: the real-time factor of the distributed system at 100 Hz control for
-n agents, next to the bare middleware ceiling measured in the same run (a hub that sends one
-state-sized AgentState to each of n processes and waits for all n replies), and the RSS of the
-agent processes.
+n agents, next to the floor of the machine measured in the same run, and the RSS of the agent
+processes.
 
-The ceiling's hub and echo processes are the same qos.LeanNode as the sim's command node and
-the agents, on the same executor, so the ratio measures what the system adds to the
-middleware: physics, sensing, the law, the checks, /mission and /clock. On two
-cores one measurement moves by 10-20 % from run to run, and the machine's speed drifts over
-minutes, so ceiling and system runs alternate ``--repeats`` times: each system run is divided
-by the ceiling measured just before it, and the share is the median of those ratios (with
-their range); the rates are medians. The ceiling runs as many rounds as the system runs ticks
-(short ceiling windows scattered far more).
+The floor is the best round trip Python has on this machine (issue 16,
+../shared/probes/raw_pingpong.sh): a hub sends one state-sized AgentState as bytes to each of
+n echo processes and waits for all n replies, every side waiting with swarmlift_ros.waitset and
+no executor. The system runs with its default tick path ('fast': the same wait, and
+swarmlift_ros.wire's codec) and with the typed fallback ('--tick-path typed': rclpy's executor
+and serialization), so the shares say what the system adds to the floor: physics, sensing, the
+law, the checks, the seals, /mission and /clock. On two cores one measurement moves by 10-20 %
+from run to run, and the machine's speed drifts over minutes, so floor and system runs
+alternate ``--repeats`` times: each system run is divided by the floor measured just before it,
+and the share is the median of those ratios (with their range); the rates are medians. The
+floor runs as many rounds as the system runs ticks (short windows scattered far more).
 
     scripts/bench_lockstep [--sizes 7 15 30] [--duration S] [--repeats R] [--full]
                            [--compare-tree OTHER_CHECKOUT] [--auth-cost]
@@ -18,7 +20,7 @@ their range); the rates are medians. The ceiling runs as many rounds as the syst
 ``--auth-cost`` measures only what the seals of swarmlift_ros.auth cost: the system sealed (the
 default) and unsealed (--no-auth), alternating.
 
-With ``--compare-tree`` every repeat also runs the system (/clock 10 Hz) of another checkout
+With ``--compare-tree`` every repeat also runs the system (its defaults) of another checkout
 (with its own scripts/setup done), right after this one's, in the same namespace: a before and
 after of a change in one run, as the median of the per-repeat ratios this / other.
 """
@@ -43,83 +45,82 @@ from swarmlift_bringup.procs import ChildProcesses  # noqa: E402
 from swarmlift_ros import isolation
 from swarmlift_ros.scenarios import load
 
-STALL = 5.0  # wall s: a ceiling round without every reply by then is stalled
+STALL = 5.0  # wall s: a floor round without every reply by then is stalled
 
 
 class Stalled(RuntimeError):
-    """A ceiling round did not get every reply within STALL (the measurement is void)."""
+    """A floor round did not get every reply within STALL (the measurement is void)."""
 
 
-def _stalled(tick, n, got, subs):
-    missing = [k for k in range(1, n + 1) if (k, tick) not in got]
-    queued = []
-    for k in missing:  # is the reply there, only never announced to the executor?
-        with subs[k - 1].handle:
-            if subs[k - 1].handle.take_message(subs[k - 1].msg_type, False) is not None:
-                queued.append(k)
-    return Stalled(f'ceiling({n}) round {tick}: no reply from echo {missing} within {STALL} s; '
-                   f'queued at the hub but never woke its executor: {queued or "none"}')
-
-
-def ceiling(n, rounds=2000):
-    """Rounds per second of hub -> n echo processes -> hub, state-sized messages. Raises
-    Stalled when a round gets no reply from some echo within STALL."""
+def floor(n, rounds=2000):
+    """Rounds per second of hub -> n echo processes -> hub with the machine's best Python
+    round trip (../shared/probes/raw_pingpong.sh, 'ws'): serialized bytes of a sealed
+    2-neighbour AgentState out, a command's bytes back, both sides waiting with
+    swarmlift_ros.waitset (no executor). Raises Stalled when a round gets no reply from some
+    echo within STALL."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.serialization import serialize_message
 
     from payload_msgs.msg import AgentCommand, AgentState, NeighbourState
     from swarmlift_ros import qos
+    from swarmlift_ros.waitset import TickWait
     with ChildProcesses() as procs:
         for k in range(1, n + 1):
             procs.start(f'echo_{k}', [sys.executable, str(ROOT / 'tests/helpers/echo_agent.py'),
-                                      str(k)])
+                                      str(k), '--raw'])
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
         node = qos.LeanNode('hub', context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        got = set()
+        got = [0]
         pubs = [node.create_publisher(AgentState, f'/agent_{k}/state', qos.STATE)
                 for k in range(1, n + 1)]
-        subs = [node.create_subscription(AgentCommand, f'/agent_{k}/cmd',
-                                         lambda m: got.add((m.agent_id, m.tick)), qos.COMMAND)
-                for k in range(1, n + 1)]
+        subs = [node.create_subscription(AgentCommand, f'/agent_{k}/cmd', lambda m: None,
+                                         qos.COMMAND, raw=True) for k in range(1, n + 1)]
+
+        def count(data, info):
+            got[0] += 1
+
+        wait = TickWait(ctx, [(sub, count) for sub in subs])
         deadline = time.monotonic() + 60
         while any(p.get_subscription_count() == 0 for p in pubs) or any(
                 node.count_publishers(f'/agent_{k}/cmd') == 0 for k in range(1, n + 1)):
-            ex.spin_once(timeout_sec=0.05)
+            time.sleep(0.05)
             if time.monotonic() > deadline:
                 raise RuntimeError('echo processes did not appear')
+        time.sleep(1.0)   # the graph shows an endpoint a little before every peer matched it
         template = AgentState()
         template.neighbours = [NeighbourState(), NeighbourState()]
+        state = serialize_message(template)
         t0 = None
         try:
             for tick in range(rounds + 50):
                 if tick == 50:
                     t0 = time.perf_counter()
-                for k, p in enumerate(pubs, 1):
-                    template.tick, template.agent_id = tick, k
-                    p.publish(template)
+                got[0] = 0
+                for p in pubs:
+                    p.publish(state)
                 stall = time.monotonic() + STALL
-                while sum(1 for k in range(1, n + 1) if (k, tick) in got) < n:
-                    ex.spin_once(timeout_sec=1.0)
+                while got[0] < n:
+                    wait.spin_once(1.0)
                     if time.monotonic() > stall:
-                        raise _stalled(tick, n, got, subs)
+                        raise Stalled(f'floor({n}) round {tick}: {n - got[0]} of {n} replies '
+                                      f'missing after {STALL} s')
             rate = rounds / (time.perf_counter() - t0)
         finally:
+            wait.destroy()
             node.destroy_node()
             rclpy.try_shutdown(context=ctx)
     return rate
 
 
-def measured_ceiling(n, rounds, tries=3):
-    """ceiling(n, rounds), measured again (and said on stderr) when a round stalls."""
+def measured_floor(n, rounds, tries=3):
+    """floor(n, rounds), measured again (and said on stderr) when a round stalls."""
     for _ in range(tries - 1):
         try:
-            return ceiling(n, rounds)
+            return floor(n, rounds)
         except Stalled as exc:
             print(f'{exc}: measured again', file=sys.stderr, flush=True)
-    return ceiling(n, rounds)
+    return floor(n, rounds)
 
 
 def rss_mb(pid):
@@ -165,9 +166,9 @@ def system(n, duration, clock_rate=10.0, tree=None, extra=()):
             s['final_position_error']
 
 
-def share(rates, ceil):
-    """'median rate | median of the per-repeat ratios rate / ceiling (their range)'."""
-    ratios = [r / q for r, q in zip(rates, ceil, strict=True)]
+def share(rates, base):
+    """'median rate | median of the per-repeat ratios rate / floor (their range)'."""
+    ratios = [r / q for r, q in zip(rates, base, strict=True)]
     return (f'{statistics.median(rates):.0f} | {statistics.median(ratios):.2f} '
             f'({min(ratios):.2f}-{max(ratios):.2f})')
 
@@ -253,29 +254,28 @@ def main():
           f'(range) of the per-repeat shares')
     if args.auth_cost:
         return auth_cost(args)
-    print('| n | middleware ceiling (rounds/s) | system ticks/s, /clock 10 Hz (default) | share '
-          'of ceiling (range) | system ticks/s, /clock 100 Hz | share of ceiling (range) | '
-          'max agent RSS (MB) |')
+    print('| n | floor: raw wait-set ping-pong (rounds/s) | system, fast tick path (ticks/s) | '
+          'share of floor (range) | system, typed tick path (ticks/s) | share of floor (range) '
+          '| max agent RSS (MB) |')
     print('|---|---|---|---|---|---|---|')
     ticks = int(round(args.duration / load('nominal').control_period))  # per system run
     compared = []
     for n in args.sizes:
-        ceil, sys10, sys100, rss, other = [], [], [], [], []
+        base, fast, typed, rss, other = [], [], [], [], []
         for _ in range(args.repeats):
-            ceil.append(measured_ceiling(n, ticks))
-            for rates, clock in ((sys10, 10.0), (sys100, 100.0)):
-                rtf, mem, _ = system(n, args.duration, clock_rate=clock)
+            base.append(measured_floor(n, ticks))
+            for rates, path in ((fast, 'fast'), (typed, 'typed')):
+                rtf, mem, _ = system(n, args.duration, extra=('--tick-path', path))
                 rates.append(100 * rtf)
                 rss.append(mem)
             if args.compare_tree:
                 other.append(100 * system(n, args.duration, tree=args.compare_tree)[0])
-        c = statistics.median(ceil)
-        print(f'| {n} | {c:.0f} | {share(sys10, ceil)} | {share(sys100, ceil)} | '
-              f'{max(rss):.0f} |', flush=True)
+        print(f'| {n} | {statistics.median(base):.0f} | {share(fast, base)} | '
+              f'{share(typed, base)} | {max(rss):.0f} |', flush=True)
         if other:
-            compared.append((n, sys10, other))
+            compared.append((n, fast, other))
     if compared:
-        print(f'\nthis checkout against {args.compare_tree} (/clock 10 Hz, same repeats):')
+        print(f'\nthis checkout against {args.compare_tree} (fast tick path, same repeats):')
         print('| n | this (ticks/s) | other (ticks/s) | this / other, median of repeats '
               '(range) |')
         print('|---|---|---|---|')

@@ -1,10 +1,12 @@
 """Test and benchmark helper process: answers every AgentState on /agent_<k>/state with an
 AgentCommand on /agent_<k>/cmd, with no control law (the middleware alone).
 
-    echo_agent.py [K]      (default 1)
+    echo_agent.py [K] [--raw]      (default 1)
 
 The force is the received position times 2 (z: plus the number of neighbours), so a test can
-check the round trip end to end.
+check the round trip end to end. ``--raw``: the benchmark's floor, the machine's best round trip
+in Python: serialized bytes taken through swarmlift_ros.waitset (no executor), and one
+command's bytes, made once, sent back for every state.
 """
 
 import sys
@@ -20,7 +22,8 @@ from swarmlift_ros.isolation import require_isolated
 def main() -> None:
     require_isolated('echo_agent')
     rclpy.init()
-    k = int(sys.argv[1]) if len(sys.argv) > 1 else 1
+    args = [a for a in sys.argv[1:] if a != '--raw']
+    k = int(args[0]) if args else 1
     # the same lean node as agent_node, so that the benchmark's ceiling is the middleware's
     # best, not a handicapped one
     node = qos.LeanNode('echo_agent', namespace=f'agent_{k}')
@@ -36,8 +39,20 @@ def main() -> None:
         out.force.z = 2.0 * msg.position.z + len(msg.neighbours)
         pub.publish(out)
 
-    node.create_subscription(AgentState, 'state', on_state, qos.STATE)
+    if '--raw' in sys.argv:
+        from rclpy.serialization import serialize_message
+
+        from swarmlift_ros.waitset import TickWait
+        reply = serialize_message(AgentCommand(agent_id=k))
+        sub = node.create_subscription(AgentState, 'state', lambda m: None, qos.STATE,
+                                       raw=True)
+        wait = TickWait(node.context, [(sub, lambda data, info: pub.publish(reply))])
+    else:
+        node.create_subscription(AgentState, 'state', on_state, qos.STATE)
     try:
+        if '--raw' in sys.argv:
+            while True:
+                wait.spin_once(None)
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

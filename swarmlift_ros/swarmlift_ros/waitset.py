@@ -1,0 +1,76 @@
+"""A wait without an executor, for the lock-step tick path: the one module of swarmlift that
+touches rclpy below its public API.
+
+rclpy's executors build a wait set, a generator of ready work and a task per message on every
+``spin_once``; that machinery, not DDS, took three quarters of a lock-step tick
+(../shared/probes/raw_pingpong.sh; issue 16). ``TickWait`` waits on a fixed list of
+subscriptions with rclpy's own C-extension wait set, made once, takes every message that waits
+on a ready subscription and hands it to that subscription's handler. It also waits on rclpy's
+SIGINT guard condition (as the executors do), so a signal ends the wait at once; a context that
+was shut down raises ``ExternalShutdownException`` as the executors do.
+
+What it uses below rclpy's public API (checked by tests/test_waitset.py, which fails loudly if a
+pinned rclpy upgrade changes any of it):
+- ``rclpy.impl.implementation_singleton.rclpy_implementation.WaitSet`` (constructor with six
+  entity counts and the context's handle; ``clear_entities``, ``add_subscription``,
+  ``add_guard_condition``, ``wait(timeout_ns)``, ``is_ready('subscription', index)``);
+- ``Subscription.handle.take_message(msg_type, raw)`` -> ``(message, info)`` or None;
+- ``Context.handle``, ``GuardCondition.handle``, and ``rclpy.signals.SignalHandlerGuardCondition``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.signals import SignalHandlerGuardCondition
+from rclpy.subscription import Subscription
+
+# handler(message, info): message is bytes for a raw subscription, else the typed message;
+# info is rclpy's message info dict (publication_sequence_number, timestamps)
+Handler = Callable[[object, dict], None]
+
+
+class TickWait:
+    """Waits on ``entries`` (subscription, handler) and SIGINT, with no executor.
+
+    ``spin_once(timeout_sec)`` has the shape of an executor's: it waits at most ``timeout_sec``
+    for a message (None: for ever), then handles every message waiting on every ready
+    subscription, in the order of ``entries``; it returns how many it handled.
+    """
+
+    def __init__(self, context, entries: Sequence[tuple[Subscription, Handler]]) -> None:
+        self._context = context
+        self._entries = list(entries)
+        self._sigint = SignalHandlerGuardCondition(context)
+        self._ws = _rclpy.WaitSet(len(self._entries), 1, 0, 0, 0, 0, context.handle)
+
+    def spin_once(self, timeout_sec: float | None = None) -> int:
+        ws = self._ws
+        ws.clear_entities()
+        for sub, _ in self._entries:
+            with sub.handle:
+                ws.add_subscription(sub.handle)
+        with self._sigint.handle:
+            ws.add_guard_condition(self._sigint.handle)
+        ws.wait(-1 if timeout_sec is None else max(0, int(timeout_sec * 1e9)))
+        if not self._context.ok():
+            raise ExternalShutdownException()
+        handled = 0
+        for i, (sub, handler) in enumerate(self._entries):
+            if not ws.is_ready('subscription', i):
+                continue
+            while True:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    break
+                handler(taken[0], taken[1])
+                handled += 1
+        return handled
+
+    def destroy(self) -> None:
+        if self._sigint is not None:
+            self._sigint.destroy()
+            self._sigint = None

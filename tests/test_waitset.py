@@ -1,0 +1,109 @@
+"""swarmlift_ros.waitset, the one module below rclpy's public API: that what it uses is still
+there in the pinned rclpy, and that its wait takes messages, times out, and ends on SIGINT and
+SIGTERM as an executor's does."""
+
+import inspect
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+def test_the_private_rclpy_api_it_uses_is_there():
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.signals import SignalHandlerGuardCondition
+    for name in ('clear_entities', 'add_subscription', 'add_guard_condition', 'wait',
+                 'is_ready'):
+        assert callable(getattr(_rclpy.WaitSet, name, None)), f'rclpy WaitSet lost {name}'
+    assert callable(getattr(_rclpy.Subscription, 'take_message', None))
+    assert issubclass(SignalHandlerGuardCondition, object)
+    assert 'context' in inspect.signature(SignalHandlerGuardCondition).parameters
+
+
+def _node(ctx, name):
+    from swarmlift_ros import qos
+    return qos.LeanNode(name, context=ctx)
+
+
+def test_it_takes_every_message_in_entry_order_and_times_out(ros_context):
+    from std_msgs.msg import String
+
+    from swarmlift_ros import qos
+    from swarmlift_ros.waitset import TickWait
+    node = _node(ros_context, 'waitset_test')
+    got = []
+    subs = [node.create_subscription(String, f'/w{i}', lambda m: None, qos.STATE, raw=raw)
+            for i, raw in ((0, True), (1, False))]
+    pubs = [node.create_publisher(String, f'/w{i}', qos.STATE) for i in range(2)]
+    wait = TickWait(ros_context, [(s, lambda m, info, s=s: got.append((s.topic_name, m, info)))
+                                  for s in subs])
+    try:
+        deadline = time.monotonic() + 10
+        while any(p.get_subscription_count() == 0 for p in pubs):
+            assert time.monotonic() < deadline, 'no match'
+            time.sleep(0.01)
+        start = time.monotonic()
+        assert wait.spin_once(0.2) == 0            # nothing sent: a timeout
+        assert 0.15 < time.monotonic() - start < 2.0
+        for text in ('a', 'b', 'c'):
+            pubs[1].publish(String(data=text))
+        pubs[0].publish(String(data='raw'))
+        handled, deadline = 0, time.monotonic() + 5
+        while handled < 4 and time.monotonic() < deadline:
+            handled += wait.spin_once(1.0)
+        assert handled == 4
+        assert [t for t, _, _ in got].count('/w1') == 3
+        raw = [m for t, m, _ in got if t == '/w0']
+        assert len(raw) == 1 and isinstance(raw[0], bytes)     # raw: the CDR bytes
+        from rclpy.serialization import deserialize_message
+        assert deserialize_message(raw[0], String).data == 'raw'
+        assert [m.data for t, m, _ in got if t == '/w1'] == ['a', 'b', 'c']
+        seqs = [info['publication_sequence_number'] for t, _, info in got if t == '/w1']
+        assert seqs == sorted(seqs) and len(set(seqs)) == 3   # what the sim's lock reads
+    finally:
+        wait.destroy()
+        node.destroy_node()
+
+
+WAITER = textwrap.dedent("""
+    import sys, rclpy
+    from std_msgs.msg import String
+    from rclpy.executors import ExternalShutdownException
+    from swarmlift_ros import qos
+    from swarmlift_ros.waitset import TickWait
+    rclpy.init()
+    node = qos.LeanNode('waiter')
+    sub = node.create_subscription(String, '/nobody', lambda m: None, qos.STATE, raw=True)
+    wait = TickWait(node.context, [(sub, lambda m, i: None)])
+    print('waiting', flush=True)
+    try:
+        wait.spin_once(None)
+        print('woke without an exception', flush=True)
+    except KeyboardInterrupt:
+        print('KeyboardInterrupt', flush=True)
+    except ExternalShutdownException:
+        print('ExternalShutdownException', flush=True)
+""")
+
+
+@pytest.mark.parametrize('sig,expected', [(signal.SIGINT, 'KeyboardInterrupt'),
+                                          (signal.SIGTERM, 'ExternalShutdownException')])
+def test_a_signal_ends_a_wait_without_timeout(sig, expected):
+    proc = subprocess.Popen([sys.executable, '-c', WAITER], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == 'waiting'
+        time.sleep(0.5)
+        start = time.monotonic()
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=10)
+        assert time.monotonic() - start < 3.0
+        assert out.strip() == expected   # SIGTERM: rclpy's handler shuts the context down
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
