@@ -38,9 +38,10 @@ from swarmlift.controller import (
 from swarmlift_ros import auth, convert, qos, wire
 from swarmlift_ros.isolation import require_isolated
 from swarmlift_ros.process import arm_exit_deadline
+from swarmlift_ros.tickprofile import stage_clock
 from swarmlift_ros.waitset import TickWait
 
-POLL_EVERY = 10   # states between two takes of the polled subscriptions
+POLL_EVERY = 50   # states between two takes of the polled subscriptions
 POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission
 ACK_WAIT = 2.0    # wall s at most, at the end, for the readers to acknowledge every command
 STATE_SILENCE = 2.0  # wall s without a state after which the agent logs that it hears nothing
@@ -131,6 +132,7 @@ class AgentNode(qos.LeanNode):
         self.rejected_by_reason: dict[str, int] = {}
         self.run = 0                         # the id of the run whose mission this agent flies
         self.answered = 0
+        self.stages = stage_clock()   # SWARMLIFT_TICK_PROFILE: CPU per stage of the tick
         self.last_state = time.monotonic()   # wall time of the last state taken
         self.last_tick = -1
         self.silent = False
@@ -216,8 +218,13 @@ class AgentNode(qos.LeanNode):
         except wire.Malformed as exc:
             self._reject('malformed', str(exc))
             return
+        stages = self.stages
+        if stages:
+            stages.mark('check')
         if self.controller is None or msg.tick % POLL_EVERY == 0:
             self.poll()
+            if stages:
+                stages.mark('poll')
         if msg.agent_id != self.agent_id:
             self._reject('wrong agent id', f'agent_id {msg.agent_id}, expected '
                          f'{self.agent_id}')
@@ -243,12 +250,21 @@ class AgentNode(qos.LeanNode):
         except ControlError as exc:
             self._reject('bad state', str(exc))
             return
+        if stages:
+            stages.mark('law')
         cmd = self.codec.command(self.agent_id, msg.tick, msg.sec, msg.nanosec, u,
                                  self.controller.centre, self.run)
         if not self.answered:
             self._await_match()
-        self._pub.publish(cmd if self.sealer is None else self.sealer.seal(self.cmd_topic, cmd))
+        if self.sealer is not None:
+            cmd = self.sealer.seal(self.cmd_topic, cmd)
+        if stages:
+            stages.mark('encode+seal')
+        self._pub.publish(cmd)
         self.answered += 1
+        if stages:
+            stages.mark('publish')
+            stages.ticks += 1
 
 
 def main(args=None) -> None:
@@ -259,7 +275,8 @@ def main(args=None) -> None:
         node = AgentNode()
         if node.tick_path == 'fast':   # only the state is waited on (see the module's doc)
             executor = TickWait(node.context, [(node.state_sub,
-                                                lambda data, info: node._on_state(data))])
+                                                lambda data, info: node._on_state(data))],
+                                node.stages)
         else:
             executor = SingleThreadedExecutor()
             executor.add_node(node)
@@ -279,6 +296,8 @@ def main(args=None) -> None:
             if node.rejected:
                 node.get_logger().warn(f'{node.rejected} messages dropped in all: '
                                        f'{node.rejected_by_reason}')
+            if node.stages:
+                node.get_logger().info(node.stages.line())
             # what a slow reader (a recorder on a busy machine) has not acknowledged yet goes
             # away with the writer (the sim waits for its own readers' acks before it ends, so
             # this is a second line; after a signal the context may be gone already)

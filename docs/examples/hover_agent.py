@@ -11,8 +11,8 @@ The whole interface between the sim and agent K (payload_msgs, see payload_msgs/
 - QoS of both: reliable, volatile, keep last 10 (a writer may keep more);
 - the seal (payload_msgs/Seal, the last field of both): ``seal.run`` echoes the state's run
   id, and when the network seals its traffic ($SWARMLIFT_AUTH_KEY names the key file; set in
-  ``scripts/rosnet shell``) ``seal.mac`` is the HMAC-SHA256 of the serialized message before
-  it, under HMAC(secret, 'swarmlift topic /agent_K/cmd') (swarmlift_ros.auth does it). The
+  ``scripts/rosnet shell``) ``seal.mac`` is the keyed BLAKE2b-256 of the serialized message
+  before it, under the topic's key from the secret (swarmlift_ros.auth does it). The
   node checks the state's seal the same way: a state that is not the sim's is dropped.
 The sim rejects (and counts) a command with a wrong id, a stale tick, a non-finite or too large
 force, a missing or wrong seal, or from a second publisher while the first one is in place;

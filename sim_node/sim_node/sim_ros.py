@@ -48,6 +48,7 @@ from swarmlift_ros import auth, convert, diagnostics, qos, wire
 from swarmlift_ros.isolation import require_isolated
 from swarmlift_ros.process import arm_exit_deadline
 from swarmlift_ros.scenarios import load
+from swarmlift_ros.tickprofile import stage_clock
 from swarmlift_ros.waitset import TickWait
 
 # wall s of one executor wait while the sim waits for answers (the loss timeout's resolution)
@@ -175,8 +176,11 @@ class SimNode(Node):
             waited.append((self.cmd_node.create_subscription(
                 DiagnosticArray, '/diagnostics', self._on_diagnostics, qos.EVENTS),
                 lambda msg, info: self._on_diagnostics(msg)))
+        self.stages = stage_clock()   # SWARMLIFT_TICK_PROFILE: CPU per stage of the tick
+        self._poll = None
         if cfg.tick_path == 'fast':
-            self.command_executor = TickWait(self.context, waited)
+            self.command_executor = TickWait(self.context, waited, self.stages)
+            self._poll = self.command_executor.poll
         else:
             self.command_executor = SingleThreadedExecutor(context=self.context)
             self.command_executor.add_node(self.cmd_node)
@@ -228,6 +232,8 @@ class SimNode(Node):
         self.fresh += msg.tick == w.tick
         self.centres[k] = msg.centre
         self.last_heard[k] = time.monotonic()
+        if self.stages:
+            self.stages.mark('check')
         if w.lost[k]:
             w.lost[k] = False
             self._event(SimEvent.AGENT_RECOVERED, k + 1, f'agent {k + 1} answers again')
@@ -263,6 +269,16 @@ class SimNode(Node):
         st = w.view
         states = self.codec.states(w.tick, w.t, st.r_a, st.v_a, seen.neighbours,
                                    seen.obstacles)
+        stages = self.stages
+        if stages:
+            stages.mark('sense')
+            for pub, topic, data in zip(self.pub_state, self.state_topics, states, strict=True):
+                stages.mark('encode')
+                data = data if self.sealer is None else self.sealer.seal(topic, data)
+                stages.mark('seal')
+                pub.publish(data)
+                stages.mark('publish')
+            return
         if self.sealer is None:
             for pub, data in zip(self.pub_state, states, strict=True):
                 pub.publish(data)
@@ -392,12 +408,20 @@ class SimNode(Node):
                 self._await_answers(first=(w.tick == 0))
             else:
                 self._await_due(wall0)
+            stages = self.stages
+            if stages:
+                stages.mark('wait')
             if w.tick % every == 0:  # the world and the agents' p of the same tick
                 log.add(w, first_live(w.lost, self.centres, self.centres[0]))
             if w.tick == ticks:
                 break
+            if stages:
+                stages.mark('observers')
             w.step(self.cmd)
             self.fresh = 0
+            if stages:
+                stages.mark('physics')
+                stages.ticks += 1
             # the new tick's states go out at once: the agents compute while the sim
             # publishes the observer topics and records (after the last tick: the agents'
             # final positions, for observers and bags)
@@ -405,6 +429,10 @@ class SimNode(Node):
             if w.tick % 50 == 0:  # parameter services of the sim node
                 self.service_executor.spin_once(timeout_sec=0.0)
             self._publish_world()
+            if stages:
+                stages.mark('observers')
+        if self.stages:
+            self.get_logger().info(self.stages.line())
         wall = time.monotonic() - wall0
         rtf = w.t / wall if wall > 0 else math.nan
         for agent, count, detail in self.rejections.flush():
@@ -462,9 +490,11 @@ class SimNode(Node):
                     for k in np.flatnonzero(~w.lost & (self.answered != w.tick)):
                         self._declare_lost(int(k))
                     break
-            # one timeout for every call: the executor then keeps its generator of ready
-            # work from one call to the next instead of building a new wait set each time
-            self.command_executor.spin_once(timeout_sec=WAIT_STEP)
+            # what came while the sim worked is taken without a wait (fast tick path); one
+            # timeout for every wait: the typed path's executor then keeps its generator of
+            # ready work from one call to the next instead of building a new wait set
+            if self._poll is None or not self._poll():
+                self.command_executor.spin_once(timeout_sec=WAIT_STEP)
         if w.lost.any():  # answers of recovering agents that arrived with the others
             self.command_executor.spin_once(timeout_sec=0.0)
 

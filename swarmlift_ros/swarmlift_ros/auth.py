@@ -1,12 +1,16 @@
 """Authenticated per-tick traffic where the middleware has no DDS Security (the Fast DDS wheel of
 PyPI is built without it): every AgentState, AgentCommand and Mission ends with a
-payload_msgs/Seal, whose ``mac`` is an HMAC-SHA256 over the message's serialized CDR bytes
-before the mac (the ``run`` id included), under a key of the message's topic.
+payload_msgs/Seal, whose ``mac`` is a keyed BLAKE2b-256 (RFC 7693; hashlib, standard library)
+over the message's serialized CDR bytes before the mac (the ``run`` id included), under a key
+of the message's topic. Keyed BLAKE2 is a MAC by design (no HMAC construction needed); it was
+chosen over HMAC-SHA256 for the tick path: 1.0 against 2.7 us per message here, and far less
+code to run cold between two ticks (issue 16).
 
 - One secret per run (32 random bytes; the launcher makes one in the run folder, ``rosnet up``
   one for its network, an operator gives one on real machines), read from a file only its
   owner may read.
-- Keys: one per topic, derived from the secret (HMAC(secret, topic)): a message sealed for
+- Keys: one per topic, derived from the secret (BLAKE2b keyed with the secret, over the
+  topic's name): a message sealed for
   /agent_3/state does not pass on /agent_4/state, nor a state as a command.
 - Replays: a message carries the run's id (drawn by the sim at start, sent in the mission)
   and its tick; the receivers take only the current run, and only ticks that move forward
@@ -21,6 +25,7 @@ Pure apart from rclpy's serialization (no node, no executor). The layout (the ma
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 import os
 import pathlib
@@ -29,7 +34,6 @@ import stat
 
 MAC_SIZE = 32
 KEY_SIZE = 32
-ZERO_MAC = bytes(MAC_SIZE)
 
 
 class AuthError(Exception):
@@ -81,6 +85,10 @@ def read_secret(path: str | os.PathLike) -> bytes:
     return secret
 
 
+def _mac(key: bytes, body: bytes) -> bytes:
+    return hashlib.blake2b(body, key=key, digest_size=MAC_SIZE).digest()
+
+
 class Sealer:
     """Seals and checks the serialized messages of one run under one secret."""
 
@@ -91,21 +99,21 @@ class Sealer:
     def key(self, topic: str) -> bytes:
         k = self._keys.get(topic)
         if k is None:
-            k = self._keys[topic] = hmac.digest(self._secret, b'swarmlift topic ' +
-                                                topic.encode(), 'sha256')
+            k = self._keys[topic] = hashlib.blake2b(
+                b'swarmlift topic ' + topic.encode(), key=self._secret, digest_size=KEY_SIZE,
+                person=b'swarmlift key').digest()
         return k
 
     def seal(self, topic: str, cdr: bytes) -> bytes:
         """The serialized message with its mac filled in (cdr ends with a zero mac)."""
         body = cdr[:-MAC_SIZE]
-        return body + hmac.digest(self.key(topic), body, 'sha256')
+        return body + _mac(self.key(topic), body)
 
     def genuine(self, topic: str, cdr: bytes) -> bool:
         if len(cdr) <= MAC_SIZE:
             return False
         body = cdr[:-MAC_SIZE]
-        return hmac.compare_digest(hmac.digest(self.key(topic), body, 'sha256'),
-                                   cdr[-MAC_SIZE:])
+        return hmac.compare_digest(_mac(self.key(topic), body), cdr[-MAC_SIZE:])
 
 
 def sealer_from(path: str) -> Sealer | None:

@@ -4,8 +4,8 @@ touches rclpy below its public API.
 rclpy's executors build a wait set, a generator of ready work and a task per message on every
 ``spin_once``; that machinery, not DDS, took three quarters of a lock-step tick
 (../shared/probes/raw_pingpong.sh; issue 16). ``TickWait`` waits on a fixed list of
-subscriptions with rclpy's own C-extension wait set, made once, takes every message that waits
-on a ready subscription and hands it to that subscription's handler. It also waits on rclpy's
+subscriptions with rclpy's own C-extension wait set, made once, takes a message of each ready
+subscription and hands it to that subscription's handler. It also waits on rclpy's
 SIGINT guard condition (as the executors do), so a signal ends the wait at once; a context that
 was shut down raises ``ExternalShutdownException`` as the executors do.
 
@@ -27,6 +27,8 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.subscription import Subscription
 
+from swarmlift_ros.tickprofile import StageClock
+
 # handler(message, info): message is bytes for a raw subscription, else the typed message;
 # info is rclpy's message info dict (publication_sequence_number, timestamps)
 Handler = Callable[[object, dict], None]
@@ -36,11 +38,15 @@ class TickWait:
     """Waits on ``entries`` (subscription, handler) and SIGINT, with no executor.
 
     ``spin_once(timeout_sec)`` has the shape of an executor's: it waits at most ``timeout_sec``
-    for a message (None: for ever), then handles every message waiting on every ready
-    subscription, in the order of ``entries``; it returns how many it handled.
+    for a message (None: for ever), then takes and handles one message of every ready
+    subscription, in the order of ``entries`` (what else waits makes the next wait return at
+    once; a take that finds nothing costs as much as one that finds a message); it returns
+    how many it handled.
     """
 
-    def __init__(self, context, entries: Sequence[tuple[Subscription, Handler]]) -> None:
+    def __init__(self, context, entries: Sequence[tuple[Subscription, Handler]],
+                 stages: StageClock | None = None) -> None:
+        self._stages = stages   # swarmlift_ros.tickprofile: books 'wait' and 'take'
         self._context = context
         self._entries = list(entries)
         self._sigint = SignalHandlerGuardCondition(context)
@@ -57,17 +63,37 @@ class TickWait:
         ws.wait(-1 if timeout_sec is None else max(0, int(timeout_sec * 1e9)))
         if not self._context.ok():
             raise ExternalShutdownException()
+        stages = self._stages
+        if stages:
+            stages.mark('wait')
         handled = 0
         for i, (sub, handler) in enumerate(self._entries):
-            if not ws.is_ready('subscription', i):
-                continue
-            while True:
+            if ws.is_ready('subscription', i):
                 with sub.handle:
                     taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is None:
-                    break
+                if stages:
+                    stages.mark('take')
+                if taken is not None:
+                    handler(taken[0], taken[1])
+                    handled += 1
+        return handled
+
+    def poll(self) -> int:
+        """Take and handle one message of every subscription that has one, without waiting:
+        a take that finds nothing costs about 1.5 us, a wait about 100 (its futex sleep and
+        wake), so a caller that expects messages to be there already looks first."""
+        stages = self._stages
+        handled = 0
+        for sub, handler in self._entries:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is not None:
+                if stages:
+                    stages.mark('take')
                 handler(taken[0], taken[1])
                 handled += 1
+        if stages:
+            stages.mark('take')
         return handled
 
     def destroy(self) -> None:

@@ -185,17 +185,24 @@ def encode_state(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int
     return ENCAPSULATION + _STATES[len(frame), len(neighbours), len(obstacles)].pack(*values)
 
 
+@functools.cache
+def _counts_at(frame_len: int, n_nb: int | None = None) -> int:
+    """Offset (in the bytes, encapsulation included) of the neighbours' count (``n_nb`` None)
+    or of the obstacles' count after ``n_nb`` neighbours."""
+    at = _aligned(_aligned(_prefix(frame_len), 8) + 12, 8) + 48   # tick, agent_id, r, v
+    if n_nb is None:
+        return 4 + at
+    at += 4
+    for _ in range(n_nb):                          # NeighbourState: id, 6 aligned doubles
+        at = _aligned(_aligned(at, 4) + 4, 8) + 48
+    return 4 + _aligned(at, 4)
+
+
 def decode_state(data: bytes) -> State:
     try:
         flen = _frame_len(data)
-        at = _aligned(_prefix(flen), 8) + 12          # past tick and agent_id
-        at = _aligned(at, 8) + 48                     # past position and velocity
-        n_nb = _U32.unpack_from(data, 4 + at)[0]
-        at += 4
-        for _ in range(n_nb):                         # NeighbourState: id, 6 aligned doubles
-            at = _aligned(_aligned(at, 4) + 4, 8) + 48
-        at = _aligned(at, 4)
-        n_ob = _U32.unpack_from(data, 4 + at)[0]
+        n_nb = _U32.unpack_from(data, _counts_at(flen))[0]
+        n_ob = _U32.unpack_from(data, _counts_at(flen, n_nb))[0]
         lay = _STATES[flen, n_nb, n_ob]
         if len(data) != 4 + lay.size:
             raise Malformed(f'{len(data)} bytes, an AgentState of that shape has '
@@ -203,11 +210,10 @@ def decode_state(data: bytes) -> State:
         v = lay.unpack_from(data, 4)
     except (struct.error, UnicodeDecodeError, IndexError) as exc:
         raise Malformed(f'not an AgentState: {exc}') from None
-    nbs = [(v[i], v[i + 1:i + 4], v[i + 4:i + 7]) for i in range(13, 13 + 7 * n_nb, 7)]
-    at = 14 + 7 * n_nb
-    obs = [v[i:i + 3] for i in range(at, at + 3 * n_ob, 3)]
-    return State(v[0], v[1], _frame(v[3]), v[4], v[5], v[6:9], v[9:12], nbs, obs,
-                 v[-2], v[-1])
+    end = 13 + 7 * n_nb
+    return State(v[0], v[1], _frame(v[3]), v[4], v[5], v[6:9], v[9:12],
+                 [(v[i], v[i + 1:i + 4], v[i + 4:i + 7]) for i in range(13, end, 7)],
+                 [v[i:i + 3] for i in range(end + 1, end + 1 + 3 * n_ob, 3)], v[-2], v[-1])
 
 
 def encode_command(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int,

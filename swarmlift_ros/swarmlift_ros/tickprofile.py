@@ -1,0 +1,57 @@
+"""Where a lock-step tick's CPU goes, stage by stage, in the sim and in every agent.
+
+With ``SWARMLIFT_TICK_PROFILE=1`` in the environment (``scripts/bench_lockstep --stages`` sets
+it), the sim and each agent count the CPU time of their own thread (``time.thread_time``: time
+the process was descheduled does not count) spent in each stage of the tick path, and log one
+line at the end::
+
+    tick profile: {"ticks": 1001, "us_per_tick": {"wait": 41.0, "take": 20.2, ...}}
+
+Without it, ``stage_clock()`` is None and the tick path only tests that (one check per stage).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections import Counter
+
+ENV = 'SWARMLIFT_TICK_PROFILE'
+PREFIX = 'tick profile: '
+
+
+class StageClock:
+    """CPU seconds of this thread per stage: ``mark(stage)`` books the time since the last
+    mark (or ``restart``) to ``stage``."""
+
+    def __init__(self) -> None:
+        self.totals: Counter[str] = Counter()
+        self.ticks = 0
+        self._t = time.thread_time()
+
+    def restart(self) -> None:
+        self._t = time.thread_time()
+
+    def mark(self, stage: str) -> None:
+        now = time.thread_time()
+        self.totals[stage] += now - self._t
+        self._t = now
+
+    def line(self) -> str:
+        per = {k: round(1e6 * v / max(self.ticks, 1), 1) for k, v in self.totals.items()}
+        return PREFIX + json.dumps({'ticks': self.ticks, 'us_per_tick': per})
+
+
+def stage_clock() -> StageClock | None:
+    return StageClock() if os.environ.get(ENV, '') not in ('', '0') else None
+
+
+def parse(log_text: str) -> dict | None:
+    """The last tick profile logged in a node's log, or None."""
+    found = None
+    for line in log_text.splitlines():
+        at = line.find(PREFIX)
+        if at >= 0:
+            found = json.loads(line[at + len(PREFIX):])
+    return found
