@@ -94,8 +94,8 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path):
     out = intruder.popen.communicate(timeout=60)[0].decode()
     sent = json.loads(out.strip().splitlines()[-1])
     early = sent.pop('early_commands')   # before the sim's first tick (timing: 0 or more)
-    assert sent == {'forged_states': 20, 'replayed_states': 20, 'forged_commands': 20,
-                    'forged_missions': 20}, out
+    assert sent == {'forged_states': 20, 'replayed_states': 20, 'garbage_states': 20,
+                    'forged_commands': 20, 'forged_missions': 20}, out
     assert (run_dir / 'auth.key').stat().st_mode & 0o777 == 0o600
     # dropped on both sides (a reader keeps the last 10: a burst may lose some before they
     # are taken; most must come through to be dropped)
@@ -104,7 +104,7 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path):
     print(f'the intruder sent {early} commands before tick 0; the sim rejected {reasons}')
     agent_2 = dropped_by(run_dir / 'agent_2.log')
     assert set(agent_2) == {'unauthenticated', 'replayed'}, agent_2
-    assert agent_2['replayed'] >= 10 and agent_2['unauthenticated'] >= 20, agent_2
+    assert agent_2['replayed'] >= 10 and agent_2['unauthenticated'] >= 30, agent_2
     for k in (1, 3, 7):  # the forged missions, dropped by every agent (the mission's reader
         # keeps the last one only, polled between ticks)
         dropped = dropped_by(run_dir / f'agent_{k}.log')
@@ -116,6 +116,30 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path):
              for key in ('r_P', 'R', 'w', 'r_a', 'nodes', 'tensions', 'p')}
     print(f'distributed - in-process, max over 2001 ticks: {diffs}')
     assert max(diffs.values()) <= 1e-9, diffs
+
+
+def test_the_typed_tick_path_flies_the_same_run_and_each_stage_is_profiled(procs, tmp_path,
+                                                                           monkeypatch):
+    """The fallback tick path (rclpy's executor and serialization) flies the in-process run bit
+    for bit, as the default does; SWARMLIFT_TICK_PROFILE=1 makes the sim and every agent log
+    the CPU of each stage of their tick (what scripts/bench_lockstep --stages reads)."""
+    from swarmlift_ros import tickprofile
+    monkeypatch.setenv(tickprofile.ENV, '1')
+    run_dir = tmp_path / 'run'
+    finish(launch(procs, 'launcher', ['nominal', '--duration', '4', '--no-record',
+                                      '--tick-path', 'typed'], run_dir), 300)
+    dist = np.load(run_dir / 'trajectory.npz')
+    ref = inprocess.run(shipped.load('nominal'), duration=4.0).traj
+    for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
+        assert np.array_equal(dist[key], ref[key]), key
+    sim = tickprofile.parse((run_dir / 'sim.log').read_text())
+    assert sim['ticks'] == 400 and {'wait', 'check', 'physics', 'sense', 'encode', 'seal',
+                                     'publish', 'observers'} <= set(sim['us_per_tick']), sim
+    for k in range(1, 8):
+        agent = tickprofile.parse((run_dir / f'agent_{k}.log').read_text())
+        assert agent['ticks'] == 401, (k, agent)   # ticks 0..400 answered
+        assert {'check', 'law', 'encode+seal', 'publish'} <= set(agent['us_per_tick'])
+        assert all(v >= 0 for v in agent['us_per_tick'].values())
 
 
 def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path):
@@ -136,6 +160,8 @@ def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path):
     dist = np.load(run_dir / 'trajectory.npz')
     ref = inprocess.run(shipped.load('nominal'), duration=8.0).traj
     assert float(np.abs(dist['r_a'] - ref['r_a']).max()) > 1e-3
+    # bytes that are no AgentState are dropped as such (sealed, they fail the seal first)
+    assert dropped_by(run_dir / 'agent_2.log').get('malformed', 0) >= 10
 
 
 def test_case3_kill_is_detected_and_the_swarm_copes(procs, tmp_path):

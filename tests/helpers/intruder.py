@@ -6,7 +6,8 @@ From its start until sim time 2 s: commands for tick 0 on /agent_K/cmd, unsealed
 topic's first-publisher lock before agent K is up). After sim time 2 s it sends ROUNDS rounds
 of:
 - a forged state on /agent_K/state (the current tick + 1, the agent 10 m off), unsealed;
-- a genuine state of the sim, captured earlier, sent again (a replay);
+- a genuine state of the sim, captured earlier, sent again (a replay), and the same bytes cut
+  short (no AgentState at all: 'malformed' when nothing is sealed);
 - a forged command on /agent_K/cmd (the current tick, a sane force), unsealed;
 - a forged mission (another goal) on /mission, unsealed;
 then prints what it sent as one JSON line. With authentication on, the agent must drop the
@@ -38,7 +39,10 @@ def main() -> None:
 
     def on_state(data: bytes) -> None:
         from rclpy.serialization import deserialize_message
-        state = deserialize_message(data, AgentState)
+        try:
+            state = deserialize_message(data, AgentState)
+        except Exception:  # noqa: BLE001 - its own cut-short bytes come back to it
+            return
         seen['tick'], seen['run'] = state.tick, state.seal.run
         seen['raw'] = (seen['raw'] + [data])[-5:]
 
@@ -67,7 +71,7 @@ def main() -> None:
             and time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
     sent = {'early_commands': early, 'forged_states': 0, 'replayed_states': 0,
-            'forged_commands': 0, 'forged_missions': 0}
+            'garbage_states': 0, 'forged_commands': 0, 'forged_missions': 0}
     for _ in range(rounds):
         rclpy.spin_once(node, timeout_sec=0.02)
         old = seen['raw'][0]
@@ -78,6 +82,8 @@ def main() -> None:
         sent['forged_states'] += 1
         pub_state.publish(old)   # genuine bytes, an old tick
         sent['replayed_states'] += 1
+        pub_state.publish(old[:-9])   # bytes that are no message
+        sent['garbage_states'] += 1
         cmd = AgentCommand(tick=seen['tick'], agent_id=k)
         cmd.force.z = 40.0
         cmd.seal.run = seen['run']
