@@ -8,6 +8,8 @@ line at the end::
     tick profile: {"ticks": 1001, "us_per_tick": {"wait": 41.0, "take": 20.2, ...}}
 
 Without it, ``stage_clock()`` is None and the tick path only tests that (one check per stage).
+On the typed tick path the executor waits and takes inside its own spin, so its wait and take
+are booked to the first stage after them (the sim's and the agents' ``check``).
 """
 
 from __future__ import annotations

@@ -15,7 +15,10 @@ and the share is the median of those ratios (with their range); the rates are me
 floor runs as many rounds as the system runs ticks (short windows scattered far more).
 
     scripts/bench_lockstep [--sizes 7 15 30] [--duration S] [--repeats R] [--full]
-                           [--compare-tree OTHER_CHECKOUT] [--auth-cost]
+                           [--compare-tree OTHER_CHECKOUT] [--auth-cost] [--stages]
+
+``--stages`` measures where the time goes instead: one run per n and tick path with
+SWARMLIFT_TICK_PROFILE=1 (swarmlift_ros.tickprofile), the CPU of each stage per tick.
 
 ``--auth-cost`` measures only what the seals of swarmlift_ros.auth cost: the system sealed (the
 default) and unsealed (--no-auth), alternating.
@@ -174,46 +177,31 @@ def share(rates, base):
 
 
 def seal_costs(rounds=20000):
-    """(extra us per sealed publish, us per check) in this process: publish(msg) against
-    publish(seal(serialize(msg))) of a 2-neighbour AgentState, alternating, and
-    Sealer.genuine."""
+    """(us per seal, us per check) in this process, of a 2-neighbour AgentState's bytes as the
+    fast tick path sends them (swarmlift_ros.wire), hot: a lower bound of the cost in flight,
+    where the code runs cold between two ticks."""
     import timeit
 
-    import rclpy
-    from geometry_msgs.msg import Point
-    from rclpy.serialization import serialize_message
-
-    from payload_msgs.msg import AgentState, NeighbourState
-    from swarmlift_ros import auth, qos
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node('seal_cost', context=ctx)
-    try:
-        pub = node.create_publisher(AgentState, '/seal_cost', qos.STATE)
-        msg = AgentState(tick=5, agent_id=3)
-        msg.neighbours = [NeighbourState(agent_id=2), NeighbourState(agent_id=4)]
-        msg.obstacles = [Point(x=6.0, y=11.0, z=10.0)]
-        sealer = auth.Sealer(auth.new_secret())
-        sealed = sealer.seal('/seal_cost', serialize_message(msg))
-        typed, raw = [], []
-        for _ in range(5):
-            typed.append(timeit.timeit(lambda: pub.publish(msg), number=rounds) / rounds)
-            raw.append(timeit.timeit(lambda: pub.publish(
-                sealer.seal('/seal_cost', serialize_message(msg))), number=rounds) / rounds)
-        check = timeit.timeit(lambda: sealer.genuine('/seal_cost', sealed),
-                              number=rounds) / rounds
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
-    return 1e6 * (statistics.median(raw) - statistics.median(typed)), 1e6 * check
+    from swarmlift_ros import auth, wire
+    data = wire.encode_state(5, 0, 'world', 5, 3, (0.0, 0.0, 10.0), (0.0, 0.0, 0.0),
+                             [(2, (1.0, 0.0, 10.0), (0.0, 0.0, 0.0)),
+                              (4, (0.0, 1.0, 10.0), (0.0, 0.0, 0.0))], [(6.0, 11.0, 10.0)], 9)
+    sealer = auth.Sealer(auth.new_secret())
+    sealed = sealer.seal('/agent_3/state', data)
+    seal = min(timeit.repeat(lambda: sealer.seal('/agent_3/state', data), number=rounds,
+                             repeat=5)) / rounds
+    check = min(timeit.repeat(lambda: sealer.genuine('/agent_3/state', sealed), number=rounds,
+                              repeat=5)) / rounds
+    return 1e6 * seal, 1e6 * check
 
 
 def auth_cost(args):
     """Sealed against unsealed ticks/s, alternating, as the median of per-repeat ratios;
     then the seal's own cost per message, and what it makes per tick."""
     extra, check = seal_costs()
-    print(f'per message: a sealed publish costs {extra:.1f} us more than a typed one, a check '
-          f'{check:.1f} us; per tick the sim seals and checks n messages, an agent one each')
+    print(f'per message (hot, in this process): a seal costs {extra:.1f} us, a check '
+          f'{check:.1f} us; per tick the sim seals and checks n messages, an agent one each; '
+          f'SWARMLIFT_TICK_PROFILE (--stages) shows them cold, in flight')
     print('| n | sealed (ticks/s) | unsealed --no-auth (ticks/s) | sealed / unsealed, median '
           'of repeats (range) | seal work on the tick path, (n + 1) x per-message cost |')
     print('|---|---|---|---|---|')
@@ -231,6 +219,46 @@ def auth_cost(args):
               flush=True)
 
 
+def profiled(n, duration, path):
+    """One system run with SWARMLIFT_TICK_PROFILE=1: (ticks/s, the sim's us per tick by stage,
+    the agents' mean us per tick by stage)."""
+    from swarmlift_ros import tickprofile
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dir = pathlib.Path(tmp) / 'run'
+        cmd = launcher(nominal_with(tmp, n), duration, run_dir, '--no-record', '--tick-path',
+                       path)
+        out = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                             env=dict(os.environ, **{tickprofile.ENV: '1'}))
+        if out.returncode != 0:
+            raise RuntimeError(out.stdout)
+        rtf = json.loads((run_dir / 'summary.json').read_text())['summary']['real_time_factor']
+        sim = tickprofile.parse((run_dir / 'sim.log').read_text())['us_per_tick']
+        agents = [tickprofile.parse((run_dir / f'agent_{k}.log').read_text())['us_per_tick']
+                  for k in range(1, n + 1)]
+    mean = {key: statistics.mean(a.get(key, 0.0) for a in agents) for key in agents[0]}
+    return 100 * rtf, sim, mean
+
+
+def stages(args):
+    """Where a tick's CPU goes: each stage of the sim and of the mean agent, per tick."""
+    print("CPU time of each process's own thread per tick (time.thread_time: time spent "
+          'descheduled is not counted), one profiled run per n and tick path '
+          '(SWARMLIFT_TICK_PROFILE=1)')
+    for n in args.sizes:
+        for path in ('fast', 'typed'):
+            rate, sim, agent = profiled(n, args.duration, path)
+            print(f'\nn = {n}, {path} tick path: {rate:.0f} ticks/s; per tick the sim '
+                  f'{sum(sim.values()):.0f} us, each agent {sum(agent.values()):.0f} us '
+                  f'(all agents {n * sum(agent.values()):.0f} us on two cores)')
+            print('| process | ' + ' | '.join(f'{k} (us)' for k in sim) + ' |')
+            print('|---|' + '---|' * len(sim))
+            print('| sim | ' + ' | '.join(f'{v:.0f}' for v in sim.values()) + ' |')
+            print('| process | ' + ' | '.join(f'{k} (us)' for k in agent) + ' |')
+            print('|---|' + '---|' * len(agent))
+            print('| agent (mean) | ' + ' | '.join(f'{v:.0f}' for v in agent.values()) + ' |',
+                  flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--sizes', type=int, nargs='+', default=[7, 15, 30])
@@ -240,6 +268,9 @@ def main():
                     help='the largest n also runs the whole 150 s mission once')
     ap.add_argument('--compare-tree', type=pathlib.Path, metavar='CHECKOUT',
                     help='also run the system of this other checkout in every repeat')
+    ap.add_argument('--stages', action='store_true',
+                    help='only where the time goes: one profiled system run per n and tick '
+                    'path, the CPU of each stage of the sim and of the mean agent per tick')
     ap.add_argument('--auth-cost', action='store_true',
                     help='only the cost of the seals: sealed (the default) and unsealed '
                     '(--no-auth) system runs alternating, /clock 10 Hz')
@@ -254,6 +285,8 @@ def main():
           f'(range) of the per-repeat shares')
     if args.auth_cost:
         return auth_cost(args)
+    if args.stages:
+        return stages(args)
     print('| n | floor: raw wait-set ping-pong (rounds/s) | system, fast tick path (ticks/s) | '
           'share of floor (range) | system, typed tick path (ticks/s) | share of floor (range) '
           '| max agent RSS (MB) |')
