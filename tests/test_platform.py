@@ -60,6 +60,24 @@ def test_isolation_module_makes_a_fresh_namespace():
 
 
 @pytest.mark.ros
+def test_every_process_looks_for_more_than_32_peers_on_loopback():
+    """Fast DDS's own initial peers range stops at participant id 31 under the LOCALHOST range
+    (a 33rd process was never found: missions of 40 and 60 agents waited for ever); the
+    isolation gives every process a profile with MAX_PARTICIPANTS loopback peers."""
+    import os
+    import xml.etree.ElementTree as ET
+
+    from swarmlift_ros import isolation
+    assert os.environ[isolation.PROFILES] == isolation.fastdds_profile(
+        int(os.environ['ROS_DOMAIN_ID']))
+    root = ET.parse(isolation.fastdds_profile(7)).getroot()
+    ports = [int(e.text) for e in root.iter() if e.tag.endswith('port')]
+    addresses = {e.text for e in root.iter() if e.tag.endswith('address')}
+    assert addresses == {'127.0.0.1'}
+    assert ports == [7400 + 250 * 7 + 10 + 2 * pid for pid in range(isolation.MAX_PARTICIPANTS)]
+    assert isolation.MAX_PARTICIPANTS >= 100
+
+
 def test_message_round_trip_between_processes(procs, ros_context):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor

@@ -142,6 +142,20 @@ def test_the_typed_tick_path_flies_the_same_run_and_each_stage_is_profiled(procs
         assert all(v >= 0 for v in agent['us_per_tick'].values())
 
 
+def test_a_mission_of_more_than_32_agents_flies(procs, tmp_path):
+    """Every agent of a 36-agent swarm is found and answers (without the isolation's Fast DDS
+    profile, agents 33 on were never discovered: isolation.MAX_PARTICIPANTS)."""
+    scen = tmp_path / 'nominal_36.yaml'
+    scen.write_text(f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_36\n'
+                    'physics: {n: 36}\n')
+    run_dir = tmp_path / 'run'
+    finish(launch(procs, 'launcher', [str(scen), '--duration', '0.5', '--no-record'],
+                  run_dir), 600)
+    assert 'all 36 agents are in' in (run_dir / 'sim.log').read_text()
+    assert run_summary(run_dir)['events'][-1]['kind'] == 4   # complete, nobody lost
+    assert not [e for e in run_summary(run_dir)['events'] if e['kind'] == 1]
+
+
 def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path):
     """What the seals buy: with --no-auth the same intruder's states reach agent 2 and its
     answers (or the intruder's commands) reach the sim, and the run leaves the in-process

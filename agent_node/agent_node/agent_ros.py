@@ -4,11 +4,12 @@ Subscribes only to its own ``state`` (payload_msgs/AgentState), ``/mission`` (la
 ``/clock``; publishes only its ``cmd`` (payload_msgs/AgentCommand). The law is
 swarmlift.controller; this node converts messages and checks them.
 
-The executor waits on the state subscription alone, the only per-tick traffic; ``/mission``
-(once per run) and ``/clock`` (rclpy's TimeSource under use_sim_time, 10 Hz sim time by
-default) are taken between ticks: every POLL_EVERY ticks, and every POLL_WAIT until the
-mission is in. Each entity in the wait set costs every one of the 100 Hz waits
-(tests/bench/bench_lockstep.py).
+Only the state subscription is waited on, the only per-tick traffic: on the default 'fast'
+tick path by swarmlift_ros.waitset (no executor) with the state's bytes decoded and the command
+encoded by swarmlift_ros.wire; on the 'typed' path (parameter ``tick_path``) by rclpy's
+executor and serialization. ``/mission`` (once per run) and ``/clock`` (rclpy's TimeSource under
+use_sim_time, 10 Hz sim time by default) are taken between ticks: every POLL_EVERY ticks, and
+every POLL_WAIT until the mission is in.
 
     ros2 run agent_node agent_node --ros-args -r __ns:=/agent_1 --params-file agent_1.yaml
 """

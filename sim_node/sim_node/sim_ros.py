@@ -14,6 +14,10 @@ declared lost: from then on its input is zero (loss of complete control). A lost
 answers again (a restarted process) is taken live again. Real time (``mode: realtime``): the
 sim integrates at the wall clock's pace with each agent's latest command.
 
+The per-tick topics go as bytes: on the default 'fast' tick path encoded and decoded by
+swarmlift_ros.wire, the commands waited for by swarmlift_ros.waitset (no executor); on the
+'typed' path (parameter ``tick_path``) through rclpy's serialization and executor.
+
     ros2 run sim_node sim_node --ros-args --params-file sim.yaml
 """
 

@@ -17,6 +17,14 @@ shared one (``swarmlift_ros.rosnet``), the scripts join that instead. ``require_
 is the guard every node calls first. A user who really wants agents on several hosts opts out with
 ``SWARMLIFT_NETWORK=1`` and sets ``ROS_AUTOMATIC_DISCOVERY_RANGE``/``ROS_STATIC_PEERS``.
 
+Under that range Fast DDS finds its peers by unicast to the loopback ports of participant ids 0
+to 31 only (its initial peers range): a participant with a higher id (the 33rd process of a
+mission, so any mission of more than about 30 agents) is never found by the ones it does not
+contact first, and waits for ever (measured: n = 40 and 60 missions, agents 33 on never
+joined). ``ros_env`` therefore gives every process a Fast DDS profile
+(``FASTRTPS_DEFAULT_PROFILES_FILE``, unless the user set one) whose initial peers are the
+loopback discovery ports of participant ids 0 to MAX_PARTICIPANTS - 1 of the domain.
+
 This module does not import rclpy.
 """
 
@@ -28,6 +36,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 from typing import NoReturn, Sequence
 
 OUTER = 'SWARMLIFT_OUTER_NETNS'     # the namespace the run was started from (for checks)
@@ -35,6 +44,34 @@ OUTER_MNT = 'SWARMLIFT_OUTER_MNTNS'  # the mount namespace it was started from
 MARK = 'SWARMLIFT_ISOLATION'        # 'netns' inside a namespace, 'network' when opted out
 OPT_OUT = 'SWARMLIFT_NETWORK'       # '1': the user asks for real networking
 JOINED = 'SWARMLIFT_JOINED'         # set while joining a running mission's namespaces
+
+
+PROFILES = 'FASTRTPS_DEFAULT_PROFILES_FILE'   # what Fast DDS 2.14 reads
+MAX_PARTICIPANTS = 128   # participant ids a process looks for on loopback (processes per domain)
+
+
+def fastdds_profile(domain_id: int) -> str:
+    """The path of the Fast DDS profile of a domain (written once, the same for every run of
+    that domain): initial peers at the loopback discovery port of every participant id below
+    MAX_PARTICIPANTS (RTPS well-known ports: 7400 + 250 domain + 10 + 2 id)."""
+    folder = os.path.join(tempfile.gettempdir(), f'swarmlift-fastdds-{os.getuid()}')
+    os.makedirs(folder, mode=0o700, exist_ok=True)
+    path = os.path.join(folder, f'localhost-domain-{domain_id}-{MAX_PARTICIPANTS}.xml')
+    if not os.path.exists(path):
+        peers = ''.join(
+            f'<locator><udpv4><address>127.0.0.1</address><port>'
+            f'{7400 + 250 * domain_id + 10 + 2 * pid}</port></udpv4></locator>'
+            for pid in range(MAX_PARTICIPANTS))
+        text = ('<?xml version="1.0" encoding="UTF-8" ?>\n'
+                '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
+                '  <participant profile_name="swarmlift_localhost" is_default_profile="true">\n'
+                f'    <rtps><builtin><initialPeersList>{peers}</initialPeersList></builtin>'
+                '</rtps>\n  </participant>\n</profiles>\n')
+        tmp = f'{path}.{os.getpid()}'
+        with open(tmp, 'w') as f:
+            f.write(text)
+        os.replace(tmp, path)   # atomic: a concurrent run reads a whole file or none
+    return path
 
 
 class IsolationError(RuntimeError):
@@ -78,6 +115,8 @@ def ros_env(domain_id: int | None = None) -> dict[str, str]:
         # profile asking for UDPv4 only had no effect here (Fast DDS's dds.shm threads carried
         # the traffic either way).
         'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp',
+        # more than 32 participants on loopback (see the module's doc)
+        PROFILES: os.environ.get(PROFILES) or fastdds_profile(domain_id),
     }
 
 
