@@ -38,10 +38,11 @@ def test_the_record_check_tells_stalls_from_missing_or_foreign_events():
 # failures in a row still fail.
 @pytest.mark.flaky(reruns=1)
 def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):
-    # 30 s missions: the faults come by sim time, their outcomes take wall time, and a faster
-    # machine flies further meanwhile (20 s left too little room for the last ones)
+    # 60 s missions: the faults come by sim time, their outcomes take wall time, and a faster
+    # system flies further meanwhile (20 s left too little room for the last ones on a faster
+    # machine, 30 s with the fast tick path: a fault was skipped as too late)
     res = subprocess.run([str(ROOT / 'scripts' / 'chaos'), '--seeds', *SEEDS, '--duration',
-                          '30', '--out', str(tmp_path)], capture_output=True, text=True,
+                          '60', '--out', str(tmp_path)], capture_output=True, text=True,
                          timeout=900)
     print(res.stdout)
     report = json.loads((tmp_path / 'chaos.json').read_text())

@@ -70,6 +70,33 @@ def test_it_takes_every_message_in_entry_order_and_times_out(ros_context):
         node.destroy_node()
 
 
+def test_newest_only_hands_on_the_newest_message_alone(ros_context):
+    """What an agent needs to catch up: of the states that queued up, only the newest is
+    answered (the others are counted as superseded)."""
+    from std_msgs.msg import String
+
+    from swarmlift_ros import qos
+    from swarmlift_ros.waitset import TickWait
+    node = _node(ros_context, 'newest_test')
+    got = []
+    sub = node.create_subscription(String, '/newest', lambda m: None, qos.STATE)
+    pub = node.create_publisher(String, '/newest', qos.STATE)
+    wait = TickWait(ros_context, [(sub, lambda m, info: got.append(m.data))], newest_only=True)
+    try:
+        deadline = time.monotonic() + 10
+        while pub.get_subscription_count() == 0:
+            assert time.monotonic() < deadline, 'no match'
+            time.sleep(0.01)
+        for text in ('a', 'b', 'c'):
+            pub.publish(String(data=text))
+        time.sleep(0.5)   # all three delivered before the one wait
+        assert wait.spin_once(1.0) == 1
+        assert got == ['c'] and wait.superseded == 2
+    finally:
+        wait.destroy()
+        node.destroy_node()
+
+
 WAITER = textwrap.dedent("""
     import sys, rclpy
     from std_msgs.msg import String

@@ -275,9 +275,11 @@ def main(args=None) -> None:
     try:
         node = AgentNode()
         if node.tick_path == 'fast':   # only the state is waited on (see the module's doc)
+            # only the newest state is answered: a lost agent whose states queued up (the sim
+            # does not wait for it) would else answer old ticks for ever, each one stale
             executor = TickWait(node.context, [(node.state_sub,
                                                 lambda data, info: node._on_state(data))],
-                                node.stages)
+                                node.stages, newest_only=True)
         else:
             executor = SingleThreadedExecutor()
             executor.add_node(node)
@@ -299,6 +301,9 @@ def main(args=None) -> None:
                                        f'{node.rejected_by_reason}')
             if node.stages:
                 node.get_logger().info(node.stages.line())
+            if isinstance(executor, TickWait) and executor.superseded:
+                node.get_logger().info(f'{executor.superseded} states superseded by a newer '
+                                       'one before they were answered')
             # what a slow reader (a recorder on a busy machine) has not acknowledged yet goes
             # away with the writer (the sim waits for its own readers' acks before it ends, so
             # this is a second line; after a signal the context may be gone already)

@@ -136,6 +136,7 @@ class SimNode(Node):
                                                self.payload_every * sc.control_period]),
             cfg.recorder_timeout, self.get_logger().info, self.get_logger().warn)
         self.wall0 = time.monotonic()
+        self._looked = math.inf   # wall time of the last look at the answers (none yet)
 
         self.world = World(sc)
         n = self.world.n
@@ -469,6 +470,11 @@ class SimNode(Node):
         timeout = self.cfg.startup_timeout if first else self.cfg.loss_timeout
         last = time.monotonic()
         deadline = last + timeout
+        if last - self._looked > NOT_RUNNING:
+            # the sim itself did not run since its last look at the answers (stopped, or
+            # starved, while it published or stepped: with the fast tick path that is half of
+            # its time): as below, nobody's silence
+            deadline = last + max(timeout, AFTER_NOT_RUNNING)
         live = w.n - int(w.lost.sum())
         while True:
             # counting good answers lets the exact check (an array scan) wait until it can
@@ -501,6 +507,7 @@ class SimNode(Node):
                 self.command_executor.spin_once(timeout_sec=WAIT_STEP)
         if w.lost.any():  # answers of recovering agents that arrived with the others
             self.command_executor.spin_once(timeout_sec=0.0)
+        self._looked = time.monotonic()
 
     def _drain(self) -> int:
         """Take every command that waits already (no waiting); how many were taken."""

@@ -53,6 +53,9 @@ SHORT_STOP = (0.05, 0.15)       # wall s: well under the loss timeout (0.5 s)
 LONG_STOP = (1.5, 2.5)          # wall s: well over it
 MIN_FLYING = 4
 LAST_FAULT = 0.7                # of the mission: no fault later, its outcome must show
+ENDING_AT = 0.8                 # of the mission: a Ctrl-C or SIGKILL ending is sent then (at
+                                # 0.9 a lock-step run three times faster than real time often
+                                # completed before the signal landed)
 ENDINGS = ('complete', 'sigint', 'sigkill')
 LEFTOVER_WAIT = 25.0            # wall s for orphans to end (the guards, recorder: 20 s)
 
@@ -271,7 +274,8 @@ class Run:
                     break  # too late to see its outcome before the mission ends
                 self.inject(f)
             if self.ending != 'complete':
-                self.wait(lambda: self.sim_time() >= 0.9 * self.args.duration, wall_budget)
+                self.wait(lambda: self.sim_time() >= ENDING_AT * self.args.duration,
+                          wall_budget)
                 if self.launcher.poll() is None:
                     sig = signal.SIGINT if self.ending == 'sigint' else signal.SIGKILL
                     os.kill(self.launcher.pid, sig)
