@@ -199,7 +199,9 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
 
     from swarmlift_bringup.bag import recover
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--duration', '60', '--no-record'], run_dir)
+    # 150 s: the test ends the mission itself; a 60 s mission on the fast tick path (about 3x
+    # real time) ended before the third recorder had recorded 200 payload states
+    child = launch(procs, 'launcher', ['nominal', '--duration', '150', '--no-record'], run_dir)
 
     def recorder(name):
         return procs.start(f'rec_{name}', [

@@ -263,7 +263,9 @@ def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, t
     agent 5 by the launcher's record of its PID."""
     from rosbags.highlevel import AnyReader
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--duration', '60', '--no-record'], run_dir)
+    # 100 s: the joined recorder, the kill and the start take about 20 s of wall time, and
+    # the fast tick path flies about 3x real time (60 s left the recorder only its tail)
+    child = launch(procs, 'launcher', ['nominal', '--duration', '100', '--no-record'], run_dir)
     deadline = time.monotonic() + 90
     while not (run_dir / 'pids.json').exists() or len(json.loads(
             (run_dir / 'pids.json').read_text())) < 8:

@@ -70,9 +70,9 @@ def test_it_takes_every_message_in_entry_order_and_times_out(ros_context):
         node.destroy_node()
 
 
-def test_newest_only_hands_on_the_newest_message_alone(ros_context):
-    """What an agent needs to catch up: of the states that queued up, only the newest is
-    answered (the others are counted as superseded)."""
+def test_batch_hands_on_every_waiting_message_in_one_call(ros_context):
+    """What an agent needs to catch up: the states that queued up, in one call, oldest first
+    (it answers the newest valid one)."""
     from std_msgs.msg import String
 
     from swarmlift_ros import qos
@@ -81,7 +81,8 @@ def test_newest_only_hands_on_the_newest_message_alone(ros_context):
     got = []
     sub = node.create_subscription(String, '/newest', lambda m: None, qos.STATE)
     pub = node.create_publisher(String, '/newest', qos.STATE)
-    wait = TickWait(ros_context, [(sub, lambda m, info: got.append(m.data))], newest_only=True)
+    wait = TickWait(ros_context, [(sub, lambda batch: got.append([m.data for m, _ in batch]))],
+                    batch=True)
     try:
         deadline = time.monotonic() + 10
         while pub.get_subscription_count() == 0:
@@ -90,8 +91,8 @@ def test_newest_only_hands_on_the_newest_message_alone(ros_context):
         for text in ('a', 'b', 'c'):
             pub.publish(String(data=text))
         time.sleep(0.5)   # all three delivered before the one wait
-        assert wait.spin_once(1.0) == 1
-        assert got == ['c'] and wait.superseded == 2
+        assert wait.spin_once(1.0) == 3
+        assert got == [['a', 'b', 'c']]
     finally:
         wait.destroy()
         node.destroy_node()

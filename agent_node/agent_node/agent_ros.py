@@ -133,6 +133,7 @@ class AgentNode(qos.LeanNode):
         self.rejected_by_reason: dict[str, int] = {}
         self.run = 0                         # the id of the run whose mission this agent flies
         self.answered = 0
+        self.superseded = 0   # valid states not answered: a newer one had come with them
         self.stages = stage_clock()   # SWARMLIFT_TICK_PROFILE: CPU per stage of the tick
         self.last_state = time.monotonic()   # wall time of the last state taken
         self.last_tick = -1
@@ -211,14 +212,35 @@ class AgentNode(qos.LeanNode):
                                f'{reason}: {detail}', throttle_duration_sec=2.0)
 
     def _on_state(self, data: bytes) -> None:
+        """One state (the typed tick path's callback): checked, then answered."""
+        msg = self._accept(data)
+        if msg is not None:
+            self._answer(msg)
+
+    def _on_states(self, batch) -> None:
+        """The states that waited (the fast tick path): each checked (what fails is counted as
+        dropped), the newest valid one answered. A lost agent's states queue up while the sim
+        no longer waits for it: answering them oldest first, it would answer stale ticks for
+        ever; an intruder's message after the sim's must not stand in for it either."""
+        newest = None
+        for data, _ in batch:
+            msg = self._accept(data)
+            if msg is not None:
+                self.superseded += newest is not None
+                newest = msg
+        if newest is not None:
+            self._answer(newest)
+
+    def _accept(self, data: bytes) -> wire.State | None:
+        """The state if it is to be answered, else None (and counted as dropped)."""
         if self.sealer is not None and not self.sealer.genuine(self.state_topic, data):
             self._reject('unauthenticated', 'a state not sealed with the run key')
-            return
+            return None
         try:
             msg = self.codec.decode_state(data)
         except wire.Malformed as exc:
             self._reject('malformed', str(exc))
-            return
+            return None
         stages = self.stages
         if stages:
             stages.mark('check')
@@ -229,22 +251,26 @@ class AgentNode(qos.LeanNode):
         if msg.agent_id != self.agent_id:
             self._reject('wrong agent id', f'agent_id {msg.agent_id}, expected '
                          f'{self.agent_id}')
-            return
+            return None
         if self.controller is None:
             self._reject('no mission', 'no mission received yet')
-            return
+            return None
         if msg.run != self.run:
             self._reject('another run', f'a state of run {msg.run:x}, flying run '
                          f'{self.run:x}')
-            return
+            return None
         if msg.tick <= self.last_tick:
             self._reject('replayed', f'tick {msg.tick} after tick {self.last_tick}')
-            return
+            return None
         self.last_state = time.monotonic()
         if self.silent:
             self.silent = False
             self.get_logger().info(f'states again (tick {msg.tick}, last {self.last_tick})')
         self.last_tick = msg.tick
+        return msg
+
+    def _answer(self, msg: wire.State) -> None:
+        stages = self.stages
         try:   # checks that every input is finite
             u = self.controller.update(msg.t, msg.position, msg.velocity,
                                        [p for _, p, _ in msg.neighbours], msg.obstacles)
@@ -275,11 +301,8 @@ def main(args=None) -> None:
     try:
         node = AgentNode()
         if node.tick_path == 'fast':   # only the state is waited on (see the module's doc)
-            # only the newest state is answered: a lost agent whose states queued up (the sim
-            # does not wait for it) would else answer old ticks for ever, each one stale
-            executor = TickWait(node.context, [(node.state_sub,
-                                                lambda data, info: node._on_state(data))],
-                                node.stages, newest_only=True)
+            executor = TickWait(node.context, [(node.state_sub, node._on_states)],
+                                node.stages, batch=True)
         else:
             executor = SingleThreadedExecutor()
             executor.add_node(node)
@@ -301,9 +324,9 @@ def main(args=None) -> None:
                                        f'{node.rejected_by_reason}')
             if node.stages:
                 node.get_logger().info(node.stages.line())
-            if isinstance(executor, TickWait) and executor.superseded:
-                node.get_logger().info(f'{executor.superseded} states superseded by a newer '
-                                       'one before they were answered')
+            if node.superseded:
+                node.get_logger().info(f'{node.superseded} states superseded by a newer one '
+                                       'before they were answered')
             # what a slow reader (a recorder on a busy machine) has not acknowledged yet goes
             # away with the writer (the sim waits for its own readers' acks before it ends, so
             # this is a second line; after a signal the context may be gone already)

@@ -45,12 +45,12 @@ class TickWait:
     """
 
     def __init__(self, context, entries: Sequence[tuple[Subscription, Handler]],
-                 stages: StageClock | None = None, newest_only: bool = False) -> None:
+                 stages: StageClock | None = None, batch: bool = False) -> None:
         self._stages = stages   # swarmlift_ros.tickprofile: books 'wait' and 'take'
-        # newest_only: take every message that waits on a ready subscription and hand on the
-        # newest alone (the ones before it are counted in ``superseded``)
-        self._newest_only = newest_only
-        self.superseded = 0
+        # batch: take every message that waits on a ready subscription and hand them on in one
+        # call, oldest first, as a list of (message, info) (an agent answers the newest valid
+        # one of them)
+        self._batch = batch
         self._context = context
         self._entries = list(entries)
         self._sigint = SignalHandlerGuardCondition(context)
@@ -75,17 +75,20 @@ class TickWait:
             if ws.is_ready('subscription', i):
                 with sub.handle:
                     taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                    while self._newest_only and taken is not None:
-                        newer = sub.handle.take_message(sub.msg_type, sub.raw)
-                        if newer is None:
-                            break
-                        taken = newer
-                        self.superseded += 1
+                    if self._batch and taken is not None:
+                        batch = [taken]
+                        while (taken := sub.handle.take_message(sub.msg_type, sub.raw)):
+                            batch.append(taken)
+                        taken = batch
                 if stages:
                     stages.mark('take')
                 if taken is not None:
-                    handler(taken[0], taken[1])
-                    handled += 1
+                    if self._batch:
+                        handler(taken)
+                        handled += len(taken)
+                    else:
+                        handler(taken[0], taken[1])
+                        handled += 1
         return handled
 
     def poll(self) -> int:
