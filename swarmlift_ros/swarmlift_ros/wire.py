@@ -292,10 +292,7 @@ class TypedCodec(FastCodec):
 
     @staticmethod
     def decode_state(data: bytes) -> State:
-        try:
-            m = deserialize_message(data, AgentState)
-        except Exception as exc:  # noqa: BLE001 - rclpy raises several kinds
-            raise Malformed(f'not an AgentState: {exc}') from None
+        m = _deserialized(data, AgentState)
         return State(m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id, m.tick,
                      m.agent_id, _xyz(m.position), _xyz(m.velocity),
                      [(s.agent_id, _xyz(s.position), _xyz(s.velocity)) for s in m.neighbours],
@@ -303,13 +300,17 @@ class TypedCodec(FastCodec):
 
     @staticmethod
     def decode_command(data: bytes) -> Command:
-        try:
-            m = deserialize_message(data, AgentCommand)
-        except Exception as exc:  # noqa: BLE001 - rclpy raises several kinds
-            raise Malformed(f'not an AgentCommand: {exc}') from None
+        m = _deserialized(data, AgentCommand)
         return Command(m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id, m.tick,
                        m.agent_id, _xyz(m.force), _xyz(m.centre), m.seal.run,
                        bytes(m.seal.mac))
+
+
+def _deserialized(data: bytes, msg_type):
+    try:
+        return deserialize_message(data, msg_type)
+    except Exception as exc:  # noqa: BLE001 - rclpy raises several kinds
+        raise Malformed(f'not an {msg_type.__name__}: {exc}') from None
 
 
 def _xyz(m) -> Vec:
