@@ -199,9 +199,11 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
 
     from swarmlift_bringup.bag import recover
     run_dir = tmp_path / 'run'
-    # 150 s: the test ends the mission itself; a 60 s mission on the fast tick path (about 3x
-    # real time) ended before the third recorder had recorded 200 payload states
-    child = launch(procs, 'launcher', ['nominal', '--duration', '150', '--no-record'], run_dir)
+    # the test ends the mission itself; paced, so that what the recorders see in a wall
+    # second is the same on any machine (uncapped, a CI machine flew 4 s of sim time while
+    # the killed recorder matched the payload topic: 182 payload states in its bag)
+    child = launch(procs, 'launcher', ['nominal', '--duration', '150', '--max-speed', '2',
+                                       '--no-record'], run_dir)
 
     def recorder(name):
         return procs.start(f'rec_{name}', [
@@ -236,12 +238,12 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
 
     # SIGTERM: a finished file
     term = recorder('term')
-    fly(3.0, 'term')
+    fly(4.0, 'term')
     procs.signal('rec_term', signal.SIGTERM)
     stopped('term', term)
     # SIGINT and SIGKILL at the same moment: the killed one against the finished one
     rec_int, rec_kill = recorder('int'), recorder('kill')
-    fly(4.0, 'int', 'kill')
+    fly(6.0, 'int', 'kill')
     procs.signal('rec_kill', signal.SIGKILL)
     procs.signal('rec_int', signal.SIGINT)
     stopped('int', rec_int)

@@ -38,12 +38,12 @@ def test_the_record_check_tells_stalls_from_missing_or_foreign_events():
 # failures in a row still fail.
 @pytest.mark.flaky(reruns=1)
 def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):
-    # 60 s missions: the faults come by sim time, their outcomes take wall time, and a faster
-    # system flies further meanwhile (20 s left too little room for the last ones on a faster
-    # machine, 30 s with the fast tick path: a fault was skipped as too late)
+    # the faults come by sim time, their outcomes take wall time: uncapped, a faster system
+    # flies further meanwhile (30 s missions at 3x real time: a fault was skipped as too
+    # late); at 2x a 40 s mission gives every machine 20 s of wall time
     res = subprocess.run([str(ROOT / 'scripts' / 'chaos'), '--seeds', *SEEDS, '--duration',
-                          '60', '--out', str(tmp_path)], capture_output=True, text=True,
-                         timeout=900)
+                          '40', '--max-speed', '2', '--out', str(tmp_path)],
+                         capture_output=True, text=True, timeout=900)
     print(res.stdout)
     report = json.loads((tmp_path / 'chaos.json').read_text())
     assert res.returncode == 0 and report['violations'] == 0, res.stdout + res.stderr[-3000:]

@@ -89,6 +89,8 @@ def test_simulate_refuses_durations_that_are_not_positive(argv):
     (['--kill-agent', '9', '1'], '--kill-agent: agent 9 does not exist (1..7)'),
     (['--restart-agent', '1', '-2'], '--restart-agent 1: the time must be >= 0 s, got -2.0'),
     (['--payload-rate', '0'], '--payload-rate must be in (0, 100] Hz'),
+    (['--max-speed', '0'], '--max-speed must be > 0 (sim s per wall s), got 0.0'),
+    (['--max-speed', '2', '--realtime'], '--max-speed paces a lock-step run'),
 ])
 def test_run_mission_refuses_bad_arguments_before_starting_anything(argv, needle, tmp_path):
     run_dir = tmp_path / 'run'

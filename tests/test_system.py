@@ -257,15 +257,33 @@ def test_realtime_mode_keeps_pace_with_the_wall_clock(procs, tmp_path):
     assert s['agents_lost'] == 0 and s['commands_rejected'] == 0
 
 
+def test_a_lockstep_run_at_a_capped_speed_keeps_it_and_flies_the_same_trajectory(procs,
+                                                                                   tmp_path):
+    run_dir = tmp_path / 'run'
+    finish(launch(procs, 'launcher', ['nominal', '--max-speed', '2', '--duration', '8',
+                                      '--no-record'], run_dir), 300)
+    s = run_summary(run_dir)['summary']
+    assert s['real_time_factor'] == pytest.approx(2.0, abs=0.1)  # 1.5x..3x uncapped here
+    assert s['agents_lost'] == 0 and s['commands_rejected'] == 0
+    got = np.load(run_dir / 'trajectory.npz')
+    ref = inprocess.run(shipped.load('nominal'), duration=8.0).traj
+    for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
+        assert np.array_equal(got[key], ref[key]), key  # the pace changes nothing
+    # every reader acknowledged at once at the end (Fast DDS's 3 s heartbeat made the sim wait
+    # its whole ACK_WAIT, every mission: isolation.HEARTBEAT)
+    assert 'not every reader acknowledged' not in (run_dir / 'sim.log').read_text()
+
+
 def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, tmp_path):
     """The scripts a user runs beside a mission (one mission for the three, to save time):
     scripts/record joins it, scripts/kill_agent and scripts/start_agent end and restart
     agent 5 by the launcher's record of its PID."""
     from rosbags.highlevel import AnyReader
     run_dir = tmp_path / 'run'
-    # 100 s: the joined recorder, the kill and the start take about 20 s of wall time, and
-    # the fast tick path flies about 3x real time (60 s left the recorder only its tail)
-    child = launch(procs, 'launcher', ['nominal', '--duration', '100', '--no-record'], run_dir)
+    # the joined recorder, the kill and the start take about 20 s of wall time: the mission
+    # is paced (uncapped, a faster machine ended it before the recorder had joined)
+    child = launch(procs, 'launcher', ['nominal', '--duration', '60', '--max-speed', '2',
+                                       '--no-record'], run_dir)
     deadline = time.monotonic() + 90
     while not (run_dir / 'pids.json').exists() or len(json.loads(
             (run_dir / 'pids.json').read_text())) < 8:

@@ -41,6 +41,7 @@ class SimSettings:
     run_dir: pathlib.Path | None
     auth_key_file: str       # '' : unsealed traffic (swarmlift_ros.auth)
     tick_path: str = 'fast'  # swarmlift_ros.wire codec and waitset, or 'typed' (rclpy's)
+    max_speed: float = 0.0   # lock-step: at most this many sim s per wall s; 0: no cap
 
     @classmethod
     def from_values(cls, v: dict) -> 'SimSettings':
@@ -52,6 +53,13 @@ class SimSettings:
         if v.get('tick_path', 'fast') not in TICK_PATHS:
             raise SettingsError(f"tick_path must be one of {', '.join(TICK_PATHS)}, got "
                                 f"{v['tick_path']!r}")
+        speed = v.get('max_speed', 0.0)
+        if not math.isfinite(speed) or speed < 0:
+            raise SettingsError(f'max_speed must be >= 0 (sim s per wall s; 0: as fast as the '
+                                f'agents answer), got {speed!r}')
+        if speed > 0 and mode is Mode.REALTIME:
+            raise SettingsError('max_speed paces a lock-step run; a realtime run keeps pace '
+                                'with the wall clock already')
         dur = v['duration']
         if not math.isfinite(dur) or dur < 0:
             raise SettingsError(f"duration must be >= 0 s (0: the scenario's), got {dur!r}")
@@ -62,7 +70,8 @@ class SimSettings:
                    wait_for_recorder=bool(v['wait_for_recorder']), max_force=v['max_force'],
                    recorder_lead=v['recorder_lead'], recorder_timeout=v['recorder_timeout'],
                    run_dir=pathlib.Path(v['run_dir']) if v['run_dir'] else None,
-                   auth_key_file=v['auth_key_file'], tick_path=v.get('tick_path', 'fast'))
+                   auth_key_file=v['auth_key_file'], tick_path=v.get('tick_path', 'fast'),
+                   max_speed=float(speed))
 
     @property
     def lockstep(self) -> bool:

@@ -101,6 +101,10 @@ PARAMETERS = {
         'wall s of silence after which a recorder is no longer waited for', 0.1, 60.0)),
     'run_dir': ('', ParameterDescriptor(
         description='folder for events.jsonl, trajectory.npz and summary.json; empty: none')),
+    'max_speed': (0.0, ParameterDescriptor(description=(
+        'lock-step: at most this many sim s per wall s (2.0: twice real time), as a person '
+        'watching or a script acting beside the mission needs; 0: as fast as the agents '
+        'answer. The trajectory is the same at any pace'))),
     'tick_path': ('fast', ParameterDescriptor(
         description="the per-tick topics: 'fast' (swarmlift_ros.wire's CDR codec and a wait set "
         "without an executor) or 'typed' (rclpy's serialization and executor, the fallback)")),
@@ -411,6 +415,8 @@ class SimNode(Node):
         while True:  # ticks 0..ticks: the answers of the last one only give the agents' p there
             if self.cfg.lockstep:
                 self._await_answers(first=(w.tick == 0))
+                if self.cfg.max_speed > 0:
+                    self._await_pace(wall0)
             else:
                 self._await_due(wall0)
             stages = self.stages
@@ -518,6 +524,14 @@ class SimNode(Node):
             if self.taken == seen:
                 break
         return self.taken - before
+
+    def _await_pace(self, wall0: float) -> None:
+        """Lock-step at a capped speed: every answer is in; the next tick goes out no earlier
+        than its sim time allows (late commands of recovering agents are taken meanwhile)."""
+        due = wall0 + (self.world.tick + 1) * self.sc.control_period / self.cfg.max_speed
+        while (left := due - time.monotonic()) > 0:
+            self.command_executor.spin_once(timeout_sec=min(left, WAIT_STEP))
+        self._looked = time.monotonic()  # the pause is the sim's own choice, not a stop
 
     def _await_due(self, wall0: float) -> None:
         """Real time: take commands until the wall clock reaches the next tick."""

@@ -5,7 +5,9 @@
 new process stays inside the run's network namespace and under the launcher's care; ``start
 recorder`` starts a recorder again after one was killed (it writes ``run.<i>.mcap``). The
 launcher answers every request; a bad one is refused with its reason, and never ends the
-mission.
+mission. ``cut K [--for S]`` and ``restore K`` take agent K's network link down and up again
+on a mission flown with ``--hosts`` (scripts/cut_link, scripts/restore_link): ``ip link set
+hK down|up`` in the run's namespace, where the bridge is (swarmlift_ros.hosts).
 
 Exit codes: 0 done; 1 refused by the launcher, or no answer; 2 bad input or no mission.
 """
@@ -16,6 +18,7 @@ import argparse
 import json
 import os
 import signal
+import subprocess
 import sys
 import time
 
@@ -51,13 +54,16 @@ def wait_reply(path, timeout: float = REPLY_TIMEOUT) -> dict | None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='agentctl')
-    ap.add_argument('action', choices=['kill', 'start'])
+    ap.add_argument('action', choices=['kill', 'start', 'cut', 'restore'])
     ap.add_argument('target', help='1-based agent index (or "recorder")')
     ap.add_argument('--signal', default='KILL', choices=['KILL', 'TERM', 'INT', 'STOP', 'CONT'])
+    ap.add_argument('--for', dest='seconds', type=float,
+                    help='cut: restore the link after this many wall seconds')
     ap.add_argument('--run-dir', default=str(latest()),
                     help='run folder of the mission (default: runs/latest)')
     args = ap.parse_args(argv)
-    prog = f'{args.action}_agent'
+    prog = {'cut': 'cut_link', 'restore': 'restore_link'}.get(args.action,
+                                                             f'{args.action}_agent')
     run = RunFolder(args.run_dir)
     pids, env = run.pids(), run.env()
     if not pids or env is None:
@@ -67,6 +73,8 @@ def main(argv=None) -> int:
     if name is None:
         print(f'{prog}: error: {why}', file=sys.stderr)
         return 2
+    if args.action in ('cut', 'restore'):
+        return set_link(prog, run, env, name, args)
     if args.action == 'kill':
         if name not in pids:
             print(f'{prog}: error: {name} is not running in {run.path}', file=sys.stderr)
@@ -85,6 +93,45 @@ def main(argv=None) -> int:
         return 1
     print(f'{prog}: {reply["message"]}', file=sys.stdout if reply['ok'] else sys.stderr)
     return 0 if reply['ok'] else 1
+
+
+def set_link(prog: str, run: RunFolder, env: dict, name: str, args) -> int:
+    from swarmlift_ros import hosts
+    if not env.get('hosts'):
+        print(f'{prog}: error: the mission in {run.path} does not fly on hosts of their own '
+              '(run_mission --hosts): its agents have no link to cut', file=sys.stderr)
+        return 2
+    if name == 'recorder':
+        print(f"{prog}: error: the recorder runs on the sim's host; cut an agent's link",
+              file=sys.stderr)
+        return 2
+    if args.seconds is not None and not (args.action == 'cut' and args.seconds > 0):
+        print(f'{prog}: error: --for takes seconds > 0, with cut only', file=sys.stderr)
+        return 2
+    if run.running() is None:
+        print(f'{prog}: error: no running mission in {run.path}', file=sys.stderr)
+        return 2
+    k = int(name[len('agent_'):])
+
+    def ip_link(up: bool) -> bool:
+        res = subprocess.run(['nsenter', f'--net=/proc/{env["launcher_pid"]}/ns/net', '--', 'ip',
+                              'link', 'set', hosts.link(k), 'up' if up else 'down'],
+                             capture_output=True, text=True)
+        if res.returncode != 0:
+            print(f'{prog}: error: {res.stderr.strip()}', file=sys.stderr)
+        return res.returncode == 0
+
+    if not ip_link(args.action == 'restore'):
+        return 1
+    print(f"{prog}: agent {k}'s link ({hosts.link(k)}) is "
+          f'{"up" if args.action == "restore" else "down"}', flush=True)
+    if args.seconds is not None:
+        time.sleep(args.seconds)
+        if not ip_link(True):
+            return 1
+        print(f"{prog}: agent {k}'s link ({hosts.link(k)}) is up again after "
+              f'{args.seconds:g} s')
+    return 0
 
 
 if __name__ == '__main__':

@@ -1,6 +1,7 @@
 """scripts/chaos: missions under random faults, and the invariants checked after each one.
 
-    scripts/chaos [--runs N] [--seed S | --seeds S ...] [--duration D] [--load] [--out DIR]
+    scripts/chaos [--runs N] [--seed S | --seeds S ...] [--duration D] [--max-speed X]
+                  [--load] [--out DIR]
 
 Run i (seed S + i) starts ``scripts/run_mission`` in a network and mount namespace of its own
 and, at random sim times drawn from its seed, SIGKILLs agents (and starts some again through
@@ -260,7 +261,8 @@ class Run:
         cmd = [sys.executable, '-m', 'swarmlift_ros.isolation', '--', sys.executable, '-m',
                'swarmlift_bringup.launcher', self.args.scenario, '--duration',
                str(self.args.duration),
-               '--run-dir', str(self.folder.path), '--quiet']
+               '--run-dir', str(self.folder.path), '--quiet'] + \
+            (['--max-speed', str(self.args.max_speed)] if self.args.max_speed else [])
         log = open(self.folder.path.parent / f'run-{self.seed}.out', 'wb')
         # its own session: a Ctrl-C of ours reaches the launcher alone, as a user's would
         self.launcher = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
@@ -376,9 +378,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--seeds', type=int, nargs='+', help='run exactly these seeds')
     ap.add_argument('--duration', type=float, default=30.0, help='sim s of each mission')
     ap.add_argument('--scenario', default='nominal')
+    ap.add_argument('--max-speed', type=float, metavar='X',
+                    help='fly each mission at most X times real time (faults come by sim time, '
+                    'their outcomes take wall time: a capped pace gives every machine the same '
+                    'room for them)')
     ap.add_argument('--load', action='store_true', help='two CPU hogs during every mission')
     ap.add_argument('--out', help='folder of the runs (default: a new temporary folder)')
     args = ap.parse_args(argv)
+    if args.max_speed is not None and not args.max_speed > 0:
+        print('chaos: error: --max-speed must be > 0', file=sys.stderr)
+        return 2
     if args.runs < 1 or not args.duration >= 10:
         print('chaos: error: --runs must be >= 1 and --duration >= 10 s', file=sys.stderr)
         return 2

@@ -38,10 +38,10 @@ from swarmlift.scenario import (
     ScenarioError,
     check_duration,
 )
-from swarmlift_bringup.params import agent_params, rate_problems, sim_params
+from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
 from swarmlift_bringup.procs import DEADLINE, ChildProcesses
 from swarmlift_bringup.runfolder import RunFolder
-from swarmlift_ros import auth, convert, diagnostics, isolation, rosnet
+from swarmlift_ros import auth, convert, diagnostics, hosts, isolation, rosnet
 from swarmlift_ros.process import arm_exit_deadline
 from swarmlift_ros.scenarios import load
 
@@ -52,6 +52,9 @@ RECORDER_STOP = 14.0
 RECORDER_DEADLINE = 20.0
 # wall s the launcher itself has to end once it began stopping (its children take <= 9 s each)
 LAUNCHER_EXIT_DEADLINE = 60.0
+# set for the launcher's own re-exec into a fresh namespace (--hosts): the switch and the hosts
+# are made there, never in a namespace others share (the test suite's, scripts/rosnet's)
+OWN_NAMESPACE = 'SWARMLIFT_LAUNCHER_OWN_NETNS'
 
 
 class ExitCode(enum.IntEnum):
@@ -168,6 +171,10 @@ class Launcher:
             [FailureEvent(t, k, FailureKind.RESTART) for k, t in args.restart_agent]
         self.schedule = FailureSchedule(sc.failures, extra)
         self.killed_by_us: set[str] = set()
+        self.hosts: hosts.Hosts | None = None
+        # (sim s, agent, up): link cuts and restores of the hosts layout, in time order
+        self.link_events = sorted([(t, k, False) for k, t in args.cut_link] +
+                                  [(t, k, True) for k, t in args.restore_link])
         self.recorder_starts = 0
         self.sim_time = 0.0  # as the monitor last heard it
         self.logs: dict[str, object] = {}
@@ -190,13 +197,14 @@ class Launcher:
         run.sim_params.write_text(yaml.safe_dump(sim_params(
             sc, run.scenario, run.path, mode, self.duration, self.args.clock_rate,
             self.args.payload_rate, self.args.record, auth_key_file=key,
-            tick_path=self.args.tick_path)))
+            tick_path=self.args.tick_path, max_speed=self.args.max_speed or 0.0)))
         readers = 2 if self.args.record else 1  # the sim (and the recorder) read every cmd
         for k in range(1, self.n + 1):
             run.agent_params(k).write_text(yaml.safe_dump(agent_params(sc, k, readers, key,
                                                                      self.args.tick_path)))
-        run.write_env({k: os.environ[k] for k in isolation.ros_env() if k in os.environ} |
+        run.write_env({k: os.environ[k] for k in isolation.ROS_KEYS if k in os.environ} |
                       {'launcher_pid': os.getpid(), 'swarm_size': self.n,
+                       'hosts': self.hosts is not None,
                        'namespaces': isolation.namespaces()})
         run.mark_latest()
 
@@ -218,9 +226,10 @@ class Launcher:
             self.logs[name] = open(self.run_folder.log(name), 'ab')
         return self.logs[name]
 
-    def _start(self, name: str, argv: list[str], deadline: float = DEADLINE) -> int:
-        child = self.procs.start(name, argv, stdout=self._log(name), stderr=subprocess.STDOUT,
-                                 deadline=deadline)
+    def _start(self, name: str, argv: list[str], deadline: float = DEADLINE,
+               env: dict[str, str] | None = None) -> int:
+        child = self.procs.start(name, argv, env=env, stdout=self._log(name),
+                                 stderr=subprocess.STDOUT, deadline=deadline)
         self.killed_by_us.discard(name)
         self._write_pids()
         return child.pid
@@ -232,7 +241,17 @@ class Launcher:
     def start_agent(self, k: int) -> int:
         # a restarted agent waits for the recorder's match only while one runs
         readers = None if self.alive(RECORDER) or not self.args.record else 1
-        return self._start(f'agent_{k}', agent_argv(self.run_folder, k, readers))
+        argv = agent_argv(self.run_folder, k, readers)
+        if self.hosts is None:
+            return self._start(f'agent_{k}', argv)
+        host = self.hosts.agents[k]   # on its own host, with that host's ROS setting
+        return self._start(f'agent_{k}', host.prefix() + argv,
+                           env=hosts.host_env(host.addr, int(os.environ['ROS_DOMAIN_ID'])))
+
+    def set_link(self, k: int, up: bool, sim_time: float) -> None:
+        self.hosts.set_link(k, up)
+        self.say(f'{"restored" if up else "cut"} the link of agent {k} ({hosts.link(k)}) at '
+                 f't = {sim_time:.2f} s')
 
     def start_recorder(self) -> int:
         index = self.recorder_starts
@@ -250,6 +269,11 @@ class Launcher:
 
     # --- the run -------------------------------------------------------------------------------
     def run(self) -> int:
+        if self.args.hosts:
+            # the launcher's namespace becomes the sim's host, with the switch
+            self.hosts = hosts.Hosts(self.n)
+            os.environ.update(hosts.host_env(hosts.address(hosts.SIM_HOST),
+                                             int(os.environ['ROS_DOMAIN_ID'])))
         self._write_files()
         self.say(f'scenario {self.sc.name}: n = {self.n}, {self.duration:g} s, run folder '
                  f'{self.run_dir}')
@@ -258,7 +282,7 @@ class Launcher:
         for k in range(1, self.n + 1):
             self.start_agent(k)
         self._start('sim', sim_argv(self.run_folder))
-        monitor = Monitor(self.say, with_clock=bool(self.schedule))
+        monitor = Monitor(self.say, with_clock=bool(self.schedule or self.link_events))
         try:
             code = self._watch(monitor)
         except KeyboardInterrupt:
@@ -268,6 +292,8 @@ class Launcher:
             arm_exit_deadline(LAUNCHER_EXIT_DEADLINE)
             monitor.close()
             self._stop_all()
+            if self.hosts is not None:
+                self.hosts.close()
         return self._report(code)
 
     def _watch(self, monitor: Monitor) -> ExitCode:
@@ -283,7 +309,10 @@ class Launcher:
                 elif not self.alive(f'agent_{ev.agent}'):
                     self.say(f'restarting agent {ev.agent} at t = {monitor.sim_time:.2f} s')
                     self.start_agent(ev.agent)
-            if not self.schedule:
+            while self.link_events and self.link_events[0][0] <= monitor.sim_time + 1e-9:
+                _, k, up = self.link_events.pop(0)
+                self.set_link(k, up, monitor.sim_time)
+            if not self.schedule and not self.link_events:
                 monitor.drop_clock()
             self._answer_requests()
             now = time.monotonic()
@@ -422,6 +451,19 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--payload-rate', type=float, default=100.0,
                     help='Hz of /payload/state in sim time (default 100)')
     ap.add_argument('--realtime', action='store_true', help='pace the sim with the wall clock')
+    ap.add_argument('--hosts', action='store_true',
+                    help='every agent on an emulated host of its own (a network namespace with '
+                    "a veth into one bridge, 198.18.0.0/24), the sim on the bridge's; DDS over "
+                    'UDP with multicast discovery on the subnet, as on a LAN')
+    ap.add_argument('--cut-link', nargs=2, action='append', default=[], metavar=('K', 'T'),
+                    type=float, help="--hosts: take agent K's link down at sim time T "
+                    '(repeatable)')
+    ap.add_argument('--restore-link', nargs=2, action='append', default=[],
+                    metavar=('K', 'T'), type=float,
+                    help="--hosts: bring agent K's link up again at sim time T (repeatable)")
+    ap.add_argument('--max-speed', type=float, metavar='X',
+                    help='lock-step, but at most X times real time (to watch it, or to act '
+                    'beside it); the trajectory is the same at any pace')
     ap.add_argument('--no-record', dest='record', action='store_false',
                     help='do not record run.mcap')
     ap.add_argument('--zstd', action='store_true', help='zstd-compress the bag')
@@ -441,16 +483,26 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = ap.parse_args(argv)
     args.kill_agent = [(int(k), t) for k, t in args.kill_agent]
     args.restart_agent = [(int(k), t) for k, t in args.restart_agent]
+    args.cut_link = [(int(k), t) for k, t in args.cut_link]
+    args.restore_link = [(int(k), t) for k, t in args.restore_link]
     return args
 
 
 def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
     """Every problem of the command line against the scenario (empty: fine)."""
-    problems = [p for p in (check_duration(args.duration, '--duration'),) if p]
+    problems = [p for p in (check_duration(args.duration, '--duration'),
+                            speed_problem(args.max_speed, args.realtime)) if p]
     problems += rate_problems(sc, {'--clock-rate': args.clock_rate,
                                    '--payload-rate': args.payload_rate})
+    if (args.cut_link or args.restore_link) and not args.hosts:
+        problems.append('--cut-link and --restore-link need --hosts (agents on hosts of their '
+                        'own, linked by a network that can be cut)')
+    if args.hosts and sc.physics.n > hosts.MAX_AGENTS:
+        problems.append(f'--hosts: room for {hosts.MAX_AGENTS} agents, the scenario has '
+                        f'{sc.physics.n}')
     for flag, pairs in (('--kill-agent', args.kill_agent),
-                        ('--restart-agent', args.restart_agent)):
+                        ('--restart-agent', args.restart_agent),
+                        ('--cut-link', args.cut_link), ('--restore-link', args.restore_link)):
         for k, t in pairs:
             if not 1 <= k <= sc.physics.n:
                 problems.append(f'{flag}: agent {k} does not exist (1..{sc.physics.n})')
@@ -476,6 +528,12 @@ def main(argv: list[str] | None = None) -> int:
         for p in problems:
             print(f'run_mission: error: {p}', file=sys.stderr)
         return ExitCode.BAD_INPUT
+    if args.hosts:
+        if os.environ.pop(OWN_NAMESPACE, '') != '1':
+            isolation.exec_isolated(sys.orig_argv, extra_env={OWN_NAMESPACE: '1'})
+        isolation.ensure_isolated()   # isolated already: Ctrl-C made to work
+        signal.signal(signal.SIGTERM, _terminate)
+        return Launcher(sc, args).run()
     busy = running_sims()
     if busy:
         print(f'run_mission: error: a sim already runs in the network of scripts/rosnet (pid '

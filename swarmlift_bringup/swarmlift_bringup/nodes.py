@@ -29,7 +29,7 @@ import yaml
 
 from sim_node.settings import Mode
 from swarmlift.scenario import ScenarioError, check_duration
-from swarmlift_bringup.params import agent_params, rate_problems, sim_params
+from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
 from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import auth, isolation, rosnet
 from swarmlift_ros.scenarios import load
@@ -85,6 +85,8 @@ def sim(argv: list[str] | None = None) -> int:
                       const=Mode.LOCKSTEP.value, help='wait for every answer (the default)')
     mode.add_argument('--realtime', dest='mode', action='store_const',
                       const=Mode.REALTIME.value, help='pace the sim with the wall clock')
+    ap.add_argument('--max-speed', type=float, metavar='X',
+                    help='lock-step, but at most X times real time')
     ap.add_argument('--duration', type=float, help='sim seconds (default: the scenario)')
     ap.add_argument('--clock-rate', type=float, default=10.0, help='Hz of /clock (default 10)')
     ap.add_argument('--payload-rate', type=float, default=100.0,
@@ -102,7 +104,9 @@ def sim(argv: list[str] | None = None) -> int:
         sc = load(args.scenario)
     except ScenarioError as exc:
         return _fail('sim_node', [str(exc)])
-    problems = [p for p in (check_duration(args.duration, '--duration'),) if p]
+    problems = [p for p in (check_duration(args.duration, '--duration'),
+                            speed_problem(args.max_speed, args.mode == Mode.REALTIME.value))
+                if p]
     problems += rate_problems(sc, {'--clock-rate': args.clock_rate,
                                    '--payload-rate': args.payload_rate})
     if not 0.1 <= args.startup_timeout <= 600:
@@ -118,7 +122,7 @@ def sim(argv: list[str] | None = None) -> int:
     run.sim_params.write_text(yaml.safe_dump(sim_params(
         sc, run.scenario, run.path, args.mode or Mode.LOCKSTEP.value, duration,
         args.clock_rate, args.payload_rate, args.wait_for_recorder, args.startup_timeout,
-        auth_key_file=key)))
+        auth_key_file=key, max_speed=args.max_speed or 0.0)))
     print(f'sim_node: scenario {sc.name}, n = {sc.physics.n}, {duration:g} s, '
           f'{args.mode or Mode.LOCKSTEP.value}; domain {os.environ["ROS_DOMAIN_ID"]}'
           f'; {"sealed with " + key if key else "unsealed"}; run folder {run.path}',

@@ -26,9 +26,9 @@ def agent_params(sc: Scenario, k: int, cmd_subscribers: int = 1, auth_key_file: 
 def sim_params(sc: Scenario, scenario_file: str, run_dir: str, mode: str, duration: float,
                clock_rate: float, payload_rate: float, record: bool,
                startup_timeout: float | None = None, auth_key_file: str = '',
-               tick_path: str = 'fast') -> dict:
+               tick_path: str = 'fast', max_speed: float = 0.0) -> dict:
     prm = {'scenario': str(scenario_file), 'mode': mode, 'duration': float(duration),
-           'tick_path': tick_path,
+           'tick_path': tick_path, 'max_speed': float(max_speed),
            'loss_timeout': sc.loss_timeout, 'run_dir': str(run_dir),
            'auth_key_file': str(auth_key_file),
            'clock_rate': float(clock_rate), 'payload_rate': float(payload_rate),
@@ -36,6 +36,17 @@ def sim_params(sc: Scenario, scenario_file: str, run_dir: str, mode: str, durati
     if startup_timeout is not None:
         prm['startup_timeout'] = float(startup_timeout)
     return {'/sim': {'ros__parameters': prm}}
+
+
+def speed_problem(speed: float | None, realtime: bool) -> str:
+    """What is wrong with --max-speed ('' if nothing)."""
+    if speed is None:
+        return ''
+    if not math.isfinite(speed) or speed <= 0:
+        return f'--max-speed must be > 0 (sim s per wall s), got {speed!r}'
+    if realtime:
+        return '--max-speed paces a lock-step run; --realtime keeps pace with the wall clock'
+    return ''
 
 
 def rate_problems(sc: Scenario, rates: dict[str, float]) -> list[str]:

@@ -30,6 +30,7 @@ This module does not import rclpy.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import signal
@@ -43,30 +44,43 @@ OUTER = 'SWARMLIFT_OUTER_NETNS'     # the namespace the run was started from (fo
 OUTER_MNT = 'SWARMLIFT_OUTER_MNTNS'  # the mount namespace it was started from
 MARK = 'SWARMLIFT_ISOLATION'        # 'netns' inside a namespace, 'network' when opted out
 OPT_OUT = 'SWARMLIFT_NETWORK'       # '1': the user asks for real networking
+HOST_MARK = 'SWARMLIFT_HOST'        # the emulated host's address (swarmlift_ros.hosts)
 JOINED = 'SWARMLIFT_JOINED'         # set while joining a running mission's namespaces
 
 
 PROFILES = 'FASTRTPS_DEFAULT_PROFILES_FILE'   # what Fast DDS 2.14 reads
 MAX_PARTICIPANTS = 128   # participant ids a process looks for on loopback (processes per domain)
+HEARTBEAT = 0.2          # wall s between two heartbeats of a reliable writer (Fast DDS: 3 s)
 
 
 def fastdds_profile(domain_id: int) -> str:
     """The path of the Fast DDS profile of a domain (written once, the same for every run of
     that domain): initial peers at the loopback discovery port of every participant id below
-    MAX_PARTICIPANTS (RTPS well-known ports: 7400 + 250 domain + 10 + 2 id)."""
+    MAX_PARTICIPANTS (RTPS well-known ports: 7400 + 250 domain + 10 + 2 id); and writers that
+    send a heartbeat every HEARTBEAT s instead of Fast DDS's 3 s, so that a reader acknowledges
+    (or asks again for) the last samples of a burst at once: a sim that waits for its readers'
+    acknowledgements at the end waited 3 s for them, every mission."""
+    peers = ''.join(
+        f'<locator><udpv4><address>127.0.0.1</address><port>'
+        f'{7400 + 250 * domain_id + 10 + 2 * pid}</port></udpv4></locator>'
+        for pid in range(MAX_PARTICIPANTS))
+    sec, nsec = divmod(round(HEARTBEAT * 1e9), 1_000_000_000)
+    beat = f'<sec>{sec}</sec><nanosec>{nsec}</nanosec>'
+    text = ('<?xml version="1.0" encoding="UTF-8" ?>\n'
+            '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
+            '  <participant profile_name="swarmlift_localhost" is_default_profile="true">\n'
+            f'    <rtps><builtin><discovery_config><initialAnnouncements><count>20</count>'
+            f'<period><sec>0</sec><nanosec>200000000</nanosec></period></initialAnnouncements>'
+            f'</discovery_config><initialPeersList>{peers}</initialPeersList></builtin>'
+            '</rtps>\n  </participant>\n'
+            '  <data_writer profile_name="swarmlift_writer" is_default_profile="true">\n'
+            f'    <times><heartbeatPeriod>{beat}</heartbeatPeriod></times>\n'
+            '  </data_writer>\n</profiles>\n')
     folder = os.path.join(tempfile.gettempdir(), f'swarmlift-fastdds-{os.getuid()}')
     os.makedirs(folder, mode=0o700, exist_ok=True)
-    path = os.path.join(folder, f'localhost-domain-{domain_id}-{MAX_PARTICIPANTS}.xml')
+    digest = hashlib.sha256(text.encode()).hexdigest()[:12]  # a changed profile: a new file
+    path = os.path.join(folder, f'domain-{domain_id}-{digest}.xml')
     if not os.path.exists(path):
-        peers = ''.join(
-            f'<locator><udpv4><address>127.0.0.1</address><port>'
-            f'{7400 + 250 * domain_id + 10 + 2 * pid}</port></udpv4></locator>'
-            for pid in range(MAX_PARTICIPANTS))
-        text = ('<?xml version="1.0" encoding="UTF-8" ?>\n'
-                '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
-                '  <participant profile_name="swarmlift_localhost" is_default_profile="true">\n'
-                f'    <rtps><builtin><initialPeersList>{peers}</initialPeersList></builtin>'
-                '</rtps>\n  </participant>\n</profiles>\n')
         tmp = f'{path}.{os.getpid()}'
         with open(tmp, 'w') as f:
             f.write(text)
@@ -93,13 +107,25 @@ def opted_out() -> bool:
 
 
 def is_isolated() -> bool:
-    """True when this process may start ROS: isolated, or explicitly opted out."""
+    """True when this process may start ROS: isolated, or explicitly opted out. On an emulated
+    host of the hosts layout (swarmlift_ros.hosts) that host must be one of ours."""
     mark = os.environ.get(MARK)
     if mark == 'network':
         return True
+    if mark == 'host':
+        from swarmlift_ros import hosts
+        return hosts.on_own_host() and \
+            os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'SUBNET' and \
+            'ROS_DOMAIN_ID' in os.environ
     return mark == 'netns' and in_private_netns() and \
         os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST' and \
         'ROS_DOMAIN_ID' in os.environ
+
+
+# the environment variables that make a process's ROS setting (ros_env, hosts.host_env): what a
+# run records for the processes that join it later
+ROS_KEYS = (MARK, 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID', 'RMW_IMPLEMENTATION',
+            PROFILES, HOST_MARK)
 
 
 def ros_env(domain_id: int | None = None) -> dict[str, str]:
@@ -150,8 +176,10 @@ def ensure_isolated(argv: Sequence[str] | None = None, shared: bool = True) -> N
     exec_isolated(argv)
 
 
-def exec_isolated(argv: Sequence[str], domain_id: int | None = None) -> NoReturn:
-    """Replace this process with ``argv`` run in a fresh loopback-only network namespace."""
+def exec_isolated(argv: Sequence[str], domain_id: int | None = None,
+                  extra_env: dict[str, str] | None = None) -> NoReturn:
+    """Replace this process with ``argv`` run in a fresh loopback-only network namespace
+    (with ``extra_env`` in its environment)."""
     unshare = shutil.which('unshare')
     if unshare is None:
         raise IsolationError('unshare not found (util-linux); cannot isolate ROS processes. '
@@ -170,6 +198,8 @@ def exec_isolated(argv: Sequence[str], domain_id: int | None = None) -> NoReturn
     env.update(ros_env(domain_id))
     env.pop(MARK, None)
     env.pop(JOINED, None)
+    env.pop(HOST_MARK, None)
+    env.update(extra_env or {})
     env[OUTER] = os.readlink('/proc/self/ns/net')
     env[OUTER_MNT] = os.readlink('/proc/self/ns/mnt')
     inner = [sys.executable, '-m', 'swarmlift_ros.isolation', '--inner', '--', *argv]
@@ -194,7 +224,7 @@ def exec_joined(pid: int, ros: dict, argv: Sequence[str]) -> NoReturn:
     if nsenter is None:
         raise IsolationError('nsenter not found (util-linux); cannot join the mission')
     env = dict(os.environ)
-    env.update({k: str(v) for k, v in ros.items() if k in ros_env()})
+    env.update({k: str(v) for k, v in ros.items() if k in ROS_KEYS})
     env.pop(MARK, None)
     env[OUTER] = os.readlink('/proc/self/ns/net')
     env[OUTER_MNT] = os.readlink('/proc/self/ns/mnt')
@@ -222,9 +252,16 @@ def _inner(argv: list[str]) -> NoReturn:
         subprocess.run(['ip', 'link', 'set', 'lo', 'up'], check=True)
         subprocess.run(['mount', '-t', 'tmpfs', '-o', 'mode=1777', 'swarmlift-shm', '/dev/shm'],
                        check=True)
-    if not in_private_netns():
-        raise IsolationError(f'namespace is not private: interfaces {interfaces()}')
-    os.environ[MARK] = 'netns'
+    if os.environ.get(HOST_MARK):   # joined a mission on the hosts layout
+        from swarmlift_ros import hosts
+        if not hosts.on_own_host():
+            raise IsolationError('not on an emulated host of the hosts layout: interfaces '
+                                 f'{interfaces()}')
+        os.environ[MARK] = 'host'
+    else:
+        if not in_private_netns():
+            raise IsolationError(f'namespace is not private: interfaces {interfaces()}')
+        os.environ[MARK] = 'netns'
     os.execvp(argv[0], argv)
 
 

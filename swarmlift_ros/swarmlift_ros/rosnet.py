@@ -164,7 +164,7 @@ def _hold() -> int:
     auth.write_secret(key_path())   # every node started in this network seals with it
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM, signal.SIGINT, signal.SIGHUP})
     record = {'pid': os.getpid(), 'namespaces': isolation.namespaces(),
-              'ros': {k: os.environ[k] for k in isolation.ros_env()},
+              'ros': {k: os.environ[k] for k in isolation.ROS_KEYS if k in os.environ},
               'started': time.time()}
     tmp = record_path().with_suffix('.tmp')
     tmp.write_text(json.dumps(record, indent=1))

@@ -177,9 +177,11 @@ def share(rates, base):
 
 
 def seal_costs(rounds=20000):
-    """(us per seal, us per check) in this process, of a 2-neighbour AgentState's bytes as the
-    fast tick path sends them (swarmlift_ros.wire), hot: a lower bound of the cost in flight,
-    where the code runs cold between two ticks."""
+    """(us per seal, us per check, us per HMAC-SHA256 of the same bytes) in this process, of a
+    2-neighbour AgentState's bytes as the fast tick path sends them (swarmlift_ros.wire), hot:
+    a lower bound of the cost in flight, where the code runs cold between two ticks. The HMAC
+    (stdlib, a 32-byte key) is what keyed BLAKE2b replaced (docs/security.md)."""
+    import hmac
     import timeit
 
     from swarmlift_ros import auth, wire
@@ -188,19 +190,51 @@ def seal_costs(rounds=20000):
                               (4, (0.0, 1.0, 10.0), (0.0, 0.0, 0.0))], [(6.0, 11.0, 10.0)], 9)
     sealer = auth.Sealer(auth.new_secret())
     sealed = sealer.seal('/agent_3/state', data)
-    seal = min(timeit.repeat(lambda: sealer.seal('/agent_3/state', data), number=rounds,
-                             repeat=5)) / rounds
-    check = min(timeit.repeat(lambda: sealer.genuine('/agent_3/state', sealed), number=rounds,
-                              repeat=5)) / rounds
-    return 1e6 * seal, 1e6 * check
+    key, body = auth.new_secret(), sealed[:-auth.MAC_SIZE]
+
+    def best(fn):
+        return 1e6 * min(timeit.repeat(fn, number=rounds, repeat=5)) / rounds
+    return (best(lambda: sealer.seal('/agent_3/state', data)),
+            best(lambda: sealer.genuine('/agent_3/state', sealed)),
+            best(lambda: hmac.digest(key, body, 'sha256')))
+
+
+def wait_costs(rounds=2000):
+    """(us of CPU per take that finds nothing, per wait with a zero timeout) of
+    swarmlift_ros.waitset.TickWait on a subscription nobody publishes to, in this process
+    (time.thread_time): why the sim takes what waits before it waits."""
+    import rclpy
+
+    from payload_msgs.msg import AgentCommand
+    from swarmlift_ros import qos
+    from swarmlift_ros.waitset import TickWait
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = qos.LeanNode('wait_costs', context=ctx)
+    sub = node.create_subscription(AgentCommand, '/nobody/cmd', lambda m: None, qos.COMMAND,
+                                   raw=True)
+    wait = TickWait(ctx, [(sub, lambda data, info: None)])
+    try:
+        costs = []
+        for step in (wait.poll, lambda: wait.spin_once(0.0)):
+            t0 = time.thread_time()
+            for _ in range(rounds):
+                step()
+            costs.append(1e6 * (time.thread_time() - t0) / rounds)
+    finally:
+        wait.destroy()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    return tuple(costs)
 
 
 def auth_cost(args):
     """Sealed against unsealed ticks/s, alternating, as the median of per-repeat ratios;
     then the seal's own cost per message, and what it makes per tick."""
-    extra, check = seal_costs()
+    extra, check, hmac_us = seal_costs()
     print(f'per message (hot, in this process): a seal costs {extra:.1f} us, a check '
-          f'{check:.1f} us; per tick the sim seals and checks n messages, an agent one each; '
+          f'{check:.1f} us (keyed BLAKE2b; an HMAC-SHA256 of the same bytes {hmac_us:.1f} us); '
+          f'per tick the sim seals and checks n messages, an agent one each; '
           f'SWARMLIFT_TICK_PROFILE (--stages) shows them cold, in flight')
     print('| n | sealed (ticks/s) | unsealed --no-auth (ticks/s) | sealed / unsealed, median '
           'of repeats (range) | seal work on the tick path, (n + 1) x per-message cost |')
@@ -244,6 +278,9 @@ def stages(args):
     print("CPU time of each process's own thread per tick (time.thread_time: time spent "
           'descheduled is not counted), one profiled run per n and tick path '
           '(SWARMLIFT_TICK_PROFILE=1)')
+    take, wait = wait_costs()
+    print(f'TickWait in this process, nothing to take: a take costs {take:.1f} us of CPU, a '
+          f'wait with a zero timeout {wait:.1f} us')
     for n in args.sizes:
         for path in ('fast', 'typed'):
             rate, sim, agent = profiled(n, args.duration, path)

@@ -1,0 +1,104 @@
+"""Agents on hosts of their own (issue 13): the layout's network, and a mission over it."""
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, finish, launch
+from swarmlift_bringup import inprocess
+from swarmlift_ros import hosts
+from swarmlift_ros import scenarios as shipped
+
+HELPERS = ROOT / 'tests' / 'helpers'
+
+
+def test_the_layout_has_its_own_addresses_only_and_no_route_out():
+    """Three agent hosts and the sim's: 198.18.0.0/24 and loopback, nothing else (no IPv6,
+    no default route), a network and a /dev/shm of each host's own; a host is recognized as
+    one only with its own address; a cut link is down."""
+    res = subprocess.run([sys.executable, '-m', 'swarmlift_ros.isolation', '--', sys.executable,
+                          str(HELPERS / 'hosts_probe.py'), '3'], capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    for host in ('sim', '1', '2', '3'):
+        view = out[host]
+        want = hosts.address(hosts.SIM_HOST if host == 'sim' else int(host))
+        assert sorted(a for _, fam, a in view['addrs']) == sorted(['127.0.0.1', want]), view
+        assert {fam for _, fam, _ in view['addrs']} == {'inet'}, view      # no IPv6 at all
+        assert 'default' not in view['routes'], view
+        assert view['on_own_host'], host
+    assert len({out[h]['netns'] for h in ('sim', '1', '2', '3')}) == 4
+    assert len({out[h]['shm'] for h in ('sim', '1', '2', '3')}) == 4
+    assert out['wrong_address'] is False
+    assert out['link_1_cut'] == 'DOWN'
+
+
+def shm_files(pid):
+    """What a process's own /dev/shm holds (through its mount namespace)."""
+    try:
+        return os.listdir(f'/proc/{pid}/root/dev/shm')
+    except OSError:
+        return None
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_a_loss(
+        procs, tmp_path):
+    """Seven agents on seven hosts: the lock-step run equals the in-process one bit for bit
+    until agent 3's link is cut at 2 s; Fast DDS keeps no shared memory anywhere (UDP only); the
+    cut agent is declared lost, and taken live again once its link is back (its process lived
+    on); the same for agent 5's link, cut by scripts/cut_link --for 1.5 as a user would."""
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--hosts', '--duration', '9', '--max-speed',
+                                       '1', '--no-record', '--cut-link', '3', '2.0',
+                                       '--restore-link', '3', '4.0'], run_dir)
+    deadline = time.monotonic() + 90
+    while not (run_dir / 'status.json').exists() or \
+            json.loads((run_dir / 'status.json').read_text()).get('sim_time', 0) < 1.0:
+        assert time.monotonic() < deadline and child.alive()
+        time.sleep(0.2)
+    pids = json.loads((run_dir / 'pids.json').read_text())
+    nets = {name: os.readlink(f'/proc/{pid}/ns/net') for name, pid in pids.items()}
+    assert len(set(nets.values())) == 8, nets         # the sim's host and seven agent hosts
+    for name, pid in pids.items():
+        files = shm_files(pid)
+        assert files is not None and not [f for f in files if 'fastrtps' in f], (name, files)
+    while json.loads((run_dir / 'status.json').read_text()).get('sim_time', 0) < 5.0:
+        assert time.monotonic() < deadline and child.alive()
+        time.sleep(0.1)
+    env = {k: v for k, v in os.environ.items() if k != 'SWARMLIFT_ISOLATION'}  # as a user
+    res = subprocess.run([str(ROOT / 'scripts' / 'cut_link'), '5', '--for', '1.5', '--run-dir',
+                          str(run_dir)], capture_output=True, text=True, timeout=60, env=env)
+    assert res.returncode == 0 and "agent 5's link (h5) is up again" in res.stdout, res.stderr
+    out = finish(child, 300)
+    assert 'cut the link of agent 3' in out and 'restored the link of agent 3' in out, out
+    data = json.loads((run_dir / 'summary.json').read_text())
+    kinds = [(e['kind'], e['agent'], e['t']) for e in data['events'] if e['kind'] in (1, 2)]
+    assert [(k, a) for k, a, _ in kinds] == [(1, 3), (2, 3), (1, 5), (2, 5)], kinds
+    assert 2.0 <= kinds[0][2] < 4.0 <= kinds[1][2] < kinds[2][2], kinds
+    got = np.load(run_dir / 'trajectory.npz')
+    ref = inprocess.run(shipped.load('nominal'), duration=9.0).traj
+    before = got['t'] < 2.0 - 1e-9
+    for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
+        assert np.array_equal(got[key][before], ref[key][before]), key
+
+
+def test_cut_link_refuses_a_mission_without_hosts_and_bad_input(tmp_path):
+    from swarmlift_bringup.runfolder import RunFolder
+    run = RunFolder(tmp_path / 'run')
+    run.create()
+    run.write_env({'launcher_pid': os.getpid(), 'swarm_size': 7, 'hosts': False})
+    run.write_pids({'agent_1': os.getpid()})
+    for argv, needle in ((['cut_link', '3'], 'does not fly on hosts of their own'),
+                         (['cut_link', '9'], 'there is no agent 9'),
+                         (['restore_link', 'x'], 'neither an agent index')):
+        res = subprocess.run([str(ROOT / 'scripts' / argv[0]), *argv[1:], '--run-dir',
+                              str(run.path)], capture_output=True, text=True, timeout=60)
+        assert res.returncode == 2 and needle in res.stderr, (argv, res.stderr)
