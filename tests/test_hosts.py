@@ -15,6 +15,7 @@ from swarmlift_ros import hosts
 from swarmlift_ros import scenarios as shipped
 
 HELPERS = ROOT / 'tests' / 'helpers'
+HEADERS = 140  # bytes per tick beyond the state's CDR: UDP, IP, Ethernet, RTPS; /clock; acks
 
 
 def test_the_layout_has_its_own_addresses_only_and_no_route_out():
@@ -56,7 +57,7 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
     cut agent is declared lost, and taken live again once its link is back (its process lived
     on); the same for agent 5's link, cut by scripts/cut_link --for 1.5 as a user would."""
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--hosts', '--duration', '9', '--max-speed',
+    child = launch(procs, 'launcher', ['nominal', '--hosts', '--duration', '12', '--max-speed',
                                        '1', '--no-record', '--cut-link', '3', '2.0',
                                        '--restore-link', '3', '4.0'], run_dir)
     deadline = time.monotonic() + 90
@@ -73,6 +74,7 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
     while json.loads((run_dir / 'status.json').read_text()).get('sim_time', 0) < 5.0:
         assert time.monotonic() < deadline and child.alive()
         time.sleep(0.1)
+    # (the script starts in 1-3 s; the mission flies 12 s at real time to leave it room)
     env = {k: v for k, v in os.environ.items() if k != 'SWARMLIFT_ISOLATION'}  # as a user
     res = subprocess.run([str(ROOT / 'scripts' / 'cut_link'), '5', '--for', '1.5', '--run-dir',
                           str(run_dir)], capture_output=True, text=True, timeout=60, env=env)
@@ -83,8 +85,19 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
     kinds = [(e['kind'], e['agent'], e['t']) for e in data['events'] if e['kind'] in (1, 2)]
     assert [(k, a) for k, a, _ in kinds] == [(1, 3), (2, 3), (1, 5), (2, 5)], kinds
     assert 2.0 <= kinds[0][2] < 4.0 <= kinds[1][2] < kinds[2][2], kinds
+    # what crossed each agent's link per tick while all flew (the bridge port's counters):
+    # its own state (at most the six others as neighbours), the transport's headers, /clock
+    # and heartbeats; the smallest state of another agent (140 bytes, and its headers) would
+    # not fit
+    from swarmlift_bringup.runfolder import RunFolder
+    from swarmlift_ros import wire
+    flying = hosts.per_tick(RunFolder(run_dir).read_links(), 0.4, 1.95, 0.01)
+    assert sorted(flying) == list(range(1, 8)), flying
+    for k, v in flying.items():
+        assert wire.state_size(0) < v['tx'] < wire.state_size(6) + HEADERS, (k, v)
+        assert v['rx'] > 0 and 1.0 <= v['tx_packets'] < 1.5, (k, v)
     got = np.load(run_dir / 'trajectory.npz')
-    ref = inprocess.run(shipped.load('nominal'), duration=9.0).traj
+    ref = inprocess.run(shipped.load('nominal'), duration=12.0).traj
     before = got['t'] < 2.0 - 1e-9
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
         assert np.array_equal(got[key][before], ref[key][before]), key

@@ -326,6 +326,9 @@ class Launcher:
                 last_status = now
                 self.run_folder.write_status({'sim_time': monitor.sim_time,
                                               'agents_live': self.n - len(monitor.lost)})
+                if self.hosts is not None:
+                    self.run_folder.add_links({'t': monitor.sim_time, 'wall': now,
+                                               'links': self.hosts.counters()})
             self.sim_time = monitor.sim_time
             sim = self.procs.children['sim']
             if not sim.alive():

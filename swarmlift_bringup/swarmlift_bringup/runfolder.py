@@ -7,6 +7,8 @@ processes (scripts/kill_agent, start_agent, record, the chaos test) talk to a ru
         env.json       the mission's ROS environment, namespaces, launcher pid, swarm size
         pids.json      the processes running now ({} once the launcher has stopped them)
         status.json    sim time and agents live as the launcher last heard (twice a second)
+        links.jsonl    --hosts: each agent link's byte and packet counters, with the sim time
+                       (twice a second)
         requests/      start requests (start_agent_<k>, start_recorder) and their replies
         events.jsonl   the sim's events (lost, recovered, complete) as they happen
         trajectory.npz summary.json                the sim's record, when the mission completed
@@ -116,6 +118,21 @@ class RunFolder:
 
     def write_status(self, status: dict) -> None:
         write_atomic(self.path / 'status.json', json.dumps(status))
+
+    @property
+    def links(self) -> pathlib.Path:
+        return self.path / 'links.jsonl'
+
+    def add_links(self, sample: dict) -> None:
+        with open(self.links, 'a') as f:
+            f.write(json.dumps(sample) + '\n')
+
+    def read_links(self) -> list[dict]:
+        try:
+            lines = self.links.read_text().splitlines()
+        except OSError:
+            return []
+        return [json.loads(ln) for ln in lines if ln.endswith('}')]
 
     def status(self) -> dict:
         try:

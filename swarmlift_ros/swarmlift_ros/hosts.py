@@ -173,6 +173,19 @@ class Hosts:
     def set_link(self, k: int, up: bool) -> None:
         _ip('link', 'set', link(k), 'up' if up else 'down')
 
+    def counters(self) -> dict[int, dict[str, int]]:
+        """Each agent link's counters as the bridge port sees them: ``tx`` is what went to the
+        agent's host, ``rx`` what came from it (bytes, and packets as ``tx_packets`` ...)."""
+        out = {}
+        for entry in json.loads(_ip('-s', '-j', 'link', 'show', 'master', BRIDGE)):
+            name = entry.get('ifname', '')
+            if name.startswith('h') and name[1:].isdigit():
+                st = entry['stats64']
+                out[int(name[1:])] = {'tx': st['tx']['bytes'], 'rx': st['rx']['bytes'],
+                                      'tx_packets': st['tx']['packets'],
+                                      'rx_packets': st['rx']['packets']}
+        return out
+
     def close(self) -> None:
         for host in self.agents.values():
             if host.holder.poll() is None:
@@ -220,3 +233,16 @@ def on_own_host() -> bool:
              for a in i.get('addr_info', [])]
     return not routes and addr in found and \
         all(ipaddress.ip_address(a) in ALLOWED for a in found)
+
+
+def per_tick(samples: list[dict], t0: float, t1: float, period: float) -> dict[int, dict]:
+    """Each agent link's traffic per control tick between the first sample at sim time >= t0
+    and the last at <= t1 (samples as the launcher writes them to links.jsonl); {} when the
+    samples do not span a tick."""
+    inside = [s for s in samples if t0 <= s['t'] <= t1]
+    if len(inside) < 2 or inside[-1]['t'] - inside[0]['t'] < period:
+        return {}
+    a, b = inside[0], inside[-1]
+    ticks = (b['t'] - a['t']) / period
+    return {int(k): {key: (b['links'][k][key] - a['links'][k][key]) / ticks
+                     for key in b['links'][k]} for k in b['links'] if k in a['links']}

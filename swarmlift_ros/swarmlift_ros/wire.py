@@ -198,6 +198,14 @@ def _counts_at(frame_len: int, n_nb: int | None = None) -> int:
     return 4 + _aligned(at, 4)
 
 
+def state_size(neighbours: int, obstacles: int = 0, frame_id: str = 'world') -> int:
+    """Bytes of an AgentState's CDR (what goes on the wire before the transport's headers)
+    with this many neighbours and obstacle points."""
+    zero = (0.0, 0.0, 0.0)
+    return len(encode_state(0, 0, frame_id, 0, 0, zero, zero, [(0, zero, zero)] * neighbours,
+                            [zero] * obstacles, 0))
+
+
 def decode_state(data: bytes) -> State:
     try:
         flen = _frame_len(data)
