@@ -71,6 +71,11 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
     for name, pid in pids.items():
         files = shm_files(pid)
         assert files is not None and not [f for f in files if 'fastrtps' in f], (name, files)
+    # a node asked for its stacks (as the launcher does when a mission stops moving) writes
+    # them to its log and flies on
+    from swarmlift_ros.process import STACKS
+    for name in ('sim', 'agent_1'):
+        os.kill(pids[name], STACKS)
     while json.loads((run_dir / 'status.json').read_text()).get('sim_time', 0) < 5.0:
         assert time.monotonic() < deadline and child.alive()
         time.sleep(0.1)
@@ -80,6 +85,8 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
                           str(run_dir)], capture_output=True, text=True, timeout=60, env=env)
     assert res.returncode == 0 and "agent 5's link (h5) is up again" in res.stdout, res.stderr
     out = finish(child, 300)
+    for name in ('sim', 'agent_1'):
+        assert 'most recent call first' in (run_dir / f'{name}.log').read_text(), name
     assert 'cut the link of agent 3' in out and 'restored the link of agent 3' in out, out
     data = json.loads((run_dir / 'summary.json').read_text())
     kinds = [(e['kind'], e['agent'], e['t']) for e in data['events'] if e['kind'] in (1, 2)]

@@ -38,7 +38,7 @@ from swarmlift.controller import (
 )
 from swarmlift_ros import auth, convert, qos, wire
 from swarmlift_ros.isolation import require_isolated
-from swarmlift_ros.process import arm_exit_deadline
+from swarmlift_ros.process import arm_exit_deadline, dump_stacks_on_signal
 from swarmlift_ros.tickprofile import stage_clock
 from swarmlift_ros.waitset import TickWait
 
@@ -296,6 +296,7 @@ class AgentNode(qos.LeanNode):
 
 def main(args=None) -> None:
     require_isolated('agent_node')
+    dump_stacks_on_signal()
     rclpy.init(args=args)
     node = executor = None
     try:

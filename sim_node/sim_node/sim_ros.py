@@ -50,7 +50,7 @@ from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
 from swarmlift_ros import auth, convert, diagnostics, qos, wire
 from swarmlift_ros.isolation import require_isolated
-from swarmlift_ros.process import arm_exit_deadline
+from swarmlift_ros.process import arm_exit_deadline, dump_stacks_on_signal
 from swarmlift_ros.scenarios import load
 from swarmlift_ros.tickprofile import stage_clock
 from swarmlift_ros.waitset import TickWait
@@ -559,6 +559,7 @@ class SimNode(Node):
 
 def main(args=None) -> None:
     require_isolated('sim_node')
+    dump_stacks_on_signal()
     rclpy.init(args=args)
     node = None
     code = 0

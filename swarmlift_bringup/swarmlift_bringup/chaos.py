@@ -47,6 +47,7 @@ from payload_msgs.msg import SimEvent
 from swarmlift_bringup.procs import descendants, reap
 from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import isolation
+from swarmlift_ros.process import STACKS
 
 PR_SET_CHILD_SUBREAPER = 36
 LOST, RECOVERED = SimEvent.AGENT_LOST, SimEvent.AGENT_RECOVERED
@@ -286,7 +287,15 @@ class Run:
             try:
                 return self.launcher.wait(wall_budget)
             except subprocess.TimeoutExpired:
-                self.violations.append(f'hang: the launcher still ran after {wall_budget:g} s')
+                self.violations.append(f'hang: the launcher still ran after {wall_budget:g} s '
+                                       f'(the stacks of its nodes are in their logs)')
+                for name, pid in self.folder.pids().items():   # evidence first
+                    if name != 'recorder':
+                        try:
+                            os.kill(pid, STACKS)
+                        except ProcessLookupError:
+                            pass
+                time.sleep(1.0)
                 os.killpg(self.launcher.pid, signal.SIGKILL)
                 return self.launcher.wait()
         finally:

@@ -42,7 +42,7 @@ from swarmlift_bringup.params import agent_params, rate_problems, sim_params, sp
 from swarmlift_bringup.procs import DEADLINE, ChildProcesses
 from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import auth, convert, diagnostics, hosts, isolation, rosnet
-from swarmlift_ros.process import arm_exit_deadline
+from swarmlift_ros.process import STACKS, arm_exit_deadline
 from swarmlift_ros.scenarios import load
 
 RECORDER = 'recorder'
@@ -52,6 +52,9 @@ RECORDER_STOP = 14.0
 RECORDER_DEADLINE = 20.0
 # wall s the launcher itself has to end once it began stopping (its children take <= 9 s each)
 LAUNCHER_EXIT_DEADLINE = 60.0
+# wall s without a move of sim time, once flying, after which the launcher has every node write
+# its threads' stacks to its log (process.STACKS): no wait of the sim lasts this long
+STALL_DUMP = 30.0
 # set for the launcher's own re-exec into a fresh namespace (--hosts): the switch and the hosts
 # are made there, never in a namespace others share (the test suite's, scripts/rosnet's)
 OWN_NAMESPACE = 'SWARMLIFT_LAUNCHER_OWN_NETNS'
@@ -248,6 +251,14 @@ class Launcher:
         return self._start(f'agent_{k}', host.prefix() + argv,
                            env=hosts.host_env(host.addr, int(os.environ['ROS_DOMAIN_ID'])))
 
+    def dump_stacks(self) -> None:
+        for name, child in self.procs.children.items():
+            if child.alive() and name != RECORDER:
+                try:
+                    os.kill(child.pid, STACKS)
+                except ProcessLookupError:
+                    pass
+
     def set_link(self, k: int, up: bool, sim_time: float) -> None:
         self.hosts.set_link(k, up)
         self.say(f'{"restored" if up else "cut"} the link of agent {k} ({hosts.link(k)}) at '
@@ -299,10 +310,19 @@ class Launcher:
     def _watch(self, monitor: Monitor) -> ExitCode:
         """Until the sim ends or an agent crashes: scheduled failures, start requests and the
         progress line, at most ten times a second (the monitor shares the sim's cores)."""
-        wall0 = time.monotonic()
+        wall0 = last_move = time.monotonic()
         last_print = last_status = 0.0
+        dumped = False
         while True:
             monitor.spin(0.1)
+            if monitor.sim_time != self.sim_time:
+                last_move = time.monotonic()
+            elif monitor.sim_time > 0 and not dumped and \
+                    time.monotonic() - last_move > STALL_DUMP:
+                dumped = True
+                self.say(f'the sim has not moved for {STALL_DUMP:g} s (t = '
+                         f'{monitor.sim_time:.2f} s): every node writes its stacks to its log')
+                self.dump_stacks()
             for ev in self.schedule.due(monitor.sim_time):
                 if ev.kind is FailureKind.LOSE:
                     self.kill_agent(ev.agent, monitor.sim_time)

@@ -7,8 +7,11 @@ it if it has not ended in time; this deadline is the node's own second line.
 
 from __future__ import annotations
 
+import faulthandler
 import signal
 
+# the signal on which a node writes every thread's Python stack to its log (stderr), and runs on
+STACKS = signal.SIGUSR2
 # wall s a node process has to end once its shutdown began (arm_exit_deadline)
 EXIT_DEADLINE = 5.0
 
@@ -28,3 +31,11 @@ def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
     # into it (a KeyboardInterrupt inside destroy_node)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_IGN)
+
+
+def dump_stacks_on_signal() -> None:
+    """From now on STACKS (SIGUSR2) makes this process write the Python stack of every thread
+    to stderr, its log, and run on: the launcher and the chaos test send it to a mission that
+    stopped moving, before they end it, so that a hang leaves its evidence (a stack that ends
+    in rclpy's C calls points below Python)."""
+    faulthandler.register(STACKS, all_threads=True, chain=False)
