@@ -279,6 +279,28 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
     assert at_kill - 150 <= fixed <= at_kill <= last['int'], (fixed, at_kill, last)
 
 
+@pytest.mark.ros
+def test_a_recorder_with_nothing_left_to_take_ends_at_once_on_sigint(procs, tmp_path):
+    """Its drain waits for 0.3 s without a message of the swarm: the reports on /diagnostics
+    (its own, ten a second) do not count (they did: every recorder's end took DRAIN_MAX)."""
+    from swarmlift_bringup.recorder import DRAIN_MAX
+    rec = procs.start('rec', [sys.executable, '-m', 'swarmlift_bringup.recorder', '--out',
+                              str(tmp_path / 'idle.mcap')],
+                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 60
+    while not (tmp_path / 'idle.mcap').exists():
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    time.sleep(1.0)   # it reports, and takes its own reports
+    t0 = time.monotonic()
+    procs.signal('rec', signal.SIGINT)
+    out, _ = rec.popen.communicate(timeout=30)
+    took = time.monotonic() - t0
+    assert rec.popen.returncode == 0, out
+    assert b'/diagnostics' in out        # it did record reports
+    assert took < DRAIN_MAX / 2, took    # 10.6 s before the fix, 0.9 here after
+
+
 def test_recorder_progress_is_the_oldest_pacing_topic():
     # back-pressure: the sim waits for the slowest queue of a recorder, never for commands
     from builtin_interfaces.msg import Time

@@ -116,6 +116,9 @@ class Recorder(Node):
         self.wanted = dict(topics)
         self.subscribed: set[str] = set()
         self.received = 0
+        # what the swarm sent (not /diagnostics, where this recorder and others report ten
+        # times a second): the drain at the end waits until this stops growing
+        self.received_swarm = 0
         self.paced = [t for t in self.wanted if paces_the_sim(t)]
         self.newest: dict[str, float] = {}   # topic that paces the sim: newest stamp written
         self.status_name = f'{diagnostics.RECORDER_PREFIX}{os.getpid()}: {out}'
@@ -180,6 +183,8 @@ class Recorder(Node):
         pub_ns = int(info.get('source_timestamp', 0))
         self.bag.write(topic, data, log_ns, pub_ns)
         self.received += 1
+        if topic != '/diagnostics':
+            self.received_swarm += 1
         if paces_the_sim(topic):
             self.newest[topic] = leading_stamp(data)
 
@@ -245,12 +250,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         while not stop['now']:
             ex.spin_once(timeout_sec=0.1)
-        # take what is still queued (0.3 s of quiet, DRAIN_MAX at most) before finishing
+        # take what is still queued (0.3 s of quiet, DRAIN_MAX at most) before finishing;
+        # quiet: nothing of the swarm's (the recorders' own reports on /diagnostics never stop:
+        # counted, every drain lasted DRAIN_MAX)
         quiet_since = start = time.monotonic()
         while time.monotonic() - quiet_since < 0.3 and time.monotonic() - start < DRAIN_MAX:
-            before = node.received
+            before = node.received_swarm
             ex.spin_once(timeout_sec=0.05)
-            if node.received != before:
+            if node.received_swarm != before:
                 quiet_since = time.monotonic()
     finally:
         node.bag.finish()
