@@ -122,3 +122,23 @@ def test_cut_link_refuses_a_mission_without_hosts_and_bad_input(tmp_path):
         res = subprocess.run([str(ROOT / 'scripts' / argv[0]), *argv[1:], '--run-dir',
                               str(run.path)], capture_output=True, text=True, timeout=60)
         assert res.returncode == 2 and needle in res.stderr, (argv, res.stderr)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_on_network_starts_the_swarm_as_on_real_machines_with_a_discovery_server(tmp_path):
+    """scripts/on_network, as each vehicle's computer and the ground station run it (here on
+    emulated hosts: every process on a host of its own, a Fast DDS discovery server on the
+    sim's): the lock-step run equals the in-process one; every agent ends on Ctrl-C."""
+    run_dir = tmp_path / 'run'
+    res = subprocess.run([sys.executable, '-m', 'swarmlift_ros.isolation', '--', sys.executable,
+                          str(HELPERS / 'real_machines.py'), 'nominal', '7', '3', str(run_dir),
+                          'server'], capture_output=True, text=True, timeout=400)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = json.loads(res.stdout.splitlines()[-1])
+    assert out == {'sim': 0, 'agents': [0] * 7}, (out, (run_dir / 'sim.log').read_text()[-2000:])
+    assert 'discovery server 198.18.0.1:11811' in (run_dir / 'agent_3.log').read_text()
+    got = np.load(run_dir / 'sim' / 'trajectory.npz')
+    ref = inprocess.run(shipped.load('nominal'), duration=3.0).traj
+    for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
+        assert np.array_equal(got[key], ref[key]), key

@@ -80,16 +80,31 @@ def dropped_by(log: pathlib.Path) -> dict:
     return ast.literal_eval(m[-1]) if m else {}
 
 
-def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path):
+@pytest.mark.parametrize('layout', ['one host', 'hosts'])
+def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout):
     """An intruder without the run's key forges and replays states to agent 2, forges its
-    commands and the mission: all dropped and counted, the run is the in-process one."""
+    commands and the mission: all dropped and counted, the run is the in-process one. On the
+    hosts layout (issue 18's red team) the intruder is a computer of its own plugged into the
+    swarm's switch (python -m swarmlift_ros.hosts: a host on the bridge, 198.18.0.250)."""
     scen = tmp_path / 'nominal_100hz.yaml'
     scen.write_text(f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_100hz\n'
                     'sim: {output_rate: 100.0}\n')
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', [str(scen), '--duration', '20', '--no-record'], run_dir)
-    intruder = procs.start('intruder', [sys.executable, str(HELPERS / 'intruder.py'), '2', '20'],
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    hosts = ['--hosts'] if layout == 'hosts' else []
+    child = launch(procs, 'launcher', [str(scen), '--duration', '20', '--no-record', *hosts],
+                   run_dir)
+    attack = [sys.executable, str(HELPERS / 'intruder.py'), '2', '20']
+    if hosts:
+        deadline = time.monotonic() + 60
+        while not (run_dir / 'env.json').exists():
+            assert time.monotonic() < deadline and child.alive()
+            time.sleep(0.05)
+        env = json.loads((run_dir / 'env.json').read_text())
+        pid = env['launcher_pid']
+        attack = ['nsenter', f'--net=/proc/{pid}/ns/net', f'--mount=/proc/{pid}/ns/mnt', '--',
+                  sys.executable, '-m', 'swarmlift_ros.hosts', env['ROS_DOMAIN_ID'], '--',
+                  *attack]
+    intruder = procs.start('intruder', attack, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     finish(child, 300)
     out = intruder.popen.communicate(timeout=60)[0].decode()
     sent = json.loads(out.strip().splitlines()[-1])

@@ -63,6 +63,7 @@ NOT_RUNNING = 0.1
 AFTER_NOT_RUNNING = 1.0  # wall s at least, after such a gap, before anyone is declared lost
 # wall s at most the sim waits at the end for its readers to acknowledge everything
 ACK_WAIT = 3.0
+SETTLE = 1.0       # wall s at most between 'all agents are in' and tick 0 (matching)
 WAIT_REPEAT = 5.0  # wall s between two 'waiting for' lines that say the same
 
 
@@ -181,6 +182,7 @@ class SimNode(Node):
             handler = functools.partial(self._on_cmd, k)
             waited.append((self.cmd_node.create_subscription(
                 AgentCommand, f'/agent_{k + 1}/cmd', handler, qos.COMMAND, raw=True), handler))
+        self.cmd_subs = [sub for sub, _ in waited]
         if cfg.lockstep and self.pacing.lead > 0:
             waited.append((self.cmd_node.create_subscription(
                 DiagnosticArray, '/diagnostics', self._on_diagnostics, qos.EVENTS),
@@ -361,6 +363,10 @@ class SimNode(Node):
                        self.get_subscriptions_info_by_topic(f'/agent_{k + 1}/cmd'))
                    for k in range(self.world.n))
 
+    def _commands_matched(self) -> bool:
+        return all(sub.get_publisher_count() >= max(1, self.count_publishers(sub.topic_name))
+                   for sub in self.cmd_subs)
+
     def _missing_agents(self) -> list[int]:
         """The agents (1-based) whose state nobody reads or whose cmd nobody publishes yet."""
         return [k + 1 for k in range(self.world.n)
@@ -386,10 +392,11 @@ class SimNode(Node):
             self.service_executor.spin_once(timeout_sec=0.0)
             if ready:
                 self.get_logger().info(f'all {self.world.n} agents are in: flying')
-                # the graph shows an endpoint a little before every peer has matched it
-                end = time.monotonic() + 1.0
-                while time.monotonic() < end:
-                    self.command_executor.spin_once(timeout_sec=0.05)
+                # the graph shows an endpoint a little before every peer has matched it: until
+                # each command reader has matched every writer the graph shows (1 s at most)
+                end = time.monotonic() + SETTLE
+                while time.monotonic() < end and not self._commands_matched():
+                    self.command_executor.spin_once(timeout_sec=0.02)
                 return
             self.command_executor.spin_once(timeout_sec=0.05)
         self.get_logger().warn('not every agent (or the recorder) appeared before the '

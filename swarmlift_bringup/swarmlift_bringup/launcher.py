@@ -46,6 +46,7 @@ from swarmlift_ros.process import STACKS, arm_exit_deadline
 from swarmlift_ros.scenarios import load
 
 RECORDER = 'recorder'
+DISCOVERY_SERVER = 'discovery_server'
 # wall s the recorder has from SIGINT to its end before SIGTERM (its drain takes up to 10 s),
 # and its guard's deadline
 RECORDER_STOP = 14.0
@@ -249,11 +250,12 @@ class Launcher:
             return self._start(f'agent_{k}', argv)
         host = self.hosts.agents[k]   # on its own host, with that host's ROS setting
         return self._start(f'agent_{k}', host.prefix() + argv,
-                           env=hosts.host_env(host.addr, int(os.environ['ROS_DOMAIN_ID'])))
+                           env=hosts.host_env(host.addr, int(os.environ['ROS_DOMAIN_ID']),
+                                              self.args.discovery))
 
     def dump_stacks(self) -> None:
         for name, child in self.procs.children.items():
-            if child.alive() and name != RECORDER:
+            if child.alive() and name not in (RECORDER, DISCOVERY_SERVER):  # not nodes of ours
                 try:
                     os.kill(child.pid, STACKS)
                 except ProcessLookupError:
@@ -284,15 +286,21 @@ class Launcher:
             # the launcher's namespace becomes the sim's host, with the switch
             self.hosts = hosts.Hosts(self.n)
             os.environ.update(hosts.host_env(hosts.address(hosts.SIM_HOST),
-                                             int(os.environ['ROS_DOMAIN_ID'])))
+                                             int(os.environ['ROS_DOMAIN_ID']),
+                                             self.args.discovery))
         self._write_files()
+        if self.args.discovery == 'server':   # first: every participant is its client
+            argv, env = hosts.discovery_server_argv()
+            self._start(DISCOVERY_SERVER, argv, env=env)
         self.say(f'scenario {self.sc.name}: n = {self.n}, {self.duration:g} s, run folder '
                  f'{self.run_dir}')
         if self.args.record:
             self.start_recorder()
+        # the sim first: its start-up (imports, the physics, its writers) is the longest, and
+        # it waits for the agents anyway
+        self._start('sim', sim_argv(self.run_folder))
         for k in range(1, self.n + 1):
             self.start_agent(k)
-        self._start('sim', sim_argv(self.run_folder))
         monitor = Monitor(self.say, with_clock=bool(self.schedule or self.link_events))
         try:
             code = self._watch(monitor)
@@ -401,7 +409,9 @@ class Launcher:
 
     def _stop_all(self) -> None:
         # the recorder last, so that it takes everything the others sent
-        self.procs.stop_many([m for m in self.procs.children if m != RECORDER])
+        # (and the discovery server after it, which every participant may still ask)
+        self.procs.stop_many([m for m in self.procs.children
+                              if m not in (RECORDER, DISCOVERY_SERVER)])
         if RECORDER in self.procs.children:  # it drains what is queued, then finishes the bag
             self.procs.stop(RECORDER, timeout=RECORDER_STOP)
         self.procs.stop_all()
@@ -478,6 +488,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help='every agent on an emulated host of its own (a network namespace with '
                     "a veth into one bridge, 198.18.0.0/24), the sim on the bridge's; DDS over "
                     'UDP with multicast discovery on the subnet, as on a LAN')
+    ap.add_argument('--discovery', choices=hosts.DISCOVERY, default='subnet',
+                    help="--hosts: how the participants find each other: 'subnet' (multicast, "
+                    "the default) or 'server' (a Fast DDS discovery server on the sim's host, "
+                    'ROS_DISCOVERY_SERVER)')
     ap.add_argument('--cut-link', nargs=2, action='append', default=[], metavar=('K', 'T'),
                     type=float, help="--hosts: take agent K's link down at sim time T "
                     '(repeatable)')
@@ -517,6 +531,8 @@ def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
                             speed_problem(args.max_speed, args.realtime)) if p]
     problems += rate_problems(sc, {'--clock-rate': args.clock_rate,
                                    '--payload-rate': args.payload_rate})
+    if args.discovery != 'subnet' and not args.hosts:
+        problems.append('--discovery needs --hosts (on one host discovery stays on loopback)')
     if (args.cut_link or args.restore_link) and not args.hosts:
         problems.append('--cut-link and --restore-link need --hosts (agents on hosts of their '
                         'own, linked by a network that can be cut)')

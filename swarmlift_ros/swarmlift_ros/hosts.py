@@ -83,11 +83,32 @@ def profile(addr: str) -> str:
     return path
 
 
-def host_env(addr: str, domain_id: int) -> dict[str, str]:
-    """The ROS environment of a process on the host with this address."""
-    return {isolation.MARK: 'host', HOST_MARK: addr,
-            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_DOMAIN_ID': str(domain_id),
-            'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp', isolation.PROFILES: profile(addr)}
+DISCOVERY = ('subnet', 'server')
+SERVER_PORT = 11811   # Fast DDS's default discovery server port
+
+
+def host_env(addr: str, domain_id: int, discovery: str = 'subnet') -> dict[str, str]:
+    """The ROS environment of a process on the host with this address: discovery by
+    multicast on the subnet, or through a Fast DDS discovery server on the sim's host."""
+    env = {isolation.MARK: 'host', HOST_MARK: addr,
+           'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_DOMAIN_ID': str(domain_id),
+           'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp', isolation.PROFILES: profile(addr)}
+    if discovery == 'server':
+        env['ROS_DISCOVERY_SERVER'] = f'{address(SIM_HOST)}:{SERVER_PORT}'
+    return env
+
+
+def discovery_server_argv() -> tuple[list[str], dict[str, str]]:
+    """The command and environment of the Fast DDS discovery server on the sim's host (the
+    Fast DDS wheel ships the binary in the venv's bin/, its libraries beside the wheels')."""
+    import glob
+    import sys
+    prefix = os.path.dirname(os.path.dirname(sys.executable))
+    binary = os.path.join(prefix, 'bin', 'fast-discovery-server')
+    libs = [os.path.join(prefix, 'lib')] + sorted(glob.glob(os.path.join(
+        prefix, 'lib', 'python3*', 'site-packages', 'ros_fastrtps.libs')))
+    env = {'LD_LIBRARY_PATH': os.pathsep.join(libs + [os.environ.get('LD_LIBRARY_PATH', '')])}
+    return [binary, '-i', '0', '-l', address(SIM_HOST), '-p', str(SERVER_PORT)], env
 
 
 def _ip(*args: str, ns_pid: int | None = None, batch: list[str] | None = None) -> str:
@@ -115,17 +136,15 @@ def _die_with_parent() -> None:
 
 
 @dataclass
-class AgentHost:
-    k: int
+class Host:
+    """An emulated host: its holder process (whose namespaces it is), address and link."""
     holder: subprocess.Popen
+    addr: str
+    link: str
 
     @property
     def pid(self) -> int:
         return self.holder.pid
-
-    @property
-    def addr(self) -> str:
-        return address(self.k)
 
     def prefix(self) -> list[str]:
         """Run a command on this host: in its network and mount namespaces."""
@@ -144,31 +163,17 @@ class Hosts:
                              f'holding nothing but loopback (here: {isolation.interfaces()})')
         if n > MAX_AGENTS:
             raise HostsError(f'{n} agents: the hosts layout has room for {MAX_AGENTS}')
-        self.agents: dict[int, AgentHost] = {}
+        self.agents: dict[int, Host] = {}
         _no_ipv6(None)
         _ip(batch=[f'link add {BRIDGE} type bridge', f'link set {BRIDGE} up',
                    f'addr add {address(SIM_HOST)}/{SUBNET.prefixlen} dev {BRIDGE}',
                    f'route add 224.0.0.0/4 dev {BRIDGE}'])
         try:
             for k in range(1, n + 1):
-                self._add(k)
+                self.agents[k] = plug_in(address(k), link(k))
         except BaseException:
             self.close()
             raise
-
-    def _add(self, k: int) -> None:
-        holder = subprocess.Popen(
-            ['unshare', '--net', '--mount', '--', 'sh', '-c',
-             'mount -t tmpfs -o mode=1777 swarmlift-shm /dev/shm && exec sleep infinity'],
-            stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
-        host = self.agents[k] = AgentHost(k, holder)
-        _wait_for_netns(holder)
-        _ip(batch=[f'link add {link(k)} type veth peer name eth0 netns {host.pid}',
-                   f'link set {link(k)} master {BRIDGE} up'])
-        _no_ipv6(host.pid, 'eth0')
-        _ip(ns_pid=host.pid, batch=[
-            'link set lo up', f'addr add {host.addr}/{SUBNET.prefixlen} dev eth0',
-            'link set eth0 up', 'route add 224.0.0.0/4 dev eth0'])
 
     def set_link(self, k: int, up: bool) -> None:
         _ip('link', 'set', link(k), 'up' if up else 'down')
@@ -191,6 +196,32 @@ class Hosts:
             if host.holder.poll() is None:
                 host.holder.kill()
                 host.holder.wait()
+
+
+def plug_in(addr: str, link_name: str) -> Host:
+    """A new host on the bridge of this namespace (which must hold one): a network and a mount
+    namespace (its own /dev/shm) held by a sleeping process that dies with this one, a veth
+    ``eth0`` with this address whose other end ``link_name`` is a port of the bridge."""
+    if ipaddress.ip_address(addr) not in SUBNET:
+        raise HostsError(f'{addr}: the hosts layout uses {SUBNET} only')
+    holder = subprocess.Popen(
+        ['unshare', '--net', '--mount', '--', 'sh', '-c',
+         'mount -t tmpfs -o mode=1777 swarmlift-shm /dev/shm && exec sleep infinity'],
+        stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+    host = Host(holder, addr, link_name)
+    try:
+        _wait_for_netns(holder)
+        _ip(batch=[f'link add {link_name} type veth peer name eth0 netns {host.pid}',
+                   f'link set {link_name} master {BRIDGE} up'])
+        _no_ipv6(host.pid, 'eth0')
+        _ip(ns_pid=host.pid, batch=[
+            'link set lo up', f'addr add {addr}/{SUBNET.prefixlen} dev eth0',
+            'link set eth0 up', 'route add 224.0.0.0/4 dev eth0'])
+    except BaseException:
+        holder.kill()
+        holder.wait()
+        raise
+    return host
 
 
 def _wait_for_netns(holder: subprocess.Popen, timeout: float = 5.0) -> None:
@@ -246,3 +277,28 @@ def per_tick(samples: list[dict], t0: float, t1: float, period: float) -> dict[i
     ticks = (b['t'] - a['t']) / period
     return {int(k): {key: (b['links'][k][key] - a['links'][k][key]) / ticks
                      for key in b['links'][k]} for k in b['links'] if k in a['links']}
+
+
+def _run_on_a_new_host(argv: list[str]) -> int:
+    """python -m swarmlift_ros.hosts DOMAIN -- CMD...: run CMD on a host of its own plugged into
+    the bridge of this (a running --hosts mission's) namespace, as a stranger's computer
+    plugged into the swarm's switch (the red-team test's intruder); its address is the
+    subnet's .250."""
+    domain, cmd = int(argv[0]), argv[2:]
+    if argv[1:2] != ['--'] or not cmd:
+        raise SystemExit('usage: python -m swarmlift_ros.hosts DOMAIN -- CMD [ARGS...]')
+    names = {i['ifname'] for i in json.loads(_ip('-j', 'link', 'show'))}
+    if BRIDGE not in names:
+        raise SystemExit(f'no {BRIDGE} here: run inside the namespace of a --hosts mission')
+    host = plug_in(str(SUBNET[250]), 'hx')
+    try:
+        env = dict(os.environ) | host_env(host.addr, domain)
+        return subprocess.run(host.prefix() + cmd, env=env).returncode
+    finally:
+        host.holder.kill()
+        host.holder.wait()
+
+
+if __name__ == '__main__':
+    import sys
+    sys.exit(_run_on_a_new_host(sys.argv[1:]))

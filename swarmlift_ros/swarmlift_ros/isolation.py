@@ -125,7 +125,7 @@ def is_isolated() -> bool:
 # the environment variables that make a process's ROS setting (ros_env, hosts.host_env): what a
 # run records for the processes that join it later
 ROS_KEYS = (MARK, 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID', 'RMW_IMPLEMENTATION',
-            PROFILES, HOST_MARK)
+            PROFILES, HOST_MARK, 'ROS_DISCOVERY_SERVER')
 
 
 def ros_env(domain_id: int | None = None) -> dict[str, str]:
