@@ -169,7 +169,8 @@ def test_ctrl_c_on_an_agent_and_an_own_node_in_its_place(terminals, tmp_path):
     t = terminals
     assert t.run('rosnet', 'up').returncode == 0
     run_dir = tmp_path / 'run'
-    t.start('sim', 'sim_node', str(NOMINAL), '--realtime', '--duration', '40', '--run-dir',
+    # 30 s of real time: the steps below take 15-20 s after the sim flies
+    t.start('sim', 'sim_node', str(NOMINAL), '--realtime', '--duration', '30', '--run-dir',
             str(run_dir))
     for k in range(1, 8):
         t.start(f'agent_{k}', 'agent_node', str(k), '--scenario', str(NOMINAL))

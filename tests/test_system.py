@@ -81,16 +81,20 @@ def dropped_by(log: pathlib.Path) -> dict:
 
 
 @pytest.mark.parametrize('layout', ['one host', 'hosts'])
-def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout):
+def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout, request):
     """An intruder without the run's key forges and replays states to agent 2, forges its
     commands and the mission: all dropped and counted, the run is the in-process one. On the
     hosts layout (issue 18's red team) the intruder is a computer of its own plugged into the
-    swarm's switch (python -m swarmlift_ros.hosts: a host on the bridge, 198.18.0.250)."""
+    swarm's switch (python -m swarmlift_ros.hosts: a host on the bridge, 198.18.0.250), and it
+    also replays agent 2's states and commands and the mission of an earlier run's bag (the
+    case 1 bag) with scripts/replay's program while the mission flies."""
     scen = tmp_path / 'nominal_100hz.yaml'
     scen.write_text(f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_100hz\n'
                     'sim: {output_rate: 100.0}\n')
     run_dir = tmp_path / 'run'
     hosts = ['--hosts'] if layout == 'hosts' else []
+    # the earlier run's bag, before this mission starts (a session fixture: made once)
+    bag = request.getfixturevalue('case1_bag')[0] / 'run.mcap' if hosts else None
     child = launch(procs, 'launcher', [str(scen), '--duration', '20', '--no-record', *hosts],
                    run_dir)
     attack = [sys.executable, str(HELPERS / 'intruder.py'), '2', '20']
@@ -101,13 +105,22 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout)
             time.sleep(0.05)
         env = json.loads((run_dir / 'env.json').read_text())
         pid = env['launcher_pid']
+        # at the recorded pace (200 messages/s), for as long as the intruder attacks (at ten
+        # times that pace, on these two cores, agent 2 was lost: README, known limits)
+        replay = (f'{sys.executable} -m swarmlift_bringup.replay {bag} --topics '
+                  f'/agent_2/state /agent_2/cmd /mission > {tmp_path}/replay.log 2>&1 & R=$!;')
         attack = ['nsenter', f'--net=/proc/{pid}/ns/net', f'--mount=/proc/{pid}/ns/mnt', '--',
                   sys.executable, '-m', 'swarmlift_ros.hosts', env['ROS_DOMAIN_ID'], '--',
-                  *attack]
+                  'sh', '-c', f'{replay} {" ".join(attack)}; kill -INT $R; wait']
     intruder = procs.start('intruder', attack, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     finish(child, 300)
     out = intruder.popen.communicate(timeout=60)[0].decode()
+    assert out.strip(), f'the intruder said nothing; its exit {intruder.popen.returncode}'
     sent = json.loads(out.strip().splitlines()[-1])
+    if hosts:   # the earlier run's messages went out while the mission flew
+        log = (tmp_path / 'replay.log').read_text()
+        m = re.search(r'replay: (?:published|interrupted after) (\d+) messages', log)
+        assert m and int(m.group(1)) > 100, log
     early = sent.pop('early_commands')   # before the sim's first tick (timing: 0 or more)
     assert sent == {'forged_states': 20, 'replayed_states': 20, 'garbage_states': 20,
                     'forged_commands': 20, 'forged_missions': 20}, out
@@ -297,7 +310,7 @@ def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, t
     run_dir = tmp_path / 'run'
     # the joined recorder, the kill and the start take about 20 s of wall time: the mission
     # is paced (uncapped, a faster machine ended it before the recorder had joined)
-    child = launch(procs, 'launcher', ['nominal', '--duration', '60', '--max-speed', '2',
+    child = launch(procs, 'launcher', ['nominal', '--duration', '50', '--max-speed', '2',
                                        '--no-record'], run_dir)
     deadline = time.monotonic() + 90
     while not (run_dir / 'pids.json').exists() or len(json.loads(

@@ -134,9 +134,12 @@ class AgentNode(qos.LeanNode):
         self.run = 0                         # the id of the run whose mission this agent flies
         self.answered = 0
         self.superseded = 0   # valid states not answered: a newer one had come with them
+        self.held: tuple[int, bytes] | None = None  # the newest state before the mission
         self.stages = stage_clock()   # SWARMLIFT_TICK_PROFILE: CPU per stage of the tick
         self.last_state = time.monotonic()   # wall time of the last state taken
         self.last_tick = -1
+        self.last_data = b''   # the bytes of the last state accepted
+        self.answered_tick, self.last_cmd = -1, b''   # the last answer, as sent
         self.silent = False
         self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
         # raw: a sealed message is checked on the bytes that came, then deserialized
@@ -253,21 +256,37 @@ class AgentNode(qos.LeanNode):
                          f'{self.agent_id}')
             return None
         if self.controller is None:
-            self._reject('no mission', 'no mission received yet')
+            # a state before the mission (over a network the two topics need not arrive in
+            # order): the newest one is held, and answered once the mission is in
+            if self.held is not None and self.held[0] != msg.tick:   # (not a resend of it)
+                self._reject('no mission', 'no mission received yet')
+            self.held = (msg.tick, data)
             return None
         if msg.run != self.run:
             self._reject('another run', f'a state of run {msg.run:x}, flying run '
                          f'{self.run:x}')
             return None
         if msg.tick <= self.last_tick:
+            if msg.tick == self.last_tick and data == self.last_data:
+                # the sim sent the state it waits for again (sim_ros.RESEND): its answer may
+                # have been lost (a flooded reader keeps the last 10): the same bytes again
+                if self.answered_tick == msg.tick:
+                    self._pub.publish(self.last_cmd)
+                return None
             self._reject('replayed', f'tick {msg.tick} after tick {self.last_tick}')
             return None
         self.last_state = time.monotonic()
         if self.silent:
             self.silent = False
             self.get_logger().info(f'states again (tick {msg.tick}, last {self.last_tick})')
-        self.last_tick = msg.tick
+        self.last_tick, self.last_data = msg.tick, data
         return msg
+
+    def answer_held(self) -> None:
+        """Answer the state that came before the mission, once the mission is in."""
+        if self.held is not None and self.controller is not None:
+            (_, data), self.held = self.held, None
+            self._on_states([(data, None)])
 
     def _answer(self, msg: wire.State) -> None:
         stages = self.stages
@@ -288,6 +307,7 @@ class AgentNode(qos.LeanNode):
         if stages:
             stages.mark('encode+seal')
         self._pub.publish(cmd)
+        self.answered_tick, self.last_cmd = msg.tick, cmd
         self.answered += 1
         if stages:
             stages.mark('publish')
@@ -311,6 +331,7 @@ def main(args=None) -> None:
             if node.controller is None:  # until the mission is in: wake up to take it
                 executor.spin_once(timeout_sec=POLL_WAIT)
                 node.poll()
+                node.answer_held()
             else:  # then only a state wakes the agent (which polls every POLL_EVERY ticks),
                 # or a silence of STATE_SILENCE, which it says in its log once
                 executor.spin_once(timeout_sec=STATE_SILENCE)

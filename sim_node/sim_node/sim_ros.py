@@ -63,6 +63,7 @@ NOT_RUNNING = 0.1
 AFTER_NOT_RUNNING = 1.0  # wall s at least, after such a gap, before anyone is declared lost
 # wall s at most the sim waits at the end for its readers to acknowledge everything
 ACK_WAIT = 3.0
+RESEND = 0.2       # wall s without an agent's answer after which its state is sent again
 SETTLE = 1.0       # wall s at most between 'all agents are in' and tick 0 (matching)
 WAIT_REPEAT = 5.0  # wall s between two 'waiting for' lines that say the same
 
@@ -149,6 +150,9 @@ class SimNode(Node):
         self.answered = np.full(n, -1, dtype=np.int64)     # last tick answered per agent
         self.fresh = 0                                     # good answers to the current tick
         self.taken = 0                                     # commands taken, good or not
+        self.sent: list[bytes] = [b''] * n                 # each agent's state, as sent
+        self.last_cmd: list[bytes] = [b''] * n             # each agent's answer, as taken
+        self.resent = 0                                    # states sent again (RESEND)
         self.last_heard = np.full(n, time.monotonic())     # wall time of the last good command
         self.centres = np.tile(sc.mission.start_centre, (n, 1))
         self.locks = [SenderLock() for _ in range(n)]
@@ -231,6 +235,8 @@ class SimNode(Node):
             return
         w = self.world
         if msg.tick <= self.answered[k]:
+            if msg.tick == self.answered[k] and data == self.last_cmd[k]:
+                return   # the agent sent its answer again (a state sent again: RESEND)
             self._reject(k, 'replayed', f'tick {msg.tick} after tick {self.answered[k]}')
             return
         problem = command_problem(msg, k + 1, self.cfg.max_force,
@@ -240,6 +246,7 @@ class SimNode(Node):
             return
         self.cmd[k] = msg.force
         self.answered[k] = msg.tick
+        self.last_cmd[k] = data
         self.fresh += msg.tick == w.tick
         self.centres[k] = msg.centre
         self.last_heard[k] = time.monotonic()
@@ -283,20 +290,32 @@ class SimNode(Node):
         stages = self.stages
         if stages:
             stages.mark('sense')
-            for pub, topic, data in zip(self.pub_state, self.state_topics, states, strict=True):
+        seal = None if self.sealer is None else self.sealer.seal
+        sent = self.sent
+        for k, (pub, topic, data) in enumerate(zip(self.pub_state, self.state_topics, states,
+                                                   strict=True)):
+            if stages:
                 stages.mark('encode')
-                data = data if self.sealer is None else self.sealer.seal(topic, data)
+            if seal is not None:
+                data = seal(topic, data)
+            if stages:
                 stages.mark('seal')
-                pub.publish(data)
+            pub.publish(data)
+            sent[k] = data
+            if stages:
                 stages.mark('publish')
-            return
-        if self.sealer is None:
-            for pub, data in zip(self.pub_state, states, strict=True):
-                pub.publish(data)
-            return
-        seal = self.sealer.seal
-        for pub, topic, data in zip(self.pub_state, self.state_topics, states, strict=True):
-            pub.publish(seal(topic, data))
+
+    def _resend(self) -> None:
+        """The current tick's state again, to every live agent that has not answered it: a
+        reader keeps the last 10 states, and anyone on the network can flood it (seen: an
+        intruder replaying a bag at 1000 states/s pushed agent 2's tick 0 out of its queue,
+        and the sim waited its whole startup timeout; a flood of commands can push out the
+        answer the same way). An agent that answered the state already sends its answer
+        again; the sim ignores an answer it has taken."""
+        w = self.world
+        for k in np.flatnonzero(~w.lost & (self.answered != w.tick)):
+            self.pub_state[k].publish(self.sent[k])
+            self.resent += 1
 
     def _publish_world(self) -> None:
         w = self.world
@@ -451,6 +470,9 @@ class SimNode(Node):
                 stages.mark('observers')
         if self.stages:
             self.get_logger().info(self.stages.line())
+        if self.resent:
+            self.get_logger().info(f'{self.resent} states sent again to agents that had not '
+                                   f'answered within {RESEND} s')
         wall = time.monotonic() - wall0
         rtf = w.t / wall if wall > 0 else math.nan
         for agent, count, detail in self.rejections.flush():
@@ -489,6 +511,7 @@ class SimNode(Node):
             # its time): as below, nobody's silence
             deadline = last + max(timeout, AFTER_NOT_RUNNING)
         live = w.n - int(w.lost.sum())
+        resend_at = last + RESEND
         while True:
             # counting good answers lets the exact check (an array scan) wait until it can
             # succeed
@@ -505,6 +528,9 @@ class SimNode(Node):
                     deadline = max(deadline + now - last - WAIT_STEP,
                                    now + max(timeout, AFTER_NOT_RUNNING))
                 last = now
+                if now >= resend_at:
+                    self._resend()
+                    resend_at = now + RESEND
                 if now >= deadline:
                     # answers that came while this process was not running are taken before
                     # anyone is declared silent

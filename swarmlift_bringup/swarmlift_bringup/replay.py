@@ -118,7 +118,12 @@ def main(argv: list[str] | None = None) -> int:
                     delay = due - time.monotonic()
                     if delay > 0:
                         time.sleep(delay)
-                    pubs[channel.topic].publish(message.data)
+                    try:
+                        pubs[channel.topic].publish(message.data)
+                    except Exception:   # noqa: BLE001 - rclpy's Ctrl-C: the context went away
+                        if rclpy.ok():
+                            raise
+                        raise KeyboardInterrupt from None
                     sent += 1
             if not args.loop:
                 break
@@ -128,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
             rclpy.spin_once(node, timeout_sec=0.05)
         print(f'replay: published {sent} messages on {len(pubs)} topics')
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        print(f'replay: interrupted after {sent} messages', flush=True)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -3,8 +3,9 @@ PyPI is built without it): every AgentState, AgentCommand and Mission ends with 
 payload_msgs/Seal, whose ``mac`` is a keyed BLAKE2b-256 (RFC 7693; hashlib, standard library)
 over the message's serialized CDR bytes before the mac (the ``run`` id included), under a key
 of the message's topic. Keyed BLAKE2 is a MAC by design (no HMAC construction needed); it was
-chosen over HMAC-SHA256 for the tick path: 1.0 against 2.7 us per message here, and far less
-code to run cold between two ticks (issue 16).
+chosen over HMAC-SHA256 for the tick path: a whole seal costs less than the HMAC alone
+(scripts/bench_lockstep --auth-cost times both), and far less code runs cold between two
+ticks (issue 16).
 
 - One secret per run (32 random bytes; the launcher makes one in the run folder, ``rosnet up``
   one for its network, an operator gives one on real machines), read from a file only its

@@ -93,8 +93,9 @@ class TickWait:
 
     def poll(self) -> int:
         """Take and handle one message of every subscription that has one, without waiting:
-        a take that finds nothing costs about 1.5 us, a wait about 100 (its futex sleep and
-        wake), so a caller that expects messages to be there already looks first."""
+        a take that finds nothing costs far less than a wait, even one with a zero timeout (its
+        futex sleep and wake; scripts/bench_lockstep --stages prints both), so a caller that
+        expects messages to be there already looks first."""
         stages = self._stages
         handled = 0
         for sub, handler in self._entries:
