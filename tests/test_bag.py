@@ -223,11 +223,14 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
         time.sleep(0.2)
 
     def fly(seconds, *recording):
-        """Until the recorders write data, then until the mission has flown this much further
-        (a busy machine is slow)."""
+        """Until the sim paces on each recorder (its bag has every pacing topic, the payload
+        state among them: a file's size said nothing of that, 149 payload states were seen
+        after 4 s), then until the mission has flown this much further."""
         deadline = time.monotonic() + 120
-        while any(not (tmp_path / f'{name}.mcap').exists() or
-                  (tmp_path / f'{name}.mcap').stat().st_size < 20000 for name in recording):
+        pids = [procs.children[f'rec_{name}'].pid for name in recording]
+        while not all(any(f'recorder {pid}: ' in ln and 'its bag is waited for' in ln
+                          for ln in (run_dir / 'sim.log').read_text().splitlines())
+                      for pid in pids):
             assert time.monotonic() < deadline
             time.sleep(0.1)
         t0 = RunFolder(run_dir).status().get('sim_time', 0.0)
@@ -248,6 +251,13 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
     procs.signal('rec_int', signal.SIGINT)
     stopped('int', rec_int)
     rec_kill.popen.wait(timeout=10)
+    # the sim notes the killed recorder's silence after recorder_timeout (1 s) of it; the
+    # mission ends only then (the SIGINTed recorder's drain ends in about 1 s now)
+    deadline = time.monotonic() + 60
+    while not any(f'recorder {rec_kill.pid}: ' in ln and 'no longer waited for' in ln
+                  for ln in (run_dir / 'sim.log').read_text().splitlines()):
+        assert time.monotonic() < deadline, (run_dir / 'sim.log').read_text()[-2000:]
+        time.sleep(0.2)
     os.kill(child.pid, signal.SIGINT)
     child.popen.communicate(timeout=60)
     def last_tick(path):

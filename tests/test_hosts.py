@@ -55,11 +55,16 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
     """Seven agents on seven hosts: the lock-step run equals the in-process one bit for bit
     until agent 3's link is cut at 2 s; Fast DDS keeps no shared memory anywhere (UDP only); the
     cut agent is declared lost, and taken live again once its link is back (its process lived
-    on); the same for agent 5's link, cut by scripts/cut_link --for 1.5 as a user would."""
+    on); the same for agent 5's link, cut by scripts/cut_link --for 1.5 as a user would, and
+    for a partition of agents 6 and 7 cut off together."""
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--hosts', '--duration', '12', '--max-speed',
                                        '1', '--no-record', '--cut-link', '3', '2.0',
-                                       '--restore-link', '3', '4.0'], run_dir)
+                                       '--restore-link', '3', '4.0',
+                                       # a partition: agents 6 and 7 cut off together
+                                       '--cut-link', '6', '9.5', '--cut-link', '7', '9.5',
+                                       '--restore-link', '6', '11.0',
+                                       '--restore-link', '7', '11.0'], run_dir)
     deadline = time.monotonic() + 90
     while not (run_dir / 'status.json').exists() or \
             json.loads((run_dir / 'status.json').read_text()).get('sim_time', 0) < 1.0:
@@ -90,8 +95,13 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
     assert 'cut the link of agent 3' in out and 'restored the link of agent 3' in out, out
     data = json.loads((run_dir / 'summary.json').read_text())
     kinds = [(e['kind'], e['agent'], e['t']) for e in data['events'] if e['kind'] in (1, 2)]
-    assert [(k, a) for k, a, _ in kinds] == [(1, 3), (2, 3), (1, 5), (2, 5)], kinds
-    assert 2.0 <= kinds[0][2] < 4.0 <= kinds[1][2] < kinds[2][2], kinds
+    by_agent = {a: [(k, t) for k, a2, t in kinds if a2 == a] for a in range(1, 8)}
+    assert [k for k, _ in by_agent[3]] == [1, 2] and [k for k, _ in by_agent[5]] == [1, 2], kinds
+    assert 2.0 <= by_agent[3][0][1] < 4.0 <= by_agent[3][1][1] < by_agent[5][0][1], kinds
+    for a in (6, 7):   # the partition: both lost once cut, both back once restored
+        assert [k for k, _ in by_agent[a]] == [1, 2], kinds
+        assert 9.5 <= by_agent[a][0][1] < 11.0 <= by_agent[a][1][1], kinds
+    assert not by_agent[1] and not by_agent[2] and not by_agent[4], kinds
     # what crossed each agent's link per tick while all flew (the bridge port's counters):
     # its own state (at most the six others as neighbours), the transport's headers, /clock
     # and heartbeats; the smallest state of another agent (140 bytes, and its headers) would
@@ -126,18 +136,22 @@ def test_cut_link_refuses_a_mission_without_hosts_and_bad_input(tmp_path):
 
 @pytest.mark.ros
 @pytest.mark.slow
-def test_on_network_starts_the_swarm_as_on_real_machines_with_a_discovery_server(tmp_path):
+@pytest.mark.parametrize('discovery, says', [
+    ('server', 'discovery server 198.18.0.1:11811'),
+    ('peers', 'discovery static peers 198.18.0.1')])   # multicast off: the peers alone
+def test_on_network_starts_the_swarm_as_on_real_machines(tmp_path, discovery, says):
     """scripts/on_network, as each vehicle's computer and the ground station run it (here on
-    emulated hosts: every process on a host of its own, a Fast DDS discovery server on the
-    sim's): the lock-step run equals the in-process one; every agent ends on Ctrl-C."""
+    emulated hosts: every process on a host of its own), with a Fast DDS discovery server on
+    the sim's host, or static peers (the sim every vehicle, each vehicle the sim): the
+    lock-step run equals the in-process one; every agent ends on Ctrl-C."""
     run_dir = tmp_path / 'run'
     res = subprocess.run([sys.executable, '-m', 'swarmlift_ros.isolation', '--', sys.executable,
                           str(HELPERS / 'real_machines.py'), 'nominal', '7', '3', str(run_dir),
-                          'server'], capture_output=True, text=True, timeout=400)
+                          discovery], capture_output=True, text=True, timeout=400)
     assert res.returncode == 0, res.stderr[-3000:]
     out = json.loads(res.stdout.splitlines()[-1])
     assert out == {'sim': 0, 'agents': [0] * 7}, (out, (run_dir / 'sim.log').read_text()[-2000:])
-    assert 'discovery server 198.18.0.1:11811' in (run_dir / 'agent_3.log').read_text()
+    assert says in (run_dir / 'agent_3.log').read_text()
     got = np.load(run_dir / 'sim' / 'trajectory.npz')
     ref = inprocess.run(shipped.load('nominal'), duration=3.0).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):

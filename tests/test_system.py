@@ -80,6 +80,19 @@ def dropped_by(log: pathlib.Path) -> dict:
     return ast.literal_eval(m[-1]) if m else {}
 
 
+def on_a_host_of_its_own(run_dir, child, cmd):
+    """``cmd`` run on a computer of its own plugged into the switch of the --hosts mission of
+    ``run_dir`` (python -m swarmlift_ros.hosts, in the launcher's namespace: 198.18.0.250)."""
+    deadline = time.monotonic() + 60
+    while not (run_dir / 'env.json').exists():
+        assert time.monotonic() < deadline and child.alive()
+        time.sleep(0.05)
+    env = json.loads((run_dir / 'env.json').read_text())
+    pid = env['launcher_pid']
+    return ['nsenter', f'--net=/proc/{pid}/ns/net', f'--mount=/proc/{pid}/ns/mnt', '--',
+            sys.executable, '-m', 'swarmlift_ros.hosts', env['ROS_DOMAIN_ID'], '--', *cmd]
+
+
 @pytest.mark.parametrize('layout', ['one host', 'hosts'])
 def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout, request):
     """An intruder without the run's key forges and replays states to agent 2, forges its
@@ -99,19 +112,12 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
                    run_dir)
     attack = [sys.executable, str(HELPERS / 'intruder.py'), '2', '20']
     if hosts:
-        deadline = time.monotonic() + 60
-        while not (run_dir / 'env.json').exists():
-            assert time.monotonic() < deadline and child.alive()
-            time.sleep(0.05)
-        env = json.loads((run_dir / 'env.json').read_text())
-        pid = env['launcher_pid']
         # at the recorded pace (200 messages/s), for as long as the intruder attacks (at ten
         # times that pace, on these two cores, agent 2 was lost: README, known limits)
         replay = (f'{sys.executable} -m swarmlift_bringup.replay {bag} --topics '
                   f'/agent_2/state /agent_2/cmd /mission > {tmp_path}/replay.log 2>&1 & R=$!;')
-        attack = ['nsenter', f'--net=/proc/{pid}/ns/net', f'--mount=/proc/{pid}/ns/mnt', '--',
-                  sys.executable, '-m', 'swarmlift_ros.hosts', env['ROS_DOMAIN_ID'], '--',
-                  'sh', '-c', f'{replay} {" ".join(attack)}; kill -INT $R; wait']
+        attack = on_a_host_of_its_own(run_dir, child, [
+            'sh', '-c', f'{replay} {" ".join(attack)}; kill -INT $R; wait'])
     intruder = procs.start('intruder', attack, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     finish(child, 300)
     out = intruder.popen.communicate(timeout=60)[0].decode()
@@ -184,18 +190,21 @@ def test_a_mission_of_more_than_32_agents_flies(procs, tmp_path):
     assert not [e for e in run_summary(run_dir)['events'] if e['kind'] == 1]
 
 
-def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path):
+@pytest.mark.parametrize('layout', ['one host', 'hosts'])
+def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path, layout):
     """What the seals buy: with --no-auth the same intruder's states reach agent 2 and its
     answers (or the intruder's commands) reach the sim, and the run leaves the in-process
-    one."""
+    one; on the hosts layout from the intruder's own computer on the switch."""
     run_dir = tmp_path / 'run'
+    hosts = ['--hosts'] if layout == 'hosts' else []
     child = launch(procs, 'launcher', ['nominal', '--duration', '8', '--no-record',
-                                       '--no-auth'], run_dir)
+                                       '--no-auth', *hosts], run_dir)
     # no early commands: unsealed they would take agent 2's lock, and the sim would wait its
     # startup timeout (60 s) for agent 2's first answer; the forged states are enough
-    intruder = procs.start('intruder', [sys.executable, str(HELPERS / 'intruder.py'), '2', '20',
-                                        '--no-early'],
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    attack = [sys.executable, str(HELPERS / 'intruder.py'), '2', '20', '--no-early']
+    if hosts:
+        attack = on_a_host_of_its_own(run_dir, child, attack)
+    intruder = procs.start('intruder', attack, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     finish(child, 300)
     intruder.popen.communicate(timeout=60)
     assert not (run_dir / 'auth.key').exists()

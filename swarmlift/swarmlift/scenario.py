@@ -55,7 +55,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     'world': {'obstacles': ('points',), 'wind': ('wind',)},
     'payload_shape': {'radius': ('pos',), 'length': ('pos',)},
     'sim': {'control_period': ('pos',), 'physics_dt': ('pos',), 'output_rate': ('pos',),
-            'loss_timeout': ('pos',)},
+            'loss_timeout': ('pos',), 'lost_hold': ('nonneg',)},
     'failures': {},
 }
 WIND_KEYS = {'amplitude': 'nonneg', 'frequency': 'nonneg', 'direction': 'vec3',
@@ -183,6 +183,9 @@ class Scenario:
     payload_length: float
     source: str
     raw: dict
+    # sim s a vehicle whose agent is lost (killed, or cut off) holds the last input it had
+    # before it goes to zero: its failsafe (0: zero at once)
+    lost_hold: float = 0.0
 
     @property
     def ticks(self) -> int:
@@ -425,4 +428,5 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         output_rate=float(sim.get('output_rate', 10.0)),
         loss_timeout=float(sim.get('loss_timeout', 0.5)),
         payload_radius=float(shape.get('radius', 5.0)),
-        payload_length=float(shape.get('length', 10.0)), source=source, raw=data)
+        payload_length=float(shape.get('length', 10.0)), source=source, raw=data,
+        lost_hold=float(sim.get('lost_hold', 0.0)))

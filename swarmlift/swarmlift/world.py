@@ -21,6 +21,8 @@ class World:
         self.view = self.model.layout.view(self.x)
         self.tick = 0
         self.lost = np.zeros(sc.physics.n, dtype=bool)
+        self.lost_since = np.full(sc.physics.n, np.nan)   # sim s each lost agent was lost at
+        self.applied = np.zeros((sc.physics.n, 3))        # the input of the last step
         self.tensions = self.model.tensions(self.x)
 
     @property
@@ -37,9 +39,17 @@ class World:
                      self.sc.detection_radius)
 
     def step(self, u: np.ndarray) -> None:
-        """One control period with u (n, 3) held; a lost agent's input is zero (no control)."""
+        """One control period with u (n, 3) held. A lost agent's vehicle gets no control: it
+        holds the input it last had for the scenario's ``lost_hold`` s (its failsafe), then
+        zero."""
         if self.lost.any():
-            u = np.where(self.lost[:, None], 0.0, u)
+            since = self.lost_since
+            since[self.lost & np.isnan(since)] = self.t
+            keep = self.lost & (self.t - since < self.sc.lost_hold - 1e-9)
+            u = np.where(self.lost[:, None], np.where(keep[:, None], self.applied, 0.0), u)
+        if not np.isnan(self.lost_since).all():
+            self.lost_since[~self.lost] = np.nan
+        self.applied = np.array(u, dtype=float)
         self.stepper.advance(self.x, u, self.sc.wind_force(self.t))
         self.tensions = self.stepper.last_tensions
         self.tick += 1

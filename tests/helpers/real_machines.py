@@ -4,7 +4,7 @@ made inside this process's private namespace, which nothing leaves). Run by
 tests/test_hosts.py through ``python -m swarmlift_ros.isolation --``; prints JSON: the exit
 codes of the sim and of each agent (after a Ctrl-C once the sim has ended).
 
-    python tests/helpers/real_machines.py SCENARIO N DURATION RUN_DIR subnet|server
+    python tests/helpers/real_machines.py SCENARIO N DURATION RUN_DIR subnet|server|peers
 """
 
 import json
@@ -32,10 +32,15 @@ def main():
     env = {k: v for k, v in os.environ.items() if k not in isolation.ROS_KEYS}
     started = []
 
+    sim_addr = hosts.address(hosts.SIM_HOST)
+
     def start(prefix, addr, name, *cmd):
         net = ['--domain', DOMAIN, '--interface', addr]
         if discovery == 'server':
-            net += ['--discovery-server', f'{hosts.address(hosts.SIM_HOST)}:{hosts.SERVER_PORT}']
+            net += ['--discovery-server', f'{sim_addr}:{hosts.SERVER_PORT}']
+        elif discovery == 'peers':   # the ground station knows every vehicle, each vehicle it
+            net += ['--peers', ';'.join(h.addr for h in layout.agents.values())
+                    if addr == sim_addr else sim_addr]
         log = open(run_dir / f'{name}.log', 'w')
         p = subprocess.Popen([*prefix, str(ROOT / 'scripts' / 'on_network'), *net, '--', *cmd],
                              env=env, stdout=log, stderr=subprocess.STDOUT,
