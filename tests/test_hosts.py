@@ -156,3 +156,20 @@ def test_on_network_starts_the_swarm_as_on_real_machines(tmp_path, discovery, sa
     ref = inprocess.run(shipped.load('nominal'), duration=3.0).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
         assert np.array_equal(got[key], ref[key]), key
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_mission_on_hosts_with_static_peers_flies_the_in_process_run(procs, tmp_path):
+    """run_mission --hosts --discovery peers: no multicast, the sim's host knows every agent's
+    address and each agent's the sim's (ROS_STATIC_PEERS); the run is the in-process one."""
+    run_dir = tmp_path / 'run'
+    finish(launch(procs, 'launcher', ['nominal', '--hosts', '--discovery', 'peers',
+                                      '--duration', '3', '--no-record'], run_dir), 300)
+    env = json.loads((run_dir / 'env.json').read_text())
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    assert env['ROS_STATIC_PEERS'].split(';') == [hosts.address(k) for k in range(1, 8)]
+    got = np.load(run_dir / 'trajectory.npz')
+    ref = inprocess.run(shipped.load('nominal'), duration=3.0).traj
+    for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
+        assert np.array_equal(got[key], ref[key]), key

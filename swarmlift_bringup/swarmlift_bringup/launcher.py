@@ -285,9 +285,9 @@ class Launcher:
         if self.args.hosts:
             # the launcher's namespace becomes the sim's host, with the switch
             self.hosts = hosts.Hosts(self.n)
-            os.environ.update(hosts.host_env(hosts.address(hosts.SIM_HOST),
-                                             int(os.environ['ROS_DOMAIN_ID']),
-                                             self.args.discovery))
+            os.environ.update(hosts.host_env(
+                hosts.address(hosts.SIM_HOST), int(os.environ['ROS_DOMAIN_ID']),
+                self.args.discovery, [h.addr for h in self.hosts.agents.values()]))
         self._write_files()
         if self.args.discovery == 'server':   # first: every participant is its client
             argv, env = hosts.discovery_server_argv()
@@ -490,8 +490,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     'UDP with multicast discovery on the subnet, as on a LAN')
     ap.add_argument('--discovery', choices=hosts.DISCOVERY, default='subnet',
                     help="--hosts: how the participants find each other: 'subnet' (multicast, "
-                    "the default) or 'server' (a Fast DDS discovery server on the sim's host, "
-                    'ROS_DISCOVERY_SERVER)')
+                    "the default), 'server' (a Fast DDS discovery server on the sim's host, "
+                    "ROS_DISCOVERY_SERVER) or 'peers' (ROS_STATIC_PEERS: the sim's host knows "
+                    "every agent's, each agent's the sim's; no multicast)")
     ap.add_argument('--cut-link', nargs=2, action='append', default=[], metavar=('K', 'T'),
                     type=float, help="--hosts: take agent K's link down at sim time T "
                     '(repeatable)')

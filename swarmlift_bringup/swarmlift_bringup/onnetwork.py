@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f'on_network: error: {p}', file=sys.stderr)
         return 2
     env = dict(os.environ)
-    for key in isolation.ROS_KEYS + ('ROS_STATIC_PEERS',):
+    for key in isolation.ROS_KEYS:
         env.pop(key, None)
     env.update({isolation.OPT_OUT: '1', 'ROS_DOMAIN_ID': str(args.domain),
                 'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp',

@@ -83,18 +83,24 @@ def profile(addr: str) -> str:
     return path
 
 
-DISCOVERY = ('subnet', 'server')
+DISCOVERY = ('subnet', 'server', 'peers')
 SERVER_PORT = 11811   # Fast DDS's default discovery server port
 
 
-def host_env(addr: str, domain_id: int, discovery: str = 'subnet') -> dict[str, str]:
+def host_env(addr: str, domain_id: int, discovery: str = 'subnet',
+             peers: list[str] | None = None) -> dict[str, str]:
     """The ROS environment of a process on the host with this address: discovery by
-    multicast on the subnet, or through a Fast DDS discovery server on the sim's host."""
+    multicast on the subnet, through a Fast DDS discovery server on the sim's host, or with
+    static peers and no multicast (``peers``: the sim's host knows every agent's, an agent's
+    host the sim's)."""
     env = {isolation.MARK: 'host', HOST_MARK: addr,
            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_DOMAIN_ID': str(domain_id),
            'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp', isolation.PROFILES: profile(addr)}
     if discovery == 'server':
         env['ROS_DISCOVERY_SERVER'] = f'{address(SIM_HOST)}:{SERVER_PORT}'
+    elif discovery == 'peers':
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'   # with peers: them, no multicast
+        env['ROS_STATIC_PEERS'] = ';'.join(peers or [address(SIM_HOST)])
     return env
 
 

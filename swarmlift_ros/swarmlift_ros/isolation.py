@@ -114,9 +114,8 @@ def is_isolated() -> bool:
         return True
     if mark == 'host':
         from swarmlift_ros import hosts
-        return hosts.on_own_host() and \
-            os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'SUBNET' and \
-            'ROS_DOMAIN_ID' in os.environ
+        return hosts.on_own_host() and 'ROS_DOMAIN_ID' in os.environ and \
+            os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') in ('SUBNET', 'LOCALHOST')
     return mark == 'netns' and in_private_netns() and \
         os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST' and \
         'ROS_DOMAIN_ID' in os.environ
@@ -125,7 +124,7 @@ def is_isolated() -> bool:
 # the environment variables that make a process's ROS setting (ros_env, hosts.host_env): what a
 # run records for the processes that join it later
 ROS_KEYS = (MARK, 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID', 'RMW_IMPLEMENTATION',
-            PROFILES, HOST_MARK, 'ROS_DISCOVERY_SERVER')
+            PROFILES, HOST_MARK, 'ROS_DISCOVERY_SERVER', 'ROS_STATIC_PEERS')
 
 
 def ros_env(domain_id: int | None = None) -> dict[str, str]:
@@ -199,6 +198,8 @@ def exec_isolated(argv: Sequence[str], domain_id: int | None = None,
     env.pop(MARK, None)
     env.pop(JOINED, None)
     env.pop(HOST_MARK, None)
+    for key in ('ROS_DISCOVERY_SERVER', 'ROS_STATIC_PEERS'):   # a user's, for a real network
+        env.pop(key, None)
     env.update(extra_env or {})
     env[OUTER] = os.readlink('/proc/self/ns/net')
     env[OUTER_MNT] = os.readlink('/proc/self/ns/mnt')
