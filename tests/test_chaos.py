@@ -40,9 +40,10 @@ def test_the_record_check_tells_stalls_from_missing_or_foreign_events():
 def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):
     # the faults come by sim time, their outcomes take wall time: uncapped, a faster system
     # flies further meanwhile (30 s missions at 3x real time: a fault was skipped as too
-    # late); at 2x a 40 s mission gives every machine 20 s of wall time
+    # late); at 1.5x a 40 s mission gives every machine 27 s of wall time (at 2x, seed 33's
+    # restart of agent 6 at 35 s left its SIGKILL ending no time: the mission completed)
     res = subprocess.run([str(ROOT / 'scripts' / 'chaos'), '--seeds', *SEEDS, '--duration',
-                          '40', '--max-speed', '2', '--out', str(tmp_path)],
+                          '40', '--max-speed', '1.5', '--out', str(tmp_path)],
                          capture_output=True, text=True, timeout=900)
     print(res.stdout)
     report = json.loads((tmp_path / 'chaos.json').read_text())
