@@ -122,7 +122,9 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     finish(child, 300)
     out = intruder.popen.communicate(timeout=60)[0].decode()
     assert out.strip(), f'the intruder said nothing; its exit {intruder.popen.returncode}'
-    sent = json.loads(out.strip().splitlines()[-1])
+    lines = [line for line in out.splitlines() if line.startswith('{')]
+    assert lines, f'the intruder printed no JSON line (exit {intruder.popen.returncode}):\n{out}'
+    sent = json.loads(lines[-1])
     if hosts:   # the earlier run's messages went out while the mission flew
         log = (tmp_path / 'replay.log').read_text()
         m = re.search(r'replay: (?:published|interrupted after) (\d+) messages', log)

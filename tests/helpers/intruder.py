@@ -66,10 +66,14 @@ def main() -> None:
     if pub_cmd is None:
         pub_cmd = node.create_publisher(AgentCommand, f'/agent_{k}/cmd', qos.COMMAND)
     pub_mission = node.create_publisher(MissionMsg, '/mission', qos.MISSION)
-    end = time.monotonic() + 10.0
-    while (pub_state.get_subscription_count() == 0 or pub_cmd.get_subscription_count() == 0) \
-            and time.monotonic() < end:
+    # until its writers are matched and it holds a genuine state to replay (on the hosts layout
+    # the sim may fly past 2 s before this reader is matched: then it has captured nothing yet)
+    end = time.monotonic() + 30.0
+    while (pub_state.get_subscription_count() == 0 or pub_cmd.get_subscription_count() == 0
+           or not seen['raw']) and time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
+    if not seen['raw']:
+        raise SystemExit('intruder: no state of agent %d captured in 30 s' % k)
     sent = {'early_commands': early, 'forged_states': 0, 'replayed_states': 0,
             'garbage_states': 0, 'forged_commands': 0, 'forged_missions': 0}
     for _ in range(rounds):
