@@ -1,9 +1,20 @@
 """What the benchmarks share: a nominal scenario with n agents and the launcher command."""
 
+import os
 import pathlib
+import platform
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def machine() -> str:
+    """The machine a benchmark's figures come from: the CPU's model name, its cores and the
+    Python version (the first line every benchmark prints)."""
+    cpu = next((ln.split(':', 1)[1].strip() for ln in
+                pathlib.Path('/proc/cpuinfo').read_text().splitlines()
+                if ln.startswith('model name')), platform.processor() or platform.machine())
+    return f'{cpu}, {os.cpu_count()} cores; python {platform.python_version()}'
 
 
 def nominal_with(tmp: str, n: int) -> pathlib.Path:

@@ -15,7 +15,6 @@ import json
 import math
 import os
 import pathlib
-import platform
 import signal
 import socket
 import subprocess
@@ -24,6 +23,7 @@ import tempfile
 import time
 
 import yaml
+from _mission import machine
 
 from swarmlift_bringup import campaign
 from swarmlift_ros import isolation
@@ -60,9 +60,6 @@ def main():
     ap.add_argument('--duration', type=float, default=60.0)
     args = ap.parse_args()
     isolation.ensure_isolated(shared=False)
-    cpu = next((ln.split(':', 1)[1].strip() for ln in
-                pathlib.Path('/proc/cpuinfo').read_text().splitlines()
-                if ln.startswith('model name')), platform.processor())
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
         spec = yaml.safe_load((ROOT / 'swarmlift_bringup/swarmlift_bringup/campaigns/'
@@ -102,7 +99,7 @@ def main():
     rows = [r for _, r in results.values()]
     assert all(r == rows[0] for r in rows), 'the rows differ between configurations'
     one = results['local cluster, 1 worker'][0]
-    print(f'machine: {cpu}, {len(os.sched_getaffinity(0))} cores; {args.cases} '
+    print(f'machine: {machine()} ({len(os.sched_getaffinity(0))} usable); {args.cases} '
           f'cases of agent_failures, {args.duration:g} s sim each; rows identical in every '
           'configuration')
     print('| configuration | cases per minute | scaling efficiency (rate / (workers x rate of '

@@ -16,15 +16,13 @@ state would carry at least one more state (the smallest is in the table) per tic
 
 import argparse
 import json
-import os
 import pathlib
-import platform
 import statistics
 import subprocess
 import sys
 import tempfile
 
-from _mission import launcher, nominal_with
+from _mission import launcher, machine, nominal_with
 
 from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import hosts, isolation, wire
@@ -51,11 +49,8 @@ def main():
     ap.add_argument('--repeats', type=int, default=3)
     args = ap.parse_args()
     isolation.ensure_isolated(shared=False)
-    cpu = next((ln.split(':', 1)[1].strip() for ln in
-                pathlib.Path('/proc/cpuinfo').read_text().splitlines()
-                if ln.startswith('model name')), platform.processor())
     period = load('nominal').control_period
-    print(f'machine: {cpu}, {os.cpu_count()} cores; python {platform.python_version()}; '
+    print(f'machine: {machine()}; '
           f'nominal mission, {args.duration:g} s sim per run, {args.repeats} alternating repeats')
     rows, traffic = [], []
     for n in args.sizes:

@@ -32,14 +32,13 @@ import argparse
 import json
 import os
 import pathlib
-import platform
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 
-from _mission import ROOT, launcher, nominal_with
+from _mission import ROOT, launcher, machine, nominal_with
 
 sys.path.insert(0, str(ROOT / 'tests'))
 from workspace_env import without_workspace  # noqa: E402
@@ -313,10 +312,7 @@ def main():
                     '(--no-auth) system runs alternating, /clock 10 Hz')
     args = ap.parse_args()
     isolation.ensure_isolated(shared=False)
-    cpu = next((ln.split(':', 1)[1].strip() for ln in
-                pathlib.Path('/proc/cpuinfo').read_text().splitlines()
-                if ln.startswith('model name')), platform.processor())
-    print(f'machine: {cpu}, {os.cpu_count()} cores; python {platform.python_version()}; '
+    print(f'machine: {machine()}; '
           f'Fast DDS (shared memory, discovery on loopback); control 100 Hz; system runs '
           f'{args.duration} s sim; {args.repeats} alternating repeats: median rates, median '
           f'(range) of the per-repeat shares')

@@ -9,10 +9,10 @@ rtol 1e-10.
 """
 
 import argparse
-import platform
 import time
 
 import numpy as np
+from _mission import machine
 from scipy.integrate import solve_ivp
 
 from swarmlift.physics import Model, PhysicsParams, Stepper
@@ -71,8 +71,7 @@ def main():
     ap.add_argument('--horizon', type=float, default=2.0, help='sim seconds per measurement')
     ap.add_argument('--sizes', type=int, nargs='+', default=[7, 30, 100])
     args = ap.parse_args()
-    print(f'machine: {platform.node()} {platform.machine()}, {platform.processor() or "cpu"}, '
-          f'python {platform.python_version()}; one core; horizon {args.horizon} s; '
+    print(f'machine: {machine()}; one core; horizon {args.horizon} s; '
           'dt 0.25 ms semi-implicit Euler vs RK45 rtol 1e-6 atol 1e-9')
     print('| n | fixed-step sim-s/wall-s | RK45 sim-s/wall-s | speed-up | end-state diff (m) '
           '| fixed err vs DOP853 (m) | RK45 err vs DOP853 (m) |')

@@ -13,12 +13,11 @@ started in this benchmark's own session, so the scheduler does not shield the mi
 import argparse
 import json
 import pathlib
-import platform
 import subprocess
 import sys
 import tempfile
 
-from _mission import launcher, nominal_with
+from _mission import launcher, machine, nominal_with
 
 from swarmlift_ros import isolation
 
@@ -92,10 +91,7 @@ def main():
     ap.add_argument('--repeat', type=int, default=1, help='measure every row this many times')
     args = ap.parse_args()
     isolation.ensure_isolated(shared=False)
-    cpu = next((ln.split(':', 1)[1].strip() for ln in
-                pathlib.Path('/proc/cpuinfo').read_text().splitlines()
-                if ln.startswith('model name')), platform.processor())
-    print(f'machine: {cpu}; lock-step missions of {args.duration} s sim')
+    print(f'machine: {machine()}; lock-step missions of {args.duration} s sim')
     print('| n | compression | machine | messages/s recorded | MB per sim minute | '
           'messages lost |')
     print('|---|---|---|---|---|---|')
