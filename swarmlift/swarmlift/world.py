@@ -23,6 +23,7 @@ class World:
         self.lost = np.zeros(sc.physics.n, dtype=bool)
         self.lost_since = np.full(sc.physics.n, np.nan)   # sim s each lost agent was lost at
         self.applied = np.zeros((sc.physics.n, 3))        # the input of the last step
+        self._since_set = False
         self.tensions = self.model.tensions(self.x)
 
     @property
@@ -45,11 +46,14 @@ class World:
         if self.lost.any():
             since = self.lost_since
             since[self.lost & np.isnan(since)] = self.t
+            since[~self.lost] = np.nan
             keep = self.lost & (self.t - since < self.sc.lost_hold - 1e-9)
             u = np.where(self.lost[:, None], np.where(keep[:, None], self.applied, 0.0), u)
-        if not np.isnan(self.lost_since).all():
-            self.lost_since[~self.lost] = np.nan
-        self.applied = np.array(u, dtype=float)
+            self._since_set = True
+        elif self._since_set:   # the last lost agent is back: no scan on the ticks of a whole swarm
+            self.lost_since[:] = np.nan
+            self._since_set = False
+        self.applied[:] = u
         self.stepper.advance(self.x, u, self.sc.wind_force(self.t))
         self.tensions = self.stepper.last_tensions
         self.tick += 1
