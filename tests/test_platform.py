@@ -211,6 +211,16 @@ def test_agent_takes_mission_and_clock_between_ticks(ros_context):
         assert got and got[-1].tick == tick, f'no answer to tick {tick}'
         want = 12.5 if tick % POLL_EVERY else 20.0
         assert agent.get_clock().now().nanoseconds == int(want * 1e9)
+    # the sim's resend of the state it waits for (its answer may have been lost): the same
+    # answer again, byte for byte; other bytes with that tick are a replay, never answered
+    first = got[-1]
+    pub_state.publish(msg)
+    spin(5, lambda: len(got) > 2)
+    assert len(got) == 3 and got[-1] == first and agent.rejected == 0
+    msg.position.z = 9.0
+    pub_state.publish(msg)
+    spin(1.0)
+    assert len(got) == 3 and agent.rejected_by_reason == {'replayed': 1}
     ex.shutdown()
     agent.destroy_node()
     tester.destroy_node()

@@ -46,6 +46,7 @@ POLL_EVERY = 50   # states between two takes of the polled subscriptions
 POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission
 ACK_WAIT = 2.0    # wall s at most, at the end, for the readers to acknowledge every command
 STATE_SILENCE = 2.0  # wall s without a state after which the agent logs that it hears nothing
+REPEAT = object()   # what _accept returns for the state last taken, sent again by the sim
 
 
 class PolledGroup(CallbackGroup):
@@ -217,7 +218,9 @@ class AgentNode(qos.LeanNode):
     def _on_state(self, data: bytes) -> None:
         """One state (the typed tick path's callback): checked, then answered."""
         msg = self._accept(data)
-        if msg is not None:
+        if msg is REPEAT:
+            self._answer_again()
+        elif msg is not None:
             self._answer(msg)
 
     def _on_states(self, batch) -> None:
@@ -225,17 +228,22 @@ class AgentNode(qos.LeanNode):
         dropped), the newest valid one answered. A lost agent's states queue up while the sim
         no longer waits for it: answering them oldest first, it would answer stale ticks for
         ever; an intruder's message after the sim's must not stand in for it either."""
-        newest = None
+        newest, again = None, False
         for data, _ in batch:
             msg = self._accept(data)
-            if msg is not None:
+            if msg is REPEAT:
+                again = True
+            elif msg is not None:
                 self.superseded += newest is not None
                 newest = msg
         if newest is not None:
             self._answer(newest)
+        elif again:
+            self._answer_again()
 
-    def _accept(self, data: bytes) -> wire.State | None:
-        """The state if it is to be answered, else None (and counted as dropped)."""
+    def _accept(self, data: bytes):
+        """The state if it is to be answered; REPEAT if it is the state last taken, sent again;
+        else None (and counted as dropped)."""
         if self.sealer is not None and not self.sealer.genuine(self.state_topic, data):
             self._reject('unauthenticated', 'a state not sealed with the run key')
             return None
@@ -268,11 +276,7 @@ class AgentNode(qos.LeanNode):
             return None
         if msg.tick <= self.last_tick:
             if msg.tick == self.last_tick and data == self.last_data:
-                # the sim sent the state it waits for again (sim_ros.RESEND): its answer may
-                # have been lost (a flooded reader keeps the last 10): the same bytes again
-                if self.answered_tick == msg.tick:
-                    self._pub.publish(self.last_cmd)
-                return None
+                return REPEAT
             self._reject('replayed', f'tick {msg.tick} after tick {self.last_tick}')
             return None
         self.last_state = time.monotonic()
@@ -287,6 +291,12 @@ class AgentNode(qos.LeanNode):
         if self.held is not None and self.controller is not None:
             (_, data), self.held = self.held, None
             self._on_states([(data, None)])
+
+    def _answer_again(self) -> None:
+        """The sim sent the state it waits for again (sim_ros.RESEND): the answer may have been
+        lost (a flooded reader keeps the last 10): the same bytes again, if there was one."""
+        if self.answered_tick == self.last_tick:
+            self._pub.publish(self.last_cmd)
 
     def _answer(self, msg: wire.State) -> None:
         stages = self.stages
