@@ -53,6 +53,39 @@ def test_independent_readers_decode_every_message_without_gaps(case1_bag):
     assert ticks['/payload/state'] == list(range(n_ticks + 1))
 
 
+def test_the_run_folder_is_a_rosbag2_bag_played_at_the_stamps(case1_bag):
+    """Issue 14: the run folder opens as a rosbag2 bag (metadata.yaml as rosbag2 writes it),
+    and every message whose type has a stamp is logged at it (a player shows it at its own
+    sim time, not at the recorder's last /clock): the scene at 30 sim Hz among them."""
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+
+    from swarmlift_bringup.bag import leading_stamp_ns, read_metadata, stamp_offset
+    run_dir = case1_bag[0]
+    side = yaml.safe_load((run_dir / 'metadata.yaml').read_text())
+    assert side == read_metadata(run_dir / 'run.mcap')
+    info = side['rosbag2_bagfile_information']
+    assert info['relative_file_paths'] == ['run.mcap'] and info['storage_identifier'] == 'mcap'
+    with AnyReader([run_dir]) as reader:   # the folder, as ros2 bag play takes it
+        assert reader.message_count == info['message_count'] > 0
+        topics = {c.topic for c in reader.connections}
+    assert '/swarm/markers' in topics
+    logged_early, counts = 0, {}
+    with open(run_dir / 'run.mcap', 'rb') as f:
+        for schema, channel, message in make_reader(f).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            offset = stamp_offset(schema.name)
+            if offset is None:
+                continue
+            stamp = leading_stamp_ns(message.data, offset)
+            if stamp > 0:
+                assert message.log_time == stamp, (channel.topic, message.log_time, stamp)
+            logged_early += message.log_time < stamp
+    assert logged_early == 0
+    # marker_rate 30: every 3rd tick of 100 Hz (33 Hz), from tick 0 on
+    assert counts['/swarm/markers'] == round(CASE1_BAG_S * 100) // 3 + 1
+
+
 def test_layout_is_rosbag2s(case1_bag):
     from mcap.reader import make_reader
     bag = case1_bag[0] / 'run.mcap'
@@ -111,9 +144,8 @@ def test_a_bag_shorter_than_one_output_period_still_gives_a_summary(case1_bag, t
     871-873 only, no tick of the 10 Hz output grid): sampled at every tick it holds."""
     from mcap.reader import make_reader
 
-    from swarmlift_bringup.bag import BagWriter, custom_data
+    from swarmlift_bringup.bag import BagWriter, custom_data, leading_stamp
     from swarmlift_bringup.bag_trajectory import bag_summary, load_bag
-    from swarmlift_bringup.recorder import leading_stamp
     run_dir, _ = case1_bag
     src = run_dir / 'run.mcap'
     short = tmp_path / 'short.mcap'
@@ -318,7 +350,8 @@ def test_recorder_progress_is_the_oldest_pacing_topic():
     from rosgraph_msgs.msg import Clock
 
     from payload_msgs.msg import AgentState
-    from swarmlift_bringup.recorder import leading_stamp, paces_the_sim
+    from swarmlift_bringup.bag import leading_stamp
+    from swarmlift_bringup.recorder import paces_the_sim
     assert leading_stamp(serialize_message(Clock(clock=Time(sec=12, nanosec=500_000_000)))) \
         == 12.5
     state = AgentState()

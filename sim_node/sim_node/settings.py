@@ -42,6 +42,7 @@ class SimSettings:
     auth_key_file: str       # '' : unsealed traffic (swarmlift_ros.auth)
     tick_path: str = 'fast'  # swarmlift_ros.wire codec and waitset, or 'typed' (rclpy's)
     max_speed: float = 0.0   # lock-step: at most this many sim s per wall s; 0: no cap
+    trail: float = 20.0      # sim s of the scene's trails
 
     @classmethod
     def from_values(cls, v: dict) -> 'SimSettings':
@@ -71,7 +72,7 @@ class SimSettings:
                    recorder_lead=v['recorder_lead'], recorder_timeout=v['recorder_timeout'],
                    run_dir=pathlib.Path(v['run_dir']) if v['run_dir'] else None,
                    auth_key_file=v['auth_key_file'], tick_path=v.get('tick_path', 'fast'),
-                   max_speed=float(speed))
+                   max_speed=float(speed), trail=float(v.get('trail', 20.0)))
 
     @property
     def lockstep(self) -> bool:

@@ -52,6 +52,7 @@ from swarmlift_ros import auth, convert, diagnostics, qos, wire
 from swarmlift_ros.isolation import require_isolated
 from swarmlift_ros.process import arm_exit_deadline, dump_stacks_on_signal
 from swarmlift_ros.scenarios import load
+from swarmlift_ros.scene import Scene
 from swarmlift_ros.tickprofile import stage_clock
 from swarmlift_ros.waitset import TickWait
 
@@ -85,7 +86,8 @@ PARAMETERS = {
                                  0.01, 60.0)),
     'startup_timeout': (60.0, _range('wall s to wait for all agents at the start', 0.1,
                                      600.0)),
-    'marker_rate': (5.0, _range('Hz of /swarm/markers; 0: off', 0, 100)),
+    'marker_rate': (30.0, _range('sim Hz of the 3D scene on /swarm/markers; 0: off', 0, 100)),
+    'trail': (20.0, _range('sim s of the trails in the scene', 0, 3600)),
     'clock_rate': (10.0, _range(
         'Hz of /clock (sim time); at most the control rate. Every message wakes every node '
         'that uses sim time, so a lower rate runs a lock-step sim faster', 0.1, 1e4)),
@@ -146,6 +148,7 @@ class SimNode(Node):
 
         self.world = World(sc)
         n = self.world.n
+        self.scene = Scene(sc, self.world.model.tensions(self.world.x), trail=cfg.trail)
         self.cmd = np.zeros((n, 3))
         self.answered = np.full(n, -1, dtype=np.int64)     # last tick answered per agent
         self.fresh = 0                                     # good answers to the current tick
@@ -332,9 +335,9 @@ class SimNode(Node):
             msg.cable_points = [convert.point(q) for q in st.s.reshape(-1, 3)]
             self.pub_payload.publish(msg)
         if self.marker_every and w.tick % self.marker_every == 0 and self._listeners[1]:
-            self.pub_markers.publish(convert.markers(
-                w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, self.sc.mission.goal,
-                self.sc.obstacles, self.sc.payload_radius, self.sc.payload_length))
+            self.pub_markers.publish(self.scene.frame(
+                w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, w.tensions,
+                w.applied, self.centres))
         if w.tick % self.diag_every == 0:
             self._publish_diagnostics()
 

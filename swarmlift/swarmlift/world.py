@@ -50,7 +50,7 @@ class World:
             keep = self.lost & (self.t - since < self.sc.lost_hold - 1e-9)
             u = np.where(self.lost[:, None], np.where(keep[:, None], self.applied, 0.0), u)
             self._since_set = True
-        elif self._since_set:   # the last lost agent is back: no scan on the ticks of a whole swarm
+        elif self._since_set:   # the last lost agent is back (no scan while all are live)
             self.lost_since[:] = np.nan
             self._since_set = False
         self.applied[:] = u

@@ -9,7 +9,14 @@
 - a metadata record ``rosbag2`` holding ``serialized_metadata`` (bag metadata YAML, version 9),
   written when the bag is finished;
 - a metadata record ``swarmlift`` written first, holding the same ``custom_data`` (the merged
-  scenario), so that a bag whose recorder was killed still says what it recorded.
+  scenario), so that a bag whose recorder was killed still says what it recorded;
+- ``metadata.yaml`` next to the MCAP file when it is finished (what ``ros2 bag record`` leaves
+  in a bag folder; rosbags and ``ros2 bag info`` read the folder by it).
+
+Log times: a message whose type starts with a ``std_msgs/Header`` (or is a Clock, or a
+MarkerArray of stamped markers) is logged at its own stamp, the sim time it was sent for
+(``stamp_offset``, ``leading_stamp_ns``); other messages at the recorder's clock. Players such
+as Foxglove play by log time.
 
 This module does not import rclpy: it writes and reads bytes; the recorder node feeds it.
 """
@@ -19,6 +26,7 @@ from __future__ import annotations
 import json
 import pathlib
 import re
+import struct
 from dataclasses import dataclass, field
 from typing import IO
 
@@ -31,6 +39,7 @@ from mcap.writer import CompressionType, Writer
 SEPARATOR = '=' * 80
 MAGIC = b'\x89MCAP0\r\n'
 EARLY_METADATA = 'swarmlift'
+METADATA_FILE = 'metadata.yaml'
 
 
 class UnfinishedBag(ValueError):
@@ -99,6 +108,43 @@ def _nested(text: str, pkg: str) -> list[str]:
             continue
         out.append(base if '/' in base else f'{pkg}/{base}')
     return out
+
+
+def stamp_offset(type_name: str) -> int | None:
+    """Where the time a message of this type starts with is, in its CDR bytes: 4 (after the
+    encapsulation) when its first field is a std_msgs/Header or a builtin_interfaces/Time
+    (rosgraph_msgs/Clock); 8 when its first field is a sequence of such messages
+    (visualization_msgs/MarkerArray: the first marker's stamp, when there is one); else None."""
+    pkg, _, _ = _split(type_name)
+    for line in _msg_file(type_name).read_text().splitlines():
+        line = line.split('#', 1)[0].strip()
+        if line and '=' not in line:   # the first field (constants come before it or not)
+            field = line.split()[0]
+            seq = field.endswith('[]')   # an unbounded sequence: its count, then its items
+            base = re.sub(r'<=\d+$', '', re.sub(r'\[.*\]$', '', field))
+            if base in PRIMITIVES or field.endswith(']') and not seq:
+                return None
+            full = base if '/' in base else f'{pkg}/{base}'
+            if full in ('std_msgs/Header', 'builtin_interfaces/Time'):
+                return None if seq else 4
+            return 8 if seq and stamp_offset(full) == 4 else None
+    return None
+
+
+def leading_stamp_ns(cdr: bytes, offset: int = 4) -> int:
+    """The time (ns) at ``offset`` of a serialized message (``stamp_offset``; CDR: int32 sec,
+    uint32 nanosec in the byte order the encapsulation names); 0 when the message is too short
+    (an empty sequence)."""
+    if len(cdr) < offset + 8:
+        return 0
+    order = '<' if cdr[1] & 1 else '>'
+    sec, nanosec = struct.unpack_from(order + 'iI', cdr, offset)
+    return sec * 1_000_000_000 + nanosec
+
+
+def leading_stamp(cdr: bytes) -> float:
+    """The time (s) a serialized message starts with (``leading_stamp_ns`` at offset 4)."""
+    return leading_stamp_ns(cdr) * 1e-9
 
 
 def schema_text(type_name: str) -> str:
@@ -207,9 +253,10 @@ class BagWriter:
         self._writer.add_message(channel_id=info.channel_id, log_time=log_time_ns, data=data,
                                  publish_time=publish_time_ns, sequence=info.count)
         info.count += 1
-        if info.first_ns is None:
+        if info.first_ns is None or log_time_ns < info.first_ns:
             info.first_ns = log_time_ns
-        info.last_ns = log_time_ns
+        if info.last_ns is None or log_time_ns > info.last_ns:
+            info.last_ns = log_time_ns
 
     def flush(self) -> None:
         self._writer.flush()
@@ -243,10 +290,24 @@ class BagWriter:
         if self._finished:
             return
         self._finished = True
-        self._writer.add_metadata('rosbag2', {
-            'serialized_metadata': yaml.safe_dump(self.metadata(), sort_keys=False)})
+        meta = yaml.safe_dump(self.metadata(), sort_keys=False)
+        self._writer.add_metadata('rosbag2', {'serialized_metadata': meta})
         self._writer.finish()
         self._file.close()
+        # the bag folder's metadata.yaml, as rosbag2 leaves it. It describes the first bag
+        # finished in the folder (a restarted recorder's run.1.mcap, or a recovered copy, is a
+        # bag of its own: its metadata is inside the file)
+        side = self.path.with_name(METADATA_FILE)
+        if not side.exists() or _bag_files(side) == [self.path.name]:
+            side.write_text(meta)
+
+
+def _bag_files(metadata_yaml: pathlib.Path) -> list[str] | None:
+    try:
+        info = yaml.safe_load(metadata_yaml.read_text())['rosbag2_bagfile_information']
+        return list(info['relative_file_paths'])
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return None
 
 
 def read_metadata(path: str | pathlib.Path) -> dict:

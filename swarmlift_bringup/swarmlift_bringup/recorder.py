@@ -3,8 +3,9 @@
     scripts/recorder [--out run.mcap] [--swarm-size N] [--topics /a /b ...] [--zstd]
     (scripts/record is the same command)
 
-Subscribes raw (serialized CDR) and writes the bytes as received, with sim time (``/clock``) as
-log time and the sender's timestamp as publish time. The chunk in progress is closed every
+Subscribes raw (serialized CDR) and writes the bytes as received, with the message's own stamp
+as log time where its type has one (else the sim time of ``/clock``) and the sender's timestamp
+as publish time. The chunk in progress is closed every
 ``--flush-every`` wall seconds, so a SIGKILL loses at most that much. On SIGINT or SIGTERM it
 takes what is still queued, finishes the file (summary, indexes, rosbag2 metadata) and prints
 the message count of every topic.
@@ -23,7 +24,6 @@ import argparse
 import os
 import pathlib
 import signal
-import struct
 import sys
 import time
 
@@ -38,7 +38,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from swarmlift.scenario import ScenarioError
-from swarmlift_bringup.bag import BagWriter
+from swarmlift_bringup.bag import BagWriter, leading_stamp, leading_stamp_ns, stamp_offset
 from swarmlift_bringup.runfolder import RunFolder, latest, runs_root
 from swarmlift_ros import diagnostics, rosnet
 from swarmlift_ros import qos as swarm_qos
@@ -62,15 +62,6 @@ BASE_TOPICS = {
     '/sim/events': 'payload_msgs/msg/SimEvent',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
-
-
-def leading_stamp(cdr: bytes) -> float:
-    """The time (s) a serialized message starts with: rosgraph_msgs/Clock, and every message
-    that starts with a std_msgs/Header (CDR: 4-byte header, int32 sec, uint32 nanosec, in the
-    byte order the header names)."""
-    order = '<' if cdr[1] & 1 else '>'
-    sec, nanosec = struct.unpack_from(order + 'iI', cdr, 4)
-    return sec + nanosec * 1e-9
 
 
 def paces_the_sim(topic: str) -> bool:
@@ -115,6 +106,7 @@ class Recorder(Node):
         self.bag = BagWriter(out, compression=compression, custom_data=custom_data)
         self.wanted = dict(topics)
         self.subscribed: set[str] = set()
+        self.stamped: dict[str, int] = {}   # topic: where its messages' stamp is
         self.received = 0
         # what the swarm sent (not /diagnostics, where this recorder and others report ten
         # times a second): the drain at the end waits until this stops growing
@@ -152,6 +144,9 @@ class Recorder(Node):
                                                                                   info),
                                      qos, raw=True)
             self.subscribed.add(topic)
+            offset = stamp_offset(type_name)
+            if offset is not None:
+                self.stamped[topic] = offset
 
     @property
     def recorded_until(self) -> float:
@@ -179,7 +174,12 @@ class Recorder(Node):
             pubs = self.get_publishers_info_by_topic(topic)
             self.bag.add_topic(topic, self.wanted[topic], [qos_dict(p.qos_profile)
                                                            for p in pubs])
-        log_ns = self.get_clock().now().nanoseconds
+        # log time: the message's own stamp (the sim time it was sent for) where it has one, so
+        # that a player shows it at its time, not at the next /clock the recorder had
+        offset = self.stamped.get(topic)
+        log_ns = 0 if offset is None else leading_stamp_ns(data, offset)
+        if log_ns <= 0:
+            log_ns = self.get_clock().now().nanoseconds
         pub_ns = int(info.get('source_timestamp', 0))
         self.bag.write(topic, data, log_ns, pub_ns)
         self.received += 1

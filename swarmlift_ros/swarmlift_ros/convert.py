@@ -10,10 +10,8 @@ import importlib
 import math
 
 import numpy as np
-from builtin_interfaces.msg import Duration, Time
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Vector3
-from std_msgs.msg import ColorRGBA
-from visualization_msgs.msg import Marker, MarkerArray
 
 from payload_msgs.msg import AgentCommand, AgentState, NeighbourState, PayloadState
 from payload_msgs.msg import Mission as MissionMsg
@@ -163,52 +161,3 @@ def mission_from_msg(msg: MissionMsg) -> Mission:
     return Mission(goal=xyz(msg.goal), azimuth=msg.azimuth, elevation=msg.elevation,
                    n=msg.swarm_size, start_time=from_time(msg.start_time),
                    start_centre=xyz(msg.start_centre))
-
-
-# --- markers for Foxglove / RViz ---------------------------------------------------------------
-
-def _marker(mid: int, ns: str, kind: int, stamp: Time, rgba, scale) -> Marker:
-    m = Marker()
-    m.header.stamp = stamp
-    m.header.frame_id = FRAME
-    m.ns = ns
-    m.id = mid
-    m.type = kind
-    m.action = Marker.ADD
-    m.pose.orientation.w = 1.0
-    m.scale = _vec(scale)
-    m.color.r, m.color.g, m.color.b, m.color.a = rgba
-    m.lifetime = Duration(sec=0)
-    return m
-
-
-def markers(t: float, nodes: np.ndarray, r_P, R, lost: np.ndarray, goal, obstacles,
-            payload_radius: float, payload_length: float) -> MarkerArray:
-    """Agents (red when lost), cables, the payload cylinder, obstacles and the goal."""
-    stamp = to_time(t)
-    out = MarkerArray()
-    ag = _marker(0, 'agents', Marker.SPHERE_LIST, stamp, (0.1, 0.4, 1.0, 1.0), (0.5,) * 3)
-    ag.points = [point(pos) for pos in nodes[:, -1]]
-    ag.colors = [ColorRGBA(r=1.0, g=0.1, b=0.1, a=1.0) if lost[k] else
-                 ColorRGBA(r=0.1, g=0.4, b=1.0, a=1.0) for k in range(len(nodes))]
-    out.markers.append(ag)
-    cab = _marker(1, 'cables', Marker.LINE_LIST, stamp, (0.2, 0.2, 0.2, 1.0), (0.03, 0, 0))
-    for chain in nodes:
-        for a, b in zip(chain[:-1], chain[1:], strict=False):
-            cab.points.extend([point(a), point(b)])
-    out.markers.append(cab)
-    pay = _marker(2, 'payload', Marker.CYLINDER, stamp, (0.9, 0.6, 0.1, 0.8),
-                  (2 * payload_radius, 2 * payload_radius, payload_length))
-    pay.pose.position = point(r_P)
-    qx, qy, qz, qw = rotation_to_quaternion(R)
-    pay.pose.orientation.x, pay.pose.orientation.y = qx, qy
-    pay.pose.orientation.z, pay.pose.orientation.w = qz, qw
-    out.markers.append(pay)
-    obs = _marker(3, 'obstacles', Marker.SPHERE_LIST, stamp, (0.0, 0.0, 0.0, 1.0), (0.6,) * 3)
-    obs.points = [point(o) for o in obstacles]
-    if obs.points:
-        out.markers.append(obs)
-    gm = _marker(4, 'goal', Marker.SPHERE, stamp, (0.1, 0.8, 0.1, 0.6), (0.8,) * 3)
-    gm.pose.position = point(goal)
-    out.markers.append(gm)
-    return out

@@ -1,0 +1,214 @@
+"""The 3D scene of a mission as ``visualization_msgs/MarkerArray`` (``/swarm/markers``), for
+Foxglove, Lichtblick or RViz: what a person wants to watch, built from what the sim knows.
+
+One message per scene frame (the sim's ``marker_rate``, sim Hz), every marker in frame
+``world`` and stamped with the frame's sim time:
+
+======================  =========================================================================
+namespace               what
+======================  =========================================================================
+``payload``             the payload, a translucent cylinder (the agents and cables show through)
+``payload axes``        its body axes x, y, z (red, green, blue arrows; z is the normal n)
+``cables``              one line per cable through its lumped masses, each segment coloured by
+                        its tension (green at the hover tension, red at ``TENSION_RED`` times
+                        it); a slack segment is grey
+``agents``              one sphere per agent: blue live, red lost, orange back after a loss
+``labels``              each agent's id above it
+``commanded force``     each agent's input as an arrow (``FORCE_SCALE`` m per N)
+``swarm centres``       each agent's own swarm centre p(t) (Eq. 64), as its last command said
+``goal``                the goal and the commanded normal n' (Eq. 42) as an arrow
+``obstacles``           obstacles, and their detection spheres (translucent)
+``trails``              the payload's and each agent's path over the last ``trail`` s
+======================  =========================================================================
+
+The markers live until they are replaced (lifetime 0); the static ones (goal, obstacles) are
+sent again every frame so that a viewer that joins late, or seeks in a bag, has them.
+
+A frame is written straight to CDR bytes (``MarkerWriter``), not built as rclpy messages: a
+frame of 37 markers cost 1.9 ms that way (1.2 ms of Python objects, 0.7 ms to serialize them,
+n = 7), at 30 sim Hz and three times real time a sixth of the sim's time. ``tests/test_scene``
+checks the bytes against rclpy's own deserialization and serialization.
+"""
+
+from __future__ import annotations
+
+import collections
+import struct
+
+import numpy as np
+
+from swarmlift.attitude import normal_of, rotation_to_quaternion
+from swarmlift_ros.convert import FRAME
+
+FORCE_SCALE = 0.05     # m of arrow per N of commanded force
+TENSION_RED = 3.0      # a segment at this many times its hover tension is drawn red
+LIVE, LOST, BACK = (0.1, 0.4, 1.0, 1.0), (1.0, 0.1, 0.1, 1.0), (1.0, 0.55, 0.0, 1.0)
+SLACK = (0.6, 0.6, 0.6, 1.0)
+# visualization_msgs/Marker types and actions
+ARROW, SPHERE, CYLINDER, LINE_STRIP, SPHERE_LIST, TEXT_VIEW_FACING = 0, 2, 3, 4, 7, 9
+ADD = 0
+_NO_ROTATION = (0.0, 0.0, 0.0, 1.0)
+
+
+class MarkerWriter:
+    """A visualization_msgs/MarkerArray as CDR bytes (XCDR1, little endian, as rmw_fastrtps
+    writes it): ``add`` each marker, then ``bytes()``. Textures, UV coordinates and meshes stay
+    empty."""
+
+    def __init__(self, sec: int, nanosec: int) -> None:
+        self.stamp = (sec, nanosec)
+        self.parts: list[bytes] = []
+        self.size = 4   # bytes after the encapsulation header (CDR aligns from there): the count
+        self.count = 0
+
+    def _put(self, data: bytes) -> None:
+        self.parts.append(data)
+        self.size += len(data)
+
+    def _align(self, n: int) -> None:
+        pad = -self.size % n
+        if pad:
+            self._put(b'\0' * pad)
+
+    def _string(self, text: str) -> None:
+        raw = text.encode()
+        self._align(4)
+        self._put(struct.pack('<I', len(raw) + 1) + raw + b'\0')
+
+    def _u32(self, value: int) -> None:
+        self._align(4)
+        self._put(struct.pack('<I', value))
+
+    def _f64(self, values) -> None:
+        data = np.ascontiguousarray(values, dtype='<f8').tobytes()
+        if data:
+            self._align(8)
+            self._put(data)
+
+    def _f32(self, values) -> None:
+        data = np.ascontiguousarray(values, dtype='<f4').tobytes()
+        if data:
+            self._align(4)
+            self._put(data)
+
+    def add(self, ns: str, mid: int, kind: int, rgba, scale, position=(0.0, 0.0, 0.0),
+            orientation=_NO_ROTATION, points=None, colors=None, text: str = '') -> None:
+        self._align(4)
+        self._put(struct.pack('<iI', *self.stamp))
+        self._string(FRAME)
+        self._string(ns)
+        self._align(4)
+        self._put(struct.pack('<iii', mid, kind, ADD))
+        self._f64([*position, *orientation, *scale])        # pose, scale
+        self._f32(rgba)                                      # color
+        self._align(4)
+        self._put(struct.pack('<iI?', 0, 0, False))         # lifetime 0: for ever; not locked
+        pts = np.empty((0, 3)) if points is None else np.asarray(points, dtype=float)
+        self._u32(len(pts))
+        self._f64(pts)
+        cols = np.empty((0, 4)) if colors is None else np.asarray(colors, dtype=float)
+        self._u32(len(cols))
+        self._f32(cols)
+        self._string('')                                      # texture_resource
+        self._u32(0)                                          # texture: header stamp
+        self._u32(0)
+        self._string('')                                      # its frame_id
+        self._string('')                                      # format
+        self._u32(0)                                          # data
+        self._u32(0)                                          # uv_coordinates
+        self._string(text)
+        self._string('')                                      # mesh_resource
+        self._string('')                                      # mesh_file: filename
+        self._u32(0)                                          # its data
+        self._put(b'\0')                                     # mesh_use_embedded_materials
+        self.count += 1
+
+    def bytes(self) -> bytes:
+        return b'\x00\x01\x00\x00' + struct.pack('<I', self.count) + b''.join(self.parts)
+
+
+def tension_colors(tensions: np.ndarray, hover: np.ndarray) -> np.ndarray:
+    """RGBA (..., 4) of segments under ``tensions`` (N) against their hover tensions: grey when
+    slack, green at the hover tension, yellow at twice it, red at TENSION_RED times it."""
+    ratio = np.asarray(tensions, dtype=float) / np.maximum(hover, 1e-9)
+    f = np.clip((ratio - 1.0) / (TENSION_RED - 1.0), 0.0, 1.0)
+    rgba = np.stack([np.clip(2 * f, 0, 1), np.clip(2 - 2 * f, 0, 1), np.zeros_like(f),
+                     np.ones_like(f)], axis=-1)
+    rgba[np.asarray(tensions) <= 0.0] = SLACK
+    return rgba
+
+
+class Scene:
+    """The scene frames of one mission: keeps the trails and which agents came back."""
+
+    def __init__(self, sc, hover_tensions: np.ndarray, trail: float = 20.0,
+                 trail_every: float = 0.25) -> None:
+        self.sc = sc
+        self.hover = np.asarray(hover_tensions, dtype=float)   # (n, t_n + 1), N
+        self.trail_every = trail_every
+        self.trails: collections.deque = collections.deque(
+            maxlen=max(2, int(round(trail / trail_every)) + 1))
+        self.next_trail = 0.0
+        self.was_lost = np.zeros(sc.physics.n, dtype=bool)
+        goal = np.asarray(sc.mission.goal, dtype=float)
+        self.goal_arrow = np.array([goal, goal + 2.0 * normal_of(sc.mission.azimuth,
+                                                                 sc.mission.elevation)])
+
+    def frame(self, t: float, nodes: np.ndarray, r_P, R, lost: np.ndarray,
+              tensions: np.ndarray, forces: np.ndarray, centres: np.ndarray) -> bytes:
+        """The scene at sim time t, as a serialized MarkerArray: ``nodes`` (n, t_n + 2, 3)
+        anchor..agent of every cable, payload position and rotation (body to world), who is
+        lost, segment tensions (n, t_n + 1), each agent's commanded force (n, 3) and swarm
+        centre (n, 3)."""
+        sc, n = self.sc, len(nodes)
+        ns = int(round(t * 1e9))
+        out = MarkerWriter(ns // 1_000_000_000, ns % 1_000_000_000)
+        self.was_lost |= lost
+        agents = nodes[:, -1]
+        r_P = np.asarray(r_P, dtype=float)
+        if t >= self.next_trail - 1e-9:
+            self.trails.append(np.vstack([r_P[None], agents]))
+            self.next_trail = t + self.trail_every
+        # the payload, translucent, and its body axes
+        r, length = sc.payload_radius, sc.payload_length
+        out.add('payload', 0, CYLINDER, (0.9, 0.6, 0.1, 0.35), (2 * r, 2 * r, length),
+                position=r_P, orientation=rotation_to_quaternion(R))
+        axis = max(1.5 * r, 1.0)
+        for i, rgba in enumerate(((1, 0, 0, 1), (0, 0.8, 0, 1), (0, 0.3, 1, 1))):
+            out.add('payload axes', i, ARROW, rgba, (0.08, 0.16, 0.2),
+                    points=[r_P, r_P + axis * R[:, i]])
+        # cables coloured by tension, slack grey (a vertex takes the colour of the segment
+        # that starts there; the agent's that of the last)
+        colors = tension_colors(tensions, self.hover)
+        for k in range(n):
+            out.add('cables', k + 1, LINE_STRIP, (0.2, 0.2, 0.2, 1.0), (0.04, 0, 0),
+                    points=nodes[k], colors=np.vstack([colors[k], colors[k][-1:]]))
+        # agents by state, their ids, their commanded forces and swarm centres
+        out.add('agents', 0, SPHERE_LIST, LIVE, (0.5, 0.5, 0.5), points=agents,
+                colors=[LOST if lost[k] else BACK if self.was_lost[k] else LIVE
+                        for k in range(n)])
+        for k in range(n):
+            out.add('labels', k + 1, TEXT_VIEW_FACING, (1, 1, 1, 1), (0, 0, 0.5),
+                    position=agents[k] + (0.0, 0.0, 0.6), text=str(k + 1))
+            out.add('commanded force', k + 1, ARROW, (0.1, 0.8, 0.9, 1.0), (0.06, 0.12, 0.15),
+                    points=[agents[k], agents[k] + FORCE_SCALE * forces[k]])
+        out.add('swarm centres', 0, SPHERE_LIST, (0.7, 0.2, 0.9, 0.8), (0.25, 0.25, 0.25),
+                points=centres)
+        # the goal and the commanded normal, obstacles and their detection spheres
+        out.add('goal', 0, SPHERE, (0.1, 0.8, 0.1, 0.6), (0.8, 0.8, 0.8),
+                position=self.goal_arrow[0])
+        out.add('goal', 1, ARROW, (0.1, 0.8, 0.1, 1.0), (0.08, 0.16, 0.2),
+                points=self.goal_arrow)
+        if len(sc.obstacles):
+            out.add('obstacles', 0, SPHERE_LIST, (0.1, 0.1, 0.1, 1.0), (0.6, 0.6, 0.6),
+                    points=sc.obstacles)
+            d = 2 * sc.detection_radius
+            out.add('obstacles', 1, SPHERE_LIST, (0.9, 0.2, 0.2, 0.12), (d, d, d),
+                    points=sc.obstacles)
+        # trails
+        path = np.asarray(self.trails)   # (samples, 1 + n, 3)
+        for j in range(path.shape[1]):
+            out.add('trails', j, LINE_STRIP,
+                    (0.9, 0.6, 0.1, 0.8) if j == 0 else (0.3, 0.5, 0.9, 0.5),
+                    (0.06 if j == 0 else 0.03, 0, 0), points=path[:, j])
+        return out.bytes()
