@@ -97,6 +97,16 @@ CASE1_BAG_S = 60.0   # sim s of the recorded case 1 run the bag tests share
 
 
 @pytest.fixture(scope='session')
+def short_bag(tmp_path_factory):
+    """The bag of a 4 s nominal mission (made once)."""
+    from swarmlift_bringup.procs import ChildProcesses
+    run_dir = tmp_path_factory.mktemp('short') / 'run'
+    with ChildProcesses() as group:
+        finish(launch(group, 'launcher', ['nominal', '--duration', '4'], run_dir), 300)
+    return run_dir / 'run.mcap'
+
+
+@pytest.fixture(scope='session')
 def case1_bag(tmp_path_factory):
     """A recorded case 1 run of CASE1_BAG_S (of the scenario's 150: the suite's time; the
     paper's bands at 150 s are checked in-process in test_control), with a foreign publisher

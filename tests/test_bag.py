@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import CASE1_BAG_S, finish, launch
+from conftest import CASE1_BAG_S, launch
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 HELPERS = ROOT / 'tests' / 'helpers'
@@ -177,15 +177,6 @@ def test_plots_from_bag(case1_bag, tmp_path):
                                              'cable_tensions.png'])
     for p in pngs:
         assert p.stat().st_size > 20_000 and p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
-
-
-@pytest.fixture(scope='module')
-def short_bag(tmp_path_factory):
-    from swarmlift_bringup.procs import ChildProcesses
-    run_dir = tmp_path_factory.mktemp('short') / 'run'
-    with ChildProcesses() as group:
-        finish(launch(group, 'launcher', ['nominal', '--duration', '4'], run_dir), 300)
-    return run_dir / 'run.mcap'
 
 
 def _bag_messages(bag, topics):

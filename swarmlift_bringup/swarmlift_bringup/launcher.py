@@ -38,6 +38,7 @@ from swarmlift.scenario import (
     ScenarioError,
     check_duration,
 )
+from swarmlift_bringup import viewer
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
 from swarmlift_bringup.procs import DEADLINE, ChildProcesses
 from swarmlift_bringup.runfolder import RunFolder
@@ -46,6 +47,7 @@ from swarmlift_ros.process import STACKS, arm_exit_deadline
 from swarmlift_ros.scenarios import load
 
 RECORDER = 'recorder'
+VIEWER = 'viewer'   # the relay to --foxglove's server (swarmlift_bringup.viewer)
 DISCOVERY_SERVER = 'discovery_server'
 # wall s the recorder has from SIGINT to its end before SIGTERM (its drain takes up to 10 s),
 # and its guard's deadline
@@ -255,7 +257,7 @@ class Launcher:
 
     def dump_stacks(self) -> None:
         for name, child in self.procs.children.items():
-            if child.alive() and name not in (RECORDER, DISCOVERY_SERVER):  # not nodes of ours
+            if child.alive() and name not in (RECORDER, DISCOVERY_SERVER, VIEWER):  # not ours
                 try:
                     os.kill(child.pid, STACKS)
                 except ProcessLookupError:
@@ -296,6 +298,8 @@ class Launcher:
                  f'{self.run_dir}')
         if self.args.record:
             self.start_recorder()
+        if self.args.foxglove is not None:
+            self._start(VIEWER, viewer.relay_argv(os.environ[viewer.SOCKET_ENV]))
         # the sim first: its start-up (imports, the physics, its writers) is the longest, and
         # it waits for the agents anyway
         self._start('sim', sim_argv(self.run_folder))
@@ -313,6 +317,7 @@ class Launcher:
             self._stop_all()
             if self.hosts is not None:
                 self.hosts.close()
+            viewer.wait_server()
         return self._report(code)
 
     def _watch(self, monitor: Monitor) -> ExitCode:
@@ -518,6 +523,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--no-auth', dest='auth', action='store_false',
                     help='send and take unsealed messages (anything on the network may then '
                     'steer an agent)')
+    ap.add_argument('--foxglove', nargs='?', type=int, const=viewer.DEFAULT_PORT, metavar='PORT',
+                    help='serve the mission live over the Foxglove WebSocket protocol on '
+                    f'ws://127.0.0.1:PORT (default port {viewer.DEFAULT_PORT})')
     args = ap.parse_args(argv)
     args.kill_agent = [(int(k), t) for k, t in args.kill_agent]
     args.restart_agent = [(int(k), t) for k, t in args.restart_agent]
@@ -548,6 +556,8 @@ def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
                 problems.append(f'{flag}: agent {k} does not exist (1..{sc.physics.n})')
             if not math.isfinite(t) or t < 0:
                 problems.append(f'{flag} {k}: the time must be >= 0 s, got {t!r}')
+    if args.foxglove is not None and not 1024 <= args.foxglove <= 65535:
+        problems.append(f'--foxglove: the port must be 1024..65535, got {args.foxglove}')
     if args.auth and args.auth_key:
         try:
             auth.read_secret(args.auth_key)
@@ -568,6 +578,12 @@ def main(argv: list[str] | None = None) -> int:
         for p in problems:
             print(f'run_mission: error: {p}', file=sys.stderr)
         return ExitCode.BAD_INPUT
+    if args.foxglove is not None and viewer.SOCKET_ENV not in os.environ:
+        try:   # on the machine's loopback: before this process isolates itself
+            viewer.start_server(args.foxglove)
+        except viewer.ViewerError as exc:
+            print(f'run_mission: error: --foxglove: {exc}', file=sys.stderr)
+            return ExitCode.BAD_INPUT
     if args.hosts:
         if os.environ.pop(OWN_NAMESPACE, '') != '1':
             isolation.exec_isolated(sys.orig_argv, extra_env={OWN_NAMESPACE: '1'})

@@ -1,7 +1,7 @@
 """replay: publish a bag's serialized messages again, with their recorded timing and QoS.
 
     scripts/replay BAG [--rate R] [--topics /a /b] [--loop] [--clock] [--wait S]
-                       [--wait-for-subscribers N]
+                       [--wait-for-subscribers N] [--run-dir DIR] [--foxglove [PORT]]
 
 Messages go out as recorded (raw CDR, ``publish(bytes)``), spaced by their log-time gaps
 divided by R. ``/clock`` is republished only with ``--clock`` (then other nodes can run on the
@@ -9,11 +9,18 @@ bag's sim time). Before the first message it waits up to ``--wait`` s for a subs
 ``--wait-for-subscribers N`` it waits until every topic's publisher has matched N subscribers
 (a volatile subscriber gets nothing published before its match), and fails if they are not
 there within ``--wait`` s.
+
+Its namespace can be joined: with ``--run-dir DIR`` it writes DIR/env.json as a launcher does,
+so that ``scripts/record --join DIR`` records the replay (start the recorder, then the replay
+with ``--wait-for-subscribers 1``). With ``--foxglove [PORT]`` it also serves what it publishes
+over the Foxglove WebSocket protocol on ws://127.0.0.1:PORT (swarmlift_bringup.viewer), at the
+same pace.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
@@ -22,8 +29,10 @@ from mcap.reader import make_reader
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from swarmlift_bringup import viewer
 from swarmlift_bringup.bag import parse_qos, require_finished
 from swarmlift_bringup.runfolder import RunFolder
+from swarmlift_ros import isolation
 from swarmlift_ros.convert import message_class
 from swarmlift_ros.isolation import IsolationError, ensure_isolated, is_isolated, require_isolated
 
@@ -67,7 +76,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
                     help='start only once every topic has N matched subscribers (exit 1 if '
                     'not within --wait s)')
+    ap.add_argument('--run-dir', metavar='DIR', help='write DIR/env.json, so that others '
+                    "(scripts/record --join DIR) can join the replay's namespace")
+    ap.add_argument('--foxglove', nargs='?', type=int, const=viewer.DEFAULT_PORT, metavar='PORT',
+                    help='serve the replayed messages over the Foxglove WebSocket protocol on '
+                    f'ws://127.0.0.1:PORT (default {viewer.DEFAULT_PORT})')
     args = ap.parse_args(argv)
+    if not args.rate > 0:
+        print('replay: error: --rate must be > 0', file=sys.stderr)
+        return 2
+    try:
+        require_finished(args.bag)
+    except (OSError, ValueError) as exc:
+        print(f'replay: error: {exc}', file=sys.stderr)
+        return 2
+    if args.foxglove is not None and viewer.SOCKET_ENV not in os.environ:
+        if args.join:
+            print("replay: error: --foxglove and --join: the mission's own --foxglove shows "
+                  'what is published into it', file=sys.stderr)
+            return 2
+        try:   # on the machine's loopback: before this process isolates itself
+            viewer.start_server(args.foxglove)
+        except viewer.ViewerError as exc:
+            print(f'replay: error: --foxglove: {exc}', file=sys.stderr)
+            return 2
     if not is_isolated():
         if args.join:
             try:
@@ -77,17 +109,27 @@ def main(argv: list[str] | None = None) -> int:
                 return 2
         ensure_isolated()
     require_isolated('replay')
-    if not args.rate > 0:
-        print('replay: error: --rate must be > 0', file=sys.stderr)
-        return 2
     try:
-        require_finished(args.bag)
-    except (OSError, ValueError) as exc:
-        print(f'replay: error: {exc}', file=sys.stderr)
-        return 2
+        return _replay(args)
+    finally:
+        viewer.wait_server()
+
+
+def _replay(args) -> int:
+    run = RunFolder(args.run_dir) if args.run_dir else None
+    if run is not None:
+        run.path.mkdir(parents=True, exist_ok=True)
+        run.write_env({k: os.environ[k] for k in isolation.ROS_KEYS if k in os.environ} |
+                      {'launcher_pid': os.getpid(), 'replay': str(args.bag),
+                       'namespaces': isolation.namespaces()})
+        run.write_pids({'replay': os.getpid()})
+    out = viewer.Forwarder(os.environ[viewer.SOCKET_ENV]) if args.foxglove is not None \
+        else None
     rclpy.init()
     node = rclpy.create_node('replay')
     pubs = {}
+    channels = {}
+    sent = 0
     try:
         with open(args.bag, 'rb') as f:
             summary = make_reader(f).get_summary()
@@ -100,12 +142,13 @@ def main(argv: list[str] | None = None) -> int:
             pubs[ch.topic] = node.create_publisher(
                 message_class(schema.name), ch.topic,
                 qos_of(parse_qos(ch.metadata.get('offered_qos_profiles', ''))))
+            if out is not None:
+                channels[ch.topic] = out.advertise(ch.topic, schema.name, schema.data.decode())
         missing = wait_for_subscribers(node, pubs, args.wait_for_subscribers, args.wait)
         if missing:
             print(f'replay: error: after {args.wait:g} s, fewer than {args.wait_for_subscribers}'
                   f' subscribers matched on {", ".join(missing)}', file=sys.stderr)
             return 1
-        sent = 0
         while True:
             with open(args.bag, 'rb') as f:
                 reader = make_reader(f)
@@ -120,6 +163,12 @@ def main(argv: list[str] | None = None) -> int:
                         time.sleep(delay)
                     try:
                         pubs[channel.topic].publish(message.data)
+                        if out is not None:
+                            out.send(channels[channel.topic], message.log_time, message.data)
+                    except (BrokenPipeError, ConnectionResetError):
+                        print('replay: the Foxglove server is gone; publishing on',
+                              file=sys.stderr)
+                        out = None
                     except Exception:   # noqa: BLE001 - rclpy's Ctrl-C: the context went away
                         if rclpy.ok():
                             raise
@@ -135,6 +184,10 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         print(f'replay: interrupted after {sent} messages', flush=True)
     finally:
+        if out is not None:
+            out.close()
+        if run is not None:
+            run.write_pids({})
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

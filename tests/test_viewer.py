@@ -1,0 +1,145 @@
+"""The live viewer (issue 14): run_mission --foxglove and replay --foxglove serve the scene over
+the Foxglove WebSocket protocol on 127.0.0.1, with the bag's schemas; a replay's namespace can
+be joined by scripts/record."""
+
+import json
+import os
+import pathlib
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import finish, launch
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+HELPERS = ROOT / 'tests' / 'helpers'
+pytestmark = [pytest.mark.ros]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def listening(port: int) -> list[str]:
+    """The local addresses (hex, as /proc/net/tcp and tcp6 write them) listening on port."""
+    out = []
+    for table in ('/proc/net/tcp', '/proc/net/tcp6'):
+        for line in pathlib.Path(table).read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            addr, p = local.rsplit(':', 1)
+            if int(p, 16) == port and state == '0A':
+                out.append(addr)
+    return out
+
+
+def client(port: int, seconds: float) -> dict:
+    res = subprocess.run([sys.executable, str(HELPERS / 'foxglove_client.py'), str(port),
+                          str(seconds)], capture_output=True, text=True, timeout=seconds + 60)
+    assert res.returncode == 0, res.stderr
+    return json.loads(res.stdout)
+
+
+def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path):
+    from rclpy.serialization import deserialize_message
+    from visualization_msgs.msg import MarkerArray
+
+    from payload_msgs.msg import PayloadState
+    from swarmlift_bringup import viewer
+    from swarmlift_bringup.bag import schema_text
+    from swarmlift_bringup.runfolder import RunFolder
+    port = free_port()
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '8', '--max-speed', '1',
+                                       '--foxglove', str(port)], run_dir)
+    deadline = time.monotonic() + 60   # once the mission flies
+    while RunFolder(run_dir).status().get('sim_time', 0.0) < 0.5:
+        assert time.monotonic() < deadline and child.alive()
+        time.sleep(0.1)
+    got = client(port, 3.0)
+    assert listening(port) == ['0100007F'], 'the server must listen on 127.0.0.1 only'
+    out = finish(child, 120)
+    assert set(got['channels']) == set(viewer.TOPICS)
+    for topic, (encoding, name, schema_encoding, schema) in got['channels'].items():
+        assert (encoding, name, schema_encoding) == ('cdr', viewer.TOPICS[topic], 'ros2msg')
+        assert schema == schema_text(name)   # the bag's schema: any Foxglove panel decodes it
+    # at 1x for 3 s: the scene at 33 sim Hz, the payload at 100 Hz (the launcher's default)
+    assert got['counts']['/swarm/markers'] >= 30, got['counts']
+    assert got['counts']['/payload/state'] >= 100, got['counts']
+    scene = deserialize_message(bytes.fromhex(got['first']['/swarm/markers']), MarkerArray)
+    assert {m.ns for m in scene.markers} >= {'payload', 'cables', 'agents', 'trails'}
+    state = deserialize_message(bytes.fromhex(got['first']['/payload/state']), PayloadState)
+    # log time = the message's own stamp (sim time), as in the bags
+    first, _ = got['span']['/payload/state']
+    assert first == state.header.stamp.sec * 10**9 + state.header.stamp.nanosec
+    assert 'viewer: served' in out and 'viewer relay: forwarded' in \
+        (run_dir / 'viewer.log').read_text()
+    # the server is gone with the mission
+    deadline = time.monotonic() + 10
+    while listening(port) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not listening(port)
+
+
+def test_foxglove_port_taken_or_out_of_range_is_refused(tmp_path):
+    with socket.socket() as taken:
+        taken.bind(('127.0.0.1', 0))
+        taken.listen(1)
+        port = taken.getsockname()[1]
+        res = subprocess.run([str(ROOT / 'scripts' / 'run_mission'), 'nominal', '--duration',
+                              '1', '--foxglove', str(port), '--run-dir', str(tmp_path / 'a')],
+                             capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and f'cannot serve on 127.0.0.1:{port}' in res.stderr, res.stderr
+    assert not (tmp_path / 'a').exists()   # nothing started
+    res = subprocess.run([str(ROOT / 'scripts' / 'run_mission'), 'nominal', '--foxglove',
+                          '80'], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and 'the port must be 1024..65535' in res.stderr, res.stderr
+
+
+@pytest.mark.slow
+def test_a_replay_is_served_and_its_namespace_joined_by_record(short_bag, procs, tmp_path):
+    """scripts/replay --run-dir: in a namespace of its own (the test's isolation mark taken
+    away, so that it makes one, as from a user's shell), which scripts/record --join enters;
+    --foxglove serves the same messages."""
+    from mcap.reader import make_reader
+
+    from swarmlift_ros import isolation
+    topics = ['/payload/state', '/swarm/markers']
+    port = free_port()
+    run_dir = tmp_path / 'replay'
+    env = {isolation.MARK: ''}   # (procs.start adds to the test's environment)
+    replay = procs.start('replay', [
+        str(ROOT / 'scripts' / 'replay'), str(short_bag), '--topics', *topics, '--run-dir',
+        str(run_dir), '--foxglove', str(port), '--wait-for-subscribers', '1', '--wait', '60'],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 60
+    while not (run_dir / 'env.json').exists():
+        assert time.monotonic() < deadline and replay.alive()
+        time.sleep(0.05)
+    replay_ns = json.loads((run_dir / 'env.json').read_text())['namespaces']['net']
+    assert replay_ns != os.readlink('/proc/self/ns/net')   # a namespace of its own
+    recorded = tmp_path / 'rec.mcap'
+    rec = procs.start('record', [str(ROOT / 'scripts' / 'record'), '--join', str(run_dir),
+                                 '--out', str(recorded), '--topics', *topics], env=env,
+                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    got = client(port, 8.0)
+    out = replay.popen.communicate(timeout=120)[0].decode()
+    assert replay.popen.returncode == 0, out
+    rec.popen.send_signal(2)
+    rec_out = rec.popen.communicate(timeout=60)[0].decode()
+    assert rec.popen.returncode == 0, rec_out
+
+    def counts(bag):
+        with open(bag, 'rb') as f:
+            summary = make_reader(f).get_summary()
+        return {summary.channels[c].topic: n for c, n in
+                summary.statistics.channel_message_counts.items()
+                if summary.channels[c].topic in topics}
+
+    want = counts(short_bag)
+    assert counts(recorded) == want, rec_out      # the joined recorder took every message
+    assert got['counts'] == want, out             # and the viewer was given every one
