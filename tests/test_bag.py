@@ -350,3 +350,32 @@ def test_recorder_progress_is_the_oldest_pacing_topic():
     assert leading_stamp(serialize_message(state)) == pytest.approx(3.01, abs=1e-12)
     assert paces_the_sim('/agent_12/state') and paces_the_sim('/clock')
     assert not paces_the_sim('/agent_1/cmd') and not paces_the_sim('/sim/events')
+
+
+def test_animate_draws_the_scene_of_a_bag(case1_bag, tmp_path):
+    """scripts/animate: a still frame at a given sim time and a GIF of a stretch of the run,
+    drawn from the bag's /swarm/markers; wrong outputs and bags without the scene refused."""
+    from PIL import Image
+
+    from swarmlift_bringup.bag import BagWriter
+    run_dir, _ = case1_bag
+    tool = str(ROOT / 'scripts' / 'animate')
+    res = subprocess.run([tool, str(run_dir), '--frame', '30', '--out', str(tmp_path / 'f.png')],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0 and 't = 30.00 s' in res.stdout, res.stderr
+    assert (tmp_path / 'f.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    res = subprocess.run([tool, str(run_dir / 'run.mcap'), '--from', '10', '--to', '12',
+                          '--fps', '5', '--speed', '1', '--out', str(tmp_path / 'a.gif')],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    with Image.open(tmp_path / 'a.gif') as gif:
+        assert gif.n_frames == 11   # 10.0, 10.2, ... 12.0 s
+    for bad in (['--out', str(tmp_path / 'a.txt')], ['--fps', '0'],
+                ['--frame', '3', '--out', str(tmp_path / 'x.gif')]):
+        res = subprocess.run([tool, str(run_dir), *bad], capture_output=True, text=True,
+                             timeout=120)
+        assert res.returncode == 2 and 'animate: error' in res.stderr, (bad, res.stderr)
+    empty = tmp_path / 'empty.mcap'
+    BagWriter(empty).finish()
+    res = subprocess.run([tool, str(empty)], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and 'no /swarm/markers' in res.stderr, res.stderr

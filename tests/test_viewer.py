@@ -52,6 +52,7 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path)
     from swarmlift_bringup import viewer
     from swarmlift_bringup.bag import schema_text
     from swarmlift_bringup.runfolder import RunFolder
+    from swarmlift_ros.scenarios import load
     port = free_port()
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '8', '--max-speed', '1',
@@ -75,6 +76,8 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path)
     state = deserialize_message(bytes.fromhex(got['first']['/payload/state']), PayloadState)
     # log time = the message's own stamp (sim time), as in the bags
     first, _ = got['span']['/payload/state']
+    assert state.goal_distance > 0 and state.azimuth_target == pytest.approx(
+        load('nominal').mission.azimuth)
     assert first == state.header.stamp.sec * 10**9 + state.header.stamp.nanosec
     assert 'viewer: served' in out and 'viewer relay: forwarded' in \
         (run_dir / 'viewer.log').read_text()
@@ -143,3 +146,48 @@ def test_a_replay_is_served_and_its_namespace_joined_by_record(short_bag, procs,
     want = counts(short_bag)
     assert counts(recorded) == want, rec_out      # the joined recorder took every message
     assert got['counts'] == want, out             # and the viewer was given every one
+
+
+def test_the_shipped_foxglove_layout_names_only_what_the_swarm_publishes():
+    """foxglove/swarmlift_layout.json: every panel of the tree configured, every topic one the
+    viewer serves and the recorder records, every plotted field one the message has (plotted
+    against its header stamp)."""
+    import re
+
+    from swarmlift_bringup import viewer
+    from swarmlift_bringup.bag import stamp_offset
+    from swarmlift_bringup.recorder import BASE_TOPICS
+    from swarmlift_ros.convert import message_class
+    doc = json.loads((ROOT / 'foxglove' / 'swarmlift_layout.json').read_text())
+    leaves = []
+
+    def walk(node):
+        if isinstance(node, str):
+            leaves.append(node)
+        else:
+            walk(node['first'])
+            walk(node['second'])
+
+    walk(doc['layout'])
+    assert sorted(leaves) == sorted(doc['configById'])
+    served = set(viewer.TOPICS) & set(BASE_TOPICS)
+    cfg = doc['configById']
+    assert set(cfg['3D!scene']['topics']) == {'/swarm/markers'} <= served
+    assert cfg['DiagnosticSummary!diagnostics']['topicToRender'] in served
+    assert cfg['RawMessages!events']['topicPath'] in served
+    plotted = 0
+    for panel, conf in cfg.items():
+        if not panel.startswith('Plot!'):
+            continue
+        for path in conf['paths']:
+            m = re.fullmatch(r'(/[\w/]+)\.(\w+)(?:\[(\d+)\])?', path['value'])
+            assert m, path['value']
+            topic, field, index = m.groups()
+            assert topic in served, path['value']
+            type_name = viewer.TOPICS[topic]
+            fields = message_class(type_name).get_fields_and_field_types()
+            assert field in fields, path['value']
+            assert (index is not None) == fields[field].startswith('sequence<'), path['value']
+            assert path['timestampMethod'] == 'headerStamp' and stamp_offset(type_name) == 4
+            plotted += 1
+    assert plotted >= 12

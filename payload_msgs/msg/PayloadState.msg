@@ -5,5 +5,8 @@ geometry_msgs/Pose pose           # CoM position (m) and attitude (body to world
 geometry_msgs/Twist twist         # linear: CoM velocity (m/s, world); angular: body rates (rad/s)
 float64 azimuth                   # rad, azimuth of the body z axis (normal of the anchor plane)
 float64 elevation                 # rad, elevation of the body z axis
+float64 goal_distance             # m, distance of the CoM from the mission's goal
+float64 azimuth_target            # rad, the mission's azimuth (what azimuth should become)
+float64 elevation_target          # rad, the mission's elevation
 float64[] cable_tensions          # N, tension of each agent's cable at its anchor (0 when slack)
 geometry_msgs/Point[] cable_points  # m, the t_n elements of every cable, cable 1 first, anchor side first

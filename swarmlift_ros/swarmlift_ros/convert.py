@@ -126,7 +126,10 @@ def agent_command(agent_id: int, tick: int, stamp: Time, u, centre=(0.0, 0.0, 0.
 
 # --- payload, mission -------------------------------------------------------------------------
 
-def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor) -> PayloadState:
+def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
+                  mission: Mission | None = None) -> PayloadState:
+    """The payload's state message; with the mission, its distance from the goal and the
+    commanded azimuth and elevation beside the actual ones (what a plot compares)."""
     msg = PayloadState()
     msg.header.stamp = to_time(t)
     msg.header.frame_id = FRAME
@@ -141,6 +144,10 @@ def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor) -> Pa
     msg.azimuth = float(math.atan2(bz[1], bz[0]))
     msg.elevation = float(math.atan2(bz[2], math.hypot(bz[0], bz[1])))
     msg.cable_tensions = [float(v) for v in tensions_at_anchor]
+    if mission is not None:
+        msg.goal_distance = float(np.linalg.norm(np.asarray(r_P) - np.asarray(mission.goal)))
+        msg.azimuth_target = float(mission.azimuth)
+        msg.elevation_target = float(mission.elevation)
     return msg
 
 
