@@ -89,6 +89,7 @@ def test_simulate_refuses_durations_that_are_not_positive(argv):
     (['--kill-agent', '9', '1'], '--kill-agent: agent 9 does not exist (1..7)'),
     (['--restart-agent', '1', '-2'], '--restart-agent 1: the time must be >= 0 s, got -2.0'),
     (['--payload-rate', '0'], '--payload-rate must be in (0, 100] Hz'),
+    (['--marker-rate', '-1'], '--marker-rate must be 0 (off) or in (0, 100] Hz'),
     (['--max-speed', '0'], '--max-speed must be > 0 (sim s per wall s), got 0.0'),
     (['--max-speed', '2', '--realtime'], '--max-speed paces a lock-step run'),
 ])

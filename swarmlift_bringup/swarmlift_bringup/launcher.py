@@ -203,7 +203,8 @@ class Launcher:
         run.sim_params.write_text(yaml.safe_dump(sim_params(
             sc, run.scenario, run.path, mode, self.duration, self.args.clock_rate,
             self.args.payload_rate, self.args.record, auth_key_file=key,
-            tick_path=self.args.tick_path, max_speed=self.args.max_speed or 0.0)))
+            tick_path=self.args.tick_path, max_speed=self.args.max_speed or 0.0,
+            marker_rate=self.args.marker_rate)))
         readers = 2 if self.args.record else 1  # the sim (and the recorder) read every cmd
         for k in range(1, self.n + 1):
             run.agent_params(k).write_text(yaml.safe_dump(agent_params(sc, k, readers, key,
@@ -488,6 +489,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     'law runs on the state stamps; every /clock message wakes every node')
     ap.add_argument('--payload-rate', type=float, default=100.0,
                     help='Hz of /payload/state in sim time (default 100)')
+    ap.add_argument('--marker-rate', type=float, default=30.0,
+                    help='Hz of the 3D scene on /swarm/markers in sim time (default 30; 0: off)')
     ap.add_argument('--realtime', action='store_true', help='pace the sim with the wall clock')
     ap.add_argument('--hosts', action='store_true',
                     help='every agent on an emulated host of its own (a network namespace with '
@@ -539,7 +542,8 @@ def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
     problems = [p for p in (check_duration(args.duration, '--duration'),
                             speed_problem(args.max_speed, args.realtime)) if p]
     problems += rate_problems(sc, {'--clock-rate': args.clock_rate,
-                                   '--payload-rate': args.payload_rate})
+                                   '--payload-rate': args.payload_rate,
+                                   '--marker-rate': args.marker_rate})
     if args.discovery != 'subnet' and not args.hosts:
         problems.append('--discovery needs --hosts (on one host discovery stays on loopback)')
     if (args.cut_link or args.restore_link) and not args.hosts:

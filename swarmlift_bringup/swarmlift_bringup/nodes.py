@@ -91,6 +91,8 @@ def sim(argv: list[str] | None = None) -> int:
     ap.add_argument('--clock-rate', type=float, default=10.0, help='Hz of /clock (default 10)')
     ap.add_argument('--payload-rate', type=float, default=100.0,
                     help='Hz of /payload/state (default 100)')
+    ap.add_argument('--marker-rate', type=float, default=30.0,
+                    help='Hz of the 3D scene on /swarm/markers in sim time (default 30; 0: off)')
     ap.add_argument('--wait-for-recorder', action='store_true',
                     help='fly only once a recorder records every topic (start scripts/recorder '
                     'first), so that its bag has the run from tick 0')
@@ -108,7 +110,8 @@ def sim(argv: list[str] | None = None) -> int:
                             speed_problem(args.max_speed, args.mode == Mode.REALTIME.value))
                 if p]
     problems += rate_problems(sc, {'--clock-rate': args.clock_rate,
-                                   '--payload-rate': args.payload_rate})
+                                   '--payload-rate': args.payload_rate,
+                                   '--marker-rate': args.marker_rate})
     if not 0.1 <= args.startup_timeout <= 600:
         problems.append(f'--startup-timeout must be in [0.1, 600] s, got {args.startup_timeout}')
     key = auth_key(args, problems)
@@ -122,7 +125,7 @@ def sim(argv: list[str] | None = None) -> int:
     run.sim_params.write_text(yaml.safe_dump(sim_params(
         sc, run.scenario, run.path, args.mode or Mode.LOCKSTEP.value, duration,
         args.clock_rate, args.payload_rate, args.wait_for_recorder, args.startup_timeout,
-        auth_key_file=key, max_speed=args.max_speed or 0.0)))
+        auth_key_file=key, max_speed=args.max_speed or 0.0, marker_rate=args.marker_rate)))
     print(f'sim_node: scenario {sc.name}, n = {sc.physics.n}, {duration:g} s, '
           f'{args.mode or Mode.LOCKSTEP.value}; domain {os.environ["ROS_DOMAIN_ID"]}'
           f'; {"sealed with " + key if key else "unsealed"}; run folder {run.path}',

@@ -26,9 +26,11 @@ def agent_params(sc: Scenario, k: int, cmd_subscribers: int = 1, auth_key_file: 
 def sim_params(sc: Scenario, scenario_file: str, run_dir: str, mode: str, duration: float,
                clock_rate: float, payload_rate: float, record: bool,
                startup_timeout: float | None = None, auth_key_file: str = '',
-               tick_path: str = 'fast', max_speed: float = 0.0) -> dict:
+               tick_path: str = 'fast', max_speed: float = 0.0,
+               marker_rate: float = 30.0) -> dict:
     prm = {'scenario': str(scenario_file), 'mode': mode, 'duration': float(duration),
            'tick_path': tick_path, 'max_speed': float(max_speed),
+           'marker_rate': float(marker_rate),
            'loss_timeout': sc.loss_timeout, 'run_dir': str(run_dir),
            'auth_key_file': str(auth_key_file),
            'clock_rate': float(clock_rate), 'payload_rate': float(payload_rate),
@@ -49,8 +51,11 @@ def speed_problem(speed: float | None, realtime: bool) -> str:
     return ''
 
 
-def rate_problems(sc: Scenario, rates: dict[str, float]) -> list[str]:
-    """Rates (flag: Hz) that are not in (0, control rate]."""
-    return [f'{flag} must be in (0, {1.0 / sc.control_period:g}] Hz (the control rate), got '
-            f'{rate!r}' for flag, rate in rates.items()
-            if not math.isfinite(rate) or not 0 < rate <= 1.0 / sc.control_period]
+def rate_problems(sc: Scenario, rates: dict[str, float],
+                  may_be_off: tuple[str, ...] = ('--marker-rate',)) -> list[str]:
+    """Rates (flag: Hz) that are not in (0, control rate] (0 allowed for ``may_be_off``)."""
+    top = 1.0 / sc.control_period
+    return [f'{flag} must be {"0 (off) or " if flag in may_be_off else ""}in (0, {top:g}] Hz '
+            f'(the control rate), got {rate!r}' for flag, rate in rates.items()
+            if not math.isfinite(rate) or not 0 < rate <= top and not (
+                flag in may_be_off and rate == 0)]

@@ -1,0 +1,91 @@
+"""Viewer benchmark (issue 14): what the scene and a connected Foxglove client cost the lock
+step, alternating in one run.
+
+    scripts/bench_viewer [--sizes 7] [--duration S] [--repeats R]
+
+Per n, three recorded lock-step missions in turn, R times: the default (the scene on
+/swarm/markers at 30 sim Hz, recorded); the same with ``--foxglove`` and a WebSocket client
+(tests/helpers/foxglove_client.py, as the Foxglove app) subscribed to every channel for the
+whole mission; and ``--marker-rate 0`` (no scene). Printed: median ticks/s of each, and the
+medians (ranges) of the per-repeat ratios to the default, with the messages the client got.
+"""
+
+import argparse
+import json
+import pathlib
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+
+from _mission import ROOT, launcher, machine, nominal_with
+
+from swarmlift_ros import isolation
+
+CLIENT = ROOT / 'tests' / 'helpers' / 'foxglove_client.py'
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def run(n: int, duration: float, mode: str) -> tuple[float, int]:
+    """(ticks/s, messages the client got) of one nominal mission with n agents."""
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dir = pathlib.Path(tmp) / 'run'
+        extra, client = [], None
+        if mode == 'viewer':
+            port = free_port()
+            extra = ['--foxglove', str(port)]
+            client = subprocess.Popen([sys.executable, str(CLIENT), str(port), '3600'],
+                                      stdout=subprocess.PIPE, text=True)
+        elif mode == 'no scene':
+            extra = ['--marker-rate', '0']
+        out = subprocess.run(launcher(nominal_with(tmp, n), duration, run_dir, *extra),
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        got = 0
+        if client is not None:   # it ends when the server goes away with the mission
+            got = sum(json.loads(client.communicate(timeout=60)[0])['counts'].values())
+        if out.returncode != 0:
+            raise RuntimeError(out.stdout[-3000:])
+        s = json.loads((run_dir / 'summary.json').read_text())['summary']
+        return 100 * s['real_time_factor'], got
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--sizes', type=int, nargs='+', default=[7])
+    ap.add_argument('--duration', type=float, default=20.0, help='sim s per run')
+    ap.add_argument('--repeats', type=int, default=5)
+    args = ap.parse_args()
+    isolation.ensure_isolated(shared=False)
+    print(f'machine: {machine()}; recorded lock-step nominal missions of {args.duration:g} s '
+          f'sim, {args.repeats} alternating repeats')
+    print('| n | default, scene 30 Hz (ticks/s) | + Foxglove client (ticks/s) | client / '
+          'default (range) | messages to the client | no scene (ticks/s) | no scene / default '
+          '(range) |')
+    print('|---|---|---|---|---|---|---|')
+    for n in args.sizes:
+        rates = {m: [] for m in ('default', 'viewer', 'no scene')}
+        got = []
+        for _ in range(args.repeats):
+            for mode in rates:
+                rate, msgs = run(n, args.duration, mode)
+                rates[mode].append(rate)
+                if mode == 'viewer':
+                    got.append(msgs)
+
+        def ratio(mode, rates=rates):
+            r = [a / b for a, b in zip(rates[mode], rates['default'], strict=True)]
+            return f'{statistics.median(r):.3f} ({min(r):.2f}-{max(r):.2f})'
+        med = {m: statistics.median(v) for m, v in rates.items()}
+        print(f'| {n} | {med["default"]:.0f} | {med["viewer"]:.0f} | {ratio("viewer")} | '
+              f'{statistics.median(got):.0f} | {med["no scene"]:.0f} | {ratio("no scene")} |',
+              flush=True)
+
+
+if __name__ == '__main__':
+    main()
