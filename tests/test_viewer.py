@@ -5,6 +5,7 @@ be joined by scripts/record."""
 import json
 import os
 import pathlib
+import re
 import socket
 import subprocess
 import sys
@@ -44,7 +45,9 @@ def client(port: int, seconds: float) -> dict:
     return json.loads(res.stdout)
 
 
-def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path):
+@pytest.mark.parametrize('record', [True, False], ids=['recorder forwards', 'relay node'])
+def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path, record):
+    """The recorder forwards what it records; with --no-record a relay node does."""
     from rclpy.serialization import deserialize_message
     from visualization_msgs.msg import MarkerArray
 
@@ -56,7 +59,8 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path)
     port = free_port()
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '8', '--max-speed', '1',
-                                       '--foxglove', str(port)], run_dir)
+                                       '--foxglove', str(port),
+                                       *([] if record else ['--no-record'])], run_dir)
     deadline = time.monotonic() + 60   # once the mission flies
     while RunFolder(run_dir).status().get('sim_time', 0.0) < 0.5:
         assert time.monotonic() < deadline and child.alive()
@@ -79,8 +83,13 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path)
     assert state.goal_distance > 0 and state.azimuth_target == pytest.approx(
         load('nominal').mission.azimuth)
     assert first == state.header.stamp.sec * 10**9 + state.header.stamp.nanosec
-    assert 'viewer: served' in out and 'viewer relay: forwarded' in \
-        (run_dir / 'viewer.log').read_text()
+    assert 'viewer: served' in out
+    log = (run_dir / ('recorder.log' if record else 'viewer.log')).read_text()
+    m = re.search(r'(\d+) messages to the live view \((\d+) dropped' if record else
+                  r'forwarded (\d+) messages \((\d+) dropped', log)
+    assert m and int(m.group(1)) > 500 and int(m.group(2)) == 0, log
+    assert (run_dir / 'run.mcap').exists() == record and \
+        (run_dir / 'viewer.log').exists() != record
     # the server is gone with the mission
     deadline = time.monotonic() + 10
     while listening(port) and time.monotonic() < deadline:

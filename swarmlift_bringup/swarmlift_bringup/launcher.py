@@ -83,10 +83,12 @@ def sim_argv(run: RunFolder) -> list[str]:
             str(run.sim_params)]
 
 
-def recorder_argv(run: RunFolder, sc: Scenario, zstd: bool, index: int) -> list[str]:
+def recorder_argv(run: RunFolder, sc: Scenario, zstd: bool, index: int,
+                  viewer_socket: str = '') -> list[str]:
     return [sys.executable, '-m', 'swarmlift_bringup.recorder', '--out', str(run.bag(index)),
             '--swarm-size', str(sc.physics.n), '--scenario', str(run.scenario)] + \
-        (['--zstd'] if zstd else [])
+        (['--zstd'] if zstd else []) + \
+        (['--viewer-socket', viewer_socket] if viewer_socket else [])
 
 
 def describe_exit(code: int | None) -> str:
@@ -273,7 +275,8 @@ class Launcher:
         index = self.recorder_starts
         self.recorder_starts += 1
         return self._start(RECORDER, recorder_argv(self.run_folder, self.sc, self.args.zstd,
-                                                   index), deadline=RECORDER_DEADLINE)
+                                                   index, os.environ.get(viewer.SOCKET_ENV, '')),
+                           deadline=RECORDER_DEADLINE)
 
     def kill_agent(self, k: int, sim_time: float) -> None:
         name = f'agent_{k}'
@@ -299,7 +302,8 @@ class Launcher:
                  f'{self.run_dir}')
         if self.args.record:
             self.start_recorder()
-        if self.args.foxglove is not None:
+        if self.args.foxglove is not None and not self.args.record:
+            # the recorder forwards what it records to the live view; without one, a relay
             self._start(VIEWER, viewer.relay_argv(os.environ[viewer.SOCKET_ENV]))
         # the sim first: its start-up (imports, the physics, its writers) is the longest, and
         # it waits for the agents anyway

@@ -38,7 +38,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from swarmlift.scenario import ScenarioError
-from swarmlift_bringup.bag import BagWriter, leading_stamp, leading_stamp_ns, stamp_offset
+from swarmlift_bringup import viewer
+from swarmlift_bringup.bag import (
+    BagWriter,
+    leading_stamp,
+    leading_stamp_ns,
+    schema_text,
+    stamp_offset,
+)
 from swarmlift_bringup.runfolder import RunFolder, latest, runs_root
 from swarmlift_ros import diagnostics, rosnet
 from swarmlift_ros import qos as swarm_qos
@@ -100,7 +107,7 @@ def qos_dict(q) -> dict:
 
 class Recorder(Node):
     def __init__(self, out: pathlib.Path, topics: dict[str, str | None], compression: str,
-                 flush_every: float, custom_data: dict) -> None:
+                 flush_every: float, custom_data: dict, viewer_socket: str = '') -> None:
         super().__init__('recorder', parameter_overrides=[
             Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         self.bag = BagWriter(out, compression=compression, custom_data=custom_data)
@@ -116,8 +123,18 @@ class Recorder(Node):
         self.status_name = f'{diagnostics.RECORDER_PREFIX}{os.getpid()}: {out}'
         self.pub_status = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                 swarm_qos.EVENTS)
+        self.viewer, self.viewer_ids = None, {}
+        if viewer_socket:   # run_mission --foxglove: what it records, to the viewer too
+            try:
+                self.viewer = viewer.Forwarder(viewer_socket)
+                self.viewer_ids = {t: self.viewer.advertise(t, type_name, schema_text(type_name))
+                                   for t, type_name in viewer.TOPICS.items()}
+            except viewer.ViewerError as exc:
+                self.get_logger().warn(f'no live view: {exc}')
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(flush_every, self.bag.flush, clock=steady)
+        if self.viewer is not None:
+            self.create_timer(0.05, self.viewer.flush, clock=steady)
         self.create_timer(0.1, self._report, clock=steady)
         self.create_timer(0.2, self._discover, clock=steady)
         self._discover()
@@ -182,6 +199,8 @@ class Recorder(Node):
             log_ns = self.get_clock().now().nanoseconds
         pub_ns = int(info.get('source_timestamp', 0))
         self.bag.write(topic, data, log_ns, pub_ns)
+        if topic in self.viewer_ids:
+            self.viewer.send(self.viewer_ids[topic], log_ns, data)
         self.received += 1
         if topic != '/diagnostics':
             self.received_swarm += 1
@@ -205,6 +224,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--flush-every', type=float, default=0.25, help='wall s between chunks')
     ap.add_argument('--scenario', help='the scenario (file or shipped name) to store in the bag '
                     'metadata, so that scripts/summary can read the bag')
+    ap.add_argument('--viewer-socket', default='', help=argparse.SUPPRESS)   # run_mission's
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = str(runs_root() / f'recording-{time.strftime("%Y%m%d-%H%M%S")}.mcap')
@@ -244,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = Recorder(pathlib.Path(args.out), topics, 'zstd' if args.zstd else 'none',
-                    args.flush_every, custom)
+                    args.flush_every, custom, args.viewer_socket)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     try:
@@ -261,6 +281,10 @@ def main(argv: list[str] | None = None) -> int:
                 quiet_since = time.monotonic()
     finally:
         node.bag.finish()
+        if node.viewer is not None:
+            node.viewer.close()
+            print(f'recorder: {node.viewer.sent} messages to the live view '
+                  f'({node.viewer.dropped} dropped: the viewer was slow)')
         counts = {t: i.count for t, i in node.bag.topics.items()}
         node.destroy_node()
         rclpy.try_shutdown()

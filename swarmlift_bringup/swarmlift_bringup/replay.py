@@ -37,6 +37,9 @@ from swarmlift_ros.convert import message_class
 from swarmlift_ros.isolation import IsolationError, ensure_isolated, is_isolated, require_isolated
 
 
+MATCH_SETTLE = 0.5   # wall s after every subscriber matched, before the first message
+
+
 def qos_of(profiles: list[dict]) -> QoSProfile:
     p = profiles[0] if profiles else {}
     return QoSProfile(
@@ -60,7 +63,15 @@ def wait_for_subscribers(node, pubs: dict, n: int, timeout: float) -> list[str]:
 
     while short() and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
-    return short() if n > 0 else []
+    missing = short() if n > 0 else []
+    if n > 0 and not missing:
+        # the writer's side of a match comes first: a reader that has not yet matched the
+        # writer on its side drops what comes before (seen: a joined recorder lost the first
+        # of 401 states); a moment more for its side
+        end = time.monotonic() + MATCH_SETTLE
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    return missing
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -165,10 +176,6 @@ def _replay(args) -> int:
                         pubs[channel.topic].publish(message.data)
                         if out is not None:
                             out.send(channels[channel.topic], message.log_time, message.data)
-                    except (BrokenPipeError, ConnectionResetError):
-                        print('replay: the Foxglove server is gone; publishing on',
-                              file=sys.stderr)
-                        out = None
                     except Exception:   # noqa: BLE001 - rclpy's Ctrl-C: the context went away
                         if rclpy.ok():
                             raise
@@ -186,6 +193,8 @@ def _replay(args) -> int:
     finally:
         if out is not None:
             out.close()
+            print(f'replay: {out.sent} messages to the live view ({out.dropped} dropped: the '
+                  f'viewer was slow{"; it went away" if not out.alive and out.sent == 0 else ""})')
         if run is not None:
             run.write_pids({})
         node.destroy_node()

@@ -9,11 +9,13 @@ nothing else does):
   before they isolate themselves, so it stays on the machine's own loopback. It is no ROS
   process (it does not import rclpy): a foxglove-sdk WebSocket server on 127.0.0.1 only, which
   advertises each topic the relay forwards (CDR, with its ros2msg schema, as a bag has it) and
-  logs every message it is given. It ends when the relay hangs up, on SIGINT/SIGTERM, or when
-  the process that started it is gone.
-- the **relay** (``relay``), a ROS node inside the mission's namespace, started by the
-  launcher: it subscribes raw to the observer topics (best effort, so that the sim never waits
-  for it; not the per-tick agent topics) and writes each message to the socket.
+  logs every message it is given. It ends on SIGINT/SIGTERM (its starter's at the end), or
+  when the process that started it is gone.
+- the **forwarder** inside the mission's namespace: the recorder, which has every message
+  already (``recorder --viewer-socket``); without a recorder (``--no-record``) a relay node
+  (``relay``) that subscribes raw to the observer topics (best effort, so that the sim never
+  waits for it); ``replay`` itself for a replay. Only the observer topics go (``TOPICS``), not
+  the per-tick agent topics, and a forwarder never waits for the server (``Forwarder``).
 
 Frames on the socket: ``<B I`` (kind, length), then the body; kind 0 advertises a channel
 (JSON: id, topic, type, schema), kind 1 is a message (``<I q``: channel id, log time ns, then
@@ -38,7 +40,8 @@ import time
 SOCKET_ENV = 'SWARMLIFT_VIEWER_SOCKET'
 PID_ENV = 'SWARMLIFT_VIEWER_PID'
 DEFAULT_PORT = 8765   # Foxglove's default for a WebSocket connection
-SERVER_EXIT = 5.0     # wall s the server has to end once its relay is gone
+SERVER_EXIT = 5.0     # wall s the server has to end once told to
+PENDING_MAX = 4 << 20  # bytes a forwarder holds for a server that is slow to take them
 ADVERTISE, MESSAGE = 0, 1
 _FRAME = struct.Struct('<BI')
 _MSG = struct.Struct('<Iq')
@@ -67,8 +70,10 @@ def _stop(signum, frame):
 
 
 class Forwarder:
-    """The sending end of the socket: channels advertised, then messages (the relay's, or
-    replay's own)."""
+    """The sending end of the socket: channels advertised, then messages (the recorder's, the
+    relay's, or replay's own). It never blocks its caller: what the server has not taken yet
+    waits in a buffer of at most PENDING_MAX bytes, and a message that finds it full is dropped
+    (counted); a server that went away ends the forwarding, not the caller."""
 
     def __init__(self, socket_path: str) -> None:
         self.conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
@@ -76,24 +81,55 @@ class Forwarder:
             self.conn.connect(socket_path)
         except OSError as exc:
             raise ViewerError(f'no viewer server at {socket_path}: {exc}') from None
+        self.conn.setblocking(False)
         self.ids: dict[str, int] = {}
-        self.sent = 0
+        self.pending = bytearray()
+        self.sent = self.dropped = 0
+        self.alive = True
 
-    def _send(self, kind: int, body: bytes) -> None:
-        self.conn.sendall(_FRAME.pack(kind, len(body)) + body)
+    def _send(self, kind: int, body: bytes, must: bool = False) -> bool:
+        if not self.alive:
+            return False
+        if not must and len(self.pending) > PENDING_MAX:
+            self.dropped += 1
+            return False
+        self.pending += _FRAME.pack(kind, len(body))
+        self.pending += body
+        self.flush()
+        return self.alive
+
+    def flush(self) -> None:
+        """Hand the server what it takes without waiting."""
+        try:
+            while self.pending:
+                n = self.conn.send(self.pending)
+                del self.pending[:n]
+        except BlockingIOError:
+            pass
+        except OSError:   # the server is gone (BrokenPipe, ConnectionReset)
+            self.alive = False
+            self.pending.clear()
 
     def advertise(self, topic: str, type_name: str, schema: str) -> int:
         cid = self.ids.setdefault(topic, len(self.ids))
         self._send(ADVERTISE, json.dumps({'id': cid, 'topic': topic, 'type': type_name,
-                                          'schema': schema}).encode())
+                                          'schema': schema}).encode(), must=True)
         return cid
 
     def send(self, cid: int, log_ns: int, data: bytes) -> None:
-        self._send(MESSAGE, _MSG.pack(cid, log_ns) + data)
-        self.sent += 1
+        if self._send(MESSAGE, _MSG.pack(cid, log_ns) + data):
+            self.sent += 1
 
-    def close(self) -> None:
+    def close(self, timeout: float = 2.0) -> None:
+        """Hand over what is still buffered (at most ``timeout`` s), then hang up."""
+        if self.alive and self.pending:
+            try:
+                self.conn.settimeout(timeout)
+                self.conn.sendall(self.pending)
+            except OSError:
+                pass
         self.conn.close()
+        self.alive = False
 
 
 # --- the server (no rclpy) ----------------------------------------------------------------------
@@ -122,19 +158,17 @@ def start_server(port: int) -> subprocess.Popen:
 
 
 def wait_server() -> None:
-    """At the caller's end (its relay stopped): reap the server it started before isolating
-    itself (it is still this process's child), SIGTERM and then SIGKILL it if it lingers."""
+    """At the caller's end (its forwarders gone): end the server it started before isolating
+    itself (still this process's child) with SIGTERM, and SIGKILL it if it lingers."""
     pid = int(os.environ.pop(PID_ENV, 0) or 0)
     if not pid:
         return
-    deadline = time.monotonic() + SERVER_EXIT
-    for sig in (None, signal.SIGTERM, signal.SIGKILL):
-        if sig is not None:
-            try:
-                os.kill(pid, sig)
-            except ProcessLookupError:
-                return
-            deadline = time.monotonic() + 2.0
+    for sig, wait in ((signal.SIGTERM, SERVER_EXIT), (signal.SIGKILL, 2.0)):
+        try:
+            os.kill(pid, sig)
+        except ProcessLookupError:
+            return
+        deadline = time.monotonic() + wait
         while time.monotonic() < deadline:
             try:
                 done, _ = os.waitpid(pid, os.WNOHANG)
@@ -145,17 +179,10 @@ def wait_server() -> None:
             time.sleep(0.05)
 
 
-def _read_exact(conn: socket.socket, n: int) -> bytes | None:
-    buf = bytearray()
-    while len(buf) < n:
-        chunk = conn.recv(n - len(buf))
-        if not chunk:
-            return None
-        buf += chunk
-    return bytes(buf)
-
-
 def serve(socket_path: str, port: int, parent: int = 0) -> int:
+    """The server: until SIGINT/SIGTERM or its starter is gone. It takes any number of
+    forwarders one after the other or at once (a killed recorder's successor connects again);
+    channels are by topic."""
     import foxglove
     from foxglove import Channel, Schema
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -167,40 +194,57 @@ def serve(socket_path: str, port: int, parent: int = 0) -> int:
         return 2
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     listener.bind(socket_path)
-    listener.listen(1)
+    listener.listen(4)
     print(f'viewer: Foxglove WebSocket server on ws://127.0.0.1:{port} (open it in Foxglove: '
           'Open connection, Foxglove WebSocket)', file=sys.stderr, flush=True)
-    channels: dict[int, Channel] = {}
+    channels: dict[str, Channel] = {}
+    conns: dict[socket.socket, tuple[bytearray, dict[int, Channel]]] = {}
     forwarded = 0
-    try:
-        conn = None
-        while conn is None:
-            if parent and os.getppid() != parent:
-                return 0   # whoever started it is gone before its relay came
-            ready, _, _ = select.select([listener], [], [], 0.2)
-            if ready:
-                conn, _ = listener.accept()
-        while conn is not None:
-            head = _read_exact(conn, _FRAME.size)
-            if head is None:
-                break   # the relay hung up: the mission is over
-            kind, length = _FRAME.unpack(head)
-            body = _read_exact(conn, length)
-            if body is None:
+
+    def take(buf: bytearray, ids: dict[int, Channel]) -> int:
+        n, at = 0, 0
+        while len(buf) - at >= _FRAME.size:
+            kind, length = _FRAME.unpack_from(buf, at)
+            if len(buf) - at - _FRAME.size < length:
                 break
+            body = bytes(buf[at + _FRAME.size:at + _FRAME.size + length])
+            at += _FRAME.size + length
             if kind == ADVERTISE:
                 ad = json.loads(body)
-                channels[ad['id']] = Channel(
-                    ad['topic'], message_encoding='cdr',
-                    schema=Schema(name=ad['type'], encoding='ros2msg',
-                                  data=ad['schema'].encode()))
+                if ad['topic'] not in channels:
+                    channels[ad['topic']] = Channel(
+                        ad['topic'], message_encoding='cdr',
+                        schema=Schema(name=ad['type'], encoding='ros2msg',
+                                      data=ad['schema'].encode()))
+                ids[ad['id']] = channels[ad['topic']]
             elif kind == MESSAGE:
                 cid, log_ns = _MSG.unpack_from(body)
-                channel = channels.get(cid)
-                if channel is not None:
-                    channel.log(body[_MSG.size:], log_time=log_ns)
-                    forwarded += 1
-    except (_Stop, ConnectionResetError):
+                if cid in ids:
+                    ids[cid].log(body[_MSG.size:], log_time=log_ns)
+                    n += 1
+        del buf[:at]
+        return n
+
+    try:
+        while not (parent and os.getppid() != parent):
+            ready, _, _ = select.select([listener, *conns], [], [], 0.2)
+            for sock in ready:
+                if sock is listener:
+                    conn, _ = listener.accept()
+                    conns[conn] = (bytearray(), {})
+                    continue
+                try:
+                    chunk = sock.recv(1 << 16)
+                except ConnectionResetError:
+                    chunk = b''
+                if not chunk:
+                    conns.pop(sock)
+                    sock.close()
+                    continue
+                buf, ids = conns[sock]
+                buf += chunk
+                forwarded += take(buf, ids)
+    except _Stop:
         pass
     finally:
         print(f'viewer: served {forwarded} messages on {len(channels)} topics', file=sys.stderr,
@@ -262,7 +306,8 @@ def relay(socket_path: str) -> int:
             ConnectionResetError):
         pass
     finally:
-        print(f'viewer relay: forwarded {out.sent} messages', flush=True)
+        print(f'viewer relay: forwarded {out.sent} messages ({out.dropped} dropped: the server '
+              'was slow)', flush=True)
         out.close()
         node.destroy_node()
         rclpy.try_shutdown()

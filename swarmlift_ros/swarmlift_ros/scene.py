@@ -24,10 +24,10 @@ namespace               what
 The markers live until they are replaced (lifetime 0); the static ones (goal, obstacles) are
 sent again every frame so that a viewer that joins late, or seeks in a bag, has them.
 
-A frame is written straight to CDR bytes (``MarkerWriter``), not built as rclpy messages: a
-frame of 37 markers cost 1.9 ms that way (1.2 ms of Python objects, 0.7 ms to serialize them,
-n = 7), at 30 sim Hz and three times real time a sixth of the sim's time. ``tests/test_scene``
-checks the bytes against rclpy's own deserialization and serialization.
+A frame is written straight to CDR bytes (``MarkerWriter``), not built as rclpy messages: the
+37 Marker objects of a frame at n = 7, and their serialization, cost about four times the CPU
+when this was written (``scripts/bench_viewer`` prints what a frame costs now).
+``tests/test_scene`` checks the bytes against rclpy's own deserialization and serialization.
 """
 
 from __future__ import annotations

@@ -8,6 +8,7 @@ Per n, three recorded lock-step missions in turn, R times: the default (the scen
 (tests/helpers/foxglove_client.py, as the Foxglove app) subscribed to every channel for the
 whole mission; and ``--marker-rate 0`` (no scene). Printed: median ticks/s of each, and the
 medians (ranges) of the per-repeat ratios to the default, with the messages the client got.
+Then the CPU of one scene frame (swarmlift_ros.scene, in this process) and its size.
 """
 
 import argparse
@@ -55,6 +56,29 @@ def run(n: int, duration: float, mode: str) -> tuple[float, int]:
         return 100 * s['real_time_factor'], got
 
 
+def frame_cost(n: int, frames: int = 300) -> tuple[float, int]:
+    """(CPU ms, bytes) of one scene frame of the nominal mission with n agents."""
+    import time
+
+    import numpy as np
+
+    from swarmlift.world import World
+    from swarmlift_ros.scenarios import load
+    from swarmlift_ros.scene import Scene
+    with tempfile.TemporaryDirectory() as tmp:
+        sc = load(str(nominal_with(tmp, n)))
+    w = World(sc)
+    scene = Scene(sc, w.model.tensions(w.x))
+    for _ in range(100):
+        w.step(np.tile([0.0, 0.0, 30.0], (n, 1)))
+    st = w.view
+    t0 = time.process_time()
+    for i in range(frames):
+        data = scene.frame(w.t + 0.03 * i, w.model.node_positions(w.x), st.r_P, st.R, w.lost,
+                           w.tensions, w.applied, np.zeros((n, 3)))
+    return (time.process_time() - t0) / frames * 1e3, len(data)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--sizes', type=int, nargs='+', default=[7])
@@ -85,6 +109,9 @@ def main():
         print(f'| {n} | {med["default"]:.0f} | {med["viewer"]:.0f} | {ratio("viewer")} | '
               f'{statistics.median(got):.0f} | {med["no scene"]:.0f} | {ratio("no scene")} |',
               flush=True)
+    for n in args.sizes:
+        ms, size = frame_cost(n)
+        print(f'scene frame, n = {n}: {ms:.2f} ms of CPU, {size} bytes')
 
 
 if __name__ == '__main__':
