@@ -72,9 +72,11 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
     for topic, (encoding, name, schema_encoding, schema) in got['channels'].items():
         assert (encoding, name, schema_encoding) == ('cdr', viewer.TOPICS[topic], 'ros2msg')
         assert schema == schema_text(name)   # the bag's schema: any Foxglove panel decodes it
-    # at 1x for 3 s: the scene at 33 sim Hz, the payload at 100 Hz (the launcher's default)
-    assert got['counts']['/swarm/markers'] >= 30, got['counts']
-    assert got['counts']['/payload/state'] >= 100, got['counts']
+    # at 1x for 3 s: the scene at 33 sim Hz, the payload at 100 Hz (the launcher's default),
+    # each thinned to LIVE_RATE per wall second for the live view
+    for topic in ('/swarm/markers', '/payload/state'):
+        assert 2 * viewer.LIVE_RATE <= got['counts'][topic] <= 3 * viewer.LIVE_RATE + 3, \
+            got['counts']
     scene = deserialize_message(bytes.fromhex(got['first']['/swarm/markers']), MarkerArray)
     assert {m.ns for m in scene.markers} >= {'payload', 'cables', 'agents', 'trails'}
     state = deserialize_message(bytes.fromhex(got['first']['/payload/state']), PayloadState)
@@ -85,9 +87,9 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
     assert first == state.header.stamp.sec * 10**9 + state.header.stamp.nanosec
     assert 'viewer: served' in out
     log = (run_dir / ('recorder.log' if record else 'viewer.log')).read_text()
-    m = re.search(r'(\d+) messages to the live view \((\d+) dropped' if record else
-                  r'forwarded (\d+) messages \((\d+) dropped', log)
-    assert m and int(m.group(1)) > 500 and int(m.group(2)) == 0, log
+    m = re.search((r'(\d+) messages to the live view' if record else r'forwarded (\d+) messages')
+                  + r' \((\d+) dropped.*?; (\d+) thinned', log)
+    assert m and int(m.group(1)) > 300 and int(m.group(2)) == 0 and int(m.group(3)) > 300, log
     assert (run_dir / 'run.mcap').exists() == record and \
         (run_dir / 'viewer.log').exists() != record
     # the server is gone with the mission

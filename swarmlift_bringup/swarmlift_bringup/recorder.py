@@ -126,7 +126,7 @@ class Recorder(Node):
         self.viewer, self.viewer_ids = None, {}
         if viewer_socket:   # run_mission --foxglove: what it records, to the viewer too
             try:
-                self.viewer = viewer.Forwarder(viewer_socket)
+                self.viewer = viewer.Forwarder(viewer_socket, viewer.LIVE_RATE)
                 self.viewer_ids = {t: self.viewer.advertise(t, type_name, schema_text(type_name))
                                    for t, type_name in viewer.TOPICS.items()}
             except viewer.ViewerError as exc:
@@ -284,7 +284,8 @@ def main(argv: list[str] | None = None) -> int:
         if node.viewer is not None:
             node.viewer.close()
             print(f'recorder: {node.viewer.sent} messages to the live view '
-                  f'({node.viewer.dropped} dropped: the viewer was slow)')
+                  f'({node.viewer.dropped} dropped: the viewer was slow; '
+                  f'{node.viewer.thinned} thinned to {viewer.LIVE_RATE:g} per wall s)')
         counts = {t: i.count for t, i in node.bag.topics.items()}
         node.destroy_node()
         rclpy.try_shutdown()

@@ -36,7 +36,6 @@ from swarmlift_ros import isolation
 from swarmlift_ros.convert import message_class
 from swarmlift_ros.isolation import IsolationError, ensure_isolated, is_isolated, require_isolated
 
-
 MATCH_SETTLE = 0.5   # wall s after every subscriber matched, before the first message
 
 

@@ -42,6 +42,11 @@ PID_ENV = 'SWARMLIFT_VIEWER_PID'
 DEFAULT_PORT = 8765   # Foxglove's default for a WebSocket connection
 SERVER_EXIT = 5.0     # wall s the server has to end once told to
 PENDING_MAX = 4 << 20  # bytes a forwarder holds for a server that is slow to take them
+# a live mission's topics go to the viewer at most this often (messages per wall second per
+# topic): a lock-step run at several times real time sends far more than a screen shows, and
+# every message costs the two cores the swarm runs on (scripts/bench_viewer); the bag keeps all
+LIVE_RATE = 30.0
+EVERY_ONE = ('/sim/events', '/mission', '/diagnostics')   # sparse: never thinned
 ADVERTISE, MESSAGE = 0, 1
 _FRAME = struct.Struct('<BI')
 _MSG = struct.Struct('<Iq')
@@ -75,7 +80,13 @@ class Forwarder:
     waits in a buffer of at most PENDING_MAX bytes, and a message that finds it full is dropped
     (counted); a server that went away ends the forwarding, not the caller."""
 
-    def __init__(self, socket_path: str) -> None:
+    def __init__(self, socket_path: str, max_rate: float = 0.0) -> None:
+        """``max_rate``: at most this many messages per wall second of each topic but the
+        sparse ones (``EVERY_ONE``); 0: every message."""
+        self.min_gap = 1.0 / max_rate if max_rate > 0 else 0.0
+        self.due: dict[int, float] = {}
+        self.whole: set[int] = set()
+        self.thinned = 0
         self.conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         try:
             self.conn.connect(socket_path)
@@ -112,11 +123,22 @@ class Forwarder:
 
     def advertise(self, topic: str, type_name: str, schema: str) -> int:
         cid = self.ids.setdefault(topic, len(self.ids))
+        if topic in EVERY_ONE:
+            self.whole.add(cid)
         self._send(ADVERTISE, json.dumps({'id': cid, 'topic': topic, 'type': type_name,
                                           'schema': schema}).encode(), must=True)
         return cid
 
     def send(self, cid: int, log_ns: int, data: bytes) -> None:
+        if self.min_gap and cid not in self.whole:
+            # each topic's messages due min_gap apart, a late one catching up at most one gap
+            now = time.monotonic()
+            due = self.due.get(cid)
+            if due is not None and now < due:
+                self.thinned += 1
+                return
+            self.due[cid] = now + self.min_gap if due is None else \
+                max(due + self.min_gap, now - self.min_gap)
         if self._send(MESSAGE, _MSG.pack(cid, log_ns) + data):
             self.sent += 1
 
@@ -275,7 +297,7 @@ def relay(socket_path: str) -> int:
     from swarmlift_ros.isolation import require_isolated
     require_isolated('the viewer relay')
     try:
-        out = Forwarder(socket_path)
+        out = Forwarder(socket_path, LIVE_RATE)
     except ViewerError as exc:
         print(f'viewer relay: error: {exc}', file=sys.stderr)
         return 2
@@ -307,7 +329,7 @@ def relay(socket_path: str) -> int:
         pass
     finally:
         print(f'viewer relay: forwarded {out.sent} messages ({out.dropped} dropped: the server '
-              'was slow)', flush=True)
+              f'was slow; {out.thinned} thinned to {LIVE_RATE:g} per wall s)', flush=True)
         out.close()
         node.destroy_node()
         rclpy.try_shutdown()
