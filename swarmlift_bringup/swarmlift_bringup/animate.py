@@ -196,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     centre, half = extent(frames)
     fig = plt.figure(figsize=(8, 6.5))
     ax = fig.add_subplot(projection='3d')
-    title = bag.parent.name
+    title = bag.resolve().parent.name
     if out.suffix == '.png':
         draw(ax, *frames[0], centre, half, title)
         fig.savefig(out, dpi=args.dpi)
