@@ -9,6 +9,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>payload_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>swarmlift</exec_depend>
@@ -22,6 +23,8 @@
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
   <exec_depend>python3-pyarrow</exec_depend>
+  <!-- the live view (swarmlift_bringup.viewer): foxglove-sdk, pinned in requirements.lock (it
+       has no rosdep key) -->
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>
