@@ -202,3 +202,47 @@ def test_the_shipped_foxglove_layout_names_only_what_the_swarm_publishes():
             assert path['timestampMethod'] == 'headerStamp' and stamp_offset(type_name) == 4
             plotted += 1
     assert plotted >= 12
+
+
+def test_a_forwarder_never_blocks_its_caller_thins_and_survives_the_server(tmp_path):
+    """A server that takes nothing: the forwarder buffers PENDING_MAX, then drops (counted) and
+    returns at once; the frequent topics go at most LIVE_RATE a wall second, the sparse whole;
+    a server that goes away ends the forwarding, not the caller."""
+    from swarmlift_bringup import viewer
+    path = str(tmp_path / 's.sock')
+    server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    server.bind(path)
+    server.listen(1)
+    out = viewer.Forwarder(path)   # no thinning
+    conn, _ = server.accept()
+    cid = out.advertise('/payload/state', 'payload_msgs/msg/PayloadState', 'x')
+    big = b'\0' * 100_000
+    start = time.monotonic()
+    for _ in range(200):   # 20 MB, 5 times what it holds
+        out.send(cid, 1, big)
+    assert time.monotonic() - start < 2.0
+    assert out.dropped > 0 and out.sent + out.dropped == 200 and out.alive
+    assert len(out.pending) <= viewer.PENDING_MAX + 200_000
+    conn.close()
+    server.close()
+    for _ in range(5):
+        out.send(cid, 1, big)
+        out.flush()
+    assert not out.alive   # the server is gone: no exception, nothing more sent
+    out.close()
+
+    server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    path2 = str(tmp_path / 't.sock')
+    server.bind(path2)
+    server.listen(1)
+    thin = viewer.Forwarder(path2, max_rate=viewer.LIVE_RATE)
+    conn, _ = server.accept()
+    frequent = thin.advertise('/swarm/markers', 'visualization_msgs/msg/MarkerArray', 'x')
+    sparse = thin.advertise('/sim/events', 'payload_msgs/msg/SimEvent', 'x')
+    for _ in range(100):   # in far less than a wall second
+        thin.send(frequent, 1, b'm')
+        thin.send(sparse, 1, b'e')
+    assert thin.sent == 100 + 1 and thin.thinned == 99
+    thin.close()
+    conn.close()
+    server.close()
