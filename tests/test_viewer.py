@@ -100,6 +100,8 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
 
 
 def test_foxglove_port_taken_or_out_of_range_is_refused(tmp_path):
+    import glob
+    folders = set(glob.glob('/tmp/swarmlift-viewer-*'))
     with socket.socket() as taken:
         taken.bind(('127.0.0.1', 0))
         taken.listen(1)
@@ -108,7 +110,8 @@ def test_foxglove_port_taken_or_out_of_range_is_refused(tmp_path):
                               '1', '--foxglove', str(port), '--run-dir', str(tmp_path / 'a')],
                              capture_output=True, text=True, timeout=60)
     assert res.returncode == 2 and f'cannot serve on 127.0.0.1:{port}' in res.stderr, res.stderr
-    assert not (tmp_path / 'a').exists()   # nothing started
+    assert not (tmp_path / 'a').exists()   # nothing started, nothing left
+    assert set(glob.glob('/tmp/swarmlift-viewer-*')) == folders
     res = subprocess.run([str(ROOT / 'scripts' / 'run_mission'), 'nominal', '--foxglove',
                           '80'], capture_output=True, text=True, timeout=60)
     assert res.returncode == 2 and 'the port must be 1024..65535' in res.stderr, res.stderr

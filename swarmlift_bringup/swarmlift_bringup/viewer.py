@@ -29,6 +29,7 @@ import json
 import os
 import pathlib
 import select
+import shutil
 import signal
 import socket
 import struct
@@ -158,8 +159,9 @@ class Forwarder:
 
 def start_server(port: int) -> subprocess.Popen:
     """Start the server on 127.0.0.1:``port`` before the caller isolates itself; returns once
-    it listens, with its socket's path in ``os.environ[SOCKET_ENV]`` (for the relay, which the
-    caller starts inside the namespace). ViewerError if it does not come up."""
+    it listens, with its socket's path in ``os.environ[SOCKET_ENV]`` (for the forwarder, which
+    the caller starts inside the namespace; the socket's folder is the caller's alone, mode
+    700). ViewerError if it does not come up."""
     folder = pathlib.Path(tempfile.mkdtemp(prefix='swarmlift-viewer-'))
     path = folder / 'relay.sock'
     proc = subprocess.Popen([sys.executable, '-m', 'swarmlift_bringup.viewer', 'serve',
@@ -167,12 +169,16 @@ def start_server(port: int) -> subprocess.Popen:
                              '--parent', str(os.getpid())])
     deadline = time.monotonic() + READY_TIMEOUT
     while not path.exists():
+        problem = None
         if proc.poll() is not None:
-            raise ViewerError(f'the Foxglove server did not start (exit {proc.returncode}; '
-                              'see above)')
-        if time.monotonic() > deadline:
+            problem = f'the Foxglove server did not start (exit {proc.returncode}; see above)'
+        elif time.monotonic() > deadline:
             proc.kill()
-            raise ViewerError(f'the Foxglove server did not listen within {READY_TIMEOUT:g} s')
+            proc.wait()
+            problem = f'the Foxglove server did not listen within {READY_TIMEOUT:g} s'
+        if problem:
+            shutil.rmtree(folder, ignore_errors=True)
+            raise ViewerError(problem)
         time.sleep(0.05)
     os.environ[SOCKET_ENV] = str(path)
     os.environ[PID_ENV] = str(proc.pid)
