@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 
 from conftest import ROOT, launch
 from swarmlift import scenario
@@ -300,6 +301,9 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     assert 'run.mcap was never finished' in text and 'run.recovered.mcap' in text
     assert '--- run summary' in text
     assert f'bag: {run_dir / "run.1.mcap"}' in text  # the restarted recorder's, finished
+    # the folder's bag (metadata.yaml) is the first recorder's, recovered, not the successor's
+    side = yaml.safe_load((run_dir / 'metadata.yaml').read_text())
+    assert side['rosbag2_bagfile_information']['relative_file_paths'] == ['run.recovered.mcap']
     res = subprocess.run([str(ROOT / 'scripts' / 'summary'),
                           str(run_dir / 'run.recovered.mcap')], capture_output=True, text=True,
                          timeout=300)
@@ -406,3 +410,32 @@ def test_a_child_that_will_not_end_is_killed_after_its_parent_dies():
         _reap()
     assert not alive(pid) and not alive(guard_pid), 'the hung child outlived its deadline'
     assert time.monotonic() - t0 < 5.0
+
+
+def test_an_error_out_of_a_call_that_ctrl_c_cut_is_the_interrupt():
+    """process.interruptible: after SIGINT or SIGTERM (stop_on_signals), the RuntimeError that
+    pybind11 makes of a KeyboardInterrupt inside rclpy's take is the interrupt (the chaos test
+    saw a Ctrl-C'd launcher exit 1 with it); before any, an error stays an error."""
+    code = (
+        'import os, signal\n'
+        'from swarmlift_ros import process\n'
+        'def boom():\n'
+        '    raise RuntimeError("Unable to convert call argument")\n'
+        'process.stop_on_signals()\n'
+        'assert process.interruptible(lambda: 5) == 5\n'
+        'try:\n'
+        '    process.interruptible(boom)\n'
+        'except RuntimeError:\n'
+        '    print("error before")\n'
+        'try:\n'
+        '    os.kill(os.getpid(), signal.SIGTERM)\n'
+        'except KeyboardInterrupt:\n'
+        '    print("interrupted")\n'
+        'try:\n'
+        '    process.interruptible(boom)\n'
+        'except KeyboardInterrupt:\n'
+        '    print("interrupt after")\n')
+    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=60)
+    assert res.stdout.split() == ['error', 'before', 'interrupted', 'interrupt', 'after'], \
+        res.stderr

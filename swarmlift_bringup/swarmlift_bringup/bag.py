@@ -219,6 +219,10 @@ class BagWriter:
     path: pathlib.Path
     compression: str = 'none'  # 'none' or 'zstd'
     custom_data: dict = field(default_factory=dict)
+    # the folder's metadata.yaml: True, this bag's (a run's first recorder); False, never (a
+    # restarted recorder's: a bag of its own); None, when the folder has none yet or it is this
+    # bag's already
+    folder_metadata: bool | None = None
 
     def __post_init__(self) -> None:
         self.path = pathlib.Path(self.path)
@@ -294,11 +298,11 @@ class BagWriter:
         self._writer.add_metadata('rosbag2', {'serialized_metadata': meta})
         self._writer.finish()
         self._file.close()
-        # the bag folder's metadata.yaml, as rosbag2 leaves it. It describes the first bag
-        # finished in the folder (a restarted recorder's run.1.mcap, or a recovered copy, is a
-        # bag of its own: its metadata is inside the file)
+        # the bag folder's metadata.yaml, as rosbag2 leaves it (the metadata of every bag is
+        # inside its file too)
         side = self.path.with_name(METADATA_FILE)
-        if not side.exists() or _bag_files(side) == [self.path.name]:
+        if self.folder_metadata or self.folder_metadata is None and (
+                not side.exists() or _bag_files(side) == [self.path.name]):
             side.write_text(meta)
 
 
@@ -335,9 +339,11 @@ def custom_data(path: str | pathlib.Path) -> dict:
     return {}
 
 
-def recover(src: str | pathlib.Path, dst: str | pathlib.Path) -> dict[str, int]:
+def recover(src: str | pathlib.Path, dst: str | pathlib.Path,
+            folder_metadata: bool | None = None) -> dict[str, int]:
     """Copy every complete message of a truncated (never finished) MCAP file into a new,
-    finished and indexed one. Returns message counts per topic."""
+    finished and indexed one (``folder_metadata`` as BagWriter's). Returns message counts per
+    topic."""
     from mcap.records import Channel, Message, Metadata, Schema
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
@@ -357,7 +363,8 @@ def recover(src: str | pathlib.Path, dst: str | pathlib.Path) -> dict[str, int]:
                 elif isinstance(rec, Message):
                     ch = channels[rec.channel_id]
                     if out is None:
-                        out = BagWriter(pathlib.Path(dst), custom_data=custom)
+                        out = BagWriter(pathlib.Path(dst), custom_data=custom,
+                                        folder_metadata=folder_metadata)
                     if ch.topic not in out.topics:
                         out.add_topic(ch.topic, schemas[ch.schema_id].name,
                                       parse_qos(ch.metadata.get('offered_qos_profiles', '')))
@@ -366,6 +373,6 @@ def recover(src: str | pathlib.Path, dst: str | pathlib.Path) -> dict[str, int]:
         except Exception:  # the truncated tail: everything complete before it is kept
             pass
     if out is None:
-        out = BagWriter(pathlib.Path(dst), custom_data=custom)
+        out = BagWriter(pathlib.Path(dst), custom_data=custom, folder_metadata=folder_metadata)
     out.finish()
     return counts

@@ -43,7 +43,7 @@ from swarmlift_bringup.params import agent_params, rate_problems, sim_params, sp
 from swarmlift_bringup.procs import DEADLINE, ChildProcesses
 from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import auth, convert, diagnostics, hosts, isolation, rosnet
-from swarmlift_ros.process import STACKS, arm_exit_deadline
+from swarmlift_ros.process import STACKS, arm_exit_deadline, interruptible, stop_on_signals
 from swarmlift_ros.scenarios import load
 
 RECORDER = 'recorder'
@@ -88,7 +88,8 @@ def recorder_argv(run: RunFolder, sc: Scenario, zstd: bool, index: int,
     return [sys.executable, '-m', 'swarmlift_bringup.recorder', '--out', str(run.bag(index)),
             '--swarm-size', str(sc.physics.n), '--scenario', str(run.scenario)] + \
         (['--zstd'] if zstd else []) + \
-        (['--viewer-socket', viewer_socket] if viewer_socket else [])
+        (['--viewer-socket', viewer_socket] if viewer_socket else []) + \
+        ['--folder-metadata', 'yes' if index == 0 else 'no']
 
 
 def describe_exit(code: int | None) -> str:
@@ -134,7 +135,7 @@ class Monitor:
         self.node.create_subscription(SimEvent, '/sim/events', self._on_event, qos.EVENTS)
 
     def spin(self, timeout: float) -> None:
-        self.executor.spin_once(timeout_sec=timeout)
+        interruptible(lambda: self.executor.spin_once(timeout_sec=timeout))
 
     def drop_clock(self) -> None:
         """No scheduled kill or restart left: the sim's 1 Hz status is enough from now on."""
@@ -469,7 +470,8 @@ class Launcher:
                 continue
             all_finished = False
             fixed = bag.with_name(bag.stem + '.recovered.mcap')
-            counts = recover(bag, fixed)
+            # the first recorder's bag, recovered, is the folder's (metadata.yaml)
+            counts = recover(bag, fixed, folder_metadata=bag == self.run_folder.bag(0))
             print(f'bag: {bag} was never finished (its recorder was killed); recovered '
                   f'{sum(counts.values())} messages into {fixed}')
         return all_finished
@@ -596,7 +598,7 @@ def main(argv: list[str] | None = None) -> int:
         if os.environ.pop(OWN_NAMESPACE, '') != '1':
             isolation.exec_isolated(sys.orig_argv, extra_env={OWN_NAMESPACE: '1'})
         isolation.ensure_isolated()   # isolated already: Ctrl-C made to work
-        signal.signal(signal.SIGTERM, _terminate)
+        stop_on_signals()
         return Launcher(sc, args).run()
     busy = running_sims()
     if busy:
@@ -605,7 +607,7 @@ def main(argv: list[str] | None = None) -> int:
               'down` first', file=sys.stderr)
         return ExitCode.BAD_INPUT
     isolation.ensure_isolated()
-    signal.signal(signal.SIGTERM, _terminate)
+    stop_on_signals()
     return Launcher(sc, args).run()
 
 
@@ -616,10 +618,6 @@ def running_sims() -> list[int]:
     net = rosnet.current()
     return [] if net is None else [pid for pid, what in net.members() if what.startswith(
         ('sim_node.sim_ros', 'swarmlift_bringup.nodes sim'))]
-
-
-def _terminate(signum, frame):
-    raise KeyboardInterrupt
 
 
 if __name__ == '__main__':

@@ -107,10 +107,12 @@ def qos_dict(q) -> dict:
 
 class Recorder(Node):
     def __init__(self, out: pathlib.Path, topics: dict[str, str | None], compression: str,
-                 flush_every: float, custom_data: dict, viewer_socket: str = '') -> None:
+                 flush_every: float, custom_data: dict, viewer_socket: str = '',
+                 folder_metadata: bool | None = None) -> None:
         super().__init__('recorder', parameter_overrides=[
             Parameter('use_sim_time', Parameter.Type.BOOL, True)])
-        self.bag = BagWriter(out, compression=compression, custom_data=custom_data)
+        self.bag = BagWriter(out, compression=compression, custom_data=custom_data,
+                             folder_metadata=folder_metadata)
         self.wanted = dict(topics)
         self.subscribed: set[str] = set()
         self.stamped: dict[str, int] = {}   # topic: where its messages' stamp is
@@ -225,6 +227,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--scenario', help='the scenario (file or shipped name) to store in the bag '
                     'metadata, so that scripts/summary can read the bag')
     ap.add_argument('--viewer-socket', default='', help=argparse.SUPPRESS)   # run_mission's
+    ap.add_argument('--folder-metadata', choices=('auto', 'yes', 'no'), default='auto',
+                    help='write metadata.yaml beside the bag: yes, no, or auto (when the '
+                    "folder has none, or it is this bag's)")
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = str(runs_root() / f'recording-{time.strftime("%Y%m%d-%H%M%S")}.mcap')
@@ -264,7 +269,8 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = Recorder(pathlib.Path(args.out), topics, 'zstd' if args.zstd else 'none',
-                    args.flush_every, custom, args.viewer_socket)
+                    args.flush_every, custom, args.viewer_socket,
+                    {'auto': None, 'yes': True, 'no': False}[args.folder_metadata])
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     try:

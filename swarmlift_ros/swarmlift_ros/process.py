@@ -9,6 +9,11 @@ from __future__ import annotations
 
 import faulthandler
 import signal
+from collections.abc import Callable
+from typing import TypeVar
+
+T = TypeVar('T')
+_stopping = False   # a SIGINT or SIGTERM came (stop_on_signals)
 
 # the signal on which a node writes every thread's Python stack to its log (stderr), and runs on
 STACKS = signal.SIGUSR2
@@ -39,3 +44,32 @@ def dump_stacks_on_signal() -> None:
     stopped moving, before they end it, so that a hang leaves its evidence (a stack that ends
     in rclpy's C calls points below Python)."""
     faulthandler.register(STACKS, all_threads=True, chain=False)
+
+
+def _stop(signum, frame):
+    global _stopping
+    _stopping = True
+    raise KeyboardInterrupt
+
+
+def stop_on_signals() -> None:
+    """From now on SIGINT and SIGTERM raise KeyboardInterrupt and are remembered
+    (``interruptible``)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _stop)
+
+
+def interruptible(call: Callable[[], T]) -> T:
+    """``call()``; an exception it raises after a SIGINT or SIGTERM came is the
+    KeyboardInterrupt it stands for. A KeyboardInterrupt raised while pybind11 converts a
+    message in rclpy's ``take_message`` comes out as ``RuntimeError: Unable to convert call
+    argument '0' to Python object`` (seen: a launcher Ctrl-C'd in the chaos test exited 1 with
+    that traceback, not 130)."""
+    try:
+        return call()
+    except KeyboardInterrupt:
+        raise
+    except Exception:
+        if _stopping:
+            raise KeyboardInterrupt from None
+        raise
