@@ -249,3 +249,33 @@ def test_a_forwarder_never_blocks_its_caller_thins_and_survives_the_server(tmp_p
     thin.close()
     conn.close()
     server.close()
+
+
+def test_the_server_ends_with_a_sigkilled_launcher(procs, tmp_path):
+    """A SIGKILLed launcher cannot stop its Foxglove server: the server, outside the mission's
+    namespace, sees its starter gone and ends within a second or two, socket folder and all."""
+    import glob
+    import signal
+    folders = set(glob.glob('/tmp/swarmlift-viewer-*'))
+    port = free_port()
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '60', '--max-speed', '1',
+                                       '--foxglove', str(port)], run_dir)
+    deadline = time.monotonic() + 60
+    while not listening(port) or not (run_dir / 'env.json').exists():
+        assert time.monotonic() < deadline and child.alive()
+        time.sleep(0.1)
+    launcher = json.loads((run_dir / 'env.json').read_text())['launcher_pid']
+    servers = [int(p.parent.name) for p in pathlib.Path('/proc').glob('[0-9]*/cmdline')
+               if b'swarmlift_bringup.viewer\0serve' in p.read_bytes()
+               and f'--parent\0{launcher}\0'.encode() in p.read_bytes() + b'\0']
+    assert len(servers) == 1, servers
+    os.kill(launcher, signal.SIGKILL)
+    deadline = time.monotonic() + 10
+    while (pathlib.Path(f'/proc/{servers[0]}').exists() or listening(port)) and \
+            time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not listening(port)
+    stat = pathlib.Path(f'/proc/{servers[0]}/stat')
+    assert not stat.exists() or stat.read_text().split()[2] == 'Z'   # ended (a zombie at most)
+    assert set(glob.glob('/tmp/swarmlift-viewer-*')) == folders
