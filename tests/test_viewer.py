@@ -256,16 +256,20 @@ def test_the_server_ends_with_a_sigkilled_launcher(procs, tmp_path):
     namespace, sees its starter gone and ends within a second or two, socket folder and all."""
     import glob
     import signal
+
+    from swarmlift_bringup.runfolder import RunFolder
     folders = set(glob.glob('/tmp/swarmlift-viewer-*'))
     port = free_port()
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '60', '--max-speed', '1',
                                        '--foxglove', str(port)], run_dir)
     deadline = time.monotonic() + 60
-    while not listening(port) or not (run_dir / 'env.json').exists():
+    run = RunFolder(run_dir)
+    while not listening(port) or run.status().get('sim_time', 0.0) < 0.5:   # flying
         assert time.monotonic() < deadline and child.alive()
         time.sleep(0.1)
-    launcher = json.loads((run_dir / 'env.json').read_text())['launcher_pid']
+    launcher = run.env()['launcher_pid']
+    nodes = list(run.pids().values())
     servers = [int(p.parent.name) for p in pathlib.Path('/proc').glob('[0-9]*/cmdline')
                if b'swarmlift_bringup.viewer\0serve' in p.read_bytes()
                and f'--parent\0{launcher}\0'.encode() in p.read_bytes() + b'\0']
@@ -279,3 +283,10 @@ def test_the_server_ends_with_a_sigkilled_launcher(procs, tmp_path):
     stat = pathlib.Path(f'/proc/{servers[0]}/stat')
     assert not stat.exists() or stat.read_text().split()[2] == 'Z'   # ended (a zombie at most)
     assert set(glob.glob('/tmp/swarmlift-viewer-*')) == folders
+    # the mission's own processes end through their guards (SIGTERM, SIGKILL 10 s later)
+    deadline = time.monotonic() + 30
+    while any(pathlib.Path(f'/proc/{pid}/stat').exists() and
+              pathlib.Path(f'/proc/{pid}/stat').read_text().split()[2] != 'Z'
+              for pid in nodes) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    child.popen.wait(timeout=30)
