@@ -350,6 +350,12 @@ def test_recorder_progress_is_the_oldest_pacing_topic():
     assert leading_stamp(serialize_message(state)) == pytest.approx(3.01, abs=1e-12)
     assert paces_the_sim('/agent_12/state') and paces_the_sim('/clock')
     assert not paces_the_sim('/agent_1/cmd') and not paces_the_sim('/sim/events')
+    # the recorder's progress on a pacing topic is the stamp it logs the message at
+    from swarmlift_bringup.bag import stamp_offset
+    from swarmlift_bringup.recorder import swarm_topics
+    paced = {topic: type_name for topic, type_name in swarm_topics(3).items()
+             if paces_the_sim(topic)}
+    assert len(paced) == 5 and all(stamp_offset(t) == 4 for t in paced.values())
 
 
 def test_animate_draws_the_scene_of_a_bag(case1_bag, tmp_path):

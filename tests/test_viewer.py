@@ -14,16 +14,11 @@ import time
 import pytest
 
 from conftest import finish, launch
+from helpers.foxglove_client import free_port
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 HELPERS = ROOT / 'tests' / 'helpers'
 pytestmark = [pytest.mark.ros]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
 
 
 def listening(port: int) -> list[str]:

@@ -41,7 +41,6 @@ from swarmlift.scenario import ScenarioError
 from swarmlift_bringup import viewer
 from swarmlift_bringup.bag import (
     BagWriter,
-    leading_stamp,
     leading_stamp_ns,
     schema_text,
     stamp_offset,
@@ -195,10 +194,10 @@ class Recorder(Node):
                                                            for p in pubs])
         # log time: the message's own stamp (the sim time it was sent for) where it has one, so
         # that a player shows it at its time, not at the next /clock the recorder had
+        # (read once: the pacing topics below are all stamped, and their progress is this stamp)
         offset = self.stamped.get(topic)
-        log_ns = 0 if offset is None else leading_stamp_ns(data, offset)
-        if log_ns <= 0:
-            log_ns = self.get_clock().now().nanoseconds
+        stamp_ns = 0 if offset is None else leading_stamp_ns(data, offset)
+        log_ns = stamp_ns if stamp_ns > 0 else self.get_clock().now().nanoseconds
         pub_ns = int(info.get('source_timestamp', 0))
         self.bag.write(topic, data, log_ns, pub_ns)
         if topic in self.viewer_ids:
@@ -207,7 +206,7 @@ class Recorder(Node):
         if topic != '/diagnostics':
             self.received_swarm += 1
         if paces_the_sim(topic):
-            self.newest[topic] = leading_stamp(data)
+            self.newest[topic] = stamp_ns * 1e-9
 
 
 def main(argv: list[str] | None = None) -> int:

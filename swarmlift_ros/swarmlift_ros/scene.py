@@ -24,9 +24,9 @@ namespace               what
 The markers live until they are replaced (lifetime 0); the static ones (goal, obstacles) are
 sent again every frame so that a viewer that joins late, or seeks in a bag, has them.
 
-A frame is written straight to CDR bytes (``MarkerWriter``), not built as rclpy messages: the
-37 Marker objects of a frame at n = 7, and their serialization, cost about four times the CPU
-when this was written (``scripts/bench_viewer`` prints what a frame costs now).
+A frame is written straight to CDR bytes (``MarkerWriter``), not built as rclpy messages
+(37 Marker objects at n = 7, then serialized, every frame); ``scripts/bench_viewer`` prints
+what a frame costs.
 ``tests/test_scene`` checks the bytes against rclpy's own deserialization and serialization.
 """
 

@@ -14,7 +14,6 @@ Then the CPU of one scene frame (swarmlift_ros.scene, in this process) and its s
 import argparse
 import json
 import pathlib
-import socket
 import statistics
 import subprocess
 import sys
@@ -25,12 +24,8 @@ from _mission import ROOT, launcher, machine, nominal_with
 from swarmlift_ros import isolation
 
 CLIENT = ROOT / 'tests' / 'helpers' / 'foxglove_client.py'
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
+sys.path.insert(0, str(ROOT / 'tests'))
+from helpers.foxglove_client import free_port  # noqa: E402
 
 
 def run(n: int, duration: float, mode: str) -> tuple[float, int]:

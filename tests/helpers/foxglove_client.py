@@ -11,6 +11,7 @@ the log times per topic (first, last; ns).
 
 import asyncio
 import json
+import socket
 import struct
 import sys
 
@@ -18,6 +19,13 @@ from tornado.httpclient import HTTPRequest
 from tornado.websocket import websocket_connect
 
 SUBPROTOCOL = 'foxglove.sdk.v1'
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nobody listens on now (for a server this test starts)."""
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
 
 
 async def connect(port: int, timeout: float):
