@@ -439,3 +439,48 @@ def test_an_error_out_of_a_call_that_ctrl_c_cut_is_the_interrupt():
                          timeout=60)
     assert res.stdout.split() == ['error', 'before', 'interrupted', 'interrupt', 'after'], \
         res.stderr
+
+
+def test_set_scheduling_puts_every_thread_of_the_process_under_the_policy():
+    """process.set_scheduling: the threads running now and those they start later (as the
+    middleware starts its own), and back; a policy it does not know is an error that names
+    the known ones. (The sim and agents of a lock-step mission: tests/test_system.py.)"""
+    code = (
+        'import os, threading\n'
+        'from swarmlift_ros import process\n'
+        'def policies():\n'
+        '    tids = os.listdir("/proc/self/task")\n'
+        '    return sorted({os.sched_getscheduler(int(t)) for t in tids})\n'
+        'stop = threading.Event()\n'
+        'before = threading.Thread(target=stop.wait); before.start()\n'
+        'print(process.set_scheduling("batch"))\n'
+        'later = threading.Thread(target=stop.wait); later.start()\n'
+        'print(policies() == [os.SCHED_BATCH])\n'
+        'process.set_scheduling("normal")\n'
+        'print(policies() == [os.SCHED_OTHER])\n'
+        'stop.set()\n'
+        'try:\n'
+        '    process.set_scheduling("fifo")\n'
+        'except ValueError as exc:\n'
+        '    print("refused" if "normal, batch" in str(exc) else exc)\n')
+    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=60)
+    assert res.stdout.split() == ['2', 'True', 'True', 'refused'], res.stderr
+
+
+def test_the_sim_refuses_a_scheduling_or_tick_path_it_does_not_know():
+    """sim_node's settings name what they accept; the sim's and the process module's lists of
+    policies are the same."""
+    from sim_node import settings
+    from sim_node.sim_ros import PARAMETERS
+    from swarmlift_ros import process
+    assert settings.SCHEDULING == tuple(process.SCHEDULING)
+    values = {name: default for name, (default, _) in PARAMETERS.items()} | {
+        'scenario': 'nominal', 'mode': 'lockstep'}
+    assert settings.SimSettings.from_values(values).scheduling == 'normal'
+    assert settings.SimSettings.from_values(values | {'scheduling': 'batch'}).scheduling == \
+        'batch'
+    for key, bad, said in (('scheduling', 'fifo', 'normal, batch'),
+                           ('tick_path', 'raw', 'fast, typed')):
+        with pytest.raises(settings.SettingsError, match=f'{key} must be one of {said}'):
+            settings.SimSettings.from_values(values | {key: bad})

@@ -32,6 +32,11 @@ def run_summary(run_dir):
     return json.loads((pathlib.Path(run_dir) / 'summary.json').read_text())
 
 
+def policies(pid: int) -> set[int]:
+    """The scheduling policies of every thread of a process (os.SCHED_*)."""
+    return {os.sched_getscheduler(int(tid)) for tid in os.listdir(f'/proc/{pid}/task')}
+
+
 def test_agents_use_only_their_own_topics_and_ctrl_c_cleans_up(procs, ros_context, tmp_path):
     import rclpy
     run_dir = tmp_path / 'run'
@@ -65,6 +70,11 @@ def test_agents_use_only_their_own_topics_and_ctrl_c_cleans_up(procs, ros_contex
     # Ctrl-C of the launcher: every process it started is gone, by PID
     pids = json.loads((run_dir / 'pids.json').read_text())
     assert len(pids) == n + 1
+    # lock-step: every thread of the sim and of every agent, the middleware's too, runs under
+    # SCHED_BATCH (swarmlift_ros.process.set_scheduling), the launcher itself not
+    for name, pid in pids.items():
+        assert policies(pid) == {os.SCHED_BATCH}, name
+    assert policies(child.pid) == {os.SCHED_OTHER}
     os.kill(child.pid, signal.SIGINT)
     out, _ = child.popen.communicate(timeout=30)
     assert child.popen.returncode != 0
@@ -180,6 +190,9 @@ def test_the_typed_tick_path_flies_the_same_run_and_each_stage_is_profiled(procs
         assert agent['ticks'] == 401, (k, agent)   # ticks 0..400 answered
         assert {'check', 'law', 'encode+seal', 'publish'} <= set(agent['us_per_tick'])
         assert all(v >= 0 for v in agent['us_per_tick'].values())
+        # each thread's context switches per tick: an agent that waits for every state
+        switches = agent['switches_per_tick']
+        assert set(switches) == {'voluntary', 'involuntary'} and switches['voluntary'] > 0
 
 
 def test_a_mission_of_more_than_32_agents_flies(procs, tmp_path):
@@ -293,8 +306,17 @@ def test_launcher_summary_matches_in_process_summary(case1_bag):
 
 def test_realtime_mode_keeps_pace_with_the_wall_clock(procs, tmp_path):
     run_dir = tmp_path / 'run'
-    finish(launch(procs, 'launcher', ['nominal', '--realtime', '--duration', '6',
-                                      '--no-record'], run_dir), 300)
+    child = launch(procs, 'launcher', ['nominal', '--realtime', '--duration', '6',
+                                       '--no-record'], run_dir)
+    deadline = time.monotonic() + 60
+    while not (run_dir / 'pids.json').exists() or \
+            len(json.loads((run_dir / 'pids.json').read_text())) < 8:
+        assert time.monotonic() < deadline and child.alive(), 'the mission did not start'
+        time.sleep(0.1)
+    # paced by the wall clock: a woken agent runs at once (SCHED_OTHER, not SCHED_BATCH)
+    for name, pid in json.loads((run_dir / 'pids.json').read_text()).items():
+        assert policies(pid) == {os.SCHED_OTHER}, name
+    finish(child, 300)
     s = run_summary(run_dir)['summary']
     assert s['real_time_factor'] == pytest.approx(1.0, abs=0.05)
     assert s['agents_lost'] == 0 and s['commands_rejected'] == 0

@@ -12,9 +12,9 @@ import sys
 import time
 
 import pytest
+from helpers.foxglove_client import free_port
 
 from conftest import finish, launch
-from helpers.foxglove_client import free_port
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 HELPERS = ROOT / 'tests' / 'helpers'

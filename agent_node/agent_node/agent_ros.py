@@ -38,7 +38,12 @@ from swarmlift.controller import (
 )
 from swarmlift_ros import auth, convert, qos, wire
 from swarmlift_ros.isolation import require_isolated
-from swarmlift_ros.process import arm_exit_deadline, dump_stacks_on_signal
+from swarmlift_ros.process import (
+    SCHEDULING,
+    arm_exit_deadline,
+    dump_stacks_on_signal,
+    set_scheduling,
+)
 from swarmlift_ros.tickprofile import stage_clock
 from swarmlift_ros.waitset import TickWait
 
@@ -112,12 +117,20 @@ class AgentNode(qos.LeanNode):
         self.declare_parameter('tick_path', 'fast', ParameterDescriptor(
             description="the per-tick topics: 'fast' (swarmlift_ros.wire's CDR codec and a wait "
             "set without an executor) or 'typed' (rclpy's serialization and executor)"))
+        self.declare_parameter('scheduling', 'normal', ParameterDescriptor(
+            description="the process's scheduling policy: 'normal' (SCHED_OTHER) or 'batch' "
+            '(SCHED_BATCH: a woken thread does not preempt the one running; what the launcher '
+            'sets for a lock-step run, swarmlift_ros.process.set_scheduling)'))
         gp = self.get_parameter
         self.tick_path = gp('tick_path').value
         if self.tick_path not in wire.CODECS:
             raise SystemExit(f"agent_node: tick_path must be one of {', '.join(wire.CODECS)}, "
                              f'got {self.tick_path!r}')
         self.codec = wire.CODECS[self.tick_path]()
+        self.scheduling = gp('scheduling').value
+        if self.scheduling not in SCHEDULING:
+            raise SystemExit(f"agent_node: scheduling must be one of {', '.join(SCHEDULING)}, "
+                             f'got {self.scheduling!r}')
         try:
             self.sealer = auth.sealer_from(gp('auth_key_file').value)
         except auth.AuthError as exc:
@@ -337,6 +350,8 @@ def main(args=None) -> None:
         else:
             executor = SingleThreadedExecutor()
             executor.add_node(node)
+        # every thread of the process, the middleware's too (those it starts later inherit it)
+        set_scheduling(node.scheduling)
         while rclpy.ok():
             if node.controller is None:  # until the mission is in: wake up to take it
                 executor.spin_once(timeout_sec=POLL_WAIT)

@@ -17,6 +17,8 @@ class Mode(enum.Enum):
 # the per-tick topics: 'fast', our CDR codec (swarmlift_ros.wire) and a wait set without an
 # executor (swarmlift_ros.waitset); 'typed', rclpy's serialization and executor (the fallback)
 TICK_PATHS = ('fast', 'typed')
+# the process's scheduling policy (swarmlift_ros.process.set_scheduling; 'batch' for lock-step)
+SCHEDULING = ('normal', 'batch')
 
 
 class SettingsError(ValueError):
@@ -43,6 +45,7 @@ class SimSettings:
     tick_path: str = 'fast'  # swarmlift_ros.wire codec and waitset, or 'typed' (rclpy's)
     max_speed: float = 0.0   # lock-step: at most this many sim s per wall s; 0: no cap
     trail: float = 20.0      # sim s of the scene's trails
+    scheduling: str = 'normal'  # the process's policy (swarmlift_ros.process.SCHEDULING)
 
     @classmethod
     def from_values(cls, v: dict) -> 'SimSettings':
@@ -54,6 +57,9 @@ class SimSettings:
         if v.get('tick_path', 'fast') not in TICK_PATHS:
             raise SettingsError(f"tick_path must be one of {', '.join(TICK_PATHS)}, got "
                                 f"{v['tick_path']!r}")
+        if v.get('scheduling', 'normal') not in SCHEDULING:
+            raise SettingsError(f"scheduling must be one of {', '.join(SCHEDULING)}, got "
+                                f"{v['scheduling']!r}")
         speed = v.get('max_speed', 0.0)
         if not math.isfinite(speed) or speed < 0:
             raise SettingsError(f'max_speed must be >= 0 (sim s per wall s; 0: as fast as the '
@@ -72,7 +78,8 @@ class SimSettings:
                    recorder_lead=v['recorder_lead'], recorder_timeout=v['recorder_timeout'],
                    run_dir=pathlib.Path(v['run_dir']) if v['run_dir'] else None,
                    auth_key_file=v['auth_key_file'], tick_path=v.get('tick_path', 'fast'),
-                   max_speed=float(speed), trail=float(v.get('trail', 20.0)))
+                   max_speed=float(speed), trail=float(v.get('trail', 20.0)),
+                   scheduling=v.get('scheduling', 'normal'))
 
     @property
     def lockstep(self) -> bool:

@@ -50,7 +50,7 @@ from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
 from swarmlift_ros import auth, convert, diagnostics, qos, wire
 from swarmlift_ros.isolation import require_isolated
-from swarmlift_ros.process import arm_exit_deadline, dump_stacks_on_signal
+from swarmlift_ros.process import arm_exit_deadline, dump_stacks_on_signal, set_scheduling
 from swarmlift_ros.scenarios import load
 from swarmlift_ros.scene import Scene
 from swarmlift_ros.tickprofile import stage_clock
@@ -116,6 +116,10 @@ PARAMETERS = {
         description="the run's key file (swarmlift_ros.auth; owner-only mode): the states "
         'and the mission are sealed with it, commands are taken only when sealed with it; '
         "'' sends and takes unsealed messages")),
+    'scheduling': ('normal', ParameterDescriptor(description=(
+        "the process's scheduling policy: 'normal' (SCHED_OTHER) or 'batch' (SCHED_BATCH: a "
+        'woken thread does not preempt the sim mid-tick; what the launcher sets for a '
+        'lock-step run, swarmlift_ros.process.set_scheduling)'))),
 }
 
 
@@ -204,6 +208,8 @@ class SimNode(Node):
             self.command_executor.add_node(self.cmd_node)
         self.service_executor = SingleThreadedExecutor(context=self.context)
         self.service_executor.add_node(self)
+        # every thread of the process, the middleware's too (those it starts later inherit it)
+        set_scheduling(cfg.scheduling)
 
     # --- commands --------------------------------------------------------------------------
     def _reject(self, k: int, reason: str, detail: str) -> None:

@@ -176,6 +176,9 @@ class Launcher:
         self.run_folder = RunFolder(args.run_dir) if args.run_dir else RunFolder.new(sc.name)
         self.run_folder.create()
         self.duration = sc.duration if args.duration is None else args.duration
+        # lock-step: SCHED_BATCH (swarmlift_ros.process.set_scheduling); paced by the wall
+        # clock: SCHED_OTHER, where a woken agent should run at once
+        self.scheduling = args.scheduling or ('normal' if args.realtime else 'batch')
         extra = [FailureEvent(t, k, FailureKind.LOSE) for k, t in args.kill_agent] + \
             [FailureEvent(t, k, FailureKind.RESTART) for k, t in args.restart_agent]
         self.schedule = FailureSchedule(sc.failures, extra)
@@ -207,11 +210,11 @@ class Launcher:
             sc, run.scenario, run.path, mode, self.duration, self.args.clock_rate,
             self.args.payload_rate, self.args.record, auth_key_file=key,
             tick_path=self.args.tick_path, max_speed=self.args.max_speed or 0.0,
-            marker_rate=self.args.marker_rate)))
+            marker_rate=self.args.marker_rate, scheduling=self.scheduling)))
         readers = 2 if self.args.record else 1  # the sim (and the recorder) read every cmd
         for k in range(1, self.n + 1):
-            run.agent_params(k).write_text(yaml.safe_dump(agent_params(sc, k, readers, key,
-                                                                     self.args.tick_path)))
+            run.agent_params(k).write_text(yaml.safe_dump(agent_params(
+                sc, k, readers, key, self.args.tick_path, self.scheduling)))
         run.write_env({k: os.environ[k] for k in isolation.ROS_KEYS if k in os.environ} |
                       {'launcher_pid': os.getpid(), 'swarm_size': self.n,
                        'hosts': self.hosts is not None,
@@ -526,6 +529,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help="how the sim and the agents move the per-tick messages: 'fast' (our "
                     "CDR codec, a wait set without an executor) or 'typed' (rclpy's "
                     'serialization and executor, the fallback)')
+    ap.add_argument('--scheduling', choices=('batch', 'normal'), default=None,
+                    help="the scheduling policy of the sim and the agents: 'batch' (SCHED_BATCH, "
+                    "the default of a lock-step run: a woken agent does not preempt the sim "
+                    "mid-tick) or 'normal' (SCHED_OTHER, the default of --realtime)")
     ap.add_argument('--auth-key', metavar='FILE', help='the key file that seals the per-tick '
                     'traffic and the mission (owner-only mode; python -m swarmlift_ros.auth '
                     'new FILE makes one); default: a new secret in the run folder')

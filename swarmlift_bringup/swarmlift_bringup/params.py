@@ -10,14 +10,14 @@ from swarmlift.scenario import Scenario
 
 
 def agent_params(sc: Scenario, k: int, cmd_subscribers: int = 1, auth_key_file: str = '',
-                 tick_path: str = 'fast') -> dict:
+                 tick_path: str = 'fast', scheduling: str = 'normal') -> dict:
     """The params file of agent k (1-based): the scenario's law, nothing about the payload's
     state, and the run's key file (its path; '': unsealed). Floats are written with repr, so
     they load back bit for bit."""
     c = sc.control
     prm = {'use_sim_time': True, 'agent_id': k, 'control_period': sc.control_period,
            'cmd_subscribers': cmd_subscribers, 'auth_key_file': str(auth_key_file),
-           'tick_path': tick_path}
+           'tick_path': tick_path, 'scheduling': scheduling}
     prm.update({n: [float(v) for v in getattr(c, n)] for n in PARAM_VECTORS})
     prm.update({n: float(getattr(c, n)) for n in PARAM_SCALARS})
     return {f'/agent_{k}/agent': {'ros__parameters': prm}}
@@ -27,9 +27,9 @@ def sim_params(sc: Scenario, scenario_file: str, run_dir: str, mode: str, durati
                clock_rate: float, payload_rate: float, record: bool,
                startup_timeout: float | None = None, auth_key_file: str = '',
                tick_path: str = 'fast', max_speed: float = 0.0,
-               marker_rate: float = 30.0) -> dict:
+               marker_rate: float = 30.0, scheduling: str = 'normal') -> dict:
     prm = {'scenario': str(scenario_file), 'mode': mode, 'duration': float(duration),
-           'tick_path': tick_path, 'max_speed': float(max_speed),
+           'tick_path': tick_path, 'max_speed': float(max_speed), 'scheduling': scheduling,
            'marker_rate': float(marker_rate),
            'loss_timeout': sc.loss_timeout, 'run_dir': str(run_dir),
            'auth_key_file': str(auth_key_file),

@@ -1,4 +1,5 @@
-"""How a ROS process of swarmlift ends: within a bounded time, whatever hangs.
+"""How a ROS process of swarmlift runs and ends: its scheduling policy, and an end within a
+bounded time, whatever hangs.
 
 Every node calls ``arm_exit_deadline`` as its shutdown begins. The launcher starts every node
 under a guard (swarmlift_bringup.guard) that SIGTERMs it when the launcher dies and SIGKILLs
@@ -8,6 +9,7 @@ it if it has not ended in time; this deadline is the node's own second line.
 from __future__ import annotations
 
 import faulthandler
+import os
 import signal
 from collections.abc import Callable
 from typing import TypeVar
@@ -19,6 +21,37 @@ _stopping = False   # a SIGINT or SIGTERM came (stop_on_signals)
 STACKS = signal.SIGUSR2
 # wall s a node process has to end once its shutdown began (arm_exit_deadline)
 EXIT_DEADLINE = 5.0
+
+
+# the scheduling policies a node can run under (parameter ``scheduling``; set_scheduling)
+SCHEDULING = {'normal': os.SCHED_OTHER, 'batch': os.SCHED_BATCH}
+
+
+def set_scheduling(policy: str) -> int:
+    """Put every thread of this process under ``policy`` ('normal': SCHED_OTHER, 'batch':
+    SCHED_BATCH, see sched(7)); threads started later inherit it from the thread that starts
+    them. Returns how many threads were set. No privilege is needed for either.
+
+    Why 'batch' for a lock-step run: the sim, the agents and their middleware threads wake each
+    other every tick, and under SCHED_OTHER a woken thread preempts the one running (the
+    sim, as it publishes the tick's states). The kernel does not preempt on the wakeup of a
+    SCHED_BATCH thread, which then runs on a free core or at the next slice: the sim sends a
+    tick's states in one go, with its caches warm. Measured at n = 7 (scripts/bench_lockstep
+    --scheduling; README): the sim's involuntary context switches per tick fall from about 16
+    to 3. A run paced by the wall clock keeps 'normal': there a wakeup should run at once."""
+    try:
+        code = SCHEDULING[policy]
+    except KeyError:
+        raise ValueError(f"scheduling must be one of {', '.join(SCHEDULING)}, got "
+                         f"{policy!r}") from None
+    done = 0
+    for tid in os.listdir('/proc/self/task'):
+        try:
+            os.sched_setscheduler(int(tid), code, os.sched_param(0))
+            done += 1
+        except ProcessLookupError:   # a thread that ended meanwhile
+            pass
+    return done
 
 
 def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:

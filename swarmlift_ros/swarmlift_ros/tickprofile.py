@@ -5,7 +5,11 @@ it), the sim and each agent count the CPU time of their own thread (``time.threa
 the process was descheduled does not count) spent in each stage of the tick path, and log one
 line at the end::
 
-    tick profile: {"ticks": 1001, "us_per_tick": {"wait": 41.0, "take": 20.2, ...}}
+    tick profile: {"ticks": 1001, "us_per_tick": {"wait": 41.0, "take": 20.2, ...},
+                   "switches_per_tick": {"voluntary": 1.1, "involuntary": 0.4}}
+
+``switches_per_tick``: the context switches of that thread from its first stage on, from
+/proc/thread-self/status: voluntary (it waited) and involuntary (it was preempted).
 
 Without it, ``stage_clock()`` is None and the tick path only tests that (one check per stage).
 On the typed tick path the executor waits and takes inside its own spin, so its wait and take
@@ -31,6 +35,15 @@ class StageClock:
         self.totals: Counter[str] = Counter()
         self.ticks = 0
         self._t = time.thread_time()
+        self._switches: tuple[int, int] | None = None   # at the first mark
+
+    @staticmethod
+    def switches() -> tuple[int, int]:
+        """(voluntary, involuntary) context switches of this thread so far."""
+        with open('/proc/thread-self/status') as f:
+            counts = dict(line.split(':') for line in f if 'ctxt_switches' in line)
+        return (int(counts['voluntary_ctxt_switches']),
+                int(counts['nonvoluntary_ctxt_switches']))
 
     def restart(self) -> None:
         self._t = time.thread_time()
@@ -39,10 +52,18 @@ class StageClock:
         now = time.thread_time()
         self.totals[stage] += now - self._t
         self._t = now
+        if self._switches is None:
+            self._switches = self.switches()
 
     def line(self) -> str:
-        per = {k: round(1e6 * v / max(self.ticks, 1), 1) for k, v in self.totals.items()}
-        return PREFIX + json.dumps({'ticks': self.ticks, 'us_per_tick': per})
+        ticks = max(self.ticks, 1)
+        per = {k: round(1e6 * v / ticks, 1) for k, v in self.totals.items()}
+        first = self._switches or self.switches()
+        now = self.switches()
+        switches = {'voluntary': round((now[0] - first[0]) / ticks, 2),
+                    'involuntary': round((now[1] - first[1]) / ticks, 2)}
+        return PREFIX + json.dumps({'ticks': self.ticks, 'us_per_tick': per,
+                                    'switches_per_tick': switches})
 
 
 def stage_clock() -> StageClock | None:

@@ -8,7 +8,9 @@ n echo processes and waits for all n replies, every side waiting with swarmlift_
 no executor. The system runs with its default tick path ('fast': the same wait, and
 swarmlift_ros.wire's codec) and with the typed fallback ('--tick-path typed': rclpy's executor
 and serialization), so the shares say what the system adds to the floor: physics, sensing, the
-law, the checks, the seals, /mission and /clock. On two cores one measurement moves by 10-20 %
+law, the checks, the seals, /mission and /clock. Both run under SCHED_BATCH, the launcher's
+default for lock-step; the fast path also runs with ``--scheduling normal`` (SCHED_OTHER, every
+earlier version's), which says what the policy gives (swarmlift_ros.process.set_scheduling). On two cores one measurement moves by 10-20 %
 from run to run, and the machine's speed drifts over minutes, so floor and system runs
 alternate ``--repeats`` times: each system run is divided by the floor measured just before it,
 and the share is the median of those ratios (with their range); the rates are medians. The
@@ -252,24 +254,30 @@ def auth_cost(args):
               flush=True)
 
 
-def profiled(n, duration, path):
+def profiled(n, duration, path, scheduling):
     """One system run with SWARMLIFT_TICK_PROFILE=1: (ticks/s, the sim's us per tick by stage,
-    the agents' mean us per tick by stage)."""
+    the agents' mean us per tick by stage, the context switches per tick of the sim's and of
+    the mean agent's tick thread ('voluntary / involuntary'))."""
     from swarmlift_ros import tickprofile
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = pathlib.Path(tmp) / 'run'
         cmd = launcher(nominal_with(tmp, n), duration, run_dir, '--no-record', '--tick-path',
-                       path)
+                       path, '--scheduling', scheduling)
         out = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                              env=dict(os.environ, **{tickprofile.ENV: '1'}))
         if out.returncode != 0:
             raise RuntimeError(out.stdout)
         rtf = json.loads((run_dir / 'summary.json').read_text())['summary']['real_time_factor']
-        sim = tickprofile.parse((run_dir / 'sim.log').read_text())['us_per_tick']
-        agents = [tickprofile.parse((run_dir / f'agent_{k}.log').read_text())['us_per_tick']
+        sim = tickprofile.parse((run_dir / 'sim.log').read_text())
+        agents = [tickprofile.parse((run_dir / f'agent_{k}.log').read_text())
                   for k in range(1, n + 1)]
-    mean = {key: statistics.mean(a.get(key, 0.0) for a in agents) for key in agents[0]}
-    return 100 * rtf, sim, mean
+    mean = {key: statistics.mean(a['us_per_tick'].get(key, 0.0) for a in agents)
+            for key in agents[0]['us_per_tick']}
+
+    def switches(profiles):
+        return ' / '.join(f"{statistics.mean(p['switches_per_tick'][kind] for p in profiles):.1f}"
+                          for kind in ('voluntary', 'involuntary'))
+    return 100 * rtf, sim['us_per_tick'], mean, (switches([sim]), switches(agents))
 
 
 def stages(args):
@@ -281,11 +289,13 @@ def stages(args):
     print(f'TickWait in this process, nothing to take: a take costs {take:.1f} us of CPU, a '
           f'wait with a zero timeout {wait:.1f} us')
     for n in args.sizes:
-        for path in ('fast', 'typed'):
-            rate, sim, agent = profiled(n, args.duration, path)
-            print(f'\nn = {n}, {path} tick path: {rate:.0f} ticks/s; per tick the sim '
-                  f'{sum(sim.values()):.0f} us, each agent {sum(agent.values()):.0f} us '
-                  f'(all agents {n * sum(agent.values()):.0f} us on two cores)')
+        for path, scheduling in (('fast', 'batch'), ('fast', 'normal'), ('typed', 'batch')):
+            rate, sim, agent, switches = profiled(n, args.duration, path, scheduling)
+            print(f'\nn = {n}, {path} tick path, {scheduling} scheduling: {rate:.0f} ticks/s; '
+                  f'per tick the sim {sum(sim.values()):.0f} us, each agent '
+                  f'{sum(agent.values()):.0f} us (all agents {n * sum(agent.values()):.0f} us '
+                  f'on two cores); context switches per tick (voluntary / involuntary): the '
+                  f'sim {switches[0]}, an agent (mean) {switches[1]}')
             print('| process | ' + ' | '.join(f'{k} (us)' for k in sim) + ' |')
             print('|---|' + '---|' * len(sim))
             print('| sim | ' + ' | '.join(f'{v:.0f}' for v in sim.values()) + ' |')
@@ -321,23 +331,26 @@ def main():
     if args.stages:
         return stages(args)
     print('| n | floor: raw wait-set ping-pong (rounds/s) | system, fast tick path (ticks/s) | '
-          'share of floor (range) | system, typed tick path (ticks/s) | share of floor (range) '
+          'share of floor (range) | fast, --scheduling normal (ticks/s) | share of floor '
+          '(range) | system, typed tick path (ticks/s) | share of floor (range) '
           '| max agent RSS (MB) |')
-    print('|---|---|---|---|---|---|---|')
+    print('|---|---|---|---|---|---|---|---|---|')
     ticks = int(round(args.duration / load('nominal').control_period))  # per system run
     compared = []
     for n in args.sizes:
-        base, fast, typed, rss, other = [], [], [], [], []
+        base, fast, normal, typed, rss, other = [], [], [], [], [], []
         for _ in range(args.repeats):
             base.append(measured_floor(n, ticks))
-            for rates, path in ((fast, 'fast'), (typed, 'typed')):
-                rtf, mem, _ = system(n, args.duration, extra=('--tick-path', path))
+            for rates, path, scheduling in ((fast, 'fast', 'batch'), (normal, 'fast', 'normal'),
+                                            (typed, 'typed', 'batch')):
+                rtf, mem, _ = system(n, args.duration, extra=('--tick-path', path,
+                                                              '--scheduling', scheduling))
                 rates.append(100 * rtf)
                 rss.append(mem)
             if args.compare_tree:
                 other.append(100 * system(n, args.duration, tree=args.compare_tree)[0])
         print(f'| {n} | {statistics.median(base):.0f} | {share(fast, base)} | '
-              f'{share(typed, base)} | {max(rss):.0f} |', flush=True)
+              f'{share(normal, base)} | {share(typed, base)} | {max(rss):.0f} |', flush=True)
         if other:
             compared.append((n, fast, other))
     if compared:
