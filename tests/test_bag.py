@@ -70,10 +70,12 @@ def test_the_run_folder_is_a_rosbag2_bag_played_at_the_stamps(case1_bag):
         assert reader.message_count == info['message_count'] > 0
         topics = {c.topic for c in reader.connections}
     assert '/swarm/markers' in topics
-    logged_early, counts = 0, {}
+    logged_early, counts, reports = 0, {}, []
     with open(run_dir / 'run.mcap', 'rb') as f:
         for schema, channel, message in make_reader(f).iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == '/diagnostics' and b'recorder ' in message.data:
+                reports.append(message.log_time)
             offset = stamp_offset(schema.name)
             if offset is None:
                 continue
@@ -82,6 +84,10 @@ def test_the_run_folder_is_a_rosbag2_bag_played_at_the_stamps(case1_bag):
                 assert message.log_time == stamp, (channel.topic, message.log_time, stamp)
             logged_early += message.log_time < stamp
     assert logged_early == 0
+    # the recorder's own reports, ten a wall second, are stamped with the sim time of its
+    # newest /clock (it runs no executor, so no ROS clock of its own), up to the run's end
+    assert len(reports) > 20 and reports == sorted(reports)
+    assert reports[-1] >= (CASE1_BAG_S - 1) * 1e9, reports[-5:]
     # marker_rate 30: every 3rd tick of 100 Hz (33 Hz), from tick 0 on
     assert counts['/swarm/markers'] == round(CASE1_BAG_S * 100) // 3 + 1
 

@@ -154,6 +154,9 @@ def test_a_replay_is_served_and_its_namespace_joined_by_record(short_bag, procs,
 
     want = counts(short_bag)
     assert counts(recorded) == want, rec_out      # the joined recorder took every message
+    with open(recorded, 'rb') as f:               # and nothing else (/clock: for its time)
+        assert {c.topic for c in make_reader(f).get_summary().channels.values()} == \
+            set(topics)
     assert got['counts'] == want, out             # and the viewer was given every one
 
 

@@ -4,11 +4,17 @@
     (scripts/record is the same command)
 
 Subscribes raw (serialized CDR) and writes the bytes as received, with the message's own stamp
-as log time where its type has one (else the sim time of ``/clock``) and the sender's timestamp
-as publish time. The chunk in progress is closed every
-``--flush-every`` wall seconds, so a SIGKILL loses at most that much. On SIGINT or SIGTERM it
-takes what is still queued, finishes the file (summary, indexes, rosbag2 metadata) and prints
-the message count of every topic.
+as log time where its type has one (else the sim time of the newest ``/clock``) and the
+sender's timestamp as publish time. The chunk in progress is closed every ``--flush-every``
+wall seconds, so a SIGKILL loses at most that much. On SIGINT or SIGTERM it takes what is
+still queued, finishes the file (summary, indexes, rosbag2 metadata) and prints the message
+count of every topic, and its CPU per message.
+
+It takes the messages without an executor (which makes a wait set, a generator and a task for
+every message): a wait set on its subscriptions (swarmlift_ros.waitset, as on the tick path of
+the sim and the agents), each ready subscription emptied at once; its periodic work (chunks,
+reports, discovery, the live view) runs between two waits. scripts/bench_recorder prints the
+CPU it spends per message.
 
 Back-pressure: ten times a second the recorder reports on ``/diagnostics`` how far its bag
 reaches: the oldest of the newest stamps of the topics the sim itself sends every tick (agent
@@ -29,11 +35,9 @@ import time
 
 import rclpy
 import yaml
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.clock import Clock, ClockType
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
@@ -52,6 +56,7 @@ from swarmlift_ros.convert import message_class
 from swarmlift_ros.isolation import ensure_isolated, is_isolated, require_isolated
 from swarmlift_ros.process import arm_exit_deadline
 from swarmlift_ros.scenarios import load as load_scenario
+from swarmlift_ros.waitset import TickWait
 
 # wall s from SIGINT/SIGTERM to the recorder's end, whatever hangs
 RECORDER_EXIT_DEADLINE = 15.0
@@ -108,12 +113,18 @@ class Recorder(Node):
     def __init__(self, out: pathlib.Path, topics: dict[str, str | None], compression: str,
                  flush_every: float, custom_data: dict, viewer_socket: str = '',
                  folder_metadata: bool | None = None) -> None:
-        super().__init__('recorder', parameter_overrides=[
-            Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+        super().__init__('recorder')
         self.bag = BagWriter(out, compression=compression, custom_data=custom_data,
                              folder_metadata=folder_metadata)
         self.wanted = dict(topics)
         self.subscribed: set[str] = set()
+        # the sim time of the newest /clock (ns): the log time of a message without a stamp
+        # and the stamp of this recorder's reports; /clock is taken for it, recorded or not
+        self.sim_ns = 0
+        self.record_clock = '/clock' in self.wanted
+        self.subs: list = []            # (subscription, handler) of every topic taken
+        self.cpu_at_first: float | None = None   # process CPU s when the first message came
+        self._wait: TickWait | None = None   # on self.subs; made again when a topic joins
         self.stamped: dict[str, int] = {}   # topic: where its messages' stamp is
         self.received = 0
         # what the swarm sent (not /diagnostics, where this recorder and others report ten
@@ -132,18 +143,39 @@ class Recorder(Node):
                                    for t, type_name in viewer.TOPICS.items()}
             except viewer.ViewerError as exc:
                 self.get_logger().warn(f'no live view: {exc}')
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(flush_every, self.bag.flush, clock=steady)
+        # periodic work, between two waits: [period (wall s), what, when next]
+        now = time.monotonic()
+        self.periodic = [[flush_every, self.bag.flush, now + flush_every],
+                         [0.1, self._report, now + 0.1], [0.2, self._discover, now + 0.2]]
         if self.viewer is not None:
-            self.create_timer(0.05, self.viewer.flush, clock=steady)
-        self.create_timer(0.1, self._report, clock=steady)
-        self.create_timer(0.2, self._discover, clock=steady)
+            self.periodic.append([0.05, self.viewer.flush, now + 0.05])
         self._discover()
+
+    def spin_once(self, timeout: float) -> None:
+        """Run the periodic work that is due, then wait at most ``timeout`` wall s (less when
+        periodic work comes due sooner) and take every message that waits."""
+        now = time.monotonic()
+        for entry in self.periodic:
+            if now >= entry[2]:
+                entry[1]()
+                entry[2] = max(entry[2] + entry[0], now)
+        if self._wait is None:
+            self._wait = TickWait(self.context, self.subs, batch=True)
+        due = min(entry[2] for entry in self.periodic)
+        self._wait.spin_once(max(0.0, min(timeout, due - time.monotonic())))
+
+    def close(self) -> None:
+        if self._wait is not None:
+            self._wait.destroy()
+            self._wait = None
+        self.destroy_node()
 
     def _discover(self) -> None:
         """Subscribe to each wanted topic once its type is known (given, or from the graph)."""
         graph = dict(self.get_topic_names_and_types())
-        for topic, type_name in self.wanted.items():
+        wanted = self.wanted if self.record_clock else \
+            {**self.wanted, '/clock': 'rosgraph_msgs/msg/Clock'}
+        for topic, type_name in wanted.items():
             if topic in self.subscribed:
                 continue
             if type_name is None:
@@ -157,10 +189,13 @@ class Recorder(Node):
             # KEEP_ALL: a slow moment of the recorder must not overwrite what DDS delivered
             qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000,
                              reliability=ReliabilityPolicy.RELIABLE, durability=durability)
-            self.create_subscription(message_class(type_name), topic,
-                                     lambda data, info, topic=topic: self._on_msg(topic, data,
-                                                                                  info),
-                                     qos, raw=True)
+            def handler(taken, topic=topic):
+                for data, info in taken:
+                    self._on_msg(topic, data, info)
+            sub = self.create_subscription(message_class(type_name), topic, handler, qos,
+                                           raw=True)
+            self.subs.append((sub, handler))
+            self._wait = None   # the wait set is made again with it
             self.subscribed.add(topic)
             offset = stamp_offset(type_name)
             if offset is not None:
@@ -184,20 +219,27 @@ class Recorder(Node):
         status.values = [KeyValue(key=diagnostics.RECORDED_UNTIL, value=repr(reaches)),
                          KeyValue(key=diagnostics.MESSAGES, value=str(self.received))]
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = Time(sec=self.sim_ns // 1_000_000_000,
+                                nanosec=self.sim_ns % 1_000_000_000)
         self.pub_status.publish(msg)
 
     def _on_msg(self, topic: str, data: bytes, info: dict) -> None:
+        # (read once: the pacing topics below are all stamped, and their progress is this stamp)
+        offset = self.stamped.get(topic)
+        stamp_ns = 0 if offset is None else leading_stamp_ns(data, offset)
+        if topic == '/clock':
+            self.sim_ns = max(self.sim_ns, stamp_ns)
+            if not self.record_clock:
+                return
+        if self.cpu_at_first is None:
+            self.cpu_at_first = time.process_time()
         if topic not in self.bag.topics:
             pubs = self.get_publishers_info_by_topic(topic)
             self.bag.add_topic(topic, self.wanted[topic], [qos_dict(p.qos_profile)
                                                            for p in pubs])
         # log time: the message's own stamp (the sim time it was sent for) where it has one, so
         # that a player shows it at its time, not at the next /clock the recorder had
-        # (read once: the pacing topics below are all stamped, and their progress is this stamp)
-        offset = self.stamped.get(topic)
-        stamp_ns = 0 if offset is None else leading_stamp_ns(data, offset)
-        log_ns = stamp_ns if stamp_ns > 0 else self.get_clock().now().nanoseconds
+        log_ns = stamp_ns if stamp_ns > 0 else self.sim_ns
         pub_ns = int(info.get('source_timestamp', 0))
         self.bag.write(topic, data, log_ns, pub_ns)
         if topic in self.viewer_ids:
@@ -270,18 +312,16 @@ def main(argv: list[str] | None = None) -> int:
     node = Recorder(pathlib.Path(args.out), topics, 'zstd' if args.zstd else 'none',
                     args.flush_every, custom, args.viewer_socket,
                     {'auto': None, 'yes': True, 'no': False}[args.folder_metadata])
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
     try:
         while not stop['now']:
-            ex.spin_once(timeout_sec=0.1)
+            node.spin_once(0.1)
         # take what is still queued (0.3 s of quiet, DRAIN_MAX at most) before finishing;
         # quiet: nothing of the swarm's (the recorders' own reports on /diagnostics never stop:
         # counted, every drain lasted DRAIN_MAX)
         quiet_since = start = time.monotonic()
         while time.monotonic() - quiet_since < 0.3 and time.monotonic() - start < DRAIN_MAX:
             before = node.received_swarm
-            ex.spin_once(timeout_sec=0.05)
+            node.spin_once(0.05)
             if node.received_swarm != before:
                 quiet_since = time.monotonic()
     finally:
@@ -292,9 +332,12 @@ def main(argv: list[str] | None = None) -> int:
                   f'({node.viewer.dropped} dropped: the viewer was slow; '
                   f'{node.viewer.thinned} thinned to {viewer.LIVE_RATE:g} per wall s)')
         counts = {t: i.count for t, i in node.bag.topics.items()}
-        node.destroy_node()
+        node.close()
         rclpy.try_shutdown()
-    print(f'recorder: wrote {args.out}: {sum(counts.values())} messages')
+    total = sum(counts.values())
+    cpu = time.process_time() - (node.cpu_at_first or 0.0)   # from its first message on
+    print(f'recorder: wrote {args.out}: {total} messages; CPU {cpu:.2f} s after the first '
+          f'({1e6 * cpu / max(total - 1, 1):.0f} us per message)')
     for topic in sorted(counts):
         print(f'  {topic:24s} {counts[topic]:8d}')
     sys.stdout.flush()

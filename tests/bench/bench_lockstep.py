@@ -10,11 +10,13 @@ swarmlift_ros.wire's codec) and with the typed fallback ('--tick-path typed': rc
 and serialization), so the shares say what the system adds to the floor: physics, sensing, the
 law, the checks, the seals, /mission and /clock. Both run under SCHED_BATCH, the launcher's
 default for lock-step; the fast path also runs with ``--scheduling normal`` (SCHED_OTHER, every
-earlier version's), which says what the policy gives (swarmlift_ros.process.set_scheduling). On two cores one measurement moves by 10-20 %
-from run to run, and the machine's speed drifts over minutes, so floor and system runs
-alternate ``--repeats`` times: each system run is divided by the floor measured just before it,
-and the share is the median of those ratios (with their range); the rates are medians. The
-floor runs as many rounds as the system runs ticks (short windows scattered far more).
+earlier version's), which says what the policy gives (swarmlift_ros.process.set_scheduling).
+The floor runs under both policies too; the shares are of the faster, SCHED_BATCH floor.
+On two cores one measurement moves by 10-20 % from run to run, and the machine's speed drifts
+over minutes, so floor and system runs alternate ``--repeats`` times: each system run is
+divided by the floor measured just before it, and the share is the median of those ratios
+(with their range); the rates are medians. The floor runs as many rounds as the system runs
+ticks (short windows scattered far more).
 
     scripts/bench_lockstep [--sizes 7 15 30] [--duration S] [--repeats R] [--full]
                            [--compare-tree OTHER_CHECKOUT] [--auth-cost] [--stages]
@@ -56,22 +58,26 @@ class Stalled(RuntimeError):
     """A floor round did not get every reply within STALL (the measurement is void)."""
 
 
-def floor(n, rounds=2000):
+def floor(n, rounds=2000, scheduling='normal'):
     """Rounds per second of hub -> n echo processes -> hub with the machine's best Python
     round trip (../shared/probes/raw_pingpong.sh, 'ws'): serialized bytes of a sealed
     2-neighbour AgentState out, a command's bytes back, both sides waiting with
-    swarmlift_ros.waitset (no executor). Raises Stalled when a round gets no reply from some
-    echo within STALL."""
+    swarmlift_ros.waitset (no executor), every process (the hub's threads: for this round
+    trip) under ``scheduling`` (swarmlift_ros.process.set_scheduling). Raises Stalled when a
+    round gets no reply from some echo within STALL."""
     import rclpy
     from rclpy.serialization import serialize_message
 
     from payload_msgs.msg import AgentCommand, AgentState, NeighbourState
     from swarmlift_ros import qos
+    from swarmlift_ros.process import set_scheduling
     from swarmlift_ros.waitset import TickWait
+    batch = ['--batch'] if scheduling == 'batch' else []
     with ChildProcesses() as procs:
         for k in range(1, n + 1):
             procs.start(f'echo_{k}', [sys.executable, str(ROOT / 'tests/helpers/echo_agent.py'),
-                                      str(k), '--raw'])
+                                      str(k), '--raw', *batch])
+        set_scheduling(scheduling)   # the hub's threads started from here on inherit it
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
         node = qos.LeanNode('hub', context=ctx)
@@ -114,17 +120,19 @@ def floor(n, rounds=2000):
             wait.destroy()
             node.destroy_node()
             rclpy.try_shutdown(context=ctx)
+            set_scheduling('normal')
     return rate
 
 
-def measured_floor(n, rounds, tries=3):
-    """floor(n, rounds), measured again (and said on stderr) when a round stalls."""
+def measured_floor(n, rounds, tries=3, scheduling='normal'):
+    """floor(n, rounds, scheduling), measured again (and said on stderr) when a round
+    stalls."""
     for _ in range(tries - 1):
         try:
-            return floor(n, rounds)
+            return floor(n, rounds, scheduling)
         except Stalled as exc:
             print(f'{exc}: measured again', file=sys.stderr, flush=True)
-    return floor(n, rounds)
+    return floor(n, rounds, scheduling)
 
 
 def rss_mb(pid):
@@ -330,17 +338,18 @@ def main():
         return auth_cost(args)
     if args.stages:
         return stages(args)
-    print('| n | floor: raw wait-set ping-pong (rounds/s) | system, fast tick path (ticks/s) | '
-          'share of floor (range) | fast, --scheduling normal (ticks/s) | share of floor '
-          '(range) | system, typed tick path (ticks/s) | share of floor (range) '
-          '| max agent RSS (MB) |')
-    print('|---|---|---|---|---|---|---|---|---|')
+    print('| n | floor: raw wait-set ping-pong, SCHED_BATCH (rounds/s) | the same, SCHED_OTHER '
+          '(rounds/s) | system, fast tick path (ticks/s) | share of floor (range) | fast, '
+          '--scheduling normal (ticks/s) | share of floor (range) | system, typed tick path '
+          '(ticks/s) | share of floor (range) | max agent RSS (MB) |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
     ticks = int(round(args.duration / load('nominal').control_period))  # per system run
     compared = []
     for n in args.sizes:
-        base, fast, normal, typed, rss, other = [], [], [], [], [], []
+        base, base_other, fast, normal, typed, rss, other = [], [], [], [], [], [], []
         for _ in range(args.repeats):
-            base.append(measured_floor(n, ticks))
+            base_other.append(measured_floor(n, ticks))
+            base.append(measured_floor(n, ticks, scheduling='batch'))
             for rates, path, scheduling in ((fast, 'fast', 'batch'), (normal, 'fast', 'normal'),
                                             (typed, 'typed', 'batch')):
                 rtf, mem, _ = system(n, args.duration, extra=('--tick-path', path,
@@ -349,7 +358,8 @@ def main():
                 rss.append(mem)
             if args.compare_tree:
                 other.append(100 * system(n, args.duration, tree=args.compare_tree)[0])
-        print(f'| {n} | {statistics.median(base):.0f} | {share(fast, base)} | '
+        print(f'| {n} | {statistics.median(base):.0f} | {statistics.median(base_other):.0f} | '
+              f'{share(fast, base)} | '
               f'{share(normal, base)} | {share(typed, base)} | {max(rss):.0f} |', flush=True)
         if other:
             compared.append((n, fast, other))

@@ -3,7 +3,8 @@
     scripts/bench_recorder [--sizes 7 30] [--duration S] [--compression none zstd] [--load]
                            [--repeat K]
 
-For each n, with and without zstd: messages recorded per wall second, MB per sim minute, and
+For each n, with and without zstd: messages recorded per wall second, MB per sim minute, the
+recorder's CPU per message (its own last line: time.process_time over messages written), and
 loss: how many of the messages the sim and agents sent (one state and one command per agent
 and tick, one /payload/state per tick, /clock at 10 Hz) are missing from the bag. With
 ``--load`` every row is measured again with the machine busy: two CPU hogs (busy loops)
@@ -13,6 +14,7 @@ started in this benchmark's own session, so the scheduler does not shield the mi
 import argparse
 import json
 import pathlib
+import re
 import subprocess
 import sys
 import tempfile
@@ -50,8 +52,10 @@ def run(n, duration, zstd):
         missing = sum(short.values())
         total = sum(counts.values())
         wall = duration / summary['real_time_factor']
+        found = re.search(r'\((\d+) us per message\)', (run_dir / 'recorder.log').read_text())
+        cpu = int(found.group(1)) if found else float('nan')
         return total / wall, bag.stat().st_size / 1e6 / (duration / 60), missing, \
-            sum(expected.values())
+            sum(expected.values()), cpu
 
 
 def missing_ticks(bag: pathlib.Path, topics, ticks: int) -> dict[str, str]:
@@ -93,22 +97,22 @@ def main():
     isolation.ensure_isolated(shared=False)
     print(f'machine: {machine()}; lock-step missions of {args.duration} s sim')
     print('| n | compression | machine | messages/s recorded | MB per sim minute | '
-          'messages lost |')
-    print('|---|---|---|---|---|---|')
+          'recorder CPU per message (us) | messages lost |')
+    print('|---|---|---|---|---|---|---|')
     for n in args.sizes:
         for zstd in [c == 'zstd' for c in args.compression]:
             for loaded in [x for x in ((False, True) if args.load else (False,))
                            for _ in range(args.repeat)]:
                 busy = hogs() if loaded else []
                 try:
-                    rate, mb, missing, expected = run(n, args.duration, zstd)
+                    rate, mb, missing, expected, cpu = run(n, args.duration, zstd)
                 finally:
                     for h in busy:
                         h.kill()
                         h.wait()
                 print(f'| {n} | {"zstd" if zstd else "none"} | '
                       f'{"2 CPU hogs" if loaded else "idle"} | {rate:.0f} | {mb:.1f} | '
-                      f'{missing} of {expected} |', flush=True)
+                      f'{cpu:.0f} | {missing} of {expected} |', flush=True)
 
 
 if __name__ == '__main__':

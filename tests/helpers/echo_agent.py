@@ -1,12 +1,14 @@
 """Test and benchmark helper process: answers every AgentState on /agent_<k>/state with an
 AgentCommand on /agent_<k>/cmd, with no control law (the middleware alone).
 
-    echo_agent.py [K] [--raw]      (default 1)
+    echo_agent.py [K] [--raw] [--batch]      (default 1)
 
 The force is the received position times 2 (z: plus the number of neighbours), so a test can
 check the round trip end to end. ``--raw``: the benchmark's floor, the machine's best round trip
 in Python: serialized bytes taken through swarmlift_ros.waitset (no executor), and one
-command's bytes, made once, sent back for every state.
+command's bytes, made once, sent back for every state. ``--batch``: every thread of the
+process under SCHED_BATCH (swarmlift_ros.process.set_scheduling), as the agents of a lock-step
+mission run.
 """
 
 import sys
@@ -22,7 +24,7 @@ from swarmlift_ros.isolation import require_isolated
 def main() -> None:
     require_isolated('echo_agent')
     rclpy.init()
-    args = [a for a in sys.argv[1:] if a != '--raw']
+    args = [a for a in sys.argv[1:] if a not in ('--raw', '--batch')]
     k = int(args[0]) if args else 1
     # the same lean node as agent_node, so that the benchmark's ceiling is the middleware's
     # best, not a handicapped one
@@ -49,6 +51,9 @@ def main() -> None:
         wait = TickWait(node.context, [(sub, lambda data, info: pub.publish(reply))])
     else:
         node.create_subscription(AgentState, 'state', on_state, qos.STATE)
+    if '--batch' in sys.argv:
+        from swarmlift_ros.process import set_scheduling
+        set_scheduling('batch')
     try:
         if '--raw' in sys.argv:
             while True:
