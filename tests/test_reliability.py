@@ -291,7 +291,12 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '20'], run_dir)
     _wait_for(lambda: _sim_time(run_dir) >= 4.0, 120, 'the mission to fly')
-    os.kill(_pids(run_dir)['recorder'], signal.SIGKILL)
+    # a lock-step mission's recorder runs under SCHED_BATCH, every thread (as the sim and the
+    # agents: tests/test_system.py)
+    recorder = _pids(run_dir)['recorder']
+    assert {os.sched_getscheduler(int(tid)) for tid in os.listdir(f'/proc/{recorder}/task')} \
+        == {os.SCHED_BATCH}
+    os.kill(recorder, signal.SIGKILL)
     time.sleep(1.5)
     res = _script('start_agent', 'recorder', run_dir=run_dir)
     assert res.returncode == 0 and 'writing run.1.mcap' in res.stdout, res.stderr

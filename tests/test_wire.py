@@ -186,3 +186,31 @@ def test_bytes_that_are_no_message_are_malformed(codec):
             codec.decode_command(cmd + b'\x00' * 8)
         with pytest.raises(wire.Malformed):
             codec.decode_state(state + b'\x00' * 8)
+
+
+@pytest.mark.parametrize('n,elements', [(1, 1), (3, 2), (7, 2), (30, 5)])
+def test_payload_state_bytes_are_convert_payload_state_serialized(n, elements):
+    """wire.encode_payload_state (what the sim publishes on /payload/state) is the message
+    convert.payload_state builds, with its cable points, serialized by rclpy: byte for byte
+    but the padding, with and without the mission, at random states."""
+    from rclpy.serialization import serialize_message
+
+    from swarmlift_ros import convert
+    from swarmlift_ros.scenarios import load
+    mission = load('case3_failure').mission
+    rng = np.random.default_rng(n)
+    for with_mission in (mission, None):
+        for _ in range(5):
+            r_P, v_P, w = rng.normal(size=3) * 10, rng.normal(size=3), rng.normal(size=3)
+            q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+            R = q * np.sign(np.linalg.det(q))      # a rotation
+            tensions = np.abs(rng.normal(size=n)) * 50
+            tensions[0] = 0.0                       # a slack cable
+            points = rng.normal(size=(n * elements, 3))
+            t, tick = float(rng.uniform(0, 150)), int(rng.integers(0, 15000))
+            msg = convert.payload_state(tick, t, r_P, v_P, R, w, tensions, with_mission)
+            msg.cable_points = [convert.point(p) for p in points]
+            ours = wire.encode_payload_state(tick, t, r_P, v_P, R, w, tensions, points,
+                                             with_mission)
+            fmt = wire._PAYLOADS[len(convert.FRAME), n, n * elements].format
+            assert same_but_padding(ours, serialize_message(msg), fmt)

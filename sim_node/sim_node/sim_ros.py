@@ -337,10 +337,9 @@ class SimNode(Node):
             self._listeners = (self.pub_payload.get_subscription_count(),
                                self.pub_markers.get_subscription_count())
         if w.tick % self.payload_every == 0 and self._listeners[0]:
-            msg = convert.payload_state(w.tick, w.t, st.r_P, st.v_P, st.R, st.w,
-                                        w.tensions[:, 0], self.sc.mission)
-            msg.cable_points = [convert.point(q) for q in st.s.reshape(-1, 3)]
-            self.pub_payload.publish(msg)
+            self.pub_payload.publish(wire.encode_payload_state(
+                w.tick, w.t, st.r_P, st.v_P, st.R, st.w, w.tensions[:, 0], st.s.reshape(-1, 3),
+                self.sc.mission))
         if self.marker_every and w.tick % self.marker_every == 0 and self._listeners[1]:
             self.pub_markers.publish(self.scene.frame(
                 w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, w.tensions,

@@ -84,12 +84,12 @@ def sim_argv(run: RunFolder) -> list[str]:
 
 
 def recorder_argv(run: RunFolder, sc: Scenario, zstd: bool, index: int,
-                  viewer_socket: str = '') -> list[str]:
+                  viewer_socket: str = '', scheduling: str = 'normal') -> list[str]:
     return [sys.executable, '-m', 'swarmlift_bringup.recorder', '--out', str(run.bag(index)),
             '--swarm-size', str(sc.physics.n), '--scenario', str(run.scenario)] + \
         (['--zstd'] if zstd else []) + \
         (['--viewer-socket', viewer_socket] if viewer_socket else []) + \
-        ['--folder-metadata', 'yes' if index == 0 else 'no']
+        ['--folder-metadata', 'yes' if index == 0 else 'no', '--scheduling', scheduling]
 
 
 def describe_exit(code: int | None) -> str:
@@ -279,7 +279,8 @@ class Launcher:
         index = self.recorder_starts
         self.recorder_starts += 1
         return self._start(RECORDER, recorder_argv(self.run_folder, self.sc, self.args.zstd,
-                                                   index, os.environ.get(viewer.SOCKET_ENV, '')),
+                                                   index, os.environ.get(viewer.SOCKET_ENV, ''),
+                                                   self.scheduling),
                            deadline=RECORDER_DEADLINE)
 
     def kill_agent(self, k: int, sim_time: float) -> None:
@@ -530,9 +531,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     "CDR codec, a wait set without an executor) or 'typed' (rclpy's "
                     'serialization and executor, the fallback)')
     ap.add_argument('--scheduling', choices=('batch', 'normal'), default=None,
-                    help="the scheduling policy of the sim and the agents: 'batch' (SCHED_BATCH, "
-                    "the default of a lock-step run: a woken agent does not preempt the sim "
-                    "mid-tick) or 'normal' (SCHED_OTHER, the default of --realtime)")
+                    help="the scheduling policy of the sim, the agents and the recorder: 'batch' "
+                    '(SCHED_BATCH, the default of a lock-step run: a woken agent does not '
+                    "preempt the sim mid-tick) or 'normal' (SCHED_OTHER, the default of "
+                    '--realtime)')
     ap.add_argument('--auth-key', metavar='FILE', help='the key file that seals the per-tick '
                     'traffic and the mission (owner-only mode; python -m swarmlift_ros.auth '
                     'new FILE makes one); default: a new secret in the run folder')

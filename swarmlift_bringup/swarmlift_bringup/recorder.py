@@ -54,7 +54,7 @@ from swarmlift_ros import diagnostics, rosnet
 from swarmlift_ros import qos as swarm_qos
 from swarmlift_ros.convert import message_class
 from swarmlift_ros.isolation import ensure_isolated, is_isolated, require_isolated
-from swarmlift_ros.process import arm_exit_deadline
+from swarmlift_ros.process import SCHEDULING, arm_exit_deadline, set_scheduling
 from swarmlift_ros.scenarios import load as load_scenario
 from swarmlift_ros.waitset import TickWait
 
@@ -271,6 +271,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--folder-metadata', choices=('auto', 'yes', 'no'), default='auto',
                     help='write metadata.yaml beside the bag: yes, no, or auto (when the '
                     "folder has none, or it is this bag's)")
+    ap.add_argument('--scheduling', choices=tuple(SCHEDULING), default='normal',
+                    help="this process's scheduling policy: 'normal' (SCHED_OTHER) or 'batch' "
+                    "(SCHED_BATCH, what run_mission gives its recorder in a lock-step run: "
+                    'its wakeups do not preempt the sim)')
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = str(runs_root() / f'recording-{time.strftime("%Y%m%d-%H%M%S")}.mcap')
@@ -312,6 +316,7 @@ def main(argv: list[str] | None = None) -> int:
     node = Recorder(pathlib.Path(args.out), topics, 'zstd' if args.zstd else 'none',
                     args.flush_every, custom, args.viewer_socket,
                     {'auto': None, 'yes': True, 'no': False}[args.folder_metadata])
+    set_scheduling(args.scheduling)   # every thread, the middleware's too (started by now)
     try:
         while not stop['now']:
             node.spin_once(0.1)

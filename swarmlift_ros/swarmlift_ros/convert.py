@@ -126,6 +126,22 @@ def agent_command(agent_id: int, tick: int, stamp: Time, u, centre=(0.0, 0.0, 0.
 
 # --- payload, mission -------------------------------------------------------------------------
 
+def payload_values(r_P, R, mission: Mission | None = None) -> tuple:
+    """What a PayloadState says beyond the raw state: the attitude as a quaternion (x, y, z,
+    w), the azimuth and elevation of the body z axis, and with the mission the distance from
+    the goal and the commanded azimuth and elevation (0 without): the one home of these for
+    ``payload_state`` and swarmlift_ros.wire's encoder."""
+    bz = R[:, 2]
+    azimuth = float(math.atan2(bz[1], bz[0]))
+    elevation = float(math.atan2(bz[2], math.hypot(bz[0], bz[1])))
+    goal = az_target = el_target = 0.0
+    if mission is not None:
+        goal = float(np.linalg.norm(np.asarray(r_P) - np.asarray(mission.goal)))
+        az_target, el_target = float(mission.azimuth), float(mission.elevation)
+    return (tuple(float(q) for q in rotation_to_quaternion(R)), azimuth, elevation, goal,
+            az_target, el_target)
+
+
 def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
                   mission: Mission | None = None) -> PayloadState:
     """The payload's state message; with the mission, its distance from the goal and the
@@ -135,19 +151,13 @@ def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
     msg.header.frame_id = FRAME
     msg.tick = int(tick)
     msg.pose.position = point(r_P)
-    qx, qy, qz, qw = rotation_to_quaternion(R)
+    (qx, qy, qz, qw), msg.azimuth, msg.elevation, msg.goal_distance, msg.azimuth_target, \
+        msg.elevation_target = payload_values(r_P, R, mission)
     msg.pose.orientation.x, msg.pose.orientation.y = qx, qy
     msg.pose.orientation.z, msg.pose.orientation.w = qz, qw
     msg.twist.linear = _vec(v_P)
     msg.twist.angular = _vec(w)
-    bz = R[:, 2]
-    msg.azimuth = float(math.atan2(bz[1], bz[0]))
-    msg.elevation = float(math.atan2(bz[2], math.hypot(bz[0], bz[1])))
     msg.cable_tensions = [float(v) for v in tensions_at_anchor]
-    if mission is not None:
-        msg.goal_distance = float(np.linalg.norm(np.asarray(r_P) - np.asarray(mission.goal)))
-        msg.azimuth_target = float(mission.azimuth)
-        msg.elevation_target = float(mission.elevation)
     return msg
 
 

@@ -33,6 +33,7 @@ what a frame costs.
 from __future__ import annotations
 
 import collections
+import functools
 import struct
 
 import numpy as np
@@ -50,81 +51,90 @@ ADD = 0
 _NO_ROTATION = (0.0, 0.0, 0.0, 1.0)
 
 
+def _cdr_string(text: str) -> bytes:
+    """A CDR string from a 4-aligned offset: its length (NUL included), the bytes, the NUL."""
+    raw = text.encode()
+    return struct.pack('<I', len(raw) + 1) + raw + b'\0'
+
+
+def _pad4(block: bytes) -> bytes:
+    return block + b'\0' * (-len(block) % 4)
+
+
+# from a 4-aligned offset (strings and 32-bit fields only, so the layout is the same from any):
+# texture_resource '', texture (header stamp 0 0, frame_id '', format '', data []),
+# uv_coordinates []
+_TEXTURE = (_pad4(_cdr_string('')) + struct.pack('<II', 0, 0) + _pad4(_cdr_string(''))
+            + _pad4(_cdr_string('')) + struct.pack('<II', 0, 0))
+# after the text: mesh_resource '', mesh_file (filename '', data []),
+# mesh_use_embedded_materials False
+_MESH = (_pad4(_cdr_string('')) + _pad4(_cdr_string('')) + struct.pack('<I', 0) + b'\0')
+_LIFETIME = struct.pack('<iI?', 0, 0, False)   # lifetime 0: for ever; frame_locked False
+_POSE_SCALE_COLOR = struct.Struct('<10d4f')     # pose (position, orientation), scale, color
+_IDS = struct.Struct('<iii')                    # id, type, action
+_U32 = struct.Struct('<I')
+
+
+@functools.cache
+def _padded_string(text: str) -> bytes:
+    return _pad4(_cdr_string(text))
+
+
+@functools.cache
+def _text_and_mesh(text: str) -> bytes:
+    return _padded_string(text) + _MESH
+
+
 class MarkerWriter:
     """A visualization_msgs/MarkerArray as CDR bytes (XCDR1, little endian, as rmw_fastrtps
     writes it): ``add`` each marker, then ``bytes()``. Textures, UV coordinates and meshes stay
-    empty."""
+    empty. The parts of a marker made only of strings and 32-bit fields are made once (their
+    layout does not depend on where they start, from a 4-aligned offset); the doubles are
+    aligned to 8 where they fall (CDR aligns from the byte after the encapsulation header)."""
 
     def __init__(self, sec: int, nanosec: int) -> None:
         self.stamp = (sec, nanosec)
-        self.parts: list[bytes] = []
-        self.size = 4   # bytes after the encapsulation header (CDR aligns from there): the count
+        self.head = struct.pack('<iI', sec, nanosec) + _padded_string(FRAME)
+        self.buf = bytearray(4)   # the count, written at the end
         self.count = 0
 
-    def _put(self, data: bytes) -> None:
-        self.parts.append(data)
-        self.size += len(data)
-
     def _align(self, n: int) -> None:
-        pad = -self.size % n
+        pad = -len(self.buf) % n
         if pad:
-            self._put(b'\0' * pad)
-
-    def _string(self, text: str) -> None:
-        raw = text.encode()
-        self._align(4)
-        self._put(struct.pack('<I', len(raw) + 1) + raw + b'\0')
-
-    def _u32(self, value: int) -> None:
-        self._align(4)
-        self._put(struct.pack('<I', value))
-
-    def _f64(self, values) -> None:
-        data = np.ascontiguousarray(values, dtype='<f8').tobytes()
-        if data:
-            self._align(8)
-            self._put(data)
-
-    def _f32(self, values) -> None:
-        data = np.ascontiguousarray(values, dtype='<f4').tobytes()
-        if data:
-            self._align(4)
-            self._put(data)
+            self.buf += b'\0' * pad
 
     def add(self, ns: str, mid: int, kind: int, rgba, scale, position=(0.0, 0.0, 0.0),
             orientation=_NO_ROTATION, points=None, colors=None, text: str = '') -> None:
+        buf = self.buf
         self._align(4)
-        self._put(struct.pack('<iI', *self.stamp))
-        self._string(FRAME)
-        self._string(ns)
+        buf += self.head
+        buf += _padded_string(ns)
+        buf += _IDS.pack(mid, kind, ADD)
+        self._align(8)
+        buf += _POSE_SCALE_COLOR.pack(*position, *orientation, *scale, *rgba)
+        buf += _LIFETIME
         self._align(4)
-        self._put(struct.pack('<iii', mid, kind, ADD))
-        self._f64([*position, *orientation, *scale])        # pose, scale
-        self._f32(rgba)                                      # color
+        if points is None or not len(points):
+            buf += _U32.pack(0)
+        else:
+            pts = np.ascontiguousarray(points, dtype='<f8')
+            buf += _U32.pack(len(pts))
+            self._align(8)
+            buf += pts.tobytes()
         self._align(4)
-        self._put(struct.pack('<iI?', 0, 0, False))         # lifetime 0: for ever; not locked
-        pts = np.empty((0, 3)) if points is None else np.asarray(points, dtype=float)
-        self._u32(len(pts))
-        self._f64(pts)
-        cols = np.empty((0, 4)) if colors is None else np.asarray(colors, dtype=float)
-        self._u32(len(cols))
-        self._f32(cols)
-        self._string('')                                      # texture_resource
-        self._u32(0)                                          # texture: header stamp
-        self._u32(0)
-        self._string('')                                      # its frame_id
-        self._string('')                                      # format
-        self._u32(0)                                          # data
-        self._u32(0)                                          # uv_coordinates
-        self._string(text)
-        self._string('')                                      # mesh_resource
-        self._string('')                                      # mesh_file: filename
-        self._u32(0)                                          # its data
-        self._put(b'\0')                                     # mesh_use_embedded_materials
+        if colors is None or not len(colors):
+            buf += _U32.pack(0)
+        else:
+            cols = np.ascontiguousarray(colors, dtype='<f4')
+            buf += _U32.pack(len(cols))
+            buf += cols.tobytes()
+        buf += _TEXTURE
+        buf += _text_and_mesh(text)
         self.count += 1
 
     def bytes(self) -> bytes:
-        return b'\x00\x01\x00\x00' + struct.pack('<I', self.count) + b''.join(self.parts)
+        self.buf[0:4] = _U32.pack(self.count)
+        return b'\x00\x01\x00\x00' + bytes(self.buf)
 
 
 def tension_colors(tensions: np.ndarray, hover: np.ndarray) -> np.ndarray:

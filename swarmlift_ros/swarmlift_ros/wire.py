@@ -150,8 +150,15 @@ class _Layouts(dict):
         return value
 
 
+def _payload_layout(frame_len: int, n_tensions: int, n_points: int) -> struct.Struct:
+    # tick, pose (position, orientation), twist, azimuth .. elevation_target, the two arrays
+    return (_Layout().header(frame_len).prim('Q').prim('d', 7).prim('d', 6).prim('d', 5)
+            .prim('I').prim('d', n_tensions).prim('I').prim('d', 3 * n_points).compile())
+
+
 _STATES = _Layouts(_state_layout)
 _COMMANDS = _Layouts(_command_layout)
+_PAYLOADS = _Layouts(_payload_layout)
 
 
 # --- the fast codec ---------------------------------------------------------------------------
@@ -241,6 +248,25 @@ def decode_command(data: bytes) -> Command:
     except (struct.error, UnicodeDecodeError, IndexError) as exc:
         raise Malformed(f'not an AgentCommand: {exc}') from None
     return Command(v[0], v[1], _frame(v[3]), v[4], v[5], v[6:9], v[9:12], v[12], v[13])
+
+
+def encode_payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
+                         cable_points, mission=None) -> bytes:
+    """The CDR bytes of ``convert.payload_state(...)`` with ``cable_points`` (k, 3), the same
+    values bit for bit (tests/test_wire.py): what the sim publishes on /payload/state, every
+    tick a recorder listens, without building rclpy messages."""
+    stamp = convert.to_time(t)
+    quat, azimuth, elevation, goal, az_target, el_target = convert.payload_values(r_P, R,
+                                                                                  mission)
+    tensions = np.asarray(tensions_at_anchor, dtype=float).tolist()
+    points = np.asarray(cable_points, dtype=float).ravel().tolist()
+    frame = FRAME.encode()
+    lay = _PAYLOADS[len(frame), len(tensions), len(points) // 3]
+    return ENCAPSULATION + lay.pack(
+        stamp.sec, stamp.nanosec, len(frame) + 1, frame + b'\0', int(tick),
+        *np.asarray(r_P, dtype=float).tolist(), *quat, *np.asarray(v_P, dtype=float).tolist(),
+        *np.asarray(w, dtype=float).tolist(), azimuth, elevation, goal, az_target, el_target,
+        len(tensions), *tensions, len(points) // 3, *points)
 
 
 # --- the codecs the nodes use -----------------------------------------------------------------
