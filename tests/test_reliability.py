@@ -291,11 +291,13 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '20'], run_dir)
     _wait_for(lambda: _sim_time(run_dir) >= 4.0, 120, 'the mission to fly')
-    # a lock-step mission's recorder runs under SCHED_BATCH, every thread (as the sim and the
-    # agents: tests/test_system.py)
-    recorder = _pids(run_dir)['recorder']
-    assert {os.sched_getscheduler(int(tid)) for tid in os.listdir(f'/proc/{recorder}/task')} \
-        == {os.SCHED_BATCH}
+    # by default every process runs under SCHED_OTHER (SCHED_BATCH halves the pace on a busy
+    # machine: --scheduling batch only when asked, tests/test_system.py)
+    pids = _pids(run_dir)
+    recorder = pids['recorder']
+    for pid in (recorder, pids['sim'], pids['agent_3']):
+        assert {os.sched_getscheduler(int(tid)) for tid in os.listdir(f'/proc/{pid}/task')} \
+            == {os.SCHED_OTHER}
     os.kill(recorder, signal.SIGKILL)
     time.sleep(1.5)
     res = _script('start_agent', 'recorder', run_dir=run_dir)

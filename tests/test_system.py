@@ -40,7 +40,8 @@ def policies(pid: int) -> set[int]:
 def test_agents_use_only_their_own_topics_and_ctrl_c_cleans_up(procs, ros_context, tmp_path):
     import rclpy
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--no-record'], run_dir)
+    child = launch(procs, 'launcher', ['nominal', '--no-record', '--scheduling', 'batch'],
+                   run_dir)
     node = rclpy.create_node('graph_probe', context=ros_context)
     n = 7
     deadline = time.monotonic() + 60
@@ -70,8 +71,8 @@ def test_agents_use_only_their_own_topics_and_ctrl_c_cleans_up(procs, ros_contex
     # Ctrl-C of the launcher: every process it started is gone, by PID
     pids = json.loads((run_dir / 'pids.json').read_text())
     assert len(pids) == n + 1
-    # lock-step: every thread of the sim and of every agent, the middleware's too, runs under
-    # SCHED_BATCH (swarmlift_ros.process.set_scheduling), the launcher itself not
+    # --scheduling batch: every thread of the sim and of every agent, the middleware's too, runs
+    # under SCHED_BATCH (swarmlift_ros.process.set_scheduling), the launcher itself not
     for name, pid in pids.items():
         assert policies(pid) == {os.SCHED_BATCH}, name
     assert policies(child.pid) == {os.SCHED_OTHER}
@@ -313,7 +314,7 @@ def test_realtime_mode_keeps_pace_with_the_wall_clock(procs, tmp_path):
             len(json.loads((run_dir / 'pids.json').read_text())) < 8:
         assert time.monotonic() < deadline and child.alive(), 'the mission did not start'
         time.sleep(0.1)
-    # paced by the wall clock: a woken agent runs at once (SCHED_OTHER, not SCHED_BATCH)
+    # the default policy: a woken agent runs at once (SCHED_OTHER, not SCHED_BATCH)
     for name, pid in json.loads((run_dir / 'pids.json').read_text()).items():
         assert policies(pid) == {os.SCHED_OTHER}, name
     finish(child, 300)

@@ -176,9 +176,9 @@ class Launcher:
         self.run_folder = RunFolder(args.run_dir) if args.run_dir else RunFolder.new(sc.name)
         self.run_folder.create()
         self.duration = sc.duration if args.duration is None else args.duration
-        # lock-step: SCHED_BATCH (swarmlift_ros.process.set_scheduling); paced by the wall
-        # clock: SCHED_OTHER, where a woken agent should run at once
-        self.scheduling = args.scheduling or ('normal' if args.realtime else 'batch')
+        # swarmlift_ros.process.set_scheduling: 'batch' only when asked (a lock-step run on a
+        # machine of its own); on a busy one it halves the pace (README)
+        self.scheduling = args.scheduling
         extra = [FailureEvent(t, k, FailureKind.LOSE) for k, t in args.kill_agent] + \
             [FailureEvent(t, k, FailureKind.RESTART) for k, t in args.restart_agent]
         self.schedule = FailureSchedule(sc.failures, extra)
@@ -530,11 +530,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help="how the sim and the agents move the per-tick messages: 'fast' (our "
                     "CDR codec, a wait set without an executor) or 'typed' (rclpy's "
                     'serialization and executor, the fallback)')
-    ap.add_argument('--scheduling', choices=('batch', 'normal'), default=None,
-                    help="the scheduling policy of the sim, the agents and the recorder: 'batch' "
-                    '(SCHED_BATCH, the default of a lock-step run: a woken agent does not '
-                    "preempt the sim mid-tick) or 'normal' (SCHED_OTHER, the default of "
-                    '--realtime)')
+    ap.add_argument('--scheduling', choices=('normal', 'batch'), default='normal',
+                    help="the scheduling policy of the sim, the agents and the recorder: "
+                    "'normal' (SCHED_OTHER, the default) or 'batch' (SCHED_BATCH: a woken agent "
+                    'does not preempt the sim mid-tick, about 10 %% faster lock-step on an idle '
+                    'machine, but a busy one then runs the mission at half the pace; README)')
     ap.add_argument('--auth-key', metavar='FILE', help='the key file that seals the per-tick '
                     'traffic and the mission (owner-only mode; python -m swarmlift_ros.auth '
                     'new FILE makes one); default: a new secret in the run folder')

@@ -273,8 +273,8 @@ def main(argv: list[str] | None = None) -> int:
                     "folder has none, or it is this bag's)")
     ap.add_argument('--scheduling', choices=tuple(SCHEDULING), default='normal',
                     help="this process's scheduling policy: 'normal' (SCHED_OTHER) or 'batch' "
-                    "(SCHED_BATCH, what run_mission gives its recorder in a lock-step run: "
-                    'its wakeups do not preempt the sim)')
+                    "(SCHED_BATCH, what run_mission --scheduling batch gives its recorder: its "
+                    'wakeups do not preempt the sim)')
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = str(runs_root() / f'recording-{time.strftime("%Y%m%d-%H%M%S")}.mcap')

@@ -32,13 +32,15 @@ def set_scheduling(policy: str) -> int:
     SCHED_BATCH, see sched(7)); threads started later inherit it from the thread that starts
     them. Returns how many threads were set. No privilege is needed for either.
 
-    Why 'batch' for a lock-step run: the sim, the agents and their middleware threads wake each
-    other every tick, and under SCHED_OTHER a woken thread preempts the one running (the
+    What 'batch' does to a lock-step run: the sim, the agents and their middleware threads wake
+    each other every tick, and under SCHED_OTHER a woken thread preempts the one running (the
     sim, as it publishes the tick's states). The kernel does not preempt on the wakeup of a
     SCHED_BATCH thread, which then runs on a free core or at the next slice: the sim sends a
-    tick's states in one go, with its caches warm. Measured at n = 7 (scripts/bench_lockstep
-    --scheduling; README): the sim's involuntary context switches per tick fall from about 16
-    to 3. A run paced by the wall clock keeps 'normal': there a wakeup should run at once."""
+    tick's states in one go, with its caches warm (at n = 7 its involuntary context switches
+    per tick fall from about 16 to 3: scripts/bench_lockstep --stages). The price: neither does
+    it preempt anybody else's busy process, so on a busy machine each wakeup waits for a
+    slice. Hence 'normal' is the default everywhere and 'batch' an option (README).
+    """
     try:
         code = SCHEDULING[policy]
     except KeyError:

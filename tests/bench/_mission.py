@@ -1,8 +1,10 @@
 """What the benchmarks share: a nominal scenario with n agents and the launcher command."""
 
+import contextlib
 import os
 import pathlib
 import platform
+import subprocess
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -28,3 +30,16 @@ def nominal_with(tmp: str, n: int) -> pathlib.Path:
 def launcher(scen: pathlib.Path, duration: float, run_dir: pathlib.Path, *extra: str):
     return [sys.executable, '-m', 'swarmlift_bringup.launcher', str(scen), '--duration',
             str(duration), '--run-dir', str(run_dir), '--quiet', *extra]
+
+
+@contextlib.contextmanager
+def cpu_hogs(count: int = 2):
+    """``count`` busy loops in this benchmark's own session while the block runs (so that the
+    scheduler does not shield the mission from them), ended by their PIDs."""
+    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(count)]
+    try:
+        yield hogs
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()

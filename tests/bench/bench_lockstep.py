@@ -8,10 +8,10 @@ n echo processes and waits for all n replies, every side waiting with swarmlift_
 no executor. The system runs with its default tick path ('fast': the same wait, and
 swarmlift_ros.wire's codec) and with the typed fallback ('--tick-path typed': rclpy's executor
 and serialization), so the shares say what the system adds to the floor: physics, sensing, the
-law, the checks, the seals, /mission and /clock. Both run under SCHED_BATCH, the launcher's
-default for lock-step; the fast path also runs with ``--scheduling normal`` (SCHED_OTHER, every
-earlier version's), which says what the policy gives (swarmlift_ros.process.set_scheduling).
-The floor runs under both policies too; the shares are of the faster, SCHED_BATCH floor.
+law, the checks, the seals, /mission and /clock. Both run under SCHED_OTHER, the default; the
+fast path also runs with ``--scheduling batch`` (SCHED_BATCH, swarmlift_ros.process.
+set_scheduling), and the floor under both policies; the shares are of the faster, SCHED_BATCH
+floor. ``--scheduling-cost`` compares the two policies idle and under load.
 On two cores one measurement moves by 10-20 % from run to run, and the machine's speed drifts
 over minutes, so floor and system runs alternate ``--repeats`` times: each system run is
 divided by the floor measured just before it, and the share is the median of those ratios
@@ -20,6 +20,7 @@ ticks (short windows scattered far more).
 
     scripts/bench_lockstep [--sizes 7 15 30] [--duration S] [--repeats R] [--full]
                            [--compare-tree OTHER_CHECKOUT] [--auth-cost] [--stages]
+                           [--scheduling-cost]
 
 ``--stages`` measures where the time goes instead: one run per n and tick path with
 SWARMLIFT_TICK_PROFILE=1 (swarmlift_ros.tickprofile), the CPU of each stage per tick.
@@ -42,7 +43,7 @@ import sys
 import tempfile
 import time
 
-from _mission import ROOT, launcher, machine, nominal_with
+from _mission import ROOT, cpu_hogs, launcher, machine, nominal_with
 
 sys.path.insert(0, str(ROOT / 'tests'))
 from workspace_env import without_workspace  # noqa: E402
@@ -262,6 +263,29 @@ def auth_cost(args):
               flush=True)
 
 
+def scheduling_cost(args):
+    """The fast tick path under SCHED_OTHER (the default) and SCHED_BATCH (--scheduling
+    batch), alternating, on the idle machine and with two CPU hogs in this benchmark's own
+    session: what the policy gives where the machine is the mission's, and what it costs where
+    it is not."""
+    print('| n | machine | --scheduling normal (ticks/s) | --scheduling batch (ticks/s) | '
+          'batch / normal, median of repeats (range) |')
+    print('|---|---|---|---|---|')
+    for n in args.sizes:
+        for hogs in (0, 2):
+            rates = {'normal': [], 'batch': []}
+            with cpu_hogs(hogs):
+                for _ in range(args.repeats):
+                    for policy, got in rates.items():
+                        got.append(100 * system(n, args.duration,
+                                                extra=('--scheduling', policy))[0])
+            ratios = [b / a for a, b in zip(rates['normal'], rates['batch'], strict=True)]
+            print(f'| {n} | {"2 CPU hogs" if hogs else "idle"} | '
+                  f'{statistics.median(rates["normal"]):.0f} | '
+                  f'{statistics.median(rates["batch"]):.0f} | {statistics.median(ratios):.2f} '
+                  f'({min(ratios):.2f}-{max(ratios):.2f}) |', flush=True)
+
+
 def profiled(n, duration, path, scheduling):
     """One system run with SWARMLIFT_TICK_PROFILE=1: (ticks/s, the sim's us per tick by stage,
     the agents' mean us per tick by stage, the context switches per tick of the sim's and of
@@ -297,7 +321,7 @@ def stages(args):
     print(f'TickWait in this process, nothing to take: a take costs {take:.1f} us of CPU, a '
           f'wait with a zero timeout {wait:.1f} us')
     for n in args.sizes:
-        for path, scheduling in (('fast', 'batch'), ('fast', 'normal'), ('typed', 'batch')):
+        for path, scheduling in (('fast', 'normal'), ('fast', 'batch'), ('typed', 'normal')):
             rate, sim, agent, switches = profiled(n, args.duration, path, scheduling)
             print(f'\nn = {n}, {path} tick path, {scheduling} scheduling: {rate:.0f} ticks/s; '
                   f'per tick the sim {sum(sim.values()):.0f} us, each agent '
@@ -325,6 +349,9 @@ def main():
     ap.add_argument('--stages', action='store_true',
                     help='only where the time goes: one profiled system run per n and tick '
                     'path, the CPU of each stage of the sim and of the mean agent per tick')
+    ap.add_argument('--scheduling-cost', action='store_true',
+                    help='only what --scheduling batch gives and costs: the fast tick path '
+                    'under both policies, alternating, idle and with two CPU hogs')
     ap.add_argument('--auth-cost', action='store_true',
                     help='only the cost of the seals: sealed (the default) and unsealed '
                     '(--no-auth) system runs alternating, /clock 10 Hz')
@@ -336,22 +363,24 @@ def main():
           f'(range) of the per-repeat shares')
     if args.auth_cost:
         return auth_cost(args)
+    if args.scheduling_cost:
+        return scheduling_cost(args)
     if args.stages:
         return stages(args)
     print('| n | floor: raw wait-set ping-pong, SCHED_BATCH (rounds/s) | the same, SCHED_OTHER '
           '(rounds/s) | system, fast tick path (ticks/s) | share of floor (range) | fast, '
-          '--scheduling normal (ticks/s) | share of floor (range) | system, typed tick path '
+          '--scheduling batch (ticks/s) | share of floor (range) | system, typed tick path '
           '(ticks/s) | share of floor (range) | max agent RSS (MB) |')
     print('|---|---|---|---|---|---|---|---|---|---|')
     ticks = int(round(args.duration / load('nominal').control_period))  # per system run
     compared = []
     for n in args.sizes:
-        base, base_other, fast, normal, typed, rss, other = [], [], [], [], [], [], []
+        base, base_other, fast, batch, typed, rss, other = [], [], [], [], [], [], []
         for _ in range(args.repeats):
             base_other.append(measured_floor(n, ticks))
             base.append(measured_floor(n, ticks, scheduling='batch'))
-            for rates, path, scheduling in ((fast, 'fast', 'batch'), (normal, 'fast', 'normal'),
-                                            (typed, 'typed', 'batch')):
+            for rates, path, scheduling in ((fast, 'fast', 'normal'), (batch, 'fast', 'batch'),
+                                            (typed, 'typed', 'normal')):
                 rtf, mem, _ = system(n, args.duration, extra=('--tick-path', path,
                                                               '--scheduling', scheduling))
                 rates.append(100 * rtf)
@@ -360,7 +389,7 @@ def main():
                 other.append(100 * system(n, args.duration, tree=args.compare_tree)[0])
         print(f'| {n} | {statistics.median(base):.0f} | {statistics.median(base_other):.0f} | '
               f'{share(fast, base)} | '
-              f'{share(normal, base)} | {share(typed, base)} | {max(rss):.0f} |', flush=True)
+              f'{share(batch, base)} | {share(typed, base)} | {max(rss):.0f} |', flush=True)
         if other:
             compared.append((n, fast, other))
     if compared:

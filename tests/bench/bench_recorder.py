@@ -16,10 +16,9 @@ import json
 import pathlib
 import re
 import subprocess
-import sys
 import tempfile
 
-from _mission import launcher, machine, nominal_with
+from _mission import cpu_hogs, launcher, machine, nominal_with
 
 from swarmlift_ros import isolation
 
@@ -81,10 +80,6 @@ def missing_ticks(bag: pathlib.Path, topics, ticks: int) -> dict[str, str]:
     return out
 
 
-def hogs(count: int = 2) -> list[subprocess.Popen]:
-    return [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(count)]
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--sizes', type=int, nargs='+', default=[7, 30])
@@ -103,13 +98,8 @@ def main():
         for zstd in [c == 'zstd' for c in args.compression]:
             for loaded in [x for x in ((False, True) if args.load else (False,))
                            for _ in range(args.repeat)]:
-                busy = hogs() if loaded else []
-                try:
+                with cpu_hogs(2 if loaded else 0):
                     rate, mb, missing, expected, cpu = run(n, args.duration, zstd)
-                finally:
-                    for h in busy:
-                        h.kill()
-                        h.wait()
                 print(f'| {n} | {"zstd" if zstd else "none"} | '
                       f'{"2 CPU hogs" if loaded else "idle"} | {rate:.0f} | {mb:.1f} | '
                       f'{cpu:.0f} | {missing} of {expected} |', flush=True)
