@@ -419,6 +419,14 @@ def test_a_child_that_will_not_end_is_killed_after_its_parent_dies():
     assert time.monotonic() - t0 < 5.0
 
 
+def _python_prints(code: str) -> list[str]:
+    """The words a fresh Python process running ``code`` prints (its stderr if it fails)."""
+    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 0, res.stderr
+    return res.stdout.split()
+
+
 def test_an_error_out_of_a_call_that_ctrl_c_cut_is_the_interrupt():
     """process.interruptible: after SIGINT or SIGTERM (stop_on_signals), the RuntimeError that
     pybind11 makes of a KeyboardInterrupt inside rclpy's take is the interrupt (the chaos test
@@ -442,10 +450,7 @@ def test_an_error_out_of_a_call_that_ctrl_c_cut_is_the_interrupt():
         '    process.interruptible(boom)\n'
         'except KeyboardInterrupt:\n'
         '    print("interrupt after")\n')
-    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                         timeout=60)
-    assert res.stdout.split() == ['error', 'before', 'interrupted', 'interrupt', 'after'], \
-        res.stderr
+    assert _python_prints(code) == ['error', 'before', 'interrupted', 'interrupt', 'after']
 
 
 def test_set_scheduling_puts_every_thread_of_the_process_under_the_policy():
@@ -470,9 +475,7 @@ def test_set_scheduling_puts_every_thread_of_the_process_under_the_policy():
         '    process.set_scheduling("fifo")\n'
         'except ValueError as exc:\n'
         '    print("refused" if "normal, batch" in str(exc) else exc)\n')
-    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                         timeout=60)
-    assert res.stdout.split() == ['2', 'True', 'True', 'refused'], res.stderr
+    assert _python_prints(code) == ['2', 'True', 'True', 'refused']
 
 
 def test_the_sim_refuses_a_scheduling_or_tick_path_it_does_not_know():
