@@ -124,7 +124,8 @@ class Recorder(Node):
         self.record_clock = '/clock' in self.wanted
         self.subs: list = []            # (subscription, handler) of every topic taken
         self.cpu_at_first: float | None = None   # process CPU s when the first message came
-        self._wait: TickWait | None = None   # on self.subs; made again when a topic joins
+        self._wait: TickWait | None = None   # on self.subs
+        self._wait_stale = True              # a topic joined: the wait set is made again
         self.stamped: dict[str, int] = {}   # topic: where its messages' stamp is
         self.received = 0
         # what the swarm sent (not /diagnostics, where this recorder and others report ten
@@ -159,8 +160,10 @@ class Recorder(Node):
             if now >= entry[2]:
                 entry[1]()
                 entry[2] = max(entry[2] + entry[0], now)
-        if self._wait is None:
-            self._wait = TickWait(self.context, self.subs, batch=True)
+        if self._wait_stale:
+            if self._wait is not None:
+                self._wait.destroy()
+            self._wait, self._wait_stale = TickWait(self.context, self.subs, batch=True), False
         due = min(entry[2] for entry in self.periodic)
         self._wait.spin_once(max(0.0, min(timeout, due - time.monotonic())))
 
@@ -195,7 +198,7 @@ class Recorder(Node):
             sub = self.create_subscription(message_class(type_name), topic, handler, qos,
                                            raw=True)
             self.subs.append((sub, handler))
-            self._wait = None   # the wait set is made again with it
+            self._wait_stale = True
             self.subscribed.add(topic)
             offset = stamp_offset(type_name)
             if offset is not None:
