@@ -359,8 +359,9 @@ def test_the_bag_has_every_command_from_tick_0_on_a_busy_machine(procs, tmp_path
             if ch.topic.startswith('/agent_'):
                 ticks.setdefault(ch.topic, []).append(m.tick)
     assert len(ticks) == 14
-    for topic, got in ticks.items():
-        assert got == list(range(501)), (topic, len(got), got[:3])
+    short = {topic: sorted(set(range(501)) - set(got)) for topic, got in ticks.items()
+             if got != list(range(501))}
+    assert not short, f'ticks missing per topic: {short}'   # (which ones: where they went)
 
 
 def test_the_suite_has_a_shared_memory_of_its_own():
