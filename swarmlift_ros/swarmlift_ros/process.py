@@ -37,9 +37,10 @@ def set_scheduling(policy: str) -> int:
     sim, as it publishes the tick's states). The kernel does not preempt on the wakeup of a
     SCHED_BATCH thread, which then runs on a free core or at the next slice: the sim sends a
     tick's states in one go, with its caches warm (at n = 7 its involuntary context switches
-    per tick fall from about 16 to 3: scripts/bench_lockstep --stages). The price: neither does
-    it preempt anybody else's busy process, so on a busy machine each wakeup waits for a
-    slice. Hence 'normal' is the default everywhere and 'batch' an option (README).
+    per tick fell from 12 to 2.5 in one scripts/bench_lockstep --stages run). The price:
+    neither does it preempt anybody else's busy process, so on a busy machine each wakeup
+    waits for a slice. Hence 'normal' is the default everywhere and 'batch' an option
+    (README).
     """
     try:
         code = SCHEDULING[policy]
