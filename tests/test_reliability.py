@@ -291,8 +291,8 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '20'], run_dir)
     _wait_for(lambda: _sim_time(run_dir) >= 4.0, 120, 'the mission to fly')
-    # by default every process runs under SCHED_OTHER (SCHED_BATCH halves the pace on a busy
-    # machine: --scheduling batch only when asked, tests/test_system.py)
+    # by default every process runs under SCHED_OTHER (SCHED_BATCH cuts the pace to a third on
+    # a busy machine: --scheduling batch only when asked, tests/test_system.py)
     pids = _pids(run_dir)
     recorder = pids['recorder']
     for pid in (recorder, pids['sim'], pids['agent_3']):

@@ -119,8 +119,8 @@ class AgentNode(qos.LeanNode):
             "set without an executor) or 'typed' (rclpy's serialization and executor)"))
         self.declare_parameter('scheduling', 'normal', ParameterDescriptor(
             description="the process's scheduling policy: 'normal' (SCHED_OTHER) or 'batch' "
-            '(SCHED_BATCH: a woken thread does not preempt the one running; what the launcher '
-            'sets for a lock-step run, swarmlift_ros.process.set_scheduling)'))
+            '(SCHED_BATCH: a woken thread does not preempt the one running; run_mission '
+            '--scheduling batch, swarmlift_ros.process.set_scheduling)'))
         gp = self.get_parameter
         self.tick_path = gp('tick_path').value
         if self.tick_path not in wire.CODECS:

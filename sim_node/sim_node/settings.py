@@ -8,6 +8,8 @@ import math
 import pathlib
 from dataclasses import dataclass
 
+from swarmlift_ros import process
+
 
 class Mode(enum.Enum):
     LOCKSTEP = 'lockstep'   # deterministic: tick j+1 only once every live agent answered j
@@ -17,8 +19,8 @@ class Mode(enum.Enum):
 # the per-tick topics: 'fast', our CDR codec (swarmlift_ros.wire) and a wait set without an
 # executor (swarmlift_ros.waitset); 'typed', rclpy's serialization and executor (the fallback)
 TICK_PATHS = ('fast', 'typed')
-# the process's scheduling policy (swarmlift_ros.process.set_scheduling; 'batch' for lock-step)
-SCHEDULING = ('normal', 'batch')
+# the process's scheduling policy (swarmlift_ros.process.set_scheduling; 'normal' by default)
+SCHEDULING = tuple(process.SCHEDULING)
 
 
 class SettingsError(ValueError):

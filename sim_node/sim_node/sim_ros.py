@@ -118,8 +118,8 @@ PARAMETERS = {
         "'' sends and takes unsealed messages")),
     'scheduling': ('normal', ParameterDescriptor(description=(
         "the process's scheduling policy: 'normal' (SCHED_OTHER) or 'batch' (SCHED_BATCH: a "
-        'woken thread does not preempt the sim mid-tick; what the launcher sets for a '
-        'lock-step run, swarmlift_ros.process.set_scheduling)'))),
+        'woken thread does not preempt the sim mid-tick; run_mission --scheduling batch, '
+        'swarmlift_ros.process.set_scheduling)'))),
 }
 
 

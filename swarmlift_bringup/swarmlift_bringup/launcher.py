@@ -176,9 +176,6 @@ class Launcher:
         self.run_folder = RunFolder(args.run_dir) if args.run_dir else RunFolder.new(sc.name)
         self.run_folder.create()
         self.duration = sc.duration if args.duration is None else args.duration
-        # swarmlift_ros.process.set_scheduling: 'batch' only when asked (a lock-step run on a
-        # machine of its own); on a busy one it halves the pace (README)
-        self.scheduling = args.scheduling
         extra = [FailureEvent(t, k, FailureKind.LOSE) for k, t in args.kill_agent] + \
             [FailureEvent(t, k, FailureKind.RESTART) for k, t in args.restart_agent]
         self.schedule = FailureSchedule(sc.failures, extra)
@@ -210,11 +207,11 @@ class Launcher:
             sc, run.scenario, run.path, mode, self.duration, self.args.clock_rate,
             self.args.payload_rate, self.args.record, auth_key_file=key,
             tick_path=self.args.tick_path, max_speed=self.args.max_speed or 0.0,
-            marker_rate=self.args.marker_rate, scheduling=self.scheduling)))
+            marker_rate=self.args.marker_rate, scheduling=self.args.scheduling)))
         readers = 2 if self.args.record else 1  # the sim (and the recorder) read every cmd
         for k in range(1, self.n + 1):
             run.agent_params(k).write_text(yaml.safe_dump(agent_params(
-                sc, k, readers, key, self.args.tick_path, self.scheduling)))
+                sc, k, readers, key, self.args.tick_path, self.args.scheduling)))
         run.write_env({k: os.environ[k] for k in isolation.ROS_KEYS if k in os.environ} |
                       {'launcher_pid': os.getpid(), 'swarm_size': self.n,
                        'hosts': self.hosts is not None,
@@ -280,7 +277,7 @@ class Launcher:
         self.recorder_starts += 1
         return self._start(RECORDER, recorder_argv(self.run_folder, self.sc, self.args.zstd,
                                                    index, os.environ.get(viewer.SOCKET_ENV, ''),
-                                                   self.scheduling),
+                                                   self.args.scheduling),
                            deadline=RECORDER_DEADLINE)
 
     def kill_agent(self, k: int, sim_time: float) -> None:
@@ -533,8 +530,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--scheduling', choices=('normal', 'batch'), default='normal',
                     help="the scheduling policy of the sim, the agents and the recorder: "
                     "'normal' (SCHED_OTHER, the default) or 'batch' (SCHED_BATCH: a woken agent "
-                    'does not preempt the sim mid-tick, about 10 %% faster lock-step on an idle '
-                    'machine, but a busy one then runs the mission at half the pace; README)')
+                    'does not preempt the sim mid-tick: faster lock-step on a machine the mission '
+                    'has to itself, but a busy one then runs it at about a third of the pace; '
+                    'README)')
     ap.add_argument('--auth-key', metavar='FILE', help='the key file that seals the per-tick '
                     'traffic and the mission (owner-only mode; python -m swarmlift_ros.auth '
                     'new FILE makes one); default: a new secret in the run folder')

@@ -131,7 +131,7 @@ class Recorder(Node):
         # what the swarm sent (not /diagnostics, where this recorder and others report ten
         # times a second): the drain at the end waits until this stops growing
         self.received_swarm = 0
-        self.paced = [t for t in self.wanted if paces_the_sim(t)]
+        self.paced = frozenset(t for t in self.wanted if paces_the_sim(t))
         self.newest: dict[str, float] = {}   # topic that paces the sim: newest stamp written
         self.status_name = f'{diagnostics.RECORDER_PREFIX}{os.getpid()}: {out}'
         self.pub_status = self.create_publisher(DiagnosticArray, '/diagnostics',
@@ -250,7 +250,7 @@ class Recorder(Node):
         self.received += 1
         if topic != '/diagnostics':
             self.received_swarm += 1
-        if paces_the_sim(topic):
+        if topic in self.paced:
             self.newest[topic] = stamp_ns * 1e-9
 
 
