@@ -1,8 +1,8 @@
 """Test harness: the whole suite runs inside a loopback-only network namespace.
 
 On import, if this pytest process is not isolated, it re-executes itself through
-``swarmlift_ros.isolation`` (unshare --net, lo up, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a
-domain id of its own). It also becomes a child subreaper, so every process a test starts, and
+``swarmlift_ros.isolation`` (unshare --net, lo up, Fast DDS on loopback UDP, a domain id of its
+own). It also becomes a child subreaper, so every process a test starts, and
 every grandchild, stays findable; a fixture fails a test that leaves one behind.
 """
 

@@ -155,7 +155,7 @@ class AgentNode(qos.LeanNode):
         self.last_data = b''   # the bytes of the last state accepted
         self.answered_tick, self.last_cmd = -1, b''   # the last answer, as sent
         self.silent = False
-        self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
+        self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND_WRITER)
         # raw: a sealed message is checked on the bytes that came, then deserialized
         self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION,
                                  raw=True)

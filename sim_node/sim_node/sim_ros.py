@@ -178,7 +178,7 @@ class SimNode(Node):
         self.pub_events = self.create_publisher(SimEvent, '/sim/events', qos.EVENTS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.EVENTS)
         self.pub_state = [self.create_publisher(AgentState, f'/agent_{k + 1}/state',
-                                                qos.STATE)
+                                                qos.STATE_WRITER)
                           for k in range(n)]
         self.run_id = auth.new_run_id()   # in every state and the mission: a replay guard
         self.codec = wire.CODECS[cfg.tick_path](n, sc.obstacles, self.run_id)

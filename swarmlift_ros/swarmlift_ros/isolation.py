@@ -1,13 +1,13 @@
 """Keep every ROS process of swarmlift off the network.
 
 DDS discovery multicasts by default. Every ROS process this repository starts runs inside a
-private network namespace that holds only a loopback interface, with
-``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a domain id of the run's own, so nothing leaves
-the machine and parallel runs never see each other.
+private network namespace that holds only a loopback interface, with Fast DDS on loopback UDP
+and a domain id of the run's own, so nothing leaves the machine and parallel runs never see
+each other.
 
-The namespace comes with a mount namespace of its own whose ``/dev/shm`` is a fresh tmpfs: Fast
-DDS keeps its shared-memory segments and semaphores there, and a SIGKILLed process cannot
-unlink them. When the run's last process ends, the tmpfs goes with the namespace, so nothing of
+The namespace comes with a mount namespace of its own whose ``/dev/shm`` is a fresh tmpfs:
+whatever a process keeps there (Fast DDS's shared memory, with a user's own profile) a SIGKILL
+cannot unlink. When the run's last process ends, the tmpfs goes with the namespace, so nothing of
 a run is left in the machine's ``/dev/shm``, however its processes died.
 
 ``ensure_isolated(argv)`` re-executes the calling program inside such a namespace
@@ -17,13 +17,21 @@ shared one (``swarmlift_ros.rosnet``), the scripts join that instead. ``require_
 is the guard every node calls first. A user who really wants agents on several hosts opts out with
 ``SWARMLIFT_NETWORK=1`` and sets ``ROS_AUTOMATIC_DISCOVERY_RANGE``/``ROS_STATIC_PEERS``.
 
-Under that range Fast DDS finds its peers by unicast to the loopback ports of participant ids 0
-to 31 only (its initial peers range): a participant with a higher id (the 33rd process of a
-mission, so any mission of more than about 30 agents) is never found by the ones it does not
-contact first, and waits for ever (measured: n = 40 and 60 missions, agents 33 on never
-joined). ``ros_env`` therefore gives every process a Fast DDS profile
-(``FASTRTPS_DEFAULT_PROFILES_FILE``, unless the user set one) whose initial peers are the
-loopback discovery ports of participant ids 0 to MAX_PARTICIPANTS - 1 of the domain.
+Fast DDS runs on loopback UDP only: every process gets a Fast DDS profile
+(``FASTRTPS_DEFAULT_PROFILES_FILE``, unless the user set one; ``fastdds_profile``) whose one
+transport is UDPv4 bound to 127.0.0.1, and ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``,
+so that rmw_fastrtps leaves the transports to that profile. (Its LOCALHOST range, kept for a
+user's own profile, adds Fast DDS's shared memory, which moved the data before. A shared-memory
+port outlives a SIGKILLed process and is taken over by the next process that starts, and a
+SIGSTOPed listener makes the other processes' watchdogs regenerate it; chaos runs had restarted
+recorders that received nothing of the sim and agents silent with no fault of ours. UDP leaves
+nothing behind: a dead process's sockets go with it. On loopback it carries the lock-step
+ping-pong as fast, measured by ``scripts/bench_lockstep``'s floor.)
+
+Discovery is by unicast to the loopback ports of participant ids 0 to MAX_PARTICIPANTS - 1 of
+the domain. Fast DDS's own initial peers range stops at participant id 31: a participant with a
+higher id (the 33rd process of a mission) is never found by the ones it does not contact
+first, and waits for ever (measured: n = 40 and 60 missions, agents 33 on never joined).
 
 This module does not import rclpy.
 """
@@ -51,32 +59,52 @@ JOINED = 'SWARMLIFT_JOINED'         # set while joining a running mission's name
 PROFILES = 'FASTRTPS_DEFAULT_PROFILES_FILE'   # what Fast DDS 2.14 reads
 MAX_PARTICIPANTS = 128   # participant ids a process looks for on loopback (processes per domain)
 HEARTBEAT = 0.2          # wall s between two heartbeats of a reliable writer (Fast DDS: 3 s)
+LOOPBACK = '127.0.0.1'
+# bytes of each receiving socket's buffer (Linux caps it at net.core.rmem_max): a process that
+# waits for the CPU on a busy machine finds what came meanwhile there, not dropped (the kernel's
+# default, 208 KiB, is some 20 ms of a recorder's traffic at n = 7)
+RECEIVE_BUFFER = 4 * 1024 * 1024
+TRANSPORT = 'swarmlift_loopback_udp'   # the profile's one transport
+# the discovery range: SYSTEM_DEFAULT leaves the transports to our profile; LOCALHOST (a user's
+# own profile) lets rmw_fastrtps choose them (loopback UDP and shared memory)
+OWN_RANGE, USER_RANGE = 'SYSTEM_DEFAULT', 'LOCALHOST'
 
 
 def fastdds_profile(domain_id: int) -> str:
     """The path of the Fast DDS profile of a domain (written once, the same for every run of
-    that domain): initial peers at the loopback discovery port of every participant id below
-    MAX_PARTICIPANTS (RTPS well-known ports: 7400 + 250 domain + 10 + 2 id); and writers that
-    send a heartbeat every HEARTBEAT s instead of Fast DDS's 3 s, so that a reader acknowledges
-    (or asks again for) the last samples of a burst at once: a sim that waits for its readers'
-    acknowledgements at the end waited 3 s for them, every mission."""
+    that domain): one transport, UDPv4 on 127.0.0.1 (no shared memory: the module's doc); the
+    participant's discovery port on loopback; initial peers at the loopback discovery port of
+    every participant id below MAX_PARTICIPANTS (RTPS well-known ports: 7400 + 250 domain + 10
+    + 2 id); and writers that send a heartbeat every HEARTBEAT s instead of Fast DDS's 3 s, so
+    that a reader acknowledges (or asks again for) the last samples of a burst at once: a sim
+    that waits for its readers' acknowledgements at the end waited 3 s for them, every
+    mission. Its sockets ask for RECEIVE_BUFFER bytes."""
+    loopback = f'<address>{LOOPBACK}</address>'
     peers = ''.join(
-        f'<locator><udpv4><address>127.0.0.1</address><port>'
-        f'{7400 + 250 * domain_id + 10 + 2 * pid}</port></udpv4></locator>'
-        for pid in range(MAX_PARTICIPANTS))
+        f'<locator><udpv4>{loopback}<port>{7400 + 250 * domain_id + 10 + 2 * pid}</port>'
+        '</udpv4></locator>' for pid in range(MAX_PARTICIPANTS))
     sec, nsec = divmod(round(HEARTBEAT * 1e9), 1_000_000_000)
     beat = f'<sec>{sec}</sec><nanosec>{nsec}</nanosec>'
     text = ('<?xml version="1.0" encoding="UTF-8" ?>\n'
             '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
+            f'  <transport_descriptors><transport_descriptor><transport_id>{TRANSPORT}'
+            '</transport_id><type>UDPv4</type>'
+            f'<receiveBufferSize>{RECEIVE_BUFFER}</receiveBufferSize>'
+            f'<interfaceWhiteList>{loopback}</interfaceWhiteList>'
+            '</transport_descriptor></transport_descriptors>\n'
             '  <participant profile_name="swarmlift_localhost" is_default_profile="true">\n'
-            f'    <rtps><builtin><discovery_config><initialAnnouncements><count>20</count>'
-            f'<period><sec>0</sec><nanosec>200000000</nanosec></period></initialAnnouncements>'
-            f'</discovery_config><initialPeersList>{peers}</initialPeersList></builtin>'
-            '</rtps>\n  </participant>\n'
+            f'    <rtps><userTransports><transport_id>{TRANSPORT}</transport_id></userTransports>'
+            '<useBuiltinTransports>false</useBuiltinTransports>'
+            '<builtin><discovery_config><initialAnnouncements><count>20</count>'
+            '<period><sec>0</sec><nanosec>200000000</nanosec></period></initialAnnouncements>'
+            '</discovery_config>'
+            f'<metatrafficUnicastLocatorList><locator><udpv4>{loopback}</udpv4></locator>'
+            f'</metatrafficUnicastLocatorList><initialPeersList>{peers}</initialPeersList>'
+            '</builtin></rtps>\n  </participant>\n'
             '  <data_writer profile_name="swarmlift_writer" is_default_profile="true">\n'
             f'    <times><heartbeatPeriod>{beat}</heartbeatPeriod></times>\n'
             '  </data_writer>\n</profiles>\n')
-    folder = os.path.join(tempfile.gettempdir(), f'swarmlift-fastdds-{os.getuid()}')
+    folder = _profiles_folder()
     os.makedirs(folder, mode=0o700, exist_ok=True)
     digest = hashlib.sha256(text.encode()).hexdigest()[:12]  # a changed profile: a new file
     path = os.path.join(folder, f'domain-{domain_id}-{digest}.xml')
@@ -86,6 +114,10 @@ def fastdds_profile(domain_id: int) -> str:
             f.write(text)
         os.replace(tmp, path)   # atomic: a concurrent run reads a whole file or none
     return path
+
+
+def _profiles_folder() -> str:
+    return os.path.join(tempfile.gettempdir(), f'swarmlift-fastdds-{os.getuid()}')
 
 
 class IsolationError(RuntimeError):
@@ -117,7 +149,7 @@ def is_isolated() -> bool:
         return hosts.on_own_host() and 'ROS_DOMAIN_ID' in os.environ and \
             os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') in ('SUBNET', 'LOCALHOST')
     return mark == 'netns' and in_private_netns() and \
-        os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST' and \
+        os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') in (OWN_RANGE, USER_RANGE) and \
         'ROS_DOMAIN_ID' in os.environ
 
 
@@ -131,17 +163,15 @@ def ros_env(domain_id: int | None = None) -> dict[str, str]:
     """Environment variables every isolated ROS process gets."""
     if domain_id is None:
         domain_id = int(os.environ.get('ROS_DOMAIN_ID', 1 + os.getpid() % 100))
+    path = os.environ.get(PROFILES, '')
+    own = not path or path.startswith(os.path.join(_profiles_folder(), 'domain-'))  # or a user's
     return {
         MARK: 'netns',
-        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+        'ROS_AUTOMATIC_DISCOVERY_RANGE': OWN_RANGE if own else USER_RANGE,
         'ROS_DOMAIN_ID': str(domain_id),
-        # Under the LOCALHOST range rmw_fastrtps picks the transports itself: discovery on
-        # loopback UDP, the data over Fast DDS's shared memory (segments in /dev/shm). An XML
-        # profile asking for UDPv4 only had no effect here (Fast DDS's dds.shm threads carried
-        # the traffic either way).
         'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp',
-        # more than 32 participants on loopback (see the module's doc)
-        PROFILES: os.environ.get(PROFILES) or fastdds_profile(domain_id),
+        # loopback UDP only, more than 32 participants (see the module's doc)
+        PROFILES: fastdds_profile(domain_id) if own else path,
     }
 
 

@@ -9,8 +9,18 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 STATE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 COMMAND = STATE
-# The writers keep the same 10 (keeping 200 made agents go silent for good under heavy load:
-# chaos seeds 140 and 11, lost with no fault, never back; suspected, not proved; reverted).
+# Their writers keep WRITER_DEPTH samples: a sample a reader missed (a recorder starved while
+# its socket's buffer filled) is sent again only while it is still in the writer's history, and
+# it is asked for at the writer's next heartbeat (isolation.HEARTBEAT, 0.2 s), when the sim may
+# be a recorder_lead (0.5 s, 50 ticks) ahead of that recorder and runs some hundred ticks a
+# second: the 10 samples kept before lost single ticks of the bag (tests/test_bag.py).
+# (Keeping 200 over Fast DDS's shared memory once made agents go silent for good under heavy
+# load; the transport is loopback UDP since, isolation's doc.)
+WRITER_DEPTH = 256
+STATE_WRITER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=WRITER_DEPTH,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+COMMAND_WRITER = STATE_WRITER
 # The mission is latched: an agent that starts (or restarts) late still receives it.
 MISSION = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,

@@ -16,7 +16,7 @@ While a network is up, every script of the repository joins it instead of making
 of its own (``isolation.ensure_isolated``), so a sim, agents and a recorder started in separate
 terminals see each other and nobody else; the benchmarks, the chaos test and the test suite
 always make their own. The isolation rules are those of ``swarmlift_ros.isolation``: only a
-loopback interface, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, a domain id of its own.
+loopback interface, Fast DDS on loopback UDP, a domain id of its own.
 
 The network's record is ``rosnet.json`` in ``$SWARMLIFT_ROSNET`` (default
 ``/tmp/swarmlift-rosnet-<uid>``); a record whose holder is gone (its PID no longer in the

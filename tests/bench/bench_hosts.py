@@ -1,6 +1,6 @@
 """Hosts benchmark (issue 13): the swarm with every agent on an emulated host of its own
-(``run_mission --hosts``: DDS over UDP on a bridge) against the same mission on one host (shared
-memory), alternating; and what crosses each agent's link per control tick.
+(``run_mission --hosts``: DDS over UDP on a bridge) against the same mission on one host (loopback
+UDP), alternating; and what crosses each agent's link per control tick.
 
     scripts/bench_hosts [--sizes 7 15] [--duration S] [--repeats R]
 
@@ -75,7 +75,7 @@ def main():
                        f'{mean("tx_packets"):.2f} | {mean("rx"):.0f} | {mean("rx_packets"):.2f} '
                        f'| {wire.state_size(n - 1)} / {wire.state_size(0)} | {before / 1e3:.0f} |')
         print(f'n = {n} done', file=sys.stderr, flush=True)
-    print('\n| n | one host, shared memory (ticks/s) | hosts, UDP (ticks/s) | hosts / one host, '
+    print('\n| n | one host, loopback UDP (ticks/s) | hosts, UDP (ticks/s) | hosts / one host, '
           'median of repeats (range) |')
     print('|---|---|---|---|')
     print('\n'.join(rows))

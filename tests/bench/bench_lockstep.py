@@ -83,7 +83,7 @@ def floor(n, rounds=2000, scheduling='normal'):
         rclpy.init(context=ctx)
         node = qos.LeanNode('hub', context=ctx)
         got = [0]
-        pubs = [node.create_publisher(AgentState, f'/agent_{k}/state', qos.STATE)
+        pubs = [node.create_publisher(AgentState, f'/agent_{k}/state', qos.STATE_WRITER)
                 for k in range(1, n + 1)]
         subs = [node.create_subscription(AgentCommand, f'/agent_{k}/cmd', lambda m: None,
                                          qos.COMMAND, raw=True) for k in range(1, n + 1)]
@@ -358,7 +358,7 @@ def main():
     args = ap.parse_args()
     isolation.ensure_isolated(shared=False)
     print(f'machine: {machine()}; '
-          f'Fast DDS (shared memory, discovery on loopback); control 100 Hz; system runs '
+          f'Fast DDS (loopback UDP); control 100 Hz; system runs '
           f'{args.duration} s sim; {args.repeats} alternating repeats: median rates, median '
           f'(range) of the per-repeat shares')
     if args.auth_cost:

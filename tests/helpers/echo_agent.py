@@ -29,7 +29,7 @@ def main() -> None:
     # the same lean node as agent_node, so that the benchmark's ceiling is the middleware's
     # best, not a handicapped one
     node = qos.LeanNode('echo_agent', namespace=f'agent_{k}')
-    pub = node.create_publisher(AgentCommand, 'cmd', qos.COMMAND)
+    pub = node.create_publisher(AgentCommand, 'cmd', qos.COMMAND_WRITER)
 
     def on_state(msg: AgentState) -> None:
         out = AgentCommand()
