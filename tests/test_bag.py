@@ -243,7 +243,10 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
     def stopped(name, rec):
         out, _ = rec.popen.communicate(timeout=30)
         assert rec.popen.returncode == 0, out
-        assert b'/payload/state' in out  # the per-topic counts
+        assert b'/payload/state' in out  # the per-topic counts, and when each began
+        import re
+        firsts = [float(t) for t in re.findall(rb'first +([0-9.]+) s after start', out)]
+        assert len(firsts) == out.count(b'\n  /') and 0 < min(firsts) < 120, out
 
     from swarmlift_bringup.runfolder import RunFolder
     deadline = time.monotonic() + 90

@@ -454,6 +454,18 @@ def test_an_error_out_of_a_call_that_ctrl_c_cut_is_the_interrupt():
     assert _python_prints(code) == ['error', 'before', 'interrupted', 'interrupt', 'after']
 
 
+def test_a_process_age_counts_from_its_start():
+    from swarmlift_ros.process import age
+    child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(30)'])
+    try:
+        time.sleep(1.0)
+        assert 0.95 <= age(child.pid) < 5.0
+        assert age() > age(child.pid)   # this process started first
+    finally:
+        child.kill()
+        child.wait()
+
+
 def test_set_scheduling_puts_every_thread_of_the_process_under_the_policy():
     """process.set_scheduling: the threads running now and those they start later (as the
     middleware starts its own), and back; a policy it does not know is an error that names

@@ -50,7 +50,7 @@ from swarmlift_bringup.bag import (
     stamp_offset,
 )
 from swarmlift_bringup.runfolder import RunFolder, latest, runs_root
-from swarmlift_ros import diagnostics, rosnet
+from swarmlift_ros import diagnostics, process, rosnet
 from swarmlift_ros import qos as swarm_qos
 from swarmlift_ros.convert import message_class
 from swarmlift_ros.isolation import ensure_isolated, is_isolated, require_isolated
@@ -124,6 +124,7 @@ class Recorder(Node):
         self.record_clock = '/clock' in self.wanted
         self.subs: list = []            # (subscription, handler) of every topic taken
         self.cpu_at_first: float | None = None   # process CPU s when the first message came
+        self.first_after: dict[str, float] = {}  # topic: wall s from the process's start
         self._wait: TickWait | None = None   # on self.subs
         self._wait_stale = True              # a topic joined: the wait set is made again
         self.stamped: dict[str, int] = {}   # topic: where its messages' stamp is
@@ -237,6 +238,7 @@ class Recorder(Node):
         if self.cpu_at_first is None:
             self.cpu_at_first = time.process_time()
         if topic not in self.bag.topics:
+            self.first_after[topic] = process.age()
             pubs = self.get_publishers_info_by_topic(topic)
             self.bag.add_topic(topic, self.wanted[topic], [qos_dict(p.qos_profile)
                                                            for p in pubs])
@@ -340,14 +342,15 @@ def main(argv: list[str] | None = None) -> int:
                   f'({node.viewer.dropped} dropped: the viewer was slow; '
                   f'{node.viewer.thinned} thinned to {viewer.LIVE_RATE:g} per wall s)')
         counts = {t: i.count for t, i in node.bag.topics.items()}
+        first = dict(node.first_after)
         node.close()
         rclpy.try_shutdown()
     total = sum(counts.values())
     cpu = time.process_time() - (node.cpu_at_first or 0.0)   # from its first message on
     print(f'recorder: wrote {args.out}: {total} messages; CPU {cpu:.2f} s after the first '
           f'({1e6 * cpu / max(total - 1, 1):.0f} us per message)')
-    for topic in sorted(counts):
-        print(f'  {topic:24s} {counts[topic]:8d}')
+    for topic in sorted(counts):   # and when its first message came (discovery's time)
+        print(f'  {topic:24s} {counts[topic]:8d}   first {first[topic]:6.2f} s after start')
     sys.stdout.flush()
     return 0
 

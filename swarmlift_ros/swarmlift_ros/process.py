@@ -11,6 +11,7 @@ from __future__ import annotations
 import faulthandler
 import os
 import signal
+import time
 from collections.abc import Callable
 from typing import TypeVar
 
@@ -25,6 +26,13 @@ EXIT_DEADLINE = 5.0
 
 # the scheduling policies a node can run under (parameter ``scheduling``; set_scheduling)
 SCHEDULING = {'normal': os.SCHED_OTHER, 'batch': os.SCHED_BATCH}
+
+
+def age(pid: int | str = 'self') -> float:
+    """Wall s since the process started (its fork, before any exec; 10 ms steps)."""
+    with open(f'/proc/{pid}/stat') as f:
+        started = int(f.read().rsplit(')', 1)[1].split()[19])   # field 22: clock ticks
+    return time.clock_gettime(time.CLOCK_BOOTTIME) - started / os.sysconf('SC_CLK_TCK')
 
 
 def set_scheduling(policy: str) -> int:
