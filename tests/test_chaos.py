@@ -33,9 +33,10 @@ def test_the_record_check_tells_stalls_from_missing_or_foreign_events():
 @pytest.mark.ros
 @pytest.mark.slow
 # Known defect (issue 11, open): a restarted recorder that never discovered the sim's
-# participant (seed 33, 1 of 4 clean-clone runs: 15 s of the agents' commands and nothing of
-# the sim's topics in its bag, so no summary). One rerun, disclosed in the README; two
-# failures in a row still fail.
+# participant (seed 33, 1 of 4 clean-clone runs over Fast DDS's shared memory: 15 s of the
+# agents' commands and nothing of the sim's topics in its bag, so no summary; not seen since
+# loopback UDP, but a late recorder on a busy machine can still miss the sim). One rerun,
+# disclosed in the README; two failures in a row still fail.
 @pytest.mark.flaky(reruns=1)
 def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):
     # the faults come by sim time, their outcomes take wall time: uncapped, a faster system

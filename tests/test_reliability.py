@@ -339,11 +339,9 @@ def _cpu_hogs(procs, count=2):
 
 @pytest.mark.ros
 @pytest.mark.slow
-# Known defect (issue 11, open): under two CPU hogs a slow recorder can still lose a few
-# commands (the agents' writers keep 10; the sim may run 0.5 s ahead of the recorder): 1 run
-# in 4 clean-clone runs lost 3 and 4 of 501 on two topics. One rerun, disclosed in the README;
-# two failures in a row still fail.
-@pytest.mark.flaky(reruns=1)
+# (Under two CPU hogs a slow recorder lost a few commands while the per-tick writers kept 10
+# samples and the sim ran up to 0.5 s ahead of it: 1 in 4 clean-clone runs, 3 and 4 of 501 on
+# two topics. They keep 256 since: qos.WRITER_DEPTH.)
 def test_the_bag_has_every_command_from_tick_0_on_a_busy_machine(procs, tmp_path):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
@@ -360,8 +358,18 @@ def test_the_bag_has_every_command_from_tick_0_on_a_busy_machine(procs, tmp_path
                 ticks.setdefault(ch.topic, []).append(m.tick)
     assert len(ticks) == 14
     short = {topic: sorted(set(range(501)) - set(got)) for topic, got in ticks.items()
-             if got != list(range(501))}
+             if set(got) != set(range(501))}
     assert not short, f'ticks missing per topic: {short}'   # (which ones: where they went)
+    # in log-time order, which is the stamp's (the sim time of the tick, 0 included: a command
+    # of tick 0 its writer sent again at the recorder's asking came after tick 39's); a tick
+    # twice is an answer the agent repeated for a state the sim sent again, and only commands
+    # repeat
+    unordered = {topic: [(i, got[i - 1], got[i]) for i in range(1, len(got))
+                         if got[i] < got[i - 1]] for topic, got in ticks.items()
+                 if got != sorted(got)}
+    assert not unordered, unordered   # (index, tick before, tick)
+    again = {topic: len(got) - 501 for topic, got in ticks.items() if len(got) != 501}
+    assert all(topic.endswith('/cmd') for topic in again), again
 
 
 def test_the_suite_has_a_shared_memory_of_its_own():

@@ -243,8 +243,11 @@ class Recorder(Node):
             self.bag.add_topic(topic, self.wanted[topic], [qos_dict(p.qos_profile)
                                                            for p in pubs])
         # log time: the message's own stamp (the sim time it was sent for) where it has one, so
-        # that a player shows it at its time, not at the next /clock the recorder had
-        log_ns = stamp_ns if stamp_ns > 0 else self.sim_ns
+        # that a player shows it at its time, not at the next /clock the recorder had; tick 0's
+        # is 0 (a command of tick 0 its writer sent again at the recorder's asking came after
+        # tick 39's, and was logged there while 0 meant "no stamp")
+        has_stamp = offset is not None and len(data) >= offset + 8
+        log_ns = stamp_ns if has_stamp else self.sim_ns
         pub_ns = int(info.get('source_timestamp', 0))
         self.bag.write(topic, data, log_ns, pub_ns)
         if topic in self.viewer_ids:
