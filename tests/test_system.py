@@ -119,8 +119,10 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     hosts = ['--hosts'] if layout == 'hosts' else []
     # the earlier run's bag, before this mission starts (a session fixture: made once)
     bag = request.getfixturevalue('case1_bag')[0] / 'run.mcap' if hosts else None
-    child = launch(procs, 'launcher', [str(scen), '--duration', '20', '--no-record', *hosts],
-                   run_dir)
+    # at twice real time at most: the intruder must be up and see /clock past 2 s, and attack,
+    # before the end (the same test without the seals missed it uncapped once)
+    child = launch(procs, 'launcher', [str(scen), '--duration', '20', '--no-record',
+                                       '--max-speed', '2', *hosts], run_dir)
     attack = [sys.executable, str(HELPERS / 'intruder.py'), '2', '20']
     if hosts:
         # at the recorded pace (200 messages/s), for as long as the intruder attacks (at ten
@@ -217,8 +219,11 @@ def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path, lay
     one; on the hosts layout from the intruder's own computer on the switch."""
     run_dir = tmp_path / 'run'
     hosts = ['--hosts'] if layout == 'hosts' else []
+    # at real time: the intruder must be up and see /clock past 2 s before the 8 s end
+    # (uncapped, a mission on hosts flew them before the intruder's host, imports and discovery
+    # were done, in a clean-clone run: it never saw the sim fly)
     child = launch(procs, 'launcher', ['nominal', '--duration', '8', '--no-record',
-                                       '--no-auth', *hosts], run_dir)
+                                       '--no-auth', '--max-speed', '1', *hosts], run_dir)
     # no early commands: unsealed they would take agent 2's lock, and the sim would wait its
     # startup timeout (60 s) for agent 2's first answer; the forged states are enough
     attack = [sys.executable, str(HELPERS / 'intruder.py'), '2', '20', '--no-early']
@@ -226,7 +231,8 @@ def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path, lay
         attack = on_a_host_of_its_own(run_dir, child, attack)
     intruder = procs.start('intruder', attack, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     finish(child, 300)
-    intruder.popen.communicate(timeout=60)
+    out = intruder.popen.communicate(timeout=180)[0].decode()
+    assert intruder.popen.returncode == 0, out
     assert not (run_dir / 'auth.key').exists()
     dist = np.load(run_dir / 'trajectory.npz')
     ref = inprocess.run(shipped.load('nominal'), duration=8.0).traj

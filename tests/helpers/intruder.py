@@ -55,7 +55,12 @@ def main() -> None:
     pub_cmd = node.create_publisher(AgentCommand, f'/agent_{k}/cmd', qos.COMMAND) \
         if early_on else None
     early = 0
+    give_up = time.monotonic() + 120.0   # a mission it never saw fly: say so, do not hang
     while seen['t'] < 2.0:
+        if time.monotonic() > give_up:
+            print(f'intruder: no /clock at 2 s of sim time within 120 s (last {seen["t"]})',
+                  flush=True)
+            sys.exit(3)
         rclpy.spin_once(node, timeout_sec=0.05)
         if early_on and seen['t'] == 0.0 and pub_cmd.get_subscription_count():
             cmd = AgentCommand(tick=0, agent_id=k)
