@@ -462,6 +462,16 @@ def test_an_error_out_of_a_call_that_ctrl_c_cut_is_the_interrupt():
     assert _python_prints(code) == ['error', 'before', 'interrupted', 'interrupt', 'after']
 
 
+def test_a_node_that_crashes_in_c_leaves_its_stacks_in_its_log():
+    code = ('import ctypes; from swarmlift_ros.process import dump_stacks_on_signal; '
+            'dump_stacks_on_signal(); ctypes.string_at(0)')
+    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=30, env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
+    assert res.returncode == -signal.SIGSEGV
+    assert 'Segmentation fault' in res.stderr and 'most recent call first' in res.stderr, \
+        res.stderr
+
+
 def test_a_process_age_counts_from_its_start():
     from swarmlift_ros.process import age
     child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(30)'])

@@ -86,8 +86,11 @@ def dump_stacks_on_signal() -> None:
     """From now on STACKS (SIGUSR2) makes this process write the Python stack of every thread
     to stderr, its log, and run on: the launcher and the chaos test send it to a mission that
     stopped moving, before they end it, so that a hang leaves its evidence (a stack that ends
-    in rclpy's C calls points below Python)."""
+    in rclpy's C calls points below Python). A crash in C code (SIGSEGV, SIGBUS, SIGABRT,
+    SIGFPE, SIGILL) writes them too before the process dies: an agent that ended with -11 at a
+    network's shutdown had left nothing in its log."""
     faulthandler.register(STACKS, all_threads=True, chain=False)
+    faulthandler.enable(all_threads=True)
 
 
 def _stop(signum, frame):
