@@ -230,7 +230,8 @@ class Recorder(Node):
     def _on_msg(self, topic: str, data: bytes, info: dict) -> None:
         # (read once: the pacing topics below are all stamped, and their progress is this stamp)
         offset = self.stamped.get(topic)
-        stamp_ns = 0 if offset is None else leading_stamp_ns(data, offset)
+        has_stamp = offset is not None and len(data) >= offset + 8   # not an empty sequence
+        stamp_ns = leading_stamp_ns(data, offset) if has_stamp else 0
         if topic == '/clock':
             self.sim_ns = max(self.sim_ns, stamp_ns)
             if not self.record_clock:
@@ -246,7 +247,6 @@ class Recorder(Node):
         # that a player shows it at its time, not at the next /clock the recorder had; tick 0's
         # is 0 (a command of tick 0 its writer sent again at the recorder's asking came after
         # tick 39's, and was logged there while 0 meant "no stamp")
-        has_stamp = offset is not None and len(data) >= offset + 8
         log_ns = stamp_ns if has_stamp else self.sim_ns
         pub_ns = int(info.get('source_timestamp', 0))
         self.bag.write(topic, data, log_ns, pub_ns)
@@ -345,7 +345,6 @@ def main(argv: list[str] | None = None) -> int:
                   f'({node.viewer.dropped} dropped: the viewer was slow; '
                   f'{node.viewer.thinned} thinned to {viewer.LIVE_RATE:g} per wall s)')
         counts = {t: i.count for t, i in node.bag.topics.items()}
-        first = dict(node.first_after)
         node.close()
         rclpy.try_shutdown()
     total = sum(counts.values())
@@ -353,7 +352,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f'recorder: wrote {args.out}: {total} messages; CPU {cpu:.2f} s after the first '
           f'({1e6 * cpu / max(total - 1, 1):.0f} us per message)')
     for topic in sorted(counts):   # and when its first message came (discovery's time)
-        print(f'  {topic:24s} {counts[topic]:8d}   first {first[topic]:6.2f} s after start')
+        first = node.first_after[topic]
+        print(f'  {topic:24s} {counts[topic]:8d}   first {first:6.2f} s after start')
     sys.stdout.flush()
     return 0
 

@@ -60,9 +60,9 @@ PROFILES = 'FASTRTPS_DEFAULT_PROFILES_FILE'   # what Fast DDS 2.14 reads
 MAX_PARTICIPANTS = 128   # participant ids a process looks for on loopback (processes per domain)
 HEARTBEAT = 0.2          # wall s between two heartbeats of a reliable writer (Fast DDS: 3 s)
 LOOPBACK = '127.0.0.1'
-# bytes of each receiving socket's buffer (Linux caps it at net.core.rmem_max): a process that
-# waits for the CPU on a busy machine finds what came meanwhile there, not dropped (the kernel's
-# default, 208 KiB, is some 20 ms of a recorder's traffic at n = 7)
+# bytes of each receiving socket's buffer (Linux caps it at net.core.rmem_max; the kernel's
+# default is 208 KiB): a process that waits for the CPU on a busy machine finds what came
+# meanwhile there, not dropped
 RECEIVE_BUFFER = 4 * 1024 * 1024
 TRANSPORT = 'swarmlift_loopback_udp'   # the profile's one transport
 # the discovery range: SYSTEM_DEFAULT leaves the transports to our profile; LOCALHOST (a user's
