@@ -215,6 +215,73 @@ def test_run_files_are_replaced_atomically(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ['pids.json']
 
 
+def test_a_flood_of_missions_not_of_the_run_does_not_keep_the_sims_from_an_agent(ros_context,
+                                                                                 tmp_path):
+    """Missions not sealed with the run's key (an intruder's, a replayed bag's) that come after
+    the sim's and before the agent takes it pushed the sim's out of a reader of depth 1 for
+    good: agent 2 of the hosts attack test flew without its mission (a clean-clone run at
+    0f838ef). The reader keeps more, and after a flood larger than that the agent makes it
+    anew and gets every writer's latched mission again."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import serialize_message
+
+    from agent_node import agent_ros
+    from payload_msgs.msg import Mission as MissionMsg
+    from swarmlift_ros import auth, convert, qos
+    from swarmlift_ros.scenarios import load
+
+    key = auth.write_secret(tmp_path / 'auth.key')
+    mission = convert.mission_msg(load('nominal').mission)
+    mission.seal.run = 7
+    sim = rclpy.create_node('sim', context=ros_context)
+    intruder = rclpy.create_node('intruder', context=ros_context)
+    genuine = sim.create_publisher(MissionMsg, '/mission', qos.MISSION)
+    forged = intruder.create_publisher(MissionMsg, '/mission', qos.MISSION)
+    genuine.publish(auth.Sealer(auth.read_secret(key)).seal('/mission',
+                                                             serialize_message(mission)))
+    agent = agent_ros.AgentNode(context=ros_context, namespace='agent_2', parameter_overrides=[
+        Parameter('agent_id', value=2), Parameter('auth_key_file', value=str(key))])
+    ex = SingleThreadedExecutor(context=ros_context)
+    for node in (agent, sim, intruder):
+        ex.add_node(node)
+    try:   # the nodes go in any case: their latched missions would reach the next test
+        _flood_then_retake(ex, agent, genuine, forged, mission)
+    finally:
+        ex.shutdown()
+        for node in (agent, sim, intruder):
+            node.destroy_node()
+
+
+def _flood_then_retake(ex, agent, genuine, forged, mission):
+    from agent_node import agent_ros
+    from swarmlift_ros import qos
+
+    def spin(seconds, until=lambda: False):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not until():
+            ex.spin_once(timeout_sec=0.02)
+
+    spin(10, lambda: genuine.get_subscription_count() and forged.get_subscription_count())
+    spin(0.5)   # the sim's latched mission is in the agent's reader, not taken
+    for _ in range(3 * qos.MISSION_READER_DEPTH):   # more than the reader keeps
+        forged.publish(mission)   # unsealed
+    spin(0.5)
+    assert agent.poll() >= qos.MISSION_READER_DEPTH
+    assert agent.controller is None, "the flood did not push the sim's mission out"
+    assert agent.rejected_by_reason == {'unauthenticated': qos.MISSION_READER_DEPTH}
+    deadline = time.monotonic() + 10
+    while agent.controller is None and time.monotonic() < deadline:   # agent_ros.main's loop
+        spin(agent_ros.POLL_WAIT)
+        agent.poll()
+        agent.retake_mission()
+    assert agent.controller is not None and agent.run == 7
+    spin(0.5)
+    agent.poll()   # once retaken, only the intruder's latched one more is dropped
+    assert agent.rejected_by_reason == {'unauthenticated': qos.MISSION_READER_DEPTH + 1}
+
+
 def test_agent_takes_mission_and_clock_between_ticks(ros_context):
     """The agent's /mission and /clock are in a group no executor runs (its wait set holds the
     state subscription alone); the agent takes them itself: before the first state and

@@ -49,6 +49,9 @@ from swarmlift_ros.waitset import TickWait
 
 POLL_EVERY = 50   # states between two takes of the polled subscriptions
 POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission
+# wall s: an agent without a mission that has dropped missions not of this run makes its
+# /mission reader anew at most this often (the sim's may have been pushed out by them)
+MISSION_RETAKE = 1.0
 ACK_WAIT = 2.0    # wall s at most, at the end, for the readers to acknowledge every command
 STATE_SILENCE = 2.0  # wall s without a state after which the agent logs that it hears nothing
 REPEAT = object()   # what _accept returns for the state last taken, sent again by the sim
@@ -157,8 +160,8 @@ class AgentNode(qos.LeanNode):
         self.silent = False
         self._pub = self.create_publisher(AgentCommand, 'cmd', qos.COMMAND_WRITER)
         # raw: a sealed message is checked on the bytes that came, then deserialized
-        self.create_subscription(MissionMsg, '/mission', self._on_mission, qos.MISSION,
-                                 raw=True)
+        self.missions_dropped = 0   # missions not of this run since the reader was made
+        self._make_mission_reader()
         self.state_sub = self.create_subscription(
             AgentState, 'state', self._on_state, qos.STATE,
             callback_group=self.default_callback_group, raw=True)
@@ -174,8 +177,28 @@ class AgentNode(qos.LeanNode):
         """Take what waits on /mission and /clock."""
         return self.polled.poll(self.subscriptions)
 
+    def _make_mission_reader(self) -> None:
+        self.mission_sub = self.create_subscription(MissionMsg, '/mission', self._on_mission,
+                                                    qos.MISSION_READER, raw=True)
+        self.mission_reader_made, self.missions_dropped = time.monotonic(), 0
+
+    def retake_mission(self) -> bool:
+        """Before the mission is in: once missions not of this run have come (an intruder's, a
+        replayed bag's) and MISSION_RETAKE has passed, make the /mission reader anew. More of
+        them than the reader keeps, between two takes, push the sim's out for good; a new
+        reader gets every writer's latched mission again, the sim's among them."""
+        if (self.controller is not None or not self.missions_dropped
+                or time.monotonic() - self.mission_reader_made < MISSION_RETAKE):
+            return False
+        self.get_logger().warn(f'no mission yet and {self.missions_dropped} not of this run '
+                               'dropped: taking the latched missions again')
+        self.destroy_subscription(self.mission_sub)
+        self._make_mission_reader()
+        return True
+
     def _on_mission(self, data: bytes) -> None:
         if self.sealer is not None and not self.sealer.genuine('/mission', data):
+            self.missions_dropped += 1
             self._reject('unauthenticated', 'a mission not sealed with the run key')
             return
         msg = deserialize_message(data, MissionMsg)
@@ -189,6 +212,7 @@ class AgentNode(qos.LeanNode):
         try:
             mission = convert.mission_from_msg(msg)
         except ControlError as exc:
+            self.missions_dropped += 1
             self.get_logger().error(f'mission rejected: {exc}')
             return
         self.run, self.last_tick = msg.seal.run, -1
@@ -357,6 +381,7 @@ def main(args=None) -> None:
                 executor.spin_once(timeout_sec=POLL_WAIT)
                 node.poll()
                 node.answer_held()
+                node.retake_mission()
             else:  # then only a state wakes the agent (which polls every POLL_EVERY ticks),
                 # or a silence of STATE_SILENCE, which it says in its log once
                 executor.spin_once(timeout_sec=STATE_SILENCE)

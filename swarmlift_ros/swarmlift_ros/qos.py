@@ -25,6 +25,14 @@ COMMAND_WRITER = STATE_WRITER
 MISSION = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# An agent's reader keeps MISSION_READER_DEPTH: a new reader gets every matched writer's latched
+# mission at once, the sim's and any other (an intruder's, a replayed bag's), and with a depth
+# of 1 the sim's was pushed out before it was taken when another came just after it
+# (tests/test_platform.py; agent_ros retakes the mission after a flood larger than that).
+MISSION_READER_DEPTH = 32
+MISSION_READER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=MISSION_READER_DEPTH,
+                            reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # Sim time. Reliable publishers also serve the best-effort subscription of rclpy's TimeSource.
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
