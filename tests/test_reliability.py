@@ -320,6 +320,31 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
 
 @pytest.mark.ros
 @pytest.mark.slow
+def test_a_ctrl_c_waits_for_a_recorder_started_moments_before_to_reach_the_sim(procs,
+                                                                               tmp_path):
+    """A recorder restarted moments before a Ctrl-C (its imports and discovery take seconds
+    on a busy machine) left a bag with nothing of the sim, which scripts/summary refuses (the
+    chaos campaign's seed 517); the launcher now waits for it, bounded."""
+    from swarmlift_bringup.bag_trajectory import bag_summary
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '120'], run_dir)
+    _wait_for(lambda: _sim_time(run_dir) >= 3.0, 120, 'the mission to fly')
+    os.kill(_pids(run_dir)['recorder'], signal.SIGKILL)
+    time.sleep(1.0)
+    res = _script('start_agent', 'recorder', run_dir=run_dir)
+    assert res.returncode == 0 and 'writing run.1.mcap' in res.stdout, res.stderr
+    child.popen.send_signal(signal.SIGINT)   # as soon as the launcher started it
+    out, _ = child.popen.communicate(timeout=120)
+    text = out.decode()
+    assert child.popen.returncode == 130, text[-3000:]
+    assert 'has not reached the sim: waiting up to' in text, text[-3000:]
+    assert 'the recorder reached the sim' in text, text[-3000:]
+    summary = bag_summary(run_dir / 'run.1.mcap')   # raises on a bag without the sim
+    assert summary is not None
+
+
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_slow_payload_rate_does_not_stall_the_recorded_lockstep_run(procs, tmp_path):
     # the recorder paces on /payload/state too: at 1 Hz its bag lags up to 1 s behind the
     # sim, more than the recorder lead of 0.5 s

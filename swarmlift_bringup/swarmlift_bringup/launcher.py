@@ -53,6 +53,10 @@ DISCOVERY_SERVER = 'discovery_server'
 # and its guard's deadline
 RECORDER_STOP = 14.0
 RECORDER_DEADLINE = 20.0
+# wall s a Ctrl-C waits at most for a recorder that has not reached the sim yet (one restarted
+# moments before: under two CPU hogs its imports and discovery took up to 4 s), so that its bag
+# holds some of the sim and can be summarized
+RECORDER_CATCHUP = 10.0
 # wall s the launcher itself has to end once it began stopping (its children take <= 9 s each)
 LAUNCHER_EXIT_DEADLINE = 60.0
 # wall s without a move of sim time, once flying, after which the launcher has every node write
@@ -120,6 +124,7 @@ class Monitor:
         self.sim_time = 0.0
         self.payload_err = math.nan
         self.lost: set[int] = set()
+        self.recorded: dict[int, float] = {}   # {recorder pid: sim s its bag reaches}
         self._kinds = SimEvent
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         self.node = qos.LeanNode('run_mission_monitor')
@@ -152,6 +157,10 @@ class Monitor:
         self.sim_time = convert.from_time(msg.clock)
 
     def _on_diagnostics(self, msg) -> None:
+        for name, reach in diagnostics.recorder_progress(msg).items():
+            pid = diagnostics.recorder_pid(name)
+            if pid is not None:
+                self.recorded[pid] = reach
         values = diagnostics.sim_status(msg)
         if values is not None:
             self.payload_err = float(values.get(diagnostics.PAYLOAD_ERROR, 'nan'))
@@ -316,8 +325,9 @@ class Launcher:
         try:
             code = self._watch(monitor)
         except KeyboardInterrupt:
-            self.say('interrupted: stopping every process')
             code = ExitCode.INTERRUPTED
+            self._let_the_recorder_reach_the_sim(monitor)
+            self.say('interrupted: stopping every process')
         finally:
             arm_exit_deadline(LAUNCHER_EXIT_DEADLINE)
             monitor.close()
@@ -379,6 +389,30 @@ class Launcher:
                 self.say(f'{crashed} crashed ({describe_exit(rc)}); see '
                          f'{self.run_folder.log(crashed)}')
                 return ExitCode.PROCESS_FAILED
+
+    def _let_the_recorder_reach_the_sim(self, monitor: Monitor) -> None:
+        """At a Ctrl-C: a recorder whose bag has nothing of the sim yet (restarted moments
+        before) gets RECORDER_CATCHUP wall s at most to reach it, while everything flies on;
+        a second Ctrl-C stops at once."""
+        rec, sim = self.procs.children.get(RECORDER), self.procs.children['sim']
+
+        def waiting() -> bool:
+            return rec.alive() and sim.alive() and monitor.recorded.get(rec.pid, -1.0) < 0
+
+        if rec is None or not waiting():
+            return
+        self.say(f'interrupted while the recorder (pid {rec.pid}) has not reached the sim: '
+                 f'waiting up to {RECORDER_CATCHUP:g} s for it (Ctrl-C again to stop now)')
+        end = time.monotonic() + RECORDER_CATCHUP
+        try:
+            while waiting() and time.monotonic() < end:
+                monitor.spin(0.1)
+        except KeyboardInterrupt:
+            self.say('stopping now')
+            return
+        reach = monitor.recorded.get(rec.pid, -1.0)
+        self.say(f'the recorder reached the sim (its bag reaches t = {reach:.2f} s)'
+                 if reach >= 0 else 'the recorder did not reach the sim')
 
     def _crashed_agent(self) -> str | None:
         """An agent that ended on its own with an error (a signal means someone ended it)."""

@@ -34,6 +34,13 @@ def sim_status(msg) -> dict[str, str] | None:
     return None
 
 
+def recorder_pid(name: str) -> int | None:
+    """The pid in a recorder's status name (``RECORDER_PREFIX`` + pid + ': ' + bag)."""
+    head = name[len(RECORDER_PREFIX):].split(':', 1)[0] if name.startswith(RECORDER_PREFIX) \
+        else ''
+    return int(head) if head.isdigit() else None
+
+
 def recorder_progress(msg) -> dict[str, float]:
     """{recorder status name: sim time its bag reaches} of a DiagnosticArray."""
     out = {}
