@@ -101,11 +101,13 @@ def net_namespace_of(t: Terminals) -> str:
     return out.stdout.strip()
 
 
-# Known defect (issue 11, open): in 1 of 3 clean-clone runs at bbb054d the sim started by hand
-# (with --wait-for-recorder) did not end within 240 s; it passed in the other two and 2 of 2
-# alone; not understood (a recorder that reports but does not progress holds a lock-step sim
-# for ever is the suspect, not checked). One rerun, disclosed in the README; two failures in a
-# row still fail.
+# Known defects (issue 11, open): in 1 of 3 clean-clone runs at bbb054d the sim started by
+# hand (with --wait-for-recorder) did not end within 240 s; not understood (a recorder that
+# reports but does not progress holds a lock-step sim for ever is the suspect, not checked).
+# Since: agent_1 ended with SIGSEGV at `rosnet down` (0056d3a), the teardown crash of
+# test_hosts' on_network test; and the recorder's bag lacked commands of some agent (at
+# 018bd39^; the counts were not in the message, they are now). One rerun, disclosed in the
+# README; two failures in a row still fail.
 @pytest.mark.flaky(reruns=1)
 def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, tmp_path):
     t = terminals
@@ -146,7 +148,8 @@ def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, 
         summary = make_reader(f).get_summary()
     counts = {summary.channels[c].topic: n
               for c, n in summary.statistics.channel_message_counts.items()}
-    assert all(counts[f'/agent_{k}/cmd'] == 301 for k in range(1, 8)), counts
+    assert {k: counts.get(f'/agent_{k}/cmd') for k in range(1, 8)} == \
+        {k: 301 for k in range(1, 8)}, counts
     summary = t.run('summary', str(tmp_path / 'hand.mcap'))
     assert summary.returncode == 0 and 'final payload position error' in summary.stdout, \
         summary.stdout + summary.stderr
