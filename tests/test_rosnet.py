@@ -105,8 +105,8 @@ def net_namespace_of(t: Terminals) -> str:
 # hand (with --wait-for-recorder) did not end within 240 s; not understood (a recorder that
 # reports but does not progress holds a lock-step sim for ever is the suspect, not checked).
 # Since: agent_1 ended with SIGSEGV at `rosnet down` (0056d3a), the teardown crash of
-# test_hosts' on_network test; and the recorder's bag lacked commands of some agent (at
-# 018bd39^; the counts were not in the message, they are now). One rerun, disclosed in the
+# test_hosts' on_network test. (The bag's command counts that were not 301, at 7555ab3 and
+# e601951, were repeats, not losses: the ticks are counted now.) One rerun, disclosed in the
 # README; two failures in a row still fail.
 @pytest.mark.flaky(reruns=1)
 def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, tmp_path):
@@ -144,12 +144,19 @@ def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, 
     assert t.ctrl_c('recorder') == 0, t.log('recorder')
     assert is_finished(tmp_path / 'hand.mcap')
     from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    ticks: dict[str, list[int]] = {}
     with open(tmp_path / 'hand.mcap', 'rb') as f:
-        summary = make_reader(f).get_summary()
-    counts = {summary.channels[c].topic: n
-              for c, n in summary.statistics.channel_message_counts.items()}
-    assert {k: counts.get(f'/agent_{k}/cmd') for k in range(1, 8)} == \
-        {k: 301 for k in range(1, 8)}, counts
+        for _, ch, _, m in make_reader(f, decoder_factories=[DecoderFactory()]) \
+                .iter_decoded_messages():
+            if ch.topic.startswith('/agent_'):
+                ticks.setdefault(ch.topic, []).append(m.tick)
+    # a tick twice is the sim's resend of the state it waits for, and the agent's answer to it
+    # again (agents 5-7 held their first command until the recorder matched: at e601951 they
+    # had 302 commands and 304 states, every tick there)
+    assert {k: sorted(set(ticks.get(f'/agent_{k}/cmd', []))) for k in range(1, 8)} == \
+        {k: list(range(301)) for k in range(1, 8)}, {t: len(v) for t, v in ticks.items()}
+    assert all(got == sorted(got) for got in ticks.values())
     summary = t.run('summary', str(tmp_path / 'hand.mcap'))
     assert summary.returncode == 0 and 'final payload position error' in summary.stdout, \
         summary.stdout + summary.stderr
