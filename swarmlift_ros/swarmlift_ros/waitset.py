@@ -20,6 +20,7 @@ pinned rclpy upgrade changes any of it):
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 
 from rclpy.executors import ExternalShutdownException
@@ -32,6 +33,9 @@ from swarmlift_ros.tickprofile import StageClock
 # handler(message, info): message is bytes for a raw subscription, else the typed message;
 # info is rclpy's message info dict (publication_sequence_number, timestamps)
 Handler = Callable[[object, dict], None]
+# wall s at most that a wait woken by a signal waits for rclpy's signal thread to shut the
+# context down
+SIGNAL_SETTLE = 1.0
 
 
 class TickWait:
@@ -65,6 +69,13 @@ class TickWait:
         with self._sigint.handle:
             ws.add_guard_condition(self._sigint.handle)
         ws.wait(-1 if timeout_sec is None else max(0, int(timeout_sec * 1e9)))
+        if ws.is_ready('guard_condition', 0):
+            # a signal: rclpy's own thread triggered the guard and shuts the context down
+            # next; what follows (a node's teardown) must not run beside it (a clean-clone
+            # run woke here with the context still up, on a slow machine)
+            deadline = time.monotonic() + SIGNAL_SETTLE
+            while self._context.ok() and time.monotonic() < deadline:
+                time.sleep(0.001)
         if not self._context.ok():
             raise ExternalShutdownException()
         stages = self._stages
