@@ -337,13 +337,15 @@ def test_realtime_mode_keeps_pace_with_the_wall_clock(procs, tmp_path):
 def test_a_lockstep_run_at_a_capped_speed_keeps_it_and_flies_the_same_trajectory(procs,
                                                                                    tmp_path):
     run_dir = tmp_path / 'run'
-    finish(launch(procs, 'launcher', ['nominal', '--max-speed', '2', '--duration', '8',
+    # a cap below what any machine of ours reaches uncapped: a CI machine flew this mission at
+    # 1.34x when the cap was 2x (its uncapped pace), so the test measured the machine
+    finish(launch(procs, 'launcher', ['nominal', '--max-speed', '0.5', '--duration', '4',
                                       '--no-record'], run_dir), 300)
     s = run_summary(run_dir)['summary']
-    assert s['real_time_factor'] == pytest.approx(2.0, abs=0.1)  # 1.5x..3x uncapped here
+    assert s['real_time_factor'] == pytest.approx(0.5, abs=0.03)
     assert s['agents_lost'] == 0 and s['commands_rejected'] == 0
     got = np.load(run_dir / 'trajectory.npz')
-    ref = inprocess.run(shipped.load('nominal'), duration=8.0).traj
+    ref = inprocess.run(shipped.load('nominal'), duration=4.0).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
         assert np.array_equal(got[key], ref[key]), key  # the pace changes nothing
     # every reader acknowledged at once at the end (Fast DDS's 3 s heartbeat made the sim wait
