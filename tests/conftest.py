@@ -93,6 +93,19 @@ def finish(child, timeout):
     return text
 
 
+def agent_ticks(bag) -> dict[str, list[int]]:
+    """The tick of every /agent_* message of a bag, per topic, in the bag's log-time order."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    ticks: dict[str, list[int]] = {}
+    with open(bag, 'rb') as f:
+        for _, ch, _, m in make_reader(f, decoder_factories=[DecoderFactory()]) \
+                .iter_decoded_messages():
+            if ch.topic.startswith('/agent_'):
+                ticks.setdefault(ch.topic, []).append(m.tick)
+    return ticks
+
+
 CASE1_BAG_S = 60.0   # sim s of the recorded case 1 run the bag tests share
 
 

@@ -21,7 +21,7 @@ from swarmlift.controller import (
     transport_field,
     transport_field_slope,
 )
-from swarmlift.physics import PhysicsParams
+from swarmlift.physics_params import PhysicsParams
 from swarmlift.sensing import sense
 from swarmlift_ros import scenarios as shipped
 

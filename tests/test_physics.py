@@ -8,14 +8,8 @@ from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
 from swarmlift.attitude import angles
-from swarmlift.physics import (
-    Layout,
-    Model,
-    PhysicsError,
-    PhysicsParams,
-    Stepper,
-    check_rates,
-)
+from swarmlift.physics import Layout, Model, Stepper
+from swarmlift.physics_params import PhysicsError, PhysicsParams, check_rates
 
 PAPER = PhysicsParams()  # Table 1
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import ROOT, launch
+from conftest import ROOT, agent_ticks, launch
 from swarmlift import scenario
 from swarmlift.scenario import FailureKind, FailureSchedule, ScenarioError
 
@@ -320,6 +320,15 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
 
 @pytest.mark.ros
 @pytest.mark.slow
+def test_a_recorder_does_not_import_the_compiled_physics():
+    """A restarted recorder must reach the sim fast (the Ctrl-C above waits for it): it reads the
+    scenario, whose parameters live apart from the numba kernels (some 0.4 s of import)."""
+    out = subprocess.run([sys.executable, '-c', 'import sys, swarmlift_bringup.recorder; '
+                          'print(sorted(m for m in sys.modules if m.split(".")[0] == "numba"))'],
+                         capture_output=True, text=True, timeout=60, check=True)
+    assert out.stdout.strip() == '[]', out.stdout[:300]
+
+
 def test_a_ctrl_c_waits_for_a_recorder_started_moments_before_to_reach_the_sim(procs,
                                                                                tmp_path):
     """A recorder restarted moments before a Ctrl-C (its imports and discovery take seconds
@@ -368,19 +377,12 @@ def _cpu_hogs(procs, count=2):
 # samples and the sim ran up to 0.5 s ahead of it: 1 in 4 clean-clone runs, 3 and 4 of 501 on
 # two topics. They keep 256 since: qos.WRITER_DEPTH.)
 def test_the_bag_has_every_command_from_tick_0_on_a_busy_machine(procs, tmp_path):
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
     _cpu_hogs(procs)
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '5'], run_dir)
     out, _ = child.popen.communicate(timeout=600)
     assert child.popen.returncode == 0, out.decode()[-3000:]
-    ticks: dict[str, list[int]] = {}
-    with open(run_dir / 'run.mcap', 'rb') as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for _, ch, _, m in reader.iter_decoded_messages():
-            if ch.topic.startswith('/agent_'):
-                ticks.setdefault(ch.topic, []).append(m.tick)
+    ticks = agent_ticks(run_dir / 'run.mcap')
     assert len(ticks) == 14
     short = {topic: sorted(set(range(501)) - set(got)) for topic, got in ticks.items()
              if set(got) != set(range(501))}

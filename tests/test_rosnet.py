@@ -14,6 +14,7 @@ import time
 import numpy as np
 import pytest
 
+from conftest import agent_ticks
 from swarmlift import scenario
 from swarmlift_bringup import inprocess
 from swarmlift_bringup.bag import is_finished
@@ -143,14 +144,7 @@ def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, 
     # Ctrl-C on the recorder finishes its bag: every command of every tick from tick 0 on
     assert t.ctrl_c('recorder') == 0, t.log('recorder')
     assert is_finished(tmp_path / 'hand.mcap')
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-    ticks: dict[str, list[int]] = {}
-    with open(tmp_path / 'hand.mcap', 'rb') as f:
-        for _, ch, _, m in make_reader(f, decoder_factories=[DecoderFactory()]) \
-                .iter_decoded_messages():
-            if ch.topic.startswith('/agent_'):
-                ticks.setdefault(ch.topic, []).append(m.tick)
+    ticks = agent_ticks(tmp_path / 'hand.mcap')
     # a tick twice is the sim's resend of the state it waits for, and the agent's answer to it
     # again (agents 5-7 held their first command until the recorder matched: at e601951 they
     # had 302 commands and 304 states, every tick there)

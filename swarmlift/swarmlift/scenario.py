@@ -19,7 +19,7 @@ import numpy as np
 import yaml
 
 from swarmlift.controller import ControlError, ControlParams, Mission
-from swarmlift.physics import PhysicsError, PhysicsParams, check_rates, ring_anchors
+from swarmlift.physics_params import PhysicsError, PhysicsParams, check_rates, ring_anchors
 
 
 class ScenarioError(ValueError):

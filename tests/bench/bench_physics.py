@@ -15,7 +15,8 @@ import numpy as np
 from _mission import machine
 from scipy.integrate import solve_ivp
 
-from swarmlift.physics import Model, PhysicsParams, Stepper
+from swarmlift.physics import Model, Stepper
+from swarmlift.physics_params import PhysicsParams
 
 
 def start_state(model):

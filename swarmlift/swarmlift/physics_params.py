@@ -1,0 +1,121 @@
+"""The physical parameters of swarmlift (Table 1 of the paper) and their checks.
+
+Apart from the compiled physics (``swarmlift.physics``) so that what reads a scenario (the
+recorder, the summary, the agents' parameter checks) need not import numba: that import is
+some 0.4 s of a process's start. Never imports rclpy or numba.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+G_DEFAULT = 9.8
+
+
+class PhysicsError(ValueError):
+    """A physical parameter or input is out of its allowed range; the message names it."""
+
+
+def _check_positive(name: str, value: float, allow_zero: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise PhysicsError(f'{name} must be a number, got {value!r}') from None
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        rng = '>= 0' if allow_zero else '> 0'
+        raise PhysicsError(f'{name} must be finite and {rng}, got {value!r}')
+    return v
+
+
+def ring_anchors(n: int, radius: float) -> np.ndarray:
+    """Anchors c_k^B, (n, 3) m, body frame: equally spaced on a circle in the body x-y plane
+    through the CoM, anchor k (1-based) at angle 2 pi (k - 1) / n from body x."""
+    ang = 2.0 * np.pi * np.arange(n) / n
+    return np.stack([radius * np.cos(ang), radius * np.sin(ang), np.zeros(n)], axis=1)
+
+
+@dataclass(frozen=True)
+class PhysicsParams:
+    """Physical parameters (SI units). Table 1 of the paper plus the drag the paper leaves open.
+
+    ``anchors`` (n, 3): c_k^B in the payload body frame; ``inertia`` (3,) principal moments or
+    (3, 3) tensor, kg m^2, body frame.
+    """
+
+    n: int = 7
+    t_n: int = 2
+    m_P: float = 20.0
+    inertia: np.ndarray = field(default_factory=lambda: np.array([291.67, 291.67, 250.0]))
+    m: float = 1.3
+    m_t: float = 0.003
+    l_free: float = 1.5
+    k_t: float = 10073.0
+    b_t: float = 0.1
+    c_agent: float = 1.0
+    c_payload: float = 1.0
+    g: float = G_DEFAULT
+    anchors: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        for name in ('n', 't_n'):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise PhysicsError(f'{name} must be an integer >= 1, got {v!r}')
+            object.__setattr__(self, name, int(v))
+        for name in ('m_P', 'm', 'm_t', 'l_free', 'k_t'):
+            object.__setattr__(self, name, _check_positive(name, getattr(self, name)))
+        for name in ('b_t', 'c_agent', 'c_payload', 'g'):
+            object.__setattr__(self, name, _check_positive(name, getattr(self, name), True))
+        inertia = np.asarray(self.inertia, dtype=float)
+        if inertia.shape == (3,):
+            inertia = np.diag(inertia)
+        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+            raise PhysicsError(f'inertia must be 3 finite moments or a 3x3 tensor, got '
+                               f'shape {inertia.shape}')
+        if not np.allclose(inertia, inertia.T) or np.linalg.eigvalsh(inertia).min() <= 0:
+            raise PhysicsError('inertia must be symmetric positive definite, got '
+                               f'{inertia.tolist()}')
+        object.__setattr__(self, 'inertia', inertia)
+        anchors = ring_anchors(self.n, 5.0) if self.anchors is None else \
+            np.asarray(self.anchors, dtype=float)
+        if anchors.shape != (self.n, 3) or not np.all(np.isfinite(anchors)):
+            raise PhysicsError(f'anchors must be finite with shape ({self.n}, 3), got shape '
+                               f'{anchors.shape}')
+        object.__setattr__(self, 'anchors', anchors)
+
+    @property
+    def cable_length(self) -> float:
+        """L = l_free (t_n + 1), the unstretched cable length, m."""
+        return self.l_free * (self.t_n + 1)
+
+    @property
+    def u_hover(self) -> float:
+        """Gravity compensation magnitude of one agent, N: (m_P / n + m + t_n m_t) g.
+
+        Eq. 56 of the paper is the m_t -> 0 limit; the term t_n m_t g (from the derivation
+        before Eq. 113) makes the hover an exact equilibrium of the lumped-mass model.
+        """
+        return (self.m_P / self.n + self.m + self.t_n * self.m_t) * self.g
+
+    def packed(self) -> np.ndarray:
+        """Scalars in the order the compiled kernels read them."""
+        return np.array([self.n, self.t_n, self.m_P, self.m, self.m_t, self.l_free, self.k_t,
+                         self.b_t, self.c_agent, self.c_payload, self.g], dtype=np.float64)
+
+
+def check_rates(dt: float, control_period: float) -> int:
+    """Number of physics steps per control period; the step must divide the period."""
+    _check_positive('physics dt', dt)
+    _check_positive('control period', control_period)
+    if dt > control_period:
+        raise PhysicsError(f'physics dt ({dt} s) must not exceed the control period '
+                           f'({control_period} s)')
+    ratio = control_period / dt
+    steps = int(round(ratio))
+    if abs(ratio - steps) > 1e-9 * ratio:
+        raise PhysicsError(f'physics dt ({dt} s) must divide the control period '
+                           f'({control_period} s) exactly; ratio is {ratio:.6g}')
+    return steps
