@@ -318,8 +318,6 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     assert 'run summary: nominal' in res.stdout
 
 
-@pytest.mark.ros
-@pytest.mark.slow
 def test_a_recorder_does_not_import_the_compiled_physics():
     """A restarted recorder must reach the sim fast (the Ctrl-C above waits for it): it reads the
     scenario, whose parameters live apart from the numba kernels (some 0.4 s of import)."""
@@ -329,6 +327,8 @@ def test_a_recorder_does_not_import_the_compiled_physics():
     assert out.stdout.strip() == '[]', out.stdout[:300]
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_ctrl_c_waits_for_a_recorder_started_moments_before_to_reach_the_sim(procs,
                                                                                tmp_path):
     """A recorder restarted moments before a Ctrl-C (its imports and discovery take seconds
@@ -461,6 +461,40 @@ def _python_prints(code: str) -> list[str]:
                          timeout=60)
     assert res.returncode == 0, res.stderr
     return res.stdout.split()
+
+
+@pytest.mark.ros
+def test_the_monitor_takes_all_that_waits_not_one_message_a_loop():
+    """A launcher that fell behind reads the sim's latest time at its next loop: with one
+    message a loop its sim time lagged by the /clock queue, which stamped the hosts test's link
+    counters with a stale time."""
+    import rclpy
+    from rosgraph_msgs.msg import Clock
+
+    from swarmlift_bringup.launcher import Monitor
+    from swarmlift_ros import isolation, qos
+    isolation.require_isolated('the test')
+    monitor = Monitor(lambda line: None, with_clock=True)
+    node = rclpy.create_node('clock_source')
+    try:
+        pub = node.create_publisher(Clock, '/clock', qos.CLOCK)
+        deadline = time.monotonic() + 20
+        while pub.get_subscription_count() < 1 or monitor._clock_sub.get_publisher_count() < 1:
+            assert time.monotonic() < deadline, 'the monitor never matched the clock'
+            time.sleep(0.05)
+        for tick in range(1, 11):     # the depth of qos.CLOCK
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = tick, 0
+            pub.publish(msg)
+        deadline = time.monotonic() + 20
+        while monitor.sim_time == 0.0:    # the first, once they arrived
+            assert time.monotonic() < deadline, 'no /clock came'
+            time.sleep(0.5)
+            monitor.spin(0.1)
+        assert monitor.sim_time == 10.0
+    finally:
+        node.destroy_node()
+        monitor.close()
 
 
 def test_an_error_out_of_a_call_that_ctrl_c_cut_is_the_interrupt():

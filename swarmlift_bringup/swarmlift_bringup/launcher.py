@@ -62,6 +62,8 @@ LAUNCHER_EXIT_DEADLINE = 60.0
 # wall s without a move of sim time, once flying, after which the launcher has every node write
 # its threads' stacks to its log (process.STACKS): no wait of the sim lasts this long
 STALL_DUMP = 30.0
+# messages the monitor handles at most per loop beyond the first (Monitor.spin)
+MONITOR_DRAIN = 200
 # set for the launcher's own re-exec into a fresh namespace (--hosts): the switch and the hosts
 # are made there, never in a namespace others share (the test suite's, scripts/rosnet's)
 OWN_NAMESPACE = 'SWARMLIFT_LAUNCHER_OWN_NETNS'
@@ -126,6 +128,7 @@ class Monitor:
         self.lost: set[int] = set()
         self.recorded: dict[int, float] = {}   # {recorder pid: sim s its bag reaches}
         self._kinds = SimEvent
+        self._handled = 0   # callbacks run in this spin
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         self.node = qos.LeanNode('run_mission_monitor')
         self.executor = SingleThreadedExecutor()
@@ -140,7 +143,19 @@ class Monitor:
         self.node.create_subscription(SimEvent, '/sim/events', self._on_event, qos.EVENTS)
 
     def spin(self, timeout: float) -> None:
+        """Handles what comes within ``timeout`` s, then all that is already waiting (at most
+        MONITOR_DRAIN messages). One message a call let a starved launcher's sim time fall
+        behind the sim by its /clock queue (qos.CLOCK keeps 10, a second of sim time): a
+        scheduled kill came late, and the link counters were stamped with a stale time."""
+        self._handled = 0
         interruptible(lambda: self.executor.spin_once(timeout_sec=timeout))
+        idle = 0   # rclpy's executor returns empty-handed every other call while work waits
+        for _ in range(2 * MONITOR_DRAIN):
+            before = self._handled
+            interruptible(lambda: self.executor.spin_once(timeout_sec=0))
+            idle = idle + 1 if self._handled == before else 0
+            if idle == 2:
+                return
 
     def drop_clock(self) -> None:
         """No scheduled kill or restart left: the sim's 1 Hz status is enough from now on."""
@@ -154,9 +169,11 @@ class Monitor:
         rclpy.try_shutdown()
 
     def _on_clock(self, msg) -> None:
+        self._handled += 1
         self.sim_time = convert.from_time(msg.clock)
 
     def _on_diagnostics(self, msg) -> None:
+        self._handled += 1
         for name, reach in diagnostics.recorder_progress(msg).items():
             pid = diagnostics.recorder_pid(name)
             if pid is not None:
@@ -167,6 +184,7 @@ class Monitor:
             self.sim_time = max(self.sim_time, float(values.get(diagnostics.SIM_TIME, 0.0)))
 
     def _on_event(self, msg) -> None:
+        self._handled += 1
         t = convert.from_time(msg.header.stamp)
         if msg.kind == self._kinds.AGENT_LOST:
             self.lost.add(msg.agent_id)
