@@ -285,6 +285,22 @@ def per_tick(samples: list[dict], t0: float, t1: float, period: float) -> dict[i
                      for key in b['links'][k]} for k in b['links'] if k in a['links']}
 
 
+def quietest_per_tick(samples: list[dict], t0: float, t1: float,
+                      period: float) -> dict[int, dict]:
+    """Each agent link's traffic per tick over the quietest interval between two consecutive
+    samples inside [t0, t1] (the one with the fewest bytes sent to the agent): discovery comes
+    in bursts (a participant that joins exchanges its endpoints with every other, and a
+    reliable writer repeats itself to a peer that is cut off), while a flow of every tick is in
+    every interval."""
+    inside = [s for s in samples if t0 <= s['t'] <= t1]
+    quietest: dict[int, dict] = {}
+    for a, b in zip(inside, inside[1:]):
+        for k, v in per_tick([a, b], a['t'], b['t'], period).items():
+            if k not in quietest or v['tx'] < quietest[k]['tx']:
+                quietest[k] = v
+    return quietest
+
+
 def _run_on_a_new_host(argv: list[str]) -> int:
     """python -m swarmlift_ros.hosts DOMAIN -- CMD...: run CMD on a host of its own plugged into
     the bridge of this (a running --hosts mission's) namespace, as a stranger's computer
