@@ -294,7 +294,7 @@ def quietest_per_tick(samples: list[dict], t0: float, t1: float,
     every interval."""
     inside = [s for s in samples if t0 <= s['t'] <= t1]
     quietest: dict[int, dict] = {}
-    for a, b in zip(inside, inside[1:]):
+    for a, b in zip(inside[:-1], inside[1:], strict=True):
         for k, v in per_tick([a, b], a['t'], b['t'], period).items():
             if k not in quietest or v['tx'] < quietest[k]['tx']:
                 quietest[k] = v
