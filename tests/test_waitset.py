@@ -3,6 +3,7 @@ there in the pinned rclpy, and that its wait takes messages, times out, and ends
 SIGTERM as an executor's does."""
 
 import inspect
+import pathlib
 import signal
 import subprocess
 import sys
@@ -135,3 +136,15 @@ def test_a_signal_ends_a_wait_without_timeout(sig, expected):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def test_a_teardown_after_a_signal_waits_for_rclpys_signal_thread():
+    """The agents' SIGSEGV at a Ctrl-C (issue 11): rclpy's signal thread triggered a SIGINT
+    guard condition the main thread had just destroyed (a core dump's faulting thread, in
+    rcl_trigger_guard_condition). tests/helpers/signal_race.py makes that race 2000 times:
+    straight away it crashes within a few hundred rounds; after settle_after_signal, never."""
+    helper = pathlib.Path(__file__).parent / 'helpers' / 'signal_race.py'
+    res = subprocess.run([sys.executable, str(helper), 'settle', '2000'], capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 0, (res.returncode, res.stderr[-2000:])
+    assert res.stdout.strip() == '2000 rounds, context down before the teardown in 2000'

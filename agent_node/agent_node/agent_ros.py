@@ -43,6 +43,7 @@ from swarmlift_ros.process import (
     arm_exit_deadline,
     dump_stacks_on_signal,
     set_scheduling,
+    settle_after_signal,
 )
 from swarmlift_ros.tickprofile import stage_clock
 from swarmlift_ros.waitset import TickWait
@@ -387,7 +388,7 @@ def main(args=None) -> None:
                 executor.spin_once(timeout_sec=STATE_SILENCE)
                 node.check_silence()
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        settle_after_signal(None if node is None else node.context)
     finally:
         arm_exit_deadline()
         if node is not None:

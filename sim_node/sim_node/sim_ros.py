@@ -50,7 +50,12 @@ from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
 from swarmlift_ros import auth, convert, diagnostics, qos, wire
 from swarmlift_ros.isolation import require_isolated
-from swarmlift_ros.process import arm_exit_deadline, dump_stacks_on_signal, set_scheduling
+from swarmlift_ros.process import (
+    arm_exit_deadline,
+    dump_stacks_on_signal,
+    set_scheduling,
+    settle_after_signal,
+)
 from swarmlift_ros.scenarios import load
 from swarmlift_ros.scene import Scene
 from swarmlift_ros.tickprofile import stage_clock
@@ -609,6 +614,7 @@ def main(args=None) -> None:
         node = SimNode()
         code = node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
+        settle_after_signal(None if node is None else node.context)
         code = 130
     finally:
         arm_exit_deadline()

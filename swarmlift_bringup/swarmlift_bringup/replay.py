@@ -35,6 +35,7 @@ from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import isolation
 from swarmlift_ros.convert import message_class
 from swarmlift_ros.isolation import IsolationError, ensure_isolated, is_isolated, require_isolated
+from swarmlift_ros.process import settle_after_signal
 
 MATCH_SETTLE = 0.5   # wall s after every subscriber matched, before the first message
 
@@ -188,6 +189,7 @@ def _replay(args) -> int:
             rclpy.spin_once(node, timeout_sec=0.05)
         print(f'replay: published {sent} messages on {len(pubs)} topics')
     except (KeyboardInterrupt, ExternalShutdownException):
+        settle_after_signal(node.context)
         print(f'replay: interrupted after {sent} messages', flush=True)
     finally:
         if out is not None:

@@ -301,6 +301,7 @@ def relay(socket_path: str) -> int:
     from swarmlift_bringup.bag import leading_stamp_ns, schema_text, stamp_offset
     from swarmlift_ros.convert import message_class
     from swarmlift_ros.isolation import require_isolated
+    from swarmlift_ros.process import settle_after_signal
     require_isolated('the viewer relay')
     try:
         out = Forwarder(socket_path, LIVE_RATE)
@@ -330,8 +331,9 @@ def relay(socket_path: str) -> int:
     ex.add_node(node)
     try:
         ex.spin()
-    except (KeyboardInterrupt, ExternalShutdownException, BrokenPipeError,
-            ConnectionResetError):
+    except (KeyboardInterrupt, ExternalShutdownException):
+        settle_after_signal(node.context)
+    except (BrokenPipeError, ConnectionResetError):
         pass
     finally:
         print(f'viewer relay: forwarded {out.sent} messages ({out.dropped} dropped: the server '

@@ -22,6 +22,8 @@ _stopping = False   # a SIGINT or SIGTERM came (stop_on_signals)
 STACKS = signal.SIGUSR2
 # wall s a node process has to end once its shutdown began (arm_exit_deadline)
 EXIT_DEADLINE = 5.0
+# wall s at most that a node's teardown waits for rclpy's signal thread (settle_after_signal)
+SIGNAL_SETTLE = 1.0
 
 
 # the scheduling policies a node can run under (parameter ``scheduling``; set_scheduling)
@@ -80,6 +82,28 @@ def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
     # into it (a KeyboardInterrupt inside destroy_node)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_IGN)
+
+
+def settle_after_signal(context=None) -> None:
+    """After a SIGINT or SIGTERM, before anything of rclpy is destroyed: wait (SIGNAL_SETTLE s
+    at most) until rclpy's signal thread has shut ``context`` (the default one: None) down.
+
+    On a signal, rclpy's own thread walks its list of SIGINT guard conditions, triggering each,
+    then shuts every context down. The main thread meanwhile raises KeyboardInterrupt or wakes
+    on the first guard; if its teardown destroys an executor or a wait (their guard conditions)
+    while that thread still walks the list, the thread triggers freed memory. Seen: agents
+    ending with SIGSEGV after a Ctrl-C, 1 in some 100 shutdowns; the core dump's faulting
+    thread was rclpy's, in ``rcl_trigger_guard_condition``. Without rclpy's handlers (a node
+    initialised with SignalHandlerOptions.NO, as the recorder and the launcher's monitor are)
+    there is no such thread, and nothing to wait for."""
+    from rclpy.signals import SignalHandlerOptions, get_current_signal_handlers_options
+    from rclpy.utilities import get_default_context
+    if get_current_signal_handlers_options() == SignalHandlerOptions.NO:
+        return
+    context = get_default_context() if context is None else context
+    deadline = time.monotonic() + SIGNAL_SETTLE
+    while context.ok() and time.monotonic() < deadline:
+        time.sleep(0.001)
 
 
 def dump_stacks_on_signal() -> None:

@@ -20,7 +20,6 @@ pinned rclpy upgrade changes any of it):
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 
 from rclpy.executors import ExternalShutdownException
@@ -28,14 +27,12 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.subscription import Subscription
 
+from swarmlift_ros.process import settle_after_signal
 from swarmlift_ros.tickprofile import StageClock
 
 # handler(message, info): message is bytes for a raw subscription, else the typed message;
 # info is rclpy's message info dict (publication_sequence_number, timestamps)
 Handler = Callable[[object, dict], None]
-# wall s at most that a wait woken by a signal waits for rclpy's signal thread to shut the
-# context down
-SIGNAL_SETTLE = 1.0
 
 
 class TickWait:
@@ -73,9 +70,7 @@ class TickWait:
             # a signal: rclpy's own thread triggered the guard and shuts the context down
             # next; what follows (a node's teardown) must not run beside it (a clean-clone
             # run woke here with the context still up, on a slow machine)
-            deadline = time.monotonic() + SIGNAL_SETTLE
-            while self._context.ok() and time.monotonic() < deadline:
-                time.sleep(0.001)
+            settle_after_signal(self._context)
         if not self._context.ok():
             raise ExternalShutdownException()
         stages = self._stages
