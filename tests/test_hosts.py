@@ -151,13 +151,6 @@ def test_cut_link_refuses_a_mission_without_hosts_and_bad_input(tmp_path):
 
 @pytest.mark.ros
 @pytest.mark.slow
-# Known defect (issue 11, open): now and then an agent ends with SIGSEGV (-11) in its teardown
-# after the Ctrl-C, its work done: 1 in 2 clean-clone runs at 018bd39^, 1 in 10 and 0 in 16
-# runs in a loop after it (some 1 in 100 agent shutdowns). faulthandler's stacks show the main
-# thread in rclpy's destroy_node (a publisher's destroy, or the node's) and the crash on a
-# thread that is not Python's (rclpy's signal thread or one of Fast DDS's); not understood,
-# no core dump caught yet. One rerun, disclosed in the README; two failures in a row fail.
-@pytest.mark.flaky(reruns=1)
 @pytest.mark.parametrize('discovery, says', [
     ('server', 'discovery server 198.18.0.1:11811'),
     ('peers', 'discovery static peers 198.18.0.1')])   # multicast off: the peers alone
