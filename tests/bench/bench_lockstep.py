@@ -376,7 +376,8 @@ def main():
     compared = []
     for n in args.sizes:
         base, base_other, fast, batch, typed, rss, other = [], [], [], [], [], [], []
-        for _ in range(args.repeats):
+        for i in range(args.repeats):
+            started = time.monotonic()
             base_other.append(measured_floor(n, ticks))
             base.append(measured_floor(n, ticks, scheduling='batch'))
             for rates, path, scheduling in ((fast, 'fast', 'normal'), (batch, 'fast', 'batch'),
@@ -387,6 +388,11 @@ def main():
                 rss.append(mem)
             if args.compare_tree:
                 other.append(100 * system(n, args.duration, tree=args.compare_tree)[0])
+            # progress on stderr (the table is stdout's): a repeat at n = 60 takes minutes
+            print(f'bench_lockstep: n = {n}, repeat {i + 1}/{args.repeats} in '
+                  f'{time.monotonic() - started:.0f} s: floor {base[-1]:.0f} / '
+                  f'{base_other[-1]:.0f} rounds/s, fast {fast[-1]:.0f}, batch {batch[-1]:.0f}, '
+                  f'typed {typed[-1]:.0f} ticks/s', file=sys.stderr, flush=True)
         print(f'| {n} | {statistics.median(base):.0f} | {statistics.median(base_other):.0f} | '
               f'{share(fast, base)} | '
               f'{share(batch, base)} | {share(typed, base)} | {max(rss):.0f} |', flush=True)
