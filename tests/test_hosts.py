@@ -78,14 +78,14 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
     for name, pid in pids.items():
         files = shm_files(pid)
         assert files is not None and not [f for f in files if 'fastrtps' in f], (name, files)
-    # a node asked for its stacks (as the launcher does when a mission stops moving) writes
-    # them to its log and flies on
-    from swarmlift_ros.process import STACKS
-    for name in ('sim', 'agent_1'):
-        os.kill(pids[name], STACKS)
     while json.loads((run_dir / 'status.json').read_text()).get('sim_time', 0) < 5.0:
         assert time.monotonic() < deadline and child.alive()
         time.sleep(0.1)
+    # a node asked for its stacks (as the launcher does when a mission stops moving) writes
+    # them to its log and flies on (after the interval whose traffic is checked below)
+    from swarmlift_ros.process import STACKS
+    for name in ('sim', 'agent_1'):
+        os.kill(pids[name], STACKS)
     # (the script starts in 1-3 s; the mission flies 13 s at real time to leave it room)
     env = {k: v for k, v in os.environ.items() if k != 'SWARMLIFT_ISOLATION'}  # as a user
     res = subprocess.run([str(ROOT / 'scripts' / 'cut_link'), '5', '--for', '1.5', '--run-dir',
@@ -104,18 +104,23 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
         assert [k for k, _ in by_agent[a]] == [1, 2], kinds
         assert 9.5 <= by_agent[a][0][1] < 11.0 <= by_agent[a][1][1], kinds
     assert not by_agent[1] and not by_agent[2] and not by_agent[4], kinds
-    # what crossed each agent's link per tick while all flew (the bridge port's counters, over
-    # the quietest half second: discovery comes in bursts, at 3e49cec one doubled agent 1's
-    # traffic both ways between 0.7 and 1.3 s): its own state (at most the six others as
-    # neighbours), the transport's headers, /clock and heartbeats; the smallest state of
-    # another agent (140 bytes, and its headers), which would come every tick, would not fit
+    # what crossed each agent's link while all flew (the bridge port's counters, over the
+    # quietest interval: discovery comes in bursts, at 3e49cec one doubled agent 1's traffic
+    # both ways between 0.7 and 1.3 s), counted per command the agent sent (one a tick, and its
+    # acks): its own state (at most the six others as neighbours), the transport's headers,
+    # /clock and heartbeats. The smallest state of another agent (140 bytes and its headers),
+    # which would come every tick, would not fit, nor its packet. (Per command, not per tick of
+    # the samples' sim time: that is the launcher's last /clock, 0.1 s apart and late when the
+    # launcher is starved; the CI run at ab8334a saw 1.5 command packets a 'tick' from it.)
     from swarmlift_bringup.runfolder import RunFolder
     from swarmlift_ros import wire
     flying = hosts.quietest_per_tick(RunFolder(run_dir).read_links(), 0.4, 1.95, 0.01)
     assert sorted(flying) == list(range(1, 8)), flying
     for k, v in flying.items():
-        assert wire.state_size(0) < v['tx'] < wire.state_size(6) + HEADERS, (k, v)
-        assert v['rx'] > 0 and 1.0 <= v['tx_packets'] < 1.5, (k, v)
+        assert 0.7 < v['rx_packets'] < 2.0, (k, v)            # the commands flow
+        per_command = {key: v[key] / v['rx_packets'] for key in ('tx', 'tx_packets')}
+        assert wire.state_size(0) < per_command['tx'] < wire.state_size(6) + HEADERS, (k, v)
+        assert 0.9 <= per_command['tx_packets'] < 1.5, (k, v)
     got = np.load(run_dir / 'trajectory.npz')
     ref = inprocess.run(shipped.load('nominal'), duration=13.0).traj
     before = got['t'] < 2.0 - 1e-9
