@@ -30,6 +30,37 @@ def test_the_record_check_tells_stalls_from_missing_or_foreign_events():
     assert match([L, R, L, R, L], [L, R, L]) == (True, 1, True)      # a stall in between
 
 
+def test_a_restarted_recorder_gets_its_time_to_reach_the_sim_and_one_that_does_not_is_found(
+        tmp_path, monkeypatch):
+    import argparse
+    import threading
+    import time
+
+    from swarmlift_bringup import chaos
+    monkeypatch.setattr(chaos, 'RECORDER_CATCHUP', 1.0)
+    run = chaos.Run(5, argparse.Namespace(duration=40.0), tmp_path)
+    run.folder.path.mkdir()
+
+    class Alive:
+        def poll(self):
+            return None
+    run.launcher = Alive()
+    run.folder.write_status({'sim_time': 3.0, 'recorder_reaches': -1.0})
+    reach = threading.Timer(0.4, run.folder.write_status,
+                            [{'sim_time': 3.5, 'recorder_reaches': 3.4}])
+    reach.start()
+    t0 = time.monotonic()
+    run.let_the_recorder_reach_the_sim()
+    assert 0.3 < time.monotonic() - t0 < 0.9 and not run.violations   # waited, until it did
+    run.folder.write_status({'sim_time': 4.0, 'recorder_reaches': None})   # none running
+    run.let_the_recorder_reach_the_sim()
+    assert not run.violations
+    run.folder.write_status({'sim_time': 4.0, 'recorder_reaches': -1.0})   # never reaches
+    t0 = time.monotonic()
+    run.let_the_recorder_reach_the_sim()
+    assert time.monotonic() - t0 >= 1.0 and len(run.violations) == 1, run.violations
+
+
 @pytest.mark.ros
 @pytest.mark.slow
 # Known defect (issue 11, open): a restarted recorder that never discovered the sim's

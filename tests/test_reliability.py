@@ -302,6 +302,13 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     time.sleep(1.5)
     res = _script('start_agent', 'recorder', run_dir=run_dir)
     assert res.returncode == 0 and 'writing run.1.mcap' in res.stdout, res.stderr
+    # the run folder's status says when the new recorder's bag reaches the sim (the chaos
+    # test waits on it before its next fault)
+    def reaches():
+        from swarmlift_bringup.runfolder import RunFolder
+        return RunFolder(run_dir).status().get('recorder_reaches')
+    _wait_for(lambda: (reaches() or -1) >= 0, 60, 'the new recorder to reach the sim')
+    assert reaches() <= _sim_time(run_dir) + 0.5
     out, _ = child.popen.communicate(timeout=600)
     text = out.decode()
     assert child.popen.returncode == 3, text[-3000:]  # complete, a bag had to be recovered

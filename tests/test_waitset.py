@@ -148,3 +148,17 @@ def test_a_teardown_after_a_signal_waits_for_rclpys_signal_thread():
                          text=True, timeout=300)
     assert res.returncode == 0, (res.returncode, res.stderr[-2000:])
     assert res.stdout.strip() == '2000 rounds, context down before the teardown in 2000'
+
+
+def test_a_sigterm_during_a_publish_is_a_stop_not_a_crash():
+    """A SIGTERM during a publish (the sim's, after its launcher was SIGKILLed) failed it with
+    RCLError "publisher's context is invalid" and a traceback in the log: rclpy's signal thread
+    had shut the context down. tests/helpers/publish_race.py: handled as the nodes' mains do,
+    every round is a stop; unhandled, the error escapes (so the race is made)."""
+    helper = pathlib.Path(__file__).parent / 'helpers' / 'publish_race.py'
+    res = subprocess.run([sys.executable, str(helper), 'handled', '10'], capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 0 and res.stdout.strip() == '10 rounds, 10 stops', res.stderr[-2000:]
+    res = subprocess.run([sys.executable, str(helper), 'unhandled', '10'], capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 1 and "publisher's context is invalid" in res.stderr, res.stderr

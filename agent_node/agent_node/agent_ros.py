@@ -42,6 +42,7 @@ from swarmlift_ros.process import (
     SCHEDULING,
     arm_exit_deadline,
     dump_stacks_on_signal,
+    overtaken_by_shutdown,
     set_scheduling,
     settle_after_signal,
 )
@@ -389,6 +390,10 @@ def main(args=None) -> None:
                 node.check_silence()
     except (KeyboardInterrupt, ExternalShutdownException):
         settle_after_signal(None if node is None else node.context)
+    except Exception:
+        if node is None or not overtaken_by_shutdown(node.context):
+            raise
+        node.get_logger().info('stopped by a signal during a publish')
     finally:
         arm_exit_deadline()
         if node is not None:

@@ -53,6 +53,7 @@ from swarmlift_ros.isolation import require_isolated
 from swarmlift_ros.process import (
     arm_exit_deadline,
     dump_stacks_on_signal,
+    overtaken_by_shutdown,
     set_scheduling,
     settle_after_signal,
 )
@@ -615,6 +616,11 @@ def main(args=None) -> None:
         code = node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         settle_after_signal(None if node is None else node.context)
+        code = 130
+    except Exception:
+        if node is None or not overtaken_by_shutdown(node.context):
+            raise
+        node.get_logger().info('stopped by a signal during a publish')
         code = 130
     finally:
         arm_exit_deadline()

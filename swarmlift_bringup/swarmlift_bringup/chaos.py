@@ -7,7 +7,10 @@ Run i (seed S + i) starts ``scripts/run_mission`` in a network and mount namespa
 and, at random sim times drawn from its seed, SIGKILLs agents (and starts some again through
 the launcher), SIGSTOPs agents for a moment shorter or much longer than the loss timeout
 (then SIGCONT), SIGKILLs the recorder and starts it again; at the end it lets the mission
-complete, or sends the launcher Ctrl-C, or SIGKILLs it. With ``--load`` two busy loops run in
+complete, or sends the launcher Ctrl-C, or SIGKILLs it. A restarted recorder gets the
+launcher's ``RECORDER_CATCHUP`` to reach the sim before the next fault or the ending (as a
+Ctrl-C gives it): a bag that never received the sim has no tick to summarize, and one that
+has not reached it by then is a violation. With ``--load`` two busy loops run in
 this process's session during every mission. Faults are aimed only at agents that fly (never
 at one starting up), and never leave fewer than four flying.
 
@@ -44,6 +47,7 @@ import tempfile
 import time
 
 from payload_msgs.msg import SimEvent
+from swarmlift_bringup.launcher import RECORDER_CATCHUP
 from swarmlift_bringup.procs import descendants, reap
 from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import isolation
@@ -214,8 +218,7 @@ class Run:
                 time.sleep(f.restart_after)
                 if self.start('recorder'):
                     self.did('restart recorder', 'recorder')
-                    # a bag with nothing in it says nothing: let it take a few seconds
-                    self.wait(lambda: False, 3.0)
+                    self.let_the_recorder_reach_the_sim()
             return
         flying = self.flying()
         if len(flying) <= MIN_FLYING:
@@ -246,6 +249,18 @@ class Run:
             if long:
                 self.expected[k] += [LOST, RECOVERED]
                 self.wait(lambda: self._recorded(k) >= len(self.expected[k]), 30.0)
+
+    def let_the_recorder_reach_the_sim(self) -> None:
+        """Before the next fault or the ending: a restarted recorder gets the launcher's
+        RECORDER_CATCHUP to reach the sim (a bag with nothing of the sim has no tick to
+        summarize, and a SIGKILL of the launcher cannot wait for it as a Ctrl-C does); one
+        that does not is a finding."""
+        def reached() -> bool:
+            reach = self.folder.status().get('recorder_reaches')
+            return reach is None or reach >= 0   # none running, or its bag has the sim
+        if not self.wait(reached, RECORDER_CATCHUP) and not self.cut_short:
+            self.violations.append(f'the restarted recorder had nothing of the sim after '
+                                   f'{RECORDER_CATCHUP:g} s')
 
     def _recorded(self, k: int) -> int:
         """How many of agent k's expected events the sim has recorded so far."""
@@ -279,6 +294,7 @@ class Run:
             if self.ending != 'complete':
                 self.wait(lambda: self.sim_time() >= ENDING_AT * self.args.duration,
                           wall_budget)
+                self.let_the_recorder_reach_the_sim()
                 if self.launcher.poll() is None:
                     sig = signal.SIGINT if self.ending == 'sigint' else signal.SIGKILL
                     os.kill(self.launcher.pid, sig)

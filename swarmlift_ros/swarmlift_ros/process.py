@@ -106,6 +106,15 @@ def settle_after_signal(context=None) -> None:
         time.sleep(0.001)
 
 
+def overtaken_by_shutdown(context) -> bool:
+    """Whether an error raised by a call under way comes of a signal: a SIGTERM makes rclpy's
+    signal thread shut the context down (no KeyboardInterrupt), and a publish that was under
+    way then fails with RCLError "publisher's context is invalid" (the sim's log after its
+    launcher was SIGKILLed). A node's main treats that as the end it was asked for, not as a
+    crash."""
+    return context is not None and not context.ok()
+
+
 def dump_stacks_on_signal() -> None:
     """From now on STACKS (SIGUSR2) makes this process write the Python stack of every thread
     to stderr, its log, and run on: the launcher and the chaos test send it to a mission that

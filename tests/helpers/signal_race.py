@@ -4,8 +4,9 @@ python signal_race.py settle|nosettle N: N times, init rclpy with its signal han
 four executors (four SIGINT guard conditions on rclpy's list), SIGINT this process and, on
 the KeyboardInterrupt, destroy the executors and shut down, after settle_after_signal or
 straight away. Straight away, rclpy's thread still walks its list while the main thread frees
-it: SIGSEGV within a few hundred rounds (2 of 3 runs of 300 on a 2-core AMD EPYC). Prints the
-rounds whose context rclpy's thread had shut down before the teardown."""
+it: SIGSEGV within a few hundred rounds (on a 2-core AMD EPYC: 4 of 5 runs of 300 rounds,
+2 of 2 of 2000). Prints the rounds whose context rclpy's thread had shut down before the
+teardown."""
 
 import os
 import signal
