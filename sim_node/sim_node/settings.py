@@ -42,6 +42,7 @@ class SimSettings:
     max_force: float         # N
     recorder_lead: float     # sim s; 0: never wait
     recorder_timeout: float  # wall s
+    recorder_stall: float    # wall s
     run_dir: pathlib.Path | None
     auth_key_file: str       # '' : unsealed traffic (swarmlift_ros.auth)
     tick_path: str = 'fast'  # swarmlift_ros.wire codec and waitset, or 'typed' (rclpy's)
@@ -78,6 +79,7 @@ class SimSettings:
                    payload_rate=v['payload_rate'], diagnostics_rate=v['diagnostics_rate'],
                    wait_for_recorder=bool(v['wait_for_recorder']), max_force=v['max_force'],
                    recorder_lead=v['recorder_lead'], recorder_timeout=v['recorder_timeout'],
+                   recorder_stall=v['recorder_stall'],
                    run_dir=pathlib.Path(v['run_dir']) if v['run_dir'] else None,
                    auth_key_file=v['auth_key_file'], tick_path=v.get('tick_path', 'fast'),
                    max_speed=float(speed), trail=float(v.get('trail', 20.0)),

@@ -109,6 +109,9 @@ PARAMETERS = {
         'progress on /diagnostics; 0: never wait for recorders', 0.0, 1e6)),
     'recorder_timeout': (1.0, _range(
         'wall s of silence after which a recorder is no longer waited for', 0.1, 60.0)),
+    'recorder_stall': (10.0, _range(
+        'wall s of waiting on a recorder whose bag does not move (it reports, but takes '
+        'nothing) after which it is no longer waited for', 0.1, 3600.0)),
     'run_dir': ('', ParameterDescriptor(
         description='folder for events.jsonl, trajectory.npz and summary.json; empty: none')),
     'max_speed': (0.0, ParameterDescriptor(description=(
@@ -152,7 +155,8 @@ class SimNode(Node):
         self.pacing = RecorderPacing(
             effective_lead(cfg.recorder_lead, [self.clock_every * sc.control_period,
                                                self.payload_every * sc.control_period]),
-            cfg.recorder_timeout, self.get_logger().info, self.get_logger().warn)
+            cfg.recorder_timeout, self.get_logger().info, self.get_logger().warn,
+            cfg.recorder_stall)
         self.wall0 = time.monotonic()
         self._looked = math.inf   # wall time of the last look at the answers (none yet)
 
