@@ -32,6 +32,10 @@ def test_the_record_check_tells_stalls_from_missing_or_foreign_events():
 
 def test_a_restarted_recorder_gets_its_time_to_reach_the_sim_and_one_that_does_not_is_found(
         tmp_path, monkeypatch):
+    """The chaos driver waits, before its next fault or its ending, until the launcher's
+    status.json says the recorder it restarted (that pid, not the one it killed) has the sim in
+    its bag: seeds 617, 628 and 637 of a campaign at 176a1f5 killed one (or the launcher) 3-5 s
+    after its start, before the sim had reached it, and its bag could not be summarized."""
     import argparse
     import threading
     import time
@@ -45,17 +49,19 @@ def test_a_restarted_recorder_gets_its_time_to_reach_the_sim_and_one_that_does_n
         def poll(self):
             return None
     run.launcher = Alive()
-    run.folder.write_status({'sim_time': 3.0, 'recorder_reaches': -1.0})
-    reach = threading.Timer(0.4, run.folder.write_status,
-                            [{'sim_time': 3.5, 'recorder_reaches': 3.4}])
-    reach.start()
+    run.let_the_recorder_reach_the_sim()       # none restarted: the sim waited for the first
+    assert not run.violations
+    run.recorder_pid = 42
+    # the status still names the killed recorder (41), whose bag had the sim
+    run.folder.write_status({'sim_time': 3.0, 'recorder': {'pid': 41, 'reaches': 2.9}})
+    threading.Timer(0.2, run.folder.write_status,
+                    [{'sim_time': 3.1, 'recorder': {'pid': 42, 'reaches': -1.0}}]).start()
+    threading.Timer(0.4, run.folder.write_status,
+                    [{'sim_time': 3.5, 'recorder': {'pid': 42, 'reaches': 3.4}}]).start()
     t0 = time.monotonic()
     run.let_the_recorder_reach_the_sim()
     assert 0.3 < time.monotonic() - t0 < 0.9 and not run.violations   # waited, until it did
-    run.folder.write_status({'sim_time': 4.0, 'recorder_reaches': None})   # none running
-    run.let_the_recorder_reach_the_sim()
-    assert not run.violations
-    run.folder.write_status({'sim_time': 4.0, 'recorder_reaches': -1.0})   # never reaches
+    run.folder.write_status({'sim_time': 4.0, 'recorder': None})    # it died
     t0 = time.monotonic()
     run.let_the_recorder_reach_the_sim()
     assert time.monotonic() - t0 >= 1.0 and len(run.violations) == 1, run.violations

@@ -151,6 +151,7 @@ class Run:
         self.cut_short = False  # the mission ended while a fault's outcome was awaited
         self.ended_by_us = False
         self.recorder_killed = False
+        self.recorder_pid: int | None = None   # the restarted recorder's, once there is one
         self.launcher: subprocess.Popen | None = None
         self.hogs: list[subprocess.Popen] = []
 
@@ -203,12 +204,14 @@ class Run:
             return False
         return True
 
-    def start(self, name: str) -> bool:
+    def start(self, name: str) -> int | None:
+        """The pid of the process the launcher started on request, None if it did not."""
         reply = self.folder.request_start(name)
         if not self.wait(reply.exists, 10.0):
             self.violations.append(f'no reply to the start request of {name}')
-            return False
-        return json.loads(reply.read_text())['ok']
+            return None
+        answer = json.loads(reply.read_text())
+        return answer['pid'] if answer['ok'] else None
 
     def inject(self, f: Fault) -> None:
         if f.kind == 'kill_recorder':
@@ -216,8 +219,10 @@ class Run:
                 self.recorder_killed = True
                 self.did('kill recorder', 'recorder')
                 time.sleep(f.restart_after)
-                if self.start('recorder'):
+                pid = self.start('recorder')
+                if pid is not None:
                     self.did('restart recorder', 'recorder')
+                    self.recorder_pid = pid
                     self.let_the_recorder_reach_the_sim()
             return
         flying = self.flying()
@@ -235,7 +240,7 @@ class Run:
                 lost = len(self.expected[k])
                 self.wait(lambda: self._recorded(k) >= lost, 10.0)
                 time.sleep(f.restart_after)
-                if self.start(name):
+                if self.start(name) is not None:
                     self.expected[k].append(RECOVERED)
                     self.did('restart agent', name)
                     self.wait(lambda: self._recorded(k) >= lost + 1, 30.0)
@@ -255,9 +260,12 @@ class Run:
         RECORDER_CATCHUP to reach the sim (a bag with nothing of the sim has no tick to
         summarize, and a SIGKILL of the launcher cannot wait for it as a Ctrl-C does); one
         that does not is a finding."""
-        def reached() -> bool:
-            reach = self.folder.status().get('recorder_reaches')
-            return reach is None or reach >= 0   # none running, or its bag has the sim
+        if self.recorder_pid is None:   # the first recorder: the sim waited for it
+            return
+
+        def reached() -> bool:   # the launcher's word on this recorder: its bag has the sim
+            rec = self.folder.status().get('recorder') or {}
+            return rec.get('pid') == self.recorder_pid and rec.get('reaches', -1.0) >= 0
         if not self.wait(reached, RECORDER_CATCHUP) and not self.cut_short:
             self.violations.append(f'the restarted recorder had nothing of the sim after '
                                    f'{RECORDER_CATCHUP:g} s')

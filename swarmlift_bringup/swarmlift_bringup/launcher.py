@@ -394,8 +394,7 @@ class Launcher:
                 last_status = now
                 self.run_folder.write_status({'sim_time': monitor.sim_time,
                                               'agents_live': self.n - len(monitor.lost),
-                                              'recorder_reaches': self._recorder_reaches(
-                                                  monitor)})
+                                              'recorder': self._recorder_reaches(monitor)})
                 if self.hosts is not None:
                     self.run_folder.add_links({'t': monitor.sim_time, 'wall': now,
                                                'links': self.hosts.counters()})
@@ -410,13 +409,13 @@ class Launcher:
                          f'{self.run_folder.log(crashed)}')
                 return ExitCode.PROCESS_FAILED
 
-    def _recorder_reaches(self, monitor: Monitor) -> float | None:
-        """Sim s the live recorder's bag reaches (-1: nothing of the sim yet; None: no
-        recorder running)."""
+    def _recorder_reaches(self, monitor: Monitor) -> dict | None:
+        """The live recorder's pid and the sim s its bag reaches (-1: nothing of the sim yet);
+        None: no recorder running."""
         rec = self.procs.children.get(RECORDER)
         if rec is None or not rec.alive():
             return None
-        return monitor.recorded.get(rec.pid, -1.0)
+        return {'pid': rec.pid, 'reaches': monitor.recorded.get(rec.pid, -1.0)}
 
     def _let_the_recorder_reach_the_sim(self, monitor: Monitor) -> None:
         """At a Ctrl-C: a recorder whose bag has nothing of the sim yet (restarted moments

@@ -6,9 +6,9 @@ processes (scripts/kill_agent, start_agent, record, the chaos test) talk to a ru
         <process>.log                             one log per process
         env.json       the mission's ROS environment, namespaces, launcher pid, swarm size
         pids.json      the processes running now ({} once the launcher has stopped them)
-        status.json    sim time, agents live, and where the live recorder's bag reaches
-                       (-1: nothing of the sim yet), as the launcher last heard (twice a
-                       second)
+        status.json    sim time, agents live, and the live recorder's pid and where its bag
+                       reaches (-1: nothing of the sim yet), as the launcher last heard
+                       (twice a second, while sim time moves)
         links.jsonl    --hosts: each agent link's byte and packet counters, with the sim time
                        (twice a second)
         requests/      start requests (start_agent_<k>, start_recorder) and their replies
