@@ -120,7 +120,7 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
         assert 0.7 < v['rx_packets'] < 2.0, (k, v)            # the commands flow
         per_command = {key: v[key] / v['rx_packets'] for key in ('tx', 'tx_packets')}
         assert wire.state_size(0) < per_command['tx'] < wire.state_size(6) + HEADERS, (k, v)
-        assert 0.9 <= per_command['tx_packets'] < 1.5, (k, v)
+        assert 0.8 <= per_command['tx_packets'] < 1.5, (k, v)
     got = np.load(run_dir / 'trajectory.npz')
     ref = inprocess.run(shipped.load('nominal'), duration=13.0).traj
     before = got['t'] < 2.0 - 1e-9

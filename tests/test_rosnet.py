@@ -104,7 +104,8 @@ def net_namespace_of(t: Terminals) -> str:
 
 # Known defects (issue 11, open): in 1 of 3 clean-clone runs at bbb054d the sim started by
 # hand (with --wait-for-recorder) did not end within 240 s; not understood (a recorder that
-# reports but does not progress holds a lock-step sim for ever is the suspect, not checked).
+# reports but does not progress holds a lock-step sim for ever is the suspect, not checked;
+# since de7a8a4 such a recorder holds the sim for recorder_stall, 10 s, at most).
 # Since: agent_1 ended with SIGSEGV at `rosnet down` (0056d3a), the teardown crash of
 # test_hosts' on_network test. (The bag's command counts that were not 301, at 7555ab3 and
 # e601951, were repeats, not losses: the ticks are counted now.) One rerun, disclosed in the
