@@ -217,6 +217,7 @@ class Run:
         if f.kind == 'kill_recorder':
             if self.signal('recorder', signal.SIGKILL):
                 self.recorder_killed = True
+                self.recorder_pid = None   # none to wait for until another one starts
                 self.did('kill recorder', 'recorder')
                 time.sleep(f.restart_after)
                 pid = self.start('recorder')
@@ -260,7 +261,7 @@ class Run:
         RECORDER_CATCHUP to reach the sim (a bag with nothing of the sim has no tick to
         summarize, and a SIGKILL of the launcher cannot wait for it as a Ctrl-C does); one
         that does not is a finding."""
-        if self.recorder_pid is None:   # the first recorder: the sim waited for it
+        if self.recorder_pid is None:   # the first recorder (the sim waited for it), or none
             return
 
         def reached() -> bool:   # the launcher's word on this recorder: its bag has the sim
