@@ -150,6 +150,11 @@ def test_a_separate_scheduler_and_workers_and_a_worker_killed(tmp_path):
                 [dask, 'worker', address, '--nthreads', '1', '--no-nanny', '--no-dashboard',
                  '--host', '127.0.0.1'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                 start_new_session=True))
+        # both workers in before the campaign connects (it says how many it found; a clean
+        # clone's first start of them once had only one registered by then)
+        from distributed import Client
+        with Client(address, timeout=60) as c:
+            c.wait_for_workers(2, timeout=60)
         out = tmp_path / 'out'
         child = subprocess.Popen(campaign_cmd(str(spec_file(tmp_path, cases=20, duration=15.0)),
                                               '--out', str(out), '--scheduler', address),

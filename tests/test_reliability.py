@@ -289,7 +289,10 @@ def test_a_stopped_sim_calls_nobody_lost_and_sigint_works_when_it_was_ignored(pr
 @pytest.mark.slow
 def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(procs, tmp_path):
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--duration', '20'], run_dir)
+    # at most 1.5x real time: the restarted recorder takes seconds to reach the sim, and an
+    # uncapped mission at 3.4x completed 2.3 s after its start (a clean clone at e3864ef)
+    child = launch(procs, 'launcher', ['nominal', '--duration', '20', '--max-speed', '1.5'],
+                   run_dir)
     _wait_for(lambda: _sim_time(run_dir) >= 4.0, 120, 'the mission to fly')
     # by default every process runs under SCHED_OTHER (SCHED_BATCH cuts the pace to a third on
     # a busy machine: --scheduling batch only when asked, tests/test_system.py)
