@@ -49,9 +49,6 @@ def test_a_restarted_recorder_gets_its_time_to_reach_the_sim_and_one_that_does_n
         def poll(self):
             return None
     run.launcher = Alive()
-    run.let_the_recorder_reach_the_sim()       # none restarted: the sim waited for the first
-    assert not run.violations
-    run.recorder_pid = 42
     # the status still names the killed recorder (41), whose bag had the sim
     run.folder.write_status({'sim_time': 3.0, 'recorder': {'pid': 41, 'reaches': 2.9}})
     threading.Timer(0.2, run.folder.write_status,
@@ -59,11 +56,11 @@ def test_a_restarted_recorder_gets_its_time_to_reach_the_sim_and_one_that_does_n
     threading.Timer(0.4, run.folder.write_status,
                     [{'sim_time': 3.5, 'recorder': {'pid': 42, 'reaches': 3.4}}]).start()
     t0 = time.monotonic()
-    run.let_the_recorder_reach_the_sim()
+    run.let_the_recorder_reach_the_sim(42)
     assert 0.3 < time.monotonic() - t0 < 0.9 and not run.violations   # waited, until it did
     run.folder.write_status({'sim_time': 4.0, 'recorder': None})    # it died
     t0 = time.monotonic()
-    run.let_the_recorder_reach_the_sim()
+    run.let_the_recorder_reach_the_sim(42)
     assert time.monotonic() - t0 >= 1.0 and len(run.violations) == 1, run.violations
 
 

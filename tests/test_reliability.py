@@ -307,14 +307,12 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     assert res.returncode == 0 and 'writing run.1.mcap' in res.stdout, res.stderr
     # the run folder's status says when the new recorder's bag reaches the sim (the chaos
     # test waits on it before its next fault)
+    from swarmlift_bringup.runfolder import RunFolder
     new_pid = int(res.stdout.split('(pid ')[1].split(')')[0])
-
-    def reaches():
-        from swarmlift_bringup.runfolder import RunFolder
-        rec = RunFolder(run_dir).status().get('recorder') or {}
-        return rec.get('reaches', -1.0) if rec.get('pid') == new_pid else -1.0
-    _wait_for(lambda: reaches() >= 0, 60, 'the new recorder to reach the sim')
-    assert reaches() <= _sim_time(run_dir) + 0.5
+    folder = RunFolder(run_dir)
+    _wait_for(lambda: folder.recorder_reach(new_pid) >= 0, 60,
+              'the new recorder to reach the sim')
+    assert folder.recorder_reach(new_pid) <= _sim_time(run_dir) + 0.5
     out, _ = child.popen.communicate(timeout=600)
     text = out.decode()
     assert child.popen.returncode == 3, text[-3000:]  # complete, a bag had to be recovered

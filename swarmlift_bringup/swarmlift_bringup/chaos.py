@@ -151,7 +151,6 @@ class Run:
         self.cut_short = False  # the mission ended while a fault's outcome was awaited
         self.ended_by_us = False
         self.recorder_killed = False
-        self.recorder_pid: int | None = None   # the restarted recorder's, once there is one
         self.launcher: subprocess.Popen | None = None
         self.hogs: list[subprocess.Popen] = []
 
@@ -217,14 +216,12 @@ class Run:
         if f.kind == 'kill_recorder':
             if self.signal('recorder', signal.SIGKILL):
                 self.recorder_killed = True
-                self.recorder_pid = None   # none to wait for until another one starts
                 self.did('kill recorder', 'recorder')
                 time.sleep(f.restart_after)
                 pid = self.start('recorder')
                 if pid is not None:
                     self.did('restart recorder', 'recorder')
-                    self.recorder_pid = pid
-                    self.let_the_recorder_reach_the_sim()
+                    self.let_the_recorder_reach_the_sim(pid)
             return
         flying = self.flying()
         if len(flying) <= MIN_FLYING:
@@ -256,17 +253,13 @@ class Run:
                 self.expected[k] += [LOST, RECOVERED]
                 self.wait(lambda: self._recorded(k) >= len(self.expected[k]), 30.0)
 
-    def let_the_recorder_reach_the_sim(self) -> None:
-        """Before the next fault or the ending: a restarted recorder gets the launcher's
-        RECORDER_CATCHUP to reach the sim (a bag with nothing of the sim has no tick to
-        summarize, and a SIGKILL of the launcher cannot wait for it as a Ctrl-C does); one
-        that does not is a finding."""
-        if self.recorder_pid is None:   # the first recorder (the sim waited for it), or none
-            return
-
+    def let_the_recorder_reach_the_sim(self, pid: int) -> None:
+        """Right after its start, so before the next fault or the ending: the restarted
+        recorder ``pid`` gets the launcher's RECORDER_CATCHUP to reach the sim (a bag with
+        nothing of the sim has no tick to summarize, and a SIGKILL of the launcher cannot wait
+        for it as a Ctrl-C does); one that does not is a finding."""
         def reached() -> bool:   # the launcher's word on this recorder: its bag has the sim
-            rec = self.folder.status().get('recorder') or {}
-            return rec.get('pid') == self.recorder_pid and rec.get('reaches', -1.0) >= 0
+            return self.folder.recorder_reach(pid) >= 0
         if not self.wait(reached, RECORDER_CATCHUP) and not self.cut_short:
             self.violations.append(f'the restarted recorder had nothing of the sim after '
                                    f'{RECORDER_CATCHUP:g} s')
@@ -303,7 +296,6 @@ class Run:
             if self.ending != 'complete':
                 self.wait(lambda: self.sim_time() >= ENDING_AT * self.args.duration,
                           wall_budget)
-                self.let_the_recorder_reach_the_sim()
                 if self.launcher.poll() is None:
                     sig = signal.SIGINT if self.ending == 'sigint' else signal.SIGKILL
                     os.kill(self.launcher.pid, sig)

@@ -394,7 +394,7 @@ class Launcher:
                 last_status = now
                 self.run_folder.write_status({'sim_time': monitor.sim_time,
                                               'agents_live': self.n - len(monitor.lost),
-                                              'recorder': self._recorder_reaches(monitor)})
+                                              'recorder': self._recorder_status(monitor)})
                 if self.hosts is not None:
                     self.run_folder.add_links({'t': monitor.sim_time, 'wall': now,
                                                'links': self.hosts.counters()})
@@ -409,7 +409,7 @@ class Launcher:
                          f'{self.run_folder.log(crashed)}')
                 return ExitCode.PROCESS_FAILED
 
-    def _recorder_reaches(self, monitor: Monitor) -> dict | None:
+    def _recorder_status(self, monitor: Monitor) -> dict | None:
         """The live recorder's pid and the sim s its bag reaches (-1: nothing of the sim yet);
         None: no recorder running."""
         rec = self.procs.children.get(RECORDER)

@@ -142,6 +142,12 @@ class RunFolder:
         except (OSError, ValueError):
             return {}
 
+    def recorder_reach(self, pid: int) -> float:
+        """Sim s the bag of recorder ``pid`` reaches, as the launcher's status last said; -1
+        while it has nothing of the sim, or the status names no recorder or another one."""
+        rec = self.status().get('recorder') or {}
+        return rec.get('reaches', -1.0) if rec.get('pid') == pid else -1.0
+
     def write_env(self, env: dict) -> None:
         write_atomic(self.path / 'env.json', json.dumps(env, indent=1))
 
