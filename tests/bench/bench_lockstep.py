@@ -20,7 +20,14 @@ ticks (short windows scattered far more).
 
     scripts/bench_lockstep [--sizes 7 15 30] [--duration S] [--repeats R] [--full]
                            [--compare-tree OTHER_CHECKOUT] [--auth-cost] [--stages]
-                           [--scheduling-cost]
+                           [--scheduling-cost] [--cpu]
+
+``--cpu`` measures what a round and a tick cost the whole machine: the CPU of every process
+of the floor (the hub, all its threads, and the n echoes) per round, and of the system's sim
+and agents (all their threads, the middleware's too, from /proc) per tick over the middle of
+a mission, with how many of the two cores each keeps busy. Where both keep the cores busy,
+the share of the floor the system can reach is the floor's CPU per round over the system's
+per tick.
 
 ``--stages`` measures where the time goes instead: one run per n and tick path with
 SWARMLIFT_TICK_PROFILE=1 (swarmlift_ros.tickprofile), the CPU of each stage per tick.
@@ -59,13 +66,28 @@ class Stalled(RuntimeError):
     """A floor round did not get every reply within STALL (the measurement is void)."""
 
 
-def floor(n, rounds=2000, scheduling='normal'):
+def proc_cpu(pids) -> float:
+    """CPU seconds (user + system, every thread) the processes ``pids`` have used so far, from
+    /proc (a process that has ended counts 0)."""
+    total = 0
+    for pid in pids:
+        try:
+            fields = pathlib.Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        total += int(fields[11]) + int(fields[12])
+    return total / os.sysconf('SC_CLK_TCK')
+
+
+def floor(n, rounds=2000, scheduling='normal', cpu=None):
     """Rounds per second of hub -> n echo processes -> hub with the machine's best Python
     round trip (../shared/probes/raw_pingpong.sh, 'ws'): serialized bytes of a sealed
     2-neighbour AgentState out, a command's bytes back, both sides waiting with
     swarmlift_ros.waitset (no executor), every process (the hub's threads: for this round
     trip) under ``scheduling`` (swarmlift_ros.process.set_scheduling). Raises Stalled when a
-    round gets no reply from some echo within STALL."""
+    round gets no reply from some echo within STALL. With a dict ``cpu``, it gets the CPU
+    seconds of the measured rounds ('cpu': this process's, all threads, and the echoes') and
+    their wall seconds ('wall')."""
     import rclpy
     from rclpy.serialization import serialize_message
 
@@ -103,10 +125,12 @@ def floor(n, rounds=2000, scheduling='normal'):
         template.neighbours = [NeighbourState(), NeighbourState()]
         state = serialize_message(template)
         t0 = None
+        echoes = [child.pid for child in procs.children.values()]
         try:
             for tick in range(rounds + 50):
                 if tick == 50:
                     t0 = time.perf_counter()
+                    cpu0 = time.process_time() + proc_cpu(echoes)
                 got[0] = 0
                 for p in pubs:
                     p.publish(state)
@@ -116,7 +140,10 @@ def floor(n, rounds=2000, scheduling='normal'):
                     if time.monotonic() > stall:
                         raise Stalled(f'floor({n}) round {tick}: {n - got[0]} of {n} replies '
                                       f'missing after {STALL} s')
-            rate = rounds / (time.perf_counter() - t0)
+            wall = time.perf_counter() - t0
+            if cpu is not None:
+                cpu.update(cpu=time.process_time() + proc_cpu(echoes) - cpu0, wall=wall)
+            rate = rounds / wall
         finally:
             wait.destroy()
             node.destroy_node()
@@ -125,15 +152,15 @@ def floor(n, rounds=2000, scheduling='normal'):
     return rate
 
 
-def measured_floor(n, rounds, tries=3, scheduling='normal'):
-    """floor(n, rounds, scheduling), measured again (and said on stderr) when a round
+def measured_floor(n, rounds, tries=3, scheduling='normal', cpu=None):
+    """floor(n, rounds, scheduling, cpu), measured again (and said on stderr) when a round
     stalls."""
     for _ in range(tries - 1):
         try:
-            return floor(n, rounds, scheduling)
+            return floor(n, rounds, scheduling, cpu)
         except Stalled as exc:
             print(f'{exc}: measured again', file=sys.stderr, flush=True)
-    return floor(n, rounds, scheduling)
+    return floor(n, rounds, scheduling, cpu)
 
 
 def rss_mb(pid):
@@ -177,6 +204,80 @@ def system(n, duration, clock_rate=10.0, tree=None, extra=()):
         s = json.loads((run_dir / 'summary.json').read_text())['summary']
         return s['real_time_factor'], max(rss) if rss else float('nan'), \
             s['final_position_error']
+
+
+def system_cpu(n, duration, window=(0.3, 0.9)):
+    """One system run (the defaults, no recorder, /clock at 100 Hz for the launcher's sim
+    time): between the sim times ``window`` (fractions of ``duration``) as the launcher reports
+    them in status.json, the CPU seconds of the sim, of all agents and of the launcher (every
+    thread of each, /proc), the wall seconds and the ticks. Returns a dict of those."""
+    period = load('nominal').control_period
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dir = pathlib.Path(tmp) / 'run'
+        cmd = launcher(nominal_with(tmp, n), duration, run_dir, '--no-record', '--clock-rate',
+                       '100')
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True)
+        marks = []   # (sim time, wall, sim cpu, agents cpu, launcher cpu) at the window's ends
+        while proc.poll() is None and len(marks) < 2:
+            time.sleep(0.02)
+            try:
+                t = json.loads((run_dir / 'status.json').read_text())['sim_time']
+                pids = json.loads((run_dir / 'pids.json').read_text())
+            except (OSError, ValueError, KeyError):
+                continue
+            if t >= window[len(marks)] * duration:
+                agents = [p for name, p in pids.items() if name.startswith('agent_')]
+                marks.append((t, time.monotonic(), proc_cpu([pids['sim']]), proc_cpu(agents),
+                              proc_cpu([proc.pid])))
+        out = proc.communicate()[0]
+        if proc.returncode != 0 or len(marks) < 2:
+            raise RuntimeError(out)
+    (t0, w0, *c0), (t1, w1, *c1) = marks
+    sim, agents, launch = (b - a for a, b in zip(c0, c1, strict=True))
+    return dict(ticks=(t1 - t0) / period, wall=w1 - w0, sim=sim, agents=agents,
+                launcher=launch)
+
+
+def cpu_budget(args):
+    """The CPU of a floor round and of a system tick, alternating, as medians of repeats."""
+    print('CPU of every thread of every process (/proc; the floor: the hub and the n echoes; '
+          'the system: the sim and the n agents, and apart the launcher), per round or tick, '
+          'in the middle of each run; cores busy = CPU / wall')
+    print('| n | floor (rounds/s) | floor CPU per round (us) | floor cores busy | system, fast '
+          'tick path (ticks/s) | system CPU per tick (us): sim + agents = all | cores busy | '
+          'launcher per tick (us) | measured share | floor CPU / system CPU |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
+    ticks = int(round(args.duration / load('nominal').control_period))
+    med = statistics.median
+    for n in args.sizes:
+        rows = []
+        for i in range(args.repeats):
+            f = {}
+            measured_floor(n, ticks, cpu=f)
+            s = system_cpu(n, args.duration)
+            rows.append(dict(
+                floor_rate=ticks / f['wall'], floor_us=1e6 * f['cpu'] / ticks,
+                floor_busy=f['cpu'] / f['wall'], rate=s['ticks'] / s['wall'],
+                sim_us=1e6 * s['sim'] / s['ticks'], agents_us=1e6 * s['agents'] / s['ticks'],
+                busy=(s['sim'] + s['agents']) / s['wall'],
+                launcher_us=1e6 * s['launcher'] / s['ticks']))
+            r = rows[-1]
+            print(f'bench_lockstep --cpu: n = {n}, repeat {i + 1}/{args.repeats}: floor '
+                  f'{r["floor_rate"]:.0f} rounds/s at {r["floor_us"]:.0f} us, system '
+                  f'{r["rate"]:.0f} ticks/s at {r["sim_us"] + r["agents_us"]:.0f} us',
+                  file=sys.stderr, flush=True)
+
+        def m(key, rows=rows):
+            return med(r[key] for r in rows)
+        every = [r['sim_us'] + r['agents_us'] for r in rows]
+        shares = [r['rate'] / r['floor_rate'] for r in rows]
+        bounds = [r['floor_us'] / (r['sim_us'] + r['agents_us']) for r in rows]
+        print(f'| {n} | {m("floor_rate"):.0f} | {m("floor_us"):.0f} | {m("floor_busy"):.2f} | '
+              f'{m("rate"):.0f} | {m("sim_us"):.0f} + {m("agents_us"):.0f} = {med(every):.0f} '
+              f'| {m("busy"):.2f} | {m("launcher_us"):.0f} | {med(shares):.2f} '
+              f'({min(shares):.2f}-{max(shares):.2f}) | {med(bounds):.2f} '
+              f'({min(bounds):.2f}-{max(bounds):.2f}) |', flush=True)
 
 
 def share(rates, base):
@@ -352,6 +453,9 @@ def main():
     ap.add_argument('--scheduling-cost', action='store_true',
                     help='only what --scheduling batch gives and costs: the fast tick path '
                     'under both policies, alternating, idle and with two CPU hogs')
+    ap.add_argument('--cpu', action='store_true',
+                    help='only the CPU of a floor round and of a system tick (every thread of '
+                    'every process), alternating, and how many cores each keeps busy')
     ap.add_argument('--auth-cost', action='store_true',
                     help='only the cost of the seals: sealed (the default) and unsealed '
                     '(--no-auth) system runs alternating, /clock 10 Hz')
@@ -367,6 +471,8 @@ def main():
         return scheduling_cost(args)
     if args.stages:
         return stages(args)
+    if args.cpu:
+        return cpu_budget(args)
     print('| n | floor: raw wait-set ping-pong, SCHED_BATCH (rounds/s) | the same, SCHED_OTHER '
           '(rounds/s) | system, fast tick path (ticks/s) | share of floor (range) | fast, '
           '--scheduling batch (ticks/s) | share of floor (range) | system, typed tick path '
