@@ -434,6 +434,75 @@ def test_a_hung_shutdown_ends_within_the_exit_deadline():
     assert time.monotonic() - t0 < 5.0
 
 
+def test_leave_flushes_what_was_said_and_ends_without_the_teardown():
+    # process.leave: what was printed and logged gets out, the code is kept, and nothing of the
+    # interpreter's teardown runs (where rclpy's nodes, and their participants, would go)
+    code = ('import atexit, logging, sys, time; from swarmlift_ros.process import leave; '
+            'atexit.register(lambda: (print("teardown ran", flush=True), time.sleep(30))); '
+            'logging.basicConfig(stream=sys.stderr); print("said before"); '
+            'logging.getLogger("x").warning("logged before"); leave(3)')
+    t0 = time.monotonic()
+    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=20, env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
+    assert res.returncode == 3, res.stderr
+    assert res.stdout == 'said before\n' and 'logged before' in res.stderr
+    assert time.monotonic() - t0 < 5.0
+
+
+# a node's main run under an atexit handler that says so: the handler runs only if the process
+# ends through the interpreter's teardown, where its DDS participant would be deleted
+_UNDER_ATEXIT = ('import atexit, runpy, sys; '
+                 'atexit.register(lambda: print("interpreter teardown", flush=True)); '
+                 'sys.argv = sys.argv[1:]; '
+                 'runpy.run_module(sys.argv[0], run_name="__main__", alter_sys=True)')
+
+
+def _ended_by_sigint(argv, ready, timeout=60.0):
+    """Run ``python -m argv...`` under _UNDER_ATEXIT until ``ready()`` holds (or its output
+    has ``ready``), then SIGINT it: (exit code, its output)."""
+    proc = subprocess.Popen([sys.executable, '-c', _UNDER_ATEXIT, *argv],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    out = []
+    try:
+        if callable(ready):
+            _wait_for(ready, timeout, f'{argv[0]} up')
+        else:
+            deadline = time.monotonic() + timeout
+            while not any(ready in line for line in out):
+                line = proc.stdout.readline()
+                assert line and time.monotonic() < deadline, f'{argv[0]}: {"".join(out)}'
+                out.append(line)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, ''.join(out) + rest
+
+
+@pytest.mark.ros
+def test_the_nodes_end_their_processes_without_deleting_their_participants(tmp_path):
+    # Fast DDS's participant deletion can spin for good at the end of a mission (an agent that
+    # burned a core for its whole exit deadline and ended -14: process.leave); the agent, the
+    # sim (as the launcher and as scripts/sim_node start it) and the recorder end without it
+    code, out = _ended_by_sigint(['agent_node.agent_ros', '--ros-args', '-r',
+                                  '__ns:=/agent_1'], 'agent 1 up in /agent_1')
+    assert code == 0 and 'interpreter teardown' not in out, out
+    run_dir = tmp_path / 'run'
+    code, out = _ended_by_sigint(['swarmlift_bringup.nodes', 'sim', 'nominal', '--duration',
+                                  '1', '--run-dir', str(run_dir)], 'waiting for agents')
+    assert code == 130 and 'interpreter teardown' not in out, out
+    code, out = _ended_by_sigint(['sim_node.sim_ros', '--ros-args', '--params-file',
+                                  str(run_dir / 'sim.yaml')], 'waiting for agents')
+    assert code == 130 and 'interpreter teardown' not in out, out
+    bag = tmp_path / 'r.mcap'
+    code, out = _ended_by_sigint(['swarmlift_bringup.recorder', '--out', str(bag),
+                                  '--folder-metadata', 'no'], bag.exists)
+    assert code == 0 and 'recorder: wrote' in out and 'interpreter teardown' not in out, out
+
+
 def test_a_child_that_will_not_end_is_killed_after_its_parent_dies():
     # a child that ignores SIGTERM and hangs in C code (as a node stuck in Fast DDS did), under
     # a parent that is SIGKILLed: its guard tells it, then ends it within the deadline

@@ -17,7 +17,9 @@ every POLL_WAIT until the mission is in.
 from __future__ import annotations
 
 import math
+import sys
 import time
+from typing import NoReturn
 
 import numpy as np
 import rclpy
@@ -42,6 +44,7 @@ from swarmlift_ros.process import (
     SCHEDULING,
     arm_exit_deadline,
     dump_stacks_on_signal,
+    leave,
     overtaken_by_shutdown,
     set_scheduling,
     settle_after_signal,
@@ -363,7 +366,10 @@ class AgentNode(qos.LeanNode):
             stages.ticks += 1
 
 
-def main(args=None) -> None:
+def run(args=None) -> int:
+    """The agent until its mission ends or a signal stops it: 0. Its DDS participant is left
+    as it is (``main`` and swarmlift_bringup.nodes end the process with process.leave); only
+    an error on its way out tears the node down, so that its traceback is printed."""
     require_isolated('agent_node')
     dump_stacks_on_signal()
     rclpy.init(args=args)
@@ -412,10 +418,18 @@ def main(args=None) -> None:
                 node._pub.wait_for_all_acked(Duration(seconds=ACK_WAIT))
             except Exception:  # noqa: BLE001 - an invalid context: nothing left to wait for
                 pass
+        if sys.exc_info()[0] is not None:   # an error on its way out
             if isinstance(executor, TickWait):
                 executor.destroy()
-            node.destroy_node()
-        rclpy.try_shutdown()
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+    return 0
+
+
+def main(args=None) -> NoReturn:
+    """The agent_node executable: ``run``, then the process ends (process.leave)."""
+    leave(run(args))
 
 
 if __name__ == '__main__':

@@ -26,7 +26,9 @@ from __future__ import annotations
 import functools
 import json
 import math
+import sys
 import time
+from typing import NoReturn
 
 import numpy as np
 import rclpy
@@ -53,6 +55,7 @@ from swarmlift_ros.isolation import require_isolated
 from swarmlift_ros.process import (
     arm_exit_deadline,
     dump_stacks_on_signal,
+    leave,
     overtaken_by_shutdown,
     set_scheduling,
     settle_after_signal,
@@ -600,16 +603,23 @@ class SimNode(Node):
         for k in np.flatnonzero(~w.lost & (now - self.last_heard > self.cfg.loss_timeout)):
             self._declare_lost(int(k))
 
-    def close(self) -> None:
+    def close_files(self) -> None:
         if self.events_file is not None:
             self.events_file.close()
+            self.events_file = None
+
+    def close(self) -> None:
+        self.close_files()
         if isinstance(self.command_executor, TickWait):
             self.command_executor.destroy()
         self.cmd_node.destroy_node()
         self.destroy_node()
 
 
-def main(args=None) -> None:
+def run(args=None) -> int:
+    """The sim until its mission ends (0) or a signal stops it (130). Its DDS participant is
+    left as it is (``main`` and swarmlift_bringup.nodes end the process with process.leave);
+    only an error on its way out tears the nodes down, so that its traceback is printed."""
     require_isolated('sim_node')
     dump_stacks_on_signal()
     rclpy.init(args=args)
@@ -629,9 +639,18 @@ def main(args=None) -> None:
     finally:
         arm_exit_deadline()
         if node is not None:
-            node.close()
-        rclpy.try_shutdown()
-    raise SystemExit(code)
+            node.close_files()
+        if sys.exc_info()[0] is not None:   # an error on its way out
+            if node is not None:
+                node.close()
+            rclpy.try_shutdown()
+    return code
+
+
+def main(args=None) -> NoReturn:
+    """The sim_node executable: ``run``, then the process ends with its code
+    (process.leave)."""
+    leave(run(args))
 
 
 if __name__ == '__main__':

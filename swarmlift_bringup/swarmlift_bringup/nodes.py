@@ -32,6 +32,7 @@ from swarmlift.scenario import ScenarioError, check_duration
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
 from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import auth, isolation, rosnet
+from swarmlift_ros.process import leave
 from swarmlift_ros.scenarios import load
 
 HAND_STARTUP_TIMEOUT = 600.0  # wall s a sim started by hand waits for its agents
@@ -132,9 +133,8 @@ def sim(argv: list[str] | None = None) -> int:
           flush=True)
     from sim_node import sim_ros
     try:
-        sim_ros.main(args=['sim_node', '--ros-args', '--params-file', str(run.sim_params),
-                           *ros[1:]])
-        code = 0
+        code = sim_ros.run(args=['sim_node', '--ros-args', '--params-file',
+                                 str(run.sim_params), *ros[1:]])
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else 1
         if not isinstance(exc.code, int) and exc.code is not None:
@@ -192,17 +192,19 @@ def agent(argv: list[str] | None = None) -> int:
             params = pathlib.Path(tmp) / 'params.yaml'
             params.write_text(yaml.safe_dump(agent_params(sc, args.k, args.cmd_subscribers)))
         try:
-            agent_ros.main(args=['agent_node', '--ros-args', '-r', f'__ns:=/agent_{args.k}',
-                                 '--params-file', str(params), '-p', f'agent_id:={args.k}',
-                                 '-p', f'cmd_subscribers:={args.cmd_subscribers}',
-                                 *(['-p', f'auth_key_file:={key}'] if key else []), *ros[1:]])
+            code = agent_ros.run(args=[
+                'agent_node', '--ros-args', '-r', f'__ns:=/agent_{args.k}', '--params-file',
+                str(params), '-p', f'agent_id:={args.k}', '-p',
+                f'cmd_subscribers:={args.cmd_subscribers}',
+                *(['-p', f'auth_key_file:={key}'] if key else []), *ros[1:]])
         except SystemExit as exc:
             return exc.code if isinstance(exc.code, int) else 1
-    return 0
+    return code
 
 
 if __name__ == '__main__':
     if len(sys.argv) < 2 or sys.argv[1] not in ('sim', 'agent'):
         sys.exit('usage: python -m swarmlift_bringup.nodes sim|agent ...')
     which = sys.argv.pop(1)
-    sys.exit(sim() if which == 'sim' else agent())
+    # the node's participant was left as it was: the process ends without tearing it down
+    leave(sim() if which == 'sim' else agent())

@@ -32,6 +32,7 @@ import pathlib
 import signal
 import sys
 import time
+from typing import NoReturn
 
 import rclpy
 import yaml
@@ -54,7 +55,7 @@ from swarmlift_ros import diagnostics, process, rosnet
 from swarmlift_ros import qos as swarm_qos
 from swarmlift_ros.convert import message_class
 from swarmlift_ros.isolation import ensure_isolated, is_isolated, require_isolated
-from swarmlift_ros.process import SCHEDULING, arm_exit_deadline, set_scheduling
+from swarmlift_ros.process import SCHEDULING, arm_exit_deadline, leave, set_scheduling
 from swarmlift_ros.scenarios import load as load_scenario
 from swarmlift_ros.waitset import TickWait
 
@@ -259,7 +260,7 @@ class Recorder(Node):
             self.newest[topic] = stamp_ns * 1e-9
 
 
-def main(argv: list[str] | None = None) -> int:
+def record(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='record', description=__doc__.splitlines()[0])
     ap.add_argument('--join', metavar='RUN_DIR', default=str(latest()),
                     help='record the running mission of this run folder (default: runs/latest)'
@@ -345,8 +346,9 @@ def main(argv: list[str] | None = None) -> int:
                   f'({node.viewer.dropped} dropped: the viewer was slow; '
                   f'{node.viewer.thinned} thinned to {viewer.LIVE_RATE:g} per wall s)')
         counts = {t: i.count for t, i in node.bag.topics.items()}
-        node.close()
-        rclpy.try_shutdown()
+        if sys.exc_info()[0] is not None:   # an error on its way out: torn down, printed
+            node.close()
+            rclpy.try_shutdown()
     total = sum(counts.values())
     cpu = time.process_time() - (node.cpu_at_first or 0.0)   # from its first message on
     print(f'recorder: wrote {args.out}: {total} messages; CPU {cpu:.2f} s after the first '
@@ -354,9 +356,14 @@ def main(argv: list[str] | None = None) -> int:
     for topic in sorted(counts):   # and when its first message came (discovery's time)
         first = node.first_after[topic]
         print(f'  {topic:24s} {counts[topic]:8d}   first {first:6.2f} s after start')
-    sys.stdout.flush()
     return 0
 
 
+def main(argv: list[str] | None = None) -> NoReturn:
+    """The recorder executable: ``record``, then the process ends without tearing its DDS
+    participant down (process.leave; the bag is finished by then)."""
+    leave(record(argv))
+
+
 if __name__ == '__main__':
-    sys.exit(main())
+    main()

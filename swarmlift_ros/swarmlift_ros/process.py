@@ -3,17 +3,21 @@ bounded time, whatever hangs.
 
 Every node calls ``arm_exit_deadline`` as its shutdown begins. The launcher starts every node
 under a guard (swarmlift_bringup.guard) that SIGTERMs it when the launcher dies and SIGKILLs
-it if it has not ended in time; this deadline is the node's own second line.
+it if it has not ended in time; this deadline is the node's own second line. The sim, the
+agents and the recorder end with ``leave`` once their work is done, without tearing their
+DDS participant down (the teardown that hung).
 """
 
 from __future__ import annotations
 
 import faulthandler
+import logging
 import os
 import signal
+import sys
 import time
 from collections.abc import Callable
-from typing import TypeVar
+from typing import NoReturn, TypeVar
 
 T = TypeVar('T')
 _stopping = False   # a SIGINT or SIGTERM came (stop_on_signals)
@@ -82,6 +86,30 @@ def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
     # into it (a KeyboardInterrupt inside destroy_node)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_IGN)
+
+
+def leave(code: int = 0) -> NoReturn:
+    """End this process now with ``code``, once a node's work is done (its last messages
+    acknowledged, its files closed): stdout, stderr and Python's logging flushed, then
+    ``os._exit``, without destroying the nodes or the context, and without atexit handlers or
+    finalizers.
+
+    Destroying a process's last node deletes its DDS participant, and Fast DDS's
+    ``delete_participant`` can spin for good: ``DomainParticipantImpl::set_listener`` busy-waits
+    for a discovery callback in flight to end (eProsima/Fast-DDS#6513), and at the end of a
+    mission, when every peer leaves at once, that callback can wait on what the deleting
+    thread holds. Seen as agents that burned a core for the 5 s of their exit deadline and
+    ended -14 (2 of some 60 one-second missions here; the CI run that failed a by-hand rosnet
+    mission; a SIGKILLed launcher's agent spinning for 94 s in ``set_listener``). Its peers
+    see a participant that left like this go when its lease ends, as after a SIGKILL, which
+    the sim's sender locks and loss detection expect."""
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):   # closed, or a reader that is gone
+            pass
+    os._exit(code)
 
 
 def settle_after_signal(context=None) -> None:
