@@ -95,14 +95,14 @@ def leave(code: int = 0) -> NoReturn:
     finalizers.
 
     Destroying a process's last node deletes its DDS participant, and Fast DDS's
-    ``delete_participant`` can spin for good: ``DomainParticipantImpl::set_listener`` busy-waits
-    for a discovery callback in flight to end (eProsima/Fast-DDS#6513), and at the end of a
-    mission, when every peer leaves at once, that callback can wait on what the deleting
-    thread holds. Seen as agents that burned a core for the 5 s of their exit deadline and
-    ended -14 (2 of some 60 one-second missions here; the CI run that failed a by-hand rosnet
-    mission; a SIGKILLed launcher's agent spinning for 94 s in ``set_listener``). Its peers
-    see a participant that left like this go when its lease ends, as after a SIGKILL, which
-    the sim's sender locks and loss detection expect."""
+    ``delete_participant`` busy-waits in ``DomainParticipantImpl::set_listener`` for as long as
+    a discovery callback is in flight (eProsima/Fast-DDS#6513); at the end of a mission every
+    peer leaves at once, and discovery callbacks are in flight. Seen: a SIGKILLed launcher's
+    agent spinning in ``set_listener`` for 94 s; agent 5 of a by-hand rosnet mission in a CI
+    run ending -14 (its exit deadline); ad hoc, 2 agents of some 60 one-second missions that
+    burned a core for their whole 5 s deadline. Peers see a participant that left like this go
+    when its lease ends, as after a SIGKILL, which the sim's sender locks and loss detection
+    expect."""
     logging.shutdown()
     for stream in (sys.stdout, sys.stderr):
         try:
