@@ -65,7 +65,7 @@ def _descendants_cpu(root: int, seen: dict) -> None:
 
 def mission(duration: float, tree: pathlib.Path | None = None, record: bool = True) -> dict:
     """One nominal mission of ``duration`` s (recorded, as run_mission does, unless not
-    ``record``): its exit code, wall s, and each process's CPU."""
+    ``record``): its exit code, wall s, and each agent's CPU."""
     with tempfile.TemporaryDirectory() as tmp:
         cmd = launcher(nominal_with(tmp, 7), duration, pathlib.Path(tmp) / 'run',
                        *(() if record else ('--no-record',)))
@@ -81,8 +81,7 @@ def mission(duration: float, tree: pathlib.Path | None = None, record: bool = Tr
             _descendants_cpu(proc.pid, seen)
             time.sleep(SAMPLE)
         agents = [cpu for name, cpu in seen.values() if name.startswith('agent_')]
-        return dict(code=proc.returncode, wall=time.monotonic() - t0, agents=agents,
-                    sim=max((c for n, c in seen.values() if n == 'sim_ros'), default=0.0))
+        return dict(code=proc.returncode, wall=time.monotonic() - t0, agents=agents)
 
 
 def report(label: str, runs: list[dict]) -> str:
