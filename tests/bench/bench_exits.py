@@ -9,7 +9,6 @@ another checkout alternate with this one's, in the same namespace.
 """
 
 import argparse
-import os
 import pathlib
 import statistics
 import subprocess
@@ -17,50 +16,36 @@ import sys
 import tempfile
 import time
 
-from _mission import ROOT, launcher, machine, nominal_with
+from _mission import ROOT, launcher, machine, nominal_with, proc_cpu
 
 sys.path.insert(0, str(ROOT / 'tests'))
 from workspace_env import without_workspace  # noqa: E402
 
+from swarmlift_bringup.procs import descendants  # noqa: E402
 from swarmlift_ros import isolation  # noqa: E402
 
 SAMPLE = 0.05   # wall s between two looks at /proc
 SPIN = 2.0      # CPU s of one agent in a short mission that is not its work
 
 
-def _descendants_cpu(root: int, seen: dict) -> None:
-    """Into ``seen`` (pid -> (name, CPU s)): every descendant of ``root`` now (guards left
-    out)."""
-    parent, info = {}, {}
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit():
-            continue
-        try:
-            stat = pathlib.Path('/proc', entry, 'stat').read_text()
-            argv = pathlib.Path('/proc', entry, 'cmdline').read_bytes().split(b'\0')
-        except OSError:
-            continue
-        fields = stat.rsplit(')', 1)[1].split()
-        parent[int(entry)] = int(fields[1])
-        info[int(entry)] = (argv, (int(fields[11]) + int(fields[12])) /
-                            os.sysconf('SC_CLK_TCK'))
-    frontier, found = {root}, set()
-    while frontier:
-        frontier = {p for p, pp in parent.items() if pp in frontier} - found
-        found |= frontier
-    for pid in found:
-        argv, cpu = info[pid]
-        if pid in seen:   # its name as first seen (a process that ended has no argv left)
-            seen[pid] = (seen[pid][0], max(cpu, seen[pid][1]))
-            continue
-        words = [a.decode(errors='replace') for a in argv]
-        if 'swarmlift_bringup.guard' in words or not argv[0]:
-            continue
-        name = next((w for w in words if w.startswith('__ns:=/agent_')), None)
-        name = name[len('__ns:=/'):] if name else next(
-            (w.split('.')[-1] for w in words if w.startswith(('sim_node.', 'swarmlift_bringup.'))),
-            words[0])
-        seen[pid] = (name, cpu)
+def _sample(root: int, seen: dict) -> None:
+    """Into ``seen`` (pid -> (name, CPU s)): every live descendant of ``root`` now (guards left
+    out), by the name it had when first seen."""
+    for pid in descendants(root):
+        if pid not in seen:
+            try:
+                words = pathlib.Path(f'/proc/{pid}/cmdline').read_bytes().decode(
+                    errors='replace').split('\0')
+            except OSError:
+                continue
+            if 'swarmlift_bringup.guard' in words or not words[0]:
+                continue
+            name = next((w[len('__ns:=/'):] for w in words if w.startswith('__ns:=/agent_')),
+                        next((w.split('.')[-1] for w in words
+                              if w.startswith(('sim_node.', 'swarmlift_bringup.'))), words[0]))
+            seen[pid] = (name, 0.0)
+        cpu = proc_cpu([pid])
+        seen[pid] = (seen[pid][0], max(cpu, seen[pid][1]))
 
 
 def mission(duration: float, tree: pathlib.Path | None = None, record: bool = True) -> dict:
@@ -78,7 +63,7 @@ def mission(duration: float, tree: pathlib.Path | None = None, record: bool = Tr
                                 env=env)
         seen: dict = {}
         while proc.poll() is None:
-            _descendants_cpu(proc.pid, seen)
+            _sample(proc.pid, seen)
             time.sleep(SAMPLE)
         agents = [cpu for name, cpu in seen.values() if name.startswith('agent_')]
         return dict(code=proc.returncode, wall=time.monotonic() - t0, agents=agents)

@@ -50,7 +50,7 @@ import sys
 import tempfile
 import time
 
-from _mission import ROOT, cpu_hogs, launcher, machine, nominal_with
+from _mission import ROOT, cpu_hogs, launcher, machine, nominal_with, proc_cpu
 
 sys.path.insert(0, str(ROOT / 'tests'))
 from workspace_env import without_workspace  # noqa: E402
@@ -64,19 +64,6 @@ STALL = 5.0  # wall s: a floor round without every reply by then is stalled
 
 class Stalled(RuntimeError):
     """A floor round did not get every reply within STALL (the measurement is void)."""
-
-
-def proc_cpu(pids) -> float:
-    """CPU seconds (user + system, every thread) the processes ``pids`` have used so far, from
-    /proc (a process that has ended counts 0)."""
-    total = 0
-    for pid in pids:
-        try:
-            fields = pathlib.Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-        except OSError:
-            continue
-        total += int(fields[11]) + int(fields[12])
-    return total / os.sysconf('SC_CLK_TCK')
 
 
 def floor(n, rounds=2000, scheduling='normal', cpu=None):
@@ -231,8 +218,12 @@ def system_cpu(n, duration, window=(0.3, 0.9)):
                 marks.append((t, time.monotonic(), proc_cpu([pids['sim']]), proc_cpu(agents),
                               proc_cpu([proc.pid])))
         out = proc.communicate()[0]
-        if proc.returncode != 0 or len(marks) < 2:
+        if proc.returncode != 0:
             raise RuntimeError(out)
+    # the launcher writes its status twice a wall second at most: a short run may end first
+    if len(marks) < 2 or marks[1][0] <= marks[0][0]:
+        raise SystemExit(f'bench_lockstep --cpu: {duration:g} s of sim gave no window between '
+                         'two statuses of the launcher: give a longer --duration')
     (t0, w0, *c0), (t1, w1, *c1) = marks
     sim, agents, launch = (b - a for a, b in zip(c0, c1, strict=True))
     return dict(ticks=(t1 - t0) / period, wall=w1 - w0, sim=sim, agents=agents,
