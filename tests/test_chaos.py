@@ -66,14 +66,12 @@ def test_a_restarted_recorder_gets_its_time_to_reach_the_sim_and_one_that_does_n
 
 @pytest.mark.ros
 @pytest.mark.slow
-# Known defect (issue 11, open): a restarted recorder that never discovered the sim's
-# participant (seed 33, 1 of 4 clean-clone runs over Fast DDS's shared memory: 15 s of the
-# agents' commands and nothing of the sim's topics in its bag, so no summary; not seen since
-# loopback UDP, but a late recorder on a busy machine can still miss the sim). Since 4d7eca4
+# Once (seed 33, 1 of 4 clean-clone runs, over Fast DDS's shared memory) a restarted recorder
+# never discovered the sim's participant: 15 s of the agents' commands and nothing of the
+# sim's topics in its bag, so no summary. Not seen since loopback UDP (00fee12); since 4d7eca4
 # the driver gives a restarted recorder RECORDER_CATCHUP (10 s) to reach the sim, and one that
-# does not is a violation of its own. One rerun, disclosed in the README; two failures in a
-# row still fail.
-@pytest.mark.flaky(reruns=1)
+# does not is a violation of its own. 80 campaign runs since, 10 of them under two CPU hogs:
+# 0 violations (docs/chaos.md). No rerun.
 def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):
     # the faults come by sim time, their outcomes take wall time: uncapped, a faster system
     # flies further meanwhile (30 s missions at 3x real time: a fault was skipped as too

@@ -102,15 +102,12 @@ def net_namespace_of(t: Terminals) -> str:
     return out.stdout.strip()
 
 
-# Known defects (issue 11, open): in 1 of 3 clean-clone runs at bbb054d the sim started by
-# hand (with --wait-for-recorder) did not end within 240 s; not understood (a recorder that
-# reports but does not progress holds a lock-step sim for ever is the suspect, not checked;
-# since de7a8a4 such a recorder holds the sim for recorder_stall, 10 s, at most).
-# Since: agent_1 ended with SIGSEGV at `rosnet down` (0056d3a), the teardown crash of
-# test_hosts' on_network test. (The bag's command counts that were not 301, at 7555ab3 and
-# e601951, were repeats, not losses: the ticks are counted now.) One rerun, disclosed in the
-# README; two failures in a row still fail.
-@pytest.mark.flaky(reruns=1)
+# Once (1 of 3 clean-clone runs at bbb054d) the sim started by hand here did not end within
+# 240 s. The suspect, a recorder that reports but does not progress, holds a lock-step sim for
+# recorder_stall (10 s) at most since de7a8a4. It has not come back: not in the eleven
+# clean-clone suite runs since whose logs are kept, nor in 12 of 12 runs of this test under two
+# CPU hogs at 1909480. Its other failures were the bag's repeated ticks (counted since) and
+# agent 5 ending -14 after `rosnet down`: the participant deletion process.leave skips.
 def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, tmp_path):
     t = terminals
     up = t.run('rosnet', 'up')

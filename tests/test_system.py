@@ -104,11 +104,6 @@ def on_a_host_of_its_own(run_dir, child, cmd):
             sys.executable, '-m', 'swarmlift_ros.hosts', env['ROS_DOMAIN_ID'], '--', *cmd]
 
 
-# Known limit (README): in a clean-clone run at 0421fd7 on an AMD EPYC (half the Xeon's
-# floor) the hosts layout's flood (the intruder and the replayed bag, on the swarm's two
-# cores) kept agent 6 silent for its loss timeout at t = 9.46 s; it passed in the run before.
-# One rerun, disclosed in the README; two failures in a row fail.
-@pytest.mark.flaky(reruns=1)
 @pytest.mark.parametrize('layout', ['one host', 'hosts'])
 def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout, request):
     """An intruder without the run's key forges and replays states to agent 2, forges its
@@ -117,9 +112,14 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     swarm's switch (python -m swarmlift_ros.hosts: a host on the bridge, 198.18.0.250), and it
     also replays agent 2's states and commands and the mission of an earlier run's bag (the
     case 1 bag) with scripts/replay's program while the mission flies."""
+    # a loss timeout of 2 s, not 0.5: the flood (the intruder and the replayed bag) runs on the
+    # swarm's own two cores, and once, in a clean-clone run at 0421fd7 on an AMD EPYC, starved
+    # agent 6 (not the target) for 0.5 s at t = 9.46 s, a loss, so not the in-process run. A
+    # process starved by a flooder on its own CPU is a known limit (README), not what the seals
+    # are tested for here; the sim still waits for every answer of every tick
     scen = tmp_path / 'nominal_100hz.yaml'
     scen.write_text(f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_100hz\n'
-                    'sim: {output_rate: 100.0}\n')
+                    'sim: {output_rate: 100.0, loss_timeout: 2.0}\n')
     run_dir = tmp_path / 'run'
     hosts = ['--hosts'] if layout == 'hosts' else []
     # the earlier run's bag, before this mission starts (a session fixture: made once)
