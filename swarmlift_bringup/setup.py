@@ -24,6 +24,7 @@ setup(
             'recorder = swarmlift_bringup.recorder:main',
             'replay = swarmlift_bringup.replay:main',
             'summary = swarmlift_bringup.bag_trajectory:main',
+            'recover = swarmlift_bringup.bag:recover_main',
             'plot = swarmlift_bringup.plots:main',
             'agentctl = swarmlift_bringup.agentctl:main',
             'chaos = swarmlift_bringup.chaos:main',

@@ -172,6 +172,38 @@ def test_a_killed_bag_keeps_its_scenario_and_says_how_to_recover(tmp_path):
     assert 'Traceback' not in res.stderr
 
 
+def test_recover_refuses_what_is_no_bag_and_never_overwrites_its_own_input(tmp_path):
+    """scripts/recover on a file that is no MCAP file (it wrote an empty "recovered" bag and
+    exited 0), on itself as the output (it truncated the bag it read), without arguments or
+    on a missing file: exit 2, one line, no traceback. An empty file (a recorder killed before
+    its first write) is still a bag with nothing in it; summary and replay name a non-bag too."""
+    def script(*argv):
+        return subprocess.run([str(ROOT / 'scripts' / argv[0]), *map(str, argv[1:])],
+                              capture_output=True, text=True, timeout=120)
+
+    text_file = tmp_path / 'notes.mcap'
+    text_file.write_text('not a bag\n')
+    for argv in (('recover', text_file), ('summary', text_file), ('replay', text_file)):
+        res = script(*argv)
+        assert res.returncode == 2 and 'not an MCAP bag' in res.stderr, (argv, res.stderr)
+        assert 'Traceback' not in res.stderr
+    assert not (tmp_path / 'notes.recovered.mcap').exists()
+    _write_bag(tmp_path / 'killed.mcap', False, NOMINAL.read_text())
+    before = (tmp_path / 'killed.mcap').read_bytes()
+    res = script('recover', tmp_path / 'killed.mcap', tmp_path / 'killed.mcap')
+    assert res.returncode == 2 and 'would overwrite' in res.stderr, res.stderr
+    assert (tmp_path / 'killed.mcap').read_bytes() == before
+    res = script('recover', tmp_path / 'killed.mcap')   # the default name, beside it
+    assert res.returncode == 0 and '50 messages on 1 topics' in res.stdout, res.stderr
+    assert (tmp_path / 'killed.recovered.mcap').is_file()
+    for argv in (('recover',), ('recover', tmp_path / 'missing.mcap')):
+        res = script(*argv)
+        assert res.returncode == 2 and 'Traceback' not in res.stderr, (argv, res.stderr)
+    (tmp_path / 'empty.mcap').write_bytes(b'')
+    res = script('recover', tmp_path / 'empty.mcap')
+    assert res.returncode == 0 and '0 messages' in res.stdout, res.stderr
+
+
 # --- the system, attacked -----------------------------------------------------------------------
 def _wait_for(pred, timeout, what):
     deadline = time.monotonic() + timeout

@@ -50,6 +50,20 @@ class UnfinishedBag(ValueError):
                          f'a finished copy with: scripts/recover {path}')
 
 
+class NotABag(ValueError):
+    """A file that does not begin as an MCAP file does: nothing in it to read or recover."""
+
+    def __init__(self, path) -> None:
+        super().__init__(f'{path}: not an MCAP bag (it does not begin with the MCAP magic)')
+
+
+def begins_as_mcap(path: str | pathlib.Path) -> bool:
+    """Whether a file begins with the MCAP magic, or with as much of it as was written (a
+    recorder killed before its first write leaves an empty file: a bag with nothing in it)."""
+    with open(path, 'rb') as f:
+        return MAGIC.startswith(f.read(len(MAGIC)))
+
+
 def is_finished(path: str | pathlib.Path) -> bool:
     """Whether an MCAP file was finished: it ends with the footer's magic and has a summary."""
     from mcap.exceptions import McapError
@@ -70,8 +84,10 @@ def is_finished(path: str | pathlib.Path) -> bool:
 
 def require_finished(path: str | pathlib.Path) -> None:
     if not is_finished(path):
-        if not pathlib.Path(path).exists():
+        if not pathlib.Path(path).is_file():
             raise FileNotFoundError(f'{path}: no such bag')
+        if not begins_as_mcap(path):
+            raise NotABag(path)
         raise UnfinishedBag(path)
 PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
               'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
@@ -343,8 +359,15 @@ def recover(src: str | pathlib.Path, dst: str | pathlib.Path,
             folder_metadata: bool | None = None) -> dict[str, int]:
     """Copy every complete message of a truncated (never finished) MCAP file into a new,
     finished and indexed one (``folder_metadata`` as BagWriter's). Returns message counts per
-    topic."""
+    topic. Raises FileNotFoundError, NotABag, or ValueError when ``dst`` is ``src``."""
     from mcap.records import Channel, Message, Metadata, Schema
+    src, dst = pathlib.Path(src), pathlib.Path(dst)
+    if not src.is_file():
+        raise FileNotFoundError(f'{src}: no such bag')
+    if not begins_as_mcap(src):
+        raise NotABag(src)
+    if dst.exists() and dst.resolve() == src.resolve():
+        raise ValueError(f'{dst}: the copy would overwrite the bag it is made from')
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     custom: dict = {}
@@ -363,8 +386,7 @@ def recover(src: str | pathlib.Path, dst: str | pathlib.Path,
                 elif isinstance(rec, Message):
                     ch = channels[rec.channel_id]
                     if out is None:
-                        out = BagWriter(pathlib.Path(dst), custom_data=custom,
-                                        folder_metadata=folder_metadata)
+                        out = BagWriter(dst, custom_data=custom, folder_metadata=folder_metadata)
                     if ch.topic not in out.topics:
                         out.add_topic(ch.topic, schemas[ch.schema_id].name,
                                       parse_qos(ch.metadata.get('offered_qos_profiles', '')))
@@ -373,6 +395,29 @@ def recover(src: str | pathlib.Path, dst: str | pathlib.Path,
         except Exception:  # the truncated tail: everything complete before it is kept
             pass
     if out is None:
-        out = BagWriter(pathlib.Path(dst), custom_data=custom, folder_metadata=folder_metadata)
+        out = BagWriter(dst, custom_data=custom, folder_metadata=folder_metadata)
     out.finish()
     return counts
+
+
+def recover_main(argv: list[str] | None = None) -> int:
+    """scripts/recover: a finished, indexed copy of a bag that was never finished."""
+    import argparse
+    import sys
+    ap = argparse.ArgumentParser(prog='recover', description=recover_main.__doc__)
+    ap.add_argument('bag', type=pathlib.Path, help='the MCAP file its recorder never finished')
+    ap.add_argument('out', type=pathlib.Path, nargs='?',
+                    help='the copy to write (default: BAG.recovered.mcap beside it)')
+    args = ap.parse_args(argv)
+    out = args.out or args.bag.with_name(args.bag.stem + '.recovered.mcap')
+    try:
+        counts = recover(args.bag, out)
+    except (OSError, ValueError) as exc:
+        print(f'recover: error: {exc}', file=sys.stderr)
+        return 2
+    print(f'recover: {sum(counts.values())} messages on {len(counts)} topics -> {out}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(recover_main())
