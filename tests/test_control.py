@@ -235,6 +235,28 @@ def test_scenario_reports_all_errors_at_once(tmp_path):
         shipped.load('no_such_scenario')
 
 
+def test_a_scenario_extends_a_shipped_one_by_name(tmp_path):
+    """``extends: nominal`` in a file of one's own, anywhere: the shipped scenario (a file of
+    that name beside it first); a name that is neither says where it looked."""
+    f = tmp_path / 'mine.yaml'
+    f.write_text('extends: nominal\nname: mine\nphysics: {n: 5}\n')
+    sc = shipped.load(f)
+    base = shipped.load('nominal')
+    assert sc.name == 'mine' and sc.physics.n == 5 and sc.physics.k_t == base.physics.k_t
+    assert shipped.read_raw(f)['control'] == base.raw['control']
+    (tmp_path / 'nominal.yaml').write_text(f'extends: {shipped.resolve("nominal")}\n'
+                                           'physics: {n: 4}\n')
+    assert shipped.load(f).physics.n == 5 and shipped.load(tmp_path / 'nominal.yaml') \
+        .physics.n == 4   # the file beside it wins
+    f.write_text('extends: no_such_base\n')
+    with pytest.raises(scn.ScenarioError, match='extends: no_such_base: no such scenario '
+                       'beside mine.yaml or among'):
+        shipped.load(f)
+    with pytest.raises(scn.ScenarioError, match='extends: no_such_base: no such scenario '
+                       'beside mine.yaml'):
+        scn.load(f)   # the core alone knows no shipped scenarios
+
+
 def test_shipped_scenarios_load_with_paper_values():
     sc = shipped.load('case1_obstacle')
     assert sc.physics.n == 7 and sc.physics.k_t == 10073 and sc.substeps == 40

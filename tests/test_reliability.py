@@ -103,6 +103,30 @@ def test_run_mission_refuses_bad_arguments_before_starting_anything(argv, needle
     assert not run_dir.exists()  # nothing started, nothing written
 
 
+@pytest.mark.parametrize('script', ['run_mission', 'sim_node'])
+def test_a_run_folder_that_holds_files_or_cannot_be_written_is_refused(script, tmp_path):
+    """--run-dir of an earlier run (a new run overwrote its bag and logs), of a file, or where
+    nothing can be made (a traceback): exit 2 with the reason, the earlier run untouched. An
+    empty folder, or one to be made, is taken."""
+    earlier = tmp_path / 'earlier'
+    earlier.mkdir()
+    (earlier / 'run.mcap').write_bytes(b'the earlier run')
+    (tmp_path / 'a_file').write_text('x')
+    for run_dir, needle in ((earlier, 'holds files already'), (tmp_path / 'a_file', 'a file'),
+                            ('/proc/no_such/run', 'cannot write there')):
+        res = subprocess.run([str(ROOT / 'scripts' / script), 'nominal', '--duration', '1',
+                              '--run-dir', str(run_dir)], capture_output=True, text=True,
+                             timeout=120)
+        assert res.returncode == 2 and needle in res.stderr, (run_dir, res.stderr)
+        assert 'Traceback' not in res.stderr
+    assert list(earlier.iterdir()) == [earlier / 'run.mcap']
+    assert (earlier / 'run.mcap').read_bytes() == b'the earlier run'
+    from swarmlift_bringup.runfolder import new_folder_problem
+    assert new_folder_problem(tmp_path / 'new' / 'run') is None
+    assert (tmp_path / 'new' / 'run').is_dir()
+    assert new_folder_problem(tmp_path / 'new' / 'run') is None   # empty: taken
+
+
 # --- run files ----------------------------------------------------------------------------------
 def test_a_mission_that_is_still_starting_is_not_running(tmp_path):
     from swarmlift_bringup.runfolder import RunFolder

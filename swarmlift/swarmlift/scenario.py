@@ -2,7 +2,8 @@
 the nodes' parameter files. A file is validated as a whole before anything runs; every error
 names the field, the value and what is allowed. Never imports rclpy.
 
-A scenario may start with ``extends: other.yaml`` (a path relative to it): its mappings are
+A scenario may start with ``extends: other.yaml`` (a path relative to it, or a shipped scenario
+by name, ``extends: nominal``, when loaded through swarmlift_ros.scenarios): its mappings are
 merged over those of the other file, key by key. This module reads files; the shipped
 scenarios are found by name through the ament index (swarmlift_ros.scenarios).
 """
@@ -216,7 +217,10 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-def read_raw(path: str | pathlib.Path, _seen: tuple = ()) -> dict:
+def read_raw(path: str | pathlib.Path, _seen: tuple = (),
+             bases: tuple[pathlib.Path, ...] = ()) -> dict:
+    """The merged mapping of a scenario file. ``extends`` names a file relative to it, or a
+    scenario in one of ``bases`` by name (swarmlift_ros.scenarios passes the shipped ones)."""
     path = resolve(path)
     if path in _seen:
         raise ScenarioError(str(path), [f'extends: cycle through {path.name}'])
@@ -232,9 +236,21 @@ def read_raw(path: str | pathlib.Path, _seen: tuple = ()) -> dict:
     if not isinstance(data, dict):
         raise ScenarioError(str(path), ['the file must hold a mapping'])
     if 'extends' in data:
-        base = read_raw(path.parent / str(data['extends']), _seen + (path,))
+        base = read_raw(_base_of(path, str(data['extends']), bases), _seen + (path,), bases)
         data = _merge(base, {k: v for k, v in data.items() if k != 'extends'})
     return data
+
+
+def _base_of(path: pathlib.Path, extends: str, bases: tuple[pathlib.Path, ...]) -> pathlib.Path:
+    beside = path.parent / extends
+    if beside.is_file():
+        return beside
+    for folder in bases:
+        for cand in (folder / extends, folder / f'{extends}.yaml'):
+            if cand.is_file():
+                return cand
+    where = f'beside {path.name}' + (' or among ' + ', '.join(map(str, bases)) if bases else '')
+    raise ScenarioError(str(path), [f'extends: {extends}: no such scenario {where}'])
 
 
 def resolve(path: str | pathlib.Path) -> pathlib.Path:
@@ -376,10 +392,10 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
     return errors
 
 
-def load(path: str | pathlib.Path) -> Scenario:
+def load(path: str | pathlib.Path, bases: tuple[pathlib.Path, ...] = ()) -> Scenario:
     """Read, merge, validate and build a scenario; raises ScenarioError listing every error."""
     src = resolve(path)
-    data = read_raw(src)
+    data = read_raw(src, bases=bases)
     errors = validate(data, str(src))
     if errors:
         raise ScenarioError(str(src), errors)

@@ -55,6 +55,7 @@ import json
 import math
 import os
 import pathlib
+import shutil
 import signal
 import subprocess
 import sys
@@ -65,7 +66,7 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
-from swarmlift.scenario import ScenarioError, build, read_raw, validate
+from swarmlift.scenario import ScenarioError, build, validate
 
 SPEC_KEYS = {'name', 'description', 'base', 'seed', 'cases', 'duration', 'vary', 'success'}
 DIST_KINDS = {'uniform', 'int', 'choice', 'grid'}
@@ -160,7 +161,7 @@ def _leaves(vary: dict, prefix: str = ''):
 
 def load_spec(path: str | os.PathLike) -> Spec:
     """Read and check a spec; SpecError names every problem (and the base scenario's)."""
-    from swarmlift_ros.scenarios import resolve
+    from swarmlift_ros.scenarios import read_raw, resolve
     src = str(path)
     try:
         raw = yaml.safe_load(pathlib.Path(path).read_text())
@@ -601,6 +602,7 @@ def verify_distributed(spec: Spec, out: pathlib.Path, rows: list[dict], k: int) 
         scen = folder / f'case_{i}.yaml'
         scen.write_text(yaml.safe_dump(data, sort_keys=False))
         run_dir = folder / f'case_{i}'
+        shutil.rmtree(run_dir, ignore_errors=True)   # an earlier verify's run of this case
         res = subprocess.run([sys.executable, '-m', 'swarmlift_bringup.launcher', str(scen),
                               '--no-record', '--quiet', '--run-dir', str(run_dir)],
                              capture_output=True, text=True)

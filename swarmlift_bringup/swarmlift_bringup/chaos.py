@@ -40,6 +40,7 @@ import json
 import os
 import pathlib
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -276,6 +277,7 @@ class Run:
         if self.args.load:
             self.hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
                          for _ in range(2)]
+        shutil.rmtree(self.folder.path, ignore_errors=True)   # this seed's, of an earlier run
         cmd = [sys.executable, '-m', 'swarmlift_ros.isolation', '--', sys.executable, '-m',
                'swarmlift_bringup.launcher', self.args.scenario, '--duration',
                str(self.args.duration),

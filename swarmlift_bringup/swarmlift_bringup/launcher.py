@@ -41,7 +41,7 @@ from swarmlift.scenario import (
 from swarmlift_bringup import viewer
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
 from swarmlift_bringup.procs import DEADLINE, ChildProcesses
-from swarmlift_bringup.runfolder import RunFolder
+from swarmlift_bringup.runfolder import RunFolder, new_folder_problem
 from swarmlift_ros import auth, convert, diagnostics, hosts, isolation, rosnet
 from swarmlift_ros.process import STACKS, arm_exit_deadline, interruptible, stop_on_signals
 from swarmlift_ros.scenarios import load
@@ -641,6 +641,8 @@ def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
             auth.read_secret(args.auth_key)
         except auth.AuthError as exc:
             problems.append(f'--auth-key: {exc}')
+    if not problems and args.run_dir:   # last: it makes the folder (nothing else is made)
+        problems += filter(None, [new_folder_problem(args.run_dir)])
     return problems
 
 

@@ -30,7 +30,7 @@ import yaml
 from sim_node.settings import Mode
 from swarmlift.scenario import ScenarioError, check_duration
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
-from swarmlift_bringup.runfolder import RunFolder
+from swarmlift_bringup.runfolder import RunFolder, new_folder_problem
 from swarmlift_ros import auth, isolation, rosnet
 from swarmlift_ros.process import leave
 from swarmlift_ros.scenarios import load
@@ -116,6 +116,8 @@ def sim(argv: list[str] | None = None) -> int:
     if not 0.1 <= args.startup_timeout <= 600:
         problems.append(f'--startup-timeout must be in [0.1, 600] s, got {args.startup_timeout}')
     key = auth_key(args, problems)
+    if not problems and args.run_dir:   # last: it makes the folder (nothing else is made)
+        problems += filter(None, [new_folder_problem(args.run_dir)])
     if problems:
         return _fail('sim_node', problems)
     isolation.ensure_isolated()

@@ -39,6 +39,27 @@ def runs_root() -> pathlib.Path:
     return pathlib.Path(os.environ.get(RUNS_ENV) or 'runs')
 
 
+def new_folder_problem(path: str | os.PathLike) -> str | None:
+    """What keeps ``path`` from being a new run's folder (None: nothing; the folder then
+    exists, empty). A folder that holds files already is refused, as ``ros2 bag record``
+    refuses an existing output folder: a new run would overwrite an earlier one's bag, logs
+    and record."""
+    p = pathlib.Path(path)
+    if p.exists() and not p.is_dir():
+        return f'--run-dir {p}: a file, not a folder'
+    if p.is_dir() and any(p.iterdir()):
+        return f'--run-dir {p}: holds files already (an earlier run?); give a new or empty ' \
+            'folder'
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        probe = p / '.writable'
+        probe.touch()
+        probe.unlink()
+    except OSError as exc:
+        return f'--run-dir {p}: cannot write there ({exc.strerror})'
+    return None
+
+
 def latest() -> pathlib.Path:
     return runs_root() / 'latest'
 

@@ -10,6 +10,7 @@ from ament_index_python.packages import PackageNotFoundError, get_package_share_
 
 from swarmlift.scenario import Scenario, ScenarioError
 from swarmlift.scenario import load as load_file
+from swarmlift.scenario import read_raw as read_raw_file
 
 
 def shipped_dir() -> pathlib.Path:
@@ -39,5 +40,11 @@ def resolve(name: str | pathlib.Path) -> pathlib.Path:
 
 
 def load(name: str | pathlib.Path) -> Scenario:
-    """Read, merge, validate and build a scenario file or shipped scenario."""
-    return load_file(resolve(name))
+    """Read, merge, validate and build a scenario file or shipped scenario (whose ``extends``
+    may name a shipped scenario: ``extends: nominal``)."""
+    return load_file(resolve(name), bases=(shipped_dir(),))
+
+
+def read_raw(name: str | pathlib.Path) -> dict:
+    """The merged, unvalidated mapping of a scenario file or shipped scenario."""
+    return read_raw_file(resolve(name), bases=(shipped_dir(),))
