@@ -9,6 +9,7 @@ rate, and a busy machine at startup.
 import json
 import os
 import pathlib
+import select
 import signal
 import subprocess
 import sys
@@ -226,6 +227,55 @@ def test_recover_refuses_what_is_no_bag_and_never_overwrites_its_own_input(tmp_p
     (tmp_path / 'empty.mcap').write_bytes(b'')
     res = script('recover', tmp_path / 'empty.mcap')
     assert res.returncode == 0 and '0 messages' in res.stdout, res.stderr
+
+
+def test_a_second_writer_is_refused_and_a_damaged_bag_is_named_as_such(tmp_path, short_bag):
+    """scripts/record --out of a bag that exists (the mission's own, say: the two writers
+    damaged it, and summary printed an mcap traceback) is refused before anything starts; a
+    recorder's writer never opens an existing file. A finished bag with damaged chunks (each
+    chunk's CRC is checked as it is read: before, garbage was decoded, and a replay slept on a
+    garbage log time) is named as damaged by summary, plot, replay and animate: exit 2."""
+    from mcap.reader import make_reader
+
+    from swarmlift_bringup.bag import BagWriter
+    bag = tmp_path / 'run.mcap'
+    _write_bag(bag, True, NOMINAL.read_text())
+    before = bag.read_bytes()
+    res = subprocess.run([str(ROOT / 'scripts' / 'record'), '--out', str(bag)],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and f'--out {bag}: exists already' in res.stderr, res.stderr
+    assert bag.read_bytes() == before
+    with pytest.raises(FileExistsError):
+        BagWriter(bag, overwrite=False)
+    assert bag.read_bytes() == before
+    # one byte changed in the records of every chunk; the summary section is intact
+    data = bytearray(short_bag.read_bytes())
+    with open(short_bag, 'rb') as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    for c in chunks:
+        data[c.chunk_start_offset + c.chunk_length - 20] ^= 0xFF
+    damaged = tmp_path / 'damaged.mcap'
+    damaged.write_bytes(bytes(data))
+    for argv in (['summary'], ['plot'], ['replay', '--rate', '100'], ['animate']):
+        res = subprocess.run([str(ROOT / 'scripts' / argv[0]), str(damaged), *argv[1:]],
+                             capture_output=True, text=True, timeout=120)
+        assert res.returncode == 2 and 'a damaged MCAP file' in res.stderr, (argv, res.stderr)
+        assert 'crc validation failed' in res.stderr and 'Traceback' not in res.stderr, argv
+
+
+def test_a_sigterm_ends_a_replay_in_a_long_gap_between_messages(procs, short_bag):
+    """At --rate 0.0001 the bag's 10 ms gaps last 100 s: a SIGTERM (rclpy's handler shuts the
+    context down, it raises nothing) ended the replay only once the gap was slept."""
+    child = procs.start('replay', [str(ROOT / 'scripts' / 'replay'), str(short_bag), '--rate',
+                                   '0.0001'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    ready, _, _ = select.select([child.popen.stdout], [], [], 90)   # its first line, bounded
+    first = child.popen.stdout.readline().decode() if ready else ''
+    assert 'topics at 0.0001 times the recorded pace' in first, first   # publishers up: plays
+    time.sleep(1.0)   # into the first gap
+    assert child.alive()
+    procs.signal('replay', signal.SIGTERM)
+    out = child.popen.communicate(timeout=10)[0].decode()
+    assert 'replay: interrupted after' in out, out
 
 
 # --- the system, attacked -----------------------------------------------------------------------

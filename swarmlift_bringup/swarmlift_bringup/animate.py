@@ -26,7 +26,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from swarmlift_bringup.bag import require_finished  # noqa: E402
+from swarmlift_bringup.bag import open_reader, reading, require_finished  # noqa: E402
 from swarmlift_bringup.runfolder import RunFolder  # noqa: E402
 from swarmlift_ros import scene as kinds  # noqa: E402
 
@@ -51,14 +51,13 @@ def scene_frames(bag: pathlib.Path, start: float = 0.0, end: float = math.inf,
                  every: float = 0.0) -> list[tuple[float, list]]:
     """(sim time, markers) of the scene frames of the bag between start and end: the first
     frame at or after each multiple of ``every`` s from start (every frame when 0)."""
-    from mcap.reader import make_reader
     from rclpy.serialization import deserialize_message
     from visualization_msgs.msg import MarkerArray
     require_finished(bag)
     out: list[tuple[float, list]] = []
     due = start
     with open(bag, 'rb') as f:
-        for _, _, message in make_reader(f).iter_messages(topics=[TOPIC], log_time_order=True):
+        for _, _, message in open_reader(f).iter_messages(topics=[TOPIC], log_time_order=True):
             t = message.log_time * 1e-9
             if t < start - 1e-9 or t > end + 1e-9:
                 continue
@@ -174,13 +173,14 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     try:
         bag = bag_of(args.bag)
-        if args.frame is not None:
-            frames = scene_frames(bag, args.frame - 0.05, args.frame + 0.05)
-            frames = [min(frames, key=lambda f: abs(f[0] - args.frame))]
-            out = pathlib.Path(args.out or bag.with_name(f'frame_{args.frame:g}.png'))
-        else:
-            frames = scene_frames(bag, args.start, args.end, every=args.speed / args.fps)
-            out = pathlib.Path(args.out or bag.with_name('animation.gif'))
+        with reading(bag):
+            if args.frame is not None:
+                frames = scene_frames(bag, args.frame - 0.05, args.frame + 0.05)
+                frames = [min(frames, key=lambda f: abs(f[0] - args.frame))]
+                out = pathlib.Path(args.out or bag.with_name(f'frame_{args.frame:g}.png'))
+            else:
+                frames = scene_frames(bag, args.start, args.end, every=args.speed / args.fps)
+                out = pathlib.Path(args.out or bag.with_name('animation.gif'))
     except (OSError, ValueError) as exc:
         print(f'animate: error: {exc}', file=sys.stderr)
         return 2

@@ -50,6 +50,39 @@ class UnfinishedBag(ValueError):
                          f'a finished copy with: scripts/recover {path}')
 
 
+class DamagedBag(ValueError):
+    """A bag that ends as a finished one but whose records do not read (two writers on one
+    file, a disk error): what the mcap reader said, with the file's name."""
+
+    def __init__(self, path, exc: Exception) -> None:
+        super().__init__(f'{path}: a damaged MCAP file, its records do not read ({exc})')
+
+
+def reading(path: str | pathlib.Path):
+    """A context in which what reading a damaged file raises (the mcap reader's errors, bytes
+    that are not the text or the layout a record says) becomes a DamagedBag naming ``path``."""
+    import contextlib
+
+    from mcap.exceptions import McapError
+    from mcap.stream_reader import CRCValidationError
+    from zstandard import ZstdError
+
+    @contextlib.contextmanager
+    def ctx():
+        try:
+            yield
+        except (McapError, CRCValidationError, UnicodeDecodeError, struct.error, EOFError,
+                ZstdError) as exc:
+            raise DamagedBag(path, exc) from None
+    return ctx()
+
+
+def open_reader(f: IO[bytes], decoder_factories=()):
+    """The mcap reader of every tool here: it checks each chunk's CRC as it reads it, so a
+    damaged chunk is an error (under ``reading``, a DamagedBag), not garbage messages."""
+    return make_reader(f, validate_crcs=True, decoder_factories=decoder_factories)
+
+
 class NotABag(ValueError):
     """A file that does not begin as an MCAP file does: nothing in it to read or recover."""
 
@@ -77,7 +110,7 @@ def is_finished(path: str | pathlib.Path) -> bool:
             if f.read() != MAGIC:
                 return False
             f.seek(0)
-            return make_reader(f).get_summary() is not None
+            return open_reader(f).get_summary() is not None
     except (OSError, McapError, ValueError, EOFError):
         return False
 
@@ -240,9 +273,12 @@ class BagWriter:
     # bag's already
     folder_metadata: bool | None = None
 
+    # False: the file must not exist yet (a recorder's: two writers on one file damage it)
+    overwrite: bool = True
+
     def __post_init__(self) -> None:
         self.path = pathlib.Path(self.path)
-        self._file: IO[bytes] = open(self.path, 'wb')
+        self._file: IO[bytes] = open(self.path, 'wb' if self.overwrite else 'xb')
         comp = CompressionType.ZSTD if self.compression == 'zstd' else CompressionType.NONE
         self._writer = Writer(self._file, chunk_size=1 << 20, compression=comp)
         self._writer.start(profile='ros2', library='swarmlift recorder')
@@ -334,7 +370,7 @@ def read_metadata(path: str | pathlib.Path) -> dict:
     """The rosbag2 metadata of a finished bag (UnfinishedBag for one never finished)."""
     require_finished(path)
     with open(path, 'rb') as f:
-        reader = make_reader(f)
+        reader = open_reader(f)
         for rec in reader.iter_metadata():
             if rec.name == 'rosbag2':
                 return yaml.safe_load(rec.metadata['serialized_metadata'])
@@ -349,7 +385,7 @@ def custom_data(path: str | pathlib.Path) -> dict:
     if custom:
         return dict(custom)
     with open(path, 'rb') as f:
-        for rec in make_reader(f).iter_metadata():
+        for rec in open_reader(f).iter_metadata():
             if rec.name == EARLY_METADATA:
                 return dict(rec.metadata)
     return {}

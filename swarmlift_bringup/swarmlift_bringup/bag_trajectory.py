@@ -17,14 +17,13 @@ import sys
 
 import numpy as np
 import yaml
-from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from payload_msgs.msg import SimEvent
 from swarmlift import metrics, trajectory
 from swarmlift.attitude import quaternion_to_rotation
 from swarmlift.scenario import Scenario, build
-from swarmlift_bringup.bag import custom_data
+from swarmlift_bringup.bag import custom_data, open_reader, reading
 from swarmlift_ros.convert import from_time
 
 AGENT_TOPIC = re.compile(r'^/agent_(\d+)/(state|cmd)$')
@@ -53,7 +52,7 @@ def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, 
     rejected = 0
     rtf = math.nan
     with open(path, 'rb') as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        reader = open_reader(f, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(
                 topics=['/payload/state', '/sim/events'] +
                 [f'/agent_{k}/{kind}' for k in range(1, n + 1) for kind in ('state', 'cmd')]):
@@ -135,8 +134,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('bag', help='a run.mcap written by the recorder')
     args = ap.parse_args(argv)
     try:
-        s = bag_summary(args.bag)
-        name = bag_scenario(args.bag).name
+        with reading(args.bag):
+            s = bag_summary(args.bag)
+            name = bag_scenario(args.bag).name
     except (OSError, ValueError) as exc:
         print(f'summary: error: {exc}', file=sys.stderr)
         return 2

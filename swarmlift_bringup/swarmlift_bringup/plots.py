@@ -135,8 +135,10 @@ def main(argv: list[str] | None = None) -> int:
         if src.suffix == '.npz':
             traj, info = trajectory.load(src)
         else:
+            from swarmlift_bringup.bag import reading
             from swarmlift_bringup.bag_trajectory import load_bag
-            traj, info = load_bag(src)
+            with reading(src):
+                traj, info = load_bag(src)
     except (OSError, ValueError) as exc:
         print(f'plot: error: {exc}', file=sys.stderr)
         return 2

@@ -116,7 +116,7 @@ class Recorder(Node):
                  folder_metadata: bool | None = None) -> None:
         super().__init__('recorder')
         self.bag = BagWriter(out, compression=compression, custom_data=custom_data,
-                             folder_metadata=folder_metadata)
+                             folder_metadata=folder_metadata, overwrite=False)
         self.wanted = dict(topics)
         self.subscribed: set[str] = set()
         # the sim time of the newest /clock (ns): the log time of a message without a stamp
@@ -260,6 +260,20 @@ class Recorder(Node):
             self.newest[topic] = stamp_ns * 1e-9
 
 
+def out_problem(out: pathlib.Path) -> str | None:
+    """What keeps ``out`` from being a new bag (None: nothing; its folder then exists). An
+    existing file is refused, as ``ros2 bag record`` refuses an existing output: a second
+    writer on a bag, the mission's own say, damages it."""
+    if out.exists():
+        return f'--out {out}: exists already (a bag? a second writer damages it); give a ' \
+            'new file'
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f'--out {out}: cannot make its folder ({exc.strerror})'
+    return None
+
+
 def record(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='record', description=__doc__.splitlines()[0])
     ap.add_argument('--join', metavar='RUN_DIR', default=str(latest()),
@@ -291,6 +305,11 @@ def record(argv: list[str] | None = None) -> int:
         argv = [*sys.orig_argv, '--out', args.out]  # the same name after the re-exec
     else:
         argv = sys.orig_argv
+    out = pathlib.Path(args.out)
+    problem = out_problem(out)
+    if problem:
+        print(f'record: error: {problem}', file=sys.stderr)
+        return 2
     if not is_isolated():
         if rosnet.current() is not None:
             ensure_isolated(argv)  # joins the network (no return)
@@ -322,9 +341,13 @@ def record(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = Recorder(pathlib.Path(args.out), topics, 'zstd' if args.zstd else 'none',
-                    args.flush_every, custom, args.viewer_socket,
-                    {'auto': None, 'yes': True, 'no': False}[args.folder_metadata])
+    try:
+        node = Recorder(out, topics, 'zstd' if args.zstd else 'none', args.flush_every, custom,
+                        args.viewer_socket,
+                        {'auto': None, 'yes': True, 'no': False}[args.folder_metadata])
+    except FileExistsError:   # made since the check: by another recorder
+        print(f'record: error: {out_problem(out)}', file=sys.stderr)
+        return 2
     set_scheduling(args.scheduling)   # every thread, the middleware's too (started by now)
     try:
         while not stop['now']:

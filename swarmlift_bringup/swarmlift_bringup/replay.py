@@ -25,12 +25,11 @@ import sys
 import time
 
 import rclpy
-from mcap.reader import make_reader
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from swarmlift_bringup import viewer
-from swarmlift_bringup.bag import parse_qos, require_finished
+from swarmlift_bringup.bag import DamagedBag, open_reader, parse_qos, reading, require_finished
 from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import isolation
 from swarmlift_ros.convert import message_class
@@ -121,7 +120,11 @@ def main(argv: list[str] | None = None) -> int:
         ensure_isolated()
     require_isolated('replay')
     try:
-        return _replay(args)
+        with reading(args.bag):
+            return _replay(args)
+    except DamagedBag as exc:
+        print(f'replay: error: {exc}', file=sys.stderr)
+        return 2
     finally:
         viewer.wait_server()
 
@@ -143,7 +146,7 @@ def _replay(args) -> int:
     sent = 0
     try:
         with open(args.bag, 'rb') as f:
-            summary = make_reader(f).get_summary()
+            summary = open_reader(f).get_summary()
         for ch in summary.channels.values():
             if args.topics and ch.topic not in args.topics:
                 continue
@@ -160,18 +163,23 @@ def _replay(args) -> int:
             print(f'replay: error: after {args.wait:g} s, fewer than {args.wait_for_subscribers}'
                   f' subscribers matched on {", ".join(missing)}', file=sys.stderr)
             return 1
+        print(f'replay: {args.bag}: {len(pubs)} topics at {args.rate:g} times the recorded '
+              'pace', flush=True)
         while True:
             with open(args.bag, 'rb') as f:
-                reader = make_reader(f)
+                reader = open_reader(f)
                 t0 = wall0 = None
                 for _, channel, message in reader.iter_messages(topics=list(pubs),
                                                                 log_time_order=True):
                     if t0 is None:
                         t0, wall0 = message.log_time, time.monotonic()
                     due = wall0 + (message.log_time - t0) * 1e-9 / args.rate
-                    delay = due - time.monotonic()
-                    if delay > 0:
-                        time.sleep(delay)
+                    # in slices: rclpy's handler of a SIGTERM only shuts the context down,
+                    # and a long gap (a slow --rate) slept whole ignored it until its end
+                    while (delay := due - time.monotonic()) > 0:
+                        time.sleep(min(delay, 0.1))
+                        if not rclpy.ok():
+                            raise KeyboardInterrupt
                     try:
                         pubs[channel.topic].publish(message.data)
                         if out is not None:
