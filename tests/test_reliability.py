@@ -114,7 +114,7 @@ def test_a_run_folder_that_holds_files_or_cannot_be_written_is_refused(script, t
     (earlier / 'run.mcap').write_bytes(b'the earlier run')
     (tmp_path / 'a_file').write_text('x')
     for run_dir, needle in ((earlier, 'holds files already'), (tmp_path / 'a_file', 'a file'),
-                            ('/proc/no_such/run', 'cannot write there')):
+                            ('/proc/no_such/run', 'cannot write in')):
         res = subprocess.run([str(ROOT / 'scripts' / script), 'nominal', '--duration', '1',
                               '--run-dir', str(run_dir)], capture_output=True, text=True,
                              timeout=120)
@@ -261,6 +261,32 @@ def test_a_second_writer_is_refused_and_a_damaged_bag_is_named_as_such(tmp_path,
                              capture_output=True, text=True, timeout=120)
         assert res.returncode == 2 and 'a damaged MCAP file' in res.stderr, (argv, res.stderr)
         assert 'crc validation failed' in res.stderr and 'Traceback' not in res.stderr, argv
+
+
+def test_outputs_that_cannot_be_written_and_topics_not_in_the_bag_are_refused(short_bag,
+                                                                              tmp_path):
+    """plot --out-dir, animate --out and simulate --out where nothing can be written (a
+    traceback; simulate's after the whole run), and replay --topics of a topic the bag does
+    not have (it published nothing, exit 0): exit 2 with the reason, before the work."""
+    nowhere = '/proc/no_such_folder'
+    for argv, needle in (
+            (['plot', short_bag, '--out-dir', nowhere], f'cannot write in {nowhere}'),
+            (['animate', short_bag, '--out', f'{nowhere}/a.gif'], f'cannot write in {nowhere}'),
+            (['simulate', 'nominal', '--duration', '150', '--out', f'{nowhere}/run.npz'],
+             f'cannot write in {nowhere}'),
+            (['replay', short_bag, '--topics', '/no_such_topic', '/clock'],
+             '--topics: /no_such_topic: not in the bag (it has /agent_1/cmd')):
+        t0 = time.monotonic()
+        res = subprocess.run([str(ROOT / 'scripts' / argv[0]), *map(str, argv[1:])],
+                             capture_output=True, text=True, timeout=120)
+        assert res.returncode == 2 and needle in res.stderr, (argv, res.stderr)
+        assert 'Traceback' not in res.stderr, argv
+        if argv[0] == 'simulate':   # refused at once, not after 150 s of sim
+            assert time.monotonic() - t0 < 20, time.monotonic() - t0
+    res = subprocess.run([str(ROOT / 'scripts' / 'simulate'), 'nominal', '--duration', '0.1',
+                          '--out', str(tmp_path / 'new' / 'run.npz'), '--quiet'],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0 and (tmp_path / 'new' / 'run.npz').is_file(), res.stderr
 
 
 def test_a_sigterm_ends_a_replay_in_a_long_gap_between_messages(procs, short_bag):

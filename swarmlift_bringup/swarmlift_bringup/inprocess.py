@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import pathlib
 import sys
 import time
 from dataclasses import dataclass
@@ -25,6 +26,7 @@ from swarmlift.scenario import (
 )
 from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
+from swarmlift_bringup.files import folder_problem
 from swarmlift_ros.scenarios import load
 
 
@@ -101,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f'simulate: error: {exc}', file=sys.stderr)
         return 2
     problem = check_duration(args.duration, '--duration')
+    if not problem and args.out:   # before the run, not after it
+        problem = folder_problem(pathlib.Path(args.out).absolute().parent)
+        problem = problem and f'--out {args.out}: {problem}'
     if problem:
         print(f'simulate: error: {problem}', file=sys.stderr)
         return 2

@@ -50,6 +50,7 @@ from swarmlift_bringup.bag import (
     schema_text,
     stamp_offset,
 )
+from swarmlift_bringup.files import folder_problem
 from swarmlift_bringup.runfolder import RunFolder, latest, runs_root
 from swarmlift_ros import diagnostics, process, rosnet
 from swarmlift_ros import qos as swarm_qos
@@ -267,11 +268,8 @@ def out_problem(out: pathlib.Path) -> str | None:
     if out.exists():
         return f'--out {out}: exists already (a bag? a second writer damages it); give a ' \
             'new file'
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        return f'--out {out}: cannot make its folder ({exc.strerror})'
-    return None
+    problem = folder_problem(out.parent)
+    return f'--out {out}: {problem}' if problem else None
 
 
 def record(argv: list[str] | None = None) -> int:

@@ -147,6 +147,12 @@ def _replay(args) -> int:
     try:
         with open(args.bag, 'rb') as f:
             summary = open_reader(f).get_summary()
+        in_bag = {ch.topic for ch in summary.channels.values()}
+        unknown = sorted(set(args.topics or ()) - in_bag)
+        if unknown:
+            print(f'replay: error: --topics: {", ".join(unknown)}: not in the bag (it has '
+                  f'{", ".join(sorted(in_bag))})', file=sys.stderr)
+            return 2
         for ch in summary.channels.values():
             if args.topics and ch.topic not in args.topics:
                 continue

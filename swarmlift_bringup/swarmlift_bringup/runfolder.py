@@ -26,7 +26,7 @@ import os
 import pathlib
 import time
 
-from swarmlift_bringup.files import write_atomic
+from swarmlift_bringup.files import folder_problem, write_atomic
 from swarmlift_ros import isolation
 
 RUNS_ENV = 'SWARMLIFT_RUNS'
@@ -50,14 +50,8 @@ def new_folder_problem(path: str | os.PathLike) -> str | None:
     if p.is_dir() and any(p.iterdir()):
         return f'--run-dir {p}: holds files already (an earlier run?); give a new or empty ' \
             'folder'
-    try:
-        p.mkdir(parents=True, exist_ok=True)
-        probe = p / '.writable'
-        probe.touch()
-        probe.unlink()
-    except OSError as exc:
-        return f'--run-dir {p}: cannot write there ({exc.strerror})'
-    return None
+    problem = folder_problem(p)
+    return f'--run-dir {p}: {problem}' if problem else None
 
 
 def latest() -> pathlib.Path:
