@@ -192,3 +192,29 @@ def test_an_installed_workspace_runs_without_the_source_tree(tmp_path):
     assert simulate.returncode == 0 and (work / 'c1.npz').is_file(), simulate.stderr
     for node in ('sim_node', 'agent_node'):  # what ros2 run would start
         assert (install / node / 'lib' / node / node).is_file(), node
+
+
+def test_the_lock_pins_every_package_pip_installed():
+    """requirements.lock holds an exact pin of every distribution pip installed in the venv
+    (the ones pip itself brings, pip and setuptools, aside; the ros-* wheels' internal dists
+    are not pip's): a dependency missing from it (colcon-core's pytest-rerunfailures, rosbags'
+    typing_extensions) was installed at whatever version the index had that day."""
+    import re
+    from importlib import metadata
+
+    def norm(name):
+        return re.sub(r'[-_.]+', '-', name).lower()
+
+    lock = {}
+    for line in (ROOT / 'requirements.lock').read_text().splitlines():
+        line = line.split('#')[0].strip()
+        if '==' in line:
+            name, version = line.split('==', 1)
+            lock[norm(name)] = version.strip()
+    unpinned = {}
+    for dist in metadata.distributions():
+        name = norm(dist.metadata['Name'])
+        if (dist.read_text('INSTALLER') or '').strip() == 'pip' and \
+                name not in ('pip', 'setuptools') and lock.get(name) != dist.version:
+            unpinned[name] = (dist.version, lock.get(name))
+    assert not unpinned, f'installed (version, pinned): {unpinned}'
