@@ -124,8 +124,10 @@ def test_a_run_folder_that_holds_files_or_cannot_be_written_is_refused(script, t
     assert (earlier / 'run.mcap').read_bytes() == b'the earlier run'
     from swarmlift_bringup.runfolder import new_folder_problem
     assert new_folder_problem(tmp_path / 'new' / 'run') is None
-    assert (tmp_path / 'new' / 'run').is_dir()
+    assert not (tmp_path / 'new').exists()   # checked, not made: a later check may refuse
+    (tmp_path / 'new' / 'run').mkdir(parents=True)
     assert new_folder_problem(tmp_path / 'new' / 'run') is None   # empty: taken
+    assert 'is not a folder' in new_folder_problem(tmp_path / 'a_file' / 'run')
 
 
 # --- run files ----------------------------------------------------------------------------------

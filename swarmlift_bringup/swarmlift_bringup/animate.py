@@ -27,7 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from swarmlift_bringup.bag import open_reader, reading, require_finished  # noqa: E402
-from swarmlift_bringup.files import folder_problem  # noqa: E402
+from swarmlift_bringup.files import folder_problem, make_folder  # noqa: E402
 from swarmlift_bringup.runfolder import RunFolder  # noqa: E402
 from swarmlift_ros import scene as kinds  # noqa: E402
 
@@ -190,14 +190,15 @@ def main(argv: list[str] | None = None) -> int:
         print('animate: error: --out must be a .gif or .mp4, or a .png with --frame',
               file=sys.stderr)
         return 2
-    problem = folder_problem(out.absolute().parent)
-    if problem:
-        print(f'animate: error: --out {out}: {problem}', file=sys.stderr)
-        return 2
     if out.suffix == '.mp4' and shutil.which('ffmpeg') is None:
         print('animate: error: .mp4 needs ffmpeg (not found); write a .gif instead',
               file=sys.stderr)
         return 2
+    problem = folder_problem(out.absolute().parent)
+    if problem:
+        print(f'animate: error: --out {out}: {problem}', file=sys.stderr)
+        return 2
+    make_folder(out)
     centre, half = extent(frames)
     fig = plt.figure(figsize=(8, 6.5))
     ax = fig.add_subplot(projection='3d')

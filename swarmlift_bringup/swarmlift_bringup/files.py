@@ -23,14 +23,24 @@ def write_atomic(path: str | os.PathLike, text: str) -> None:
 
 
 def folder_problem(folder: str | os.PathLike) -> str | None:
-    """Why nothing can be written in ``folder`` (None: it can; it then exists): checked before
-    the work whose output goes there, not after it."""
-    folder = pathlib.Path(folder)
+    """Why nothing can be written in ``folder`` (None: it can): checked before the work whose
+    output goes there, not after it. Makes nothing: a folder still to be made is checked in
+    its nearest existing parent (the writer makes it, ``make_folder``)."""
+    folder = pathlib.Path(folder).absolute()
+    where = next(a for a in (folder, *folder.parents) if a.exists())
+    if not where.is_dir():
+        return f'cannot write in {folder} ({where} is not a folder)'
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        probe = folder / f'.writable.{os.getpid()}'
+        probe = where / f'.writable.{os.getpid()}'
         probe.touch()
         probe.unlink()
     except OSError as exc:
         return f'cannot write in {folder} ({exc.strerror})'
     return None
+
+
+def make_folder(path: str | os.PathLike) -> pathlib.Path:
+    """The folder of the output file ``path``, made if need be; returns ``path``."""
+    path = pathlib.Path(path)
+    path.absolute().parent.mkdir(parents=True, exist_ok=True)
+    return path

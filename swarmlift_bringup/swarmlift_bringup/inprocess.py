@@ -26,7 +26,7 @@ from swarmlift.scenario import (
 )
 from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
-from swarmlift_bringup.files import folder_problem
+from swarmlift_bringup.files import folder_problem, make_folder
 from swarmlift_ros.scenarios import load
 
 
@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     for line in res.summary.lines():
         print(line)
     if args.out:
-        trajectory.save(args.out, res.traj, sc)
+        trajectory.save(make_folder(args.out), res.traj, sc)
         print(f'trajectories written to {args.out}')
     return 0
 

@@ -641,7 +641,7 @@ def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
             auth.read_secret(args.auth_key)
         except auth.AuthError as exc:
             problems.append(f'--auth-key: {exc}')
-    if not problems and args.run_dir:   # last: it makes the folder (nothing else is made)
+    if args.run_dir:
         problems += filter(None, [new_folder_problem(args.run_dir)])
     return problems
 

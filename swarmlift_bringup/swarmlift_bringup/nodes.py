@@ -116,7 +116,7 @@ def sim(argv: list[str] | None = None) -> int:
     if not 0.1 <= args.startup_timeout <= 600:
         problems.append(f'--startup-timeout must be in [0.1, 600] s, got {args.startup_timeout}')
     key = auth_key(args, problems)
-    if not problems and args.run_dir:   # last: it makes the folder (nothing else is made)
+    if args.run_dir:
         problems += filter(None, [new_folder_problem(args.run_dir)])
     if problems:
         return _fail('sim_node', problems)

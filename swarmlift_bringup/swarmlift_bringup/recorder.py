@@ -50,7 +50,7 @@ from swarmlift_bringup.bag import (
     schema_text,
     stamp_offset,
 )
-from swarmlift_bringup.files import folder_problem
+from swarmlift_bringup.files import folder_problem, make_folder
 from swarmlift_bringup.runfolder import RunFolder, latest, runs_root
 from swarmlift_ros import diagnostics, process, rosnet
 from swarmlift_ros import qos as swarm_qos
@@ -262,7 +262,7 @@ class Recorder(Node):
 
 
 def out_problem(out: pathlib.Path) -> str | None:
-    """What keeps ``out`` from being a new bag (None: nothing; its folder then exists). An
+    """What keeps ``out`` from being a new bag (None: nothing). An
     existing file is refused, as ``ros2 bag record`` refuses an existing output: a second
     writer on a bag, the mission's own say, damages it."""
     if out.exists():
@@ -340,8 +340,8 @@ def record(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     try:
-        node = Recorder(out, topics, 'zstd' if args.zstd else 'none', args.flush_every, custom,
-                        args.viewer_socket,
+        node = Recorder(make_folder(out), topics, 'zstd' if args.zstd else 'none',
+                        args.flush_every, custom, args.viewer_socket,
                         {'auto': None, 'yes': True, 'no': False}[args.folder_metadata])
     except FileExistsError:   # made since the check: by another recorder
         print(f'record: error: {out_problem(out)}', file=sys.stderr)

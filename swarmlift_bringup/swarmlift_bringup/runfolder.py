@@ -40,10 +40,9 @@ def runs_root() -> pathlib.Path:
 
 
 def new_folder_problem(path: str | os.PathLike) -> str | None:
-    """What keeps ``path`` from being a new run's folder (None: nothing; the folder then
-    exists, empty). A folder that holds files already is refused, as ``ros2 bag record``
-    refuses an existing output folder: a new run would overwrite an earlier one's bag, logs
-    and record."""
+    """What keeps ``path`` from being a new run's folder (None: nothing). A folder that holds
+    files already is refused, as ``ros2 bag record`` refuses an existing output folder: a new
+    run would overwrite an earlier one's bag, logs and record. Makes nothing."""
     p = pathlib.Path(path)
     if p.exists() and not p.is_dir():
         return f'--run-dir {p}: a file, not a folder'
