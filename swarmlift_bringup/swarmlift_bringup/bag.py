@@ -23,6 +23,7 @@ This module does not import rclpy: it writes and reads bytes; the recorder node 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import pathlib
 import re
@@ -32,9 +33,11 @@ from typing import IO
 
 import yaml
 from ament_index_python.packages import get_package_share_directory
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
+from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap.writer import CompressionType, Writer
+from zstandard import ZstdError
 
 SEPARATOR = '=' * 80
 MAGIC = b'\x89MCAP0\r\n'
@@ -58,23 +61,15 @@ class DamagedBag(ValueError):
         super().__init__(f'{path}: a damaged MCAP file, its records do not read ({exc})')
 
 
+@contextlib.contextmanager
 def reading(path: str | pathlib.Path):
     """A context in which what reading a damaged file raises (the mcap reader's errors, bytes
     that are not the text or the layout a record says) becomes a DamagedBag naming ``path``."""
-    import contextlib
-
-    from mcap.exceptions import McapError
-    from mcap.stream_reader import CRCValidationError
-    from zstandard import ZstdError
-
-    @contextlib.contextmanager
-    def ctx():
-        try:
-            yield
-        except (McapError, CRCValidationError, UnicodeDecodeError, struct.error, EOFError,
-                ZstdError) as exc:
-            raise DamagedBag(path, exc) from None
-    return ctx()
+    try:
+        yield
+    except (McapError, CRCValidationError, UnicodeDecodeError, struct.error, EOFError,
+            ZstdError) as exc:
+        raise DamagedBag(path, exc) from None
 
 
 def open_reader(f: IO[bytes], decoder_factories=()):
@@ -99,7 +94,6 @@ def begins_as_mcap(path: str | pathlib.Path) -> bool:
 
 def is_finished(path: str | pathlib.Path) -> bool:
     """Whether an MCAP file was finished: it ends with the footer's magic and has a summary."""
-    from mcap.exceptions import McapError
     path = pathlib.Path(path)
     try:
         with open(path, 'rb') as f:
