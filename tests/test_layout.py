@@ -127,9 +127,9 @@ def test_the_checks_see_an_undeclared_import(tmp_path):
 
 @pytest.mark.parametrize('modules_', [
     'swarmlift.physics swarmlift.sensing swarmlift.world swarmlift.controller '
-    'swarmlift.scenario swarmlift.metrics swarmlift.trajectory swarmlift.attitude',
+    'swarmlift.scenario swarmlift.metrics swarmlift.trajectory swarmlift.attitude swarmlift.files',
     'sim_node.command_guard sim_node.backpressure sim_node.settings',
-    'swarmlift_bringup.inprocess swarmlift_bringup.runfolder swarmlift_bringup.files',
+    'swarmlift_bringup.inprocess swarmlift_bringup.runfolder',
 ])
 def test_pure_modules_do_not_import_rclpy(modules_):
     code = (f'import sys, importlib; [importlib.import_module(m) for m in {modules_.split()!r}]; '

@@ -201,7 +201,7 @@ def test_leftover_process_is_detected():
 def test_run_files_are_replaced_atomically(tmp_path):
     # pids.json is polled by scripts while the launcher rewrites it: a reader in another
     # process must see a whole file every time (a plain write_text is seen empty or cut).
-    from swarmlift_bringup.files import write_atomic
+    from swarmlift.files import write_atomic
     target = tmp_path / 'pids.json'
     big = '{' + ', '.join(f'"agent_{k}": {100000 + k}' for k in range(2000)) + '}'
     write_atomic(target, big)

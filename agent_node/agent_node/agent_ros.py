@@ -46,6 +46,7 @@ from swarmlift_ros.process import (
     dump_stacks_on_signal,
     leave,
     overtaken_by_shutdown,
+    prepare_node,
     set_scheduling,
     settle_after_signal,
 )
@@ -371,6 +372,7 @@ def run(args=None) -> int:
     as it is (``main`` and swarmlift_bringup.nodes end the process with process.leave); only
     an error on its way out tears the node down, so that its traceback is printed."""
     require_isolated('agent_node')
+    prepare_node('agent_node', args)
     dump_stacks_on_signal()
     rclpy.init(args=args)
     node = executor = None

@@ -23,6 +23,7 @@ swarmlift_ros.wire, the commands waited for by swarmlift_ros.waitset (no executo
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import math
@@ -46,7 +47,7 @@ from payload_msgs.msg import Mission as MissionMsg
 from sim_node.backpressure import RecorderPacing, effective_lead
 from sim_node.command_guard import Rejections, SenderLock, command_problem
 from sim_node.settings import Mode, SettingsError, SimSettings
-from swarmlift import metrics, trajectory
+from swarmlift import files, metrics, trajectory
 from swarmlift.scenario import ScenarioError
 from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
@@ -57,6 +58,7 @@ from swarmlift_ros.process import (
     dump_stacks_on_signal,
     leave,
     overtaken_by_shutdown,
+    prepare_node,
     set_scheduling,
     settle_after_signal,
 )
@@ -180,9 +182,15 @@ class SimNode(Node):
         self.rejections = Rejections()
         self.events: list[dict] = []
         self.events_file = None
+        self.write_fault: str | None = None   # the first output the disk refused
         if cfg.run_dir is not None:
-            cfg.run_dir.mkdir(parents=True, exist_ok=True)
-            self.events_file = open(cfg.run_dir / 'events.jsonl', 'w', buffering=1)
+            try:
+                cfg.run_dir.mkdir(parents=True, exist_ok=True)
+                self.events_file = open(cfg.run_dir / 'events.jsonl', 'w', buffering=1)
+            except OSError as exc:
+                if not files.disk_fault(exc):
+                    raise
+                self._refused(cfg.run_dir / 'events.jsonl', exc)
 
         self.pub_clock = self.create_publisher(Clock, '/clock', qos.CLOCK)
         self.pub_mission = self.create_publisher(MissionMsg, '/mission', qos.MISSION)
@@ -293,7 +301,13 @@ class SimNode(Node):
             record = {'t': self.world.t, 'kind': int(kind), 'agent': agent_id, 'detail': detail}
             self.events.append(record)
             if self.events_file is not None:  # as it happens: what a kill of the sim leaves
-                self.events_file.write(json.dumps(record) + '\n')
+                try:
+                    self.events_file.write(json.dumps(record) + '\n')
+                except OSError as exc:
+                    if not files.disk_fault(exc):
+                        raise
+                    self._refused(self.events_file.name, exc)
+                    self.close_files()
             self.get_logger().info(f't = {self.world.t:.2f} s: {detail}')
 
     def _declare_lost(self, k: int) -> None:
@@ -379,14 +393,32 @@ class SimNode(Node):
         msg.header.stamp = convert.to_time(w.t)
         self.pub_diag.publish(msg)
 
+    def _refused(self, path, exc: OSError) -> None:
+        """Say once that the disk refused an output; the run goes on without it."""
+        if self.write_fault is None:
+            self.write_fault = files.fault_message(path, exc)
+            self.get_logger().error(self.write_fault)
+
     def _write_outputs(self, traj: dict, summary: metrics.Summary) -> None:
+        """Write trajectory.npz and summary.json; a file the disk refuses is not left half
+        written (``write_fault`` says which)."""
         run_dir = self.cfg.run_dir
         if run_dir is None:
             return
-        trajectory.save(run_dir / 'trajectory.npz', traj, self.sc)
-        (run_dir / 'summary.json').write_text(json.dumps({
-            'summary': summary.as_dict(), 'events': self.events,
-            'rejected_by_reason': self.rejections.by_reason}, indent=1))
+        text = json.dumps({'summary': summary.as_dict(), 'events': self.events,
+                           'rejected_by_reason': self.rejections.by_reason}, indent=1)
+        for path, write in ((run_dir / 'trajectory.npz',
+                             lambda p: trajectory.save(p, traj, self.sc)),
+                            (run_dir / 'summary.json', lambda p: files.write_atomic(p, text))):
+            try:
+                write(path)
+            except OSError as exc:
+                if not files.disk_fault(exc):
+                    raise
+                self._refused(path, exc)
+                with contextlib.suppress(OSError):
+                    path.unlink(missing_ok=True)
+                return
 
     # --- start ------------------------------------------------------------------------------
     def _recorder_ready(self) -> bool:
@@ -506,7 +538,7 @@ class SimNode(Node):
         self._write_outputs(traj, metrics.summarize_run(
             sc, traj, commands_rejected=self.rejections.total, real_time_factor=rtf))
         self.await_acks(ACK_WAIT)
-        return 0
+        return 0 if self.write_fault is None else files.WRITE_FAILED
 
     def await_acks(self, budget: float) -> None:
         """Until every reader of every topic has acknowledged what the sim sent (``budget``
@@ -605,8 +637,9 @@ class SimNode(Node):
 
     def close_files(self) -> None:
         if self.events_file is not None:
-            self.events_file.close()
-            self.events_file = None
+            events, self.events_file = self.events_file, None
+            with contextlib.suppress(OSError):   # a line the disk refused: said already
+                events.close()
 
     def close(self) -> None:
         self.close_files()
@@ -621,6 +654,7 @@ def run(args=None) -> int:
     left as it is (``main`` and swarmlift_bringup.nodes end the process with process.leave);
     only an error on its way out tears the nodes down, so that its traceback is printed."""
     require_isolated('sim_node')
+    prepare_node('sim_node', args)
     dump_stacks_on_signal()
     rclpy.init(args=args)
     node = None

@@ -20,6 +20,7 @@ import numpy as np
 import yaml
 
 from swarmlift.controller import ControlError, ControlParams, Mission
+from swarmlift.files import InputError, read_text, yaml_problem
 from swarmlift.physics_params import PhysicsError, PhysicsParams, check_rates, ring_anchors
 
 
@@ -225,14 +226,16 @@ def read_raw(path: str | pathlib.Path, _seen: tuple = (),
     if path in _seen:
         raise ScenarioError(str(path), [f'extends: cycle through {path.name}'])
     try:
-        loader = _UniqueKeyLoader(path.read_text())
+        loader = _UniqueKeyLoader(read_text(path, 'scenario file'))
         loader.name = str(path)
         try:
             data = loader.get_single_data()
         finally:
             loader.dispose()
+    except InputError as exc:
+        raise ScenarioError(str(path), [exc.reason]) from None
     except yaml.YAMLError as exc:
-        raise ScenarioError(str(path), [f'not valid YAML: {exc}']) from None
+        raise ScenarioError(str(path), [yaml_problem(exc)]) from None
     if not isinstance(data, dict):
         raise ScenarioError(str(path), ['the file must hold a mapping'])
     if 'extends' in data:
@@ -256,7 +259,7 @@ def _base_of(path: pathlib.Path, extends: str, bases: tuple[pathlib.Path, ...]) 
 def resolve(path: str | pathlib.Path) -> pathlib.Path:
     """An existing scenario file (shipped scenarios by name: swarmlift_ros.scenarios)."""
     p = pathlib.Path(path)
-    if not p.is_file():
+    if not p.exists():   # a folder or a FIFO is read_text's to refuse, with what it is
         raise ScenarioError(str(path), ['no such scenario file'])
     return p.resolve()
 

@@ -65,7 +65,9 @@ def main(argv=None) -> int:
     prog = {'cut': 'cut_link', 'restore': 'restore_link'}.get(args.action,
                                                              f'{args.action}_agent')
     run = RunFolder(args.run_dir)
-    pids, env = run.pids(), run.env()
+    # the launcher must be running: a pids.json it could not clear (a read-only disk) lists
+    # processes that have ended, whose PIDs may be another's by now
+    pids, env = run.pids(), run.running()
     if not pids or env is None:
         print(f'{prog}: error: no running mission in {run.path}', file=sys.stderr)
         return 2

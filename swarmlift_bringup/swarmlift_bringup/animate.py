@@ -26,8 +26,8 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from swarmlift.files import folder_problem, make_folder  # noqa: E402
 from swarmlift_bringup.bag import open_reader, reading, require_finished  # noqa: E402
-from swarmlift_bringup.files import folder_problem, make_folder  # noqa: E402
 from swarmlift_bringup.runfolder import RunFolder  # noqa: E402
 from swarmlift_ros import scene as kinds  # noqa: E402
 

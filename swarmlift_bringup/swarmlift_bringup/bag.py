@@ -39,6 +39,8 @@ from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap.writer import CompressionType, Writer
 from zstandard import ZstdError
 
+from swarmlift.files import ReservedFile, disk_fault, write_atomic
+
 SEPARATOR = '=' * 80
 MAGIC = b'\x89MCAP0\r\n'
 EARLY_METADATA = 'swarmlift'
@@ -260,7 +262,7 @@ class BagWriter:
     SIGKILL loses at most what came after the last flush."""
 
     path: pathlib.Path
-    compression: str = 'none'  # 'none' or 'zstd'
+    compression: str = 'zstd'  # 'zstd' or 'none'
     custom_data: dict = field(default_factory=dict)
     # the folder's metadata.yaml: True, this bag's (a run's first recorder); False, never (a
     # restarted recorder's: a bag of its own); None, when the folder has none yet or it is this
@@ -269,10 +271,13 @@ class BagWriter:
 
     # False: the file must not exist yet (a recorder's: two writers on one file damage it)
     overwrite: bool = True
+    # bytes held beside the bag, freed when the disk is full to write the last chunk and the
+    # summary (files.ReservedFile); ``fault`` then says so, and the writer is to finish
+    reserve: int = 0
 
     def __post_init__(self) -> None:
         self.path = pathlib.Path(self.path)
-        self._file: IO[bytes] = open(self.path, 'wb' if self.overwrite else 'xb')
+        self._file = ReservedFile(self.path, self.reserve, exclusive=not self.overwrite)
         comp = CompressionType.ZSTD if self.compression == 'zstd' else CompressionType.NONE
         self._writer = Writer(self._file, chunk_size=1 << 20, compression=comp)
         self._writer.start(profile='ros2', library='swarmlift recorder')
@@ -311,6 +316,11 @@ class BagWriter:
     def flush(self) -> None:
         self._writer.flush()
 
+    @property
+    def fault(self) -> str | None:
+        """Why the disk refused this bag (its reserve is spent then), or None."""
+        return self._file.fault
+
     def metadata(self) -> dict:
         firsts = [t.first_ns for t in self.topics.values() if t.first_ns is not None]
         lasts = [t.last_ns for t in self.topics.values() if t.last_ns is not None]
@@ -341,15 +351,21 @@ class BagWriter:
             return
         self._finished = True
         meta = yaml.safe_dump(self.metadata(), sort_keys=False)
-        self._writer.add_metadata('rosbag2', {'serialized_metadata': meta})
-        self._writer.finish()
-        self._file.close()
+        try:
+            self._writer.add_metadata('rosbag2', {'serialized_metadata': meta})
+            self._writer.finish()
+        finally:
+            self._file.close()
         # the bag folder's metadata.yaml, as rosbag2 leaves it (the metadata of every bag is
-        # inside its file too)
+        # inside its file too, so a disk that refuses it loses nothing)
         side = self.path.with_name(METADATA_FILE)
         if self.folder_metadata or self.folder_metadata is None and (
                 not side.exists() or _bag_files(side) == [self.path.name]):
-            side.write_text(meta)
+            try:
+                write_atomic(side, meta)
+            except OSError as exc:
+                if not disk_fault(exc):
+                    raise
 
 
 def _bag_files(metadata_yaml: pathlib.Path) -> list[str] | None:

@@ -66,6 +66,7 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
+from swarmlift.files import InputError, read_yaml
 from swarmlift.scenario import ScenarioError, build, validate
 
 SPEC_KEYS = {'name', 'description', 'base', 'seed', 'cases', 'duration', 'vary', 'success'}
@@ -164,9 +165,9 @@ def load_spec(path: str | os.PathLike) -> Spec:
     from swarmlift_ros.scenarios import read_raw, resolve
     src = str(path)
     try:
-        raw = yaml.safe_load(pathlib.Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise SpecError(src, [f'cannot read: {exc}']) from None
+        raw = read_yaml(path, 'campaign spec')
+    except InputError as exc:
+        raise SpecError(src, [exc.reason]) from None
     if not isinstance(raw, dict):
         raise SpecError(src, ['must be a mapping'])
     errors = [f'{k}: unknown key (allowed: {sorted(SPEC_KEYS)})' for k in raw

@@ -17,6 +17,7 @@ import numpy as np
 
 from swarmlift import metrics, trajectory
 from swarmlift.controller import AgentController
+from swarmlift.files import folder_problem, make_folder
 from swarmlift.scenario import (
     FailureKind,
     FailureSchedule,
@@ -26,7 +27,6 @@ from swarmlift.scenario import (
 )
 from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
-from swarmlift_bringup.files import folder_problem, make_folder
 from swarmlift_ros.scenarios import load
 
 

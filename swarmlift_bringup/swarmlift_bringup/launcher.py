@@ -11,17 +11,20 @@ parameter files, logs, ``pids.json`` (for scripts/kill_agent), the sim's events,
 Exit codes (ExitCode): 0 the mission completed and every bag is finished; 1 a process failed
 on its own (an agent crashed, or a process could not be started); 2 bad input; 3 the mission
 completed but a bag was never finished (its recorder was killed): a recovered copy was made
-beside it; 4 the sim died (killed or failed): no summary, the bags are kept; 130 interrupted
-(Ctrl-C or SIGTERM).
+beside it; 4 the sim died (killed or failed): no summary, the bags are kept; 5 a file of the
+run could not be written (the disk is full or read-only): stopped as on Ctrl-C, every bag
+finished or recovered as far as the disk allows; 130 interrupted (Ctrl-C or SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import enum
 import math
 import os
 import pathlib
+import shutil
 import signal
 import subprocess
 import sys
@@ -30,6 +33,7 @@ import time
 import yaml
 
 from sim_node.settings import Mode
+from swarmlift import files
 from swarmlift.scenario import (
     FailureEvent,
     FailureKind,
@@ -41,7 +45,7 @@ from swarmlift.scenario import (
 from swarmlift_bringup import viewer
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
 from swarmlift_bringup.procs import DEADLINE, ChildProcesses
-from swarmlift_bringup.runfolder import RunFolder, new_folder_problem
+from swarmlift_bringup.runfolder import RunFolder, new_folder_problem, runs_root
 from swarmlift_ros import auth, convert, diagnostics, hosts, isolation, rosnet
 from swarmlift_ros.process import STACKS, arm_exit_deadline, interruptible, stop_on_signals
 from swarmlift_ros.scenarios import load
@@ -67,6 +71,16 @@ MONITOR_DRAIN = 200
 # set for the launcher's own re-exec into a fresh namespace (--hosts): the switch and the hosts
 # are made there, never in a namespace others share (the test suite's, scripts/rosnet's)
 OWN_NAMESPACE = 'SWARMLIFT_LAUNCHER_OWN_NETNS'
+# bytes a run folder's filesystem must have free to start: a short recorded mission (its bag
+# about 0.25 MB per agent and sim minute, with zstd) and the recorder's reserve (BAG_RESERVE)
+MIN_FREE_RECORDED = 16 << 20
+MIN_FREE = 1 << 20
+# bytes below which the launcher stops the mission as on Ctrl-C: the ends (a bag's last chunk
+# and summary from the recorder's own reserve, pids.json and status.json in place) need no more
+LOW_SPACE = 1 << 20
+# MB per agent and sim minute of a recorded bag, measured on case 1 (docs/reliability.md):
+# the warning when the whole mission will not fit
+BAG_RATE = {True: 2.2, False: 8.8}   # compressed or not
 
 
 class ExitCode(enum.IntEnum):
@@ -75,6 +89,7 @@ class ExitCode(enum.IntEnum):
     BAD_INPUT = 2
     BAG_RECOVERED = 3
     SIM_DIED = 4
+    WRITE_FAILED = files.WRITE_FAILED
     INTERRUPTED = 130
 
 
@@ -89,11 +104,11 @@ def sim_argv(run: RunFolder) -> list[str]:
             str(run.sim_params)]
 
 
-def recorder_argv(run: RunFolder, sc: Scenario, zstd: bool, index: int,
+def recorder_argv(run: RunFolder, sc: Scenario, compress: bool, index: int,
                   viewer_socket: str = '', scheduling: str = 'normal') -> list[str]:
     return [sys.executable, '-m', 'swarmlift_bringup.recorder', '--out', str(run.bag(index)),
             '--swarm-size', str(sc.physics.n), '--scenario', str(run.scenario)] + \
-        (['--zstd'] if zstd else []) + \
+        ([] if compress else ['--no-compress']) + \
         (['--viewer-socket', viewer_socket] if viewer_socket else []) + \
         ['--folder-metadata', 'yes' if index == 0 else 'no', '--scheduling', scheduling]
 
@@ -201,7 +216,7 @@ class Launcher:
         self.n = sc.physics.n
         self.procs = ChildProcesses()
         self.run_folder = RunFolder(args.run_dir) if args.run_dir else RunFolder.new(sc.name)
-        self.run_folder.create()
+        self.made_folder = not self.run_folder.path.exists()
         self.duration = sc.duration if args.duration is None else args.duration
         extra = [FailureEvent(t, k, FailureKind.LOSE) for k, t in args.kill_agent] + \
             [FailureEvent(t, k, FailureKind.RESTART) for k, t in args.restart_agent]
@@ -213,7 +228,7 @@ class Launcher:
                                   [(t, k, True) for k, t in args.restore_link])
         self.recorder_starts = 0
         self.sim_time = 0.0  # as the monitor last heard it
-        self.logs: dict[str, object] = {}
+        self.fault: str | None = None   # the first file the disk refused (ExitCode.WRITE_FAILED)
 
     @property
     def run_dir(self):
@@ -224,8 +239,19 @@ class Launcher:
             print(f'[run_mission] {text}', flush=True)
 
     # --- files and processes -----------------------------------------------------------------
+    def _unmake_folder(self) -> None:
+        """Remove what the launcher wrote of a run that never started (its folder was new or
+        empty: new_folder_problem)."""
+        with contextlib.suppress(OSError):
+            if self.made_folder:
+                shutil.rmtree(self.run_dir)
+            else:
+                for child in self.run_dir.iterdir():
+                    shutil.rmtree(child) if child.is_dir() else child.unlink()
+
     def _write_files(self) -> None:
         sc, run = self.sc, self.run_folder
+        run.create()
         mode = (Mode.REALTIME if self.args.realtime else Mode.LOCKSTEP).value
         # the scenario as merged and validated: what the sim runs and the bag keeps
         run.scenario.write_text(yaml.safe_dump(sc.raw, sort_keys=False))
@@ -255,18 +281,48 @@ class Launcher:
         return str(auth.write_secret(self.run_folder.path / 'auth.key'))
 
     def _write_pids(self) -> None:
-        self.run_folder.write_pids({name: c.pid for name, c in self.procs.children.items()
-                                    if c.alive()})
+        self._guarded(self.run_folder / 'pids.json', self.run_folder.write_pids,
+                      {name: c.pid for name, c in self.procs.children.items() if c.alive()})
 
-    def _log(self, name: str):
-        if name not in self.logs:
-            self.logs[name] = open(self.run_folder.log(name), 'ab')
-        return self.logs[name]
+    def _guarded(self, path, write, *args) -> bool:
+        """Run ``write(*args)`` (of ``path``); a disk that refuses it becomes ``self.fault``,
+        which stops the mission, instead of a traceback. Returns whether it was written."""
+        try:
+            write(*args)
+            return True
+        except OSError as exc:
+            if not files.disk_fault(exc):
+                raise
+            if self.fault is None:
+                self.fault = files.fault_message(path, exc)
+            return False
+
+    def _space_fault(self) -> str | None:
+        """Why the run folder's filesystem is too full to go on (None: it is not)."""
+        free = files.free_bytes(self.run_dir)
+        if 0 <= free < LOW_SPACE:
+            return f'out of space: {files.megabytes(free)} free on the filesystem of ' \
+                f'{self.run_dir} (at least {files.megabytes(LOW_SPACE)} must stay free)'
+        return None
+
+    def _child_fault(self) -> str | None:
+        """Why a child stopped because the disk refused its file (None: none did)."""
+        for name, what in (('sim', 'its events, trajectory or summary'),
+                           (RECORDER, 'its bag')):
+            child = self.procs.children.get(name)
+            if child is not None and not child.alive() and \
+                    child.popen.returncode == ExitCode.WRITE_FAILED:
+                return f'the {name} could not write {what} in {self.run_dir} ' \
+                    f'({files.megabytes(files.free_bytes(self.run_dir))} free; see ' \
+                    f'{self.run_folder.log(name)})'
+        return None
 
     def _start(self, name: str, argv: list[str], deadline: float = DEADLINE,
                env: dict[str, str] | None = None) -> int:
-        child = self.procs.start(name, argv, env=env, stdout=self._log(name),
-                                 stderr=subprocess.STDOUT, deadline=deadline)
+        # the child holds its log open, the launcher does not: its open files stay few
+        with open(self.run_folder.log(name), 'ab') as log:
+            child = self.procs.start(name, argv, env=env, stdout=log,
+                                     stderr=subprocess.STDOUT, deadline=deadline)
         self.killed_by_us.discard(name)
         self._write_pids()
         return child.pid
@@ -302,7 +358,7 @@ class Launcher:
     def start_recorder(self) -> int:
         index = self.recorder_starts
         self.recorder_starts += 1
-        return self._start(RECORDER, recorder_argv(self.run_folder, self.sc, self.args.zstd,
+        return self._start(RECORDER, recorder_argv(self.run_folder, self.sc, self.args.compress,
                                                    index, os.environ.get(viewer.SOCKET_ENV, ''),
                                                    self.args.scheduling),
                            deadline=RECORDER_DEADLINE)
@@ -323,7 +379,10 @@ class Launcher:
             os.environ.update(hosts.host_env(
                 hosts.address(hosts.SIM_HOST), int(os.environ['ROS_DOMAIN_ID']),
                 self.args.discovery, [h.addr for h in self.hosts.agents.values()]))
-        self._write_files()
+        if not self._guarded(self.run_dir, self._write_files):
+            self._unmake_folder()
+            self.say(f'{self.fault}: nothing started')
+            return int(ExitCode.WRITE_FAILED)
         if self.args.discovery == 'server':   # first: every participant is its client
             argv, env = hosts.discovery_server_argv()
             self._start(DISCOVERY_SERVER, argv, env=env)
@@ -392,13 +451,18 @@ class Launcher:
                          f'{self.n - len(monitor.lost)}/{self.n}')
             if monitor.sim_time != self.sim_time and now - last_status >= 0.5:
                 last_status = now
-                self.run_folder.write_status({'sim_time': monitor.sim_time,
-                                              'agents_live': self.n - len(monitor.lost),
-                                              'recorder': self._recorder_status(monitor)})
+                run = self.run_folder
+                self._guarded(run / 'status.json', run.write_status, {
+                    'sim_time': monitor.sim_time, 'agents_live': self.n - len(monitor.lost),
+                    'recorder': self._recorder_status(monitor)})
                 if self.hosts is not None:
-                    self.run_folder.add_links({'t': monitor.sim_time, 'wall': now,
-                                               'links': self.hosts.counters()})
+                    self._guarded(run.links, run.add_links, {
+                        't': monitor.sim_time, 'wall': now, 'links': self.hosts.counters()})
             self.sim_time = monitor.sim_time
+            self.fault = self.fault or self._child_fault() or self._space_fault()
+            if self.fault:
+                self.say(f'{self.fault}: stopping every process at t = {self.sim_time:.2f} s')
+                return ExitCode.WRITE_FAILED
             sim = self.procs.children['sim']
             if not sim.alive():
                 return ExitCode.OK if sim.popen.returncode == 0 else ExitCode.SIM_DIED
@@ -458,7 +522,7 @@ class Launcher:
             except Exception as exc:  # noqa: BLE001 - a request must never end the mission
                 ok, message, pid = False, f'could not start {name}: {exc}', None
             self.say(f'start request for {name}: {message}')
-            self.run_folder.answer(request, ok, message, pid)
+            self._guarded(request, self.run_folder.answer, request, ok, message, pid)
 
     def _start_on_request(self, name: str) -> tuple[bool, str, int | None]:
         if name == RECORDER:
@@ -488,9 +552,16 @@ class Launcher:
         if RECORDER in self.procs.children:  # it drains what is queued, then finishes the bag
             self.procs.stop(RECORDER, timeout=RECORDER_STOP)
         self.procs.stop_all()
-        for f in self.logs.values():
-            f.close()
-        self.run_folder.write_pids({})
+        # pids.json and status.json say that nothing runs any more, even on a full disk (in
+        # place); a read-only one keeps the last: kill_agent and start_agent check the launcher
+        run = self.run_folder
+        for path, write, data in (
+                (run / 'pids.json', run.write_pids, {}),
+                (run / 'status.json', run.write_status, {
+                    'sim_time': self.sim_time, 'agents_live': 0, 'recorder': None,
+                    'ended': True})):
+            if path.parent.exists() and not self._guarded(path, write, data):
+                self.say(f'could not update {path.name}: {self.fault}')
 
     # --- what the user is told at the end ------------------------------------------------------
     def _report(self, code: ExitCode) -> int:
@@ -500,7 +571,13 @@ class Launcher:
             self.say(f'the sim died ({describe_exit(rc)}) at about t = {self.sim_time:.2f} s: '
                      f"no trajectory and no summary. Kept: the sim's events in {run.events}, "
                      f'the logs in {run.path} (see {run.log("sim")})')
+        if code == ExitCode.WRITE_FAILED:
+            self.say(f'stopped: {self.fault}. Kept: what each process wrote before, in '
+                     f'{run.path}; free some space (or give --run-dir on another disk) and run '
+                     'again')
         bags_ok = self._check_bags()
+        if code == ExitCode.WRITE_FAILED and run.bag(0).exists():
+            self.say(f'scripts/summary {run.bag(0)} reads the mission as far as the bag goes')
         if code != ExitCode.OK:
             return int(code)
         data = self._summary()
@@ -532,9 +609,25 @@ class Launcher:
                 continue
             all_finished = False
             fixed = bag.with_name(bag.stem + '.recovered.mcap')
-            # the first recorder's bag, recovered, is the folder's (metadata.yaml)
-            counts = recover(bag, fixed, folder_metadata=bag == self.run_folder.bag(0))
-            print(f'bag: {bag} was never finished (its recorder was killed); recovered '
+            room = files.copy_room(bag, bag.parent)
+            if room:   # a copy on a full disk would fail half way, and take the last space
+                print(f'bag: {bag} was never finished, and there is no room to recover it here '
+                      f'({room}); it is kept as it is: scripts/recover {bag} OUT, with OUT on a '
+                      'disk with room, makes the finished copy')
+                continue
+            try:
+                # the first recorder's bag, recovered, is the folder's (metadata.yaml)
+                counts = recover(bag, fixed, folder_metadata=bag == self.run_folder.bag(0))
+            except OSError as exc:
+                if not files.disk_fault(exc):
+                    raise
+                with contextlib.suppress(OSError):
+                    fixed.unlink(missing_ok=True)
+                print(f'bag: {bag} was never finished; its recovery failed '
+                      f'({files.fault_message(fixed, exc)}); it is kept as it is: '
+                      f'scripts/recover {bag} OUT, with OUT on a disk with room')
+                continue
+            print(f'bag: {bag} was never finished (its recorder was stopped); recovered '
                   f'{sum(counts.values())} messages into {fixed}')
         return all_finished
 
@@ -543,6 +636,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog='run_mission', description=__doc__.splitlines()[0],
                                  epilog='exit codes: 0 complete; 1 a process failed; 2 bad '
                                  'input; 3 complete, a bag had to be recovered; 4 the sim died; '
+                                 '5 a file could not be written (disk full or read-only); '
                                  '130 interrupted')
     ap.add_argument('scenario', nargs='?', default='case1_obstacle',
                     help='scenario file or shipped name (default: case1_obstacle)')
@@ -580,7 +674,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     'beside it); the trajectory is the same at any pace')
     ap.add_argument('--no-record', dest='record', action='store_false',
                     help='do not record run.mcap')
-    ap.add_argument('--zstd', action='store_true', help='zstd-compress the bag')
+    ap.add_argument('--no-compress', dest='compress', action='store_false',
+                    help='write the bag uncompressed (default: zstd chunks, about a fifth of '
+                    'the size)')
+    ap.add_argument('--zstd', action='store_true', help=argparse.SUPPRESS)   # the default now
     ap.add_argument('--run-dir', help='run folder (default: runs/<scenario>-<time>-<pid>)')
     ap.add_argument('--progress-every', type=float, default=5.0, help='wall s between lines')
     ap.add_argument('--quiet', action='store_true')
@@ -641,9 +738,28 @@ def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
             auth.read_secret(args.auth_key)
         except auth.AuthError as exc:
             problems.append(f'--auth-key: {exc}')
+    need = MIN_FREE_RECORDED if args.record else MIN_FREE
     if args.run_dir:
-        problems += filter(None, [new_folder_problem(args.run_dir)])
+        problems += filter(None, [new_folder_problem(args.run_dir, need)])
+    else:
+        problem = files.folder_problem(runs_root(), need)
+        if problem:
+            problems.append(f'the runs folder {runs_root()}: {problem}')
     return problems
+
+
+def space_warning(args: argparse.Namespace, sc: Scenario) -> str | None:
+    """A warning when the bag of the whole mission will not fit where it goes (the mission
+    then stops when the disk is full)."""
+    if not args.record:
+        return None
+    duration = sc.duration if args.duration is None else args.duration
+    need = BAG_RATE[args.compress] * sc.physics.n * duration / 60 * 1e6
+    free = files.free_bytes(args.run_dir or runs_root())
+    if 0 <= free < need:
+        return f'{files.megabytes(free)} free where the run goes, and the bag of this mission ' \
+            f'takes about {files.megabytes(int(need))}: it stops when the disk is full'
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -654,10 +770,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f'run_mission: error: {exc}', file=sys.stderr)
         return ExitCode.BAD_INPUT
     problems = check_args(args, sc)
+    problems += filter(None, [files.open_files_problem()])
     if problems:
         for p in problems:
             print(f'run_mission: error: {p}', file=sys.stderr)
         return ExitCode.BAD_INPUT
+    warning = space_warning(args, sc)
+    if warning:
+        print(f'run_mission: warning: {warning}', file=sys.stderr)
     if args.foxglove is not None and viewer.SOCKET_ENV not in os.environ:
         try:   # on the machine's loopback: before this process isolates itself
             viewer.start_server(args.foxglove)

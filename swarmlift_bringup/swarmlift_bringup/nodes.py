@@ -28,6 +28,7 @@ import tempfile
 import yaml
 
 from sim_node.settings import Mode
+from swarmlift.files import InputError, read_yaml
 from swarmlift.scenario import ScenarioError, check_duration
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
 from swarmlift_bringup.runfolder import RunFolder, new_folder_problem
@@ -173,8 +174,10 @@ def agent(argv: list[str] | None = None) -> int:
     params = None
     if args.params_file:
         params = pathlib.Path(args.params_file)
-        if not params.is_file():
-            problems.append(f'--params-file {params}: no such file')
+        try:
+            read_yaml(params, 'parameter file')
+        except InputError as exc:
+            problems.append(f'--params-file {exc}')
     else:
         try:
             sc = load(args.scenario)

@@ -143,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'plot: error: {exc}', file=sys.stderr)
         return 2
     out = pathlib.Path(args.out_dir) if args.out_dir else src.with_name(src.stem + '_plots')
-    from swarmlift_bringup.files import folder_problem
+    from swarmlift.files import folder_problem
     problem = folder_problem(out)
     if problem:
         print(f'plot: error: --out-dir: {problem}', file=sys.stderr)

@@ -1,6 +1,6 @@
 """recorder: record swarm topics to MCAP in rosbag2's layout (swarmlift_bringup.bag).
 
-    scripts/recorder [--out run.mcap] [--swarm-size N] [--topics /a /b ...] [--zstd]
+    scripts/recorder [--out run.mcap] [--swarm-size N] [--topics /a /b ...] [--no-compress]
     (scripts/record is the same command)
 
 Subscribes raw (serialized CDR) and writes the bytes as received, with the message's own stamp
@@ -42,6 +42,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from swarmlift.files import WRITE_FAILED, disk_fault, folder_problem, make_folder
 from swarmlift.scenario import ScenarioError
 from swarmlift_bringup import viewer
 from swarmlift_bringup.bag import (
@@ -50,13 +51,18 @@ from swarmlift_bringup.bag import (
     schema_text,
     stamp_offset,
 )
-from swarmlift_bringup.files import folder_problem, make_folder
 from swarmlift_bringup.runfolder import RunFolder, latest, runs_root
 from swarmlift_ros import diagnostics, process, rosnet
 from swarmlift_ros import qos as swarm_qos
 from swarmlift_ros.convert import message_class
 from swarmlift_ros.isolation import ensure_isolated, is_isolated, require_isolated
-from swarmlift_ros.process import SCHEDULING, arm_exit_deadline, leave, set_scheduling
+from swarmlift_ros.process import (
+    SCHEDULING,
+    arm_exit_deadline,
+    leave,
+    prepare_node,
+    set_scheduling,
+)
 from swarmlift_ros.scenarios import load as load_scenario
 from swarmlift_ros.waitset import TickWait
 
@@ -66,6 +72,9 @@ RECORDER_EXIT_DEADLINE = 15.0
 # by a busy machine holds up to recorder_lead of every topic (n = 30, zstd, two CPU hogs: more
 # than the 2 s this once was, and the last messages were lost)
 DRAIN_MAX = 10.0
+# bytes held beside the bag for its last chunk (1 MiB at most) and its summary: on a full disk
+# the recorder stops and still finishes the bag
+BAG_RESERVE = 4 << 20
 
 BASE_TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
@@ -117,7 +126,8 @@ class Recorder(Node):
                  folder_metadata: bool | None = None) -> None:
         super().__init__('recorder')
         self.bag = BagWriter(out, compression=compression, custom_data=custom_data,
-                             folder_metadata=folder_metadata, overwrite=False)
+                             folder_metadata=folder_metadata, overwrite=False,
+                             reserve=BAG_RESERVE)
         self.wanted = dict(topics)
         self.subscribed: set[str] = set()
         # the sim time of the newest /clock (ns): the log time of a message without a stamp
@@ -284,7 +294,10 @@ def record(argv: list[str] | None = None) -> int:
                     help='record the swarm topics of this many agents (default 7)')
     ap.add_argument('--topics', nargs='+', help='record only these topics (types from the '
                     'graph when not swarm topics)')
-    ap.add_argument('--zstd', action='store_true', help='zstd-compress the chunks')
+    ap.add_argument('--no-compress', dest='compress', action='store_false',
+                    help='write the chunks uncompressed (default: zstd, about a fifth of the '
+                    'size)')
+    ap.add_argument('--zstd', action='store_true', help=argparse.SUPPRESS)   # the default now
     ap.add_argument('--flush-every', type=float, default=0.25, help='wall s between chunks')
     ap.add_argument('--scenario', help='the scenario (file or shipped name) to store in the bag '
                     'metadata, so that scripts/summary can read the bag')
@@ -329,6 +342,7 @@ def record(argv: list[str] | None = None) -> int:
         except ScenarioError as exc:
             print(f'record: error: {exc}', file=sys.stderr)
             return 2
+    prepare_node('recorder', [])
     stop = {'now': False}
 
     def on_signal(signum, frame):
@@ -340,27 +354,28 @@ def record(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     try:
-        node = Recorder(make_folder(out), topics, 'zstd' if args.zstd else 'none',
+        node = Recorder(make_folder(out), topics, 'zstd' if args.compress else 'none',
                         args.flush_every, custom, args.viewer_socket,
                         {'auto': None, 'yes': True, 'no': False}[args.folder_metadata])
     except FileExistsError:   # made since the check: by another recorder
         print(f'record: error: {out_problem(out)}', file=sys.stderr)
         return 2
     set_scheduling(args.scheduling)   # every thread, the middleware's too (started by now)
+    finished = broken = False
     try:
-        while not stop['now']:
-            node.spin_once(0.1)
-        # take what is still queued (0.3 s of quiet, DRAIN_MAX at most) before finishing;
-        # quiet: nothing of the swarm's (the recorders' own reports on /diagnostics never stop:
-        # counted, every drain lasted DRAIN_MAX)
-        quiet_since = start = time.monotonic()
-        while time.monotonic() - quiet_since < 0.3 and time.monotonic() - start < DRAIN_MAX:
-            before = node.received_swarm
-            node.spin_once(0.05)
-            if node.received_swarm != before:
-                quiet_since = time.monotonic()
+        try:
+            while not stop['now'] and node.bag.fault is None:
+                node.spin_once(0.1)
+            if node.bag.fault is None:
+                drain(node)
+        except OSError as exc:   # a write cut short, even with the reserve freed
+            if not disk_fault(exc):
+                raise
+            broken = True   # a summary after a cut record would hide it: left unfinished
+        finished = not broken and finish(node.bag)
     finally:
-        node.bag.finish()
+        if not finished and node.bag.fault is None:   # an error on its way out
+            node.bag.finish()
         if node.viewer is not None:
             node.viewer.close()
             print(f'recorder: {node.viewer.sent} messages to the live view '
@@ -370,6 +385,11 @@ def record(argv: list[str] | None = None) -> int:
         if sys.exc_info()[0] is not None:   # an error on its way out: torn down, printed
             node.close()
             rclpy.try_shutdown()
+    if node.bag.fault is not None:
+        print(f'recorder: {node.bag.fault}: stopped recording; the bag is '
+              f'{"finished" if finished else "not finished (scripts/recover makes a copy)"}',
+              file=sys.stderr)
+        return WRITE_FAILED
     total = sum(counts.values())
     cpu = time.process_time() - (node.cpu_at_first or 0.0)   # from its first message on
     print(f'recorder: wrote {args.out}: {total} messages; CPU {cpu:.2f} s after the first '
@@ -378,6 +398,28 @@ def record(argv: list[str] | None = None) -> int:
         first = node.first_after[topic]
         print(f'  {topic:24s} {counts[topic]:8d}   first {first:6.2f} s after start')
     return 0
+
+
+def drain(node: Recorder) -> None:
+    """Take what is still queued: until 0.3 s without a message of the swarm's (the
+    recorders' own reports on /diagnostics never stop), DRAIN_MAX at most."""
+    quiet_since = start = time.monotonic()
+    while time.monotonic() - quiet_since < 0.3 and time.monotonic() - start < DRAIN_MAX:
+        before = node.received_swarm
+        node.spin_once(0.05)
+        if node.received_swarm != before:
+            quiet_since = time.monotonic()
+
+
+def finish(bag: BagWriter) -> bool:
+    """Finish the bag; False when the disk refused it even with its reserve freed."""
+    try:
+        bag.finish()
+        return True
+    except OSError as exc:
+        if not disk_fault(exc):
+            raise
+        return False
 
 
 def main(argv: list[str] | None = None) -> NoReturn:

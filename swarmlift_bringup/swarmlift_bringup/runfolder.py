@@ -26,7 +26,7 @@ import os
 import pathlib
 import time
 
-from swarmlift_bringup.files import folder_problem, write_atomic
+from swarmlift.files import folder_problem, write_atomic
 from swarmlift_ros import isolation
 
 RUNS_ENV = 'SWARMLIFT_RUNS'
@@ -39,17 +39,18 @@ def runs_root() -> pathlib.Path:
     return pathlib.Path(os.environ.get(RUNS_ENV) or 'runs')
 
 
-def new_folder_problem(path: str | os.PathLike) -> str | None:
+def new_folder_problem(path: str | os.PathLike, need: int = 0) -> str | None:
     """What keeps ``path`` from being a new run's folder (None: nothing). A folder that holds
     files already is refused, as ``ros2 bag record`` refuses an existing output folder: a new
-    run would overwrite an earlier one's bag, logs and record. Makes nothing."""
+    run would overwrite an earlier one's bag, logs and record; so is a filesystem with less
+    than ``need`` bytes free. Makes nothing."""
     p = pathlib.Path(path)
     if p.exists() and not p.is_dir():
         return f'--run-dir {p}: a file, not a folder'
     if p.is_dir() and any(p.iterdir()):
         return f'--run-dir {p}: holds files already (an earlier run?); give a new or empty ' \
             'folder'
-    problem = folder_problem(p)
+    problem = folder_problem(p, need)
     return f'--run-dir {p}: {problem}' if problem else None
 
 

@@ -33,6 +33,8 @@ import pathlib
 import secrets
 import stat
 
+from swarmlift.files import InputError, read_text
+
 MAC_SIZE = 32
 KEY_SIZE = 32
 
@@ -67,8 +69,10 @@ def read_secret(path: str | os.PathLike) -> bytes:
     """The secret of a key file; AuthError naming the problem (and the fix) otherwise."""
     path = pathlib.Path(path)
     try:
+        text = read_text(path, 'key file', limit=4096).strip()
         st = path.stat()
-        text = path.read_text().strip()
+    except InputError as exc:
+        raise AuthError(f'key file {exc}') from None
     except OSError as exc:
         raise AuthError(f'key file {path}: {exc.strerror}') from None
     if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):

@@ -19,6 +19,8 @@ import time
 from collections.abc import Callable
 from typing import NoReturn, TypeVar
 
+from swarmlift.files import InputError, LossyStream, open_files_problem, read_yaml
+
 T = TypeVar('T')
 _stopping = False   # a SIGINT or SIGTERM came (stop_on_signals)
 
@@ -86,6 +88,26 @@ def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
     # into it (a KeyboardInterrupt inside destroy_node)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_IGN)
+
+
+def prepare_node(name: str, args: list[str] | None) -> None:
+    """Ready this process to run node ``name``: its open-file limit and ``--params-file``
+    arguments checked (SystemExit(2) with one line when one fails), and stdout and stderr that drop
+    what a full disk refuses, so that a log line never ends a node."""
+    problem = open_files_problem()
+    if problem:
+        print(f'{name}: error: {problem}', file=sys.stderr)
+        raise SystemExit(2)
+    argv = sys.argv if args is None else args
+    for flag, value in zip(argv, argv[1:], strict=False):
+        if flag == '--params-file':
+            try:
+                read_yaml(value, 'parameter file')
+            except InputError as exc:
+                print(f'{name}: error: --params-file {exc}', file=sys.stderr)
+                raise SystemExit(2) from None
+    if not isinstance(sys.stdout, LossyStream):
+        sys.stdout, sys.stderr = LossyStream(sys.stdout), LossyStream(sys.stderr)
 
 
 def leave(code: int = 0) -> NoReturn:

@@ -29,8 +29,8 @@ def resolve(name: str | pathlib.Path) -> pathlib.Path:
     """A scenario file: ``name`` itself when it is a file, else the shipped scenario of that
     name (``case1_obstacle`` or ``case1_obstacle.yaml``)."""
     p = pathlib.Path(name)
-    if p.is_file():
-        return p.resolve()
+    if p.exists() and (p.is_file() or len(p.parts) > 1 or not p.is_dir()):
+        return p.resolve()   # a folder or FIFO given as a path: the reader says what it is
     folder = shipped_dir()
     for cand in (folder / p.name, folder / f'{p.name}.yaml'):
         if cand.is_file():

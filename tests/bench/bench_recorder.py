@@ -28,7 +28,7 @@ def run(n, duration, zstd):
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = pathlib.Path(tmp) / 'run'
         cmd = launcher(nominal_with(tmp, n), duration, run_dir, '--clock-rate', '10',
-                       *(['--zstd'] if zstd else []))
+                       *([] if zstd else ['--no-compress']))
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode != 0:
             raise RuntimeError(res.stdout[-2000:] + res.stderr[-2000:])
