@@ -291,6 +291,10 @@ def test_killed_agent_restarts_and_rejoins(procs, tmp_path):
     traj = np.load(run_dir / 'trajectory.npz')
     assert not traj['lost'][-1].any()  # agent 3 flies with the swarm again at the end
     assert traj['tensions'][-1][2] > 18.0  # and carries a fair part of the payload (28 N)
+    # with no intruder nothing is rejected: the restarted agent's answers to ticks already
+    # past are its own (sealed, locked writer), counted apart as late answers
+    assert s['commands_rejected'] == 0 and data['rejected_by_reason'] == {}, data
+    assert data['late_answers'] >= 0
 
 
 def test_bad_commands_are_rejected_and_counted(case1_bag):

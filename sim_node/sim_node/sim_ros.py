@@ -180,6 +180,7 @@ class SimNode(Node):
         self.locks = [SenderLock() for _ in range(n)]
         self._cmd_graph = [lambda k=k: self._cmd_publishers(k) for k in range(n)]
         self.rejections = Rejections()
+        self.late_answers = 0   # genuine answers to a tick already past (not rejections)
         self.events: list[dict] = []
         self.events_file = None
         self.write_fault: str | None = None   # the first output the disk refused
@@ -272,6 +273,11 @@ class SimNode(Node):
         problem = command_problem(msg, k + 1, self.cfg.max_force,
                                   w.tick if self.cfg.lockstep else None)
         if problem is not None:
+            if problem[0] == 'stale tick' and self.sealer is not None:
+                # sealed, this run's, from the locked writer: the agent's own late answer (a
+                # restarted one answers the states it finds queued), dropped but no attack
+                self.late_answers += 1
+                return
             self._reject(k, *problem)
             return
         self.cmd[k] = msg.force
@@ -406,7 +412,8 @@ class SimNode(Node):
         if run_dir is None:
             return
         text = json.dumps({'summary': summary.as_dict(), 'events': self.events,
-                           'rejected_by_reason': self.rejections.by_reason}, indent=1)
+                           'rejected_by_reason': self.rejections.by_reason,
+                           'late_answers': self.late_answers}, indent=1)
         for path, write in ((run_dir / 'trajectory.npz',
                              lambda p: trajectory.save(p, traj, self.sc)),
                             (run_dir / 'summary.json', lambda p: files.write_atomic(p, text))):
@@ -532,7 +539,8 @@ class SimNode(Node):
         for agent, count, detail in self.rejections.flush():
             self._event(SimEvent.COMMAND_REJECTED, agent, detail, count=count)
         self._event(SimEvent.MISSION_COMPLETE, 0, f'mission complete at t = {w.t:.2f} s, '
-                    f'real-time factor {rtf:.2f}, {self.rejections.total} commands rejected',
+                    f'real-time factor {rtf:.2f}, {self.rejections.total} commands rejected, '
+                    f'{self.late_answers} late answers of the agents dropped',
                     rtf=rtf)
         traj = log.arrays()
         self._write_outputs(traj, metrics.summarize_run(

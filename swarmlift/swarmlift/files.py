@@ -241,10 +241,12 @@ class Reserve:
             os.close(fd)
 
     def release(self) -> bool:
-        """Free the space; return whether any was held."""
+        """Free the space; return whether any was freed."""
         held, self.size = self.size, 0
-        with _quiet():
+        try:
             self.path.unlink(missing_ok=True)
+        except OSError:   # a read-only disk: nothing to gain
+            return False
         return held > 0
 
 

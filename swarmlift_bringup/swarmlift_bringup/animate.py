@@ -27,8 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from swarmlift.files import folder_problem, make_folder  # noqa: E402
-from swarmlift_bringup.bag import open_reader, reading, require_finished  # noqa: E402
-from swarmlift_bringup.runfolder import RunFolder  # noqa: E402
+from swarmlift_bringup.bag import bag_path, open_reader, reading, require_finished  # noqa: E402
 from swarmlift_ros import scene as kinds  # noqa: E402
 
 TOPIC = '/swarm/markers'
@@ -36,16 +35,6 @@ TOPIC = '/swarm/markers'
 
 class NoScene(ValueError):
     """A bag without the 3D scene (recorded with --topics, or with marker_rate 0)."""
-
-
-def bag_of(path: str) -> pathlib.Path:
-    p = pathlib.Path(path)
-    if p.is_dir():
-        bags = RunFolder(p).bags()
-        if not bags:
-            raise FileNotFoundError(f'{p}: no bag (run.mcap) in this folder')
-        return bags[0]
-    return p
 
 
 def scene_frames(bag: pathlib.Path, start: float = 0.0, end: float = math.inf,
@@ -173,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f'animate: error: --{name} must be > 0', file=sys.stderr)
             return 2
     try:
-        bag = bag_of(args.bag)
+        bag = bag_path(args.bag)
         with reading(bag):
             if args.frame is not None:
                 frames = scene_frames(bag, args.frame - 0.05, args.frame + 0.05)

@@ -39,7 +39,7 @@ from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap.writer import CompressionType, Writer
 from zstandard import ZstdError
 
-from swarmlift.files import ReservedFile, disk_fault, write_atomic
+from swarmlift.files import WRITE_FAILED, ReservedFile, disk_fault, fault_message, write_atomic
 
 SEPARATOR = '=' * 80
 MAGIC = b'\x89MCAP0\r\n'
@@ -83,8 +83,8 @@ def open_reader(f: IO[bytes], decoder_factories=()):
 class NotABag(ValueError):
     """A file that does not begin as an MCAP file does: nothing in it to read or recover."""
 
-    def __init__(self, path) -> None:
-        super().__init__(f'{path}: not an MCAP bag (it does not begin with the MCAP magic)')
+    def __init__(self, path, why: str = 'it does not begin with the MCAP magic') -> None:
+        super().__init__(f'{path}: not an MCAP bag ({why})')
 
 
 def begins_as_mcap(path: str | pathlib.Path) -> bool:
@@ -109,6 +109,23 @@ def is_finished(path: str | pathlib.Path) -> bool:
             return open_reader(f).get_summary() is not None
     except (OSError, McapError, ValueError, EOFError):
         return False
+
+
+def bag_path(path: str | pathlib.Path) -> pathlib.Path:
+    """Return the bag ``path`` names: the file itself, or a folder's bag (the one its
+    metadata.yaml lists, else its run.mcap), as ``ros2 bag`` takes a bag folder. Raise
+    FileNotFoundError or NotABag naming the problem."""
+    p = pathlib.Path(path)
+    if p.is_dir():
+        listed = _bag_files(p / METADATA_FILE) or []
+        for cand in [p / name for name in listed] + [p / 'run.mcap']:
+            if cand.is_file():
+                return cand
+        raise FileNotFoundError(f'{p}: a folder with no bag in it (no {METADATA_FILE} naming '
+                                'one, no run.mcap); give the .mcap file')
+    if p.exists() and not p.is_file():
+        raise NotABag(p, 'not a regular file (a FIFO, socket or device)')
+    return p
 
 
 def require_finished(path: str | pathlib.Path) -> None:
@@ -455,10 +472,20 @@ def recover_main(argv: list[str] | None = None) -> int:
     ap.add_argument('out', type=pathlib.Path, nargs='?',
                     help='the copy to write (default: BAG.recovered.mcap beside it)')
     args = ap.parse_args(argv)
-    out = args.out or args.bag.with_name(args.bag.stem + '.recovered.mcap')
     try:
-        counts = recover(args.bag, out)
-    except (OSError, ValueError) as exc:
+        bag = bag_path(args.bag)
+        out = args.out or bag.with_name(bag.stem + '.recovered.mcap')
+        counts = recover(bag, out)
+    except OSError as exc:
+        if not disk_fault(exc):
+            print(f'recover: error: {exc}', file=sys.stderr)
+            return 2
+        with contextlib.suppress(OSError):
+            out.unlink(missing_ok=True)
+        print(f'recover: error: {fault_message(out, exc)}: no copy made; write it on a disk '
+              'with room (recover BAG OUT)', file=sys.stderr)
+        return WRITE_FAILED
+    except ValueError as exc:
         print(f'recover: error: {exc}', file=sys.stderr)
         return 2
     print(f'recover: {sum(counts.values())} messages on {len(counts)} topics -> {out}')

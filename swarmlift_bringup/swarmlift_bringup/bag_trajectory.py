@@ -23,7 +23,7 @@ from payload_msgs.msg import SimEvent
 from swarmlift import metrics, trajectory
 from swarmlift.attitude import quaternion_to_rotation
 from swarmlift.scenario import Scenario, build
-from swarmlift_bringup.bag import custom_data, open_reader, reading
+from swarmlift_bringup.bag import bag_path, custom_data, open_reader, reading
 from swarmlift_ros.convert import from_time
 
 AGENT_TOPIC = re.compile(r'^/agent_(\d+)/(state|cmd)$')
@@ -131,9 +131,10 @@ def bag_summary(path: str | pathlib.Path) -> metrics.Summary:
 def main(argv: list[str] | None = None) -> int:
     import argparse
     ap = argparse.ArgumentParser(prog='summary', description='The run summary from a bag.')
-    ap.add_argument('bag', help='a run.mcap written by the recorder')
+    ap.add_argument('bag', help='a run.mcap written by the recorder, or its run folder')
     args = ap.parse_args(argv)
     try:
+        args.bag = bag_path(args.bag)
         with reading(args.bag):
             s = bag_summary(args.bag)
             name = bag_scenario(args.bag).name

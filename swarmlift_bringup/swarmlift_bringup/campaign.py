@@ -49,6 +49,7 @@ started in it (see tests/test_campaign.py), or, with SWARMLIFT_NETWORK=1, a real
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import itertools
 import json
@@ -66,7 +67,14 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
-from swarmlift.files import InputError, read_yaml
+from swarmlift.files import (
+    WRITE_FAILED,
+    InputError,
+    disk_fault,
+    fault_message,
+    read_yaml,
+    write_atomic,
+)
 from swarmlift.scenario import ScenarioError, build, validate
 
 SPEC_KEYS = {'name', 'description', 'base', 'seed', 'cases', 'duration', 'vary', 'success'}
@@ -386,6 +394,7 @@ class Journal:
 
     def __init__(self, out: pathlib.Path) -> None:
         self.path = out / 'rows.jsonl'
+        self.fault: str | None = None   # why the disk refused a row: the campaign stops
 
     def done(self) -> dict[int, dict]:
         rows = {}
@@ -401,9 +410,19 @@ class Journal:
             rows[int(row['index'])] = row
         return rows
 
-    def add(self, f, row: dict) -> None:
-        f.write(json.dumps(row, default=_jsonable) + '\n')
-        f.flush()
+    def add(self, f, row: dict) -> bool:
+        """Append ``row`` to the unbuffered journal ``f``; False (and ``fault``) when the disk
+        refuses it: at most a cut line is left, which ``done`` skips."""
+        data = memoryview((json.dumps(row, default=_jsonable) + '\n').encode())
+        try:
+            while len(data):
+                data = data[f.write(data):]
+        except OSError as exc:
+            if not disk_fault(exc):
+                raise
+            self.fault = fault_message(self.path, exc)
+            return False
+        return True
 
 
 def _jsonable(x):
@@ -504,8 +523,16 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
         print(f'campaign: error: {out} holds the results of another spec; cannot resume',
               file=sys.stderr)
         return 2
-    (out / 'spec.yaml').write_text(yaml.safe_dump(spec.raw, sort_keys=False))
-    (out / 'version.json').write_text(json.dumps(software_version(), indent=1))
+    for name, text in (('spec.yaml', yaml.safe_dump(spec.raw, sort_keys=False)),
+                       ('version.json', json.dumps(software_version(), indent=1))):
+        try:
+            write_atomic(out / name, text)
+        except OSError as exc:
+            if not disk_fault(exc):
+                raise
+            print(f'campaign: error: {fault_message(out / name, exc)}: nothing run',
+                  file=sys.stderr)
+            return WRITE_FAILED
     total = spec.cases if args.cases is None else min(args.cases, spec.cases)
     todo = [i for i in range(total) if i not in done]
     print(f'campaign {spec.name}: {total} cases ({len(done)} done before), base '
@@ -532,7 +559,7 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
         started = time.time()
         futures = []
         try:
-            with open(journal.path, 'a') as f:
+            with open(journal.path, 'ab', buffering=0) as f:
                 futures = [client.submit(run_case, spec, i,
                                          key=f'case-{spec.name}-{spec.seed}-{i}', pure=False)
                            for i in todo]
@@ -544,7 +571,9 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
                         row = {'index': index, 'success': False,
                                'error': f'{type(exc).__name__}: {exc}'}
                     row['received_at'] = time.time()  # wall clock, for bench_campaign
-                    journal.add(f, row)
+                    if not journal.add(f, row):
+                        client.cancel(futures)
+                        break
                     done[row['index']] = row
                     progress.step(row)
                     if stop['asked']:
@@ -556,14 +585,28 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
                   'on', file=sys.stderr)
         finally:
             # how long the cases took on this cluster (its start excluded): bench_campaign
-            (out / 'timing.json').write_text(json.dumps({
-                'start': started, 'end': time.time(), 'cases': progress.new,
-                'workers': workers}))
+            with contextlib.suppress(OSError):
+                write_atomic(out / 'timing.json', json.dumps({
+                    'start': started, 'end': time.time(), 'cases': progress.new,
+                    'workers': workers}))
             client.close()
             if cluster is not None:
                 cluster.close()
     rows = [done[i] for i in sorted(done) if i < total]
-    write_parquet(rows, out / 'results.parquet')
+    if journal.fault is None:
+        try:
+            write_parquet(rows, out / 'results.parquet')
+        except OSError as exc:
+            if not disk_fault(exc):
+                raise
+            journal.fault = fault_message(out / 'results.parquet', exc)
+            with contextlib.suppress(OSError):
+                (out / 'results.parquet').unlink(missing_ok=True)
+    if journal.fault is not None:
+        print(f'\ncampaign: {journal.fault}: stopped; {len(done)} of {total} rows kept in '
+              f'{journal.path}; free some space, then --resume goes on and writes '
+              'results.parquet', file=sys.stderr)
+        return WRITE_FAILED
     if interrupted:
         return 130
     from swarmlift_bringup.campaign_report import report
@@ -680,7 +723,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         spec = load_spec(path)
     except SpecError as exc:
-        problems += exc.errors
+        problems += [f'{path}: {e}' for e in exc.errors]
         spec = None
     if problems:
         for p in problems:

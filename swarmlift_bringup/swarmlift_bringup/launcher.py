@@ -136,6 +136,7 @@ class Monitor:
 
         from payload_msgs.msg import SimEvent
         from swarmlift_ros import qos
+        from swarmlift_ros.waitset import Waker
 
         self.say = say
         self.sim_time = 0.0
@@ -156,6 +157,9 @@ class Monitor:
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                       qos.EVENTS)
         self.node.create_subscription(SimEvent, '/sim/events', self._on_event, qos.EVENTS)
+        # its waits end on the monotonic clock, whatever the wall clock does (waitset.Waker)
+        self._wake, self._waker = self.node.create_guard_condition(lambda: None), Waker
+        Waker.add(self._wake)
 
     def spin(self, timeout: float) -> None:
         """Handles what comes within ``timeout`` s, then all that is already waiting (at most
@@ -180,6 +184,7 @@ class Monitor:
 
     def close(self) -> None:
         import rclpy
+        self._waker.remove(self._wake)
         self.node.destroy_node()
         rclpy.try_shutdown()
 

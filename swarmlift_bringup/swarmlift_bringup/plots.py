@@ -132,6 +132,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f'plot: error: {src} does not exist', file=sys.stderr)
         return 2
     try:
+        if src.is_dir() or src.suffix != '.npz':
+            from swarmlift_bringup.bag import bag_path
+            src = bag_path(src)
         if src.suffix == '.npz':
             traj, info = trajectory.load(src)
         else:

@@ -29,7 +29,14 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from swarmlift_bringup import viewer
-from swarmlift_bringup.bag import DamagedBag, open_reader, parse_qos, reading, require_finished
+from swarmlift_bringup.bag import (
+    DamagedBag,
+    bag_path,
+    open_reader,
+    parse_qos,
+    reading,
+    require_finished,
+)
 from swarmlift_bringup.runfolder import RunFolder
 from swarmlift_ros import isolation
 from swarmlift_ros.convert import message_class
@@ -96,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         print('replay: error: --rate must be > 0', file=sys.stderr)
         return 2
     try:
+        args.bag = bag_path(args.bag)
         require_finished(args.bag)
     except (OSError, ValueError) as exc:
         print(f'replay: error: {exc}', file=sys.stderr)

@@ -36,6 +36,7 @@ import subprocess
 import sys
 import time
 
+from swarmlift.files import write_atomic
 from swarmlift_ros import isolation
 
 HOME_ENV = 'SWARMLIFT_ROSNET'
@@ -166,9 +167,7 @@ def _hold() -> int:
     record = {'pid': os.getpid(), 'namespaces': isolation.namespaces(),
               'ros': {k: os.environ[k] for k in isolation.ROS_KEYS if k in os.environ},
               'started': time.time()}
-    tmp = record_path().with_suffix('.tmp')
-    tmp.write_text(json.dumps(record, indent=1))
-    tmp.replace(record_path())
+    write_atomic(record_path(), json.dumps(record, indent=1))
     while signal.sigwait({signal.SIGTERM, signal.SIGINT, signal.SIGHUP}) == signal.SIGHUP:
         pass
     record_path().unlink(missing_ok=True)
@@ -227,6 +226,7 @@ def down() -> int:
         return 1
     record_path().unlink(missing_ok=True)
     key_path().unlink(missing_ok=True)
+    (home() / 'holder.log').unlink(missing_ok=True)   # kept only when something did not end
     print(f'rosnet: down (domain {net.domain_id}): {len(members)} processes stopped')
     return 0
 

@@ -20,9 +20,12 @@ pinned rclpy upgrade changes any of it):
 
 from __future__ import annotations
 
+import threading
+import time
 from collections.abc import Callable, Sequence
 
 from rclpy.executors import ExternalShutdownException
+from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.subscription import Subscription
@@ -33,6 +36,45 @@ from swarmlift_ros.tickprofile import StageClock
 # handler(message, info): message is bytes for a raw subscription, else the typed message;
 # info is rclpy's message info dict (publication_sequence_number, timestamps)
 Handler = Callable[[object, dict], None]
+
+# wall s (monotonic) after which every wait of this process wakes, whatever the wall clock
+# does: Fast DDS's timed waits end at a CLOCK_REALTIME deadline (pthread_cond_timedwait), so a
+# wall clock stepped back an hour would hold a wait in progress for an hour
+WAKE_EVERY = 0.1
+
+
+class Waker:
+    """Trigger guard conditions every WAKE_EVERY s of the monotonic clock, from a daemon
+    thread of its own: a wait on one of them never outlasts a step of the wall clock by more.
+
+    ``add`` a guard condition to wake; ``remove`` it before it is destroyed (the trigger and
+    the removal hold one lock, so no destroyed guard condition is ever triggered)."""
+
+    _lock = threading.Lock()
+    _guards: set = set()
+    _thread: threading.Thread | None = None
+
+    @classmethod
+    def add(cls, guard: GuardCondition) -> None:
+        with cls._lock:
+            cls._guards.add(guard)
+            if cls._thread is None:
+                cls._thread = threading.Thread(target=cls._run, name='swarmlift-waker',
+                                               daemon=True)
+                cls._thread.start()
+
+    @classmethod
+    def remove(cls, guard: GuardCondition) -> None:
+        with cls._lock:
+            cls._guards.discard(guard)
+
+    @classmethod
+    def _run(cls) -> None:
+        while True:
+            time.sleep(WAKE_EVERY)   # CLOCK_MONOTONIC
+            with cls._lock:
+                for guard in cls._guards:
+                    guard.trigger()
 
 
 class TickWait:
@@ -55,7 +97,9 @@ class TickWait:
         self._context = context
         self._entries = list(entries)
         self._sigint = SignalHandlerGuardCondition(context)
-        self._ws = _rclpy.WaitSet(len(self._entries), 1, 0, 0, 0, 0, context.handle)
+        self._wake = GuardCondition(None, None, context=context)
+        Waker.add(self._wake)
+        self._ws = _rclpy.WaitSet(len(self._entries), 2, 0, 0, 0, 0, context.handle)
 
     def spin_once(self, timeout_sec: float | None = None) -> int:
         ws = self._ws
@@ -65,6 +109,8 @@ class TickWait:
                 ws.add_subscription(sub.handle)
         with self._sigint.handle:
             ws.add_guard_condition(self._sigint.handle)
+        with self._wake.handle:
+            ws.add_guard_condition(self._wake.handle)
         ws.wait(-1 if timeout_sec is None else max(0, int(timeout_sec * 1e9)))
         if ws.is_ready('guard_condition', 0):
             # a signal: rclpy's own thread triggered the guard and shuts the context down
@@ -117,6 +163,10 @@ class TickWait:
         return handled
 
     def destroy(self) -> None:
+        if self._wake is not None:
+            Waker.remove(self._wake)
+            self._wake.destroy()
+            self._wake = None
         if self._sigint is not None:
             self._sigint.destroy()
             self._sigint = None
