@@ -260,20 +260,35 @@ def test_an_open_file_limit_too_low_is_refused_and_a_low_soft_one_raised():
 
 @pytest.mark.ros
 @pytest.mark.slow
-@pytest.mark.parametrize('where', ['/tmp', '/dev/shm'])
-def test_a_full_tmp_or_dev_shm_at_the_start_does_not_stop_a_mission(tmp_path, where):
-    """A mount namespace of the test's own over which a full tmpfs hides ``where``: /dev/shm
-    is unused (loopback UDP only), and /tmp only holds the Fast DDS profile, which goes
-    elsewhere when /tmp is full (tempfile's own fallbacks)."""
-    run_dir = tmp_path / 'r'
-    script = (f'mount -t tmpfs -o size=64k tmpfs {where} && '
-              f'(head -c 1M /dev/zero > {where}/fill 2>/dev/null; true) && '
-              f'exec {SCRIPTS / "run_mission"} nominal --duration 2 --no-record --quiet '
-              f'--run-dir {run_dir}')
-    res = subprocess.run(['unshare', '--mount', '--propagation', 'private', 'sh', '-c', script],
-                         capture_output=True, text=True, timeout=300, cwd=tmp_path)
+@pytest.mark.parametrize('where', ['TMPDIR', '/dev/shm'])
+def test_a_full_tmp_or_dev_shm_at_the_start_does_not_stop_a_mission(tmp_path, small_disk,
+                                                                    where):
+    """The launcher started as from a shell (it isolates itself) on a machine whose temporary
+    folder or /dev/shm is full: the Fast DDS profile goes to tempfile's next folder, and the
+    mission's namespace has a /dev/shm of its own (it uses none: loopback UDP only)."""
+    full = small_disk('64k')
+    fill(full)
+    env = {k: v for k, v in os.environ.items() if k != isolation.MARK}
+    argv = [str(SCRIPTS / 'run_mission'), 'nominal', '--duration', '2', '--no-record',
+            '--quiet', '--run-dir', str(tmp_path / 'r')]
+    if where == 'TMPDIR':
+        env['TMPDIR'] = str(full)
+    else:   # over /dev/shm in a mount namespace of the test's own
+        argv = ['unshare', '--mount', '--propagation', 'private', 'sh', '-c',
+                f'mount --bind {full} /dev/shm && exec "$@"', 'sh', *argv]
+    res = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    assert json.loads((run_dir / 'summary.json').read_text())['summary']['agents_lost'] == 0
+    data = json.loads((tmp_path / 'r' / 'summary.json').read_text())
+    assert data['summary']['agents_lost'] == 0
+
+
+def test_no_temporary_folder_with_room_for_the_profile_is_one_line(tmp_path, monkeypatch):
+    from swarmlift_ros.isolation import IsolationError, fastdds_profile
+    monkeypatch.setattr(isolation, '_profiles_folder', lambda: str(tmp_path / 'f' / 'x'))
+    (tmp_path / 'f').write_text('a file where the folder would go')
+    with pytest.raises(IsolationError) as err:
+        fastdds_profile(42)
+    assert 'set TMPDIR' in str(err.value) and '\n' not in str(err.value)
 
 
 # --- the wall clock stepped ------------------------------------------------------------------

@@ -789,21 +789,28 @@ def main(argv: list[str] | None = None) -> int:
         except viewer.ViewerError as exc:
             print(f'run_mission: error: --foxglove: {exc}', file=sys.stderr)
             return ExitCode.BAD_INPUT
-    if args.hosts:
-        if os.environ.pop(OWN_NAMESPACE, '') != '1':
-            isolation.exec_isolated(sys.orig_argv, extra_env={OWN_NAMESPACE: '1'})
-        isolation.ensure_isolated()   # isolated already: Ctrl-C made to work
-        stop_on_signals()
-        return Launcher(sc, args).run()
-    busy = running_sims()
+    busy = [] if args.hosts else running_sims()
     if busy:
         print(f'run_mission: error: a sim already runs in the network of scripts/rosnet (pid '
               f'{busy[0]}); one mission at a time per network: stop it, or `scripts/rosnet '
               'down` first', file=sys.stderr)
         return ExitCode.BAD_INPUT
-    isolation.ensure_isolated()
+    try:
+        isolate(args.hosts)
+    except isolation.IsolationError as exc:   # no namespace, or no room for its profile
+        print(f'run_mission: error: {exc}', file=sys.stderr)
+        return ExitCode.PROCESS_FAILED
     stop_on_signals()
     return Launcher(sc, args).run()
+
+
+def isolate(own_namespace: bool) -> None:
+    """Return once this process runs isolated, re-executing it into a namespace if need be:
+    a fresh one of its own (--hosts, whose switch and hosts are made there), else the
+    scripts/rosnet network when one is up."""
+    if own_namespace and os.environ.pop(OWN_NAMESPACE, '') != '1':
+        isolation.exec_isolated(sys.orig_argv, extra_env={OWN_NAMESPACE: '1'})
+    isolation.ensure_isolated()   # isolated already with --hosts: Ctrl-C made to work
 
 
 def running_sims() -> list[int]:

@@ -48,6 +48,8 @@ import sys
 import tempfile
 from typing import NoReturn, Sequence
 
+from swarmlift.files import write_atomic
+
 OUTER = 'SWARMLIFT_OUTER_NETNS'     # the namespace the run was started from (for checks)
 OUTER_MNT = 'SWARMLIFT_OUTER_MNTNS'  # the mount namespace it was started from
 MARK = 'SWARMLIFT_ISOLATION'        # 'netns' inside a namespace, 'network' when opted out
@@ -104,15 +106,17 @@ def fastdds_profile(domain_id: int) -> str:
             '  <data_writer profile_name="swarmlift_writer" is_default_profile="true">\n'
             f'    <times><heartbeatPeriod>{beat}</heartbeatPeriod></times>\n'
             '  </data_writer>\n</profiles>\n')
-    folder = _profiles_folder()
-    os.makedirs(folder, mode=0o700, exist_ok=True)
-    digest = hashlib.sha256(text.encode()).hexdigest()[:12]  # a changed profile: a new file
-    path = os.path.join(folder, f'domain-{domain_id}-{digest}.xml')
-    if not os.path.exists(path):
-        tmp = f'{path}.{os.getpid()}'
-        with open(tmp, 'w') as f:
-            f.write(text)
-        os.replace(tmp, path)   # atomic: a concurrent run reads a whole file or none
+    try:
+        folder = _profiles_folder()
+        os.makedirs(folder, mode=0o700, exist_ok=True)
+        digest = hashlib.sha256(text.encode()).hexdigest()[:12]  # a changed profile: a new file
+        path = os.path.join(folder, f'domain-{domain_id}-{digest}.xml')
+        if not os.path.exists(path):   # atomic: a concurrent run reads a whole file or none
+            write_atomic(path, text)
+    except OSError as exc:   # no temporary folder with room (tempfile tries TMPDIR, /tmp, ...)
+        raise IsolationError(f'cannot write the Fast DDS profile in a temporary folder '
+                             f'({exc.strerror or exc}): free some space in /tmp, or set TMPDIR '
+                             'to a folder with room') from None
     return path
 
 
