@@ -80,7 +80,7 @@ def test_key_files(tmp_path):
         bad.chmod(0o600)
         with pytest.raises(auth.AuthError, match=why):
             auth.read_secret(bad)
-    with pytest.raises(auth.AuthError, match='No such file'):
+    with pytest.raises(auth.AuthError, match='no such key file'):
         auth.read_secret(tmp_path / 'missing')
     assert auth.sealer_from('') is None
     assert auth.new_run_id() & 1 and auth.new_run_id() != auth.new_run_id()

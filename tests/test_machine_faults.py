@@ -209,6 +209,51 @@ def test_a_bag_whose_disk_fills_is_finished_from_its_reserve(small_disk):
     filler.unlink()
 
 
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_disk_filled_as_the_mission_ends_leaves_no_half_written_record(procs, small_disk):
+    """Filled just before the last tick: whoever meets it first (the launcher's watch, or
+    the sim writing trajectory.npz and summary.json) stops cleanly with exit 5, and what the
+    sim could not write whole is not there at all."""
+    disk = small_disk('24M')
+    run_dir = disk / 'r'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '3', '--no-record',
+                                       '--max-speed', '1'], run_dir)
+    _wait_sim_time(run_dir, 2.5, child)
+    fill(disk)
+    out, _ = child.popen.communicate(timeout=120)
+    text = out.decode()
+    assert child.popen.returncode == files.WRITE_FAILED, text[-3000:]
+    assert 'Traceback' not in text + (run_dir / 'sim.log').read_text()
+    assert json.loads((run_dir / 'pids.json').read_text()) == {}
+    if (run_dir / 'trajectory.npz').exists():
+        import numpy as np
+        assert len(np.load(run_dir / 'trajectory.npz')['t']) > 0
+    if (run_dir / 'summary.json').exists():
+        json.loads((run_dir / 'summary.json').read_text())
+    assert _left_over(disk) == []
+
+
+def test_a_campaign_journal_on_a_full_disk_stops_with_its_rows_kept(small_disk):
+    from swarmlift_bringup.campaign import Journal
+    disk = small_disk('256k')
+    journal = Journal(disk)
+    with open(journal.path, 'ab', buffering=0) as f:
+        assert journal.add(f, {'index': 0, 'success': True})
+        fill(disk)
+        assert not journal.add(f, {'index': 1, 'success': True, 'pad': 'x' * 8192})
+    assert 'cannot write' in journal.fault and 'rows.jsonl' in journal.fault
+    assert list(journal.done()) == [0]   # what was written is kept; a cut line is skipped
+
+
+def test_a_copy_that_would_not_fit_is_not_begun(small_disk, tmp_path):
+    disk = small_disk('1M')
+    big = tmp_path / 'big.mcap'
+    big.write_bytes(b'\0' * (2 << 20))
+    assert 'the copy needs up to' in files.copy_room(big, disk)
+    assert files.copy_room(big, tmp_path) is None   # the root disk has room
+
+
 # --- a read-only disk, the open-file limit, full /tmp and /dev/shm ----------------------------
 
 @pytest.mark.ros

@@ -262,7 +262,9 @@ def test_a_second_writer_is_refused_and_a_damaged_bag_is_named_as_such(tmp_path,
         res = subprocess.run([str(ROOT / 'scripts' / argv[0]), str(damaged), *argv[1:]],
                              capture_output=True, text=True, timeout=120)
         assert res.returncode == 2 and 'a damaged MCAP file' in res.stderr, (argv, res.stderr)
-        assert 'crc validation failed' in res.stderr and 'Traceback' not in res.stderr, argv
+        # a zstd chunk (the default) fails its decompression, or else its CRC
+        assert ('crc validation failed' in res.stderr or 'decompression error' in res.stderr) \
+            and 'Traceback' not in res.stderr, argv
 
 
 def test_outputs_that_cannot_be_written_and_topics_not_in_the_bag_are_refused(short_bag,

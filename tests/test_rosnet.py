@@ -162,6 +162,7 @@ def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, 
         assert p.wait(timeout=5) == 0, (name, t.log(name))
     assert not net.alive() and not net.members()
     assert not (tmp_path / 'rosnet/rosnet.json').exists()
+    assert list((tmp_path / 'rosnet').iterdir()) == []   # holder.log too: nothing left
     assert not any(os.readlink(f'/proc/{pid}/ns/net') == net.namespaces['net']
                    for pid in map(int, filter(str.isdigit, os.listdir('/proc')))
                    if os.path.exists(f'/proc/{pid}/ns/net'))

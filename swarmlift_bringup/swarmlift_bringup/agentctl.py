@@ -65,9 +65,10 @@ def main(argv=None) -> int:
     prog = {'cut': 'cut_link', 'restore': 'restore_link'}.get(args.action,
                                                              f'{args.action}_agent')
     run = RunFolder(args.run_dir)
-    # the launcher must be running: a pids.json it could not clear (a read-only disk) lists
-    # processes that have ended, whose PIDs may be another's by now
-    pids, env = run.pids(), run.running()
+    # kill and start need the launcher running: a pids.json it could not clear (a read-only
+    # disk) lists processes that have ended, whose PIDs may be another's by now
+    pids = run.pids()
+    env = run.env() if args.action in ('cut', 'restore') else run.running()
     if not pids or env is None:
         print(f'{prog}: error: no running mission in {run.path}', file=sys.stderr)
         return 2

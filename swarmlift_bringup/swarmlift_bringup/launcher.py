@@ -45,7 +45,13 @@ from swarmlift.scenario import (
 from swarmlift_bringup import viewer
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
 from swarmlift_bringup.procs import DEADLINE, ChildProcesses
-from swarmlift_bringup.runfolder import RunFolder, new_folder_problem, runs_root
+from swarmlift_bringup.runfolder import (
+    MIN_FREE,
+    MIN_FREE_RECORDED,
+    RunFolder,
+    new_folder_problem,
+    runs_root,
+)
 from swarmlift_ros import auth, convert, diagnostics, hosts, isolation, rosnet
 from swarmlift_ros.process import STACKS, arm_exit_deadline, interruptible, stop_on_signals
 from swarmlift_ros.scenarios import load
@@ -71,10 +77,6 @@ MONITOR_DRAIN = 200
 # set for the launcher's own re-exec into a fresh namespace (--hosts): the switch and the hosts
 # are made there, never in a namespace others share (the test suite's, scripts/rosnet's)
 OWN_NAMESPACE = 'SWARMLIFT_LAUNCHER_OWN_NETNS'
-# bytes a run folder's filesystem must have free to start: a short recorded mission (its bag
-# about 0.25 MB per agent and sim minute, with zstd) and the recorder's reserve (BAG_RESERVE)
-MIN_FREE_RECORDED = 16 << 20
-MIN_FREE = 1 << 20
 # bytes below which the launcher stops the mission as on Ctrl-C: the ends (a bag's last chunk
 # and summary from the recorder's own reserve, pids.json and status.json in place) need no more
 LOW_SPACE = 1 << 20
@@ -158,7 +160,7 @@ class Monitor:
                                       qos.EVENTS)
         self.node.create_subscription(SimEvent, '/sim/events', self._on_event, qos.EVENTS)
         # its waits end on the monotonic clock, whatever the wall clock does (waitset.Waker)
-        self._wake, self._waker = self.node.create_guard_condition(lambda: None), Waker
+        self._wake, self._waker = self.node.create_guard_condition(self._on_wake), Waker
         Waker.add(self._wake)
 
     def spin(self, timeout: float) -> None:
@@ -175,6 +177,9 @@ class Monitor:
             idle = idle + 1 if self._handled == before else 0
             if idle == 2:
                 return
+
+    def _on_wake(self) -> None:
+        self._handled += 1   # a call that ran this has not come back empty-handed
 
     def drop_clock(self) -> None:
         """No scheduled kill or restart left: the sim's 1 Hz status is enough from now on."""

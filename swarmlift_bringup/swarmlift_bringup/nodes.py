@@ -31,7 +31,7 @@ from sim_node.settings import Mode
 from swarmlift.files import InputError, read_yaml
 from swarmlift.scenario import ScenarioError, check_duration
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
-from swarmlift_bringup.runfolder import RunFolder, new_folder_problem
+from swarmlift_bringup.runfolder import MIN_FREE, RunFolder, new_folder_problem
 from swarmlift_ros import auth, isolation, rosnet
 from swarmlift_ros.process import leave
 from swarmlift_ros.scenarios import load
@@ -118,7 +118,7 @@ def sim(argv: list[str] | None = None) -> int:
         problems.append(f'--startup-timeout must be in [0.1, 600] s, got {args.startup_timeout}')
     key = auth_key(args, problems)
     if args.run_dir:
-        problems += filter(None, [new_folder_problem(args.run_dir)])
+        problems += filter(None, [new_folder_problem(args.run_dir, MIN_FREE)])
     if problems:
         return _fail('sim_node', problems)
     isolation.ensure_isolated()

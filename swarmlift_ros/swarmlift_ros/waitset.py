@@ -103,15 +103,21 @@ class TickWait:
 
     def spin_once(self, timeout_sec: float | None = None) -> int:
         ws = self._ws
-        ws.clear_entities()
-        for sub, _ in self._entries:
-            with sub.handle:
-                ws.add_subscription(sub.handle)
-        with self._sigint.handle:
-            ws.add_guard_condition(self._sigint.handle)
-        with self._wake.handle:
-            ws.add_guard_condition(self._wake.handle)
-        ws.wait(-1 if timeout_sec is None else max(0, int(timeout_sec * 1e9)))
+        end = None if timeout_sec is None else time.monotonic() + max(0.0, timeout_sec)
+        while True:   # until a message, a signal, or ``end`` on the monotonic clock
+            ws.clear_entities()
+            for sub, _ in self._entries:
+                with sub.handle:
+                    ws.add_subscription(sub.handle)
+            with self._sigint.handle:
+                ws.add_guard_condition(self._sigint.handle)
+            with self._wake.handle:
+                ws.add_guard_condition(self._wake.handle)
+            ws.wait(-1 if end is None else max(0, int((end - time.monotonic()) * 1e9)))
+            if not ws.is_ready('guard_condition', 1) or ws.is_ready('guard_condition', 0) or \
+                    any(ws.is_ready('subscription', i) for i in range(len(self._entries))) or \
+                    end is not None and time.monotonic() >= end:
+                break   # the Waker alone woke it early: wait on
         if ws.is_ready('guard_condition', 0):
             # a signal: rclpy's own thread triggered the guard and shuts the context down
             # next; what follows (a node's teardown) must not run beside it (a clean-clone
