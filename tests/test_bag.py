@@ -396,6 +396,19 @@ def test_animate_draws_the_scene_of_a_bag(case1_bag, tmp_path):
     assert res.returncode == 2 and 'no /swarm/markers' in res.stderr, res.stderr
 
 
+def test_animate_holds_the_slow_markers_between_the_frames_that_carry_them(case1_bag):
+    """A scene message carries the goal, obstacles and trails only every TRAIL_EVERY s; a
+    frame drawn between two of them still shows them, as a viewer keeps them."""
+    from swarmlift_bringup import animate
+    from swarmlift_ros import scene
+    run_dir, _ = case1_bag
+    frames = animate.scene_frames(run_dir / 'run.mcap', 30.1, 30.2)
+    assert len(frames) >= 3
+    for t, markers in frames:
+        assert {m.ns for m in markers} >= set(scene.SLOW) | {'payload', 'cables'}, t
+        assert len({(m.ns, m.id) for m in markers}) == len(markers)
+
+
 def test_a_recorder_that_reports_but_does_not_move_holds_the_sim_for_a_bounded_time():
     """Back-pressure (sim_node.backpressure): the sim waits on a recorder more than the lead
     behind; one silent for the timeout, or whose bag stands still for the stall while the sim

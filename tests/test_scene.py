@@ -131,3 +131,7 @@ def test_scene_shows_states_slack_forces_goal_and_trails(frames):
     assert (back.r, back.g, back.b) == pytest.approx(scene_mod.BACK[:3], abs=1e-6)
     trails = last['trails']
     assert len(trails) == n + 1 and all(len(t.points) == 5 for t in trails)
+    # between two trail samples a frame carries only the markers that move
+    between = by_ns(frame_of(w, scene, 0.25 * 11 + 0.1))
+    assert set(between) == set(first) - set(scene_mod.SLOW)
+    assert set(by_ns(frame_of(w, scene, 0.25 * 12))) == set(first)

@@ -50,6 +50,7 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
     from swarmlift_bringup import viewer
     from swarmlift_bringup.bag import schema_text
     from swarmlift_bringup.runfolder import RunFolder
+    from swarmlift_ros import scene as scene_mod
     from swarmlift_ros.scenarios import load
     port = free_port()
     run_dir = tmp_path / 'run'
@@ -73,7 +74,10 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
         assert 2 * viewer.LIVE_RATE <= got['counts'][topic] <= 3 * viewer.LIVE_RATE + 3, \
             got['counts']
     scene = deserialize_message(bytes.fromhex(got['first']['/swarm/markers']), MarkerArray)
-    assert {m.ns for m in scene.markers} >= {'payload', 'cables', 'agents', 'trails'}
+    assert {m.ns for m in scene.markers} >= {'payload', 'cables', 'agents'}
+    # the slow markers come in their own frames (scene.SLOW): the largest one has them all
+    slow = deserialize_message(bytes.fromhex(got['largest']['/swarm/markers']), MarkerArray)
+    assert {m.ns for m in slow.markers} >= {'payload', 'cables', 'agents', *scene_mod.SLOW}
     state = deserialize_message(bytes.fromhex(got['first']['/payload/state']), PayloadState)
     # log time = the message's own stamp (sim time), as in the bags
     first, _ = got['span']['/payload/state']

@@ -39,21 +39,33 @@ class NoScene(ValueError):
 
 def scene_frames(bag: pathlib.Path, start: float = 0.0, end: float = math.inf,
                  every: float = 0.0) -> list[tuple[float, list]]:
-    """(sim time, markers) of the scene frames of the bag between start and end: the first
-    frame at or after each multiple of ``every`` s from start (every frame when 0)."""
+    """Return (sim time, markers) of the bag's scene frames between start and end.
+
+    A frame is taken at the first message at or after each multiple of ``every`` s from start
+    (every message when 0). Its markers are all those shown then, as a viewer keeps them: a
+    message carries only what changed (scene.SLOW every scene.TRAIL_EVERY s), so the markers
+    of the messages in the TRAIL_EVERY s before a frame are held by (namespace, id).
+    """
     from rclpy.serialization import deserialize_message
     from visualization_msgs.msg import MarkerArray
     require_finished(bag)
     out: list[tuple[float, list]] = []
+    held: dict[tuple[str, int], object] = {}
     due = start
+    # a little more than one slow period: the slow markers of the frame before are held too
+    lead = 2 * kinds.TRAIL_EVERY
     with open(bag, 'rb') as f:
         for _, _, message in open_reader(f).iter_messages(topics=[TOPIC], log_time_order=True):
             t = message.log_time * 1e-9
-            if t < start - 1e-9 or t > end + 1e-9:
+            if t > end + 1e-9:
+                break
+            if t < due - lead - 1e-9:
                 continue
-            if t < due - 1e-9:
+            for m in deserialize_message(message.data, MarkerArray).markers:
+                held[m.ns, m.id] = m
+            if t < start - 1e-9 or t < due - 1e-9:
                 continue
-            out.append((t, deserialize_message(message.data, MarkerArray).markers))
+            out.append((t, list(held.values())))
             while every > 0 and due <= t + 1e-9:
                 due += every
     if not out:

@@ -21,8 +21,11 @@ namespace               what
 ``trails``              the payload's and each agent's path over the last ``trail`` s
 ======================  =========================================================================
 
-The markers live until they are replaced (lifetime 0); the static ones (goal, obstacles) are
-sent again every frame so that a viewer that joins late, or seeks in a bag, has them.
+The markers live until they are replaced (lifetime 0), so a frame carries only what changes:
+the trails, the goal and the obstacles, which change (or not at all) at the trails' own pace,
+are in the frames that add a trail sample (every ``TRAIL_EVERY`` sim s, the first frame
+included), the moving markers in every frame. A viewer that joins late or seeks in a bag has
+them all within ``TRAIL_EVERY`` s; ``scripts/bench_bag_size`` shows what that saves.
 
 A frame is written straight to CDR bytes (``MarkerWriter``), not built as rclpy messages
 (37 Marker objects at n = 7, then serialized, every frame); ``scripts/bench_viewer`` prints
@@ -45,6 +48,9 @@ FORCE_SCALE = 0.05     # m of arrow per N of commanded force
 TENSION_RED = 3.0      # a segment at this many times its hover tension is drawn red
 LIVE, LOST, BACK = (0.1, 0.4, 1.0, 1.0), (1.0, 0.1, 0.1, 1.0), (1.0, 0.55, 0.0, 1.0)
 SLACK = (0.6, 0.6, 0.6, 1.0)
+TRAIL_EVERY = 0.25     # sim s between trail samples, and between frames with the slow markers
+# namespaces only in the frames that add a trail sample
+SLOW = ('goal', 'obstacles', 'trails')
 # visualization_msgs/Marker types and actions
 ARROW, SPHERE, CYLINDER, LINE_STRIP, SPHERE_LIST, TEXT_VIEW_FACING = 0, 2, 3, 4, 7, 9
 ADD = 0
@@ -152,7 +158,7 @@ class Scene:
     """The scene frames of one mission: keeps the trails and which agents came back."""
 
     def __init__(self, sc, hover_tensions: np.ndarray, trail: float = 20.0,
-                 trail_every: float = 0.25) -> None:
+                 trail_every: float = TRAIL_EVERY) -> None:
         self.sc = sc
         self.hover = np.asarray(hover_tensions, dtype=float)   # (n, t_n + 1), N
         self.trail_every = trail_every
@@ -176,7 +182,8 @@ class Scene:
         self.was_lost |= lost
         agents = nodes[:, -1]
         r_P = np.asarray(r_P, dtype=float)
-        if t >= self.next_trail - 1e-9:
+        slow = t >= self.next_trail - 1e-9
+        if slow:
             self.trails.append(np.vstack([r_P[None], agents]))
             self.next_trail = t + self.trail_every
         # the payload, translucent, and its body axes
@@ -204,6 +211,13 @@ class Scene:
                     points=[agents[k], agents[k] + FORCE_SCALE * forces[k]])
         out.add('swarm centres', 0, SPHERE_LIST, (0.7, 0.2, 0.9, 0.8), (0.25, 0.25, 0.25),
                 points=centres)
+        if slow:
+            self._slow(out)
+        return out.bytes()
+
+    def _slow(self, out: MarkerWriter) -> None:
+        """Add the goal, the obstacles and the trails (namespaces ``SLOW``)."""
+        sc = self.sc
         # the goal and the commanded normal, obstacles and their detection spheres
         out.add('goal', 0, SPHERE, (0.1, 0.8, 0.1, 0.6), (0.8, 0.8, 0.8),
                 position=self.goal_arrow[0])
@@ -221,4 +235,3 @@ class Scene:
             out.add('trails', j, LINE_STRIP,
                     (0.9, 0.6, 0.1, 0.8) if j == 0 else (0.3, 0.5, 0.9, 0.5),
                     (0.06 if j == 0 else 0.03, 0, 0), points=path[:, j])
-        return out.bytes()

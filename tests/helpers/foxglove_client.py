@@ -44,7 +44,7 @@ async def connect(port: int, timeout: float):
 async def main(port: int, seconds: float, connect_timeout: float) -> dict:
     ws = await connect(port, connect_timeout)
     loop = asyncio.get_running_loop()
-    channels, subs, counts, first, span = {}, {}, {}, {}, {}
+    channels, subs, counts, first, largest, span = {}, {}, {}, {}, {}, {}
     end = loop.time() + seconds
     while loop.time() < end:
         try:
@@ -69,11 +69,13 @@ async def main(port: int, seconds: float, connect_timeout: float) -> dict:
             topic = subs[sid]
             counts[topic] = counts.get(topic, 0) + 1
             first.setdefault(topic, msg[13:].hex())
+            if len(msg) - 13 > len(largest.get(topic, '')) // 2:
+                largest[topic] = msg[13:].hex()
             span[topic] = [span.get(topic, [log_ns])[0], log_ns]
     ws.close()
     return {'channels': {c['topic']: [c['encoding'], c['schemaName'], c.get('schemaEncoding'),
                                       c['schema']] for c in channels.values()},
-            'counts': counts, 'first': first, 'span': span}
+            'counts': counts, 'first': first, 'largest': largest, 'span': span}
 
 
 if __name__ == '__main__':
