@@ -50,7 +50,6 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
     from swarmlift_bringup import viewer
     from swarmlift_bringup.bag import schema_text
     from swarmlift_bringup.runfolder import RunFolder
-    from swarmlift_ros import scene as scene_mod
     from swarmlift_ros.scenarios import load
     port = free_port()
     run_dir = tmp_path / 'run'
@@ -75,9 +74,9 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
             got['counts']
     scene = deserialize_message(bytes.fromhex(got['first']['/swarm/markers']), MarkerArray)
     assert {m.ns for m in scene.markers} >= {'payload', 'cables', 'agents'}
-    # the slow markers come in their own frames (scene.SLOW): the largest one has them all
+    # the slow markers (scene.SLOW; nominal has no obstacles) come in the largest frames
     slow = deserialize_message(bytes.fromhex(got['largest']['/swarm/markers']), MarkerArray)
-    assert {m.ns for m in slow.markers} >= {'payload', 'cables', 'agents', *scene_mod.SLOW}
+    assert {m.ns for m in slow.markers} >= {'payload', 'cables', 'agents', 'goal', 'trails'}
     state = deserialize_message(bytes.fromhex(got['first']['/payload/state']), PayloadState)
     # log time = the message's own stamp (sim time), as in the bags
     first, _ = got['span']['/payload/state']
