@@ -13,6 +13,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>payload_msgs</exec_depend>
   <exec_depend>swarmlift</exec_depend>
+  <exec_depend>swarmlift_sandbox</exec_depend>
   <exec_depend>swarmlift_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-pytest</test_depend>

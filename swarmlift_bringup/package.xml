@@ -3,7 +3,7 @@
 <package format="3">
   <name>swarmlift_bringup</name>
   <version>0.2.0</version>
-  <description>Bringup and tools of swarmlift: the launcher, recorder, replay, bag tools, plots, the in-process runner and the chaos test.</description>
+  <description>The mission launcher of swarmlift: the sim, one process per agent and the recorder in a network of their own, supervised; the nodes started by hand; the in-process run from the command line.</description>
   <maintainer email="swarmlift@example.com">swarmlift maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
@@ -14,18 +14,14 @@
   <exec_depend>payload_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>swarmlift</exec_depend>
+  <exec_depend>swarmlift_sandbox</exec_depend>
   <exec_depend>swarmlift_ros</exec_depend>
+  <exec_depend>swarmlift_viewer</exec_depend>
+  <exec_depend>swarmlift_bags</exec_depend>
   <exec_depend>sim_node</exec_depend>
   <exec_depend>agent_node</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <!-- campaigns (swarmlift_bringup.campaign); pinned in requirements.lock -->
-  <exec_depend>python3-dask</exec_depend>
-  <exec_depend>python3-distributed</exec_depend>
-  <exec_depend>python3-pyarrow</exec_depend>
-  <!-- the live view (swarmlift_bringup.viewer): foxglove-sdk, pinned in requirements.lock (it
-       has no rosdep key) -->
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -3,7 +3,7 @@
 <package format="3">
   <name>swarmlift_ros</name>
   <version>0.2.0</version>
-  <description>The thin ROS layer of swarmlift: message conversion, QoS profiles and the lean node, the isolation guard, process lifetime, shared diagnostics names, shipped scenarios through the ament index.</description>
+  <description>The thin ROS layer of swarmlift: message conversion and types, the wire format of the tick path, QoS profiles, wait sets, the 3D scene, process lifetime, diagnostics names, shipped data through the ament index.</description>
   <maintainer email="swarmlift@example.com">swarmlift maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
@@ -16,6 +16,7 @@
   <exec_depend>payload_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>swarmlift</exec_depend>
+  <exec_depend>swarmlift_sandbox</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>

@@ -1,7 +1,7 @@
 """Test harness: the whole suite runs inside a loopback-only network namespace.
 
 On import, if this pytest process is not isolated, it re-executes itself through
-``swarmlift_ros.isolation`` (unshare --net, lo up, Fast DDS on loopback UDP, a domain id of its
+``swarmlift_sandbox.isolation`` (unshare --net, lo up, Fast DDS on loopback UDP, a domain id of its
 own). It also becomes a child subreaper, so every process a test starts, and
 every grandchild, stays findable; a fixture fails a test that leaves one behind.
 """
@@ -17,9 +17,9 @@ import time
 
 import pytest
 
-from swarmlift_bringup.procs import descendants  # noqa: F401 (tests import it from here)
-from swarmlift_bringup.procs import reap as _reap
-from swarmlift_ros import isolation, rosnet
+from swarmlift_sandbox import isolation, rosnet
+from swarmlift_sandbox.children import descendants  # noqa: F401 (tests import it from here)
+from swarmlift_sandbox.children import reap as _reap
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -62,7 +62,7 @@ def no_process_left_behind():
 
 @pytest.fixture
 def procs():
-    from swarmlift_bringup.procs import ChildProcesses
+    from swarmlift_sandbox.children import ChildProcesses
     group = ChildProcesses()
     yield group
     group.stop_all()
@@ -112,7 +112,7 @@ CASE1_BAG_S = 60.0   # sim s of the recorded case 1 run the bag tests share
 @pytest.fixture(scope='session')
 def short_bag(tmp_path_factory):
     """The bag of a 4 s nominal mission (made once)."""
-    from swarmlift_bringup.procs import ChildProcesses
+    from swarmlift_sandbox.children import ChildProcesses
     run_dir = tmp_path_factory.mktemp('short') / 'run'
     with ChildProcesses() as group:
         finish(launch(group, 'launcher', ['nominal', '--duration', '4'], run_dir), 300)
@@ -125,7 +125,7 @@ def case1_bag(tmp_path_factory):
     paper's bands at 150 s are checked in-process in test_control), with a foreign publisher
     injecting bad commands on /agent_2/cmd from 5 s on, the obstacle passed by then. Returns
     the run folder and what the launcher printed."""
-    from swarmlift_bringup.procs import ChildProcesses
+    from swarmlift_sandbox.children import ChildProcesses
     run_dir = tmp_path_factory.mktemp('case1') / 'run'
     with ChildProcesses() as group:
         child = launch(group, 'launcher', ['case1_obstacle', '--duration', str(CASE1_BAG_S)],

@@ -1,5 +1,5 @@
-"""The seal of the per-tick traffic (swarmlift_ros.auth): where the mac sits in the CDR of every
-sealed type, that any change of a sealed message is caught, and the key files."""
+"""The seal of the per-tick traffic (swarmlift_sandbox.auth): where the mac sits in the CDR of
+every sealed type, that any change of a sealed message is caught, and the key files."""
 
 import os
 import subprocess
@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from swarmlift_ros import auth
+from swarmlift_sandbox import auth
 
 pytestmark = pytest.mark.ros   # rclpy's serialization (no node, no network)
 
@@ -98,6 +98,6 @@ def test_a_bad_key_file_is_refused_before_anything_starts(tmp_path):
         assert res.returncode == 2, (script, res.stdout, res.stderr)
         assert 'may be read by others' in res.stderr and 'chmod 600' in res.stderr, res.stderr
     assert not (tmp_path / 'run').exists()
-    res = subprocess.run([sys.executable, '-m', 'swarmlift_ros.auth', 'new',
+    res = subprocess.run([sys.executable, '-m', 'swarmlift_sandbox.auth', 'new',
                           str(tmp_path / 'new.key')], capture_output=True, text=True)
     assert res.returncode == 0 and auth.read_secret(tmp_path / 'new.key')

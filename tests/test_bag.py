@@ -60,7 +60,8 @@ def test_the_run_folder_is_a_rosbag2_bag_played_at_the_stamps(case1_bag):
     from mcap.reader import make_reader
     from rosbags.highlevel import AnyReader
 
-    from swarmlift_bringup.bag import leading_stamp_ns, read_metadata, stamp_offset
+    from swarmlift_bags.bag import read_metadata
+    from swarmlift_ros.msgtypes import leading_stamp_ns, stamp_offset
     run_dir = case1_bag[0]
     side = yaml.safe_load((run_dir / 'metadata.yaml').read_text())
     assert side == read_metadata(run_dir / 'run.mcap')
@@ -150,8 +151,9 @@ def test_a_bag_shorter_than_one_output_period_still_gives_a_summary(case1_bag, t
     871-873 only, no tick of the 10 Hz output grid): sampled at every tick it holds."""
     from mcap.reader import make_reader
 
-    from swarmlift_bringup.bag import BagWriter, custom_data, leading_stamp
-    from swarmlift_bringup.bag_trajectory import bag_summary, load_bag
+    from swarmlift_bags.bag import BagWriter, custom_data
+    from swarmlift_bags.summary import bag_summary, load_bag
+    from swarmlift_ros.msgtypes import leading_stamp
     run_dir, _ = case1_bag
     src = run_dir / 'run.mcap'
     short = tmp_path / 'short.mcap'
@@ -203,7 +205,7 @@ def test_replay_reproduces_messages_and_timing(short_bag, procs, tmp_path, rate)
     assert listener.popen.stdout.readline().strip() == b'ready'
     # the listener's two subscriptions matched before the first message: a busy machine can
     # match one topic long before the other (this test lost /agent_1/state's first messages)
-    res = subprocess.run([sys.executable, '-m', 'swarmlift_bringup.replay', str(short_bag),
+    res = subprocess.run([sys.executable, '-m', 'swarmlift_bags.replay', str(short_bag),
                           '--rate', str(rate), '--topics', *topics, '--wait-for-subscribers', '1',
                           '--wait', '60'], capture_output=True, text=True, timeout=180)
     assert res.returncode == 0, res.stderr
@@ -226,7 +228,7 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
 
     from rosbags.highlevel import AnyReader
 
-    from swarmlift_bringup.bag import recover
+    from swarmlift_bags.bag import recover
     run_dir = tmp_path / 'run'
     # the test ends the mission itself; paced, so that what the recorders see in a wall
     # second is the same on any machine (uncapped, a CI machine flew 4 s of sim time while
@@ -236,7 +238,7 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
 
     def recorder(name):
         return procs.start(f'rec_{name}', [
-            sys.executable, '-m', 'swarmlift_bringup.recorder', '--out',
+            sys.executable, '-m', 'swarmlift_bags.recorder', '--out',
             str(tmp_path / f'{name}.mcap')],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
 
@@ -248,7 +250,7 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
         firsts = [float(t) for t in re.findall(rb'first +([0-9.]+) s after start', out)]
         assert len(firsts) == out.count(b'\n  /') and 0 < min(firsts) < 120, out
 
-    from swarmlift_bringup.runfolder import RunFolder
+    from swarmlift_sandbox.runfolder import RunFolder
     deadline = time.monotonic() + 90
     while RunFolder(run_dir).status().get('sim_time', 0.0) < 1.0:  # the mission flies
         assert time.monotonic() < deadline
@@ -325,8 +327,8 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
 def test_a_recorder_with_nothing_left_to_take_ends_at_once_on_sigint(procs, tmp_path):
     """Its drain waits for 0.3 s without a message of the swarm: the reports on /diagnostics
     (its own, ten a second) do not count (they did: every recorder's end took DRAIN_MAX)."""
-    from swarmlift_bringup.recorder import DRAIN_MAX
-    rec = procs.start('rec', [sys.executable, '-m', 'swarmlift_bringup.recorder', '--out',
+    from swarmlift_bags.recorder import DRAIN_MAX
+    rec = procs.start('rec', [sys.executable, '-m', 'swarmlift_bags.recorder', '--out',
                               str(tmp_path / 'idle.mcap')],
                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     deadline = time.monotonic() + 60
@@ -350,8 +352,8 @@ def test_recorder_progress_is_the_oldest_pacing_topic():
     from rosgraph_msgs.msg import Clock
 
     from payload_msgs.msg import AgentState
-    from swarmlift_bringup.bag import leading_stamp
-    from swarmlift_bringup.recorder import paces_the_sim
+    from swarmlift_bags.recorder import paces_the_sim
+    from swarmlift_ros.msgtypes import leading_stamp
     assert leading_stamp(serialize_message(Clock(clock=Time(sec=12, nanosec=500_000_000)))) \
         == 12.5
     state = AgentState()
@@ -360,8 +362,8 @@ def test_recorder_progress_is_the_oldest_pacing_topic():
     assert paces_the_sim('/agent_12/state') and paces_the_sim('/clock')
     assert not paces_the_sim('/agent_1/cmd') and not paces_the_sim('/sim/events')
     # the recorder's progress on a pacing topic is the stamp it logs the message at
-    from swarmlift_bringup.bag import stamp_offset
-    from swarmlift_bringup.recorder import swarm_topics
+    from swarmlift_bags.recorder import swarm_topics
+    from swarmlift_ros.msgtypes import stamp_offset
     paced = {topic: type_name for topic, type_name in swarm_topics(3).items()
              if paces_the_sim(topic)}
     assert len(paced) == 5 and all(stamp_offset(t) == 4 for t in paced.values())
@@ -372,7 +374,7 @@ def test_animate_draws_the_scene_of_a_bag(case1_bag, tmp_path):
     drawn from the bag's /swarm/markers; wrong outputs and bags without the scene refused."""
     from PIL import Image
 
-    from swarmlift_bringup.bag import BagWriter
+    from swarmlift_bags.bag import BagWriter
     run_dir, _ = case1_bag
     tool = str(ROOT / 'scripts' / 'animate')
     res = subprocess.run([tool, str(run_dir), '--frame', '30', '--out', str(tmp_path / 'f.png')],
@@ -399,7 +401,7 @@ def test_animate_draws_the_scene_of_a_bag(case1_bag, tmp_path):
 def test_animate_holds_the_slow_markers_between_the_frames_that_carry_them(case1_bag):
     """A scene message carries the goal, obstacles and trails only every TRAIL_EVERY s; a
     frame drawn between two of them still shows them, as a viewer keeps them."""
-    from swarmlift_bringup import animate
+    from swarmlift_plots import animate
     from swarmlift_ros import scene
     run_dir, _ = case1_bag
     frames = animate.scene_frames(run_dir / 'run.mcap', 30.1, 30.2)

@@ -17,7 +17,7 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
-from swarmlift_bringup import campaign, campaign_report
+from swarmlift_experiments import campaign, campaign_report
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / 'swarmlift/scenarios/nominal.yaml'
@@ -256,13 +256,13 @@ def test_a_bad_spec_names_every_problem_and_starts_nothing(tmp_path):
 
 
 def test_the_shipped_campaigns_are_valid():
-    folder = ROOT / 'swarmlift_bringup/swarmlift_bringup/campaigns'
+    folder = ROOT / 'swarmlift_experiments/campaigns'
     specs = sorted(folder.glob('*.yaml'))
     assert {p.stem for p in specs} >= {'agent_failures', 'wind'}
     for p in specs:
         spec = campaign.load_spec(p)
         assert spec.cases >= 300, p
-    assert sys.modules['swarmlift_bringup.campaign'] is campaign
+    assert sys.modules['swarmlift_experiments.campaign'] is campaign
 
 
 @pytest.mark.slow

@@ -16,9 +16,9 @@ SEEDS = ['11', '12', '33']
 
 
 def test_the_record_check_tells_stalls_from_missing_or_foreign_events():
-    from swarmlift_bringup.chaos import LOST as L
-    from swarmlift_bringup.chaos import RECOVERED as R
-    from swarmlift_bringup.chaos import match
+    from swarmlift_experiments.chaos import LOST as L
+    from swarmlift_experiments.chaos import RECOVERED as R
+    from swarmlift_experiments.chaos import match
     assert match([L, R], [L, R]) == (True, 0, True)
     assert match([L, R, L, R], [L, R]) == (True, 1, True)            # one stall after
     assert match([L, R, L, R, L, R], [L, R, L, R]) == (True, 1, True)
@@ -40,7 +40,7 @@ def test_a_restarted_recorder_gets_its_time_to_reach_the_sim_and_one_that_does_n
     import threading
     import time
 
-    from swarmlift_bringup import chaos
+    from swarmlift_experiments import chaos
     monkeypatch.setattr(chaos, 'RECORDER_CATCHUP', 1.0)
     run = chaos.Run(5, argparse.Namespace(duration=40.0), tmp_path)
     run.folder.path.mkdir()

@@ -32,7 +32,7 @@ MISSION = Mission(goal=[15, 15, 10], azimuth=math.radians(-60), elevation=math.r
 
 def test_control_core_does_not_import_rclpy():
     code = ('import sys; import swarmlift.controller, swarmlift.scenario, swarmlift.metrics, '
-            'swarmlift_bringup.inprocess; sys.exit(1 if "rclpy" in sys.modules else 0)')
+            'swarmlift.inprocess; sys.exit(1 if "rclpy" in sys.modules else 0)')
     assert subprocess.run([sys.executable, '-c', code]).returncode == 0
 
 
@@ -271,7 +271,7 @@ def test_shipped_scenarios_load_with_paper_values():
 # --- the paper's three cases, 150 s each (in-process) -----------------------------------
 
 def _run(job):
-    from swarmlift_bringup import inprocess
+    from swarmlift import inprocess
     name, changes = job
     raw = scn.read_raw(shipped.resolve(name))
     for section, values in changes.items():
@@ -476,7 +476,7 @@ def test_controller_refuses_non_finite_inputs(bad):
 
 
 def test_trajectory_samples_hold_the_world_and_p_of_the_same_tick():
-    from swarmlift_bringup import inprocess
+    from swarmlift import inprocess
     sc = shipped.load('nominal')
     traj = inprocess.run(sc, duration=3.0).traj
     ticks = np.round(traj['t'] / sc.control_period).astype(int)

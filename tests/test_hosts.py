@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, finish, launch
-from swarmlift_bringup import inprocess
-from swarmlift_ros import hosts
+from swarmlift import inprocess
 from swarmlift_ros import scenarios as shipped
+from swarmlift_sandbox import hosts
 
 HELPERS = ROOT / 'tests' / 'helpers'
 HEADERS = 140  # bytes per tick beyond the state's CDR: UDP, IP, Ethernet, RTPS; /clock; acks
@@ -22,7 +22,8 @@ def test_the_layout_has_its_own_addresses_only_and_no_route_out():
     """Three agent hosts and the sim's: 198.18.0.0/24 and loopback, nothing else (no IPv6,
     no default route), a network and a /dev/shm of each host's own; a host is recognized as
     one only with its own address; a cut link is down."""
-    res = subprocess.run([sys.executable, '-m', 'swarmlift_ros.isolation', '--', sys.executable,
+    res = subprocess.run([sys.executable, '-m', 'swarmlift_sandbox.isolation', '--',
+                          sys.executable,
                           str(HELPERS / 'hosts_probe.py'), '3'], capture_output=True, text=True,
                          timeout=60)
     assert res.returncode == 0, res.stderr
@@ -112,8 +113,8 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
     # which would come every tick, would not fit, nor its packet. (Per command, not per tick of
     # the samples' sim time: that is the launcher's last /clock, 0.1 s apart and late when the
     # launcher is starved; the CI run at ab8334a saw 1.5 command packets a 'tick' from it.)
-    from swarmlift_bringup.runfolder import RunFolder
     from swarmlift_ros import wire
+    from swarmlift_sandbox.runfolder import RunFolder
     flying = hosts.quietest_per_tick(RunFolder(run_dir).read_links(), 0.4, 1.95, 0.01)
     assert sorted(flying) == list(range(1, 8)), flying
     for k, v in flying.items():
@@ -141,7 +142,7 @@ def test_the_quietest_interval_is_the_one_with_least_sent_to_the_agent():
 
 
 def test_cut_link_refuses_a_mission_without_hosts_and_bad_input(tmp_path):
-    from swarmlift_bringup.runfolder import RunFolder
+    from swarmlift_sandbox.runfolder import RunFolder
     run = RunFolder(tmp_path / 'run')
     run.create()
     run.write_env({'launcher_pid': os.getpid(), 'swarm_size': 7, 'hosts': False})
@@ -165,7 +166,8 @@ def test_on_network_starts_the_swarm_as_on_real_machines(tmp_path, discovery, sa
     the sim's host, or static peers (the sim every vehicle, each vehicle the sim): the
     lock-step run equals the in-process one; every agent ends on Ctrl-C."""
     run_dir = tmp_path / 'run'
-    res = subprocess.run([sys.executable, '-m', 'swarmlift_ros.isolation', '--', sys.executable,
+    res = subprocess.run([sys.executable, '-m', 'swarmlift_sandbox.isolation', '--',
+                          sys.executable,
                           str(HELPERS / 'real_machines.py'), 'nominal', '7', '3', str(run_dir),
                           discovery], capture_output=True, text=True, timeout=400)
     assert res.returncode == 0, res.stderr[-3000:]

@@ -1,11 +1,16 @@
-"""The workspace's layout (issue 12): packages by role, their dependencies a DAG that
+"""The workspace's layout: packages by role, their dependencies a layered DAG that
 package.xml declares, and a pure core.
 
-    payload_msgs        interfaces
-    swarmlift           the pure core: no ROS package at all
-    swarmlift_ros       the thin ROS layer
-    sim_node, agent_node   the nodes
-    swarmlift_bringup   the launcher and the tools
+    payload_msgs           interfaces
+    swarmlift              the pure core (physics, control law, scenarios, the in-process run)
+    swarmlift_sandbox      network namespaces, hosts, guards, child processes, the run secret
+    swarmlift_ros          the thin ROS layer (conversions, wire format, QoS, wait sets, scene)
+    sim_node, agent_node   the two nodes
+    swarmlift_viewer       the live Foxglove view
+    swarmlift_bags         recorder, replay, recovery and summaries of bags
+    swarmlift_plots        the paper's figures and animations (matplotlib)
+    swarmlift_bringup      the mission launcher
+    swarmlift_experiments  campaigns and the chaos test (Dask, pyarrow)
 
 Every module's imports are read (ast, including imports inside functions); an import of a ROS
 package (one of the workspace's, or one the ament index knows) that its package.xml does not
@@ -24,16 +29,24 @@ from workspace_env import without_workspace
 
 from conftest import ROOT
 
-PACKAGES = ['payload_msgs', 'swarmlift', 'swarmlift_ros', 'sim_node', 'agent_node',
-            'swarmlift_bringup']
+PACKAGES = ['payload_msgs', 'swarmlift', 'swarmlift_sandbox', 'swarmlift_ros', 'sim_node',
+            'agent_node', 'swarmlift_viewer', 'swarmlift_bags', 'swarmlift_plots',
+            'swarmlift_bringup', 'swarmlift_experiments']
 PYTHON_PACKAGES = PACKAGES[1:]
 # Python libraries by the rosdep key package.xml declares them with
 PYTHON_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'numba': 'python3-numba',
-               'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib'}
+               'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
+               'dask': 'python3-dask', 'distributed': 'python3-distributed',
+               'pyarrow': 'python3-pyarrow'}
 PURE = {'swarmlift'}
+# packages that must not import rclpy, nor any package that does
+NO_RCLPY = {'swarmlift', 'swarmlift_sandbox'}
+# what the launcher must not pull in: the figures' and the campaigns' libraries
+NOT_FOR_THE_LAUNCHER = {'matplotlib', 'dask', 'distributed', 'pyarrow'}
 # allowed layer of each package: a package may depend only on lower layers
-LAYER = {'payload_msgs': 0, 'swarmlift': 0, 'swarmlift_ros': 1, 'sim_node': 2,
-         'agent_node': 2, 'swarmlift_bringup': 3}
+LAYER = {'payload_msgs': 0, 'swarmlift': 0, 'swarmlift_sandbox': 1, 'swarmlift_ros': 2,
+         'sim_node': 3, 'agent_node': 3, 'swarmlift_viewer': 3, 'swarmlift_bags': 4,
+         'swarmlift_plots': 5, 'swarmlift_bringup': 5, 'swarmlift_experiments': 6}
 
 
 def declared(pkg: str) -> set[str]:
@@ -118,6 +131,33 @@ def test_the_workspace_dependencies_are_a_layered_dag():
         visit(pkg, [])
 
 
+def test_the_launcher_needs_neither_the_figures_nor_the_campaigns():
+    """Everything the launcher depends on, to the bottom, imports none of matplotlib, Dask
+    or pyarrow: a plain launcher install does not pull them in."""
+    graph = {pkg: declared(pkg) & set(PACKAGES) for pkg in PACKAGES}
+    needed, todo = set(), ['swarmlift_bringup']
+    while todo:
+        pkg = todo.pop()
+        if pkg not in needed:
+            needed.add(pkg)
+            todo += graph[pkg]
+    assert 'swarmlift_plots' not in needed and 'swarmlift_experiments' not in needed
+    keys = {PYTHON_KEYS[m] for m in NOT_FOR_THE_LAUNCHER}
+    problems = [f'{pkg} declares {k}' for pkg in needed if pkg in PYTHON_PACKAGES
+                for k in sorted(declared(pkg) & keys)]
+    problems += [f'{path.relative_to(ROOT)} imports {m}' for pkg in needed - {'payload_msgs'}
+                 for path in modules(pkg) for m in sorted(imported(path) & NOT_FOR_THE_LAUNCHER)]
+    assert not problems, '\n'.join(problems)
+
+
+def test_the_sandbox_and_the_core_import_no_rclpy_package():
+    ros = ros_packages() | set(PACKAGES)
+    problems = [f'{path.relative_to(ROOT)} imports {name}' for pkg in sorted(NO_RCLPY)
+                for path in modules(pkg) for name in sorted(imported(path))
+                if name in ros and name not in NO_RCLPY]
+    assert not problems, '\n'.join(problems)
+
+
 def test_the_checks_see_an_undeclared_import(tmp_path):
     # the import reader finds imports inside functions too (the launcher's are)
     src = tmp_path / 'm.py'
@@ -129,7 +169,10 @@ def test_the_checks_see_an_undeclared_import(tmp_path):
     'swarmlift.physics swarmlift.sensing swarmlift.world swarmlift.controller '
     'swarmlift.scenario swarmlift.metrics swarmlift.trajectory swarmlift.attitude swarmlift.files',
     'sim_node.command_guard sim_node.backpressure sim_node.settings',
-    'swarmlift_bringup.inprocess swarmlift_bringup.runfolder',
+    'swarmlift.inprocess',
+    'swarmlift_sandbox.isolation swarmlift_sandbox.hosts swarmlift_sandbox.rosnet '
+    'swarmlift_sandbox.guard swarmlift_sandbox.children swarmlift_sandbox.runfolder '
+    'swarmlift_sandbox.auth',
 ])
 def test_pure_modules_do_not_import_rclpy(modules_):
     code = (f'import sys, importlib; [importlib.import_module(m) for m in {modules_.split()!r}]; '
@@ -168,6 +211,10 @@ def test_an_installed_workspace_runs_without_the_source_tree(tmp_path):
             not (site / pkg / '__init__.py').is_symlink(), pkg
     assert (install / 'swarmlift' / 'share' / 'swarmlift' / 'scenarios' / 'nominal.yaml'
             ).is_file()
+    assert (install / 'swarmlift_experiments' / 'share' / 'swarmlift_experiments' / 'campaigns'
+            / 'wind.yaml').is_file()
+    assert (install / 'swarmlift_viewer' / 'share' / 'swarmlift_viewer' / 'foxglove'
+            / 'swarmlift_layout.json').is_file()
 
     def run(*cmd, timeout=600):
         script = f'source {install}/setup.bash && exec "$@"'
@@ -181,14 +228,17 @@ def test_an_installed_workspace_runs_without_the_source_tree(tmp_path):
     leaks = run('env')
     assert not [line for line in leaks.stdout.splitlines() if any(
         source_tree(part) for part in line.split(os.pathsep))], 'the source tree leaks in'
-    bin_ = install / 'swarmlift_bringup' / 'lib' / 'swarmlift_bringup'
-    mission = run(bin_ / 'run_mission', 'nominal', '--duration', '3')
+    def bin_(pkg, name):
+        return install / pkg / 'lib' / pkg / name
+
+    mission = run(bin_('swarmlift_bringup', 'run_mission'), 'nominal', '--duration', '3')
     assert mission.returncode == 0, mission.stdout[-3000:] + mission.stderr[-3000:]
     run_dir = (work / 'runs' / 'latest').resolve()  # runs/ where the command was run
     assert (run_dir / 'summary.json').is_file() and (run_dir / 'run.mcap').is_file()
-    summary = run(bin_ / 'summary', run_dir / 'run.mcap')
+    summary = run(bin_('swarmlift_bags', 'summary'), run_dir / 'run.mcap')
     assert summary.returncode == 0 and 'run summary: nominal' in summary.stdout, summary.stderr
-    simulate = run(bin_ / 'simulate', 'case1_obstacle', '--duration', '2', '--out', 'c1.npz')
+    simulate = run(bin_('swarmlift_bringup', 'simulate'), 'case1_obstacle', '--duration', '2',
+                   '--out', 'c1.npz')
     assert simulate.returncode == 0 and (work / 'c1.npz').is_file(), simulate.stderr
     for node in ('sim_node', 'agent_node'):  # what ros2 run would start
         assert (install / node / 'lib' / node / node).is_file(), node

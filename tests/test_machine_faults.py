@@ -19,7 +19,7 @@ import pytest
 
 from conftest import ROOT, launch
 from swarmlift import files
-from swarmlift_ros import isolation
+from swarmlift_sandbox import isolation
 
 SCRIPTS = ROOT / 'scripts'
 
@@ -145,7 +145,7 @@ def test_a_disk_filled_during_the_mission_stops_it_cleanly(procs, small_disk):
     assert _left_over(disk) == []
     filler.unlink()   # room for the readers' own temporary files
     bag = run_dir / 'run.mcap'
-    from swarmlift_bringup.bag import is_finished
+    from swarmlift_bags.bag import is_finished
     kept = bag if is_finished(bag) else run_dir / 'run.recovered.mcap'
     assert is_finished(kept), text[-3000:]
     assert _rosbags_count(kept) > 1000   # 2 s and more of 7 agents at 100 Hz
@@ -168,7 +168,7 @@ def test_a_mission_that_fills_its_disk_itself_finishes_its_bag(procs, small_disk
     assert 'Traceback' not in text and 'warning: ' in text   # told at the start it won't fit
     assert json.loads((run_dir / 'pids.json').read_text()) == {}
     assert _left_over(disk) == []
-    from swarmlift_bringup.bag import is_finished
+    from swarmlift_bags.bag import is_finished
     assert is_finished(run_dir / 'run.mcap'), text[-3000:]
     assert _rosbags_count(run_dir / 'run.mcap') > 1000
 
@@ -189,7 +189,7 @@ def test_write_atomic_on_a_full_disk_overwrites_in_place_and_leaves_no_tmp(small
 def test_a_bag_whose_disk_fills_is_finished_from_its_reserve(small_disk):
     """The BagWriter's reserve: the write that finds the disk full frees it and goes on, the
     writer is told (fault), and the bag it then finishes reads in full."""
-    from swarmlift_bringup.bag import BagWriter, is_finished
+    from swarmlift_bags.bag import BagWriter, is_finished
     disk = small_disk('8M')
     bag = BagWriter(disk / 'b.mcap', overwrite=False, reserve=4 << 20)
     bag.add_topic('/x', 'std_msgs/msg/String', [])
@@ -235,7 +235,7 @@ def test_a_disk_filled_as_the_mission_ends_leaves_no_half_written_record(procs, 
 
 
 def test_a_campaign_journal_on_a_full_disk_stops_with_its_rows_kept(small_disk):
-    from swarmlift_bringup.campaign import Journal
+    from swarmlift_experiments.campaign import Journal
     disk = small_disk('256k')
     journal = Journal(disk)
     with open(journal.path, 'ab', buffering=0) as f:
@@ -281,7 +281,7 @@ def test_a_run_folder_that_becomes_read_only_stops_the_mission(procs, tmp_path, 
     assert json.loads((run_dir / 'pids.json').read_text()) != {}
     res = _script('kill_agent', '1', '--run-dir', run_dir)
     assert res.returncode == 2 and 'no running mission' in res.stderr, res.stderr
-    from swarmlift_bringup.bag import is_finished
+    from swarmlift_bags.bag import is_finished
     bag = run_dir / 'run.mcap'
     assert not is_finished(bag) and f'scripts/recover {bag} OUT' in text, text[-3000:]
     res = _script('recover', bag)   # this process's disk is writable
@@ -328,7 +328,7 @@ def test_a_full_tmp_or_dev_shm_at_the_start_does_not_stop_a_mission(tmp_path, sm
 
 
 def test_no_temporary_folder_with_room_for_the_profile_is_one_line(tmp_path, monkeypatch):
-    from swarmlift_ros.isolation import IsolationError, fastdds_profile
+    from swarmlift_sandbox.isolation import IsolationError, fastdds_profile
     monkeypatch.setattr(isolation, '_profiles_folder', lambda: str(tmp_path / 'f' / 'x'))
     (tmp_path / 'f').write_text('a file where the folder would go')
     with pytest.raises(IsolationError) as err:
@@ -385,7 +385,7 @@ def test_wall_clock_steps_change_neither_pace_nor_loss_detection(procs, tmp_path
     if mode == '--max-speed':
         import numpy as np
 
-        from swarmlift_bringup import inprocess
+        from swarmlift import inprocess
         from swarmlift_ros import scenarios
         ref = inprocess.run(scenarios.load('nominal'), duration=8.0).traj
         dist = np.load(run_dir / 'trajectory.npz')
@@ -436,7 +436,7 @@ def test_every_script_refuses_an_unreadable_input_file_in_one_line(tmp_path, com
 
 
 def test_a_key_file_that_is_a_folder_or_not_utf8_is_one_line(tmp_path):
-    from swarmlift_ros import auth
+    from swarmlift_sandbox import auth
     bad = tmp_path / 'key'
     bad.write_bytes(b'\xff' * 40)
     bad.chmod(0o600)

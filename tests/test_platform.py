@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from swarmlift_ros import isolation
+from swarmlift_sandbox import isolation
 
 HELPERS = pathlib.Path(__file__).parent / 'helpers'
 
@@ -47,7 +47,8 @@ def test_guard_refuses_unisolated_ros_process():
 
 def test_isolation_module_makes_a_fresh_namespace():
     # Nested use makes yet another namespace with only loopback, up.
-    res = subprocess.run([sys.executable, '-m', 'swarmlift_ros.isolation', '--', sys.executable,
+    res = subprocess.run([sys.executable, '-m', 'swarmlift_sandbox.isolation', '--',
+                          sys.executable,
                           '-c', 'import os,socket;print(os.readlink("/proc/self/ns/net"),'
                           '[n for _,n in socket.if_nameindex()],'
                           'os.environ["SWARMLIFT_ISOLATION"])'],
@@ -68,7 +69,7 @@ def test_every_process_looks_for_more_than_32_peers_on_loopback_udp_only():
     import os
     import xml.etree.ElementTree as ET
 
-    from swarmlift_ros import isolation
+    from swarmlift_sandbox import isolation
     assert os.environ[isolation.PROFILES] == isolation.fastdds_profile(
         int(os.environ['ROS_DOMAIN_ID']))
     root = ET.parse(isolation.fastdds_profile(7)).getroot()
@@ -88,7 +89,7 @@ def test_every_process_looks_for_more_than_32_peers_on_loopback_udp_only():
 
 
 def test_a_users_own_fastdds_profile_is_kept_under_the_localhost_range(monkeypatch):
-    from swarmlift_ros import isolation
+    from swarmlift_sandbox import isolation
     monkeypatch.setenv(isolation.PROFILES, '/somewhere/mine.xml')
     env = isolation.ros_env(7)
     assert env[isolation.PROFILES] == '/somewhere/mine.xml'
@@ -234,8 +235,9 @@ def test_a_flood_of_missions_not_of_the_run_does_not_keep_the_sims_from_an_agent
 
     from agent_node import agent_ros
     from payload_msgs.msg import Mission as MissionMsg
-    from swarmlift_ros import auth, convert, qos
+    from swarmlift_ros import convert, qos
     from swarmlift_ros.scenarios import load
+    from swarmlift_sandbox import auth
 
     key = auth.write_secret(tmp_path / 'auth.key')
     mission = convert.mission_msg(load('nominal').mission)

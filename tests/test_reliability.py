@@ -69,7 +69,7 @@ def test_one_failure_schedule_for_both_runners(tmp_path):
     assert not sched
     # in-process: lost from 1 to 2 s, flying again, lost for good from 3 s (before: the second
     # entry cleared the loss of the first on every tick, so the agent flew after 3 s)
-    from swarmlift_bringup import inprocess
+    from swarmlift import inprocess
     lost = inprocess.run(sc, duration=4.0).traj['lost'][:, 0]
     t = np.arange(lost.size) * 0.1
     want = ((t >= 1.0 - 1e-9) & (t < 2.0 - 1e-9)) | (t >= 3.0 - 1e-9)
@@ -122,7 +122,7 @@ def test_a_run_folder_that_holds_files_or_cannot_be_written_is_refused(script, t
         assert 'Traceback' not in res.stderr
     assert list(earlier.iterdir()) == [earlier / 'run.mcap']
     assert (earlier / 'run.mcap').read_bytes() == b'the earlier run'
-    from swarmlift_bringup.runfolder import new_folder_problem
+    from swarmlift_sandbox.runfolder import new_folder_problem
     assert new_folder_problem(tmp_path / 'new' / 'run') is None
     assert not (tmp_path / 'new').exists()   # checked, not made: a later check may refuse
     (tmp_path / 'new' / 'run').mkdir(parents=True)
@@ -132,8 +132,8 @@ def test_a_run_folder_that_holds_files_or_cannot_be_written_is_refused(script, t
 
 # --- run files ----------------------------------------------------------------------------------
 def test_a_mission_that_is_still_starting_is_not_running(tmp_path):
-    from swarmlift_bringup.runfolder import RunFolder
-    from swarmlift_ros.isolation import namespaces
+    from swarmlift_sandbox.isolation import namespaces
+    from swarmlift_sandbox.runfolder import RunFolder
     run = tmp_path / 'run'
     run.mkdir()
     folder = RunFolder(run)
@@ -164,7 +164,7 @@ def test_start_and_kill_targets_are_checked_before_asking(tmp_path):
 
 # --- bags ---------------------------------------------------------------------------------------
 def _write_bag(path, finish: bool, scenario_text: str = 'name: x\n'):
-    from swarmlift_bringup.bag import BagWriter
+    from swarmlift_bags.bag import BagWriter
     bag = BagWriter(path, custom_data={'swarmlift.scenario': scenario_text})
     bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock', [])
     for i in range(50):
@@ -179,7 +179,7 @@ def _write_bag(path, finish: bool, scenario_text: str = 'name: x\n'):
 
 
 def test_a_killed_bag_keeps_its_scenario_and_says_how_to_recover(tmp_path):
-    from swarmlift_bringup.bag import UnfinishedBag, custom_data, is_finished, recover
+    from swarmlift_bags.bag import UnfinishedBag, custom_data, is_finished, recover
     text = NOMINAL.read_text()
     _write_bag(tmp_path / 'done.mcap', True, text)
     _write_bag(tmp_path / 'killed.mcap', False, text)
@@ -239,7 +239,7 @@ def test_a_second_writer_is_refused_and_a_damaged_bag_is_named_as_such(tmp_path,
     garbage log time) is named as damaged by summary, plot, replay and animate: exit 2."""
     from mcap.reader import make_reader
 
-    from swarmlift_bringup.bag import BagWriter
+    from swarmlift_bags.bag import BagWriter
     bag = tmp_path / 'run.mcap'
     _write_bag(bag, True, NOMINAL.read_text())
     before = bag.read_bytes()
@@ -324,7 +324,7 @@ def _pids(run_dir):
 
 
 def _sim_time(run_dir):
-    from swarmlift_bringup.runfolder import RunFolder
+    from swarmlift_sandbox.runfolder import RunFolder
     return RunFolder(run_dir).status().get('sim_time', 0.0)
 
 
@@ -379,7 +379,7 @@ def test_bad_requests_and_a_command_flood_never_end_the_mission(procs, tmp_path)
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_killed_sim_ends_the_mission_with_its_own_exit_code(procs, tmp_path):
-    from swarmlift_bringup.bag import is_finished
+    from swarmlift_bags.bag import is_finished
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '60'], run_dir)
     _wait_for(lambda: len(_pids(run_dir)) == 9, 60, 'the processes')
@@ -443,7 +443,7 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     assert res.returncode == 0 and 'writing run.1.mcap' in res.stdout, res.stderr
     # the run folder's status says when the new recorder's bag reaches the sim (the chaos
     # test waits on it before its next fault)
-    from swarmlift_bringup.runfolder import RunFolder
+    from swarmlift_sandbox.runfolder import RunFolder
     new_pid = int(res.stdout.split('(pid ')[1].split(')')[0])
     folder = RunFolder(run_dir)
     _wait_for(lambda: folder.recorder_reach(new_pid) >= 0, 60,
@@ -468,7 +468,7 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
 def test_a_recorder_does_not_import_the_compiled_physics():
     """A restarted recorder must reach the sim fast (the Ctrl-C above waits for it): it reads the
     scenario, whose parameters live apart from the numba kernels (some 0.4 s of import)."""
-    out = subprocess.run([sys.executable, '-c', 'import sys, swarmlift_bringup.recorder; '
+    out = subprocess.run([sys.executable, '-c', 'import sys, swarmlift_bags.recorder; '
                           'print(sorted(m for m in sys.modules if m.split(".")[0] == "numba"))'],
                          capture_output=True, text=True, timeout=60, check=True)
     assert out.stdout.strip() == '[]', out.stdout[:300]
@@ -481,7 +481,7 @@ def test_a_ctrl_c_waits_for_a_recorder_started_moments_before_to_reach_the_sim(p
     """A recorder restarted moments before a Ctrl-C (its imports and discovery take seconds
     on a busy machine) left a bag with nothing of the sim, which scripts/summary refuses (the
     chaos campaign's seed 517); the launcher now waits for it, bounded."""
-    from swarmlift_bringup.bag_trajectory import bag_summary
+    from swarmlift_bags.summary import bag_summary
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '120'], run_dir)
     _wait_for(lambda: _sim_time(run_dir) >= 3.0, 120, 'the mission to fly')
@@ -549,7 +549,7 @@ def test_the_bag_has_every_command_from_tick_0_on_a_busy_machine(procs, tmp_path
 def test_the_suite_has_a_shared_memory_of_its_own():
     # /dev/shm of the namespace is a tmpfs of its own, in a mount namespace of its own: what a
     # killed process leaves there goes with the namespace
-    from swarmlift_ros import isolation
+    from swarmlift_sandbox import isolation
     assert isolation.namespaces()['mnt'] != os.environ[isolation.OUTER_MNT]
     mounts = [line.split() for line in pathlib.Path('/proc/self/mountinfo').read_text()
               .splitlines()]
@@ -634,7 +634,7 @@ def test_the_nodes_end_their_processes_without_deleting_their_participants(tmp_p
                                   str(run_dir / 'sim.yaml')], 'waiting for agents')
     assert code == 130 and 'interpreter teardown' not in out, out
     bag = tmp_path / 'r.mcap'
-    code, out = _ended_by_sigint(['swarmlift_bringup.recorder', '--out', str(bag),
+    code, out = _ended_by_sigint(['swarmlift_bags.recorder', '--out', str(bag),
                                   '--folder-metadata', 'no'], bag.exists)
     assert code == 0 and 'recorder: wrote' in out and 'interpreter teardown' not in out, out
 
@@ -646,7 +646,7 @@ def test_a_child_that_will_not_end_is_killed_after_its_parent_dies():
     hang = ('import signal, ctypes; signal.signal(signal.SIGTERM, signal.SIG_IGN); '
             'signal.signal(signal.SIGINT, signal.SIG_IGN); print("up", flush=True); '
             'ctypes.CDLL(None).sleep(60)')
-    parent_code = ('import sys, time; from swarmlift_bringup.procs import ChildProcesses; '
+    parent_code = ('import sys, time; from swarmlift_sandbox.children import ChildProcesses; '
                    'c = ChildProcesses(); '
                    f'ch = c.start("hang", [sys.executable, "-c", {hang!r}], deadline=1.0); '
                    'print(ch.pid, ch.popen.pid, flush=True); time.sleep(60)')
@@ -688,7 +688,8 @@ def test_the_monitor_takes_all_that_waits_not_one_message_a_loop():
     from rosgraph_msgs.msg import Clock
 
     from swarmlift_bringup.launcher import Monitor
-    from swarmlift_ros import isolation, qos
+    from swarmlift_ros import qos
+    from swarmlift_sandbox import isolation
     isolation.require_isolated('the test')
     monitor = Monitor(lambda line: None, with_clock=True)
     node = rclpy.create_node('clock_source')

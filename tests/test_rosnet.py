@@ -15,10 +15,9 @@ import numpy as np
 import pytest
 
 from conftest import agent_ticks
-from swarmlift import scenario
-from swarmlift_bringup import inprocess
-from swarmlift_bringup.bag import is_finished
-from swarmlift_ros import isolation, rosnet
+from swarmlift import inprocess, scenario
+from swarmlift_bags.bag import is_finished
+from swarmlift_sandbox import isolation, rosnet
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / 'scripts'
@@ -136,7 +135,7 @@ def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, 
         assert np.array_equal(dist[key], ref[key]), key
     status = t.run('rosnet', 'status')
     assert status.returncode == 0
-    for name in ('/agent_3/agent', '/recorder', 'nodes agent 7', 'swarmlift_bringup.recorder',
+    for name in ('/agent_3/agent', '/recorder', 'nodes agent 7', 'swarmlift_bags.recorder',
                  '/agent_7/cmd  [payload_msgs/msg/AgentCommand]  1 publishers, 1 subscribers'):
         assert name in status.stdout, status.stdout
     # Ctrl-C on the recorder finishes its bag: every command of every tick from tick 0 on
@@ -208,7 +207,7 @@ def test_without_a_network_every_script_makes_its_own(terminals, tmp_path):
     rec = t.run('recorder', '--out', str(tmp_path / 'x.mcap'))
     assert rec.returncode == 2 and 'no running mission' in rec.stderr
     # two programs at once (a freed namespace's inode number may come back)
-    probe = [sys.executable, '-c', 'from swarmlift_ros import isolation; '
+    probe = [sys.executable, '-c', 'from swarmlift_sandbox import isolation; '
              'isolation.ensure_isolated(); import os, time; '
              'print(os.readlink("/proc/self/ns/net"), flush=True); time.sleep(2)']
 

@@ -19,8 +19,7 @@ import numpy as np
 import pytest
 
 from conftest import CASE1_BAG_S, finish, launch
-from swarmlift import scenario
-from swarmlift_bringup import inprocess
+from swarmlift import inprocess, scenario
 from swarmlift_ros import scenarios as shipped
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -93,7 +92,7 @@ def dropped_by(log: pathlib.Path) -> dict:
 
 def on_a_host_of_its_own(run_dir, child, cmd):
     """``cmd`` run on a computer of its own plugged into the switch of the --hosts mission of
-    ``run_dir`` (python -m swarmlift_ros.hosts, in the launcher's namespace: 198.18.0.250)."""
+    ``run_dir`` (python -m swarmlift_sandbox.hosts, in the launcher's namespace: 198.18.0.250)."""
     deadline = time.monotonic() + 60
     while not (run_dir / 'env.json').exists():
         assert time.monotonic() < deadline and child.alive()
@@ -101,7 +100,7 @@ def on_a_host_of_its_own(run_dir, child, cmd):
     env = json.loads((run_dir / 'env.json').read_text())
     pid = env['launcher_pid']
     return ['nsenter', f'--net=/proc/{pid}/ns/net', f'--mount=/proc/{pid}/ns/mnt', '--',
-            sys.executable, '-m', 'swarmlift_ros.hosts', env['ROS_DOMAIN_ID'], '--', *cmd]
+            sys.executable, '-m', 'swarmlift_sandbox.hosts', env['ROS_DOMAIN_ID'], '--', *cmd]
 
 
 @pytest.mark.parametrize('layout', ['one host', 'hosts'])
@@ -109,7 +108,7 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     """An intruder without the run's key forges and replays states to agent 2, forges its
     commands and the mission: all dropped and counted, the run is the in-process one. On the
     hosts layout (issue 18's red team) the intruder is a computer of its own plugged into the
-    swarm's switch (python -m swarmlift_ros.hosts: a host on the bridge, 198.18.0.250), and it
+    swarm's switch (python -m swarmlift_sandbox.hosts: a host on the bridge, 198.18.0.250), and it
     also replays agent 2's states and commands and the mission of an earlier run's bag (the
     case 1 bag) with scripts/replay's program while the mission flies."""
     # a loss timeout of 2 s, not 0.5: the flood (the intruder and the replayed bag) runs on the
@@ -132,7 +131,7 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     if hosts:
         # at the recorded pace (200 messages/s), for as long as the intruder attacks (at ten
         # times that pace, on these two cores, agent 2 was lost: README, known limits)
-        replay = (f'{sys.executable} -m swarmlift_bringup.replay {bag} --topics '
+        replay = (f'{sys.executable} -m swarmlift_bags.replay {bag} --topics '
                   f'/agent_2/state /agent_2/cmd /mission > {tmp_path}/replay.log 2>&1 & R=$!;')
         attack = on_a_host_of_its_own(run_dir, child, [
             'sh', '-c', f'{replay} {" ".join(attack)}; kill -INT $R; wait'])

@@ -47,10 +47,10 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
     from visualization_msgs.msg import MarkerArray
 
     from payload_msgs.msg import PayloadState
-    from swarmlift_bringup import viewer
-    from swarmlift_bringup.bag import schema_text
-    from swarmlift_bringup.runfolder import RunFolder
+    from swarmlift_ros.msgtypes import schema_text
     from swarmlift_ros.scenarios import load
+    from swarmlift_sandbox.runfolder import RunFolder
+    from swarmlift_viewer import viewer
     port = free_port()
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '8', '--max-speed', '1',
@@ -122,7 +122,7 @@ def test_a_replay_is_served_and_its_namespace_joined_by_record(short_bag, procs,
     --foxglove serves the same messages."""
     from mcap.reader import make_reader
 
-    from swarmlift_ros import isolation
+    from swarmlift_sandbox import isolation
     topics = ['/payload/state', '/swarm/markers']
     port = free_port()
     run_dir = tmp_path / 'replay'
@@ -164,16 +164,17 @@ def test_a_replay_is_served_and_its_namespace_joined_by_record(short_bag, procs,
 
 
 def test_the_shipped_foxglove_layout_names_only_what_the_swarm_publishes():
-    """foxglove/swarmlift_layout.json: every panel of the tree configured, every topic one the
-    viewer serves and the recorder records, every plotted field one the message has (plotted
-    against its header stamp)."""
+    """The shipped layout (swarmlift_viewer/foxglove): every panel of the tree configured,
+    every topic one the viewer serves and the recorder records, every plotted field one the
+    message has (plotted against its header stamp)."""
     import re
 
-    from swarmlift_bringup import viewer
-    from swarmlift_bringup.bag import stamp_offset
-    from swarmlift_bringup.recorder import BASE_TOPICS
+    from swarmlift_bags.recorder import BASE_TOPICS
     from swarmlift_ros.convert import message_class
-    doc = json.loads((ROOT / 'foxglove' / 'swarmlift_layout.json').read_text())
+    from swarmlift_ros.msgtypes import stamp_offset
+    from swarmlift_viewer import viewer
+    doc = json.loads((ROOT / 'swarmlift_viewer' / 'foxglove' / 'swarmlift_layout.json')
+                     .read_text())
     leaves = []
 
     def walk(node):
@@ -212,7 +213,7 @@ def test_a_forwarder_never_blocks_its_caller_thins_and_survives_the_server(tmp_p
     """A server that takes nothing: the forwarder buffers PENDING_MAX, then drops (counted) and
     returns at once; the frequent topics go at most LIVE_RATE a wall second, the sparse whole;
     a server that goes away ends the forwarding, not the caller."""
-    from swarmlift_bringup import viewer
+    from swarmlift_viewer import viewer
     path = str(tmp_path / 's.sock')
     server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     server.bind(path)
@@ -258,7 +259,7 @@ def test_the_server_ends_with_a_sigkilled_launcher(procs, tmp_path):
     import glob
     import signal
 
-    from swarmlift_bringup.runfolder import RunFolder
+    from swarmlift_sandbox.runfolder import RunFolder
     folders = set(glob.glob('/tmp/swarmlift-viewer-*'))
     port = free_port()
     run_dir = tmp_path / 'run'
@@ -272,7 +273,7 @@ def test_the_server_ends_with_a_sigkilled_launcher(procs, tmp_path):
     launcher = run.env()['launcher_pid']
     nodes = list(run.pids().values())
     servers = [int(p.parent.name) for p in pathlib.Path('/proc').glob('[0-9]*/cmdline')
-               if b'swarmlift_bringup.viewer\0serve' in p.read_bytes()
+               if b'swarmlift_viewer.viewer\0serve' in p.read_bytes()
                and f'--parent\0{launcher}\0'.encode() in p.read_bytes() + b'\0']
     assert len(servers) == 1, servers
     os.kill(launcher, signal.SIGKILL)

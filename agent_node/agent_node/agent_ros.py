@@ -38,8 +38,7 @@ from swarmlift.controller import (
     ControlError,
     ControlParams,
 )
-from swarmlift_ros import auth, convert, qos, wire
-from swarmlift_ros.isolation import require_isolated
+from swarmlift_ros import convert, qos, wire
 from swarmlift_ros.process import (
     SCHEDULING,
     arm_exit_deadline,
@@ -52,6 +51,8 @@ from swarmlift_ros.process import (
 )
 from swarmlift_ros.tickprofile import stage_clock
 from swarmlift_ros.waitset import TickWait
+from swarmlift_sandbox import auth
+from swarmlift_sandbox.isolation import require_isolated
 
 POLL_EVERY = 50   # states between two takes of the polled subscriptions
 POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission
@@ -120,7 +121,7 @@ class AgentNode(qos.LeanNode):
             description='wall s to wait for cmd_subscribers before answering anyway',
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=600.0)]))
         self.declare_parameter('auth_key_file', '', ParameterDescriptor(
-            description="the run's key file (swarmlift_ros.auth; owner-only mode): states and "
+            description="the run's key file (swarmlift_sandbox.auth; owner-only mode): states and "
             "the mission are taken only when sealed with it, commands are sealed with it. '' "
             'takes and sends unsealed messages'))
         self.declare_parameter('tick_path', 'fast', ParameterDescriptor(

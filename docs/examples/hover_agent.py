@@ -12,7 +12,7 @@ The whole interface between the sim and agent K (payload_msgs, see payload_msgs/
 - the seal (payload_msgs/Seal, the last field of both): ``seal.run`` echoes the state's run
   id, and when the network seals its traffic ($SWARMLIFT_AUTH_KEY names the key file; set in
   ``scripts/rosnet shell``) ``seal.mac`` is the keyed BLAKE2b-256 of the serialized message
-  before it, under the topic's key from the secret (swarmlift_ros.auth does it). The
+  before it, under the topic's key from the secret (swarmlift_sandbox.auth does it). The
   node checks the state's seal the same way: a state that is not the sim's is dropped.
 The sim rejects (and counts) a command with a wrong id, a stale tick, a non-finite or too large
 force, a missing or wrong seal, or from a second publisher while the first one is in place;
@@ -33,7 +33,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message, serialize_message
 
 from payload_msgs.msg import AgentCommand, AgentState
-from swarmlift_ros import auth
+from swarmlift_sandbox import auth
 
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

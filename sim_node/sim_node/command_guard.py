@@ -65,7 +65,7 @@ class SenderLock:
 
     def accept(self, seq: int | None, publishers: Publishers, sealed: bool = False) -> bool:
         """Whether a command (its writer's sequence number) passes the lock. ``sealed``: its
-        seal was checked (swarmlift_ros.auth), so it is agent K's whoever else publishes: the
+        seal was checked (swarmlift_sandbox.auth), so it is agent K's whoever else publishes: the
         first sealed writer locks the topic even while other (unsealed) writers are on it."""
         if seq is None:
             return True  # an rmw without sequence numbers: no lock possible

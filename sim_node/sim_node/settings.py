@@ -44,7 +44,7 @@ class SimSettings:
     recorder_timeout: float  # wall s
     recorder_stall: float    # wall s
     run_dir: pathlib.Path | None
-    auth_key_file: str       # '' : unsealed traffic (swarmlift_ros.auth)
+    auth_key_file: str       # '' : unsealed traffic (swarmlift_sandbox.auth)
     tick_path: str = 'fast'  # swarmlift_ros.wire codec and waitset, or 'typed' (rclpy's)
     max_speed: float = 0.0   # lock-step: at most this many sim s per wall s; 0: no cap
     trail: float = 20.0      # sim s of the scene's trails

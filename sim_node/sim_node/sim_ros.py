@@ -51,8 +51,7 @@ from swarmlift import files, metrics, trajectory
 from swarmlift.scenario import ScenarioError
 from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
-from swarmlift_ros import auth, convert, diagnostics, qos, wire
-from swarmlift_ros.isolation import require_isolated
+from swarmlift_ros import convert, diagnostics, qos, wire
 from swarmlift_ros.process import (
     arm_exit_deadline,
     dump_stacks_on_signal,
@@ -66,6 +65,8 @@ from swarmlift_ros.scenarios import load
 from swarmlift_ros.scene import Scene
 from swarmlift_ros.tickprofile import stage_clock
 from swarmlift_ros.waitset import TickWait
+from swarmlift_sandbox import auth
+from swarmlift_sandbox.isolation import require_isolated
 
 # wall s of one executor wait while the sim waits for answers (the loss timeout's resolution)
 WAIT_STEP = 0.02
@@ -127,7 +128,7 @@ PARAMETERS = {
         description="the per-tick topics: 'fast' (swarmlift_ros.wire's CDR codec and a wait set "
         "without an executor) or 'typed' (rclpy's serialization and executor, the fallback)")),
     'auth_key_file': ('', ParameterDescriptor(
-        description="the run's key file (swarmlift_ros.auth; owner-only mode): the states "
+        description="the run's key file (swarmlift_sandbox.auth; owner-only mode): the states "
         'and the mission are sealed with it, commands are taken only when sealed with it; '
         "'' sends and takes unsealed messages")),
     'scheduling': ('normal', ParameterDescriptor(description=(

@@ -7,7 +7,7 @@ recorder`` starts a recorder again after one was killed (it writes ``run.<i>.mca
 launcher answers every request; a bad one is refused with its reason, and never ends the
 mission. ``cut K [--for S]`` and ``restore K`` take agent K's network link down and up again
 on a mission flown with ``--hosts`` (scripts/cut_link, scripts/restore_link): ``ip link set
-hK down|up`` in the run's namespace, where the bridge is (swarmlift_ros.hosts).
+hK down|up`` in the run's namespace, where the bridge is (swarmlift_sandbox.hosts).
 
 Exit codes: 0 done; 1 refused by the launcher, or no answer; 2 bad input or no mission.
 """
@@ -22,7 +22,7 @@ import subprocess
 import sys
 import time
 
-from swarmlift_bringup.runfolder import RunFolder, latest
+from swarmlift_sandbox.runfolder import RunFolder, latest
 
 REPLY_TIMEOUT = 10.0  # wall s; the launcher looks at requests ten times a second
 
@@ -99,7 +99,7 @@ def main(argv=None) -> int:
 
 
 def set_link(prog: str, run: RunFolder, env: dict, name: str, args) -> int:
-    from swarmlift_ros import hosts
+    from swarmlift_sandbox import hosts
     if not env.get('hosts'):
         print(f'{prog}: error: the mission in {run.path} does not fly on hosts of their own '
               '(run_mission --hosts): its agents have no link to cut', file=sys.stderr)

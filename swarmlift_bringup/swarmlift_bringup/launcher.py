@@ -3,8 +3,8 @@ one loopback-only network namespace; print progress and the run summary.
 
     scripts/run_mission [SCENARIO] [--kill-agent K T] [--restart-agent K T] ...
 
-Every process is started by swarmlift_bringup.procs in its own process group and stopped by
-its PGID on exit, Ctrl-C or a crash. The run folder (swarmlift_bringup.runfolder) holds the
+Every process is started by swarmlift_sandbox.children in its own process group and stopped by
+its PGID on exit, Ctrl-C or a crash. The run folder (swarmlift_sandbox.runfolder) holds the
 parameter files, logs, ``pids.json`` (for scripts/kill_agent), the sim's events,
 ``trajectory.npz`` and ``summary.json``, and the bag.
 
@@ -42,22 +42,23 @@ from swarmlift.scenario import (
     ScenarioError,
     check_duration,
 )
-from swarmlift_bringup import viewer
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
-from swarmlift_bringup.procs import DEADLINE, ChildProcesses
-from swarmlift_bringup.runfolder import (
+from swarmlift_ros import convert, diagnostics
+from swarmlift_ros.process import STACKS, arm_exit_deadline, interruptible, stop_on_signals
+from swarmlift_ros.scenarios import load
+from swarmlift_sandbox import auth, hosts, isolation, rosnet
+from swarmlift_sandbox.children import DEADLINE, ChildProcesses
+from swarmlift_sandbox.runfolder import (
     MIN_FREE,
     MIN_FREE_RECORDED,
     RunFolder,
     new_folder_problem,
     runs_root,
 )
-from swarmlift_ros import auth, convert, diagnostics, hosts, isolation, rosnet
-from swarmlift_ros.process import STACKS, arm_exit_deadline, interruptible, stop_on_signals
-from swarmlift_ros.scenarios import load
+from swarmlift_viewer import viewer
 
 RECORDER = 'recorder'
-VIEWER = 'viewer'   # the relay to --foxglove's server (swarmlift_bringup.viewer)
+VIEWER = 'viewer'   # the relay to --foxglove's server (swarmlift_viewer.viewer)
 DISCOVERY_SERVER = 'discovery_server'
 # wall s the recorder has from SIGINT to its end before SIGTERM (its drain takes up to 10 s),
 # and its guard's deadline
@@ -108,7 +109,7 @@ def sim_argv(run: RunFolder) -> list[str]:
 
 def recorder_argv(run: RunFolder, sc: Scenario, compress: bool, index: int,
                   viewer_socket: str = '', scheduling: str = 'normal') -> list[str]:
-    return [sys.executable, '-m', 'swarmlift_bringup.recorder', '--out', str(run.bag(index)),
+    return [sys.executable, '-m', 'swarmlift_bags.recorder', '--out', str(run.bag(index)),
             '--swarm-size', str(sc.physics.n), '--scenario', str(run.scenario)] + \
         ([] if compress else ['--no-compress']) + \
         (['--viewer-socket', viewer_socket] if viewer_socket else []) + \
@@ -611,7 +612,7 @@ class Launcher:
     def _check_bags(self) -> bool:
         """Say what each bag of the run is; recover the ones never finished. True when every
         bag was finished by its recorder."""
-        from swarmlift_bringup.bag import is_finished, recover
+        from swarmlift_bags.bag import is_finished, recover
         all_finished = True
         for bag in self.run_folder.bags():
             if is_finished(bag):
@@ -702,7 +703,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     'has to itself, but a busy one then runs it at about a third of the pace; '
                     'README)')
     ap.add_argument('--auth-key', metavar='FILE', help='the key file that seals the per-tick '
-                    'traffic and the mission (owner-only mode; python -m swarmlift_ros.auth '
+                    'traffic and the mission (owner-only mode; python -m swarmlift_sandbox.auth '
                     'new FILE makes one); default: a new secret in the run folder')
     ap.add_argument('--no-auth', dest='auth', action='store_false',
                     help='send and take unsealed messages (anything on the network may then '

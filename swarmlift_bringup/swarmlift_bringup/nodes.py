@@ -1,5 +1,5 @@
 """One node per terminal, as ``ros2 run`` starts it: the front ends of scripts/sim_node and
-scripts/agent_node (scripts/recorder is swarmlift_bringup.recorder itself).
+scripts/agent_node (scripts/recorder is swarmlift_bags.recorder itself).
 
     scripts/sim_node [SCENARIO] [--lockstep | --realtime] [--duration S] [--wait-for-recorder]
     scripts/agent_node K [--scenario S | --params-file F] [--cmd-subscribers N]
@@ -10,7 +10,7 @@ terminals see each other; otherwise each makes a namespace of its own (and sees 
 ROS arguments go after ``--ros-args``, as with ``ros2 run``.
 
 Started in a network of scripts/rosnet, the sim and the agents seal their traffic with the
-network's secret (swarmlift_ros.auth); --auth-key names another, --no-auth sends it unsealed.
+network's secret (swarmlift_sandbox.auth); --auth-key names another, --no-auth sends it unsealed.
 
 A lock-step sim waits, saying whom it waits for, until every agent of the scenario is in, then
 flies; an agent started late, or again after Ctrl-C, joins as a restarted agent does.
@@ -31,10 +31,10 @@ from sim_node.settings import Mode
 from swarmlift.files import InputError, read_yaml
 from swarmlift.scenario import ScenarioError, check_duration
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
-from swarmlift_bringup.runfolder import MIN_FREE, RunFolder, new_folder_problem
-from swarmlift_ros import auth, isolation, rosnet
 from swarmlift_ros.process import leave
 from swarmlift_ros.scenarios import load
+from swarmlift_sandbox import auth, isolation, rosnet
+from swarmlift_sandbox.runfolder import MIN_FREE, RunFolder, new_folder_problem
 
 HAND_STARTUP_TIMEOUT = 600.0  # wall s a sim started by hand waits for its agents
 

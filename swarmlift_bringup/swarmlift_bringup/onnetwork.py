@@ -4,13 +4,13 @@ ground station with the sim) does when the swarm spans machines.
     scripts/on_network --domain D --interface ADDR [--discovery-server HOST:PORT |
                        --peers HOST;HOST...] -- scripts/agent_node K --scenario S --auth-key F
 
-This is the one opt-in that lifts the loopback-only rule (swarmlift_ros.isolation): it sets
+This is the one opt-in that lifts the loopback-only rule (swarmlift_sandbox.isolation): it sets
 ``SWARMLIFT_NETWORK=1`` for the command, with the ROS setting a LAN needs: ``ROS_DOMAIN_ID``
 (every machine of one swarm the same, no other swarm's), discovery by multicast on the subnet
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``, the default), or through a Fast DDS discovery
 server (``ROS_DISCOVERY_SERVER``, which ``fast-discovery-server`` in the venv's bin/ runs), or
 with static peers (``ROS_STATIC_PEERS``); and a Fast DDS profile that binds the traffic to
-the machine's own address on that network (UDPv4 only: swarmlift_ros.hosts.profile), so
+the machine's own address on that network (UDPv4 only: swarmlift_sandbox.hosts.profile), so
 that nothing goes out of another interface. Wall clocks need not agree: the agents run on
 the sim time of their states' stamps, and ``/clock``.
 
@@ -25,7 +25,7 @@ import os
 import shutil
 import sys
 
-from swarmlift_ros import hosts, isolation
+from swarmlift_sandbox import hosts, isolation
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -11,7 +11,7 @@ import argparse
 import sys
 import time
 
-from swarmlift_ros import isolation
+from swarmlift_sandbox import isolation
 
 STABLE = 3.5   # wall s without a change before the graph is taken as complete
 NAME = '_swarmlift_graph'   # a leading underscore: hidden, as ros2 node list hides it

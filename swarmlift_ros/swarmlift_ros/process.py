@@ -2,7 +2,7 @@
 bounded time, whatever hangs.
 
 Every node calls ``arm_exit_deadline`` as its shutdown begins. The launcher starts every node
-under a guard (swarmlift_bringup.guard) that SIGTERMs it when the launcher dies and SIGKILLs
+under a guard (swarmlift_sandbox.guard) that SIGTERMs it when the launcher dies and SIGKILLs
 it if it has not ended in time; this deadline is the node's own second line. The sim, the
 agents and the recorder end with ``leave`` once their work is done, without tearing their
 DDS participant down (the teardown that hung).

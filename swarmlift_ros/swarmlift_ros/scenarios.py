@@ -6,19 +6,17 @@ from __future__ import annotations
 
 import pathlib
 
-from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-
 from swarmlift.scenario import Scenario, ScenarioError
 from swarmlift.scenario import load as load_file
 from swarmlift.scenario import read_raw as read_raw_file
+from swarmlift_ros.share import NotInstalled, share_path
 
 
 def shipped_dir() -> pathlib.Path:
     try:
-        return pathlib.Path(get_package_share_directory('swarmlift')) / 'scenarios'
-    except PackageNotFoundError:
-        raise ScenarioError('swarmlift', ['the swarmlift package is not in the ament index: '
-                                          'source the workspace (install/setup.bash)']) from None
+        return share_path('swarmlift', 'scenarios')
+    except NotInstalled as exc:
+        raise ScenarioError('swarmlift', [str(exc)]) from None
 
 
 def shipped() -> list[str]:

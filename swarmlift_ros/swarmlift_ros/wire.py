@@ -11,7 +11,7 @@ the same plain values and back:
   ``deserialize_message`` and the message classes of payload_msgs (swarmlift_ros.convert).
 
 Floats go through as float64 bit for bit in both, so either path flies the in-process run.
-A message that does not decode raises ``Malformed``. The seal (swarmlift_ros.auth) is the last
+A message that does not decode raises ``Malformed``. The seal (swarmlift_sandbox.auth) is the last
 32 bytes of each message; the codecs write it zero, the sealer fills it.
 """
 

@@ -17,7 +17,7 @@ import tempfile
 import zstandard
 from _mission import ROOT, machine
 
-from swarmlift_ros import isolation
+from swarmlift_sandbox import isolation
 
 
 def record(scenario: str, duration: float, run_dir: pathlib.Path, *extra: str) -> pathlib.Path:

@@ -25,8 +25,8 @@ import time
 import yaml
 from _mission import machine
 
-from swarmlift_bringup import campaign
-from swarmlift_ros import isolation
+from swarmlift_experiments import campaign
+from swarmlift_sandbox import isolation
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 VOLATILE = {'wall_s', 'worker_pid', 's.real_time_factor', 'traceback', 'received_at'}
@@ -47,7 +47,7 @@ def rate(out: pathlib.Path) -> tuple[float, list[dict]]:
 
 
 def run(spec: pathlib.Path, out: pathlib.Path, *where: str) -> None:
-    res = subprocess.run([sys.executable, '-m', 'swarmlift_bringup.campaign', str(spec),
+    res = subprocess.run([sys.executable, '-m', 'swarmlift_experiments.campaign', str(spec),
                           '--out', str(out), '--quiet', *where],
                          capture_output=True, text=True)
     if res.returncode != 0:
@@ -62,7 +62,7 @@ def main():
     isolation.ensure_isolated(shared=False)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
-        spec = yaml.safe_load((ROOT / 'swarmlift_bringup/swarmlift_bringup/campaigns/'
+        spec = yaml.safe_load((ROOT / 'swarmlift_experiments/campaigns/'
                                       'agent_failures.yaml').read_text())
         spec.update(cases=args.cases, duration=args.duration)
         spec['vary']['failures']['at'] = {'uniform': [5.0, args.duration]}

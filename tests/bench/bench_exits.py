@@ -21,8 +21,8 @@ from _mission import ROOT, launcher, machine, nominal_with, proc_cpu
 sys.path.insert(0, str(ROOT / 'tests'))
 from workspace_env import without_workspace  # noqa: E402
 
-from swarmlift_bringup.procs import descendants  # noqa: E402
-from swarmlift_ros import isolation  # noqa: E402
+from swarmlift_sandbox import isolation  # noqa: E402
+from swarmlift_sandbox.children import descendants  # noqa: E402
 
 SAMPLE = 0.05   # wall s between two looks at /proc
 SPIN = 2.0      # CPU s of one agent in a short mission that is not its work
@@ -38,7 +38,7 @@ def _sample(root: int, seen: dict) -> None:
                     errors='replace').split('\0')
             except OSError:
                 continue
-            if 'swarmlift_bringup.guard' in words or not words[0]:
+            if 'swarmlift_sandbox.guard' in words or not words[0]:
                 continue
             name = next((w[len('__ns:=/'):] for w in words if w.startswith('__ns:=/agent_')),
                         next((w.split('.')[-1] for w in words

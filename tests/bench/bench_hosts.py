@@ -24,9 +24,10 @@ import tempfile
 
 from _mission import launcher, machine, nominal_with
 
-from swarmlift_bringup.runfolder import RunFolder
-from swarmlift_ros import hosts, isolation, wire
+from swarmlift_ros import wire
 from swarmlift_ros.scenarios import load
+from swarmlift_sandbox import hosts, isolation
+from swarmlift_sandbox.runfolder import RunFolder
 
 
 def run(n, duration, *extra):

@@ -32,7 +32,7 @@ per tick.
 ``--stages`` measures where the time goes instead: one run per n and tick path with
 SWARMLIFT_TICK_PROFILE=1 (swarmlift_ros.tickprofile), the CPU of each stage per tick.
 
-``--auth-cost`` measures only what the seals of swarmlift_ros.auth cost: the system sealed (the
+``--auth-cost`` measures only what the seals of swarmlift_sandbox.auth cost: the system sealed (the
 default) and unsealed (--no-auth), alternating.
 
 With ``--compare-tree`` every repeat also runs the system (its defaults) of another checkout
@@ -55,9 +55,9 @@ from _mission import ROOT, cpu_hogs, launcher, machine, nominal_with, proc_cpu
 sys.path.insert(0, str(ROOT / 'tests'))
 from workspace_env import without_workspace  # noqa: E402
 
-from swarmlift_bringup.procs import ChildProcesses  # noqa: E402
-from swarmlift_ros import isolation
 from swarmlift_ros.scenarios import load
+from swarmlift_sandbox import isolation
+from swarmlift_sandbox.children import ChildProcesses  # noqa: E402
 
 STALL = 5.0  # wall s: a floor round without every reply by then is stalled
 
@@ -286,7 +286,8 @@ def seal_costs(rounds=20000):
     import hmac
     import timeit
 
-    from swarmlift_ros import auth, wire
+    from swarmlift_ros import wire
+    from swarmlift_sandbox import auth
     data = wire.encode_state(5, 0, 'world', 5, 3, (0.0, 0.0, 10.0), (0.0, 0.0, 0.0),
                              [(2, (1.0, 0.0, 10.0), (0.0, 0.0, 0.0)),
                               (4, (0.0, 1.0, 10.0), (0.0, 0.0, 0.0))], [(6.0, 11.0, 10.0)], 9)

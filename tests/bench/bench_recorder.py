@@ -20,7 +20,7 @@ import tempfile
 
 from _mission import cpu_hogs, launcher, machine, nominal_with
 
-from swarmlift_ros import isolation
+from swarmlift_sandbox import isolation
 
 
 def run(n, duration, zstd):
@@ -61,7 +61,7 @@ def missing_ticks(bag: pathlib.Path, topics, ticks: int) -> dict[str, str]:
     """Which ticks (stamp x 100) of each short topic are not in the bag, as ranges."""
     from mcap.reader import make_reader
 
-    from swarmlift_bringup.bag import leading_stamp
+    from swarmlift_ros.msgtypes import leading_stamp
     seen = {t: set() for t in topics}
     with open(bag, 'rb') as f:
         for _, channel, message in make_reader(f).iter_messages(topics=list(topics)):

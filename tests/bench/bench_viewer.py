@@ -21,7 +21,7 @@ import tempfile
 
 from _mission import ROOT, launcher, machine, nominal_with
 
-from swarmlift_ros import isolation
+from swarmlift_sandbox import isolation
 
 CLIENT = ROOT / 'tests' / 'helpers' / 'foxglove_client.py'
 sys.path.insert(0, str(ROOT / 'tests'))

@@ -15,8 +15,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from swarmlift import scenario
-from swarmlift_bringup import inprocess
+from swarmlift import inprocess, scenario
 from swarmlift_ros.scenarios import resolve
 
 

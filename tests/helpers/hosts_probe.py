@@ -1,5 +1,5 @@
 """Make a hosts layout of N agents in this (fresh, private) namespace and print what each host
-sees, as JSON: run by tests/test_hosts.py through ``python -m swarmlift_ros.isolation --``.
+sees, as JSON: run by tests/test_hosts.py through ``python -m swarmlift_sandbox.isolation --``.
 
     python tests/helpers/hosts_probe.py N
 """
@@ -9,7 +9,7 @@ import os
 import subprocess
 import sys
 
-from swarmlift_ros import hosts
+from swarmlift_sandbox import hosts
 
 
 def ip_json(prefix, *args):
@@ -25,7 +25,7 @@ def view(prefix):
               if r.get('type', 'unicast') in ('unicast', 'multicast')]
     shm = subprocess.run([*prefix, 'stat', '-c', '%d:%i', '/dev/shm'], capture_output=True,
                          text=True, check=True).stdout.strip()
-    own = subprocess.run([*prefix, sys.executable, '-c', 'from swarmlift_ros import hosts; '
+    own = subprocess.run([*prefix, sys.executable, '-c', 'from swarmlift_sandbox import hosts; '
                           'print(hosts.on_own_host())'], capture_output=True, text=True,
                          check=True).stdout.strip() == 'True'
     return {'addrs': addrs, 'routes': routes, 'shm': shm, 'on_own_host': own}

@@ -26,7 +26,7 @@ from rosgraph_msgs.msg import Clock
 from payload_msgs.msg import AgentCommand, AgentState
 from payload_msgs.msg import Mission as MissionMsg
 from swarmlift_ros import qos
-from swarmlift_ros.isolation import require_isolated
+from swarmlift_sandbox.isolation import require_isolated
 
 
 def main() -> None:

@@ -13,7 +13,7 @@ import time
 import rclpy
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from swarmlift_ros.isolation import require_isolated
+from swarmlift_sandbox.isolation import require_isolated
 
 
 def main() -> None:

@@ -1,7 +1,7 @@
 """A swarm started as on real machines, on an emulated LAN: the sim with ``scripts/on_network``
-on one host, each agent with ``scripts/on_network`` on a host of its own (swarmlift_ros.hosts,
+on one host, each agent with ``scripts/on_network`` on a host of its own (swarmlift_sandbox.hosts,
 made inside this process's private namespace, which nothing leaves). Run by
-tests/test_hosts.py through ``python -m swarmlift_ros.isolation --``; prints JSON: the exit
+tests/test_hosts.py through ``python -m swarmlift_sandbox.isolation --``; prints JSON: the exit
 codes of the sim and of each agent (after a Ctrl-C once the sim has ended).
 
     python tests/helpers/real_machines.py SCENARIO N DURATION RUN_DIR subnet|server|peers
@@ -14,7 +14,7 @@ import signal
 import subprocess
 import sys
 
-from swarmlift_ros import hosts, isolation
+from swarmlift_sandbox import hosts, isolation
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 DOMAIN = '42'
@@ -28,7 +28,7 @@ def main():
     assert isolation.in_private_netns()   # the emulated LAN is made only in here
     layout = hosts.Hosts(n)
     key = run_dir.parent / 'swarm.key'
-    subprocess.run([sys.executable, '-m', 'swarmlift_ros.auth', 'new', str(key)], check=True)
+    subprocess.run([sys.executable, '-m', 'swarmlift_sandbox.auth', 'new', str(key)], check=True)
     env = {k: v for k, v in os.environ.items() if k not in isolation.ROS_KEYS}
     started = []
 

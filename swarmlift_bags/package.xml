@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>swarmlift_bags</name>
+  <version>0.2.0</version>
+  <description>Bags of swarmlift in rosbag2 MCAP layout: the recorder, the replay, recovery of unfinished bags and the run summary read from a bag.</description>
+  <maintainer email="swarmlift@example.com">swarmlift maintainers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>payload_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>swarmlift</exec_depend>
+  <exec_depend>swarmlift_sandbox</exec_depend>
+  <exec_depend>swarmlift_ros</exec_depend>
+  <exec_depend>swarmlift_viewer</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- mcap, mcap-ros2-support and zstandard, pinned in requirements.lock (no rosdep keys) -->
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

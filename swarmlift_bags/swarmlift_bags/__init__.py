@@ -1,0 +1,1 @@
+"""Record, replay, recover and summarize the MCAP bags of swarmlift missions."""

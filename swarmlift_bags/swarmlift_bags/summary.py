@@ -1,0 +1,151 @@
+"""A recorded run read back: the trajectory (swarmlift.metrics layout) and the run summary from
+a bag alone, and ``scripts/summary BAG``.
+
+The bag carries the merged scenario in its rosbag2 metadata (``custom_data``), the payload
+ground truth on ``/payload/state``, every agent's position on its ``/agent_<k>/state``, its
+p(t) on ``/agent_<k>/cmd``, and losses, rejections and the real-time factor on
+``/sim/events``. The samples are the ticks the sim's own recorder samples (the scenario's
+output rate), so the summary is the one the launcher printed.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import re
+import sys
+
+import numpy as np
+import yaml
+from mcap_ros2.decoder import DecoderFactory
+
+from payload_msgs.msg import SimEvent
+from swarmlift import metrics, trajectory
+from swarmlift.attitude import quaternion_to_rotation
+from swarmlift.scenario import Scenario, build
+from swarmlift_bags.bag import bag_path, custom_data, open_reader, reading
+from swarmlift_ros.convert import from_time
+
+AGENT_TOPIC = re.compile(r'^/agent_(\d+)/(state|cmd)$')
+
+
+def bag_scenario(path: str | pathlib.Path) -> Scenario:
+    custom = custom_data(path)
+    if 'swarmlift.scenario' not in custom:
+        raise ValueError(f'{path}: no swarmlift scenario in the bag metadata (custom_data); '
+                         'a recorder started by hand stores it with --scenario')
+    return build(yaml.safe_load(custom['swarmlift.scenario']), str(path))
+
+
+def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, dict]:
+    """(trajectory, info) of a recorded run, sampled at the scenario's output rate (or every
+    ``every`` ticks); info has goal, azimuth, elevation, obstacles, title, rejected, rtf,
+    scenario. A bag that holds no whole output period (a recorder killed soon after it
+    started) is sampled at every tick it holds."""
+    sc = bag_scenario(path)
+    n, tn = sc.physics.n, sc.physics.t_n
+    every = sc.every(sc.output_rate) if every is None else every
+    payload: dict[int, object] = {}
+    agents: dict[int, np.ndarray] = {}
+    centres: dict[int, dict[int, np.ndarray]] = {}
+    events = []
+    rejected = 0
+    rtf = math.nan
+    with open(path, 'rb') as f:
+        reader = open_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages(
+                topics=['/payload/state', '/sim/events'] +
+                [f'/agent_{k}/{kind}' for k in range(1, n + 1) for kind in ('state', 'cmd')]):
+            topic = channel.topic
+            if topic == '/payload/state':
+                if msg.tick % every == 0:
+                    payload[msg.tick] = msg
+            elif topic == '/sim/events':
+                events.append((from_time(msg.header.stamp), msg.kind, msg.agent_id,
+                               msg.detail))
+                if msg.kind == SimEvent.COMMAND_REJECTED:
+                    rejected += msg.count
+                elif msg.kind == SimEvent.MISSION_COMPLETE:
+                    rtf = msg.real_time_factor
+            else:
+                k, kind = AGENT_TOPIC.match(topic).groups()
+                k = int(k) - 1
+                if msg.tick % every:
+                    continue
+                if kind == 'state':
+                    agents.setdefault(msg.tick, np.full((n, 3), np.nan))[k] = \
+                        (msg.position.x, msg.position.y, msg.position.z)
+                else:
+                    centres.setdefault(msg.tick, {})[k] = np.array(
+                        (msg.centre.x, msg.centre.y, msg.centre.z))
+    ticks = sorted(t for t in payload if t in agents)
+    if not ticks and every > 1:
+        return load_bag(path, every=1)
+    if not ticks:
+        raise ValueError(f'{path}: no payload and agent states of the same tick')
+    lost_now = np.zeros(n, dtype=bool)
+    ev_sorted = sorted(e for e in events if e[1] in (SimEvent.AGENT_LOST,
+                                                     SimEvent.AGENT_RECOVERED))
+    traj = {k: [] for k in trajectory.KEYS}
+    anchors_b = sc.physics.anchors
+    ei = 0
+    for tick in ticks:
+        t = tick * sc.control_period
+        # an event stamped with tick j's time changes what the samples after tick j hold
+        while ei < len(ev_sorted) and round(ev_sorted[ei][0] / sc.control_period) < tick:
+            _, kind, agent, _ = ev_sorted[ei]
+            lost_now[agent - 1] = kind == SimEvent.AGENT_LOST
+            ei += 1
+        m = payload[tick]
+        o = m.pose.orientation
+        R = quaternion_to_rotation(o.x, o.y, o.z, o.w)
+        r_P = np.array([m.pose.position.x, m.pose.position.y, m.pose.position.z])
+        cables = np.array([[q.x, q.y, q.z] for q in m.cable_points]).reshape(n, tn, 3)
+        r_a = agents[tick]
+        nodes = np.concatenate([(r_P + anchors_b @ R.T)[:, None], cables, r_a[:, None]],
+                               axis=1)
+        p = trajectory.first_live(lost_now, centres.get(tick, {}), np.full(3, np.nan))
+        traj['t'].append(t)
+        traj['r_P'].append(r_P)
+        traj['R'].append(R)
+        traj['w'].append([m.twist.angular.x, m.twist.angular.y, m.twist.angular.z])
+        traj['r_a'].append(r_a)
+        traj['nodes'].append(nodes)
+        traj['p'].append(p)
+        traj['tensions'].append(list(m.cable_tensions))
+        traj['lost'].append(lost_now.copy())
+    traj = {k: np.asarray(v) for k, v in traj.items()}
+    info = {'goal': sc.mission.goal, 'azimuth': sc.mission.azimuth,
+            'elevation': sc.mission.elevation, 'obstacles': sc.obstacles,
+            'title': sc.name, 'rejected': rejected, 'rtf': rtf, 'scenario': sc,
+            'events': events}
+    return traj, info
+
+
+def bag_summary(path: str | pathlib.Path) -> metrics.Summary:
+    traj, info = load_bag(path)
+    return metrics.summarize_run(info['scenario'], traj, commands_rejected=info['rejected'],
+                                 real_time_factor=info['rtf'])
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    ap = argparse.ArgumentParser(prog='summary', description='The run summary from a bag.')
+    ap.add_argument('bag', help='a run.mcap written by the recorder, or its run folder')
+    args = ap.parse_args(argv)
+    try:
+        args.bag = bag_path(args.bag)
+        with reading(args.bag):
+            s = bag_summary(args.bag)
+            name = bag_scenario(args.bag).name
+    except (OSError, ValueError) as exc:
+        print(f'summary: error: {exc}', file=sys.stderr)
+        return 2
+    print(f'--- run summary: {name} (from {args.bag}) ---')
+    for line in s.lines():
+        print(line)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

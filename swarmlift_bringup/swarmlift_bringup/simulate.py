@@ -1,0 +1,65 @@
+"""Run the in-process reference run of a scenario from the command line (no ROS).
+
+    scripts/simulate SCENARIO [--out run.npz] [--duration S] [--quiet]
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+from swarmlift import trajectory
+from swarmlift.files import folder_problem, make_folder
+from swarmlift.inprocess import run
+from swarmlift.scenario import ScenarioError, check_duration
+from swarmlift_ros.scenarios import load
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='simulate', description=__doc__.splitlines()[0])
+    ap.add_argument('scenario', nargs='?', default='case1_obstacle',
+                    help='scenario file or shipped name (default: case1_obstacle)')
+    ap.add_argument('--out', help='write the trajectories (10 Hz) to this .npz file')
+    ap.add_argument('--duration', type=float, help='override the mission duration, s')
+    ap.add_argument('--quiet', action='store_true', help='no progress lines')
+    args = ap.parse_args(argv)
+    try:
+        sc = load(args.scenario)
+    except ScenarioError as exc:
+        print(f'simulate: error: {exc}', file=sys.stderr)
+        return 2
+    problem = check_duration(args.duration, '--duration')
+    if not problem and args.out:   # before the run, not after it
+        problem = folder_problem(pathlib.Path(args.out).absolute().parent)
+        problem = problem and f'--out {args.out}: {problem}'
+    if problem:
+        print(f'simulate: error: {problem}', file=sys.stderr)
+        return 2
+    dur = sc.duration if args.duration is None else args.duration
+    wall0 = time.perf_counter()
+
+    def progress(t, world):
+        if args.quiet or (round(t) % 10 and t < dur - 1e-6):
+            return
+        lost = world.lost
+        err = np.linalg.norm(world.view.r_P - sc.mission.goal)
+        rtf = t / max(time.perf_counter() - wall0, 1e-9)
+        print(f'[{sc.name}] t = {t:6.1f} / {dur:.0f} s  rtf {rtf:6.1f}  payload error '
+              f'{err:6.2f} m  agents live {int((~lost).sum())}/{len(lost)}', flush=True)
+
+    res = run(sc, dur, progress)
+    print(f'--- run summary: {sc.name} (in-process) ---')
+    for line in res.summary.lines():
+        print(line)
+    if args.out:
+        trajectory.save(make_folder(args.out), res.traj, sc)
+        print(f'trajectories written to {args.out}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

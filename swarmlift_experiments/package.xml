@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>swarmlift_experiments</name>
+  <version>0.2.0</version>
+  <description>Experiments over many swarmlift missions: Monte-Carlo campaigns on Dask (specs in share/swarmlift_experiments/campaigns) and the chaos test.</description>
+  <maintainer email="swarmlift@example.com">swarmlift maintainers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>payload_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>swarmlift</exec_depend>
+  <exec_depend>swarmlift_sandbox</exec_depend>
+  <exec_depend>swarmlift_ros</exec_depend>
+  <exec_depend>swarmlift_bags</exec_depend>
+  <exec_depend>swarmlift_bringup</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-dask</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
+  <exec_depend>python3-pyarrow</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""Run many missions: campaigns of sampled cases and the chaos test."""

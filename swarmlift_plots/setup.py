@@ -1,0 +1,26 @@
+
+from setuptools import find_packages, setup
+
+package_name = 'swarmlift_plots'
+
+setup(
+    name=package_name,
+    version='0.2.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='swarmlift maintainers',
+    maintainer_email='swarmlift@example.com',
+    description='Figures and animations of swarmlift runs',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'plot = swarmlift_plots.plots:main',
+            'animate = swarmlift_plots.animate:main',
+        ],
+    },
+)

@@ -1,0 +1,1 @@
+"""Draw the paper's figures and animations of swarmlift runs."""

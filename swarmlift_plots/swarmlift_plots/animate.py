@@ -1,0 +1,228 @@
+"""animate: an animation (GIF, or MP4 where ffmpeg is installed) or one still frame (PNG) of a
+run, drawn from its bag's 3D scene (``/swarm/markers``, swarmlift_ros.scene): what Foxglove
+shows, without Foxglove.
+
+    scripts/animate BAG|RUN_DIR [--out FILE.gif|.mp4] [--fps F] [--speed X] [--from T] [--to T]
+    scripts/animate BAG|RUN_DIR --frame T --out FILE.png
+
+It draws the markers by their type, whatever their namespace: spheres and sphere lists, line
+strips with their per-vertex colours, arrows, the cylinder (its rim and axis), and the agents'
+labels; the view is fixed over the animation (the scene's extent). A frame every 1/F s of the
+animation shows the scene X times as fast as the run (sim time), with the sim time on it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import pathlib
+import shutil
+import sys
+import time
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from swarmlift.files import folder_problem, make_folder  # noqa: E402
+from swarmlift_bags.bag import bag_path, open_reader, reading, require_finished  # noqa: E402
+from swarmlift_ros import scene as kinds  # noqa: E402
+
+TOPIC = '/swarm/markers'
+
+
+class NoScene(ValueError):
+    """A bag without the 3D scene (recorded with --topics, or with marker_rate 0)."""
+
+
+def scene_frames(bag: pathlib.Path, start: float = 0.0, end: float = math.inf,
+                 every: float = 0.0) -> list[tuple[float, list]]:
+    """Return (sim time, markers) of the bag's scene frames between start and end.
+
+    A frame is taken at the first message at or after each multiple of ``every`` s from start
+    (every message when 0). Its markers are all those shown then, as a viewer keeps them: a
+    message carries only what changed (scene.SLOW every scene.TRAIL_EVERY s), so the markers
+    of the messages in the TRAIL_EVERY s before a frame are held by (namespace, id).
+    """
+    from rclpy.serialization import deserialize_message
+    from visualization_msgs.msg import MarkerArray
+    require_finished(bag)
+    out: list[tuple[float, list]] = []
+    held: dict[tuple[str, int], object] = {}
+    due = start
+    # a little more than one slow period: the slow markers of the frame before are held too
+    lead = 2 * kinds.TRAIL_EVERY
+    with open(bag, 'rb') as f:
+        for _, _, message in open_reader(f).iter_messages(topics=[TOPIC], log_time_order=True):
+            t = message.log_time * 1e-9
+            if t > end + 1e-9:
+                break
+            if t < due - lead - 1e-9:
+                continue
+            for m in deserialize_message(message.data, MarkerArray).markers:
+                held[m.ns, m.id] = m
+            if t < start - 1e-9 or t < due - 1e-9:
+                continue
+            out.append((t, list(held.values())))
+            while every > 0 and due <= t + 1e-9:
+                due += every
+    if not out:
+        raise NoScene(f'{bag}: no {TOPIC} in the bag between {start:g} and {end:g} s (a bag '
+                      'recorded with --topics, or a sim with marker_rate 0)')
+    return out
+
+
+def _xyz(points) -> np.ndarray:
+    return np.array([[p.x, p.y, p.z] for p in points]).reshape(-1, 3)
+
+
+def _rgba(c) -> tuple:
+    return (c.r, c.g, c.b, c.a)
+
+
+def extent(frames) -> tuple[np.ndarray, float]:
+    """Centre and half-size of a cube holding every point of every frame."""
+    pts = [np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z]])
+           for _, markers in frames for m in markers] + \
+        [_xyz(m.points) for _, markers in frames for m in markers
+         if m.type != kinds.SPHERE_LIST or m.scale.x < 2.0]   # not the detection spheres
+    allp = np.vstack([p for p in pts if len(p)])
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    return (lo + hi) / 2, max(float(np.max(hi - lo)) / 2 * 1.05, 1.0)
+
+
+def _rotation(q) -> np.ndarray:
+    x, y, z, w = q.x, q.y, q.z, q.w
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def draw(ax, t: float, markers, centre: np.ndarray, half: float, title: str = '') -> None:
+    """One scene frame on a 3D axes, each marker by its type."""
+    ax.cla()
+    ring = np.linspace(0, 2 * np.pi, 33)
+    for m in markers:
+        color = _rgba(m.color)
+        pos = np.array([m.pose.position.x, m.pose.position.y, m.pose.position.z])
+        pts = _xyz(m.points)
+        if m.type == kinds.SPHERE_LIST:
+            cols = [_rgba(c) for c in m.colors] or [color]
+            if m.scale.x >= 2.0:   # a radius, not a body: the detection spheres' equators
+                r = m.scale.x / 2
+                for p in pts:
+                    ax.plot(p[0] + r * np.cos(ring), p[1] + r * np.sin(ring),
+                            np.full_like(ring, p[2]), color=color[:3], alpha=0.5, lw=0.8)
+            else:
+                ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=cols, s=120 * m.scale.x,
+                           depthshade=False)
+        elif m.type == kinds.SPHERE:
+            ax.scatter([pos[0]], [pos[1]], [pos[2]], color=color, s=200 * m.scale.x,
+                       depthshade=False)
+        elif m.type == kinds.LINE_STRIP and len(pts) > 1:
+            cols = [_rgba(c) for c in m.colors]
+            width = max(0.6, 25 * m.scale.x)
+            if cols:
+                for i in range(len(pts) - 1):
+                    ax.plot(*pts[i:i + 2].T, color=cols[i][:3], alpha=cols[i][3], lw=width)
+            else:
+                ax.plot(*pts.T, color=color[:3], alpha=color[3], lw=width)
+        elif m.type == kinds.ARROW and len(pts) == 2:
+            d = pts[1] - pts[0]
+            ax.quiver(*pts[0], *d, color=color[:3], alpha=color[3], arrow_length_ratio=0.2,
+                      lw=1.5)
+        elif m.type == kinds.CYLINDER:
+            R = _rotation(m.pose.orientation)
+            r, h = m.scale.x / 2, m.scale.z / 2
+            circle = np.stack([r * np.cos(ring), r * np.sin(ring), np.zeros_like(ring)], 1)
+            for z in (-h, h):
+                rim = pos + (circle + [0, 0, z]) @ R.T
+                ax.plot(*rim.T, color=color[:3], alpha=max(color[3], 0.6), lw=1.5)
+            for a in ring[:-1:4]:
+                gen = pos + np.array([[r * np.cos(a), r * np.sin(a), -h],
+                                      [r * np.cos(a), r * np.sin(a), h]]) @ R.T
+                ax.plot(*gen.T, color=color[:3], alpha=color[3], lw=0.8)
+        elif m.type == kinds.TEXT_VIEW_FACING:
+            ax.text(pos[0], pos[1], pos[2], m.text, fontsize=7, color='k')
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(max(centre[2] - half, 0.0), max(centre[2] - half, 0.0) + 2 * half)
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.set_zlabel('z [m]')
+    ax.set_title(f'{title}  t = {t:6.2f} s'.strip())
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='animate', description=__doc__.splitlines()[0])
+    ap.add_argument('bag', help='a bag, or a run folder (its run.mcap)')
+    ap.add_argument('--out', help='FILE.gif or FILE.mp4 (ffmpeg), or FILE.png with --frame '
+                    '(default: beside the bag, animation.gif or frame_<T>.png)')
+    ap.add_argument('--fps', type=float, default=10.0, help='frames per second (default 10)')
+    ap.add_argument('--speed', type=float, default=2.0,
+                    help='sim s per second of animation (default 2)')
+    ap.add_argument('--from', dest='start', type=float, default=0.0, help='sim s (default 0)')
+    ap.add_argument('--to', dest='end', type=float, default=math.inf,
+                    help='sim s (default: the end)')
+    ap.add_argument('--frame', type=float, metavar='T', help='one still frame at sim time T')
+    ap.add_argument('--dpi', type=int, default=90)
+    args = ap.parse_args(argv)
+    for name in ('fps', 'speed'):
+        if not getattr(args, name) > 0:
+            print(f'animate: error: --{name} must be > 0', file=sys.stderr)
+            return 2
+    try:
+        bag = bag_path(args.bag)
+        with reading(bag):
+            if args.frame is not None:
+                frames = scene_frames(bag, args.frame - 0.05, args.frame + 0.05)
+                frames = [min(frames, key=lambda f: abs(f[0] - args.frame))]
+                out = pathlib.Path(args.out or bag.with_name(f'frame_{args.frame:g}.png'))
+            else:
+                frames = scene_frames(bag, args.start, args.end, every=args.speed / args.fps)
+                out = pathlib.Path(args.out or bag.with_name('animation.gif'))
+    except (OSError, ValueError) as exc:
+        print(f'animate: error: {exc}', file=sys.stderr)
+        return 2
+    if out.suffix not in ('.gif', '.mp4', '.png') or (out.suffix == '.png') != (
+            args.frame is not None):
+        print('animate: error: --out must be a .gif or .mp4, or a .png with --frame',
+              file=sys.stderr)
+        return 2
+    if out.suffix == '.mp4' and shutil.which('ffmpeg') is None:
+        print('animate: error: .mp4 needs ffmpeg (not found); write a .gif instead',
+              file=sys.stderr)
+        return 2
+    problem = folder_problem(out.absolute().parent)
+    if problem:
+        print(f'animate: error: --out {out}: {problem}', file=sys.stderr)
+        return 2
+    make_folder(out)
+    centre, half = extent(frames)
+    fig = plt.figure(figsize=(8, 6.5))
+    ax = fig.add_subplot(projection='3d')
+    title = bag.resolve().parent.name
+    if out.suffix == '.png':
+        draw(ax, *frames[0], centre, half, title)
+        fig.savefig(out, dpi=args.dpi)
+        print(f'animate: {out} (t = {frames[0][0]:.2f} s)')
+        return 0
+    from matplotlib.animation import FFMpegWriter, PillowWriter
+    writer = PillowWriter(fps=args.fps) if out.suffix == '.gif' else FFMpegWriter(fps=args.fps)
+    t0 = time.monotonic()
+    with writer.saving(fig, str(out), args.dpi):
+        for i, (t, markers) in enumerate(frames):
+            draw(ax, t, markers, centre, half, title)
+            writer.grab_frame()
+            if i % 50 == 49:
+                print(f'animate: frame {i + 1}/{len(frames)} (t = {t:.1f} s, '
+                      f'{time.monotonic() - t0:.0f} s)', flush=True)
+    print(f'animate: {out}: {len(frames)} frames, {frames[0][0]:.1f}-{frames[-1][0]:.1f} s of '
+          f'sim time at {args.speed:g}x, {args.fps:g} fps')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

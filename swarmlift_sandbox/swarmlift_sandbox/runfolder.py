@@ -1,0 +1,233 @@
+"""The run folder of a mission: one home for its paths, and for the files through which other
+processes (scripts/kill_agent, start_agent, record, the chaos test) talk to a running launcher.
+
+    runs/<scenario>-<time>-<pid>/     (runs/: see runs_root; runs/latest points at the newest)
+        scenario.yaml  sim.yaml  agent_<k>.yaml   parameter files
+        <process>.log                             one log per process
+        env.json       the mission's ROS environment, namespaces, launcher pid, swarm size
+        pids.json      the processes running now ({} once the launcher has stopped them)
+        status.json    sim time, agents live, and the live recorder's pid and where its bag
+                       reaches (-1: nothing of the sim yet), as the launcher last heard
+                       (twice a second, while sim time moves)
+        links.jsonl    --hosts: each agent link's byte and packet counters, with the sim time
+                       (twice a second)
+        requests/      start requests (start_agent_<k>, start_recorder) and their replies
+        events.jsonl   the sim's events (lost, recovered, complete) as they happen
+        trajectory.npz summary.json                the sim's record, when the mission completed
+        run.mcap (run.<i>.mcap for restarted recorders)   the bags
+
+This module does not import rclpy.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import time
+
+from swarmlift.files import folder_problem, write_atomic
+from swarmlift_sandbox import isolation
+
+RUNS_ENV = 'SWARMLIFT_RUNS'
+# bytes a run folder's filesystem must have free to start: a short recorded mission (a few MB
+# of bag) and the recorder's reserve (recorder.BAG_RESERVE, 4 MiB); without a bag, its records
+MIN_FREE_RECORDED = 16 << 20
+MIN_FREE = 1 << 20
+REPLY = '.reply'
+
+
+def runs_root() -> pathlib.Path:
+    """Where run folders go: ``$SWARMLIFT_RUNS``, else ``runs/`` in the current directory
+    (where the user runs the command, as ``ros2 bag record`` writes its bag there)."""
+    return pathlib.Path(os.environ.get(RUNS_ENV) or 'runs')
+
+
+def new_folder_problem(path: str | os.PathLike, need: int = 0) -> str | None:
+    """What keeps ``path`` from being a new run's folder (None: nothing). A folder that holds
+    files already is refused, as ``ros2 bag record`` refuses an existing output folder: a new
+    run would overwrite an earlier one's bag, logs and record; so is a filesystem with less
+    than ``need`` bytes free. Makes nothing."""
+    p = pathlib.Path(path)
+    if p.exists() and not p.is_dir():
+        return f'--run-dir {p}: a file, not a folder'
+    if p.is_dir() and any(p.iterdir()):
+        return f'--run-dir {p}: holds files already (an earlier run?); give a new or empty ' \
+            'folder'
+    problem = folder_problem(p, need)
+    return f'--run-dir {p}: {problem}' if problem else None
+
+
+def latest() -> pathlib.Path:
+    return runs_root() / 'latest'
+
+
+class RunFolder:
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = pathlib.Path(path)
+
+    @classmethod
+    def new(cls, scenario_name: str) -> 'RunFolder':
+        stamp = time.strftime('%Y%m%d-%H%M%S')
+        return cls(runs_root() / f'{scenario_name}-{stamp}-{os.getpid()}')
+
+    def create(self) -> None:
+        self.requests.mkdir(parents=True, exist_ok=True)
+
+    def mark_latest(self) -> None:
+        """Point runs/latest here (only for folders under runs/)."""
+        link = latest()
+        if self.path.parent.resolve() != link.parent.resolve():
+            return
+        if link.is_symlink() or link.exists():
+            link.unlink()
+        link.symlink_to(self.path.name)
+
+    def __truediv__(self, name: str) -> pathlib.Path:
+        return self.path / name
+
+    # --- the files -----------------------------------------------------------------------
+    @property
+    def scenario(self) -> pathlib.Path:
+        return self.path / 'scenario.yaml'
+
+    @property
+    def sim_params(self) -> pathlib.Path:
+        return self.path / 'sim.yaml'
+
+    def agent_params(self, k: int) -> pathlib.Path:
+        return self.path / f'agent_{k}.yaml'
+
+    def log(self, name: str) -> pathlib.Path:
+        return self.path / f'{name}.log'
+
+    @property
+    def requests(self) -> pathlib.Path:
+        return self.path / 'requests'
+
+    @property
+    def events(self) -> pathlib.Path:
+        return self.path / 'events.jsonl'
+
+    @property
+    def summary(self) -> pathlib.Path:
+        return self.path / 'summary.json'
+
+    @property
+    def trajectory(self) -> pathlib.Path:
+        return self.path / 'trajectory.npz'
+
+    def bag(self, index: int = 0) -> pathlib.Path:
+        """The bag of the index-th recorder of the run (0: the first, run.mcap)."""
+        return self.path / ('run.mcap' if index == 0 else f'run.{index}.mcap')
+
+    def bags(self) -> list[pathlib.Path]:
+        return sorted((p for p in self.path.glob('run*.mcap') if '.recovered' not in p.name),
+                      key=lambda p: (len(p.name), p.name))
+
+    # --- live state ------------------------------------------------------------------------
+    def write_pids(self, pids: dict[str, int]) -> None:
+        write_atomic(self.path / 'pids.json', json.dumps(pids, indent=1))
+
+    def pids(self) -> dict[str, int] | None:
+        """The processes running now; None when the file is missing or unreadable."""
+        try:
+            data = json.loads((self.path / 'pids.json').read_text() or '{}')
+        except (OSError, ValueError):
+            return None
+        return data if isinstance(data, dict) else None
+
+    def write_status(self, status: dict) -> None:
+        write_atomic(self.path / 'status.json', json.dumps(status))
+
+    @property
+    def links(self) -> pathlib.Path:
+        return self.path / 'links.jsonl'
+
+    def add_links(self, sample: dict) -> None:
+        with open(self.links, 'a') as f:
+            f.write(json.dumps(sample) + '\n')
+
+    def read_links(self) -> list[dict]:
+        try:
+            lines = self.links.read_text().splitlines()
+        except OSError:
+            return []
+        return [json.loads(ln) for ln in lines if ln.endswith('}')]
+
+    def status(self) -> dict:
+        try:
+            return json.loads((self.path / 'status.json').read_text())
+        except (OSError, ValueError):
+            return {}
+
+    def recorder_reach(self, pid: int) -> float:
+        """Sim s the bag of recorder ``pid`` reaches, as the launcher's status last said; -1
+        while it has nothing of the sim, or the status names no recorder or another one."""
+        rec = self.status().get('recorder') or {}
+        return rec.get('reaches', -1.0) if rec.get('pid') == pid else -1.0
+
+    def write_env(self, env: dict) -> None:
+        write_atomic(self.path / 'env.json', json.dumps(env, indent=1))
+
+    def env(self) -> dict | None:
+        try:
+            data = json.loads((self.path / 'env.json').read_text())
+        except (OSError, ValueError):
+            return None
+        return data if isinstance(data, dict) else None
+
+    def running(self) -> dict | None:
+        """The env.json of this folder's mission while its launcher runs and has processes
+        up, else None (also while the launcher is still writing its run files). The launcher
+        is recognized by its network namespace, so a reused PID is not taken for it."""
+        env, pids = self.env(), self.pids()
+        if not env or not pids:
+            return None
+        try:
+            alive = isolation.namespaces(env['launcher_pid'])['net'] == env['namespaces']['net']
+        except (OSError, KeyError, TypeError):
+            return None
+        return env if alive else None
+
+    def join(self, argv: list[str]) -> None:
+        """Replace this process with ``argv`` inside this folder's running mission (its
+        namespaces and ROS environment); IsolationError when it is not running."""
+        env = self.running()
+        if env is None:
+            raise isolation.IsolationError(f'no running mission in {self.path}')
+        isolation.exec_joined(env['launcher_pid'], env, argv)
+
+    def read_events(self) -> list[dict]:
+        """The sim's events so far (a line cut short by a kill is skipped)."""
+        try:
+            lines = self.events.read_text().splitlines()
+        except OSError:
+            return []
+        out = []
+        for line in lines:
+            try:
+                out.append(json.loads(line))
+            except ValueError:
+                continue
+        return out
+
+    # --- requests to the launcher ----------------------------------------------------------
+    def request_start(self, name: str) -> pathlib.Path:
+        """Ask the running launcher to start process ``name`` (agent_<k> or recorder); returns
+        the path its reply will be written to."""
+        reply = self.requests / f'start_{name}{REPLY}'
+        reply.unlink(missing_ok=True)
+        (self.requests / f'start_{name}').touch()
+        return reply
+
+    def pending_requests(self) -> list[tuple[str, pathlib.Path]]:
+        """(process name, request file) of every start request not yet answered."""
+        return [(p.name[len('start_'):], p) for p in sorted(self.requests.glob('start_*'))
+                if not p.name.endswith(REPLY) and not p.name.startswith('.')]
+
+    def answer(self, request: pathlib.Path, ok: bool, message: str,
+               pid: int | None = None) -> None:
+        write_atomic(request.with_name(request.name + REPLY),
+                     json.dumps({'ok': ok, 'message': message, 'pid': pid}))
+        request.unlink(missing_ok=True)

@@ -1,0 +1,1 @@
+"""Serve a running mission or a replayed bag to Foxglove, live."""
