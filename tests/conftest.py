@@ -6,7 +6,6 @@ own). It also becomes a child subreaper, so every process a test starts, and
 every grandchild, stays findable; a fixture fails a test that leaves one behind.
 """
 
-import ctypes
 import os
 import pathlib
 import signal
@@ -20,10 +19,9 @@ import pytest
 from swarmlift_sandbox import isolation, rosnet
 from swarmlift_sandbox.children import descendants  # noqa: F401 (tests import it from here)
 from swarmlift_sandbox.children import reap as _reap
+from swarmlift_sandbox.prctl import become_subreaper
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-
-PR_SET_CHILD_SUBREAPER = 36
 
 
 def pytest_configure(config):
@@ -37,7 +35,7 @@ def pytest_configure(config):
         if capman is not None:
             capman.stop_global_capturing()
         isolation.ensure_isolated(shared=False)
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
+    become_subreaper()
 
 
 @pytest.fixture(autouse=True)

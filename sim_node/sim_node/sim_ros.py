@@ -48,6 +48,7 @@ from sim_node.backpressure import RecorderPacing, effective_lead
 from sim_node.command_guard import Rejections, SenderLock, command_problem
 from sim_node.settings import Mode, SettingsError, SimSettings
 from swarmlift import files, metrics, trajectory
+from swarmlift.exitcodes import ExitCode
 from swarmlift.scenario import ScenarioError
 from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
@@ -673,12 +674,12 @@ def run(args=None) -> int:
         code = node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         settle_after_signal(None if node is None else node.context)
-        code = 130
+        code = ExitCode.INTERRUPTED
     except Exception:
         if node is None or not overtaken_by_shutdown(node.context):
             raise
         node.get_logger().info('stopped by a signal during a publish')
-        code = 130
+        code = ExitCode.INTERRUPTED
     finally:
         arm_exit_deadline()
         if node is not None:

@@ -24,9 +24,10 @@ import stat
 
 import yaml
 
-# the exit code of a program that stopped because a file could not be written (disk full or
-# read-only); the launcher's ExitCode.WRITE_FAILED
-WRITE_FAILED = 5
+from swarmlift.exitcodes import ExitCode
+
+# the exit code of a program that stopped because a file could not be written
+WRITE_FAILED = ExitCode.WRITE_FAILED
 MAX_INPUT = 4 << 20
 # open files each process of a mission may need: a node takes about 14 (Python, rclpy, Fast DDS
 # sockets), the launcher as many; the soft limit is raised to this where the hard one allows
@@ -41,6 +42,14 @@ class InputError(ValueError):
     def __init__(self, path: str | os.PathLike, reason: str) -> None:
         self.path, self.reason = str(path), reason
         super().__init__(f'{path}: {reason}')
+
+
+class InvalidContent(ValueError):
+    """A file that was read but whose content is refused; ``errors`` lists every problem."""
+
+    def __init__(self, source: str, errors: list[str]) -> None:
+        self.errors = errors
+        super().__init__(f'{source}: ' + '; '.join(errors))
 
 
 def read_text(path: str | os.PathLike, what: str = 'file', limit: int = MAX_INPUT) -> str:

@@ -20,16 +20,12 @@ import numpy as np
 import yaml
 
 from swarmlift.controller import ControlError, ControlParams, Mission
-from swarmlift.files import InputError, read_text, yaml_problem
+from swarmlift.files import InputError, InvalidContent, read_text, yaml_problem
 from swarmlift.physics_params import PhysicsError, PhysicsParams, check_rates, ring_anchors
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InvalidContent):
     """A scenario file is invalid. ``errors`` lists every problem found."""
-
-    def __init__(self, source: str, errors: list[str]) -> None:
-        self.errors = errors
-        super().__init__(f'{source}: ' + ('; '.join(errors)))
 
 
 # section -> field -> (kind, *bounds). Kinds: 'pos' a finite number > 0, 'nonneg' >= 0,

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import enum
 import math
 import os
 import pathlib
@@ -34,6 +33,7 @@ import yaml
 
 from sim_node.settings import Mode
 from swarmlift import files
+from swarmlift.exitcodes import ExitCode
 from swarmlift.scenario import (
     FailureEvent,
     FailureKind,
@@ -81,19 +81,9 @@ OWN_NAMESPACE = 'SWARMLIFT_LAUNCHER_OWN_NETNS'
 # bytes below which the launcher stops the mission as on Ctrl-C: the ends (a bag's last chunk
 # and summary from the recorder's own reserve, pids.json and status.json in place) need no more
 LOW_SPACE = 1 << 20
-# MB per agent and sim minute of a recorded bag, measured on case 1 (docs/reliability.md):
+# MB per agent and sim minute of a recorded bag, measured on case 1 (docs/machine-faults.md):
 # the warning when the whole mission will not fit
 BAG_RATE = {True: 2.2, False: 8.8}   # compressed or not
-
-
-class ExitCode(enum.IntEnum):
-    OK = 0
-    PROCESS_FAILED = 1
-    BAD_INPUT = 2
-    BAG_RECOVERED = 3
-    SIM_DIED = 4
-    WRITE_FAILED = files.WRITE_FAILED
-    INTERRUPTED = 130
 
 
 def agent_argv(run: RunFolder, k: int, cmd_subscribers: int | None = None) -> list[str]:
@@ -701,7 +691,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     "'normal' (SCHED_OTHER, the default) or 'batch' (SCHED_BATCH: a woken agent "
                     'does not preempt the sim mid-tick: faster lock-step on a machine the mission '
                     'has to itself, but a busy one then runs it at about a third of the pace; '
-                    'README)')
+                    'docs/architecture.md)')
     ap.add_argument('--auth-key', metavar='FILE', help='the key file that seals the per-tick '
                     'traffic and the mission (owner-only mode; python -m swarmlift_sandbox.auth '
                     'new FILE makes one); default: a new secret in the run folder')

@@ -67,9 +67,11 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
+from swarmlift.exitcodes import ExitCode
 from swarmlift.files import (
     WRITE_FAILED,
     InputError,
+    InvalidContent,
     disk_fault,
     fault_message,
     read_yaml,
@@ -91,10 +93,8 @@ ALLOWED_FAILURES = 1   # a case whose worker dies is run once more, elsewhere
 DIE_ON = 'SWARMLIFT_CAMPAIGN_DIE_ON'  # fault injection: case indexes whose worker dies
 
 
-class SpecError(ValueError):
-    def __init__(self, source: str, errors: list[str]) -> None:
-        self.errors = errors
-        super().__init__(f'{source}: ' + '; '.join(errors))
+class SpecError(InvalidContent):
+    """A campaign spec is invalid. ``errors`` lists every problem found."""
 
 
 # --- the spec --------------------------------------------------------------------------------
@@ -609,7 +609,7 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
               'results.parquet', file=sys.stderr)
         return WRITE_FAILED
     if interrupted:
-        return 130
+        return ExitCode.INTERRUPTED
     from swarmlift_experiments.campaign_report import report
     report(out)
     if args.verify_distributed:

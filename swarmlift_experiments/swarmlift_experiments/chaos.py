@@ -34,7 +34,6 @@ invariant was violated. The processes it signals are the ones of its own runs, b
 from __future__ import annotations
 
 import argparse
-import ctypes
 import dataclasses
 import json
 import os
@@ -52,9 +51,9 @@ from swarmlift_bringup.launcher import RECORDER_CATCHUP
 from swarmlift_ros.process import STACKS
 from swarmlift_sandbox import isolation
 from swarmlift_sandbox.children import descendants, reap
+from swarmlift_sandbox.prctl import become_subreaper
 from swarmlift_sandbox.runfolder import RunFolder
 
-PR_SET_CHILD_SUBREAPER = 36
 LOST, RECOVERED = SimEvent.AGENT_LOST, SimEvent.AGENT_RECOVERED
 SHORT_STOP = (0.05, 0.15)       # wall s: well under the loss timeout (0.5 s)
 LONG_STOP = (1.5, 2.5)          # wall s: well over it
@@ -421,7 +420,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     # each run nests a namespace of its own inside this one
     isolation.ensure_isolated(shared=False)
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
+    become_subreaper()
     out = pathlib.Path(args.out) if args.out else pathlib.Path(tempfile.mkdtemp(prefix='chaos-'))
     out.mkdir(parents=True, exist_ok=True)
     seeds = args.seeds or [args.seed + i for i in range(args.runs)]

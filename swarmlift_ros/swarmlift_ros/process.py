@@ -56,7 +56,7 @@ def set_scheduling(policy: str) -> int:
     per tick fell from 12 to 2.5 in one scripts/bench_lockstep --stages run). The price:
     neither does it preempt anybody else's busy process, so on a busy machine each wakeup
     waits for a slice. Hence 'normal' is the default everywhere and 'batch' an option
-    (README).
+    (docs/architecture.md).
     """
     try:
         code = SCHEDULING[policy]

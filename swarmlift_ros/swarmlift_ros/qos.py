@@ -52,7 +52,7 @@ class LeanNode(Node):
     Its endpoints carry no QoS-event handlers unless they are given some, including the ones
     rclpy makes itself (/parameter_events, and TimeSource's /clock subscription under
     use_sim_time), and it starts no parameter services unless asked to: every executor wait
-    walks each of them (tests/bench/bench_lockstep.py). rclpy's default handlers only log
+    walks each of them (bench/bench_lockstep.py). rclpy's default handlers only log
     incompatible QoS or types; the profiles above are the one home of swarmlift's QoS, so its
     own endpoints cannot be incompatible.
     """

@@ -8,7 +8,6 @@ repo can reach the network.
 
 from __future__ import annotations
 
-import ctypes
 import os
 import pathlib
 import signal
@@ -20,9 +19,8 @@ from typing import IO, Mapping, Sequence
 
 from swarmlift_sandbox import guard
 from swarmlift_sandbox.isolation import require_isolated
+from swarmlift_sandbox.prctl import die_with_parent
 
-PR_SET_PDEATHSIG = 1
-_libc = ctypes.CDLL(None, use_errno=True)
 # wall s a child has to end once it was told to (by its guard, also when the launcher is dead)
 DEADLINE = 10.0
 
@@ -30,7 +28,7 @@ DEADLINE = 10.0
 def _guard_dies_with_parent() -> None:
     """In the guard before exec: get PARENT_DIED when the parent dies, so that a killed
     launcher or test never leaves its processes behind (the guard tells its child)."""
-    _libc.prctl(PR_SET_PDEATHSIG, guard.PARENT_DIED, 0, 0, 0)
+    die_with_parent(guard.PARENT_DIED)
 
 
 def _guarded_pid(guard_pid: int, timeout: float = 10.0) -> int:

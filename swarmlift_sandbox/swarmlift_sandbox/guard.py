@@ -14,19 +14,19 @@ guard SIGKILLs it. The guard exits as CMD did (the same code, or the same signal
 
 from __future__ import annotations
 
-import ctypes
 import os
 import signal
 import subprocess
 import sys
 
-PR_SET_PDEATHSIG = 1
+from swarmlift_sandbox.prctl import die_with_parent
+
 PARENT_DIED = signal.SIGUSR1      # the guard's own PDEATHSIG (children sets it)
 FORWARDED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _die_with_guard() -> None:
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    die_with_parent(signal.SIGKILL)
 
 
 def main(argv: list[str]) -> int:

@@ -20,7 +20,6 @@ This module does not import rclpy.
 
 from __future__ import annotations
 
-import ctypes
 import ipaddress
 import json
 import os
@@ -31,13 +30,13 @@ from dataclasses import dataclass
 
 from swarmlift_sandbox import isolation
 from swarmlift_sandbox.isolation import HOST_MARK
+from swarmlift_sandbox.prctl import die_with_parent
 
 SUBNET = ipaddress.ip_network('198.18.0.0/24')     # inside 198.18.0.0/15, and only there
 ALLOWED = ipaddress.ip_network('198.18.0.0/15')
 BRIDGE = 'swl0'
 SIM_HOST = 'sim'
 MAX_AGENTS = 200
-PR_SET_PDEATHSIG = 1
 
 
 class HostsError(RuntimeError):
@@ -138,7 +137,7 @@ def _no_ipv6(ns_pid: int | None, *ifaces: str) -> None:
 
 
 def _die_with_parent() -> None:
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    die_with_parent(signal.SIGKILL)
 
 
 @dataclass

@@ -143,7 +143,7 @@ def test_a_teardown_after_a_signal_waits_for_rclpys_signal_thread():
     guard condition the main thread had just destroyed (a core dump's faulting thread, in
     rcl_trigger_guard_condition). tests/helpers/signal_race.py makes that race 2000 times:
     straight away it crashes within a few hundred rounds; after settle_after_signal, never."""
-    helper = pathlib.Path(__file__).parent / 'helpers' / 'signal_race.py'
+    helper = pathlib.Path(__file__).parents[1] / 'helpers' / 'signal_race.py'
     res = subprocess.run([sys.executable, str(helper), 'settle', '2000'], capture_output=True,
                          text=True, timeout=300)
     assert res.returncode == 0, (res.returncode, res.stderr[-2000:])
@@ -155,7 +155,7 @@ def test_a_sigterm_during_a_publish_is_a_stop_not_a_crash():
     RCLError "publisher's context is invalid" and a traceback in the log: rclpy's signal thread
     had shut the context down. tests/helpers/publish_race.py: handled as the nodes' mains do,
     every round is a stop; unhandled, the error escapes (so the race is made)."""
-    helper = pathlib.Path(__file__).parent / 'helpers' / 'publish_race.py'
+    helper = pathlib.Path(__file__).parents[1] / 'helpers' / 'publish_race.py'
     res = subprocess.run([sys.executable, str(helper), 'handled', '10'], capture_output=True,
                          text=True, timeout=120)
     assert res.returncode == 0 and res.stdout.strip() == '10 rounds, 10 stops', res.stderr[-2000:]

@@ -19,7 +19,7 @@ from swarmlift import inprocess, scenario
 from swarmlift_bags.bag import is_finished
 from swarmlift_sandbox import isolation, rosnet
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / 'scripts'
 NOMINAL = ROOT / 'swarmlift/scenarios/nominal.yaml'
 

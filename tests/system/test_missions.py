@@ -22,7 +22,7 @@ from conftest import CASE1_BAG_S, finish, launch
 from swarmlift import inprocess, scenario
 from swarmlift_ros import scenarios as shipped
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 HELPERS = ROOT / 'tests' / 'helpers'
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -114,8 +114,8 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     # a loss timeout of 2 s, not 0.5: the flood (the intruder and the replayed bag) runs on the
     # swarm's own two cores, and once, in a clean-clone run at 0421fd7 on an AMD EPYC, starved
     # agent 6 (not the target) for 0.5 s at t = 9.46 s, a loss, so not the in-process run. A
-    # process starved by a flooder on its own CPU is a known limit (README), not what the seals
-    # are tested for here; the sim still waits for every answer of every tick
+    # process starved by a flooder on its own CPU is a known limit (docs/known-limits.md), not
+    # what the seals are tested for here; the sim still waits for every answer of every tick
     scen = tmp_path / 'nominal_100hz.yaml'
     scen.write_text(f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_100hz\n'
                     'sim: {output_rate: 100.0, loss_timeout: 2.0}\n')
@@ -130,7 +130,7 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     attack = [sys.executable, str(HELPERS / 'intruder.py'), '2', '20']
     if hosts:
         # at the recorded pace (200 messages/s), for as long as the intruder attacks (at ten
-        # times that pace, on these two cores, agent 2 was lost: README, known limits)
+        # times that pace, on these two cores, agent 2 was lost: docs/known-limits.md)
         replay = (f'{sys.executable} -m swarmlift_bags.replay {bag} --topics '
                   f'/agent_2/state /agent_2/cmd /mission > {tmp_path}/replay.log 2>&1 & R=$!;')
         attack = on_a_host_of_its_own(run_dir, child, [

@@ -28,7 +28,7 @@ from _mission import machine
 from swarmlift_experiments import campaign
 from swarmlift_sandbox import isolation
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 VOLATILE = {'wall_s', 'worker_pid', 's.real_time_factor', 'traceback', 'received_at'}
 
 

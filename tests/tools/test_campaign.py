@@ -19,7 +19,7 @@ import yaml
 
 from swarmlift_experiments import campaign, campaign_report
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 NOMINAL = ROOT / 'swarmlift/scenarios/nominal.yaml'
 VOLATILE = campaign_report.VOLATILE
 

@@ -16,7 +16,7 @@ from helpers.foxglove_client import free_port
 
 from conftest import finish, launch
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 HELPERS = ROOT / 'tests' / 'helpers'
 pytestmark = [pytest.mark.ros]
 
@@ -40,6 +40,7 @@ def client(port: int, seconds: float) -> dict:
     return json.loads(res.stdout)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('record', [True, False], ids=['recorder forwards', 'relay node'])
 def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path, record):
     """The recorder forwards what it records; with --no-record a relay node does."""
@@ -253,6 +254,7 @@ def test_a_forwarder_never_blocks_its_caller_thins_and_survives_the_server(tmp_p
     server.close()
 
 
+@pytest.mark.slow
 def test_the_server_ends_with_a_sigkilled_launcher(procs, tmp_path):
     """A SIGKILLed launcher cannot stop its Foxglove server: the server, outside the mission's
     namespace, sees its starter gone and ends within a second or two, socket folder and all."""

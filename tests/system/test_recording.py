@@ -1,0 +1,331 @@
+"""The recorder in a mission (swarmlift_bags.recorder): signals, kills and successors, recovery,
+pacing, and every message from tick 0 on a busy machine."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from conftest import ROOT, agent_ticks, launch
+
+NOMINAL = ROOT / 'swarmlift' / 'scenarios' / 'nominal.yaml'
+
+
+# --- bags ---------------------------------------------------------------------------------------
+def _write_bag(path, finish: bool, scenario_text: str = 'name: x\n'):
+    from swarmlift_bags.bag import BagWriter
+    bag = BagWriter(path, custom_data={'swarmlift.scenario': scenario_text})
+    bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock', [])
+    for i in range(50):
+        bag.write('/clock', bytes([0, 1, 0, 0]) + i.to_bytes(4, 'little') + bytes(4),
+                  i * 10**7, i * 10**7)
+    bag.flush()
+    if finish:
+        bag.finish()
+    else:
+        bag._file.flush()  # as a SIGKILL leaves it: no summary, no footer
+        bag._file.close()
+
+
+def test_a_killed_bag_keeps_its_scenario_and_says_how_to_recover(tmp_path):
+    from swarmlift_bags.bag import UnfinishedBag, custom_data, is_finished, recover
+    text = NOMINAL.read_text()
+    _write_bag(tmp_path / 'done.mcap', True, text)
+    _write_bag(tmp_path / 'killed.mcap', False, text)
+    assert is_finished(tmp_path / 'done.mcap')
+    assert not is_finished(tmp_path / 'killed.mcap')
+    with pytest.raises(UnfinishedBag, match='scripts/recover'):
+        custom_data(tmp_path / 'killed.mcap')
+    counts = recover(tmp_path / 'killed.mcap', tmp_path / 'fixed.mcap')
+    assert counts == {'/clock': 50}
+    assert is_finished(tmp_path / 'fixed.mcap')
+    # the scenario, written first, survives the kill and the recovery
+    assert custom_data(tmp_path / 'fixed.mcap')['swarmlift.scenario'] == text
+    res = subprocess.run([str(ROOT / 'scripts' / 'summary'), str(tmp_path / 'killed.mcap')],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2
+    assert 'never finished' in res.stderr and 'scripts/recover' in res.stderr
+    assert 'Traceback' not in res.stderr
+
+
+# --- the system, attacked -----------------------------------------------------------------------
+def _wait_for(pred, timeout, what):
+    deadline = time.monotonic() + timeout
+    while not pred():
+        assert time.monotonic() < deadline, f'timed out waiting for {what}'
+        time.sleep(0.1)
+
+
+def _pids(run_dir):
+    try:
+        return json.loads((run_dir / 'pids.json').read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _sim_time(run_dir):
+    from swarmlift_sandbox.runfolder import RunFolder
+    return RunFolder(run_dir).status().get('sim_time', 0.0)
+
+
+def _script(name, *args, run_dir):
+    return subprocess.run([str(ROOT / 'scripts' / name), *map(str, args), '--run-dir',
+                           str(run_dir)], capture_output=True, text=True, timeout=60)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(procs, tmp_path):
+    run_dir = tmp_path / 'run'
+    # at most 1.5x real time: the restarted recorder takes seconds to reach the sim, and an
+    # uncapped mission at 3.4x completed 2.3 s after its start (a clean clone at e3864ef)
+    child = launch(procs, 'launcher', ['nominal', '--duration', '20', '--max-speed', '1.5'],
+                   run_dir)
+    _wait_for(lambda: _sim_time(run_dir) >= 4.0, 120, 'the mission to fly')
+    # by default every process runs under SCHED_OTHER (SCHED_BATCH cuts the pace to a third on
+    # a busy machine: --scheduling batch only when asked, tests/test_system.py)
+    pids = _pids(run_dir)
+    recorder = pids['recorder']
+    for pid in (recorder, pids['sim'], pids['agent_3']):
+        assert {os.sched_getscheduler(int(tid)) for tid in os.listdir(f'/proc/{pid}/task')} \
+            == {os.SCHED_OTHER}
+    os.kill(recorder, signal.SIGKILL)
+    time.sleep(1.5)
+    res = _script('start_agent', 'recorder', run_dir=run_dir)
+    assert res.returncode == 0 and 'writing run.1.mcap' in res.stdout, res.stderr
+    # the run folder's status says when the new recorder's bag reaches the sim (the chaos
+    # test waits on it before its next fault)
+    from swarmlift_sandbox.runfolder import RunFolder
+    new_pid = int(res.stdout.split('(pid ')[1].split(')')[0])
+    folder = RunFolder(run_dir)
+    _wait_for(lambda: folder.recorder_reach(new_pid) >= 0, 60,
+              'the new recorder to reach the sim')
+    assert folder.recorder_reach(new_pid) <= _sim_time(run_dir) + 0.5
+    out, _ = child.popen.communicate(timeout=600)
+    text = out.decode()
+    assert child.popen.returncode == 3, text[-3000:]  # complete, a bag had to be recovered
+    assert 'run.mcap was never finished' in text and 'run.recovered.mcap' in text
+    assert '--- run summary' in text
+    assert f'bag: {run_dir / "run.1.mcap"}' in text  # the restarted recorder's, finished
+    # the folder's bag (metadata.yaml) is the first recorder's, recovered, not the successor's
+    side = yaml.safe_load((run_dir / 'metadata.yaml').read_text())
+    assert side['rosbag2_bagfile_information']['relative_file_paths'] == ['run.recovered.mcap']
+    res = subprocess.run([str(ROOT / 'scripts' / 'summary'),
+                          str(run_dir / 'run.recovered.mcap')], capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert 'run summary: nominal' in res.stdout
+
+
+def test_a_recorder_does_not_import_the_compiled_physics():
+    """A restarted recorder must reach the sim fast (the Ctrl-C above waits for it): it reads the
+    scenario, whose parameters live apart from the numba kernels (some 0.4 s of import)."""
+    out = subprocess.run([sys.executable, '-c', 'import sys, swarmlift_bags.recorder; '
+                          'print(sorted(m for m in sys.modules if m.split(".")[0] == "numba"))'],
+                         capture_output=True, text=True, timeout=60, check=True)
+    assert out.stdout.strip() == '[]', out.stdout[:300]
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_slow_payload_rate_does_not_stall_the_recorded_lockstep_run(procs, tmp_path):
+    # the recorder paces on /payload/state too: at 1 Hz its bag lags up to 1 s behind the
+    # sim, more than the recorder lead of 0.5 s
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '6', '--payload-rate', '1'],
+                   run_dir)
+    out, _ = child.popen.communicate(timeout=120)
+    assert child.popen.returncode == 0, out.decode()[-3000:]
+
+
+def _cpu_hogs(procs, count=2):
+    """Busy loops started in the test's own session, so the scheduler does not shield the
+    mission from them."""
+    return [procs.start(f'hog{i}', [sys.executable, '-c', 'while True: pass'])
+            for i in range(count)]
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+# (Under two CPU hogs a slow recorder lost a few commands while the per-tick writers kept 10
+# samples and the sim ran up to 0.5 s ahead of it: 1 in 4 clean-clone runs, 3 and 4 of 501 on
+# two topics. They keep 256 since: qos.WRITER_DEPTH.)
+def test_the_bag_has_every_command_from_tick_0_on_a_busy_machine(procs, tmp_path):
+    _cpu_hogs(procs)
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '5'], run_dir)
+    out, _ = child.popen.communicate(timeout=600)
+    assert child.popen.returncode == 0, out.decode()[-3000:]
+    ticks = agent_ticks(run_dir / 'run.mcap')
+    assert len(ticks) == 14
+    short = {topic: sorted(set(range(501)) - set(got)) for topic, got in ticks.items()
+             if set(got) != set(range(501))}
+    assert not short, f'ticks missing per topic: {short}'   # (which ones: where they went)
+    # in log-time order, which is the stamp's (the sim time of the tick, 0 included: a command
+    # of tick 0 its writer sent again at the recorder's asking came after tick 39's); a tick
+    # twice is an answer the agent repeated for a state the sim sent again, and only commands
+    # repeat
+    unordered = {topic: [(i, got[i - 1], got[i]) for i in range(1, len(got))
+                         if got[i] < got[i - 1]] for topic, got in ticks.items()
+                 if got != sorted(got)}
+    assert not unordered, unordered   # (index, tick before, tick)
+    again = {topic: len(got) - 501 for topic, got in ticks.items() if len(got) != 501}
+    assert all(topic.endswith('/cmd') for topic in again), again
+
+
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, tmp_path):
+    import os
+
+    from rosbags.highlevel import AnyReader
+
+    from swarmlift_bags.bag import recover
+    run_dir = tmp_path / 'run'
+    # the test ends the mission itself; paced, so that what the recorders see in a wall
+    # second is the same on any machine (uncapped, a CI machine flew 4 s of sim time while
+    # the killed recorder matched the payload topic: 182 payload states in its bag)
+    child = launch(procs, 'launcher', ['nominal', '--duration', '150', '--max-speed', '2',
+                                       '--no-record'], run_dir)
+
+    def recorder(name):
+        return procs.start(f'rec_{name}', [
+            sys.executable, '-m', 'swarmlift_bags.recorder', '--out',
+            str(tmp_path / f'{name}.mcap')],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+    def stopped(name, rec):
+        out, _ = rec.popen.communicate(timeout=30)
+        assert rec.popen.returncode == 0, out
+        assert b'/payload/state' in out  # the per-topic counts, and when each began
+        import re
+        firsts = [float(t) for t in re.findall(rb'first +([0-9.]+) s after start', out)]
+        assert len(firsts) == out.count(b'\n  /') and 0 < min(firsts) < 120, out
+
+    from swarmlift_sandbox.runfolder import RunFolder
+    deadline = time.monotonic() + 90
+    while RunFolder(run_dir).status().get('sim_time', 0.0) < 1.0:  # the mission flies
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
+
+    def fly(seconds, *recording):
+        """Until the sim paces on each recorder (its bag has every pacing topic, the payload
+        state among them: a file's size said nothing of that, 149 payload states were seen
+        after 4 s), then until the mission has flown this much further."""
+        deadline = time.monotonic() + 120
+        pids = [procs.children[f'rec_{name}'].pid for name in recording]
+        while not all(any(f'recorder {pid}: ' in ln and 'its bag is waited for' in ln
+                          for ln in (run_dir / 'sim.log').read_text().splitlines())
+                      for pid in pids):
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+        t0 = RunFolder(run_dir).status().get('sim_time', 0.0)
+        deadline = time.monotonic() + 120
+        while RunFolder(run_dir).status().get('sim_time', 0.0) < t0 + seconds:
+            assert time.monotonic() < deadline
+            time.sleep(0.2)
+
+    # SIGTERM: a finished file
+    term = recorder('term')
+    fly(4.0, 'term')
+    procs.signal('rec_term', signal.SIGTERM)
+    stopped('term', term)
+    # SIGINT and SIGKILL at the same moment: the killed one against the finished one
+    rec_int, rec_kill = recorder('int'), recorder('kill')
+    fly(6.0, 'int', 'kill')
+    procs.signal('rec_kill', signal.SIGKILL)
+    procs.signal('rec_int', signal.SIGINT)
+    stopped('int', rec_int)
+    rec_kill.popen.wait(timeout=10)
+    # the sim notes the killed recorder's silence after recorder_timeout (1 s) of it; the
+    # mission ends only then (the SIGINTed recorder's drain ends in about 1 s now)
+    deadline = time.monotonic() + 60
+    while not any(f'recorder {rec_kill.pid}: ' in ln and 'no longer waited for' in ln
+                  for ln in (run_dir / 'sim.log').read_text().splitlines()):
+        assert time.monotonic() < deadline, (run_dir / 'sim.log').read_text()[-2000:]
+        time.sleep(0.2)
+    os.kill(child.pid, signal.SIGINT)
+    child.popen.communicate(timeout=60)
+    def last_tick(path):
+        with AnyReader([path]) as r:  # finished and indexed
+            conns = [c for c in r.connections if c.topic == '/payload/state']
+            assert sum(c.msgcount for c in conns) > 200
+            return max(r.deserialize(raw, c.msgtype).tick for c, _, raw in r.messages(conns))
+
+    last = {name: last_tick(tmp_path / f'{name}.mcap') for name in ('int', 'term')}
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+    with open(tmp_path / 'kill.mcap', 'rb') as f, pytest.raises(McapError):
+        make_reader(f).get_summary()  # never finished: no footer, no summary
+    got = recover(tmp_path / 'kill.mcap', tmp_path / 'fixed.mcap')
+    with AnyReader([tmp_path / 'fixed.mcap']) as r:
+        assert sum(c.msgcount for c in r.connections) == sum(got.values())
+    fixed = last_tick(tmp_path / 'fixed.mcap')
+    # Lost: what came after the last chunk flush (0.25 s wall) plus what DDS still held for the
+    # recorder. Back-pressure bounds the second: the lock-step sim runs at most recorder_lead
+    # (0.5 s) ahead of the slowest recorder, and stops there until a killed one has been silent
+    # for recorder_timeout. The sim logs the sim time at which it stopped waiting for the
+    # killed recorder: the sim time of the kill. Bound: 1.5 s of sim time (150 ticks).
+    # (The recorder stopped with SIGINT drains for up to 2 s more, so it ends later.)
+    kill_name = f'recorder {rec_kill.pid}: '
+    line = next(ln for ln in (run_dir / 'sim.log').read_text().splitlines()
+                if kill_name in ln and 'no longer waited for' in ln)
+    at_kill = round(float(line.rsplit('t = ', 1)[1].split()[0]) * 100)
+    print(f'SIGKILL lost the last {at_kill - fixed} ticks (of {at_kill})')
+    assert at_kill - 150 <= fixed <= at_kill <= last['int'], (fixed, at_kill, last)
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_a_recorder_with_nothing_left_to_take_ends_at_once_on_sigint(procs, tmp_path):
+    """Its drain waits for 0.3 s without a message of the swarm: the reports on /diagnostics
+    (its own, ten a second) do not count (they did: every recorder's end took DRAIN_MAX)."""
+    from swarmlift_bags.recorder import DRAIN_MAX
+    rec = procs.start('rec', [sys.executable, '-m', 'swarmlift_bags.recorder', '--out',
+                              str(tmp_path / 'idle.mcap')],
+                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 60
+    while not (tmp_path / 'idle.mcap').exists():
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    time.sleep(1.0)   # it reports, and takes its own reports
+    t0 = time.monotonic()
+    procs.signal('rec', signal.SIGINT)
+    out, _ = rec.popen.communicate(timeout=30)
+    took = time.monotonic() - t0
+    assert rec.popen.returncode == 0, out
+    assert b'/diagnostics' in out        # it did record reports
+    assert took < DRAIN_MAX / 2, took    # 10.6 s before the fix, 0.9 here after
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_recorder_progress_is_the_oldest_pacing_topic():
+    # back-pressure: the sim waits for the slowest queue of a recorder, never for commands
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from payload_msgs.msg import AgentState
+    from swarmlift_bags.recorder import paces_the_sim
+    from swarmlift_ros.msgtypes import leading_stamp
+    assert leading_stamp(serialize_message(Clock(clock=Time(sec=12, nanosec=500_000_000)))) \
+        == 12.5
+    state = AgentState()
+    state.header.stamp = Time(sec=3, nanosec=10_000_000)
+    assert leading_stamp(serialize_message(state)) == pytest.approx(3.01, abs=1e-12)
+    assert paces_the_sim('/agent_12/state') and paces_the_sim('/clock')
+    assert not paces_the_sim('/agent_1/cmd') and not paces_the_sim('/sim/events')
+    # the recorder's progress on a pacing topic is the stamp it logs the message at
+    from swarmlift_bags.recorder import swarm_topics
+    from swarmlift_ros.msgtypes import stamp_offset
+    paced = {topic: type_name for topic, type_name in swarm_topics(3).items()
+             if paces_the_sim(topic)}
+    assert len(paced) == 5 and all(stamp_offset(t) == 4 for t in paced.values())

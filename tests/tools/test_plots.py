@@ -1,0 +1,94 @@
+"""Figures from runs and bags (swarmlift_plots): the paper's plots and the animations of the 3D
+scene."""
+
+import pathlib
+import subprocess
+
+import numpy as np
+import pytest
+
+
+def test_simulate_writes_trajectories_and_plot_makes_figures(tmp_path):
+    import pathlib
+    root = pathlib.Path(__file__).resolve().parents[2]
+    out = tmp_path / 'run.npz'
+    res = subprocess.run([str(root / 'scripts' / 'simulate'), 'case1_obstacle', '--duration',
+                          '3', '--out', str(out)], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert '--- run summary: case1_obstacle (in-process) ---' in res.stdout
+    data = np.load(out)
+    assert data['t'].shape == (31,) and data['nodes'].shape == (31, 7, 4, 3)  # 10 Hz
+    res = subprocess.run([str(root / 'scripts' / 'plot'), str(out), '--out-dir',
+                          str(tmp_path / 'png')], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert len(list((tmp_path / 'png').glob('*.png'))) == 5
+    bad = subprocess.run([str(root / 'scripts' / 'simulate'), 'no_such'], capture_output=True,
+                         text=True, timeout=300)
+    assert bad.returncode == 2 and 'shipped' in bad.stderr
+
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_plots_from_bag(case1_bag, tmp_path):
+    run_dir, _ = case1_bag
+    res = subprocess.run([str(ROOT / 'scripts' / 'plot'), str(run_dir / 'run.mcap'),
+                          '--out-dir', str(tmp_path)], capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    pngs = sorted(tmp_path.glob('*.png'))
+    assert [p.name for p in pngs] == sorted(['payload_trajectory.png', 'swarm_trajectory.png',
+                                             'attitude.png', 'angular_velocity.png',
+                                             'cable_tensions.png'])
+    for p in pngs:
+        assert p.stat().st_size > 20_000 and p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_animate_draws_the_scene_of_a_bag(case1_bag, tmp_path):
+    """scripts/animate: a still frame at a given sim time and a GIF of a stretch of the run,
+    drawn from the bag's /swarm/markers; wrong outputs and bags without the scene refused."""
+    from PIL import Image
+
+    from swarmlift_bags.bag import BagWriter
+    run_dir, _ = case1_bag
+    tool = str(ROOT / 'scripts' / 'animate')
+    res = subprocess.run([tool, str(run_dir), '--frame', '30', '--out', str(tmp_path / 'f.png')],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0 and 't = 30.00 s' in res.stdout, res.stderr
+    assert (tmp_path / 'f.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    res = subprocess.run([tool, str(run_dir / 'run.mcap'), '--from', '10', '--to', '12',
+                          '--fps', '5', '--speed', '1', '--out', str(tmp_path / 'a.gif')],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    with Image.open(tmp_path / 'a.gif') as gif:
+        assert gif.n_frames == 11   # 10.0, 10.2, ... 12.0 s
+    for bad in (['--out', str(tmp_path / 'a.txt')], ['--fps', '0'],
+                ['--frame', '3', '--out', str(tmp_path / 'x.gif')]):
+        res = subprocess.run([tool, str(run_dir), *bad], capture_output=True, text=True,
+                             timeout=120)
+        assert res.returncode == 2 and 'animate: error' in res.stderr, (bad, res.stderr)
+    empty = tmp_path / 'empty.mcap'
+    BagWriter(empty).finish()
+    res = subprocess.run([tool, str(empty)], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and 'no /swarm/markers' in res.stderr, res.stderr
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_animate_holds_the_slow_markers_between_the_frames_that_carry_them(case1_bag):
+    """A scene message carries the goal, obstacles and trails only every TRAIL_EVERY s; a
+    frame drawn between two of them still shows them, as a viewer keeps them."""
+    from swarmlift_plots import animate
+    from swarmlift_ros import scene
+    run_dir, _ = case1_bag
+    frames = animate.scene_frames(run_dir / 'run.mcap', 30.1, 30.2)
+    assert len(frames) >= 3
+    for t, markers in frames:
+        assert {m.ns for m in markers} >= set(scene.SLOW) | {'payload', 'cables'}, t
+        assert len({(m.ns, m.id) for m in markers}) == len(markers)
