@@ -21,9 +21,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'chaos = swarmlift_experiments.chaos:main',
-            'campaign = swarmlift_experiments.campaign:main',
-            'campaign-report = swarmlift_experiments.campaign_report:main',
+            'chaos = swarmlift_experiments.chaos.cli:main',
+            'campaign = swarmlift_experiments.campaign.cli:main',
+            'campaign-report = swarmlift_experiments.campaign.report:main',
         ],
     },
 )

@@ -1,8 +1,8 @@
-"""The chaos test, bounded (issue 11): three missions under random faults, chosen by seed so
+"""The chaos test, bounded: three missions under random faults, chosen by seed so
 that between them they kill agents (restarted or not), stop agents shorter and much longer
 than the loss timeout, kill and restart the recorder, and end by completing, by Ctrl-C and by
 a SIGKILL of the launcher. ``scripts/chaos`` checks its invariants after each run (see
-swarmlift/chaos.py); the test fails on any violation, and if the seeds stop covering every
+swarmlift_experiments.chaos); the test fails on any violation, and if the seeds stop covering every
 kind of fault and ending."""
 
 import json
@@ -16,9 +16,9 @@ SEEDS = ['11', '12', '33']
 
 
 def test_the_record_check_tells_stalls_from_missing_or_foreign_events():
-    from swarmlift_experiments.chaos import LOST as L
-    from swarmlift_experiments.chaos import RECOVERED as R
-    from swarmlift_experiments.chaos import match
+    from swarmlift_experiments.chaos.check import LOST as L
+    from swarmlift_experiments.chaos.check import RECOVERED as R
+    from swarmlift_experiments.chaos.check import match
     assert match([L, R], [L, R]) == (True, 0, True)
     assert match([L, R, L, R], [L, R]) == (True, 1, True)            # one stall after
     assert match([L, R, L, R, L, R], [L, R, L, R]) == (True, 1, True)
@@ -40,9 +40,9 @@ def test_a_restarted_recorder_gets_its_time_to_reach_the_sim_and_one_that_does_n
     import threading
     import time
 
-    from swarmlift_experiments import chaos
-    monkeypatch.setattr(chaos, 'RECORDER_CATCHUP', 1.0)
-    run = chaos.Run(5, argparse.Namespace(duration=40.0), tmp_path)
+    from swarmlift_experiments.chaos import drive
+    monkeypatch.setattr(drive, 'RECORDER_CATCHUP', 1.0)
+    run = drive.Run(5, argparse.Namespace(duration=40.0), tmp_path)
     run.folder.path.mkdir()
 
     class Alive:

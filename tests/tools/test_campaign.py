@@ -17,7 +17,8 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
-from swarmlift_experiments import campaign, campaign_report
+from swarmlift_experiments import campaign
+from swarmlift_experiments.campaign import report as campaign_report
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 NOMINAL = ROOT / 'swarmlift/scenarios/nominal.yaml'

@@ -18,7 +18,8 @@ import sys
 
 import numpy as np
 
-from swarmlift_experiments.campaign import clearance
+from swarmlift_experiments.campaign.case import clearance
+from swarmlift_experiments.campaign.journal import same_value
 
 Z95 = 1.959963984540054
 BINS = 5
@@ -182,12 +183,6 @@ VOLATILE = frozenset({'wall_s', 'worker_pid', 's.real_time_factor', 'traceback',
                       'received_at'})
 
 
-def _same(a, b) -> bool:
-    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
-        return True
-    return a == b
-
-
 def compare(a: pathlib.Path, b: pathlib.Path) -> list[str]:
     """How two result sets differ, case by case, beyond the VOLATILE fields (empty: the
     same cases with the same values)."""
@@ -198,7 +193,7 @@ def compare(a: pathlib.Path, b: pathlib.Path) -> list[str]:
     for i in sorted(set(rows_a) & set(rows_b)):
         ra, rb = rows_a[i], rows_b[i]
         for key in sorted((set(ra) | set(rb)) - VOLATILE):
-            if not _same(ra.get(key), rb.get(key)):
+            if not same_value(ra.get(key), rb.get(key)):
                 out.append(f'case {i}: {key} {ra.get(key)!r} != {rb.get(key)!r}')
     return out
 

@@ -1,0 +1,71 @@
+"""Run one case of a campaign in-process, and judge it against the spec's success criteria."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+import traceback
+
+import numpy as np
+
+from swarmlift.scenario import build
+from swarmlift_experiments.campaign.spec import Spec, case_scenario
+
+DIE_ON = 'SWARMLIFT_CAMPAIGN_DIE_ON'  # fault injection: case indexes whose worker dies
+
+
+OBSTACLE_DISTANCES = ('min_obstacle_to_payload', 'min_obstacle_to_agents',
+                      'min_obstacle_to_cables')
+
+
+def clearance(get) -> float:
+    """The smallest obstacle distance of a run (payload, agents, cables; ``get(field)`` of the
+    summary), NaN when the run had no obstacle."""
+    vals = [v for v in (get(f) for f in OBSTACLE_DISTANCES)
+            if v is not None and not math.isnan(v)]
+    return min(vals) if vals else math.nan
+
+
+def verdicts(success: dict, s: dict, min_bz: float) -> dict:
+    ok = {}
+    for k, v in success.items():
+        if k == 'never_flipped':
+            ok[k] = (min_bz > 0.0) if v else True
+        elif k == 'min_clearance':
+            c = clearance(s.get)
+            ok[k] = math.isnan(c) or c >= v
+        elif k == 'settle_time':
+            ok[k] = all(not math.isnan(s[f]) and s[f] <= v
+                        for f in ('settle_time_position', 'settle_time_attitude'))
+        else:
+            ok[k] = not math.isnan(s[k]) and s[k] <= v
+    return ok
+
+
+def run_case(spec: Spec, index: int) -> dict:
+    """One case, as a row; never raises (an exception is the row's error)."""
+    from swarmlift import inprocess
+    if str(index) in os.environ.get(DIE_ON, '').split(','):
+        os._exit(70)  # fault injection (tests): the worker process dies in this case
+    row = {'index': index, 'error': None, 'worker_pid': os.getpid()}
+    wall0 = time.perf_counter()
+    try:
+        d, data = case_scenario(spec, index)
+        row.update({f'p.{k}': v for k, v in d.items()})
+        sc = build(data, f'{spec.name}-{index}')
+        res = inprocess.run(sc)
+        s = res.summary.as_dict()
+        row.update({f's.{k}': v for k, v in s.items()})
+        # the payload's body z axis (third column of R) against the world's up
+        min_bz = float(np.min(res.traj['R'][:, 2, 2]))
+        row['s.min_body_z_up'] = min_bz
+        ok = verdicts(spec.success, s, min_bz)
+        row.update({f'ok.{k}': v for k, v in ok.items()})
+        row['success'] = all(ok.values())
+    except Exception as exc:  # noqa: BLE001 - a case that raises is a row with its error
+        row['error'] = f'{type(exc).__name__}: {exc}'
+        row['traceback'] = traceback.format_exc(limit=4)
+        row['success'] = False
+    row['wall_s'] = time.perf_counter() - wall0
+    return row

@@ -1,0 +1,89 @@
+"""Fly some cases again as distributed missions and check that each equals its in-process row."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import yaml
+
+from swarmlift.scenario import build
+from swarmlift_experiments.campaign.journal import same_value
+from swarmlift_experiments.campaign.spec import Spec, case_scenario
+
+# fields of a summary that the lock-step ROS run must reproduce exactly
+EXACT = ('final_position_error', 'final_azimuth_deg', 'final_elevation_deg',
+         'final_tilt_error_deg', 'max_angular_rate', 'settle_time_position',
+         'settle_time_attitude', 'min_obstacle_to_payload', 'min_obstacle_to_agents',
+         'min_obstacle_to_cables', 'min_agent_separation', 'agents_lost', 'duration')
+
+
+def verify_distributed(spec: Spec, out: pathlib.Path, rows: list[dict], k: int) -> int:
+    """Run k of the cases again through scripts/run_mission (lock-step, real processes) and
+    compare each summary with the in-process run of the same case.
+
+    A scheduled failure is a SIGKILL of the agent's process there, which the sim declares
+    lost after ``loss_timeout`` of silence, at a tick a little after the scheduled one (the
+    launcher kills when it hears that sim time). So the comparison is with the in-process run
+    of the case with each loss (and recovery) at the tick where the sim declared it: the law
+    and the physics must then agree bit for bit. The shift is printed."""
+    from swarmlift import inprocess
+    good = [r for r in rows if not r.get('error')]
+    rng = np.random.default_rng([spec.seed, 2**31])
+    picked = [good[i] for i in sorted(rng.choice(len(good), size=min(k, len(good)),
+                                                 replace=False))]
+    folder = out / 'verify'
+    folder.mkdir(exist_ok=True)
+    bad = 0
+    for row in picked:
+        i = row['index']
+        _, data = case_scenario(spec, i)
+        scen = folder / f'case_{i}.yaml'
+        scen.write_text(yaml.safe_dump(data, sort_keys=False))
+        run_dir = folder / f'case_{i}'
+        shutil.rmtree(run_dir, ignore_errors=True)   # an earlier verify's run of this case
+        res = subprocess.run([sys.executable, '-m', 'swarmlift_bringup.launcher', str(scen),
+                              '--no-record', '--quiet', '--run-dir', str(run_dir)],
+                             capture_output=True, text=True)
+        if res.returncode != 0:
+            print(f'verify: case {i}: run_mission failed (exit {res.returncode}); see '
+                  f'{run_dir}', file=sys.stderr)
+            bad += 1
+            continue
+        done = json.loads((run_dir / 'summary.json').read_text())
+        declared = failures_as_declared(done['events'])
+        shifts = ', '.join(f'agent {f["agent"]} lost at {f["at"]:.2f} s (scheduled '
+                           f'{s["at"]:.2f} s)' for f, s in zip(
+                               declared, sorted(data.get('failures') or [],
+                                                key=lambda f: (f['agent'], f['at'])),
+                               strict=False))
+        same_case = dict(data, failures=declared)
+        ref = inprocess.run(build(same_case, f'{spec.name}-{i}')).summary.as_dict()
+        diff = [f for f in EXACT if not same_value(done['summary'][f], ref[f])]
+        if len(declared) != len(data.get('failures') or []):
+            diff.append(f'{len(declared)} losses declared, {len(data.get("failures") or [])} '
+                        'scheduled')
+        bad += bool(diff)
+        print(f'verify: case {i}: distributed summary ' +
+              ('equals the in-process one' if not diff else f'differs in {diff}') +
+              (f' (losses where the sim declared them: {shifts})' if shifts else ''),
+              flush=True)
+    print(f'verify: {len(picked) - bad} of {len(picked)} cases equal through the ROS system')
+    return 0 if not bad else 1
+
+
+def failures_as_declared(events: list[dict]) -> list[dict]:
+    """The scenario failures that the sim's events say happened: each loss at the sim time
+    it was declared, with the recovery that followed it as restart_at."""
+    out, open_ = [], {}
+    for ev in sorted(events, key=lambda e: e['t']):
+        if ev['kind'] == 1:      # SimEvent.AGENT_LOST
+            open_[ev['agent']] = {'agent': ev['agent'], 'at': ev['t']}
+            out.append(open_[ev['agent']])
+        elif ev['kind'] == 2 and ev['agent'] in open_:  # AGENT_RECOVERED
+            open_.pop(ev['agent'])['restart_at'] = ev['t']
+    return sorted(out, key=lambda f: (f['agent'], f['at']))

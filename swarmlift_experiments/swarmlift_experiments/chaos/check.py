@@ -1,0 +1,138 @@
+"""Check what a chaos run must keep: a bounded end, nothing left, bags that are finished or
+recoverable, and a record of losses that the faults explain."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import signal
+import time
+from typing import TYPE_CHECKING
+
+from payload_msgs.msg import SimEvent
+from swarmlift_sandbox.children import descendants, reap
+
+LOST, RECOVERED = SimEvent.AGENT_LOST, SimEvent.AGENT_RECOVERED
+
+if TYPE_CHECKING:
+    from swarmlift_experiments.chaos.drive import Run
+
+LEFTOVER_WAIT = 25.0            # wall s for orphans to end (the guards, recorder: 20 s)
+
+
+def match(got: list[int], expected: list[int]) -> tuple[bool, int, bool]:
+    """(consistent, stalls, complete): whether ``got`` is ``expected`` with stalls (an extra
+    LOST at once followed by RECOVERED) between its events, how many stalls (the fewest that
+    explain it), and whether every expected event is there (consistent but not complete: the
+    rest may still come, or a stall is under way)."""
+    best: tuple[bool, int, bool] = (False, 0, False)
+
+    def walk(i: int, j: int, stalls: int) -> None:
+        nonlocal best
+        if i == len(got):
+            found = (True, stalls, j == len(expected))
+            if (found[2], -found[1]) > (best[2], -best[1]) or not best[0]:
+                best = found
+            return
+        if j < len(expected) and got[i] == expected[j]:
+            walk(i + 1, j + 1, stalls)
+        if got[i:i + 2] == [LOST, RECOVERED]:
+            walk(i + 2, j, stalls + 1)
+        elif got[i:] == [LOST]:  # a stall under way at the end
+            found = (True, stalls, False)
+            if not best[0]:
+                best = found
+
+    walk(0, 0, 0)
+    return best
+
+
+def in_namespaces(spaces: dict[str, str]) -> set[int]:
+    """PIDs of processes in any of the given namespaces ({'net': 'net:[..]', ...})."""
+    out = set()
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        for kind, ident in spaces.items():
+            try:
+                if os.readlink(f'/proc/{entry}/ns/{kind}') == ident:
+                    out.add(int(entry))
+            except OSError:
+                pass
+    return out
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return pathlib.Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ')[:80] \
+            .decode(errors='replace')
+    except OSError:
+        return '?'
+
+
+def invariants(run: Run, code: int | None, shm_before: set[str]) -> None:
+    """Check every invariant of a run that has ended; add what fails to its violations."""
+    completed = {3} if run.recorder_killed else {0}
+    want = {'complete': completed, 'sigint': {130},
+            'sigkill': {-signal.SIGKILL}}[run.ending]
+    if run.ending != 'complete' and not run.ended_by_us:
+        want = completed  # the mission completed before its ending was due
+    elif run.ending == 'sigint':
+        want = want | completed  # it completed while the Ctrl-C was on its way
+    if code not in want:
+        run.violations.append(f'launcher exit {code}, expected {sorted(want)}')
+    _check_leftovers(run, shm_before)
+    _check_bags(run)
+    _check_record(run)
+
+def _check_leftovers(run: Run, shm_before: set[str]) -> None:
+    env = run.folder.env() or {}
+    spaces = env.get('namespaces', {})
+    deadline = time.monotonic() + LEFTOVER_WAIT
+    while True:
+        reap()
+        left = descendants()
+        inside = in_namespaces(spaces) if spaces else set()
+        if not left and not inside or time.monotonic() >= deadline:
+            break
+        time.sleep(0.2)
+    if left or inside:
+        names = {pid: _cmdline(pid) for pid in left | inside}
+        run.violations.append(f'processes left after {LEFTOVER_WAIT:g} s: {names}')
+        for pid in left:  # ours: end them, by PID
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        reap()
+    if not spaces:
+        run.violations.append('the run folder names no namespaces (env.json)')
+    gained = set(os.listdir('/dev/shm')) - shm_before
+    if gained:
+        run.violations.append(f'/dev/shm gained {sorted(gained)}')
+
+def _check_bags(run: Run) -> None:
+    from swarmlift_bags.bag import is_finished, recover
+    from swarmlift_bags.summary import bag_summary
+    for bag in run.folder.bags():
+        target = bag
+        if not is_finished(bag):
+            target = bag.with_name(bag.stem + '.recovered.mcap')
+            if not target.exists():  # the launcher did not live to recover it
+                try:
+                    recover(bag, target)
+                except Exception as exc:  # noqa: BLE001 - a finding, not a crash
+                    run.violations.append(f'{bag.name}: not recoverable: {exc}')
+                    continue
+        try:
+            bag_summary(target)
+        except Exception as exc:  # noqa: BLE001
+            run.violations.append(f'{target.name}: no summary: {exc}')
+
+def _check_record(run: Run) -> None:
+    for k, got in run.record().items():
+        consistent, stalls, complete = match(got, run.expected[k])
+        run.stalls += stalls
+        if not consistent or not (complete or run.cut_short):
+            run.violations.append(f'agent {k}: the sim recorded {got}, the faults call '
+                                   f'for {run.expected[k]}')

@@ -1,0 +1,82 @@
+"""The chaos command: run missions under random faults and check the invariants after each."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import sys
+import tempfile
+import time
+
+from swarmlift_experiments.chaos.check import invariants
+from swarmlift_experiments.chaos.drive import Run
+from swarmlift_sandbox import isolation
+from swarmlift_sandbox.prctl import become_subreaper
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='chaos', description=__doc__.splitlines()[0])
+    ap.add_argument('--runs', type=int, default=10)
+    ap.add_argument('--seed', type=int, default=1, help='seed of the first run (then +1 each)')
+    ap.add_argument('--seeds', type=int, nargs='+', help='run exactly these seeds')
+    ap.add_argument('--duration', type=float, default=30.0, help='sim s of each mission')
+    ap.add_argument('--scenario', default='nominal')
+    ap.add_argument('--max-speed', type=float, metavar='X',
+                    help='fly each mission at most X times real time (faults come by sim time, '
+                    'their outcomes take wall time: a capped pace gives every machine the same '
+                    'room for them)')
+    ap.add_argument('--load', action='store_true', help='two CPU hogs during every mission')
+    ap.add_argument('--out', help='folder of the runs (default: a new temporary folder)')
+    args = ap.parse_args(argv)
+    if args.max_speed is not None and not args.max_speed > 0:
+        print('chaos: error: --max-speed must be > 0', file=sys.stderr)
+        return 2
+    if args.runs < 1 or not args.duration >= 10:
+        print('chaos: error: --runs must be >= 1 and --duration >= 10 s', file=sys.stderr)
+        return 2
+    # each run nests a namespace of its own inside this one
+    isolation.ensure_isolated(shared=False)
+    become_subreaper()
+    out = pathlib.Path(args.out) if args.out else pathlib.Path(tempfile.mkdtemp(prefix='chaos-'))
+    out.mkdir(parents=True, exist_ok=True)
+    seeds = args.seeds or [args.seed + i for i in range(args.runs)]
+    args.runs = len(seeds)
+    results = []
+    faults = violations = stalls = 0
+    t0 = time.monotonic()
+    for i, seed in enumerate(seeds):
+        shm_before = set(os.listdir('/dev/shm'))
+        run = Run(seed, args, out)
+        started = time.monotonic()
+        code = run.drive()
+        invariants(run, code, shm_before)
+        faults += len(run.done)
+        violations += len(run.violations)
+        stalls += run.stalls
+        results.append({'seed': seed, 'ending': run.ending, 'exit': code, 'done': run.done,
+                        'violations': run.violations, 'stalls': run.stalls})
+        verdict = 'ok' if not run.violations else 'VIOLATED: ' + '; '.join(run.violations)
+        what = ', '.join(f'{d["t"]:.1f} s {d["kind"]} {d["target"]}'.rstrip() for d in run.done)
+        stalled = f', {run.stalls} stalls' if run.stalls else ''
+        print(f'chaos: run {i + 1}/{args.runs} seed {seed}: {len(run.done)} faults ({what}), '
+              f'ending {run.ending}, exit {code}{stalled}, {time.monotonic() - started:.0f} s: '
+              f'{verdict}', flush=True)
+    kinds: dict[str, int] = {}
+    for r in results:
+        for d in r['done']:
+            kinds[d['kind']] = kinds.get(d['kind'], 0) + 1
+    summary = {'runs': args.runs, 'faults': faults, 'violations': violations, 'stalls': stalls,
+               'kinds': kinds,
+               'load': args.load, 'duration': args.duration, 'results': results}
+    (out / 'chaos.json').write_text(json.dumps(summary, indent=1))
+    print(f'chaos: {args.runs} runs, {faults} faults injected, {violations} invariant '
+          f'violations, {stalls} stalls (an agent silent > loss timeout with no fault), '
+          f'{time.monotonic() - t0:.0f} s; details in {out / "chaos.json"}')
+    print('chaos: faults by kind: ' + ', '.join(f'{k} {v}' for k, v in sorted(kinds.items())))
+    return 1 if violations else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
