@@ -14,12 +14,8 @@ import numpy as np
 
 from swarmlift import metrics
 from swarmlift.controller import AgentController
-from swarmlift.scenario import (
-    FailureKind,
-    FailureSchedule,
-    Scenario,
-    check_duration,
-)
+from swarmlift.failures import FailureKind, FailureSchedule
+from swarmlift.scenario import Scenario, check_duration
 from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
 

@@ -10,16 +10,15 @@ scenarios are found by name through the ament index (swarmlift_ros.scenarios).
 
 from __future__ import annotations
 
-import collections
-import enum
 import math
 import pathlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import yaml
 
 from swarmlift.controller import ControlError, ControlParams, Mission
+from swarmlift.failures import Failure
 from swarmlift.files import InputError, InvalidContent, read_text, yaml_problem
 from swarmlift.physics_params import PhysicsError, PhysicsParams, check_rates, ring_anchors
 
@@ -76,55 +75,6 @@ class Wind:
             return np.zeros(3)
         return self.amplitude * math.sin(2 * math.pi * self.frequency * (t - self.start)) * \
             self.direction
-
-
-@dataclass(frozen=True)
-class Failure:
-    agent: int        # 1-based
-    at: float         # s, sim time
-    restart_at: float | None = None
-
-
-class FailureKind(enum.Enum):
-    LOSE = 'lose'        # the agent loses all control (its process is SIGKILLed)
-    RESTART = 'restart'  # it comes back with a fresh controller (a new process)
-
-
-@dataclass(frozen=True, order=True)
-class FailureEvent:
-    t: float          # s, sim time
-    agent: int        # 1-based
-    kind: FailureKind = field(compare=False)
-
-
-class FailureSchedule:
-    """The failures of a run as one time-ordered list of events, read alike by the in-process
-    runner and the launcher: ``due(t)`` pops every event at or before sim time t.
-
-    ``failures`` are the scenario's (validated: one agent's intervals never overlap); ``extra``
-    adds events of the launcher's command line."""
-
-    TOLERANCE = 1e-9  # s: an event at t is due at the tick of time t despite rounding
-
-    def __init__(self, failures=(), extra=()) -> None:
-        events = list(extra)
-        for f in failures:
-            events.append(FailureEvent(f.at, f.agent, FailureKind.LOSE))
-            if f.restart_at is not None:
-                events.append(FailureEvent(f.restart_at, f.agent, FailureKind.RESTART))
-        self._events = collections.deque(sorted(events))
-
-    def __bool__(self) -> bool:
-        return bool(self._events)
-
-    def __len__(self) -> int:
-        return len(self._events)
-
-    def due(self, t: float) -> list[FailureEvent]:
-        out = []
-        while self._events and self._events[0].t <= t + self.TOLERANCE:
-            out.append(self._events.popleft())
-        return out
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):

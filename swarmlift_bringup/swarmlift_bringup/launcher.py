@@ -34,14 +34,8 @@ import yaml
 from sim_node.settings import Mode
 from swarmlift import files
 from swarmlift.exitcodes import ExitCode
-from swarmlift.scenario import (
-    FailureEvent,
-    FailureKind,
-    FailureSchedule,
-    Scenario,
-    ScenarioError,
-    check_duration,
-)
+from swarmlift.failures import FailureEvent, FailureKind, FailureSchedule
+from swarmlift.scenario import Scenario, ScenarioError, check_duration
 from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
 from swarmlift_ros import convert, diagnostics
 from swarmlift_ros.process import STACKS, arm_exit_deadline, interruptible, stop_on_signals

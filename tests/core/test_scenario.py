@@ -10,7 +10,8 @@ import pytest
 from conftest import ROOT
 from swarmlift import scenario
 from swarmlift import scenario as scn
-from swarmlift.scenario import FailureKind, FailureSchedule, ScenarioError
+from swarmlift.failures import FailureKind, FailureSchedule
+from swarmlift.scenario import ScenarioError
 from swarmlift_ros import scenarios as shipped
 
 

@@ -83,7 +83,11 @@ def imported(path: pathlib.Path) -> set[str]:
 def test_every_python_package_installs_its_modules():
     from setuptools import find_packages
     for pkg in PYTHON_PACKAGES:
-        assert find_packages(str(ROOT / pkg), exclude=['test']) == [pkg], pkg
+        found = find_packages(str(ROOT / pkg), exclude=['test'])
+        # the package and its sub-packages, and every folder of modules is one of them
+        folders = {'.'.join(d.relative_to(ROOT / pkg).parts) for d in (ROOT / pkg / pkg).rglob('*')
+                   if d.is_dir() and any(d.glob('*.py'))} | {pkg}
+        assert found[0] == pkg and set(found) == folders, (pkg, found)
         assert (ROOT / pkg / 'resource' / pkg).is_file(), pkg
 
 
@@ -167,7 +171,8 @@ def test_the_checks_see_an_undeclared_import(tmp_path):
 
 @pytest.mark.parametrize('modules_', [
     'swarmlift.physics swarmlift.sensing swarmlift.world swarmlift.controller '
-    'swarmlift.scenario swarmlift.metrics swarmlift.trajectory swarmlift.attitude swarmlift.files',
+    'swarmlift.scenario swarmlift.metrics swarmlift.trajectory swarmlift.attitude swarmlift.files '
+    'swarmlift.failures swarmlift.exitcodes',
     'sim_node.command_guard sim_node.backpressure sim_node.settings',
     'swarmlift.inprocess',
     'swarmlift_sandbox.isolation swarmlift_sandbox.hosts swarmlift_sandbox.rosnet '
