@@ -120,9 +120,9 @@ def short_bag(tmp_path_factory):
 @pytest.fixture(scope='session')
 def case1_bag(tmp_path_factory):
     """A recorded case 1 run of CASE1_BAG_S (of the scenario's 150: the suite's time; the
-    paper's bands at 150 s are checked in-process in test_control), with a foreign publisher
-    injecting bad commands on /agent_2/cmd from 5 s on, the obstacle passed by then. Returns
-    the run folder and what the launcher printed."""
+    paper's bands at 150 s are checked in-process in tests/core/test_paper_cases.py), with a
+    foreign publisher injecting bad commands on /agent_2/cmd from 5 s on, the obstacle passed
+    by then. Returns the run folder and what the launcher printed."""
     from swarmlift_sandbox.children import ChildProcesses
     run_dir = tmp_path_factory.mktemp('case1') / 'run'
     with ChildProcesses() as group:

@@ -10,6 +10,7 @@ scenarios are found by name through the ament index (swarmlift_ros.scenarios).
 
 from __future__ import annotations
 
+import copy
 import math
 import pathlib
 from dataclasses import dataclass
@@ -339,6 +340,34 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
         except PhysicsError as exc:
             errors.append(f'sim.physics_dt: {exc}')
     return errors
+
+
+def set_key(data: dict, key: str, value) -> None:
+    """Set the dotted ``key`` (``mission.azimuth_deg``) of a raw scenario mapping in place.
+
+    A missing or empty section on the way becomes a mapping.
+    """
+    *parents, leaf = key.split('.')
+    node = data
+    for part in parents:
+        if not isinstance(node.get(part), dict):
+            node[part] = {}
+        node = node[part]
+    node[leaf] = value
+
+
+def with_changes(data: dict, changes: dict, source: str = '<scenario>') -> Scenario:
+    """Return the scenario of a raw mapping with dotted keys changed, validated and built.
+
+    Raises ScenarioError listing every error, as a file with those values would.
+    """
+    data = copy.deepcopy(data)
+    for key, value in changes.items():
+        set_key(data, key, value)
+    errors = validate(data, source)
+    if errors:
+        raise ScenarioError(source, errors)
+    return build(data, source)
 
 
 def load(path: str | pathlib.Path, bases: tuple[pathlib.Path, ...] = ()) -> Scenario:

@@ -11,6 +11,7 @@ package.xml declares, and a pure core.
     swarmlift_plots        the paper's figures and animations (matplotlib)
     swarmlift_bringup      the mission launcher
     swarmlift_experiments  campaigns and the chaos test (Dask, pyarrow)
+    swarmlift_api          the Python front door: load, simulate, read, plot
 
 Every module's imports are read (ast, including imports inside functions); an import of a ROS
 package (one of the workspace's, or one the ament index knows) that its package.xml does not
@@ -31,7 +32,7 @@ from conftest import ROOT
 
 PACKAGES = ['payload_msgs', 'swarmlift', 'swarmlift_sandbox', 'swarmlift_ros', 'sim_node',
             'agent_node', 'swarmlift_viewer', 'swarmlift_bags', 'swarmlift_plots',
-            'swarmlift_bringup', 'swarmlift_experiments']
+            'swarmlift_bringup', 'swarmlift_experiments', 'swarmlift_api']
 PYTHON_PACKAGES = PACKAGES[1:]
 # Python libraries by the rosdep key package.xml declares them with
 PYTHON_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'numba': 'python3-numba',
@@ -46,7 +47,8 @@ NOT_FOR_THE_LAUNCHER = {'matplotlib', 'dask', 'distributed', 'pyarrow'}
 # allowed layer of each package: a package may depend only on lower layers
 LAYER = {'payload_msgs': 0, 'swarmlift': 0, 'swarmlift_sandbox': 1, 'swarmlift_ros': 2,
          'sim_node': 3, 'agent_node': 3, 'swarmlift_viewer': 3, 'swarmlift_bags': 4,
-         'swarmlift_plots': 5, 'swarmlift_bringup': 5, 'swarmlift_experiments': 6}
+         'swarmlift_plots': 5, 'swarmlift_bringup': 5, 'swarmlift_experiments': 6,
+         'swarmlift_api': 6}
 
 
 def declared(pkg: str) -> set[str]:

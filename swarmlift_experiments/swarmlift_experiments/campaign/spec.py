@@ -16,7 +16,7 @@ from swarmlift.files import (
     InvalidContent,
     read_yaml,
 )
-from swarmlift.scenario import ScenarioError, validate
+from swarmlift.scenario import ScenarioError, set_key, validate
 
 SPEC_KEYS = {'name', 'description', 'base', 'seed', 'cases', 'duration', 'vary', 'success'}
 
@@ -222,13 +222,7 @@ def case_scenario(spec: Spec, index: int) -> tuple[dict, dict]:
         head = key.split('.')[0]
         if head in ('failures', 'obstacles'):
             continue
-        *parents, leaf = key.split('.')
-        node = data
-        for part in parents:  # a missing or empty (None) section becomes a mapping
-            if not isinstance(node.get(part), dict):
-                node[part] = {}
-            node = node[part]
-        node[leaf] = value
+        set_key(data, key, value)
     if 'vary' in spec.raw and 'failures' in spec.vary:
         count = int(d['failures.count'])
         if not 0 <= count <= n:

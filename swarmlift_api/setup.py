@@ -1,0 +1,24 @@
+
+from setuptools import find_packages, setup
+
+package_name = 'swarmlift_api'
+
+setup(
+    name=package_name,
+    version='0.2.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='swarmlift maintainers',
+    maintainer_email='swarmlift@example.com',
+    description='The Python front door of swarmlift',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+        ],
+    },
+)
