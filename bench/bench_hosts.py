@@ -25,7 +25,7 @@ import tempfile
 from _mission import launcher, machine, nominal_with
 
 from swarmlift_ros import wire
-from swarmlift_ros.scenarios import load
+from swarmlift_ros.scenarios import load_scenario
 from swarmlift_sandbox import hosts, isolation
 from swarmlift_sandbox.runfolder import RunFolder
 
@@ -50,7 +50,7 @@ def main():
     ap.add_argument('--repeats', type=int, default=3)
     args = ap.parse_args()
     isolation.ensure_isolated(shared=False)
-    period = load('nominal').control_period
+    period = load_scenario('nominal').control_period
     print(f'machine: {machine()}; '
           f'nominal mission, {args.duration:g} s sim per run, {args.repeats} alternating repeats')
     rows, traffic = [], []

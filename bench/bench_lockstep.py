@@ -55,7 +55,7 @@ from _mission import ROOT, cpu_hogs, launcher, machine, nominal_with, proc_cpu
 sys.path.insert(0, str(ROOT / 'tests'))
 from workspace_env import without_workspace  # noqa: E402
 
-from swarmlift_ros.scenarios import load
+from swarmlift_ros.scenarios import load_scenario
 from swarmlift_sandbox import isolation
 from swarmlift_sandbox.children import ChildProcesses  # noqa: E402
 
@@ -198,7 +198,7 @@ def system_cpu(n, duration, window=(0.3, 0.9)):
     time): between the sim times ``window`` (fractions of ``duration``) as the launcher reports
     them in status.json, the CPU seconds of the sim, of all agents and of the launcher (every
     thread of each, /proc), the wall seconds and the ticks. Returns a dict of those."""
-    period = load('nominal').control_period
+    period = load_scenario('nominal').control_period
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = pathlib.Path(tmp) / 'run'
         cmd = launcher(nominal_with(tmp, n), duration, run_dir, '--no-record', '--clock-rate',
@@ -239,7 +239,7 @@ def cpu_budget(args):
           'tick path (ticks/s) | system CPU per tick (us): sim + agents = all | cores busy | '
           'launcher per tick (us) | measured share | floor CPU / system CPU |')
     print('|---|---|---|---|---|---|---|---|---|---|')
-    ticks = int(round(args.duration / load('nominal').control_period))
+    ticks = int(round(args.duration / load_scenario('nominal').control_period))
     med = statistics.median
     for n in args.sizes:
         rows = []
@@ -470,7 +470,7 @@ def main():
           '--scheduling batch (ticks/s) | share of floor (range) | system, typed tick path '
           '(ticks/s) | share of floor (range) | max agent RSS (MB) |')
     print('|---|---|---|---|---|---|---|---|---|---|')
-    ticks = int(round(args.duration / load('nominal').control_period))  # per system run
+    ticks = int(round(args.duration / load_scenario('nominal').control_period))  # per system run
     compared = []
     for n in args.sizes:
         base, base_other, fast, batch, typed, rss, other = [], [], [], [], [], [], []

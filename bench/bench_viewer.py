@@ -58,10 +58,10 @@ def frame_cost(n: int, frames: int = 300) -> tuple[float, int]:
     import numpy as np
 
     from swarmlift.world import World
-    from swarmlift_ros.scenarios import load
+    from swarmlift_ros.scenarios import load_scenario
     from swarmlift_ros.scene import Scene
     with tempfile.TemporaryDirectory() as tmp:
-        sc = load(str(nominal_with(tmp, n)))
+        sc = load_scenario(str(nominal_with(tmp, n)))
     w = World(sc)
     scene = Scene(sc, w.model.tensions(w.x))
     for _ in range(100):

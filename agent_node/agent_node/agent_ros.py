@@ -370,7 +370,7 @@ class AgentNode(qos.LeanNode):
 
 def run(args=None) -> int:
     """The agent until its mission ends or a signal stops it: 0. Its DDS participant is left
-    as it is (``main`` and swarmlift_bringup.nodes end the process with process.leave); only
+    as it is (``main`` and swarmlift_bringup.by_hand end the process with process.leave); only
     an error on its way out tears the node down, so that its traceback is printed."""
     require_isolated('agent_node')
     prepare_node('agent_node', args)

@@ -1,2 +1,2 @@
-"""sim_node: the central physics node (sim_ros), its command guard (command_guard) and its
-recorder back-pressure (backpressure)."""
+"""The central physics node: the lock step (sim_ros), its command checks (command_checks)
+and its recorder back-pressure (backpressure)."""

@@ -45,7 +45,7 @@ from visualization_msgs.msg import MarkerArray
 from payload_msgs.msg import AgentCommand, AgentState, PayloadState, SimEvent
 from payload_msgs.msg import Mission as MissionMsg
 from sim_node.backpressure import RecorderPacing, effective_lead
-from sim_node.command_guard import Rejections, SenderLock, command_problem
+from sim_node.command_checks import Rejections, SenderLock, command_problem
 from sim_node.settings import Mode, SettingsError, SimSettings
 from swarmlift import files, metrics, trajectory
 from swarmlift.exitcodes import ExitCode
@@ -62,7 +62,7 @@ from swarmlift_ros.process import (
     set_scheduling,
     settle_after_signal,
 )
-from swarmlift_ros.scenarios import load
+from swarmlift_ros.scenarios import load_scenario
 from swarmlift_ros.scene import Scene
 from swarmlift_ros.tickprofile import stage_clock
 from swarmlift_ros.waitset import TickWait
@@ -147,7 +147,7 @@ class SimNode(Node):
         try:
             cfg = self.cfg = SimSettings.from_values(
                 {name: self.get_parameter(name).value for name in PARAMETERS})
-            self.sc = load(cfg.scenario)
+            self.sc = load_scenario(cfg.scenario)
             self.sealer = auth.sealer_from(cfg.auth_key_file)
         except (SettingsError, ScenarioError, auth.AuthError) as exc:
             raise SystemExit(f'sim_node: {exc}') from None
@@ -661,7 +661,7 @@ class SimNode(Node):
 
 def run(args=None) -> int:
     """The sim until its mission ends (0) or a signal stops it (130). Its DDS participant is
-    left as it is (``main`` and swarmlift_bringup.nodes end the process with process.leave);
+    left as it is (``main`` and swarmlift_bringup.by_hand end the process with process.leave);
     only an error on its way out tears the nodes down, so that its traceback is printed."""
     require_isolated('sim_node')
     prepare_node('sim_node', args)

@@ -12,7 +12,7 @@ from swarmlift.scenario import Scenario, with_changes
 from swarmlift_bags.bag import bag_path, reading
 from swarmlift_bags.summary import load_bag
 from swarmlift_plots.plots import write_figures
-from swarmlift_ros.scenarios import read_raw, resolve
+from swarmlift_ros.scenarios import read_scenario_raw, resolve
 
 
 def load(scenario: str | pathlib.Path, changes: dict | None = None) -> Scenario:
@@ -22,7 +22,7 @@ def load(scenario: str | pathlib.Path, changes: dict | None = None) -> Scenario:
     a value the scenario refuses raises swarmlift.scenario.ScenarioError naming it.
     """
     path = resolve(scenario)
-    return with_changes(read_raw(path), changes or {}, str(path))
+    return with_changes(read_scenario_raw(path), changes or {}, str(path))
 
 
 @dataclass

@@ -56,7 +56,7 @@ from swarmlift_ros.process import (
     prepare_node,
     set_scheduling,
 )
-from swarmlift_ros.scenarios import load as load_scenario
+from swarmlift_ros.scenarios import load_scenario
 from swarmlift_ros.waitset import TickWait
 from swarmlift_sandbox import rosnet
 from swarmlift_sandbox.isolation import ensure_isolated, is_isolated, require_isolated

@@ -36,10 +36,10 @@ from swarmlift import files
 from swarmlift.exitcodes import ExitCode
 from swarmlift.failures import FailureEvent, FailureKind, FailureSchedule
 from swarmlift.scenario import Scenario, ScenarioError, check_duration
-from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
+from swarmlift_bringup.node_params import agent_params, rate_problems, sim_params, speed_problem
 from swarmlift_ros import convert, diagnostics
 from swarmlift_ros.process import STACKS, arm_exit_deadline, interruptible, stop_on_signals
-from swarmlift_ros.scenarios import load
+from swarmlift_ros.scenarios import load_scenario
 from swarmlift_sandbox import auth, hosts, isolation, rosnet
 from swarmlift_sandbox.children import DEADLINE, ChildProcesses
 from swarmlift_sandbox.runfolder import (
@@ -760,7 +760,7 @@ def space_warning(args: argparse.Namespace, sc: Scenario) -> str | None:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
-        sc = load(args.scenario)
+        sc = load_scenario(args.scenario)
     except ScenarioError as exc:
         print(f'run_mission: error: {exc}', file=sys.stderr)
         return ExitCode.BAD_INPUT
@@ -809,7 +809,7 @@ def running_sims() -> list[int]:
         return []
     net = rosnet.current()
     return [] if net is None else [pid for pid, what in net.members() if what.startswith(
-        ('sim_node.sim_ros', 'swarmlift_bringup.nodes sim'))]
+        ('sim_node.sim_ros', 'swarmlift_bringup.by_hand sim'))]
 
 
 if __name__ == '__main__':

@@ -16,7 +16,7 @@ from swarmlift import trajectory
 from swarmlift.files import folder_problem, make_folder
 from swarmlift.inprocess import run
 from swarmlift.scenario import ScenarioError, check_duration
-from swarmlift_ros.scenarios import load
+from swarmlift_ros.scenarios import load_scenario
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,7 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--quiet', action='store_true', help='no progress lines')
     args = ap.parse_args(argv)
     try:
-        sc = load(args.scenario)
+        sc = load_scenario(args.scenario)
     except ScenarioError as exc:
         print(f'simulate: error: {exc}', file=sys.stderr)
         return 2

@@ -37,12 +37,12 @@ def resolve(name: str | pathlib.Path) -> pathlib.Path:
                                     f'(shipped: {", ".join(shipped())})'])
 
 
-def load(name: str | pathlib.Path) -> Scenario:
+def load_scenario(name: str | pathlib.Path) -> Scenario:
     """Read, merge, validate and build a scenario file or shipped scenario (whose ``extends``
     may name a shipped scenario: ``extends: nominal``)."""
     return load_file(resolve(name), bases=(shipped_dir(),))
 
 
-def read_raw(name: str | pathlib.Path) -> dict:
+def read_scenario_raw(name: str | pathlib.Path) -> dict:
     """The merged, unvalidated mapping of a scenario file or shipped scenario."""
     return read_raw_file(resolve(name), bases=(shipped_dir(),))

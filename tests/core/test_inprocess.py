@@ -15,7 +15,7 @@ from swarmlift_ros import scenarios as shipped
 
 def test_trajectory_samples_hold_the_world_and_p_of_the_same_tick():
     from swarmlift import inprocess
-    sc = shipped.load('nominal')
+    sc = shipped.load_scenario('nominal')
     traj = inprocess.run(sc, duration=3.0).traj
     ticks = np.round(traj['t'] / sc.control_period).astype(int)
     assert ticks[0] == 0 and ticks[-1] == 300

@@ -50,7 +50,7 @@ def test_scenario_reports_all_errors_at_once(tmp_path):
         scn.load(f)
     assert len(exc.value.errors) == 3
     with pytest.raises(scn.ScenarioError, match='shipped'):
-        shipped.load('no_such_scenario')
+        shipped.load_scenario('no_such_scenario')
 
 
 def test_a_scenario_extends_a_shipped_one_by_name(tmp_path):
@@ -58,32 +58,33 @@ def test_a_scenario_extends_a_shipped_one_by_name(tmp_path):
     that name beside it first); a name that is neither says where it looked."""
     f = tmp_path / 'mine.yaml'
     f.write_text('extends: nominal\nname: mine\nphysics: {n: 5}\n')
-    sc = shipped.load(f)
-    base = shipped.load('nominal')
+    sc = shipped.load_scenario(f)
+    base = shipped.load_scenario('nominal')
     assert sc.name == 'mine' and sc.physics.n == 5 and sc.physics.k_t == base.physics.k_t
-    assert shipped.read_raw(f)['control'] == base.raw['control']
+    assert shipped.read_scenario_raw(f)['control'] == base.raw['control']
     (tmp_path / 'nominal.yaml').write_text(f'extends: {shipped.resolve("nominal")}\n'
                                            'physics: {n: 4}\n')
-    assert shipped.load(f).physics.n == 5 and shipped.load(tmp_path / 'nominal.yaml') \
-        .physics.n == 4   # the file beside it wins
+    assert shipped.load_scenario(f).physics.n == 5
+    # the file beside it wins
+    assert shipped.load_scenario(tmp_path / 'nominal.yaml').physics.n == 4
     f.write_text('extends: no_such_base\n')
     with pytest.raises(scn.ScenarioError, match='extends: no_such_base: no such scenario '
                        'beside mine.yaml or among'):
-        shipped.load(f)
+        shipped.load_scenario(f)
     with pytest.raises(scn.ScenarioError, match='extends: no_such_base: no such scenario '
                        'beside mine.yaml'):
         scn.load(f)   # the core alone knows no shipped scenarios
 
 
 def test_shipped_scenarios_load_with_paper_values():
-    sc = shipped.load('case1_obstacle')
+    sc = shipped.load_scenario('case1_obstacle')
     assert sc.physics.n == 7 and sc.physics.k_t == 10073 and sc.substeps == 40
     np.testing.assert_array_equal(sc.obstacles, [[6, 11, 10]])
     np.testing.assert_array_equal(sc.control.Kd, [0, 0, 8])
     assert sc.control.cable_length == 4.5
-    assert shipped.load('case2_wind').wind.force(50.5) == pytest.approx(
+    assert shipped.load_scenario('case2_wind').wind.force(50.5) == pytest.approx(
         20 * np.array([1, -1, 0]) / math.sqrt(2))
-    assert shipped.load('case3_failure').failures[0].agent == 1
+    assert shipped.load_scenario('case3_failure').failures[0].agent == 1
 
 
 NOMINAL = ROOT / 'swarmlift' / 'scenarios' / 'nominal.yaml'

@@ -88,11 +88,11 @@ def test_a_flood_of_missions_not_of_the_run_does_not_keep_the_sims_from_an_agent
     from agent_node import agent_ros
     from payload_msgs.msg import Mission as MissionMsg
     from swarmlift_ros import convert, qos
-    from swarmlift_ros.scenarios import load
+    from swarmlift_ros.scenarios import load_scenario
     from swarmlift_sandbox import auth
 
     key = auth.write_secret(tmp_path / 'auth.key')
-    mission = convert.mission_msg(load('nominal').mission)
+    mission = convert.mission_msg(load_scenario('nominal').mission)
     mission.seal.run = 7
     sim = rclpy.create_node('sim', context=ros_context)
     intruder = rclpy.create_node('intruder', context=ros_context)
@@ -154,7 +154,7 @@ def test_agent_takes_mission_and_clock_between_ticks(ros_context):
     from payload_msgs.msg import AgentCommand, AgentState
     from payload_msgs.msg import Mission as MissionMsg
     from swarmlift_ros import convert, qos
-    from swarmlift_ros.scenarios import load
+    from swarmlift_ros.scenarios import load_scenario
 
     agent = AgentNode(context=ros_context, namespace='agent_1',
                       parameter_overrides=[Parameter('use_sim_time', value=True)])
@@ -175,7 +175,7 @@ def test_agent_takes_mission_and_clock_between_ticks(ros_context):
 
     spin(10, lambda: min(p.get_subscription_count() for p in (pub_state, pub_clock,
                                                               pub_mission)) > 0)
-    pub_mission.publish(convert.mission_msg(load('nominal').mission))
+    pub_mission.publish(convert.mission_msg(load_scenario('nominal').mission))
     pub_clock.publish(Clock(clock=convert.to_time(12.5)))
     spin(1.0)
     assert agent.controller is None, 'an executor ran a polled subscription'

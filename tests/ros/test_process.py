@@ -88,7 +88,7 @@ def test_the_nodes_end_their_processes_without_deleting_their_participants(tmp_p
                                   '__ns:=/agent_1'], 'agent 1 up in /agent_1')
     assert code == 0 and 'interpreter teardown' not in out, out
     run_dir = tmp_path / 'run'
-    code, out = _ended_by_sigint(['swarmlift_bringup.nodes', 'sim', 'nominal', '--duration',
+    code, out = _ended_by_sigint(['swarmlift_bringup.by_hand', 'sim', 'nominal', '--duration',
                                   '1', '--run-dir', str(run_dir)], 'waiting for agents')
     assert code == 130 and 'interpreter teardown' not in out, out
     code, out = _ended_by_sigint(['sim_node.sim_ros', '--ros-args', '--params-file',

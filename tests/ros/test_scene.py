@@ -7,7 +7,7 @@ import pytest
 from swarmlift.attitude import normal_of
 from swarmlift.world import World
 from swarmlift_ros import scene as scene_mod
-from swarmlift_ros.scenarios import load
+from swarmlift_ros.scenarios import load_scenario
 
 
 def typed(calls):
@@ -51,7 +51,7 @@ def frames(monkeypatch):
         return add(self, *args, **kw)
 
     monkeypatch.setattr(scene_mod.MarkerWriter, 'add', recording)
-    sc = load('case1_obstacle')
+    sc = load_scenario('case1_obstacle')
     w = World(sc)
     sc_scene = scene_mod.Scene(sc, w.model.tensions(w.x), trail=1.0)
     return sc, w, sc_scene, calls

@@ -196,8 +196,8 @@ def test_payload_state_bytes_are_convert_payload_state_serialized(n, elements):
     from rclpy.serialization import serialize_message
 
     from swarmlift_ros import convert
-    from swarmlift_ros.scenarios import load
-    mission = load('case3_failure').mission
+    from swarmlift_ros.scenarios import load_scenario
+    mission = load_scenario('case3_failure').mission
     rng = np.random.default_rng(n)
     for with_mission in (mission, None):
         for _ in range(5):

@@ -123,7 +123,7 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
         assert wire.state_size(0) < per_command['tx'] < wire.state_size(6) + HEADERS, (k, v)
         assert 0.8 <= per_command['tx_packets'] < 1.5, (k, v)
     got = np.load(run_dir / 'trajectory.npz')
-    ref = inprocess.run(shipped.load('nominal'), duration=13.0).traj
+    ref = inprocess.run(shipped.load_scenario('nominal'), duration=13.0).traj
     before = got['t'] < 2.0 - 1e-9
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
         assert np.array_equal(got[key][before], ref[key][before]), key
@@ -175,7 +175,7 @@ def test_on_network_starts_the_swarm_as_on_real_machines(tmp_path, discovery, sa
     assert out == {'sim': 0, 'agents': [0] * 7}, (out, (run_dir / 'sim.log').read_text()[-2000:])
     assert says in (run_dir / 'agent_3.log').read_text()
     got = np.load(run_dir / 'sim' / 'trajectory.npz')
-    ref = inprocess.run(shipped.load('nominal'), duration=3.0).traj
+    ref = inprocess.run(shipped.load_scenario('nominal'), duration=3.0).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
         assert np.array_equal(got[key], ref[key]), key
 
@@ -192,6 +192,6 @@ def test_a_mission_on_hosts_with_static_peers_flies_the_in_process_run(procs, tm
     assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
     assert env['ROS_STATIC_PEERS'].split(';') == [hosts.address(k) for k in range(1, 8)]
     got = np.load(run_dir / 'trajectory.npz')
-    ref = inprocess.run(shipped.load('nominal'), duration=3.0).traj
+    ref = inprocess.run(shipped.load_scenario('nominal'), duration=3.0).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
         assert np.array_equal(got[key], ref[key]), key

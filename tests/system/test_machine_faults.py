@@ -387,7 +387,7 @@ def test_wall_clock_steps_change_neither_pace_nor_loss_detection(procs, tmp_path
 
         from swarmlift import inprocess
         from swarmlift_ros import scenarios
-        ref = inprocess.run(scenarios.load('nominal'), duration=8.0).traj
+        ref = inprocess.run(scenarios.load_scenario('nominal'), duration=8.0).traj
         dist = np.load(run_dir / 'trajectory.npz')
         for key in ('r_P', 'R', 'r_a', 'tensions'):
             assert np.array_equal(dist[key], ref[key]), key

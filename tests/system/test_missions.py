@@ -186,7 +186,7 @@ def test_the_typed_tick_path_flies_the_same_run_and_each_stage_is_profiled(procs
     finish(launch(procs, 'launcher', ['nominal', '--duration', '4', '--no-record',
                                       '--tick-path', 'typed'], run_dir), 300)
     dist = np.load(run_dir / 'trajectory.npz')
-    ref = inprocess.run(shipped.load('nominal'), duration=4.0).traj
+    ref = inprocess.run(shipped.load_scenario('nominal'), duration=4.0).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
         assert np.array_equal(dist[key], ref[key]), key
     sim = tickprofile.parse((run_dir / 'sim.log').read_text())
@@ -239,7 +239,7 @@ def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path, lay
     assert intruder.popen.returncode == 0, out
     assert not (run_dir / 'auth.key').exists()
     dist = np.load(run_dir / 'trajectory.npz')
-    ref = inprocess.run(shipped.load('nominal'), duration=8.0).traj
+    ref = inprocess.run(shipped.load_scenario('nominal'), duration=8.0).traj
     assert float(np.abs(dist['r_a'] - ref['r_a']).max()) > 1e-3
     # bytes that are no AgentState are dropped as such (sealed, they fail the seal first)
     assert dropped_by(run_dir / 'agent_2.log').get('malformed', 0) >= 10
@@ -312,7 +312,8 @@ def test_bad_commands_are_rejected_and_counted(case1_bag):
 def test_launcher_summary_matches_in_process_summary(case1_bag):
     run_dir, _ = case1_bag
     dist = run_summary(run_dir)['summary']
-    ref = inprocess.run(shipped.load('case1_obstacle'), duration=CASE1_BAG_S).summary.as_dict()
+    ref = inprocess.run(shipped.load_scenario('case1_obstacle'),
+                        duration=CASE1_BAG_S).summary.as_dict()
     for key in ('final_position_error', 'final_azimuth_deg', 'final_elevation_deg',
                 'min_obstacle_to_payload', 'min_agent_separation'):
         assert dist[key] == pytest.approx(ref[key], rel=1e-9, abs=1e-12), key
@@ -348,7 +349,7 @@ def test_a_lockstep_run_at_a_capped_speed_keeps_it_and_flies_the_same_trajectory
     assert s['real_time_factor'] == pytest.approx(0.5, abs=0.03)
     assert s['agents_lost'] == 0 and s['commands_rejected'] == 0
     got = np.load(run_dir / 'trajectory.npz')
-    ref = inprocess.run(shipped.load('nominal'), duration=4.0).traj
+    ref = inprocess.run(shipped.load_scenario('nominal'), duration=4.0).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
         assert np.array_equal(got[key], ref[key]), key  # the pace changes nothing
     # every reader acknowledged at once at the end (Fast DDS's 3 s heartbeat made the sim wait

@@ -49,7 +49,7 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
 
     from payload_msgs.msg import PayloadState
     from swarmlift_ros.msgtypes import schema_text
-    from swarmlift_ros.scenarios import load
+    from swarmlift_ros.scenarios import load_scenario
     from swarmlift_sandbox.runfolder import RunFolder
     from swarmlift_viewer import viewer
     port = free_port()
@@ -82,7 +82,7 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
     # log time = the message's own stamp (sim time), as in the bags
     first, _ = got['span']['/payload/state']
     assert state.goal_distance > 0 and state.azimuth_target == pytest.approx(
-        load('nominal').mission.azimuth)
+        load_scenario('nominal').mission.azimuth)
     assert first == state.header.stamp.sec * 10**9 + state.header.stamp.nanosec
     assert 'viewer: served' in out
     log = (run_dir / ('recorder.log' if record else 'viewer.log')).read_text()

@@ -175,7 +175,7 @@ def test_the_checks_see_an_undeclared_import(tmp_path):
     'swarmlift.physics swarmlift.sensing swarmlift.world swarmlift.controller '
     'swarmlift.scenario swarmlift.metrics swarmlift.trajectory swarmlift.attitude swarmlift.files '
     'swarmlift.failures swarmlift.exitcodes',
-    'sim_node.command_guard sim_node.backpressure sim_node.settings',
+    'sim_node.command_checks sim_node.backpressure sim_node.settings',
     'swarmlift.inprocess',
     'swarmlift_sandbox.isolation swarmlift_sandbox.hosts swarmlift_sandbox.rosnet '
     'swarmlift_sandbox.guard swarmlift_sandbox.children swarmlift_sandbox.runfolder '

@@ -115,7 +115,7 @@ def _leaves(vary: dict, prefix: str = ''):
 
 def load_spec(path: str | os.PathLike) -> Spec:
     """Read and check a spec; SpecError names every problem (and the base scenario's)."""
-    from swarmlift_ros.scenarios import read_raw, resolve
+    from swarmlift_ros.scenarios import read_scenario_raw, resolve
     src = str(path)
     try:
         raw = read_yaml(path, 'campaign spec')
@@ -131,7 +131,7 @@ def load_spec(path: str | os.PathLike) -> Spec:
     else:
         try:
             base = resolve(raw['base'])
-            base_raw = read_raw(base)
+            base_raw = read_scenario_raw(base)
         except ScenarioError as exc:
             errors.append(f'base: {exc}')
     seed, cases = raw.get('seed', 0), raw.get('cases', 100)

@@ -30,9 +30,9 @@ import yaml
 from sim_node.settings import Mode
 from swarmlift.files import InputError, read_yaml
 from swarmlift.scenario import ScenarioError, check_duration
-from swarmlift_bringup.params import agent_params, rate_problems, sim_params, speed_problem
+from swarmlift_bringup.node_params import agent_params, rate_problems, sim_params, speed_problem
 from swarmlift_ros.process import leave
-from swarmlift_ros.scenarios import load
+from swarmlift_ros.scenarios import load_scenario
 from swarmlift_sandbox import auth, isolation, rosnet
 from swarmlift_sandbox.runfolder import MIN_FREE, RunFolder, new_folder_problem
 
@@ -105,7 +105,7 @@ def sim(argv: list[str] | None = None) -> int:
     add_auth_flags(ap)
     args = ap.parse_args(own)
     try:
-        sc = load(args.scenario)
+        sc = load_scenario(args.scenario)
     except ScenarioError as exc:
         return _fail('sim_node', [str(exc)])
     problems = [p for p in (check_duration(args.duration, '--duration'),
@@ -180,7 +180,7 @@ def agent(argv: list[str] | None = None) -> int:
             problems.append(f'--params-file {exc}')
     else:
         try:
-            sc = load(args.scenario)
+            sc = load_scenario(args.scenario)
         except ScenarioError as exc:
             problems.append(str(exc))
         else:
@@ -209,7 +209,7 @@ def agent(argv: list[str] | None = None) -> int:
 
 if __name__ == '__main__':
     if len(sys.argv) < 2 or sys.argv[1] not in ('sim', 'agent'):
-        sys.exit('usage: python -m swarmlift_bringup.nodes sim|agent ...')
+        sys.exit('usage: python -m swarmlift_bringup.by_hand sim|agent ...')
     which = sys.argv.pop(1)
     # the node's participant was left as it was: the process ends without tearing it down
     leave(sim() if which == 'sim' else agent())

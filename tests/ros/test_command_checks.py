@@ -1,11 +1,11 @@
-"""The sim's command checks (sim_node.command_guard): what is dropped and counted, and the first-
+"""The sim's command checks (sim_node.command_checks): what is dropped and counted, and the first-
 publisher lock."""
 
 import math
 
 
 def test_command_checks():
-    from sim_node.command_guard import command_problem
+    from sim_node.command_checks import command_problem
     from swarmlift_ros.wire import Command
 
     def cmd(tick=7, agent_id=2, force=(0.0, 0.0, 40.0)):
@@ -21,7 +21,7 @@ def test_command_checks():
 
 
 def test_sender_lock():
-    from sim_node.command_guard import SenderLock
+    from sim_node.command_checks import SenderLock
     lock = SenderLock()
     graph = [b'agent']
     assert lock.accept(1, lambda: graph)
