@@ -9,6 +9,7 @@ import sys
 import time
 
 import pytest
+from helpers.runs import bag_events, read_pids, run_script, sim_time_of, wait_for
 
 from conftest import ROOT, launch
 
@@ -93,36 +94,14 @@ def test_start_and_kill_targets_are_checked_before_asking(tmp_path):
 
 
 # --- the system, attacked -----------------------------------------------------------------------
-def _wait_for(pred, timeout, what):
-    deadline = time.monotonic() + timeout
-    while not pred():
-        assert time.monotonic() < deadline, f'timed out waiting for {what}'
-        time.sleep(0.1)
 
 
-def _pids(run_dir):
-    try:
-        return json.loads((run_dir / 'pids.json').read_text())
-    except (OSError, ValueError):
-        return {}
 
 
-def _sim_time(run_dir):
-    from swarmlift_sandbox.runfolder import RunFolder
-    return RunFolder(run_dir).status().get('sim_time', 0.0)
 
 
-def _bag_events(bag):
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-    with open(bag, 'rb') as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        return [m for _, _, _, m in reader.iter_decoded_messages(topics=['/sim/events'])]
 
 
-def _script(name, *args, run_dir):
-    return subprocess.run([str(ROOT / 'scripts' / name), *map(str, args), '--run-dir',
-                           str(run_dir)], capture_output=True, text=True, timeout=60)
 
 
 @pytest.mark.ros
@@ -130,18 +109,18 @@ def _script(name, *args, run_dir):
 def test_bad_requests_and_a_command_flood_never_end_the_mission(procs, tmp_path):
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '25'], run_dir)
-    _wait_for(lambda: len(_pids(run_dir)) == 9, 60, 'the processes')
+    wait_for(lambda: len(read_pids(run_dir)) == 9, 60, 'the processes')
     flood = procs.start('intruder', [sys.executable, str(HELPERS / 'foreign_commands.py'),
                                      '400', '0'], stdout=subprocess.PIPE,
                         stderr=subprocess.STDOUT)
     for target in (99, 0):
-        res = _script('start_agent', target, run_dir=run_dir)
+        res = run_script('start_agent', target, run_dir=run_dir)
         assert res.returncode == 2 and f'there is no agent {target}' in res.stderr, res.stderr
-    res = _script('start_agent', 3, run_dir=run_dir)
+    res = run_script('start_agent', 3, run_dir=run_dir)
     assert res.returncode == 1 and 'agent_3 is running (pid' in res.stderr, res.stderr
     # a request written by hand, past the script's checks: answered, the mission goes on
     (run_dir / 'requests' / 'start_agent_99').touch()
-    _wait_for(lambda: (run_dir / 'requests' / 'start_agent_99.reply').exists(), 10, 'a reply')
+    wait_for(lambda: (run_dir / 'requests' / 'start_agent_99.reply').exists(), 10, 'a reply')
     reply = json.loads((run_dir / 'requests' / 'start_agent_99.reply').read_text())
     assert not reply['ok'] and 'no such process' in reply['message']
     assert child.alive()
@@ -155,7 +134,7 @@ def test_bad_requests_and_a_command_flood_never_end_the_mission(procs, tmp_path)
     # flood came before the sim read any)
     assert 1 <= rejected == sum(data['rejected_by_reason'].values()) <= 1200
     # the flood reaches the bag as a few events that count it all, not a message for each
-    rejections = [m for m in _bag_events(run_dir / 'run.mcap') if m.kind == 3]
+    rejections = [m for m in bag_events(run_dir / 'run.mcap') if m.kind == 3]
     assert sum(m.count for m in rejections) == rejected
     assert 1 <= len(rejections) <= 10, [(m.header.stamp.sec, m.count) for m in rejections]
 
@@ -166,9 +145,9 @@ def test_a_killed_sim_ends_the_mission_with_its_own_exit_code(procs, tmp_path):
     from swarmlift_bags.bag import is_finished
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '60'], run_dir)
-    _wait_for(lambda: len(_pids(run_dir)) == 9, 60, 'the processes')
+    wait_for(lambda: len(read_pids(run_dir)) == 9, 60, 'the processes')
     time.sleep(4.0)
-    os.kill(_pids(run_dir)['sim'], signal.SIGKILL)
+    os.kill(read_pids(run_dir)['sim'], signal.SIGKILL)
     t0 = time.monotonic()
     out, _ = child.popen.communicate(timeout=60)
     text = out.decode()
@@ -191,8 +170,8 @@ def test_a_stopped_sim_calls_nobody_lost_and_sigint_works_when_it_was_ignored(pr
     cmd = f'trap "" INT; exec {ROOT}/scripts/run_mission nominal --no-record --run-dir {run_dir}'
     child = procs.start('launcher', ['bash', '-c', cmd], stdout=subprocess.PIPE,
                         stderr=subprocess.STDOUT)
-    _wait_for(lambda: _sim_time(run_dir) >= 3.0, 120, 'the mission flying')
-    sim = _pids(run_dir)['sim']
+    wait_for(lambda: sim_time_of(run_dir) >= 3.0, 120, 'the mission flying')
+    sim = read_pids(run_dir)['sim']
     for _ in range(3):   # longer than the loss timeout (0.5 s)
         os.kill(sim, signal.SIGSTOP)
         time.sleep(1.0)
@@ -215,10 +194,10 @@ def test_a_ctrl_c_waits_for_a_recorder_started_moments_before_to_reach_the_sim(p
     from swarmlift_bags.summary import bag_summary
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '120'], run_dir)
-    _wait_for(lambda: _sim_time(run_dir) >= 3.0, 120, 'the mission to fly')
-    os.kill(_pids(run_dir)['recorder'], signal.SIGKILL)
+    wait_for(lambda: sim_time_of(run_dir) >= 3.0, 120, 'the mission to fly')
+    os.kill(read_pids(run_dir)['recorder'], signal.SIGKILL)
     time.sleep(1.0)
-    res = _script('start_agent', 'recorder', run_dir=run_dir)
+    res = run_script('start_agent', 'recorder', run_dir=run_dir)
     assert res.returncode == 0 and 'writing run.1.mcap' in res.stdout, res.stderr
     child.popen.send_signal(signal.SIGINT)   # as soon as the launcher started it
     out, _ = child.popen.communicate(timeout=120)

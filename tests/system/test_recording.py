@@ -1,7 +1,6 @@
 """The recorder in a mission (swarmlift_bags.recorder): signals, kills and successors, recovery,
 pacing, and every message from tick 0 on a busy machine."""
 
-import json
 import os
 import signal
 import subprocess
@@ -10,33 +9,18 @@ import time
 
 import pytest
 import yaml
+from helpers.runs import NOMINAL, read_pids, run_script, sim_time_of, wait_for, write_bag
 
 from conftest import ROOT, agent_ticks, launch
 
-NOMINAL = ROOT / 'swarmlift' / 'scenarios' / 'nominal.yaml'
-
-
 # --- bags ---------------------------------------------------------------------------------------
-def _write_bag(path, finish: bool, scenario_text: str = 'name: x\n'):
-    from swarmlift_bags.bag import BagWriter
-    bag = BagWriter(path, custom_data={'swarmlift.scenario': scenario_text})
-    bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock', [])
-    for i in range(50):
-        bag.write('/clock', bytes([0, 1, 0, 0]) + i.to_bytes(4, 'little') + bytes(4),
-                  i * 10**7, i * 10**7)
-    bag.flush()
-    if finish:
-        bag.finish()
-    else:
-        bag._file.flush()  # as a SIGKILL leaves it: no summary, no footer
-        bag._file.close()
 
 
 def test_a_killed_bag_keeps_its_scenario_and_says_how_to_recover(tmp_path):
     from swarmlift_bags.bag import UnfinishedBag, custom_data, is_finished, recover
     text = NOMINAL.read_text()
-    _write_bag(tmp_path / 'done.mcap', True, text)
-    _write_bag(tmp_path / 'killed.mcap', False, text)
+    write_bag(tmp_path / 'done.mcap', True, text)
+    write_bag(tmp_path / 'killed.mcap', False, text)
     assert is_finished(tmp_path / 'done.mcap')
     assert not is_finished(tmp_path / 'killed.mcap')
     with pytest.raises(UnfinishedBag, match='scripts/recover'):
@@ -54,28 +38,12 @@ def test_a_killed_bag_keeps_its_scenario_and_says_how_to_recover(tmp_path):
 
 
 # --- the system, attacked -----------------------------------------------------------------------
-def _wait_for(pred, timeout, what):
-    deadline = time.monotonic() + timeout
-    while not pred():
-        assert time.monotonic() < deadline, f'timed out waiting for {what}'
-        time.sleep(0.1)
 
 
-def _pids(run_dir):
-    try:
-        return json.loads((run_dir / 'pids.json').read_text())
-    except (OSError, ValueError):
-        return {}
 
 
-def _sim_time(run_dir):
-    from swarmlift_sandbox.runfolder import RunFolder
-    return RunFolder(run_dir).status().get('sim_time', 0.0)
 
 
-def _script(name, *args, run_dir):
-    return subprocess.run([str(ROOT / 'scripts' / name), *map(str, args), '--run-dir',
-                           str(run_dir)], capture_output=True, text=True, timeout=60)
 
 
 @pytest.mark.ros
@@ -86,26 +54,26 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     # uncapped mission at 3.4x completed 2.3 s after its start (a clean clone at e3864ef)
     child = launch(procs, 'launcher', ['nominal', '--duration', '20', '--max-speed', '1.5'],
                    run_dir)
-    _wait_for(lambda: _sim_time(run_dir) >= 4.0, 120, 'the mission to fly')
+    wait_for(lambda: sim_time_of(run_dir) >= 4.0, 120, 'the mission to fly')
     # by default every process runs under SCHED_OTHER (SCHED_BATCH cuts the pace to a third on
     # a busy machine: --scheduling batch only when asked, tests/test_system.py)
-    pids = _pids(run_dir)
+    pids = read_pids(run_dir)
     recorder = pids['recorder']
     for pid in (recorder, pids['sim'], pids['agent_3']):
         assert {os.sched_getscheduler(int(tid)) for tid in os.listdir(f'/proc/{pid}/task')} \
             == {os.SCHED_OTHER}
     os.kill(recorder, signal.SIGKILL)
     time.sleep(1.5)
-    res = _script('start_agent', 'recorder', run_dir=run_dir)
+    res = run_script('start_agent', 'recorder', run_dir=run_dir)
     assert res.returncode == 0 and 'writing run.1.mcap' in res.stdout, res.stderr
     # the run folder's status says when the new recorder's bag reaches the sim (the chaos
     # test waits on it before its next fault)
     from swarmlift_sandbox.runfolder import RunFolder
     new_pid = int(res.stdout.split('(pid ')[1].split(')')[0])
     folder = RunFolder(run_dir)
-    _wait_for(lambda: folder.recorder_reach(new_pid) >= 0, 60,
+    wait_for(lambda: folder.recorder_reach(new_pid) >= 0, 60,
               'the new recorder to reach the sim')
-    assert folder.recorder_reach(new_pid) <= _sim_time(run_dir) + 0.5
+    assert folder.recorder_reach(new_pid) <= sim_time_of(run_dir) + 0.5
     out, _ = child.popen.communicate(timeout=600)
     text = out.decode()
     assert child.popen.returncode == 3, text[-3000:]  # complete, a bag had to be recovered

@@ -2,7 +2,6 @@
 damaged bags and outputs that cannot be written."""
 
 import json
-import pathlib
 import select
 import signal
 import subprocess
@@ -12,26 +11,11 @@ import time
 import numpy as np
 import pytest
 import yaml
+from helpers.runs import NOMINAL, write_bag
 
 from conftest import CASE1_BAG_S, ROOT
 
-NOMINAL = ROOT / 'swarmlift' / 'scenarios' / 'nominal.yaml'
-
-
 # --- bags ---------------------------------------------------------------------------------------
-def _write_bag(path, finish: bool, scenario_text: str = 'name: x\n'):
-    from swarmlift_bags.bag import BagWriter
-    bag = BagWriter(path, custom_data={'swarmlift.scenario': scenario_text})
-    bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock', [])
-    for i in range(50):
-        bag.write('/clock', bytes([0, 1, 0, 0]) + i.to_bytes(4, 'little') + bytes(4),
-                  i * 10**7, i * 10**7)
-    bag.flush()
-    if finish:
-        bag.finish()
-    else:
-        bag._file.flush()  # as a SIGKILL leaves it: no summary, no footer
-        bag._file.close()
 
 
 def test_recover_refuses_what_is_no_bag_and_never_overwrites_its_own_input(tmp_path):
@@ -50,7 +34,7 @@ def test_recover_refuses_what_is_no_bag_and_never_overwrites_its_own_input(tmp_p
         assert res.returncode == 2 and 'not an MCAP bag' in res.stderr, (argv, res.stderr)
         assert 'Traceback' not in res.stderr
     assert not (tmp_path / 'notes.recovered.mcap').exists()
-    _write_bag(tmp_path / 'killed.mcap', False, NOMINAL.read_text())
+    write_bag(tmp_path / 'killed.mcap', False, NOMINAL.read_text())
     before = (tmp_path / 'killed.mcap').read_bytes()
     res = script('recover', tmp_path / 'killed.mcap', tmp_path / 'killed.mcap')
     assert res.returncode == 2 and 'would overwrite' in res.stderr, res.stderr
@@ -76,7 +60,7 @@ def test_a_second_writer_is_refused_and_a_damaged_bag_is_named_as_such(tmp_path,
 
     from swarmlift_bags.bag import BagWriter
     bag = tmp_path / 'run.mcap'
-    _write_bag(bag, True, NOMINAL.read_text())
+    write_bag(bag, True, NOMINAL.read_text())
     before = bag.read_bytes()
     res = subprocess.run([str(ROOT / 'scripts' / 'record'), '--out', str(bag)],
                          capture_output=True, text=True, timeout=120)
@@ -142,8 +126,6 @@ def test_a_sigterm_ends_a_replay_in_a_long_gap_between_messages(procs, short_bag
     out = child.popen.communicate(timeout=10)[0].decode()
     assert 'replay: interrupted after' in out, out
 
-
-ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 HELPERS = ROOT / 'tests' / 'helpers'
