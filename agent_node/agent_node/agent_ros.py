@@ -23,12 +23,12 @@ from typing import NoReturn
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.callback_groups import CallbackGroup
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.serialization import deserialize_message
 
+from agent_node.parameters import declare_parameters
+from agent_node.polled import PolledGroup
 from payload_msgs.msg import AgentCommand, AgentState
 from payload_msgs.msg import Mission as MissionMsg
 from swarmlift.controller import (
@@ -64,73 +64,17 @@ STATE_SILENCE = 2.0  # wall s without a state after which the agent logs that it
 REPEAT = object()   # what _accept returns for the state last taken, sent again by the sim
 
 
-class PolledGroup(CallbackGroup):
-    """Subscriptions that no executor waits on or runs: their owner takes them (``poll``)."""
-
-    def can_execute(self, entity) -> bool:
-        return False
-
-    def beginning_execution(self, entity) -> bool:
-        return False
-
-    def ending_execution(self, entity) -> None:
-        pass
-
-    def poll(self, subscriptions) -> int:
-        """Take and handle every waiting message of this group's subscriptions; how many."""
-        done = 0
-        for sub in subscriptions:
-            if not self.has_entity(sub):
-                continue
-            while True:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is None:
-                    break
-                sub.callback(taken[0])
-                done += 1
-        return done
 
 
 class AgentNode(qos.LeanNode):
+    """One agent: answers each state with the law's command, from local topics only."""
+
     def __init__(self, **kwargs) -> None:
         # every subscription made without a group, TimeSource's /clock among them (made in
         # Node.__init__), is polled; the state subscription alone is waited on
         self.polled = PolledGroup()
         super().__init__('agent', **kwargs)
-        defaults = ControlParams()
-        self.declare_parameter('agent_id', 1, ParameterDescriptor(
-            description='1-based index of this agent; must match the namespace agent_<k>',
-            integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)]))
-        self.declare_parameter('control_period', 0.01, ParameterDescriptor(
-            description='control period T_c, s',
-            floating_point_range=[FloatingPointRange(from_value=1e-4, to_value=1.0)]))
-        for name in PARAM_VECTORS:
-            self.declare_parameter(name, [float(v) for v in getattr(defaults, name)],
-                                   ParameterDescriptor(description=f'{name} diagonal (Table 1)'))
-        for name in PARAM_SCALARS:
-            self.declare_parameter(name, float(getattr(defaults, name)),
-                                   ParameterDescriptor(description=f'{name} (Table 1 / Eq. 5, '
-                                                       '56)'))
-        self.declare_parameter('cmd_subscribers', 1, ParameterDescriptor(
-            description='readers of cmd (the sim, and a recorder if one records) that the '
-            'publisher must have matched before the first command goes out: a volatile '
-            'reader gets nothing sent before the writer matched it',
-            integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
-        self.declare_parameter('match_timeout', 10.0, ParameterDescriptor(
-            description='wall s to wait for cmd_subscribers before answering anyway',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=600.0)]))
-        self.declare_parameter('auth_key_file', '', ParameterDescriptor(
-            description="the run's key file (swarmlift_sandbox.auth; owner-only mode): states and "
-            "the mission are taken only when sealed with it, commands are sealed with it. '' "
-            'takes and sends unsealed messages'))
-        self.declare_parameter('tick_path', 'fast', ParameterDescriptor(
-            description="the per-tick topics: 'fast' (swarmlift_ros.wire's CDR codec and a wait "
-            "set without an executor) or 'typed' (rclpy's serialization and executor)"))
-        self.declare_parameter('scheduling', 'normal', ParameterDescriptor(
-            description="the process's scheduling policy: 'normal' (SCHED_OTHER) or 'batch' "
-            '(SCHED_BATCH: a woken thread does not preempt the one running; run_mission '
-            '--scheduling batch, swarmlift_ros.process.set_scheduling)'))
+        declare_parameters(self)
         gp = self.get_parameter
         self.tick_path = gp('tick_path').value
         if self.tick_path not in wire.CODECS:

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import json
 import math
 import sys
 import time
@@ -33,9 +32,7 @@ from typing import NoReturn
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.duration import Duration
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
@@ -45,14 +42,18 @@ from visualization_msgs.msg import MarkerArray
 from payload_msgs.msg import AgentCommand, AgentState, PayloadState, SimEvent
 from payload_msgs.msg import Mission as MissionMsg
 from sim_node.backpressure import RecorderPacing, effective_lead
-from sim_node.command_checks import Rejections, SenderLock, command_problem
-from sim_node.settings import Mode, SettingsError, SimSettings
-from swarmlift import files, metrics, trajectory
+from sim_node.command_checks import Rejections, SenderLock
+from sim_node.commands import CommandsMixin
+from sim_node.observers import ObserversMixin
+from sim_node.parameters import PARAMETERS
+from sim_node.settings import SettingsError, SimSettings
+from sim_node.startup import StartupMixin
+from swarmlift import files, metrics
 from swarmlift.exitcodes import ExitCode
 from swarmlift.scenario import ScenarioError
 from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
-from swarmlift_ros import convert, diagnostics, qos, wire
+from swarmlift_ros import convert, qos, wire
 from swarmlift_ros.process import (
     arm_exit_deadline,
     dump_stacks_on_signal,
@@ -78,70 +79,23 @@ AFTER_NOT_RUNNING = 1.0  # wall s at least, after such a gap, before anyone is d
 # wall s at most the sim waits at the end for its readers to acknowledge everything
 ACK_WAIT = 3.0
 RESEND = 0.2       # wall s without an agent's answer after which its state is sent again
-SETTLE = 1.0       # wall s at most between 'all agents are in' and tick 0 (matching)
-WAIT_REPEAT = 5.0  # wall s between two 'waiting for' lines that say the same
 
 
-def _range(text: str, lo: float = 0.0, hi: float = 1e9) -> ParameterDescriptor:
-    return ParameterDescriptor(description=text, floating_point_range=[
-        FloatingPointRange(from_value=lo, to_value=hi)])
+class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
+    """The central physics node: steps the world and plays every agent's sensors."""
 
-
-# name: (default, descriptor); read once into sim_node.settings.SimSettings
-PARAMETERS = {
-    'scenario': ('case1_obstacle', ParameterDescriptor(
-        description='scenario file, or the name of a shipped scenario')),
-    'mode': (Mode.LOCKSTEP.value, ParameterDescriptor(
-        description='lockstep (deterministic, as fast as the agents answer) or realtime')),
-    # no range on duration: a bad value is refused with a message, not a traceback
-    'duration': (0.0, ParameterDescriptor(description='sim seconds to run; 0: the scenario')),
-    'loss_timeout': (0.5, _range('wall s of silence before an agent is declared lost',
-                                 0.01, 60.0)),
-    'startup_timeout': (60.0, _range('wall s to wait for all agents at the start', 0.1,
-                                     600.0)),
-    'marker_rate': (30.0, _range('sim Hz of the 3D scene on /swarm/markers; 0: off', 0, 100)),
-    'trail': (20.0, _range('sim s of the trails in the scene', 0, 3600)),
-    'clock_rate': (10.0, _range(
-        'Hz of /clock (sim time); at most the control rate. Every message wakes every node '
-        'that uses sim time, so a lower rate runs a lock-step sim faster', 0.1, 1e4)),
-    'payload_rate': (100.0, _range('Hz of /payload/state', 0.1, 1e4)),
-    'diagnostics_rate': (1.0, _range('Hz (sim time) of /diagnostics', 0.01, 100)),
-    'wait_for_recorder': (False, ParameterDescriptor(
-        description='before tick 0, wait until a node named recorder subscribes to every '
-        'swarm topic and the sim has matched it, so that the bag has the run from its first '
-        'tick')),
-    'max_force': (500.0, _range('N; larger commands are rejected')),
-    'recorder_lead': (0.5, _range(
-        'lock-step: sim s the sim may run ahead of the slowest recorder that reports its '
-        'progress on /diagnostics; 0: never wait for recorders', 0.0, 1e6)),
-    'recorder_timeout': (1.0, _range(
-        'wall s of silence after which a recorder is no longer waited for', 0.1, 60.0)),
-    'recorder_stall': (10.0, _range(
-        'wall s of waiting on a recorder whose bag does not move (it reports, but takes '
-        'nothing) after which it is no longer waited for', 0.1, 3600.0)),
-    'run_dir': ('', ParameterDescriptor(
-        description='folder for events.jsonl, trajectory.npz and summary.json; empty: none')),
-    'max_speed': (0.0, ParameterDescriptor(description=(
-        'lock-step: at most this many sim s per wall s (2.0: twice real time), as a person '
-        'watching or a script acting beside the mission needs; 0: as fast as the agents '
-        'answer. The trajectory is the same at any pace'))),
-    'tick_path': ('fast', ParameterDescriptor(
-        description="the per-tick topics: 'fast' (swarmlift_ros.wire's CDR codec and a wait set "
-        "without an executor) or 'typed' (rclpy's serialization and executor, the fallback)")),
-    'auth_key_file': ('', ParameterDescriptor(
-        description="the run's key file (swarmlift_sandbox.auth; owner-only mode): the states "
-        'and the mission are sealed with it, commands are taken only when sealed with it; '
-        "'' sends and takes unsealed messages")),
-    'scheduling': ('normal', ParameterDescriptor(description=(
-        "the process's scheduling policy: 'normal' (SCHED_OTHER) or 'batch' (SCHED_BATCH: a "
-        'woken thread does not preempt the sim mid-tick; run_mission --scheduling batch, '
-        'swarmlift_ros.process.set_scheduling)'))),
-}
-
-
-class SimNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('sim', **kwargs)
+        self._read_settings()
+        self._make_tick_state()
+        self._open_events()
+        self._make_topics()
+        self._make_command_wait()
+        # every thread of the process, the middleware's too (those it starts later inherit it)
+        set_scheduling(self.cfg.scheduling)
+
+    def _read_settings(self) -> None:
+        """Declare the parameters, check them together and load the scenario, or exit."""
         for name, (default, descriptor) in PARAMETERS.items():
             self.declare_parameter(name, default, descriptor)
         try:
@@ -167,6 +121,9 @@ class SimNode(Node):
         self.wall0 = time.monotonic()
         self._looked = math.inf   # wall time of the last look at the answers (none yet)
 
+    def _make_tick_state(self) -> None:
+        """Make the world and what the lock step keeps of every agent between ticks."""
+        sc, cfg = self.sc, self.cfg
         self.world = World(sc)
         n = self.world.n
         self.scene = Scene(sc, self.world.model.tensions(self.world.x), trail=cfg.trail)
@@ -183,6 +140,10 @@ class SimNode(Node):
         self._cmd_graph = [lambda k=k: self._cmd_publishers(k) for k in range(n)]
         self.rejections = Rejections()
         self.late_answers = 0   # genuine answers to a tick already past (not rejections)
+
+    def _open_events(self) -> None:
+        """Open the run folder's events.jsonl; a disk that refuses it is said once."""
+        cfg = self.cfg
         self.events: list[dict] = []
         self.events_file = None
         self.write_fault: str | None = None   # the first output the disk refused
@@ -195,6 +156,9 @@ class SimNode(Node):
                     raise
                 self._refused(cfg.run_dir / 'events.jsonl', exc)
 
+    def _make_topics(self) -> None:
+        """Create the publishers, the run id and the codec of the tick path."""
+        sc, cfg, n = self.sc, self.cfg, self.world.n
         self.pub_clock = self.create_publisher(Clock, '/clock', qos.CLOCK)
         self.pub_mission = self.create_publisher(MissionMsg, '/mission', qos.MISSION)
         self.pub_payload = self.create_publisher(PayloadState, '/payload/state', qos.OBSERVER)
@@ -207,6 +171,10 @@ class SimNode(Node):
         self.run_id = auth.new_run_id()   # in every state and the mission: a replay guard
         self.codec = wire.CODECS[cfg.tick_path](n, sc.obstacles, self.run_id)
         self.state_topics = [pub.topic_name for pub in self.pub_state]
+
+    def _make_command_wait(self) -> None:
+        """Subscribe to every agent's commands, and make the wait of the tick path."""
+        cfg, n = self.cfg, self.world.n
         # The command subscriptions live on a lean inner node of their own: the tick loop
         # spins only it, so each wait does not walk the sim node's publishers, their QoS event
         # handlers and its parameter services.
@@ -232,91 +200,7 @@ class SimNode(Node):
             self.command_executor.add_node(self.cmd_node)
         self.service_executor = SingleThreadedExecutor(context=self.context)
         self.service_executor.add_node(self)
-        # every thread of the process, the middleware's too (those it starts later inherit it)
-        set_scheduling(cfg.scheduling)
 
-    # --- commands --------------------------------------------------------------------------
-    def _reject(self, k: int, reason: str, detail: str) -> None:
-        self.get_logger().warn(f'command on /agent_{k + 1}/cmd rejected ({reason}): {detail}',
-                               throttle_duration_sec=2.0)
-        report = self.rejections.add(k + 1, reason, detail, time.monotonic())
-        if report is not None:
-            self._event(SimEvent.COMMAND_REJECTED, k + 1, report[1], count=report[0])
-
-    def _cmd_publishers(self, k: int) -> list[bytes]:
-        """The GIDs of the publishers the graph shows on agent k's command topic."""
-        return [bytes(p.endpoint_gid) for p in
-                self.cmd_node.get_publishers_info_by_topic(f'/agent_{k + 1}/cmd')]
-
-    def _on_cmd(self, k: int, data: bytes, info: dict) -> None:
-        self.taken += 1
-        # the seal first: a writer without the key never takes the topic's lock
-        if self.sealer is not None and not self.sealer.genuine(f'/agent_{k + 1}/cmd', data):
-            self._reject(k, 'unauthenticated', 'a command not sealed with the run key')
-            return
-        if not self.locks[k].accept(info.get('publication_sequence_number'),
-                                    self._cmd_graph[k], sealed=self.sealer is not None):
-            self._reject(k, 'foreign publisher', 'not the first publisher of this topic')
-            return
-        try:
-            msg = self.codec.decode_command(data)
-        except wire.Malformed as exc:
-            self._reject(k, 'malformed', str(exc))
-            return
-        if msg.run != self.run_id:
-            self._reject(k, 'another run', f'run {msg.run:x}, this is {self.run_id:x}')
-            return
-        w = self.world
-        if msg.tick <= self.answered[k]:
-            if msg.tick == self.answered[k] and data == self.last_cmd[k]:
-                return   # the agent sent its answer again (a state sent again: RESEND)
-            self._reject(k, 'replayed', f'tick {msg.tick} after tick {self.answered[k]}')
-            return
-        problem = command_problem(msg, k + 1, self.cfg.max_force,
-                                  w.tick if self.cfg.lockstep else None)
-        if problem is not None:
-            if problem[0] == 'stale tick' and self.sealer is not None:
-                # sealed, this run's, from the locked writer: the agent's own late answer (a
-                # restarted one answers the states it finds queued), dropped but no attack
-                self.late_answers += 1
-                return
-            self._reject(k, *problem)
-            return
-        self.cmd[k] = msg.force
-        self.answered[k] = msg.tick
-        self.last_cmd[k] = data
-        self.fresh += msg.tick == w.tick
-        self.centres[k] = msg.centre
-        self.last_heard[k] = time.monotonic()
-        if self.stages:
-            self.stages.mark('check')
-        if w.lost[k]:
-            w.lost[k] = False
-            self._event(SimEvent.AGENT_RECOVERED, k + 1, f'agent {k + 1} answers again')
-
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        self.pacing.heard(diagnostics.recorder_progress(msg), time.monotonic())
-
-    # --- events and outputs ---------------------------------------------------------------
-    def _event(self, kind: int, agent_id: int, detail: str, count: int = 1,
-               rtf: float = 0.0) -> None:
-        ev = SimEvent(kind=kind, agent_id=agent_id, detail=detail, count=count,
-                      real_time_factor=rtf)
-        ev.header.stamp = convert.to_time(self.world.t)
-        ev.header.frame_id = convert.FRAME
-        self.pub_events.publish(ev)
-        if kind != SimEvent.COMMAND_REJECTED:
-            record = {'t': self.world.t, 'kind': int(kind), 'agent': agent_id, 'detail': detail}
-            self.events.append(record)
-            if self.events_file is not None:  # as it happens: what a kill of the sim leaves
-                try:
-                    self.events_file.write(json.dumps(record) + '\n')
-                except OSError as exc:
-                    if not files.disk_fault(exc):
-                        raise
-                    self._refused(self.events_file.name, exc)
-                    self.close_files()
-            self.get_logger().info(f't = {self.world.t:.2f} s: {detail}')
 
     def _declare_lost(self, k: int) -> None:
         self.world.lost[k] = True
@@ -361,128 +245,6 @@ class SimNode(Node):
             self.pub_state[k].publish(self.sent[k])
             self.resent += 1
 
-    def _publish_world(self) -> None:
-        w = self.world
-        st = w.view
-        if w.tick % self.clock_every == 0:
-            self.pub_clock.publish(Clock(clock=convert.to_time(w.t)))
-        # observer topics are built only when someone listens (the recorder always does;
-        # the graph is asked once a sim second)
-        if w.tick % self.listeners_every == 0 or self._listeners is None:
-            self._listeners = (self.pub_payload.get_subscription_count(),
-                               self.pub_markers.get_subscription_count())
-        if w.tick % self.payload_every == 0 and self._listeners[0]:
-            self.pub_payload.publish(wire.encode_payload_state(
-                w.tick, w.t, st.r_P, st.v_P, st.R, st.w, w.tensions[:, 0], st.s.reshape(-1, 3),
-                self.sc.mission))
-        if self.marker_every and w.tick % self.marker_every == 0 and self._listeners[1]:
-            self.pub_markers.publish(self.scene.frame(
-                w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, w.tensions,
-                w.applied, self.centres))
-        if w.tick % self.diag_every == 0:
-            self._publish_diagnostics()
-
-    def _publish_diagnostics(self) -> None:
-        w = self.world
-        wall = time.monotonic() - self.wall0
-        rtf = w.t / wall if wall > 0 else 0.0
-        err = float(np.linalg.norm(w.view.r_P - self.sc.mission.goal))
-        live = int(w.n - w.lost.sum())
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.OK if live == w.n else DiagnosticStatus.WARN,
-            name=diagnostics.SIM_STATUS, hardware_id='swarmlift',
-            message=f't = {w.t:.2f} s, payload error {err:.2f} m, agents live {live}/{w.n}')
-        status.values = [KeyValue(key=k, value=v) for k, v in (
-            (diagnostics.SIM_TIME, repr(w.t)), (diagnostics.REAL_TIME_FACTOR, repr(rtf)),
-            (diagnostics.PAYLOAD_ERROR, repr(err)), (diagnostics.AGENTS_LIVE, str(live)),
-            (diagnostics.SWARM_SIZE, str(w.n)),
-            (diagnostics.COMMANDS_REJECTED, str(self.rejections.total)))]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = convert.to_time(w.t)
-        self.pub_diag.publish(msg)
-
-    def _refused(self, path, exc: OSError) -> None:
-        """Say once that the disk refused an output; the run goes on without it."""
-        if self.write_fault is None:
-            self.write_fault = files.fault_message(path, exc)
-            self.get_logger().error(self.write_fault)
-
-    def _write_outputs(self, traj: dict, summary: metrics.Summary) -> None:
-        """Write trajectory.npz and summary.json; a file the disk refuses is not left half
-        written (``write_fault`` says which)."""
-        run_dir = self.cfg.run_dir
-        if run_dir is None:
-            return
-        text = json.dumps({'summary': summary.as_dict(), 'events': self.events,
-                           'rejected_by_reason': self.rejections.by_reason,
-                           'late_answers': self.late_answers}, indent=1)
-        for path, write in ((run_dir / 'trajectory.npz',
-                             lambda p: trajectory.save(p, traj, self.sc)),
-                            (run_dir / 'summary.json', lambda p: files.write_atomic(p, text))):
-            try:
-                write(path)
-            except OSError as exc:
-                if not files.disk_fault(exc):
-                    raise
-                self._refused(path, exc)
-                with contextlib.suppress(OSError):
-                    path.unlink(missing_ok=True)
-                return
-
-    # --- start ------------------------------------------------------------------------------
-    def _recorder_ready(self) -> bool:
-        """Whether a recorder subscribes to every topic and each of the sim's writers has
-        matched every reader the graph shows on it (the graph shows a reader before the
-        writer has matched it, and a writer sends a volatile reader nothing from before).
-        The agents' writers are the agents' to match (agent_node's cmd_subscribers)."""
-        for pub in (self.pub_clock, self.pub_mission, self.pub_payload, self.pub_events,
-                    self.pub_diag, *self.pub_state):
-            readers = self.get_subscriptions_info_by_topic(pub.topic_name)
-            if not any(i.node_name == 'recorder' for i in readers) or \
-                    pub.get_subscription_count() < len(readers):
-                return False
-        return all(any(i.node_name == 'recorder' for i in
-                       self.get_subscriptions_info_by_topic(f'/agent_{k + 1}/cmd'))
-                   for k in range(self.world.n))
-
-    def _commands_matched(self) -> bool:
-        return all(sub.get_publisher_count() >= max(1, self.count_publishers(sub.topic_name))
-                   for sub in self.cmd_subs)
-
-    def _missing_agents(self) -> list[int]:
-        """The agents (1-based) whose state nobody reads or whose cmd nobody publishes yet."""
-        return [k + 1 for k in range(self.world.n)
-                if self.pub_state[k].get_subscription_count() == 0 or
-                self.count_publishers(f'/agent_{k + 1}/cmd') == 0]
-
-    def _wait_for_agents(self) -> None:
-        deadline = time.monotonic() + self.cfg.startup_timeout
-        said, said_at = None, 0.0
-        while time.monotonic() < deadline:
-            missing = self._missing_agents()
-            ready = not missing
-            if ready and self.cfg.wait_for_recorder:
-                ready = self._recorder_ready()
-                missing = [] if ready else ['the recorder']
-            now = time.monotonic()
-            if missing and (missing != said or now - said_at >= WAIT_REPEAT):
-                # a person starting the agents by hand sees whom the sim still waits for
-                self.get_logger().info('waiting for ' + (
-                    'agents ' + ', '.join(map(str, missing)) if isinstance(missing[0], int)
-                    else missing[0]))
-                said, said_at = missing, now
-            self.service_executor.spin_once(timeout_sec=0.0)
-            if ready:
-                self.get_logger().info(f'all {self.world.n} agents are in: flying')
-                # the graph shows an endpoint a little before every peer has matched it: until
-                # each command reader has matched every writer the graph shows (1 s at most)
-                end = time.monotonic() + SETTLE
-                while time.monotonic() < end and not self._commands_matched():
-                    self.command_executor.spin_once(timeout_sec=0.02)
-                return
-            self.command_executor.spin_once(timeout_sec=0.05)
-        self.get_logger().warn('not every agent (or the recorder) appeared before the '
-                               'startup timeout')
 
     # --- the loop ---------------------------------------------------------------------------
     def run(self) -> int:
@@ -550,18 +312,6 @@ class SimNode(Node):
         self.await_acks(ACK_WAIT)
         return 0 if self.write_fault is None else files.WRITE_FAILED
 
-    def await_acks(self, budget: float) -> None:
-        """Until every reader of every topic has acknowledged what the sim sent (``budget``
-        wall s at most in all): a writer that goes away takes with it what a slow reader (a
-        recorder on a busy machine) has not acknowledged yet."""
-        deadline = time.monotonic() + budget
-        for pub in (*self.pub_state, self.pub_clock, self.pub_payload, self.pub_events,
-                    self.pub_diag, self.pub_markers, self.pub_mission):
-            left = deadline - time.monotonic()
-            if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
-                self.get_logger().warn(f'not every reader acknowledged {pub.topic_name} '
-                                       f'within {budget} s')
-                return
 
     def _await_answers(self, first: bool) -> None:
         """Lock-step: until every live agent answered this tick, or the loss timeout."""

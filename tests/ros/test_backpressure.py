@@ -1,9 +1,6 @@
 """Recorder pacing (sim_node.backpressure): the sim waits on a recorder for a bounded time only."""
 
 
-
-
-
 def test_a_recorder_that_reports_but_does_not_move_holds_the_sim_for_a_bounded_time():
     """Back-pressure (sim_node.backpressure): the sim waits on a recorder more than the lead
     behind; one silent for the timeout, or whose bag stands still for the stall while the sim

@@ -96,14 +96,6 @@ def test_start_and_kill_targets_are_checked_before_asking(tmp_path):
 # --- the system, attacked -----------------------------------------------------------------------
 
 
-
-
-
-
-
-
-
-
 @pytest.mark.ros
 @pytest.mark.slow
 def test_bad_requests_and_a_command_flood_never_end_the_mission(procs, tmp_path):
@@ -217,7 +209,7 @@ def test_the_monitor_takes_all_that_waits_not_one_message_a_loop():
     import rclpy
     from rosgraph_msgs.msg import Clock
 
-    from swarmlift_bringup.launcher import Monitor
+    from swarmlift_bringup.monitor import Monitor
     from swarmlift_ros import qos
     from swarmlift_sandbox import isolation
     isolation.require_isolated('the test')

@@ -339,7 +339,6 @@ def test_no_temporary_folder_with_room_for_the_profile_is_one_line(tmp_path, mon
 # --- the wall clock stepped ------------------------------------------------------------------
 
 
-
 def test_the_fault_shim_steps_the_wall_clock_and_not_the_monotonic_one(fault_shim, tmp_path):
     offset = tmp_path / 'offset'
     offset.write_bytes(struct.pack('<qq', -3600 * 10**9, 0))

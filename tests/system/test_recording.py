@@ -40,12 +40,6 @@ def test_a_killed_bag_keeps_its_scenario_and_says_how_to_recover(tmp_path):
 # --- the system, attacked -----------------------------------------------------------------------
 
 
-
-
-
-
-
-
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(procs, tmp_path):
@@ -144,8 +138,6 @@ def test_the_bag_has_every_command_from_tick_0_on_a_busy_machine(procs, tmp_path
     assert not unordered, unordered   # (index, tick before, tick)
     again = {topic: len(got) - 501 for topic, got in ticks.items() if len(got) != 501}
     assert all(topic.endswith('/cmd') for topic in again), again
-
-
 
 
 @pytest.mark.ros

@@ -127,10 +127,7 @@ def test_a_sigterm_ends_a_replay_in_a_long_gap_between_messages(procs, short_bag
     assert 'replay: interrupted after' in out, out
 
 
-
 HELPERS = ROOT / 'tests' / 'helpers'
-
-
 
 
 @pytest.mark.ros

@@ -30,8 +30,6 @@ def test_simulate_writes_trajectories_and_plot_makes_figures(tmp_path):
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
-
-
 @pytest.mark.ros
 @pytest.mark.slow
 def test_plots_from_bag(case1_bag, tmp_path):

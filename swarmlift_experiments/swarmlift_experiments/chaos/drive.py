@@ -12,7 +12,7 @@ import subprocess
 import sys
 import time
 
-from swarmlift_bringup.launcher import RECORDER_CATCHUP
+from swarmlift_bringup.supervisor import RECORDER_CATCHUP
 from swarmlift_experiments.chaos.check import (
     LOST,
     RECOVERED,

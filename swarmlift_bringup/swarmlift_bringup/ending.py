@@ -1,0 +1,100 @@
+"""End a mission: stop its processes in order, check and recover its bags, and report."""
+
+from __future__ import annotations
+
+import contextlib
+
+from swarmlift import files
+from swarmlift.exitcodes import ExitCode
+from swarmlift_bringup.processes import DISCOVERY_SERVER, RECORDER, RECORDER_STOP, describe_exit
+
+
+class EndingMixin:
+    """The supervisor's end: every process stopped, every bag checked, the report printed."""
+
+    def _stop_all(self) -> None:
+        # the recorder last, so that it takes everything the others sent
+        # (and the discovery server after it, which every participant may still ask)
+        self.procs.stop_many([m for m in self.procs.children
+                              if m not in (RECORDER, DISCOVERY_SERVER)])
+        if RECORDER in self.procs.children:  # it drains what is queued, then finishes the bag
+            self.procs.stop(RECORDER, timeout=RECORDER_STOP)
+        self.procs.stop_all()
+        # pids.json and status.json say that nothing runs any more, even on a full disk (in
+        # place); a read-only one keeps the last: kill_agent and start_agent check the launcher
+        run = self.run_folder
+        for path, write, data in (
+                (run / 'pids.json', run.write_pids, {}),
+                (run / 'status.json', run.write_status, {
+                    'sim_time': self.sim_time, 'agents_live': 0, 'recorder': None,
+                    'ended': True})):
+            if path.parent.exists() and not self._guarded(path, write, data):
+                self.say(f'could not update {path.name}: {self.fault}')
+
+    # --- what the user is told at the end ------------------------------------------------------
+    def _report(self, code: ExitCode) -> int:
+        run = self.run_folder
+        if code == ExitCode.SIM_DIED:
+            rc = self.procs.children['sim'].popen.returncode
+            self.say(f'the sim died ({describe_exit(rc)}) at about t = {self.sim_time:.2f} s: '
+                     f"no trajectory and no summary. Kept: the sim's events in {run.events}, "
+                     f'the logs in {run.path} (see {run.log("sim")})')
+        if code == ExitCode.WRITE_FAILED:
+            self.say(f'stopped: {self.fault}. Kept: what each process wrote before, in '
+                     f'{run.path}; free some space (or give --run-dir on another disk) and run '
+                     'again')
+        bags_ok = self._check_bags()
+        if code == ExitCode.WRITE_FAILED and run.bag(0).exists():
+            self.say(f'scripts/summary {run.bag(0)} reads the mission as far as the bag goes')
+        if code != ExitCode.OK:
+            return int(code)
+        data = self._summary()
+        if data is None:
+            self.say(f'the sim ended without writing {run.summary}; see {run.log("sim")}')
+            return int(ExitCode.SIM_DIED)
+        print(f'--- run summary: {self.sc.name} (distributed, {self.n} agent processes) ---')
+        from swarmlift.metrics import Summary
+        for line in Summary(**data['summary']).lines():
+            print(line)
+        print(f'run folder: {run.path}')
+        return int(ExitCode.OK if bags_ok else ExitCode.BAG_RECOVERED)
+
+    def _summary(self) -> dict | None:
+        import json
+        try:
+            return json.loads(self.run_folder.summary.read_text())
+        except (OSError, ValueError):
+            return None
+
+    def _check_bags(self) -> bool:
+        """Say what each bag of the run is; recover the ones never finished. True when every
+        bag was finished by its recorder."""
+        from swarmlift_bags.bag import is_finished, recover
+        all_finished = True
+        for bag in self.run_folder.bags():
+            if is_finished(bag):
+                print(f'bag: {bag}')
+                continue
+            all_finished = False
+            fixed = bag.with_name(bag.stem + '.recovered.mcap')
+            room = files.copy_room(bag, bag.parent)
+            if room:   # a copy on a full disk would fail half way, and take the last space
+                print(f'bag: {bag} was never finished, and there is no room to recover it here '
+                      f'({room}); it is kept as it is: scripts/recover {bag} OUT, with OUT on a '
+                      'disk with room, makes the finished copy')
+                continue
+            try:
+                # the first recorder's bag, recovered, is the folder's (metadata.yaml)
+                counts = recover(bag, fixed, folder_metadata=bag == self.run_folder.bag(0))
+            except OSError as exc:
+                if not files.disk_fault(exc):
+                    raise
+                with contextlib.suppress(OSError):
+                    fixed.unlink(missing_ok=True)
+                print(f'bag: {bag} was never finished; its recovery failed '
+                      f'({files.fault_message(fixed, exc)}); it is kept as it is: '
+                      f'scripts/recover {bag} OUT, with OUT on a disk with room')
+                continue
+            print(f'bag: {bag} was never finished (its recorder was stopped); recovered '
+                  f'{sum(counts.values())} messages into {fixed}')
+        return all_finished

@@ -1,0 +1,104 @@
+"""Follow a mission from the launcher: the sim's status, clock and events, read by a lean node."""
+
+from __future__ import annotations
+
+import math
+
+from swarmlift_ros import convert, diagnostics
+from swarmlift_ros.process import interruptible
+
+# messages the monitor handles at most per loop beyond the first (Monitor.spin)
+MONITOR_DRAIN = 200
+
+
+class Monitor:
+    """The launcher's ROS node: sim time and payload error from the sim's status, losses and
+    recoveries from its events; ``/clock`` only while a scheduled kill or restart waits."""
+
+    def __init__(self, say, with_clock: bool) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        from payload_msgs.msg import SimEvent
+        from swarmlift_ros import qos
+        from swarmlift_ros.waitset import Waker
+
+        self.say = say
+        self.sim_time = 0.0
+        self.payload_err = math.nan
+        self.lost: set[int] = set()
+        self.recorded: dict[int, float] = {}   # {recorder pid: sim s its bag reaches}
+        self._kinds = SimEvent
+        self._handled = 0   # callbacks run in this spin
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        self.node = qos.LeanNode('run_mission_monitor')
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self._clock_sub = None
+        if with_clock:
+            from rosgraph_msgs.msg import Clock
+            self._clock_sub = self.node.create_subscription(Clock, '/clock', self._on_clock,
+                                                            qos.CLOCK)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                                      qos.EVENTS)
+        self.node.create_subscription(SimEvent, '/sim/events', self._on_event, qos.EVENTS)
+        # its waits end on the monotonic clock, whatever the wall clock does (waitset.Waker)
+        self._wake, self._waker = self.node.create_guard_condition(self._on_wake), Waker
+        Waker.add(self._wake)
+
+    def spin(self, timeout: float) -> None:
+        """Handles what comes within ``timeout`` s, then all that is already waiting (at most
+        MONITOR_DRAIN messages). One message a call let a starved launcher's sim time fall
+        behind the sim by its /clock queue (qos.CLOCK keeps 10, a second of sim time): a
+        scheduled kill came late, and the link counters were stamped with a stale time."""
+        self._handled = 0
+        interruptible(lambda: self.executor.spin_once(timeout_sec=timeout))
+        idle = 0   # rclpy's executor returns empty-handed every other call while work waits
+        for _ in range(2 * MONITOR_DRAIN):
+            before = self._handled
+            interruptible(lambda: self.executor.spin_once(timeout_sec=0))
+            idle = idle + 1 if self._handled == before else 0
+            if idle == 2:
+                return
+
+    def _on_wake(self) -> None:
+        self._handled += 1   # a call that ran this has not come back empty-handed
+
+    def drop_clock(self) -> None:
+        """No scheduled kill or restart left: the sim's 1 Hz status is enough from now on."""
+        if self._clock_sub is not None:
+            self.node.destroy_subscription(self._clock_sub)
+            self._clock_sub = None
+
+    def close(self) -> None:
+        import rclpy
+        self._waker.remove(self._wake)
+        self.node.destroy_node()
+        rclpy.try_shutdown()
+
+    def _on_clock(self, msg) -> None:
+        self._handled += 1
+        self.sim_time = convert.from_time(msg.clock)
+
+    def _on_diagnostics(self, msg) -> None:
+        self._handled += 1
+        for name, reach in diagnostics.recorder_progress(msg).items():
+            pid = diagnostics.recorder_pid(name)
+            if pid is not None:
+                self.recorded[pid] = reach
+        values = diagnostics.sim_status(msg)
+        if values is not None:
+            self.payload_err = float(values.get(diagnostics.PAYLOAD_ERROR, 'nan'))
+            self.sim_time = max(self.sim_time, float(values.get(diagnostics.SIM_TIME, 0.0)))
+
+    def _on_event(self, msg) -> None:
+        self._handled += 1
+        t = convert.from_time(msg.header.stamp)
+        if msg.kind == self._kinds.AGENT_LOST:
+            self.lost.add(msg.agent_id)
+            self.say(f'sim: agent {msg.agent_id} lost at t = {t:.2f} s')
+        elif msg.kind == self._kinds.AGENT_RECOVERED:
+            self.lost.discard(msg.agent_id)
+            self.say(f'sim: agent {msg.agent_id} live again at t = {t:.2f} s')

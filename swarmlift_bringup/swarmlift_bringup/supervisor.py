@@ -1,0 +1,316 @@
+"""Supervise a mission: start its processes, act on its schedule and requests, watch for
+faults, stop everything, and report."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import time
+
+from swarmlift.exitcodes import ExitCode
+from swarmlift.failures import FailureEvent, FailureKind, FailureSchedule
+from swarmlift.scenario import Scenario
+from swarmlift_bringup.monitor import Monitor
+from swarmlift_bringup.processes import (
+    DISCOVERY_SERVER,
+    RECORDER,
+    RECORDER_DEADLINE,
+    VIEWER,
+    agent_argv,
+    describe_exit,
+    recorder_argv,
+    sim_argv,
+)
+from swarmlift_ros.process import STACKS, arm_exit_deadline
+from swarmlift_sandbox import hosts
+from swarmlift_sandbox.children import DEADLINE, ChildProcesses
+from swarmlift_sandbox.runfolder import (
+    RunFolder,
+)
+from swarmlift_viewer import viewer
+
+# wall s a Ctrl-C waits at most for a recorder that has not reached the sim yet (one restarted
+# moments before: under two CPU hogs its imports and discovery took up to 4 s), so that its bag
+# holds some of the sim and can be summarized
+RECORDER_CATCHUP = 10.0
+
+
+# wall s the launcher itself has to end once it began stopping (its children take <= 9 s each)
+LAUNCHER_EXIT_DEADLINE = 60.0
+
+
+# wall s without a move of sim time, once flying, after which the launcher has every node write
+# its threads' stacks to its log (process.STACKS): no wait of the sim lasts this long
+STALL_DUMP = 30.0
+
+
+
+
+class Launcher:
+    def __init__(self, sc: Scenario, args: argparse.Namespace) -> None:
+        self.sc = sc
+        self.args = args
+        self.n = sc.physics.n
+        self.procs = ChildProcesses()
+        self.run_folder = RunFolder(args.run_dir) if args.run_dir else RunFolder.new(sc.name)
+        self.made_folder = not self.run_folder.path.exists()
+        self.duration = sc.duration if args.duration is None else args.duration
+        extra = [FailureEvent(t, k, FailureKind.LOSE) for k, t in args.kill_agent] + \
+            [FailureEvent(t, k, FailureKind.RESTART) for k, t in args.restart_agent]
+        self.schedule = FailureSchedule(sc.failures, extra)
+        self.killed_by_us: set[str] = set()
+        self.hosts: hosts.Hosts | None = None
+        # (sim s, agent, up): link cuts and restores of the hosts layout, in time order
+        self.link_events = sorted([(t, k, False) for k, t in args.cut_link] +
+                                  [(t, k, True) for k, t in args.restore_link])
+        self.recorder_starts = 0
+        self.sim_time = 0.0  # as the monitor last heard it
+        self.fault: str | None = None   # the first file the disk refused (ExitCode.WRITE_FAILED)
+
+    @property
+    def run_dir(self):
+        return self.run_folder.path
+
+    def say(self, text: str) -> None:
+        if not self.args.quiet:
+            print(f'[run_mission] {text}', flush=True)
+
+
+
+
+
+
+
+
+    def _start(self, name: str, argv: list[str], deadline: float = DEADLINE,
+               env: dict[str, str] | None = None) -> int:
+        # the child holds its log open, the launcher does not: its open files stay few
+        with open(self.run_folder.log(name), 'ab') as log:
+            child = self.procs.start(name, argv, env=env, stdout=log,
+                                     stderr=subprocess.STDOUT, deadline=deadline)
+        self.killed_by_us.discard(name)
+        self._write_pids()
+        return child.pid
+
+    def alive(self, name: str) -> bool:
+        child = self.procs.children.get(name)
+        return child is not None and child.alive()
+
+    def start_agent(self, k: int) -> int:
+        # a restarted agent waits for the recorder's match only while one runs
+        readers = None if self.alive(RECORDER) or not self.args.record else 1
+        argv = agent_argv(self.run_folder, k, readers)
+        if self.hosts is None:
+            return self._start(f'agent_{k}', argv)
+        host = self.hosts.agents[k]   # on its own host, with that host's ROS setting
+        return self._start(f'agent_{k}', host.prefix() + argv,
+                           env=hosts.host_env(host.addr, int(os.environ['ROS_DOMAIN_ID']),
+                                              self.args.discovery))
+
+    def dump_stacks(self) -> None:
+        for name, child in self.procs.children.items():
+            if child.alive() and name not in (RECORDER, DISCOVERY_SERVER, VIEWER):  # not ours
+                try:
+                    os.kill(child.pid, STACKS)
+                except ProcessLookupError:
+                    pass
+
+    def set_link(self, k: int, up: bool, sim_time: float) -> None:
+        self.hosts.set_link(k, up)
+        self.say(f'{"restored" if up else "cut"} the link of agent {k} ({hosts.link(k)}) at '
+                 f't = {sim_time:.2f} s')
+
+    def start_recorder(self) -> int:
+        index = self.recorder_starts
+        self.recorder_starts += 1
+        return self._start(RECORDER, recorder_argv(self.run_folder, self.sc, self.args.compress,
+                                                   index, os.environ.get(viewer.SOCKET_ENV, ''),
+                                                   self.args.scheduling),
+                           deadline=RECORDER_DEADLINE)
+
+    def kill_agent(self, k: int, sim_time: float) -> None:
+        name = f'agent_{k}'
+        if self.alive(name):
+            self.killed_by_us.add(name)
+            self.procs.signal(name, signal.SIGKILL)
+            self.say(f'killed agent {k} (SIGKILL, pid {self.procs.children[name].pid}) at '
+                     f't = {sim_time:.2f} s')
+
+    # --- the run -------------------------------------------------------------------------------
+    def run(self) -> int:
+        if self.args.hosts:
+            # the launcher's namespace becomes the sim's host, with the switch
+            self.hosts = hosts.Hosts(self.n)
+            os.environ.update(hosts.host_env(
+                hosts.address(hosts.SIM_HOST), int(os.environ['ROS_DOMAIN_ID']),
+                self.args.discovery, [h.addr for h in self.hosts.agents.values()]))
+        if not self._guarded(self.run_dir, self._write_files):
+            self._unmake_folder()
+            self.say(f'{self.fault}: nothing started')
+            return int(ExitCode.WRITE_FAILED)
+        if self.args.discovery == 'server':   # first: every participant is its client
+            argv, env = hosts.discovery_server_argv()
+            self._start(DISCOVERY_SERVER, argv, env=env)
+        self.say(f'scenario {self.sc.name}: n = {self.n}, {self.duration:g} s, run folder '
+                 f'{self.run_dir}')
+        if self.args.record:
+            self.start_recorder()
+        if self.args.foxglove is not None and not self.args.record:
+            # the recorder forwards what it records to the live view; without one, a relay
+            self._start(VIEWER, viewer.relay_argv(os.environ[viewer.SOCKET_ENV]))
+        # the sim first: its start-up (imports, the physics, its writers) is the longest, and
+        # it waits for the agents anyway
+        self._start('sim', sim_argv(self.run_folder))
+        for k in range(1, self.n + 1):
+            self.start_agent(k)
+        monitor = Monitor(self.say, with_clock=bool(self.schedule or self.link_events))
+        try:
+            code = self._watch(monitor)
+        except KeyboardInterrupt:
+            code = ExitCode.INTERRUPTED
+            self._let_the_recorder_reach_the_sim(monitor)
+            self.say('interrupted: stopping every process')
+        finally:
+            arm_exit_deadline(LAUNCHER_EXIT_DEADLINE)
+            monitor.close()
+            self._stop_all()
+            if self.hosts is not None:
+                self.hosts.close()
+            viewer.wait_server()
+        return self._report(code)
+
+    def _watch(self, monitor: Monitor) -> ExitCode:
+        """Until the sim ends or an agent crashes: scheduled failures, start requests and the
+        progress line, at most ten times a second (the monitor shares the sim's cores)."""
+        wall0 = last_move = time.monotonic()
+        last_print = last_status = 0.0
+        dumped = False
+        while True:
+            monitor.spin(0.1)
+            if monitor.sim_time != self.sim_time:
+                last_move = time.monotonic()
+            elif monitor.sim_time > 0 and not dumped and \
+                    time.monotonic() - last_move > STALL_DUMP:
+                dumped = True
+                self.say(f'the sim has not moved for {STALL_DUMP:g} s (t = '
+                         f'{monitor.sim_time:.2f} s): every node writes its stacks to its log')
+                self.dump_stacks()
+            for ev in self.schedule.due(monitor.sim_time):
+                if ev.kind is FailureKind.LOSE:
+                    self.kill_agent(ev.agent, monitor.sim_time)
+                elif not self.alive(f'agent_{ev.agent}'):
+                    self.say(f'restarting agent {ev.agent} at t = {monitor.sim_time:.2f} s')
+                    self.start_agent(ev.agent)
+            while self.link_events and self.link_events[0][0] <= monitor.sim_time + 1e-9:
+                _, k, up = self.link_events.pop(0)
+                self.set_link(k, up, monitor.sim_time)
+            if not self.schedule and not self.link_events:
+                monitor.drop_clock()
+            self._answer_requests()
+            now = time.monotonic()
+            if now - last_print >= self.args.progress_every:
+                last_print = now
+                rtf = monitor.sim_time / max(now - wall0, 1e-9)
+                self.say(f't = {monitor.sim_time:7.2f} / {self.duration:g} s  rtf {rtf:5.2f}'
+                         f'  payload error {monitor.payload_err:6.2f} m  agents live '
+                         f'{self.n - len(monitor.lost)}/{self.n}')
+            if monitor.sim_time != self.sim_time and now - last_status >= 0.5:
+                last_status = now
+                run = self.run_folder
+                self._guarded(run / 'status.json', run.write_status, {
+                    'sim_time': monitor.sim_time, 'agents_live': self.n - len(monitor.lost),
+                    'recorder': self._recorder_status(monitor)})
+                if self.hosts is not None:
+                    self._guarded(run.links, run.add_links, {
+                        't': monitor.sim_time, 'wall': now, 'links': self.hosts.counters()})
+            self.sim_time = monitor.sim_time
+            self.fault = self.fault or self._child_fault() or self._space_fault()
+            if self.fault:
+                self.say(f'{self.fault}: stopping every process at t = {self.sim_time:.2f} s')
+                return ExitCode.WRITE_FAILED
+            sim = self.procs.children['sim']
+            if not sim.alive():
+                return ExitCode.OK if sim.popen.returncode == 0 else ExitCode.SIM_DIED
+            crashed = self._crashed_agent()
+            if crashed:
+                rc = self.procs.children[crashed].popen.returncode
+                self.say(f'{crashed} crashed ({describe_exit(rc)}); see '
+                         f'{self.run_folder.log(crashed)}')
+                return ExitCode.PROCESS_FAILED
+
+    def _recorder_status(self, monitor: Monitor) -> dict | None:
+        """The live recorder's pid and the sim s its bag reaches (-1: nothing of the sim yet);
+        None: no recorder running."""
+        rec = self.procs.children.get(RECORDER)
+        if rec is None or not rec.alive():
+            return None
+        return {'pid': rec.pid, 'reaches': monitor.recorded.get(rec.pid, -1.0)}
+
+    def _let_the_recorder_reach_the_sim(self, monitor: Monitor) -> None:
+        """At a Ctrl-C: a recorder whose bag has nothing of the sim yet (restarted moments
+        before) gets RECORDER_CATCHUP wall s at most to reach it, while everything flies on;
+        a second Ctrl-C stops at once."""
+        rec, sim = self.procs.children.get(RECORDER), self.procs.children['sim']
+
+        def waiting() -> bool:
+            return rec.alive() and sim.alive() and monitor.recorded.get(rec.pid, -1.0) < 0
+
+        if rec is None or not waiting():
+            return
+        self.say(f'interrupted while the recorder (pid {rec.pid}) has not reached the sim: '
+                 f'waiting up to {RECORDER_CATCHUP:g} s for it (Ctrl-C again to stop now)')
+        end = time.monotonic() + RECORDER_CATCHUP
+        try:
+            while waiting() and time.monotonic() < end:
+                monitor.spin(0.1)
+        except KeyboardInterrupt:
+            self.say('stopping now')
+            return
+        reach = monitor.recorded.get(rec.pid, -1.0)
+        self.say(f'the recorder reached the sim (its bag reaches t = {reach:.2f} s)'
+                 if reach >= 0 else 'the recorder did not reach the sim')
+
+    def _crashed_agent(self) -> str | None:
+        """An agent that ended on its own with an error (a signal means someone ended it)."""
+        for name, c in self.procs.children.items():
+            if name.startswith('agent_') and not c.alive() and name not in self.killed_by_us \
+                    and c.popen.returncode > 0:
+                return name
+        return None
+
+    def _answer_requests(self) -> None:
+        """Start requests from scripts/start_agent (and the chaos test): each is answered, a
+        bad one with its reason; none can end the mission."""
+        for name, request in self.run_folder.pending_requests():
+            try:
+                ok, message, pid = self._start_on_request(name)
+            except Exception as exc:  # noqa: BLE001 - a request must never end the mission
+                ok, message, pid = False, f'could not start {name}: {exc}', None
+            self.say(f'start request for {name}: {message}')
+            self._guarded(request, self.run_folder.answer, request, ok, message, pid)
+
+    def _start_on_request(self, name: str) -> tuple[bool, str, int | None]:
+        if name == RECORDER:
+            if not self.args.record:
+                return False, 'this mission does not record (--no-record)', None
+            if self.alive(RECORDER):
+                return False, f'the recorder is running (pid {self.procs.children[name].pid})', \
+                    None
+            pid = self.start_recorder()
+            return True, f'recorder started (pid {pid}), writing ' \
+                f'{self.run_folder.bag(self.recorder_starts - 1).name}', pid
+        k = name[len('agent_'):] if name.startswith('agent_') else ''
+        if not k.isdigit() or not 1 <= int(k) <= self.n:
+            return False, f'no such process {name!r}: agents are agent_1..agent_{self.n}, ' \
+                f'or {RECORDER}', None
+        if self.alive(name):
+            return False, f'{name} is running (pid {self.procs.children[name].pid}); kill it ' \
+                'first', None
+        pid = self.start_agent(int(k))
+        return True, f'{name} started (pid {pid})', pid
+
+
+
+
