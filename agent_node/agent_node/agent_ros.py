@@ -137,7 +137,8 @@ class AgentNode(qos.LeanNode):
         """Before the mission is in: once missions not of this run have come (an intruder's, a
         replayed bag's) and MISSION_RETAKE has passed, make the /mission reader anew. More of
         them than the reader keeps, between two takes, push the sim's out for good; a new
-        reader gets every writer's latched mission again, the sim's among them."""
+        reader gets every writer's latched mission again, the sim's among them.
+        """
         if (self.controller is not None or not self.missions_dropped
                 or time.monotonic() - self.mission_reader_made < MISSION_RETAKE):
             return False
@@ -175,7 +176,8 @@ class AgentNode(qos.LeanNode):
 
     def _await_match(self) -> None:
         """Before the first command: until the cmd publisher matched cmd_subscribers readers
-        (a restarted agent does the same; the sim waits for its first answer)."""
+        (a restarted agent does the same; the sim waits for its first answer).
+        """
         start = time.monotonic()
         while self._pub.get_subscription_count() < self.cmd_subscribers:
             if time.monotonic() - start >= self.match_timeout:
@@ -191,7 +193,8 @@ class AgentNode(qos.LeanNode):
 
     def check_silence(self) -> None:
         """Log once when no state came for STATE_SILENCE (a sim that ended or is gone, or a
-        link that broke), and again when states come back."""
+        link that broke), and again when states come back.
+        """
         quiet = time.monotonic() - self.last_state
         if quiet >= STATE_SILENCE and not self.silent:
             self.silent = True
@@ -215,7 +218,8 @@ class AgentNode(qos.LeanNode):
         """The states that waited (the fast tick path): each checked (what fails is counted as
         dropped), the newest valid one answered. A lost agent's states queue up while the sim
         no longer waits for it: answering them oldest first, it would answer stale ticks for
-        ever; an intruder's message after the sim's must not stand in for it either."""
+        ever; an intruder's message after the sim's must not stand in for it either.
+        """
         newest, again = None, False
         for data, _ in batch:
             msg = self._accept(data)
@@ -231,7 +235,8 @@ class AgentNode(qos.LeanNode):
 
     def _accept(self, data: bytes):
         """The state if it is to be answered; REPEAT if it is the state last taken, sent again;
-        else None (and counted as dropped)."""
+        else None (and counted as dropped).
+        """
         if self.sealer is not None and not self.sealer.genuine(self.state_topic, data):
             self._reject('unauthenticated', 'a state not sealed with the run key')
             return None
@@ -282,7 +287,8 @@ class AgentNode(qos.LeanNode):
 
     def _answer_again(self) -> None:
         """The sim sent the state it waits for again (sim_ros.RESEND): the answer may have been
-        lost (a flooded reader keeps the last 10): the same bytes again, if there was one."""
+        lost (a flooded reader keeps the last 10): the same bytes again, if there was one.
+        """
         if self.answered_tick == self.last_tick:
             self._pub.publish(self.last_cmd)
 
@@ -315,7 +321,8 @@ class AgentNode(qos.LeanNode):
 def run(args=None) -> int:
     """The agent until its mission ends or a signal stops it: 0. Its DDS participant is left
     as it is (``main`` and swarmlift_bringup.by_hand end the process with process.leave); only
-    an error on its way out tears the node down, so that its traceback is printed."""
+    an error on its way out tears the node down, so that its traceback is printed.
+    """
     require_isolated('agent_node')
     prepare_node('agent_node', args)
     dump_stacks_on_signal()

@@ -1,2 +1,3 @@
 """The central physics node: the lock step (sim_ros), its command checks (command_checks)
-and its recorder back-pressure (backpressure)."""
+and its recorder back-pressure (backpressure).
+"""

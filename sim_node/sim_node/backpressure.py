@@ -13,7 +13,8 @@ from collections.abc import Callable
 def effective_lead(lead: float, pacing_periods: list[float]) -> float:
     """The lead actually used: a recorder's bag can only reach the newest message of each topic
     it paces on (/clock, /payload/state), so never wait for more than two periods of the
-    slowest of them, else it never can. 0 stays 0 (never wait)."""
+    slowest of them, else it never can. 0 stays 0 (never wait).
+    """
     return 0.0 if lead <= 0 else max(lead, 2 * max(pacing_periods, default=0.0))
 
 
@@ -47,7 +48,8 @@ class RecorderPacing:
         stopped reporting for ``timeout`` wall s, or whose bag stood still for ``stall`` wall s
         of the sim's waiting on it (it reports, but nothing it takes moves it: a transport
         that no longer delivers), is no longer waited for: a recorder never holds the sim for
-        ever."""
+        ever.
+        """
         for name, (reaches, heard) in list(self.recorders.items()):
             if now - heard > self.timeout:
                 self._drop(name)

@@ -66,7 +66,8 @@ class SenderLock:
     def accept(self, seq: int | None, publishers: Publishers, sealed: bool = False) -> bool:
         """Whether a command (its writer's sequence number) passes the lock. ``sealed``: its
         seal was checked (swarmlift_sandbox.auth), so it is agent K's whoever else publishes: the
-        first sealed writer locks the topic even while other (unsealed) writers are on it."""
+        first sealed writer locks the topic even while other (unsealed) writers are on it.
+        """
         if seq is None:
             return True  # an rmw without sequence numbers: no lock possible
         if not self.locked:
@@ -90,7 +91,8 @@ class Rejections:
     REPORT_EVERY wall seconds (with the count the report stands for), so that a sender's
     rate never becomes event and bag traffic on the tick path.
 
-    ``add`` returns the report due now (count, detail) or None; ``flush`` the ones left."""
+    ``add`` returns the report due now (count, detail) or None; ``flush`` the ones left.
+    """
 
     def __init__(self, report_every: float = REPORT_EVERY) -> None:
         self.report_every = report_every

@@ -1,5 +1,6 @@
 """Publish what observers watch: /clock, /payload/state, the 3D scene, /sim/events,
-/diagnostics; and write the run's files."""
+/diagnostics; and write the run's files.
+"""
 
 from __future__ import annotations
 
@@ -91,7 +92,8 @@ class ObserversMixin:
 
     def _write_outputs(self, traj: dict, summary: metrics.Summary) -> None:
         """Write trajectory.npz and summary.json; a file the disk refuses is not left half
-        written (``write_fault`` says which)."""
+        written (``write_fault`` says which).
+        """
         run_dir = self.cfg.run_dir
         if run_dir is None:
             return

@@ -1,5 +1,6 @@
 """The sim node's settings: its parameters, read once and checked, in one object. Pure (no
-rclpy): sim_ros declares the parameters and builds this from their values."""
+rclpy): sim_ros declares the parameters and builds this from their values.
+"""
 
 from __future__ import annotations
 

@@ -239,7 +239,8 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
         intruder replaying a bag at 1000 states/s pushed agent 2's tick 0 out of its queue,
         and the sim waited its whole startup timeout; a flood of commands can push out the
         answer the same way). An agent that answered the state already sends its answer
-        again; the sim ignores an answer it has taken."""
+        again; the sim ignores an answer it has taken.
+        """
         w = self.world
         for k in np.flatnonzero(~w.lost & (self.answered != w.tick)):
             self.pub_state[k].publish(self.sent[k])
@@ -374,7 +375,8 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
 
     def _await_pace(self, wall0: float) -> None:
         """Lock-step at a capped speed: every answer is in; the next tick goes out no earlier
-        than its sim time allows (late commands of recovering agents are taken meanwhile)."""
+        than its sim time allows (late commands of recovering agents are taken meanwhile).
+        """
         due = wall0 + (self.world.tick + 1) * self.sc.control_period / self.cfg.max_speed
         while (left := due - time.monotonic()) > 0:
             self.command_executor.spin_once(timeout_sec=min(left, WAIT_STEP))
@@ -412,7 +414,8 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
 def run(args=None) -> int:
     """The sim until its mission ends (0) or a signal stops it (130). Its DDS participant is
     left as it is (``main`` and swarmlift_bringup.by_hand end the process with process.leave);
-    only an error on its way out tears the nodes down, so that its traceback is printed."""
+    only an error on its way out tears the nodes down, so that its traceback is printed.
+    """
     require_isolated('sim_node')
     prepare_node('sim_node', args)
     dump_stacks_on_signal()
@@ -443,7 +446,8 @@ def run(args=None) -> int:
 
 def main(args=None) -> NoReturn:
     """The sim_node executable: ``run``, then the process ends with its code
-    (process.leave)."""
+    (process.leave).
+    """
     leave(run(args))
 
 

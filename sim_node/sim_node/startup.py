@@ -18,7 +18,8 @@ class StartupMixin:
         """Whether a recorder subscribes to every topic and each of the sim's writers has
         matched every reader the graph shows on it (the graph shows a reader before the
         writer has matched it, and a writer sends a volatile reader nothing from before).
-        The agents' writers are the agents' to match (agent_node's cmd_subscribers)."""
+        The agents' writers are the agents' to match (agent_node's cmd_subscribers).
+        """
         for pub in (self.pub_clock, self.pub_mission, self.pub_payload, self.pub_events,
                     self.pub_diag, *self.pub_state):
             readers = self.get_subscriptions_info_by_topic(pub.topic_name)
@@ -71,7 +72,8 @@ class StartupMixin:
     def await_acks(self, budget: float) -> None:
         """Until every reader of every topic has acknowledged what the sim sent (``budget``
         wall s at most in all): a writer that goes away takes with it what a slow reader (a
-        recorder on a busy machine) has not acknowledged yet."""
+        recorder on a busy machine) has not acknowledged yet.
+        """
         deadline = time.monotonic() + budget
         for pub in (*self.pub_state, self.pub_clock, self.pub_payload, self.pub_events,
                     self.pub_diag, self.pub_markers, self.pub_mission):

@@ -12,14 +12,15 @@ import numpy as np
 
 
 def normal_of(azimuth: float, elevation: float) -> np.ndarray:
-    """n' of Eq. 42: the unit vector at ``azimuth`` and ``elevation`` (rad)."""
+    """N' of Eq. 42: the unit vector at ``azimuth`` and ``elevation`` (rad)."""
     c = math.cos(elevation)
     return np.array([c * math.cos(azimuth), c * math.sin(azimuth), math.sin(elevation)])
 
 
 def angles(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Azimuth and elevation (rad) of the body z axis of R (..., 3, 3), body to world; floats
-    for a single R."""
+    for a single R.
+    """
     bz = R[..., :, 2]
     az = np.arctan2(bz[..., 1], bz[..., 0])
     el = np.arctan2(bz[..., 2], np.hypot(bz[..., 0], bz[..., 1]))

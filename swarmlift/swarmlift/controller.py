@@ -90,7 +90,8 @@ class ControlParams:
 @dataclass(frozen=True)
 class Mission:
     """What every agent is told: goal r_g (m), desired azimuth and elevation (rad) of the
-    normal of the anchor plane, swarm size n, start time (s) and p(start) (m)."""
+    normal of the anchor plane, swarm size n, start time (s) and p(start) (m).
+    """
 
     goal: np.ndarray
     azimuth: float
@@ -113,7 +114,7 @@ class Mission:
 
     @property
     def normal(self) -> np.ndarray:
-        """n' of Eq. 42."""
+        """N' of Eq. 42."""
         return normal_of(self.azimuth, self.elevation)
 
 
@@ -126,14 +127,15 @@ def transport_field(rho: float | np.ndarray, beta: float) -> float | np.ndarray:
 
 def _transport(rho: float, beta: float, a: float) -> tuple[float, float]:
     """f_xy and d f_xy / d rho at rho, with a = (1 + e^beta)^2; each exponential once (the
-    same arithmetic as transport_field)."""
+    same arithmetic as transport_field).
+    """
     em, ep = math.exp(beta - rho), math.exp(beta + rho)
     d = (1.0 + em) * (1.0 + ep)
     return 1.0 - a / d, a * (ep - em) / (d * d)
 
 
 def transport_field_slope(rho: float, beta: float) -> float:
-    """d f_xy / d rho."""
+    """D f_xy / d rho."""
     return _transport(rho, beta, (1.0 + math.exp(beta)) ** 2)[1]
 
 
@@ -263,7 +265,8 @@ class AgentController:
                ) -> tuple[float, float, float]:
         """u_k (x, y, z), N, world frame, for tick time t (s), own position r (m) and velocity
         v (m/s), neighbour positions (k, 3) and obstacle points (m, 3) as sensed (arrays or
-        sequences of rows)."""
+        sequences of rows).
+        """
         try:
             rx, ry, rz = float(r[0]), float(r[1]), float(r[2])
             vx, vy, vz = float(v[0]), float(v[1]), float(v[2])

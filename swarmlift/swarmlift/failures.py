@@ -35,7 +35,8 @@ class FailureSchedule:
     runner and the launcher: ``due(t)`` pops every event at or before sim time t.
 
     ``failures`` are the scenario's (validated: one agent's intervals never overlap); ``extra``
-    adds events of the launcher's command line."""
+    adds events of the launcher's command line.
+    """
 
     TOLERANCE = 1e-9  # s: an event at t is due at the tick of time t despite rounding
 

@@ -105,7 +105,8 @@ def read_yaml(path: str | os.PathLike, what: str = 'YAML file', limit: int = MAX
 
 def open_files_problem(need: int = OPEN_FILES) -> str | None:
     """Raise this process's open-file limit to ``need`` if it is lower and the hard limit
-    allows (its children inherit it); return why not, or None."""
+    allows (its children inherit it); return why not, or None.
+    """
     soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
     if soft == resource.RLIM_INFINITY or soft >= need:
         return None
@@ -125,7 +126,8 @@ def disk_fault(exc: BaseException) -> bool:
 
 def free_bytes(path: str | os.PathLike) -> int:
     """Return the bytes an unprivileged writer may still put on the filesystem of ``path``
-    (of its nearest existing folder); -1 when that cannot be read."""
+    (of its nearest existing folder); -1 when that cannot be read.
+    """
     where = pathlib.Path(path).absolute()
     where = next((a for a in (where, *where.parents) if a.exists()), where)
     try:
@@ -171,7 +173,8 @@ def write_atomic(path: str | os.PathLike, text: str) -> None:
 
 def _overwrite(path: pathlib.Path, text: str) -> bool:
     """Write ``text`` over the existing file in place, padded to its length; False when it
-    does not fit or cannot be written."""
+    does not fit or cannot be written.
+    """
     data = text.encode()
     try:
         fd = os.open(path, os.O_WRONLY)
@@ -232,7 +235,8 @@ def make_folder(path: str | os.PathLike) -> pathlib.Path:
 
 class Reserve:
     """Space held on a filesystem in a hidden file, freed when the disk is full so that a
-    writer can still finish (a bag's last chunk and summary, a run's last records)."""
+    writer can still finish (a bag's last chunk and summary, a run's last records).
+    """
 
     def __init__(self, path: str | os.PathLike, size: int) -> None:
         self.path = pathlib.Path(path)
@@ -273,7 +277,8 @@ def _allocate(fd: int, size: int) -> None:
 class ReservedFile:
     """A binary output file that keeps a :class:`Reserve` beside it: the first write that
     finds the disk full frees the reserve and is tried again, so the writer can close what it
-    began; ``fault`` then holds the one-line reason, and the writer is to stop."""
+    began; ``fault`` then holds the one-line reason, and the writer is to stop.
+    """
 
     def __init__(self, path: str | os.PathLike, reserve: int, exclusive: bool = True) -> None:
         self.path = pathlib.Path(path)
@@ -315,7 +320,8 @@ class ReservedFile:
 
 class LossyStream:
     """A text stream (a node's stdout or stderr, its log file) that drops what a full or
-    read-only disk refuses instead of raising: a lost log line must not end a node."""
+    read-only disk refuses instead of raising: a lost log line must not end a node.
+    """
 
     def __init__(self, stream) -> None:
         self._stream = stream

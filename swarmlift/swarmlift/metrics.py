@@ -1,5 +1,6 @@
 """The run summary of a mission, computed from a trajectory (swarmlift.trajectory) alone: the
-same function serves the in-process runner, the sim node and a bag. Never imports rclpy."""
+same function serves the in-process runner, the sim node and a bag. Never imports rclpy.
+"""
 
 from __future__ import annotations
 
@@ -56,7 +57,8 @@ class Summary:
 def cylinder_distance(points: np.ndarray, r_P: np.ndarray, R: np.ndarray, radius: float,
                       length: float) -> np.ndarray:
     """Distance (m) of world points (..., 3) to a solid cylinder along body z, centred at the
-    CoM; 0 inside. r_P (3,), R (3, 3)."""
+    CoM; 0 inside. r_P (3,), R (3, 3).
+    """
     q = (points - r_P) @ R
     dr = np.maximum(np.hypot(q[..., 0], q[..., 1]) - radius, 0.0)
     dh = np.maximum(np.abs(q[..., 2]) - length / 2, 0.0)
@@ -84,7 +86,8 @@ def _settle_time(t: np.ndarray, err: np.ndarray, tol: float) -> float:
 def summarize_run(sc, traj: dict, commands_rejected: int = 0,
                   real_time_factor: float = math.nan) -> Summary:
     """The summary of a run of scenario ``sc`` (a swarmlift.scenario.Scenario): the one call
-    of the in-process runner, the sim node and a bag's summary."""
+    of the in-process runner, the sim node and a bag's summary.
+    """
     return summarize(traj, sc.mission.goal, sc.mission.azimuth, sc.mission.elevation,
                      sc.obstacles, sc.payload_radius, sc.payload_length,
                      commands_rejected=commands_rejected, real_time_factor=real_time_factor)

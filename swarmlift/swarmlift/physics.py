@@ -265,8 +265,9 @@ def _orthonormalize(R):
 
 @numba.njit(cache=True)
 def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tensions):
-    """nsteps of semi-implicit Euler: velocities from accelerations at the current state, then
-    positions from the new velocities, attitude by the exact rotation of the new body rate."""
+    """Nsteps of semi-implicit Euler: velocities from accelerations at the current state, then
+    positions from the new velocities, attitude by the exact rotation of the new body rate.
+    """
     n = int(prm[0])
     tn = int(prm[1])
     o_va, o_s, o_sd, size = _offsets(n, tn)
@@ -301,7 +302,8 @@ def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tens
 @numba.njit(cache=True)
 def _all_finite(a):  # pragma: no cover - compiled
     """Whether every element of ``a`` is finite (np.all(np.isfinite(a)) without temporaries:
-    the sim asks it twice a control period)."""
+    the sim asks it twice a control period).
+    """
     for v in a.flat:
         if not np.isfinite(v):
             return False
@@ -312,7 +314,8 @@ def _all_finite(a):  # pragma: no cover - compiled
 
 class KernelConstants(NamedTuple):
     """What the compiled kernels take of a Model besides the state: packed parameters
-    (PhysicsParams.packed), anchors (n, 3) m body, inertia and its inverse (3, 3)."""
+    (PhysicsParams.packed), anchors (n, 3) m body, inertia and its inverse (3, 3).
+    """
 
     prm: np.ndarray
     anchors: np.ndarray
@@ -334,7 +337,7 @@ class Model:
         self._zero_u = np.zeros((params.n, 3))
 
     def check_u(self, u: np.ndarray | None) -> np.ndarray:
-        """u (n, 3) N as the kernels take it (contiguous float64); None: zero input."""
+        """U (n, 3) N as the kernels take it (contiguous float64); None: zero input."""
         if u is None:
             return self._zero_u
         u = np.ascontiguousarray(u, dtype=np.float64)
@@ -347,7 +350,8 @@ class Model:
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray | None = None,
             f_ext: np.ndarray | Callable[[float], np.ndarray] | None = None) -> np.ndarray:
         """dx/dt at time t (s) for inputs u (n, 3) N and external payload force f_ext (3,) N
-        (or a function of t). Usable as ``solve_ivp(lambda t, x: model.rhs(t, x, u), ...)``."""
+        (or a function of t). Usable as ``solve_ivp(lambda t, x: model.rhs(t, x, u), ...)``.
+        """
         fe = np.zeros(3) if f_ext is None else np.asarray(
             f_ext(t) if callable(f_ext) else f_ext, dtype=np.float64)
         out = np.zeros_like(x)
@@ -383,7 +387,8 @@ class Model:
 
     def hover_state(self, r_P: np.ndarray = (0.0, 0.0, 0.0)) -> np.ndarray:
         """The static equilibrium under u_k = u_hover z: payload level at rest at r_P, cables
-        vertical over their anchors, each segment at its static tension m_P g / n + j m_t g."""
+        vertical over their anchors, each segment at its static tension m_P g / n + j m_t g.
+        """
         p = self.params
         x = self.layout.zeros()
         st = self.layout.view(x)

@@ -80,7 +80,8 @@ class Wind:
 
 class _UniqueKeyLoader(yaml.SafeLoader):
     """YAML's safe loader, but a key given twice in one mapping is an error (plain YAML keeps
-    the last value silently)."""
+    the last value silently).
+    """
 
 
 def _unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False):
@@ -168,7 +169,8 @@ def _merge(base: dict, over: dict) -> dict:
 def read_raw(path: str | pathlib.Path, _seen: tuple = (),
              bases: tuple[pathlib.Path, ...] = ()) -> dict:
     """The merged mapping of a scenario file. ``extends`` names a file relative to it, or a
-    scenario in one of ``bases`` by name (swarmlift_ros.scenarios passes the shipped ones)."""
+    scenario in one of ``bases`` by name (swarmlift_ros.scenarios passes the shipped ones).
+    """
     path = resolve(path)
     if path in _seen:
         raise ScenarioError(str(path), [f'extends: cycle through {path.name}'])
@@ -267,7 +269,8 @@ def _check(where: str, kind: tuple, value, errors: list[str]):
 
 def _overlapping_failures(fails: list) -> list[str]:
     """One agent's failure intervals [at, restart_at) must not overlap: while it is lost it
-    cannot be lost again, and a later entry must not undo an earlier permanent loss."""
+    cannot be lost again, and a later entry must not undo an earlier permanent loss.
+    """
     spans: dict[int, list[tuple[float, float, int]]] = {}
     for i, f in enumerate(fails):
         if not isinstance(f, dict) or _num(f.get('at')) is None or \

@@ -49,7 +49,8 @@ def sense(r_a: np.ndarray, obstacles: np.ndarray, sensing_radius: float,
     """Who sees whom. ``r_a`` (n, 3) agent positions, m; ``obstacles`` (m, 3) points, m.
 
     Compiled (the sim runs it every control tick on its critical path); the rule is the
-    3D distance ``<=`` the radius, checked against a plain numpy version in the tests."""
+    3D distance ``<=`` the radius, checked against a plain numpy version in the tests.
+    """
     r_a = np.ascontiguousarray(r_a, dtype=np.float64)
     obstacles = np.ascontiguousarray(obstacles, dtype=np.float64).reshape(-1, 3)
     return Sensed(_rows(r_a, r_a, sensing_radius, True),

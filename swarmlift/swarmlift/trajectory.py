@@ -19,7 +19,8 @@ KEYS = ('t', 'r_P', 'R', 'w', 'r_a', 'nodes', 'p', 'tensions', 'lost')
 def first_live(lost: np.ndarray, values, default):
     """values[k] of the first agent k that is not lost (the one whose p(t) a trajectory
     holds), or ``default`` when every agent is lost. ``values`` may be a sequence or a
-    mapping of agent index to value (agents missing from it count as unknown)."""
+    mapping of agent index to value (agents missing from it count as unknown).
+    """
     for k in np.flatnonzero(~np.asarray(lost)):
         if not isinstance(values, dict) or int(k) in values:
             return values[int(k)]
@@ -31,7 +32,8 @@ class TrajectoryLog:
     sim node alike.
 
     ``add`` keeps copies of the raw state (the sim calls it between the last answer of a tick
-    and the next states, on its critical path); ``arrays`` derives the named parts."""
+    and the next states, on its critical path); ``arrays`` derives the named parts.
+    """
 
     def __init__(self) -> None:
         self._model = None
@@ -63,7 +65,8 @@ class TrajectoryLog:
 
 def save(path: str | pathlib.Path, traj: dict, sc) -> None:
     """A trajectory and its mission (goal, commanded angles, obstacles, scenario name) as
-    ``.npz``; ``sc`` is the swarmlift.scenario.Scenario it ran."""
+    ``.npz``; ``sc`` is the swarmlift.scenario.Scenario it ran.
+    """
     np.savez_compressed(path, **traj, goal=sc.mission.goal, azimuth=sc.mission.azimuth,
                         elevation=sc.mission.elevation, obstacles=sc.obstacles,
                         scenario=sc.name)
@@ -71,7 +74,8 @@ def save(path: str | pathlib.Path, traj: dict, sc) -> None:
 
 def load(path: str | pathlib.Path) -> tuple[dict, dict]:
     """(trajectory, mission info: goal, azimuth, elevation, obstacles, title) of a file that
-    ``save`` wrote."""
+    ``save`` wrote.
+    """
     data = np.load(path, allow_pickle=False)
     traj = {k: data[k] for k in data.files if k in KEYS}
     info = {'goal': data['goal'], 'azimuth': float(data['azimuth']),

@@ -42,7 +42,8 @@ class World:
     def step(self, u: np.ndarray) -> None:
         """One control period with u (n, 3) held. A lost agent's vehicle gets no control: it
         holds the input it last had for the scenario's ``lost_hold`` s (its failsafe), then
-        zero."""
+        zero.
+        """
         if self.lost.any():
             since = self.lost_since
             since[self.lost & np.isnan(since)] = self.t

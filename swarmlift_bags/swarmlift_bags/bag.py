@@ -54,7 +54,8 @@ class UnfinishedBag(ValueError):
 
 class DamagedBag(ValueError):
     """A bag that ends as a finished one but whose records do not read (two writers on one
-    file, a disk error): what the mcap reader said, with the file's name."""
+    file, a disk error): what the mcap reader said, with the file's name.
+    """
 
     def __init__(self, path, exc: Exception) -> None:
         super().__init__(f'{path}: a damaged MCAP file, its records do not read ({exc})')
@@ -63,7 +64,8 @@ class DamagedBag(ValueError):
 @contextlib.contextmanager
 def reading(path: str | pathlib.Path):
     """A context in which what reading a damaged file raises (the mcap reader's errors, bytes
-    that are not the text or the layout a record says) becomes a DamagedBag naming ``path``."""
+    that are not the text or the layout a record says) becomes a DamagedBag naming ``path``.
+    """
     try:
         yield
     except (McapError, CRCValidationError, UnicodeDecodeError, struct.error, EOFError,
@@ -73,7 +75,8 @@ def reading(path: str | pathlib.Path):
 
 def open_reader(f: IO[bytes], decoder_factories=()):
     """The mcap reader of every tool here: it checks each chunk's CRC as it reads it, so a
-    damaged chunk is an error (under ``reading``, a DamagedBag), not garbage messages."""
+    damaged chunk is an error (under ``reading``, a DamagedBag), not garbage messages.
+    """
     return make_reader(f, validate_crcs=True, decoder_factories=decoder_factories)
 
 
@@ -86,7 +89,8 @@ class NotABag(ValueError):
 
 def begins_as_mcap(path: str | pathlib.Path) -> bool:
     """Whether a file begins with the MCAP magic, or with as much of it as was written (a
-    recorder killed before its first write leaves an empty file: a bag with nothing in it)."""
+    recorder killed before its first write leaves an empty file: a bag with nothing in it).
+    """
     with open(path, 'rb') as f:
         return MAGIC.startswith(f.read(len(MAGIC)))
 
@@ -111,7 +115,8 @@ def is_finished(path: str | pathlib.Path) -> bool:
 def bag_path(path: str | pathlib.Path) -> pathlib.Path:
     """Return the bag ``path`` names: the file itself, or a folder's bag (the one its
     metadata.yaml lists, else its run.mcap), as ``ros2 bag`` takes a bag folder. Raise
-    FileNotFoundError or NotABag naming the problem."""
+    FileNotFoundError or NotABag naming the problem.
+    """
     p = pathlib.Path(path)
     if p.is_dir():
         listed = _bag_files(p / METADATA_FILE) or []
@@ -170,7 +175,8 @@ class TopicInfo:
 @dataclass
 class BagWriter:
     """Writes one MCAP file in rosbag2's layout. ``flush()`` closes the chunk in progress, so a
-    SIGKILL loses at most what came after the last flush."""
+    SIGKILL loses at most what came after the last flush.
+    """
 
     path: pathlib.Path
     compression: str = 'zstd'  # 'zstd' or 'none'
@@ -300,7 +306,8 @@ def read_metadata(path: str | pathlib.Path) -> dict:
 
 def custom_data(path: str | pathlib.Path) -> dict:
     """The bag's custom_data: from its rosbag2 metadata, else its early ``swarmlift`` record
-    (a bag recovered from one never finished, or written by an older recorder)."""
+    (a bag recovered from one never finished, or written by an older recorder).
+    """
     meta = read_metadata(path)
     custom = meta.get('rosbag2_bagfile_information', {}).get('custom_data') or {}
     if custom:
@@ -316,7 +323,8 @@ def recover(src: str | pathlib.Path, dst: str | pathlib.Path,
             folder_metadata: bool | None = None) -> dict[str, int]:
     """Copy every complete message of a truncated (never finished) MCAP file into a new,
     finished and indexed one (``folder_metadata`` as BagWriter's). Returns message counts per
-    topic. Raises FileNotFoundError, NotABag, or ValueError when ``dst`` is ``src``."""
+    topic. Raises FileNotFoundError, NotABag, or ValueError when ``dst`` is ``src``.
+    """
     from mcap.records import Channel, Message, Metadata, Schema
     src, dst = pathlib.Path(src), pathlib.Path(dst)
     if not src.is_file():

@@ -85,7 +85,8 @@ BASE_TOPICS = {
 
 def paces_the_sim(topic: str) -> bool:
     """Topics the sim itself sends every tick (/clock: at a steady rate), lost agents or not:
-    the recorder's progress is the oldest of their newest stamps."""
+    the recorder's progress is the oldest of their newest stamps.
+    """
     return topic in ('/clock', '/payload/state') or (
         topic.startswith('/agent_') and topic.endswith('/state'))
 
@@ -164,7 +165,8 @@ class Recorder(Node):
 
     def spin_once(self, timeout: float) -> None:
         """Run the periodic work that is due, then wait at most ``timeout`` wall s (less when
-        periodic work comes due sooner) and take every message that waits."""
+        periodic work comes due sooner) and take every message that waits.
+        """
         now = time.monotonic()
         for entry in self.periodic:
             if now >= entry[2]:
@@ -271,7 +273,8 @@ class Recorder(Node):
 def out_problem(out: pathlib.Path) -> str | None:
     """What keeps ``out`` from being a new bag (None: nothing). An
     existing file is refused, as ``ros2 bag record`` refuses an existing output: a second
-    writer on a bag, the mission's own say, damages it."""
+    writer on a bag, the mission's own say, damages it.
+    """
     if out.exists():
         return f'--out {out}: exists already (a bag? a second writer damages it); give a ' \
             'new file'
@@ -399,7 +402,8 @@ def record(argv: list[str] | None = None) -> int:
 
 def drain(node: Recorder) -> None:
     """Take what is still queued: until 0.3 s without a message of the swarm's (the
-    recorders' own reports on /diagnostics never stop), DRAIN_MAX at most."""
+    recorders' own reports on /diagnostics never stop), DRAIN_MAX at most.
+    """
     quiet_since = start = time.monotonic()
     while time.monotonic() - quiet_since < 0.3 and time.monotonic() - start < DRAIN_MAX:
         before = node.received_swarm
@@ -421,7 +425,8 @@ def finish(bag: BagWriter) -> bool:
 
 def main(argv: list[str] | None = None) -> NoReturn:
     """The recorder executable: ``record``, then the process ends without tearing its DDS
-    participant down (process.leave; the bag is finished by then)."""
+    participant down (process.leave; the bag is finished by then).
+    """
     leave(record(argv))
 
 

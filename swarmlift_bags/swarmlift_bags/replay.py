@@ -64,7 +64,8 @@ def qos_of(profiles: list[dict]) -> QoSProfile:
 
 def wait_for_subscribers(node, pubs: dict, n: int, timeout: float) -> list[str]:
     """Wait until every publisher matched n subscribers (n = 0: until any has one, at most
-    ``timeout`` s, never an error). Returns the topics still short of n."""
+    ``timeout`` s, never an error). Returns the topics still short of n.
+    """
     deadline = time.monotonic() + timeout
 
     def short() -> list[str]:

@@ -41,7 +41,8 @@ def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, 
     """(trajectory, info) of a recorded run, sampled at the scenario's output rate (or every
     ``every`` ticks); info has goal, azimuth, elevation, obstacles, title, rejected, rtf,
     scenario. A bag that holds no whole output period (a recorder killed soon after it
-    started) is sampled at every tick it holds."""
+    started) is sampled at every tick it holds.
+    """
     sc = bag_scenario(path)
     n, tn = sc.physics.n, sc.physics.t_n
     every = sc.every(sc.output_rate) if every is None else every

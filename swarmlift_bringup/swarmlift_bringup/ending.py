@@ -68,7 +68,8 @@ class EndingMixin:
 
     def _check_bags(self) -> bool:
         """Say what each bag of the run is; recover the ones never finished. True when every
-        bag was finished by its recorder."""
+        bag was finished by its recorder.
+        """
         from swarmlift_bags.bag import is_finished, recover
         all_finished = True
         for bag in self.run_folder.bags():

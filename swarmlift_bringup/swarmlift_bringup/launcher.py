@@ -170,7 +170,8 @@ def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
 
 def space_warning(args: argparse.Namespace, sc: Scenario) -> str | None:
     """A warning when the bag of the whole mission will not fit where it goes (the mission
-    then stops when the disk is full)."""
+    then stops when the disk is full).
+    """
     if not args.record:
         return None
     duration = sc.duration if args.duration is None else args.duration
@@ -222,7 +223,8 @@ def main(argv: list[str] | None = None) -> int:
 def isolate(own_namespace: bool) -> None:
     """Return once this process runs isolated, re-executing it into a namespace if need be:
     a fresh one of its own (--hosts, whose switch and hosts are made there), else the
-    scripts/rosnet network when one is up."""
+    scripts/rosnet network when one is up.
+    """
     if own_namespace and os.environ.pop(OWN_NAMESPACE, '') != '1':
         isolation.exec_isolated(sys.orig_argv, extra_env={OWN_NAMESPACE: '1'})
     isolation.ensure_isolated()   # isolated already with --hosts: Ctrl-C made to work

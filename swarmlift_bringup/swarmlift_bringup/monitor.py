@@ -13,7 +13,8 @@ MONITOR_DRAIN = 200
 
 class Monitor:
     """The launcher's ROS node: sim time and payload error from the sim's status, losses and
-    recoveries from its events; ``/clock`` only while a scheduled kill or restart waits."""
+    recoveries from its events; ``/clock`` only while a scheduled kill or restart waits.
+    """
 
     def __init__(self, say, with_clock: bool) -> None:
         import rclpy
@@ -52,7 +53,8 @@ class Monitor:
         """Handles what comes within ``timeout`` s, then all that is already waiting (at most
         MONITOR_DRAIN messages). One message a call let a starved launcher's sim time fall
         behind the sim by its /clock queue (qos.CLOCK keeps 10, a second of sim time): a
-        scheduled kill came late, and the link counters were stamped with a stale time."""
+        scheduled kill came late, and the link counters were stamped with a stale time.
+        """
         self._handled = 0
         interruptible(lambda: self.executor.spin_once(timeout_sec=timeout))
         idle = 0   # rclpy's executor returns empty-handed every other call while work waits

@@ -1,5 +1,6 @@
 """The parameter files of the nodes, made from a scenario: one home for the launcher and the
-node scripts (scripts/sim_node, scripts/agent_node). This module does not import rclpy."""
+node scripts (scripts/sim_node, scripts/agent_node). This module does not import rclpy.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ def agent_params(sc: Scenario, k: int, cmd_subscribers: int = 1, auth_key_file: 
                  tick_path: str = 'fast', scheduling: str = 'normal') -> dict:
     """The params file of agent k (1-based): the scenario's law, nothing about the payload's
     state, and the run's key file (its path; '': unsealed). Floats are written with repr, so
-    they load back bit for bit."""
+    they load back bit for bit.
+    """
     c = sc.control
     prm = {'use_sim_time': True, 'agent_id': k, 'control_period': sc.control_period,
            'cmd_subscribers': cmd_subscribers, 'auth_key_file': str(auth_key_file),

@@ -1,5 +1,6 @@
 """The processes of a mission: their names, their command lines from the run folder, how long
-each has to stop, and what an exit code says."""
+each has to stop, and what an exit code says.
+"""
 
 from __future__ import annotations
 

@@ -27,7 +27,8 @@ class RunFilesMixin:
     # --- files and processes -----------------------------------------------------------------
     def _unmake_folder(self) -> None:
         """Remove what the launcher wrote of a run that never started (its folder was new or
-        empty: new_folder_problem)."""
+        empty: new_folder_problem).
+        """
         with contextlib.suppress(OSError):
             if self.made_folder:
                 shutil.rmtree(self.run_dir)
@@ -59,7 +60,8 @@ class RunFilesMixin:
 
     def _key_file(self) -> str:
         """The run's key file: the operator's (--auth-key), else a new secret in the run
-        folder (mode 600); '' with --no-auth."""
+        folder (mode 600); '' with --no-auth.
+        """
         if not self.args.auth:
             return ''
         if self.args.auth_key:
@@ -72,7 +74,8 @@ class RunFilesMixin:
 
     def _guarded(self, path, write, *args) -> bool:
         """Run ``write(*args)`` (of ``path``); a disk that refuses it becomes ``self.fault``,
-        which stops the mission, instead of a traceback. Returns whether it was written."""
+        which stops the mission, instead of a traceback. Returns whether it was written.
+        """
         try:
             write(*args)
             return True

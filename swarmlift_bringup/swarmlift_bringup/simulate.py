@@ -1,6 +1,6 @@
 """Run the in-process reference run of a scenario from the command line (no ROS).
 
-    scripts/simulate SCENARIO [--out run.npz] [--duration S] [--quiet]
+scripts/simulate SCENARIO [--out run.npz] [--duration S] [--quiet]
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
 """Supervise a mission: start its processes, act on its schedule and requests, watch for
-faults, stop everything, and report."""
+faults, stop everything, and report.
+"""
 
 from __future__ import annotations
 
@@ -183,7 +184,8 @@ class Launcher:
 
     def _watch(self, monitor: Monitor) -> ExitCode:
         """Until the sim ends or an agent crashes: scheduled failures, start requests and the
-        progress line, at most ten times a second (the monitor shares the sim's cores)."""
+        progress line, at most ten times a second (the monitor shares the sim's cores).
+        """
         wall0 = last_move = time.monotonic()
         last_print = last_status = 0.0
         dumped = False
@@ -242,7 +244,8 @@ class Launcher:
 
     def _recorder_status(self, monitor: Monitor) -> dict | None:
         """The live recorder's pid and the sim s its bag reaches (-1: nothing of the sim yet);
-        None: no recorder running."""
+        None: no recorder running.
+        """
         rec = self.procs.children.get(RECORDER)
         if rec is None or not rec.alive():
             return None
@@ -251,7 +254,8 @@ class Launcher:
     def _let_the_recorder_reach_the_sim(self, monitor: Monitor) -> None:
         """At a Ctrl-C: a recorder whose bag has nothing of the sim yet (restarted moments
         before) gets RECORDER_CATCHUP wall s at most to reach it, while everything flies on;
-        a second Ctrl-C stops at once."""
+        a second Ctrl-C stops at once.
+        """
         rec, sim = self.procs.children.get(RECORDER), self.procs.children['sim']
 
         def waiting() -> bool:
@@ -282,7 +286,8 @@ class Launcher:
 
     def _answer_requests(self) -> None:
         """Start requests from scripts/start_agent (and the chaos test): each is answered, a
-        bad one with its reason; none can end the mission."""
+        bad one with its reason; none can end the mission.
+        """
         for name, request in self.run_folder.pending_requests():
             try:
                 ok, message, pid = self._start_on_request(name)

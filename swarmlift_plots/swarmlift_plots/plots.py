@@ -1,10 +1,10 @@
 """The paper's figures from a trajectory (swarmlift.trajectory), as PNG files.
 
-    payload_trajectory.png  payload CoM path in 3D with x-y, y-z and x-z projections (Fig. 19)
-    swarm_trajectory.png    every agent's path, same views (Fig. 20)
-    attitude.png            azimuth and elevation of the payload vs time (Fig. 21)
-    angular_velocity.png    payload body rates vs time (Fig. 22)
-    cable_tensions.png      tension of each cable at its anchor vs time
+payload_trajectory.png  payload CoM path in 3D with x-y, y-z and x-z projections (Fig. 19)
+swarm_trajectory.png    every agent's path, same views (Fig. 20)
+attitude.png            azimuth and elevation of the payload vs time (Fig. 21)
+angular_velocity.png    payload body rates vs time (Fig. 22)
+cable_tensions.png      tension of each cable at its anchor vs time
 """
 
 from __future__ import annotations

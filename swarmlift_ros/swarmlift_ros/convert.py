@@ -23,7 +23,8 @@ FRAME = 'world'
 
 def message_class(type_name: str):
     """The Python class of a ROS message type ``pkg/msg/Type`` (rosidl_runtime_py, which has
-    ``get_message`` for this, is not among the PyPI wheels)."""
+    ``get_message`` for this, is not among the PyPI wheels).
+    """
     pkg, sub, name = type_name.split('/')
     return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
 
@@ -78,7 +79,8 @@ class AgentStates:
              neighbours: list[list[int]], obstacles: list[list[int]]):
         """The messages of one tick, agent 1 first: ``neighbours[k]``, ``obstacles[k]`` index
         lists (swarmlift.sensing.Sensed). A generator: each message is filled as it is asked
-        for, so the sim sends the first before it fills the others."""
+        for, so the sim sends the first before it fills the others.
+        """
         stamp = to_time(t)
         tick = int(tick)
         r, v = r_a.tolist(), v_a.tolist()
@@ -102,7 +104,8 @@ class AgentStates:
 
 def agent_state_values(msg: AgentState):
     """(t, r, v, neighbour positions, obstacle points) of an AgentState as plain floats:
-    r, v 3-tuples, the others lists of 3-tuples (what AgentController.update takes)."""
+    r, v 3-tuples, the others lists of 3-tuples (what AgentController.update takes).
+    """
     p, q = msg.position, msg.velocity
     nb = [(m.position.x, m.position.y, m.position.z) for m in msg.neighbours]
     ob = [(o.x, o.y, o.z) for o in msg.obstacles]
@@ -130,7 +133,8 @@ def payload_values(r_P, R, mission: Mission | None = None) -> tuple:
     """What a PayloadState says beyond the raw state: the attitude as a quaternion (x, y, z,
     w), the azimuth and elevation of the body z axis, and with the mission the distance from
     the goal and the commanded azimuth and elevation (0 without): the one home of these for
-    ``payload_state`` and swarmlift_ros.wire's encoder."""
+    ``payload_state`` and swarmlift_ros.wire's encoder.
+    """
     bz = R[:, 2]
     azimuth = float(math.atan2(bz[1], bz[0]))
     elevation = float(math.atan2(bz[2], math.hypot(bz[0], bz[1])))
@@ -145,7 +149,8 @@ def payload_values(r_P, R, mission: Mission | None = None) -> tuple:
 def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
                   mission: Mission | None = None) -> PayloadState:
     """The payload's state message; with the mission, its distance from the goal and the
-    commanded azimuth and elevation beside the actual ones (what a plot compares)."""
+    commanded azimuth and elevation beside the actual ones (what a plot compares).
+    """
     msg = PayloadState()
     msg.header.stamp = to_time(t)
     msg.header.frame_id = FRAME

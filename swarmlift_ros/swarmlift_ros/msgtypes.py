@@ -55,7 +55,8 @@ def stamp_offset(type_name: str) -> int | None:
     """Where the time a message of this type starts with is, in its CDR bytes: 4 (after the
     encapsulation) when its first field is a std_msgs/Header or a builtin_interfaces/Time
     (rosgraph_msgs/Clock); 8 when its first field is a sequence of such messages
-    (visualization_msgs/MarkerArray: the first marker's stamp, when there is one); else None."""
+    (visualization_msgs/MarkerArray: the first marker's stamp, when there is one); else None.
+    """
     pkg, _, _ = _split(type_name)
     for line in _msg_file(type_name).read_text().splitlines():
         line = line.split('#', 1)[0].strip()
@@ -75,7 +76,8 @@ def stamp_offset(type_name: str) -> int | None:
 def leading_stamp_ns(cdr: bytes, offset: int = 4) -> int:
     """The time (ns) at ``offset`` of a serialized message (``stamp_offset``; CDR: int32 sec,
     uint32 nanosec in the byte order the encapsulation names); 0 when the message is too short
-    (an empty sequence)."""
+    (an empty sequence).
+    """
     if len(cdr) < offset + 8:
         return 0
     order = '<' if cdr[1] & 1 else '>'

@@ -81,7 +81,8 @@ def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
     Fast DDS's ``set_listener`` in ``destroy_node`` waiting on a mutex held by one of its
     threads, after the SIGTERM of a dead parent), where no Python handler ever runs again; a
     SIGALRM whose action is the default one ends the process from the kernel, like a SIGKILL
-    (exit status -14)."""
+    (exit status -14).
+    """
     signal.signal(signal.SIGALRM, signal.SIG_DFL)
     signal.setitimer(signal.ITIMER_REAL, seconds)
     # the shutdown is under way and bounded: a second Ctrl-C or SIGTERM would only break
@@ -93,7 +94,8 @@ def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
 def prepare_node(name: str, args: list[str] | None) -> None:
     """Ready this process to run node ``name``: its open-file limit and ``--params-file``
     arguments checked (SystemExit(2) with one line when one fails), and stdout and stderr that drop
-    what a full disk refuses, so that a log line never ends a node."""
+    what a full disk refuses, so that a log line never ends a node.
+    """
     problem = open_files_problem()
     if problem:
         print(f'{name}: error: {problem}', file=sys.stderr)
@@ -124,7 +126,8 @@ def leave(code: int = 0) -> NoReturn:
     run ending -14 (its exit deadline); ad hoc, 2 agents of some 60 one-second missions that
     burned a core for their whole 5 s deadline. Peers see a participant that left like this go
     when its lease ends, as after a SIGKILL, which the sim's sender locks and loss detection
-    expect."""
+    expect.
+    """
     logging.shutdown()
     for stream in (sys.stdout, sys.stderr):
         try:
@@ -145,7 +148,8 @@ def settle_after_signal(context=None) -> None:
     ending with SIGSEGV after a Ctrl-C, 1 in some 100 shutdowns; the core dump's faulting
     thread was rclpy's, in ``rcl_trigger_guard_condition``. Without rclpy's handlers (a node
     initialised with SignalHandlerOptions.NO, as the recorder and the launcher's monitor are)
-    there is no such thread, and nothing to wait for."""
+    there is no such thread, and nothing to wait for.
+    """
     from rclpy.signals import SignalHandlerOptions, get_current_signal_handlers_options
     from rclpy.utilities import get_default_context
     if get_current_signal_handlers_options() == SignalHandlerOptions.NO:
@@ -161,7 +165,8 @@ def overtaken_by_shutdown(context) -> bool:
     signal thread shut the context down (no KeyboardInterrupt), and a publish that was under
     way then fails with RCLError "publisher's context is invalid" (the sim's log after its
     launcher was SIGKILLed). A node's main treats that as the end it was asked for, not as a
-    crash."""
+    crash.
+    """
     return context is not None and not context.ok()
 
 
@@ -171,7 +176,8 @@ def dump_stacks_on_signal() -> None:
     stopped moving, before they end it, so that a hang leaves its evidence (a stack that ends
     in rclpy's C calls points below Python). A crash in C code (SIGSEGV, SIGBUS, SIGABRT,
     SIGFPE, SIGILL) writes them too before the process dies: an agent that ended with -11 at a
-    network's shutdown had left nothing in its log."""
+    network's shutdown had left nothing in its log.
+    """
     faulthandler.register(STACKS, all_threads=True, chain=False)
     faulthandler.enable(all_threads=True)
 
@@ -184,7 +190,8 @@ def _stop(signum, frame):
 
 def stop_on_signals() -> None:
     """From now on SIGINT and SIGTERM raise KeyboardInterrupt and are remembered
-    (``interruptible``)."""
+    (``interruptible``).
+    """
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _stop)
 
@@ -194,7 +201,8 @@ def interruptible(call: Callable[[], T]) -> T:
     KeyboardInterrupt it stands for. A KeyboardInterrupt raised while pybind11 converts a
     message in rclpy's ``take_message`` comes out as ``RuntimeError: Unable to convert call
     argument '0' to Python object`` (seen: a launcher Ctrl-C'd in the chaos test exited 1 with
-    that traceback, not 130)."""
+    that traceback, not 130).
+    """
     try:
         return call()
     except KeyboardInterrupt:

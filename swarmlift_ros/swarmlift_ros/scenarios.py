@@ -1,6 +1,7 @@
 """The shipped scenarios, by name: the files the swarmlift package installs under
 ``share/swarmlift/scenarios``, found through the ament index (so they work from any install
-space, as ``ros2 run`` users expect), and loaded by the core (swarmlift.scenario)."""
+space, as ``ros2 run`` users expect), and loaded by the core (swarmlift.scenario).
+"""
 
 from __future__ import annotations
 
@@ -25,7 +26,8 @@ def shipped() -> list[str]:
 
 def resolve(name: str | pathlib.Path) -> pathlib.Path:
     """A scenario file: ``name`` itself when it is a file, else the shipped scenario of that
-    name (``case1_obstacle`` or ``case1_obstacle.yaml``)."""
+    name (``case1_obstacle`` or ``case1_obstacle.yaml``).
+    """
     p = pathlib.Path(name)
     if p.exists() and (p.is_file() or len(p.parts) > 1 or not p.is_dir()):
         return p.resolve()   # a folder or FIFO given as a path: the reader says what it is
@@ -39,7 +41,8 @@ def resolve(name: str | pathlib.Path) -> pathlib.Path:
 
 def load_scenario(name: str | pathlib.Path) -> Scenario:
     """Read, merge, validate and build a scenario file or shipped scenario (whose ``extends``
-    may name a shipped scenario: ``extends: nominal``)."""
+    may name a shipped scenario: ``extends: nominal``).
+    """
     return load_file(resolve(name), bases=(shipped_dir(),))
 
 

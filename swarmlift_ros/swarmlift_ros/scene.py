@@ -96,7 +96,8 @@ class MarkerWriter:
     writes it): ``add`` each marker, then ``bytes()``. Textures, UV coordinates and meshes stay
     empty. The parts of a marker made only of strings and 32-bit fields are made once (their
     layout does not depend on where they start, from a 4-aligned offset); the doubles are
-    aligned to 8 where they fall (CDR aligns from the byte after the encapsulation header)."""
+    aligned to 8 where they fall (CDR aligns from the byte after the encapsulation header).
+    """
 
     def __init__(self, sec: int, nanosec: int) -> None:
         self.stamp = (sec, nanosec)
@@ -145,7 +146,8 @@ class MarkerWriter:
 
 def tension_colors(tensions: np.ndarray, hover: np.ndarray) -> np.ndarray:
     """RGBA (..., 4) of segments under ``tensions`` (N) against their hover tensions: grey when
-    slack, green at the hover tension, yellow at twice it, red at TENSION_RED times it."""
+    slack, green at the hover tension, yellow at twice it, red at TENSION_RED times it.
+    """
     ratio = np.asarray(tensions, dtype=float) / np.maximum(hover, 1e-9)
     f = np.clip((ratio - 1.0) / (TENSION_RED - 1.0), 0.0, 1.0)
     rgba = np.stack([np.clip(2 * f, 0, 1), np.clip(2 - 2 * f, 0, 1), np.zeros_like(f),
@@ -175,7 +177,8 @@ class Scene:
         """The scene at sim time t, as a serialized MarkerArray: ``nodes`` (n, t_n + 2, 3)
         anchor..agent of every cable, payload position and rotation (body to world), who is
         lost, segment tensions (n, t_n + 1), each agent's commanded force (n, 3) and swarm
-        centre (n, 3)."""
+        centre (n, 3).
+        """
         sc, n = self.sc, len(nodes)
         ns = int(round(t * 1e9))
         out = MarkerWriter(ns // 1_000_000_000, ns % 1_000_000_000)

@@ -29,7 +29,8 @@ PREFIX = 'tick profile: '
 
 class StageClock:
     """CPU seconds of this thread per stage: ``mark(stage)`` books the time since the last
-    mark (or ``restart``) to ``stage``."""
+    mark (or ``restart``) to ``stage``.
+    """
 
     def __init__(self) -> None:
         self.totals: Counter[str] = Counter()

@@ -48,7 +48,8 @@ class Waker:
     thread of its own: a wait on one of them never outlasts a step of the wall clock by more.
 
     ``add`` a guard condition to wake; ``remove`` it before it is destroyed (the trigger and
-    the removal hold one lock, so no destroyed guard condition is ever triggered)."""
+    the removal hold one lock, so no destroyed guard condition is ever triggered).
+    """
 
     _lock = threading.Lock()
     _guards: set = set()
@@ -153,7 +154,8 @@ class TickWait:
         """Take and handle one message of every subscription that has one, without waiting:
         a take that finds nothing costs far less than a wait, even one with a zero timeout (its
         futex sleep and wake; scripts/bench_lockstep --stages prints both), so a caller that
-        expects messages to be there already looks first."""
+        expects messages to be there already looks first.
+        """
         stages = self._stages
         handled = 0
         for sub, handler in self._entries:

@@ -40,6 +40,7 @@ class Malformed(ValueError):
 
 class State(NamedTuple):
     """An AgentState's values (what an agent senses at one tick)."""
+
     sec: int
     nanosec: int
     frame_id: str
@@ -60,6 +61,7 @@ class State(NamedTuple):
 
 class Command(NamedTuple):
     """An AgentCommand's values (one agent's answer to one tick)."""
+
     sec: int
     nanosec: int
     frame_id: str
@@ -75,7 +77,8 @@ class Command(NamedTuple):
 
 class _Layout:
     """Builds the struct format of one message shape: CDR aligns each primitive to its own size
-    (8 at most), counted from the end of the 4-byte encapsulation header."""
+    (8 at most), counted from the end of the 4-byte encapsulation header.
+    """
 
     def __init__(self) -> None:
         self.fmt = ['<']
@@ -179,7 +182,8 @@ def encode_state(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int
                  position, velocity, neighbours, obstacles, run: int,
                  mac: bytes = bytes(MAC_SIZE)) -> bytes:
     """The CDR bytes of an AgentState. ``neighbours``: (agent_id, position, velocity) each;
-    ``obstacles``: points; vectors are 3-sequences of floats."""
+    ``obstacles``: points; vectors are 3-sequences of floats.
+    """
     frame = frame_id.encode()
     values = [sec, nanosec, len(frame) + 1, frame + b'\x00', tick, agent_id, *position,
               *velocity, len(neighbours)]
@@ -195,7 +199,8 @@ def encode_state(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int
 @functools.cache
 def _counts_at(frame_len: int, n_nb: int | None = None) -> int:
     """Offset (in the bytes, encapsulation included) of the neighbours' count (``n_nb`` None)
-    or of the obstacles' count after ``n_nb`` neighbours."""
+    or of the obstacles' count after ``n_nb`` neighbours.
+    """
     at = _aligned(_aligned(_prefix(frame_len), 8) + 12, 8) + 48   # tick, agent_id, r, v
     if n_nb is None:
         return 4 + at
@@ -207,7 +212,8 @@ def _counts_at(frame_len: int, n_nb: int | None = None) -> int:
 
 def state_size(neighbours: int, obstacles: int = 0, frame_id: str = 'world') -> int:
     """Bytes of an AgentState's CDR (what goes on the wire before the transport's headers)
-    with this many neighbours and obstacle points."""
+    with this many neighbours and obstacle points.
+    """
     zero = (0.0, 0.0, 0.0)
     return len(encode_state(0, 0, frame_id, 0, 0, zero, zero, [(0, zero, zero)] * neighbours,
                             [zero] * obstacles, 0))
@@ -254,7 +260,8 @@ def encode_payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor
                          cable_points, mission=None) -> bytes:
     """The CDR bytes of ``convert.payload_state(...)`` with ``cable_points`` (k, 3), the same
     values bit for bit (tests/test_wire.py): what the sim publishes on /payload/state, every
-    tick a recorder listens, without building rclpy messages."""
+    tick a recorder listens, without building rclpy messages.
+    """
     stamp = convert.to_time(t)
     quat, azimuth, elevation, goal, az_target, el_target = convert.payload_values(r_P, R,
                                                                                   mission)
@@ -284,7 +291,8 @@ class FastCodec:
                neighbours: list[list[int]], obstacles: list[list[int]]):
         """The bytes of one tick's states, agent 1 first (a generator: the first goes out
         before the others are made). ``neighbours[k]``, ``obstacles[k]``: index lists
-        (swarmlift.sensing.Sensed)."""
+        (swarmlift.sensing.Sensed).
+        """
         stamp = convert.to_time(t)
         sec, nsec, tick, run = stamp.sec, stamp.nanosec, int(tick), self.run
         r, v = r_a.tolist(), v_a.tolist()

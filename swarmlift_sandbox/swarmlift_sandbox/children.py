@@ -27,7 +27,8 @@ DEADLINE = 10.0
 
 def _guard_dies_with_parent() -> None:
     """In the guard before exec: get PARENT_DIED when the parent dies, so that a killed
-    launcher or test never leaves its processes behind (the guard tells its child)."""
+    launcher or test never leaves its processes behind (the guard tells its child).
+    """
     die_with_parent(guard.PARENT_DIED)
 
 
@@ -48,7 +49,8 @@ def _guarded_pid(guard_pid: int, timeout: float = 10.0) -> int:
 
 def descendants(pid: int | None = None) -> set[int]:
     """PIDs of all live (non-zombie) descendants of ``pid`` (default: this process). With
-    PR_SET_CHILD_SUBREAPER set, orphans of its children count too."""
+    PR_SET_CHILD_SUBREAPER set, orphans of its children count too.
+    """
     root = os.getpid() if pid is None else pid
     parent = {}
     for entry in os.listdir('/proc'):
@@ -95,7 +97,8 @@ class Child:
 class ChildProcesses:
     """The child processes of one run, by name, each the leader of a process group of its own
     (so a signal reaches what it started too). Use as a context manager; ``stop_all`` ends
-    every child."""
+    every child.
+    """
 
     children: dict[str, Child] = field(default_factory=dict)
 
@@ -141,7 +144,8 @@ class ChildProcesses:
     def stop_many(self, names: Sequence[str], timeout: float = 5.0) -> None:
         """End the children ``names`` together: SIGINT once to each (a second one would break
         into its shutdown), ``timeout`` s for all, then SIGTERM and 2 s, then SIGKILL; last,
-        SIGKILL each group, which may hold grandchildren that outlived their leader."""
+        SIGKILL each group, which may hold grandchildren that outlived their leader.
+        """
         for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
             running = [n for n in names if self.children[n].alive()]
             if not running:

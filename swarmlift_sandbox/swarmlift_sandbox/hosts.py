@@ -60,7 +60,8 @@ def link(k: int) -> str:
 
 def profile(addr: str) -> str:
     """The Fast DDS profile of a host (written once per address): UDPv4 only, on its own
-    address; discovery stays Fast DDS's multicast on the subnet."""
+    address; discovery stays Fast DDS's multicast on the subnet.
+    """
     text = ('<?xml version="1.0" encoding="UTF-8" ?>\n'
             '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
             '  <transport_descriptors><transport_descriptor><transport_id>host_udp'
@@ -91,7 +92,8 @@ def host_env(addr: str, domain_id: int, discovery: str = 'subnet',
     """The ROS environment of a process on the host with this address: discovery by
     multicast on the subnet, through a Fast DDS discovery server on the sim's host, or with
     static peers and no multicast (``peers``: the sim's host knows every agent's, an agent's
-    host the sim's)."""
+    host the sim's).
+    """
     env = {isolation.MARK: 'host', HOST_MARK: addr,
            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_DOMAIN_ID': str(domain_id),
            'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp', isolation.PROFILES: profile(addr)}
@@ -105,7 +107,8 @@ def host_env(addr: str, domain_id: int, discovery: str = 'subnet',
 
 def discovery_server_argv() -> tuple[list[str], dict[str, str]]:
     """The command and environment of the Fast DDS discovery server on the sim's host (the
-    Fast DDS wheel ships the binary in the venv's bin/, its libraries beside the wheels')."""
+    Fast DDS wheel ships the binary in the venv's bin/, its libraries beside the wheels').
+    """
     import glob
     import sys
     prefix = os.path.dirname(os.path.dirname(sys.executable))
@@ -143,6 +146,7 @@ def _die_with_parent() -> None:
 @dataclass
 class Host:
     """An emulated host: its holder process (whose namespaces it is), address and link."""
+
     holder: subprocess.Popen
     addr: str
     link: str
@@ -160,7 +164,8 @@ class Host:
 class Hosts:
     """The switch in the run's namespace (the sim's host) and one host per agent; the holders
     die with the process that made them (PR_SET_PDEATHSIG), the namespaces with their last
-    process."""
+    process.
+    """
 
     def __init__(self, n: int) -> None:
         if not isolation.in_private_netns():
@@ -185,7 +190,8 @@ class Hosts:
 
     def counters(self) -> dict[int, dict[str, int]]:
         """Each agent link's counters as the bridge port sees them: ``tx`` is what went to the
-        agent's host, ``rx`` what came from it (bytes, and packets as ``tx_packets`` ...)."""
+        agent's host, ``rx`` what came from it (bytes, and packets as ``tx_packets`` ...).
+        """
         out = {}
         for entry in json.loads(_ip('-s', '-j', 'link', 'show', 'master', BRIDGE)):
             name = entry.get('ifname', '')
@@ -206,7 +212,8 @@ class Hosts:
 def plug_in(addr: str, link_name: str) -> Host:
     """A new host on the bridge of this namespace (which must hold one): a network and a mount
     namespace (its own /dev/shm) held by a sleeping process that dies with this one, a veth
-    ``eth0`` with this address whose other end ``link_name`` is a port of the bridge."""
+    ``eth0`` with this address whose other end ``link_name`` is a port of the bridge.
+    """
     if ipaddress.ip_address(addr) not in SUBNET:
         raise HostsError(f'{addr}: the hosts layout uses {SUBNET} only')
     holder = subprocess.Popen(
@@ -255,7 +262,8 @@ def _cmdline(pid: int) -> list[str]:
 def on_own_host() -> bool:
     """True when this process runs on an emulated host of ours: not in the network namespace
     the run was started from, every IPv4 address outside loopback in 198.18.0.0/15, no default
-    route, and this host's address among them."""
+    route, and this host's address among them.
+    """
     addr = os.environ.get(HOST_MARK, '')
     outer = os.environ.get(isolation.OUTER, '')   # where the run was started from
     try:
@@ -274,7 +282,8 @@ def on_own_host() -> bool:
 def per_tick(samples: list[dict], t0: float, t1: float, period: float) -> dict[int, dict]:
     """Each agent link's traffic per control tick between the first sample at sim time >= t0
     and the last at <= t1 (samples as the launcher writes them to links.jsonl); {} when the
-    samples do not span a tick."""
+    samples do not span a tick.
+    """
     inside = [s for s in samples if t0 <= s['t'] <= t1]
     if len(inside) < 2 or inside[-1]['t'] - inside[0]['t'] < period:
         return {}
@@ -290,7 +299,8 @@ def quietest_per_tick(samples: list[dict], t0: float, t1: float,
     samples inside [t0, t1] (the one with the fewest bytes sent to the agent): discovery comes
     in bursts (a participant that joins exchanges its endpoints with every other, and a
     reliable writer repeats itself to a peer that is cut off), while a flow of every tick is in
-    every interval."""
+    every interval.
+    """
     inside = [s for s in samples if t0 <= s['t'] <= t1]
     quietest: dict[int, dict] = {}
     for a, b in zip(inside[:-1], inside[1:], strict=True):
@@ -301,10 +311,11 @@ def quietest_per_tick(samples: list[dict], t0: float, t1: float,
 
 
 def _run_on_a_new_host(argv: list[str]) -> int:
-    """python -m swarmlift_sandbox.hosts DOMAIN -- CMD...: run CMD on a host of its own plugged
+    """Python -m swarmlift_sandbox.hosts DOMAIN -- CMD...: run CMD on a host of its own plugged
     into the bridge of this (a running --hosts mission's) namespace, as a stranger's computer
     plugged into the swarm's switch (the red-team test's intruder); its address is the
-    subnet's .250."""
+    subnet's .250.
+    """
     domain, cmd = int(argv[0]), argv[2:]
     if argv[1:2] != ['--'] or not cmd:
         raise SystemExit('usage: python -m swarmlift_sandbox.hosts DOMAIN -- CMD [ARGS...]')

@@ -80,7 +80,8 @@ def fastdds_profile(domain_id: int) -> str:
     + 2 id); and writers that send a heartbeat every HEARTBEAT s instead of Fast DDS's 3 s, so
     that a reader acknowledges (or asks again for) the last samples of a burst at once: a sim
     that waits for its readers' acknowledgements at the end waited 3 s for them, every
-    mission. Its sockets ask for RECEIVE_BUFFER bytes."""
+    mission. Its sockets ask for RECEIVE_BUFFER bytes.
+    """
     loopback = f'<address>{LOOPBACK}</address>'
     peers = ''.join(
         f'<locator><udpv4>{loopback}<port>{7400 + 250 * domain_id + 10 + 2 * pid}</port>'
@@ -144,7 +145,8 @@ def opted_out() -> bool:
 
 def is_isolated() -> bool:
     """True when this process may start ROS: isolated, or explicitly opted out. On an emulated
-    host of the hosts layout (swarmlift_sandbox.hosts) that host must be one of ours."""
+    host of the hosts layout (swarmlift_sandbox.hosts) that host must be one of ours.
+    """
     mark = os.environ.get(MARK)
     if mark == 'network':
         return True
@@ -212,7 +214,8 @@ def ensure_isolated(argv: Sequence[str] | None = None, shared: bool = True) -> N
 def exec_isolated(argv: Sequence[str], domain_id: int | None = None,
                   extra_env: dict[str, str] | None = None) -> NoReturn:
     """Replace this process with ``argv`` run in a fresh loopback-only network namespace
-    (with ``extra_env`` in its environment)."""
+    (with ``extra_env`` in its environment).
+    """
     unshare = shutil.which('unshare')
     if unshare is None:
         raise IsolationError('unshare not found (util-linux); cannot isolate ROS processes. '
@@ -254,7 +257,8 @@ def namespaces(pid: int | str = 'self') -> dict[str, str]:
 def exec_joined(pid: int, ros: dict, argv: Sequence[str]) -> NoReturn:
     """Replace this process with ``argv`` run inside the network and mount namespaces of
     process ``pid`` (a running mission's launcher), with that mission's ROS environment
-    ``ros`` (its ros_env() values)."""
+    ``ros`` (its ros_env() values).
+    """
     nsenter = shutil.which('nsenter')
     if nsenter is None:
         raise IsolationError('nsenter not found (util-linux); cannot join the mission')

@@ -39,7 +39,8 @@ REPLY = '.reply'
 
 def runs_root() -> pathlib.Path:
     """Where run folders go: ``$SWARMLIFT_RUNS``, else ``runs/`` in the current directory
-    (where the user runs the command, as ``ros2 bag record`` writes its bag there)."""
+    (where the user runs the command, as ``ros2 bag record`` writes its bag there).
+    """
     return pathlib.Path(os.environ.get(RUNS_ENV) or 'runs')
 
 
@@ -47,7 +48,8 @@ def new_folder_problem(path: str | os.PathLike, need: int = 0) -> str | None:
     """What keeps ``path`` from being a new run's folder (None: nothing). A folder that holds
     files already is refused, as ``ros2 bag record`` refuses an existing output folder: a new
     run would overwrite an earlier one's bag, logs and record; so is a filesystem with less
-    than ``need`` bytes free. Makes nothing."""
+    than ``need`` bytes free. Makes nothing.
+    """
     p = pathlib.Path(path)
     if p.exists() and not p.is_dir():
         return f'--run-dir {p}: a file, not a folder'
@@ -163,7 +165,8 @@ class RunFolder:
 
     def recorder_reach(self, pid: int) -> float:
         """Sim s the bag of recorder ``pid`` reaches, as the launcher's status last said; -1
-        while it has nothing of the sim, or the status names no recorder or another one."""
+        while it has nothing of the sim, or the status names no recorder or another one.
+        """
         rec = self.status().get('recorder') or {}
         return rec.get('reaches', -1.0) if rec.get('pid') == pid else -1.0
 
@@ -180,7 +183,8 @@ class RunFolder:
     def running(self) -> dict | None:
         """The env.json of this folder's mission while its launcher runs and has processes
         up, else None (also while the launcher is still writing its run files). The launcher
-        is recognized by its network namespace, so a reused PID is not taken for it."""
+        is recognized by its network namespace, so a reused PID is not taken for it.
+        """
         env, pids = self.env(), self.pids()
         if not env or not pids:
             return None
@@ -192,7 +196,8 @@ class RunFolder:
 
     def join(self, argv: list[str]) -> None:
         """Replace this process with ``argv`` inside this folder's running mission (its
-        namespaces and ROS environment); IsolationError when it is not running."""
+        namespaces and ROS environment); IsolationError when it is not running.
+        """
         env = self.running()
         if env is None:
             raise isolation.IsolationError(f'no running mission in {self.path}')
@@ -215,7 +220,8 @@ class RunFolder:
     # --- requests to the launcher ----------------------------------------------------------
     def request_start(self, name: str) -> pathlib.Path:
         """Ask the running launcher to start process ``name`` (agent_<k> or recorder); returns
-        the path its reply will be written to."""
+        the path its reply will be written to.
+        """
         reply = self.requests / f'start_{name}{REPLY}'
         reply.unlink(missing_ok=True)
         (self.requests / f'start_{name}').touch()

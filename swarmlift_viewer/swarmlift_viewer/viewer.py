@@ -79,11 +79,13 @@ class Forwarder:
     """The sending end of the socket: channels advertised, then messages (the recorder's, the
     relay's, or replay's own). It never blocks its caller: what the server has not taken yet
     waits in a buffer of at most PENDING_MAX bytes, and a message that finds it full is dropped
-    (counted); a server that went away ends the forwarding, not the caller."""
+    (counted); a server that went away ends the forwarding, not the caller.
+    """
 
     def __init__(self, socket_path: str, max_rate: float = 0.0) -> None:
         """``max_rate``: at most this many messages per wall second of each topic but the
-        sparse ones (``EVERY_ONE``); 0: every message."""
+        sparse ones (``EVERY_ONE``); 0: every message.
+        """
         self.min_gap = 1.0 / max_rate if max_rate > 0 else 0.0
         self.due: dict[int, float] = {}
         self.whole: set[int] = set()
@@ -161,7 +163,8 @@ def start_server(port: int) -> subprocess.Popen:
     """Start the server on 127.0.0.1:``port`` before the caller isolates itself; returns once
     it listens, with its socket's path in ``os.environ[SOCKET_ENV]`` (for the forwarder, which
     the caller starts inside the namespace; the socket's folder is the caller's alone, mode
-    700). ViewerError if it does not come up."""
+    700). ViewerError if it does not come up.
+    """
     folder = pathlib.Path(tempfile.mkdtemp(prefix='swarmlift-viewer-'))
     path = folder / 'relay.sock'
     proc = subprocess.Popen([sys.executable, '-m', 'swarmlift_viewer.viewer', 'serve',
@@ -187,7 +190,8 @@ def start_server(port: int) -> subprocess.Popen:
 
 def wait_server() -> None:
     """At the caller's end (its forwarders gone): end the server it started before isolating
-    itself (still this process's child) with SIGTERM, and SIGKILL it if it lingers."""
+    itself (still this process's child) with SIGTERM, and SIGKILL it if it lingers.
+    """
     pid = int(os.environ.pop(PID_ENV, 0) or 0)
     if not pid:
         return
@@ -210,7 +214,8 @@ def wait_server() -> None:
 def serve(socket_path: str, port: int, parent: int = 0) -> int:
     """The server: until SIGINT/SIGTERM or its starter is gone. It takes any number of
     forwarders one after the other or at once (a killed recorder's successor connects again);
-    channels are by topic."""
+    channels are by topic.
+    """
     import foxglove
     from foxglove import Channel, Schema
     for sig in (signal.SIGINT, signal.SIGTERM):

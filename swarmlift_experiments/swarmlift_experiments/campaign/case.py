@@ -21,7 +21,8 @@ OBSTACLE_DISTANCES = ('min_obstacle_to_payload', 'min_obstacle_to_agents',
 
 def clearance(get) -> float:
     """The smallest obstacle distance of a run (payload, agents, cables; ``get(field)`` of the
-    summary), NaN when the run had no obstacle."""
+    summary), NaN when the run had no obstacle.
+    """
     vals = [v for v in (get(f) for f in OBSTACLE_DISTANCES)
             if v is not None and not math.isnan(v)]
     return min(vals) if vals else math.nan

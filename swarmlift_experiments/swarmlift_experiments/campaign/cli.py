@@ -1,7 +1,7 @@
 """The campaign command: check the arguments and the spec, then run.
 
-    scripts/campaign SPEC.yaml [--out DIR] [--workers N | --scheduler ADDRESS] [--cases K]
-                     [--resume] [--verify-distributed K]
+scripts/campaign SPEC.yaml [--out DIR] [--workers N | --scheduler ADDRESS] [--cases K]
+[--resume] [--verify-distributed K]
 """
 
 from __future__ import annotations

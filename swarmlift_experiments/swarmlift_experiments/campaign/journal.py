@@ -39,7 +39,8 @@ class Journal:
 
     def add(self, f, row: dict) -> bool:
         """Append ``row`` to the unbuffered journal ``f``; False (and ``fault``) when the disk
-        refuses it: at most a cut line is left, which ``done`` skips."""
+        refuses it: at most a cut line is left, which ``done`` skips.
+        """
         data = memoryview((json.dumps(row, default=_jsonable) + '\n').encode())
         try:
             while len(data):

@@ -185,7 +185,8 @@ VOLATILE = frozenset({'wall_s', 'worker_pid', 's.real_time_factor', 'traceback',
 
 def compare(a: pathlib.Path, b: pathlib.Path) -> list[str]:
     """How two result sets differ, case by case, beyond the VOLATILE fields (empty: the
-    same cases with the same values)."""
+    same cases with the same values).
+    """
     rows_a = {r['index']: r for r in load_rows(a)}
     rows_b = {r['index']: r for r in load_rows(b)}
     out = [f'case {i}: only in {a if i in rows_a else b}'

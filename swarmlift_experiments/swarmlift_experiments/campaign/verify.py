@@ -30,7 +30,8 @@ def verify_distributed(spec: Spec, out: pathlib.Path, rows: list[dict], k: int) 
     lost after ``loss_timeout`` of silence, at a tick a little after the scheduled one (the
     launcher kills when it hears that sim time). So the comparison is with the in-process run
     of the case with each loss (and recovery) at the tick where the sim declared it: the law
-    and the physics must then agree bit for bit. The shift is printed."""
+    and the physics must then agree bit for bit. The shift is printed.
+    """
     from swarmlift import inprocess
     good = [r for r in rows if not r.get('error')]
     rng = np.random.default_rng([spec.seed, 2**31])
@@ -78,7 +79,8 @@ def verify_distributed(spec: Spec, out: pathlib.Path, rows: list[dict], k: int) 
 
 def failures_as_declared(events: list[dict]) -> list[dict]:
     """The scenario failures that the sim's events say happened: each loss at the sim time
-    it was declared, with the recovery that followed it as restart_at."""
+    it was declared, with the recovery that followed it as restart_at.
+    """
     out, open_ = [], {}
     for ev in sorted(events, key=lambda e: e['t']):
         if ev['kind'] == 1:      # SimEvent.AGENT_LOST

@@ -1,5 +1,6 @@
 """Check what a chaos run must keep: a bounded end, nothing left, bags that are finished or
-recoverable, and a record of losses that the faults explain."""
+recoverable, and a record of losses that the faults explain.
+"""
 
 from __future__ import annotations
 
@@ -24,7 +25,8 @@ def match(got: list[int], expected: list[int]) -> tuple[bool, int, bool]:
     """(consistent, stalls, complete): whether ``got`` is ``expected`` with stalls (an extra
     LOST at once followed by RECOVERED) between its events, how many stalls (the fewest that
     explain it), and whether every expected event is there (consistent but not complete: the
-    rest may still come, or a stall is under way)."""
+    rest may still come, or a stall is under way).
+    """
     best: tuple[bool, int, bool] = (False, 0, False)
 
     def walk(i: int, j: int, stalls: int) -> None:

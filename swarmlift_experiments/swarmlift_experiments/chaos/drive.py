@@ -146,7 +146,8 @@ class Run:
         """Right after its start, so before the next fault or the ending: the restarted
         recorder ``pid`` gets the launcher's RECORDER_CATCHUP to reach the sim (a bag with
         nothing of the sim has no tick to summarize, and a SIGKILL of the launcher cannot wait
-        for it as a Ctrl-C does); one that does not is a finding."""
+        for it as a Ctrl-C does); one that does not is a finding.
+        """
         def reached() -> bool:   # the launcher's word on this recorder: its bag has the sim
             return self.folder.recorder_reach(pid) >= 0
         if not self.wait(reached, RECORDER_CATCHUP) and not self.cut_short:
