@@ -1,4 +1,4 @@
-"""Hosts benchmark (issue 13): the swarm with every agent on an emulated host of its own
+"""Hosts benchmark: the swarm with every agent on an emulated host of its own
 (``run_mission --hosts``: DDS over UDP on a bridge) against the same mission on one host (loopback
 UDP), alternating; and what crosses each agent's link per control tick.
 

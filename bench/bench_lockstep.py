@@ -2,8 +2,8 @@
 n agents, next to the floor of the machine measured in the same run, and the RSS of the agent
 processes.
 
-The floor is the best round trip Python has on this machine (issue 16,
-../shared/probes/raw_pingpong.sh): a hub sends one state-sized AgentState as bytes to each of
+The floor is the best round trip Python has on this machine (a raw wait-set
+ping-pong): a hub sends one state-sized AgentState as bytes to each of
 n echo processes and waits for all n replies, every side waiting with swarmlift_ros.waitset and
 no executor. The system runs with its default tick path ('fast': the same wait, and
 swarmlift_ros.wire's codec) and with the typed fallback ('--tick-path typed': rclpy's executor
@@ -68,7 +68,7 @@ class Stalled(RuntimeError):
 
 def floor(n, rounds=2000, scheduling='normal', cpu=None):
     """Rounds per second of hub -> n echo processes -> hub with the machine's best Python
-    round trip (../shared/probes/raw_pingpong.sh, 'ws'): serialized bytes of a sealed
+    round trip (the raw wait-set ping-pong): serialized bytes of a sealed
     2-neighbour AgentState out, a command's bytes back, both sides waiting with
     swarmlift_ros.waitset (no executor), every process (the hub's threads: for this round
     trip) under ``scheduling`` (swarmlift_ros.process.set_scheduling). Raises Stalled when a

@@ -1,4 +1,4 @@
-"""Viewer benchmark (issue 14): what the scene and a connected Foxglove client cost the lock
+"""Viewer benchmark: what the scene and a connected Foxglove client cost the lock
 step, alternating in one run.
 
     scripts/bench_viewer [--sizes 7] [--duration S] [--repeats R]

@@ -120,6 +120,7 @@ class AgentNode(qos.LeanNode):
         self.get_logger().info(f'agent {self.agent_id} up in {self.get_namespace()}')
 
     def create_subscription(self, *args, **kwargs):
+        """Create a subscription, polled between ticks unless given a callback group."""
         if kwargs.get('callback_group') is None:
             kwargs['callback_group'] = self.polled
         return super().create_subscription(*args, **kwargs)
@@ -134,7 +135,9 @@ class AgentNode(qos.LeanNode):
         self.mission_reader_made, self.missions_dropped = time.monotonic(), 0
 
     def retake_mission(self) -> bool:
-        """Before the mission is in: once missions not of this run have come (an intruder's, a
+        """Make the /mission reader anew once foreign missions may have pushed the sim's out.
+
+        Before the mission is in: once missions not of this run have come (an intruder's, a
         replayed bag's) and MISSION_RETAKE has passed, make the /mission reader anew. More of
         them than the reader keeps, between two takes, push the sim's out for good; a new
         reader gets every writer's latched mission again, the sim's among them.
@@ -175,7 +178,9 @@ class AgentNode(qos.LeanNode):
                                f'{math.degrees(mission.elevation):.1f} deg, n {mission.n}')
 
     def _await_match(self) -> None:
-        """Before the first command: until the cmd publisher matched cmd_subscribers readers
+        """Wait, before the first command, until the cmd publisher matched its readers.
+
+        Before the first command: until the cmd publisher matched cmd_subscribers readers
         (a restarted agent does the same; the sim waits for its first answer).
         """
         start = time.monotonic()
@@ -192,7 +197,9 @@ class AgentNode(qos.LeanNode):
                                    f'{self.cmd_subscribers} readers')
 
     def check_silence(self) -> None:
-        """Log once when no state came for STATE_SILENCE (a sim that ended or is gone, or a
+        """Log once when no state came for STATE_SILENCE, and again when states come back.
+
+        Log once when no state came for STATE_SILENCE (a sim that ended or is gone, or a
         link that broke), and again when states come back.
         """
         quiet = time.monotonic() - self.last_state
@@ -215,7 +222,9 @@ class AgentNode(qos.LeanNode):
             self._answer(msg)
 
     def _on_states(self, batch) -> None:
-        """The states that waited (the fast tick path): each checked (what fails is counted as
+        """Check the states that waited, and answer the newest valid one.
+
+        The states that waited (the fast tick path): each checked (what fails is counted as
         dropped), the newest valid one answered. A lost agent's states queue up while the sim
         no longer waits for it: answering them oldest first, it would answer stale ticks for
         ever; an intruder's message after the sim's must not stand in for it either.
@@ -234,7 +243,9 @@ class AgentNode(qos.LeanNode):
             self._answer_again()
 
     def _accept(self, data: bytes):
-        """The state if it is to be answered; REPEAT if it is the state last taken, sent again;
+        """Return the state if it is to be answered, REPEAT if it came again, else None.
+
+        The state if it is to be answered; REPEAT if it is the state last taken, sent again;
         else None (and counted as dropped).
         """
         if self.sealer is not None and not self.sealer.genuine(self.state_topic, data):
@@ -286,7 +297,9 @@ class AgentNode(qos.LeanNode):
             self._on_states([(data, None)])
 
     def _answer_again(self) -> None:
-        """The sim sent the state it waits for again (sim_ros.RESEND): the answer may have been
+        """Send the last answer again: the sim sent the state it waits for again.
+
+        The sim sent the state it waits for again (sim_ros.RESEND): the answer may have been
         lost (a flooded reader keeps the last 10): the same bytes again, if there was one.
         """
         if self.answered_tick == self.last_tick:
@@ -319,7 +332,9 @@ class AgentNode(qos.LeanNode):
 
 
 def run(args=None) -> int:
-    """The agent until its mission ends or a signal stops it: 0. Its DDS participant is left
+    """Run the agent until its mission ends (0) or a signal stops it.
+
+    The agent until its mission ends or a signal stops it: 0. Its DDS participant is left
     as it is (``main`` and swarmlift_bringup.by_hand end the process with process.leave); only
     an error on its way out tears the node down, so that its traceback is printed.
     """
@@ -382,7 +397,7 @@ def run(args=None) -> int:
 
 
 def main(args=None) -> NoReturn:
-    """The agent_node executable: ``run``, then the process ends (process.leave)."""
+    """Run the agent_node executable: ``run``, then end the process (process.leave)."""
     leave(run(args))
 
 

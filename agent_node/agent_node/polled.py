@@ -7,12 +7,15 @@ class PolledGroup(CallbackGroup):
     """Subscriptions that no executor waits on or runs: their owner takes them (``poll``)."""
 
     def can_execute(self, entity) -> bool:
+        """Return False: the executor never runs these; the node polls them."""
         return False
 
     def beginning_execution(self, entity) -> bool:
+        """Return False: nothing of this group is run by an executor."""
         return False
 
     def ending_execution(self, entity) -> None:
+        """Do nothing: nothing of this group is run by an executor."""
         pass
 
     def poll(self, subscriptions) -> int:

@@ -1,3 +1,6 @@
-"""The central physics node: the lock step (sim_ros), its command checks (command_checks)
-and its recorder back-pressure (backpressure).
+"""The central physics node.
+
+The lock step (sim_ros) with its start-up (startup), command intake (commands), observer topics
+(observers) and parameters; the pure command checks (command_checks), recorder back-pressure
+(backpressure) and settings.
 """

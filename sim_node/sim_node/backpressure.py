@@ -1,4 +1,6 @@
-"""Recorder back-pressure: a lock-step sim does not run more than ``lead`` sim seconds ahead of
+"""Keep a lock-step sim at most ``lead`` sim s ahead of the slowest recorder.
+
+Recorder back-pressure: a lock-step sim does not run more than ``lead`` sim seconds ahead of
 the slowest recorder that reports how far its bag reaches (swarmlift_ros.diagnostics), so a slow
 recorder slows the run instead of building a backlog that a SIGKILL would lose. A recorder
 silent for ``timeout`` wall seconds, or whose bag stands still for ``stall`` wall seconds of
@@ -11,7 +13,9 @@ from collections.abc import Callable
 
 
 def effective_lead(lead: float, pacing_periods: list[float]) -> float:
-    """The lead actually used: a recorder's bag can only reach the newest message of each topic
+    """Return the lead actually used: never more than two periods of the paced topics.
+
+    The lead actually used: a recorder's bag can only reach the newest message of each topic
     it paces on (/clock, /payload/state), so never wait for more than two periods of the
     slowest of them, else it never can. 0 stays 0 (never wait).
     """
@@ -24,6 +28,8 @@ STALL_STEP = 0.2
 
 
 class RecorderPacing:
+    """What the sim knows of each recorder's progress, and whether it must wait."""
+
     def __init__(self, lead: float, timeout: float, say: Callable[[str], None],
                  warn: Callable[[str], None], stall: float = 10.0) -> None:
         self.lead = lead
@@ -35,7 +41,7 @@ class RecorderPacing:
         self._stalled: dict[str, tuple[float, float, float]] = {}
 
     def heard(self, progress: dict[str, float], now: float) -> None:
-        """A /diagnostics message's recorder progress ({name: sim s its bag reaches})."""
+        """Take a /diagnostics message's recorder progress ({name: sim s its bag reaches})."""
         for name, reaches in progress.items():
             if reaches < 0:
                 continue  # nothing in its bag yet
@@ -44,7 +50,9 @@ class RecorderPacing:
             self.recorders[name] = (reaches, now)
 
     def behind(self, t: float, now: float) -> bool:
-        """Whether a live recorder's bag is more than the lead behind sim time t. One that
+        """Return whether a live recorder's bag is more than the lead behind sim time t.
+
+        Whether a live recorder's bag is more than the lead behind sim time t. One that
         stopped reporting for ``timeout`` wall s, or whose bag stood still for ``stall`` wall s
         of the sim's waiting on it (it reports, but nothing it takes moves it: a transport
         that no longer delivers), is no longer waited for: a recorder never holds the sim for

@@ -1,4 +1,6 @@
-"""The sim's guard on the agents' commands: which commands are sane, whose they are, and how
+"""Check the agents' commands: which are sane, whose they are, and count what is rejected.
+
+The sim's guard on the agents' commands: which commands are sane, whose they are, and how
 rejections are counted and reported. Pure (no rclpy): a command is a swarmlift_ros.wire.Command
 (or anything with its fields); the graph is a callable that returns the publishers' GIDs.
 """
@@ -52,6 +54,7 @@ class SenderLock:
         self._stale: frozenset[bytes] = frozenset()
 
     def release(self, publishers: Publishers) -> None:
+        """Release the lock (the agent was declared lost): the next writer takes it."""
         self._stale = frozenset(publishers())
         self.locked = False
         self.gid = self.seq = None
@@ -64,7 +67,9 @@ class SenderLock:
         return self.gid is None or self.gid in pubs
 
     def accept(self, seq: int | None, publishers: Publishers, sealed: bool = False) -> bool:
-        """Whether a command (its writer's sequence number) passes the lock. ``sealed``: its
+        """Return whether a command (its writer's sequence number) passes the lock.
+
+        Whether a command (its writer's sequence number) passes the lock. ``sealed``: its
         seal was checked (swarmlift_sandbox.auth), so it is agent K's whoever else publishes: the
         first sealed writer locks the topic even while other (unsealed) writers are on it.
         """
@@ -87,7 +92,9 @@ class SenderLock:
 
 
 class Rejections:
-    """Every rejected command counted, by reason; reported at most once per agent and
+    """Count every rejected command by reason, and report each agent's at most so often.
+
+    Every rejected command counted, by reason; reported at most once per agent and
     REPORT_EVERY wall seconds (with the count the report stands for), so that a sender's
     rate never becomes event and bag traffic on the tick path.
 
@@ -102,6 +109,7 @@ class Rejections:
         self._reported_at: dict[int, float] = {}
 
     def add(self, agent: int, reason: str, detail: str, now: float) -> tuple[int, str] | None:
+        """Count one rejection; return what to report now (count and detail), or None."""
         self.total += 1
         self.by_reason[reason] = self.by_reason.get(reason, 0) + 1
         count = self._pending.get(agent, (0, ''))[0] + 1

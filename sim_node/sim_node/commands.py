@@ -21,7 +21,7 @@ class CommandsMixin:
             self._event(SimEvent.COMMAND_REJECTED, k + 1, report[1], count=report[0])
 
     def _cmd_publishers(self, k: int) -> list[bytes]:
-        """The GIDs of the publishers the graph shows on agent k's command topic."""
+        """Return the GIDs of the publishers the graph shows on agent k's command topic."""
         return [bytes(p.endpoint_gid) for p in
                 self.cmd_node.get_publishers_info_by_topic(f'/agent_{k + 1}/cmd')]
 

@@ -1,4 +1,6 @@
-"""Publish what observers watch: /clock, /payload/state, the 3D scene, /sim/events,
+"""Publish what observers watch, and write the run's files.
+
+Publish what observers watch: /clock, /payload/state, the 3D scene, /sim/events,
 /diagnostics; and write the run's files.
 """
 
@@ -91,7 +93,9 @@ class ObserversMixin:
             self.get_logger().error(self.write_fault)
 
     def _write_outputs(self, traj: dict, summary: metrics.Summary) -> None:
-        """Write trajectory.npz and summary.json; a file the disk refuses is not left half
+        """Write trajectory.npz and summary.json, never half written.
+
+        Write trajectory.npz and summary.json; a file the disk refuses is not left half
         written (``write_fault`` says which).
         """
         run_dir = self.cfg.run_dir

@@ -1,4 +1,6 @@
-"""The sim node's settings: its parameters, read once and checked, in one object. Pure (no
+"""Read the sim node's parameters once, checked together, into one object.
+
+The sim node's settings: its parameters, read once and checked, in one object. Pure (no
 rclpy): sim_ros declares the parameters and builds this from their values.
 """
 
@@ -13,6 +15,8 @@ from swarmlift_ros import process
 
 
 class Mode(enum.Enum):
+    """How the sim paces its ticks."""
+
     LOCKSTEP = 'lockstep'   # deterministic: tick j+1 only once every live agent answered j
     REALTIME = 'realtime'   # paced by the wall clock, each agent's latest command held
 
@@ -30,6 +34,8 @@ class SettingsError(ValueError):
 
 @dataclass(frozen=True)
 class SimSettings:
+    """The sim node's settings, read from its parameters."""
+
     scenario: str
     mode: Mode
     duration: float          # sim s; 0: the scenario's
@@ -53,6 +59,7 @@ class SimSettings:
 
     @classmethod
     def from_values(cls, v: dict) -> 'SimSettings':
+        """Return the settings of parameter values; raise SettingsError naming each bad one."""
         try:
             mode = Mode(v['mode'])
         except ValueError:
@@ -88,4 +95,5 @@ class SimSettings:
 
     @property
     def lockstep(self) -> bool:
+        """Return whether the sim runs in lock step."""
         return self.mode is Mode.LOCKSTEP

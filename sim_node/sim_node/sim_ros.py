@@ -234,12 +234,12 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
                 stages.mark('publish')
 
     def _resend(self) -> None:
-        """The current tick's state again, to every live agent that has not answered it: a
-        reader keeps the last 10 states, and anyone on the network can flood it (seen: an
-        intruder replaying a bag at 1000 states/s pushed agent 2's tick 0 out of its queue,
-        and the sim waited its whole startup timeout; a flood of commands can push out the
-        answer the same way). An agent that answered the state already sends its answer
-        again; the sim ignores an answer it has taken.
+        """Send the current tick's state again to every live agent that has not answered it.
+
+        A reader keeps the last 10 states and anyone on the network can flood it, pushing the
+        state the sim waits for out of its queue (a flood of commands can push out the answer
+        the same way). An agent that answered the state already sends its answer again; the
+        sim ignores an answer it has taken.
         """
         w = self.world
         for k in np.flatnonzero(~w.lost & (self.answered != w.tick)):
@@ -249,6 +249,7 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
 
     # --- the loop ---------------------------------------------------------------------------
     def run(self) -> int:
+        """Fly the mission to its end; return the exit code."""
         w, sc = self.world, self.sc
         ticks = sc.ticks_in(self.duration)
         every = sc.every(sc.output_rate)
@@ -374,7 +375,9 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
         return self.taken - before
 
     def _await_pace(self, wall0: float) -> None:
-        """Lock-step at a capped speed: every answer is in; the next tick goes out no earlier
+        """Wait, at a capped speed, until the next tick's sim time is due.
+
+        Lock-step at a capped speed: every answer is in; the next tick goes out no earlier
         than its sim time allows (late commands of recovering agents are taken meanwhile).
         """
         due = wall0 + (self.world.tick + 1) * self.sc.control_period / self.cfg.max_speed
@@ -398,12 +401,14 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
             self._declare_lost(int(k))
 
     def close_files(self) -> None:
+        """Close the events file, flushing what the disk takes."""
         if self.events_file is not None:
             events, self.events_file = self.events_file, None
             with contextlib.suppress(OSError):   # a line the disk refused: said already
                 events.close()
 
     def close(self) -> None:
+        """Close the files and destroy the nodes and the wait."""
         self.close_files()
         if isinstance(self.command_executor, TickWait):
             self.command_executor.destroy()
@@ -412,7 +417,9 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
 
 
 def run(args=None) -> int:
-    """The sim until its mission ends (0) or a signal stops it (130). Its DDS participant is
+    """Run the sim until its mission ends (0) or a signal stops it (130).
+
+    The sim until its mission ends (0) or a signal stops it (130). Its DDS participant is
     left as it is (``main`` and swarmlift_bringup.by_hand end the process with process.leave);
     only an error on its way out tears the nodes down, so that its traceback is printed.
     """
@@ -445,7 +452,9 @@ def run(args=None) -> int:
 
 
 def main(args=None) -> NoReturn:
-    """The sim_node executable: ``run``, then the process ends with its code
+    """Run the sim_node executable: ``run``, then end the process with its code.
+
+    The sim_node executable: ``run``, then the process ends with its code
     (process.leave).
     """
     leave(run(args))

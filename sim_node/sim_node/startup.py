@@ -15,7 +15,9 @@ class StartupMixin:
 
     # --- start ------------------------------------------------------------------------------
     def _recorder_ready(self) -> bool:
-        """Whether a recorder subscribes to every topic and each of the sim's writers has
+        """Return whether a recorder reads every topic and the sim's writers matched it.
+
+        Whether a recorder subscribes to every topic and each of the sim's writers has
         matched every reader the graph shows on it (the graph shows a reader before the
         writer has matched it, and a writer sends a volatile reader nothing from before).
         The agents' writers are the agents' to match (agent_node's cmd_subscribers).
@@ -35,7 +37,7 @@ class StartupMixin:
                    for sub in self.cmd_subs)
 
     def _missing_agents(self) -> list[int]:
-        """The agents (1-based) whose state nobody reads or whose cmd nobody publishes yet."""
+        """Return the agents (1-based) whose state nobody reads or whose cmd nobody publishes."""
         return [k + 1 for k in range(self.world.n)
                 if self.pub_state[k].get_subscription_count() == 0 or
                 self.count_publishers(f'/agent_{k + 1}/cmd') == 0]
@@ -70,7 +72,9 @@ class StartupMixin:
                                'startup timeout')
 
     def await_acks(self, budget: float) -> None:
-        """Until every reader of every topic has acknowledged what the sim sent (``budget``
+        """Wait until every reader has acknowledged what the sim sent, ``budget`` s at most.
+
+        Until every reader of every topic has acknowledged what the sim sent (``budget``
         wall s at most in all): a writer that goes away takes with it what a slow reader (a
         recorder on a busy machine) has not acknowledged yet.
         """

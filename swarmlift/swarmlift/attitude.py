@@ -18,7 +18,9 @@ def normal_of(azimuth: float, elevation: float) -> np.ndarray:
 
 
 def angles(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Azimuth and elevation (rad) of the body z axis of R (..., 3, 3), body to world; floats
+    """Return the azimuth and elevation (rad) of the body z axis of R.
+
+    Azimuth and elevation (rad) of the body z axis of R (..., 3, 3), body to world; floats
     for a single R.
     """
     bz = R[..., :, 2]
@@ -47,6 +49,7 @@ def rotation_to_quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
 
 
 def quaternion_to_rotation(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Return the rotation matrix of the unit quaternion (x, y, z, w)."""
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],

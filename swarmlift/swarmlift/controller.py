@@ -45,7 +45,9 @@ PARAM_SCALARS = ('L_S', 'beta', 'C_R', 'L_R', 'C_o', 'L_o', 'k_z', 'integral_lea
 
 @dataclass(frozen=True)
 class ControlParams:
-    """Gains of Table 1 (diagonals as 3-vectors), k_z of Eq. 5, and what the agent knows of
+    """Hold the gains of one agent's law and what it knows of the system.
+
+    Gains of Table 1 (diagonals as 3-vectors), k_z of Eq. 5, and what the agent knows of
     the system it is part of: cable length L (m) and its gravity compensation u_g (N).
 
     ``integral_leak_time`` tau (s) is not the paper's: with tau > 0 the PID integral leaks,
@@ -89,7 +91,9 @@ class ControlParams:
 
 @dataclass(frozen=True)
 class Mission:
-    """What every agent is told: goal r_g (m), desired azimuth and elevation (rad) of the
+    """Hold what every agent is told of its mission.
+
+    What every agent is told: goal r_g (m), desired azimuth and elevation (rad) of the
     normal of the anchor plane, swarm size n, start time (s) and p(start) (m).
     """
 
@@ -126,7 +130,9 @@ def transport_field(rho: float | np.ndarray, beta: float) -> float | np.ndarray:
 
 
 def _transport(rho: float, beta: float, a: float) -> tuple[float, float]:
-    """f_xy and d f_xy / d rho at rho, with a = (1 + e^beta)^2; each exponential once (the
+    """Return f_xy and its derivative at rho (Eq. 64).
+
+    f_xy and d f_xy / d rho at rho, with a = (1 + e^beta)^2; each exponential once (the
     same arithmetic as transport_field).
     """
     em, ep = math.exp(beta - rho), math.exp(beta + rho)
@@ -263,7 +269,9 @@ class AgentController:
 
     def update(self, t: float, r, v, neighbours=None, obstacles=None
                ) -> tuple[float, float, float]:
-        """u_k (x, y, z), N, world frame, for tick time t (s), own position r (m) and velocity
+        """Return the agent's command u_k for one tick, from what it senses.
+
+        u_k (x, y, z), N, world frame, for tick time t (s), own position r (m) and velocity
         v (m/s), neighbour positions (k, 3) and obstacle points (m, 3) as sensed (arrays or
         sequences of rows).
         """

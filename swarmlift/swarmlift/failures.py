@@ -13,25 +13,33 @@ from dataclasses import dataclass, field
 
 @dataclass(frozen=True)
 class Failure:
+    """One agent lost at a sim time, and brought back at another, or never."""
+
     agent: int        # 1-based
     at: float         # s, sim time
     restart_at: float | None = None
 
 
 class FailureKind(enum.Enum):
+    """What happens to an agent at a failure event."""
+
     LOSE = 'lose'        # the agent loses all control (its process is SIGKILLed)
     RESTART = 'restart'  # it comes back with a fresh controller (a new process)
 
 
 @dataclass(frozen=True, order=True)
 class FailureEvent:
+    """One loss or restart, ordered by sim time."""
+
     t: float          # s, sim time
     agent: int        # 1-based
     kind: FailureKind = field(compare=False)
 
 
 class FailureSchedule:
-    """The failures of a run as one time-ordered list of events, read alike by the in-process
+    """Hold a run's failures as one time-ordered list of events.
+
+    The failures of a run as one time-ordered list of events, read alike by the in-process
     runner and the launcher: ``due(t)`` pops every event at or before sim time t.
 
     ``failures`` are the scenario's (validated: one agent's intervals never overlap); ``extra``
@@ -55,6 +63,7 @@ class FailureSchedule:
         return len(self._events)
 
     def due(self, t: float) -> list[FailureEvent]:
+        """Pop and return every event at or before sim time t."""
         out = []
         while self._events and self._events[0].t <= t + self.TOLERANCE:
             out.append(self._events.popleft())

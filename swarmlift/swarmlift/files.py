@@ -1,4 +1,6 @@
-"""Files in and out: every input file read the same way, every output written so that a full
+"""Read every input file the same way; stop cleanly when an output cannot be written.
+
+Files in and out: every input file read the same way, every output written so that a full
 or read-only disk stops the work cleanly instead of with a traceback.
 
 Inputs (scenarios, campaign specs, key files, parameter files) go through :func:`read_text`:
@@ -104,7 +106,9 @@ def read_yaml(path: str | os.PathLike, what: str = 'YAML file', limit: int = MAX
 
 
 def open_files_problem(need: int = OPEN_FILES) -> str | None:
-    """Raise this process's open-file limit to ``need`` if it is lower and the hard limit
+    """Raise the open-file limit to ``need`` where the hard limit allows; return why not.
+
+    Raise this process's open-file limit to ``need`` if it is lower and the hard limit
     allows (its children inherit it); return why not, or None.
     """
     soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
@@ -125,7 +129,9 @@ def disk_fault(exc: BaseException) -> bool:
 
 
 def free_bytes(path: str | os.PathLike) -> int:
-    """Return the bytes an unprivileged writer may still put on the filesystem of ``path``
+    """Return the bytes a writer may still put on the filesystem of ``path``.
+
+    Return the bytes an unprivileged writer may still put on the filesystem of ``path``
     (of its nearest existing folder); -1 when that cannot be read.
     """
     where = pathlib.Path(path).absolute()
@@ -172,7 +178,9 @@ def write_atomic(path: str | os.PathLike, text: str) -> None:
 
 
 def _overwrite(path: pathlib.Path, text: str) -> bool:
-    """Write ``text`` over the existing file in place, padded to its length; False when it
+    """Write ``text`` over an existing file in place; return whether it fit.
+
+    Write ``text`` over the existing file in place, padded to its length; False when it
     does not fit or cannot be written.
     """
     data = text.encode()
@@ -234,7 +242,9 @@ def make_folder(path: str | os.PathLike) -> pathlib.Path:
 
 
 class Reserve:
-    """Space held on a filesystem in a hidden file, freed when the disk is full so that a
+    """Hold space on a filesystem for a writer to finish with when the disk is full.
+
+    Space held on a filesystem in a hidden file, freed when the disk is full so that a
     writer can still finish (a bag's last chunk and summary, a run's last records).
     """
 
@@ -275,7 +285,9 @@ def _allocate(fd: int, size: int) -> None:
 
 
 class ReservedFile:
-    """A binary output file that keeps a :class:`Reserve` beside it: the first write that
+    """Write a binary file that frees its reserve when the disk fills, to finish cleanly.
+
+    A binary output file that keeps a :class:`Reserve` beside it: the first write that
     finds the disk full frees the reserve and is tried again, so the writer can close what it
     began; ``fault`` then holds the one-line reason, and the writer is to stop.
     """
@@ -319,7 +331,9 @@ class ReservedFile:
 
 
 class LossyStream:
-    """A text stream (a node's stdout or stderr, its log file) that drops what a full or
+    """Write text, dropping what a full or read-only disk refuses.
+
+    A text stream (a node's stdout or stderr, its log file) that drops what a full or
     read-only disk refuses instead of raising: a lost log line must not end a node.
     """
 

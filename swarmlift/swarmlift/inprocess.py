@@ -1,4 +1,6 @@
-"""The in-process reference run: the physics core and n controller objects stepped in one
+"""Run the in-process reference run: the physics core and n controllers in one loop.
+
+The in-process reference run: the physics core and n controller objects stepped in one
 Python loop, no ROS. A lock-step distributed run must reproduce it to round-off.
 
 ``scripts/simulate`` (swarmlift_bringup.simulate) runs it from the command line.
@@ -22,12 +24,15 @@ from swarmlift.world import World
 
 @dataclass
 class RunResult:
+    """The trajectory, summary and wall time of one in-process run."""
+
     traj: dict
     summary: metrics.Summary
     wall_time: float
 
 
 def make_controllers(sc: Scenario) -> list[AgentController]:
+    """Return one fresh controller per agent of the scenario."""
     return [AgentController(sc.control, sc.mission, sc.control_period)
             for _ in range(sc.physics.n)]
 

@@ -1,4 +1,6 @@
-"""The run summary of a mission, computed from a trajectory (swarmlift.trajectory) alone: the
+"""Summarize a mission from its trajectory alone.
+
+The run summary of a mission, computed from a trajectory (swarmlift.trajectory) alone: the
 same function serves the in-process runner, the sim node and a bag. Never imports rclpy.
 """
 
@@ -14,6 +16,8 @@ from swarmlift.attitude import angles, normal_of
 
 @dataclass
 class Summary:
+    """The numbers a run is judged by."""
+
     final_position_error: float      # m
     final_azimuth_deg: float
     final_elevation_deg: float
@@ -31,6 +35,7 @@ class Summary:
     duration: float                  # s of sim time covered
 
     def lines(self) -> list[str]:
+        """Return the summary as the lines the commands print."""
         f = self
         return [
             f'final payload position error   {f.final_position_error:8.3f} m',
@@ -51,12 +56,15 @@ class Summary:
         ]
 
     def as_dict(self) -> dict:
+        """Return the summary as a mapping of field to value."""
         return asdict(self)
 
 
 def cylinder_distance(points: np.ndarray, r_P: np.ndarray, R: np.ndarray, radius: float,
                       length: float) -> np.ndarray:
-    """Distance (m) of world points (..., 3) to a solid cylinder along body z, centred at the
+    """Return the distance (m) of world points to the solid payload cylinder.
+
+    Distance (m) of world points (..., 3) to a solid cylinder along body z, centred at the
     CoM; 0 inside. r_P (3,), R (3, 3).
     """
     q = (points - r_P) @ R
@@ -85,7 +93,9 @@ def _settle_time(t: np.ndarray, err: np.ndarray, tol: float) -> float:
 
 def summarize_run(sc, traj: dict, commands_rejected: int = 0,
                   real_time_factor: float = math.nan) -> Summary:
-    """The summary of a run of scenario ``sc`` (a swarmlift.scenario.Scenario): the one call
+    """Return the summary of a run of scenario ``sc``.
+
+    The summary of a run of scenario ``sc`` (a swarmlift.scenario.Scenario): the one call
     of the in-process runner, the sim node and a bag's summary.
     """
     return summarize(traj, sc.mission.goal, sc.mission.azimuth, sc.mission.elevation,
@@ -96,6 +106,7 @@ def summarize_run(sc, traj: dict, commands_rejected: int = 0,
 def summarize(traj: dict, goal: np.ndarray, azimuth: float, elevation: float,
               obstacles: np.ndarray, payload_radius: float, payload_length: float,
               commands_rejected: int = 0, real_time_factor: float = math.nan) -> Summary:
+    """Return the summary of a trajectory flown towards a goal and attitude."""
     t = traj['t']
     pos_err = np.linalg.norm(traj['r_P'] - goal, axis=1)
     az, el = angles(traj['R'])

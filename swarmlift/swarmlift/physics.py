@@ -35,6 +35,8 @@ from swarmlift.physics_params import PhysicsError, PhysicsParams, check_rates
 
 
 class State(NamedTuple):
+    """Named views of the state vector: payload, agents and cable elements."""
+
     r_P: np.ndarray
     v_P: np.ndarray
     R: np.ndarray
@@ -80,6 +82,7 @@ class Layout:
         return State(*(x[self.slices[k]].reshape(self._shapes[k]) for k in State._fields))
 
     def zeros(self) -> np.ndarray:
+        """Return a zero state vector (the payload's rotation the identity)."""
         x = np.zeros(self.size)
         x[self.slices['R']] = np.eye(3).ravel()
         return x
@@ -265,7 +268,9 @@ def _orthonormalize(R):
 
 @numba.njit(cache=True)
 def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tensions):
-    """Nsteps of semi-implicit Euler: velocities from accelerations at the current state, then
+    """Take nsteps of semi-implicit Euler with an exact rotation update.
+
+    Nsteps of semi-implicit Euler: velocities from accelerations at the current state, then
     positions from the new velocities, attitude by the exact rotation of the new body rate.
     """
     n = int(prm[0])
@@ -301,7 +306,9 @@ def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tens
 
 @numba.njit(cache=True)
 def _all_finite(a):  # pragma: no cover - compiled
-    """Whether every element of ``a`` is finite (np.all(np.isfinite(a)) without temporaries:
+    """Return whether every element of ``a`` is finite.
+
+    Whether every element of ``a`` is finite (np.all(np.isfinite(a)) without temporaries:
     the sim asks it twice a control period).
     """
     for v in a.flat:
@@ -313,7 +320,9 @@ def _all_finite(a):  # pragma: no cover - compiled
 # --- public API ------------------------------------------------------------------------------
 
 class KernelConstants(NamedTuple):
-    """What the compiled kernels take of a Model besides the state: packed parameters
+    """The arrays the compiled kernels take of a Model besides the state.
+
+    What the compiled kernels take of a Model besides the state: packed parameters
     (PhysicsParams.packed), anchors (n, 3) m body, inertia and its inverse (3, 3).
     """
 
@@ -349,7 +358,9 @@ class Model:
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray | None = None,
             f_ext: np.ndarray | Callable[[float], np.ndarray] | None = None) -> np.ndarray:
-        """dx/dt at time t (s) for inputs u (n, 3) N and external payload force f_ext (3,) N
+        """Return dx/dt at time t for agent inputs u and an external payload force.
+
+        dx/dt at time t (s) for inputs u (n, 3) N and external payload force f_ext (3,) N
         (or a function of t). Usable as ``solve_ivp(lambda t, x: model.rhs(t, x, u), ...)``.
         """
         fe = np.zeros(3) if f_ext is None else np.asarray(
@@ -386,7 +397,9 @@ class Model:
         return np.concatenate([anchors[:, None], st.s, st.r_a[:, None]], axis=1)
 
     def hover_state(self, r_P: np.ndarray = (0.0, 0.0, 0.0)) -> np.ndarray:
-        """The static equilibrium under u_k = u_hover z: payload level at rest at r_P, cables
+        """Return the static equilibrium under the hover input, the payload at r_P.
+
+        The static equilibrium under u_k = u_hover z: payload level at rest at r_P, cables
         vertical over their anchors, each segment at its static tension m_P g / n + j m_t g.
         """
         p = self.params
@@ -403,6 +416,7 @@ class Model:
         return x
 
     def hover_input(self) -> np.ndarray:
+        """Return the input that holds every agent at hover."""
         u = np.zeros((self.params.n, 3))
         u[:, 2] = self.params.u_hover
         return u

@@ -31,7 +31,9 @@ def _check_positive(name: str, value: float, allow_zero: bool = False) -> float:
 
 
 def ring_anchors(n: int, radius: float) -> np.ndarray:
-    """Anchors c_k^B, (n, 3) m, body frame: equally spaced on a circle in the body x-y plane
+    """Return n anchors equally spaced on a circle in the body x-y plane.
+
+    Anchors c_k^B, (n, 3) m, body frame: equally spaced on a circle in the body x-y plane
     through the CoM, anchor k (1-based) at angle 2 pi (k - 1) / n from body x.
     """
     ang = 2.0 * np.pi * np.arange(n) / n
@@ -108,7 +110,7 @@ class PhysicsParams:
 
 
 def check_rates(dt: float, control_period: float) -> int:
-    """Number of physics steps per control period; the step must divide the period."""
+    """Return the number of physics steps per control period; the step must divide it."""
     _check_positive('physics dt', dt)
     _check_positive('control period', control_period)
     if dt > control_period:

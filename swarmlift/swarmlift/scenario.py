@@ -1,4 +1,6 @@
-"""Scenario files: one loader and validator, shared by the in-process runner, the launcher and
+"""Read and check scenario files: one loader and validator for every runner and node.
+
+Scenario files: one loader and validator, shared by the in-process runner, the launcher and
 the nodes' parameter files. A file is validated as a whole before anything runs; every error
 names the field, the value and what is allowed. Never imports rclpy.
 
@@ -72,6 +74,7 @@ class Wind:
     end: float
 
     def force(self, t: float) -> np.ndarray:
+        """Return the wind force on the payload at sim time t, N."""
         if not self.start <= t <= self.end or self.amplitude == 0:
             return np.zeros(3)
         return self.amplitude * math.sin(2 * math.pi * self.frequency * (t - self.start)) * \
@@ -79,7 +82,9 @@ class Wind:
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):
-    """YAML's safe loader, but a key given twice in one mapping is an error (plain YAML keeps
+    """Load YAML safely, refusing a key given twice in one mapping.
+
+    YAML's safe loader, but a key given twice in one mapping is an error (plain YAML keeps
     the last value silently).
     """
 
@@ -115,6 +120,8 @@ def check_duration(value: float | None, what: str = 'duration') -> str | None:
 
 @dataclass(frozen=True)
 class Scenario:
+    """A validated scenario: physics, control, mission, world and sim settings."""
+
     name: str
     physics: PhysicsParams
     control: ControlParams
@@ -152,9 +159,11 @@ class Scenario:
 
     @property
     def substeps(self) -> int:
+        """Return the physics steps per control period."""
         return check_rates(self.physics_dt, self.control_period)
 
     def wind_force(self, t: float) -> np.ndarray:
+        """Return the wind force on the payload at sim time t, N."""
         return np.zeros(3) if self.wind is None else self.wind.force(t)
 
 
@@ -168,7 +177,9 @@ def _merge(base: dict, over: dict) -> dict:
 
 def read_raw(path: str | pathlib.Path, _seen: tuple = (),
              bases: tuple[pathlib.Path, ...] = ()) -> dict:
-    """The merged mapping of a scenario file. ``extends`` names a file relative to it, or a
+    """Return the merged mapping of a scenario file and the files it extends.
+
+    The merged mapping of a scenario file. ``extends`` names a file relative to it, or a
     scenario in one of ``bases`` by name (swarmlift_ros.scenarios passes the shipped ones).
     """
     path = resolve(path)
@@ -206,7 +217,7 @@ def _base_of(path: pathlib.Path, extends: str, bases: tuple[pathlib.Path, ...]) 
 
 
 def resolve(path: str | pathlib.Path) -> pathlib.Path:
-    """An existing scenario file (shipped scenarios by name: swarmlift_ros.scenarios)."""
+    """Return an existing scenario file's path, or raise ScenarioError."""
     p = pathlib.Path(path)
     if not p.exists():   # a folder or a FIFO is read_text's to refuse, with what it is
         raise ScenarioError(str(path), ['no such scenario file'])
@@ -268,7 +279,9 @@ def _check(where: str, kind: tuple, value, errors: list[str]):
 
 
 def _overlapping_failures(fails: list) -> list[str]:
-    """One agent's failure intervals [at, restart_at) must not overlap: while it is lost it
+    """Return the overlaps among one agent's failure intervals, as errors.
+
+    One agent's failure intervals [at, restart_at) must not overlap: while it is lost it
     cannot be lost again, and a later entry must not undo an earlier permanent loss.
     """
     spans: dict[int, list[tuple[float, float, int]]] = {}
@@ -291,6 +304,7 @@ def _overlapping_failures(fails: list) -> list[str]:
 
 
 def validate(data: dict, source: str = '<scenario>') -> list[str]:
+    """Return every error of a raw scenario mapping, each naming the field."""
     errors: list[str] = []
     for key in data:
         if key not in TOP_LEVEL:
@@ -384,6 +398,7 @@ def load(path: str | pathlib.Path, bases: tuple[pathlib.Path, ...] = ()) -> Scen
 
 
 def build(data: dict, source: str = '<scenario>') -> Scenario:
+    """Build the Scenario of a validated raw mapping."""
     ph = dict(data.get('physics') or {})
     ct = dict(data.get('control') or {})
     ms = dict(data['mission'])

@@ -1,4 +1,6 @@
-"""The sensing model: what each agent's own sensors report. One function of the world state,
+"""Model what each agent's own sensors report.
+
+The sensing model: what each agent's own sensors report. One function of the world state,
 used by the in-process runner and the sim node alike. Never imports rclpy.
 
 An agent senses its own position and velocity, the positions and velocities of the other
@@ -15,6 +17,8 @@ import numpy as np
 
 
 class Sensed(NamedTuple):
+    """Who each agent sees: its neighbours and the obstacle points it detects."""
+
     neighbours: list[list[int]]    # per agent: indices (0-based) of the agents it sees
     obstacles: list[list[int]]     # per agent: indices of the obstacle points it detects
 

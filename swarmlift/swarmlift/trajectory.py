@@ -17,7 +17,9 @@ KEYS = ('t', 'r_P', 'R', 'w', 'r_a', 'nodes', 'p', 'tensions', 'lost')
 
 
 def first_live(lost: np.ndarray, values, default):
-    """values[k] of the first agent k that is not lost (the one whose p(t) a trajectory
+    """Return values[k] of the first agent k that is not lost, else ``default``.
+
+    values[k] of the first agent k that is not lost (the one whose p(t) a trajectory
     holds), or ``default`` when every agent is lost. ``values`` may be a sequence or a
     mapping of agent index to value (agents missing from it count as unknown).
     """
@@ -28,7 +30,9 @@ def first_live(lost: np.ndarray, values, default):
 
 
 class TrajectoryLog:
-    """The samples of a run in the trajectory layout, taken by the in-process runner and the
+    """Keep the samples of a run in the trajectory layout.
+
+    The samples of a run in the trajectory layout, taken by the in-process runner and the
     sim node alike.
 
     ``add`` keeps copies of the raw state (the sim calls it between the last answer of a tick
@@ -44,7 +48,7 @@ class TrajectoryLog:
         self._lost: list[np.ndarray] = []
 
     def add(self, world, p) -> None:
-        """The world's state at its tick (a swarmlift.world.World) and p of that tick."""
+        """Keep the world's state at its tick and p of that tick."""
         self._model = world.model
         self._t.append(world.t)
         self._x.append(world.x.copy())
@@ -53,6 +57,7 @@ class TrajectoryLog:
         self._lost.append(world.lost.copy())
 
     def arrays(self) -> dict:
+        """Return the samples as named arrays."""
         rows: dict[str, list] = {k: [] for k in KEYS}
         for x in self._x:
             st = self._model.layout.view(x)
@@ -64,7 +69,9 @@ class TrajectoryLog:
 
 
 def save(path: str | pathlib.Path, traj: dict, sc) -> None:
-    """A trajectory and its mission (goal, commanded angles, obstacles, scenario name) as
+    """Write a trajectory and its mission as ``.npz``.
+
+    A trajectory and its mission (goal, commanded angles, obstacles, scenario name) as
     ``.npz``; ``sc`` is the swarmlift.scenario.Scenario it ran.
     """
     np.savez_compressed(path, **traj, goal=sc.mission.goal, azimuth=sc.mission.azimuth,
@@ -73,7 +80,9 @@ def save(path: str | pathlib.Path, traj: dict, sc) -> None:
 
 
 def load(path: str | pathlib.Path) -> tuple[dict, dict]:
-    """(trajectory, mission info: goal, azimuth, elevation, obstacles, title) of a file that
+    """Return the trajectory and the mission info of a file that ``save`` wrote.
+
+    (trajectory, mission info: goal, azimuth, elevation, obstacles, title) of a file that
     ``save`` wrote.
     """
     data = np.load(path, allow_pickle=False)

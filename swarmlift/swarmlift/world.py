@@ -1,4 +1,6 @@
-"""The simulated world of one scenario: physics state, lost agents, sensing, one control period
+"""Step the simulated world of one scenario, one control period at a time.
+
+The simulated world of one scenario: physics state, lost agents, sensing, one control period
 at a time. The in-process runner and the sim node both step this same object, so the
 distributed run and the reference run integrate identically. Never imports rclpy.
 """
@@ -13,6 +15,8 @@ from swarmlift.sensing import Sensed, sense
 
 
 class World:
+    """The world of one scenario: physics state, lost agents, sensing."""
+
     def __init__(self, sc: Scenario) -> None:
         self.sc = sc
         self.model = Model(sc.physics)
@@ -28,6 +32,7 @@ class World:
 
     @property
     def n(self) -> int:
+        """Return the number of agents."""
         return self.sc.physics.n
 
     @property
@@ -36,11 +41,14 @@ class World:
         return self.tick * self.sc.control_period
 
     def sense(self) -> Sensed:
+        """Return what every agent senses now."""
         return sense(self.view.r_a, self.sc.obstacles, self.sc.sensing_radius,
                      self.sc.detection_radius)
 
     def step(self, u: np.ndarray) -> None:
-        """One control period with u (n, 3) held. A lost agent's vehicle gets no control: it
+        """Advance one control period with the inputs u (n, 3) held.
+
+        One control period with u (n, 3) held. A lost agent's vehicle gets no control: it
         holds the input it last had for the scenario's ``lost_hold`` s (its failsafe), then
         zero.
         """

@@ -22,7 +22,9 @@ FRAME = 'world'
 
 
 def message_class(type_name: str):
-    """The Python class of a ROS message type ``pkg/msg/Type`` (rosidl_runtime_py, which has
+    """Return the Python class of a ROS message type ``pkg/msg/Type``.
+
+    The Python class of a ROS message type ``pkg/msg/Type`` (rosidl_runtime_py, which has
     ``get_message`` for this, is not among the PyPI wheels).
     """
     pkg, sub, name = type_name.split('/')
@@ -30,6 +32,7 @@ def message_class(type_name: str):
 
 
 def to_time(t: float) -> Time:
+    """Return the builtin_interfaces/Time of t s (nanoseconds rounded)."""
     sec = math.floor(t)
     nsec = int(round((t - sec) * 1e9))
     if nsec >= 1_000_000_000:
@@ -38,10 +41,12 @@ def to_time(t: float) -> Time:
 
 
 def from_time(stamp: Time) -> float:
+    """Return the seconds of a builtin_interfaces/Time."""
     return stamp.sec + stamp.nanosec * 1e-9
 
 
 def point(v) -> Point:
+    """Return a geometry_msgs/Point of a 3-vector."""
     return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
@@ -50,6 +55,7 @@ def _vec(v) -> Vector3:
 
 
 def xyz(m) -> np.ndarray:
+    """Return the 3-vector of a Point or Vector3."""
     return np.array([m.x, m.y, m.z])
 
 
@@ -77,7 +83,9 @@ class AgentStates:
 
     def fill(self, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
              neighbours: list[list[int]], obstacles: list[list[int]]):
-        """The messages of one tick, agent 1 first: ``neighbours[k]``, ``obstacles[k]`` index
+        """Fill and yield the AgentState of every agent for one tick, agent 1 first.
+
+        The messages of one tick, agent 1 first: ``neighbours[k]``, ``obstacles[k]`` index
         lists (swarmlift.sensing.Sensed). A generator: each message is filled as it is asked
         for, so the sim sends the first before it fills the others.
         """
@@ -103,7 +111,9 @@ class AgentStates:
 
 
 def agent_state_values(msg: AgentState):
-    """(t, r, v, neighbour positions, obstacle points) of an AgentState as plain floats:
+    """Return what the law takes of an AgentState, as plain floats.
+
+    (t, r, v, neighbour positions, obstacle points) of an AgentState as plain floats:
     r, v 3-tuples, the others lists of 3-tuples (what AgentController.update takes).
     """
     p, q = msg.position, msg.velocity
@@ -114,7 +124,7 @@ def agent_state_values(msg: AgentState):
 
 def agent_command(agent_id: int, tick: int, stamp: Time, u, centre=(0.0, 0.0, 0.0),
                   out: AgentCommand | None = None) -> AgentCommand:
-    """The command answering ``tick``; filled into ``out`` when given (an agent reuses one)."""
+    """Return the command answering ``tick``; fill ``out`` when given (an agent reuses one)."""
     msg = AgentCommand() if out is None else out
     msg.header.stamp = stamp
     if msg.header.frame_id != FRAME:
@@ -130,7 +140,9 @@ def agent_command(agent_id: int, tick: int, stamp: Time, u, centre=(0.0, 0.0, 0.
 # --- payload, mission -------------------------------------------------------------------------
 
 def payload_values(r_P, R, mission: Mission | None = None) -> tuple:
-    """What a PayloadState says beyond the raw state: the attitude as a quaternion (x, y, z,
+    """Return what a PayloadState says beyond the raw state: attitude, angles, goal distance.
+
+    What a PayloadState says beyond the raw state: the attitude as a quaternion (x, y, z,
     w), the azimuth and elevation of the body z axis, and with the mission the distance from
     the goal and the commanded azimuth and elevation (0 without): the one home of these for
     ``payload_state`` and swarmlift_ros.wire's encoder.
@@ -148,7 +160,9 @@ def payload_values(r_P, R, mission: Mission | None = None) -> tuple:
 
 def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
                   mission: Mission | None = None) -> PayloadState:
-    """The payload's state message; with the mission, its distance from the goal and the
+    """Return the payload's state message.
+
+    The payload's state message; with the mission, its distance from the goal and the
     commanded azimuth and elevation beside the actual ones (what a plot compares).
     """
     msg = PayloadState()
@@ -167,6 +181,7 @@ def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
 
 
 def mission_msg(m: Mission) -> MissionMsg:
+    """Return the Mission message of a mission."""
     msg = MissionMsg()
     msg.header.stamp = to_time(m.start_time)
     msg.header.frame_id = FRAME
@@ -180,6 +195,7 @@ def mission_msg(m: Mission) -> MissionMsg:
 
 
 def mission_from_msg(msg: MissionMsg) -> Mission:
+    """Return the mission of a Mission message."""
     return Mission(goal=xyz(msg.goal), azimuth=msg.azimuth, elevation=msg.elevation,
                    n=msg.swarm_size, start_time=from_time(msg.start_time),
                    start_centre=xyz(msg.start_centre))

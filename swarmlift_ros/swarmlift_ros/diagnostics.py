@@ -27,7 +27,7 @@ def values(status) -> dict[str, str]:
 
 
 def sim_status(msg) -> dict[str, str] | None:
-    """The sim's values in a DiagnosticArray, or None when it holds no sim status."""
+    """Return the sim's values in a DiagnosticArray, or None when it holds no sim status."""
     for status in msg.status:
         if status.name == SIM_STATUS:
             return values(status)
@@ -35,14 +35,14 @@ def sim_status(msg) -> dict[str, str] | None:
 
 
 def recorder_pid(name: str) -> int | None:
-    """The pid in a recorder's status name (``RECORDER_PREFIX`` + pid + ': ' + bag)."""
+    """Return the pid in a recorder's status name, or None."""
     head = name[len(RECORDER_PREFIX):].split(':', 1)[0] if name.startswith(RECORDER_PREFIX) \
         else ''
     return int(head) if head.isdigit() else None
 
 
 def recorder_progress(msg) -> dict[str, float]:
-    """{recorder status name: sim time its bag reaches} of a DiagnosticArray."""
+    """Return {recorder status name: sim time its bag reaches} of a DiagnosticArray."""
     out = {}
     for status in msg.status:
         if status.name.startswith(RECORDER_PREFIX):

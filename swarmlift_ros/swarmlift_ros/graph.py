@@ -1,4 +1,6 @@
-"""The ROS graph of the network this process runs in: nodes, then topics with their types and
+"""Print the ROS graph of the network this process runs in: nodes, then topics.
+
+The ROS graph of the network this process runs in: nodes, then topics with their types and
 how many publishers and subscribers each has (a small ``ros2 node list`` / ``ros2 topic list
 -v`` of our own: the ros2 CLI is not on PyPI).
 
@@ -18,6 +20,7 @@ NAME = '_swarmlift_graph'   # a leading underscore: hidden, as ros2 node list hi
 
 
 def snapshot(node) -> tuple[list[str], list[tuple[str, list[str], int, int]]]:
+    """Return the node names and the topics (types, publishers, subscribers) the node sees."""
     nodes = sorted(f'{ns.rstrip("/")}/{name}' for name, ns in
                    node.get_node_names_and_namespaces() if name != NAME)
     topics = []
@@ -30,6 +33,7 @@ def snapshot(node) -> tuple[list[str], list[tuple[str, list[str], int, int]]]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Print the graph after ``--wait`` s of discovery (``scripts/rosnet status``)."""
     ap = argparse.ArgumentParser(prog='graph', description=__doc__.splitlines()[0])
     ap.add_argument('--wait', type=float, default=1.5,
                     help='wall s of discovery before the graph is read (default 1.5)')

@@ -52,7 +52,9 @@ def _nested(text: str, pkg: str) -> list[str]:
 
 
 def stamp_offset(type_name: str) -> int | None:
-    """Where the time a message of this type starts with is, in its CDR bytes: 4 (after the
+    """Return where a message type's leading stamp lies in its CDR bytes, or None.
+
+    Where the time a message of this type starts with is, in its CDR bytes: 4 (after the
     encapsulation) when its first field is a std_msgs/Header or a builtin_interfaces/Time
     (rosgraph_msgs/Clock); 8 when its first field is a sequence of such messages
     (visualization_msgs/MarkerArray: the first marker's stamp, when there is one); else None.
@@ -74,7 +76,9 @@ def stamp_offset(type_name: str) -> int | None:
 
 
 def leading_stamp_ns(cdr: bytes, offset: int = 4) -> int:
-    """The time (ns) at ``offset`` of a serialized message (``stamp_offset``; CDR: int32 sec,
+    """Return the time (ns) at ``offset`` of a serialized message; 0 when it is too short.
+
+    The time (ns) at ``offset`` of a serialized message (``stamp_offset``; CDR: int32 sec,
     uint32 nanosec in the byte order the encapsulation names); 0 when the message is too short
     (an empty sequence).
     """
@@ -86,12 +90,12 @@ def leading_stamp_ns(cdr: bytes, offset: int = 4) -> int:
 
 
 def leading_stamp(cdr: bytes) -> float:
-    """The time (s) a serialized message starts with (``leading_stamp_ns`` at offset 4)."""
+    """Return the time (s) a serialized message starts with (``leading_stamp_ns`` at 4)."""
     return leading_stamp_ns(cdr) * 1e-9
 
 
 def schema_text(type_name: str) -> str:
-    """The ros2msg schema data of a message type (full nested definitions)."""
+    """Return the ros2msg schema of a message type (the full nested definitions)."""
     pkg, _, _ = _split(type_name)
     main = _msg_file(type_name).read_text()
     parts = [main.rstrip('\n')]
@@ -112,6 +116,7 @@ def schema_text(type_name: str) -> str:
 
 
 def type_hash(type_name: str) -> str:
+    """Return the RIHS01 type hash of a message type, as rosbag2 records it."""
     pkg, sub, name = _split(type_name)
     path = pathlib.Path(get_package_share_directory(pkg), sub, f'{name}.json')
     data = json.loads(path.read_text())

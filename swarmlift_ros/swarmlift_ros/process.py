@@ -1,4 +1,6 @@
-"""How a ROS process of swarmlift runs and ends: its scheduling policy, and an end within a
+"""Run and end a ROS process of swarmlift: its scheduling, and an end in bounded time.
+
+How a ROS process of swarmlift runs and ends: its scheduling policy, and an end within a
 bounded time, whatever hangs.
 
 Every node calls ``arm_exit_deadline`` as its shutdown begins. The launcher starts every node
@@ -44,7 +46,9 @@ def age(pid: int | str = 'self') -> float:
 
 
 def set_scheduling(policy: str) -> int:
-    """Put every thread of this process under ``policy`` ('normal': SCHED_OTHER, 'batch':
+    """Put every thread of this process under a scheduling policy; return how many were set.
+
+    Put every thread of this process under ``policy`` ('normal': SCHED_OTHER, 'batch':
     SCHED_BATCH, see sched(7)); threads started later inherit it from the thread that starts
     them. Returns how many threads were set. No privilege is needed for either.
 
@@ -74,7 +78,9 @@ def set_scheduling(policy: str) -> int:
 
 
 def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
-    """From now on this process has ``seconds`` to exit, whoever its parent is (also when
+    """Give this process ``seconds`` to exit from now, whoever its parent is.
+
+    From now on this process has ``seconds`` to exit, whoever its parent is (also when
     the parent that would escalate to SIGKILL is dead).
 
     Called by every node as its shutdown begins. A node's shutdown can hang in C code (seen:
@@ -92,7 +98,9 @@ def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
 
 
 def prepare_node(name: str, args: list[str] | None) -> None:
-    """Ready this process to run node ``name``: its open-file limit and ``--params-file``
+    """Ready this process to run node ``name``: limits, parameter files, lossy logs.
+
+    Ready this process to run node ``name``: its open-file limit and ``--params-file``
     arguments checked (SystemExit(2) with one line when one fails), and stdout and stderr that drop
     what a full disk refuses, so that a log line never ends a node.
     """
@@ -113,7 +121,9 @@ def prepare_node(name: str, args: list[str] | None) -> None:
 
 
 def leave(code: int = 0) -> NoReturn:
-    """End this process now with ``code``, once a node's work is done (its last messages
+    """End this process now with ``code``, once a node's work is done, without teardown.
+
+    End this process now with ``code``, once a node's work is done (its last messages
     acknowledged, its files closed): stdout, stderr and Python's logging flushed, then
     ``os._exit``, without destroying the nodes or the context, and without atexit handlers or
     finalizers.
@@ -138,7 +148,9 @@ def leave(code: int = 0) -> NoReturn:
 
 
 def settle_after_signal(context=None) -> None:
-    """After a SIGINT or SIGTERM, before anything of rclpy is destroyed: wait (SIGNAL_SETTLE s
+    """Wait, after a signal, until rclpy's signal thread has shut ``context`` down.
+
+    After a SIGINT or SIGTERM, before anything of rclpy is destroyed: wait (SIGNAL_SETTLE s
     at most) until rclpy's signal thread has shut ``context`` (the default one: None) down.
 
     On a signal, rclpy's own thread walks its list of SIGINT guard conditions, triggering each,
@@ -161,7 +173,9 @@ def settle_after_signal(context=None) -> None:
 
 
 def overtaken_by_shutdown(context) -> bool:
-    """Whether an error raised by a call under way comes of a signal: a SIGTERM makes rclpy's
+    """Return whether an error of a call under way comes of a signal.
+
+    Whether an error raised by a call under way comes of a signal: a SIGTERM makes rclpy's
     signal thread shut the context down (no KeyboardInterrupt), and a publish that was under
     way then fails with RCLError "publisher's context is invalid" (the sim's log after its
     launcher was SIGKILLed). A node's main treats that as the end it was asked for, not as a
@@ -171,7 +185,9 @@ def overtaken_by_shutdown(context) -> bool:
 
 
 def dump_stacks_on_signal() -> None:
-    """From now on STACKS (SIGUSR2) makes this process write the Python stack of every thread
+    """Have STACKS (SIGUSR2) write every thread's Python stack to the log, from now on.
+
+    From now on STACKS (SIGUSR2) makes this process write the Python stack of every thread
     to stderr, its log, and run on: the launcher and the chaos test send it to a mission that
     stopped moving, before they end it, so that a hang leaves its evidence (a stack that ends
     in rclpy's C calls points below Python). A crash in C code (SIGSEGV, SIGBUS, SIGABRT,
@@ -189,7 +205,9 @@ def _stop(signum, frame):
 
 
 def stop_on_signals() -> None:
-    """From now on SIGINT and SIGTERM raise KeyboardInterrupt and are remembered
+    """Have SIGINT and SIGTERM raise KeyboardInterrupt and be remembered, from now on.
+
+    From now on SIGINT and SIGTERM raise KeyboardInterrupt and are remembered
     (``interruptible``).
     """
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -197,7 +215,9 @@ def stop_on_signals() -> None:
 
 
 def interruptible(call: Callable[[], T]) -> T:
-    """``call()``; an exception it raises after a SIGINT or SIGTERM came is the
+    """Return ``call()``; an error it raises after a signal came is the interrupt.
+
+    ``call()``; an exception it raises after a SIGINT or SIGTERM came is the
     KeyboardInterrupt it stands for. A KeyboardInterrupt raised while pybind11 converts a
     message in rclpy's ``take_message`` comes out as ``RuntimeError: Unable to convert call
     argument '0' to Python object`` (seen: a launcher Ctrl-C'd in the chaos test exited 1 with

@@ -46,7 +46,9 @@ EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 
 
 class LeanNode(Node):
-    """A node for the processes on the lock-step path (agents, the sim's command node, the
+    """A node for the processes on the lock-step path, with no QoS-event handlers.
+
+    A node for the processes on the lock-step path (agents, the sim's command node, the
     launcher's monitor, the benchmark's hub and echo processes).
 
     Its endpoints carry no QoS-event handlers unless they are given some, including the ones
@@ -62,10 +64,12 @@ class LeanNode(Node):
         super().__init__(node_name, **kwargs)
 
     def create_publisher(self, *args, **kwargs):
+        """Create a publisher without QoS-event handlers unless given some."""
         kwargs.setdefault('event_callbacks', PublisherEventCallbacks(use_default_callbacks=False))
         return super().create_publisher(*args, **kwargs)
 
     def create_subscription(self, *args, **kwargs):
+        """Create a subscription without QoS-event handlers unless given some."""
         kwargs.setdefault('event_callbacks',
                           SubscriptionEventCallbacks(use_default_callbacks=False))
         return super().create_subscription(*args, **kwargs)

@@ -1,4 +1,6 @@
-"""The shipped scenarios, by name: the files the swarmlift package installs under
+"""Find and load the shipped scenarios by name, through the ament index.
+
+The shipped scenarios, by name: the files the swarmlift package installs under
 ``share/swarmlift/scenarios``, found through the ament index (so they work from any install
 space, as ``ros2 run`` users expect), and loaded by the core (swarmlift.scenario).
 """
@@ -14,6 +16,7 @@ from swarmlift_ros.share import NotInstalled, share_path
 
 
 def shipped_dir() -> pathlib.Path:
+    """Return the folder of the shipped scenarios, or raise ScenarioError."""
     try:
         return share_path('swarmlift', 'scenarios')
     except NotInstalled as exc:
@@ -21,11 +24,14 @@ def shipped_dir() -> pathlib.Path:
 
 
 def shipped() -> list[str]:
+    """Return the names of the shipped scenarios."""
     return sorted(p.stem for p in shipped_dir().glob('*.yaml'))
 
 
 def resolve(name: str | pathlib.Path) -> pathlib.Path:
-    """A scenario file: ``name`` itself when it is a file, else the shipped scenario of that
+    """Return a scenario file: ``name`` itself when it is a file, else the shipped one.
+
+    A scenario file: ``name`` itself when it is a file, else the shipped scenario of that
     name (``case1_obstacle`` or ``case1_obstacle.yaml``).
     """
     p = pathlib.Path(name)
@@ -40,12 +46,14 @@ def resolve(name: str | pathlib.Path) -> pathlib.Path:
 
 
 def load_scenario(name: str | pathlib.Path) -> Scenario:
-    """Read, merge, validate and build a scenario file or shipped scenario (whose ``extends``
+    """Read, merge, validate and build a scenario file or shipped scenario.
+
+    Read, merge, validate and build a scenario file or shipped scenario (whose ``extends``
     may name a shipped scenario: ``extends: nominal``).
     """
     return load_file(resolve(name), bases=(shipped_dir(),))
 
 
 def read_scenario_raw(name: str | pathlib.Path) -> dict:
-    """The merged, unvalidated mapping of a scenario file or shipped scenario."""
+    """Return the merged, unvalidated mapping of a scenario file or shipped scenario."""
     return read_raw_file(resolve(name), bases=(shipped_dir(),))

@@ -1,4 +1,6 @@
-"""The 3D scene of a mission as ``visualization_msgs/MarkerArray`` (``/swarm/markers``), for
+"""Draw the 3D scene of a mission as ``visualization_msgs/MarkerArray`` CDR bytes.
+
+The 3D scene of a mission as ``visualization_msgs/MarkerArray`` (``/swarm/markers``), for
 Foxglove, Lichtblick or RViz: what a person wants to watch, built from what the sim knows.
 
 One message per scene frame (the sim's ``marker_rate``, sim Hz), every marker in frame
@@ -58,7 +60,7 @@ _NO_ROTATION = (0.0, 0.0, 0.0, 1.0)
 
 
 def _cdr_string(text: str) -> bytes:
-    """A CDR string from a 4-aligned offset: its length (NUL included), the bytes, the NUL."""
+    """Return a CDR string from a 4-aligned offset: its length (NUL included), bytes, NUL."""
     raw = text.encode()
     return struct.pack('<I', len(raw) + 1) + raw + b'\0'
 
@@ -92,7 +94,9 @@ def _text_and_mesh(text: str) -> bytes:
 
 
 class MarkerWriter:
-    """A visualization_msgs/MarkerArray as CDR bytes (XCDR1, little endian, as rmw_fastrtps
+    """Write a visualization_msgs/MarkerArray straight to CDR bytes.
+
+    A visualization_msgs/MarkerArray as CDR bytes (XCDR1, little endian, as rmw_fastrtps
     writes it): ``add`` each marker, then ``bytes()``. Textures, UV coordinates and meshes stay
     empty. The parts of a marker made only of strings and 32-bit fields are made once (their
     layout does not depend on where they start, from a 4-aligned offset); the doubles are
@@ -112,6 +116,7 @@ class MarkerWriter:
 
     def add(self, ns: str, mid: int, kind: int, rgba, scale, position=(0.0, 0.0, 0.0),
             orientation=_NO_ROTATION, points=None, colors=None, text: str = '') -> None:
+        """Add one marker."""
         buf = self.buf
         self._align(4)
         buf += self.head
@@ -140,12 +145,15 @@ class MarkerWriter:
         self.count += 1
 
     def bytes(self) -> bytes:
+        """Return the MarkerArray's CDR bytes, encapsulation included."""
         self.buf[0:4] = _U32.pack(self.count)
         return b'\x00\x01\x00\x00' + bytes(self.buf)
 
 
 def tension_colors(tensions: np.ndarray, hover: np.ndarray) -> np.ndarray:
-    """RGBA (..., 4) of segments under ``tensions`` (N) against their hover tensions: grey when
+    """Return the RGBA of cable segments under ``tensions`` against their hover tensions.
+
+    RGBA (..., 4) of segments under ``tensions`` (N) against their hover tensions: grey when
     slack, green at the hover tension, yellow at twice it, red at TENSION_RED times it.
     """
     ratio = np.asarray(tensions, dtype=float) / np.maximum(hover, 1e-9)
@@ -174,7 +182,9 @@ class Scene:
 
     def frame(self, t: float, nodes: np.ndarray, r_P, R, lost: np.ndarray,
               tensions: np.ndarray, forces: np.ndarray, centres: np.ndarray) -> bytes:
-        """The scene at sim time t, as a serialized MarkerArray: ``nodes`` (n, t_n + 2, 3)
+        """Return the scene at sim time t as a serialized MarkerArray.
+
+        The scene at sim time t, as a serialized MarkerArray: ``nodes`` (n, t_n + 2, 3)
         anchor..agent of every cable, payload position and rotation (body to world), who is
         lost, segment tensions (n, t_n + 1), each agent's commanded force (n, 3) and swarm
         centre (n, 3).

@@ -28,7 +28,9 @@ PREFIX = 'tick profile: '
 
 
 class StageClock:
-    """CPU seconds of this thread per stage: ``mark(stage)`` books the time since the last
+    """Book the CPU seconds of this thread per stage of a tick.
+
+    CPU seconds of this thread per stage: ``mark(stage)`` books the time since the last
     mark (or ``restart``) to ``stage``.
     """
 
@@ -47,9 +49,11 @@ class StageClock:
                 int(counts['nonvoluntary_ctxt_switches']))
 
     def restart(self) -> None:
+        """Start booking from now, without booking the time since the last mark."""
         self._t = time.thread_time()
 
     def mark(self, stage: str) -> None:
+        """Book the time since the last mark to ``stage``."""
         now = time.thread_time()
         self.totals[stage] += now - self._t
         self._t = now
@@ -57,6 +61,7 @@ class StageClock:
             self._switches = self.switches()
 
     def line(self) -> str:
+        """Return the profile line a node logs: CPU per stage and context switches per tick."""
         ticks = max(self.ticks, 1)
         per = {k: round(1e6 * v / ticks, 1) for k, v in self.totals.items()}
         first = self._switches or self.switches()
@@ -68,11 +73,12 @@ class StageClock:
 
 
 def stage_clock() -> StageClock | None:
+    """Return a StageClock when SWARMLIFT_TICK_PROFILE is set, else None."""
     return StageClock() if os.environ.get(ENV, '') not in ('', '0') else None
 
 
 def parse(log_text: str) -> dict | None:
-    """The last tick profile logged in a node's log, or None."""
+    """Return the last tick profile logged in a node's log, or None."""
     found = None
     for line in log_text.splitlines():
         at = line.find(PREFIX)

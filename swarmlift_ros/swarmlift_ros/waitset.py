@@ -1,9 +1,11 @@
-"""A wait without an executor, for the lock-step tick path: the one module of swarmlift that
+"""Wait for the tick path's messages without an executor.
+
+A wait without an executor, for the lock-step tick path: the one module of swarmlift that
 touches rclpy below its public API.
 
 rclpy's executors build a wait set, a generator of ready work and a task per message on every
 ``spin_once``; that machinery, not DDS, took three quarters of a lock-step tick
-(../shared/probes/raw_pingpong.sh; issue 16). ``TickWait`` waits on a fixed list of
+(the raw wait-set ping-pong of bench_lockstep). ``TickWait`` waits on a fixed list of
 subscriptions with rclpy's own C-extension wait set, made once, takes a message of each ready
 subscription and hands it to that subscription's handler. It also waits on rclpy's
 SIGINT guard condition (as the executors do), so a signal ends the wait at once; a context that
@@ -44,7 +46,9 @@ WAKE_EVERY = 0.1
 
 
 class Waker:
-    """Trigger guard conditions every WAKE_EVERY s of the monotonic clock, from a daemon
+    """Trigger guard conditions every WAKE_EVERY s of the monotonic clock.
+
+    Trigger guard conditions every WAKE_EVERY s of the monotonic clock, from a daemon
     thread of its own: a wait on one of them never outlasts a step of the wall clock by more.
 
     ``add`` a guard condition to wake; ``remove`` it before it is destroyed (the trigger and
@@ -57,6 +61,7 @@ class Waker:
 
     @classmethod
     def add(cls, guard: GuardCondition) -> None:
+        """Wake ``guard`` from now on, starting the thread on first use."""
         with cls._lock:
             cls._guards.add(guard)
             if cls._thread is None:
@@ -66,6 +71,7 @@ class Waker:
 
     @classmethod
     def remove(cls, guard: GuardCondition) -> None:
+        """Stop waking ``guard`` (before it is destroyed)."""
         with cls._lock:
             cls._guards.discard(guard)
 
@@ -103,6 +109,7 @@ class TickWait:
         self._ws = _rclpy.WaitSet(len(self._entries), 2, 0, 0, 0, 0, context.handle)
 
     def spin_once(self, timeout_sec: float | None = None) -> int:
+        """Wait for a message, a signal or the timeout; handle what is ready, return how many."""
         ws = self._ws
         end = None if timeout_sec is None else time.monotonic() + max(0.0, timeout_sec)
         while True:   # until a message, a signal, or ``end`` on the monotonic clock
@@ -151,7 +158,9 @@ class TickWait:
         return handled
 
     def poll(self) -> int:
-        """Take and handle one message of every subscription that has one, without waiting:
+        """Take and handle one message of every subscription that has one, without waiting.
+
+        Take and handle one message of every subscription that has one, without waiting:
         a take that finds nothing costs far less than a wait, even one with a zero timeout (its
         futex sleep and wake; scripts/bench_lockstep --stages prints both), so a caller that
         expects messages to be there already looks first.
@@ -171,6 +180,7 @@ class TickWait:
         return handled
 
     def destroy(self) -> None:
+        """Destroy the wait set and the wake guard condition."""
         if self._wake is not None:
             Waker.remove(self._wake)
             self._wake.destroy()

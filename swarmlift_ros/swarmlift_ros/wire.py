@@ -76,7 +76,9 @@ class Command(NamedTuple):
 # --- CDR layouts ------------------------------------------------------------------------------
 
 class _Layout:
-    """Builds the struct format of one message shape: CDR aligns each primitive to its own size
+    """Build the struct format of one message shape, aligned as CDR aligns it.
+
+    Builds the struct format of one message shape: CDR aligns each primitive to its own size
     (8 at most), counted from the end of the 4-byte encapsulation header.
     """
 
@@ -100,7 +102,7 @@ class _Layout:
         return self
 
     def string(self, length: int) -> _Layout:
-        """A string of ``length`` bytes: its uint32 length (the NUL counted), bytes, NUL."""
+        """Add a string of ``length`` bytes: its uint32 length (NUL counted), bytes, NUL."""
         self.prim('I')
         self.fmt.append(f'{length + 1}s')
         self.size += length + 1
@@ -181,7 +183,9 @@ def _frame(raw: bytes) -> str:
 def encode_state(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int,
                  position, velocity, neighbours, obstacles, run: int,
                  mac: bytes = bytes(MAC_SIZE)) -> bytes:
-    """The CDR bytes of an AgentState. ``neighbours``: (agent_id, position, velocity) each;
+    """Return the CDR bytes of an AgentState.
+
+    The CDR bytes of an AgentState. ``neighbours``: (agent_id, position, velocity) each;
     ``obstacles``: points; vectors are 3-sequences of floats.
     """
     frame = frame_id.encode()
@@ -198,7 +202,9 @@ def encode_state(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int
 
 @functools.cache
 def _counts_at(frame_len: int, n_nb: int | None = None) -> int:
-    """Offset (in the bytes, encapsulation included) of the neighbours' count (``n_nb`` None)
+    """Return the offset of the neighbours' count, or of the obstacles' after ``n_nb``.
+
+    Offset (in the bytes, encapsulation included) of the neighbours' count (``n_nb`` None)
     or of the obstacles' count after ``n_nb`` neighbours.
     """
     at = _aligned(_aligned(_prefix(frame_len), 8) + 12, 8) + 48   # tick, agent_id, r, v
@@ -211,7 +217,9 @@ def _counts_at(frame_len: int, n_nb: int | None = None) -> int:
 
 
 def state_size(neighbours: int, obstacles: int = 0, frame_id: str = 'world') -> int:
-    """Bytes of an AgentState's CDR (what goes on the wire before the transport's headers)
+    """Return the size of an AgentState's CDR with this many neighbours and obstacles.
+
+    Bytes of an AgentState's CDR (what goes on the wire before the transport's headers)
     with this many neighbours and obstacle points.
     """
     zero = (0.0, 0.0, 0.0)
@@ -220,6 +228,7 @@ def state_size(neighbours: int, obstacles: int = 0, frame_id: str = 'world') -> 
 
 
 def decode_state(data: bytes) -> State:
+    """Return the State of an AgentState's CDR bytes; raise ValueError when malformed."""
     try:
         flen = _frame_len(data)
         n_nb = _U32.unpack_from(data, _counts_at(flen))[0]
@@ -239,6 +248,7 @@ def decode_state(data: bytes) -> State:
 
 def encode_command(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int,
                    force, centre, run: int, mac: bytes = bytes(MAC_SIZE)) -> bytes:
+    """Return the CDR bytes of an AgentCommand."""
     frame = frame_id.encode()
     return ENCAPSULATION + _COMMANDS[(len(frame),)].pack(
         sec, nanosec, len(frame) + 1, frame + b'\x00', tick, agent_id, *force, *centre, run,
@@ -246,6 +256,7 @@ def encode_command(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: i
 
 
 def decode_command(data: bytes) -> Command:
+    """Return the Command of an AgentCommand's CDR bytes; raise ValueError when malformed."""
     try:
         lay = _COMMANDS[(_frame_len(data),)]
         if len(data) != 4 + lay.size:
@@ -258,7 +269,9 @@ def decode_command(data: bytes) -> Command:
 
 def encode_payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
                          cable_points, mission=None) -> bytes:
-    """The CDR bytes of ``convert.payload_state(...)`` with ``cable_points`` (k, 3), the same
+    """Return the CDR bytes of the payload's state, bit for bit rclpy's.
+
+    The CDR bytes of ``convert.payload_state(...)`` with ``cable_points`` (k, 3), the same
     values bit for bit (tests/test_wire.py): what the sim publishes on /payload/state, every
     tick a recorder listens, without building rclpy messages.
     """
@@ -289,7 +302,9 @@ class FastCodec:
 
     def states(self, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
                neighbours: list[list[int]], obstacles: list[list[int]]):
-        """The bytes of one tick's states, agent 1 first (a generator: the first goes out
+        """Yield the bytes of one tick's states, agent 1 first.
+
+        The bytes of one tick's states, agent 1 first (a generator: the first goes out
         before the others are made). ``neighbours[k]``, ``obstacles[k]``: index lists
         (swarmlift.sensing.Sensed).
         """
@@ -304,6 +319,7 @@ class FastCodec:
 
     @staticmethod
     def command(agent_id: int, tick: int, sec: int, nanosec: int, u, centre, run: int) -> bytes:
+        """Return the CDR bytes of an agent's command."""
         return encode_command(sec, nanosec, FRAME, tick, agent_id,
                               (float(u[0]), float(u[1]), float(u[2])),
                               (float(centre[0]), float(centre[1]), float(centre[2])), run)
@@ -323,10 +339,12 @@ class TypedCodec(FastCodec):
         self._cmd = AgentCommand()
 
     def states(self, tick, t, r_a, v_a, neighbours, obstacles):
+        """Yield the bytes of one tick's states through rclpy's serialization."""
         for msg in self._msgs.fill(tick, t, r_a, v_a, neighbours, obstacles):
             yield serialize_message(msg)
 
     def command(self, agent_id, tick, sec, nanosec, u, centre, run) -> bytes:
+        """Return the bytes of an agent's command through rclpy's serialization."""
         msg = convert.agent_command(agent_id, tick, Time(sec=sec, nanosec=nanosec), u,
                                     centre, out=self._cmd)
         msg.seal.run = run
@@ -334,6 +352,7 @@ class TypedCodec(FastCodec):
 
     @staticmethod
     def decode_state(data: bytes) -> State:
+        """Return the State of an AgentState's bytes through rclpy."""
         m = _deserialized(data, AgentState)
         return State(m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id, m.tick,
                      m.agent_id, _xyz(m.position), _xyz(m.velocity),
@@ -342,6 +361,7 @@ class TypedCodec(FastCodec):
 
     @staticmethod
     def decode_command(data: bytes) -> Command:
+        """Return the Command of an AgentCommand's bytes through rclpy."""
         m = _deserialized(data, AgentCommand)
         return Command(m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id, m.tick,
                        m.agent_id, _xyz(m.force), _xyz(m.centre), m.seal.run,

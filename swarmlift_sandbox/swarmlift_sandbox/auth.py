@@ -1,11 +1,13 @@
-"""Authenticated per-tick traffic where the middleware has no DDS Security (the Fast DDS wheel of
+"""Seal the per-tick traffic where the middleware has no DDS Security.
+
+Authenticated per-tick traffic where the middleware has no DDS Security (the Fast DDS wheel of
 PyPI is built without it): every AgentState, AgentCommand and Mission ends with a
 payload_msgs/Seal, whose ``mac`` is a keyed BLAKE2b-256 (RFC 7693; hashlib, standard library)
 over the message's serialized CDR bytes before the mac (the ``run`` id included), under a key
 of the message's topic. Keyed BLAKE2 is a MAC by design (no HMAC construction needed); it was
 chosen over HMAC-SHA256 for the tick path: a whole seal costs less than the HMAC alone
 (scripts/bench_lockstep --auth-cost times both), and far less code runs cold between two
-ticks (issue 16).
+ticks.
 
 - One secret per run (32 random bytes; the launcher makes one in the run folder, ``rosnet up``
   one for its network, an operator gives one on real machines), read from a file only its
@@ -44,11 +46,12 @@ class AuthError(Exception):
 
 
 def new_secret() -> bytes:
+    """Return a new random secret of KEY_SIZE bytes."""
     return secrets.token_bytes(KEY_SIZE)
 
 
 def new_run_id() -> int:
-    """A run's id: random, never 0 (0 is an unsealed message's)."""
+    """Return a new run id: random, never 0 (0 is an unsealed message's)."""
     return secrets.randbits(63) | 1
 
 
@@ -66,7 +69,7 @@ def write_secret(path: pathlib.Path, secret: bytes | None = None) -> pathlib.Pat
 
 
 def read_secret(path: str | os.PathLike) -> bytes:
-    """The secret of a key file; AuthError naming the problem (and the fix) otherwise."""
+    """Return the secret of a key file; raise AuthError naming the problem and the fix."""
     path = pathlib.Path(path)
     try:
         text = read_text(path, 'key file', limit=4096).strip()
@@ -102,6 +105,7 @@ class Sealer:
         self._keys: dict[str, bytes] = {}
 
     def key(self, topic: str) -> bytes:
+        """Return the key of a topic, derived from the secret once."""
         k = self._keys.get(topic)
         if k is None:
             k = self._keys[topic] = hashlib.blake2b(
@@ -110,11 +114,12 @@ class Sealer:
         return k
 
     def seal(self, topic: str, cdr: bytes) -> bytes:
-        """The serialized message with its mac filled in (cdr ends with a zero mac)."""
+        """Return the serialized message with its mac filled in (cdr ends with a zero mac)."""
         body = cdr[:-MAC_SIZE]
         return body + _mac(self.key(topic), body)
 
     def genuine(self, topic: str, cdr: bytes) -> bool:
+        """Return whether the serialized message carries the mac of its topic's key."""
         if len(cdr) <= MAC_SIZE:
             return False
         body = cdr[:-MAC_SIZE]
@@ -122,11 +127,12 @@ class Sealer:
 
 
 def sealer_from(path: str) -> Sealer | None:
-    """The Sealer of a key file, or None for '' (authentication off)."""
+    """Return the Sealer of a key file, or None for '' (authentication off)."""
     return Sealer(read_secret(path)) if path else None
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Make a key file for authenticated traffic: ``python -m swarmlift_sandbox.auth new FILE``."""
     import argparse
     ap = argparse.ArgumentParser(prog='python -m swarmlift_sandbox.auth',
                                  description='make a key file for authenticated traffic')

@@ -1,4 +1,6 @@
-"""Start and stop the OS processes of a run: each in its own process group, ended by its PGID,
+"""Start and stop the OS processes of a run, each in a process group of its own.
+
+Start and stop the OS processes of a run: each in its own process group, ended by its PGID,
 each under a guard (swarmlift_sandbox.guard) that bounds its end whoever its parent is.
 
 Nothing here ever signals a process it did not start. ``ChildProcesses.start`` refuses to start
@@ -26,14 +28,16 @@ DEADLINE = 10.0
 
 
 def _guard_dies_with_parent() -> None:
-    """In the guard before exec: get PARENT_DIED when the parent dies, so that a killed
+    """Have the guard get PARENT_DIED when its parent dies (run in the guard before exec).
+
+    In the guard before exec: get PARENT_DIED when the parent dies, so that a killed
     launcher or test never leaves its processes behind (the guard tells its child).
     """
     die_with_parent(guard.PARENT_DIED)
 
 
 def _guarded_pid(guard_pid: int, timeout: float = 10.0) -> int:
-    """The PID of the guard's child, once the guard has started it."""
+    """Return the PID of the guard's child, once the guard has started it."""
     path = pathlib.Path(f'/proc/{guard_pid}/task/{guard_pid}/children')
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -48,7 +52,9 @@ def _guarded_pid(guard_pid: int, timeout: float = 10.0) -> int:
 
 
 def descendants(pid: int | None = None) -> set[int]:
-    """PIDs of all live (non-zombie) descendants of ``pid`` (default: this process). With
+    """Return the PIDs of every live descendant of ``pid`` (default: this process).
+
+    PIDs of all live (non-zombie) descendants of ``pid`` (default: this process). With
     PR_SET_CHILD_SUBREAPER set, orphans of its children count too.
     """
     root = os.getpid() if pid is None else pid
@@ -84,18 +90,23 @@ def reap() -> None:
 
 @dataclass
 class Child:
+    """One child process of a run, started under its guard."""
+
     name: str
     popen: subprocess.Popen   # the guard
     argv: list[str]
     pid: int                  # the process itself, leader of its process group
 
     def alive(self) -> bool:
+        """Return whether the child's guard still runs."""
         return self.popen.poll() is None
 
 
 @dataclass
 class ChildProcesses:
-    """The child processes of one run, by name, each the leader of a process group of its own
+    """Hold the child processes of one run by name, each leading a process group.
+
+    The child processes of one run, by name, each the leader of a process group of its own
     (so a signal reaches what it started too). Use as a context manager; ``stop_all`` ends
     every child.
     """
@@ -105,6 +116,7 @@ class ChildProcesses:
     def start(self, name: str, argv: Sequence[str], env: Mapping[str, str] | None = None,
               stdout: IO | int | None = None, stderr: IO | int | None = None,
               deadline: float = DEADLINE) -> Child:
+        """Start ``argv`` as child ``name`` under a guard, in a process group of its own."""
         require_isolated(f'process {name!r}')
         if name in self.children and self.children[name].alive():
             pid = self.children[name].pid
@@ -142,7 +154,9 @@ class ChildProcesses:
         return self.children[name].popen.poll()
 
     def stop_many(self, names: Sequence[str], timeout: float = 5.0) -> None:
-        """End the children ``names`` together: SIGINT once to each (a second one would break
+        """End the children ``names`` together: SIGINT, then SIGTERM, then SIGKILL.
+
+        End the children ``names`` together: SIGINT once to each (a second one would break
         into its shutdown), ``timeout`` s for all, then SIGTERM and 2 s, then SIGKILL; last,
         SIGKILL each group, which may hold grandchildren that outlived their leader.
         """
@@ -166,6 +180,7 @@ class ChildProcesses:
                     pass
 
     def stop_all(self, timeout: float = 5.0) -> None:
+        """End every child (stop_many on all)."""
         self.stop_many(list(self.children), timeout)
 
     def __enter__(self) -> 'ChildProcesses':

@@ -30,6 +30,7 @@ def _die_with_guard() -> None:
 
 
 def main(argv: list[str]) -> int:
+    """Run CMD as the guarded child and exit as it did: ``guard SECONDS -- CMD [ARGS...]``."""
     if len(argv) < 3 or argv[1] != '--':
         print('usage: python -m swarmlift_sandbox.guard SECONDS -- CMD [ARGS...]',
               file=sys.stderr)

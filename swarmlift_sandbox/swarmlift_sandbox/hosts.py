@@ -1,4 +1,6 @@
-"""Emulated hosts for one mission (issue 13): each agent on a host of its own, the swarm over a
+"""Emulate one host per agent, the swarm over a real network inside the run's namespace.
+
+Emulated hosts for one mission: each agent on a host of its own, the swarm over a
 real (emulated) network.
 
 Everything here happens inside the run's private network namespace (swarmlift_sandbox.isolation),
@@ -44,7 +46,7 @@ class HostsError(RuntimeError):
 
 
 def address(host: str | int) -> str:
-    """The sim host's address (the bridge's), or agent K's: .1, and .10 + K."""
+    """Return the address of the sim host (the bridge's, .1) or of agent K's (.10 + K)."""
     if host == SIM_HOST:
         return str(SUBNET[1])
     k = int(host)
@@ -54,12 +56,14 @@ def address(host: str | int) -> str:
 
 
 def link(k: int) -> str:
-    """The bridge port (in the run's namespace) of agent K's host: its link to cut."""
+    """Return the bridge port (in the run's namespace) of agent K's host: its link to cut."""
     return f'h{k}'
 
 
 def profile(addr: str) -> str:
-    """The Fast DDS profile of a host (written once per address): UDPv4 only, on its own
+    """Write the Fast DDS profile of a host once: UDPv4 only, on its own address.
+
+    The Fast DDS profile of a host (written once per address): UDPv4 only, on its own
     address; discovery stays Fast DDS's multicast on the subnet.
     """
     text = ('<?xml version="1.0" encoding="UTF-8" ?>\n'
@@ -89,7 +93,9 @@ SERVER_PORT = 11811   # Fast DDS's default discovery server port
 
 def host_env(addr: str, domain_id: int, discovery: str = 'subnet',
              peers: list[str] | None = None) -> dict[str, str]:
-    """The ROS environment of a process on the host with this address: discovery by
+    """Return the ROS environment of a process on the host with this address.
+
+    The ROS environment of a process on the host with this address: discovery by
     multicast on the subnet, through a Fast DDS discovery server on the sim's host, or with
     static peers and no multicast (``peers``: the sim's host knows every agent's, an agent's
     host the sim's).
@@ -106,7 +112,9 @@ def host_env(addr: str, domain_id: int, discovery: str = 'subnet',
 
 
 def discovery_server_argv() -> tuple[list[str], dict[str, str]]:
-    """The command and environment of the Fast DDS discovery server on the sim's host (the
+    """Return the command and environment of the Fast DDS discovery server on the sim's host.
+
+    The command and environment of the Fast DDS discovery server on the sim's host (the
     Fast DDS wheel ships the binary in the venv's bin/, its libraries beside the wheels').
     """
     import glob
@@ -153,6 +161,7 @@ class Host:
 
     @property
     def pid(self) -> int:
+        """Return the PID of the process that holds the host's namespaces."""
         return self.holder.pid
 
     def prefix(self) -> list[str]:
@@ -162,7 +171,9 @@ class Host:
 
 
 class Hosts:
-    """The switch in the run's namespace (the sim's host) and one host per agent; the holders
+    """Make the switch in the run's namespace and one host per agent.
+
+    The switch in the run's namespace (the sim's host) and one host per agent; the holders
     die with the process that made them (PR_SET_PDEATHSIG), the namespaces with their last
     process.
     """
@@ -186,10 +197,13 @@ class Hosts:
             raise
 
     def set_link(self, k: int, up: bool) -> None:
+        """Take agent K's link down or up."""
         _ip('link', 'set', link(k), 'up' if up else 'down')
 
     def counters(self) -> dict[int, dict[str, int]]:
-        """Each agent link's counters as the bridge port sees them: ``tx`` is what went to the
+        """Return each agent link's byte and packet counters, as the bridge port sees them.
+
+        Each agent link's counters as the bridge port sees them: ``tx`` is what went to the
         agent's host, ``rx`` what came from it (bytes, and packets as ``tx_packets`` ...).
         """
         out = {}
@@ -203,6 +217,7 @@ class Hosts:
         return out
 
     def close(self) -> None:
+        """End every host's holder, and with it the host's namespaces."""
         for host in self.agents.values():
             if host.holder.poll() is None:
                 host.holder.kill()
@@ -210,7 +225,9 @@ class Hosts:
 
 
 def plug_in(addr: str, link_name: str) -> Host:
-    """A new host on the bridge of this namespace (which must hold one): a network and a mount
+    """Make a new host on the bridge of this namespace, with this address.
+
+    A new host on the bridge of this namespace (which must hold one): a network and a mount
     namespace (its own /dev/shm) held by a sleeping process that dies with this one, a veth
     ``eth0`` with this address whose other end ``link_name`` is a port of the bridge.
     """
@@ -260,7 +277,9 @@ def _cmdline(pid: int) -> list[str]:
 
 
 def on_own_host() -> bool:
-    """True when this process runs on an emulated host of ours: not in the network namespace
+    """Return whether this process runs on an emulated host of ours.
+
+    True when this process runs on an emulated host of ours: not in the network namespace
     the run was started from, every IPv4 address outside loopback in 198.18.0.0/15, no default
     route, and this host's address among them.
     """
@@ -280,7 +299,9 @@ def on_own_host() -> bool:
 
 
 def per_tick(samples: list[dict], t0: float, t1: float, period: float) -> dict[int, dict]:
-    """Each agent link's traffic per control tick between the first sample at sim time >= t0
+    """Return each agent link's traffic per control tick between sim times t0 and t1.
+
+    Each agent link's traffic per control tick between the first sample at sim time >= t0
     and the last at <= t1 (samples as the launcher writes them to links.jsonl); {} when the
     samples do not span a tick.
     """
@@ -295,7 +316,9 @@ def per_tick(samples: list[dict], t0: float, t1: float, period: float) -> dict[i
 
 def quietest_per_tick(samples: list[dict], t0: float, t1: float,
                       period: float) -> dict[int, dict]:
-    """Each agent link's traffic per tick over the quietest interval between two consecutive
+    """Return each agent link's traffic per tick over its quietest interval in [t0, t1].
+
+    Each agent link's traffic per tick over the quietest interval between two consecutive
     samples inside [t0, t1] (the one with the fewest bytes sent to the agent): discovery comes
     in bursts (a participant that joins exchanges its endpoints with every other, and a
     reliable writer repeats itself to a peer that is cut off), while a flow of every tick is in
@@ -311,7 +334,9 @@ def quietest_per_tick(samples: list[dict], t0: float, t1: float,
 
 
 def _run_on_a_new_host(argv: list[str]) -> int:
-    """Python -m swarmlift_sandbox.hosts DOMAIN -- CMD...: run CMD on a host of its own plugged
+    """Run CMD on a host of its own plugged into this mission's bridge (an intruder's).
+
+    Python -m swarmlift_sandbox.hosts DOMAIN -- CMD...: run CMD on a host of its own plugged
     into the bridge of this (a running --hosts mission's) namespace, as a stranger's computer
     plugged into the swarm's switch (the red-team test's intruder); its address is the
     subnet's .250.

@@ -73,7 +73,9 @@ OWN_RANGE, USER_RANGE = 'SYSTEM_DEFAULT', 'LOCALHOST'
 
 
 def fastdds_profile(domain_id: int) -> str:
-    """The path of the Fast DDS profile of a domain (written once, the same for every run of
+    """Return the path of a domain's Fast DDS profile: UDPv4 on 127.0.0.1 only.
+
+    The path of the Fast DDS profile of a domain (written once, the same for every run of
     that domain): one transport, UDPv4 on 127.0.0.1 (no shared memory: the module's doc); the
     participant's discovery port on loopback; initial peers at the loopback discovery port of
     every participant id below MAX_PARTICIPANTS (RTPS well-known ports: 7400 + 250 domain + 10
@@ -135,16 +137,19 @@ def interfaces() -> list[str]:
 
 
 def in_private_netns() -> bool:
-    """True when only the loopback interface is visible (a private namespace of ours)."""
+    """Return whether only the loopback interface is visible (a private namespace of ours)."""
     return interfaces() == ['lo']
 
 
 def opted_out() -> bool:
+    """Return whether the user opted out of isolation (SWARMLIFT_NETWORK=1)."""
     return os.environ.get(OPT_OUT, '') == '1'
 
 
 def is_isolated() -> bool:
-    """True when this process may start ROS: isolated, or explicitly opted out. On an emulated
+    """Return whether this process may start ROS: isolated, or explicitly opted out.
+
+    True when this process may start ROS: isolated, or explicitly opted out. On an emulated
     host of the hosts layout (swarmlift_sandbox.hosts) that host must be one of ours.
     """
     mark = os.environ.get(MARK)
@@ -182,7 +187,9 @@ def ros_env(domain_id: int | None = None) -> dict[str, str]:
 
 
 def ensure_isolated(argv: Sequence[str] | None = None, shared: bool = True) -> None:
-    """Return if this process may start ROS; otherwise re-exec ``argv`` isolated (no return):
+    """Return if this process may start ROS; otherwise re-exec ``argv`` isolated.
+
+    Return if this process may start ROS; otherwise re-exec ``argv`` isolated (no return):
     inside the local network of ``scripts/rosnet`` when one is up and ``shared``, else in a
     fresh namespace of its own (benchmarks, tests and the chaos test pass ``shared=False``).
 
@@ -213,7 +220,9 @@ def ensure_isolated(argv: Sequence[str] | None = None, shared: bool = True) -> N
 
 def exec_isolated(argv: Sequence[str], domain_id: int | None = None,
                   extra_env: dict[str, str] | None = None) -> NoReturn:
-    """Replace this process with ``argv`` run in a fresh loopback-only network namespace
+    """Replace this process with ``argv`` in a fresh loopback-only network namespace.
+
+    Replace this process with ``argv`` run in a fresh loopback-only network namespace
     (with ``extra_env`` in its environment).
     """
     unshare = shutil.which('unshare')
@@ -250,12 +259,14 @@ def exec_isolated(argv: Sequence[str], domain_id: int | None = None,
 
 
 def namespaces(pid: int | str = 'self') -> dict[str, str]:
-    """The network and mount namespaces of a process (``net:[inode]``), to record and check."""
+    """Return the network and mount namespaces of a process (``net:[inode]``)."""
     return {kind: os.readlink(f'/proc/{pid}/ns/{kind}') for kind in ('net', 'mnt')}
 
 
 def exec_joined(pid: int, ros: dict, argv: Sequence[str]) -> NoReturn:
-    """Replace this process with ``argv`` run inside the network and mount namespaces of
+    """Replace this process with ``argv`` inside the namespaces of process ``pid``.
+
+    Replace this process with ``argv`` run inside the network and mount namespaces of
     process ``pid`` (a running mission's launcher), with that mission's ROS environment
     ``ros`` (its ros_env() values).
     """

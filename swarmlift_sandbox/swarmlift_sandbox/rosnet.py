@@ -48,25 +48,29 @@ STOP_WAIT = (20.0, 5.0, 5.0)
 
 
 def home() -> pathlib.Path:
+    """Return the folder of the local network's record ($SWARMLIFT_ROSNET or /tmp)."""
     return pathlib.Path(os.environ.get(HOME_ENV) or f'/tmp/swarmlift-rosnet-{os.getuid()}')
 
 
 def record_path() -> pathlib.Path:
+    """Return the path of the record of the network that is up."""
     return home() / 'rosnet.json'
 
 
 def key_path() -> pathlib.Path:
-    """The network's secret (swarmlift_sandbox.auth), made by `up`, gone with `down`."""
+    """Return the path of the network's secret, made by `up` and gone with `down`."""
     return home() / 'auth.key'
 
 
 def network_key() -> str:
-    """The key file the nodes of the network that is up seal with ('' when none is up)."""
+    """Return the key file the nodes of the network that is up seal with ('' when none is)."""
     return str(key_path()) if current() is not None and key_path().exists() else ''
 
 
 @dataclasses.dataclass(frozen=True)
 class Network:
+    """A local ROS network that is up: its holder, namespaces and ROS environment."""
+
     pid: int                 # the holder
     namespaces: dict         # its net and mnt namespaces (isolation.namespaces)
     ros: dict                # the ROS environment of every process in it (isolation.ros_env)
@@ -74,16 +78,18 @@ class Network:
 
     @property
     def domain_id(self) -> int:
+        """Return the network's ROS domain id."""
         return int(self.ros['ROS_DOMAIN_ID'])
 
     def alive(self) -> bool:
+        """Return whether the holder still holds the network's namespace."""
         try:
             return isolation.namespaces(self.pid)['net'] == self.namespaces['net']
         except OSError:
             return False
 
     def members(self) -> list[tuple[int, str]]:
-        """The processes in this network but its holder: (pid, command line)."""
+        """Return the processes in this network but its holder: (pid, command line)."""
         out = []
         for entry in pathlib.Path('/proc').iterdir():
             if not entry.name.isdigit() or int(entry.name) in (self.pid, os.getpid()):
@@ -103,7 +109,9 @@ class Network:
 
 
 def describe(argv: list[bytes]) -> str:
-    """A command line as a person reads it: ``python -m sim_node.sim_ros ...`` as
+    """Return a command line as a person reads it (``sim_node.sim_ros ...``).
+
+    A command line as a person reads it: ``python -m sim_node.sim_ros ...`` as
     ``sim_node.sim_ros ...``.
     """
     words = [a.decode(errors='replace') for a in argv if a]
@@ -113,7 +121,7 @@ def describe(argv: list[bytes]) -> str:
 
 
 def current() -> Network | None:
-    """The network that is up, or None."""
+    """Return the network that is up, or None."""
     try:
         data = json.loads(record_path().read_text())
         net = Network(int(data['pid']), dict(data['namespaces']), dict(data['ros']),
@@ -126,6 +134,7 @@ def current() -> Network | None:
 # --- the commands ------------------------------------------------------------------------------
 
 def up() -> int:
+    """Bring a local network up (or say the one that is)."""
     net = current()
     if net is not None:
         print(f'rosnet: already up (domain {net.domain_id}, holder pid {net.pid})')
@@ -160,7 +169,7 @@ def up() -> int:
 
 
 def _hold() -> int:
-    """The holder: make the namespace, write the record, wait for SIGTERM."""
+    """Hold the network: make the namespace, write the record, wait for SIGTERM."""
     isolation.ensure_isolated(shared=False)
     from swarmlift_sandbox import auth
     auth.write_secret(key_path())   # every node started in this network seals with it
@@ -197,6 +206,7 @@ def _alive(pid: int) -> bool:
 
 
 def down() -> int:
+    """Stop everything in the network, then the network."""
     net = current()
     if net is None:
         print('rosnet: no network is up')
@@ -233,6 +243,7 @@ def down() -> int:
 
 
 def status() -> int:
+    """Print the network's processes, ROS nodes and topics."""
     net = current()
     if net is None:
         print('rosnet: no network is up (scripts make a namespace of their own); '
@@ -250,6 +261,7 @@ def status() -> int:
 
 
 def shell(argv: list[str]) -> int:
+    """Run a shell, or ``argv``, inside the network with the workspace sourced."""
     net = current()
     if net is None:
         print('rosnet: error: no network is up; `scripts/rosnet up` first', file=sys.stderr)
@@ -268,6 +280,7 @@ def shell(argv: list[str]) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the rosnet command: up, down, status or shell."""
     ap = argparse.ArgumentParser(prog='rosnet', description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest='cmd', required=True)
     sub.add_parser('up', help='start the network')

@@ -1,4 +1,6 @@
-"""The run folder of a mission: one home for its paths, and for the files through which other
+"""Keep the run folder of a mission: its paths, and the files others talk to the launcher by.
+
+The run folder of a mission: one home for its paths, and for the files through which other
 processes (scripts/kill_agent, start_agent, record, the chaos test) talk to a running launcher.
 
     runs/<scenario>-<time>-<pid>/     (runs/: see runs_root; runs/latest points at the newest)
@@ -38,14 +40,18 @@ REPLY = '.reply'
 
 
 def runs_root() -> pathlib.Path:
-    """Where run folders go: ``$SWARMLIFT_RUNS``, else ``runs/`` in the current directory
+    """Return where run folders go: $SWARMLIFT_RUNS, else runs/ in the current directory.
+
+    Where run folders go: ``$SWARMLIFT_RUNS``, else ``runs/`` in the current directory
     (where the user runs the command, as ``ros2 bag record`` writes its bag there).
     """
     return pathlib.Path(os.environ.get(RUNS_ENV) or 'runs')
 
 
 def new_folder_problem(path: str | os.PathLike, need: int = 0) -> str | None:
-    """What keeps ``path`` from being a new run's folder (None: nothing). A folder that holds
+    """Return what keeps ``path`` from being a new run's folder, or None.
+
+    What keeps ``path`` from being a new run's folder (None: nothing). A folder that holds
     files already is refused, as ``ros2 bag record`` refuses an existing output folder: a new
     run would overwrite an earlier one's bag, logs and record; so is a filesystem with less
     than ``need`` bytes free. Makes nothing.
@@ -61,19 +67,24 @@ def new_folder_problem(path: str | os.PathLike, need: int = 0) -> str | None:
 
 
 def latest() -> pathlib.Path:
+    """Return the link to the newest run folder."""
     return runs_root() / 'latest'
 
 
 class RunFolder:
+    """The run folder of one mission, and every file in it."""
+
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = pathlib.Path(path)
 
     @classmethod
     def new(cls, scenario_name: str) -> 'RunFolder':
+        """Return a new run folder of a scenario, named by the time and this PID."""
         stamp = time.strftime('%Y%m%d-%H%M%S')
         return cls(runs_root() / f'{scenario_name}-{stamp}-{os.getpid()}')
 
     def create(self) -> None:
+        """Make the folder and its requests folder."""
         self.requests.mkdir(parents=True, exist_ok=True)
 
     def mark_latest(self) -> None:
@@ -91,48 +102,58 @@ class RunFolder:
     # --- the files -----------------------------------------------------------------------
     @property
     def scenario(self) -> pathlib.Path:
+        """Return the path of the merged scenario the run flies."""
         return self.path / 'scenario.yaml'
 
     @property
     def sim_params(self) -> pathlib.Path:
+        """Return the path of the sim's parameter file."""
         return self.path / 'sim.yaml'
 
     def agent_params(self, k: int) -> pathlib.Path:
+        """Return the path of agent k's parameter file."""
         return self.path / f'agent_{k}.yaml'
 
     def log(self, name: str) -> pathlib.Path:
+        """Return the path of a process's log."""
         return self.path / f'{name}.log'
 
     @property
     def requests(self) -> pathlib.Path:
+        """Return the folder of start requests and their replies."""
         return self.path / 'requests'
 
     @property
     def events(self) -> pathlib.Path:
+        """Return the path of the sim's events."""
         return self.path / 'events.jsonl'
 
     @property
     def summary(self) -> pathlib.Path:
+        """Return the path of the sim's run summary."""
         return self.path / 'summary.json'
 
     @property
     def trajectory(self) -> pathlib.Path:
+        """Return the path of the sim's trajectory."""
         return self.path / 'trajectory.npz'
 
     def bag(self, index: int = 0) -> pathlib.Path:
-        """The bag of the index-th recorder of the run (0: the first, run.mcap)."""
+        """Return the bag of the index-th recorder of the run (0: the first, run.mcap)."""
         return self.path / ('run.mcap' if index == 0 else f'run.{index}.mcap')
 
     def bags(self) -> list[pathlib.Path]:
+        """Return every bag of the run, the first recorder's first."""
         return sorted((p for p in self.path.glob('run*.mcap') if '.recovered' not in p.name),
                       key=lambda p: (len(p.name), p.name))
 
     # --- live state ------------------------------------------------------------------------
     def write_pids(self, pids: dict[str, int]) -> None:
+        """Write the processes running now."""
         write_atomic(self.path / 'pids.json', json.dumps(pids, indent=1))
 
     def pids(self) -> dict[str, int] | None:
-        """The processes running now; None when the file is missing or unreadable."""
+        """Return the processes running now; None when the file is missing or unreadable."""
         try:
             data = json.loads((self.path / 'pids.json').read_text() or '{}')
         except (OSError, ValueError):
@@ -140,17 +161,21 @@ class RunFolder:
         return data if isinstance(data, dict) else None
 
     def write_status(self, status: dict) -> None:
+        """Write the launcher's status (sim time, agents live, the recorder's reach)."""
         write_atomic(self.path / 'status.json', json.dumps(status))
 
     @property
     def links(self) -> pathlib.Path:
+        """Return the path of the agent links' counter samples."""
         return self.path / 'links.jsonl'
 
     def add_links(self, sample: dict) -> None:
+        """Add one sample of the agent links' counters."""
         with open(self.links, 'a') as f:
             f.write(json.dumps(sample) + '\n')
 
     def read_links(self) -> list[dict]:
+        """Return the agent links' counter samples so far."""
         try:
             lines = self.links.read_text().splitlines()
         except OSError:
@@ -158,22 +183,27 @@ class RunFolder:
         return [json.loads(ln) for ln in lines if ln.endswith('}')]
 
     def status(self) -> dict:
+        """Return the launcher's last status ({} when there is none)."""
         try:
             return json.loads((self.path / 'status.json').read_text())
         except (OSError, ValueError):
             return {}
 
     def recorder_reach(self, pid: int) -> float:
-        """Sim s the bag of recorder ``pid`` reaches, as the launcher's status last said; -1
+        """Return the sim s the bag of recorder ``pid`` reaches, as the status last said.
+
+        Sim s the bag of recorder ``pid`` reaches, as the launcher's status last said; -1
         while it has nothing of the sim, or the status names no recorder or another one.
         """
         rec = self.status().get('recorder') or {}
         return rec.get('reaches', -1.0) if rec.get('pid') == pid else -1.0
 
     def write_env(self, env: dict) -> None:
+        """Write the mission's environment: its namespaces and ROS settings."""
         write_atomic(self.path / 'env.json', json.dumps(env, indent=1))
 
     def env(self) -> dict | None:
+        """Return the mission's environment, or None."""
         try:
             data = json.loads((self.path / 'env.json').read_text())
         except (OSError, ValueError):
@@ -181,7 +211,9 @@ class RunFolder:
         return data if isinstance(data, dict) else None
 
     def running(self) -> dict | None:
-        """The env.json of this folder's mission while its launcher runs and has processes
+        """Return the mission's environment while its launcher runs, else None.
+
+        The env.json of this folder's mission while its launcher runs and has processes
         up, else None (also while the launcher is still writing its run files). The launcher
         is recognized by its network namespace, so a reused PID is not taken for it.
         """
@@ -195,7 +227,9 @@ class RunFolder:
         return env if alive else None
 
     def join(self, argv: list[str]) -> None:
-        """Replace this process with ``argv`` inside this folder's running mission (its
+        """Replace this process with ``argv`` inside this folder's running mission.
+
+        Replace this process with ``argv`` inside this folder's running mission (its
         namespaces and ROS environment); IsolationError when it is not running.
         """
         env = self.running()
@@ -204,7 +238,7 @@ class RunFolder:
         isolation.exec_joined(env['launcher_pid'], env, argv)
 
     def read_events(self) -> list[dict]:
-        """The sim's events so far (a line cut short by a kill is skipped)."""
+        """Return the sim's events so far (a line cut short by a kill is skipped)."""
         try:
             lines = self.events.read_text().splitlines()
         except OSError:
@@ -219,7 +253,9 @@ class RunFolder:
 
     # --- requests to the launcher ----------------------------------------------------------
     def request_start(self, name: str) -> pathlib.Path:
-        """Ask the running launcher to start process ``name`` (agent_<k> or recorder); returns
+        """Ask the running launcher to start process ``name``; return its reply's path.
+
+        Ask the running launcher to start process ``name`` (agent_<k> or recorder); returns
         the path its reply will be written to.
         """
         reply = self.requests / f'start_{name}{REPLY}'
@@ -234,6 +270,7 @@ class RunFolder:
 
     def answer(self, request: pathlib.Path, ok: bool, message: str,
                pid: int | None = None) -> None:
+        """Answer a start request with its outcome."""
         write_atomic(request.with_name(request.name + REPLY),
                      json.dumps({'ok': ok, 'message': message, 'pid': pid}))
         request.unlink(missing_ok=True)

@@ -139,7 +139,7 @@ def test_a_signal_ends_a_wait_without_timeout(sig, expected):
 
 
 def test_a_teardown_after_a_signal_waits_for_rclpys_signal_thread():
-    """The agents' SIGSEGV at a Ctrl-C (issue 11): rclpy's signal thread triggered a SIGINT
+    """The agents' SIGSEGV at a Ctrl-C: rclpy's signal thread triggered a SIGINT
     guard condition the main thread had just destroyed (a core dump's faulting thread, in
     rcl_trigger_guard_condition). tests/helpers/signal_race.py makes that race 2000 times:
     straight away it crashes within a few hundred rounds; after settle_after_signal, never."""

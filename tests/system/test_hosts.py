@@ -1,4 +1,4 @@
-"""Agents on hosts of their own (issue 13): the layout's network, and a mission over it."""
+"""Agents on hosts of their own: the layout's network, and a mission over it."""
 
 import json
 import os

@@ -1,4 +1,4 @@
-"""System tests: the launcher's real processes, real topics, real signals (issue 5).
+"""System tests: the launcher's real processes, real topics, real signals.
 
 Each test starts ``scripts/run_mission`` (inside the suite's loopback-only namespace) and reads
 what it printed and wrote in its run folder.
@@ -107,7 +107,7 @@ def on_a_host_of_its_own(run_dir, child, cmd):
 def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout, request):
     """An intruder without the run's key forges and replays states to agent 2, forges its
     commands and the mission: all dropped and counted, the run is the in-process one. On the
-    hosts layout (issue 18's red team) the intruder is a computer of its own plugged into the
+    hosts layout (the red team) the intruder is a computer of its own plugged into the
     swarm's switch (python -m swarmlift_sandbox.hosts: a host on the bridge, 198.18.0.250), and it
     also replays agent 2's states and commands and the mission of an earlier run's bag (the
     case 1 bag) with scripts/replay's program while the mission flies."""

@@ -1,4 +1,4 @@
-"""The live viewer (issue 14): run_mission --foxglove and replay --foxglove serve the scene over
+"""The live viewer: run_mission --foxglove and replay --foxglove serve the scene over
 the Foxglove WebSocket protocol on 127.0.0.1, with the bag's schemas; a replay's namespace can
 be joined by scripts/record."""
 

@@ -163,7 +163,7 @@ def test_independent_readers_decode_every_message_without_gaps(case1_bag):
 @pytest.mark.ros
 @pytest.mark.slow
 def test_the_run_folder_is_a_rosbag2_bag_played_at_the_stamps(case1_bag):
-    """Issue 14: the run folder opens as a rosbag2 bag (metadata.yaml as rosbag2 writes it),
+    """The run folder opens as a rosbag2 bag (metadata.yaml as rosbag2 writes it),
     and every message whose type has a stamp is logged at it (a player shows it at its own
     sim time, not at the recorder's last /clock): the scene at 30 sim Hz among them."""
     from mcap.reader import make_reader
