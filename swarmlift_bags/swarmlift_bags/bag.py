@@ -53,7 +53,9 @@ class UnfinishedBag(ValueError):
 
 
 class DamagedBag(ValueError):
-    """A bag that ends as a finished one but whose records do not read (two writers on one
+    """A bag that ends as a finished one but whose records do not read.
+
+    A bag that ends as a finished one but whose records do not read (two writers on one
     file, a disk error): what the mcap reader said, with the file's name.
     """
 
@@ -63,7 +65,9 @@ class DamagedBag(ValueError):
 
 @contextlib.contextmanager
 def reading(path: str | pathlib.Path):
-    """A context in which what reading a damaged file raises (the mcap reader's errors, bytes
+    """Turn what reading a damaged file raises into a DamagedBag naming ``path``.
+
+    A context in which what reading a damaged file raises (the mcap reader's errors, bytes
     that are not the text or the layout a record says) becomes a DamagedBag naming ``path``.
     """
     try:
@@ -74,7 +78,9 @@ def reading(path: str | pathlib.Path):
 
 
 def open_reader(f: IO[bytes], decoder_factories=()):
-    """The mcap reader of every tool here: it checks each chunk's CRC as it reads it, so a
+    """Return the mcap reader every tool here uses, checking each chunk's CRC.
+
+    The mcap reader of every tool here: it checks each chunk's CRC as it reads it, so a
     damaged chunk is an error (under ``reading``, a DamagedBag), not garbage messages.
     """
     return make_reader(f, validate_crcs=True, decoder_factories=decoder_factories)
@@ -88,7 +94,9 @@ class NotABag(ValueError):
 
 
 def begins_as_mcap(path: str | pathlib.Path) -> bool:
-    """Whether a file begins with the MCAP magic, or with as much of it as was written (a
+    """Return whether a file begins with the MCAP magic, or with as much of it as was written.
+
+    Whether a file begins with the MCAP magic, or with as much of it as was written (a
     recorder killed before its first write leaves an empty file: a bag with nothing in it).
     """
     with open(path, 'rb') as f:
@@ -113,7 +121,9 @@ def is_finished(path: str | pathlib.Path) -> bool:
 
 
 def bag_path(path: str | pathlib.Path) -> pathlib.Path:
-    """Return the bag ``path`` names: the file itself, or a folder's bag (the one its
+    """Return the bag ``path`` names: the file itself, or a folder's bag.
+
+    Return the bag ``path`` names: the file itself, or a folder's bag (the one its
     metadata.yaml lists, else its run.mcap), as ``ros2 bag`` takes a bag folder. Raise
     FileNotFoundError or NotABag naming the problem.
     """
@@ -131,6 +141,7 @@ def bag_path(path: str | pathlib.Path) -> pathlib.Path:
 
 
 def require_finished(path: str | pathlib.Path) -> None:
+    """Raise UnfinishedBag (or FileNotFoundError, NotABag) unless ``path`` is a finished bag."""
     if not is_finished(path):
         if not pathlib.Path(path).is_file():
             raise FileNotFoundError(f'{path}: no such bag')
@@ -158,11 +169,14 @@ def qos_yaml(profiles: list[dict]) -> str:
 
 
 def parse_qos(text: str) -> list[dict]:
+    """Return the QoS profiles of a channel's offered_qos_profiles YAML."""
     return yaml.safe_load(text) or []
 
 
 @dataclass
 class TopicInfo:
+    """One topic of a bag being written: its channel and its counts."""
+
     name: str
     type: str
     qos: list[dict]
@@ -174,7 +188,9 @@ class TopicInfo:
 
 @dataclass
 class BagWriter:
-    """Writes one MCAP file in rosbag2's layout. ``flush()`` closes the chunk in progress, so a
+    """Write one MCAP file in rosbag2's layout, chunk by chunk.
+
+    Writes one MCAP file in rosbag2's layout. ``flush()`` closes the chunk in progress, so a
     SIGKILL loses at most what came after the last flush.
     """
 
@@ -207,6 +223,7 @@ class BagWriter:
         self._finished = False
 
     def add_topic(self, name: str, type_name: str, qos: list[dict]) -> TopicInfo:
+        """Add a topic (its schema once per type); return its TopicInfo."""
         if name in self.topics:
             return self.topics[name]
         if type_name not in self._schemas:
@@ -221,6 +238,7 @@ class BagWriter:
         return info
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
+        """Write one message of a topic at its log and publish times."""
         info = self.topics[topic]
         self._writer.add_message(channel_id=info.channel_id, log_time=log_time_ns, data=data,
                                  publish_time=publish_time_ns, sequence=info.count)
@@ -231,6 +249,7 @@ class BagWriter:
             info.last_ns = log_time_ns
 
     def flush(self) -> None:
+        """Close the chunk in progress: a SIGKILL loses at most what comes after."""
         self._writer.flush()
 
     @property
@@ -239,6 +258,7 @@ class BagWriter:
         return self._file.fault
 
     def metadata(self) -> dict:
+        """Return the rosbag2 metadata (version 9) of what was written so far."""
         firsts = [t.first_ns for t in self.topics.values() if t.first_ns is not None]
         lasts = [t.last_ns for t in self.topics.values() if t.last_ns is not None]
         start = min(firsts) if firsts else 0
@@ -264,6 +284,7 @@ class BagWriter:
             'ros_distro': 'jazzy'}}
 
     def finish(self) -> None:
+        """Finish the bag: the last chunk, the metadata record, summary and indexes."""
         if self._finished:
             return
         self._finished = True
@@ -294,7 +315,7 @@ def _bag_files(metadata_yaml: pathlib.Path) -> list[str] | None:
 
 
 def read_metadata(path: str | pathlib.Path) -> dict:
-    """The rosbag2 metadata of a finished bag (UnfinishedBag for one never finished)."""
+    """Return the rosbag2 metadata of a finished bag (UnfinishedBag for one never finished)."""
     require_finished(path)
     with open(path, 'rb') as f:
         reader = open_reader(f)
@@ -305,7 +326,9 @@ def read_metadata(path: str | pathlib.Path) -> dict:
 
 
 def custom_data(path: str | pathlib.Path) -> dict:
-    """The bag's custom_data: from its rosbag2 metadata, else its early ``swarmlift`` record
+    """Return the bag's custom_data: its rosbag2 metadata's, else its early record's.
+
+    The bag's custom_data: from its rosbag2 metadata, else its early ``swarmlift`` record
     (a bag recovered from one never finished, or written by an older recorder).
     """
     meta = read_metadata(path)
@@ -321,7 +344,9 @@ def custom_data(path: str | pathlib.Path) -> dict:
 
 def recover(src: str | pathlib.Path, dst: str | pathlib.Path,
             folder_metadata: bool | None = None) -> dict[str, int]:
-    """Copy every complete message of a truncated (never finished) MCAP file into a new,
+    """Copy every complete message of a never-finished bag into a finished one.
+
+    Copy every complete message of a truncated (never finished) MCAP file into a new,
     finished and indexed one (``folder_metadata`` as BagWriter's). Returns message counts per
     topic. Raises FileNotFoundError, NotABag, or ValueError when ``dst`` is ``src``.
     """

@@ -84,7 +84,9 @@ BASE_TOPICS = {
 
 
 def paces_the_sim(topic: str) -> bool:
-    """Topics the sim itself sends every tick (/clock: at a steady rate), lost agents or not:
+    """Return whether the sim sends ``topic`` every tick, lost agents or not.
+
+    Topics the sim itself sends every tick (/clock: at a steady rate), lost agents or not:
     the recorder's progress is the oldest of their newest stamps.
     """
     return topic in ('/clock', '/payload/state') or (
@@ -92,6 +94,7 @@ def paces_the_sim(topic: str) -> bool:
 
 
 def swarm_topics(n: int) -> dict[str, str]:
+    """Return the swarm's topics and their types for n agents."""
     topics = dict(BASE_TOPICS)
     for k in range(1, n + 1):
         topics[f'/agent_{k}/state'] = 'payload_msgs/msg/AgentState'
@@ -105,6 +108,7 @@ def _policy(value) -> str:
 
 
 def qos_dict(q) -> dict:
+    """Return a QoS profile as the mapping rosbag2 records."""
     def dur(d):
         ns = d.nanoseconds
         if ns <= 0 or ns >= 9223372036854775807:
@@ -119,6 +123,8 @@ def qos_dict(q) -> dict:
 
 
 class Recorder(Node):
+    """The recorder node: takes every message of its topics into one bag."""
+
     def __init__(self, out: pathlib.Path, topics: dict[str, str | None], compression: str,
                  flush_every: float, custom_data: dict, viewer_socket: str = '',
                  folder_metadata: bool | None = None) -> None:
@@ -164,7 +170,9 @@ class Recorder(Node):
         self._discover()
 
     def spin_once(self, timeout: float) -> None:
-        """Run the periodic work that is due, then wait at most ``timeout`` wall s (less when
+        """Run the periodic work that is due, then take every message that waits.
+
+        Run the periodic work that is due, then wait at most ``timeout`` wall s (less when
         periodic work comes due sooner) and take every message that waits.
         """
         now = time.monotonic()
@@ -180,6 +188,7 @@ class Recorder(Node):
         self._wait.spin_once(max(0.0, min(timeout, due - time.monotonic())))
 
     def close(self) -> None:
+        """Destroy the wait and close the live view's forwarder."""
         if self._wait is not None:
             self._wait.destroy()
             self._wait = None
@@ -271,7 +280,9 @@ class Recorder(Node):
 
 
 def out_problem(out: pathlib.Path) -> str | None:
-    """What keeps ``out`` from being a new bag (None: nothing). An
+    """Return what keeps ``out`` from being a new bag, or None.
+
+    What keeps ``out`` from being a new bag (None: nothing). An
     existing file is refused, as ``ros2 bag record`` refuses an existing output: a second
     writer on a bag, the mission's own say, damages it.
     """
@@ -283,6 +294,7 @@ def out_problem(out: pathlib.Path) -> str | None:
 
 
 def record(argv: list[str] | None = None) -> int:
+    """Record a mission to an MCAP bag until Ctrl-C or its end; return the exit code."""
     ap = argparse.ArgumentParser(prog='record', description=__doc__.splitlines()[0])
     ap.add_argument('--join', metavar='RUN_DIR', default=str(latest()),
                     help='record the running mission of this run folder (default: runs/latest)'
@@ -401,7 +413,9 @@ def record(argv: list[str] | None = None) -> int:
 
 
 def drain(node: Recorder) -> None:
-    """Take what is still queued: until 0.3 s without a message of the swarm's (the
+    """Take what is still queued, until the swarm has been quiet for 0.3 s.
+
+    Take what is still queued: until 0.3 s without a message of the swarm's (the
     recorders' own reports on /diagnostics never stop), DRAIN_MAX at most.
     """
     quiet_since = start = time.monotonic()
@@ -424,7 +438,9 @@ def finish(bag: BagWriter) -> bool:
 
 
 def main(argv: list[str] | None = None) -> NoReturn:
-    """The recorder executable: ``record``, then the process ends without tearing its DDS
+    """Run the recorder executable: ``record``, then end without tearing DDS down.
+
+    The recorder executable: ``record``, then the process ends without tearing its DDS
     participant down (process.leave; the bag is finished by then).
     """
     leave(record(argv))

@@ -52,6 +52,7 @@ MATCH_SETTLE = 0.5   # wall s after every subscriber matched, before the first m
 
 
 def qos_of(profiles: list[dict]) -> QoSProfile:
+    """Return the QoS profile of a recorded channel's offered profiles."""
     p = profiles[0] if profiles else {}
     return QoSProfile(
         history=HistoryPolicy.KEEP_ALL if p.get('history') == 'keep_all' else
@@ -63,7 +64,9 @@ def qos_of(profiles: list[dict]) -> QoSProfile:
 
 
 def wait_for_subscribers(node, pubs: dict, n: int, timeout: float) -> list[str]:
-    """Wait until every publisher matched n subscribers (n = 0: until any has one, at most
+    """Wait until every publisher matched n subscribers; return the topics still short.
+
+    Wait until every publisher matched n subscribers (n = 0: until any has one, at most
     ``timeout`` s, never an error). Returns the topics still short of n.
     """
     deadline = time.monotonic() + timeout
@@ -87,6 +90,7 @@ def wait_for_subscribers(node, pubs: dict, n: int, timeout: float) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Publish a bag again with its timing and QoS; return the exit code."""
     ap = argparse.ArgumentParser(prog='replay', description=__doc__.splitlines()[0])
     ap.add_argument('--join', metavar='RUN_DIR', help='publish into the network namespace of '
                     'the running mission of this run folder (default: a namespace of its own)')

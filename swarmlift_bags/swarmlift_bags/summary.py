@@ -1,4 +1,6 @@
-"""A recorded run read back: the trajectory (swarmlift.metrics layout) and the run summary from
+"""Read a recorded run back: its trajectory and its run summary from the bag alone.
+
+A recorded run read back: the trajectory (swarmlift.metrics layout) and the run summary from
 a bag alone, and ``scripts/summary BAG``.
 
 The bag carries the merged scenario in its rosbag2 metadata (``custom_data``), the payload
@@ -30,6 +32,7 @@ AGENT_TOPIC = re.compile(r'^/agent_(\d+)/(state|cmd)$')
 
 
 def bag_scenario(path: str | pathlib.Path) -> Scenario:
+    """Return the scenario a bag carries in its metadata."""
     custom = custom_data(path)
     if 'swarmlift.scenario' not in custom:
         raise ValueError(f'{path}: no swarmlift scenario in the bag metadata (custom_data); '
@@ -38,7 +41,9 @@ def bag_scenario(path: str | pathlib.Path) -> Scenario:
 
 
 def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, dict]:
-    """(trajectory, info) of a recorded run, sampled at the scenario's output rate (or every
+    """Return the trajectory and info of a recorded run.
+
+    (trajectory, info) of a recorded run, sampled at the scenario's output rate (or every
     ``every`` ticks); info has goal, azimuth, elevation, obstacles, title, rejected, rtf,
     scenario. A bag that holds no whole output period (a recorder killed soon after it
     started) is sampled at every tick it holds.
@@ -124,12 +129,14 @@ def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, 
 
 
 def bag_summary(path: str | pathlib.Path) -> metrics.Summary:
+    """Return the run summary of a bag."""
     traj, info = load_bag(path)
     return metrics.summarize_run(info['scenario'], traj, commands_rejected=info['rejected'],
                                  real_time_factor=info['rtf'])
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Print the run summary of a bag (``scripts/summary BAG``)."""
     import argparse
     ap = argparse.ArgumentParser(prog='summary', description='The run summary from a bag.')
     ap.add_argument('bag', help='a run.mcap written by the recorder, or its run folder')

@@ -1,4 +1,6 @@
-"""animate: an animation (GIF, or MP4 where ffmpeg is installed) or one still frame (PNG) of a
+"""Draw a run's 3D scene from its bag into an animation or one still frame.
+
+animate: an animation (GIF, or MP4 where ffmpeg is installed) or one still frame (PNG) of a
 run, drawn from its bag's 3D scene (``/swarm/markers``, swarmlift_ros.scene): what Foxglove
 shows, without Foxglove.
 
@@ -156,6 +158,7 @@ def draw(ax, t: float, markers, centre: np.ndarray, half: float, title: str = ''
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Write the animation or the still frame; return the exit code."""
     ap = argparse.ArgumentParser(prog='animate', description=__doc__.splitlines()[0])
     ap.add_argument('bag', help='a bag, or a run folder (its run.mcap)')
     ap.add_argument('--out', help='FILE.gif or FILE.mp4 (ffmpeg), or FILE.png with --frame '

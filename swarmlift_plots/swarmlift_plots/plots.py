@@ -120,6 +120,7 @@ def write_figures(traj: dict, out_dir: str | pathlib.Path, goal: np.ndarray,
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Write the paper's figures of a run (``scripts/plot RUN``)."""
     import argparse
     import sys
     ap = argparse.ArgumentParser(prog='plot', description='Write the paper figures as PNG.')

@@ -1,4 +1,6 @@
-"""The live viewer: a running mission (or a replay) served over the Foxglove WebSocket protocol,
+"""Serve a running mission (or a replay) live over the Foxglove WebSocket protocol.
+
+The live viewer: a running mission (or a replay) served over the Foxglove WebSocket protocol,
 so that Foxglove or Lichtblick connects to ``ws://localhost:PORT`` while every ROS process
 stays inside its network namespace.
 
@@ -76,14 +78,18 @@ def _stop(signum, frame):
 
 
 class Forwarder:
-    """The sending end of the socket: channels advertised, then messages (the recorder's, the
+    """Send a mission's messages to the viewer's socket, never blocking the caller.
+
+    The sending end of the socket: channels advertised, then messages (the recorder's, the
     relay's, or replay's own). It never blocks its caller: what the server has not taken yet
     waits in a buffer of at most PENDING_MAX bytes, and a message that finds it full is dropped
     (counted); a server that went away ends the forwarding, not the caller.
     """
 
     def __init__(self, socket_path: str, max_rate: float = 0.0) -> None:
-        """``max_rate``: at most this many messages per wall second of each topic but the
+        """Make a forwarder that sends each topic at most ``max_rate`` times a wall second.
+
+        ``max_rate``: at most this many messages per wall second of each topic but the
         sparse ones (``EVERY_ONE``); 0: every message.
         """
         self.min_gap = 1.0 / max_rate if max_rate > 0 else 0.0
@@ -125,6 +131,7 @@ class Forwarder:
             self.pending.clear()
 
     def advertise(self, topic: str, type_name: str, schema: str) -> int:
+        """Advertise a channel once; return its id."""
         cid = self.ids.setdefault(topic, len(self.ids))
         if topic in EVERY_ONE:
             self.whole.add(cid)
@@ -133,6 +140,7 @@ class Forwarder:
         return cid
 
     def send(self, cid: int, log_ns: int, data: bytes) -> None:
+        """Send one message of a channel, thinned to the rate; dropped when the buffer is full."""
         if self.min_gap and cid not in self.whole:
             # each topic's messages due min_gap apart, a late one catching up at most one gap
             now = time.monotonic()
@@ -160,7 +168,9 @@ class Forwarder:
 # --- the server (no rclpy) ----------------------------------------------------------------------
 
 def start_server(port: int) -> subprocess.Popen:
-    """Start the server on 127.0.0.1:``port`` before the caller isolates itself; returns once
+    """Start the server on 127.0.0.1:``port`` before the caller isolates itself.
+
+    Start the server on 127.0.0.1:``port`` before the caller isolates itself; returns once
     it listens, with its socket's path in ``os.environ[SOCKET_ENV]`` (for the forwarder, which
     the caller starts inside the namespace; the socket's folder is the caller's alone, mode
     700). ViewerError if it does not come up.
@@ -189,7 +199,9 @@ def start_server(port: int) -> subprocess.Popen:
 
 
 def wait_server() -> None:
-    """At the caller's end (its forwarders gone): end the server it started before isolating
+    """End the server the caller started, SIGKILLing it if it lingers.
+
+    At the caller's end (its forwarders gone): end the server it started before isolating
     itself (still this process's child) with SIGTERM, and SIGKILL it if it lingers.
     """
     pid = int(os.environ.pop(PID_ENV, 0) or 0)
@@ -212,7 +224,9 @@ def wait_server() -> None:
 
 
 def serve(socket_path: str, port: int, parent: int = 0) -> int:
-    """The server: until SIGINT/SIGTERM or its starter is gone. It takes any number of
+    """Serve forwarders' messages until SIGINT/SIGTERM or the starter is gone.
+
+    The server: until SIGINT/SIGTERM or its starter is gone. It takes any number of
     forwarders one after the other or at once (a killed recorder's successor connects again);
     channels are by topic.
     """
@@ -295,10 +309,12 @@ def serve(socket_path: str, port: int, parent: int = 0) -> int:
 # --- the relay (a ROS node, inside the namespace) -----------------------------------------------
 
 def relay_argv(socket_path: str) -> list[str]:
+    """Return the command line of the relay node."""
     return [sys.executable, '-m', 'swarmlift_viewer.viewer', 'relay', '--socket', socket_path]
 
 
 def relay(socket_path: str) -> int:
+    """Relay the observer topics to the viewer's socket (the mission runs without a recorder)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -350,6 +366,7 @@ def relay(socket_path: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the viewer: ``serve`` or ``relay``."""
     ap = argparse.ArgumentParser(prog='viewer', description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest='what', required=True)
     s = sub.add_parser('serve', help='the Foxglove WebSocket server (no ROS)')
