@@ -43,6 +43,7 @@ def target_name(target: str, swarm_size: int | None) -> tuple[str | None, str]:
 
 
 def wait_reply(path, timeout: float = REPLY_TIMEOUT) -> dict | None:
+    """Return the launcher's reply to a start request, or None after ``timeout`` s."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         try:
@@ -53,6 +54,7 @@ def wait_reply(path, timeout: float = REPLY_TIMEOUT) -> dict | None:
 
 
 def main(argv=None) -> int:
+    """Kill, start, cut or restore an agent (or the recorder) of the running mission."""
     ap = argparse.ArgumentParser(prog='agentctl')
     ap.add_argument('action', choices=['kill', 'start', 'cut', 'restore'])
     ap.add_argument('target', help='1-based agent index (or "recorder")')
@@ -99,6 +101,7 @@ def main(argv=None) -> int:
 
 
 def set_link(prog: str, run: RunFolder, env: dict, name: str, args) -> int:
+    """Take agent link ``name`` down or up on a mission flown with --hosts."""
     from swarmlift_sandbox import hosts
     if not env.get('hosts'):
         print(f'{prog}: error: the mission in {run.path} does not fly on hosts of their own '

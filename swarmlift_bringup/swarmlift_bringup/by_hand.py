@@ -1,4 +1,6 @@
-"""One node per terminal, as ``ros2 run`` starts it: the front ends of scripts/sim_node and
+"""Run one node per terminal, as ``ros2 run`` starts it: scripts/sim_node and agent_node.
+
+One node per terminal, as ``ros2 run`` starts it: the front ends of scripts/sim_node and
 scripts/agent_node (scripts/recorder is swarmlift_bags.recorder itself).
 
     scripts/sim_node [SCENARIO] [--lockstep | --realtime] [--duration S] [--wait-for-recorder]
@@ -40,7 +42,7 @@ HAND_STARTUP_TIMEOUT = 600.0  # wall s a sim started by hand waits for its agent
 
 
 def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
-    """The script's own arguments, and ``--ros-args ...`` (everything from it on)."""
+    """Return the script's own arguments, and ``--ros-args ...`` (everything from it on)."""
     if '--ros-args' in argv:
         i = argv.index('--ros-args')
         return argv[:i], argv[i:]
@@ -48,6 +50,7 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
 
 
 def add_auth_flags(ap: argparse.ArgumentParser) -> None:
+    """Add --auth-key and --no-auth to a node script's arguments."""
     ap.add_argument('--auth-key', metavar='FILE', help="the run's key file (owner-only mode): "
                     "sim and agents seal their traffic with it (default: the network's, "
                     'made by scripts/rosnet up)')
@@ -56,7 +59,7 @@ def add_auth_flags(ap: argparse.ArgumentParser) -> None:
 
 
 def auth_key(args: argparse.Namespace, problems: list[str]) -> str:
-    """The key file a node seals with ('' : none), its problem added to ``problems``."""
+    """Return the key file a node seals with ('' : none); add its problem to ``problems``."""
     if not args.auth:
         return ''
     key = args.auth_key or rosnet.network_key()
@@ -76,6 +79,7 @@ def _fail(prog: str, problems: list[str]) -> int:
 
 
 def sim(argv: list[str] | None = None) -> int:
+    """Run the sim in the foreground (``scripts/sim_node``); return the exit code."""
     own, ros = split_ros_args(list(sys.argv[1:] if argv is None else argv))
     ap = argparse.ArgumentParser(prog='sim_node', description='the physics node in the '
                                  'foreground; Ctrl-C stops it', epilog='ROS arguments go '
@@ -153,6 +157,7 @@ def sim(argv: list[str] | None = None) -> int:
 
 
 def agent(argv: list[str] | None = None) -> int:
+    """Run one agent in the foreground (``scripts/agent_node K``); return the exit code."""
     own, ros = split_ros_args(list(sys.argv[1:] if argv is None else argv))
     ap = argparse.ArgumentParser(prog='agent_node', description='one agent in the foreground; '
                                  'Ctrl-C stops it', epilog='ROS arguments go after --ros-args')

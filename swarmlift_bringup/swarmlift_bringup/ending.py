@@ -67,8 +67,9 @@ class EndingMixin:
             return None
 
     def _check_bags(self) -> bool:
-        """Say what each bag of the run is; recover the ones never finished. True when every
-        bag was finished by its recorder.
+        """Say what each bag of the run is, recover the unfinished; return whether all finished.
+
+        True when every bag was finished by its recorder.
         """
         from swarmlift_bags.bag import is_finished, recover
         all_finished = True

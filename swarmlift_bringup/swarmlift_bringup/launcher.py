@@ -1,4 +1,6 @@
-"""Launch a mission: the sim node, one agent process per agent (and the recorder), all inside
+"""Launch a mission: the sim, one process per agent and the recorder, in a network of their own.
+
+Launch a mission: the sim node, one agent process per agent (and the recorder), all inside
 one loopback-only network namespace; print progress and the run summary.
 
     scripts/run_mission [SCENARIO] [--kill-agent K T] [--restart-agent K T] ...
@@ -53,6 +55,7 @@ BAG_RATE = {True: 2.2, False: 8.8}   # compressed or not
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    """Return the command line's arguments (argparse exits 2 on a bad one)."""
     ap = argparse.ArgumentParser(prog='run_mission', description=__doc__.splitlines()[0],
                                  epilog='exit codes: 0 complete; 1 a process failed; 2 bad '
                                  'input; 3 complete, a bag had to be recovered; 4 the sim died; '
@@ -169,7 +172,9 @@ def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
 
 
 def space_warning(args: argparse.Namespace, sc: Scenario) -> str | None:
-    """A warning when the bag of the whole mission will not fit where it goes (the mission
+    """Return a warning when the whole mission's bag will not fit where it goes, or None.
+
+    A warning when the bag of the whole mission will not fit where it goes (the mission
     then stops when the disk is full).
     """
     if not args.record:
@@ -184,6 +189,7 @@ def space_warning(args: argparse.Namespace, sc: Scenario) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run a mission from the command line (``scripts/run_mission``); return its exit code."""
     args = parse_args(argv)
     try:
         sc = load_scenario(args.scenario)
@@ -221,7 +227,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def isolate(own_namespace: bool) -> None:
-    """Return once this process runs isolated, re-executing it into a namespace if need be:
+    """Return once this process runs isolated, re-executing it into a namespace if need be.
+
+    Return once this process runs isolated, re-executing it into a namespace if need be:
     a fresh one of its own (--hosts, whose switch and hosts are made there), else the
     scripts/rosnet network when one is up.
     """

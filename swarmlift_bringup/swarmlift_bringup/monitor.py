@@ -12,7 +12,9 @@ MONITOR_DRAIN = 200
 
 
 class Monitor:
-    """The launcher's ROS node: sim time and payload error from the sim's status, losses and
+    """The launcher's ROS node: the sim's status, its events, and /clock while needed.
+
+    The launcher's ROS node: sim time and payload error from the sim's status, losses and
     recoveries from its events; ``/clock`` only while a scheduled kill or restart waits.
     """
 
@@ -50,10 +52,10 @@ class Monitor:
         Waker.add(self._wake)
 
     def spin(self, timeout: float) -> None:
-        """Handles what comes within ``timeout`` s, then all that is already waiting (at most
-        MONITOR_DRAIN messages). One message a call let a starved launcher's sim time fall
-        behind the sim by its /clock queue (qos.CLOCK keeps 10, a second of sim time): a
-        scheduled kill came late, and the link counters were stamped with a stale time.
+        """Handle what comes within ``timeout`` s, then all that already waits.
+
+        At most MONITOR_DRAIN messages more: a launcher starved of CPU must not fall behind
+        the sim by its /clock queue, or its scheduled kills come late.
         """
         self._handled = 0
         interruptible(lambda: self.executor.spin_once(timeout_sec=timeout))
@@ -75,6 +77,7 @@ class Monitor:
             self._clock_sub = None
 
     def close(self) -> None:
+        """Stop waking the node and destroy it."""
         import rclpy
         self._waker.remove(self._wake)
         self.node.destroy_node()

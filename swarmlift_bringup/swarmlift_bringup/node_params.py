@@ -1,4 +1,6 @@
-"""The parameter files of the nodes, made from a scenario: one home for the launcher and the
+"""Make the nodes' parameter files from a scenario, for the launcher and the node scripts.
+
+The parameter files of the nodes, made from a scenario: one home for the launcher and the
 node scripts (scripts/sim_node, scripts/agent_node). This module does not import rclpy.
 """
 
@@ -12,7 +14,9 @@ from swarmlift.scenario import Scenario
 
 def agent_params(sc: Scenario, k: int, cmd_subscribers: int = 1, auth_key_file: str = '',
                  tick_path: str = 'fast', scheduling: str = 'normal') -> dict:
-    """The params file of agent k (1-based): the scenario's law, nothing about the payload's
+    """Return the parameters of agent k (1-based): the law and the run's key file, no more.
+
+    The params file of agent k (1-based): the scenario's law, nothing about the payload's
     state, and the run's key file (its path; '': unsealed). Floats are written with repr, so
     they load back bit for bit.
     """
@@ -30,6 +34,7 @@ def sim_params(sc: Scenario, scenario_file: str, run_dir: str, mode: str, durati
                startup_timeout: float | None = None, auth_key_file: str = '',
                tick_path: str = 'fast', max_speed: float = 0.0,
                marker_rate: float = 30.0, scheduling: str = 'normal') -> dict:
+    """Return the sim's parameters for a run of scenario ``sc``."""
     prm = {'scenario': str(scenario_file), 'mode': mode, 'duration': float(duration),
            'tick_path': tick_path, 'max_speed': float(max_speed), 'scheduling': scheduling,
            'marker_rate': float(marker_rate),
@@ -43,7 +48,7 @@ def sim_params(sc: Scenario, scenario_file: str, run_dir: str, mode: str, durati
 
 
 def speed_problem(speed: float | None, realtime: bool) -> str:
-    """What is wrong with --max-speed ('' if nothing)."""
+    """Return what is wrong with --max-speed ('' if nothing)."""
     if speed is None:
         return ''
     if not math.isfinite(speed) or speed <= 0:

@@ -1,4 +1,6 @@
-"""scripts/on_network: run one of our scripts on a real network, as a vehicle's computer (or the
+"""Run one of our scripts on a real network, as a vehicle's computer does.
+
+scripts/on_network: run one of our scripts on a real network, as a vehicle's computer (or the
 ground station with the sim) does when the swarm spans machines.
 
     scripts/on_network --domain D --interface ADDR [--discovery-server HOST:PORT |
@@ -29,6 +31,7 @@ from swarmlift_sandbox import hosts, isolation
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run a script with the swarm's network settings (``scripts/on_network``)."""
     ap = argparse.ArgumentParser(prog='on_network', description=__doc__.splitlines()[0])
     ap.add_argument('--domain', type=int, required=True, help='ROS_DOMAIN_ID of the swarm')
     ap.add_argument('--interface', required=True, metavar='ADDR',

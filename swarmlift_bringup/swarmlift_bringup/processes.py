@@ -1,4 +1,6 @@
-"""The processes of a mission: their names, their command lines from the run folder, how long
+"""Name a mission's processes, build their command lines, bound their stops, read their exits.
+
+The processes of a mission: their names, their command lines from the run folder, how long
 each has to stop, and what an exit code says.
 """
 
@@ -29,18 +31,21 @@ RECORDER_DEADLINE = 20.0
 
 
 def agent_argv(run: RunFolder, k: int, cmd_subscribers: int | None = None) -> list[str]:
+    """Return the command line of agent k's node."""
     extra = [] if cmd_subscribers is None else ['-p', f'cmd_subscribers:={cmd_subscribers}']
     return [sys.executable, '-m', 'agent_node.agent_ros', '--ros-args', '-r',
             f'__ns:=/agent_{k}', '--params-file', str(run.agent_params(k)), *extra]
 
 
 def sim_argv(run: RunFolder) -> list[str]:
+    """Return the command line of the sim node."""
     return [sys.executable, '-m', 'sim_node.sim_ros', '--ros-args', '--params-file',
             str(run.sim_params)]
 
 
 def recorder_argv(run: RunFolder, sc: Scenario, compress: bool, index: int,
                   viewer_socket: str = '', scheduling: str = 'normal') -> list[str]:
+    """Return the command line of the index-th recorder of the run."""
     return [sys.executable, '-m', 'swarmlift_bags.recorder', '--out', str(run.bag(index)),
             '--swarm-size', str(sc.physics.n), '--scenario', str(run.scenario)] + \
         ([] if compress else ['--no-compress']) + \
@@ -49,6 +54,7 @@ def recorder_argv(run: RunFolder, sc: Scenario, compress: bool, index: int,
 
 
 def describe_exit(code: int | None) -> str:
+    """Return how a process ended, in words."""
     if code is None:
         return 'still running'
     if code < 0:

@@ -26,7 +26,9 @@ class RunFilesMixin:
 
     # --- files and processes -----------------------------------------------------------------
     def _unmake_folder(self) -> None:
-        """Remove what the launcher wrote of a run that never started (its folder was new or
+        """Remove what the launcher wrote of a run that never started.
+
+        Remove what the launcher wrote of a run that never started (its folder was new or
         empty: new_folder_problem).
         """
         with contextlib.suppress(OSError):
@@ -59,7 +61,9 @@ class RunFilesMixin:
         run.mark_latest()
 
     def _key_file(self) -> str:
-        """The run's key file: the operator's (--auth-key), else a new secret in the run
+        """Return the run's key file: the operator's, else a new one in the run folder.
+
+        The run's key file: the operator's (--auth-key), else a new secret in the run
         folder (mode 600); '' with --no-auth.
         """
         if not self.args.auth:
@@ -73,7 +77,9 @@ class RunFilesMixin:
                       {name: c.pid for name, c in self.procs.children.items() if c.alive()})
 
     def _guarded(self, path, write, *args) -> bool:
-        """Run ``write(*args)`` (of ``path``); a disk that refuses it becomes ``self.fault``,
+        """Run ``write(*args)`` of ``path``; a disk that refuses it stops the mission.
+
+        Run ``write(*args)`` (of ``path``); a disk that refuses it becomes ``self.fault``,
         which stops the mission, instead of a traceback. Returns whether it was written.
         """
         try:

@@ -20,6 +20,7 @@ from swarmlift_ros.scenarios import load_scenario
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the in-process reference run of a scenario (``scripts/simulate``)."""
     ap = argparse.ArgumentParser(prog='simulate', description=__doc__.splitlines()[0])
     ap.add_argument('scenario', nargs='?', default='case1_obstacle',
                     help='scenario file or shipped name (default: case1_obstacle)')

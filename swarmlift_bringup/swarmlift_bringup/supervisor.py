@@ -1,4 +1,6 @@
-"""Supervise a mission: start its processes, act on its schedule and requests, watch for
+"""Supervise a mission from its start to its report.
+
+Supervise a mission: start its processes, act on its schedule and requests, watch for
 faults, stop everything, and report.
 """
 
@@ -50,6 +52,8 @@ STALL_DUMP = 30.0
 
 
 class Launcher:
+    """One mission's supervisor: its processes, schedule, requests, faults and end."""
+
     def __init__(self, sc: Scenario, args: argparse.Namespace) -> None:
         self.sc = sc
         self.args = args
@@ -72,9 +76,11 @@ class Launcher:
 
     @property
     def run_dir(self):
+        """Return the run folder's path."""
         return self.run_folder.path
 
     def say(self, text: str) -> None:
+        """Print a line of the launcher's (unless --quiet)."""
         if not self.args.quiet:
             print(f'[run_mission] {text}', flush=True)
 
@@ -96,10 +102,12 @@ class Launcher:
         return child.pid
 
     def alive(self, name: str) -> bool:
+        """Return whether process ``name`` runs."""
         child = self.procs.children.get(name)
         return child is not None and child.alive()
 
     def start_agent(self, k: int) -> int:
+        """Start agent k's process; return its PID."""
         # a restarted agent waits for the recorder's match only while one runs
         readers = None if self.alive(RECORDER) or not self.args.record else 1
         argv = agent_argv(self.run_folder, k, readers)
@@ -111,6 +119,7 @@ class Launcher:
                                               self.args.discovery))
 
     def dump_stacks(self) -> None:
+        """Have every node of ours write its threads' stacks to its log."""
         for name, child in self.procs.children.items():
             if child.alive() and name not in (RECORDER, DISCOVERY_SERVER, VIEWER):  # not ours
                 try:
@@ -119,11 +128,13 @@ class Launcher:
                     pass
 
     def set_link(self, k: int, up: bool, sim_time: float) -> None:
+        """Take agent k's link down or up at sim time ``sim_time``."""
         self.hosts.set_link(k, up)
         self.say(f'{"restored" if up else "cut"} the link of agent {k} ({hosts.link(k)}) at '
                  f't = {sim_time:.2f} s')
 
     def start_recorder(self) -> int:
+        """Start a recorder (a successor writes run.<i>.mcap); return its PID."""
         index = self.recorder_starts
         self.recorder_starts += 1
         return self._start(RECORDER, recorder_argv(self.run_folder, self.sc, self.args.compress,
@@ -132,6 +143,7 @@ class Launcher:
                            deadline=RECORDER_DEADLINE)
 
     def kill_agent(self, k: int, sim_time: float) -> None:
+        """SIGKILL agent k's process at sim time ``sim_time``."""
         name = f'agent_{k}'
         if self.alive(name):
             self.killed_by_us.add(name)
@@ -141,6 +153,7 @@ class Launcher:
 
     # --- the run -------------------------------------------------------------------------------
     def run(self) -> int:
+        """Fly the mission from start to report; return the exit code."""
         if self.args.hosts:
             # the launcher's namespace becomes the sim's host, with the switch
             self.hosts = hosts.Hosts(self.n)
@@ -183,7 +196,9 @@ class Launcher:
         return self._report(code)
 
     def _watch(self, monitor: Monitor) -> ExitCode:
-        """Until the sim ends or an agent crashes: scheduled failures, start requests and the
+        """Watch the mission until the sim ends or an agent crashes; return the exit code.
+
+        Until the sim ends or an agent crashes: scheduled failures, start requests and the
         progress line, at most ten times a second (the monitor shares the sim's cores).
         """
         wall0 = last_move = time.monotonic()
@@ -243,7 +258,9 @@ class Launcher:
                 return ExitCode.PROCESS_FAILED
 
     def _recorder_status(self, monitor: Monitor) -> dict | None:
-        """The live recorder's pid and the sim s its bag reaches (-1: nothing of the sim yet);
+        """Return the live recorder's pid and the sim s its bag reaches, or None.
+
+        The live recorder's pid and the sim s its bag reaches (-1: nothing of the sim yet);
         None: no recorder running.
         """
         rec = self.procs.children.get(RECORDER)
@@ -252,7 +269,9 @@ class Launcher:
         return {'pid': rec.pid, 'reaches': monitor.recorded.get(rec.pid, -1.0)}
 
     def _let_the_recorder_reach_the_sim(self, monitor: Monitor) -> None:
-        """At a Ctrl-C: a recorder whose bag has nothing of the sim yet (restarted moments
+        """Give a recorder with nothing of the sim yet RECORDER_CATCHUP s to reach it.
+
+        At a Ctrl-C: a recorder whose bag has nothing of the sim yet (restarted moments
         before) gets RECORDER_CATCHUP wall s at most to reach it, while everything flies on;
         a second Ctrl-C stops at once.
         """
@@ -277,7 +296,7 @@ class Launcher:
                  if reach >= 0 else 'the recorder did not reach the sim')
 
     def _crashed_agent(self) -> str | None:
-        """An agent that ended on its own with an error (a signal means someone ended it)."""
+        """Return the agent that ended on its own with an error, or None."""
         for name, c in self.procs.children.items():
             if name.startswith('agent_') and not c.alive() and name not in self.killed_by_us \
                     and c.popen.returncode > 0:
@@ -285,7 +304,9 @@ class Launcher:
         return None
 
     def _answer_requests(self) -> None:
-        """Start requests from scripts/start_agent (and the chaos test): each is answered, a
+        """Answer every start request: a bad one with its reason, never ending the mission.
+
+        Start requests from scripts/start_agent (and the chaos test): each is answered, a
         bad one with its reason; none can end the mission.
         """
         for name, request in self.run_folder.pending_requests():

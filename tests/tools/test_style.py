@@ -1,4 +1,6 @@
-"""House style: ruff (PEP 8 at 99 columns, single quotes, sorted imports) over the repo."""
+"""House style: ruff over the repo (PEP 8 at 99 columns, single quotes, sorted imports, and
+PEP 257 docstrings in the imperative mood on every public module, class and function of the
+packages: pyproject.toml)."""
 
 import pathlib
 import shutil

@@ -20,7 +20,9 @@ OBSTACLE_DISTANCES = ('min_obstacle_to_payload', 'min_obstacle_to_agents',
 
 
 def clearance(get) -> float:
-    """The smallest obstacle distance of a run (payload, agents, cables; ``get(field)`` of the
+    """Return the smallest obstacle distance of a run, NaN when it had no obstacle.
+
+    The smallest obstacle distance of a run (payload, agents, cables; ``get(field)`` of the
     summary), NaN when the run had no obstacle.
     """
     vals = [v for v in (get(f) for f in OBSTACLE_DISTANCES)
@@ -29,6 +31,7 @@ def clearance(get) -> float:
 
 
 def verdicts(success: dict, s: dict, min_bz: float) -> dict:
+    """Return each success criterion's verdict on a run's summary."""
     ok = {}
     for k, v in success.items():
         if k == 'never_flipped':

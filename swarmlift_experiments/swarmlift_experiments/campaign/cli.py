@@ -16,6 +16,7 @@ from swarmlift_ros.share import share_path
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Check the arguments and the spec, then run the campaign; return the exit code."""
     ap = argparse.ArgumentParser(prog='campaign', description=__doc__.splitlines()[0])
     ap.add_argument('spec', help='campaign spec (YAML), or the name of a shipped one')
     ap.add_argument('--out', help='results folder (default: campaigns/<name>)')

@@ -24,6 +24,7 @@ class Journal:
         self.fault: str | None = None   # why the disk refused a row: the campaign stops
 
     def done(self) -> dict[int, dict]:
+        """Return the rows written so far by case index (a cut line is skipped)."""
         rows = {}
         try:
             lines = self.path.read_text().splitlines()
@@ -38,7 +39,9 @@ class Journal:
         return rows
 
     def add(self, f, row: dict) -> bool:
-        """Append ``row`` to the unbuffered journal ``f``; False (and ``fault``) when the disk
+        """Append ``row`` to the journal ``f``; return False (and set ``fault``) when refused.
+
+        Append ``row`` to the unbuffered journal ``f``; False (and ``fault``) when the disk
         refuses it: at most a cut line is left, which ``done`` skips.
         """
         data = memoryview((json.dumps(row, default=_jsonable) + '\n').encode())
@@ -62,6 +65,7 @@ def _jsonable(x):
 
 
 def write_parquet(rows: list[dict], path: pathlib.Path) -> None:
+    """Write the rows as a Parquet table, atomically."""
     import pyarrow as pa
     import pyarrow.parquet as pq
     keys = sorted({k for r in rows for k in r}, key=lambda k: (k != 'index', k))
@@ -73,6 +77,7 @@ def write_parquet(rows: list[dict], path: pathlib.Path) -> None:
 
 
 def software_version() -> dict:
+    """Return the software version of the campaign: git revision and library versions."""
     root = pathlib.Path(__file__).resolve()
     for parent in root.parents:
         if (parent / '.git').exists():

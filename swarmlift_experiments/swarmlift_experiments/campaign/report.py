@@ -26,7 +26,7 @@ BINS = 5
 
 
 def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """The Wilson score interval of k successes in n trials."""
+    """Return the Wilson score interval of k successes in n trials."""
     if n == 0:
         return math.nan, math.nan
     p = k / n
@@ -39,12 +39,13 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
 
 
 def load_rows(out: pathlib.Path) -> list[dict]:
+    """Return the rows of a campaign's results.parquet."""
     import pyarrow.parquet as pq
     return pq.read_table(out / 'results.parquet').to_pylist()
 
 
 def factors(rows: list[dict]) -> list[str]:
-    """The drawn values that vary across the rows and can be grouped (scalars)."""
+    """Return the drawn values that vary across the rows and can be grouped."""
     keys = sorted({k for r in rows for k in r if k.startswith('p.')})
     out = []
     for k in keys:
@@ -82,6 +83,7 @@ def _worst(members: list[dict], field: str) -> float:
 
 
 def rate_line(label: str, members: list[dict]) -> str:
+    """Return a report line: the success rate of ``members`` with its 95 % interval."""
     k = sum(bool(r.get('success')) for r in members)
     n = len(members)
     lo, hi = wilson(k, n)
@@ -91,6 +93,7 @@ def rate_line(label: str, members: list[dict]) -> str:
 
 
 def report(out: pathlib.Path) -> str:
+    """Write the campaign's report.md and plots from its results; return the report."""
     import yaml
     out = pathlib.Path(out)
     rows = load_rows(out)
@@ -184,7 +187,9 @@ VOLATILE = frozenset({'wall_s', 'worker_pid', 's.real_time_factor', 'traceback',
 
 
 def compare(a: pathlib.Path, b: pathlib.Path) -> list[str]:
-    """How two result sets differ, case by case, beyond the VOLATILE fields (empty: the
+    """Return how two result sets differ, case by case, beyond the VOLATILE fields.
+
+    How two result sets differ, case by case, beyond the VOLATILE fields (empty: the
     same cases with the same values).
     """
     rows_a = {r['index']: r for r in load_rows(a)}
@@ -200,6 +205,7 @@ def compare(a: pathlib.Path, b: pathlib.Path) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Write a campaign's report, or compare two result sets (``scripts/campaign-report``)."""
     ap = argparse.ArgumentParser(prog='campaign-report', description=__doc__.splitlines()[0])
     ap.add_argument('dir', help='a campaign results folder (holds results.parquet)')
     ap.add_argument('--compare', metavar='DIR2', help='instead of a report: check that DIR2 '

@@ -36,6 +36,7 @@ class Progress:
         self.last = 0.0
 
     def step(self, row: dict) -> None:
+        """Count a finished row and print the progress line when due."""
         self.done += 1
         self.new += 1
         self.failed += not row.get('success')
@@ -55,6 +56,7 @@ class Progress:
 
 
 def client_for(args):
+    """Return a Dask client: the --scheduler's, else a local cluster of --workers."""
     import dask
     from distributed import Client, LocalCluster
     # allowed-failures: a case whose worker died is retried once. worker-saturation 1.0: a
@@ -73,6 +75,7 @@ def client_for(args):
 
 
 def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
+    """Run every case not done yet on Dask, keeping each row; return the exit code."""
     from distributed import as_completed
     out.mkdir(parents=True, exist_ok=True)
     journal = Journal(out)

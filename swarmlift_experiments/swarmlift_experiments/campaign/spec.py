@@ -48,7 +48,7 @@ def _is_dist(v) -> bool:
 
 
 def _check_dist(where: str, v, errors: list[str]) -> None:
-    """A fixed value (anything but a mapping) or one distribution."""
+    """Check a fixed value (anything but a mapping) or one distribution; add what is wrong."""
     if not isinstance(v, dict):
         return
     if not _is_dist(v):
@@ -81,6 +81,8 @@ def _numeric(a) -> bool:
 
 @dataclass
 class Spec:
+    """A checked campaign spec."""
+
     name: str
     base: pathlib.Path
     seed: int
@@ -203,7 +205,7 @@ def _draw(v, rng: np.random.Generator, grid_value):
 
 
 def draws(spec: Spec, index: int) -> dict:
-    """The drawn value of every varied key for case ``index`` (dotted keys)."""
+    """Return the drawn value of every varied key for case ``index`` (dotted keys)."""
     rng = np.random.default_rng([spec.seed, index])
     grids = spec.grids
     combos = list(itertools.product(*[values for _, values in grids])) if grids else [()]

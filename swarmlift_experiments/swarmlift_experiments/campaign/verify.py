@@ -23,7 +23,9 @@ EXACT = ('final_position_error', 'final_azimuth_deg', 'final_elevation_deg',
 
 
 def verify_distributed(spec: Spec, out: pathlib.Path, rows: list[dict], k: int) -> int:
-    """Run k of the cases again through scripts/run_mission (lock-step, real processes) and
+    """Fly k of the cases again as distributed missions and compare their summaries.
+
+    Run k of the cases again through scripts/run_mission (lock-step, real processes) and
     compare each summary with the in-process run of the same case.
 
     A scheduled failure is a SIGKILL of the agent's process there, which the sim declares
@@ -78,7 +80,9 @@ def verify_distributed(spec: Spec, out: pathlib.Path, rows: list[dict], k: int) 
 
 
 def failures_as_declared(events: list[dict]) -> list[dict]:
-    """The scenario failures that the sim's events say happened: each loss at the sim time
+    """Return the failures the sim's events say happened, as scenario failures.
+
+    The scenario failures that the sim's events say happened: each loss at the sim time
     it was declared, with the recovery that followed it as restart_at.
     """
     out, open_ = [], {}

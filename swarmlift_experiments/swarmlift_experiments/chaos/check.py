@@ -1,5 +1,7 @@
-"""Check what a chaos run must keep: a bounded end, nothing left, bags that are finished or
-recoverable, and a record of losses that the faults explain.
+"""Check the invariants a chaos run must keep.
+
+A bounded end, nothing left behind, bags that are finished or recoverable, and a record of
+losses that the faults explain.
 """
 
 from __future__ import annotations
@@ -22,7 +24,9 @@ LEFTOVER_WAIT = 25.0            # wall s for orphans to end (the guards, recorde
 
 
 def match(got: list[int], expected: list[int]) -> tuple[bool, int, bool]:
-    """(consistent, stalls, complete): whether ``got`` is ``expected`` with stalls (an extra
+    """Return whether ``got`` is ``expected`` with stalls between, how many, and if complete.
+
+    (consistent, stalls, complete): whether ``got`` is ``expected`` with stalls (an extra
     LOST at once followed by RECOVERED) between its events, how many stalls (the fewest that
     explain it), and whether every expected event is there (consistent but not complete: the
     rest may still come, or a stall is under way).

@@ -17,6 +17,7 @@ from swarmlift_sandbox.prctl import become_subreaper
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run chaos missions and check every invariant after each; return 1 on a violation."""
     ap = argparse.ArgumentParser(prog='chaos', description=__doc__.splitlines()[0])
     ap.add_argument('--runs', type=int, default=10)
     ap.add_argument('--seed', type=int, default=1, help='seed of the first run (then +1 each)')

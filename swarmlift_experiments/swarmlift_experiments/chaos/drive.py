@@ -45,6 +45,7 @@ class Run:
 
     # --- driving -------------------------------------------------------------------------------
     def sim_time(self) -> float:
+        """Return the mission's sim time, as the launcher's status says."""
         return float(self.folder.status().get('sim_time', 0.0))
 
     def flying(self) -> list[int]:
@@ -65,10 +66,12 @@ class Run:
         return got
 
     def did(self, kind: str, target: str = '', detail: str = '') -> None:
+        """Record a fault done, at the sim time it was done."""
         self.done.append({'t': round(self.sim_time(), 2), 'kind': kind, 'target': target,
                           'detail': detail})
 
     def wait(self, pred, timeout: float) -> bool:
+        """Wait until ``pred()`` or ``timeout`` s; return whether it held."""
         deadline = time.monotonic() + timeout
         while not pred():
             if self.launcher.poll() is not None:
@@ -80,9 +83,11 @@ class Run:
         return True
 
     def pid(self, name: str) -> int | None:
+        """Return the PID of process ``name`` of the mission, or None."""
         return (self.folder.pids() or {}).get(name)
 
     def signal(self, name: str, sig: int) -> bool:
+        """Signal process ``name`` by its PID; return whether it was sent."""
         pid = self.pid(name)
         if pid is None:
             return False
@@ -93,7 +98,7 @@ class Run:
         return True
 
     def start(self, name: str) -> int | None:
-        """The pid of the process the launcher started on request, None if it did not."""
+        """Return the pid of the process the launcher started on request, None if it did not."""
         reply = self.folder.request_start(name)
         if not self.wait(reply.exists, 10.0):
             self.violations.append(f'no reply to the start request of {name}')
@@ -102,6 +107,7 @@ class Run:
         return answer['pid'] if answer['ok'] else None
 
     def inject(self, f: Fault) -> None:
+        """Inject one fault."""
         if f.kind == 'kill_recorder':
             if self.signal('recorder', signal.SIGKILL):
                 self.recorder_killed = True
@@ -143,7 +149,9 @@ class Run:
                 self.wait(lambda: self._recorded(k) >= len(self.expected[k]), 30.0)
 
     def let_the_recorder_reach_the_sim(self, pid: int) -> None:
-        """Right after its start, so before the next fault or the ending: the restarted
+        """Give a restarted recorder RECORDER_CATCHUP to reach the sim before going on.
+
+        Right after its start, so before the next fault or the ending: the restarted
         recorder ``pid`` gets the launcher's RECORDER_CATCHUP to reach the sim (a bag with
         nothing of the sim has no tick to summarize, and a SIGKILL of the launcher cannot wait
         for it as a Ctrl-C does); one that does not is a finding.
@@ -163,6 +171,7 @@ class Run:
         return 0
 
     def drive(self) -> int | None:
+        """Drive the run: start the mission, inject its faults, end it; return the exit code."""
         if self.args.load:
             self.hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
                          for _ in range(2)]

@@ -24,6 +24,8 @@ ENDINGS = ('complete', 'sigint', 'sigkill')
 
 @dataclasses.dataclass
 class Fault:
+    """One fault of a chaos run, at a sim time."""
+
     at: float                   # sim s
     kind: str                   # kill_agent, stop_agent, kill_recorder
     agent: int = 0
@@ -32,7 +34,7 @@ class Fault:
 
 
 def plan(seed: int, n: int, duration: float) -> tuple[list[Fault], str]:
-    """The faults of one run (sim times in the first 60 % of the mission) and its ending."""
+    """Return the faults of one run (in the first 60 % of the mission) and its ending."""
     rng = random.Random(seed)
     faults = []
     for _ in range(rng.randint(3, 6)):
