@@ -15,6 +15,7 @@ import time
 from swarmlift.exitcodes import ExitCode
 from swarmlift.failures import FailureEvent, FailureKind, FailureSchedule
 from swarmlift.scenario import Scenario
+from swarmlift_bringup.ending import EndingMixin
 from swarmlift_bringup.monitor import Monitor
 from swarmlift_bringup.processes import (
     DISCOVERY_SERVER,
@@ -26,6 +27,7 @@ from swarmlift_bringup.processes import (
     recorder_argv,
     sim_argv,
 )
+from swarmlift_bringup.runfiles import RunFilesMixin
 from swarmlift_ros.process import STACKS, arm_exit_deadline
 from swarmlift_sandbox import hosts
 from swarmlift_sandbox.children import DEADLINE, ChildProcesses
@@ -51,7 +53,7 @@ STALL_DUMP = 30.0
 
 
 
-class Launcher:
+class Launcher(RunFilesMixin, EndingMixin):
     """One mission's supervisor: its processes, schedule, requests, faults and end."""
 
     def __init__(self, sc: Scenario, args: argparse.Namespace) -> None:
