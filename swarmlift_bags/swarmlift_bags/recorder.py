@@ -293,8 +293,8 @@ def out_problem(out: pathlib.Path) -> str | None:
     return f'--out {out}: {problem}' if problem else None
 
 
-def record(argv: list[str] | None = None) -> int:
-    """Record a mission to an MCAP bag until Ctrl-C or its end; return the exit code."""
+def _parser() -> argparse.ArgumentParser:
+    """Return the recorder's command-line parser."""
     ap = argparse.ArgumentParser(prog='record', description=__doc__.splitlines()[0])
     ap.add_argument('--join', metavar='RUN_DIR', default=str(latest()),
                     help='record the running mission of this run folder (default: runs/latest)'
@@ -321,15 +321,18 @@ def record(argv: list[str] | None = None) -> int:
                     help="this process's scheduling policy: 'normal' (SCHED_OTHER) or 'batch' "
                     "(SCHED_BATCH, what run_mission --scheduling batch gives its recorder: its "
                     'wakeups do not preempt the sim)')
-    args = ap.parse_args(argv)
+    return ap
+
+
+def _enter_mission(args: argparse.Namespace) -> int | None:
+    """Check ``--out``, then run inside the mission (re-exec into it); return 2 on an error."""
     if args.out is None:
         args.out = str(runs_root() / f'recording-{time.strftime("%Y%m%d-%H%M%S")}.mcap')
         pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         argv = [*sys.orig_argv, '--out', args.out]  # the same name after the re-exec
     else:
         argv = sys.orig_argv
-    out = pathlib.Path(args.out)
-    problem = out_problem(out)
+    problem = out_problem(pathlib.Path(args.out))
     if problem:
         print(f'record: error: {problem}', file=sys.stderr)
         return 2
@@ -344,8 +347,11 @@ def record(argv: list[str] | None = None) -> int:
             return 2
         run.join(argv)
     require_isolated('recorder')
-    known = swarm_topics(args.swarm_size)
-    topics = {t: known.get(t) for t in args.topics} if args.topics else known
+    return None
+
+
+def _custom_data(args: argparse.Namespace) -> dict | None:
+    """Return the bag's custom data (the merged scenario), or None after saying why not."""
     custom = {}
     if args.scenario:  # as merged and validated: what scripts/summary rebuilds the run from
         try:
@@ -353,8 +359,12 @@ def record(argv: list[str] | None = None) -> int:
                                                           sort_keys=False)
         except ScenarioError as exc:
             print(f'record: error: {exc}', file=sys.stderr)
-            return 2
-    prepare_node('recorder', [])
+            return None
+    return custom
+
+
+def _stop_on_signals() -> dict:
+    """Make SIGINT and SIGTERM end the recording (armed with its exit deadline)."""
     stop = {'now': False}
 
     def on_signal(signum, frame):
@@ -364,15 +374,11 @@ def record(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        node = Recorder(make_folder(out), topics, 'zstd' if args.compress else 'none',
-                        args.flush_every, custom, args.viewer_socket,
-                        {'auto': None, 'yes': True, 'no': False}[args.folder_metadata])
-    except FileExistsError:   # made since the check: by another recorder
-        print(f'record: error: {out_problem(out)}', file=sys.stderr)
-        return 2
-    set_scheduling(args.scheduling)   # every thread, the middleware's too (started by now)
+    return stop
+
+
+def _record_until_stopped(node: Recorder, stop: dict) -> tuple[bool, dict]:
+    """Record until a signal or a disk fault, then finish the bag; return (finished, counts)."""
     finished = broken = False
     try:
         try:
@@ -397,6 +403,33 @@ def record(argv: list[str] | None = None) -> int:
         if sys.exc_info()[0] is not None:   # an error on its way out: torn down, printed
             node.close()
             rclpy.try_shutdown()
+    return finished, counts
+
+
+def record(argv: list[str] | None = None) -> int:
+    """Record a mission to an MCAP bag until Ctrl-C or its end; return the exit code."""
+    args = _parser().parse_args(argv)
+    code = _enter_mission(args)
+    if code is not None:
+        return code
+    out = pathlib.Path(args.out)
+    known = swarm_topics(args.swarm_size)
+    topics = {t: known.get(t) for t in args.topics} if args.topics else known
+    custom = _custom_data(args)
+    if custom is None:
+        return 2
+    prepare_node('recorder', [])
+    stop = _stop_on_signals()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = Recorder(make_folder(out), topics, 'zstd' if args.compress else 'none',
+                        args.flush_every, custom, args.viewer_socket,
+                        {'auto': None, 'yes': True, 'no': False}[args.folder_metadata])
+    except FileExistsError:   # made since the check: by another recorder
+        print(f'record: error: {out_problem(out)}', file=sys.stderr)
+        return 2
+    set_scheduling(args.scheduling)   # every thread, the middleware's too (started by now)
+    finished, counts = _record_until_stopped(node, stop)
     if node.bag.fault is not None:
         print(f'recorder: {node.bag.fault}: stopped recording; the bag is '
               f'{"finished" if finished else "not finished (scripts/recover makes a copy)"}',

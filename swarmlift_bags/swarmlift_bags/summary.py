@@ -12,6 +12,7 @@ output rate), so the summary is the one the launcher printed.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import pathlib
 import re
@@ -40,23 +41,22 @@ def bag_scenario(path: str | pathlib.Path) -> Scenario:
     return build(yaml.safe_load(custom['swarmlift.scenario']), str(path))
 
 
-def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, dict]:
-    """Return the trajectory and info of a recorded run.
+@dataclasses.dataclass
+class _Read:
+    """What load_bag takes of a bag's messages, by tick."""
 
-    (trajectory, info) of a recorded run, sampled at the scenario's output rate (or every
-    ``every`` ticks); info has goal, azimuth, elevation, obstacles, title, rejected, rtf,
-    scenario. A bag that holds no whole output period (a recorder killed soon after it
-    started) is sampled at every tick it holds.
-    """
-    sc = bag_scenario(path)
-    n, tn = sc.physics.n, sc.physics.t_n
-    every = sc.every(sc.output_rate) if every is None else every
-    payload: dict[int, object] = {}
-    agents: dict[int, np.ndarray] = {}
-    centres: dict[int, dict[int, np.ndarray]] = {}
-    events = []
-    rejected = 0
-    rtf = math.nan
+    payload: dict = dataclasses.field(default_factory=dict)   # tick: PayloadState
+    agents: dict = dataclasses.field(default_factory=dict)    # tick: (n, 3) positions
+    centres: dict = dataclasses.field(default_factory=dict)   # tick: {agent: p(t)}
+    events: list = dataclasses.field(default_factory=list)    # (t, kind, agent, detail)
+    rejected: int = 0
+    rtf: float = math.nan
+
+
+def _read_messages(path, sc, every: int) -> _Read:
+    """Read the payload, agent and event messages of a bag, every ``every`` ticks."""
+    n = sc.physics.n
+    got = _Read()
     with open(path, 'rb') as f:
         reader = open_reader(f, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(
@@ -65,33 +65,34 @@ def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, 
             topic = channel.topic
             if topic == '/payload/state':
                 if msg.tick % every == 0:
-                    payload[msg.tick] = msg
+                    got.payload[msg.tick] = msg
             elif topic == '/sim/events':
-                events.append((from_time(msg.header.stamp), msg.kind, msg.agent_id,
-                               msg.detail))
+                got.events.append((from_time(msg.header.stamp), msg.kind, msg.agent_id,
+                                   msg.detail))
                 if msg.kind == SimEvent.COMMAND_REJECTED:
-                    rejected += msg.count
+                    got.rejected += msg.count
                 elif msg.kind == SimEvent.MISSION_COMPLETE:
-                    rtf = msg.real_time_factor
+                    got.rtf = msg.real_time_factor
             else:
                 k, kind = AGENT_TOPIC.match(topic).groups()
                 k = int(k) - 1
                 if msg.tick % every:
                     continue
                 if kind == 'state':
-                    agents.setdefault(msg.tick, np.full((n, 3), np.nan))[k] = \
+                    got.agents.setdefault(msg.tick, np.full((n, 3), np.nan))[k] = \
                         (msg.position.x, msg.position.y, msg.position.z)
                 else:
-                    centres.setdefault(msg.tick, {})[k] = np.array(
+                    got.centres.setdefault(msg.tick, {})[k] = np.array(
                         (msg.centre.x, msg.centre.y, msg.centre.z))
-    ticks = sorted(t for t in payload if t in agents)
-    if not ticks and every > 1:
-        return load_bag(path, every=1)
-    if not ticks:
-        raise ValueError(f'{path}: no payload and agent states of the same tick')
+    return got
+
+
+def _trajectory(sc, got: _Read, ticks: list[int]) -> dict:
+    """Build the trajectory of the ticks read, with who was lost at each."""
+    n, tn = sc.physics.n, sc.physics.t_n
     lost_now = np.zeros(n, dtype=bool)
-    ev_sorted = sorted(e for e in events if e[1] in (SimEvent.AGENT_LOST,
-                                                     SimEvent.AGENT_RECOVERED))
+    ev_sorted = sorted(e for e in got.events if e[1] in (SimEvent.AGENT_LOST,
+                                                         SimEvent.AGENT_RECOVERED))
     traj = {k: [] for k in trajectory.KEYS}
     anchors_b = sc.physics.anchors
     ei = 0
@@ -102,15 +103,15 @@ def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, 
             _, kind, agent, _ = ev_sorted[ei]
             lost_now[agent - 1] = kind == SimEvent.AGENT_LOST
             ei += 1
-        m = payload[tick]
+        m = got.payload[tick]
         o = m.pose.orientation
         R = quaternion_to_rotation(o.x, o.y, o.z, o.w)
         r_P = np.array([m.pose.position.x, m.pose.position.y, m.pose.position.z])
         cables = np.array([[q.x, q.y, q.z] for q in m.cable_points]).reshape(n, tn, 3)
-        r_a = agents[tick]
+        r_a = got.agents[tick]
         nodes = np.concatenate([(r_P + anchors_b @ R.T)[:, None], cables, r_a[:, None]],
                                axis=1)
-        p = trajectory.first_live(lost_now, centres.get(tick, {}), np.full(3, np.nan))
+        p = trajectory.first_live(lost_now, got.centres.get(tick, {}), np.full(3, np.nan))
         traj['t'].append(t)
         traj['r_P'].append(r_P)
         traj['R'].append(R)
@@ -120,11 +121,29 @@ def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, 
         traj['p'].append(p)
         traj['tensions'].append(list(m.cable_tensions))
         traj['lost'].append(lost_now.copy())
-    traj = {k: np.asarray(v) for k, v in traj.items()}
+    return {k: np.asarray(v) for k, v in traj.items()}
+
+
+def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, dict]:
+    """Return the trajectory and info of a recorded run.
+
+    Sampled at the scenario's output rate (or every ``every`` ticks); info has goal, azimuth,
+    elevation, obstacles, title, rejected, rtf, scenario and events. A bag that holds no whole
+    output period (a recorder killed soon after it started) is sampled at every tick it holds.
+    """
+    sc = bag_scenario(path)
+    every = sc.every(sc.output_rate) if every is None else every
+    got = _read_messages(path, sc, every)
+    ticks = sorted(t for t in got.payload if t in got.agents)
+    if not ticks and every > 1:
+        return load_bag(path, every=1)
+    if not ticks:
+        raise ValueError(f'{path}: no payload and agent states of the same tick')
+    traj = _trajectory(sc, got, ticks)
     info = {'goal': sc.mission.goal, 'azimuth': sc.mission.azimuth,
             'elevation': sc.mission.elevation, 'obstacles': sc.obstacles,
-            'title': sc.name, 'rejected': rejected, 'rtf': rtf, 'scenario': sc,
-            'events': events}
+            'title': sc.name, 'rejected': got.rejected, 'rtf': got.rtf, 'scenario': sc,
+            'events': got.events}
     return traj, info
 
 

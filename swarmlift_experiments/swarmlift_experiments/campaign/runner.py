@@ -74,12 +74,8 @@ def client_for(args):
     return Client(cluster), cluster
 
 
-def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
-    """Run every case not done yet on Dask, keeping each row; return the exit code."""
-    from distributed import as_completed
-    out.mkdir(parents=True, exist_ok=True)
-    journal = Journal(out)
-    done = journal.done() if args.resume else {}
+def _prepare(spec: Spec, out: pathlib.Path, args, journal: Journal) -> int | None:
+    """Check ``out`` for a new or resumed campaign and write its spec and version there."""
     if not args.resume and journal.path.exists():
         print(f'campaign: error: {out} has results already: --resume to go on, or another '
               '--out', file=sys.stderr)
@@ -99,66 +95,75 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
             print(f'campaign: error: {fault_message(out / name, exc)}: nothing run',
                   file=sys.stderr)
             return WRITE_FAILED
-    total = spec.cases if args.cases is None else min(args.cases, spec.cases)
-    todo = [i for i in range(total) if i not in done]
-    print(f'campaign {spec.name}: {total} cases ({len(done)} done before), base '
-          f'{spec.base.name}, seed {spec.seed}; results in {out}', flush=True)
-    progress = Progress(total, total - len(todo), args.quiet)
+    return None
+
+
+def _stop_flag() -> dict:
+    """Make Ctrl-C and SIGTERM set a flag the loop reads at each case; a second one stops."""
+    # a KeyboardInterrupt raised inside Dask's wait can be lost: the loop must see a flag
+    stop = {'asked': False}
+
+    def on_signal(signum, frame):
+        if stop['asked']:
+            raise KeyboardInterrupt
+        stop['asked'] = True
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    return stop
+
+
+def _run_cases(spec: Spec, out: pathlib.Path, args, todo: list[int], journal: Journal,
+               done: dict, progress: Progress) -> bool:
+    """Run the cases ``todo`` on Dask, journaling each row; return whether interrupted."""
+    from distributed import as_completed
+    client, cluster = client_for(args)
+    workers = len(client.scheduler_info()['workers'])
+    print(f'campaign: dask scheduler {client.scheduler.address}, {workers} workers',
+          flush=True)
+    stop = _stop_flag()
+    started = time.time()
+    futures = []
     interrupted = False
-    if todo:
-        client, cluster = client_for(args)
-        workers = len(client.scheduler_info()['workers'])
-        print(f'campaign: dask scheduler {client.scheduler.address}, {workers} workers',
-              flush=True)
-        # Ctrl-C or SIGTERM: a flag the loop reads at every finished case (a KeyboardInterrupt
-        # raised inside Dask's wait was lost once: the campaign ran on); a second one stops
-        # at once
-        stop = {'asked': False}
+    try:
+        with open(journal.path, 'ab', buffering=0) as f:
+            futures = [client.submit(run_case, spec, i,
+                                     key=f'case-{spec.name}-{spec.seed}-{i}', pure=False)
+                       for i in todo]
+            for fut in as_completed(futures):
+                try:
+                    row = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a worker died twice (KilledWorker)
+                    index = int(str(fut.key).rsplit('-', 1)[1])
+                    row = {'index': index, 'success': False,
+                           'error': f'{type(exc).__name__}: {exc}'}
+                row['received_at'] = time.time()  # wall clock, for bench_campaign
+                if not journal.add(f, row):
+                    client.cancel(futures)
+                    break
+                done[row['index']] = row
+                progress.step(row)
+                if stop['asked']:
+                    raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        interrupted = True
+        client.cancel(futures)
+        print(f'\ncampaign: interrupted: {len(done)} of {progress.total} rows kept; --resume '
+              'goes on', file=sys.stderr)
+    finally:
+        # how long the cases took on this cluster (its start excluded): bench_campaign
+        with contextlib.suppress(OSError):
+            write_atomic(out / 'timing.json', json.dumps({
+                'start': started, 'end': time.time(), 'cases': progress.new,
+                'workers': workers}))
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return interrupted
 
-        def on_signal(signum, frame):
-            if stop['asked']:
-                raise KeyboardInterrupt
-            stop['asked'] = True
 
-        signal.signal(signal.SIGTERM, on_signal)
-        signal.signal(signal.SIGINT, on_signal)
-        started = time.time()
-        futures = []
-        try:
-            with open(journal.path, 'ab', buffering=0) as f:
-                futures = [client.submit(run_case, spec, i,
-                                         key=f'case-{spec.name}-{spec.seed}-{i}', pure=False)
-                           for i in todo]
-                for fut in as_completed(futures):
-                    try:
-                        row = fut.result()
-                    except Exception as exc:  # noqa: BLE001 - a worker died twice (KilledWorker)
-                        index = int(str(fut.key).rsplit('-', 1)[1])
-                        row = {'index': index, 'success': False,
-                               'error': f'{type(exc).__name__}: {exc}'}
-                    row['received_at'] = time.time()  # wall clock, for bench_campaign
-                    if not journal.add(f, row):
-                        client.cancel(futures)
-                        break
-                    done[row['index']] = row
-                    progress.step(row)
-                    if stop['asked']:
-                        raise KeyboardInterrupt
-        except KeyboardInterrupt:
-            interrupted = True
-            client.cancel(futures)
-            print(f'\ncampaign: interrupted: {len(done)} of {total} rows kept; --resume goes '
-                  'on', file=sys.stderr)
-        finally:
-            # how long the cases took on this cluster (its start excluded): bench_campaign
-            with contextlib.suppress(OSError):
-                write_atomic(out / 'timing.json', json.dumps({
-                    'start': started, 'end': time.time(), 'cases': progress.new,
-                    'workers': workers}))
-            client.close()
-            if cluster is not None:
-                cluster.close()
-    rows = [done[i] for i in sorted(done) if i < total]
+def _write_results(rows: list[dict], out: pathlib.Path, journal: Journal) -> None:
+    """Write results.parquet unless the journal met a full disk; a refusal is a fault."""
     if journal.fault is None:
         try:
             write_parquet(rows, out / 'results.parquet')
@@ -168,6 +173,24 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
             journal.fault = fault_message(out / 'results.parquet', exc)
             with contextlib.suppress(OSError):
                 (out / 'results.parquet').unlink(missing_ok=True)
+
+
+def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
+    """Run every case not done yet on Dask, keeping each row; return the exit code."""
+    out.mkdir(parents=True, exist_ok=True)
+    journal = Journal(out)
+    done = journal.done() if args.resume else {}
+    code = _prepare(spec, out, args, journal)
+    if code is not None:
+        return code
+    total = spec.cases if args.cases is None else min(args.cases, spec.cases)
+    todo = [i for i in range(total) if i not in done]
+    print(f'campaign {spec.name}: {total} cases ({len(done)} done before), base '
+          f'{spec.base.name}, seed {spec.seed}; results in {out}', flush=True)
+    progress = Progress(total, total - len(todo), args.quiet)
+    interrupted = bool(todo) and _run_cases(spec, out, args, todo, journal, done, progress)
+    rows = [done[i] for i in sorted(done) if i < total]
+    _write_results(rows, out, journal)
     if journal.fault is not None:
         print(f'\ncampaign: {journal.fault}: stopped; {len(done)} of {total} rows kept in '
               f'{journal.path}; free some space, then --resume goes on and writes '
