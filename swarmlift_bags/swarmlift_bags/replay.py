@@ -147,41 +147,83 @@ def main(argv: list[str] | None = None) -> int:
         viewer.wait_server()
 
 
+def _record_run(run: RunFolder, bag) -> None:
+    """Write the replay's environment and PID into its run folder, so that others join it."""
+    run.path.mkdir(parents=True, exist_ok=True)
+    run.write_env({k: os.environ[k] for k in isolation.ROS_KEYS if k in os.environ} |
+                  {'launcher_pid': os.getpid(), 'replay': str(bag),
+                   'namespaces': isolation.namespaces()})
+    run.write_pids({'replay': os.getpid()})
+
+
+def _publishers(node, args, out) -> tuple[dict, dict] | None:
+    """Create a publisher per replayed topic (and a live-view channel); None after an error."""
+    with open(args.bag, 'rb') as f:
+        summary = open_reader(f).get_summary()
+    in_bag = {ch.topic for ch in summary.channels.values()}
+    unknown = sorted(set(args.topics or ()) - in_bag)
+    if unknown:
+        print(f'replay: error: --topics: {", ".join(unknown)}: not in the bag (it has '
+              f'{", ".join(sorted(in_bag))})', file=sys.stderr)
+        return None
+    pubs, channels = {}, {}
+    for ch in summary.channels.values():
+        if args.topics and ch.topic not in args.topics:
+            continue
+        if ch.topic == '/clock' and not args.clock:
+            continue
+        schema = summary.schemas[ch.schema_id]
+        pubs[ch.topic] = node.create_publisher(
+            message_class(schema.name), ch.topic,
+            qos_of(parse_qos(ch.metadata.get('offered_qos_profiles', ''))))
+        if out is not None:
+            channels[ch.topic] = out.advertise(ch.topic, schema.name, schema.data.decode())
+    return pubs, channels
+
+
+def _play(args, pubs: dict, channels: dict, out, sent: list[int]) -> None:
+    """Publish the bag once at its recorded pace over ``args.rate``; count into ``sent``."""
+    with open(args.bag, 'rb') as f:
+        reader = open_reader(f)
+        t0 = wall0 = None
+        for _, channel, message in reader.iter_messages(topics=list(pubs),
+                                                        log_time_order=True):
+            if t0 is None:
+                t0, wall0 = message.log_time, time.monotonic()
+            due = wall0 + (message.log_time - t0) * 1e-9 / args.rate
+            # in slices: rclpy's handler of a SIGTERM only shuts the context down, so a long
+            # gap (a slow --rate) slept whole would ignore it until its end
+            while (delay := due - time.monotonic()) > 0:
+                time.sleep(min(delay, 0.1))
+                if not rclpy.ok():
+                    raise KeyboardInterrupt
+            try:
+                pubs[channel.topic].publish(message.data)
+                if out is not None:
+                    out.send(channels[channel.topic], message.log_time, message.data)
+            except Exception:   # noqa: BLE001 - rclpy's Ctrl-C: the context went away
+                if rclpy.ok():
+                    raise
+                raise KeyboardInterrupt from None
+            sent[0] += 1
+
+
 def _replay(args) -> int:
+    """Replay the bag (once, or in a loop) on publishers of its recorded QoS."""
     run = RunFolder(args.run_dir) if args.run_dir else None
     if run is not None:
-        run.path.mkdir(parents=True, exist_ok=True)
-        run.write_env({k: os.environ[k] for k in isolation.ROS_KEYS if k in os.environ} |
-                      {'launcher_pid': os.getpid(), 'replay': str(args.bag),
-                       'namespaces': isolation.namespaces()})
-        run.write_pids({'replay': os.getpid()})
+        _record_run(run, args.bag)
     out = viewer.Forwarder(os.environ[viewer.SOCKET_ENV]) if args.foxglove is not None \
         else None
     rclpy.init()
     node = rclpy.create_node('replay')
-    pubs = {}
-    channels = {}
-    sent = 0
+    pubs: dict = {}
+    sent = [0]
     try:
-        with open(args.bag, 'rb') as f:
-            summary = open_reader(f).get_summary()
-        in_bag = {ch.topic for ch in summary.channels.values()}
-        unknown = sorted(set(args.topics or ()) - in_bag)
-        if unknown:
-            print(f'replay: error: --topics: {", ".join(unknown)}: not in the bag (it has '
-                  f'{", ".join(sorted(in_bag))})', file=sys.stderr)
+        made = _publishers(node, args, out)
+        if made is None:
             return 2
-        for ch in summary.channels.values():
-            if args.topics and ch.topic not in args.topics:
-                continue
-            if ch.topic == '/clock' and not args.clock:
-                continue
-            schema = summary.schemas[ch.schema_id]
-            pubs[ch.topic] = node.create_publisher(
-                message_class(schema.name), ch.topic,
-                qos_of(parse_qos(ch.metadata.get('offered_qos_profiles', ''))))
-            if out is not None:
-                channels[ch.topic] = out.advertise(ch.topic, schema.name, schema.data.decode())
+        pubs, channels = made
         missing = wait_for_subscribers(node, pubs, args.wait_for_subscribers, args.wait)
         if missing:
             print(f'replay: error: after {args.wait:g} s, fewer than {args.wait_for_subscribers}'
@@ -189,40 +231,17 @@ def _replay(args) -> int:
             return 1
         print(f'replay: {args.bag}: {len(pubs)} topics at {args.rate:g} times the recorded '
               'pace', flush=True)
-        while True:
-            with open(args.bag, 'rb') as f:
-                reader = open_reader(f)
-                t0 = wall0 = None
-                for _, channel, message in reader.iter_messages(topics=list(pubs),
-                                                                log_time_order=True):
-                    if t0 is None:
-                        t0, wall0 = message.log_time, time.monotonic()
-                    due = wall0 + (message.log_time - t0) * 1e-9 / args.rate
-                    # in slices: rclpy's handler of a SIGTERM only shuts the context down,
-                    # and a long gap (a slow --rate) slept whole ignored it until its end
-                    while (delay := due - time.monotonic()) > 0:
-                        time.sleep(min(delay, 0.1))
-                        if not rclpy.ok():
-                            raise KeyboardInterrupt
-                    try:
-                        pubs[channel.topic].publish(message.data)
-                        if out is not None:
-                            out.send(channels[channel.topic], message.log_time, message.data)
-                    except Exception:   # noqa: BLE001 - rclpy's Ctrl-C: the context went away
-                        if rclpy.ok():
-                            raise
-                        raise KeyboardInterrupt from None
-                    sent += 1
-            if not args.loop:
-                break
+        _play(args, pubs, channels, out, sent)
+        while args.loop:
+            _play(args, pubs, channels, out, sent)
         # let reliable readers take the tail before the publishers go away
         end = time.monotonic() + 1.0
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
-        print(f'replay: published {sent} messages on {len(pubs)} topics')
+        print(f'replay: published {sent[0]} messages on {len(pubs)} topics')
     except (KeyboardInterrupt, ExternalShutdownException):
         settle_after_signal(node.context)
-        print(f'replay: interrupted after {sent} messages', flush=True)
+        print(f'replay: interrupted after {sent[0]} messages', flush=True)
     finally:
         if out is not None:
             out.close()

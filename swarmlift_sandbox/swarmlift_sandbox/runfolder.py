@@ -33,7 +33,7 @@ from swarmlift_sandbox import isolation
 
 RUNS_ENV = 'SWARMLIFT_RUNS'
 # bytes a run folder's filesystem must have free to start: a short recorded mission (a few MB
-# of bag) and the recorder's reserve (recorder.BAG_RESERVE, 4 MiB); without a bag, its records
+# of bag) and the recorder's reserve (recording.BAG_RESERVE, 4 MiB); without a bag, its records
 MIN_FREE_RECORDED = 16 << 20
 MIN_FREE = 1 << 20
 REPLY = '.reply'

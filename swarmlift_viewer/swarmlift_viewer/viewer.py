@@ -223,6 +223,33 @@ def wait_server() -> None:
             time.sleep(0.05)
 
 
+def _take(buf: bytearray, ids: dict, channels: dict, new_channel) -> int:
+    """Log every whole frame of ``buf`` on its channel; return how many messages were logged.
+
+    An advertisement maps a forwarder's channel id to the server's channel of that topic
+    (made once by ``new_channel``); what is left of ``buf`` is a frame not yet whole.
+    """
+    n, at = 0, 0
+    while len(buf) - at >= _FRAME.size:
+        kind, length = _FRAME.unpack_from(buf, at)
+        if len(buf) - at - _FRAME.size < length:
+            break
+        body = bytes(buf[at + _FRAME.size:at + _FRAME.size + length])
+        at += _FRAME.size + length
+        if kind == ADVERTISE:
+            ad = json.loads(body)
+            if ad['topic'] not in channels:
+                channels[ad['topic']] = new_channel(ad)
+            ids[ad['id']] = channels[ad['topic']]
+        elif kind == MESSAGE:
+            cid, log_ns = _MSG.unpack_from(body)
+            if cid in ids:
+                ids[cid].log(body[_MSG.size:], log_time=log_ns)
+                n += 1
+    del buf[:at]
+    return n
+
+
 def serve(socket_path: str, port: int, parent: int = 0) -> int:
     """Serve forwarders' messages until SIGINT/SIGTERM or the starter is gone.
 
@@ -248,29 +275,10 @@ def serve(socket_path: str, port: int, parent: int = 0) -> int:
     conns: dict[socket.socket, tuple[bytearray, dict[int, Channel]]] = {}
     forwarded = 0
 
-    def take(buf: bytearray, ids: dict[int, Channel]) -> int:
-        n, at = 0, 0
-        while len(buf) - at >= _FRAME.size:
-            kind, length = _FRAME.unpack_from(buf, at)
-            if len(buf) - at - _FRAME.size < length:
-                break
-            body = bytes(buf[at + _FRAME.size:at + _FRAME.size + length])
-            at += _FRAME.size + length
-            if kind == ADVERTISE:
-                ad = json.loads(body)
-                if ad['topic'] not in channels:
-                    channels[ad['topic']] = Channel(
-                        ad['topic'], message_encoding='cdr',
-                        schema=Schema(name=ad['type'], encoding='ros2msg',
-                                      data=ad['schema'].encode()))
-                ids[ad['id']] = channels[ad['topic']]
-            elif kind == MESSAGE:
-                cid, log_ns = _MSG.unpack_from(body)
-                if cid in ids:
-                    ids[cid].log(body[_MSG.size:], log_time=log_ns)
-                    n += 1
-        del buf[:at]
-        return n
+    def new_channel(ad: dict) -> Channel:
+        return Channel(ad['topic'], message_encoding='cdr',
+                       schema=Schema(name=ad['type'], encoding='ros2msg',
+                                     data=ad['schema'].encode()))
 
     try:
         while not (parent and os.getppid() != parent):
@@ -290,7 +298,7 @@ def serve(socket_path: str, port: int, parent: int = 0) -> int:
                     continue
                 buf, ids = conns[sock]
                 buf += chunk
-                forwarded += take(buf, ids)
+                forwarded += _take(buf, ids, channels, new_channel)
     except _Stop:
         pass
     finally:

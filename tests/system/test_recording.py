@@ -247,7 +247,7 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
 def test_a_recorder_with_nothing_left_to_take_ends_at_once_on_sigint(procs, tmp_path):
     """Its drain waits for 0.3 s without a message of the swarm: the reports on /diagnostics
     (its own, ten a second) do not count (they did: every recorder's end took DRAIN_MAX)."""
-    from swarmlift_bags.recorder import DRAIN_MAX
+    from swarmlift_bags.recording import DRAIN_MAX
     rec = procs.start('rec', [sys.executable, '-m', 'swarmlift_bags.recorder', '--out',
                               str(tmp_path / 'idle.mcap')],
                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
@@ -274,7 +274,7 @@ def test_recorder_progress_is_the_oldest_pacing_topic():
     from rosgraph_msgs.msg import Clock
 
     from payload_msgs.msg import AgentState
-    from swarmlift_bags.recorder import paces_the_sim
+    from swarmlift_bags.recording import paces_the_sim
     from swarmlift_ros.msgtypes import leading_stamp
     assert leading_stamp(serialize_message(Clock(clock=Time(sec=12, nanosec=500_000_000)))) \
         == 12.5
@@ -284,7 +284,7 @@ def test_recorder_progress_is_the_oldest_pacing_topic():
     assert paces_the_sim('/agent_12/state') and paces_the_sim('/clock')
     assert not paces_the_sim('/agent_1/cmd') and not paces_the_sim('/sim/events')
     # the recorder's progress on a pacing topic is the stamp it logs the message at
-    from swarmlift_bags.recorder import swarm_topics
+    from swarmlift_bags.recording import swarm_topics
     from swarmlift_ros.msgtypes import stamp_offset
     paced = {topic: type_name for topic, type_name in swarm_topics(3).items()
              if paces_the_sim(topic)}

@@ -170,7 +170,7 @@ def test_the_shipped_foxglove_layout_names_only_what_the_swarm_publishes():
     message has (plotted against its header stamp)."""
     import re
 
-    from swarmlift_bags.recorder import BASE_TOPICS
+    from swarmlift_bags.recording import BASE_TOPICS
     from swarmlift_ros.convert import message_class
     from swarmlift_ros.msgtypes import stamp_offset
     from swarmlift_viewer import viewer
