@@ -135,7 +135,7 @@ def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, 
         assert np.array_equal(dist[key], ref[key]), key
     status = t.run('rosnet', 'status')
     assert status.returncode == 0
-    for name in ('/agent_3/agent', '/recorder', 'nodes agent 7', 'swarmlift_bags.recorder',
+    for name in ('/agent_3/agent', '/recorder', 'by_hand agent 7', 'swarmlift_bags.recorder',
                  '/agent_7/cmd  [payload_msgs/msg/AgentCommand]  1 publishers, 1 subscribers'):
         assert name in status.stdout, status.stdout
     # Ctrl-C on the recorder finishes its bag: every command of every tick from tick 0 on
