@@ -13,7 +13,7 @@ COMMAND = STATE
 # its socket's buffer filled) is sent again only while it is still in the writer's history, and
 # it is asked for at the writer's next heartbeat (isolation.HEARTBEAT, 0.2 s), when the sim may
 # be a recorder_lead (0.5 s, 50 ticks) ahead of that recorder and runs some hundred ticks a
-# second: the 10 samples kept before lost single ticks of the bag (tests/test_bag.py).
+# second: the 10 samples kept before lost single ticks of the bag (tests/tools/test_bag.py).
 # (Keeping 200 over Fast DDS's shared memory once made agents go silent for good under heavy
 # load; the transport is loopback UDP since, isolation's doc.)
 WRITER_DEPTH = 256
@@ -28,7 +28,7 @@ MISSION = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 # An agent's reader keeps MISSION_READER_DEPTH: a new reader gets every matched writer's latched
 # mission at once, the sim's and any other (an intruder's, a replayed bag's), and with a depth
 # of 1 the sim's was pushed out before it was taken when another came just after it
-# (tests/test_platform.py; agent_ros retakes the mission after a flood larger than that).
+# (tests/ros/test_nodes.py; agent_ros retakes the mission after a flood larger than that).
 MISSION_READER_DEPTH = 32
 MISSION_READER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=MISSION_READER_DEPTH,
                             reliability=ReliabilityPolicy.RELIABLE,

@@ -11,8 +11,8 @@ subscription and hands it to that subscription's handler. It also waits on rclpy
 SIGINT guard condition (as the executors do), so a signal ends the wait at once; a context that
 was shut down raises ``ExternalShutdownException`` as the executors do.
 
-What it uses below rclpy's public API (checked by tests/test_waitset.py, which fails loudly if a
-pinned rclpy upgrade changes any of it):
+What it uses below rclpy's public API (checked by tests/ros/test_waitset.py, which fails
+loudly if a pinned rclpy upgrade changes any of it):
 - ``rclpy.impl.implementation_singleton.rclpy_implementation.WaitSet`` (constructor with six
   entity counts and the context's handle; ``clear_entities``, ``add_subscription``,
   ``add_guard_condition``, ``wait(timeout_ns)``, ``is_ready('subscription', index)``);

@@ -5,7 +5,7 @@ the same plain values and back:
 
 - ``FastCodec``, the default: our own encoder and decoder of the two types' CDR (XCDR1, little
   endian, as Fast DDS writes it for rmw_fastrtps), one precompiled ``struct`` per message shape.
-  ``tests/test_wire.py`` checks it against rclpy's own serialization for every field, both
+  ``tests/ros/test_wire.py`` checks it against rclpy's own serialization for every field, both
   ways, so a changed message definition or CDR layout fails there, not in flight.
 - ``TypedCodec``, the fallback (``tick_path: typed``): rclpy's ``serialize_message`` /
   ``deserialize_message`` and the message classes of payload_msgs (swarmlift_ros.convert).
@@ -272,7 +272,7 @@ def encode_payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor
     """Return the CDR bytes of the payload's state, bit for bit rclpy's.
 
     The CDR bytes of ``convert.payload_state(...)`` with ``cable_points`` (k, 3), the same
-    values bit for bit (tests/test_wire.py): what the sim publishes on /payload/state, every
+    values bit for bit (tests/ros/test_wire.py): what the sim publishes on /payload/state, every
     tick a recorder listens, without building rclpy messages.
     """
     stamp = convert.to_time(t)

@@ -23,7 +23,7 @@ ticks.
   all, and signatures to stop an agent forging the sim: a later step).
 
 Pure apart from rclpy's serialization (no node, no executor). The layout (the mac is the last
-32 bytes of the CDR) is checked in tests/test_auth.py for every sealed type.
+32 bytes of the CDR) is checked in tests/ros/test_auth.py for every sealed type.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
 """Make a hosts layout of N agents in this (fresh, private) namespace and print what each host
-sees, as JSON: run by tests/test_hosts.py through ``python -m swarmlift_sandbox.isolation --``.
+sees, as JSON: run by tests/system/test_hosts.py through
+``python -m swarmlift_sandbox.isolation --``.
 
     python tests/helpers/hosts_probe.py N
 """

@@ -1,8 +1,8 @@
 """A swarm started as on real machines, on an emulated LAN: the sim with ``scripts/on_network``
 on one host, each agent with ``scripts/on_network`` on a host of its own (swarmlift_sandbox.hosts,
 made inside this process's private namespace, which nothing leaves). Run by
-tests/test_hosts.py through ``python -m swarmlift_sandbox.isolation --``; prints JSON: the exit
-codes of the sim and of each agent (after a Ctrl-C once the sim has ended).
+tests/system/test_hosts.py through ``python -m swarmlift_sandbox.isolation --``; prints JSON:
+the exit codes of the sim and of each agent (after a Ctrl-C once the sim has ended).
 
     python tests/helpers/real_machines.py SCENARIO N DURATION RUN_DIR subnet|server|peers
 """

@@ -191,7 +191,7 @@ def test_a_process_age_counts_from_its_start():
 def test_set_scheduling_puts_every_thread_of_the_process_under_the_policy():
     """process.set_scheduling: the threads running now and those they start later (as the
     middleware starts its own), and back; a policy it does not know is an error that names
-    the known ones. (The sim and agents of a lock-step mission: tests/test_system.py.)"""
+    the known ones. (The sim and agents of a lock-step mission: tests/system/test_missions.py.)"""
     code = (
         'import os, threading\n'
         'from swarmlift_ros import process\n'

@@ -282,7 +282,7 @@ def test_killed_agent_restarts_and_rejoins(procs, tmp_path):
     back_t = [e['t'] for e in data['events'] if e['kind'] == 2][0]
     assert 20.0 <= lost_t <= 21.0 and back_t >= 40.0
     s = data['summary']
-    # the nominal bands (with the scenario's integral leak; test_control shows the paper's
+    # the nominal bands (with the scenario's integral leak; test_paper_cases shows the paper's
     # PID without it misses the position band)
     assert s['final_position_error'] <= 0.1
     assert abs(s['final_azimuth_deg'] + 60) <= 1.0

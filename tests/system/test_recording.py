@@ -50,7 +50,7 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
                    run_dir)
     wait_for(lambda: sim_time_of(run_dir) >= 4.0, 120, 'the mission to fly')
     # by default every process runs under SCHED_OTHER (SCHED_BATCH cuts the pace to a third on
-    # a busy machine: --scheduling batch only when asked, tests/test_system.py)
+    # a busy machine: --scheduling batch only when asked, tests/system/test_missions.py)
     pids = read_pids(run_dir)
     recorder = pids['recorder']
     for pid in (recorder, pids['sim'], pids['agent_3']):
