@@ -17,7 +17,8 @@ import numpy as np
 from swarmlift import metrics
 from swarmlift.controller import AgentController
 from swarmlift.failures import FailureKind, FailureSchedule
-from swarmlift.scenario import Scenario, check_duration
+from swarmlift.scenario import Scenario
+from swarmlift.scenario_checks import check_duration
 from swarmlift.trajectory import TrajectoryLog, first_live
 from swarmlift.world import World
 

@@ -31,7 +31,8 @@ import yaml
 
 from sim_node.settings import Mode
 from swarmlift.files import InputError, read_yaml
-from swarmlift.scenario import ScenarioError, check_duration
+from swarmlift.scenario import ScenarioError
+from swarmlift.scenario_checks import check_duration
 from swarmlift_bringup.node_params import agent_params, rate_problems, sim_params, speed_problem
 from swarmlift_ros.process import leave
 from swarmlift_ros.scenarios import load_scenario

@@ -30,7 +30,8 @@ import sys
 
 from swarmlift import files
 from swarmlift.exitcodes import ExitCode
-from swarmlift.scenario import Scenario, ScenarioError, check_duration
+from swarmlift.scenario import Scenario, ScenarioError
+from swarmlift.scenario_checks import check_duration
 from swarmlift_bringup.node_params import rate_problems, speed_problem
 from swarmlift_bringup.supervisor import Launcher
 from swarmlift_ros.process import stop_on_signals

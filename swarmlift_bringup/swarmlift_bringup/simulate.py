@@ -15,7 +15,8 @@ import numpy as np
 from swarmlift import trajectory
 from swarmlift.files import folder_problem, make_folder
 from swarmlift.inprocess import run
-from swarmlift.scenario import ScenarioError, check_duration
+from swarmlift.scenario import ScenarioError
+from swarmlift.scenario_checks import check_duration
 from swarmlift_ros.scenarios import load_scenario
 
 

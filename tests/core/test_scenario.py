@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from swarmlift import scenario
+from swarmlift import scenario, scenario_checks
 from swarmlift import scenario as scn
 from swarmlift.failures import FailureKind, FailureSchedule
 from swarmlift.scenario import ScenarioError
@@ -19,7 +19,7 @@ def _bad(mutate):
     data = scn.read_raw(shipped.resolve('nominal'))
     data = copy.deepcopy(data)
     mutate(data)
-    return scn.validate(data)
+    return scenario_checks.validate(data)
 
 
 @pytest.mark.parametrize('mutate,needle', [

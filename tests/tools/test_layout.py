@@ -174,7 +174,7 @@ def test_the_checks_see_an_undeclared_import(tmp_path):
 @pytest.mark.parametrize('modules_', [
     'swarmlift.physics swarmlift.sensing swarmlift.world swarmlift.controller '
     'swarmlift.scenario swarmlift.metrics swarmlift.trajectory swarmlift.attitude swarmlift.files '
-    'swarmlift.failures swarmlift.exitcodes',
+    'swarmlift.failures swarmlift.exitcodes swarmlift.scenario_checks',
     'sim_node.command_checks sim_node.backpressure sim_node.settings',
     'swarmlift.inprocess',
     'swarmlift_sandbox.isolation swarmlift_sandbox.hosts swarmlift_sandbox.rosnet '

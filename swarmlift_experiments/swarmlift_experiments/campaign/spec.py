@@ -16,7 +16,8 @@ from swarmlift.files import (
     InvalidContent,
     read_yaml,
 )
-from swarmlift.scenario import ScenarioError, set_key, validate
+from swarmlift.scenario import ScenarioError, set_key
+from swarmlift.scenario_checks import validate
 
 SPEC_KEYS = {'name', 'description', 'base', 'seed', 'cases', 'duration', 'vary', 'success'}
 
