@@ -52,11 +52,9 @@ class RecorderPacing:
     def behind(self, t: float, now: float) -> bool:
         """Return whether a live recorder's bag is more than the lead behind sim time t.
 
-        Whether a live recorder's bag is more than the lead behind sim time t. One that
-        stopped reporting for ``timeout`` wall s, or whose bag stood still for ``stall`` wall s
-        of the sim's waiting on it (it reports, but nothing it takes moves it: a transport
-        that no longer delivers), is no longer waited for: a recorder never holds the sim for
-        ever.
+        One that stopped reporting for ``timeout`` wall s, or whose bag stood still for ``stall``
+        wall s of the sim's waiting on it (it reports, but nothing it takes moves it: a transport
+        that no longer delivers), is no longer waited for: a recorder never holds the sim for ever.
         """
         for name, (reaches, heard) in list(self.recorders.items()):
             if now - heard > self.timeout:

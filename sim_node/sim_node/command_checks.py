@@ -69,9 +69,9 @@ class SenderLock:
     def accept(self, seq: int | None, publishers: Publishers, sealed: bool = False) -> bool:
         """Return whether a command (its writer's sequence number) passes the lock.
 
-        Whether a command (its writer's sequence number) passes the lock. ``sealed``: its
-        seal was checked (swarmlift_sandbox.auth), so it is agent K's whoever else publishes: the
-        first sealed writer locks the topic even while other (unsealed) writers are on it.
+        ``sealed``: its seal was checked (swarmlift_sandbox.auth), so it is agent K's whoever else
+        publishes: the first sealed writer locks the topic even while other (unsealed) writers are
+        on it.
         """
         if seq is None:
             return True  # an rmw without sequence numbers: no lock possible

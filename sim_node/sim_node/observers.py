@@ -95,8 +95,7 @@ class ObserversMixin:
     def _write_outputs(self, traj: dict, summary: metrics.Summary) -> None:
         """Write trajectory.npz and summary.json, never half written.
 
-        Write trajectory.npz and summary.json; a file the disk refuses is not left half
-        written (``write_fault`` says which).
+        A file the disk refuses is not left half written (``write_fault`` says which).
         """
         run_dir = self.cfg.run_dir
         if run_dir is None:

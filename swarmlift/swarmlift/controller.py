@@ -93,8 +93,8 @@ class ControlParams:
 class Mission:
     """Hold what every agent is told of its mission.
 
-    What every agent is told: goal r_g (m), desired azimuth and elevation (rad) of the
-    normal of the anchor plane, swarm size n, start time (s) and p(start) (m).
+    Goal r_g (m), desired azimuth and elevation (rad) of the normal of the anchor plane, swarm size
+    n, start time (s) and p(start) (m).
     """
 
     goal: np.ndarray

@@ -308,8 +308,7 @@ def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tens
 def _all_finite(a):  # pragma: no cover - compiled
     """Return whether every element of ``a`` is finite.
 
-    Whether every element of ``a`` is finite (np.all(np.isfinite(a)) without temporaries:
-    the sim asks it twice a control period).
+    np.all(np.isfinite(a)) without temporaries: the sim asks it twice a control period.
     """
     for v in a.flat:
         if not np.isfinite(v):

@@ -140,8 +140,8 @@ def read_raw(path: str | pathlib.Path, _seen: tuple = (),
              bases: tuple[pathlib.Path, ...] = ()) -> dict:
     """Return the merged mapping of a scenario file and the files it extends.
 
-    The merged mapping of a scenario file. ``extends`` names a file relative to it, or a
-    scenario in one of ``bases`` by name (swarmlift_ros.scenarios passes the shipped ones).
+    ``extends`` names a file relative to it, or a scenario in one of ``bases`` by name
+    (swarmlift_ros.scenarios passes the shipped ones).
     """
     path = resolve(path)
     if path in _seen:

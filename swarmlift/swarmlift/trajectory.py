@@ -32,8 +32,7 @@ def first_live(lost: np.ndarray, values, default):
 class TrajectoryLog:
     """Keep the samples of a run in the trajectory layout.
 
-    The samples of a run in the trajectory layout, taken by the in-process runner and the
-    sim node alike.
+    Taken by the in-process runner and the sim node alike.
 
     ``add`` keeps copies of the raw state (the sim calls it between the last answer of a tick
     and the next states, on its critical path); ``arrays`` derives the named parts.

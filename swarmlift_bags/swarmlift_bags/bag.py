@@ -96,8 +96,7 @@ class NotABag(ValueError):
 def begins_as_mcap(path: str | pathlib.Path) -> bool:
     """Return whether a file begins with the MCAP magic, or with as much of it as was written.
 
-    Whether a file begins with the MCAP magic, or with as much of it as was written (a
-    recorder killed before its first write leaves an empty file: a bag with nothing in it).
+    A recorder killed before its first write leaves an empty file: a bag with nothing in it.
     """
     with open(path, 'rb') as f:
         return MAGIC.startswith(f.read(len(MAGIC)))

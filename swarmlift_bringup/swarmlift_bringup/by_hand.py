@@ -1,7 +1,7 @@
 """Run one node per terminal, as ``ros2 run`` starts it: scripts/sim_node and agent_node.
 
-One node per terminal, as ``ros2 run`` starts it: the front ends of scripts/sim_node and
-scripts/agent_node (scripts/recorder is swarmlift_bags.recorder itself).
+The front ends of scripts/sim_node and scripts/agent_node (scripts/recorder is
+swarmlift_bags.recorder itself).
 
     scripts/sim_node [SCENARIO] [--lockstep | --realtime] [--duration S] [--wait-for-recorder]
     scripts/agent_node K [--scenario S | --params-file F] [--cmd-subscribers N]

@@ -230,8 +230,7 @@ def main(argv: list[str] | None = None) -> int:
 def isolate(own_namespace: bool) -> None:
     """Return once this process runs isolated, re-executing it into a namespace if need be.
 
-    Return once this process runs isolated, re-executing it into a namespace if need be:
-    a fresh one of its own (--hosts, whose switch and hosts are made there), else the
+    A fresh one of its own (--hosts, whose switch and hosts are made there), else the
     scripts/rosnet network when one is up.
     """
     if own_namespace and os.environ.pop(OWN_NAMESPACE, '') != '1':

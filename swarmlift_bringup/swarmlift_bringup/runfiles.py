@@ -28,8 +28,7 @@ class RunFilesMixin:
     def _unmake_folder(self) -> None:
         """Remove what the launcher wrote of a run that never started.
 
-        Remove what the launcher wrote of a run that never started (its folder was new or
-        empty: new_folder_problem).
+        Its folder was new or empty: new_folder_problem.
         """
         with contextlib.suppress(OSError):
             if self.made_folder:

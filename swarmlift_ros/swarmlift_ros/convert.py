@@ -24,8 +24,7 @@ FRAME = 'world'
 def message_class(type_name: str):
     """Return the Python class of a ROS message type ``pkg/msg/Type``.
 
-    The Python class of a ROS message type ``pkg/msg/Type`` (rosidl_runtime_py, which has
-    ``get_message`` for this, is not among the PyPI wheels).
+    rosidl_runtime_py, which has ``get_message`` for this, is not among the PyPI wheels.
     """
     pkg, sub, name = type_name.split('/')
     return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
@@ -142,10 +141,9 @@ def agent_command(agent_id: int, tick: int, stamp: Time, u, centre=(0.0, 0.0, 0.
 def payload_values(r_P, R, mission: Mission | None = None) -> tuple:
     """Return what a PayloadState says beyond the raw state: attitude, angles, goal distance.
 
-    What a PayloadState says beyond the raw state: the attitude as a quaternion (x, y, z,
-    w), the azimuth and elevation of the body z axis, and with the mission the distance from
-    the goal and the commanded azimuth and elevation (0 without): the one home of these for
-    ``payload_state`` and swarmlift_ros.wire's encoder.
+    The attitude as a quaternion (x, y, z, w), the azimuth and elevation of the body z axis, and
+    with the mission the distance from the goal and the commanded azimuth and elevation (0
+    without): the one home of these for ``payload_state`` and swarmlift_ros.wire's encoder.
     """
     bz = R[:, 2]
     azimuth = float(math.atan2(bz[1], bz[0]))
@@ -162,8 +160,8 @@ def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
                   mission: Mission | None = None) -> PayloadState:
     """Return the payload's state message.
 
-    The payload's state message; with the mission, its distance from the goal and the
-    commanded azimuth and elevation beside the actual ones (what a plot compares).
+    With the mission, its distance from the goal and the commanded azimuth and elevation beside the
+    actual ones (what a plot compares).
     """
     msg = PayloadState()
     msg.header.stamp = to_time(t)

@@ -100,9 +100,9 @@ def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
 def prepare_node(name: str, args: list[str] | None) -> None:
     """Ready this process to run node ``name``: limits, parameter files, lossy logs.
 
-    Ready this process to run node ``name``: its open-file limit and ``--params-file``
-    arguments checked (SystemExit(2) with one line when one fails), and stdout and stderr that drop
-    what a full disk refuses, so that a log line never ends a node.
+    Its open-file limit and ``--params-file`` arguments checked (SystemExit(2) with one line when
+    one fails), and stdout and stderr that drop what a full disk refuses, so that a log line never
+    ends a node.
     """
     problem = open_files_problem()
     if problem:

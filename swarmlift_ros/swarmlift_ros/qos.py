@@ -48,8 +48,7 @@ EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 class LeanNode(Node):
     """A node for the processes on the lock-step path, with no QoS-event handlers.
 
-    A node for the processes on the lock-step path (agents, the sim's command node, the
-    launcher's monitor, the benchmark's hub and echo processes).
+    Agents, the sim's command node, the launcher's monitor, the benchmark's hub and echo processes.
 
     Its endpoints carry no QoS-event handlers unless they are given some, including the ones
     rclpy makes itself (/parameter_events, and TimeSource's /clock subscription under

@@ -48,8 +48,7 @@ def resolve(name: str | pathlib.Path) -> pathlib.Path:
 def load_scenario(name: str | pathlib.Path) -> Scenario:
     """Read, merge, validate and build a scenario file or shipped scenario.
 
-    Read, merge, validate and build a scenario file or shipped scenario (whose ``extends``
-    may name a shipped scenario: ``extends: nominal``).
+    Whose ``extends`` may name a shipped scenario: ``extends: nominal``.
     """
     return load_file(resolve(name), bases=(shipped_dir(),))
 

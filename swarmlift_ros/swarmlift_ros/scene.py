@@ -184,10 +184,9 @@ class Scene:
               tensions: np.ndarray, forces: np.ndarray, centres: np.ndarray) -> bytes:
         """Return the scene at sim time t as a serialized MarkerArray.
 
-        The scene at sim time t, as a serialized MarkerArray: ``nodes`` (n, t_n + 2, 3)
-        anchor..agent of every cable, payload position and rotation (body to world), who is
-        lost, segment tensions (n, t_n + 1), each agent's commanded force (n, 3) and swarm
-        centre (n, 3).
+        ``nodes`` (n, t_n + 2, 3) anchor..agent of every cable, payload position and rotation (body
+        to world), who is lost, segment tensions (n, t_n + 1), each agent's commanded force (n, 3)
+        and swarm centre (n, 3).
         """
         sc, n = self.sc, len(nodes)
         ns = int(round(t * 1e9))

@@ -48,8 +48,8 @@ WAKE_EVERY = 0.1
 class Waker:
     """Trigger guard conditions every WAKE_EVERY s of the monotonic clock.
 
-    Trigger guard conditions every WAKE_EVERY s of the monotonic clock, from a daemon
-    thread of its own: a wait on one of them never outlasts a step of the wall clock by more.
+    From a daemon thread of its own: a wait on one of them never outlasts a step of the wall clock
+    by more.
 
     ``add`` a guard condition to wake; ``remove`` it before it is destroyed (the trigger and
     the removal hold one lock, so no destroyed guard condition is ever triggered).
@@ -160,8 +160,7 @@ class TickWait:
     def poll(self) -> int:
         """Take and handle one message of every subscription that has one, without waiting.
 
-        Take and handle one message of every subscription that has one, without waiting:
-        a take that finds nothing costs far less than a wait, even one with a zero timeout (its
+        A take that finds nothing costs far less than a wait, even one with a zero timeout (its
         futex sleep and wake; scripts/bench_lockstep --stages prints both), so a caller that
         expects messages to be there already looks first.
         """

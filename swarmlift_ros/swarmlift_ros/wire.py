@@ -185,8 +185,8 @@ def encode_state(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int
                  mac: bytes = bytes(MAC_SIZE)) -> bytes:
     """Return the CDR bytes of an AgentState.
 
-    The CDR bytes of an AgentState. ``neighbours``: (agent_id, position, velocity) each;
-    ``obstacles``: points; vectors are 3-sequences of floats.
+    ``neighbours``: (agent_id, position, velocity) each; ``obstacles``: points; vectors are
+    3-sequences of floats.
     """
     frame = frame_id.encode()
     values = [sec, nanosec, len(frame) + 1, frame + b'\x00', tick, agent_id, *position,

@@ -95,9 +95,8 @@ def host_env(addr: str, domain_id: int, discovery: str = 'subnet',
              peers: list[str] | None = None) -> dict[str, str]:
     """Return the ROS environment of a process on the host with this address.
 
-    The ROS environment of a process on the host with this address: discovery by
-    multicast on the subnet, through a Fast DDS discovery server on the sim's host, or with
-    static peers and no multicast (``peers``: the sim's host knows every agent's, an agent's
+    Discovery by multicast on the subnet, through a Fast DDS discovery server on the sim's host, or
+    with static peers and no multicast (``peers``: the sim's host knows every agent's, an agent's
     host the sim's).
     """
     env = {isolation.MARK: 'host', HOST_MARK: addr,
@@ -114,8 +113,7 @@ def host_env(addr: str, domain_id: int, discovery: str = 'subnet',
 def discovery_server_argv() -> tuple[list[str], dict[str, str]]:
     """Return the command and environment of the Fast DDS discovery server on the sim's host.
 
-    The command and environment of the Fast DDS discovery server on the sim's host (the
-    Fast DDS wheel ships the binary in the venv's bin/, its libraries beside the wheels').
+    The Fast DDS wheel ships the binary in the venv's bin/, its libraries beside the wheels'.
     """
     import glob
     import sys

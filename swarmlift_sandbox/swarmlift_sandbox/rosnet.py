@@ -111,8 +111,7 @@ class Network:
 def describe(argv: list[bytes]) -> str:
     """Return a command line as a person reads it (``sim_node.sim_ros ...``).
 
-    A command line as a person reads it: ``python -m sim_node.sim_ros ...`` as
-    ``sim_node.sim_ros ...``.
+    ``python -m sim_node.sim_ros ...`` as ``sim_node.sim_ros ...``.
     """
     words = [a.decode(errors='replace') for a in argv if a]
     if len(words) >= 3 and words[1] == '-m':

@@ -42,8 +42,7 @@ REPLY = '.reply'
 def runs_root() -> pathlib.Path:
     """Return where run folders go: $SWARMLIFT_RUNS, else runs/ in the current directory.
 
-    Where run folders go: ``$SWARMLIFT_RUNS``, else ``runs/`` in the current directory
-    (where the user runs the command, as ``ros2 bag record`` writes its bag there).
+    Where the user runs the command, as ``ros2 bag record`` writes its bag there.
     """
     return pathlib.Path(os.environ.get(RUNS_ENV) or 'runs')
 

@@ -170,10 +170,9 @@ class Forwarder:
 def start_server(port: int) -> subprocess.Popen:
     """Start the server on 127.0.0.1:``port`` before the caller isolates itself.
 
-    Start the server on 127.0.0.1:``port`` before the caller isolates itself; returns once
-    it listens, with its socket's path in ``os.environ[SOCKET_ENV]`` (for the forwarder, which
-    the caller starts inside the namespace; the socket's folder is the caller's alone, mode
-    700). ViewerError if it does not come up.
+    Returns once it listens, with its socket's path in ``os.environ[SOCKET_ENV]`` (for the
+    forwarder, which the caller starts inside the namespace; the socket's folder is the caller's
+    alone, mode 700). ViewerError if it does not come up.
     """
     folder = pathlib.Path(tempfile.mkdtemp(prefix='swarmlift-viewer-'))
     path = folder / 'relay.sock'

@@ -189,8 +189,7 @@ VOLATILE = frozenset({'wall_s', 'worker_pid', 's.real_time_factor', 'traceback',
 def compare(a: pathlib.Path, b: pathlib.Path) -> list[str]:
     """Return how two result sets differ, case by case, beyond the VOLATILE fields.
 
-    How two result sets differ, case by case, beyond the VOLATILE fields (empty: the
-    same cases with the same values).
+    Empty: the same cases with the same values.
     """
     rows_a = {r['index']: r for r in load_rows(a)}
     rows_b = {r['index']: r for r in load_rows(b)}
