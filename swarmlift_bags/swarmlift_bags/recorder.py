@@ -84,7 +84,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument('--topics', nargs='+', help='record only these topics (types from the '
                     'graph when not swarm topics)')
     ap.add_argument('--no-compress', dest='compress', action='store_false',
-                    help='write the chunks uncompressed (default: zstd, about a fifth of the '
+                    help='write the chunks uncompressed (default: zstd, a fifth to a third of the '
                     'size)')
     ap.add_argument('--zstd', action='store_true', help=argparse.SUPPRESS)   # the default now
     ap.add_argument('--flush-every', type=float, default=0.25, help='wall s between chunks')

@@ -52,7 +52,7 @@ OWN_NAMESPACE = 'SWARMLIFT_LAUNCHER_OWN_NETNS'
 
 # MB per agent and sim minute of a recorded bag, measured on case 1 (docs/machine-faults.md):
 # the warning when the whole mission will not fit
-BAG_RATE = {True: 2.2, False: 8.8}   # compressed or not
+BAG_RATE = {True: 2.1, False: 6.3}   # compressed or not: 14.5 and 44.1 MB / min at n = 7
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -99,7 +99,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument('--no-record', dest='record', action='store_false',
                     help='do not record run.mcap')
     ap.add_argument('--no-compress', dest='compress', action='store_false',
-                    help='write the bag uncompressed (default: zstd chunks, about a fifth of '
+                    help='write the bag uncompressed (default: zstd chunks, a fifth to a third of '
                     'the size)')
     ap.add_argument('--zstd', action='store_true', help=argparse.SUPPRESS)   # the default now
     ap.add_argument('--run-dir', help='run folder (default: runs/<scenario>-<time>-<pid>)')

@@ -234,3 +234,23 @@ def test_the_monitor_takes_all_that_waits_not_one_message_a_loop():
     finally:
         node.destroy_node()
         monitor.close()
+
+
+def test_the_space_warning_counts_the_bag_rate_measured_with_and_without_zstd(monkeypatch):
+    """A mission whose whole bag (launcher.BAG_RATE MB per agent and sim minute) will not fit
+    where it goes is warned of; one that fits is not."""
+    import argparse
+
+    from swarmlift_bringup import launcher
+    from swarmlift_ros.scenarios import load_scenario
+    sc = load_scenario('nominal')
+    args = argparse.Namespace(record=True, duration=60.0, compress=True, run_dir='/unused')
+    need = launcher.BAG_RATE[True] * sc.physics.n * 1e6   # one sim minute
+    monkeypatch.setattr(launcher.files, 'free_bytes', lambda path: int(0.9 * need))
+    assert 'takes about' in launcher.space_warning(args, sc)
+    monkeypatch.setattr(launcher.files, 'free_bytes', lambda path: int(1.1 * need))
+    assert launcher.space_warning(args, sc) is None
+    args.compress = False   # an uncompressed bag is three times the size
+    assert 'takes about' in launcher.space_warning(args, sc)
+    args.record = False
+    assert launcher.space_warning(args, sc) is None
