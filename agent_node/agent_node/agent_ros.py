@@ -180,8 +180,8 @@ class AgentNode(qos.LeanNode):
     def _await_match(self) -> None:
         """Wait, before the first command, until the cmd publisher matched its readers.
 
-        Before the first command: until the cmd publisher matched cmd_subscribers readers
-        (a restarted agent does the same; the sim waits for its first answer).
+        It waits for cmd_subscribers readers (a restarted agent does the same; the sim waits for
+        its first answer).
         """
         start = time.monotonic()
         while self._pub.get_subscription_count() < self.cmd_subscribers:
@@ -245,8 +245,8 @@ class AgentNode(qos.LeanNode):
     def _accept(self, data: bytes):
         """Return the state if it is to be answered, REPEAT if it came again, else None.
 
-        The state if it is to be answered; REPEAT if it is the state last taken, sent again;
-        else None (and counted as dropped).
+        REPEAT: the state last taken, sent again; None: a state not to be answered, counted as
+        dropped.
         """
         if self.sealer is not None and not self.sealer.genuine(self.state_topic, data):
             self._reject('unauthenticated', 'a state not sealed with the run key')
@@ -297,10 +297,10 @@ class AgentNode(qos.LeanNode):
             self._on_states([(data, None)])
 
     def _answer_again(self) -> None:
-        """Send the last answer again: the sim sent the state it waits for again.
+        """Send the last answer again, if there was one: the sim sent its state again.
 
-        The sim sent the state it waits for again (sim_ros.RESEND): the answer may have been
-        lost (a flooded reader keeps the last 10): the same bytes again, if there was one.
+        The sim sends a state again (sim_node.exchange.RESEND) when the answer may have been
+        lost (a flooded reader keeps the last 10): the same bytes go again.
         """
         if self.answered_tick == self.last_tick:
             self._pub.publish(self.last_cmd)
@@ -334,9 +334,9 @@ class AgentNode(qos.LeanNode):
 def run(args=None) -> int:
     """Run the agent until its mission ends (0) or a signal stops it.
 
-    The agent until its mission ends or a signal stops it: 0. Its DDS participant is left
-    as it is (``main`` and swarmlift_bringup.by_hand end the process with process.leave); only
-    an error on its way out tears the node down, so that its traceback is printed.
+    Its DDS participant is left as it is (``main`` and swarmlift_bringup.by_hand end the process
+    with process.leave); only an error on its way out tears the node down, so that its traceback is
+    printed.
     """
     require_isolated('agent_node')
     prepare_node('agent_node', args)

@@ -44,6 +44,7 @@ from payload_msgs.msg import Mission as MissionMsg
 from sim_node.backpressure import RecorderPacing, effective_lead
 from sim_node.command_checks import Rejections, SenderLock
 from sim_node.commands import CommandsMixin
+from sim_node.exchange import RESEND, ExchangeMixin
 from sim_node.observers import ObserversMixin
 from sim_node.parameters import PARAMETERS
 from sim_node.settings import SettingsError, SimSettings
@@ -70,18 +71,10 @@ from swarmlift_ros.waitset import TickWait
 from swarmlift_sandbox import auth
 from swarmlift_sandbox.isolation import require_isolated
 
-# wall s of one executor wait while the sim waits for answers (the loss timeout's resolution)
-WAIT_STEP = 0.02
-# wall s between two looks at the answers beyond which the sim itself was not running: the gap
-# is not counted towards any agent's loss timeout
-NOT_RUNNING = 0.1
-AFTER_NOT_RUNNING = 1.0  # wall s at least, after such a gap, before anyone is declared lost
 # wall s at most the sim waits at the end for its readers to acknowledge everything
 ACK_WAIT = 3.0
-RESEND = 0.2       # wall s without an agent's answer after which its state is sent again
 
-
-class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
+class SimNode(CommandsMixin, ExchangeMixin, ObserversMixin, StartupMixin, Node):
     """The central physics node: steps the world and plays every agent's sensors."""
 
     def __init__(self, **kwargs) -> None:
@@ -201,52 +194,6 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
         self.service_executor = SingleThreadedExecutor(context=self.context)
         self.service_executor.add_node(self)
 
-
-    def _declare_lost(self, k: int) -> None:
-        self.world.lost[k] = True
-        self.locks[k].release(self._cmd_graph[k])
-        self.cmd[k] = 0.0
-        self._event(SimEvent.AGENT_LOST, k + 1,
-                    f'agent {k + 1} lost (silent for {self.cfg.loss_timeout} s)')
-
-    def _publish_states(self) -> None:
-        w = self.world
-        seen = w.sense()
-        st = w.view
-        states = self.codec.states(w.tick, w.t, st.r_a, st.v_a, seen.neighbours,
-                                   seen.obstacles)
-        stages = self.stages
-        if stages:
-            stages.mark('sense')
-        seal = None if self.sealer is None else self.sealer.seal
-        sent = self.sent
-        for k, (pub, topic, data) in enumerate(zip(self.pub_state, self.state_topics, states,
-                                                   strict=True)):
-            if stages:
-                stages.mark('encode')
-            if seal is not None:
-                data = seal(topic, data)
-            if stages:
-                stages.mark('seal')
-            pub.publish(data)
-            sent[k] = data
-            if stages:
-                stages.mark('publish')
-
-    def _resend(self) -> None:
-        """Send the current tick's state again to every live agent that has not answered it.
-
-        A reader keeps the last 10 states and anyone on the network can flood it, pushing the
-        state the sim waits for out of its queue (a flood of commands can push out the answer
-        the same way). An agent that answered the state already sends its answer again; the
-        sim ignores an answer it has taken.
-        """
-        w = self.world
-        for k in np.flatnonzero(~w.lost & (self.answered != w.tick)):
-            self.pub_state[k].publish(self.sent[k])
-            self.resent += 1
-
-
     # --- the loop ---------------------------------------------------------------------------
     def run(self) -> int:
         """Fly the mission to its end; return the exit code."""
@@ -254,14 +201,7 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
         ticks = sc.ticks_in(self.duration)
         every = sc.every(sc.output_rate)
         log = TrajectoryLog()
-        mission = convert.mission_msg(sc.mission)
-        mission.seal.run = self.run_id
-        self.pub_mission.publish(mission if self.sealer is None else
-                                 self.sealer.seal('/mission', serialize_message(mission)))
-        self.get_logger().info(f'scenario {sc.name}: n = {w.n}, {ticks} ticks, '
-                               f'{self.cfg.mode.value}; waiting for agents')
-        self._wait_for_agents()
-        self._publish_world()
+        self._announce(ticks)
         wall0 = self.wall0 = time.monotonic()
         self.last_heard[:] = wall0
         self._publish_states()
@@ -279,28 +219,49 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
                 log.add(w, first_live(w.lost, self.centres, self.centres[0]))
             if w.tick == ticks:
                 break
-            if stages:
-                stages.mark('observers')
-            w.step(self.cmd)
-            self.fresh = 0
-            if stages:
-                stages.mark('physics')
-                stages.ticks += 1
-            # the new tick's states go out at once: the agents compute while the sim
-            # publishes the observer topics and records (after the last tick: the agents'
-            # final positions, for observers and bags)
-            self._publish_states()
-            if w.tick % 50 == 0:  # parameter services of the sim node
-                self.service_executor.spin_once(timeout_sec=0.0)
-            self._publish_world()
-            if stages:
-                stages.mark('observers')
+            self._step()
+        return self._finish(log, time.monotonic() - wall0)
+
+    def _announce(self, ticks: int) -> None:
+        """Publish the mission, wait for every agent, and publish the world at tick 0."""
+        sc = self.sc
+        mission = convert.mission_msg(sc.mission)
+        mission.seal.run = self.run_id
+        self.pub_mission.publish(mission if self.sealer is None else
+                                 self.sealer.seal('/mission', serialize_message(mission)))
+        self.get_logger().info(f'scenario {sc.name}: n = {self.world.n}, {ticks} ticks, '
+                               f'{self.cfg.mode.value}; waiting for agents')
+        self._wait_for_agents()
+        self._publish_world()
+
+    def _step(self) -> None:
+        """Integrate one control period with the commands taken, then send the new tick."""
+        w, stages = self.world, self.stages
+        if stages:
+            stages.mark('observers')
+        w.step(self.cmd)
+        self.fresh = 0
+        if stages:
+            stages.mark('physics')
+            stages.ticks += 1
+        # the new tick's states go out at once: the agents compute while the sim publishes
+        # the observer topics and records (after the last tick: the agents' final positions,
+        # for observers and bags)
+        self._publish_states()
+        if w.tick % 50 == 0:  # parameter services of the sim node
+            self.service_executor.spin_once(timeout_sec=0.0)
+        self._publish_world()
+        if stages:
+            stages.mark('observers')
+
+    def _finish(self, log: TrajectoryLog, wall: float) -> int:
+        """Report the mission's end, write its outputs and wait for the readers' acks."""
+        w = self.world
         if self.stages:
             self.get_logger().info(self.stages.line())
         if self.resent:
             self.get_logger().info(f'{self.resent} states sent again to agents that had not '
                                    f'answered within {RESEND} s')
-        wall = time.monotonic() - wall0
         rtf = w.t / wall if wall > 0 else math.nan
         for agent, count, detail in self.rejections.flush():
             self._event(SimEvent.COMMAND_REJECTED, agent, detail, count=count)
@@ -310,95 +271,9 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
                     rtf=rtf)
         traj = log.arrays()
         self._write_outputs(traj, metrics.summarize_run(
-            sc, traj, commands_rejected=self.rejections.total, real_time_factor=rtf))
+            self.sc, traj, commands_rejected=self.rejections.total, real_time_factor=rtf))
         self.await_acks(ACK_WAIT)
-        return 0 if self.write_fault is None else files.WRITE_FAILED
-
-
-    def _await_answers(self, first: bool) -> None:
-        """Lock-step: until every live agent answered this tick, or the loss timeout."""
-        w = self.world
-        timeout = self.cfg.startup_timeout if first else self.cfg.loss_timeout
-        last = time.monotonic()
-        deadline = last + timeout
-        if last - self._looked > NOT_RUNNING:
-            # the sim itself did not run since its last look at the answers (stopped, or
-            # starved, while it published or stepped: with the fast tick path that is half of
-            # its time): as below, nobody's silence
-            deadline = last + max(timeout, AFTER_NOT_RUNNING)
-        live = w.n - int(w.lost.sum())
-        resend_at = last + RESEND
-        while True:
-            # counting good answers lets the exact check (an array scan) wait until it can
-            # succeed
-            if self.fresh >= live and not (~w.lost & (self.answered != w.tick)).any():
-                if not self.pacing.recorders or \
-                        not self.pacing.behind(w.t, time.monotonic()):
-                    break
-            else:
-                now = time.monotonic()
-                if now - last > NOT_RUNNING:
-                    # this process did not run meanwhile (stopped, or starved on a busy
-                    # machine): that time is nobody's silence, and an answer sent meanwhile
-                    # may need the middleware's repair (seen: 0.5 s after a 1.5 s stop)
-                    deadline = max(deadline + now - last - WAIT_STEP,
-                                   now + max(timeout, AFTER_NOT_RUNNING))
-                last = now
-                if now >= resend_at:
-                    self._resend()
-                    resend_at = now + RESEND
-                if now >= deadline:
-                    # answers that came while this process was not running are taken before
-                    # anyone is declared silent
-                    if self._drain():
-                        continue
-                    for k in np.flatnonzero(~w.lost & (self.answered != w.tick)):
-                        self._declare_lost(int(k))
-                    break
-            # what came while the sim worked is taken without a wait (fast tick path); one
-            # timeout for every wait: the typed path's executor then keeps its generator of
-            # ready work from one call to the next instead of building a new wait set
-            if self._poll is None or not self._poll():
-                self.command_executor.spin_once(timeout_sec=WAIT_STEP)
-        if w.lost.any():  # answers of recovering agents that arrived with the others
-            self.command_executor.spin_once(timeout_sec=0.0)
-        self._looked = time.monotonic()
-
-    def _drain(self) -> int:
-        """Take every command that waits already (no waiting); how many were taken."""
-        before = self.taken
-        for _ in range(4 * self.world.n + 4):
-            seen = self.taken
-            self.command_executor.spin_once(timeout_sec=0.0)
-            if self.taken == seen:
-                break
-        return self.taken - before
-
-    def _await_pace(self, wall0: float) -> None:
-        """Wait, at a capped speed, until the next tick's sim time is due.
-
-        Lock-step at a capped speed: every answer is in; the next tick goes out no earlier
-        than its sim time allows (late commands of recovering agents are taken meanwhile).
-        """
-        due = wall0 + (self.world.tick + 1) * self.sc.control_period / self.cfg.max_speed
-        while (left := due - time.monotonic()) > 0:
-            self.command_executor.spin_once(timeout_sec=min(left, WAIT_STEP))
-        self._looked = time.monotonic()  # the pause is the sim's own choice, not a stop
-
-    def _await_due(self, wall0: float) -> None:
-        """Real time: take commands until the wall clock reaches the next tick."""
-        w = self.world
-        due = wall0 + (w.tick + 1) * self.sc.control_period
-        while True:
-            left = due - time.monotonic()
-            if left <= 0:
-                break
-            self.command_executor.spin_once(timeout_sec=left)
-        now = time.monotonic()
-        if (~w.lost & (now - self.last_heard > self.cfg.loss_timeout)).any():
-            self._drain()   # what waits is taken first (see _await_answers)
-        for k in np.flatnonzero(~w.lost & (now - self.last_heard > self.cfg.loss_timeout)):
-            self._declare_lost(int(k))
+        return 0 if self.write_fault is None else ExitCode.WRITE_FAILED
 
     def close_files(self) -> None:
         """Close the events file, flushing what the disk takes."""
@@ -415,11 +290,10 @@ class SimNode(CommandsMixin, ObserversMixin, StartupMixin, Node):
         self.cmd_node.destroy_node()
         self.destroy_node()
 
-
 def run(args=None) -> int:
     """Run the sim until its mission ends (0) or a signal stops it (130).
 
-    The sim until its mission ends (0) or a signal stops it (130). Its DDS participant is
+    Its DDS participant is
     left as it is (``main`` and swarmlift_bringup.by_hand end the process with process.leave);
     only an error on its way out tears the nodes down, so that its traceback is printed.
     """
@@ -450,15 +324,9 @@ def run(args=None) -> int:
             rclpy.try_shutdown()
     return code
 
-
 def main(args=None) -> NoReturn:
-    """Run the sim_node executable: ``run``, then end the process with its code.
-
-    The sim_node executable: ``run``, then the process ends with its code
-    (process.leave).
-    """
+    """Run the sim_node executable: ``run``, then end the process with its code (leave)."""
     leave(run(args))
-
 
 if __name__ == '__main__':
     main()

@@ -20,8 +20,7 @@ def normal_of(azimuth: float, elevation: float) -> np.ndarray:
 def angles(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return the azimuth and elevation (rad) of the body z axis of R.
 
-    Azimuth and elevation (rad) of the body z axis of R (..., 3, 3), body to world; floats
-    for a single R.
+    R is (..., 3, 3), body to world; floats for a single R.
     """
     bz = R[..., :, 2]
     az = np.arctan2(bz[..., 1], bz[..., 0])

@@ -26,10 +26,6 @@ import stat
 
 import yaml
 
-from swarmlift.exitcodes import ExitCode
-
-# the exit code of a program that stopped because a file could not be written
-WRITE_FAILED = ExitCode.WRITE_FAILED
 MAX_INPUT = 4 << 20
 # open files each process of a mission may need: a node takes about 14 (Python, rclpy, Fast DDS
 # sockets), the launcher as many; the soft limit is raised to this where the hard one allows

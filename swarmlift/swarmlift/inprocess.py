@@ -1,7 +1,7 @@
 """Run the in-process reference run: the physics core and n controllers in one loop.
 
-The in-process reference run: the physics core and n controller objects stepped in one
-Python loop, no ROS. A lock-step distributed run must reproduce it to round-off.
+The n controller objects are stepped in one Python loop, no ROS. A lock-step distributed run must
+reproduce it to round-off.
 
 ``scripts/simulate`` (swarmlift_bringup.simulate) runs it from the command line.
 """

@@ -64,8 +64,8 @@ def cylinder_distance(points: np.ndarray, r_P: np.ndarray, R: np.ndarray, radius
                       length: float) -> np.ndarray:
     """Return the distance (m) of world points to the solid payload cylinder.
 
-    Distance (m) of world points (..., 3) to a solid cylinder along body z, centred at the
-    CoM; 0 inside. r_P (3,), R (3, 3).
+    Points are (..., 3); the cylinder lies along body z, centred at the CoM; 0 inside. r_P (3,), R
+    (3, 3).
     """
     q = (points - r_P) @ R
     dr = np.maximum(np.hypot(q[..., 0], q[..., 1]) - radius, 0.0)
@@ -95,8 +95,8 @@ def summarize_run(sc, traj: dict, commands_rejected: int = 0,
                   real_time_factor: float = math.nan) -> Summary:
     """Return the summary of a run of scenario ``sc``.
 
-    The summary of a run of scenario ``sc`` (a swarmlift.scenario.Scenario): the one call
-    of the in-process runner, the sim node and a bag's summary.
+    ``sc`` is a swarmlift.scenario.Scenario: the one call of the in-process runner, the sim node
+    and a bag's summary.
     """
     return summarize(traj, sc.mission.goal, sc.mission.azimuth, sc.mission.elevation,
                      sc.obstacles, sc.payload_radius, sc.payload_length,

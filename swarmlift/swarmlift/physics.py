@@ -270,8 +270,8 @@ def _orthonormalize(R):
 def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tensions):
     """Take nsteps of semi-implicit Euler with an exact rotation update.
 
-    Nsteps of semi-implicit Euler: velocities from accelerations at the current state, then
-    positions from the new velocities, attitude by the exact rotation of the new body rate.
+    Velocities from accelerations at the current state, then positions from the new velocities,
+    attitude by the exact rotation of the new body rate.
     """
     n = int(prm[0])
     tn = int(prm[1])
@@ -359,8 +359,8 @@ class Model:
             f_ext: np.ndarray | Callable[[float], np.ndarray] | None = None) -> np.ndarray:
         """Return dx/dt at time t for agent inputs u and an external payload force.
 
-        dx/dt at time t (s) for inputs u (n, 3) N and external payload force f_ext (3,) N
-        (or a function of t). Usable as ``solve_ivp(lambda t, x: model.rhs(t, x, u), ...)``.
+        t in s, u (n, 3) N, f_ext (3,) N or a function of t. Usable as ``solve_ivp(lambda t, x:
+        model.rhs(t, x, u), ...)``.
         """
         fe = np.zeros(3) if f_ext is None else np.asarray(
             f_ext(t) if callable(f_ext) else f_ext, dtype=np.float64)

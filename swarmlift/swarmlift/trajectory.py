@@ -19,9 +19,8 @@ KEYS = ('t', 'r_P', 'R', 'w', 'r_a', 'nodes', 'p', 'tensions', 'lost')
 def first_live(lost: np.ndarray, values, default):
     """Return values[k] of the first agent k that is not lost, else ``default``.
 
-    values[k] of the first agent k that is not lost (the one whose p(t) a trajectory
-    holds), or ``default`` when every agent is lost. ``values`` may be a sequence or a
-    mapping of agent index to value (agents missing from it count as unknown).
+    The first live agent is the one whose p(t) a trajectory holds. ``values`` may be a sequence or
+    a mapping of agent index to value (agents missing from it count as unknown).
     """
     for k in np.flatnonzero(~np.asarray(lost)):
         if not isinstance(values, dict) or int(k) in values:
@@ -70,8 +69,8 @@ class TrajectoryLog:
 def save(path: str | pathlib.Path, traj: dict, sc) -> None:
     """Write a trajectory and its mission as ``.npz``.
 
-    A trajectory and its mission (goal, commanded angles, obstacles, scenario name) as
-    ``.npz``; ``sc`` is the swarmlift.scenario.Scenario it ran.
+    The mission is the goal, commanded angles, obstacles and scenario name; ``sc`` is the
+    swarmlift.scenario.Scenario it ran.
     """
     np.savez_compressed(path, **traj, goal=sc.mission.goal, azimuth=sc.mission.azimuth,
                         elevation=sc.mission.elevation, obstacles=sc.obstacles,

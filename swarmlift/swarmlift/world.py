@@ -1,8 +1,8 @@
 """Step the simulated world of one scenario, one control period at a time.
 
-The simulated world of one scenario: physics state, lost agents, sensing, one control period
-at a time. The in-process runner and the sim node both step this same object, so the
-distributed run and the reference run integrate identically. Never imports rclpy.
+The world holds the physics state, the lost agents and the sensing. The in-process runner and the
+sim node both step this same object, so the distributed run and the reference run integrate
+identically. Never imports rclpy.
 """
 
 from __future__ import annotations

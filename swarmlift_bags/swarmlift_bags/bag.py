@@ -36,7 +36,8 @@ from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap.writer import CompressionType, Writer
 from zstandard import ZstdError
 
-from swarmlift.files import WRITE_FAILED, ReservedFile, disk_fault, fault_message, write_atomic
+from swarmlift.exitcodes import ExitCode
+from swarmlift.files import ReservedFile, disk_fault, fault_message, write_atomic
 from swarmlift_ros.msgtypes import schema_text, type_hash
 
 MAGIC = b'\x89MCAP0\r\n'
@@ -410,7 +411,7 @@ def recover_main(argv: list[str] | None = None) -> int:
             out.unlink(missing_ok=True)
         print(f'recover: error: {fault_message(out, exc)}: no copy made; write it on a disk '
               'with room (recover BAG OUT)', file=sys.stderr)
-        return WRITE_FAILED
+        return ExitCode.WRITE_FAILED
     except ValueError as exc:
         print(f'recover: error: {exc}', file=sys.stderr)
         return 2

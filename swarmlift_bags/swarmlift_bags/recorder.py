@@ -39,7 +39,8 @@ import rclpy
 import yaml
 from rclpy.signals import SignalHandlerOptions
 
-from swarmlift.files import WRITE_FAILED, disk_fault, folder_problem, make_folder
+from swarmlift.exitcodes import ExitCode
+from swarmlift.files import disk_fault, folder_problem, make_folder
 from swarmlift.scenario import ScenarioError
 from swarmlift_bags.recording import RECORDER_EXIT_DEADLINE, Recorder, drain, finish, swarm_topics
 from swarmlift_ros.process import (
@@ -59,9 +60,8 @@ from swarmlift_viewer import viewer
 def out_problem(out: pathlib.Path) -> str | None:
     """Return what keeps ``out`` from being a new bag, or None.
 
-    What keeps ``out`` from being a new bag (None: nothing). An
-    existing file is refused, as ``ros2 bag record`` refuses an existing output: a second
-    writer on a bag, the mission's own say, damages it.
+    An existing file is refused, as ``ros2 bag record`` refuses an existing output: a second writer
+    on a bag, the mission's own say, damages it.
     """
     if out.exists():
         return f'--out {out}: exists already (a bag? a second writer damages it); give a ' \
@@ -211,7 +211,7 @@ def record(argv: list[str] | None = None) -> int:
         print(f'recorder: {node.bag.fault}: stopped recording; the bag is '
               f'{"finished" if finished else "not finished (scripts/recover makes a copy)"}',
               file=sys.stderr)
-        return WRITE_FAILED
+        return ExitCode.WRITE_FAILED
     total = sum(counts.values())
     cpu = time.process_time() - (node.cpu_at_first or 0.0)   # from its first message on
     print(f'recorder: wrote {args.out}: {total} messages; CPU {cpu:.2f} s after the first '
@@ -225,8 +225,7 @@ def record(argv: list[str] | None = None) -> int:
 def main(argv: list[str] | None = None) -> NoReturn:
     """Run the recorder executable: ``record``, then end without tearing DDS down.
 
-    The recorder executable: ``record``, then the process ends without tearing its DDS
-    participant down (process.leave; the bag is finished by then).
+    The DDS participant is left as it is (process.leave); the bag is finished by then.
     """
     leave(record(argv))
 

@@ -79,9 +79,8 @@ def _fail(prog: str, problems: list[str]) -> int:
     return 2
 
 
-def sim(argv: list[str] | None = None) -> int:
-    """Run the sim in the foreground (``scripts/sim_node``); return the exit code."""
-    own, ros = split_ros_args(list(sys.argv[1:] if argv is None else argv))
+def _sim_parser() -> argparse.ArgumentParser:
+    """Return the parser of ``scripts/sim_node``'s own arguments."""
     ap = argparse.ArgumentParser(prog='sim_node', description='the physics node in the '
                                  'foreground; Ctrl-C stops it', epilog='ROS arguments go '
                                  'after --ros-args (e.g. -p loss_timeout:=1.0)')
@@ -108,11 +107,11 @@ def sim(argv: list[str] | None = None) -> int:
     ap.add_argument('--run-dir', help='folder for the events, trajectory and summary '
                     '(default: runs/<scenario>-<time>-<pid>)')
     add_auth_flags(ap)
-    args = ap.parse_args(own)
-    try:
-        sc = load_scenario(args.scenario)
-    except ScenarioError as exc:
-        return _fail('sim_node', [str(exc)])
+    return ap
+
+
+def _sim_problems(args: argparse.Namespace, sc) -> tuple[list[str], str]:
+    """Return what is wrong with the sim's arguments, and the run's key file."""
     problems = [p for p in (check_duration(args.duration, '--duration'),
                             speed_problem(args.max_speed, args.mode == Mode.REALTIME.value))
                 if p]
@@ -124,6 +123,18 @@ def sim(argv: list[str] | None = None) -> int:
     key = auth_key(args, problems)
     if args.run_dir:
         problems += filter(None, [new_folder_problem(args.run_dir, MIN_FREE)])
+    return problems, key
+
+
+def sim(argv: list[str] | None = None) -> int:
+    """Run the sim in the foreground (``scripts/sim_node``); return the exit code."""
+    own, ros = split_ros_args(list(sys.argv[1:] if argv is None else argv))
+    args = _sim_parser().parse_args(own)
+    try:
+        sc = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        return _fail('sim_node', [str(exc)])
+    problems, key = _sim_problems(args, sc)
     if problems:
         return _fail('sim_node', problems)
     isolation.ensure_isolated()
@@ -148,13 +159,18 @@ def sim(argv: list[str] | None = None) -> int:
         if not isinstance(exc.code, int) and exc.code is not None:
             print(exc.code, file=sys.stderr)
     if code == 0 and run.summary.exists():
-        from swarmlift.metrics import Summary
-        data = json.loads(run.summary.read_text())
-        print(f'--- run summary: {sc.name} (sim_node; agents started by hand) ---')
-        for line in Summary(**data['summary']).lines():
-            print(line)
-        print(f'run folder: {run.path}')
+        _print_summary(sc.name, run)
     return code
+
+
+def _print_summary(name: str, run: RunFolder) -> None:
+    """Print the summary the sim wrote to the run folder."""
+    from swarmlift.metrics import Summary
+    data = json.loads(run.summary.read_text())
+    print(f'--- run summary: {name} (sim_node; agents started by hand) ---')
+    for line in Summary(**data['summary']).lines():
+        print(line)
+    print(f'run folder: {run.path}')
 
 
 def agent(argv: list[str] | None = None) -> int:

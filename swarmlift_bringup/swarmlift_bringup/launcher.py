@@ -55,56 +55,15 @@ OWN_NAMESPACE = 'SWARMLIFT_LAUNCHER_OWN_NETNS'
 BAG_RATE = {True: 2.1, False: 6.3}   # compressed or not: 14.5 and 44.1 MB / min at n = 7
 
 
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    """Return the command line's arguments (argparse exits 2 on a bad one)."""
-    ap = argparse.ArgumentParser(prog='run_mission', description=__doc__.splitlines()[0],
-                                 epilog='exit codes: 0 complete; 1 a process failed; 2 bad '
-                                 'input; 3 complete, a bag had to be recovered; 4 the sim died; '
-                                 '5 a file could not be written (disk full or read-only); '
-                                 '130 interrupted')
+def _mission_flags(ap) -> None:
+    """Add the flags of what flies, and how the sim paces it."""
     ap.add_argument('scenario', nargs='?', default='case1_obstacle',
                     help='scenario file or shipped name (default: case1_obstacle)')
-    ap.add_argument('--kill-agent', nargs=2, action='append', default=[], metavar=('K', 'T'),
-                    type=float, help="SIGKILL agent K's process at sim time T (repeatable)")
-    ap.add_argument('--restart-agent', nargs=2, action='append', default=[],
-                    metavar=('K', 'T'), type=float,
-                    help="start agent K's process again at sim time T (repeatable)")
     ap.add_argument('--duration', type=float, help='sim seconds (default: the scenario)')
-    ap.add_argument('--clock-rate', type=float, default=10.0,
-                    help='Hz of /clock in sim time (default 10; at most the control rate). The '
-                    'law runs on the state stamps; every /clock message wakes every node')
-    ap.add_argument('--payload-rate', type=float, default=100.0,
-                    help='Hz of /payload/state in sim time (default 100)')
-    ap.add_argument('--marker-rate', type=float, default=30.0,
-                    help='Hz of the 3D scene on /swarm/markers in sim time (default 30; 0: off)')
     ap.add_argument('--realtime', action='store_true', help='pace the sim with the wall clock')
-    ap.add_argument('--hosts', action='store_true',
-                    help='every agent on an emulated host of its own (a network namespace with '
-                    "a veth into one bridge, 198.18.0.0/24), the sim on the bridge's; DDS over "
-                    'UDP with multicast discovery on the subnet, as on a LAN')
-    ap.add_argument('--discovery', choices=hosts.DISCOVERY, default='subnet',
-                    help="--hosts: how the participants find each other: 'subnet' (multicast, "
-                    "the default), 'server' (a Fast DDS discovery server on the sim's host, "
-                    "ROS_DISCOVERY_SERVER) or 'peers' (ROS_STATIC_PEERS: the sim's host knows "
-                    "every agent's, each agent's the sim's; no multicast)")
-    ap.add_argument('--cut-link', nargs=2, action='append', default=[], metavar=('K', 'T'),
-                    type=float, help="--hosts: take agent K's link down at sim time T "
-                    '(repeatable)')
-    ap.add_argument('--restore-link', nargs=2, action='append', default=[],
-                    metavar=('K', 'T'), type=float,
-                    help="--hosts: bring agent K's link up again at sim time T (repeatable)")
     ap.add_argument('--max-speed', type=float, metavar='X',
                     help='lock-step, but at most X times real time (to watch it, or to act '
                     'beside it); the trajectory is the same at any pace')
-    ap.add_argument('--no-record', dest='record', action='store_false',
-                    help='do not record run.mcap')
-    ap.add_argument('--no-compress', dest='compress', action='store_false',
-                    help='write the bag uncompressed (default: zstd chunks, a fifth to a third of '
-                    'the size)')
-    ap.add_argument('--zstd', action='store_true', help=argparse.SUPPRESS)   # the default now
-    ap.add_argument('--run-dir', help='run folder (default: runs/<scenario>-<time>-<pid>)')
-    ap.add_argument('--progress-every', type=float, default=5.0, help='wall s between lines')
-    ap.add_argument('--quiet', action='store_true')
     ap.add_argument('--tick-path', choices=('fast', 'typed'), default='fast',
                     help="how the sim and the agents move the per-tick messages: 'fast' (our "
                     "CDR codec, a wait set without an executor) or 'typed' (rclpy's "
@@ -115,15 +74,76 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     'does not preempt the sim mid-tick: faster lock-step on a machine the mission '
                     'has to itself, but a busy one then runs it at about a third of the pace; '
                     'docs/architecture.md)')
+
+
+def _failures_flags(ap) -> None:
+    """Add the flags of failures injected at chosen sim times."""
+    ap.add_argument('--kill-agent', nargs=2, action='append', default=[], metavar=('K', 'T'),
+                    type=float, help="SIGKILL agent K's process at sim time T (repeatable)")
+    ap.add_argument('--restart-agent', nargs=2, action='append', default=[],
+                    metavar=('K', 'T'), type=float,
+                    help="start agent K's process again at sim time T (repeatable)")
+    ap.add_argument('--cut-link', nargs=2, action='append', default=[], metavar=('K', 'T'),
+                    type=float, help="--hosts: take agent K's link down at sim time T "
+                    '(repeatable)')
+    ap.add_argument('--restore-link', nargs=2, action='append', default=[],
+                    metavar=('K', 'T'), type=float,
+                    help="--hosts: bring agent K's link up again at sim time T (repeatable)")
+
+
+def _network_flags(ap) -> None:
+    """Add the flags of where the processes run, and how their traffic is sealed."""
+    ap.add_argument('--hosts', action='store_true',
+                    help='every agent on an emulated host of its own (a network namespace with '
+                    "a veth into one bridge, 198.18.0.0/24), the sim on the bridge's; DDS over "
+                    'UDP with multicast discovery on the subnet, as on a LAN')
+    ap.add_argument('--discovery', choices=hosts.DISCOVERY, default='subnet',
+                    help="--hosts: how the participants find each other: 'subnet' (multicast, "
+                    "the default), 'server' (a Fast DDS discovery server on the sim's host, "
+                    "ROS_DISCOVERY_SERVER) or 'peers' (ROS_STATIC_PEERS: the sim's host knows "
+                    "every agent's, each agent's the sim's; no multicast)")
     ap.add_argument('--auth-key', metavar='FILE', help='the key file that seals the per-tick '
                     'traffic and the mission (owner-only mode; python -m swarmlift_sandbox.auth '
                     'new FILE makes one); default: a new secret in the run folder')
     ap.add_argument('--no-auth', dest='auth', action='store_false',
                     help='send and take unsealed messages (anything on the network may then '
                     'steer an agent)')
+
+
+def _output_flags(ap) -> None:
+    """Add the flags of the run folder, the bag, the observer topics and the progress lines."""
+    ap.add_argument('--no-record', dest='record', action='store_false',
+                    help='do not record run.mcap')
+    ap.add_argument('--no-compress', dest='compress', action='store_false',
+                    help='write the bag uncompressed (default: zstd chunks, a fifth to a third of '
+                    'the size)')
+    ap.add_argument('--zstd', action='store_true', help=argparse.SUPPRESS)   # the default now
+    ap.add_argument('--run-dir', help='run folder (default: runs/<scenario>-<time>-<pid>)')
+    ap.add_argument('--clock-rate', type=float, default=10.0,
+                    help='Hz of /clock in sim time (default 10; at most the control rate). The '
+                    'law runs on the state stamps; every /clock message wakes every node')
+    ap.add_argument('--payload-rate', type=float, default=100.0,
+                    help='Hz of /payload/state in sim time (default 100)')
+    ap.add_argument('--marker-rate', type=float, default=30.0,
+                    help='Hz of the 3D scene on /swarm/markers in sim time (default 30; 0: off)')
     ap.add_argument('--foxglove', nargs='?', type=int, const=viewer.DEFAULT_PORT, metavar='PORT',
                     help='serve the mission live over the Foxglove WebSocket protocol on '
                     f'ws://127.0.0.1:PORT (default port {viewer.DEFAULT_PORT})')
+    ap.add_argument('--progress-every', type=float, default=5.0, help='wall s between lines')
+    ap.add_argument('--quiet', action='store_true')
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    """Return the command line's arguments (argparse exits 2 on a bad one)."""
+    ap = argparse.ArgumentParser(prog='run_mission', description=__doc__.splitlines()[0],
+                                 epilog='exit codes: 0 complete; 1 a process failed; 2 bad '
+                                 'input; 3 complete, a bag had to be recovered; 4 the sim died; '
+                                 '5 a file could not be written (disk full or read-only); '
+                                 '130 interrupted')
+    _mission_flags(ap)
+    _failures_flags(ap.add_argument_group('failures'))
+    _network_flags(ap.add_argument_group('network'))
+    _output_flags(ap.add_argument_group('output'))
     args = ap.parse_args(argv)
     args.kill_agent = [(int(k), t) for k, t in args.kill_agent]
     args.restart_agent = [(int(k), t) for k, t in args.restart_agent]

@@ -62,8 +62,7 @@ class RunFilesMixin:
     def _key_file(self) -> str:
         """Return the run's key file: the operator's, else a new one in the run folder.
 
-        The run's key file: the operator's (--auth-key), else a new secret in the run
-        folder (mode 600); '' with --no-auth.
+        The operator's is --auth-key; a new secret is written with mode 600; '' with --no-auth.
         """
         if not self.args.auth:
             return ''

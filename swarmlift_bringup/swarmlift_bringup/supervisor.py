@@ -262,8 +262,7 @@ class Launcher(RunFilesMixin, EndingMixin):
     def _recorder_status(self, monitor: Monitor) -> dict | None:
         """Return the live recorder's pid and the sim s its bag reaches, or None.
 
-        The live recorder's pid and the sim s its bag reaches (-1: nothing of the sim yet);
-        None: no recorder running.
+        The sim s is -1 while the bag has nothing of the sim yet.
         """
         rec = self.procs.children.get(RECORDER)
         if rec is None or not rec.alive():

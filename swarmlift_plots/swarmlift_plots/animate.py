@@ -157,8 +157,8 @@ def draw(ax, t: float, markers, centre: np.ndarray, half: float, title: str = ''
     ax.set_title(f'{title}  t = {t:6.2f} s'.strip())
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Write the animation or the still frame; return the exit code."""
+def _parser() -> argparse.ArgumentParser:
+    """Return the command line's parser."""
     ap = argparse.ArgumentParser(prog='animate', description=__doc__.splitlines()[0])
     ap.add_argument('bag', help='a bag, or a run folder (its run.mcap)')
     ap.add_argument('--out', help='FILE.gif or FILE.mp4 (ffmpeg), or FILE.png with --frame '
@@ -171,7 +171,38 @@ def main(argv: list[str] | None = None) -> int:
                     help='sim s (default: the end)')
     ap.add_argument('--frame', type=float, metavar='T', help='one still frame at sim time T')
     ap.add_argument('--dpi', type=int, default=90)
-    args = ap.parse_args(argv)
+    return ap
+
+
+def _out_problem(out: pathlib.Path, still: bool) -> str | None:
+    """Return what keeps ``out`` from taking the animation (or the still frame), or None."""
+    if out.suffix not in ('.gif', '.mp4', '.png') or (out.suffix == '.png') != still:
+        return '--out must be a .gif or .mp4, or a .png with --frame'
+    if out.suffix == '.mp4' and shutil.which('ffmpeg') is None:
+        return '.mp4 needs ffmpeg (not found); write a .gif instead'
+    problem = folder_problem(out.absolute().parent)
+    return f'--out {out}: {problem}' if problem else None
+
+
+def _write_animation(fig, ax, frames, out: pathlib.Path, args, centre, half, title) -> None:
+    """Draw every frame into the .gif or .mp4 ``out``, with a progress line every 50."""
+    from matplotlib.animation import FFMpegWriter, PillowWriter
+    writer = PillowWriter(fps=args.fps) if out.suffix == '.gif' else FFMpegWriter(fps=args.fps)
+    t0 = time.monotonic()
+    with writer.saving(fig, str(out), args.dpi):
+        for i, (t, markers) in enumerate(frames):
+            draw(ax, t, markers, centre, half, title)
+            writer.grab_frame()
+            if i % 50 == 49:
+                print(f'animate: frame {i + 1}/{len(frames)} (t = {t:.1f} s, '
+                      f'{time.monotonic() - t0:.0f} s)', flush=True)
+    print(f'animate: {out}: {len(frames)} frames, {frames[0][0]:.1f}-{frames[-1][0]:.1f} s of '
+          f'sim time at {args.speed:g}x, {args.fps:g} fps')
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write the animation or the still frame; return the exit code."""
+    args = _parser().parse_args(argv)
     for name in ('fps', 'speed'):
         if not getattr(args, name) > 0:
             print(f'animate: error: --{name} must be > 0', file=sys.stderr)
@@ -189,18 +220,9 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, ValueError) as exc:
         print(f'animate: error: {exc}', file=sys.stderr)
         return 2
-    if out.suffix not in ('.gif', '.mp4', '.png') or (out.suffix == '.png') != (
-            args.frame is not None):
-        print('animate: error: --out must be a .gif or .mp4, or a .png with --frame',
-              file=sys.stderr)
-        return 2
-    if out.suffix == '.mp4' and shutil.which('ffmpeg') is None:
-        print('animate: error: .mp4 needs ffmpeg (not found); write a .gif instead',
-              file=sys.stderr)
-        return 2
-    problem = folder_problem(out.absolute().parent)
+    problem = _out_problem(out, args.frame is not None)
     if problem:
-        print(f'animate: error: --out {out}: {problem}', file=sys.stderr)
+        print(f'animate: error: {problem}', file=sys.stderr)
         return 2
     make_folder(out)
     centre, half = extent(frames)
@@ -212,18 +234,7 @@ def main(argv: list[str] | None = None) -> int:
         fig.savefig(out, dpi=args.dpi)
         print(f'animate: {out} (t = {frames[0][0]:.2f} s)')
         return 0
-    from matplotlib.animation import FFMpegWriter, PillowWriter
-    writer = PillowWriter(fps=args.fps) if out.suffix == '.gif' else FFMpegWriter(fps=args.fps)
-    t0 = time.monotonic()
-    with writer.saving(fig, str(out), args.dpi):
-        for i, (t, markers) in enumerate(frames):
-            draw(ax, t, markers, centre, half, title)
-            writer.grab_frame()
-            if i % 50 == 49:
-                print(f'animate: frame {i + 1}/{len(frames)} (t = {t:.1f} s, '
-                      f'{time.monotonic() - t0:.0f} s)', flush=True)
-    print(f'animate: {out}: {len(frames)} frames, {frames[0][0]:.1f}-{frames[-1][0]:.1f} s of '
-          f'sim time at {args.speed:g}x, {args.fps:g} fps')
+    _write_animation(fig, ax, frames, out, args, centre, half, title)
     return 0
 
 

@@ -59,31 +59,50 @@ def write_figures(traj: dict, out_dir: str | pathlib.Path, goal: np.ndarray,
     """Write the PNGs into ``out_dir``; returns their paths."""
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    t = traj['t']
+    figures = [
+        ('payload_trajectory.png', _payload_figure(traj, goal, obstacles, title)),
+        ('swarm_trajectory.png', _swarm_figure(traj, goal, obstacles, title)),
+        ('attitude.png', _attitude_figure(traj, azimuth, elevation, title)),
+        ('angular_velocity.png', _series_figure(
+            traj['t'], traj['w'], [f'omega_{c}' for c in 'xyz'], 'body rate [rad/s]',
+            f'Payload angular velocity {title}', fontsize=8)),
+        ('cable_tensions.png', _series_figure(
+            traj['t'], traj['tensions'],
+            [f'cable {k + 1}' for k in range(traj['tensions'].shape[1])],
+            'tension at anchor [N]', f'Cable tensions {title}', fontsize=7, ncol=4, lw=0.8)),
+    ]
     written = []
-
-    def save(fig, name):
-        path = out / name
-        fig.savefig(path, dpi=110)
+    for name, fig in figures:
+        fig.savefig(out / name, dpi=110)
         plt.close(fig)
-        written.append(path)
+        written.append(out / name)
+    return written
 
+
+def _payload_figure(traj: dict, goal, obstacles, title: str):
+    """Return the three views of the payload CoM's path."""
     fig = plt.figure(figsize=(10, 8))
     _views(fig, [traj['r_P']], ['payload CoM'], goal, obstacles,
            f'Payload trajectory {title}'.strip())
-    save(fig, 'payload_trajectory.png')
+    return fig
 
+
+def _swarm_figure(traj: dict, goal, obstacles, title: str):
+    """Return the three views of every agent's path."""
     fig = plt.figure(figsize=(10, 8))
     n = traj['r_a'].shape[1]
     _views(fig, [traj['r_a'][:, k] for k in range(n)], [f'agent {k + 1}' for k in range(n)],
            goal + [0, 0, 0], obstacles, f'Swarm trajectories {title}'.strip())
-    save(fig, 'swarm_trajectory.png')
+    return fig
 
+
+def _attitude_figure(traj: dict, azimuth: float, elevation: float, title: str):
+    """Return the payload's azimuth and elevation against the commanded ones."""
     az, el = angles(traj['R'])
     fig, axs = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for ax, series, want, name in ((axs[0], az, azimuth, 'azimuth'),
                                    (axs[1], el, elevation, 'elevation')):
-        ax.plot(t, np.degrees(series), label=f'payload {name}')
+        ax.plot(traj['t'], np.degrees(series), label=f'payload {name}')
         ax.axhline(math.degrees(want), color='k', ls='--', lw=0.8, label='desired')
         ax.set_ylabel(f'{name} [deg]')
         ax.grid(True, alpha=0.3)
@@ -93,30 +112,22 @@ def write_figures(traj: dict, out_dir: str | pathlib.Path, goal: np.ndarray,
     axs[1].set_xlabel('t [s]')
     fig.suptitle(f'Payload azimuth and elevation {title}'.strip())
     fig.tight_layout()
-    save(fig, 'attitude.png')
+    return fig
 
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for i, name in enumerate(('x', 'y', 'z')):
-        ax.plot(t, traj['w'][:, i], label=f'omega_{name}')
-    ax.set_xlabel('t [s]')
-    ax.set_ylabel('body rate [rad/s]')
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(f'Payload angular velocity {title}'.strip())
-    fig.tight_layout()
-    save(fig, 'angular_velocity.png')
 
+def _series_figure(t, values, labels: list[str], ylabel: str, title: str, fontsize: int,
+                   ncol: int = 1, lw: float | None = None):
+    """Return one plot of the columns of ``values`` over t."""
     fig, ax = plt.subplots(figsize=(8, 4))
-    for k in range(traj['tensions'].shape[1]):
-        ax.plot(t, traj['tensions'][:, k], lw=0.8, label=f'cable {k + 1}')
+    for i, label in enumerate(labels):
+        ax.plot(t, values[:, i], lw=lw, label=label)
     ax.set_xlabel('t [s]')
-    ax.set_ylabel('tension at anchor [N]')
+    ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, ncol=4)
-    ax.set_title(f'Cable tensions {title}'.strip())
+    ax.legend(fontsize=fontsize, ncol=ncol)
+    ax.set_title(title.strip())
     fig.tight_layout()
-    save(fig, 'cable_tensions.png')
-    return written
+    return fig
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,8 +1,7 @@
 """Print the ROS graph of the network this process runs in: nodes, then topics.
 
-The ROS graph of the network this process runs in: nodes, then topics with their types and
-how many publishers and subscribers each has (a small ``ros2 node list`` / ``ros2 topic list
--v`` of our own: the ros2 CLI is not on PyPI).
+Topics come with their types and how many publishers and subscribers each has: a small ``ros2 node
+list`` / ``ros2 topic list -v`` of our own, as the ros2 CLI is not on PyPI.
 
     python -m swarmlift_ros.graph [--wait S]     (scripts/rosnet status runs it)
 """

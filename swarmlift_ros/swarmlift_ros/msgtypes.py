@@ -78,9 +78,8 @@ def stamp_offset(type_name: str) -> int | None:
 def leading_stamp_ns(cdr: bytes, offset: int = 4) -> int:
     """Return the time (ns) at ``offset`` of a serialized message; 0 when it is too short.
 
-    The time (ns) at ``offset`` of a serialized message (``stamp_offset``; CDR: int32 sec,
-    uint32 nanosec in the byte order the encapsulation names); 0 when the message is too short
-    (an empty sequence).
+    ``offset`` is the type's ``stamp_offset``; CDR: int32 sec, uint32 nanosec in the byte order the
+    encapsulation names. Too short: an empty sequence.
     """
     if len(cdr) < offset + 8:
         return 0

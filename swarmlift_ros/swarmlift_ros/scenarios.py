@@ -31,8 +31,7 @@ def shipped() -> list[str]:
 def resolve(name: str | pathlib.Path) -> pathlib.Path:
     """Return a scenario file: ``name`` itself when it is a file, else the shipped one.
 
-    A scenario file: ``name`` itself when it is a file, else the shipped scenario of that
-    name (``case1_obstacle`` or ``case1_obstacle.yaml``).
+    A shipped name may be given with or without ``.yaml`` (``case1_obstacle``).
     """
     p = pathlib.Path(name)
     if p.exists() and (p.is_file() or len(p.parts) > 1 or not p.is_dir()):

@@ -1,7 +1,7 @@
 """Draw the 3D scene of a mission as ``visualization_msgs/MarkerArray`` CDR bytes.
 
-The 3D scene of a mission as ``visualization_msgs/MarkerArray`` (``/swarm/markers``), for
-Foxglove, Lichtblick or RViz: what a person wants to watch, built from what the sim knows.
+The scene goes on ``/swarm/markers`` for Foxglove, Lichtblick or RViz: what a person wants to
+watch, built from what the sim knows.
 
 One message per scene frame (the sim's ``marker_rate``, sim Hz), every marker in frame
 ``world`` and stamped with the frame's sim time:

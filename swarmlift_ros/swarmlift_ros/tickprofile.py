@@ -30,8 +30,7 @@ PREFIX = 'tick profile: '
 class StageClock:
     """Book the CPU seconds of this thread per stage of a tick.
 
-    CPU seconds of this thread per stage: ``mark(stage)`` books the time since the last
-    mark (or ``restart``) to ``stage``.
+    ``mark(stage)`` books the time since the last mark (or ``restart``) to ``stage``.
     """
 
     def __init__(self) -> None:

@@ -304,9 +304,8 @@ class FastCodec:
                neighbours: list[list[int]], obstacles: list[list[int]]):
         """Yield the bytes of one tick's states, agent 1 first.
 
-        The bytes of one tick's states, agent 1 first (a generator: the first goes out
-        before the others are made). ``neighbours[k]``, ``obstacles[k]``: index lists
-        (swarmlift.sensing.Sensed).
+        A generator: the first goes out before the others are made. ``neighbours[k]``,
+        ``obstacles[k]``: index lists (swarmlift.sensing.Sensed).
         """
         stamp = convert.to_time(t)
         sec, nsec, tick, run = stamp.sec, stamp.nanosec, int(tick), self.run

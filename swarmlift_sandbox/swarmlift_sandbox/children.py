@@ -106,9 +106,8 @@ class Child:
 class ChildProcesses:
     """Hold the child processes of one run by name, each leading a process group.
 
-    The child processes of one run, by name, each the leader of a process group of its own
-    (so a signal reaches what it started too). Use as a context manager; ``stop_all`` ends
-    every child.
+    Each child leads a process group of its own, so a signal reaches what it started too. Use as a
+    context manager; ``stop_all`` ends every child.
     """
 
     children: dict[str, Child] = field(default_factory=dict)

@@ -63,8 +63,7 @@ def link(k: int) -> str:
 def profile(addr: str) -> str:
     """Write the Fast DDS profile of a host once: UDPv4 only, on its own address.
 
-    The Fast DDS profile of a host (written once per address): UDPv4 only, on its own
-    address; discovery stays Fast DDS's multicast on the subnet.
+    It is written once per address; discovery stays Fast DDS's multicast on the subnet.
     """
     text = ('<?xml version="1.0" encoding="UTF-8" ?>\n'
             '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
@@ -171,9 +170,8 @@ class Host:
 class Hosts:
     """Make the switch in the run's namespace and one host per agent.
 
-    The switch in the run's namespace (the sim's host) and one host per agent; the holders
-    die with the process that made them (PR_SET_PDEATHSIG), the namespaces with their last
-    process.
+    The run's namespace is the sim's host. The holders die with the process that made them
+    (PR_SET_PDEATHSIG), the namespaces with their last process.
     """
 
     def __init__(self, n: int) -> None:
@@ -225,9 +223,9 @@ class Hosts:
 def plug_in(addr: str, link_name: str) -> Host:
     """Make a new host on the bridge of this namespace, with this address.
 
-    A new host on the bridge of this namespace (which must hold one): a network and a mount
-    namespace (its own /dev/shm) held by a sleeping process that dies with this one, a veth
-    ``eth0`` with this address whose other end ``link_name`` is a port of the bridge.
+    The namespace must hold a bridge. The host is a network and a mount namespace (its own
+    /dev/shm) held by a sleeping process that dies with this one, and a veth ``eth0`` with this
+    address whose other end ``link_name`` is a port of the bridge.
     """
     if ipaddress.ip_address(addr) not in SUBNET:
         raise HostsError(f'{addr}: the hosts layout uses {SUBNET} only')
@@ -299,9 +297,8 @@ def on_own_host() -> bool:
 def per_tick(samples: list[dict], t0: float, t1: float, period: float) -> dict[int, dict]:
     """Return each agent link's traffic per control tick between sim times t0 and t1.
 
-    Each agent link's traffic per control tick between the first sample at sim time >= t0
-    and the last at <= t1 (samples as the launcher writes them to links.jsonl); {} when the
-    samples do not span a tick.
+    The interval runs from the first sample at sim time >= t0 to the last at <= t1 (samples as the
+    launcher writes them to links.jsonl); {} when the samples do not span a tick.
     """
     inside = [s for s in samples if t0 <= s['t'] <= t1]
     if len(inside) < 2 or inside[-1]['t'] - inside[0]['t'] < period:
@@ -316,11 +313,10 @@ def quietest_per_tick(samples: list[dict], t0: float, t1: float,
                       period: float) -> dict[int, dict]:
     """Return each agent link's traffic per tick over its quietest interval in [t0, t1].
 
-    Each agent link's traffic per tick over the quietest interval between two consecutive
-    samples inside [t0, t1] (the one with the fewest bytes sent to the agent): discovery comes
-    in bursts (a participant that joins exchanges its endpoints with every other, and a
-    reliable writer repeats itself to a peer that is cut off), while a flow of every tick is in
-    every interval.
+    The quietest interval between two consecutive samples is the one with the fewest bytes sent to
+    the agent: discovery comes in bursts (a participant that joins exchanges its endpoints with
+    every other, and a reliable writer repeats itself to a peer that is cut off), while a flow of
+    every tick is in every interval.
     """
     inside = [s for s in samples if t0 <= s['t'] <= t1]
     quietest: dict[int, dict] = {}

@@ -1,7 +1,7 @@
 """Keep the run folder of a mission: its paths, and the files others talk to the launcher by.
 
-The run folder of a mission: one home for its paths, and for the files through which other
-processes (scripts/kill_agent, start_agent, record, the chaos test) talk to a running launcher.
+Other processes (scripts/kill_agent, start_agent, record, the chaos test) talk to a running
+launcher through these files; this module is the one home of their paths.
 
     runs/<scenario>-<time>-<pid>/     (runs/: see runs_root; runs/latest points at the newest)
         scenario.yaml  sim.yaml  agent_<k>.yaml   parameter files
@@ -50,10 +50,9 @@ def runs_root() -> pathlib.Path:
 def new_folder_problem(path: str | os.PathLike, need: int = 0) -> str | None:
     """Return what keeps ``path`` from being a new run's folder, or None.
 
-    What keeps ``path`` from being a new run's folder (None: nothing). A folder that holds
-    files already is refused, as ``ros2 bag record`` refuses an existing output folder: a new
-    run would overwrite an earlier one's bag, logs and record; so is a filesystem with less
-    than ``need`` bytes free. Makes nothing.
+    A folder that holds files already is refused, as ``ros2 bag record`` refuses an existing output
+    folder: a new run would overwrite an earlier one's bag, logs and record; so is a filesystem
+    with less than ``need`` bytes free. Makes nothing.
     """
     p = pathlib.Path(path)
     if p.exists() and not p.is_dir():
@@ -191,8 +190,7 @@ class RunFolder:
     def recorder_reach(self, pid: int) -> float:
         """Return the sim s the bag of recorder ``pid`` reaches, as the status last said.
 
-        Sim s the bag of recorder ``pid`` reaches, as the launcher's status last said; -1
-        while it has nothing of the sim, or the status names no recorder or another one.
+        -1 while it has nothing of the sim, or the status names no recorder or another one.
         """
         rec = self.status().get('recorder') or {}
         return rec.get('reaches', -1.0) if rec.get('pid') == pid else -1.0

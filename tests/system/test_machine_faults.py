@@ -19,6 +19,7 @@ import pytest
 
 from conftest import ROOT, launch
 from swarmlift import files
+from swarmlift.exitcodes import ExitCode
 from swarmlift_sandbox import isolation
 
 SCRIPTS = ROOT / 'scripts'
@@ -134,7 +135,7 @@ def test_a_disk_filled_during_the_mission_stops_it_cleanly(procs, small_disk):
     filler = fill(disk)
     out, _ = child.popen.communicate(timeout=120)
     text = out.decode()
-    assert child.popen.returncode == files.WRITE_FAILED, text[-3000:]
+    assert child.popen.returncode == ExitCode.WRITE_FAILED, text[-3000:]
     assert 'Traceback' not in text
     stops = [ln for ln in text.splitlines() if 'stopping every process' in ln]
     assert len(stops) == 1 and ('free' in stops[0]), text[-3000:]
@@ -164,7 +165,7 @@ def test_a_mission_that_fills_its_disk_itself_finishes_its_bag(procs, small_disk
                    run_dir)
     out, _ = child.popen.communicate(timeout=300)
     text = out.decode()
-    assert child.popen.returncode == files.WRITE_FAILED, text[-3000:]
+    assert child.popen.returncode == ExitCode.WRITE_FAILED, text[-3000:]
     assert 'Traceback' not in text and 'warning: ' in text   # told at the start it won't fit
     assert json.loads((run_dir / 'pids.json').read_text()) == {}
     assert _left_over(disk) == []
@@ -223,7 +224,7 @@ def test_a_disk_filled_as_the_mission_ends_leaves_no_half_written_record(procs, 
     fill(disk)
     out, _ = child.popen.communicate(timeout=120)
     text = out.decode()
-    assert child.popen.returncode == files.WRITE_FAILED, text[-3000:]
+    assert child.popen.returncode == ExitCode.WRITE_FAILED, text[-3000:]
     assert 'Traceback' not in text + (run_dir / 'sim.log').read_text()
     assert json.loads((run_dir / 'pids.json').read_text()) == {}
     if (run_dir / 'trajectory.npz').exists():
@@ -275,7 +276,7 @@ def test_a_run_folder_that_becomes_read_only_stops_the_mission(procs, tmp_path, 
         f.write(struct.pack('<qq', 0, 1))
     out, _ = child.popen.communicate(timeout=120)
     text = out.decode()
-    assert child.popen.returncode == files.WRITE_FAILED, text[-3000:]
+    assert child.popen.returncode == ExitCode.WRITE_FAILED, text[-3000:]
     assert 'Traceback' not in text and 'Read-only file system' in text, text[-3000:]
     # pids.json could not be cleared; the scripts that read it check the launcher instead
     assert json.loads((run_dir / 'pids.json').read_text()) != {}

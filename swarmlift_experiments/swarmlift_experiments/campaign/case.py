@@ -22,8 +22,7 @@ OBSTACLE_DISTANCES = ('min_obstacle_to_payload', 'min_obstacle_to_agents',
 def clearance(get) -> float:
     """Return the smallest obstacle distance of a run, NaN when it had no obstacle.
 
-    The smallest obstacle distance of a run (payload, agents, cables; ``get(field)`` of the
-    summary), NaN when the run had no obstacle.
+    The distance is of the payload, agents and cables; ``get(field)`` reads the summary.
     """
     vals = [v for v in (get(f) for f in OBSTACLE_DISTANCES)
             if v is not None and not math.isnan(v)]

@@ -14,7 +14,6 @@ import yaml
 
 from swarmlift.exitcodes import ExitCode
 from swarmlift.files import (
-    WRITE_FAILED,
     disk_fault,
     fault_message,
     write_atomic,
@@ -94,7 +93,7 @@ def _prepare(spec: Spec, out: pathlib.Path, args, journal: Journal) -> int | Non
                 raise
             print(f'campaign: error: {fault_message(out / name, exc)}: nothing run',
                   file=sys.stderr)
-            return WRITE_FAILED
+            return ExitCode.WRITE_FAILED
     return None
 
 
@@ -195,7 +194,7 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
         print(f'\ncampaign: {journal.fault}: stopped; {len(done)} of {total} rows kept in '
               f'{journal.path}; free some space, then --resume goes on and writes '
               'results.parquet', file=sys.stderr)
-        return WRITE_FAILED
+        return ExitCode.WRITE_FAILED
     if interrupted:
         return ExitCode.INTERRUPTED
     from swarmlift_experiments.campaign.report import report

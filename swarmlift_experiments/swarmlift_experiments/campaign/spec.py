@@ -146,7 +146,24 @@ def load_spec(path: str | os.PathLike) -> Spec:
     if duration is not None and (not isinstance(duration, (int, float)) or
                                  isinstance(duration, bool) or not 0 < duration < 1e5):
         errors.append(f'duration: must be a number of sim s in (0, 1e5), got {duration!r}')
-    vary = raw.get('vary') or {}
+    vary = _check_vary(raw.get('vary') or {}, errors)
+    success = _check_success(raw.get('success') or {}, errors)
+    spec = Spec(str(raw.get('name', pathlib.Path(src).stem)), base, seed, cases,
+                None if duration is None else float(duration), vary, success, raw, base_raw)
+    if not errors:  # draw a few cases: a distribution the scenario refuses is named now
+        for i in sorted({0, spec.cases - 1, *range(min(spec.cases, 20))}):
+            try:
+                case_scenario(spec, i)
+            except ScenarioError as exc:
+                errors += [f'case {i}: {e}' for e in exc.errors]
+                break
+    if errors:
+        raise SpecError(src, errors)
+    return spec
+
+
+def _check_vary(vary, errors: list[str]) -> dict:
+    """Return the spec's ``vary`` mapping, adding what is wrong with it to ``errors``."""
     if not isinstance(vary, dict):
         errors.append(f'vary: must be a mapping, got {vary!r}')
         vary = {}
@@ -164,7 +181,11 @@ def load_spec(path: str | os.PathLike) -> Spec:
                           f'mission.azimuth_deg), failures or obstacles')
     for key, v in _leaves(vary):
         _check_dist(f'vary.{key}', v, errors)
-    success = raw.get('success') or {}
+    return vary
+
+
+def _check_success(success, errors: list[str]) -> dict:
+    """Return the spec's ``success`` criteria, adding what is wrong with them to ``errors``."""
     if not isinstance(success, dict) or not success:
         errors.append(f'success: must name at least one of {sorted(CRITERIA)}')
         success = {}
@@ -176,18 +197,7 @@ def load_spec(path: str | os.PathLike) -> Spec:
                 errors.append(f'success.never_flipped: must be true or false, got {v!r}')
         elif not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
             errors.append(f'success.{k}: must be a number ({CRITERIA[k]}), got {v!r}')
-    spec = Spec(str(raw.get('name', pathlib.Path(src).stem)), base, seed, cases,
-                None if duration is None else float(duration), vary, success, raw, base_raw)
-    if not errors:  # draw a few cases: a distribution the scenario refuses is named now
-        for i in sorted({0, spec.cases - 1, *range(min(spec.cases, 20))}):
-            try:
-                case_scenario(spec, i)
-            except ScenarioError as exc:
-                errors += [f'case {i}: {e}' for e in exc.errors]
-                break
-    if errors:
-        raise SpecError(src, errors)
-    return spec
+    return success
 
 
 def _draw(v, rng: np.random.Generator, grid_value):
