@@ -1,11 +1,11 @@
 """Physics benchmark: fixed-step Stepper vs scipy solve_ivp RK45 (rtol 1e-6, the paper's ode45)
 on the same equations, same start, same horizon, measured in the same run.
 
-    scripts/bench_physics [--horizon S] [--sizes 7 30 100]
+    scripts/bench_physics [--horizon S] [--sizes 7 30 100] [--vehicles point_mass multirotor]
 
-Prints, per swarm size n (t_n = 2): sim-seconds per wall-second of each, their ratio, the
-end-state difference between them, and (for n = 7) each one's error against DOP853 at
-rtol 1e-10.
+Prints, per vehicle model and swarm size n (t_n = 2): sim-seconds per wall-second of each, their
+ratio, the end-state difference between them, and (for the first n) each one's error against
+DOP853 at rtol 1e-10. The multirotor's vehicles are the scenario defaults (swarmlift.multirotor).
 """
 
 import argparse
@@ -16,7 +16,7 @@ from _mission import machine
 from scipy.integrate import solve_ivp
 
 from swarmlift.physics import Model, Stepper
-from swarmlift.physics_params import PhysicsParams
+from swarmlift.physics_params import VEHICLES, PhysicsParams, VehicleParams
 
 
 def start_state(model):
@@ -35,9 +35,9 @@ def positions(model, x):
     return np.concatenate([st.r_P, st.r_a.ravel()])
 
 
-def bench(n, horizon, reference):
+def bench(n, horizon, reference, vehicle):
     p = PhysicsParams(n=n, t_n=2)
-    model = Model(p)
+    model = Model(p, VehicleParams(model=vehicle))
     u = model.hover_input()
     stepper = Stepper(model)
     x0 = start_state(model)
@@ -71,18 +71,20 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--horizon', type=float, default=2.0, help='sim seconds per measurement')
     ap.add_argument('--sizes', type=int, nargs='+', default=[7, 30, 100])
+    ap.add_argument('--vehicles', nargs='+', choices=VEHICLES, default=list(VEHICLES))
     args = ap.parse_args()
     print(f'machine: {machine()}; one core; horizon {args.horizon} s; '
           'dt 0.25 ms semi-implicit Euler vs RK45 rtol 1e-6 atol 1e-9')
-    print('| n | fixed-step sim-s/wall-s | RK45 sim-s/wall-s | speed-up | end-state diff (m) '
-          '| fixed err vs DOP853 (m) | RK45 err vs DOP853 (m) |')
-    print('|---|---|---|---|---|---|---|')
-    for n in args.sizes:
-        r = bench(n, args.horizon, reference=(n == args.sizes[0]))
-        fe = f'{r["fixed_err"]:.1e}' if 'fixed_err' in r else '-'
-        re_ = f'{r["rk45_err"]:.1e}' if 'rk45_err' in r else '-'
-        print(f'| {n} | {r["fixed_rtf"]:.0f} | {r["rk45_rtf"]:.2f} | {r["ratio"]:.0f}x | '
-              f'{r["diff"]:.1e} | {fe} | {re_} |', flush=True)
+    print('| vehicle | n | fixed-step sim-s/wall-s | RK45 sim-s/wall-s | speed-up '
+          '| end-state diff (m) | fixed err vs DOP853 (m) | RK45 err vs DOP853 (m) |')
+    print('|---|---|---|---|---|---|---|---|')
+    for n in args.sizes:   # the vehicles of one size side by side, measured one after the other
+        for vehicle in args.vehicles:
+            r = bench(n, args.horizon, (n == args.sizes[0]), vehicle)
+            fe = f'{r["fixed_err"]:.1e}' if 'fixed_err' in r else '-'
+            re_ = f'{r["rk45_err"]:.1e}' if 'rk45_err' in r else '-'
+            print(f'| {vehicle} | {n} | {r["fixed_rtf"]:.0f} | {r["rk45_rtf"]:.2f} | '
+                  f'{r["ratio"]:.0f}x | {r["diff"]:.1e} | {fe} | {re_} |', flush=True)
 
 
 if __name__ == '__main__':

@@ -31,7 +31,9 @@ from typing import Callable, NamedTuple
 import numba
 import numpy as np
 
-from swarmlift.physics_params import PhysicsError, PhysicsParams, check_rates
+from swarmlift.multirotor import hover as vehicles_at_hover
+from swarmlift.multirotor import vehicle_rates
+from swarmlift.physics_params import PhysicsError, PhysicsParams, VehicleParams, check_rates
 
 
 class State(NamedTuple):
@@ -45,11 +47,16 @@ class State(NamedTuple):
     v_a: np.ndarray
     s: np.ndarray
     sd: np.ndarray
+    # the multirotor vehicles only (swarmlift.multirotor): attitude, body rate, thrust
+    R_v: np.ndarray | None = None
+    w_v: np.ndarray | None = None
+    thrust: np.ndarray | None = None
 
 
 # The flat state, one home for its offsets: Layout's named views and the compiled kernels both
 # read these. r_P, v_P (3 each), R (9, row-major), w (3), then per agent r_a, v_a (3 n each),
-# then per cable element s, sd (3 n t_n each).
+# then per cable element s, sd (3 n t_n each); multirotor vehicles add R_v (9 n), w_v (3 n) and
+# thrust (n) at the end, so the point-mass kernels read the same offsets either way.
 O_RP, O_VP, O_R, O_W, O_RA = 0, 3, 6, 15, 18
 
 
@@ -65,26 +72,36 @@ def _offsets(n, tn):
 class Layout:
     """Offsets of the named parts in the flat state of n agents with t_n elements each."""
 
-    def __init__(self, n: int, t_n: int) -> None:
+    def __init__(self, n: int, t_n: int, vehicles: bool = False) -> None:
         self.n, self.t_n = n, t_n
-        o_va, o_s, o_sd, self.size = _offsets.py_func(n, t_n)
+        o_va, o_s, o_sd, self.o_v = _offsets.py_func(n, t_n)
         starts = [('r_P', O_RP, O_VP), ('v_P', O_VP, O_R), ('R', O_R, O_W), ('w', O_W, O_RA),
                   ('r_a', O_RA, o_va), ('v_a', o_va, o_s), ('s', o_s, o_sd),
-                  ('sd', o_sd, self.size)]
-        self.slices: dict[str, slice] = {name: slice(a, b) for name, a, b in starts}
+                  ('sd', o_sd, self.o_v)]
         self._shapes = {'r_P': (3,), 'v_P': (3,), 'R': (3, 3), 'w': (3,), 'r_a': (n, 3),
                         'v_a': (n, 3), 's': (n, t_n, 3), 'sd': (n, t_n, 3)}
+        self.size = self.o_v
+        if vehicles:
+            o = self.o_v
+            starts += [('R_v', o, o + 9 * n), ('w_v', o + 9 * n, o + 12 * n),
+                       ('thrust', o + 12 * n, o + 13 * n)]
+            self._shapes.update(R_v=(n, 3, 3), w_v=(n, 3), thrust=(n,))
+            self.size = o + 13 * n
+        self.slices: dict[str, slice] = {name: slice(a, b) for name, a, b in starts}
 
     def view(self, x: np.ndarray) -> State:
         """Named views (not copies) into ``x``; writing to them writes ``x``."""
         if x.shape != (self.size,):
             raise PhysicsError(f'state must have shape ({self.size},), got {x.shape}')
-        return State(*(x[self.slices[k]].reshape(self._shapes[k]) for k in State._fields))
+        return State(*(x[self.slices[k]].reshape(self._shapes[k]) for k in State._fields
+                       if k in self.slices))
 
     def zeros(self) -> np.ndarray:
-        """Return a zero state vector (the payload's rotation the identity)."""
+        """Return a zero state vector (every rotation the identity)."""
         x = np.zeros(self.size)
         x[self.slices['R']] = np.eye(3).ravel()
+        if 'R_v' in self.slices:
+            x[self.slices['R_v']] = np.tile(np.eye(3).ravel(), self.n)
         return x
 
 
@@ -222,9 +239,15 @@ def _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, out, tensions):
 @numba.njit(cache=True)
 def _rotate(x, dt):
     """R <- R exp([w dt]x) (Rodrigues) on the flat state, exact for a constant body rate."""
-    t0 = x[O_W] * dt
-    t1 = x[O_W + 1] * dt
-    t2 = x[O_W + 2] * dt
+    _rotate_at(x, O_R, O_W, dt)
+
+
+@numba.njit(cache=True, inline='always')
+def _rotate_at(x, o_r, o_w, dt):
+    """Rotate the R at ``o_r`` of the flat state by the body rate at ``o_w`` over dt."""
+    t0 = x[o_w] * dt
+    t1 = x[o_w + 1] * dt
+    t2 = x[o_w + 2] * dt
     th2 = t0 * t0 + t1 * t1 + t2 * t2
     if th2 < 1e-24:
         return
@@ -246,7 +269,7 @@ def _rotate(x, dt):
     e12 = -a * t0 + b * t1 * t2
     e21 = a * t0 + b * t1 * t2
     for i in range(3):
-        o = O_R + 3 * i
+        o = o_r + 3 * i
         ri0, ri1, ri2 = x[o], x[o + 1], x[o + 2]
         x[o] = ri0 * e00 + ri1 * e10 + ri2 * e20
         x[o + 1] = ri0 * e01 + ri1 * e11 + ri2 * e21
@@ -266,42 +289,89 @@ def _orthonormalize(R):
     R[:, 2] = c2
 
 
-@numba.njit(cache=True)
-def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tensions):
-    """Take nsteps of semi-implicit Euler with an exact rotation update.
+@numba.njit(cache=True, inline='always')
+def _euler(x, xd, dt, n, tn):
+    """One semi-implicit Euler step of the point-mass model's part of ``x`` from ``xd``.
 
     Velocities from accelerations at the current state, then positions from the new velocities,
     attitude by the exact rotation of the new body rate.
     """
-    n = int(prm[0])
-    tn = int(prm[1])
     o_va, o_s, o_sd, size = _offsets(n, tn)
-    xd = np.empty(size)
-    for _ in range(nsteps):
-        _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, xd, tensions)
-        for i in range(O_VP, O_VP + 3):
-            x[i] += dt * xd[i]
-        for i in range(O_W, O_W + 3):
-            x[i] += dt * xd[i]
-        for i in range(o_va, o_s):
-            x[i] += dt * xd[i]
-        for i in range(o_sd, size):
-            x[i] += dt * xd[i]
-        for i in range(3):
-            x[O_RP + i] += dt * x[O_VP + i]
-        for i in range(O_RA, o_va):
-            x[i] += dt * x[i + 3 * n]
-        for i in range(o_s, o_sd):
-            x[i] += dt * x[i + 3 * n * tn]
-        _rotate(x, dt)
+    for i in range(O_VP, O_VP + 3):
+        x[i] += dt * xd[i]
+    for i in range(O_W, O_W + 3):
+        x[i] += dt * xd[i]
+    for i in range(o_va, o_s):
+        x[i] += dt * xd[i]
+    for i in range(o_sd, size):
+        x[i] += dt * xd[i]
+    for i in range(3):
+        x[O_RP + i] += dt * x[O_VP + i]
+    for i in range(O_RA, o_va):
+        x[i] += dt * x[i + 3 * n]
+    for i in range(o_s, o_sd):
+        x[i] += dt * x[i + 3 * n * tn]
+    _rotate(x, dt)
+
+
+@numba.njit(cache=True)
+def _orthonormalize_at(x, o_r):
+    """Fix the round-off of the R at ``o_r`` of the flat state (row-major)."""
     R = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
-            R[i, j] = x[O_R + 3 * i + j]
+            R[i, j] = x[o_r + 3 * i + j]
     _orthonormalize(R)
     for i in range(3):
         for j in range(3):
-            x[O_R + 3 * i + j] = R[i, j]
+            x[o_r + 3 * i + j] = R[i, j]
+
+
+@numba.njit(cache=True)
+def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tensions):
+    """Take nsteps of semi-implicit Euler with an exact rotation update (point masses)."""
+    n = int(prm[0])
+    tn = int(prm[1])
+    xd = np.empty(_offsets(n, tn)[3])
+    for _ in range(nsteps):
+        _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, xd, tensions)
+        _euler(x, xd, dt, n, tn)
+    _orthonormalize_at(x, O_R)
+
+
+@numba.njit(cache=True)
+def _xdot_mr(x, u, f_ext, prm, anchors, inertia, inertia_inv, vprm, out, tensions, force):
+    """dx/dt with multirotor vehicles: the vehicles' rates, then the rest under their thrust."""
+    n = int(prm[0])
+    o_v = _offsets(n, int(prm[1]))[3]
+    vehicle_rates(x, u, vprm, n, o_v, out, force)
+    _xdot(x, force, f_ext, prm, anchors, inertia, inertia_inv, out, tensions)
+
+
+@numba.njit(cache=True)
+def _integrate_mr(x, u, f_ext, prm, anchors, inertia, inertia_inv, vprm, dt, nsteps,
+                  tensions, force):
+    """Take nsteps of semi-implicit Euler with multirotor vehicles.
+
+    The vehicles' body rates and thrusts step with the velocities, their attitudes by the exact
+    rotation of the new body rate, as the payload's.
+    """
+    n = int(prm[0])
+    tn = int(prm[1])
+    o_v = _offsets(n, tn)[3]
+    o_w = o_v + 9 * n
+    size = o_v + 13 * n
+    xd = np.empty(size)
+    for _ in range(nsteps):
+        _xdot_mr(x, u, f_ext, prm, anchors, inertia, inertia_inv, vprm, xd, tensions, force)
+        _euler(x, xd, dt, n, tn)
+        for i in range(o_w, size):
+            x[i] += dt * xd[i]
+        for k in range(n):
+            _rotate_at(x, o_v + 9 * k, o_w + 3 * k, dt)
+    _orthonormalize_at(x, O_R)
+    for k in range(n):
+        _orthonormalize_at(x, o_v + 9 * k)
 
 
 @numba.njit(cache=True)
@@ -321,8 +391,8 @@ def _all_finite(a):  # pragma: no cover - compiled
 class KernelConstants(NamedTuple):
     """The arrays the compiled kernels take of a Model besides the state.
 
-    What the compiled kernels take of a Model besides the state: packed parameters
-    (PhysicsParams.packed), anchors (n, 3) m body, inertia and its inverse (3, 3).
+    Packed parameters (PhysicsParams.packed), anchors (n, 3) m body, the payload's inertia and
+    its inverse (3, 3).
     """
 
     prm: np.ndarray
@@ -334,14 +404,18 @@ class KernelConstants(NamedTuple):
 class Model:
     """The equations of one system (parameters fixed): rhs, fixed-step stepper, diagnostics."""
 
-    def __init__(self, params: PhysicsParams) -> None:
+    def __init__(self, params: PhysicsParams, vehicle: VehicleParams | None = None) -> None:
         self.params = params
-        self.layout = Layout(params.n, params.t_n)
+        self.vehicle = VehicleParams() if vehicle is None else vehicle
+        self.multirotor = self.vehicle.multirotor
+        self.layout = Layout(params.n, params.t_n, vehicles=self.multirotor)
         self.constants = KernelConstants(
             params.packed(), np.ascontiguousarray(params.anchors),
             np.ascontiguousarray(params.inertia),
             np.ascontiguousarray(np.linalg.inv(params.inertia)))
+        self.vehicle_constants = self.vehicle.packed(params.u_hover)
         self._tensions = np.zeros((params.n, params.t_n + 1))  # rhs's, copied out
+        self._force = np.zeros((params.n, 3))                   # the vehicles' thrust, rhs's
         self._zero_u = np.zeros((params.n, 3))
 
     def check_u(self, u: np.ndarray | None) -> np.ndarray:
@@ -365,9 +439,20 @@ class Model:
         fe = np.zeros(3) if f_ext is None else np.asarray(
             f_ext(t) if callable(f_ext) else f_ext, dtype=np.float64)
         out = np.zeros_like(x)
-        _xdot(np.ascontiguousarray(x, dtype=np.float64), self.check_u(u), fe, *self.constants,
-              out, self._tensions)
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        if self.multirotor:
+            _xdot_mr(x, self.check_u(u), fe, *self.constants, self.vehicle_constants, out,
+                     self._tensions, self._force)
+        else:
+            _xdot(x, self.check_u(u), fe, *self.constants, out, self._tensions)
         return out
+
+    def thrust_force(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+        """Return the force (n, 3) N each vehicle applies in state x: u itself for point masses."""
+        if not self.multirotor:
+            return self.check_u(u).copy()
+        self.rhs(0.0, x, u)
+        return self._force.copy()
 
     def tensions(self, x: np.ndarray) -> np.ndarray:
         """Segment tensions (n, t_n + 1), N; segment 0 at the anchor, t_n at the agent."""
@@ -412,6 +497,8 @@ class Model:
         st.s[..., 2] += heights[None, :p.t_n]
         st.r_a[:] = anchors
         st.r_a[:, 2] += heights[p.t_n]
+        if self.multirotor:
+            x[self.layout.o_v:] = vehicles_at_hover(p.n, p.u_hover)
         return x
 
     def hover_input(self) -> np.ndarray:
@@ -433,8 +520,11 @@ class Stepper:
         self.dt = float(dt)
         self.control_period = float(control_period)
         self.substeps = check_rates(self.dt, self.control_period)
-        # the stepper's own: no other call of the model overwrites it
+        if model.multirotor:
+            model.vehicle.check_step(self.dt)
+        # the stepper's own: no other call of the model overwrites them
         self._tensions = np.zeros((model.params.n, model.params.t_n + 1))
+        self._force = np.zeros((model.params.n, 3))
 
     def advance(self, x: np.ndarray, u: np.ndarray | None = None,
                 f_ext: np.ndarray | None = None, periods: int = 1) -> np.ndarray:
@@ -444,8 +534,12 @@ class Stepper:
                                f'got {x.shape}')
         fe = np.zeros(3) if f_ext is None else np.ascontiguousarray(f_ext, dtype=np.float64)
         m = self.model
-        _integrate(x, m.check_u(u), fe, *m.constants, self.dt, self.substeps * periods,
-                   self._tensions)
+        if m.multirotor:
+            _integrate_mr(x, m.check_u(u), fe, *m.constants, m.vehicle_constants, self.dt,
+                          self.substeps * periods, self._tensions, self._force)
+        else:
+            _integrate(x, m.check_u(u), fe, *m.constants, self.dt, self.substeps * periods,
+                       self._tensions)
         if not _all_finite(x):
             raise PhysicsError('state became non-finite: physics dt too large for the '
                                f'cable stiffness? (dt = {self.dt} s)')

@@ -122,3 +122,73 @@ def check_rates(dt: float, control_period: float) -> int:
         raise PhysicsError(f'physics dt ({dt} s) must divide the control period '
                            f'({control_period} s) exactly; ratio is {ratio:.6g}')
     return steps
+
+
+# The PX4 SITL model of the 3DR Iris (Tools/sitl_gazebo, models/iris/iris.sdf): a 1.5 kg
+# quadrotor, the published vehicle closest to the paper's 1.3 kg agents; its principal moments
+# of inertia (kg m^2) and arm (m, motor to the centre).
+IRIS_INERTIA = (0.029125, 0.029125, 0.055225)
+IRIS_ARM = 0.25
+VEHICLES = ('point_mass', 'multirotor')
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """How an agent's vehicle turns the law's force u_k into a force on it (SI units).
+
+    ``point_mass``: at once and exactly (the paper). ``multirotor``: a rigid body whose only
+    force is its collective thrust along its body z axis, in [0, thrust_to_weight * u_hover],
+    with a first-order motor response, the thrust's direction set by an onboard attitude
+    controller (swarmlift.multirotor) of time constant ``attitude_time_constant``, body rates
+    bounded by ``max_body_rate`` and torques by what one rotor at full thrust gives at
+    ``arm_length``.
+    """
+
+    model: str = 'point_mass'
+    inertia: tuple = IRIS_INERTIA
+    arm_length: float = IRIS_ARM
+    thrust_to_weight: float = 2.0
+    motor_time_constant: float = 0.03
+    attitude_time_constant: float = 0.15   # PX4's default roll and pitch gain, 6.5 1/s
+    max_body_rate: float = 3.84            # rad/s: PX4's default limit, 220 deg/s
+
+    def __post_init__(self) -> None:
+        if self.model not in VEHICLES:
+            raise PhysicsError(f'vehicle.model must be one of {list(VEHICLES)}, got '
+                               f'{self.model!r}')
+        inertia = np.asarray(self.inertia, dtype=float)
+        if inertia.shape != (3,) or not np.all(np.isfinite(inertia)) or inertia.min() <= 0:
+            raise PhysicsError(f'vehicle.inertia must be 3 principal moments > 0, got '
+                               f'{self.inertia!r}')
+        object.__setattr__(self, 'inertia', tuple(float(v) for v in inertia))
+        for name in ('arm_length', 'motor_time_constant', 'attitude_time_constant',
+                     'max_body_rate'):
+            object.__setattr__(self, name, _check_positive(f'vehicle.{name}',
+                                                           getattr(self, name)))
+        ttw = _check_positive('vehicle.thrust_to_weight', self.thrust_to_weight)
+        if ttw <= 1.0:
+            raise PhysicsError(f'vehicle.thrust_to_weight must be > 1 (it must lift its share '
+                               f'of the payload), got {self.thrust_to_weight!r}')
+        object.__setattr__(self, 'thrust_to_weight', ttw)
+
+    @property
+    def multirotor(self) -> bool:
+        """Return whether the vehicle is the multirotor model."""
+        return self.model == 'multirotor'
+
+    def check_step(self, dt: float) -> None:
+        """Refuse a physics step the explicit motor and rate loops cannot follow stably."""
+        for name, tau in (('motor_time_constant', self.motor_time_constant),
+                          ('attitude_time_constant / 4 (the rate loop)',
+                           self.attitude_time_constant / 4)):
+            if tau < dt:
+                raise PhysicsError(f'vehicle.{name} ({tau:g} s) must be at least the physics '
+                                   f'dt ({dt:g} s)')
+
+    def packed(self, u_hover: float) -> np.ndarray:
+        """Scalars in the order the compiled multirotor kernel reads them."""
+        t_max = self.thrust_to_weight * u_hover
+        k_r = 1.0 / self.attitude_time_constant
+        torque_max = self.arm_length * t_max / 4.0   # one rotor at full thrust
+        return np.array([t_max, 1.0 / self.motor_time_constant, k_r, 4.0 * k_r,
+                         self.max_body_rate, torque_max, *self.inertia], dtype=np.float64)

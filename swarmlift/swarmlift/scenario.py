@@ -25,7 +25,13 @@ import yaml
 from swarmlift.controller import ControlError, ControlParams, Mission
 from swarmlift.failures import Failure
 from swarmlift.files import InputError, InvalidContent, read_text, yaml_problem
-from swarmlift.physics_params import PhysicsError, PhysicsParams, check_rates, ring_anchors
+from swarmlift.physics_params import (
+    PhysicsError,
+    PhysicsParams,
+    VehicleParams,
+    check_rates,
+    ring_anchors,
+)
 from swarmlift.scenario_checks import validate
 
 
@@ -104,6 +110,7 @@ class Scenario:
     # sim s a vehicle whose agent is lost (killed, or cut off) holds the last input it had
     # before it goes to zero: its failsafe (0: zero at once)
     lost_hold: float = 0.0
+    vehicle: VehicleParams = VehicleParams()   # the paper's point mass unless the file says
 
     @property
     def ticks(self) -> int:
@@ -232,6 +239,7 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
     sim = data.get('sim') or {}
     shape = data.get('payload_shape') or {}
     try:
+        vehicle = VehicleParams(**(data.get('vehicle') or {}))
         radius = ph.pop('anchor_radius', 5.0)
         n = ph.get('n', 7)
         physics = PhysicsParams(**ph, anchors=ring_anchors(n, radius))
@@ -267,4 +275,4 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         loss_timeout=float(sim.get('loss_timeout', 0.5)),
         payload_radius=float(shape.get('radius', 5.0)),
         payload_length=float(shape.get('length', 10.0)), source=source, raw=data,
-        lost_hold=float(sim.get('lost_hold', 0.0)))
+        lost_hold=float(sim.get('lost_hold', 0.0)), vehicle=vehicle)

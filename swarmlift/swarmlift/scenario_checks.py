@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import math
 
-from swarmlift.physics_params import PhysicsError, check_rates
+from swarmlift.physics_params import PhysicsError, VehicleParams, check_rates
 
 # section -> field -> (kind, *bounds). Kinds: 'pos' a finite number > 0, 'nonneg' >= 0,
 # ('range', lo, hi) in [lo, hi], ('int', lo) an integer >= lo, 'vec3' three finite numbers
 # ('vec3pos' each > 0, 'vec3nonneg' each >= 0), 'points' a list of vec3, 'wind' the mapping of
-# WIND_KEYS. 'failures' is checked on its own (validate).
+# WIND_KEYS, ('choice', *names) one of the names. 'failures' is checked on its own (validate).
 SCHEMA: dict[str, dict[str, tuple]] = {
     'physics': {
         'n': ('int', 3), 't_n': ('int', 1), 'm_P': ('pos',), 'inertia': ('vec3pos',),
@@ -32,6 +32,12 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     'payload_shape': {'radius': ('pos',), 'length': ('pos',)},
     'sim': {'control_period': ('pos',), 'physics_dt': ('pos',), 'output_rate': ('pos',),
             'loss_timeout': ('pos',), 'lost_hold': ('nonneg',)},
+    'vehicle': {
+        'model': ('choice', 'point_mass', 'multirotor'), 'inertia': ('vec3pos',),
+        'arm_length': ('pos',), 'thrust_to_weight': ('range', 1.01, 100.0),
+        'motor_time_constant': ('pos',), 'attitude_time_constant': ('pos',),
+        'max_body_rate': ('pos',),
+    },
     'failures': {},
 }
 
@@ -84,6 +90,9 @@ def _check(where: str, kind: tuple, value, errors: list[str]):
             errors.append(f'{where}: every entry must be > 0, got {value!r}')
         elif k == 'vec3nonneg' and min(value) < 0:
             errors.append(f'{where}: every entry must be >= 0, got {value!r}')
+    elif k == 'choice':
+        if value not in kind[1:]:
+            errors.append(f'{where}: must be one of {list(kind[1:])}, got {value!r}')
     elif k == 'points':
         if not isinstance(value, list):
             errors.append(f'{where}: must be a list of [x, y, z] points, got {value!r}')
@@ -184,4 +193,10 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
             check_rates(sim.get('physics_dt', 2.5e-4), sim.get('control_period', 0.01))
         except PhysicsError as exc:
             errors.append(f'sim.physics_dt: {exc}')
+    vehicle = data.get('vehicle') or {}
+    if isinstance(vehicle, dict) and vehicle.get('model') == 'multirotor' and not errors:
+        try:
+            VehicleParams(**vehicle).check_step(sim.get('physics_dt', 2.5e-4))
+        except PhysicsError as exc:
+            errors.append(str(exc))
     return errors

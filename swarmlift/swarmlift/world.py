@@ -19,7 +19,7 @@ class World:
 
     def __init__(self, sc: Scenario) -> None:
         self.sc = sc
-        self.model = Model(sc.physics)
+        self.model = Model(sc.physics, sc.vehicle)
         self.stepper = Stepper(self.model, sc.physics_dt, sc.control_period)
         self.x = self.model.hover_state(sc.mission.start_centre)
         self.view = self.model.layout.view(self.x)
