@@ -10,3 +10,6 @@ float64 azimuth_target            # rad, the mission's azimuth (what azimuth sho
 float64 elevation_target          # rad, the mission's elevation
 float64[] cable_tensions          # N, tension of each agent's cable at its anchor (0 when slack)
 geometry_msgs/Point[] cable_points  # m, the t_n elements of every cable, cable 1 first, anchor side first
+# the multirotor vehicles only (empty for the paper's point masses), agent 1 first:
+geometry_msgs/Quaternion[] vehicle_attitudes  # body to world; body z is the thrust's direction
+float64[] vehicle_thrusts                     # N, each vehicle's collective thrust

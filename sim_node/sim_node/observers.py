@@ -59,11 +59,11 @@ class ObserversMixin:
         if w.tick % self.payload_every == 0 and self._listeners[0]:
             self.pub_payload.publish(wire.encode_payload_state(
                 w.tick, w.t, st.r_P, st.v_P, st.R, st.w, w.tensions[:, 0], st.s.reshape(-1, 3),
-                self.sc.mission))
+                self.sc.mission, None if st.R_v is None else (st.R_v, st.thrust)))
         if self.marker_every and w.tick % self.marker_every == 0 and self._listeners[1]:
             self.pub_markers.publish(self.scene.frame(
                 w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, w.tensions,
-                w.applied, self.centres))
+                w.applied, self.centres, w.thrust_forces()))
         if w.tick % self.diag_every == 0:
             self._publish_diagnostics()
 

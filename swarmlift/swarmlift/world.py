@@ -40,6 +40,13 @@ class World:
         """Sim time of the current tick, s."""
         return self.tick * self.sc.control_period
 
+    def thrust_forces(self) -> np.ndarray | None:
+        """Return each multirotor's thrust force (n, 3) N, T b3; None for point masses."""
+        st = self.view
+        if st.R_v is None:
+            return None
+        return st.thrust[:, None] * st.R_v[:, :, 2]
+
     def sense(self) -> Sensed:
         """Return what every agent senses now."""
         return sense(self.view.r_a, self.sc.obstacles, self.sc.sensing_radius,

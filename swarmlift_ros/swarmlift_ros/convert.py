@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Vector3
+from geometry_msgs.msg import Point, Quaternion, Vector3
 
 from payload_msgs.msg import AgentCommand, AgentState, NeighbourState, PayloadState
 from payload_msgs.msg import Mission as MissionMsg
@@ -156,8 +156,20 @@ def payload_values(r_P, R, mission: Mission | None = None) -> tuple:
             az_target, el_target)
 
 
+def vehicle_values(vehicles) -> tuple[list[tuple[float, ...]], list[float]]:
+    """Return each vehicle's attitude quaternion (x, y, z, w) and thrust (N); none: ([], []).
+
+    ``vehicles`` is (R_v (n, 3, 3), thrust (n,)) of the multirotor model, or None.
+    """
+    if vehicles is None:
+        return [], []
+    R_v, thrust = vehicles
+    return ([tuple(float(c) for c in rotation_to_quaternion(R)) for R in R_v],
+            [float(v) for v in thrust])
+
+
 def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
-                  mission: Mission | None = None) -> PayloadState:
+                  mission: Mission | None = None, vehicles=None) -> PayloadState:
     """Return the payload's state message.
 
     With the mission, its distance from the goal and the commanded azimuth and elevation beside the
@@ -175,6 +187,8 @@ def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
     msg.twist.linear = _vec(v_P)
     msg.twist.angular = _vec(w)
     msg.cable_tensions = [float(v) for v in tensions_at_anchor]
+    quats, msg.vehicle_thrusts = vehicle_values(vehicles)
+    msg.vehicle_attitudes = [Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]) for q in quats]
     return msg
 
 

@@ -17,6 +17,8 @@ namespace               what
 ``agents``              one sphere per agent: blue live, red lost, orange back after a loss
 ``labels``              each agent's id above it
 ``commanded force``     each agent's input as an arrow (``FORCE_SCALE`` m per N)
+``thrust``              multirotor vehicles only: each one's thrust along its body z (orange, at
+                        the same scale): its attitude and what it applies against the command
 ``swarm centres``       each agent's own swarm centre p(t) (Eq. 64), as its last command said
 ``goal``                the goal and the commanded normal n' (Eq. 42) as an arrow
 ``obstacles``           obstacles, and their detection spheres (translucent)
@@ -181,12 +183,14 @@ class Scene:
                                                                  sc.mission.elevation)])
 
     def frame(self, t: float, nodes: np.ndarray, r_P, R, lost: np.ndarray,
-              tensions: np.ndarray, forces: np.ndarray, centres: np.ndarray) -> bytes:
+              tensions: np.ndarray, forces: np.ndarray, centres: np.ndarray,
+              thrusts: np.ndarray | None = None) -> bytes:
         """Return the scene at sim time t as a serialized MarkerArray.
 
         ``nodes`` (n, t_n + 2, 3) anchor..agent of every cable, payload position and rotation (body
         to world), who is lost, segment tensions (n, t_n + 1), each agent's commanded force (n, 3)
-        and swarm centre (n, 3).
+        and swarm centre (n, 3); with multirotor vehicles each one's thrust force (n, 3), drawn
+        along its body z at the commanded force's scale, so that the two can be compared.
         """
         sc, n = self.sc, len(nodes)
         ns = int(round(t * 1e9))
@@ -221,6 +225,9 @@ class Scene:
                     position=agents[k] + (0.0, 0.0, 0.6), text=str(k + 1))
             out.add('commanded force', k + 1, ARROW, (0.1, 0.8, 0.9, 1.0), (0.06, 0.12, 0.15),
                     points=[agents[k], agents[k] + FORCE_SCALE * forces[k]])
+            if thrusts is not None:
+                out.add('thrust', k + 1, ARROW, (1.0, 0.45, 0.0, 1.0), (0.1, 0.2, 0.15),
+                        points=[agents[k], agents[k] + FORCE_SCALE * thrusts[k]])
         out.add('swarm centres', 0, SPHERE_LIST, (0.7, 0.2, 0.9, 0.8), (0.25, 0.25, 0.25),
                 points=centres)
         if slow:

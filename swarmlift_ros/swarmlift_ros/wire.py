@@ -155,10 +155,12 @@ class _Layouts(dict):
         return value
 
 
-def _payload_layout(frame_len: int, n_tensions: int, n_points: int) -> struct.Struct:
-    # tick, pose (position, orientation), twist, azimuth .. elevation_target, the two arrays
+def _payload_layout(frame_len: int, n_tensions: int, n_points: int,
+                    n_vehicles: int) -> struct.Struct:
+    # tick, pose (position, orientation), twist, azimuth .. elevation_target, the four arrays
     return (_Layout().header(frame_len).prim('Q').prim('d', 7).prim('d', 6).prim('d', 5)
-            .prim('I').prim('d', n_tensions).prim('I').prim('d', 3 * n_points).compile())
+            .prim('I').prim('d', n_tensions).prim('I').prim('d', 3 * n_points)
+            .prim('I').prim('d', 4 * n_vehicles).prim('I').prim('d', n_vehicles).compile())
 
 
 _STATES = _Layouts(_state_layout)
@@ -268,7 +270,7 @@ def decode_command(data: bytes) -> Command:
 
 
 def encode_payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
-                         cable_points, mission=None) -> bytes:
+                         cable_points, mission=None, vehicles=None) -> bytes:
     """Return the CDR bytes of the payload's state, bit for bit rclpy's.
 
     The CDR bytes of ``convert.payload_state(...)`` with ``cable_points`` (k, 3), the same
@@ -281,12 +283,14 @@ def encode_payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor
     tensions = np.asarray(tensions_at_anchor, dtype=float).tolist()
     points = np.asarray(cable_points, dtype=float).ravel().tolist()
     frame = FRAME.encode()
-    lay = _PAYLOADS[len(frame), len(tensions), len(points) // 3]
+    quats, thrusts = convert.vehicle_values(vehicles)
+    lay = _PAYLOADS[len(frame), len(tensions), len(points) // 3, len(thrusts)]
     return ENCAPSULATION + lay.pack(
         stamp.sec, stamp.nanosec, len(frame) + 1, frame + b'\0', int(tick),
         *np.asarray(r_P, dtype=float).tolist(), *quat, *np.asarray(v_P, dtype=float).tolist(),
         *np.asarray(w, dtype=float).tolist(), azimuth, elevation, goal, az_target, el_target,
-        len(tensions), *tensions, len(points) // 3, *points)
+        len(tensions), *tensions, len(points) // 3, *points, len(thrusts),
+        *(c for q in quats for c in q), len(thrusts), *thrusts)
 
 
 # --- the codecs the nodes use -----------------------------------------------------------------

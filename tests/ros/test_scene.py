@@ -135,3 +135,27 @@ def test_scene_shows_states_slack_forces_goal_and_trails(frames):
     between = by_ns(frame_of(w, scene, 0.25 * 11 + 0.1))
     assert set(between) == set(first) - set(scene_mod.SLOW)
     assert set(by_ns(frame_of(w, scene, 0.25 * 12))) == set(first)
+
+
+def test_multirotor_vehicles_show_their_thrust_along_their_body_z():
+    from rclpy.serialization import deserialize_message
+    from visualization_msgs.msg import MarkerArray
+
+    from swarmlift.scenario import read_raw, with_changes
+    from swarmlift_ros.scenarios import resolve
+    sc = with_changes(read_raw(resolve('case1_obstacle')), {'vehicle.model': 'multirotor'})
+    w = World(sc)
+    tilt = 0.4
+    w.view.R_v[1] = [[np.cos(tilt), 0, np.sin(tilt)], [0, 1, 0], [-np.sin(tilt), 0, np.cos(tilt)]]
+    w.view.thrust[1] = 25.0
+    scene = scene_mod.Scene(sc, w.model.tensions(w.x))
+    st = w.view
+    data = scene.frame(0.0, w.model.node_positions(w.x), st.r_P, st.R, np.zeros(w.n, bool),
+                       w.tensions, np.zeros((w.n, 3)), np.zeros((w.n, 3)), w.thrust_forces())
+    arrows = [m for m in deserialize_message(data, MarkerArray).markers if m.ns == 'thrust']
+    assert len(arrows) == w.n
+    a, b = arrows[1].points
+    d = np.array([b.x - a.x, b.y - a.y, b.z - a.z])
+    np.testing.assert_allclose(d, scene_mod.FORCE_SCALE * 25.0 * st.R_v[1][:, 2], atol=1e-12)
+    # the paper's point masses have no vehicle to show
+    assert World(load_scenario('case1_obstacle')).thrust_forces() is None

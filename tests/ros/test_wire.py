@@ -192,7 +192,7 @@ def test_bytes_that_are_no_message_are_malformed(codec):
 def test_payload_state_bytes_are_convert_payload_state_serialized(n, elements):
     """wire.encode_payload_state (what the sim publishes on /payload/state) is the message
     convert.payload_state builds, with its cable points, serialized by rclpy: byte for byte
-    but the padding, with and without the mission, at random states."""
+    but the padding, with and without the mission and multirotor vehicles, at random states."""
     from rclpy.serialization import serialize_message
 
     from swarmlift_ros import convert
@@ -208,9 +208,17 @@ def test_payload_state_bytes_are_convert_payload_state_serialized(n, elements):
             tensions[0] = 0.0                       # a slack cable
             points = rng.normal(size=(n * elements, 3))
             t, tick = float(rng.uniform(0, 150)), int(rng.integers(0, 15000))
-            msg = convert.payload_state(tick, t, r_P, v_P, R, w, tensions, with_mission)
+            vehicles = None if with_mission is None else (
+                np.stack([np.linalg.qr(rng.normal(size=(3, 3)))[0] for _ in range(n)]),
+                np.abs(rng.normal(size=n)) * 40)
+            if vehicles is not None:   # rotations
+                vehicles[0][:] *= np.sign(np.linalg.det(vehicles[0]))[:, None, None]
+            msg = convert.payload_state(tick, t, r_P, v_P, R, w, tensions, with_mission,
+                                        vehicles)
             msg.cable_points = [convert.point(p) for p in points]
+            assert len(msg.vehicle_thrusts) == (0 if vehicles is None else n)
             ours = wire.encode_payload_state(tick, t, r_P, v_P, R, w, tensions, points,
-                                             with_mission)
-            fmt = wire._PAYLOADS[len(convert.FRAME), n, n * elements].format
+                                             with_mission, vehicles)
+            fmt = wire._PAYLOADS[len(convert.FRAME), n, n * elements,
+                                 0 if vehicles is None else n].format
             assert same_but_padding(ours, serialize_message(msg), fmt)

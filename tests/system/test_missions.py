@@ -357,6 +357,37 @@ def test_a_lockstep_run_at_a_capped_speed_keeps_it_and_flies_the_same_trajectory
     assert 'not every reader acknowledged' not in (run_dir / 'sim.log').read_text()
 
 
+def test_a_multirotor_lockstep_run_equals_the_in_process_run_and_is_recorded(procs, tmp_path):
+    """With the multirotor vehicles the distributed lock-step run is the in-process run bit for
+    bit (the agents send the same u_k; the sim's vehicles turn it into thrust), and the bag
+    carries each vehicle's attitude and thrust on /payload/state and in the scene."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    scen = tmp_path / 'nominal_multirotor.yaml'
+    scen.write_text(f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\n'
+                    'name: nominal_multirotor\nvehicle: {model: multirotor}\n')
+    run_dir = tmp_path / 'run'
+    finish(launch(procs, 'launcher', [str(scen), '--duration', '4'], run_dir), 300)
+    got = np.load(run_dir / 'trajectory.npz')
+    sc = scenario.load(scen)
+    ref = inprocess.run(sc, duration=4.0).traj
+    for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
+        assert np.array_equal(got[key], ref[key]), key
+    thrusts, arrows = [], 0
+    with open(run_dir / 'run.mcap', 'rb') as f:
+        for _, ch, _, m in make_reader(f, decoder_factories=[DecoderFactory()]) \
+                .iter_decoded_messages(topics=['/payload/state', '/swarm/markers']):
+            if ch.topic == '/payload/state':
+                assert len(m.vehicle_attitudes) == 7
+                thrusts.append(list(m.vehicle_thrusts))
+            else:
+                arrows += sum(mk.ns == 'thrust' for mk in m.markers)
+    thrusts = np.array(thrusts)
+    assert thrusts.shape[0] > 300 and thrusts.shape[1] == 7 and arrows >= 7 * 100
+    # the vehicles lift the payload's share and their own: about u_hover each
+    assert np.abs(thrusts[-1] / sc.physics.u_hover - 1).max() < 0.2, thrusts[-1]
+
+
 def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, tmp_path):
     """The scripts a user runs beside a mission (one mission for the three, to save time):
     scripts/record joins it, scripts/kill_agent and scripts/start_agent end and restart
