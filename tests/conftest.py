@@ -36,6 +36,23 @@ def pytest_configure(config):
             capman.stop_global_capturing()
         isolation.ensure_isolated(shared=False)
     become_subreaper()
+    _isolate_workers(config)
+
+
+def _isolate_workers(config) -> None:
+    """Start every pytest-xdist worker (``-n N``) in a network namespace of its own."""
+    tx = getattr(config.option, 'tx', None)
+    if not tx or 'PYTEST_XDIST_WORKER' in os.environ:
+        return
+    wrapper = ROOT / 'tests' / 'helpers' / 'isolated_python'
+    config.option.tx = [f'popen//python={wrapper}' if spec == 'popen' else spec for spec in tx]
+
+
+def pytest_collection_modifyitems(config, items):
+    # the tests of the recorded case 1 run share one worker, so the run is flown once
+    for item in items:
+        if 'case1_bag' in getattr(item, 'fixturenames', ()):
+            item.add_marker(pytest.mark.xdist_group('case1_bag'))
 
 
 @pytest.fixture(autouse=True)

@@ -35,10 +35,14 @@ class ExchangeMixin:
 
     def _publish_states(self) -> None:
         w = self.world
-        seen = w.sense()
-        st = w.view
-        states = self.codec.states(w.tick, w.t, st.r_a, st.v_a, seen.neighbours,
-                                   seen.obstacles)
+        out, got = w.outgoing()   # estimates and link drops, as the in-process run has them
+        seen = out.seen
+        states = self.codec.states(w.tick, out.tick * self.sc.control_period, out.r, out.v,
+                                   seen.neighbours, seen.obstacles)
+        # an agent whose state the link lost gets nothing and sends nothing: not waited for
+        self.delivered = got
+        if got is not None:
+            np.logical_not(got, out=self.waived)
         stages = self.stages
         if stages:
             stages.mark('sense')
@@ -46,6 +50,8 @@ class ExchangeMixin:
         sent = self.sent
         for k, (pub, topic, data) in enumerate(zip(self.pub_state, self.state_topics, states,
                                                    strict=True)):
+            if got is not None and not got[k]:
+                continue
             if stages:
                 stages.mark('encode')
             if seal is not None:
@@ -57,6 +63,14 @@ class ExchangeMixin:
             if stages:
                 stages.mark('publish')
 
+    def _unanswered(self) -> np.ndarray:
+        """Return which agents the sim still waits for at this tick: live, sent, silent."""
+        w = self.world
+        waiting = ~w.lost & (self.answered != w.tick)
+        if self.delivered is not None:
+            waiting &= ~self.waived
+        return waiting
+
     def _resend(self) -> None:
         """Send the current tick's state again to every live agent that has not answered it.
 
@@ -65,8 +79,7 @@ class ExchangeMixin:
         the same way). An agent that answered the state already sends its answer again; the
         sim ignores an answer it has taken.
         """
-        w = self.world
-        for k in np.flatnonzero(~w.lost & (self.answered != w.tick)):
+        for k in np.flatnonzero(self._unanswered()):
             self.pub_state[k].publish(self.sent[k])
             self.resent += 1
 
@@ -81,12 +94,13 @@ class ExchangeMixin:
             # starved, while it published or stepped: with the fast tick path that is half of
             # its time): as below, nobody's silence
             deadline = last + max(timeout, AFTER_NOT_RUNNING)
-        live = w.n - int(w.lost.sum())
+        live = w.n - int(w.lost.sum()) if self.delivered is None else \
+            int((~w.lost & ~self.waived).sum())
         resend_at = last + RESEND
         while True:
             # counting good answers lets the exact check (an array scan) wait until it can
             # succeed
-            if self.fresh >= live and not (~w.lost & (self.answered != w.tick)).any():
+            if self.fresh >= live and not self._unanswered().any():
                 if not self.pacing.recorders or \
                         not self.pacing.behind(w.t, time.monotonic()):
                     break
@@ -107,7 +121,7 @@ class ExchangeMixin:
                     # anyone is declared silent
                     if self._drain():
                         continue
-                    for k in np.flatnonzero(~w.lost & (self.answered != w.tick)):
+                    for k in np.flatnonzero(self._unanswered()):
                         self._declare_lost(int(k))
                     break
             # what came while the sim worked is taken without a wait (fast tick path); one

@@ -123,6 +123,8 @@ class SimNode(CommandsMixin, ExchangeMixin, ObserversMixin, StartupMixin, Node):
         self.cmd = np.zeros((n, 3))
         self.answered = np.full(n, -1, dtype=np.int64)     # last tick answered per agent
         self.fresh = 0                                     # good answers to the current tick
+        self.waived = np.zeros(n, dtype=bool)              # whose state the link lost
+        self.delivered: np.ndarray | None = None           # who got this tick's state (links)
         self.taken = 0                                     # commands taken, good or not
         self.sent: list[bytes] = [b''] * n                 # each agent's state, as sent
         self.last_cmd: list[bytes] = [b''] * n             # each agent's answer, as taken
@@ -239,7 +241,8 @@ class SimNode(CommandsMixin, ExchangeMixin, ObserversMixin, StartupMixin, Node):
         w, stages = self.world, self.stages
         if stages:
             stages.mark('observers')
-        w.step(self.cmd)
+        got = self.delivered   # with links, the vehicles take only what was sent this tick
+        w.step(self.cmd, None if got is None else got & ~w.lost & (self.answered == w.tick))
         self.fresh = 0
         if stages:
             stages.mark('physics')

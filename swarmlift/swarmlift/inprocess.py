@@ -44,7 +44,6 @@ def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult
     if problem:
         raise ValueError(problem)
     world = World(sc)
-    st = world.view
     ctrls = make_controllers(sc)
     n = sc.physics.n
     ticks = sc.ticks if duration is None else sc.ticks_in(duration)
@@ -64,18 +63,21 @@ def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult
             else:
                 world.lost[k] = False
                 ctrls[k] = AgentController(sc.control, sc.mission, sc.control_period)
-        seen = world.sense()
+        out, got = world.outgoing()
+        seen, stamp = out.seen, out.tick * sc.control_period
         for k in range(n):
             if world.lost[k]:
                 u[k] = 0.0
                 continue
-            u[k] = ctrls[k].update(t, st.r_a[k], st.v_a[k], st.r_a[seen.neighbours[k]],
+            if got is not None and not got[k]:   # no state: no law, the last command held
+                continue
+            u[k] = ctrls[k].update(stamp, out.r[k], out.v[k], out.r[seen.neighbours[k]],
                                    sc.obstacles[seen.obstacles[k]])
         if world.tick % every == 0:  # the world and the agents' p of the same tick
             log.add(world, first_live(world.lost, [c.centre for c in ctrls], nowhere))
         if world.tick == ticks:
             break
-        world.step(u)
+        world.step(u, None if got is None else got & ~world.lost)
         if progress is not None and world.tick % per_second == 0:
             progress(world.t, world)
     wall = time.perf_counter() - wall0

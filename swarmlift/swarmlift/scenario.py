@@ -25,6 +25,7 @@ import yaml
 from swarmlift.controller import ControlError, ControlParams, Mission
 from swarmlift.failures import Failure
 from swarmlift.files import InputError, InvalidContent, read_text, yaml_problem
+from swarmlift.links import EstimateParams, LinkParams
 from swarmlift.physics_params import (
     PhysicsError,
     PhysicsParams,
@@ -111,6 +112,8 @@ class Scenario:
     # before it goes to zero: its failsafe (0: zero at once)
     lost_hold: float = 0.0
     vehicle: VehicleParams = VehicleParams()   # the paper's point mass unless the file says
+    estimate: EstimateParams = EstimateParams()   # the truth unless the file says
+    links: LinkParams = LinkParams()              # perfect links unless the file says
 
     @property
     def ticks(self) -> int:
@@ -240,6 +243,9 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
     shape = data.get('payload_shape') or {}
     try:
         vehicle = VehicleParams(**(data.get('vehicle') or {}))
+        estimate = EstimateParams(**(data.get('estimate') or {}))
+        links = LinkParams(**(data.get('links') or {}))
+        links.delays(float(sim.get('control_period', 0.01)))
         radius = ph.pop('anchor_radius', 5.0)
         n = ph.get('n', 7)
         physics = PhysicsParams(**ph, anchors=ring_anchors(n, radius))
@@ -275,4 +281,5 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         loss_timeout=float(sim.get('loss_timeout', 0.5)),
         payload_radius=float(shape.get('radius', 5.0)),
         payload_length=float(shape.get('length', 10.0)), source=source, raw=data,
-        lost_hold=float(sim.get('lost_hold', 0.0)), vehicle=vehicle)
+        lost_hold=float(sim.get('lost_hold', 0.0)), vehicle=vehicle, estimate=estimate,
+        links=links)

@@ -38,6 +38,16 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         'motor_time_constant': ('pos',), 'attitude_time_constant': ('pos',),
         'max_body_rate': ('pos',),
     },
+    'estimate': {
+        'position_noise': ('nonneg',), 'velocity_noise': ('nonneg',),
+        'position_bias_walk': ('nonneg',), 'velocity_bias_walk': ('nonneg',),
+        'seed': ('int', 0),
+    },
+    'links': {
+        'state_latency': ('range', 0.0, 10.0), 'command_latency': ('range', 0.0, 10.0),
+        'state_loss': ('range', 0.0, 0.99), 'command_loss': ('range', 0.0, 0.99),
+        'seed': ('int', 0),
+    },
     'failures': {},
 }
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from swarmlift.links import Estimator, Links, Outgoing
 from swarmlift.physics import Model, Stepper
 from swarmlift.scenario import Scenario
 from swarmlift.sensing import Sensed, sense
@@ -29,6 +30,12 @@ class World:
         self.applied = np.zeros((sc.physics.n, 3))        # the input of the last step
         self._since_set = False
         self.tensions = self.model.tensions(self.x)
+        n, period = sc.physics.n, sc.control_period
+        self.estimator = Estimator(sc.estimate, n, period) if sc.estimate.on else None
+        self.links = Links(sc.links, n, period, self.model.hover_input()) if sc.links.on \
+            else None
+        self._out: tuple[Outgoing, np.ndarray | None] | None = None
+        self._compose()
 
     @property
     def n(self) -> int:
@@ -47,18 +54,38 @@ class World:
             return None
         return st.thrust[:, None] * st.R_v[:, :, 2]
 
+    def outgoing(self) -> tuple[Outgoing, np.ndarray | None]:
+        """Return what the agents are sent at this tick, and who gets it (None: every one)."""
+        if self._out is None:   # truth, at once: no estimates, no links
+            st = self.view
+            return Outgoing(self.tick, st.r_a, st.v_a, self.sense()), None
+        return self._out
+
+    def _compose(self) -> None:
+        """Draw this tick's estimates and link events, whoever asks for them later."""
+        if self.estimator is None and self.links is None:
+            return
+        st = self.view
+        r, v = (st.r_a.copy(), st.v_a.copy()) if self.estimator is None else \
+            self.estimator.estimate(st.r_a, st.v_a)
+        out = Outgoing(self.tick, r, v, self.sense())
+        self._out = (out, None) if self.links is None else self.links.deliver(out)
+
     def sense(self) -> Sensed:
         """Return what every agent senses now."""
         return sense(self.view.r_a, self.sc.obstacles, self.sc.sensing_radius,
                      self.sc.detection_radius)
 
-    def step(self, u: np.ndarray) -> None:
-        """Advance one control period with the inputs u (n, 3) held.
+    def step(self, u: np.ndarray, sent: np.ndarray | None = None) -> None:
+        """Advance one control period with the commands u (n, 3) held.
 
-        One control period with u (n, 3) held. A lost agent's vehicle gets no control: it
-        holds the input it last had for the scenario's ``lost_hold`` s (its failsafe), then
-        zero.
+        ``sent`` says which agents sent their u[k] this tick (None: every live one); with links
+        the vehicles apply what reached them (swarmlift.links). A lost agent's vehicle gets no
+        control: it holds the input it last had for the scenario's ``lost_hold`` s (its
+        failsafe), then zero.
         """
+        if self.links is not None:
+            u = self.links.commands(self.tick, u, ~self.lost if sent is None else sent)
         if self.lost.any():
             since = self.lost_since
             since[self.lost & np.isnan(since)] = self.t
@@ -73,3 +100,4 @@ class World:
         self.stepper.advance(self.x, u, self.sc.wind_force(self.t))
         self.tensions = self.stepper.last_tensions
         self.tick += 1
+        self._compose()

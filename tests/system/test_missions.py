@@ -103,6 +103,7 @@ def on_a_host_of_its_own(run_dir, child, cmd):
             sys.executable, '-m', 'swarmlift_sandbox.hosts', env['ROS_DOMAIN_ID'], '--', *cmd]
 
 
+@pytest.mark.xdist_group('case1_bag')   # the hosts layout replays the case 1 bag
 @pytest.mark.parametrize('layout', ['one host', 'hosts'])
 def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout, request):
     """An intruder without the run's key forges and replays states to agent 2, forges its
