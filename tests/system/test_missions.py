@@ -358,35 +358,66 @@ def test_a_lockstep_run_at_a_capped_speed_keeps_it_and_flies_the_same_trajectory
     assert 'not every reader acknowledged' not in (run_dir / 'sim.log').read_text()
 
 
-def test_a_multirotor_lockstep_run_equals_the_in_process_run_and_is_recorded(procs, tmp_path):
-    """With the multirotor vehicles the distributed lock-step run is the in-process run bit for
-    bit (the agents send the same u_k; the sim's vehicles turn it into thrust), and the bag
-    carries each vehicle's attitude and thrust on /payload/state and in the scene."""
+def test_a_multirotor_run_with_noise_latency_and_loss_is_the_in_process_run(procs, tmp_path):
+    """With the multirotor vehicles, noisy estimates, late and lossy links all on, the
+    distributed lock-step run is the in-process run bit for bit (the sim draws what each agent
+    gets as the in-process runner does, and waits only for the agents whose state went out);
+    what the agents got, read from the bag, is what was configured; the bag carries each
+    vehicle's attitude and thrust on /payload/state and in the scene."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
-    scen = tmp_path / 'nominal_multirotor.yaml'
-    scen.write_text(f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\n'
-                    'name: nominal_multirotor\nvehicle: {model: multirotor}\n')
+    scen = tmp_path / 'nominal_real.yaml'
+    scen.write_text(
+        f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_real\n'
+        'vehicle: {model: multirotor}\n'
+        'estimate: {position_noise: 0.05, velocity_noise: 0.02, seed: 3}\n'
+        'links: {state_latency: 0.02, command_latency: 0.01, state_loss: 0.05, '
+        'command_loss: 0.05, seed: 4}\n'
+        'sim: {output_rate: 100.0}\n')
     run_dir = tmp_path / 'run'
-    finish(launch(procs, 'launcher', [str(scen), '--duration', '4'], run_dir), 300)
+    seconds = 6.0
+    finish(launch(procs, 'launcher', [str(scen), '--duration', str(seconds)], run_dir), 300)
     got = np.load(run_dir / 'trajectory.npz')
     sc = scenario.load(scen)
-    ref = inprocess.run(sc, duration=4.0).traj
+    ref = inprocess.run(sc, duration=seconds).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
         assert np.array_equal(got[key], ref[key]), key
+    states = {k: {} for k in range(1, 8)}
     thrusts, arrows = [], 0
+    topics = ['/payload/state', '/swarm/markers', *(f'/agent_{k}/state' for k in range(1, 8))]
     with open(run_dir / 'run.mcap', 'rb') as f:
         for _, ch, _, m in make_reader(f, decoder_factories=[DecoderFactory()]) \
-                .iter_decoded_messages(topics=['/payload/state', '/swarm/markers']):
+                .iter_decoded_messages(topics=topics):
             if ch.topic == '/payload/state':
                 assert len(m.vehicle_attitudes) == 7
                 thrusts.append(list(m.vehicle_thrusts))
-            else:
+            elif ch.topic == '/swarm/markers':
                 arrows += sum(mk.ns == 'thrust' for mk in m.markers)
+            else:
+                states[m.agent_id][m.tick] = m
     thrusts = np.array(thrusts)
     assert thrusts.shape[0] > 300 and thrusts.shape[1] == 7 and arrows >= 7 * 100
-    # the vehicles lift the payload's share and their own: about u_hover each
-    assert np.abs(thrusts[-1] / sc.physics.u_hover - 1).max() < 0.2, thrusts[-1]
+    # the vehicles lift the payload's share and their own: about u_hover each, on average (the
+    # noise reaches the thrust through the law's derivative term)
+    lift = thrusts[-100:].mean(axis=0) / sc.physics.u_hover
+    assert np.abs(lift - 1).max() < 0.2, lift
+    # what the agents got: 2 ticks late, 5 % lost, noise of the configured deviation
+    ticks = sc.ticks_in(seconds) + 1
+    slots = 7 * ticks
+    received = sum(len(s) for s in states.values())
+    mean, sd = 0.05 * slots, math.sqrt(slots * 0.05 * 0.95)
+    assert abs((slots - received) - mean) < 4 * sd, (slots - received, mean, sd)
+    errors = []
+    for k, by_tick in states.items():
+        for tick, m in by_tick.items():
+            stamp = round((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) / 0.01)
+            assert stamp == max(0, tick - 2), (k, tick, stamp)
+            truth = got['r_a'][stamp, k - 1]
+            errors.append([m.position.x - truth[0], m.position.y - truth[1],
+                           m.position.z - truth[2]])
+    errors = np.array(errors)
+    assert abs(errors.mean()) < 4 * 0.05 / math.sqrt(errors.size)
+    assert abs(errors.std() / 0.05 - 1) < 4 / math.sqrt(2 * errors.size)
 
 
 def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, tmp_path):

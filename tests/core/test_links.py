@@ -1,0 +1,123 @@
+"""State estimates and links (swarmlift.links): measured against what was configured."""
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from swarmlift import inprocess
+from swarmlift.links import EstimateParams, Estimator, LinkParams, Links
+from swarmlift.physics_params import PhysicsError
+from swarmlift.scenario import ScenarioError, read_raw, with_changes
+from swarmlift.world import World
+
+NOMINAL = read_raw(ROOT / 'swarmlift' / 'scenarios' / 'nominal.yaml')
+
+
+def _binomial_bounds(p, trials, z=4.0):
+    """The z-sigma interval of the number of events of probability p in ``trials``."""
+    mean, sd = p * trials, math.sqrt(trials * p * (1 - p))
+    return mean - z * sd, mean + z * sd
+
+
+def test_without_estimates_or_links_the_agents_get_the_truth_at_once():
+    w = World(with_changes(NOMINAL, {}))
+    out, got = w.outgoing()
+    assert got is None and w.links is None and w.estimator is None
+    assert out.tick == w.tick and np.shares_memory(out.r, w.x)   # the state itself, no copy
+
+
+def test_white_noise_has_the_configured_mean_and_deviation():
+    est = Estimator(EstimateParams(position_noise=0.3, velocity_noise=0.05, seed=4), 500, 0.01)
+    r, v = np.zeros((500, 3)), np.ones((500, 3))
+    draws = [est.estimate(r, v) for _ in range(40)]
+    er = np.array([d[0] for d in draws])
+    ev = np.array([d[1] for d in draws]) - 1.0
+    for e, sigma in ((er, 0.3), (ev, 0.05)):
+        count = e.size   # 60000 samples
+        assert abs(e.mean()) < 4 * sigma / math.sqrt(count)
+        assert abs(e.std() / sigma - 1) < 4 / math.sqrt(2 * count)   # the sd's own spread
+
+
+def test_the_bias_walks_at_the_configured_rate():
+    walk, period, ticks = 0.02, 0.01, 400
+    est = Estimator(EstimateParams(position_bias_walk=walk, seed=5), 2000, period)
+    r = np.zeros((2000, 3))
+    for _ in range(ticks):
+        er, _ = est.estimate(r, r)
+    # a random walk: after 4 s its spread is walk * sqrt(4 s), the same for every agent
+    want = walk * math.sqrt(ticks * period)
+    assert abs(er.std() / want - 1) < 4 / math.sqrt(2 * er.size)
+    assert np.array_equal(er, est.bias_r)   # no white noise configured: the bias alone
+
+
+def test_states_arrive_the_configured_ticks_late_and_drop_at_the_configured_rate():
+    sc = with_changes(NOMINAL, {'links.state_latency': 0.03, 'links.state_loss': 0.05,
+                                'links.seed': 9})
+    w = World(sc)
+    u = w.model.hover_input()
+    ticks, dropped = 600, 0
+    for _ in range(ticks):
+        out, got = w.outgoing()
+        assert out.tick == max(0, w.tick - 3)   # composed 3 ticks (30 ms) ago
+        dropped += int((~got).sum())
+        w.step(u, got)
+    lo, hi = _binomial_bounds(0.05, ticks * w.n)
+    assert lo < dropped < hi, (dropped, lo, hi)
+
+
+def test_commands_arrive_late_and_a_vehicle_holds_the_last_it_got():
+    n = 3
+    hover = np.tile([0.0, 0.0, 40.0], (n, 1))
+    links = Links(LinkParams(command_latency=0.02), n, 0.01, hover)
+    applied = []
+    for tick in range(6):
+        u = np.full((n, 3), float(tick))
+        sent = np.array([True, tick % 2 == 0, False])   # agent 3 never gets a state
+        applied.append(links.commands(tick, u, sent).copy())
+    applied = np.array(applied)
+    # agent 1: the command of two ticks before; hover until the first arrives
+    np.testing.assert_array_equal(applied[:2, 0], hover[:2])
+    np.testing.assert_array_equal(applied[2:, 0, 0], [0, 1, 2, 3])
+    # agent 2 sends every other tick: its vehicle holds the last one that came
+    np.testing.assert_array_equal(applied[2:, 1, 0], [0, 0, 2, 2])
+    # agent 3 sends nothing: its vehicle holds the hover command
+    np.testing.assert_array_equal(applied[:, 2], np.tile(hover[2], (6, 1)))
+
+
+def test_command_loss_drops_at_the_configured_rate():
+    n, ticks, p = 50, 400, 0.1
+    links = Links(LinkParams(command_loss=p, seed=3), n, 0.01, np.zeros((n, 3)))
+    arrived = 0
+    for tick in range(1, ticks + 1):
+        held = links.commands(tick, np.full((n, 3), float(tick)), np.ones(n, bool))
+        arrived += int((held[:, 0] == tick).sum())
+    lo, hi = _binomial_bounds(1 - p, ticks * n)
+    assert lo < arrived < hi, (arrived, lo, hi)
+
+
+def test_the_same_seed_draws_the_same_and_another_seed_does_not():
+    changes = {'estimate.position_noise': 0.2, 'links.state_loss': 0.1,
+               'links.command_latency': 0.01, 'links.command_loss': 0.1}
+    runs = [inprocess.run(with_changes(NOMINAL, {**changes, 'links.seed': s,
+                                                 'estimate.seed': s}), duration=2.0).traj
+            for s in (1, 1, 2)]
+    assert np.array_equal(runs[0]['r_a'], runs[1]['r_a'])
+    assert not np.array_equal(runs[0]['r_a'], runs[2]['r_a'])
+    # and the noise reached the law: not the run without it
+    clean = inprocess.run(with_changes(NOMINAL, {}), duration=2.0).traj
+    assert np.abs(runs[0]['r_a'] - clean['r_a']).max() > 1e-4
+
+
+def test_bad_estimate_and_link_settings_name_the_field():
+    with pytest.raises(ScenarioError) as err:
+        with_changes(NOMINAL, {'links.state_loss': 1.0, 'estimate.position_noise': -1,
+                               'links.jitter': 1})
+    text = '\n'.join(err.value.errors)
+    assert 'links.state_loss' in text and 'estimate.position_noise' in text and \
+        'links.jitter: unknown key' in text
+    with pytest.raises(ScenarioError, match='multiple of the control period'):
+        with_changes(NOMINAL, {'links.state_latency': 0.015})
+    with pytest.raises(PhysicsError, match='command_latency'):
+        LinkParams(command_latency=0.004).delays(0.01)
