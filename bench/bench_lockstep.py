@@ -379,17 +379,21 @@ def scheduling_cost(args):
                   f'({min(ratios):.2f}-{max(ratios):.2f}) |', flush=True)
 
 
-def profiled(n, duration, path, scheduling):
+def profiled(n, duration, path, scheduling, tree=None, scenario=None):
     """One system run with SWARMLIFT_TICK_PROFILE=1: (ticks/s, the sim's us per tick by stage,
     the agents' mean us per tick by stage, the context switches per tick of the sim's and of
-    the mean agent's tick thread ('voluntary / involuntary'))."""
+    the mean agent's tick thread ('voluntary / involuntary')). ``tree``: another checkout's
+    run; ``scenario``: a file instead of the nominal mission with n agents."""
     from swarmlift_ros import tickprofile
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = pathlib.Path(tmp) / 'run'
-        cmd = launcher(nominal_with(tmp, n), duration, run_dir, '--no-record', '--tick-path',
-                       path, '--scheduling', scheduling)
+        cmd = launcher(scenario or nominal_with(tmp, n), duration, run_dir, '--no-record',
+                       '--tick-path', path, '--scheduling', scheduling)
+        env = os.environ if tree is None else other_tree_env(tree)
+        if tree is not None:
+            cmd = [str(tree / 'scripts' / 'run_mission'), *cmd[3:]]
         out = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                             env=dict(os.environ, **{tickprofile.ENV: '1'}))
+                             env=dict(env, **{tickprofile.ENV: '1'}))
         if out.returncode != 0:
             raise RuntimeError(out.stdout)
         rtf = json.loads((run_dir / 'summary.json').read_text())['summary']['real_time_factor']
@@ -405,8 +409,64 @@ def profiled(n, duration, path, scheduling):
     return 100 * rtf, sim['us_per_tick'], mean, (switches([sim]), switches(agents))
 
 
+FEATURES = {   # each new model alone, on the nominal mission (docs/vehicles.md)
+    'multirotor': 'vehicle: {model: multirotor}',
+    'noise': 'estimate: {position_noise: 0.1, velocity_noise: 0.05, position_bias_walk: 0.02}',
+    'links': 'links: {state_latency: 0.02, command_latency: 0.02, state_loss: 0.01, '
+             'command_loss: 0.01}',
+}
+
+
+def stages_against(args):
+    """The sim's and the mean agent's CPU per tick, this checkout against another (its
+    defaults, alternating), then with each new model on."""
+    print(f'CPU per tick of the sim and of the mean agent (their own tick threads), fast tick '
+          f'path, this checkout / {args.compare_tree}, {args.repeats} alternating repeats: '
+          'medians (range of the per-repeat ratios)')
+    print('| n | sim, this (us) | sim, other (us) | sim ratio | agent, this (us) | '
+          'agent, other (us) | agent ratio |')
+    print('|---|---|---|---|---|---|---|')
+    for n in args.sizes:
+        rows = []
+        for _ in range(args.repeats):
+            mine = profiled(n, args.duration, 'fast', 'normal')
+            theirs = profiled(n, args.duration, 'fast', 'normal', tree=args.compare_tree)
+            rows.append([sum(mine[1].values()), sum(theirs[1].values()),
+                         sum(mine[2].values()), sum(theirs[2].values())])
+        sim = [a / b for a, b, _, _ in rows]
+        agent = [c / d for _, _, c, d in rows]
+        med = [statistics.median(col) for col in zip(*rows, strict=True)]
+        print(f'| {n} | {med[0]:.0f} | {med[1]:.0f} | {statistics.median(sim):.3f} '
+              f'({min(sim):.3f}-{max(sim):.3f}) | {med[2]:.0f} | {med[3]:.0f} | '
+              f'{statistics.median(agent):.3f} ({min(agent):.3f}-{max(agent):.3f}) |',
+              flush=True)
+    print('\neach new model on, this checkout, against its defaults (same repeats):')
+    print('| n | model | sim (us) | sim ratio | agent (us) | agent ratio |')
+    print('|---|---|---|---|---|---|')
+    for n in args.sizes:
+        with tempfile.TemporaryDirectory() as tmp:
+            files = {}
+            for name, text in FEATURES.items():
+                files[name] = pathlib.Path(tmp) / f'{name}.yaml'
+                files[name].write_text(f'extends: {nominal_with(tmp, n)}\nname: {name}\n{text}\n')
+            for name, scen in files.items():
+                rows = []
+                for _ in range(args.repeats):
+                    base = profiled(n, args.duration, 'fast', 'normal')
+                    on = profiled(n, args.duration, 'fast', 'normal', scenario=scen)
+                    rows.append([sum(on[1].values()), sum(base[1].values()),
+                                 sum(on[2].values()), sum(base[2].values())])
+                sim = statistics.median(a / b for a, b, _, _ in rows)
+                agent = statistics.median(c / d for _, _, c, d in rows)
+                print(f'| {n} | {name} | {statistics.median(r[0] for r in rows):.0f} | '
+                      f'{sim:.3f} | {statistics.median(r[2] for r in rows):.0f} | '
+                      f'{agent:.3f} |', flush=True)
+
+
 def stages(args):
     """Where a tick's CPU goes: each stage of the sim and of the mean agent, per tick."""
+    if args.compare_tree:
+        return stages_against(args)
     print("CPU time of each process's own thread per tick (time.thread_time: time spent "
           'descheduled is not counted), one profiled run per n and tick path '
           '(SWARMLIFT_TICK_PROFILE=1)')

@@ -9,6 +9,7 @@ import re
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 
 import pytest
@@ -100,7 +101,7 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
 
 def test_foxglove_port_taken_or_out_of_range_is_refused(tmp_path):
     import glob
-    folders = set(glob.glob('/tmp/swarmlift-viewer-*'))
+    folders = set(glob.glob(f'{tempfile.gettempdir()}/swarmlift-viewer-*'))
     with socket.socket() as taken:
         taken.bind(('127.0.0.1', 0))
         taken.listen(1)
@@ -110,7 +111,7 @@ def test_foxglove_port_taken_or_out_of_range_is_refused(tmp_path):
                              capture_output=True, text=True, timeout=60)
     assert res.returncode == 2 and f'cannot serve on 127.0.0.1:{port}' in res.stderr, res.stderr
     assert not (tmp_path / 'a').exists()   # nothing started, nothing left
-    assert set(glob.glob('/tmp/swarmlift-viewer-*')) == folders
+    assert set(glob.glob(f'{tempfile.gettempdir()}/swarmlift-viewer-*')) == folders
     res = subprocess.run([str(ROOT / 'scripts' / 'run_mission'), 'nominal', '--foxglove',
                           '80'], capture_output=True, text=True, timeout=60)
     assert res.returncode == 2 and 'the port must be 1024..65535' in res.stderr, res.stderr
@@ -142,7 +143,7 @@ def test_a_replay_is_served_and_its_namespace_joined_by_record(short_bag, procs,
     rec = procs.start('record', [str(ROOT / 'scripts' / 'record'), '--join', str(run_dir),
                                  '--out', str(recorded), '--topics', *topics], env=env,
                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    got = client(port, 8.0)
+    got = client(port, 60.0)   # until the replay ends and its server closes
     out = replay.popen.communicate(timeout=120)[0].decode()
     assert replay.popen.returncode == 0, out
     rec.popen.send_signal(2)
@@ -262,7 +263,7 @@ def test_the_server_ends_with_a_sigkilled_launcher(procs, tmp_path):
     import signal
 
     from swarmlift_sandbox.runfolder import RunFolder
-    folders = set(glob.glob('/tmp/swarmlift-viewer-*'))
+    folders = set(glob.glob(f'{tempfile.gettempdir()}/swarmlift-viewer-*'))
     port = free_port()
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '60', '--max-speed', '1',
@@ -286,7 +287,7 @@ def test_the_server_ends_with_a_sigkilled_launcher(procs, tmp_path):
     assert not listening(port)
     stat = pathlib.Path(f'/proc/{servers[0]}/stat')
     assert not stat.exists() or stat.read_text().split()[2] == 'Z'   # ended (a zombie at most)
-    assert set(glob.glob('/tmp/swarmlift-viewer-*')) == folders
+    assert set(glob.glob(f'{tempfile.gettempdir()}/swarmlift-viewer-*')) == folders
     # the mission's own processes end through their guards (SIGTERM, SIGKILL 10 s later)
     deadline = time.monotonic() + 30
     while any(pathlib.Path(f'/proc/{pid}/stat').exists() and
