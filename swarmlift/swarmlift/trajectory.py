@@ -63,7 +63,10 @@ class TrajectoryLog:
                 rows[k].append(getattr(st, k))
             rows['nodes'].append(self._model.node_positions(x))
         rows.update(t=self._t, p=self._p, tensions=self._tensions, lost=self._lost)
-        return {k: np.asarray(v) for k, v in rows.items()}
+        out = {k: np.asarray(v) for k, v in rows.items()}
+        if self._model is not None and self._model.multirotor:   # (N, n) N, each vehicle's
+            out['thrust'] = np.asarray([self._model.layout.view(x).thrust for x in self._x])
+        return out
 
 
 def save(path: str | pathlib.Path, traj: dict, sc) -> None:
@@ -84,7 +87,7 @@ def load(path: str | pathlib.Path) -> tuple[dict, dict]:
     ``save`` wrote.
     """
     data = np.load(path, allow_pickle=False)
-    traj = {k: data[k] for k in data.files if k in KEYS}
+    traj = {k: data[k] for k in data.files if k in KEYS or k == 'thrust'}
     info = {'goal': data['goal'], 'azimuth': float(data['azimuth']),
             'elevation': float(data['elevation']), 'obstacles': data['obstacles'],
             'title': str(data['scenario'])}

@@ -131,3 +131,18 @@ def test_restart_meets_nominal_bands_with_the_leak_and_not_without(paper_runs):
           f'carries {traj["tensions"][-1][2]:.1f} N')
     assert traj['tensions'][-1][2] < 0.4 * equal_share
     assert s.final_position_error > 0.1
+
+
+@pytest.mark.slow
+def test_realistic_flies_case_1_as_the_readme_says():
+    """The shipped 'realistic' scenario: case 1 with every model of docs/vehicles.md on. The
+    README's results row: the law brings the payload within a couple of metres of the goal, no
+    agent is lost, and the payload's cylinder grazes the obstacle point."""
+    from swarmlift import inprocess
+    sc = shipped.load_scenario('realistic')
+    assert sc.vehicle.multirotor and sc.estimate.on and sc.links.on
+    assert sc.obstacles.tolist() == shipped.load_scenario('case1_obstacle').obstacles.tolist()
+    s = inprocess.run(sc).summary
+    assert 1.0 < s.final_position_error < 2.5, s
+    assert abs(s.final_azimuth_deg - (-60)) < 6 and abs(s.final_elevation_deg - 60) < 6, s
+    assert s.agents_lost == 0 and s.min_obstacle_to_payload < 0.5, s

@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -276,3 +277,30 @@ def test_verify_distributed_runs_cases_through_the_ros_system(tmp_path):
     assert 'verify: 2 of 2 cases equal through the ROS system' in res.stdout
     assert res.stdout.count('distributed summary equals the in-process one') == 2
     assert len(list((out / 'verify').glob('case_*/summary.json'))) == 2
+
+
+def test_what_failed_names_each_failure_mode_of_a_run():
+    from swarmlift_experiments.campaign.case import failure_modes
+    from swarmlift_experiments.campaign.report import what_failed
+    t = np.arange(200) * 0.05                     # 180 samples after the first second
+    tensions = np.full((len(t), 3), 50.0)
+    tensions[100:120, 1] = 0.0                    # cable 2 slack for 1 s of 9
+    lost = np.zeros((len(t), 3), bool)
+    thrust = np.full((len(t), 3), 40.0)
+    thrust[40:41, 0] = 80.0                       # one sample at T_max: under the 1 % share
+    traj = {'t': t, 'tensions': tensions, 'lost': lost, 'thrust': thrust}
+    summary = {'min_obstacle_to_payload': 0.0, 'min_obstacle_to_agents': 3.0,
+               'min_obstacle_to_cables': 2.0}
+    modes = failure_modes(traj, summary, min_bz=0.5, t_max=80.0)
+    assert modes['cable_slack'] and modes['obstacle_hit'] and not modes['flipped']
+    assert not modes['saturated'] and modes['saturated_share'] == pytest.approx(1 / 180)
+    assert modes['slack_share'] == pytest.approx(20 / 180)
+    thrust[40:44, 0] = 80.0                       # 4 of 180: over it
+    assert failure_modes(traj, summary, 0.5, 80.0)['saturated']
+    lost[:, 1] = True                             # a lost agent's slack cable is no failure
+    assert not failure_modes(traj, summary, 0.5, 80.0)['cable_slack']
+    rows = [{'success': True}, {'success': False, 'fail.cable_slack': True},
+            {'success': False, 'fail.flipped': True, 'fail.cable_slack': True},
+            {'success': False, 'error': 'PhysicsError: state became non-finite'}]
+    assert what_failed(rows) == 'flipped 1, cable slack 2, raised 1'
+    assert what_failed(rows[:1]) == '-'

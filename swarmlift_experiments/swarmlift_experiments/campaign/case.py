@@ -46,6 +46,30 @@ def verdicts(success: dict, s: dict, min_bz: float) -> dict:
     return ok
 
 
+FAILURE_MODES = ('flipped', 'obstacle_hit', 'cable_slack', 'saturated')
+# a cable slack, or a vehicle at its largest thrust, in more than this share of the samples
+# after the first second: a failure mode of the run, whether or not it succeeded
+MODE_SHARE = 0.01
+
+
+def failure_modes(traj: dict, s: dict, min_bz: float, t_max: float | None) -> dict:
+    """Return what went wrong in a run: flipped, obstacle hit, a cable slack, thrust saturated.
+
+    Also the shares of the samples (after the first second) with a live agent's cable slack
+    and with a vehicle at its largest thrust (0 for point masses).
+    """
+    late = traj['t'] >= 1.0
+    live = ~traj['lost'][late]
+    slack = ((traj['tensions'][late] <= 0.0) & live).any(axis=1).mean() if late.any() else 0.0
+    saturated = 0.0
+    if t_max is not None and 'thrust' in traj and late.any():
+        saturated = ((traj['thrust'][late] >= 0.999 * t_max) & live).any(axis=1).mean()
+    c = clearance(s.get)
+    return {'flipped': min_bz <= 0.0, 'obstacle_hit': not math.isnan(c) and c <= 0.0,
+            'cable_slack': slack > MODE_SHARE, 'saturated': saturated > MODE_SHARE,
+            'slack_share': float(slack), 'saturated_share': float(saturated)}
+
+
 def run_case(spec: Spec, index: int) -> dict:
     """One case, as a row; never raises (an exception is the row's error)."""
     from swarmlift import inprocess
@@ -65,6 +89,10 @@ def run_case(spec: Spec, index: int) -> dict:
         row['s.min_body_z_up'] = min_bz
         ok = verdicts(spec.success, s, min_bz)
         row.update({f'ok.{k}': v for k, v in ok.items()})
+        t_max = sc.vehicle.thrust_to_weight * sc.physics.u_hover if sc.vehicle.multirotor \
+            else None
+        row.update({f'fail.{k}': v for k, v in
+                    failure_modes(res.traj, s, min_bz, t_max).items()})
         row['success'] = all(ok.values())
     except Exception as exc:  # noqa: BLE001 - a case that raises is a row with its error
         row['error'] = f'{type(exc).__name__}: {exc}'

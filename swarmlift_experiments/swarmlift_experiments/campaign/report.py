@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from swarmlift_experiments.campaign.case import clearance
+from swarmlift_experiments.campaign.case import FAILURE_MODES, clearance
 from swarmlift_experiments.campaign.journal import same_value
 
 Z95 = 1.959963984540054
@@ -82,6 +82,16 @@ def _worst(members: list[dict], field: str) -> float:
     return max(vals) if vals else math.nan
 
 
+def what_failed(members: list[dict]) -> str:
+    """Return how often each failure mode shows among the unsuccessful ``members``."""
+    failed = [r for r in members if not r.get('success')]
+    counts = {mode: sum(bool(r.get(f'fail.{mode}')) for r in failed) for mode in FAILURE_MODES}
+    # a run that raised has no summary: the physics blew up (or the case was refused)
+    counts['raised'] = sum(bool(r.get('error')) for r in failed)
+    text = ', '.join(f'{mode.replace("_", " ")} {c}' for mode, c in counts.items() if c)
+    return text or ('-' if not failed else 'none of the modes')
+
+
 def rate_line(label: str, members: list[dict]) -> str:
     """Return a report line: the success rate of ``members`` with its 95 % interval."""
     k = sum(bool(r.get('success')) for r in members)
@@ -89,7 +99,7 @@ def rate_line(label: str, members: list[dict]) -> str:
     lo, hi = wilson(k, n)
     return f'| {label} | {n} | {k} | {100 * k / n if n else math.nan:.1f} % | ' \
         f'{100 * lo:.1f}-{100 * hi:.1f} % | {_worst(members, "s.final_position_error"):.2f} | ' \
-        f'{_worst(members, "s.final_tilt_error_deg"):.1f} |'
+        f'{_worst(members, "s.final_tilt_error_deg"):.1f} | {what_failed(members)} |'
 
 
 def report(out: pathlib.Path) -> str:
@@ -100,7 +110,7 @@ def report(out: pathlib.Path) -> str:
     spec = yaml.safe_load((out / 'spec.yaml').read_text()) if (out / 'spec.yaml').exists() \
         else {}
     head = '| group | cases | successful | rate | 95 % Wilson | worst final error (m) | ' \
-        'worst tilt error (deg) |\n|---|---|---|---|---|---|---|'
+        'worst tilt error (deg) | what failed |\n|---|---|---|---|---|---|---|---|'
     lines = [f'# Campaign {spec.get("name", out.name)}', '',
              f'base scenario `{spec.get("base")}`, seed {spec.get("seed")}, {len(rows)} cases; '
              f'success: {spec.get("success")}', '', '## Overall', '', head,

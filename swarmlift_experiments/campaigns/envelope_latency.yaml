@@ -1,0 +1,17 @@
+# Where the law holds: the state link's latency (s)
+# Case 1, 150 s; each grid value flown with 60 commanded attitudes drawn around the paper's
+# (azimuth -75..-45 deg, elevation 50..70 deg). docs/vehicles.md has the table.
+name: envelope_latency
+description: case 1; the state link's latency (s)
+base: case1_obstacle
+seed: 30
+cases: 360
+vary:
+  mission.azimuth_deg: {uniform: [-75.0, -45.0]}
+  mission.elevation_deg: {uniform: [50.0, 70.0]}
+  links.state_latency: {grid: [0.0, 0.02, 0.05, 0.1, 0.2, 0.3]}
+success:
+  final_position_error: 1.0    # m
+  final_tilt_error_deg: 5.0    # deg
+  never_flipped: true
+  min_clearance: 0.01          # m: nothing touches the obstacle point

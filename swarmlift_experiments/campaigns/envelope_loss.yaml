@@ -1,0 +1,18 @@
+# Where the law holds: the state link's loss probability
+# Case 1, 150 s; each grid value flown with 60 commanded attitudes drawn around the paper's
+# (azimuth -75..-45 deg, elevation 50..70 deg); the link seed drawn per case. docs/vehicles.md has the table.
+name: envelope_loss
+description: case 1; the state link's loss probability
+base: case1_obstacle
+seed: 30
+cases: 360
+vary:
+  mission.azimuth_deg: {uniform: [-75.0, -45.0]}
+  mission.elevation_deg: {uniform: [50.0, 70.0]}
+  links.seed: {int: [0, 1000000]}
+  links.state_loss: {grid: [0.0, 0.05, 0.1, 0.2, 0.35, 0.5]}
+success:
+  final_position_error: 1.0    # m
+  final_tilt_error_deg: 5.0    # deg
+  never_flipped: true
+  min_clearance: 0.01          # m: nothing touches the obstacle point

@@ -1,0 +1,18 @@
+# Where the law holds: the multirotor's thrust-to-weight ratio
+# Case 1, 150 s; each grid value flown with 60 commanded attitudes drawn around the paper's
+# (azimuth -75..-45 deg, elevation 50..70 deg). docs/vehicles.md has the table.
+name: envelope_thrust
+description: case 1; the multirotor's thrust-to-weight ratio
+base: case1_obstacle
+seed: 30
+cases: 360
+vary:
+  mission.azimuth_deg: {uniform: [-75.0, -45.0]}
+  mission.elevation_deg: {uniform: [50.0, 70.0]}
+  vehicle.model: multirotor
+  vehicle.thrust_to_weight: {grid: [1.1, 1.2, 1.35, 1.5, 2.0, 3.0]}
+success:
+  final_position_error: 1.0    # m
+  final_tilt_error_deg: 5.0    # deg
+  never_flipped: true
+  min_clearance: 0.01          # m: nothing touches the obstacle point
