@@ -10,7 +10,7 @@ vary:
   mission.azimuth_deg: {uniform: [-75.0, -45.0]}
   mission.elevation_deg: {uniform: [50.0, 70.0]}
   links.seed: {int: [0, 1000000]}
-  links.state_loss: {grid: [0.0, 0.05, 0.1, 0.2, 0.35, 0.5]}
+  links.state_loss: {grid: [0.0, 0.1, 0.3, 0.5, 0.7, 0.9]}
 success:
   final_position_error: 1.0    # m
   final_tilt_error_deg: 5.0    # deg

@@ -10,7 +10,7 @@ vary:
   mission.azimuth_deg: {uniform: [-75.0, -45.0]}
   mission.elevation_deg: {uniform: [50.0, 70.0]}
   estimate.seed: {int: [0, 1000000]}
-  estimate.position_noise: {grid: [0.0, 0.05, 0.1, 0.2, 0.4, 0.8]}
+  estimate.position_noise: {grid: [0.0, 0.2, 0.5, 1.0, 2.0, 4.0]}
 success:
   final_position_error: 1.0    # m
   final_tilt_error_deg: 5.0    # deg

@@ -300,7 +300,10 @@ def test_what_failed_names_each_failure_mode_of_a_run():
     lost[:, 1] = True                             # a lost agent's slack cable is no failure
     assert not failure_modes(traj, summary, 0.5, 80.0)['cable_slack']
     rows = [{'success': True}, {'success': False, 'fail.cable_slack': True},
-            {'success': False, 'fail.flipped': True, 'fail.cable_slack': True},
-            {'success': False, 'error': 'PhysicsError: state became non-finite'}]
-    assert what_failed(rows) == 'flipped 1, cable slack 2, raised 1'
+            {'success': False, 'fail.flipped': True, 'fail.cable_slack': True,
+             'ok.never_flipped': False, 'ok.final_position_error': False},
+            {'success': False, 'error': 'PhysicsError: state became non-finite'},
+            {'success': False, 'ok.final_position_error': False}]
+    assert what_failed(rows) == ('flipped 1, cable slack 2, raised 1; missed '
+                                 'final_position_error 2, never_flipped 1')
     assert what_failed(rows[:1]) == '-'

@@ -89,7 +89,13 @@ def what_failed(members: list[dict]) -> str:
     # a run that raised has no summary: the physics blew up (or the case was refused)
     counts['raised'] = sum(bool(r.get('error')) for r in failed)
     text = ', '.join(f'{mode.replace("_", " ")} {c}' for mode, c in counts.items() if c)
-    return text or ('-' if not failed else 'none of the modes')
+    crits = sorted({k for r in failed for k in r if k.startswith('ok.')})
+    missed = ', '.join(f'{c[3:]} {n}' for c in crits
+                       if (n := sum(r.get(c) is False for r in failed)))
+    if missed:
+        text = f'{text}; missed {missed}' if text else f'missed {missed}'
+    return text or '-'
+
 
 
 def rate_line(label: str, members: list[dict]) -> str:
