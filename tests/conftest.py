@@ -22,7 +22,6 @@ from swarmlift_sandbox.children import reap as _reap
 from swarmlift_sandbox.prctl import become_subreaper
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-_WORKER_TMP = os.path.join(tempfile.gettempdir(), 'swarmlift-tests-')
 
 
 def pytest_configure(config):
@@ -38,11 +37,6 @@ def pytest_configure(config):
         isolation.ensure_isolated(shared=False)
     become_subreaper()
     _isolate_workers(config)
-    worker = os.environ.get('PYTEST_XDIST_WORKER')
-    if worker and not os.environ.get('TMPDIR', '').startswith(_WORKER_TMP):
-        # a worker's temporary files apart from the other's: tests count what they leave there
-        os.environ['TMPDIR'] = tempfile.mkdtemp(prefix=f'{_WORKER_TMP}{worker}-')
-        tempfile.tempdir = None
 
 
 def _isolate_workers(config) -> None:
