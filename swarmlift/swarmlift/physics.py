@@ -415,7 +415,7 @@ class Model:
             np.ascontiguousarray(np.linalg.inv(params.inertia)))
         self.vehicle_constants = self.vehicle.packed(params.u_hover)
         self._tensions = np.zeros((params.n, params.t_n + 1))  # rhs's, copied out
-        self._force = np.zeros((params.n, 3))                   # the vehicles' thrust, rhs's
+        self._force = np.zeros((params.n, 3))                   # the kernel's scratch, rhs's
         self._zero_u = np.zeros((params.n, 3))
 
     def check_u(self, u: np.ndarray | None) -> np.ndarray:
@@ -447,12 +447,16 @@ class Model:
             _xdot(x, self.check_u(u), fe, *self.constants, out, self._tensions)
         return out
 
-    def thrust_force(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
-        """Return the force (n, 3) N each vehicle applies in state x: u itself for point masses."""
+    def vehicle_forces(self, x: np.ndarray) -> np.ndarray | None:
+        """Return each multirotor's thrust force T b3 (n, 3) N in state x; None: point masses.
+
+        What the kernel applies to the agent (swarmlift.multirotor): the thrust the state
+        holds, along the body z axis it holds, whatever the command.
+        """
         if not self.multirotor:
-            return self.check_u(u).copy()
-        self.rhs(0.0, x, u)
-        return self._force.copy()
+            return None
+        st = self.layout.view(x)
+        return st.thrust[:, None] * st.R_v[:, :, 2]
 
     def tensions(self, x: np.ndarray) -> np.ndarray:
         """Segment tensions (n, t_n + 1), N; segment 0 at the anchor, t_n at the agent."""

@@ -49,10 +49,7 @@ class World:
 
     def thrust_forces(self) -> np.ndarray | None:
         """Return each multirotor's thrust force (n, 3) N, T b3; None for point masses."""
-        st = self.view
-        if st.R_v is None:
-            return None
-        return st.thrust[:, None] * st.R_v[:, :, 2]
+        return self.model.vehicle_forces(self.x)
 
     def outgoing(self) -> tuple[Outgoing, np.ndarray | None]:
         """Return what the agents are sent at this tick, and who gets it (None: every one)."""

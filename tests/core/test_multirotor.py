@@ -52,7 +52,7 @@ def test_the_vehicle_applies_its_thrust_along_its_body_z():
     tilt = 0.3
     st.R_v[2] = [[np.cos(tilt), 0, np.sin(tilt)], [0, 1, 0], [-np.sin(tilt), 0, np.cos(tilt)]]
     st.thrust[2] = 30.0
-    force = model.thrust_force(x, model.hover_input())
+    force = model.vehicle_forces(x)
     np.testing.assert_allclose(force[2], 30.0 * st.R_v[2][:, 2], rtol=1e-15)
     np.testing.assert_allclose(force[0], [0, 0, PAPER.u_hover], rtol=1e-15)
     # and only that force: the agent's acceleration is the point mass's under it
@@ -76,7 +76,7 @@ def test_total_momentum_changes_by_the_external_forces():
     p = PAPER
     dp = p.m_P * d.v_P + p.m_t * d.sd.sum(axis=(0, 1)) + p.m * d.v_a.sum(axis=0)
     total_mass = p.m_P + p.n * (p.m + p.t_n * p.m_t)
-    external = (model.thrust_force(x, u).sum(axis=0) - p.c_agent * st.v_a.sum(axis=0)
+    external = (model.vehicle_forces(x).sum(axis=0) - p.c_agent * st.v_a.sum(axis=0)
                 - p.c_payload * st.v_P - [0, 0, total_mass * p.g])
     np.testing.assert_allclose(dp, external, atol=1e-9)
 
