@@ -118,7 +118,9 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
     flying = hosts.quietest_per_tick(RunFolder(run_dir).read_links(), 0.4, 1.95, 0.01)
     assert sorted(flying) == list(range(1, 8)), flying
     for k, v in flying.items():
-        assert 0.7 < v['rx_packets'] < 2.0, (k, v)            # the commands flow
+        # the commands flow: one a tick, and its ack, in one packet or, on a busy machine, in two
+        # (each way: the CI run at 1e01fd6 saw 2.1 a tick, 300 bytes a packet instead of 450)
+        assert 0.7 < v['rx_packets'] < 3.0, (k, v)
         per_command = {key: v[key] / v['rx_packets'] for key in ('tx', 'tx_packets')}
         assert wire.state_size(0) < per_command['tx'] < wire.state_size(6) + HEADERS, (k, v)
         assert 0.8 <= per_command['tx_packets'] < 1.5, (k, v)
