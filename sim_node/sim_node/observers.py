@@ -64,6 +64,8 @@ class ObserversMixin:
             self.pub_markers.publish(self.scene.frame(
                 w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, w.tensions,
                 w.applied, self.centres, w.thrust_forces()))
+            # the frame a 3D view follows the payload by, with every scene
+            self.pub_transform.publish(convert.payload_transform(w.t, st.r_P, st.R))
         if w.tick % self.diag_every == 0:
             self._publish_diagnostics()
 

@@ -4,7 +4,8 @@ Steps swarmlift.world (the same object the in-process runner steps) and plays ea
 sensors: at every control tick it publishes ``/agent_<k>/state`` (own state, neighbours inside
 the sensing radius, obstacle points inside the detection radius) and takes the answers on
 ``/agent_<k>/cmd``. It also publishes ``/clock``, ``/mission`` (transient local),
-``/payload/state``, ``/swarm/markers``, ``/sim/events`` and, once per sim second, a
+``/payload/state``, ``/swarm/markers`` with ``/payload/transform`` (the payload's frame, for a
+3D view to follow), ``/sim/events`` and, once per sim second, a
 ``/diagnostics`` status (sim time, real-time factor, payload error, agents live, commands
 rejected) for the launcher's progress line and rqt_robot_monitor.
 
@@ -33,6 +34,7 @@ from typing import NoReturn
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TransformStamped
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
@@ -158,6 +160,8 @@ class SimNode(CommandsMixin, ExchangeMixin, ObserversMixin, StartupMixin, Node):
         self.pub_mission = self.create_publisher(MissionMsg, '/mission', qos.MISSION)
         self.pub_payload = self.create_publisher(PayloadState, '/payload/state', qos.OBSERVER)
         self.pub_markers = self.create_publisher(MarkerArray, '/swarm/markers', qos.OBSERVER)
+        self.pub_transform = self.create_publisher(TransformStamped, '/payload/transform',
+                                                   qos.OBSERVER)
         self.pub_events = self.create_publisher(SimEvent, '/sim/events', qos.EVENTS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.EVENTS)
         self.pub_state = [self.create_publisher(AgentState, f'/agent_{k + 1}/state',

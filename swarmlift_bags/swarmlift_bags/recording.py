@@ -40,6 +40,7 @@ BASE_TOPICS = {
     '/mission': 'payload_msgs/msg/Mission',
     '/payload/state': 'payload_msgs/msg/PayloadState',
     '/swarm/markers': 'visualization_msgs/msg/MarkerArray',
+    '/payload/transform': 'geometry_msgs/msg/TransformStamped',
     '/sim/events': 'payload_msgs/msg/SimEvent',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
@@ -113,6 +114,7 @@ class Recorder(Node):
         self.paced = frozenset(t for t in self.wanted if paces_the_sim(t))
         self.newest: dict[str, float] = {}   # topic that paces the sim: newest stamp written
         self.status_name = f'{diagnostics.RECORDER_PREFIX}{os.getpid()}: {out}'
+        self.own_report = self.status_name.encode()   # as its CDR string holds it
         self.pub_status = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                 swarm_qos.EVENTS)
         self.viewer, self.viewer_ids = None, {}
@@ -231,7 +233,11 @@ class Recorder(Node):
         # tick 39's, and was logged there while 0 meant "no stamp")
         log_ns = stamp_ns if has_stamp else self.sim_ns
         pub_ns = int(info.get('source_timestamp', 0))
-        self.bag.write(topic, data, log_ns, pub_ns)
+        # its own reports stay out of its bag: they are about the bag, and ten a second they
+        # would be the last /diagnostics at almost any time a player seeks to, which is all a
+        # viewer's diagnostics panel shows then (Lichtblick showed no sim status)
+        if topic != '/diagnostics' or self.own_report not in data:
+            self.bag.write(topic, data, log_ns, pub_ns)
         if topic in self.viewer_ids:
             self.viewer.send(self.viewer_ids[topic], log_ns, data)
         self.received += 1

@@ -87,12 +87,16 @@ def _rgba(c) -> tuple:
 def extent(frames) -> tuple[np.ndarray, float]:
     """Centre and half-size of a cube holding every point of every frame."""
     pts = [np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z]])
-           for _, markers in frames for m in markers] + \
-        [_xyz(m.points) for _, markers in frames for m in markers
-         if m.type != kinds.SPHERE_LIST or m.scale.x < 2.0]   # not the detection spheres
+           for _, markers in frames for m in markers if not _detection(m)] + \
+        [_xyz(m.points) for _, markers in frames for m in markers]
     allp = np.vstack([p for p in pts if len(p)])
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     return (lo + hi) / 2, max(float(np.max(hi - lo)) / 2 * 1.05, 1.0)
+
+
+def _detection(m) -> bool:
+    """Return whether a marker is an obstacle's detection sphere (a radius, not a body)."""
+    return m.type == kinds.SPHERE and m.scale.x >= 2.0
 
 
 def _rotation(q) -> np.ndarray:
@@ -110,16 +114,14 @@ def draw(ax, t: float, markers, centre: np.ndarray, half: float, title: str = ''
         color = _rgba(m.color)
         pos = np.array([m.pose.position.x, m.pose.position.y, m.pose.position.z])
         pts = _xyz(m.points)
-        if m.type == kinds.SPHERE_LIST:
+        if _detection(m):   # its equator
+            r = m.scale.x / 2
+            ax.plot(pos[0] + r * np.cos(ring), pos[1] + r * np.sin(ring),
+                    np.full_like(ring, pos[2]), color=color[:3], alpha=0.5, lw=0.8)
+        elif m.type == kinds.SPHERE_LIST:
             cols = [_rgba(c) for c in m.colors] or [color]
-            if m.scale.x >= 2.0:   # a radius, not a body: the detection spheres' equators
-                r = m.scale.x / 2
-                for p in pts:
-                    ax.plot(p[0] + r * np.cos(ring), p[1] + r * np.sin(ring),
-                            np.full_like(ring, p[2]), color=color[:3], alpha=0.5, lw=0.8)
-            else:
-                ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=cols, s=120 * m.scale.x,
-                           depthshade=False)
+            ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=cols, s=120 * m.scale.x,
+                       depthshade=False)
         elif m.type == kinds.SPHERE:
             ax.scatter([pos[0]], [pos[1]], [pos[2]], color=color, s=200 * m.scale.x,
                        depthshade=False)

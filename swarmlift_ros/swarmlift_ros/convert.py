@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Quaternion, Vector3
+from geometry_msgs.msg import Point, Quaternion, TransformStamped, Vector3
 
 from payload_msgs.msg import AgentCommand, AgentState, NeighbourState, PayloadState
 from payload_msgs.msg import Mission as MissionMsg
@@ -19,6 +19,8 @@ from swarmlift.attitude import rotation_to_quaternion
 from swarmlift.controller import Mission
 
 FRAME = 'world'
+# the payload's body frame, child of FRAME on /payload/transform: what a 3D view follows
+PAYLOAD_FRAME = 'payload'
 
 
 def message_class(type_name: str):
@@ -189,6 +191,17 @@ def payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor,
     msg.cable_tensions = [float(v) for v in tensions_at_anchor]
     quats, msg.vehicle_thrusts = vehicle_values(vehicles)
     msg.vehicle_attitudes = [Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]) for q in quats]
+    return msg
+
+
+def payload_transform(t: float, r_P, R) -> TransformStamped:
+    """Return the payload's pose at sim time t as the transform FRAME -> PAYLOAD_FRAME."""
+    msg = TransformStamped(child_frame_id=PAYLOAD_FRAME)
+    msg.header.stamp = to_time(t)
+    msg.header.frame_id = FRAME
+    msg.transform.translation = _vec(r_P)
+    x, y, z, w = rotation_to_quaternion(R)
+    msg.transform.rotation = Quaternion(x=x, y=y, z=z, w=w)
     return msg
 
 

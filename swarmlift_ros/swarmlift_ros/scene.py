@@ -52,9 +52,12 @@ FORCE_SCALE = 0.05     # m of arrow per N of commanded force
 TENSION_RED = 3.0      # a segment at this many times its hover tension is drawn red
 LIVE, LOST, BACK = (0.1, 0.4, 1.0, 1.0), (1.0, 0.1, 0.1, 1.0), (1.0, 0.55, 0.0, 1.0)
 SLACK = (0.6, 0.6, 0.6, 1.0)
+DETECTION = (0.9, 0.2, 0.2, 0.08)   # a detection sphere: faint, the swarm shows through
 TRAIL_EVERY = 0.25     # sim s between trail samples, and between frames with the slow markers
-# namespaces only in the frames that add a trail sample
-SLOW = ('goal', 'obstacles', 'trails')
+# namespaces only in the frames that add a trail sample: the heavy ones. The goal and the
+# obstacles are in every frame, small as they are: a viewer that seeks shows the frame it lands
+# on alone (Lichtblick did, and showed no obstacle).
+SLOW = ('trails',)
 # visualization_msgs/Marker types and actions
 ARROW, SPHERE, CYLINDER, LINE_STRIP, SPHERE_LIST, TEXT_VIEW_FACING = 0, 2, 3, 4, 7, 9
 ADD = 0
@@ -230,14 +233,14 @@ class Scene:
                         points=[agents[k], agents[k] + FORCE_SCALE * thrusts[k]])
         out.add('swarm centres', 0, SPHERE_LIST, (0.7, 0.2, 0.9, 0.8), (0.25, 0.25, 0.25),
                 points=centres)
+        self._fixed(out)
         if slow:
-            self._slow(out)
+            self._trails(out)
         return out.bytes()
 
-    def _slow(self, out: MarkerWriter) -> None:
-        """Add the goal, the obstacles and the trails (namespaces ``SLOW``)."""
+    def _fixed(self, out: MarkerWriter) -> None:
+        """Add the goal, its commanded normal, the obstacles and their detection spheres."""
         sc = self.sc
-        # the goal and the commanded normal, obstacles and their detection spheres
         out.add('goal', 0, SPHERE, (0.1, 0.8, 0.1, 0.6), (0.8, 0.8, 0.8),
                 position=self.goal_arrow[0])
         out.add('goal', 1, ARROW, (0.1, 0.8, 0.1, 1.0), (0.08, 0.16, 0.2),
@@ -245,10 +248,13 @@ class Scene:
         if len(sc.obstacles):
             out.add('obstacles', 0, SPHERE_LIST, (0.1, 0.1, 0.1, 1.0), (0.6, 0.6, 0.6),
                     points=sc.obstacles)
+            # one SPHERE each: Lichtblick draws a SPHERE_LIST opaque (its instances have no alpha)
             d = 2 * sc.detection_radius
-            out.add('obstacles', 1, SPHERE_LIST, (0.9, 0.2, 0.2, 0.12), (d, d, d),
-                    points=sc.obstacles)
-        # trails
+            for i, p in enumerate(sc.obstacles):
+                out.add('obstacles', 1 + i, SPHERE, DETECTION, (d, d, d), position=p)
+
+    def _trails(self, out: MarkerWriter) -> None:
+        """Add the trails of the payload and the agents (namespaces ``SLOW``)."""
         path = np.asarray(self.trails)   # (samples, 1 + n, 3)
         for j in range(path.shape[1]):
             out.add('trails', j, LINE_STRIP,

@@ -57,6 +57,7 @@ READY_TIMEOUT = 20.0   # wall s for the server to listen before its starter give
 # what the relay forwards (the bag's observer topics; the per-tick agent topics stay out)
 TOPICS = {
     '/swarm/markers': 'visualization_msgs/msg/MarkerArray',
+    '/payload/transform': 'geometry_msgs/msg/TransformStamped',
     '/payload/state': 'payload_msgs/msg/PayloadState',
     '/sim/events': 'payload_msgs/msg/SimEvent',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
@@ -222,13 +223,13 @@ def wait_server() -> None:
             time.sleep(0.05)
 
 
-def _take(buf: bytearray, ids: dict, channels: dict, new_channel) -> int:
-    """Log every whole frame of ``buf`` on its channel; return how many messages were logged.
+def _take(buf: bytearray, ids: dict, channels: dict, new_channel) -> tuple[int, int]:
+    """Log every whole frame of ``buf`` on its channel; return how many, and the newest /clock.
 
     An advertisement maps a forwarder's channel id to the server's channel of that topic
     (made once by ``new_channel``); what is left of ``buf`` is a frame not yet whole.
     """
-    n, at = 0, 0
+    n, at, newest = 0, 0, 0
     while len(buf) - at >= _FRAME.size:
         kind, length = _FRAME.unpack_from(buf, at)
         if len(buf) - at - _FRAME.size < length:
@@ -245,8 +246,10 @@ def _take(buf: bytearray, ids: dict, channels: dict, new_channel) -> int:
             if cid in ids:
                 ids[cid].log(body[_MSG.size:], log_time=log_ns)
                 n += 1
+                if ids[cid] is channels.get('/clock'):   # the sim's own clock, nothing else's
+                    newest = max(newest, log_ns)
     del buf[:at]
-    return n
+    return n, newest
 
 
 def serve(socket_path: str, port: int, parent: int = 0) -> int:
@@ -258,10 +261,14 @@ def serve(socket_path: str, port: int, parent: int = 0) -> int:
     """
     import foxglove
     from foxglove import Channel, Schema
+    from foxglove.websocket import Capability
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _stop)
     try:
-        server = foxglove.start_server(name='swarmlift', host='127.0.0.1', port=port)
+        # the server's time is the sim time the messages are logged at: without it the app's
+        # clock is the wall clock, far from every message (Lichtblick warned of it)
+        server = foxglove.start_server(name='swarmlift', host='127.0.0.1', port=port,
+                                       capabilities=[Capability.Time])
     except Exception as exc:  # noqa: BLE001 - the SDK's error for a port in use
         print(f'viewer: error: cannot serve on 127.0.0.1:{port}: {exc}', file=sys.stderr)
         return 2
@@ -272,7 +279,7 @@ def serve(socket_path: str, port: int, parent: int = 0) -> int:
           'Open connection, Foxglove WebSocket)', file=sys.stderr, flush=True)
     channels: dict[str, Channel] = {}
     conns: dict[socket.socket, tuple[bytearray, dict[int, Channel]]] = {}
-    forwarded = 0
+    forwarded, clock = 0, 0
 
     def new_channel(ad: dict) -> Channel:
         return Channel(ad['topic'], message_encoding='cdr',
@@ -297,7 +304,11 @@ def serve(socket_path: str, port: int, parent: int = 0) -> int:
                     continue
                 buf, ids = conns[sock]
                 buf += chunk
-                forwarded += _take(buf, ids, channels, new_channel)
+                n, newest = _take(buf, ids, channels, new_channel)
+                forwarded += n
+                if newest > clock:
+                    clock = newest
+                    server.broadcast_time(clock)
     except _Stop:
         pass
     finally:
@@ -340,8 +351,11 @@ def relay(socket_path: str) -> int:
     node = rclpy.create_node('viewer_relay')
 
     def forward(cid: int, offset: int | None, data: bytes) -> None:
-        log_ns = leading_stamp_ns(data, offset) if offset is not None else 0
-        out.send(cid, log_ns if log_ns > 0 else node.get_clock().now().nanoseconds, data)
+        # a stamp of 0 is tick 0's (as the recorder logs it): the wall clock only for no stamp
+        if offset is not None and len(data) >= offset + 8:
+            out.send(cid, leading_stamp_ns(data, offset), data)
+        else:
+            out.send(cid, node.get_clock().now().nanoseconds, data)
 
     for topic, type_name in TOPICS.items():
         cid = out.advertise(topic, type_name, schema_text(type_name))

@@ -45,6 +45,7 @@ async def main(port: int, seconds: float, connect_timeout: float) -> dict:
     ws = await connect(port, connect_timeout)
     loop = asyncio.get_running_loop()
     channels, subs, counts, first, largest, span = {}, {}, {}, {}, {}, {}
+    capabilities, times = [], []
     end = loop.time() + seconds
     while loop.time() < end:
         try:
@@ -55,6 +56,8 @@ async def main(port: int, seconds: float, connect_timeout: float) -> dict:
             break
         if isinstance(msg, str):
             op = json.loads(msg)
+            if op.get('op') == 'serverInfo':
+                capabilities = op.get('capabilities', [])
             if op.get('op') == 'advertise':
                 new = []
                 for ch in op['channels']:
@@ -64,6 +67,8 @@ async def main(port: int, seconds: float, connect_timeout: float) -> dict:
                     new.append({'id': sid, 'channelId': ch['id']})
                 ws.write_message(json.dumps({'op': 'subscribe', 'subscriptions': new}))
             continue
+        if msg[0] == 2:   # the server's time: opcode, ns
+            times.append(struct.unpack_from('<Q', msg, 1)[0])
         if msg[0] == 1:   # message data: opcode, subscription id, log time, payload
             sid, log_ns = struct.unpack_from('<IQ', msg, 1)
             topic = subs[sid]
@@ -75,7 +80,8 @@ async def main(port: int, seconds: float, connect_timeout: float) -> dict:
     ws.close()
     return {'channels': {c['topic']: [c['encoding'], c['schemaName'], c.get('schemaEncoding'),
                                       c['schema']] for c in channels.values()},
-            'counts': counts, 'first': first, 'largest': largest, 'span': span}
+            'counts': counts, 'first': first, 'largest': largest, 'span': span,
+            'capabilities': capabilities, 'times': times}
 
 
 if __name__ == '__main__':

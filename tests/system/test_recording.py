@@ -2,6 +2,7 @@
 pacing, and every message from tick 0 on a busy machine."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -261,7 +262,8 @@ def test_a_recorder_with_nothing_left_to_take_ends_at_once_on_sigint(procs, tmp_
     out, _ = rec.popen.communicate(timeout=30)
     took = time.monotonic() - t0
     assert rec.popen.returncode == 0, out
-    assert b'/diagnostics' in out        # it did record reports
+    # it took its own reports (the topic is in its bag) and wrote none of them
+    assert re.search(rb'/diagnostics +0 ', out), out
     assert took < DRAIN_MAX / 2, took    # 10.6 s before the fix, 0.9 here after
 
 

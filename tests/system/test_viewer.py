@@ -66,6 +66,9 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
     assert listening(port) == ['0100007F'], 'the server must listen on 127.0.0.1 only'
     out = finish(child, 120)
     assert set(got['channels']) == set(viewer.TOPICS)
+    # the server's clock is the sim time the messages are logged at, never going back
+    assert 'time' in got['capabilities'] and len(got['times']) > 10, got['capabilities']
+    assert got['times'] == sorted(got['times']) and 0.5e9 <= got['times'][-1] <= 8.5e9
     for topic, (encoding, name, schema_encoding, schema) in got['channels'].items():
         assert (encoding, name, schema_encoding) == ('cdr', viewer.TOPICS[topic], 'ros2msg')
         assert schema == schema_text(name)   # the bag's schema: any Foxglove panel decodes it
@@ -75,8 +78,8 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
         assert 2 * viewer.LIVE_RATE <= got['counts'][topic] <= 3 * viewer.LIVE_RATE + 3, \
             got['counts']
     scene = deserialize_message(bytes.fromhex(got['first']['/swarm/markers']), MarkerArray)
-    assert {m.ns for m in scene.markers} >= {'payload', 'cables', 'agents'}
-    # the slow markers (scene.SLOW; nominal has no obstacles) come in the largest frames
+    assert {m.ns for m in scene.markers} >= {'payload', 'cables', 'agents', 'goal'}
+    # the trails (scene.SLOW) come in the largest frames; the goal in every one
     slow = deserialize_message(bytes.fromhex(got['largest']['/swarm/markers']), MarkerArray)
     assert {m.ns for m in slow.markers} >= {'payload', 'cables', 'agents', 'goal', 'trails'}
     state = deserialize_message(bytes.fromhex(got['first']['/payload/state']), PayloadState)
@@ -166,9 +169,11 @@ def test_a_replay_is_served_and_its_namespace_joined_by_record(short_bag, procs,
 
 
 def test_the_shipped_foxglove_layout_names_only_what_the_swarm_publishes():
-    """The shipped layout (swarmlift_viewer/foxglove): every panel of the tree configured,
-    every topic one the viewer serves and the recorder records, every plotted field one the
-    message has (plotted against its header stamp)."""
+    """The shipped layout (swarmlift_viewer/foxglove): every panel of the tree configured and
+    titled for both apps, every topic one the viewer serves and the recorder records, every
+    plotted field one the message has (against its header stamp, or a whole array against its
+    index, which takes any swarm size), the 3D view following the payload's frame, which the
+    sim publishes."""
     import re
 
     from swarmlift_bags.recording import BASE_TOPICS
@@ -191,14 +196,19 @@ def test_the_shipped_foxglove_layout_names_only_what_the_swarm_publishes():
     served = set(viewer.TOPICS) & set(BASE_TOPICS)
     cfg = doc['configById']
     assert set(cfg['3D!scene']['topics']) == {'/swarm/markers'} <= served
+    from swarmlift_ros import convert
+    assert cfg['3D!scene']['followTf'] == convert.PAYLOAD_FRAME
+    assert viewer.TOPICS['/payload/transform'] == 'geometry_msgs/msg/TransformStamped'
+    assert '/payload/transform' in served
     assert cfg['DiagnosticSummary!diagnostics']['topicToRender'] in served
     assert cfg['RawMessages!events']['topicPath'] in served
     plotted = 0
     for panel, conf in cfg.items():
         if not panel.startswith('Plot!'):
             continue
+        assert conf['lichtblickPanelTitle'] == conf['foxglovePanelTitle'] != '', panel
         for path in conf['paths']:
-            m = re.fullmatch(r'(/[\w/]+)\.(\w+)(?:\[(\d+)\])?', path['value'])
+            m = re.fullmatch(r'(/[\w/]+)\.(\w+)(?:\[(\d+|:)\])?', path['value'])
             assert m, path['value']
             topic, field, index = m.groups()
             assert topic in served, path['value']
@@ -206,9 +216,10 @@ def test_the_shipped_foxglove_layout_names_only_what_the_swarm_publishes():
             fields = message_class(type_name).get_fields_and_field_types()
             assert field in fields, path['value']
             assert (index is not None) == fields[field].startswith('sequence<'), path['value']
+            assert (index == ':') == (conf['xAxisVal'] == 'index'), path['value']
             assert path['timestampMethod'] == 'headerStamp' and stamp_offset(type_name) == 4
             plotted += 1
-    assert plotted >= 12
+    assert plotted >= 6
 
 
 def test_a_forwarder_never_blocks_its_caller_thins_and_survives_the_server(tmp_path):

@@ -180,12 +180,14 @@ def test_the_run_folder_is_a_rosbag2_bag_played_at_the_stamps(case1_bag):
         assert reader.message_count == info['message_count'] > 0
         topics = {c.topic for c in reader.connections}
     assert '/swarm/markers' in topics
-    logged_early, counts, reports = 0, {}, []
+    logged_early, counts, reports, poses = 0, {}, [], {}
     with open(run_dir / 'run.mcap', 'rb') as f:
         for schema, channel, message in make_reader(f).iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            if channel.topic == '/diagnostics' and b'recorder ' in message.data:
-                reports.append(message.log_time)
+            if channel.topic in ('/payload/state', '/payload/transform'):
+                poses.setdefault(message.log_time, {})[channel.topic] = message.data
+            if channel.topic == '/diagnostics':
+                reports.append(b'recorder ' in message.data)
             offset = stamp_offset(schema.name)
             if offset is None:
                 continue
@@ -194,12 +196,25 @@ def test_the_run_folder_is_a_rosbag2_bag_played_at_the_stamps(case1_bag):
                 assert message.log_time == stamp, (channel.topic, message.log_time, stamp)
             logged_early += message.log_time < stamp
     assert logged_early == 0
-    # the recorder's own reports, ten a wall second, are stamped with the sim time of its
-    # newest /clock (it runs no executor, so no ROS clock of its own), up to the run's end
-    assert len(reports) > 20 and reports == sorted(reports)
-    assert reports[-1] >= (CASE1_BAG_S - 1) * 1e9, reports[-5:]
+    # the recorder's own reports stay out of its bag: /diagnostics is the sim's status, one a
+    # sim second (what a viewer's diagnostics panel shows after a seek is the last of them)
+    assert not any(reports) and len(reports) == int(CASE1_BAG_S) + 1, reports
     # marker_rate 30: every 3rd tick of 100 Hz (33 Hz), from tick 0 on
     assert counts['/swarm/markers'] == round(CASE1_BAG_S * 100) // 3 + 1
+    # with every scene the payload's frame (what a 3D view follows): its pose at that tick
+    from geometry_msgs.msg import TransformStamped
+    from rclpy.serialization import deserialize_message
+
+    from payload_msgs.msg import PayloadState
+    both = [v for v in poses.values() if len(v) == 2]
+    assert counts['/payload/transform'] == counts['/swarm/markers'] == len(both)
+    for pair in both[::100]:
+        tf = deserialize_message(pair['/payload/transform'], TransformStamped)
+        pose = deserialize_message(pair['/payload/state'], PayloadState).pose
+        assert (tf.header.frame_id, tf.child_frame_id) == ('world', 'payload')
+        t = tf.transform.translation
+        assert (t.x, t.y, t.z) == (pose.position.x, pose.position.y, pose.position.z)
+        assert tf.transform.rotation == pose.orientation
 
 
 @pytest.mark.ros
