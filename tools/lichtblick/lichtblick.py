@@ -112,10 +112,10 @@ def build(src: pathlib.Path, cache: pathlib.Path) -> pathlib.Path:
     steps['patch'] = run(['git', 'apply', '--whitespace=nowarn', str(PATCH)], work, env, log,
                          'applying our patch set')
     steps['install'] = run(['corepack', 'yarn', 'install'], work, env, log,
-                           'installing the dependencies (about 2-3 min)')
+                           'installing the dependencies (1-3 min)')
     rss_install = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     steps['build'] = run(['corepack', 'yarn', 'web:build:prod'], work, env, log,
-                         'building the web app (about 4 min, 3 GB)')
+                         'building the web app (2-4 min, 3 GB)')
     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     shutil.rmtree(tree, ignore_errors=True)
     work.rename(tree)
