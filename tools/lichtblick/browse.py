@@ -115,10 +115,9 @@ def alerts(page) -> str:
 
 
 def crop(layout_png: str, box: dict, path: str) -> None:
-    """Cut a panel's picture out of the layout's.
+    """Cut a panel's picture out of the layout's: every panel at the same instant.
 
-    One screenshot of a live page took 40 s beside a mission on 2 cores, and one per panel four
-    minutes more.
+    One screenshot of a live page took 36-65 s beside a mission on 2 cores.
     """
     from PIL import Image
     with Image.open(layout_png) as img:
