@@ -55,17 +55,19 @@ class ObserversMixin:
         # the graph is asked once a sim second)
         if w.tick % self.listeners_every == 0 or self._listeners is None:
             self._listeners = (self.pub_payload.get_subscription_count(),
-                               self.pub_markers.get_subscription_count())
+                               self.pub_markers.get_subscription_count(),
+                               self.pub_transform.get_subscription_count())
         if w.tick % self.payload_every == 0 and self._listeners[0]:
             self.pub_payload.publish(wire.encode_payload_state(
                 w.tick, w.t, st.r_P, st.v_P, st.R, st.w, w.tensions[:, 0], st.s.reshape(-1, 3),
                 self.sc.mission, None if st.R_v is None else (st.R_v, st.thrust)))
-        if self.marker_every and w.tick % self.marker_every == 0 and self._listeners[1]:
-            self.pub_markers.publish(self.scene.frame(
-                w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, w.tensions,
-                w.applied, self.centres, w.thrust_forces()))
-            # the frame a 3D view follows the payload by, with every scene
-            self.pub_transform.publish(convert.payload_transform(w.t, st.r_P, st.R))
+        if self.marker_every and w.tick % self.marker_every == 0:
+            if self._listeners[1]:
+                self.pub_markers.publish(self.scene.frame(
+                    w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, w.tensions,
+                    w.applied, self.centres, w.thrust_forces()))
+            if self._listeners[2]:   # the frame a 3D view follows, at the scene's stamps
+                self.pub_transform.publish(convert.payload_transform(w.t, st.r_P, st.R))
         if w.tick % self.diag_every == 0:
             self._publish_diagnostics()
 

@@ -107,7 +107,7 @@ class SimNode(CommandsMixin, ExchangeMixin, ObserversMixin, StartupMixin, Node):
         self.payload_every = sc.every(cfg.payload_rate)
         self.diag_every = sc.every(cfg.diagnostics_rate)
         self.listeners_every = sc.every(1.0)            # ticks between two looks
-        self._listeners: tuple[int, int] | None = None  # of /payload/state, /swarm/markers
+        self._listeners: tuple[int, int, int] | None = None  # payload, markers, transform
         self.pacing = RecorderPacing(
             effective_lead(cfg.recorder_lead, [self.clock_every * sc.control_period,
                                                self.payload_every * sc.control_period]),

@@ -13,7 +13,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from swarmlift.files import disk_fault
 from swarmlift_bags.bag import BagWriter
-from swarmlift_ros import diagnostics, process
+from swarmlift_ros import diagnostics, process, topics
 from swarmlift_ros import qos as swarm_qos
 from swarmlift_ros.convert import message_class
 from swarmlift_ros.msgtypes import leading_stamp_ns, schema_text, stamp_offset
@@ -35,15 +35,8 @@ DRAIN_MAX = 10.0
 BAG_RESERVE = 4 << 20
 
 
-BASE_TOPICS = {
-    '/clock': 'rosgraph_msgs/msg/Clock',
-    '/mission': 'payload_msgs/msg/Mission',
-    '/payload/state': 'payload_msgs/msg/PayloadState',
-    '/swarm/markers': 'visualization_msgs/msg/MarkerArray',
-    '/payload/transform': 'geometry_msgs/msg/TransformStamped',
-    '/sim/events': 'payload_msgs/msg/SimEvent',
-    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
-}
+# the observer topics every bag has (the agents' topics join them per swarm size)
+BASE_TOPICS = topics.OBSERVERS
 
 
 def paces_the_sim(topic: str) -> bool:

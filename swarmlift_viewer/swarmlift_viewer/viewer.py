@@ -40,6 +40,8 @@ import sys
 import tempfile
 import time
 
+from swarmlift_ros import topics
+
 SOCKET_ENV = 'SWARMLIFT_VIEWER_SOCKET'
 PID_ENV = 'SWARMLIFT_VIEWER_PID'
 DEFAULT_PORT = 8765   # Foxglove's default for a WebSocket connection
@@ -54,16 +56,8 @@ ADVERTISE, MESSAGE = 0, 1
 _FRAME = struct.Struct('<BI')
 _MSG = struct.Struct('<Iq')
 READY_TIMEOUT = 20.0   # wall s for the server to listen before its starter gives up
-# what the relay forwards (the bag's observer topics; the per-tick agent topics stay out)
-TOPICS = {
-    '/swarm/markers': 'visualization_msgs/msg/MarkerArray',
-    '/payload/transform': 'geometry_msgs/msg/TransformStamped',
-    '/payload/state': 'payload_msgs/msg/PayloadState',
-    '/sim/events': 'payload_msgs/msg/SimEvent',
-    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
-    '/mission': 'payload_msgs/msg/Mission',
-    '/clock': 'rosgraph_msgs/msg/Clock',
-}
+# what the relay forwards: the bag's observer topics (the per-tick agent topics stay out)
+TOPICS = topics.OBSERVERS
 
 
 class ViewerError(RuntimeError):

@@ -176,6 +176,7 @@ def test_the_checks_see_an_undeclared_import(tmp_path):
     'swarmlift.scenario swarmlift.metrics swarmlift.trajectory swarmlift.attitude swarmlift.files '
     'swarmlift.failures swarmlift.exitcodes swarmlift.scenario_checks',
     'sim_node.command_checks sim_node.backpressure sim_node.settings',
+    'swarmlift_viewer.viewer swarmlift_ros.topics',
     'swarmlift.inprocess',
     'swarmlift_sandbox.isolation swarmlift_sandbox.hosts swarmlift_sandbox.rosnet '
     'swarmlift_sandbox.guard swarmlift_sandbox.children swarmlift_sandbox.runfolder '

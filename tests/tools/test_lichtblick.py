@@ -9,6 +9,8 @@ import importlib.util
 import json
 import pathlib
 import subprocess
+import sys
+import time
 import urllib.error
 import urllib.request
 
@@ -180,3 +182,67 @@ def test_a_live_look_outlives_its_shots_and_a_bag_look_names_one_source(lb, caps
     with pytest.raises(SystemExit):
         lb.parse(['src', '--live', 'nominal', '--run-dir', 'runs/latest'])
     assert lb.parse(['src', '--run-dir', 'runs/latest']).duration is None
+
+
+FAKE_MISSION = '''#!/usr/bin/env python3
+"""Stand in for scripts/run_mission: serve --foxglove PORT, write our pid, ignore SIGINT."""
+import os, pathlib, signal, socket, sys, time
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+argv = sys.argv
+port = int(argv[argv.index('--foxglove') + 1])
+run_dir = pathlib.Path(argv[argv.index('--run-dir') + 1])
+run_dir.mkdir(parents=True)
+(run_dir / 'pid').write_text(str(os.getpid()))
+s = socket.socket()
+s.bind(('127.0.0.1', port))
+s.listen()
+while True:
+    time.sleep(1)
+'''
+
+KILLED_TOOL = """
+import importlib.util, pathlib, sys, time
+spec = importlib.util.spec_from_file_location('lb', sys.argv[1])
+lb = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(lb)
+lb.ROOT = pathlib.Path(sys.argv[2])
+lb.MISSION_STOP = 2.0
+args = lb.parse(['src', '--live', 'nominal', '--at', '5'])
+port, run_dir = lb.start_live(args, pathlib.Path(sys.argv[2]), lb.ChildProcesses())
+print('RUN', run_dir, flush=True)
+time.sleep(600)
+"""
+
+
+def test_a_live_mission_ends_with_the_tool_even_when_the_tool_is_sigkilled(tmp_path):
+    """The tool starts its live mission under the sandbox's guard: a SIGKILL of the tool ends
+    the mission too, even one that ignores SIGINT (the guard goes on to SIGTERM)."""
+    fake = tmp_path / 'scripts' / 'run_mission'
+    fake.parent.mkdir()
+    fake.write_text(FAKE_MISSION)
+    fake.chmod(0o755)
+    tool = subprocess.Popen([sys.executable, '-c', KILLED_TOOL, str(TOOL / 'lichtblick.py'),
+                             str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    try:
+        line = ''
+        while not line.startswith('RUN '):
+            line = tool.stdout.readline()
+        run_dir = pathlib.Path(line[4:].strip())
+        pid = int((run_dir / 'pid').read_text())
+        assert pathlib.Path(f'/proc/{pid}').exists()
+    finally:
+        tool.kill()
+        tool.wait()
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and _alive(pid):
+        time.sleep(0.1)
+    assert not _alive(pid), 'the live mission outlived the SIGKILLed tool'
+
+
+def _alive(pid: int) -> bool:
+    """Return whether ``pid`` runs (a zombie has ended)."""
+    try:
+        stat = pathlib.Path(f'/proc/{pid}/stat').read_text()
+    except OSError:
+        return False
+    return stat.rsplit(')', 1)[1].split()[0] != 'Z'

@@ -35,6 +35,9 @@ import threading
 import time
 import urllib.parse
 
+from swarmlift_sandbox import isolation
+from swarmlift_sandbox.children import ChildProcesses
+
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 PATCH = HERE / 'lichtblick.patch'
@@ -55,6 +58,7 @@ LIVE_SPAN = 5.0     # s: a live plot shows at least the last LIVE_SPAN s
 # sim s a live mission may fly past its last shot (it is stopped once the shots are taken): the
 # pictures and plot exports of a live page took 4 minutes beside a mission on 2 cores
 LIVE_MARGIN = 900.0
+MISSION_STOP = 30.0   # wall s a live mission has to end (its bag) once told to
 
 
 class ToolError(RuntimeError):
@@ -300,36 +304,28 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_live(args, out: pathlib.Path) -> tuple[subprocess.Popen, int, pathlib.Path]:
-    """Start a mission with --foxglove in this namespace; return it, its port and run folder."""
+def start_live(args, out: pathlib.Path, children) -> tuple[int, pathlib.Path]:
+    """Start a mission with --foxglove as child 'mission'; return its port and run folder.
+
+    The mission runs under the sandbox's guard, so it ends with this tool even on a SIGKILL.
+    """
     port, run_dir = free_port(), out / time.strftime('run-%Y%m%d-%H%M%S')   # one per look
     cmd = [str(ROOT / 'scripts' / 'run_mission'), args.live, '--duration', str(args.duration),
            '--foxglove', str(port), '--run-dir', str(run_dir), '--max-speed', '1']
     print('lichtblick: starting', ' '.join(cmd), flush=True)
-    log = open(out / 'run_mission.log', 'w')
-    mission = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    with open(out / 'run_mission.log', 'w') as log:
+        mission = children.start('mission', cmd, stdout=log, stderr=subprocess.STDOUT,
+                                 deadline=MISSION_STOP)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
         try:
             socket.create_connection(('127.0.0.1', port), timeout=1).close()
-            return mission, port, run_dir
+            return port, run_dir
         except OSError:
-            if mission.poll() is not None:
+            if not mission.alive():
                 break
             time.sleep(0.5)
-    stop(mission)
     raise ToolError(f'the mission never served Foxglove on port {port}; see {log.name}')
-
-
-def stop(proc: subprocess.Popen) -> None:
-    """End a process group we started: SIGINT, then SIGKILL after 30 s."""
-    if proc.poll() is None:
-        os.killpg(proc.pid, 2)
-        try:
-            proc.wait(30)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, 9)
-            proc.wait()
 
 
 def parse(argv: list[str] | None) -> argparse.Namespace:
@@ -368,10 +364,10 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
 def look(args, app: pathlib.Path, out: pathlib.Path) -> dict:
     """Serve, browse and judge; return the report."""
     layout = json.loads(args.layout.read_text())
-    mission = None
     files = {'layout.json': args.layout.resolve()}
+    children = ChildProcesses()
     if args.live:
-        mission, port, run_dir = start_live(args, out)
+        port, run_dir = start_live(args, out, children)
         source = f'ds=foxglove-websocket&ds.url=ws://127.0.0.1:{port}'
     else:
         facts = bag_facts(args.run_dir)
@@ -399,8 +395,7 @@ def look(args, app: pathlib.Path, out: pathlib.Path) -> dict:
             raise ToolError(f'the browser driver failed (exit {res.returncode})')
         result = json.loads((out / 'result.json').read_text())
     finally:
-        if mission is not None:
-            stop(mission)
+        children.stop_all(timeout=MISSION_STOP)
     problems = []
     for shot, spec in zip(result['shots'], shots, strict=True):
         t = spec['sim_time']
@@ -426,7 +421,6 @@ def main(argv: list[str] | None = None) -> int:
             print(app)
             return 0
         tool_python(args.cache)
-        from swarmlift_sandbox import isolation
         isolation.ensure_isolated(shared=False)   # loopback only from here, Chromium included
         out = args.out or (args.run_dir / 'lichtblick' if args.run_dir else
                            ROOT / 'runs' / 'lichtblick-live')

@@ -1,0 +1,15 @@
+"""Name the sim's observer topics and their types: what a bag records and a viewer serves.
+
+Pure data (no rclpy), so the viewer's server, which is no ROS process, can read it too. The
+per-tick agent topics are not here: they are per swarm size (``swarmlift_bags.recording``).
+"""
+
+OBSERVERS = {
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/mission': 'payload_msgs/msg/Mission',
+    '/payload/state': 'payload_msgs/msg/PayloadState',
+    '/swarm/markers': 'visualization_msgs/msg/MarkerArray',
+    '/payload/transform': 'geometry_msgs/msg/TransformStamped',
+    '/sim/events': 'payload_msgs/msg/SimEvent',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+}
