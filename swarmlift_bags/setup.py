@@ -22,7 +22,7 @@ setup(
             'recorder = swarmlift_bags.recorder:main',
             'replay = swarmlift_bags.replay:main',
             'summary = swarmlift_bags.summary:main',
-            'recover = swarmlift_bags.bag:recover_main',
+            'recover = swarmlift_bags.recovery:recover_main',
         ],
     },
 )

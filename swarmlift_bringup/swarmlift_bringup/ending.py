@@ -71,7 +71,8 @@ class EndingMixin:
 
         True when every bag was finished by its recorder.
         """
-        from swarmlift_bags.bag import is_finished, recover
+        from swarmlift_bags.bag import is_finished
+        from swarmlift_bags.recovery import recover
         all_finished = True
         for bag in self.run_folder.bags():
             if is_finished(bag):

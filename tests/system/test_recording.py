@@ -18,7 +18,8 @@ from conftest import ROOT, agent_ticks, launch
 
 
 def test_a_killed_bag_keeps_its_scenario_and_says_how_to_recover(tmp_path):
-    from swarmlift_bags.bag import UnfinishedBag, custom_data, is_finished, recover
+    from swarmlift_bags.bag import UnfinishedBag, custom_data, is_finished
+    from swarmlift_bags.recovery import recover
     text = NOMINAL.read_text()
     write_bag(tmp_path / 'done.mcap', True, text)
     write_bag(tmp_path / 'killed.mcap', False, text)
@@ -148,7 +149,7 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
 
     from rosbags.highlevel import AnyReader
 
-    from swarmlift_bags.bag import recover
+    from swarmlift_bags.recovery import recover
     run_dir = tmp_path / 'run'
     # the test ends the mission itself; paced, so that what the recorders see in a wall
     # second is the same on any machine (uncapped, a CI machine flew 4 s of sim time while

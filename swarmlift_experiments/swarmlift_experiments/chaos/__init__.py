@@ -19,7 +19,7 @@ After each run it checks:
 - nothing left: no process of the run (this process is their subreaper, so orphans stay
   visible), and no process in the run's network or mount namespace; with the mount namespace
   goes its ``/dev/shm``, and this process's own ``/dev/shm`` gained nothing;
-- bags: every bag is finished, or recoverable (``swarmlift_bags.bag.recover``) and then
+- bags: every bag is finished, or recoverable (``swarmlift_bags.recovery.recover``) and then
   summarizable (``swarmlift_bags.summary``), and so is every finished one;
 - the record: for every agent, the sim's lost and recovered events (``events.jsonl``) hold
   the ones the faults done call for, in order. Anything else must be a stall: a lost event

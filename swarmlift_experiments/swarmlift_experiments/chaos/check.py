@@ -118,7 +118,8 @@ def _check_leftovers(run: Run, shm_before: set[str]) -> None:
         run.violations.append(f'/dev/shm gained {sorted(gained)}')
 
 def _check_bags(run: Run) -> None:
-    from swarmlift_bags.bag import is_finished, recover
+    from swarmlift_bags.bag import is_finished
+    from swarmlift_bags.recovery import recover
     from swarmlift_bags.summary import bag_summary
     for bag in run.folder.bags():
         target = bag
