@@ -22,6 +22,7 @@ import subprocess
 import sys
 import time
 
+from swarmlift_sandbox import hosts
 from swarmlift_sandbox.runfolder import RunFolder, latest
 
 REPLY_TIMEOUT = 10.0  # wall s; the launcher looks at requests ten times a second
@@ -102,7 +103,6 @@ def main(argv=None) -> int:
 
 def set_link(prog: str, run: RunFolder, env: dict, name: str, args) -> int:
     """Take agent link ``name`` down or up on a mission flown with --hosts."""
-    from swarmlift_sandbox import hosts
     if not env.get('hosts'):
         print(f'{prog}: error: the mission in {run.path} does not fly on hosts of their own '
               '(run_mission --hosts): its agents have no link to cut', file=sys.stderr)

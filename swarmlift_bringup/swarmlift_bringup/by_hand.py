@@ -31,6 +31,7 @@ import yaml
 
 from sim_node.settings import Mode
 from swarmlift.files import InputError, read_yaml
+from swarmlift.metrics import Summary
 from swarmlift.scenario import ScenarioError
 from swarmlift.scenario_checks import check_duration
 from swarmlift_bringup.node_params import agent_params, rate_problems, sim_params, speed_problem
@@ -150,7 +151,7 @@ def sim(argv: list[str] | None = None) -> int:
           f'{args.mode or Mode.LOCKSTEP.value}; domain {os.environ["ROS_DOMAIN_ID"]}'
           f'; {"sealed with " + key if key else "unsealed"}; run folder {run.path}',
           flush=True)
-    from sim_node import sim_ros
+    from sim_node import sim_ros  # the node's imports (numba) only once the checks passed
     try:
         code = sim_ros.run(args=['sim_node', '--ros-args', '--params-file',
                                  str(run.sim_params), *ros[1:]])
@@ -165,7 +166,6 @@ def sim(argv: list[str] | None = None) -> int:
 
 def _print_summary(name: str, run: RunFolder) -> None:
     """Print the summary the sim wrote to the run folder."""
-    from swarmlift.metrics import Summary
     data = json.loads(run.summary.read_text())
     print(f'--- run summary: {name} (sim_node; agents started by hand) ---')
     for line in Summary(**data['summary']).lines():
@@ -213,7 +213,7 @@ def agent(argv: list[str] | None = None) -> int:
     if problems:
         return _fail('agent_node', problems)
     isolation.ensure_isolated()
-    from agent_node import agent_ros
+    from agent_node import agent_ros  # the node's imports only once the checks passed
     with tempfile.TemporaryDirectory(prefix=f'agent_{args.k}-') as tmp:
         if params is None:
             params = pathlib.Path(tmp) / 'params.yaml'

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import contextlib
+import json
 
 from swarmlift import files
 from swarmlift.exitcodes import ExitCode
+from swarmlift.metrics import Summary
+from swarmlift_bags.bag import is_finished
+from swarmlift_bags.recovery import recover
 from swarmlift_bringup.processes import DISCOVERY_SERVER, RECORDER, RECORDER_STOP, describe_exit
 
 
@@ -53,14 +57,12 @@ class EndingMixin:
             self.say(f'the sim ended without writing {run.summary}; see {run.log("sim")}')
             return int(ExitCode.SIM_DIED)
         print(f'--- run summary: {self.sc.name} (distributed, {self.n} agent processes) ---')
-        from swarmlift.metrics import Summary
         for line in Summary(**data['summary']).lines():
             print(line)
         print(f'run folder: {run.path}')
         return int(ExitCode.OK if bags_ok else ExitCode.BAG_RECOVERED)
 
     def _summary(self) -> dict | None:
-        import json
         try:
             return json.loads(self.run_folder.summary.read_text())
         except (OSError, ValueError):
@@ -71,8 +73,6 @@ class EndingMixin:
 
         True when every bag was finished by its recorder.
         """
-        from swarmlift_bags.bag import is_finished
-        from swarmlift_bags.recovery import recover
         all_finished = True
         for bag in self.run_folder.bags():
             if is_finished(bag):

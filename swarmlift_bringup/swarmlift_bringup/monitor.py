@@ -4,8 +4,16 @@ from __future__ import annotations
 
 import math
 
-from swarmlift_ros import convert, diagnostics
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+
+from payload_msgs.msg import SimEvent
+from swarmlift_ros import convert, diagnostics, qos
 from swarmlift_ros.process import interruptible
+from swarmlift_ros.waitset import Waker
 
 # messages the monitor handles at most per loop beyond the first (Monitor.spin)
 MONITOR_DRAIN = 200
@@ -19,15 +27,6 @@ class Monitor:
     """
 
     def __init__(self, say, with_clock: bool) -> None:
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
-
-        from payload_msgs.msg import SimEvent
-        from swarmlift_ros import qos
-        from swarmlift_ros.waitset import Waker
-
         self.say = say
         self.sim_time = 0.0
         self.payload_err = math.nan
@@ -41,7 +40,6 @@ class Monitor:
         self.executor.add_node(self.node)
         self._clock_sub = None
         if with_clock:
-            from rosgraph_msgs.msg import Clock
             self._clock_sub = self.node.create_subscription(Clock, '/clock', self._on_clock,
                                                             qos.CLOCK)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
@@ -78,7 +76,6 @@ class Monitor:
 
     def close(self) -> None:
         """Stop waking the node and destroy it."""
-        import rclpy
         self._waker.remove(self._wake)
         self.node.destroy_node()
         rclpy.try_shutdown()
