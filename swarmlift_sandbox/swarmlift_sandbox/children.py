@@ -123,7 +123,9 @@ class ChildProcesses:
         full_env = dict(os.environ)
         if env:
             full_env.update(env)
-        guarded = [sys.executable, '-m', 'swarmlift_sandbox.guard', repr(float(deadline)),
+        # -S: the guard needs the standard library and this package (on PYTHONPATH) only, and
+        # the venv's site hooks cost it most of its start (there are ten guards a mission)
+        guarded = [sys.executable, '-S', '-m', 'swarmlift_sandbox.guard', repr(float(deadline)),
                    '--', *argv]
         popen = subprocess.Popen(guarded, env=full_env, stdout=stdout, stderr=stderr,
                                  stdin=subprocess.DEVNULL, start_new_session=True,
