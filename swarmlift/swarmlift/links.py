@@ -114,7 +114,11 @@ class Links:
         self.state_delay, self.command_delay = params.delays(period)
         self.rng = np.random.default_rng([params.seed, 2])
         self.history: collections.deque = collections.deque(maxlen=self.state_delay + 1)
-        self.queues = [collections.deque() for _ in range(n)]
+        # the commands in flight: slot j % (delay + 1) holds those due at tick j, and who sent
+        # them (the delay is the same for every command, so one is due per agent and tick)
+        slots = self.command_delay + 1
+        self.in_flight = np.zeros((slots, n, 3))
+        self.arriving = np.zeros((slots, n), dtype=bool)
         self.held = np.array(hover, dtype=float)   # (n, 3) what each vehicle applies
 
     def deliver(self, out: Outgoing) -> tuple[Outgoing, np.ndarray]:
@@ -124,12 +128,16 @@ class Links:
         return self.history[0], got
 
     def commands(self, tick: int, u: np.ndarray, sent: np.ndarray) -> np.ndarray:
-        """Return the command each vehicle applies over ``tick``; ``sent``: who sent u[k]."""
+        """Return the command each vehicle applies over ``tick``; ``sent``: who sent u[k].
+
+        Called once a tick, ticks in order.
+        """
         kept = self.rng.random(self.n) >= self.p.command_loss
-        due = tick + self.command_delay
-        for k in np.flatnonzero(sent & kept):
-            self.queues[k].append((due, u[k].copy()))
-        for k, queue in enumerate(self.queues):
-            while queue and queue[0][0] <= tick:
-                self.held[k] = queue.popleft()[1]
+        slots = len(self.arriving)
+        later = (tick + self.command_delay) % slots
+        self.arriving[later] = sent & kept
+        self.in_flight[later] = u
+        now = tick % slots
+        self.held[self.arriving[now]] = self.in_flight[now][self.arriving[now]]
+        self.arriving[now] = False
         return self.held
