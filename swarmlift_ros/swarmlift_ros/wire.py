@@ -305,17 +305,22 @@ class FastCodec:
         self._ob = [tuple(o) for o in np.asarray(obstacles, dtype=float).reshape(-1, 3).tolist()]
 
     def states(self, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
-               neighbours: list[list[int]], obstacles: list[list[int]]):
-        """Yield the bytes of one tick's states, agent 1 first.
+               neighbours: list[list[int]], obstacles: list[list[int]],
+               to: np.ndarray | None = None):
+        """Yield the bytes of one tick's states, agent 1 first (None where ``to[k]`` is false).
 
-        A generator: the first goes out before the others are made. ``neighbours[k]``,
-        ``obstacles[k]``: index lists (swarmlift.sensing.Sensed).
+        A generator: the first goes out before the others are made, and a state no link
+        carries is never made. ``neighbours[k]``, ``obstacles[k]``: index lists
+        (swarmlift.sensing.Sensed).
         """
         stamp = convert.to_time(t)
         sec, nsec, tick, run = stamp.sec, stamp.nanosec, int(tick), self.run
         r, v = r_a.tolist(), v_a.tolist()
         ob = self._ob
         for k in range(self.n):
+            if to is not None and not to[k]:
+                yield None
+                continue
             yield encode_state(sec, nsec, FRAME, tick, k + 1, r[k], v[k],
                                [(j + 1, r[j], v[j]) for j in neighbours[k]],
                                [ob[i] for i in obstacles[k]], run)
@@ -341,10 +346,10 @@ class TypedCodec(FastCodec):
         self._msgs = convert.AgentStates(n, obstacles, run)
         self._cmd = AgentCommand()
 
-    def states(self, tick, t, r_a, v_a, neighbours, obstacles):
+    def states(self, tick, t, r_a, v_a, neighbours, obstacles, to=None):
         """Yield the bytes of one tick's states through rclpy's serialization."""
-        for msg in self._msgs.fill(tick, t, r_a, v_a, neighbours, obstacles):
-            yield serialize_message(msg)
+        for k, msg in enumerate(self._msgs.fill(tick, t, r_a, v_a, neighbours, obstacles)):
+            yield None if to is not None and not to[k] else serialize_message(msg)
 
     def command(self, agent_id, tick, sec, nanosec, u, centre, run) -> bytes:
         """Return the bytes of an agent's command through rclpy's serialization."""

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers.stats import assert_white_noise, binomial_bounds
 
 from conftest import ROOT
 from swarmlift import inprocess
@@ -13,12 +14,6 @@ from swarmlift.scenario import ScenarioError, read_raw, with_changes
 from swarmlift.world import World
 
 NOMINAL = read_raw(ROOT / 'swarmlift' / 'scenarios' / 'nominal.yaml')
-
-
-def _binomial_bounds(p, trials, z=4.0):
-    """The z-sigma interval of the number of events of probability p in ``trials``."""
-    mean, sd = p * trials, math.sqrt(trials * p * (1 - p))
-    return mean - z * sd, mean + z * sd
 
 
 def test_without_estimates_or_links_the_agents_get_the_truth_at_once():
@@ -34,10 +29,8 @@ def test_white_noise_has_the_configured_mean_and_deviation():
     draws = [est.estimate(r, v) for _ in range(40)]
     er = np.array([d[0] for d in draws])
     ev = np.array([d[1] for d in draws]) - 1.0
-    for e, sigma in ((er, 0.3), (ev, 0.05)):
-        count = e.size   # 60000 samples
-        assert abs(e.mean()) < 4 * sigma / math.sqrt(count)
-        assert abs(e.std() / sigma - 1) < 4 / math.sqrt(2 * count)   # the sd's own spread
+    for e, sigma in ((er, 0.3), (ev, 0.05)):   # 60000 samples each
+        assert_white_noise(e, sigma)
 
 
 def test_the_bias_walks_at_the_configured_rate():
@@ -47,8 +40,7 @@ def test_the_bias_walks_at_the_configured_rate():
     for _ in range(ticks):
         er, _ = est.estimate(r, r)
     # a random walk: after 4 s its spread is walk * sqrt(4 s), the same for every agent
-    want = walk * math.sqrt(ticks * period)
-    assert abs(er.std() / want - 1) < 4 / math.sqrt(2 * er.size)
+    assert_white_noise(er, walk * math.sqrt(ticks * period))
     assert np.array_equal(er, est.bias_r)   # no white noise configured: the bias alone
 
 
@@ -63,7 +55,7 @@ def test_states_arrive_the_configured_ticks_late_and_drop_at_the_configured_rate
         assert out.tick == max(0, w.tick - 3)   # composed 3 ticks (30 ms) ago
         dropped += int((~got).sum())
         w.step(u, got)
-    lo, hi = _binomial_bounds(0.05, ticks * w.n)
+    lo, hi = binomial_bounds(0.05, ticks * w.n)
     assert lo < dropped < hi, (dropped, lo, hi)
 
 
@@ -93,7 +85,7 @@ def test_command_loss_drops_at_the_configured_rate():
     for tick in range(1, ticks + 1):
         held = links.commands(tick, np.full((n, 3), float(tick)), np.ones(n, bool))
         arrived += int((held[:, 0] == tick).sum())
-    lo, hi = _binomial_bounds(1 - p, ticks * n)
+    lo, hi = binomial_bounds(1 - p, ticks * n)
     assert lo < arrived < hi, (arrived, lo, hi)
 
 

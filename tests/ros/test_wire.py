@@ -222,3 +222,21 @@ def test_payload_state_bytes_are_convert_payload_state_serialized(n, elements):
             fmt = wire._PAYLOADS[len(convert.FRAME), n, n * elements,
                                  0 if vehicles is None else n].format
             assert same_but_padding(ours, serialize_message(msg), fmt)
+
+
+@pytest.mark.parametrize('codec', [wire.FastCodec, wire.TypedCodec])
+def test_a_state_no_link_carries_is_never_made(codec, monkeypatch):
+    """The states the link drops come out as None, and the fast codec encodes only the rest."""
+    n = 4
+    c = codec(n, np.zeros((1, 3)), run=1)
+    r_a = np.arange(3.0 * n).reshape(n, 3)
+    to = np.array([True, False, True, False])
+    full = list(c.states(3, 0.03, r_a, r_a, [[]] * n, [[]] * n))
+    encoded = []
+    if codec is wire.FastCodec:
+        real = wire.encode_state
+        monkeypatch.setattr(wire, 'encode_state', lambda *a: encoded.append(a[4]) or real(*a))
+    part = list(c.states(3, 0.03, r_a, r_a, [[]] * n, [[]] * n, to))
+    assert part == [full[0], None, full[2], None]
+    if codec is wire.FastCodec:
+        assert encoded == [1, 3]   # agent ids: agents 2 and 4 were never encoded

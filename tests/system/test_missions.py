@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers.stats import assert_white_noise, binomial_bounds
 
 from conftest import CASE1_BAG_S, finish, launch
 from swarmlift import inprocess, scenario
@@ -405,8 +406,8 @@ def test_a_multirotor_run_with_noise_latency_and_loss_is_the_in_process_run(proc
     ticks = sc.ticks_in(seconds) + 1
     slots = 7 * ticks
     received = sum(len(s) for s in states.values())
-    mean, sd = 0.05 * slots, math.sqrt(slots * 0.05 * 0.95)
-    assert abs((slots - received) - mean) < 4 * sd, (slots - received, mean, sd)
+    lo, hi = binomial_bounds(0.05, slots)
+    assert lo < slots - received < hi, (slots - received, lo, hi)
     errors = []
     for k, by_tick in states.items():
         for tick, m in by_tick.items():
@@ -415,9 +416,7 @@ def test_a_multirotor_run_with_noise_latency_and_loss_is_the_in_process_run(proc
             truth = got['r_a'][stamp, k - 1]
             errors.append([m.position.x - truth[0], m.position.y - truth[1],
                            m.position.z - truth[2]])
-    errors = np.array(errors)
-    assert abs(errors.mean()) < 4 * 0.05 / math.sqrt(errors.size)
-    assert abs(errors.std() / 0.05 - 1) < 4 / math.sqrt(2 * errors.size)
+    assert_white_noise(np.array(errors), 0.05)
 
 
 def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, tmp_path):
