@@ -109,7 +109,7 @@ class ExchangeMixin:
                 if now - last > NOT_RUNNING:
                     # this process did not run meanwhile (stopped, or starved on a busy
                     # machine): that time is nobody's silence, and an answer sent meanwhile
-                    # may need the middleware's repair (seen: 0.5 s after a 1.5 s stop)
+                    # may need the middleware's repair, which takes its heartbeats
                     deadline = max(deadline + now - last - WAIT_STEP,
                                    now + max(timeout, AFTER_NOT_RUNNING))
                 last = now

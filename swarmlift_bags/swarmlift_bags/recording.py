@@ -25,8 +25,8 @@ RECORDER_EXIT_DEADLINE = 15.0
 
 
 # wall s at most of taking what is still queued after SIGINT/SIGTERM: a recorder kept behind
-# by a busy machine holds up to recorder_lead of every topic (n = 30, zstd, two CPU hogs: more
-# than the 2 s this once was, and the last messages were lost)
+# by a busy machine holds up to recorder_lead of every topic, which a large swarm with zstd
+# takes seconds to write
 DRAIN_MAX = 10.0
 
 

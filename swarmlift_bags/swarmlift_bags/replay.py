@@ -80,9 +80,8 @@ def wait_for_subscribers(node, pubs: dict, n: int, timeout: float) -> list[str]:
         rclpy.spin_once(node, timeout_sec=0.05)
     missing = short() if n > 0 else []
     if n > 0 and not missing:
-        # the writer's side of a match comes first: a reader that has not yet matched the
-        # writer on its side drops what comes before (seen: a joined recorder lost the first
-        # of 401 states); a moment more for its side
+        # the writer's side of a match comes first, and a reader drops what comes before
+        # its own side matched: a moment more for it
         end = time.monotonic() + MATCH_SETTLE
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)

@@ -37,8 +37,8 @@ from swarmlift_sandbox.runfolder import (
 from swarmlift_viewer import viewer
 
 # wall s a Ctrl-C waits at most for a recorder that has not reached the sim yet (one restarted
-# moments before: under two CPU hogs its imports and discovery took up to 4 s), so that its bag
-# holds some of the sim and can be summarized
+# moments before, still importing and discovering on a busy machine), so that its bag holds
+# some of the sim and can be summarized
 RECORDER_CATCHUP = 10.0
 
 

@@ -83,11 +83,10 @@ def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
     From now on this process has ``seconds`` to exit, whoever its parent is (also when
     the parent that would escalate to SIGKILL is dead).
 
-    Called by every node as its shutdown begins. A node's shutdown can hang in C code (seen:
-    Fast DDS's ``set_listener`` in ``destroy_node`` waiting on a mutex held by one of its
-    threads, after the SIGTERM of a dead parent), where no Python handler ever runs again; a
-    SIGALRM whose action is the default one ends the process from the kernel, like a SIGKILL
-    (exit status -14).
+    Called by every node as its shutdown begins. A node's shutdown can hang in C code (Fast
+    DDS's ``destroy_node`` waiting on a mutex one of its threads holds), where no Python
+    handler runs again; a SIGALRM whose action is the default one ends the process from the
+    kernel, like a SIGKILL (exit status -14).
     """
     signal.signal(signal.SIGALRM, signal.SIG_DFL)
     signal.setitimer(signal.ITIMER_REAL, seconds)
@@ -220,8 +219,7 @@ def interruptible(call: Callable[[], T]) -> T:
     ``call()``; an exception it raises after a SIGINT or SIGTERM came is the
     KeyboardInterrupt it stands for. A KeyboardInterrupt raised while pybind11 converts a
     message in rclpy's ``take_message`` comes out as ``RuntimeError: Unable to convert call
-    argument '0' to Python object`` (seen: a launcher Ctrl-C'd in the chaos test exited 1 with
-    that traceback, not 130).
+    argument '0' to Python object``, which would end a Ctrl-C'd process with 1, not 130.
     """
     try:
         return call()

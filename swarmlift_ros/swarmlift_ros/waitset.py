@@ -128,8 +128,7 @@ class TickWait:
                 break   # the Waker alone woke it early: wait on
         if ws.is_ready('guard_condition', 0):
             # a signal: rclpy's own thread triggered the guard and shuts the context down
-            # next; what follows (a node's teardown) must not run beside it (a clean-clone
-            # run woke here with the context still up, on a slow machine)
+            # next, maybe not yet; a node's teardown must not run beside that shutdown
             settle_after_signal(self._context)
         if not self._context.ok():
             raise ExternalShutdownException()

@@ -3,8 +3,8 @@
     python -m swarmlift_sandbox.guard SECONDS -- CMD [ARGS...]
 
 swarmlift_sandbox.children starts every process of a run through a guard: a small process of the
-standard library alone, so it cannot hang the way a node can (seen: a node stuck in Fast DDS
-C code, where no Python handler of its own ever runs again). The guard runs CMD as its child,
+standard library alone, so it cannot hang the way a node can (in Fast DDS's C code, where no
+Python handler of the node runs again). The guard runs CMD as its child,
 in a session and process group of CMD's own, with PR_SET_PDEATHSIG = SIGKILL: if the guard
 dies, the kernel ends CMD. Signals for CMD go to CMD's group (children, scripts/kill_agent); the
 guard forwards what is sent to it (SIGINT, SIGTERM, SIGHUP), and SIGTERM when its own parent

@@ -21,17 +21,16 @@ Fast DDS runs on loopback UDP only: every process gets a Fast DDS profile
 (``FASTRTPS_DEFAULT_PROFILES_FILE``, unless the user set one; ``fastdds_profile``) whose one
 transport is UDPv4 bound to 127.0.0.1, and ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``,
 so that rmw_fastrtps leaves the transports to that profile. (Its LOCALHOST range, kept for a
-user's own profile, adds Fast DDS's shared memory, which moved the data before. A shared-memory
-port outlives a SIGKILLed process and is taken over by the next process that starts, and a
-SIGSTOPed listener makes the other processes' watchdogs regenerate it; chaos runs had restarted
-recorders that received nothing of the sim and agents silent with no fault of ours. UDP leaves
-nothing behind: a dead process's sockets go with it. On loopback it carries the lock-step
-ping-pong as fast, measured by ``scripts/bench_lockstep``'s floor.)
+user's own profile, adds Fast DDS's shared memory. A shared-memory port outlives a SIGKILLed
+process and is taken over by the next process that starts, and a SIGSTOPed listener makes the
+other processes' watchdogs regenerate it: a restarted process can then receive nothing. UDP
+leaves nothing behind, a dead process's sockets go with it, and on loopback it carries the
+lock-step ping-pong as fast: ``scripts/bench_lockstep``'s floor; docs/architecture.md.)
 
 Discovery is by unicast to the loopback ports of participant ids 0 to MAX_PARTICIPANTS - 1 of
 the domain. Fast DDS's own initial peers range stops at participant id 31: a participant with a
 higher id (the 33rd process of a mission) is never found by the ones it does not contact
-first, and waits for ever (measured: n = 40 and 60 missions, agents 33 on never joined).
+first, and waits for ever (a mission of more than 32 agents: tests/system/test_missions.py).
 
 This module does not import rclpy.
 """
