@@ -16,7 +16,7 @@ import time
 
 import pytest
 
-from swarmlift_sandbox import isolation, rosnet
+from swarmlift_sandbox import isolation
 from swarmlift_sandbox.children import descendants  # noqa: F401 (tests import it from here)
 from swarmlift_sandbox.children import reap as _reap
 from swarmlift_sandbox.prctl import become_subreaper
@@ -27,8 +27,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 def pytest_configure(config):
     # a network a developer has up (scripts/rosnet) is not the suite's: scripts the tests start
     # outside the suite's namespace look for one in a folder of the suite's own
-    if not isolation.is_isolated() or rosnet.HOME_ENV not in os.environ:
-        os.environ[rosnet.HOME_ENV] = tempfile.mkdtemp(prefix='swarmlift-test-rosnet-')
+    if not isolation.is_isolated() or isolation.NETWORK_HOME not in os.environ:
+        os.environ[isolation.NETWORK_HOME] = tempfile.mkdtemp(prefix='swarmlift-test-rosnet-')
     if not isolation.is_isolated():
         # Give the real stdout/stderr back before the exec, else the output is lost.
         capman = config.pluginmanager.getplugin('capturemanager')

@@ -35,7 +35,6 @@ from swarmlift_sandbox.isolation import HOST_MARK
 from swarmlift_sandbox.prctl import die_with_parent
 
 SUBNET = ipaddress.ip_network('198.18.0.0/24')     # inside 198.18.0.0/15, and only there
-ALLOWED = ipaddress.ip_network('198.18.0.0/15')
 BRIDGE = 'swl0'
 SIM_HOST = 'sim'
 MAX_AGENTS = 200
@@ -270,28 +269,6 @@ def _wait_for_netns(holder: subprocess.Popen, timeout: float = 5.0) -> None:
 def _cmdline(pid: int) -> list[str]:
     with open(f'/proc/{pid}/cmdline', 'rb') as f:
         return [a.decode() for a in f.read().split(b'\0') if a]
-
-
-def on_own_host() -> bool:
-    """Return whether this process runs on an emulated host of ours.
-
-    True when this process runs on an emulated host of ours: not in the network namespace
-    the run was started from, every IPv4 address outside loopback in 198.18.0.0/15, no default
-    route, and this host's address among them.
-    """
-    addr = os.environ.get(HOST_MARK, '')
-    outer = os.environ.get(isolation.OUTER, '')   # where the run was started from
-    try:
-        if not outer or os.readlink('/proc/self/ns/net') == outer:
-            return False
-        links = json.loads(_ip('-j', '-4', 'addr', 'show'))
-        routes = json.loads(_ip('-j', 'route', 'show', 'default'))
-    except (OSError, HostsError, ValueError):
-        return False
-    found = [a['local'] for i in links if i.get('ifname') != 'lo'
-             for a in i.get('addr_info', [])]
-    return not routes and addr in found and \
-        all(ipaddress.ip_address(a) in ALLOWED for a in found)
 
 
 def per_tick(samples: list[dict], t0: float, t1: float, period: float) -> dict[int, dict]:

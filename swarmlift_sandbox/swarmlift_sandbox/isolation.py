@@ -38,7 +38,10 @@ This module does not import rclpy.
 from __future__ import annotations
 
 import hashlib
+import ipaddress
+import json
 import os
+import pathlib
 import shutil
 import signal
 import socket
@@ -55,6 +58,10 @@ MARK = 'SWARMLIFT_ISOLATION'        # 'netns' inside a namespace, 'network' when
 OPT_OUT = 'SWARMLIFT_NETWORK'       # '1': the user asks for real networking
 HOST_MARK = 'SWARMLIFT_HOST'        # the emulated host's address (swarmlift_sandbox.hosts)
 JOINED = 'SWARMLIFT_JOINED'         # set while joining a running mission's namespaces
+# the folder of the shared network's record (scripts/rosnet, swarmlift_sandbox.rosnet)
+NETWORK_HOME = 'SWARMLIFT_ROSNET'
+# the only addresses an emulated host may have (198.18.0.0/15, benchmarking: never routed)
+ALLOWED = ipaddress.ip_network('198.18.0.0/15')
 
 
 PROFILES = 'FASTRTPS_DEFAULT_PROFILES_FILE'   # what Fast DDS 2.14 reads
@@ -140,6 +147,33 @@ def in_private_netns() -> bool:
     return interfaces() == ['lo']
 
 
+def _ip_json(*args: str) -> str:
+    return subprocess.run(['ip', '-j', *args], capture_output=True, text=True,
+                          check=True).stdout
+
+
+def on_own_host() -> bool:
+    """Return whether this process runs on an emulated host of ours.
+
+    True when this process runs on an emulated host of ours: not in the network namespace
+    the run was started from, every IPv4 address outside loopback in 198.18.0.0/15, no default
+    route, and this host's address among them.
+    """
+    addr = os.environ.get(HOST_MARK, '')
+    outer = os.environ.get(OUTER, '')   # where the run was started from
+    try:
+        if not outer or os.readlink('/proc/self/ns/net') == outer:
+            return False
+        links = json.loads(_ip_json('-4', 'addr', 'show'))
+        routes = json.loads(_ip_json('route', 'show', 'default'))
+    except (OSError, subprocess.CalledProcessError, ValueError):
+        return False
+    found = [a['local'] for i in links if i.get('ifname') != 'lo'
+             for a in i.get('addr_info', [])]
+    return not routes and addr in found and \
+        all(ipaddress.ip_address(a) in ALLOWED for a in found)
+
+
 def opted_out() -> bool:
     """Return whether the user opted out of isolation (SWARMLIFT_NETWORK=1)."""
     return os.environ.get(OPT_OUT, '') == '1'
@@ -155,8 +189,7 @@ def is_isolated() -> bool:
     if mark == 'network':
         return True
     if mark == 'host':
-        from swarmlift_sandbox import hosts
-        return hosts.on_own_host() and 'ROS_DOMAIN_ID' in os.environ and \
+        return on_own_host() and 'ROS_DOMAIN_ID' in os.environ and \
             os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') in ('SUBNET', 'LOCALHOST')
     return mark == 'netns' and in_private_netns() and \
         os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') in (OWN_RANGE, USER_RANGE) and \
@@ -209,12 +242,34 @@ def ensure_isolated(argv: Sequence[str] | None = None, shared: bool = True) -> N
               file=sys.stderr)
         return
     argv = list(argv if argv is not None else sys.orig_argv)
-    if shared:
-        from swarmlift_sandbox import rosnet
-        net = rosnet.current()
-        if net is not None:
-            net.join(argv)
+    record = network_record() if shared else None
+    if record is not None:
+        exec_joined(int(record['pid']), record['ros'], argv)
     exec_isolated(argv)
+
+
+def network_home() -> pathlib.Path:
+    """Return the folder of the shared network's record ($SWARMLIFT_ROSNET or /tmp)."""
+    return pathlib.Path(os.environ.get(NETWORK_HOME) or f'/tmp/swarmlift-rosnet-{os.getuid()}')
+
+
+def network_record_path() -> pathlib.Path:
+    """Return the path of the shared network's record (written by its holder)."""
+    return network_home() / 'rosnet.json'
+
+
+def network_record() -> dict | None:
+    """Return the record of the shared network that is up (its holder still holds it), or None.
+
+    The record: the holder's ``pid``, its ``namespaces``, the ``ros`` environment of every
+    process in it and when it was ``started``, as ``swarmlift_sandbox.rosnet`` writes it.
+    """
+    try:
+        data = json.loads(network_record_path().read_text())
+        alive = namespaces(int(data['pid']))['net'] == data['namespaces']['net']
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return data if alive else None
 
 
 def exec_isolated(argv: Sequence[str], domain_id: int | None = None,
@@ -302,8 +357,7 @@ def _inner(argv: list[str]) -> NoReturn:
         subprocess.run(['mount', '-t', 'tmpfs', '-o', 'mode=1777', 'swarmlift-shm', '/dev/shm'],
                        check=True)
     if os.environ.get(HOST_MARK):   # joined a mission on the hosts layout
-        from swarmlift_sandbox import hosts
-        if not hosts.on_own_host():
+        if not on_own_host():
             raise IsolationError('not on an emulated host of the hosts layout: interfaces '
                                  f'{interfaces()}')
         os.environ[MARK] = 'host'

@@ -37,9 +37,8 @@ import sys
 import time
 
 from swarmlift.files import write_atomic
-from swarmlift_sandbox import isolation
+from swarmlift_sandbox import auth, isolation
 
-HOME_ENV = 'SWARMLIFT_ROSNET'
 KEY_ENV = 'SWARMLIFT_AUTH_KEY'   # set in `shell`: the key file a user's own node seals with
 UP_TIMEOUT = 10.0     # wall s for the holder to write its record
 # wall s after SIGINT, SIGTERM and SIGKILL of the members (after SIGINT a recorder drains
@@ -49,12 +48,12 @@ STOP_WAIT = (20.0, 5.0, 5.0)
 
 def home() -> pathlib.Path:
     """Return the folder of the local network's record ($SWARMLIFT_ROSNET or /tmp)."""
-    return pathlib.Path(os.environ.get(HOME_ENV) or f'/tmp/swarmlift-rosnet-{os.getuid()}')
+    return isolation.network_home()
 
 
 def record_path() -> pathlib.Path:
     """Return the path of the record of the network that is up."""
-    return home() / 'rosnet.json'
+    return isolation.network_record_path()
 
 
 def key_path() -> pathlib.Path:
@@ -121,13 +120,12 @@ def describe(argv: list[bytes]) -> str:
 
 def current() -> Network | None:
     """Return the network that is up, or None."""
+    data = isolation.network_record()
     try:
-        data = json.loads(record_path().read_text())
-        net = Network(int(data['pid']), dict(data['namespaces']), dict(data['ros']),
-                      float(data['started']))
-    except (OSError, ValueError, KeyError, TypeError):
+        return None if data is None else Network(
+            int(data['pid']), dict(data['namespaces']), dict(data['ros']), float(data['started']))
+    except (ValueError, KeyError, TypeError):
         return None
-    return net if net.alive() else None
 
 
 # --- the commands ------------------------------------------------------------------------------
@@ -170,7 +168,6 @@ def up() -> int:
 def _hold() -> int:
     """Hold the network: make the namespace, write the record, wait for SIGTERM."""
     isolation.ensure_isolated(shared=False)
-    from swarmlift_sandbox import auth
     auth.write_secret(key_path())   # every node started in this network seals with it
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM, signal.SIGINT, signal.SIGHUP})
     record = {'pid': os.getpid(), 'namespaces': isolation.namespaces(),

@@ -10,7 +10,7 @@ import os
 import subprocess
 import sys
 
-from swarmlift_sandbox import hosts
+from swarmlift_sandbox import hosts, isolation
 
 
 def ip_json(prefix, *args):
@@ -26,9 +26,9 @@ def view(prefix):
               if r.get('type', 'unicast') in ('unicast', 'multicast')]
     shm = subprocess.run([*prefix, 'stat', '-c', '%d:%i', '/dev/shm'], capture_output=True,
                          text=True, check=True).stdout.strip()
-    own = subprocess.run([*prefix, sys.executable, '-c', 'from swarmlift_sandbox import hosts; '
-                          'print(hosts.on_own_host())'], capture_output=True, text=True,
-                         check=True).stdout.strip() == 'True'
+    probe = 'from swarmlift_sandbox import isolation; print(isolation.on_own_host())'
+    own = subprocess.run([*prefix, sys.executable, '-c', probe], capture_output=True,
+                         text=True, check=True).stdout.strip() == 'True'
     return {'addrs': addrs, 'routes': routes, 'shm': shm, 'on_own_host': own}
 
 
@@ -38,7 +38,7 @@ def main():
     try:
         out = {'sim': view([]) | {'netns': os.readlink('/proc/self/ns/net')}}
         os.environ[hosts.HOST_MARK] = hosts.address(hosts.SIM_HOST)
-        out['sim']['on_own_host'] = hosts.on_own_host()
+        out['sim']['on_own_host'] = isolation.on_own_host()
         for k, host in layout.agents.items():
             os.environ[hosts.HOST_MARK] = host.addr
             out[str(k)] = view(host.prefix()) | {'netns': os.readlink(f'/proc/{host.pid}/ns/net')}

@@ -33,7 +33,7 @@ class Terminals:
         self.tmp = tmp
         self.env = {k: v for k, v in os.environ.items()
                     if k not in (isolation.MARK, isolation.JOINED)}
-        self.env[rosnet.HOME_ENV] = str(tmp / 'rosnet')
+        self.env[isolation.NETWORK_HOME] = str(tmp / 'rosnet')
         self.env['SWARMLIFT_RUNS'] = str(tmp / 'runs')
         self.started: dict[str, subprocess.Popen] = {}
 
