@@ -28,6 +28,7 @@ Pure apart from rclpy's serialization (no node, no executor). The layout (the ma
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import hmac
 import os
@@ -133,7 +134,6 @@ def sealer_from(path: str) -> Sealer | None:
 
 def main(argv: list[str] | None = None) -> int:
     """Make a key file for authenticated traffic: ``python -m swarmlift_sandbox.auth new FILE``."""
-    import argparse
     ap = argparse.ArgumentParser(prog='python -m swarmlift_sandbox.auth',
                                  description='make a key file for authenticated traffic')
     sub = ap.add_subparsers(dest='cmd', required=True)

@@ -22,12 +22,15 @@ This module does not import rclpy.
 
 from __future__ import annotations
 
+import glob
 import ipaddress
 import json
 import os
 import signal
 import subprocess
+import sys
 import tempfile
+import time
 from dataclasses import dataclass
 
 from swarmlift_sandbox import isolation
@@ -113,8 +116,6 @@ def discovery_server_argv() -> tuple[list[str], dict[str, str]]:
 
     The Fast DDS wheel ships the binary in the venv's bin/, its libraries beside the wheels'.
     """
-    import glob
-    import sys
     prefix = os.path.dirname(os.path.dirname(sys.executable))
     binary = os.path.join(prefix, 'bin', 'fast-discovery-server')
     libs = [os.path.join(prefix, 'lib')] + sorted(glob.glob(os.path.join(
@@ -250,7 +251,6 @@ def plug_in(addr: str, link_name: str) -> Host:
 
 def _wait_for_netns(holder: subprocess.Popen, timeout: float = 5.0) -> None:
     """Until the holder runs in a network namespace other than ours (unshare has run)."""
-    import time
     ours = os.readlink('/proc/self/ns/net')
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -328,5 +328,4 @@ def _run_on_a_new_host(argv: list[str]) -> int:
 
 
 if __name__ == '__main__':
-    import sys
     sys.exit(_run_on_a_new_host(sys.argv[1:]))
