@@ -69,6 +69,15 @@ class TrajectoryLog:
         return out
 
 
+def mission_info(sc) -> dict:
+    """Return what a figure of a run of scenario ``sc`` names: goal, angles, obstacles, title.
+
+    The same keys as ``load`` reads back from a file ``save`` wrote.
+    """
+    return {'goal': sc.mission.goal, 'azimuth': sc.mission.azimuth,
+            'elevation': sc.mission.elevation, 'obstacles': sc.obstacles, 'title': sc.name}
+
+
 def save(path: str | pathlib.Path, traj: dict, sc) -> None:
     """Write a trajectory and its mission as ``.npz``.
 

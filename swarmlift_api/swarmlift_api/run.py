@@ -82,16 +82,11 @@ class Run:
         return pathlib.Path(path)
 
 
-def _mission(sc: Scenario) -> dict:
-    return {'goal': sc.mission.goal, 'azimuth': sc.mission.azimuth,
-            'elevation': sc.mission.elevation, 'obstacles': sc.obstacles, 'title': sc.name}
-
-
 def simulate(scenario: Scenario | str | pathlib.Path, duration: float | None = None) -> Run:
     """Fly a scenario (an object, a shipped name or a file) in-process, without ROS."""
     sc = scenario if isinstance(scenario, Scenario) else load(scenario)
     res = inprocess.run(sc, duration)
-    return Run(sc, res.summary, res.traj, _mission(sc))
+    return Run(sc, res.summary, res.traj, trajectory.mission_info(sc))
 
 
 def read(path: str | pathlib.Path, scenario: Scenario | str | None = None) -> Run:
@@ -111,4 +106,4 @@ def read(path: str | pathlib.Path, scenario: Scenario | str | None = None) -> Ru
     sc = info['scenario']
     summary = metrics.summarize_run(sc, traj, commands_rejected=info['rejected'],
                                     real_time_factor=info['rtf'])
-    return Run(sc, summary, traj, _mission(sc))
+    return Run(sc, summary, traj, trajectory.mission_info(sc))

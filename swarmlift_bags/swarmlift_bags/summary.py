@@ -140,10 +140,8 @@ def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, 
     if not ticks:
         raise ValueError(f'{path}: no payload and agent states of the same tick')
     traj = _trajectory(sc, got, ticks)
-    info = {'goal': sc.mission.goal, 'azimuth': sc.mission.azimuth,
-            'elevation': sc.mission.elevation, 'obstacles': sc.obstacles,
-            'title': sc.name, 'rejected': got.rejected, 'rtf': got.rtf, 'scenario': sc,
-            'events': got.events}
+    info = trajectory.mission_info(sc) | {'rejected': got.rejected, 'rtf': got.rtf,
+                                          'scenario': sc, 'events': got.events}
     return traj, info
 
 
