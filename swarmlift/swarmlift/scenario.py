@@ -147,17 +147,18 @@ def _merge(base: dict, over: dict) -> dict:
 
 
 def read_raw(path: str | pathlib.Path, _seen: tuple = (),
-             bases: tuple[pathlib.Path, ...] = ()) -> dict:
+             bases: tuple[pathlib.Path, ...] = (), what: str = 'scenario') -> dict:
     """Return the merged mapping of a scenario file and the files it extends.
 
-    ``extends`` names a file relative to it, or a scenario in one of ``bases`` by name
-    (swarmlift_ros.scenarios passes the shipped ones).
+    ``extends`` names a file relative to it, or one in one of ``bases`` by name
+    (swarmlift_ros.scenarios passes the shipped scenarios). Campaign specs extend each other
+    the same way (``what`` names the kind of file in the errors).
     """
-    path = resolve(path)
+    path = resolve(path, what)
     if path in _seen:
         raise ScenarioError(str(path), [f'extends: cycle through {path.name}'])
     try:
-        loader = _UniqueKeyLoader(read_text(path, 'scenario file'))
+        loader = _UniqueKeyLoader(read_text(path, f'{what} file'))
         loader.name = str(path)
         try:
             data = loader.get_single_data()
@@ -170,12 +171,14 @@ def read_raw(path: str | pathlib.Path, _seen: tuple = (),
     if not isinstance(data, dict):
         raise ScenarioError(str(path), ['the file must hold a mapping'])
     if 'extends' in data:
-        base = read_raw(_base_of(path, str(data['extends']), bases), _seen + (path,), bases)
+        base = read_raw(_base_of(path, str(data['extends']), bases, what), _seen + (path,),
+                        bases, what)
         data = _merge(base, {k: v for k, v in data.items() if k != 'extends'})
     return data
 
 
-def _base_of(path: pathlib.Path, extends: str, bases: tuple[pathlib.Path, ...]) -> pathlib.Path:
+def _base_of(path: pathlib.Path, extends: str, bases: tuple[pathlib.Path, ...],
+             what: str = 'scenario') -> pathlib.Path:
     beside = path.parent / extends
     if beside.is_file():
         return beside
@@ -184,14 +187,14 @@ def _base_of(path: pathlib.Path, extends: str, bases: tuple[pathlib.Path, ...]) 
             if cand.is_file():
                 return cand
     where = f'beside {path.name}' + (' or among ' + ', '.join(map(str, bases)) if bases else '')
-    raise ScenarioError(str(path), [f'extends: {extends}: no such scenario {where}'])
+    raise ScenarioError(str(path), [f'extends: {extends}: no such {what} {where}'])
 
 
-def resolve(path: str | pathlib.Path) -> pathlib.Path:
+def resolve(path: str | pathlib.Path, what: str = 'scenario') -> pathlib.Path:
     """Return an existing scenario file's path, or raise ScenarioError."""
     p = pathlib.Path(path)
     if not p.exists():   # a folder or a FIFO is read_text's to refuse, with what it is
-        raise ScenarioError(str(path), ['no such scenario file'])
+        raise ScenarioError(str(path), [f'no such {what} file'])
     return p.resolve()
 
 

@@ -257,6 +257,34 @@ def test_a_bad_spec_names_every_problem_and_starts_nothing(tmp_path):
     assert not out.exists()
 
 
+def test_a_spec_extends_another_and_overrides_what_it_names(tmp_path):
+    """A spec extends one beside it or a shipped one by name: mappings merge, the rest is
+    replaced; a spec it cannot find, or a cycle, is named."""
+    (tmp_path / 'parent.yaml').write_text(yaml.safe_dump({
+        'name': 'parent', 'base': str(NOMINAL), 'seed': 3, 'cases': 10,
+        'vary': {'mission.azimuth_deg': {'uniform': [-70.0, -50.0]}},
+        'success': {'final_position_error': 1.0, 'never_flipped': True}}))
+    child = tmp_path / 'child.yaml'
+    child.write_text(yaml.safe_dump({'extends': 'parent.yaml', 'name': 'child',
+                                     'base': 'case3_failure',
+                                     'success': {'final_position_error': 2.0}}))
+    spec = campaign.load_spec(child)
+    assert (spec.name, spec.seed, spec.cases) == ('child', 3, 10)
+    assert spec.base.name == 'case3_failure.yaml'
+    assert spec.success == {'final_position_error': 2.0, 'never_flipped': True}
+    assert 'extends' not in spec.raw   # a results folder's spec.yaml stands alone
+    shipped = tmp_path / 'shipped.yaml'
+    shipped.write_text('extends: envelope_latency\nname: x\nbase: nominal\n')
+    assert campaign.load_spec(shipped).grids == [
+        ('links.state_latency', [0.0, 0.02, 0.05, 0.1, 0.2, 0.3])]
+    child.write_text('extends: nowhere\n')
+    with pytest.raises(campaign.SpecError, match='extends: nowhere: no such campaign spec'):
+        campaign.load_spec(child)
+    child.write_text('extends: child.yaml\n')
+    with pytest.raises(campaign.SpecError, match='cycle'):
+        campaign.load_spec(child)
+
+
 def test_the_shipped_campaigns_are_valid():
     folder = ROOT / 'swarmlift_experiments/campaigns'
     specs = sorted(folder.glob('*.yaml'))

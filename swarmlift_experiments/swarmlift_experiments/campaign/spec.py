@@ -11,13 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarmlift.files import (
-    InputError,
-    InvalidContent,
-    read_yaml,
-)
-from swarmlift.scenario import ScenarioError, set_key
+from swarmlift.files import InvalidContent
+from swarmlift.scenario import ScenarioError, read_raw, set_key
 from swarmlift.scenario_checks import validate
+from swarmlift_ros.scenarios import read_scenario_raw, resolve
+from swarmlift_ros.share import share_path
 
 SPEC_KEYS = {'name', 'description', 'base', 'seed', 'cases', 'duration', 'vary', 'success'}
 
@@ -118,14 +116,12 @@ def _leaves(vary: dict, prefix: str = ''):
 
 def load_spec(path: str | os.PathLike) -> Spec:
     """Read and check a spec; SpecError names every problem (and the base scenario's)."""
-    from swarmlift_ros.scenarios import read_scenario_raw, resolve
     src = str(path)
-    try:
-        raw = read_yaml(path, 'campaign spec')
-    except InputError as exc:
-        raise SpecError(src, [exc.reason]) from None
-    if not isinstance(raw, dict):
-        raise SpecError(src, ['must be a mapping'])
+    try:   # extends: a spec beside it, or a shipped one by name
+        raw = read_raw(path, bases=(share_path('swarmlift_experiments', 'campaigns'),),
+                       what='campaign spec')
+    except ScenarioError as exc:
+        raise SpecError(src, exc.errors) from None
     errors = [f'{k}: unknown key (allowed: {sorted(SPEC_KEYS)})' for k in raw
               if k not in SPEC_KEYS]
     base_raw, base = {}, None
