@@ -4,16 +4,12 @@ from __future__ import annotations
 
 import math
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from payload_msgs.msg import SimEvent
-from swarmlift_ros import convert, diagnostics, qos
+from swarmlift_ros import convert, diagnostics
 from swarmlift_ros.process import interruptible
-from swarmlift_ros.waitset import Waker
 
 # messages the monitor handles at most per loop beyond the first (Monitor.spin)
 MONITOR_DRAIN = 200
@@ -27,6 +23,16 @@ class Monitor:
     """
 
     def __init__(self, say, with_clock: bool) -> None:
+        # rclpy only now, not with the module: the launcher imports this before it isolates
+        # itself, and rclpy's import maps shared memory in /dev/shm, the machine's until then
+        # (a full one is a SIGBUS; tests/tools/test_layout.py checks the launcher's imports)
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        from swarmlift_ros import qos
+        from swarmlift_ros.waitset import Waker
+
         self.say = say
         self.sim_time = 0.0
         self.payload_err = math.nan
@@ -76,6 +82,7 @@ class Monitor:
 
     def close(self) -> None:
         """Stop waking the node and destroy it."""
+        import rclpy
         self._waker.remove(self._wake)
         self.node.destroy_node()
         rclpy.try_shutdown()

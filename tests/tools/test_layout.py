@@ -177,6 +177,9 @@ def test_the_checks_see_an_undeclared_import(tmp_path):
     'swarmlift.failures swarmlift.exitcodes swarmlift.scenario_checks',
     'sim_node.command_checks sim_node.backpressure sim_node.settings',
     'swarmlift_viewer.viewer swarmlift_ros.topics',
+    # the launcher and the chaos driver run before they isolate themselves: rclpy's import
+    # maps shared memory in the machine's /dev/shm
+    'swarmlift_bringup.launcher swarmlift_experiments.chaos.drive',
     'swarmlift.inprocess',
     'swarmlift_sandbox.isolation swarmlift_sandbox.hosts swarmlift_sandbox.rosnet '
     'swarmlift_sandbox.guard swarmlift_sandbox.children swarmlift_sandbox.runfolder '
