@@ -124,8 +124,7 @@ def test_fast_dds_talks_over_loopback_udp_only_and_keeps_no_shared_memory(procs)
             'p = n.create_publisher(String, "/udp_probe", 10); t0 = time.monotonic()\n'
             'while time.monotonic() - t0 < 8 and len({m.data for m in got}) < 2:\n'
             '    p.publish(String(data=sys.argv[1])); rclpy.spin_once(n, timeout_sec=0.05)\n'
-            # on for 3 s more: the peer may match our writer later than we matched its (a CI run
-            # had one process with both messages and the other without its peer's)
+            # on for 3 s more: the peer may match our writer later than we matched its
             't1 = time.monotonic()\n'
             'while time.monotonic() - t1 < 3:\n'
             '    p.publish(String(data=sys.argv[1])); rclpy.spin_once(n, timeout_sec=0.05)\n'

@@ -76,10 +76,9 @@ def test_message_round_trip_between_processes(procs, ros_context):
 def test_a_flood_of_missions_not_of_the_run_does_not_keep_the_sims_from_an_agent(ros_context,
                                                                                  tmp_path):
     """Missions not sealed with the run's key (an intruder's, a replayed bag's) that come after
-    the sim's and before the agent takes it pushed the sim's out of a reader of depth 1 for
-    good: agent 2 of the hosts attack test flew without its mission (a clean-clone run at
-    0f838ef). The reader keeps more, and after a flood larger than that the agent makes it
-    anew and gets every writer's latched mission again."""
+    the sim's and before the agent takes it would push the sim's out of a reader of depth 1 for
+    good, and the agent would fly without it. The reader keeps more, and after a flood larger
+    than that the agent makes it anew and gets every writer's latched mission again."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter

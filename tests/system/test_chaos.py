@@ -34,8 +34,8 @@ def test_a_restarted_recorder_gets_its_time_to_reach_the_sim_and_one_that_does_n
         tmp_path, monkeypatch):
     """The chaos driver waits, before its next fault or its ending, until the launcher's
     status.json says the recorder it restarted (that pid, not the one it killed) has the sim in
-    its bag: seeds 617, 628 and 637 of a campaign at 176a1f5 killed one (or the launcher) 3-5 s
-    after its start, before the sim had reached it, and its bag could not be summarized."""
+    its bag: a recorder killed (or a launcher ended) seconds after its start, before the sim
+    reached it, leaves a bag that cannot be summarized."""
     import argparse
     import threading
     import time
@@ -66,12 +66,8 @@ def test_a_restarted_recorder_gets_its_time_to_reach_the_sim_and_one_that_does_n
 
 @pytest.mark.ros
 @pytest.mark.slow
-# Once (seed 33, 1 of 4 clean-clone runs, over Fast DDS's shared memory) a restarted recorder
-# never discovered the sim's participant: 15 s of the agents' commands and nothing of the
-# sim's topics in its bag, so no summary. Not seen since loopback UDP (00fee12); since 4d7eca4
-# the driver gives a restarted recorder RECORDER_CATCHUP (10 s) to reach the sim, and one that
-# does not is a violation of its own. 80 campaign runs since, 10 of them under two CPU hogs:
-# 0 violations (docs/chaos.md). No rerun.
+# No rerun: a restarted recorder that never reaches the sim within RECORDER_CATCHUP is a
+# violation of its own, not a flake (the campaigns of docs/chaos.md found none).
 def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):
     # the faults come by sim time, their outcomes take wall time: uncapped, a faster system
     # flies further meanwhile (30 s missions at 3x real time: a fault was skipped as too

@@ -59,8 +59,8 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
     on); the same for agent 5's link, cut by scripts/cut_link --for 1.5 as a user would, and
     for a partition of agents 6 and 7 cut off together."""
     run_dir = tmp_path / 'run'
-    # (the partition is restored 2 s before the end: 1 s was once too little for agent 6 or 7
-    # to answer again, in a clean-clone run at 3e49cec)
+    # (the partition is restored 2 s before the end: agents 6 and 7 need their rediscovery, up
+    # to a second, to answer again)
     child = launch(procs, 'launcher', ['nominal', '--hosts', '--duration', '13', '--max-speed',
                                        '1', '--no-record', '--cut-link', '3', '2.0',
                                        '--restore-link', '3', '4.0',
@@ -106,20 +106,20 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
         assert 9.5 <= by_agent[a][0][1] < 11.0 <= by_agent[a][1][1], kinds
     assert not by_agent[1] and not by_agent[2] and not by_agent[4], kinds
     # what crossed each agent's link while all flew (the bridge port's counters, over the
-    # quietest interval: discovery comes in bursts, at 3e49cec one doubled agent 1's traffic
-    # both ways between 0.7 and 1.3 s), counted per command the agent sent (one a tick, and its
+    # quietest interval: discovery comes in bursts that can double a link's traffic for half a
+    # second), counted per command the agent sent (one a tick, and its
     # acks): its own state (at most the six others as neighbours), the transport's headers,
     # /clock and heartbeats. The smallest state of another agent (140 bytes and its headers),
     # which would come every tick, would not fit, nor its packet. (Per command, not per tick of
     # the samples' sim time: that is the launcher's last /clock, 0.1 s apart and late when the
-    # launcher is starved; the CI run at ab8334a saw 1.5 command packets a 'tick' from it.)
+    # launcher is starved, up to 1.5 command packets a 'tick' from it.)
     from swarmlift_ros import wire
     from swarmlift_sandbox.runfolder import RunFolder
     flying = hosts.quietest_per_tick(RunFolder(run_dir).read_links(), 0.4, 1.95, 0.01)
     assert sorted(flying) == list(range(1, 8)), flying
     for k, v in flying.items():
         # the commands flow: one a tick, and its ack, in one packet or, on a busy machine, in two
-        # (each way: the CI run at 1e01fd6 saw 2.1 a tick, 300 bytes a packet instead of 450)
+        # (each way: a busy machine sends the ack apart, 2 packets a tick of 300 bytes, not 450)
         assert 0.7 < v['rx_packets'] < 3.0, (k, v)
         per_command = {key: v[key] / v['rx_packets'] for key in ('tx', 'tx_packets')}
         assert wire.state_size(0) < per_command['tx'] < wire.state_size(6) + HEADERS, (k, v)

@@ -155,8 +155,8 @@ def test_a_killed_sim_ends_the_mission_with_its_own_exit_code(procs, tmp_path):
 @pytest.mark.slow
 def test_a_stopped_sim_calls_nobody_lost_and_sigint_works_when_it_was_ignored(procs, tmp_path):
     """A sim that did not run for 1 s (SIGSTOP: a busy machine at its worst) takes the
-    answers that came meanwhile before it calls anyone silent (it called all seven lost in a
-    campaign's --verify-distributed on a slow machine); and a launcher started with SIGINT
+    answers that came meanwhile before it calls anyone silent (else a stall of its own would
+    call the whole swarm lost); and a launcher started with SIGINT
     ignored (``cmd &`` in a script, a CI step) still stops on SIGINT."""
     run_dir = tmp_path / 'run'
     cmd = f'trap "" INT; exec {ROOT}/scripts/run_mission nominal --no-record --run-dir {run_dir}'
@@ -181,8 +181,8 @@ def test_a_stopped_sim_calls_nobody_lost_and_sigint_works_when_it_was_ignored(pr
 def test_a_ctrl_c_waits_for_a_recorder_started_moments_before_to_reach_the_sim(procs,
                                                                                tmp_path):
     """A recorder restarted moments before a Ctrl-C (its imports and discovery take seconds
-    on a busy machine) left a bag with nothing of the sim, which scripts/summary refuses (the
-    chaos campaign's seed 517); the launcher now waits for it, bounded."""
+    on a busy machine) would leave a bag with nothing of the sim, which scripts/summary
+    refuses: the launcher waits for it, bounded."""
     from swarmlift_bags.summary import bag_summary
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', ['nominal', '--duration', '120'], run_dir)

@@ -114,8 +114,8 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     also replays agent 2's states and commands and the mission of an earlier run's bag (the
     case 1 bag) with scripts/replay's program while the mission flies."""
     # a loss timeout of 2 s, not 0.5: the flood (the intruder and the replayed bag) runs on the
-    # swarm's own two cores, and once, in a clean-clone run at 0421fd7 on an AMD EPYC, starved
-    # agent 6 (not the target) for 0.5 s at t = 9.46 s, a loss, so not the in-process run. A
+    # swarm's own two cores and can starve an agent that is not the target for 0.5 s, a loss,
+    # so not the in-process run. A
     # process starved by a flooder on its own CPU is a known limit (docs/known-limits.md), not
     # what the seals are tested for here; the sim still waits for every answer of every tick
     scen = tmp_path / 'nominal_100hz.yaml'
@@ -160,8 +160,8 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     agent_2 = dropped_by(run_dir / 'agent_2.log')
     assert set(agent_2) == {'unauthenticated', 'replayed'}, agent_2
     # on hosts the earlier run's bag floods agent 2's reader (it keeps the last 10) while the
-    # intruder's own replays come: some of those are pushed out before they are taken (6 of
-    # 20 counted in a clean-clone run); every one taken is dropped
+    # intruder's own replays come: some of those are pushed out before they are taken; every
+    # one taken is dropped
     assert agent_2['replayed'] >= (1 if hosts else 10), agent_2
     assert agent_2['unauthenticated'] >= 30, agent_2
     for k in (1, 3, 7):  # the forged missions, dropped by every agent (the mission's reader
@@ -226,8 +226,8 @@ def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path, lay
     run_dir = tmp_path / 'run'
     hosts = ['--hosts'] if layout == 'hosts' else []
     # at real time: the intruder must be up and see /clock past 2 s before the 8 s end
-    # (uncapped, a mission on hosts flew them before the intruder's host, imports and discovery
-    # were done, in a clean-clone run: it never saw the sim fly)
+    # (uncapped, a mission on hosts can fly them before the intruder's host, imports and
+    # discovery are done: it would never see the sim fly)
     child = launch(procs, 'launcher', ['nominal', '--duration', '8', '--no-record',
                                        '--no-auth', '--max-speed', '1', *hosts], run_dir)
     # no early commands: unsealed they would take agent 2's lock, and the sim would wait its

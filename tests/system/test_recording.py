@@ -46,8 +46,8 @@ def test_a_killed_bag_keeps_its_scenario_and_says_how_to_recover(tmp_path):
 @pytest.mark.slow
 def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(procs, tmp_path):
     run_dir = tmp_path / 'run'
-    # at most 1.5x real time: the restarted recorder takes seconds to reach the sim, and an
-    # uncapped mission at 3.4x completed 2.3 s after its start (a clean clone at e3864ef)
+    # at most 1.5x real time: the restarted recorder takes seconds to reach the sim, which an
+    # uncapped mission (3-4x) outruns to its end
     child = launch(procs, 'launcher', ['nominal', '--duration', '20', '--max-speed', '1.5'],
                    run_dir)
     wait_for(lambda: sim_time_of(run_dir) >= 4.0, 120, 'the mission to fly')
@@ -116,9 +116,8 @@ def _cpu_hogs(procs, count=2):
 
 @pytest.mark.ros
 @pytest.mark.slow
-# (Under two CPU hogs a slow recorder lost a few commands while the per-tick writers kept 10
-# samples and the sim ran up to 0.5 s ahead of it: 1 in 4 clean-clone runs, 3 and 4 of 501 on
-# two topics. They keep 256 since: qos.WRITER_DEPTH.)
+# (A recorder slowed by the hogs is up to recorder_lead behind the sim: the per-tick writers
+# keep qos.WRITER_DEPTH samples so that what it missed is still there to send again.)
 def test_the_bag_has_every_command_from_tick_0_on_a_busy_machine(procs, tmp_path):
     _cpu_hogs(procs)
     run_dir = tmp_path / 'run'

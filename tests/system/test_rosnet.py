@@ -101,12 +101,8 @@ def net_namespace_of(t: Terminals) -> str:
     return out.stdout.strip()
 
 
-# Once (1 of 3 clean-clone runs at bbb054d) the sim started by hand here did not end within
-# 240 s. The suspect, a recorder that reports but does not progress, holds a lock-step sim for
-# recorder_stall (10 s) at most since de7a8a4. It has not come back: not in the eleven
-# clean-clone suite runs since whose logs are kept, nor in 12 of 12 runs of this test under two
-# CPU hogs at 1909480. Its other failures were the bag's repeated ticks (counted since) and
-# agent 5 ending -14 after `rosnet down`: the participant deletion process.leave skips.
+# A recorder that reports but does not progress holds a lock-step sim for recorder_stall
+# (10 s) at most, so the sim started by hand here ends in its time whatever the recorder does.
 def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, tmp_path):
     t = terminals
     up = t.run('rosnet', 'up')
@@ -143,8 +139,7 @@ def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, 
     assert is_finished(tmp_path / 'hand.mcap')
     ticks = agent_ticks(tmp_path / 'hand.mcap')
     # a tick twice is the sim's resend of the state it waits for, and the agent's answer to it
-    # again (agents 5-7 held their first command until the recorder matched: at e601951 they
-    # had 302 commands and 304 states, every tick there)
+    # again (an agent whose first command waits for the recorder's match answers a tick twice)
     assert {k: sorted(set(ticks.get(f'/agent_{k}/cmd', []))) for k in range(1, 8)} == \
         {k: list(range(301)) for k in range(1, 8)}, {t: len(v) for t, v in ticks.items()}
     assert all(got == sorted(got) for got in ticks.values())
