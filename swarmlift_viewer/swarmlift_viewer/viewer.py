@@ -15,9 +15,10 @@ nothing else does):
   when the process that started it is gone.
 - the **forwarder** inside the mission's namespace: the recorder, which has every message
   already (``recorder --viewer-socket``); without a recorder (``--no-record``) a relay node
-  (``relay``) that subscribes raw to the observer topics (best effort, so that the sim never
-  waits for it); ``replay`` itself for a replay. Only the observer topics go (``TOPICS``), not
-  the per-tick agent topics, and a forwarder never waits for the server (``Forwarder``).
+  (``swarmlift_viewer.relay``) that subscribes raw to the observer topics (best effort, so
+  that the sim never waits for it); ``replay`` itself for a replay. Only the observer topics
+  go (``TOPICS``), not the per-tick agent topics, and a forwarder never waits for the server
+  (``Forwarder``).
 
 Frames on the socket: ``<B I`` (kind, length), then the body; kind 0 advertises a channel
 (JSON: id, topic, type, schema), kind 1 is a message (``<I q``: channel id, log time ns, then
@@ -253,14 +254,13 @@ def serve(socket_path: str, port: int, parent: int = 0) -> int:
     forwarders one after the other or at once (a killed recorder's successor connects again);
     channels are by topic.
     """
-    import foxglove
-    from foxglove import Channel, Schema
+    import foxglove  # the SDK only in the server: the forwarders' processes do without it
     from foxglove.websocket import Capability
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _stop)
     try:
         # the server's time is the sim time the messages are logged at: without it the app's
-        # clock is the wall clock, far from every message (Lichtblick warned of it)
+        # clock is the wall clock, far from every message
         server = foxglove.start_server(name='swarmlift', host='127.0.0.1', port=port,
                                        capabilities=[Capability.Time])
     except Exception as exc:  # noqa: BLE001 - the SDK's error for a port in use
@@ -271,42 +271,14 @@ def serve(socket_path: str, port: int, parent: int = 0) -> int:
     listener.listen(4)
     print(f'viewer: Foxglove WebSocket server on ws://127.0.0.1:{port} (open it in Foxglove: '
           'Open connection, Foxglove WebSocket)', file=sys.stderr, flush=True)
-    channels: dict[str, Channel] = {}
-    conns: dict[socket.socket, tuple[bytearray, dict[int, Channel]]] = {}
-    forwarded, clock = 0, 0
-
-    def new_channel(ad: dict) -> Channel:
-        return Channel(ad['topic'], message_encoding='cdr',
-                       schema=Schema(name=ad['type'], encoding='ros2msg',
-                                     data=ad['schema'].encode()))
-
+    channels: dict = {}
+    served = [0]
     try:
-        while not (parent and os.getppid() != parent):
-            ready, _, _ = select.select([listener, *conns], [], [], 0.2)
-            for sock in ready:
-                if sock is listener:
-                    conn, _ = listener.accept()
-                    conns[conn] = (bytearray(), {})
-                    continue
-                try:
-                    chunk = sock.recv(1 << 16)
-                except ConnectionResetError:
-                    chunk = b''
-                if not chunk:
-                    conns.pop(sock)
-                    sock.close()
-                    continue
-                buf, ids = conns[sock]
-                buf += chunk
-                n, newest = _take(buf, ids, channels, new_channel)
-                forwarded += n
-                if newest > clock:
-                    clock = newest
-                    server.broadcast_time(clock)
+        _pump(listener, server, channels, served, parent)
     except _Stop:
         pass
     finally:
-        print(f'viewer: served {forwarded} messages on {len(channels)} topics', file=sys.stderr,
+        print(f'viewer: served {served[0]} messages on {len(channels)} topics', file=sys.stderr,
               flush=True)
         server.stop()
         listener.close()
@@ -318,82 +290,59 @@ def serve(socket_path: str, port: int, parent: int = 0) -> int:
     return 0
 
 
-# --- the relay (a ROS node, inside the namespace) -----------------------------------------------
+def _pump(listener: socket.socket, server, channels: dict, served: list[int],
+          parent: int) -> None:
+    """Take every forwarder's frames onto the server's channels, counting them in served[0].
+
+    Runs until the starter ``parent`` is gone, or a signal raises _Stop.
+    """
+    from foxglove import Channel, Schema
+    conns: dict[socket.socket, tuple[bytearray, dict]] = {}
+    clock = 0
+
+    def new_channel(ad: dict) -> Channel:
+        return Channel(ad['topic'], message_encoding='cdr',
+                       schema=Schema(name=ad['type'], encoding='ros2msg',
+                                     data=ad['schema'].encode()))
+
+    while not (parent and os.getppid() != parent):
+        ready, _, _ = select.select([listener, *conns], [], [], 0.2)
+        for sock in ready:
+            if sock is listener:
+                conns[listener.accept()[0]] = (bytearray(), {})
+                continue
+            try:
+                chunk = sock.recv(1 << 16)
+            except ConnectionResetError:
+                chunk = b''
+            if not chunk:
+                conns.pop(sock)
+                sock.close()
+                continue
+            buf, ids = conns[sock]
+            buf += chunk
+            n, newest = _take(buf, ids, channels, new_channel)
+            served[0] += n
+            if newest > clock:
+                clock = newest
+                server.broadcast_time(clock)
+
 
 def relay_argv(socket_path: str) -> list[str]:
-    """Return the command line of the relay node."""
-    return [sys.executable, '-m', 'swarmlift_viewer.viewer', 'relay', '--socket', socket_path]
-
-
-def relay(socket_path: str) -> int:
-    """Relay the observer topics to the viewer's socket (the mission runs without a recorder)."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    from swarmlift_ros.convert import message_class
-    from swarmlift_ros.msgtypes import leading_stamp_ns, schema_text, stamp_offset
-    from swarmlift_ros.process import settle_after_signal
-    from swarmlift_sandbox.isolation import require_isolated
-    require_isolated('the viewer relay')
-    try:
-        out = Forwarder(socket_path, LIVE_RATE)
-    except ViewerError as exc:
-        print(f'viewer relay: error: {exc}', file=sys.stderr)
-        return 2
-    rclpy.init()
-    node = rclpy.create_node('viewer_relay')
-
-    def forward(cid: int, offset: int | None, data: bytes) -> None:
-        # a stamp of 0 is tick 0's (as the recorder logs it): the wall clock only for no stamp
-        if offset is not None and len(data) >= offset + 8:
-            out.send(cid, leading_stamp_ns(data, offset), data)
-        else:
-            out.send(cid, node.get_clock().now().nanoseconds, data)
-
-    for topic, type_name in TOPICS.items():
-        cid = out.advertise(topic, type_name, schema_text(type_name))
-        latched = topic == '/mission'
-        qos = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=1 if latched else 100,
-            reliability=ReliabilityPolicy.RELIABLE if latched else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else
-            DurabilityPolicy.VOLATILE)
-        offset = stamp_offset(type_name)
-        node.create_subscription(
-            message_class(type_name), topic,
-            lambda data, cid=cid, off=offset: forward(cid, off, data), qos, raw=True)
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
-    try:
-        ex.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        settle_after_signal(node.context)
-    except (BrokenPipeError, ConnectionResetError):
-        pass
-    finally:
-        print(f'viewer relay: forwarded {out.sent} messages ({out.dropped} dropped: the server '
-              f'was slow; {out.thinned} thinned to {LIVE_RATE:g} per wall s)', flush=True)
-        out.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Return the command line of the relay node (``swarmlift_viewer.relay``: rclpy is there)."""
+    return [sys.executable, '-m', 'swarmlift_viewer.relay', '--socket', socket_path]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the viewer: ``serve`` or ``relay``."""
+    """Run the viewer's server (``serve``); the relay node is ``swarmlift_viewer.relay``."""
     ap = argparse.ArgumentParser(prog='viewer', description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest='what', required=True)
     s = sub.add_parser('serve', help='the Foxglove WebSocket server (no ROS)')
     s.add_argument('--socket', required=True)
     s.add_argument('--port', type=int, required=True)
     s.add_argument('--parent', type=int, default=0)
-    r = sub.add_parser('relay', help='the relay node (inside the namespace)')
-    r.add_argument('--socket', required=True)
     args = ap.parse_args(argv)
-    if args.what == 'serve':
-        return serve(args.socket, args.port, args.parent)
-    return relay(args.socket)
+    return serve(args.socket, args.port, args.parent)
 
 
 if __name__ == '__main__':
