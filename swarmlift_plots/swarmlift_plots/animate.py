@@ -109,8 +109,12 @@ def _rotation(q) -> np.ndarray:
 def draw(ax, t: float, markers, centre: np.ndarray, half: float, title: str = '') -> None:
     """One scene frame on a 3D axes, each marker by its type."""
     ax.cla()
+    # drawn in order, labels and then arrows last: a vehicle's thrust and command arrows
+    # start inside its dot, under its label, and would hide under matplotlib's depth sort
+    ax.computed_zorder = False
     ring = np.linspace(0, 2 * np.pi, 33)
-    for m in markers:
+    last = {kinds.TEXT_VIEW_FACING: 1, kinds.ARROW: 2}
+    for m in sorted(markers, key=lambda m: last.get(m.type, 0)):
         color = _rgba(m.color)
         pos = np.array([m.pose.position.x, m.pose.position.y, m.pose.position.z])
         pts = _xyz(m.points)

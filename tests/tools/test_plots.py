@@ -90,3 +90,36 @@ def test_animate_holds_the_slow_markers_between_the_frames_that_carry_them(case1
     for t, markers in frames:
         assert {m.ns for m in markers} >= set(scene.SLOW) | {'payload', 'cables'}, t
         assert len({(m.ns, m.id) for m in markers}) == len(markers)
+
+
+def test_animate_draws_arrows_and_labels_over_the_dots_they_start_in():
+    """A vehicle's thrust and command arrows start inside its dot, under its label: they are
+    drawn after the dots and the labels, not by matplotlib's depth sort, which hid them."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from geometry_msgs.msg import Point
+    from visualization_msgs.msg import Marker
+
+    from swarmlift_plots import animate
+
+    def marker(kind, points=(), text=''):
+        m = Marker(type=kind, text=text)
+        m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in points]
+        m.scale.x = m.scale.y = m.scale.z = 0.5
+        m.color.a = 1.0
+        return m
+
+    arrow = marker(Marker.ARROW, [(0, 0, 0), (0, 0, 2)])
+    label = marker(Marker.TEXT_VIEW_FACING, text='1')
+    dots = marker(Marker.SPHERE_LIST, [(0, 0, 0), (1, 1, 1)])
+    fig = plt.figure()
+    ax = fig.add_subplot(projection='3d')
+    try:
+        animate.draw(ax, 0.0, [arrow, label, dots], np.zeros(3), 3.0)
+        assert ax.computed_zorder is False
+        kinds = [type(a).__name__ for a in ax.get_children()
+                 if type(a).__name__ in ('Path3DCollection', 'Text3D', 'Line3DCollection')]
+        assert kinds == ['Path3DCollection', 'Text3D', 'Line3DCollection'], kinds
+    finally:
+        plt.close(fig)
