@@ -48,11 +48,18 @@ def _isolate_workers(config) -> None:
     config.option.tx = [f'popen//python={wrapper}' if spec == 'popen' else spec for spec in tx]
 
 
+MISSIONS = ('short_bag', 'case1_bag')   # the session fixtures that fly a mission
+
+
+@pytest.hookimpl(tryfirst=True)   # before -m deselects by the marks
 def pytest_collection_modifyitems(config, items):
-    # the tests of the recorded case 1 run share one worker, so the run is flown once
+    # a test that reads a shared mission is slow, whatever its own marks: the fast tier is the
+    # pure and single-node tests, and its workers would each fly the mission again
     for item in items:
-        if 'case1_bag' in getattr(item, 'fixturenames', ()):
-            item.add_marker(pytest.mark.xdist_group('case1_bag'))
+        for name in MISSIONS:
+            if name in getattr(item, 'fixturenames', ()):
+                item.add_marker(pytest.mark.slow)
+                item.add_marker(pytest.mark.xdist_group(name))   # one worker flies it once
 
 
 @pytest.fixture(autouse=True)

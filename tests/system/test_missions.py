@@ -419,6 +419,36 @@ def test_a_multirotor_run_with_noise_latency_and_loss_is_the_in_process_run(proc
     assert_white_noise(np.array(errors), 0.05)
 
 
+@pytest.mark.parametrize('mode', [['--realtime'], ['--hosts', '--max-speed', '1']],
+                         ids=['realtime', 'hosts'])
+def test_the_links_deliver_what_was_configured_in_real_time_and_on_hosts(procs, tmp_path, mode):
+    """Paced by the wall clock, and over the emulated hosts' UDP, the states that go out to the
+    agents are the configured 3 ticks late and 10 % of them lost (the sim's own emulation: the
+    network's delay comes on top); read from the bag, as they were sent."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    scen = tmp_path / 'nominal_links.yaml'
+    scen.write_text(
+        f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_links\n'
+        'links: {state_latency: 0.03, state_loss: 0.1, seed: 5}\n')
+    run_dir = tmp_path / 'run'
+    finish(launch(procs, 'launcher', [str(scen), '--duration', '5', *mode], run_dir), 300)
+    sent: dict[int, set[int]] = {}   # tick -> the agents its state went out to
+    with open(run_dir / 'run.mcap', 'rb') as f:
+        for _, ch, _, m in make_reader(f, decoder_factories=[DecoderFactory()]) \
+                .iter_decoded_messages(topics=[f'/agent_{k}/state' for k in range(1, 8)]):
+            stamp = round((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) / 0.01)
+            assert stamp == max(0, m.tick - 3), (ch.topic, m.tick, stamp)
+            sent.setdefault(m.tick, set()).add(m.agent_id)
+    # a tick that went out to nobody is one the sim did not send (the odds that the link lost
+    # all seven states are 1e-7): the drops are counted over the ticks it sent
+    slots = 7 * len(sent)
+    assert slots > 7 * 300, slots
+    lo, hi = binomial_bounds(0.1, slots)
+    dropped = slots - sum(len(a) for a in sent.values())
+    assert lo < dropped < hi, (dropped, lo, hi)
+
+
 def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, tmp_path):
     """The scripts a user runs beside a mission (one mission for the three, to save time):
     scripts/record joins it, scripts/kill_agent and scripts/start_agent end and restart
