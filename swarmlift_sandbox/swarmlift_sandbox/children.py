@@ -51,6 +51,19 @@ def _guarded_pid(guard_pid: int, timeout: float = 10.0) -> int:
     raise RuntimeError(f'the guard {guard_pid} started no child within {timeout} s')
 
 
+def _state(stat: str) -> str:
+    """Return the state letter of a /proc/PID/stat line (the command may hold ')')."""
+    return stat.rsplit(')', 1)[1].split()[0]
+
+
+def running(pid: int) -> bool:
+    """Return whether process ``pid`` runs (a zombie has ended, though its PID is taken)."""
+    try:
+        return _state(pathlib.Path(f'/proc/{pid}/stat').read_text()) != 'Z'
+    except OSError:
+        return False
+
+
 def descendants(pid: int | None = None) -> set[int]:
     """Return the PIDs of every live descendant of ``pid`` (default: this process).
 
@@ -66,9 +79,8 @@ def descendants(pid: int | None = None) -> set[int]:
             stat = pathlib.Path('/proc', entry, 'stat').read_text()
         except OSError:
             continue
-        fields = stat.rsplit(')', 1)[1].split()
-        if fields[0] != 'Z':
-            parent[int(entry)] = int(fields[1])
+        if _state(stat) != 'Z':
+            parent[int(entry)] = int(stat.rsplit(')', 1)[1].split()[1])
     found: set[int] = set()
     frontier = {root}
     while frontier:

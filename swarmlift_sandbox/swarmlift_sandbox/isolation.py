@@ -258,6 +258,14 @@ def network_record_path() -> pathlib.Path:
     return network_home() / 'rosnet.json'
 
 
+def holds_network(pid: int, net: str) -> bool:
+    """Return whether process ``pid`` is in network namespace ``net`` ('net:[...]')."""
+    try:
+        return namespaces(pid)['net'] == net
+    except OSError:
+        return False
+
+
 def network_record() -> dict | None:
     """Return the record of the shared network that is up (its holder still holds it), or None.
 
@@ -266,7 +274,7 @@ def network_record() -> dict | None:
     """
     try:
         data = json.loads(network_record_path().read_text())
-        alive = namespaces(int(data['pid']))['net'] == data['namespaces']['net']
+        alive = holds_network(int(data['pid']), data['namespaces']['net'])
     except (OSError, ValueError, KeyError, TypeError):
         return None
     return data if alive else None

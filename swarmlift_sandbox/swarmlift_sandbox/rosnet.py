@@ -38,6 +38,7 @@ import time
 
 from swarmlift.files import write_atomic
 from swarmlift_sandbox import auth, isolation
+from swarmlift_sandbox.children import running
 
 KEY_ENV = 'SWARMLIFT_AUTH_KEY'   # set in `shell`: the key file a user's own node seals with
 UP_TIMEOUT = 10.0     # wall s for the holder to write its record
@@ -82,10 +83,7 @@ class Network:
 
     def alive(self) -> bool:
         """Return whether the holder still holds the network's namespace."""
-        try:
-            return isolation.namespaces(self.pid)['net'] == self.namespaces['net']
-        except OSError:
-            return False
+        return isolation.holds_network(self.pid, self.namespaces['net'])
 
     def members(self) -> list[tuple[int, str]]:
         """Return the processes in this network but its holder: (pid, command line)."""
@@ -184,21 +182,10 @@ def _hold() -> int:
 def _wait_gone(pids: list[int], seconds: float) -> list[int]:
     deadline = time.monotonic() + seconds
     while True:
-        left = [p for p in pids if _alive(p)]
+        left = [p for p in pids if running(p)]
         if not left or time.monotonic() >= deadline:
             return left
         time.sleep(0.05)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:  # a zombie has ended
-        return pathlib.Path(f'/proc/{pid}/stat').read_text().split(') ')[-1][:1] != 'Z'
-    except OSError:
-        return False
 
 
 def down() -> int:

@@ -40,6 +40,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass, field
 
 from swarmlift_ros import topics
 
@@ -271,15 +272,14 @@ def serve(socket_path: str, port: int, parent: int = 0) -> int:
     listener.listen(4)
     print(f'viewer: Foxglove WebSocket server on ws://127.0.0.1:{port} (open it in Foxglove: '
           'Open connection, Foxglove WebSocket)', file=sys.stderr, flush=True)
-    channels: dict = {}
-    served = [0]
+    served = _Served()
     try:
-        _pump(listener, server, channels, served, parent)
+        _pump(listener, server, served, parent)
     except _Stop:
         pass
     finally:
-        print(f'viewer: served {served[0]} messages on {len(channels)} topics', file=sys.stderr,
-              flush=True)
+        print(f'viewer: served {served.messages} messages on {len(served.channels)} topics',
+              file=sys.stderr, flush=True)
         server.stop()
         listener.close()
         pathlib.Path(socket_path).unlink(missing_ok=True)
@@ -290,9 +290,16 @@ def serve(socket_path: str, port: int, parent: int = 0) -> int:
     return 0
 
 
-def _pump(listener: socket.socket, server, channels: dict, served: list[int],
-          parent: int) -> None:
-    """Take every forwarder's frames onto the server's channels, counting them in served[0].
+@dataclass
+class _Served:
+    """What the server has served: its channels by topic, and how many messages."""
+
+    channels: dict = field(default_factory=dict)
+    messages: int = 0
+
+
+def _pump(listener: socket.socket, server, served: _Served, parent: int) -> None:
+    """Take every forwarder's frames onto the server's channels, counting them in ``served``.
 
     Runs until the starter ``parent`` is gone, or a signal raises _Stop.
     """
@@ -321,8 +328,8 @@ def _pump(listener: socket.socket, server, channels: dict, served: list[int],
                 continue
             buf, ids = conns[sock]
             buf += chunk
-            n, newest = _take(buf, ids, channels, new_channel)
-            served[0] += n
+            n, newest = _take(buf, ids, served.channels, new_channel)
+            served.messages += n
             if newest > clock:
                 clock = newest
                 server.broadcast_time(clock)

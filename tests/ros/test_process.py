@@ -251,6 +251,28 @@ def test_leftover_process_is_detected():
     assert grandchild not in descendants()
 
 
+def test_a_zombie_is_not_running_and_a_command_with_a_paren_is_read():
+    from swarmlift_sandbox.children import descendants, running
+    # a command name with ') ' in it must not be taken for the end of the stat line's name
+    p = subprocess.Popen([sys.executable, '-S', '-c', 'import time; '
+                          'open("/proc/self/comm", "w").write("x) Z y"); time.sleep(30)'])
+    try:
+        deadline = time.monotonic() + 5
+        while pathlib.Path(f'/proc/{p.pid}/comm').read_text() != 'x) Z y\n' and \
+                time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert running(p.pid) and p.pid in descendants()
+    finally:
+        p.kill()
+    deadline = time.monotonic() + 5
+    while running(p.pid) and time.monotonic() < deadline:   # killed, not yet reaped: a zombie
+        time.sleep(0.02)
+    assert not running(p.pid) and p.pid not in descendants()
+    assert pathlib.Path(f'/proc/{p.pid}').exists()   # the PID is still taken until the wait
+    p.wait()
+    assert not running(p.pid)
+
+
 def test_run_files_are_replaced_atomically(tmp_path):
     # pids.json is polled by scripts while the launcher rewrites it: a reader in another
     # process must see a whole file every time (a plain write_text is seen empty or cut).

@@ -1,11 +1,12 @@
 """The chaos test, bounded: three missions under random faults, chosen by seed so
 that between them they kill agents (restarted or not), stop agents shorter and much longer
 than the loss timeout, kill and restart the recorder, and end by completing, by Ctrl-C and by
-a SIGKILL of the launcher. ``scripts/chaos`` checks its invariants after each run (see
-swarmlift_experiments.chaos); the test fails on any violation, and if the seeds stop covering every
-kind of fault and ending."""
+a SIGKILL of the launcher, flown at once. ``scripts/chaos`` checks its invariants after the
+runs (see swarmlift_experiments.chaos); the test fails on any violation, and if the seeds stop
+covering every kind of fault and ending."""
 
 import json
+import os
 import subprocess
 
 import pytest
@@ -64,6 +65,43 @@ def test_a_restarted_recorder_gets_its_time_to_reach_the_sim_and_one_that_does_n
     assert time.monotonic() - t0 >= 1.0 and len(run.violations) == 1, run.violations
 
 
+def test_a_leftover_of_a_batch_is_named_once_and_ended(tmp_path, monkeypatch):
+    """Runs flown at once share the driver's descendants: a process in no run's namespaces is
+    named once, by the first run, with the batch's seeds, and ended."""
+    import argparse
+    import time
+
+    from swarmlift_experiments.chaos import check, drive
+    from swarmlift_sandbox.children import running
+    monkeypatch.setattr(check, 'LEFTOVER_WAIT', 0.5)
+    runs = [drive.Run(seed, argparse.Namespace(duration=40.0), tmp_path) for seed in (4, 5)]
+    stray = subprocess.Popen(['sleep', '60'])
+    try:
+        check._check_leftovers(runs, set(os.listdir('/dev/shm')))
+        deadline = time.monotonic() + 5
+        while running(stray.pid) and time.monotonic() < deadline:   # the SIGKILL on its way
+            time.sleep(0.02)
+        ended = not running(stray.pid)
+    finally:
+        stray.kill()
+        stray.wait(5)
+    first, second = runs[0].violations, runs[1].violations
+    assert any(str(stray.pid) in v and 'seeds 4, 5' in v for v in first), first
+    assert not any(str(stray.pid) in v for v in second), second
+    assert all('names no namespaces' in v for v in second) and second   # no env.json written
+    assert ended, 'the check left the stray process running'
+
+
+@pytest.mark.parametrize('argv, said', [
+    (['--jobs', '0'], '--jobs must be >= 1'),
+    (['--seeds', '3', '3'], 'names a seed twice'),
+])
+def test_chaos_refuses_bad_jobs_and_a_seed_named_twice(argv, said):
+    res = subprocess.run([str(ROOT / 'scripts' / 'chaos'), *argv], capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 2 and said in res.stderr, res.stderr
+
+
 @pytest.mark.ros
 @pytest.mark.slow
 # No rerun: a restarted recorder that never reaches the sim within RECORDER_CATCHUP is a
@@ -73,8 +111,10 @@ def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):
     # flies further meanwhile (30 s missions at 3x real time: a fault was skipped as too
     # late); at 1.5x a 40 s mission gives every machine 27 s of wall time (at 2x, seed 33's
     # restart of agent 6 at 35 s left its SIGKILL ending no time: the mission completed)
+    # the three at once: paced, one leaves most of the two cores idle (111 s one by one, 82 s
+    # at once); slower than their cap, they only give the faults' outcomes more wall time
     res = subprocess.run([str(ROOT / 'scripts' / 'chaos'), '--seeds', *SEEDS, '--duration',
-                          '40', '--max-speed', '1.5', '--out', str(tmp_path)],
+                          '40', '--max-speed', '1.5', '--jobs', '3', '--out', str(tmp_path)],
                          capture_output=True, text=True, timeout=900)
     print(res.stdout)
     report = json.loads((tmp_path / 'chaos.json').read_text())

@@ -16,6 +16,8 @@ import urllib.request
 
 import pytest
 
+from swarmlift_sandbox.children import running
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 TOOL = ROOT / 'tools' / 'lichtblick'
 
@@ -234,15 +236,7 @@ def test_a_live_mission_ends_with_the_tool_even_when_the_tool_is_sigkilled(tmp_p
         tool.kill()
         tool.wait()
     deadline = time.monotonic() + 20
-    while time.monotonic() < deadline and _alive(pid):
+    while time.monotonic() < deadline and running(pid):
         time.sleep(0.1)
-    assert not _alive(pid), 'the live mission outlived the SIGKILLed tool'
+    assert not running(pid), 'the live mission outlived the SIGKILLed tool'
 
-
-def _alive(pid: int) -> bool:
-    """Return whether ``pid`` runs (a zombie has ended)."""
-    try:
-        stat = pathlib.Path(f'/proc/{pid}/stat').read_text()
-    except OSError:
-        return False
-    return stat.rsplit(')', 1)[1].split()[0] != 'Z'

@@ -76,8 +76,21 @@ def _cmdline(pid: int) -> str:
         return '?'
 
 
-def invariants(run: Run, code: int | None, shm_before: set[str]) -> None:
-    """Check every invariant of a run that has ended; add what fails to its violations."""
+def invariants(batch: list[tuple[Run, int | None]], shm_before: set[str]) -> None:
+    """Check every invariant of runs that flew at once and have all ended; add what fails.
+
+    ``batch`` holds each run with its launcher's exit code; ``shm_before`` is /dev/shm as it
+    was before the batch began.
+    """
+    for run, code in batch:
+        _check_exit(run, code)
+    _check_leftovers([run for run, _ in batch], shm_before)
+    for run, _ in batch:
+        _check_bags(run)
+        _check_record(run)
+
+
+def _check_exit(run: Run, code: int | None) -> None:
     completed = {3} if run.recorder_killed else {0}
     want = {'complete': completed, 'sigint': {130},
             'sigkill': {-signal.SIGKILL}}[run.ending]
@@ -87,35 +100,41 @@ def invariants(run: Run, code: int | None, shm_before: set[str]) -> None:
         want = want | completed  # it completed while the Ctrl-C was on its way
     if code not in want:
         run.violations.append(f'launcher exit {code}, expected {sorted(want)}')
-    _check_leftovers(run, shm_before)
-    _check_bags(run)
-    _check_record(run)
 
-def _check_leftovers(run: Run, shm_before: set[str]) -> None:
-    env = run.folder.env() or {}
-    spaces = env.get('namespaces', {})
+
+def _check_leftovers(runs: list[Run], shm_before: set[str]) -> None:
+    # A process in a run's namespaces is that run's; any other descendant of ours, and a file
+    # /dev/shm gained, could be any run's of the batch: the first run names them all.
+    spaces = {run.seed: (run.folder.env() or {}).get('namespaces', {}) for run in runs}
     deadline = time.monotonic() + LEFTOVER_WAIT
     while True:
         reap()
         left = descendants()
-        inside = in_namespaces(spaces) if spaces else set()
-        if not left and not inside or time.monotonic() >= deadline:
+        inside = {seed: in_namespaces(sp) if sp else set() for seed, sp in spaces.items()}
+        if not left and not any(inside.values()) or time.monotonic() >= deadline:
             break
         time.sleep(0.2)
-    if left or inside:
-        names = {pid: _cmdline(pid) for pid in left | inside}
-        run.violations.append(f'processes left after {LEFTOVER_WAIT:g} s: {names}')
-        for pid in left:  # ours: end them, by PID
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-        reap()
-    if not spaces:
-        run.violations.append('the run folder names no namespaces (env.json)')
+    for run in runs:
+        if inside[run.seed]:
+            names = {pid: _cmdline(pid) for pid in inside[run.seed]}
+            run.violations.append(f'processes left after {LEFTOVER_WAIT:g} s: {names}')
+        if not spaces[run.seed]:
+            run.violations.append('the run folder names no namespaces (env.json)')
+    whose = '' if len(runs) == 1 else f' (by one of seeds {", ".join(str(r.seed) for r in runs)})'
+    stray = left - set().union(*inside.values())
+    if stray:
+        names = {pid: _cmdline(pid) for pid in stray}
+        runs[0].violations.append(f'processes left after {LEFTOVER_WAIT:g} s{whose}: {names}')
+    for pid in left:  # ours: end them, by PID
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    reap()
     gained = set(os.listdir('/dev/shm')) - shm_before
     if gained:
-        run.violations.append(f'/dev/shm gained {sorted(gained)}')
+        runs[0].violations.append(f'/dev/shm gained {sorted(gained)}{whose}')
+
 
 def _check_bags(run: Run) -> None:
     from swarmlift_bags.bag import is_finished
@@ -135,6 +154,7 @@ def _check_bags(run: Run) -> None:
             bag_summary(target)
         except Exception as exc:  # noqa: BLE001
             run.violations.append(f'{target.name}: no summary: {exc}')
+
 
 def _check_record(run: Run) -> None:
     for k, got in run.record().items():

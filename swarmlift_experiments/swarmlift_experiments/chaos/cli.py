@@ -6,8 +6,10 @@ import argparse
 import json
 import os
 import pathlib
+import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 from swarmlift_experiments.chaos.check import invariants
@@ -28,14 +30,21 @@ def main(argv: list[str] | None = None) -> int:
                     help='fly each mission at most X times real time (faults come by sim time, '
                     'their outcomes take wall time: a capped pace gives every machine the same '
                     'room for them)')
+    ap.add_argument('--jobs', type=int, default=1, metavar='J',
+                    help='fly J missions at once (their leftovers are checked when all J end)')
     ap.add_argument('--load', action='store_true', help='two CPU hogs during every mission')
     ap.add_argument('--out', help='folder of the runs (default: a new temporary folder)')
     args = ap.parse_args(argv)
     if args.max_speed is not None and not args.max_speed > 0:
         print('chaos: error: --max-speed must be > 0', file=sys.stderr)
         return 2
-    if args.runs < 1 or not args.duration >= 10:
-        print('chaos: error: --runs must be >= 1 and --duration >= 10 s', file=sys.stderr)
+    if args.runs < 1 or not args.duration >= 10 or args.jobs < 1:
+        print('chaos: error: --runs and --jobs must be >= 1 and --duration >= 10 s',
+              file=sys.stderr)
+        return 2
+    if args.seeds and len(set(args.seeds)) != len(args.seeds):
+        print('chaos: error: --seeds names a seed twice (each run has a folder by its seed)',
+              file=sys.stderr)
         return 2
     # each run nests a namespace of its own inside this one
     isolation.ensure_isolated(shared=False)
@@ -47,23 +56,16 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     faults = violations = stalls = 0
     t0 = time.monotonic()
-    for i, seed in enumerate(seeds):
-        shm_before = set(os.listdir('/dev/shm'))
-        run = Run(seed, args, out)
-        started = time.monotonic()
-        code = run.drive()
-        invariants(run, code, shm_before)
-        faults += len(run.done)
-        violations += len(run.violations)
-        stalls += run.stalls
-        results.append({'seed': seed, 'ending': run.ending, 'exit': code, 'done': run.done,
-                        'violations': run.violations, 'stalls': run.stalls})
-        verdict = 'ok' if not run.violations else 'VIOLATED: ' + '; '.join(run.violations)
-        what = ', '.join(f'{d["t"]:.1f} s {d["kind"]} {d["target"]}'.rstrip() for d in run.done)
-        stalled = f', {run.stalls} stalls' if run.stalls else ''
-        print(f'chaos: run {i + 1}/{args.runs} seed {seed}: {len(run.done)} faults ({what}), '
-              f'ending {run.ending}, exit {code}{stalled}, {time.monotonic() - started:.0f} s: '
-              f'{verdict}', flush=True)
+    for first in range(0, len(seeds), args.jobs):
+        batch = _fly([Run(seed, args, out) for seed in seeds[first:first + args.jobs]])
+        for i, (run, code, took) in enumerate(batch, start=first):
+            _report(i, run, code, took, args.runs)
+            faults += len(run.done)
+            violations += len(run.violations)
+            stalls += run.stalls
+            results.append({'seed': run.seed, 'ending': run.ending, 'exit': code,
+                            'done': run.done, 'violations': run.violations,
+                            'stalls': run.stalls})
     kinds: dict[str, int] = {}
     for r in results:
         for d in r['done']:
@@ -77,6 +79,44 @@ def main(argv: list[str] | None = None) -> int:
           f'{time.monotonic() - t0:.0f} s; details in {out / "chaos.json"}')
     print('chaos: faults by kind: ' + ', '.join(f'{k} {v}' for k, v in sorted(kinds.items())))
     return 1 if violations else 0
+
+
+def _fly(runs: list[Run]) -> list[tuple[Run, int | None, float]]:
+    """Drive ``runs`` at once, then check their invariants; return (run, exit, wall s) each."""
+    shm_before = set(os.listdir('/dev/shm'))
+    codes: dict[int, int | None] = {}
+    took: dict[int, float] = {}
+
+    def drive(run: Run) -> None:
+        started = time.monotonic()
+        try:
+            codes[run.seed] = run.drive()
+        finally:
+            took[run.seed] = time.monotonic() - started
+    # (daemons: a Ctrl-C of the driver ends it, as it did between two runs flown one by one)
+    threads = [threading.Thread(target=drive, args=(run,), name=f'chaos-{run.seed}',
+                                daemon=True) for run in runs]
+    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+            for _ in range(2 if runs[0].args.load else 0)]
+    try:
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+    invariants([(run, codes.get(run.seed)) for run in runs], shm_before)
+    return [(run, codes.get(run.seed), took.get(run.seed, 0.0)) for run in runs]
+
+
+def _report(i: int, run: Run, code: int | None, took: float, runs: int) -> None:
+    verdict = 'ok' if not run.violations else 'VIOLATED: ' + '; '.join(run.violations)
+    what = ', '.join(f'{d["t"]:.1f} s {d["kind"]} {d["target"]}'.rstrip() for d in run.done)
+    stalled = f', {run.stalls} stalls' if run.stalls else ''
+    print(f'chaos: run {i + 1}/{runs} seed {run.seed}: {len(run.done)} faults ({what}), '
+          f'ending {run.ending}, exit {code}{stalled}, {took:.0f} s: {verdict}', flush=True)
 
 
 if __name__ == '__main__':

@@ -41,7 +41,6 @@ class Run:
         self.ended_by_us = False
         self.recorder_killed = False
         self.launcher: subprocess.Popen | None = None
-        self.hogs: list[subprocess.Popen] = []
 
     # --- driving -------------------------------------------------------------------------------
     def sim_time(self) -> float:
@@ -172,9 +171,6 @@ class Run:
 
     def drive(self) -> int | None:
         """Drive the run: start the mission, inject its faults, end it; return the exit code."""
-        if self.args.load:
-            self.hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
-                         for _ in range(2)]
         shutil.rmtree(self.folder.path, ignore_errors=True)   # this seed's, of an earlier run
         cmd = [sys.executable, '-m', 'swarmlift_sandbox.isolation', '--', sys.executable, '-m',
                'swarmlift_bringup.launcher', self.args.scenario, '--duration',
@@ -216,7 +212,4 @@ class Run:
                 os.killpg(self.launcher.pid, signal.SIGKILL)
                 return self.launcher.wait()
         finally:
-            for hog in self.hogs:
-                hog.kill()
-                hog.wait()
             log.close()
