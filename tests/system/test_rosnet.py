@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers.runs import sim_time_of
 
 from conftest import agent_ticks
 from swarmlift import inprocess, scenario
@@ -234,16 +235,21 @@ def test_run_mission_runs_inside_a_network_that_is_up(terminals, tmp_path):
     assert t.run('rosnet', 'up').returncode == 0
     net = rosnet.Network(**json.loads((tmp_path / 'rosnet/rosnet.json').read_text()))
     run_dir = tmp_path / 'run'
-    t.start('mission', 'run_mission', str(NOMINAL), '--duration', '150', '--no-record',
-            '--run-dir', str(run_dir))
+    # paced: the steps below start scripts of their own, which an uncapped mission beside them
+    # slows, and its 150 s are then wall s enough for them on any machine
+    t.start('mission', 'run_mission', str(NOMINAL), '--duration', '150', '--max-speed', '1',
+            '--no-record', '--run-dir', str(run_dir))
     t.wait_for(lambda: (run_dir / 'pids.json').exists() and
                len(json.loads((run_dir / 'pids.json').read_text())) == 8, 120, 'the mission')
     pids = json.loads((run_dir / 'pids.json').read_text())
     assert set(pids.values()) <= {pid for pid, _ in net.members()}
-    # a process that is up may not be a node in the graph yet (a busy machine imports slowly)
-    t.wait_for(lambda: all(n in t.run('rosnet', 'status').stdout
-                           for n in ('/sim', '/agent_1/agent', '/agent_7/agent')),
-               120, 'every node in rosnet status')
+    # a process that is up may not be a node in the graph yet (a busy machine imports slowly):
+    # the sim flies once it has matched every agent, and each status takes seconds to settle
+    t.wait_for(lambda: sim_time_of(run_dir) > 0.5, 120, 'the mission flying')
+    def every_node_listed() -> bool:   # one status a try: each takes seconds to settle
+        listed = t.run('rosnet', 'status').stdout
+        return all(n in listed for n in ('/sim', '/agent_1/agent', '/agent_7/agent'))
+    t.wait_for(every_node_listed, 120, 'every node in rosnet status')
     # one mission at a time per network
     second = t.run('run_mission', str(NOMINAL), '--duration', '1', '--no-record')
     assert second.returncode == 2 and 'a sim already runs' in second.stderr, second.stderr
