@@ -29,6 +29,7 @@ from rclpy.serialization import deserialize_message
 
 from agent_node.parameters import declare_parameters
 from agent_node.polled import PolledGroup
+from agent_node.receipt import Receipt
 from payload_msgs.msg import AgentCommand, AgentState
 from payload_msgs.msg import Mission as MissionMsg
 from swarmlift.controller import (
@@ -93,6 +94,7 @@ class AgentNode(qos.LeanNode):
         self.match_timeout = gp('match_timeout').value
         self.agent_id = gp('agent_id').value
         self.control_period = gp('control_period').value
+        self.receipt = Receipt(self.control_period)
         self.params = ControlParams(
             **{n: np.array(gp(n).value, dtype=float) for n in PARAM_VECTORS},
             **{n: gp(n).value for n in PARAM_SCALARS})
@@ -288,6 +290,7 @@ class AgentNode(qos.LeanNode):
             self.silent = False
             self.get_logger().info(f'states again (tick {msg.tick}, last {self.last_tick})')
         self.last_tick, self.last_data = msg.tick, data
+        self.receipt.took(msg.tick, msg.t)
         return msg
 
     def answer_held(self) -> None:
@@ -377,6 +380,7 @@ def run(args=None) -> int:
                                        f'{node.rejected_by_reason}')
             if node.stages:
                 node.get_logger().info(node.stages.line())
+            node.get_logger().info(node.receipt.line())
             if node.superseded:
                 node.get_logger().info(f'{node.superseded} states superseded by a newer one '
                                        'before they were answered')

@@ -423,8 +423,9 @@ def test_a_multirotor_run_with_noise_latency_and_loss_is_the_in_process_run(proc
                          ids=['realtime', 'hosts'])
 def test_the_links_deliver_what_was_configured_in_real_time_and_on_hosts(procs, tmp_path, mode):
     """Paced by the wall clock, and over the emulated hosts' UDP, the states that go out to the
-    agents are the configured 3 ticks late and 10 % of them lost (the sim's own emulation: the
-    network's delay comes on top); read from the bag, as they were sent."""
+    agents are the configured 3 ticks late and 10 % of them lost (the sim's own emulation),
+    read from the bag as they were sent; and the agents took them so, by their own tally: none
+    lost on the way beyond the configured 10 %, none older."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     scen = tmp_path / 'nominal_links.yaml'
@@ -447,6 +448,18 @@ def test_the_links_deliver_what_was_configured_in_real_time_and_on_hosts(procs, 
     lo, hi = binomial_bounds(0.1, slots)
     dropped = slots - sum(len(a) for a in sent.values())
     assert lo < dropped < hi, (dropped, lo, hi)
+    # what each agent took (agent_node.receipt): its ages, and the ticks it never got
+    taken = missed = 0
+    for k in range(1, 8):
+        log = (run_dir / f'agent_{k}.log').read_text()
+        m = re.search(r'link: (\d+) states taken of ticks (\d+)-(\d+), (\d+) missed; '
+                      r'ages in ticks \{([^}]*)\}', log)
+        assert m, log[-2000:]
+        ages = {int(a): int(n) for a, n in (x.split(': ') for x in m.group(5).split(', '))}
+        assert ages.get(3, 0) >= int(m.group(1)) - 3 and set(ages) <= {0, 1, 2, 3}, (k, ages)
+        taken, missed = taken + int(m.group(1)), missed + int(m.group(4))
+    lo, hi = binomial_bounds(0.1, taken + missed)
+    assert taken + missed > 7 * 300 and lo < missed < hi, (taken, missed, lo, hi)
 
 
 def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, tmp_path):
