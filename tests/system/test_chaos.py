@@ -1,7 +1,7 @@
 """The chaos test, bounded: three missions under random faults, chosen by seed so
 that between them they kill agents (restarted or not), stop agents shorter and much longer
 than the loss timeout, kill and restart the recorder, and end by completing, by Ctrl-C and by
-a SIGKILL of the launcher, flown at once. ``scripts/chaos`` checks its invariants after the
+a SIGKILL of the launcher, flown two at a time. ``scripts/chaos`` checks its invariants after the
 runs (see swarmlift_experiments.chaos); the test fails on any violation, and if the seeds stop
 covering every kind of fault and ending."""
 
@@ -111,10 +111,11 @@ def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):
     # flies further meanwhile (30 s missions at 3x real time: a fault was skipped as too
     # late); at 1.5x a 40 s mission gives every machine 27 s of wall time (at 2x, seed 33's
     # restart of agent 6 at 35 s left its SIGKILL ending no time: the mission completed)
-    # the three at once: paced, one leaves most of the two cores idle (111 s one by one, 82 s
-    # at once); slower than their cap, they only give the faults' outcomes more wall time
+    # two at a time: paced, one leaves a core idle (one by one 111 s, two at a time 99 s, also
+    # under two CPU hogs); three at once with two hogs starved a restarted recorder past
+    # RECORDER_CATCHUP, more load than the test is for
     res = subprocess.run([str(ROOT / 'scripts' / 'chaos'), '--seeds', *SEEDS, '--duration',
-                          '40', '--max-speed', '1.5', '--jobs', '3', '--out', str(tmp_path)],
+                          '40', '--max-speed', '1.5', '--jobs', '2', '--out', str(tmp_path)],
                          capture_output=True, text=True, timeout=900)
     print(res.stdout)
     report = json.loads((tmp_path / 'chaos.json').read_text())
