@@ -1,0 +1,28 @@
+name: envelope_command_latency_nominal
+description: the paper's nominal mission; the command link's latency (s)
+base: nominal
+seed: 30
+cases: 360
+vary:
+  mission.azimuth_deg:
+    uniform:
+    - -75.0
+    - -45.0
+  mission.elevation_deg:
+    uniform:
+    - 50.0
+    - 70.0
+  links.state_latency: 0.0
+  links.command_latency:
+    grid:
+    - 0.0
+    - 0.02
+    - 0.05
+    - 0.1
+    - 0.2
+    - 0.3
+success:
+  final_position_error: 1.0
+  final_tilt_error_deg: 5.0
+  never_flipped: true
+  min_clearance: 0.01
