@@ -308,6 +308,18 @@ class AgentNode(qos.LeanNode):
         if self.answered_tick == self.last_tick:
             self._pub.publish(self.last_cmd)
 
+    def report(self) -> None:
+        """Log, on the way out, what was dropped, what the link delivered, the CPU by stage."""
+        log = self.get_logger()
+        if self.rejected:
+            log.warn(f'{self.rejected} messages dropped in all: {self.rejected_by_reason}')
+        if self.stages:
+            log.info(self.stages.line())
+        log.info(self.receipt.line())
+        if self.superseded:
+            log.info(f'{self.superseded} states superseded by a newer one before they were '
+                     'answered')
+
     def _answer(self, msg: wire.State) -> None:
         stages = self.stages
         try:   # checks that every input is finite
@@ -375,15 +387,7 @@ def run(args=None) -> int:
     finally:
         arm_exit_deadline()
         if node is not None:
-            if node.rejected:
-                node.get_logger().warn(f'{node.rejected} messages dropped in all: '
-                                       f'{node.rejected_by_reason}')
-            if node.stages:
-                node.get_logger().info(node.stages.line())
-            node.get_logger().info(node.receipt.line())
-            if node.superseded:
-                node.get_logger().info(f'{node.superseded} states superseded by a newer one '
-                                       'before they were answered')
+            node.report()
             # what a slow reader (a recorder on a busy machine) has not acknowledged yet goes
             # away with the writer (the sim waits for its own readers' acks before it ends, so
             # this is a second line; after a signal the context may be gone already)

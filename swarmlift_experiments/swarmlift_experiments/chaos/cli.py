@@ -54,18 +54,26 @@ def main(argv: list[str] | None = None) -> int:
     seeds = args.seeds or [args.seed + i for i in range(args.runs)]
     args.runs = len(seeds)
     results = []
-    faults = violations = stalls = 0
+    violations = 0
     t0 = time.monotonic()
     for first in range(0, len(seeds), args.jobs):
         batch = _fly([Run(seed, args, out) for seed in seeds[first:first + args.jobs]])
         for i, (run, code, took) in enumerate(batch, start=first):
             _report(i, run, code, took, args.runs)
-            faults += len(run.done)
             violations += len(run.violations)
-            stalls += run.stalls
             results.append({'seed': run.seed, 'ending': run.ending, 'exit': code,
                             'done': run.done, 'violations': run.violations,
                             'stalls': run.stalls})
+    _summarize(out, args, results, time.monotonic() - t0)
+    return 1 if violations else 0
+
+
+def _summarize(out: pathlib.Path, args: argparse.Namespace, results: list[dict],
+               took: float) -> None:
+    """Write chaos.json and print the totals, by kind of fault too."""
+    faults = sum(len(r['done']) for r in results)
+    violations = sum(len(r['violations']) for r in results)
+    stalls = sum(r['stalls'] for r in results)
     kinds: dict[str, int] = {}
     for r in results:
         for d in r['done']:
@@ -76,9 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     (out / 'chaos.json').write_text(json.dumps(summary, indent=1))
     print(f'chaos: {args.runs} runs, {faults} faults injected, {violations} invariant '
           f'violations, {stalls} stalls (an agent silent > loss timeout with no fault), '
-          f'{time.monotonic() - t0:.0f} s; details in {out / "chaos.json"}')
+          f'{took:.0f} s; details in {out / "chaos.json"}')
     print('chaos: faults by kind: ' + ', '.join(f'{k} {v}' for k, v in sorted(kinds.items())))
-    return 1 if violations else 0
 
 
 def _fly(runs: list[Run]) -> list[tuple[Run, int | None, float]]:
