@@ -1,0 +1,28 @@
+name: envelope_thrust_case3
+description: case 3 (agent 1 lost at 10 s); the multirotor's thrust-to-weight ratio
+base: case3_failure
+seed: 30
+cases: 360
+vary:
+  mission.azimuth_deg:
+    uniform:
+    - -75.0
+    - -45.0
+  mission.elevation_deg:
+    uniform:
+    - 50.0
+    - 70.0
+  vehicle.model: multirotor
+  vehicle.thrust_to_weight:
+    grid:
+    - 1.1
+    - 1.2
+    - 1.35
+    - 1.5
+    - 2.0
+    - 3.0
+success:
+  final_position_error: 2.0
+  final_tilt_error_deg: 5.0
+  never_flipped: true
+  min_clearance: 0.01
