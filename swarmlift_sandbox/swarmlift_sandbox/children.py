@@ -51,15 +51,15 @@ def _guarded_pid(guard_pid: int, timeout: float = 10.0) -> int:
     raise RuntimeError(f'the guard {guard_pid} started no child within {timeout} s')
 
 
-def _state(stat: str) -> str:
-    """Return the state letter of a /proc/PID/stat line (the command may hold ')')."""
-    return stat.rsplit(')', 1)[1].split()[0]
+def _fields(stat: str) -> list[str]:
+    """Return the fields of a /proc/PID/stat line after the command (which may hold ')')."""
+    return stat.rsplit(')', 1)[1].split()
 
 
 def running(pid: int) -> bool:
     """Return whether process ``pid`` runs (a zombie has ended, though its PID is taken)."""
     try:
-        return _state(pathlib.Path(f'/proc/{pid}/stat').read_text()) != 'Z'
+        return _fields(pathlib.Path(f'/proc/{pid}/stat').read_text())[0] != 'Z'
     except OSError:
         return False
 
@@ -79,8 +79,9 @@ def descendants(pid: int | None = None) -> set[int]:
             stat = pathlib.Path('/proc', entry, 'stat').read_text()
         except OSError:
             continue
-        if _state(stat) != 'Z':
-            parent[int(entry)] = int(stat.rsplit(')', 1)[1].split()[1])
+        fields = _fields(stat)   # state, then the parent's PID
+        if fields[0] != 'Z':
+            parent[int(entry)] = int(fields[1])
     found: set[int] = set()
     frontier = {root}
     while frontier:

@@ -54,18 +54,16 @@ def main(argv: list[str] | None = None) -> int:
     seeds = args.seeds or [args.seed + i for i in range(args.runs)]
     args.runs = len(seeds)
     results = []
-    violations = 0
     t0 = time.monotonic()
     for first in range(0, len(seeds), args.jobs):
         batch = _fly([Run(seed, args, out) for seed in seeds[first:first + args.jobs]])
         for i, (run, code, took) in enumerate(batch, start=first):
             _report(i, run, code, took, args.runs)
-            violations += len(run.violations)
             results.append({'seed': run.seed, 'ending': run.ending, 'exit': code,
                             'done': run.done, 'violations': run.violations,
                             'stalls': run.stalls})
     _summarize(out, args, results, time.monotonic() - t0)
-    return 1 if violations else 0
+    return 1 if any(r['violations'] for r in results) else 0
 
 
 def _summarize(out: pathlib.Path, args: argparse.Namespace, results: list[dict],
