@@ -161,6 +161,11 @@ def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
                                    '--marker-rate': args.marker_rate})
     if args.discovery != 'subnet' and not args.hosts:
         problems.append('--discovery needs --hosts (on one host discovery stays on loopback)')
+    if args.hosts and args.discovery == 'peers' and args.record:
+        # the recorder on the sim's host matches none of the sim's topics then, and the sim
+        # waits for it: refused, not a silent empty bag (docs/known-limits.md)
+        problems.append("--discovery peers: the recorder finds none of the sim's topics; add "
+                        '--no-record')
     if (args.cut_link or args.restore_link) and not args.hosts:
         problems.append('--cut-link and --restore-link need --hosts (agents on hosts of their '
                         'own, linked by a network that can be cut)')

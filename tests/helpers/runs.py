@@ -7,6 +7,8 @@ import time
 from conftest import ROOT
 
 NOMINAL = ROOT / 'swarmlift' / 'scenarios' / 'nominal.yaml'
+TRIO = ROOT / 'tests' / 'helpers' / 'trio.yaml'   # nominal with three agents
+TRIO_PROCESSES = 5   # what a recorded trio mission's pids.json lists: sim, recorder, 3 agents
 
 
 def wait_for(pred, timeout, what):

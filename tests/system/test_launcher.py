@@ -9,7 +9,15 @@ import sys
 import time
 
 import pytest
-from helpers.runs import bag_events, read_pids, run_script, sim_time_of, wait_for
+from helpers.runs import (
+    TRIO,
+    TRIO_PROCESSES,
+    bag_events,
+    read_pids,
+    run_script,
+    sim_time_of,
+    wait_for,
+)
 
 from conftest import ROOT, launch
 
@@ -25,6 +33,8 @@ HELPERS = ROOT / 'tests' / 'helpers'
     (['--marker-rate', '-1'], '--marker-rate must be 0 (off) or in (0, 100] Hz'),
     (['--max-speed', '0'], '--max-speed must be > 0 (sim s per wall s), got 0.0'),
     (['--max-speed', '2', '--realtime'], '--max-speed paces a lock-step run'),
+    (['--hosts', '--discovery', 'peers'], "--discovery peers: the recorder finds none of the "
+     "sim's topics; add --no-record"),
 ])
 def test_run_mission_refuses_bad_arguments_before_starting_anything(argv, needle, tmp_path):
     run_dir = tmp_path / 'run'
@@ -100,8 +110,10 @@ def test_start_and_kill_targets_are_checked_before_asking(tmp_path):
 @pytest.mark.slow
 def test_bad_requests_and_a_command_flood_never_end_the_mission(procs, tmp_path):
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--duration', '25'], run_dir)
-    wait_for(lambda: len(read_pids(run_dir)) == 9, 60, 'the processes')
+    # paced: the mission must outlive the scripts and the flood below
+    child = launch(procs, 'launcher', [str(TRIO), '--duration', '40', '--max-speed', '8'],
+                   run_dir)
+    wait_for(lambda: len(read_pids(run_dir)) == TRIO_PROCESSES, 60, 'the processes')
     flood = procs.start('intruder', [sys.executable, str(HELPERS / 'foreign_commands.py'),
                                      '400', '0'], stdout=subprocess.PIPE,
                         stderr=subprocess.STDOUT)
@@ -136,8 +148,8 @@ def test_bad_requests_and_a_command_flood_never_end_the_mission(procs, tmp_path)
 def test_a_killed_sim_ends_the_mission_with_its_own_exit_code(procs, tmp_path):
     from swarmlift_bags.bag import is_finished
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--duration', '60'], run_dir)
-    wait_for(lambda: len(read_pids(run_dir)) == 9, 60, 'the processes')
+    child = launch(procs, 'launcher', [str(TRIO), '--duration', '600'], run_dir)
+    wait_for(lambda: len(read_pids(run_dir)) == TRIO_PROCESSES, 60, 'the processes')
     time.sleep(4.0)
     os.kill(read_pids(run_dir)['sim'], signal.SIGKILL)
     t0 = time.monotonic()
@@ -159,7 +171,8 @@ def test_a_stopped_sim_calls_nobody_lost_and_sigint_works_when_it_was_ignored(pr
     call the whole swarm lost); and a launcher started with SIGINT
     ignored (``cmd &`` in a script, a CI step) still stops on SIGINT."""
     run_dir = tmp_path / 'run'
-    cmd = f'trap "" INT; exec {ROOT}/scripts/run_mission nominal --no-record --run-dir {run_dir}'
+    cmd = (f'trap "" INT; exec {ROOT}/scripts/run_mission {TRIO} --duration 600 --no-record '
+           f'--run-dir {run_dir}')
     child = procs.start('launcher', ['bash', '-c', cmd], stdout=subprocess.PIPE,
                         stderr=subprocess.STDOUT)
     wait_for(lambda: sim_time_of(run_dir) >= 3.0, 120, 'the mission flying')
@@ -185,7 +198,7 @@ def test_a_ctrl_c_waits_for_a_recorder_started_moments_before_to_reach_the_sim(p
     refuses: the launcher waits for it, bounded."""
     from swarmlift_bags.summary import bag_summary
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--duration', '120'], run_dir)
+    child = launch(procs, 'launcher', [str(TRIO), '--duration', '600'], run_dir)
     wait_for(lambda: sim_time_of(run_dir) >= 3.0, 120, 'the mission to fly')
     os.kill(read_pids(run_dir)['recorder'], signal.SIGKILL)
     time.sleep(1.0)

@@ -16,6 +16,7 @@ import sys
 import time
 
 import pytest
+from helpers.runs import TRIO
 
 from conftest import ROOT, launch
 from swarmlift import files
@@ -218,7 +219,7 @@ def test_a_disk_filled_as_the_mission_ends_leaves_no_half_written_record(procs, 
     sim could not write whole is not there at all."""
     disk = small_disk('24M')
     run_dir = disk / 'r'
-    child = launch(procs, 'launcher', ['nominal', '--duration', '3', '--no-record',
+    child = launch(procs, 'launcher', [str(TRIO), '--duration', '3', '--no-record',
                                        '--max-speed', '1'], run_dir)
     _wait_sim_time(run_dir, 2.5, child)
     fill(disk)
@@ -315,7 +316,7 @@ def test_a_full_tmp_or_dev_shm_at_the_start_does_not_stop_a_mission(tmp_path, sm
     full = small_disk('64k')
     fill(full)
     env = {k: v for k, v in os.environ.items() if k != isolation.MARK}
-    argv = [str(SCRIPTS / 'run_mission'), 'nominal', '--duration', '2', '--no-record',
+    argv = [str(SCRIPTS / 'run_mission'), str(TRIO), '--duration', '2', '--no-record',
             '--quiet', '--run-dir', str(tmp_path / 'r')]
     if where == 'TMPDIR':
         env['TMPDIR'] = str(full)
@@ -364,8 +365,8 @@ def test_wall_clock_steps_change_neither_pace_nor_loss_detection(procs, tmp_path
     offset = tmp_path / 'offset'
     offset.write_bytes(struct.pack('<qq', 0, 0))
     run_dir = tmp_path / 'r'
-    args = ['nominal', '--duration', '8', '--no-record', mode, *(['1'] if mode ==
-                                                                 '--max-speed' else [])]
+    args = [str(TRIO), '--duration', '8', '--no-record', mode, *(['1'] if mode ==
+                                                                  '--max-speed' else [])]
     env = {'LD_PRELOAD': str(fault_shim), 'FAULTSHIM_FILE': str(offset)}
     child = procs.start('launcher', [str(SCRIPTS / 'run_mission'), *args, '--run-dir',
                                      str(run_dir)], env=env, stdout=subprocess.PIPE,
@@ -385,9 +386,8 @@ def test_wall_clock_steps_change_neither_pace_nor_loss_detection(procs, tmp_path
     if mode == '--max-speed':
         import numpy as np
 
-        from swarmlift import inprocess
-        from swarmlift_ros import scenarios
-        ref = inprocess.run(scenarios.load_scenario('nominal'), duration=8.0).traj
+        from swarmlift import inprocess, scenario
+        ref = inprocess.run(scenario.load(TRIO), duration=8.0).traj
         dist = np.load(run_dir / 'trajectory.npz')
         for key in ('r_P', 'R', 'r_a', 'tensions'):
             assert np.array_equal(dist[key], ref[key]), key

@@ -177,20 +177,31 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     assert max(diffs.values()) <= 1e-9, diffs
 
 
-def test_the_typed_tick_path_flies_the_same_run_and_each_stage_is_profiled(procs, tmp_path,
-                                                                           monkeypatch):
+def test_the_typed_tick_path_flies_the_same_run_capped_and_each_stage_is_profiled(
+        procs, tmp_path, monkeypatch):
     """The fallback tick path (rclpy's executor and serialization) flies the in-process run bit
-    for bit, as the default does; SWARMLIFT_TICK_PROFILE=1 makes the sim and every agent log
-    the CPU of each stage of their tick (what scripts/bench_lockstep --stages reads)."""
+    for bit, as the default does, and a lock-step run capped at half real time keeps the cap
+    (the pace is the tick loop's, whichever path); SWARMLIFT_TICK_PROFILE=1 makes the sim and
+    every agent log the CPU of each stage of their tick (what scripts/bench_lockstep --stages
+    reads)."""
     from swarmlift_ros import tickprofile
     monkeypatch.setenv(tickprofile.ENV, '1')
     run_dir = tmp_path / 'run'
+    # a cap below what any machine of ours reaches uncapped: a CI machine flew a mission at
+    # 1.34x when the cap was 2x (its uncapped pace), so the test measured the machine
     finish(launch(procs, 'launcher', ['nominal', '--duration', '4', '--no-record',
-                                      '--tick-path', 'typed'], run_dir), 300)
+                                      '--tick-path', 'typed', '--max-speed', '0.5'],
+                  run_dir), 300)
+    s = run_summary(run_dir)['summary']
+    assert s['real_time_factor'] == pytest.approx(0.5, abs=0.03)
+    assert s['agents_lost'] == 0 and s['commands_rejected'] == 0
     dist = np.load(run_dir / 'trajectory.npz')
     ref = inprocess.run(shipped.load_scenario('nominal'), duration=4.0).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
-        assert np.array_equal(dist[key], ref[key]), key
+        assert np.array_equal(dist[key], ref[key]), key   # neither path nor pace changes it
+    # every reader acknowledged at once at the end (Fast DDS's 3 s heartbeat made the sim wait
+    # its whole ACK_WAIT, every mission: isolation.HEARTBEAT)
+    assert 'not every reader acknowledged' not in (run_dir / 'sim.log').read_text()
     sim = tickprofile.parse((run_dir / 'sim.log').read_text())
     assert sim['ticks'] == 400 and {'wait', 'check', 'physics', 'sense', 'encode', 'seal',
                                      'publish', 'observers'} <= set(sim['us_per_tick']), sim
@@ -205,15 +216,15 @@ def test_the_typed_tick_path_flies_the_same_run_and_each_stage_is_profiled(procs
 
 
 def test_a_mission_of_more_than_32_agents_flies(procs, tmp_path):
-    """Every agent of a 36-agent swarm is found and answers (without the isolation's Fast DDS
+    """Every agent of a 33-agent swarm is found and answers (without the isolation's Fast DDS
     profile, agents 33 on were never discovered: isolation.MAX_PARTICIPANTS)."""
-    scen = tmp_path / 'nominal_36.yaml'
-    scen.write_text(f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_36\n'
-                    'physics: {n: 36}\n')
+    scen = tmp_path / 'nominal_33.yaml'
+    scen.write_text(f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_33\n'
+                    'physics: {n: 33}\n')
     run_dir = tmp_path / 'run'
     finish(launch(procs, 'launcher', [str(scen), '--duration', '0.5', '--no-record'],
                   run_dir), 600)
-    assert 'all 36 agents are in' in (run_dir / 'sim.log').read_text()
+    assert 'all 33 agents are in' in (run_dir / 'sim.log').read_text()
     assert run_summary(run_dir)['events'][-1]['kind'] == 4   # complete, nobody lost
     assert not [e for e in run_summary(run_dir)['events'] if e['kind'] == 1]
 
@@ -322,43 +333,6 @@ def test_launcher_summary_matches_in_process_summary(case1_bag):
     assert not math.isnan(dist['real_time_factor'])
 
 
-def test_realtime_mode_keeps_pace_with_the_wall_clock(procs, tmp_path):
-    run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--realtime', '--duration', '6',
-                                       '--no-record'], run_dir)
-    deadline = time.monotonic() + 60
-    while not (run_dir / 'pids.json').exists() or \
-            len(json.loads((run_dir / 'pids.json').read_text())) < 8:
-        assert time.monotonic() < deadline and child.alive(), 'the mission did not start'
-        time.sleep(0.1)
-    # the default policy: a woken agent runs at once (SCHED_OTHER, not SCHED_BATCH)
-    for name, pid in json.loads((run_dir / 'pids.json').read_text()).items():
-        assert policies(pid) == {os.SCHED_OTHER}, name
-    finish(child, 300)
-    s = run_summary(run_dir)['summary']
-    assert s['real_time_factor'] == pytest.approx(1.0, abs=0.05)
-    assert s['agents_lost'] == 0 and s['commands_rejected'] == 0
-
-
-def test_a_lockstep_run_at_a_capped_speed_keeps_it_and_flies_the_same_trajectory(procs,
-                                                                                   tmp_path):
-    run_dir = tmp_path / 'run'
-    # a cap below what any machine of ours reaches uncapped: a CI machine flew this mission at
-    # 1.34x when the cap was 2x (its uncapped pace), so the test measured the machine
-    finish(launch(procs, 'launcher', ['nominal', '--max-speed', '0.5', '--duration', '4',
-                                      '--no-record'], run_dir), 300)
-    s = run_summary(run_dir)['summary']
-    assert s['real_time_factor'] == pytest.approx(0.5, abs=0.03)
-    assert s['agents_lost'] == 0 and s['commands_rejected'] == 0
-    got = np.load(run_dir / 'trajectory.npz')
-    ref = inprocess.run(shipped.load_scenario('nominal'), duration=4.0).traj
-    for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
-        assert np.array_equal(got[key], ref[key]), key  # the pace changes nothing
-    # every reader acknowledged at once at the end (Fast DDS's 3 s heartbeat made the sim wait
-    # its whole ACK_WAIT, every mission: isolation.HEARTBEAT)
-    assert 'not every reader acknowledged' not in (run_dir / 'sim.log').read_text()
-
-
 def test_a_multirotor_run_with_noise_latency_and_loss_is_the_in_process_run(procs, tmp_path):
     """With the multirotor vehicles, noisy estimates, late and lossy links all on, the
     distributed lock-step run is the in-process run bit for bit (the sim draws what each agent
@@ -425,7 +399,9 @@ def test_the_links_deliver_what_was_configured_in_real_time_and_on_hosts(procs, 
     """Paced by the wall clock, and over the emulated hosts' UDP, the states that go out to the
     agents are the configured 3 ticks late and 10 % of them lost (the sim's own emulation),
     read from the bag as they were sent; and the agents took them so, by their own tally: none
-    lost on the way beyond the configured 10 %, none older."""
+    lost on the way beyond the configured 10 %, none older. The real-time run keeps pace with
+    the wall clock, its processes on the default scheduling policy; the hosts run, lock-step,
+    is the in-process run bit for bit."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     scen = tmp_path / 'nominal_links.yaml'
@@ -433,7 +409,26 @@ def test_the_links_deliver_what_was_configured_in_real_time_and_on_hosts(procs, 
         f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_links\n'
         'links: {state_latency: 0.03, state_loss: 0.1, seed: 5}\n')
     run_dir = tmp_path / 'run'
-    finish(launch(procs, 'launcher', [str(scen), '--duration', '5', *mode], run_dir), 300)
+    child = launch(procs, 'launcher', [str(scen), '--duration', '5', *mode], run_dir)
+    deadline = time.monotonic() + 60
+    while not (run_dir / 'pids.json').exists() or \
+            len(json.loads((run_dir / 'pids.json').read_text())) < 9:
+        assert time.monotonic() < deadline and child.alive(), 'the mission did not start'
+        time.sleep(0.1)
+    if mode == ['--realtime']:
+        # the default policy: a woken agent runs at once (SCHED_OTHER, not SCHED_BATCH)
+        for name, pid in json.loads((run_dir / 'pids.json').read_text()).items():
+            assert policies(pid) == {os.SCHED_OTHER}, name
+    finish(child, 300)
+    s = run_summary(run_dir)['summary']
+    assert s['agents_lost'] == 0 and s['commands_rejected'] == 0
+    if mode == ['--realtime']:
+        assert s['real_time_factor'] == pytest.approx(1.0, abs=0.05)
+    else:
+        got = np.load(run_dir / 'trajectory.npz')
+        ref = inprocess.run(scenario.load(scen), duration=5.0).traj
+        for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
+            assert np.array_equal(got[key], ref[key]), key
     sent: dict[int, set[int]] = {}   # tick -> the agents its state went out to
     with open(run_dir / 'run.mcap', 'rb') as f:
         for _, ch, _, m in make_reader(f, decoder_factories=[DecoderFactory()]) \

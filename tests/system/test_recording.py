@@ -10,7 +10,7 @@ import time
 
 import pytest
 import yaml
-from helpers.runs import NOMINAL, read_pids, run_script, sim_time_of, wait_for, write_bag
+from helpers.runs import NOMINAL, TRIO, read_pids, run_script, sim_time_of, wait_for, write_bag
 
 from conftest import ROOT, agent_ticks, launch
 
@@ -48,7 +48,7 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     run_dir = tmp_path / 'run'
     # at most 1.5x real time: the restarted recorder takes seconds to reach the sim, which an
     # uncapped mission (3-4x) outruns to its end
-    child = launch(procs, 'launcher', ['nominal', '--duration', '20', '--max-speed', '1.5'],
+    child = launch(procs, 'launcher', [str(TRIO), '--duration', '20', '--max-speed', '1.5'],
                    run_dir)
     wait_for(lambda: sim_time_of(run_dir) >= 4.0, 120, 'the mission to fly')
     # by default every process runs under SCHED_OTHER (SCHED_BATCH cuts the pace to a third on
@@ -83,7 +83,7 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
                           str(run_dir / 'run.recovered.mcap')], capture_output=True, text=True,
                          timeout=300)
     assert res.returncode == 0, res.stderr
-    assert 'run summary: nominal' in res.stdout
+    assert 'run summary: trio' in res.stdout
 
 
 def test_a_recorder_does_not_import_the_compiled_physics():
@@ -101,7 +101,7 @@ def test_a_slow_payload_rate_does_not_stall_the_recorded_lockstep_run(procs, tmp
     # the recorder paces on /payload/state too: at 1 Hz its bag lags up to 1 s behind the
     # sim, more than the recorder lead of 0.5 s
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--duration', '6', '--payload-rate', '1'],
+    child = launch(procs, 'launcher', [str(TRIO), '--duration', '6', '--payload-rate', '1'],
                    run_dir)
     out, _ = child.popen.communicate(timeout=120)
     assert child.popen.returncode == 0, out.decode()[-3000:]

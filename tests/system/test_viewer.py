@@ -14,6 +14,7 @@ import time
 
 import pytest
 from helpers.foxglove_client import free_port
+from helpers.runs import TRIO
 
 from conftest import finish, launch
 
@@ -49,13 +50,13 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
     from visualization_msgs.msg import MarkerArray
 
     from payload_msgs.msg import PayloadState
+    from swarmlift import scenario
     from swarmlift_ros.msgtypes import schema_text
-    from swarmlift_ros.scenarios import load_scenario
     from swarmlift_sandbox.runfolder import RunFolder
     from swarmlift_viewer import viewer
     port = free_port()
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--duration', '8', '--max-speed', '1',
+    child = launch(procs, 'launcher', [str(TRIO), '--duration', '8', '--max-speed', '1',
                                        '--foxglove', str(port),
                                        *([] if record else ['--no-record'])], run_dir)
     deadline = time.monotonic() + 60   # once the mission flies
@@ -86,7 +87,7 @@ def test_run_mission_serves_the_scene_live_to_a_foxglove_client(procs, tmp_path,
     # log time = the message's own stamp (sim time), as in the bags
     first, _ = got['span']['/payload/state']
     assert state.goal_distance > 0 and state.azimuth_target == pytest.approx(
-        load_scenario('nominal').mission.azimuth)
+        scenario.load(TRIO).mission.azimuth)
     assert first == state.header.stamp.sec * 10**9 + state.header.stamp.nanosec
     assert 'viewer: served' in out
     log = (run_dir / ('recorder.log' if record else 'viewer.log')).read_text()
@@ -277,7 +278,7 @@ def test_the_server_ends_with_a_sigkilled_launcher(procs, tmp_path):
     folders = set(glob.glob(f'{tempfile.gettempdir()}/swarmlift-viewer-*'))
     port = free_port()
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--duration', '60', '--max-speed', '1',
+    child = launch(procs, 'launcher', [str(TRIO), '--duration', '60', '--max-speed', '1',
                                        '--foxglove', str(port)], run_dir)
     deadline = time.monotonic() + 60
     run = RunFolder(run_dir)

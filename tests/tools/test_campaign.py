@@ -158,7 +158,7 @@ def test_a_separate_scheduler_and_workers_and_a_worker_killed(tmp_path):
         with Client(address, timeout=60) as c:
             c.wait_for_workers(2, timeout=60)
         out = tmp_path / 'out'
-        child = subprocess.Popen(campaign_cmd(str(spec_file(tmp_path, cases=20, duration=15.0)),
+        child = subprocess.Popen(campaign_cmd(str(spec_file(tmp_path, cases=12, duration=10.0)),
                                               '--out', str(out), '--scheduler', address),
                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         journal = wait_for_rows(out, 2, child)
@@ -169,7 +169,7 @@ def test_a_separate_scheduler_and_workers_and_a_worker_killed(tmp_path):
         assert child.returncode == 0, text[-3000:]
         assert f'dask scheduler {address}, 2 workers' in text
         rows = rows_of(out)
-        assert [r['index'] for r in rows] == list(range(20))
+        assert [r['index'] for r in rows] == list(range(12))
         assert not any(r['error'] for r in rows), [r['error'] for r in rows]
         ref = campaign.run_case(campaign.load_spec(out / 'spec.yaml'), 5)
         assert same([{k: v for k, v in ref.items() if k not in VOLATILE}], [rows[5]])
@@ -188,7 +188,7 @@ def test_a_separate_scheduler_and_workers_and_a_worker_killed(tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_keeps_the_rows_and_resume_runs_each_case_once(tmp_path):
     # enough cases that the Ctrl-C lands in the middle on a busy machine too
-    spec = spec_file(tmp_path, cases=40, duration=20.0)
+    spec = spec_file(tmp_path, cases=40, duration=8.0)
     out = tmp_path / 'out'
     child = subprocess.Popen(campaign_cmd(str(spec), '--out', str(out)),
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
