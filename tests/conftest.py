@@ -128,7 +128,7 @@ def agent_ticks(bag) -> dict[str, list[int]]:
     return ticks
 
 
-CASE1_BAG_S = 60.0   # sim s of the recorded case 1 run the bag tests share
+CASE1_BAG_S = 45.0   # sim s of the recorded case 1 run the bag tests share (obstacle passed)
 
 
 @pytest.fixture(scope='session')

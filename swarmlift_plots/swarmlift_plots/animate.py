@@ -213,22 +213,24 @@ def main(argv: list[str] | None = None) -> int:
         if not getattr(args, name) > 0:
             print(f'animate: error: --{name} must be > 0', file=sys.stderr)
             return 2
+    still = args.frame is not None
     try:
         bag = bag_path(args.bag)
+        # the output is checked before the bag is read: reading a long run takes seconds
+        out = pathlib.Path(args.out or bag.with_name(
+            f'frame_{args.frame:g}.png' if still else 'animation.gif'))
+        problem = _out_problem(out, still)
+        if problem:
+            print(f'animate: error: {problem}', file=sys.stderr)
+            return 2
         with reading(bag):
-            if args.frame is not None:
+            if still:
                 frames = scene_frames(bag, args.frame - 0.05, args.frame + 0.05)
                 frames = [min(frames, key=lambda f: abs(f[0] - args.frame))]
-                out = pathlib.Path(args.out or bag.with_name(f'frame_{args.frame:g}.png'))
             else:
                 frames = scene_frames(bag, args.start, args.end, every=args.speed / args.fps)
-                out = pathlib.Path(args.out or bag.with_name('animation.gif'))
     except (OSError, ValueError) as exc:
         print(f'animate: error: {exc}', file=sys.stderr)
-        return 2
-    problem = _out_problem(out, args.frame is not None)
-    if problem:
-        print(f'animate: error: {problem}', file=sys.stderr)
         return 2
     make_folder(out)
     centre, half = extent(frames)

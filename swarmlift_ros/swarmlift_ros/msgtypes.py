@@ -7,6 +7,7 @@ This module does not import rclpy.
 
 from __future__ import annotations
 
+import functools
 import json
 import pathlib
 import re
@@ -51,6 +52,7 @@ def _nested(text: str, pkg: str) -> list[str]:
     return out
 
 
+@functools.cache   # read from the installed .msg files, which do not change in a process
 def stamp_offset(type_name: str) -> int | None:
     """Return where a message type's leading stamp lies in its CDR bytes, or None.
 

@@ -43,7 +43,7 @@ def test_a_restarted_recorder_gets_its_time_to_reach_the_sim_and_one_that_does_n
 
     from swarmlift_experiments.chaos import drive
     monkeypatch.setattr(drive, 'RECORDER_CATCHUP', 1.0)
-    run = drive.Run(5, argparse.Namespace(duration=40.0), tmp_path)
+    run = drive.Run(5, 7, argparse.Namespace(duration=40.0), tmp_path)
     run.folder.path.mkdir()
 
     class Alive:
@@ -74,7 +74,7 @@ def test_a_leftover_of_a_batch_is_named_once_and_ended(tmp_path, monkeypatch):
     from swarmlift_experiments.chaos import check, drive
     from swarmlift_sandbox.children import running
     monkeypatch.setattr(check, 'LEFTOVER_WAIT', 0.5)
-    runs = [drive.Run(seed, argparse.Namespace(duration=40.0), tmp_path) for seed in (4, 5)]
+    runs = [drive.Run(seed, 7, argparse.Namespace(duration=40.0), tmp_path) for seed in (4, 5)]
     stray = subprocess.Popen(['sleep', '60'])
     try:
         check._check_leftovers(runs, set(os.listdir('/dev/shm')))
@@ -92,11 +92,26 @@ def test_a_leftover_of_a_batch_is_named_once_and_ended(tmp_path, monkeypatch):
     assert ended, 'the check left the stray process running'
 
 
+def test_the_faults_are_drawn_for_the_scenarios_swarm(tmp_path):
+    """A swarm of three: every fault's agent is one of the three, and they are all the agents
+    the run counts flying (not the seven of the default scenario)."""
+    import argparse
+
+    from swarmlift_experiments.chaos import drive
+    for seed in range(1, 40):
+        run = drive.Run(seed, 3, argparse.Namespace(duration=40.0), tmp_path)
+        assert all(1 <= f.agent <= 3 for f in run.faults), (seed, run.faults)
+    run.folder.path.mkdir()
+    run.folder.events.write_text('')
+    assert run.flying() == [1, 2, 3] and sorted(run.expected) == [1, 2, 3]
+
+
 @pytest.mark.parametrize('argv, said', [
     (['--jobs', '0'], '--jobs must be >= 1'),
     (['--seeds', '3', '3'], 'names a seed twice'),
+    (['--scenario', 'nope'], 'chaos: error: nope: no such file and no shipped scenario'),
 ])
-def test_chaos_refuses_bad_jobs_and_a_seed_named_twice(argv, said):
+def test_chaos_refuses_bad_jobs_a_seed_named_twice_and_a_bad_scenario(argv, said):
     res = subprocess.run([str(ROOT / 'scripts' / 'chaos'), *argv], capture_output=True,
                          text=True, timeout=60)
     assert res.returncode == 2 and said in res.stderr, res.stderr

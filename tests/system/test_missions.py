@@ -317,7 +317,8 @@ def test_bad_commands_are_rejected_and_counted(case1_bag):
     assert reasons == {'unauthenticated': 15}, reasons  # it has not the run's key
     s = data['summary']
     assert s['commands_rejected'] == sum(reasons.values())
-    # past the obstacle by 60 s (its closest approach is the 150 s run's)
+    # past the obstacle by 45 s (the payload's and the cables' closest approach are the 150 s
+    # run's by 40 s, in-process)
     assert s['min_obstacle_to_payload'] > 0.0 and s['min_obstacle_to_agents'] > 1.0
     assert s['agents_lost'] == 0
 

@@ -12,8 +12,10 @@ import tempfile
 import threading
 import time
 
+from swarmlift.scenario import ScenarioError
 from swarmlift_experiments.chaos.check import invariants
 from swarmlift_experiments.chaos.drive import Run
+from swarmlift_ros.scenarios import load_scenario
 from swarmlift_sandbox import isolation
 from swarmlift_sandbox.prctl import become_subreaper
 
@@ -25,7 +27,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--seed', type=int, default=1, help='seed of the first run (then +1 each)')
     ap.add_argument('--seeds', type=int, nargs='+', help='run exactly these seeds')
     ap.add_argument('--duration', type=float, default=30.0, help='sim s of each mission')
-    ap.add_argument('--scenario', default='nominal')
+    ap.add_argument('--scenario', default='nominal',
+                    help='a shipped scenario by name, or a scenario file')
     ap.add_argument('--max-speed', type=float, metavar='X',
                     help='fly each mission at most X times real time (faults come by sim time, '
                     'their outcomes take wall time: a capped pace gives every machine the same '
@@ -46,6 +49,11 @@ def main(argv: list[str] | None = None) -> int:
         print('chaos: error: --seeds names a seed twice (each run has a folder by its seed)',
               file=sys.stderr)
         return 2
+    try:   # the faults are drawn for the scenario's swarm
+        n = load_scenario(args.scenario).physics.n
+    except ScenarioError as exc:
+        print(f'chaos: error: {exc}', file=sys.stderr)
+        return 2
     # each run nests a namespace of its own inside this one
     isolation.ensure_isolated(shared=False)
     become_subreaper()
@@ -56,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     t0 = time.monotonic()
     for first in range(0, len(seeds), args.jobs):
-        batch = _fly([Run(seed, args, out) for seed in seeds[first:first + args.jobs]])
+        batch = _fly([Run(seed, n, args, out) for seed in seeds[first:first + args.jobs]])
         for i, (run, code, took) in enumerate(batch, start=first):
             _report(i, run, code, took, args.runs)
             results.append({'seed': run.seed, 'ending': run.ending, 'exit': code,

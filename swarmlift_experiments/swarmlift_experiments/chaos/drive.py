@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import pathlib
 import shutil
@@ -22,18 +23,20 @@ from swarmlift_experiments.chaos.plan import ENDING_AT, LAST_FAULT, LONG_STOP, F
 from swarmlift_ros.process import STACKS
 from swarmlift_sandbox.runfolder import RunFolder
 
-MIN_FLYING = 4
+MIN_FLYING = 4 / 7   # of the swarm: a fault on an agent only while more fly (the payload carried)
 
 
 class Run:
     """One mission under faults: what was done, and what the invariants found."""
 
-    def __init__(self, seed: int, args: argparse.Namespace, out: pathlib.Path) -> None:
+    def __init__(self, seed: int, n: int, args: argparse.Namespace,
+                 out: pathlib.Path) -> None:
         self.seed = seed
+        self.n = n
         self.args = args
         self.folder = RunFolder(out / f'run-{seed}')
-        self.faults, self.ending = plan(seed, 7, args.duration)
-        self.expected: dict[int, list[int]] = {k: [] for k in range(1, 8)}
+        self.faults, self.ending = plan(seed, n, args.duration)
+        self.expected: dict[int, list[int]] = {k: [] for k in range(1, n + 1)}
         self.done: list[dict] = []   # {'t': sim s, 'kind': ..., 'target': ...}
         self.violations: list[str] = []
         self.stalls = 0
@@ -58,7 +61,7 @@ class Run:
 
     def record(self) -> dict[int, list[int]]:
         """Each agent's lost and recovered events, as the sim recorded them so far."""
-        got: dict[int, list[int]] = {k: [] for k in range(1, 8)}
+        got: dict[int, list[int]] = {k: [] for k in range(1, self.n + 1)}
         for e in self.folder.read_events():
             if e['kind'] in (LOST, RECOVERED):
                 got[e['agent']].append(e['kind'])
@@ -118,9 +121,9 @@ class Run:
                     self.let_the_recorder_reach_the_sim(pid)
             return
         flying = self.flying()
-        if len(flying) <= MIN_FLYING:
+        if len(flying) <= math.ceil(MIN_FLYING * self.n):
             return
-        k = min(flying, key=lambda a: (a - f.agent) % 7)
+        k = min(flying, key=lambda a: (a - f.agent) % self.n)
         name = f'agent_{k}'
         if f.kind == 'kill_agent':
             if not self.signal(name, signal.SIGKILL):
