@@ -8,9 +8,10 @@ import time
 
 import numpy as np
 import pytest
+from helpers.runs import TRIO
 
 from conftest import ROOT, finish, launch
-from swarmlift import inprocess
+from swarmlift import inprocess, scenario
 from swarmlift_ros import scenarios as shipped
 from swarmlift_sandbox import hosts
 
@@ -170,14 +171,14 @@ def test_on_network_starts_the_swarm_as_on_real_machines(tmp_path, discovery, sa
     run_dir = tmp_path / 'run'
     res = subprocess.run([sys.executable, '-m', 'swarmlift_sandbox.isolation', '--',
                           sys.executable,
-                          str(HELPERS / 'real_machines.py'), 'nominal', '7', '3', str(run_dir),
-                          discovery], capture_output=True, text=True, timeout=400)
+                          str(HELPERS / 'real_machines.py'), str(TRIO), '3', '3',
+                          str(run_dir), discovery], capture_output=True, text=True, timeout=400)
     assert res.returncode == 0, res.stderr[-3000:]
     out = json.loads(res.stdout.splitlines()[-1])
-    assert out == {'sim': 0, 'agents': [0] * 7}, (out, (run_dir / 'sim.log').read_text()[-2000:])
+    assert out == {'sim': 0, 'agents': [0] * 3}, (out, (run_dir / 'sim.log').read_text()[-2000:])
     assert says in (run_dir / 'agent_3.log').read_text()
     got = np.load(run_dir / 'sim' / 'trajectory.npz')
-    ref = inprocess.run(shipped.load_scenario('nominal'), duration=3.0).traj
+    ref = inprocess.run(scenario.load(TRIO), duration=3.0).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
         assert np.array_equal(got[key], ref[key]), key
 
@@ -188,12 +189,12 @@ def test_a_mission_on_hosts_with_static_peers_flies_the_in_process_run(procs, tm
     """run_mission --hosts --discovery peers: no multicast, the sim's host knows every agent's
     address and each agent's the sim's (ROS_STATIC_PEERS); the run is the in-process one."""
     run_dir = tmp_path / 'run'
-    finish(launch(procs, 'launcher', ['nominal', '--hosts', '--discovery', 'peers',
+    finish(launch(procs, 'launcher', [str(TRIO), '--hosts', '--discovery', 'peers',
                                       '--duration', '3', '--no-record'], run_dir), 300)
     env = json.loads((run_dir / 'env.json').read_text())
     assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
-    assert env['ROS_STATIC_PEERS'].split(';') == [hosts.address(k) for k in range(1, 8)]
+    assert env['ROS_STATIC_PEERS'].split(';') == [hosts.address(k) for k in range(1, 4)]
     got = np.load(run_dir / 'trajectory.npz')
-    ref = inprocess.run(shipped.load_scenario('nominal'), duration=3.0).traj
+    ref = inprocess.run(scenario.load(TRIO), duration=3.0).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
         assert np.array_equal(got[key], ref[key]), key

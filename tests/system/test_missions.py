@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers.runs import TRIO
 from helpers.stats import assert_white_noise, binomial_bounds
 
 from conftest import CASE1_BAG_S, finish, launch
@@ -119,7 +120,7 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     # process starved by a flooder on its own CPU is a known limit (docs/known-limits.md), not
     # what the seals are tested for here; the sim still waits for every answer of every tick
     scen = tmp_path / 'nominal_100hz.yaml'
-    scen.write_text(f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_100hz\n'
+    scen.write_text(f'extends: {TRIO}\nname: trio_100hz\n'
                     'sim: {output_rate: 100.0, loss_timeout: 2.0}\n')
     run_dir = tmp_path / 'run'
     hosts = ['--hosts'] if layout == 'hosts' else []
@@ -164,7 +165,7 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     # one taken is dropped
     assert agent_2['replayed'] >= (1 if hosts else 10), agent_2
     assert agent_2['unauthenticated'] >= 30, agent_2
-    for k in (1, 3, 7):  # the forged missions, dropped by every agent (the mission's reader
+    for k in (1, 3):  # the forged missions, dropped by every agent (the mission's reader
         # keeps the last one only, polled between ticks)
         dropped = dropped_by(run_dir / f'agent_{k}.log')
         assert set(dropped) == {'unauthenticated'} and dropped['unauthenticated'] >= 1, k
@@ -239,7 +240,7 @@ def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path, lay
     # at real time: the intruder must be up and see /clock past 2 s before the 8 s end
     # (uncapped, a mission on hosts can fly them before the intruder's host, imports and
     # discovery are done: it would never see the sim fly)
-    child = launch(procs, 'launcher', ['nominal', '--duration', '8', '--no-record',
+    child = launch(procs, 'launcher', [str(TRIO), '--duration', '8', '--no-record',
                                        '--no-auth', '--max-speed', '1', *hosts], run_dir)
     # no early commands: unsealed they would take agent 2's lock, and the sim would wait its
     # startup timeout (60 s) for agent 2's first answer; the forged states are enough
@@ -252,7 +253,7 @@ def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path, lay
     assert intruder.popen.returncode == 0, out
     assert not (run_dir / 'auth.key').exists()
     dist = np.load(run_dir / 'trajectory.npz')
-    ref = inprocess.run(shipped.load_scenario('nominal'), duration=8.0).traj
+    ref = inprocess.run(scenario.load(TRIO), duration=8.0).traj
     assert float(np.abs(dist['r_a'] - ref['r_a']).max()) > 1e-3
     # bytes that are no AgentState are dropped as such (sealed, they fail the seal first)
     assert dropped_by(run_dir / 'agent_2.log').get('malformed', 0) >= 10

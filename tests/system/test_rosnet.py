@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 import pytest
-from helpers.runs import sim_time_of
+from helpers.runs import TRIO, sim_time_of
 
 from conftest import agent_ticks
 from swarmlift import inprocess, scenario
@@ -168,17 +168,17 @@ def test_ctrl_c_on_an_agent_and_an_own_node_in_its_place(terminals, tmp_path):
     assert t.run('rosnet', 'up').returncode == 0
     run_dir = tmp_path / 'run'
     # 30 s of real time: the steps below take 15-20 s after the sim flies
-    t.start('sim', 'sim_node', str(NOMINAL), '--realtime', '--duration', '30', '--run-dir',
+    t.start('sim', 'sim_node', str(TRIO), '--realtime', '--duration', '30', '--run-dir',
             str(run_dir))
-    for k in range(1, 8):
-        t.start(f'agent_{k}', 'agent_node', str(k), '--scenario', str(NOMINAL))
+    for k in range(1, 4):
+        t.start(f'agent_{k}', 'agent_node', str(k), '--scenario', str(TRIO))
     t.wait_for(lambda: 'flying' in t.log('sim'), 120, 'the sim flying')
     time.sleep(2.0)
     # Ctrl-C on agent 3's terminal: it ends cleanly, the sim declares it lost
     assert t.ctrl_c('agent_3') == 0, t.log('agent_3')
     t.wait_for(lambda: (LOST, 3) in events(run_dir), 10, 'agent 3 lost')
     # the same script again: agent 3 answers again
-    t.start('agent_3', 'agent_node', '3', '--scenario', str(NOMINAL))
+    t.start('agent_3', 'agent_node', '3', '--scenario', str(TRIO))
     t.wait_for(lambda: (RECOVERED, 3) in events(run_dir), 30, 'agent 3 recovered')
     assert t.ctrl_c('agent_3') == 0
     t.wait_for(lambda: events(run_dir).count((LOST, 3)) == 2, 10, 'agent 3 lost again')
@@ -237,10 +237,10 @@ def test_run_mission_runs_inside_a_network_that_is_up(terminals, tmp_path):
     run_dir = tmp_path / 'run'
     # paced: the steps below start scripts of their own, which an uncapped mission beside them
     # slows, and its 150 s are then wall s enough for them on any machine
-    t.start('mission', 'run_mission', str(NOMINAL), '--duration', '150', '--max-speed', '1',
+    t.start('mission', 'run_mission', str(TRIO), '--duration', '150', '--max-speed', '1',
             '--no-record', '--run-dir', str(run_dir))
     t.wait_for(lambda: (run_dir / 'pids.json').exists() and
-               len(json.loads((run_dir / 'pids.json').read_text())) == 8, 120, 'the mission')
+               len(json.loads((run_dir / 'pids.json').read_text())) == 4, 120, 'the mission')
     pids = json.loads((run_dir / 'pids.json').read_text())
     assert set(pids.values()) <= {pid for pid, _ in net.members()}
     # a process that is up may not be a node in the graph yet (a busy machine imports slowly):
@@ -248,7 +248,7 @@ def test_run_mission_runs_inside_a_network_that_is_up(terminals, tmp_path):
     t.wait_for(lambda: sim_time_of(run_dir) > 0.5, 120, 'the mission flying')
     def every_node_listed() -> bool:   # one status a try: each takes seconds to settle
         listed = t.run('rosnet', 'status').stdout
-        return all(n in listed for n in ('/sim', '/agent_1/agent', '/agent_7/agent'))
+        return all(n in listed for n in ('/sim', '/agent_1/agent', '/agent_3/agent'))
     t.wait_for(every_node_listed, 120, 'every node in rosnet status')
     # one mission at a time per network
     second = t.run('run_mission', str(NOMINAL), '--duration', '1', '--no-record')
