@@ -41,193 +41,18 @@ after of a change in one run, as the median of the per-repeat ratios this / othe
 """
 
 import argparse
-import json
-import os
 import pathlib
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 
-from _mission import ROOT, cpu_hogs, launcher, machine, nominal_with, proc_cpu
-
-sys.path.insert(0, str(ROOT / 'tests'))
-from workspace_env import without_workspace  # noqa: E402
+from _lockstep_floor import measured_floor, seal_costs, wait_costs
+from _lockstep_runs import profiled, system, system_cpu
+from _mission import cpu_hogs, machine, nominal_with
 
 from swarmlift_ros.scenarios import load_scenario
 from swarmlift_sandbox import isolation
-from swarmlift_sandbox.children import ChildProcesses  # noqa: E402
-
-STALL = 5.0  # wall s: a floor round without every reply by then is stalled
-
-
-class Stalled(RuntimeError):
-    """A floor round did not get every reply within STALL (the measurement is void)."""
-
-
-def floor(n, rounds=2000, scheduling='normal', cpu=None):
-    """Rounds per second of hub -> n echo processes -> hub with the machine's best Python
-    round trip (the raw wait-set ping-pong): serialized bytes of a sealed
-    2-neighbour AgentState out, a command's bytes back, both sides waiting with
-    swarmlift_ros.waitset (no executor), every process (the hub's threads: for this round
-    trip) under ``scheduling`` (swarmlift_ros.process.set_scheduling). Raises Stalled when a
-    round gets no reply from some echo within STALL. With a dict ``cpu``, it gets the CPU
-    seconds of the measured rounds ('cpu': this process's, all threads, and the echoes') and
-    their wall seconds ('wall')."""
-    import rclpy
-    from rclpy.serialization import serialize_message
-
-    from payload_msgs.msg import AgentCommand, AgentState, NeighbourState
-    from swarmlift_ros import qos
-    from swarmlift_ros.process import set_scheduling
-    from swarmlift_ros.waitset import TickWait
-    batch = ['--batch'] if scheduling == 'batch' else []
-    with ChildProcesses() as procs:
-        for k in range(1, n + 1):
-            procs.start(f'echo_{k}', [sys.executable, str(ROOT / 'tests/helpers/echo_agent.py'),
-                                      str(k), '--raw', *batch])
-        set_scheduling(scheduling)   # the hub's threads started from here on inherit it
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx)
-        node = qos.LeanNode('hub', context=ctx)
-        got = [0]
-        pubs = [node.create_publisher(AgentState, f'/agent_{k}/state', qos.STATE_WRITER)
-                for k in range(1, n + 1)]
-        subs = [node.create_subscription(AgentCommand, f'/agent_{k}/cmd', lambda m: None,
-                                         qos.COMMAND, raw=True) for k in range(1, n + 1)]
-
-        def count(data, info):
-            got[0] += 1
-
-        wait = TickWait(ctx, [(sub, count) for sub in subs])
-        deadline = time.monotonic() + 60
-        while any(p.get_subscription_count() == 0 for p in pubs) or any(
-                node.count_publishers(f'/agent_{k}/cmd') == 0 for k in range(1, n + 1)):
-            time.sleep(0.05)
-            if time.monotonic() > deadline:
-                raise RuntimeError('echo processes did not appear')
-        time.sleep(1.0)   # the graph shows an endpoint a little before every peer matched it
-        template = AgentState()
-        template.neighbours = [NeighbourState(), NeighbourState()]
-        state = serialize_message(template)
-        t0 = None
-        echoes = [child.pid for child in procs.children.values()]
-        try:
-            for tick in range(rounds + 50):
-                if tick == 50:
-                    t0 = time.perf_counter()
-                    cpu0 = time.process_time() + proc_cpu(echoes)
-                got[0] = 0
-                for p in pubs:
-                    p.publish(state)
-                stall = time.monotonic() + STALL
-                while got[0] < n:
-                    wait.spin_once(1.0)
-                    if time.monotonic() > stall:
-                        raise Stalled(f'floor({n}) round {tick}: {n - got[0]} of {n} replies '
-                                      f'missing after {STALL} s')
-            wall = time.perf_counter() - t0
-            if cpu is not None:
-                cpu.update(cpu=time.process_time() + proc_cpu(echoes) - cpu0, wall=wall)
-            rate = rounds / wall
-        finally:
-            wait.destroy()
-            node.destroy_node()
-            rclpy.try_shutdown(context=ctx)
-            set_scheduling('normal')
-    return rate
-
-
-def measured_floor(n, rounds, tries=3, scheduling='normal', cpu=None):
-    """floor(n, rounds, scheduling, cpu), measured again (and said on stderr) when a round
-    stalls."""
-    for _ in range(tries - 1):
-        try:
-            return floor(n, rounds, scheduling, cpu)
-        except Stalled as exc:
-            print(f'{exc}: measured again', file=sys.stderr, flush=True)
-    return floor(n, rounds, scheduling, cpu)
-
-
-def rss_mb(pid):
-    for line in pathlib.Path(f'/proc/{pid}/status').read_text().splitlines():
-        if line.startswith('VmRSS'):
-            return int(line.split()[1]) / 1024
-    return float('nan')
-
-
-def other_tree_env(tree: pathlib.Path) -> dict:
-    """This environment for another checkout: this checkout's venv becomes the other's (its
-    libraries are on LD_LIBRARY_PATH), the rest of this checkout's workspace goes; the other
-    checkout's scripts source their own."""
-    return without_workspace(ROOT, ROOT / '.venv', tree / '.venv')
-
-
-def system(n, duration, clock_rate=10.0, tree=None, extra=()):
-    """Run the nominal mission with n agents (of another checkout ``tree``: through its
-    scripts/run_mission); return (rtf, max agent RSS MB, final error)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        run_dir = pathlib.Path(tmp) / 'run'
-        cmd = launcher(nominal_with(tmp, n), duration, run_dir, '--no-record', '--clock-rate',
-                       str(clock_rate), *extra)
-        env = None
-        if tree is not None:
-            cmd = [str(tree / 'scripts' / 'run_mission'), *cmd[3:]]
-            env = other_tree_env(tree)
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                text=True, env=env)
-        rss = []
-        while proc.poll() is None:
-            time.sleep(1.0)
-            try:
-                pids = json.loads((run_dir / 'pids.json').read_text())
-                rss += [rss_mb(p) for name, p in pids.items() if name.startswith('agent_')]
-            except (OSError, ValueError):
-                pass
-        out = proc.stdout.read()
-        if proc.returncode != 0:
-            raise RuntimeError(out)
-        s = json.loads((run_dir / 'summary.json').read_text())['summary']
-        return s['real_time_factor'], max(rss) if rss else float('nan'), \
-            s['final_position_error']
-
-
-def system_cpu(n, duration, window=(0.3, 0.9)):
-    """One system run (the defaults, no recorder, /clock at 100 Hz for the launcher's sim
-    time): between the sim times ``window`` (fractions of ``duration``) as the launcher reports
-    them in status.json, the CPU seconds of the sim, of all agents and of the launcher (every
-    thread of each, /proc), the wall seconds and the ticks. Returns a dict of those."""
-    period = load_scenario('nominal').control_period
-    with tempfile.TemporaryDirectory() as tmp:
-        run_dir = pathlib.Path(tmp) / 'run'
-        cmd = launcher(nominal_with(tmp, n), duration, run_dir, '--no-record', '--clock-rate',
-                       '100')
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                text=True)
-        marks = []   # (sim time, wall, sim cpu, agents cpu, launcher cpu) at the window's ends
-        while proc.poll() is None and len(marks) < 2:
-            time.sleep(0.02)
-            try:
-                t = json.loads((run_dir / 'status.json').read_text())['sim_time']
-                pids = json.loads((run_dir / 'pids.json').read_text())
-            except (OSError, ValueError, KeyError):
-                continue
-            if t >= window[len(marks)] * duration:
-                agents = [p for name, p in pids.items() if name.startswith('agent_')]
-                marks.append((t, time.monotonic(), proc_cpu([pids['sim']]), proc_cpu(agents),
-                              proc_cpu([proc.pid])))
-        out = proc.communicate()[0]
-        if proc.returncode != 0:
-            raise RuntimeError(out)
-    # the launcher writes its status twice a wall second at most: a short run may end first
-    if len(marks) < 2 or marks[1][0] <= marks[0][0]:
-        raise SystemExit(f'bench_lockstep --cpu: {duration:g} s of sim gave no window between '
-                         'two statuses of the launcher: give a longer --duration')
-    (t0, w0, *c0), (t1, w1, *c1) = marks
-    sim, agents, launch = (b - a for a, b in zip(c0, c1, strict=True))
-    return dict(ticks=(t1 - t0) / period, wall=w1 - w0, sim=sim, agents=agents,
-                launcher=launch)
 
 
 def cpu_budget(args):
@@ -278,59 +103,6 @@ def share(rates, base):
             f'({min(ratios):.2f}-{max(ratios):.2f})')
 
 
-def seal_costs(rounds=20000):
-    """(us per seal, us per check, us per HMAC-SHA256 of the same bytes) in this process, of a
-    2-neighbour AgentState's bytes as the fast tick path sends them (swarmlift_ros.wire), hot:
-    a lower bound of the cost in flight, where the code runs cold between two ticks. The HMAC
-    (stdlib, a 32-byte key) is what keyed BLAKE2b replaced (docs/security.md)."""
-    import hmac
-    import timeit
-
-    from swarmlift_ros import wire
-    from swarmlift_sandbox import auth
-    data = wire.encode_state(5, 0, 'world', 5, 3, (0.0, 0.0, 10.0), (0.0, 0.0, 0.0),
-                             [(2, (1.0, 0.0, 10.0), (0.0, 0.0, 0.0)),
-                              (4, (0.0, 1.0, 10.0), (0.0, 0.0, 0.0))], [(6.0, 11.0, 10.0)], 9)
-    sealer = auth.Sealer(auth.new_secret())
-    sealed = sealer.seal('/agent_3/state', data)
-    key, body = auth.new_secret(), sealed[:-auth.MAC_SIZE]
-
-    def best(fn):
-        return 1e6 * min(timeit.repeat(fn, number=rounds, repeat=5)) / rounds
-    return (best(lambda: sealer.seal('/agent_3/state', data)),
-            best(lambda: sealer.genuine('/agent_3/state', sealed)),
-            best(lambda: hmac.digest(key, body, 'sha256')))
-
-
-def wait_costs(rounds=2000):
-    """(us of CPU per take that finds nothing, per wait with a zero timeout) of
-    swarmlift_ros.waitset.TickWait on a subscription nobody publishes to, in this process
-    (time.thread_time): why the sim takes what waits before it waits."""
-    import rclpy
-
-    from payload_msgs.msg import AgentCommand
-    from swarmlift_ros import qos
-    from swarmlift_ros.waitset import TickWait
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = qos.LeanNode('wait_costs', context=ctx)
-    sub = node.create_subscription(AgentCommand, '/nobody/cmd', lambda m: None, qos.COMMAND,
-                                   raw=True)
-    wait = TickWait(ctx, [(sub, lambda data, info: None)])
-    try:
-        costs = []
-        for step in (wait.poll, lambda: wait.spin_once(0.0)):
-            t0 = time.thread_time()
-            for _ in range(rounds):
-                step()
-            costs.append(1e6 * (time.thread_time() - t0) / rounds)
-    finally:
-        wait.destroy()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
-    return tuple(costs)
-
-
 def auth_cost(args):
     """Sealed against unsealed ticks/s, alternating, as the median of per-repeat ratios;
     then the seal's own cost per message, and what it makes per tick."""
@@ -377,36 +149,6 @@ def scheduling_cost(args):
                   f'{statistics.median(rates["normal"]):.0f} | '
                   f'{statistics.median(rates["batch"]):.0f} | {statistics.median(ratios):.2f} '
                   f'({min(ratios):.2f}-{max(ratios):.2f}) |', flush=True)
-
-
-def profiled(n, duration, path, scheduling, tree=None, scenario=None):
-    """One system run with SWARMLIFT_TICK_PROFILE=1: (ticks/s, the sim's us per tick by stage,
-    the agents' mean us per tick by stage, the context switches per tick of the sim's and of
-    the mean agent's tick thread ('voluntary / involuntary')). ``tree``: another checkout's
-    run; ``scenario``: a file instead of the nominal mission with n agents."""
-    from swarmlift_ros import tickprofile
-    with tempfile.TemporaryDirectory() as tmp:
-        run_dir = pathlib.Path(tmp) / 'run'
-        cmd = launcher(scenario or nominal_with(tmp, n), duration, run_dir, '--no-record',
-                       '--tick-path', path, '--scheduling', scheduling)
-        env = os.environ if tree is None else other_tree_env(tree)
-        if tree is not None:
-            cmd = [str(tree / 'scripts' / 'run_mission'), *cmd[3:]]
-        out = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                             env=dict(env, **{tickprofile.ENV: '1'}))
-        if out.returncode != 0:
-            raise RuntimeError(out.stdout)
-        rtf = json.loads((run_dir / 'summary.json').read_text())['summary']['real_time_factor']
-        sim = tickprofile.parse((run_dir / 'sim.log').read_text())
-        agents = [tickprofile.parse((run_dir / f'agent_{k}.log').read_text())
-                  for k in range(1, n + 1)]
-    mean = {key: statistics.mean(a['us_per_tick'].get(key, 0.0) for a in agents)
-            for key in agents[0]['us_per_tick']}
-
-    def switches(profiles):
-        return ' / '.join(f"{statistics.mean(p['switches_per_tick'][kind] for p in profiles):.1f}"
-                          for kind in ('voluntary', 'involuntary'))
-    return 100 * rtf, sim['us_per_tick'], mean, (switches([sim]), switches(agents))
 
 
 FEATURES = {   # each new model alone, on the nominal mission (docs/vehicles.md)
@@ -490,7 +232,7 @@ def stages(args):
                   flush=True)
 
 
-def main():
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--sizes', type=int, nargs='+', default=[7, 15, 30])
     ap.add_argument('--duration', type=float, default=20.0, help='sim s per system run')
@@ -511,20 +253,11 @@ def main():
     ap.add_argument('--auth-cost', action='store_true',
                     help='only the cost of the seals: sealed (the default) and unsealed '
                     '(--no-auth) system runs alternating, /clock 10 Hz')
-    args = ap.parse_args()
-    isolation.ensure_isolated(shared=False)
-    print(f'machine: {machine()}; '
-          f'Fast DDS (loopback UDP); control 100 Hz; system runs '
-          f'{args.duration} s sim; {args.repeats} alternating repeats: median rates, median '
-          f'(range) of the per-repeat shares')
-    if args.auth_cost:
-        return auth_cost(args)
-    if args.scheduling_cost:
-        return scheduling_cost(args)
-    if args.stages:
-        return stages(args)
-    if args.cpu:
-        return cpu_budget(args)
+    return ap
+
+
+def rates(args):
+    """The floor and the system's tick paths per n, alternating; the other checkout's too."""
     print('| n | floor: raw wait-set ping-pong, SCHED_BATCH (rounds/s) | the same, SCHED_OTHER '
           '(rounds/s) | system, fast tick path (ticks/s) | share of floor (range) | fast, '
           '--scheduling batch (ticks/s) | share of floor (range) | system, typed tick path '
@@ -538,11 +271,11 @@ def main():
             started = time.monotonic()
             base_other.append(measured_floor(n, ticks))
             base.append(measured_floor(n, ticks, scheduling='batch'))
-            for rates, path, scheduling in ((fast, 'fast', 'normal'), (batch, 'fast', 'batch'),
-                                            (typed, 'typed', 'normal')):
+            for got, path, scheduling in ((fast, 'fast', 'normal'), (batch, 'fast', 'batch'),
+                                          (typed, 'typed', 'normal')):
                 rtf, mem, _ = system(n, args.duration, extra=('--tick-path', path,
                                                               '--scheduling', scheduling))
-                rates.append(100 * rtf)
+                got.append(100 * rtf)
                 rss.append(mem)
             if args.compare_tree:
                 other.append(100 * system(n, args.duration, tree=args.compare_tree)[0])
@@ -557,14 +290,32 @@ def main():
         if other:
             compared.append((n, fast, other))
     if compared:
-        print(f'\nthis checkout against {args.compare_tree} (fast tick path, same repeats):')
-        print('| n | this (ticks/s) | other (ticks/s) | this / other, median of repeats '
-              '(range) |')
-        print('|---|---|---|---|')
-        for n, mine, theirs in compared:
-            ratios = [a / b for a, b in zip(mine, theirs, strict=True)]
-            print(f'| {n} | {statistics.median(mine):.0f} | {statistics.median(theirs):.0f} | '
-                  f'{statistics.median(ratios):.2f} ({min(ratios):.2f}-{max(ratios):.2f}) |')
+        _compared(args.compare_tree, compared)
+
+
+def _compared(tree, compared):
+    print(f'\nthis checkout against {tree} (fast tick path, same repeats):')
+    print('| n | this (ticks/s) | other (ticks/s) | this / other, median of repeats '
+          '(range) |')
+    print('|---|---|---|---|')
+    for n, mine, theirs in compared:
+        ratios = [a / b for a, b in zip(mine, theirs, strict=True)]
+        print(f'| {n} | {statistics.median(mine):.0f} | {statistics.median(theirs):.0f} | '
+              f'{statistics.median(ratios):.2f} ({min(ratios):.2f}-{max(ratios):.2f}) |')
+
+
+def main():
+    args = _parser().parse_args()
+    isolation.ensure_isolated(shared=False)
+    print(f'machine: {machine()}; '
+          f'Fast DDS (loopback UDP); control 100 Hz; system runs '
+          f'{args.duration} s sim; {args.repeats} alternating repeats: median rates, median '
+          f'(range) of the per-repeat shares')
+    for flag, mode in (('auth_cost', auth_cost), ('scheduling_cost', scheduling_cost),
+                       ('stages', stages), ('cpu', cpu_budget)):
+        if getattr(args, flag):
+            return mode(args)
+    rates(args)
     if args.full:
         n = max(args.sizes)
         rtf, mem, err = system(n, 150.0)
