@@ -183,10 +183,12 @@ def test_ctrl_c_on_an_agent_and_an_own_node_in_its_place(terminals, tmp_path):
     assert t.ctrl_c('agent_3') == 0
     t.wait_for(lambda: events(run_dir).count((LOST, 3)) == 2, 10, 'agent 3 lost again')
     # a node of one's own takes its place (the lock went with the loss) ...
-    t.start('hover', str(ROOT / 'docs/examples/hover_agent.py'), '3')
+    # its hover force is the law's gravity share of a swarm of three (the example's is seven's)
+    lift = str((20.0 / 3 + 1.3 + 2 * 0.003) * 9.8)
+    t.start('hover', str(ROOT / 'docs/examples/hover_agent.py'), '3', '--hover-force', lift)
     t.wait_for(lambda: events(run_dir).count((RECOVERED, 3)) == 2, 30, 'the hover node taken')
     # ... and a second publisher on the same topic is refused while the first is in place
-    t.start('intruder', str(ROOT / 'docs/examples/hover_agent.py'), '3')
+    t.start('intruder', str(ROOT / 'docs/examples/hover_agent.py'), '3', '--hover-force', lift)
     t.wait_for(lambda: 'hovering in place of agent 3' in t.log('intruder'), 30, 'intruder up')
     assert t.started['sim'].wait(timeout=120) == 0, t.log('sim')
     data = json.loads((run_dir / 'summary.json').read_text())
