@@ -36,6 +36,10 @@ PARAMETERS = {
         description='before tick 0, wait until a node named recorder subscribes to every '
         'swarm topic and the sim has matched it, so that the bag has the run from its first '
         'tick')),
+    'wait_for_launcher': (False, ParameterDescriptor(
+        description='before tick 0, wait until the launcher (node run_mission_monitor) reads '
+        '/clock and the sim has matched it, so that what it schedules by sim time comes on '
+        'time')),
     'max_force': (500.0, _range('N; larger commands are rejected')),
     'recorder_lead': (0.5, _range(
         'lock-step: sim s the sim may run ahead of the slowest recorder that reports its '

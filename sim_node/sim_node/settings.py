@@ -56,6 +56,7 @@ class SimSettings:
     max_speed: float = 0.0   # lock-step: at most this many sim s per wall s; 0: no cap
     trail: float = 20.0      # sim s of the scene's trails
     scheduling: str = 'normal'  # the process's policy (swarmlift_ros.process.SCHEDULING)
+    wait_for_launcher: bool = False
 
     @classmethod
     def from_values(cls, v: dict) -> 'SimSettings':
@@ -91,7 +92,8 @@ class SimSettings:
                    run_dir=pathlib.Path(v['run_dir']) if v['run_dir'] else None,
                    auth_key_file=v['auth_key_file'], tick_path=v.get('tick_path', 'fast'),
                    max_speed=float(speed), trail=float(v.get('trail', 20.0)),
-                   scheduling=v.get('scheduling', 'normal'))
+                   scheduling=v.get('scheduling', 'normal'),
+                   wait_for_launcher=bool(v.get('wait_for_launcher', False)))
 
     @property
     def lockstep(self) -> bool:

@@ -6,6 +6,8 @@ import time
 
 from rclpy.duration import Duration
 
+from swarmlift_ros.topics import LAUNCHER_NODE
+
 SETTLE = 1.0       # wall s at most between 'all agents are in' and tick 0 (matching)
 WAIT_REPEAT = 5.0  # wall s between two 'waiting for' lines that say the same
 
@@ -32,6 +34,12 @@ class StartupMixin:
                        self.get_subscriptions_info_by_topic(f'/agent_{k + 1}/cmd'))
                    for k in range(self.world.n))
 
+    def _launcher_ready(self) -> bool:
+        """Return whether the launcher's node reads /clock and the sim's writer matched it."""
+        readers = self.get_subscriptions_info_by_topic(self.pub_clock.topic_name)
+        return any(i.node_name == LAUNCHER_NODE for i in readers) and \
+            self.pub_clock.get_subscription_count() >= len(readers)
+
     def _commands_matched(self) -> bool:
         return all(sub.get_publisher_count() >= max(1, self.count_publishers(sub.topic_name))
                    for sub in self.cmd_subs)
@@ -51,6 +59,11 @@ class StartupMixin:
             if ready and self.cfg.wait_for_recorder:
                 ready = self._recorder_ready()
                 missing = [] if ready else ['the recorder']
+            if ready and self.cfg.wait_for_launcher:
+                # its node starts after the agents, on the same cores: on a busy start it first
+                # heard the clock seconds in, and what it schedules came that late
+                ready = self._launcher_ready()
+                missing = [] if ready else ['the launcher']
             now = time.monotonic()
             if missing and (missing != said or now - said_at >= WAIT_REPEAT):
                 # a person starting the agents by hand sees whom the sim still waits for

@@ -30,7 +30,7 @@ class Monitor:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
 
-        from swarmlift_ros import qos
+        from swarmlift_ros import qos, topics
         from swarmlift_ros.waitset import Waker
 
         self.say = say
@@ -41,7 +41,7 @@ class Monitor:
         self._kinds = SimEvent
         self._handled = 0   # callbacks run in this spin
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        self.node = qos.LeanNode('run_mission_monitor')
+        self.node = qos.LeanNode(topics.LAUNCHER_NODE)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self._clock_sub = None

@@ -48,7 +48,9 @@ class RunFilesMixin:
             sc, run.scenario, run.path, mode, self.duration, self.args.clock_rate,
             self.args.payload_rate, self.args.record, auth_key_file=key,
             tick_path=self.args.tick_path, max_speed=self.args.max_speed or 0.0,
-            marker_rate=self.args.marker_rate, scheduling=self.args.scheduling)))
+            marker_rate=self.args.marker_rate, scheduling=self.args.scheduling,
+            # what the launcher does at a sim time needs it to hear the clock from tick 0
+            wait_for_launcher=bool(self.schedule or self.link_events))))
         readers = 2 if self.args.record else 1  # the sim (and the recorder) read every cmd
         for k in range(1, self.n + 1):
             run.agent_params(k).write_text(yaml.safe_dump(agent_params(

@@ -13,3 +13,5 @@ OBSERVERS = {
     '/sim/events': 'payload_msgs/msg/SimEvent',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
+
+LAUNCHER_NODE = 'run_mission_monitor'   # the launcher's node, which the sim may wait for

@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 from helpers.runs import TRIO
 
 from conftest import ROOT, finish, launch
@@ -51,7 +52,7 @@ def shm_files(pid):
 
 
 @pytest.mark.ros
-@pytest.mark.slow
+@pytest.mark.alone   # its link cuts and their detection are timed in wall seconds
 def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_a_loss(
         procs, tmp_path):
     """Seven agents on seven hosts: the lock-step run equals the in-process one bit for bit
@@ -74,6 +75,9 @@ def test_a_mission_on_hosts_flies_the_in_process_run_over_udp_and_a_cut_link_is_
             json.loads((run_dir / 'status.json').read_text()).get('sim_time', 0) < 1.0:
         assert time.monotonic() < deadline and child.alive()
         time.sleep(0.2)
+    # the launcher cuts the links by sim time: the sim waited for it to hear the clock
+    assert yaml.safe_load((run_dir / 'sim.yaml').read_text())['/sim']['ros__parameters'][
+        'wait_for_launcher'] is True
     pids = json.loads((run_dir / 'pids.json').read_text())
     nets = {name: os.readlink(f'/proc/{pid}/ns/net') for name, pid in pids.items()}
     assert len(set(nets.values())) == 8, nets         # the sim's host and seven agent hosts

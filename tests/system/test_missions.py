@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 from helpers.runs import TRIO
 from helpers.stats import assert_white_noise, binomial_bounds
 
@@ -72,6 +73,9 @@ def test_agents_use_only_their_own_topics_and_ctrl_c_cleans_up(procs, ros_contex
     # Ctrl-C of the launcher: every process it started is gone, by PID
     pids = json.loads((run_dir / 'pids.json').read_text())
     assert len(pids) == n + 1
+    # nothing scheduled by sim time: the sim did not wait for the launcher to hear the clock
+    assert yaml.safe_load((run_dir / 'sim.yaml').read_text())['/sim']['ros__parameters'][
+        'wait_for_launcher'] is False
     # --scheduling batch: every thread of the sim and of every agent, the middleware's too, runs
     # under SCHED_BATCH (swarmlift_ros.process.set_scheduling), the launcher itself not
     for name, pid in pids.items():
@@ -178,6 +182,7 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     assert max(diffs.values()) <= 1e-9, diffs
 
 
+@pytest.mark.alone   # it times the capped pace
 def test_the_typed_tick_path_flies_the_same_run_capped_and_each_stage_is_profiled(
         procs, tmp_path, monkeypatch):
     """The fallback tick path (rclpy's executor and serialization) flies the in-process run bit
@@ -395,6 +400,7 @@ def test_a_multirotor_run_with_noise_latency_and_loss_is_the_in_process_run(proc
     assert_white_noise(np.array(errors), 0.05)
 
 
+@pytest.mark.alone   # the delays and the pace it measures are wall time
 @pytest.mark.parametrize('mode', [['--realtime'], ['--hosts', '--max-speed', '1']],
                          ids=['realtime', 'hosts'])
 def test_the_links_deliver_what_was_configured_in_real_time_and_on_hosts(procs, tmp_path, mode):
