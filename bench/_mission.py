@@ -7,6 +7,8 @@ import platform
 import subprocess
 import sys
 
+from swarmlift_sandbox.children import cpu_seconds
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
@@ -48,11 +50,4 @@ def cpu_hogs(count: int = 2):
 def proc_cpu(pids) -> float:
     """CPU seconds (user + system, every thread) the processes ``pids`` have used so far, from
     /proc (a process that has ended counts 0)."""
-    total = 0
-    for pid in pids:
-        try:
-            fields = pathlib.Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-        except OSError:
-            continue
-        total += int(fields[11]) + int(fields[12])
-    return total / os.sysconf('SC_CLK_TCK')
+    return sum(cpu_seconds(pid) for pid in pids)

@@ -8,6 +8,7 @@ every grandchild, stays findable; a fixture fails a test that leaves one behind.
 
 import os
 import pathlib
+import shutil
 import signal
 import subprocess
 import sys
@@ -46,20 +47,29 @@ def _isolate_workers(config) -> None:
         return
     wrapper = ROOT / 'tests' / 'helpers' / 'isolated_python'
     config.option.tx = [f'popen//python={wrapper}' if spec == 'popen' else spec for spec in tx]
+    os.environ['SWARMLIFT_TEST_TMP'] = tempfile.mkdtemp(prefix='swarmlift-test-tmp-')
 
 
-MISSIONS = ('short_bag', 'case1_bag')   # the session fixtures that fly a mission
+def pytest_unconfigure(config):
+    if 'PYTEST_XDIST_WORKER' not in os.environ and 'SWARMLIFT_TEST_TMP' in os.environ:
+        shutil.rmtree(os.environ.pop('SWARMLIFT_TEST_TMP'), ignore_errors=True)
+
+
+# what several tests read and one worker makes once: the bags of two missions, the paper's runs
+SHARED = ('short_bag', 'case1_bag', 'paper_runs')
 
 
 @pytest.hookimpl(tryfirst=True)   # before -m deselects by the marks
 def pytest_collection_modifyitems(config, items):
-    # a test that reads a shared mission is slow, whatever its own marks: the fast tier is the
-    # pure and single-node tests, and its workers would each fly the mission again
+    # a test that reads a shared run is slow, whatever its own marks: the fast tier is the
+    # pure and single-node tests, and its workers would each make the run again
     for item in items:
-        for name in MISSIONS:
+        if item.get_closest_marker('alone'):   # the slow tests' last phase (scripts/test)
+            item.add_marker(pytest.mark.slow)
+        for name in SHARED:
             if name in getattr(item, 'fixturenames', ()):
                 item.add_marker(pytest.mark.slow)
-                item.add_marker(pytest.mark.xdist_group(name))   # one worker flies it once
+                item.add_marker(pytest.mark.xdist_group(name))   # one worker makes it once
 
 
 @pytest.fixture(autouse=True)

@@ -56,6 +56,15 @@ def _fields(stat: str) -> list[str]:
     return stat.rsplit(')', 1)[1].split()
 
 
+def cpu_seconds(pid: int) -> float:
+    """Return the CPU seconds (user + system, every thread) process ``pid`` used; 0 if ended."""
+    try:
+        fields = _fields(pathlib.Path(f'/proc/{pid}/stat').read_text())
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 def running(pid: int) -> bool:
     """Return whether process ``pid`` runs (a zombie has ended, though its PID is taken)."""
     try:

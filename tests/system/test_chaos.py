@@ -118,7 +118,7 @@ def test_chaos_refuses_bad_jobs_a_seed_named_twice_and_a_bad_scenario(argv, said
 
 
 @pytest.mark.ros
-@pytest.mark.slow
+@pytest.mark.alone   # it flies two missions at a time itself
 # No rerun: a restarted recorder that never reaches the sim within RECORDER_CATCHUP is a
 # violation of its own, not a flake (the campaigns of docs/chaos.md found none).
 def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):

@@ -355,7 +355,7 @@ def test_the_fault_shim_steps_the_wall_clock_and_not_the_monotonic_one(fault_shi
 
 
 @pytest.mark.ros
-@pytest.mark.slow
+@pytest.mark.alone   # it times the pace
 @pytest.mark.parametrize('mode', ['--realtime', '--max-speed'])
 def test_wall_clock_steps_change_neither_pace_nor_loss_detection(procs, tmp_path, fault_shim,
                                                                   mode):

@@ -18,7 +18,7 @@ import time
 import numpy as np
 import pytest
 import yaml
-from helpers.runs import TRIO
+from helpers.runs import TRIO, read_pids, wait_for
 from helpers.stats import assert_white_noise, binomial_bounds
 
 from conftest import CASE1_BAG_S, finish, launch
@@ -418,14 +418,12 @@ def test_the_links_deliver_what_was_configured_in_real_time_and_on_hosts(procs, 
         'links: {state_latency: 0.03, state_loss: 0.1, seed: 5}\n')
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', [str(scen), '--duration', '5', *mode], run_dir)
-    deadline = time.monotonic() + 60
-    while not (run_dir / 'pids.json').exists() or \
-            len(json.loads((run_dir / 'pids.json').read_text())) < 9:
-        assert time.monotonic() < deadline and child.alive(), 'the mission did not start'
-        time.sleep(0.1)
+    wait_for(lambda: len(read_pids(run_dir)) >= 9 or not child.alive(), 60,
+             "the mission's nine processes")
+    assert child.alive(), 'the mission did not start'
     if mode == ['--realtime']:
         # the default policy: a woken agent runs at once (SCHED_OTHER, not SCHED_BATCH)
-        for name, pid in json.loads((run_dir / 'pids.json').read_text()).items():
+        for name, pid in read_pids(run_dir).items():
             assert policies(pid) == {os.SCHED_OTHER}, name
     finish(child, 300)
     s = run_summary(run_dir)['summary']
@@ -475,11 +473,7 @@ def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, t
     # is paced (uncapped, a faster machine ended it before the recorder had joined)
     child = launch(procs, 'launcher', ['nominal', '--duration', '50', '--max-speed', '2',
                                        '--no-record'], run_dir)
-    deadline = time.monotonic() + 90
-    while not (run_dir / 'pids.json').exists() or len(json.loads(
-            (run_dir / 'pids.json').read_text())) < 8:
-        assert time.monotonic() < deadline
-        time.sleep(0.2)
+    wait_for(lambda: len(read_pids(run_dir)) >= 8, 90, "the mission's eight processes")
     env = {k: v for k, v in os.environ.items() if k != 'SWARMLIFT_ISOLATION'}  # as a user
     rec = subprocess.Popen([str(ROOT / 'scripts' / 'record'), '--out', str(tmp_path / 'j.mcap'),
                             '--join', str(run_dir)], env=env, stdout=subprocess.PIPE,

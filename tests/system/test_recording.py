@@ -115,7 +115,7 @@ def _cpu_hogs(procs, count=2):
 
 
 @pytest.mark.ros
-@pytest.mark.slow
+@pytest.mark.alone   # its own two CPU hogs are the load it is for
 # (A recorder slowed by the hogs is up to recorder_lead behind the sim: the per-tick writers
 # keep qos.WRITER_DEPTH samples so that what it missed is still there to send again.)
 def test_the_bag_has_every_command_from_tick_0_on_a_busy_machine(procs, tmp_path):
@@ -142,7 +142,7 @@ def test_the_bag_has_every_command_from_tick_0_on_a_busy_machine(procs, tmp_path
 
 
 @pytest.mark.ros
-@pytest.mark.slow
+@pytest.mark.alone   # what its recorders take in a wall second is what it checks
 def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, tmp_path):
     import os
 

@@ -311,7 +311,7 @@ def _bag_messages(bag, topics):
 
 
 @pytest.mark.ros
-@pytest.mark.slow
+@pytest.mark.alone   # it times the replay
 @pytest.mark.parametrize('rate', [1.0, 4.0])
 def test_replay_reproduces_messages_and_timing(short_bag, procs, tmp_path, rate):
     topics = ['/payload/state', '/agent_1/state']
