@@ -20,14 +20,16 @@ class Stalled(RuntimeError):
 
 
 def floor(n, rounds=2000, scheduling='normal', cpu=None):
-    """Rounds per second of hub -> n echo processes -> hub with the machine's best Python
-    round trip (the raw wait-set ping-pong): serialized bytes of a sealed
-    2-neighbour AgentState out, a command's bytes back, both sides waiting with
+    """Return the rounds per second of hub -> n echo processes -> hub.
+
+    The machine's best Python round trip (the raw wait-set ping-pong): serialized bytes of a
+    sealed 2-neighbour AgentState out, a command's bytes back, both sides waiting with
     swarmlift_ros.waitset (no executor), every process (the hub's threads: for this round
     trip) under ``scheduling`` (swarmlift_ros.process.set_scheduling). Raises Stalled when a
     round gets no reply from some echo within STALL. With a dict ``cpu``, it gets the CPU
     seconds of the measured rounds ('cpu': this process's, all threads, and the echoes') and
-    their wall seconds ('wall')."""
+    their wall seconds ('wall').
+    """
     import rclpy
     from rclpy.serialization import serialize_message
 
@@ -58,32 +60,39 @@ def floor(n, rounds=2000, scheduling='normal', cpu=None):
         template = AgentState()
         template.neighbours = [NeighbourState(), NeighbourState()]
         state = serialize_message(template)
-        t0 = None
         echoes = [child.pid for child in procs.children.values()]
         try:
-            for tick in range(rounds + 50):
-                if tick == 50:
-                    t0 = time.perf_counter()
-                    cpu0 = time.process_time() + proc_cpu(echoes)
-                got[0] = 0
-                for p in pubs:
-                    p.publish(state)
-                stall = time.monotonic() + STALL
-                while got[0] < n:
-                    wait.spin_once(1.0)
-                    if time.monotonic() > stall:
-                        raise Stalled(f'floor({n}) round {tick}: {n - got[0]} of {n} replies '
-                                      f'missing after {STALL} s')
-            wall = time.perf_counter() - t0
-            if cpu is not None:
-                cpu.update(cpu=time.process_time() + proc_cpu(echoes) - cpu0, wall=wall)
-            rate = rounds / wall
+            wall, used = _ping_pong(pubs, wait, got, state, rounds, echoes)
         finally:
             wait.destroy()
             node.destroy_node()
             rclpy.try_shutdown(context=ctx)
             set_scheduling('normal')
-    return rate
+    if cpu is not None:
+        cpu.update(cpu=used, wall=wall)
+    return rounds / wall
+
+
+def _ping_pong(pubs, wait, got, state, rounds, echoes) -> tuple[float, float]:
+    """Return the wall s and the CPU s (the hub's and the echoes') of ``rounds`` rounds.
+
+    Fifty rounds of warm-up come first, unmeasured.
+    """
+    n = len(pubs)
+    for tick in range(rounds + 50):
+        if tick == 50:
+            t0 = time.perf_counter()
+            cpu0 = time.process_time() + proc_cpu(echoes)
+        got[0] = 0
+        for p in pubs:
+            p.publish(state)
+        stall = time.monotonic() + STALL
+        while got[0] < n:
+            wait.spin_once(1.0)
+            if time.monotonic() > stall:
+                raise Stalled(f'floor({n}) round {tick}: {n - got[0]} of {n} replies '
+                              f'missing after {STALL} s')
+    return time.perf_counter() - t0, time.process_time() + proc_cpu(echoes) - cpu0
 
 
 def _wait_for_echoes(node, pubs) -> None:

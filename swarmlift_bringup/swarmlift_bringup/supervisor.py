@@ -216,48 +216,67 @@ class Launcher(RunFilesMixin, EndingMixin):
                 self.say(f'the sim has not moved for {STALL_DUMP:g} s (t = '
                          f'{monitor.sim_time:.2f} s): every node writes its stacks to its log')
                 self.dump_stacks()
-            for ev in self.schedule.due(monitor.sim_time):
-                if ev.kind is FailureKind.LOSE:
-                    self.kill_agent(ev.agent, monitor.sim_time)
-                elif not self.alive(f'agent_{ev.agent}'):
-                    self.say(f'restarting agent {ev.agent} at t = {monitor.sim_time:.2f} s')
-                    self.start_agent(ev.agent)
-            while self.link_events and self.link_events[0][0] <= monitor.sim_time + 1e-9:
-                _, k, up = self.link_events.pop(0)
-                self.set_link(k, up, monitor.sim_time)
-            if not self.schedule and not self.link_events:
-                monitor.drop_clock()
+            self._do_what_is_due(monitor)
             self._answer_requests()
             now = time.monotonic()
             if now - last_print >= self.args.progress_every:
                 last_print = now
-                rtf = monitor.sim_time / max(now - wall0, 1e-9)
-                self.say(f't = {monitor.sim_time:7.2f} / {self.duration:g} s  rtf {rtf:5.2f}'
-                         f'  payload error {monitor.payload_err:6.2f} m  agents live '
-                         f'{self.n - len(monitor.lost)}/{self.n}')
+                self._say_progress(monitor, now - wall0)
             if monitor.sim_time != self.sim_time and now - last_status >= 0.5:
                 last_status = now
-                run = self.run_folder
-                self._guarded(run / 'status.json', run.write_status, {
-                    'sim_time': monitor.sim_time, 'agents_live': self.n - len(monitor.lost),
-                    'recorder': self._recorder_status(monitor)})
-                if self.hosts is not None:
-                    self._guarded(run.links, run.add_links, {
-                        't': monitor.sim_time, 'wall': now, 'links': self.hosts.counters()})
+                self._write_status(monitor, now)
             self.sim_time = monitor.sim_time
-            self.fault = self.fault or self._child_fault() or self._space_fault()
-            if self.fault:
-                self.say(f'{self.fault}: stopping every process at t = {self.sim_time:.2f} s')
-                return ExitCode.WRITE_FAILED
-            sim = self.procs.children['sim']
-            if not sim.alive():
-                return ExitCode.OK if sim.popen.returncode == 0 else ExitCode.SIM_DIED
-            crashed = self._crashed_agent()
-            if crashed:
-                rc = self.procs.children[crashed].popen.returncode
-                self.say(f'{crashed} crashed ({describe_exit(rc)}); see '
-                         f'{self.run_folder.log(crashed)}')
-                return ExitCode.PROCESS_FAILED
+            code = self._ending()
+            if code is not None:
+                return code
+
+    def _do_what_is_due(self, monitor: Monitor) -> None:
+        """Kill, restart and cut or restore links as scheduled up to the monitor's sim time."""
+        for ev in self.schedule.due(monitor.sim_time):
+            if ev.kind is FailureKind.LOSE:
+                self.kill_agent(ev.agent, monitor.sim_time)
+            elif not self.alive(f'agent_{ev.agent}'):
+                self.say(f'restarting agent {ev.agent} at t = {monitor.sim_time:.2f} s')
+                self.start_agent(ev.agent)
+        while self.link_events and self.link_events[0][0] <= monitor.sim_time + 1e-9:
+            _, k, up = self.link_events.pop(0)
+            self.set_link(k, up, monitor.sim_time)
+        if not self.schedule and not self.link_events:
+            monitor.drop_clock()
+
+    def _say_progress(self, monitor: Monitor, wall: float) -> None:
+        """Say the sim time, the real-time factor, the payload error and the agents live."""
+        rtf = monitor.sim_time / max(wall, 1e-9)
+        self.say(f't = {monitor.sim_time:7.2f} / {self.duration:g} s  rtf {rtf:5.2f}'
+                 f'  payload error {monitor.payload_err:6.2f} m  agents live '
+                 f'{self.n - len(monitor.lost)}/{self.n}')
+
+    def _write_status(self, monitor: Monitor, now: float) -> None:
+        """Write status.json and, on hosts, a sample of the links' counters."""
+        run = self.run_folder
+        self._guarded(run / 'status.json', run.write_status, {
+            'sim_time': monitor.sim_time, 'agents_live': self.n - len(monitor.lost),
+            'recorder': self._recorder_status(monitor)})
+        if self.hosts is not None:
+            self._guarded(run.links, run.add_links, {
+                't': monitor.sim_time, 'wall': now, 'links': self.hosts.counters()})
+
+    def _ending(self) -> ExitCode | None:
+        """Return the exit code if a write failed, the sim ended or an agent crashed."""
+        self.fault = self.fault or self._child_fault() or self._space_fault()
+        if self.fault:
+            self.say(f'{self.fault}: stopping every process at t = {self.sim_time:.2f} s')
+            return ExitCode.WRITE_FAILED
+        sim = self.procs.children['sim']
+        if not sim.alive():
+            return ExitCode.OK if sim.popen.returncode == 0 else ExitCode.SIM_DIED
+        crashed = self._crashed_agent()
+        if crashed:
+            rc = self.procs.children[crashed].popen.returncode
+            self.say(f'{crashed} crashed ({describe_exit(rc)}); see '
+                     f'{self.run_folder.log(crashed)}')
+            return ExitCode.PROCESS_FAILED
+        return None
 
     def _recorder_status(self, monitor: Monitor) -> dict | None:
         """Return the live recorder's pid and the sim s its bag reaches, or None.

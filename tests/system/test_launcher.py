@@ -190,7 +190,7 @@ def test_a_stopped_sim_calls_nobody_lost_and_sigint_works_when_it_was_ignored(pr
 
 
 @pytest.mark.ros
-@pytest.mark.slow
+@pytest.mark.alone   # its restarted recorder must reach the sim within RECORDER_CATCHUP
 def test_a_ctrl_c_waits_for_a_recorder_started_moments_before_to_reach_the_sim(procs,
                                                                                tmp_path):
     """A recorder restarted moments before a Ctrl-C (its imports and discovery take seconds

@@ -109,7 +109,7 @@ def on_a_host_of_its_own(run_dir, child, cmd):
             sys.executable, '-m', 'swarmlift_sandbox.hosts', env['ROS_DOMAIN_ID'], '--', *cmd]
 
 
-@pytest.mark.xdist_group('case1_bag')   # the hosts layout replays the case 1 bag
+@pytest.mark.alone   # its flood on the swarm's two cores is the load it is sized for
 @pytest.mark.parametrize('layout', ['one host', 'hosts'])
 def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout, request):
     """An intruder without the run's key forges and replays states to agent 2, forges its
@@ -117,7 +117,7 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     hosts layout (the red team) the intruder is a computer of its own plugged into the
     swarm's switch (python -m swarmlift_sandbox.hosts: a host on the bridge, 198.18.0.250), and it
     also replays agent 2's states and commands and the mission of an earlier run's bag (the
-    case 1 bag) with scripts/replay's program while the mission flies."""
+    short nominal one) with scripts/replay's program while the mission flies."""
     # a loss timeout of 2 s, not 0.5: the flood (the intruder and the replayed bag) runs on the
     # swarm's own two cores and can starve an agent that is not the target for 0.5 s, a loss,
     # so not the in-process run. A
@@ -129,16 +129,16 @@ def test_lockstep_run_under_attack_equals_inprocess_run(procs, tmp_path, layout,
     run_dir = tmp_path / 'run'
     hosts = ['--hosts'] if layout == 'hosts' else []
     # the earlier run's bag, before this mission starts (a session fixture: made once)
-    bag = request.getfixturevalue('case1_bag')[0] / 'run.mcap' if hosts else None
+    bag = request.getfixturevalue('short_bag') if hosts else None
     # at twice real time at most: the intruder must be up and see /clock past 2 s, and attack,
     # before the end (the same test without the seals missed it uncapped once)
     child = launch(procs, 'launcher', [str(scen), '--duration', '20', '--no-record',
                                        '--max-speed', '2', *hosts], run_dir)
     attack = [sys.executable, str(HELPERS / 'intruder.py'), '2', '20']
     if hosts:
-        # at the recorded pace (200 messages/s), for as long as the intruder attacks (at ten
-        # times that pace, on these two cores, agent 2 was lost: docs/known-limits.md)
-        replay = (f'{sys.executable} -m swarmlift_bags.replay {bag} --topics '
+        # at the recorded pace (200 messages/s), looped for as long as the intruder attacks (at
+        # ten times that pace, on these two cores, agent 2 was lost: docs/known-limits.md)
+        replay = (f'{sys.executable} -m swarmlift_bags.replay {bag} --loop --topics '
                   f'/agent_2/state /agent_2/cmd /mission > {tmp_path}/replay.log 2>&1 & R=$!;')
         attack = on_a_host_of_its_own(run_dir, child, [
             'sh', '-c', f'{replay} {" ".join(attack)}; kill -INT $R; wait'])
