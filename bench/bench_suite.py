@@ -2,12 +2,12 @@
 
     scripts/bench_suite --compare-tree OTHER_CHECKOUT [--rounds 2] [--out DIR]
 
-Each round runs the other checkout's ``./scripts/test``, then this one's, each right after the
-same pace probe: a 30 s nominal mission of this checkout, uncapped and unrecorded, CPU-bound
-fixed work. The machine's pace moves within an hour (up to two times here), so each pair is
-also compared at its probes' pace. Each suite's output goes to DIR (default: a temporary
-folder). Both checkouts must be set up (their ``scripts/test`` sets up when needed, which
-would count).
+Each round runs the other checkout's ``./scripts/test``, then this one's, each between two runs
+of the same pace probe: a 30 s nominal mission of this checkout, uncapped and unrecorded,
+CPU-bound fixed work. The machine's pace moves within an hour (up to two times here), so each
+pair is also compared at the pace of its probes (the mean of the two around each suite).
+Each suite's output goes to DIR (default: a temporary folder). Both checkouts must be set up
+(their ``scripts/test`` sets up when needed, which would count).
 """
 
 from __future__ import annotations
@@ -64,15 +64,17 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     print(machine())
     print(f'this checkout {commit(ROOT)}, the other {commit(other)} ({other}); logs in {out}')
-    print('round | tree | probe | suite | suite / probe | exit | tests')
+    print('round | tree | probes before, after | suite | suite / probe | exit | tests')
     for r in range(1, args.rounds + 1):
         per = {}
         for name, tree in (('other', other), ('this', ROOT)):
-            p = probe(out)
+            before = probe(out)
             wall, rc, counts = suite(tree, out / f'round{r}-{name}.log')
+            after = probe(out)
+            p = (before + after) / 2
             per[name] = (wall, p)
-            print(f'{r} | {commit(tree)} | {p:.1f} s | {wall:.0f} s | {wall / p:.1f} | {rc} | '
-                  f'{counts}', flush=True)
+            print(f'{r} | {commit(tree)} | {before:.1f} s, {after:.1f} s | {wall:.0f} s | '
+                  f'{wall / p:.1f} | {rc} | {counts}', flush=True)
         (w_other, p_other), (w_this, p_this) = per['other'], per['this']
         paced = (w_this / p_this) / (w_other / p_other)
         print(f"round {r}: this / other {w_this / w_other:.2f}, at the probes' pace "
