@@ -193,27 +193,27 @@ def test_the_typed_tick_path_flies_the_same_run_capped_and_each_stage_is_profile
     from swarmlift_ros import tickprofile
     monkeypatch.setenv(tickprofile.ENV, '1')
     run_dir = tmp_path / 'run'
-    # a cap below what any machine of ours reaches uncapped: a CI machine flew a mission at
-    # 1.34x when the cap was 2x (its uncapped pace), so the test measured the machine
-    finish(launch(procs, 'launcher', ['nominal', '--duration', '4', '--no-record',
-                                      '--tick-path', 'typed', '--max-speed', '0.5'],
+    # a cap below what any machine of ours reaches uncapped on this path, profiled: a slow
+    # hour's typed path reached 0.41x under a cap of 0.5x, so the test measured the machine
+    finish(launch(procs, 'launcher', ['nominal', '--duration', '2', '--no-record',
+                                      '--tick-path', 'typed', '--max-speed', '0.25'],
                   run_dir), 300)
     s = run_summary(run_dir)['summary']
-    assert s['real_time_factor'] == pytest.approx(0.5, abs=0.03)
+    assert s['real_time_factor'] == pytest.approx(0.25, abs=0.015)
     assert s['agents_lost'] == 0 and s['commands_rejected'] == 0
     dist = np.load(run_dir / 'trajectory.npz')
-    ref = inprocess.run(shipped.load_scenario('nominal'), duration=4.0).traj
+    ref = inprocess.run(shipped.load_scenario('nominal'), duration=2.0).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'p'):
         assert np.array_equal(dist[key], ref[key]), key   # neither path nor pace changes it
     # every reader acknowledged at once at the end (Fast DDS's 3 s heartbeat made the sim wait
     # its whole ACK_WAIT, every mission: isolation.HEARTBEAT)
     assert 'not every reader acknowledged' not in (run_dir / 'sim.log').read_text()
     sim = tickprofile.parse((run_dir / 'sim.log').read_text())
-    assert sim['ticks'] == 400 and {'wait', 'check', 'physics', 'sense', 'encode', 'seal',
+    assert sim['ticks'] == 200 and {'wait', 'check', 'physics', 'sense', 'encode', 'seal',
                                      'publish', 'observers'} <= set(sim['us_per_tick']), sim
     for k in range(1, 8):
         agent = tickprofile.parse((run_dir / f'agent_{k}.log').read_text())
-        assert agent['ticks'] == 401, (k, agent)   # ticks 0..400 answered
+        assert agent['ticks'] == 201, (k, agent)   # ticks 0..200 answered
         assert {'check', 'law', 'encode+seal', 'publish'} <= set(agent['us_per_tick'])
         assert all(v >= 0 for v in agent['us_per_tick'].values())
         # each thread's context switches per tick: an agent that waits for every state
