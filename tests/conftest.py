@@ -64,12 +64,15 @@ def pytest_collection_modifyitems(config, items):
     # a test that reads a shared run is slow, whatever its own marks: the fast tier is the
     # pure and single-node tests, and its workers would each make the run again
     for item in items:
-        if item.get_closest_marker('alone'):   # the slow tests' last phase (scripts/test)
-            item.add_marker(pytest.mark.slow)
+        if item.get_closest_marker('alone') or item.get_closest_marker('long'):
+            item.add_marker(pytest.mark.slow)   # alone: the slow tests' last phase
         for name in SHARED:
             if name in getattr(item, 'fixturenames', ()):
                 item.add_marker(pytest.mark.slow)
                 item.add_marker(pytest.mark.xdist_group(name))   # one worker makes it once
+    # the long tests first (a stable sort: the rest keep their order), so that two workers
+    # end together rather than one flying a long test while the other has nothing left
+    items.sort(key=lambda item: item.get_closest_marker('long') is None)
 
 
 @pytest.fixture(autouse=True)

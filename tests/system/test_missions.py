@@ -264,6 +264,7 @@ def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path, lay
     assert dropped_by(run_dir / 'agent_2.log').get('malformed', 0) >= 10
 
 
+@pytest.mark.long
 def test_case3_kill_is_detected_and_the_swarm_copes(procs, tmp_path):
     run_dir = tmp_path / 'run'
     # 100 of the scenario's 150 s: the swarm of six is within the bands by then (in-process:
@@ -289,6 +290,7 @@ def test_case3_kill_is_detected_and_the_swarm_copes(procs, tmp_path):
     assert np.all(traj['nodes'][after, 0, -1, 2] < traj['nodes'][after, 0, 0, 2] - 4.0)
 
 
+@pytest.mark.long
 def test_killed_agent_restarts_and_rejoins(procs, tmp_path):
     # scenarios/restart.yaml: agent 3's process SIGKILLed at 20 s and started again at 40 s
     run_dir = tmp_path / 'run'
@@ -463,6 +465,7 @@ def test_the_links_deliver_what_was_configured_in_real_time_and_on_hosts(procs, 
     assert taken + missed > 7 * 300 and lo < missed < hi, (taken, missed, lo, hi)
 
 
+@pytest.mark.long
 def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, tmp_path):
     """The scripts a user runs beside a mission (one mission for the three, to save time):
     scripts/record joins it, scripts/kill_agent and scripts/start_agent end and restart

@@ -163,6 +163,7 @@ def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, 
                    if os.path.exists(f'/proc/{pid}/ns/net'))
 
 
+@pytest.mark.long
 def test_ctrl_c_on_an_agent_and_an_own_node_in_its_place(terminals, tmp_path):
     t = terminals
     assert t.run('rosnet', 'up').returncode == 0

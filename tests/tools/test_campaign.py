@@ -185,6 +185,7 @@ def test_a_separate_scheduler_and_workers_and_a_worker_killed(tmp_path):
                 p.wait()
 
 
+@pytest.mark.long
 @pytest.mark.slow
 def test_ctrl_c_keeps_the_rows_and_resume_runs_each_case_once(tmp_path):
     # enough cases that the Ctrl-C lands in the middle on a busy machine too
@@ -295,6 +296,7 @@ def test_the_shipped_campaigns_are_valid():
     assert sys.modules['swarmlift_experiments.campaign'] is campaign
 
 
+@pytest.mark.long
 @pytest.mark.slow
 def test_verify_distributed_runs_cases_through_the_ros_system(tmp_path):
     spec = spec_file(tmp_path, cases=3, duration=3.0)

@@ -191,6 +191,7 @@ def test_pure_modules_do_not_import_rclpy(modules_):
     assert subprocess.run([sys.executable, '-c', code]).returncode == 0
 
 
+@pytest.mark.long
 @pytest.mark.slow
 @pytest.mark.ros
 def test_an_installed_workspace_runs_without_the_source_tree(tmp_path):
