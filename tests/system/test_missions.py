@@ -486,13 +486,21 @@ def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, t
     res = subprocess.run([str(ROOT / 'scripts' / 'kill_agent'), '5', '--run-dir', str(run_dir)],
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and f'pid {old}' in res.stdout, res.stderr
-    time.sleep(3.0)
+
+    def seen(kind):   # the sim's event of agent 5, as events.jsonl has it so far
+        lines = (run_dir / 'events.jsonl').read_text().splitlines()
+        return any((e['kind'], e['agent']) == (kind, 5) for e in map(json.loads, lines))
+
+    # a sim starved on a busy machine counts no silence (exchange.py): the start comes after
+    # the loss is declared, else a quick restart can hide the kill from the sim
+    wait_for(lambda: seen(1), 60, 'the sim to declare agent 5 lost')
     res = subprocess.run([str(ROOT / 'scripts' / 'start_agent'), '5', '--run-dir',
                           str(run_dir)], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
     new = json.loads((run_dir / 'pids.json').read_text())['agent_5']
     assert new != old
-    time.sleep(5.0)
+    wait_for(lambda: seen(2), 60, 'agent 5 back in the swarm')
+    time.sleep(1.0)
     os.killpg(rec.pid, signal.SIGINT)
     out, _ = rec.communicate(timeout=60)
     assert rec.returncode == 0, out
