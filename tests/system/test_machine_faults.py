@@ -55,21 +55,23 @@ def small_disk(tmp_path):
 
 
 def fill(folder: pathlib.Path) -> pathlib.Path:
-    """Write one file in ``folder`` until its filesystem is full; return the file."""
+    """Take every free byte of ``folder``'s filesystem in one file, at once; return the file.
+
+    One allocation, not a loop of writes: a loop still writing when a bag's reserve is freed
+    (its first write refused) would take the freed space as well, and the bag could not close.
+    """
     path = folder / 'filler'
-    block = b'\0' * (1 << 16)
     with open(path, 'wb', buffering=0) as f:
-        try:
-            while True:
-                f.write(block)
-        except OSError as exc:
-            assert exc.errno == 28, exc
-    with open(path, 'ab', buffering=0) as f:   # and the last partial block
-        try:
-            while True:
-                f.write(b'\0' * 512)
-        except OSError:
-            pass
+        for _ in range(100):   # another writer's bytes between statvfs and the call: again
+            st = os.statvfs(folder)
+            try:
+                os.posix_fallocate(f.fileno(), os.fstat(f.fileno()).st_size,
+                                   max(st.f_bavail * st.f_frsize, 1))
+                break
+            except OSError as exc:
+                assert exc.errno == 28, exc
+        else:
+            raise AssertionError(f'{folder}: the free space moved under 100 allocations')
     return path
 
 
