@@ -4,7 +4,7 @@
 
 Each round runs the other checkout's ``./scripts/test``, then this one's, each between two runs
 of the same pace probe: a 30 s nominal mission of this checkout, uncapped and unrecorded,
-CPU-bound fixed work. The machine's pace moves within an hour (up to two times here), so each
+CPU-bound fixed work. The machine's pace moves within an hour (up to four times here), so each
 pair is also compared at the pace of its probes (the mean of the two around each suite).
 Each suite's output goes to DIR (default: a temporary folder). Both checkouts must be set up
 (their ``scripts/test`` sets up when needed, which would count).

@@ -82,12 +82,12 @@ class SimNode(CommandsMixin, ExchangeMixin, ObserversMixin, StartupMixin, Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('sim', **kwargs)
         self._read_settings()
+        # every thread of the process, the middleware's too (those it starts later inherit it)
+        set_scheduling(self.cfg.scheduling)
         self._make_tick_state()
         self._open_events()
         self._make_topics()
         self._make_command_wait()
-        # every thread of the process, the middleware's too (those it starts later inherit it)
-        set_scheduling(self.cfg.scheduling)
 
     def _read_settings(self) -> None:
         """Declare the parameters, check them together and load the scenario, or exit."""

@@ -25,6 +25,15 @@ def read_pids(run_dir):
         return {}
 
 
+def agent_events(run_dir) -> list[tuple[int, int]]:
+    """Return the sim's losses and recoveries so far, as (SimEvent kind, agent) pairs."""
+    from payload_msgs.msg import SimEvent
+    from swarmlift_sandbox.runfolder import RunFolder
+    kinds = (SimEvent.AGENT_LOST, SimEvent.AGENT_RECOVERED)
+    return [(e['kind'], e['agent']) for e in RunFolder(run_dir).read_events()
+            if e['kind'] in kinds]
+
+
 def sim_time_of(run_dir):
     from swarmlift_sandbox.runfolder import RunFolder
     return RunFolder(run_dir).status().get('sim_time', 0.0)

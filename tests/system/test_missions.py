@@ -18,7 +18,7 @@ import time
 import numpy as np
 import pytest
 import yaml
-from helpers.runs import TRIO, read_pids, wait_for
+from helpers.runs import TRIO, agent_events, read_pids, wait_for
 from helpers.stats import assert_white_noise, binomial_bounds
 
 from conftest import CASE1_BAG_S, finish, launch
@@ -78,7 +78,12 @@ def test_agents_use_only_their_own_topics_and_ctrl_c_cleans_up(procs, ros_contex
         'wait_for_launcher'] is False
     # --scheduling batch: every thread of the sim and of every agent, the middleware's too, runs
     # under SCHED_BATCH (swarmlift_ros.process.set_scheduling), the launcher itself not
+    # each node sets it once its parameters are read, which on a busy machine can come after
+    # the node is in the graph and the wait above
+    deadline = time.monotonic() + 30
     for name, pid in pids.items():
+        while policies(pid) != {os.SCHED_BATCH} and time.monotonic() < deadline:
+            time.sleep(0.2)
         assert policies(pid) == {os.SCHED_BATCH}, name
     assert policies(child.pid) == {os.SCHED_OTHER}
     os.kill(child.pid, signal.SIGINT)
@@ -487,19 +492,18 @@ def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, t
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and f'pid {old}' in res.stdout, res.stderr
 
-    def seen(kind):   # the sim's event of agent 5, as events.jsonl has it so far
-        lines = (run_dir / 'events.jsonl').read_text().splitlines()
-        return any((e['kind'], e['agent']) == (kind, 5) for e in map(json.loads, lines))
-
+    from payload_msgs.msg import SimEvent
     # a sim starved on a busy machine counts no silence (exchange.py): the start comes after
     # the loss is declared, else a quick restart can hide the kill from the sim
-    wait_for(lambda: seen(1), 60, 'the sim to declare agent 5 lost')
+    wait_for(lambda: (SimEvent.AGENT_LOST, 5) in agent_events(run_dir), 60,
+             'the sim to declare agent 5 lost')
     res = subprocess.run([str(ROOT / 'scripts' / 'start_agent'), '5', '--run-dir',
                           str(run_dir)], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
     new = json.loads((run_dir / 'pids.json').read_text())['agent_5']
     assert new != old
-    wait_for(lambda: seen(2), 60, 'agent 5 back in the swarm')
+    wait_for(lambda: (SimEvent.AGENT_RECOVERED, 5) in agent_events(run_dir), 60,
+             'agent 5 back in the swarm')
     time.sleep(1.0)
     os.killpg(rec.pid, signal.SIGINT)
     out, _ = rec.communicate(timeout=60)

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 import pytest
-from helpers.runs import TRIO, sim_time_of
+from helpers.runs import TRIO, agent_events, sim_time_of
 
 from conftest import agent_ticks
 from swarmlift import inprocess, scenario
@@ -83,17 +83,6 @@ def terminals(tmp_path):
     t = Terminals(tmp_path)
     yield t
     t.stop_everything()
-
-
-def events(run_dir: pathlib.Path) -> list[tuple[int, int]]:
-    try:
-        lines = (run_dir / 'events.jsonl').read_text().splitlines()
-    except OSError:
-        return []
-    return [(e['kind'], e['agent']) for e in map(json.loads, lines) if e['kind'] < 3]
-
-
-LOST, RECOVERED = 1, 2
 
 
 def net_namespace_of(t: Terminals) -> str:
@@ -167,6 +156,8 @@ def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, 
 def test_ctrl_c_on_an_agent_and_an_own_node_in_its_place(terminals, tmp_path):
     t = terminals
     assert t.run('rosnet', 'up').returncode == 0
+    from payload_msgs.msg import SimEvent
+    lost, back = (SimEvent.AGENT_LOST, 3), (SimEvent.AGENT_RECOVERED, 3)
     run_dir = tmp_path / 'run'
     # 30 s of real time: the steps below take 15-20 s after the sim flies
     t.start('sim', 'sim_node', str(TRIO), '--realtime', '--duration', '30', '--run-dir',
@@ -177,17 +168,17 @@ def test_ctrl_c_on_an_agent_and_an_own_node_in_its_place(terminals, tmp_path):
     time.sleep(2.0)
     # Ctrl-C on agent 3's terminal: it ends cleanly, the sim declares it lost
     assert t.ctrl_c('agent_3') == 0, t.log('agent_3')
-    t.wait_for(lambda: (LOST, 3) in events(run_dir), 10, 'agent 3 lost')
+    t.wait_for(lambda: lost in agent_events(run_dir), 10, 'agent 3 lost')
     # the same script again: agent 3 answers again
     t.start('agent_3', 'agent_node', '3', '--scenario', str(TRIO))
-    t.wait_for(lambda: (RECOVERED, 3) in events(run_dir), 30, 'agent 3 recovered')
+    t.wait_for(lambda: back in agent_events(run_dir), 30, 'agent 3 recovered')
     assert t.ctrl_c('agent_3') == 0
-    t.wait_for(lambda: events(run_dir).count((LOST, 3)) == 2, 10, 'agent 3 lost again')
+    t.wait_for(lambda: agent_events(run_dir).count(lost) == 2, 10, 'agent 3 lost again')
     # a node of one's own takes its place (the lock went with the loss) ...
     # its hover force is the law's gravity share of a swarm of three (the example's is seven's)
     lift = str((20.0 / 3 + 1.3 + 2 * 0.003) * 9.8)
     t.start('hover', str(ROOT / 'docs/examples/hover_agent.py'), '3', '--hover-force', lift)
-    t.wait_for(lambda: events(run_dir).count((RECOVERED, 3)) == 2, 30, 'the hover node taken')
+    t.wait_for(lambda: agent_events(run_dir).count(back) == 2, 30, 'the hover node taken')
     # ... and a second publisher on the same topic is refused while the first is in place
     t.start('intruder', str(ROOT / 'docs/examples/hover_agent.py'), '3', '--hover-force', lift)
     t.wait_for(lambda: 'hovering in place of agent 3' in t.log('intruder'), 30, 'intruder up')
@@ -195,7 +186,7 @@ def test_ctrl_c_on_an_agent_and_an_own_node_in_its_place(terminals, tmp_path):
     data = json.loads((run_dir / 'summary.json').read_text())
     assert data['rejected_by_reason'].get('foreign publisher', 0) > 0, data['rejected_by_reason']
     # the hover node was never lost
-    assert [e for e in events(run_dir) if e[1] == 3] == [(LOST, 3), (RECOVERED, 3)] * 2
+    assert [e for e in agent_events(run_dir) if e[1] == 3] == [lost, back] * 2
     assert t.run('rosnet', 'down').returncode == 0
 
 
