@@ -65,8 +65,6 @@ STATE_SILENCE = 2.0  # wall s without a state after which the agent logs that it
 REPEAT = object()   # what _accept returns for the state last taken, sent again by the sim
 
 
-
-
 class AgentNode(qos.LeanNode):
     """One agent: answers each state with the law's command, from local topics only."""
 

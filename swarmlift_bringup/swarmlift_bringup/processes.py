@@ -10,24 +10,15 @@ import signal
 import sys
 
 from swarmlift.scenario import Scenario
-from swarmlift_sandbox.runfolder import (
-    RunFolder,
-)
+from swarmlift_sandbox.runfolder import RunFolder
 
 RECORDER = 'recorder'
-
-
 VIEWER = 'viewer'   # the relay to --foxglove's server (swarmlift_viewer.viewer)
-
-
 DISCOVERY_SERVER = 'discovery_server'
-# wall s the recorder has from SIGINT to its end before SIGTERM (its drain takes up to 10 s),
-# and its guard's deadline
+# wall s the recorder has from SIGINT to its end before SIGTERM (its drain takes up to 10 s)
 RECORDER_STOP = 14.0
-
-
+# wall s the recorder has to end once told to before its guard SIGKILLs it (past RECORDER_STOP)
 RECORDER_DEADLINE = 20.0
-
 
 
 def agent_argv(run: RunFolder, k: int, cmd_subscribers: int | None = None) -> list[str]:

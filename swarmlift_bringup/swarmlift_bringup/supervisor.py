@@ -51,8 +51,6 @@ LAUNCHER_EXIT_DEADLINE = 60.0
 STALL_DUMP = 30.0
 
 
-
-
 class Launcher(RunFilesMixin, EndingMixin):
     """One mission's supervisor: its processes, schedule, requests, faults and end."""
 
@@ -85,12 +83,6 @@ class Launcher(RunFilesMixin, EndingMixin):
         """Print a line of the launcher's (unless --quiet)."""
         if not self.args.quiet:
             print(f'[run_mission] {text}', flush=True)
-
-
-
-
-
-
 
 
     def _start(self, name: str, argv: list[str], deadline: float = DEADLINE,
@@ -356,7 +348,5 @@ class Launcher(RunFilesMixin, EndingMixin):
                 'first', None
         pid = self.start_agent(int(k))
         return True, f'{name} started (pid {pid})', pid
-
-
 
 

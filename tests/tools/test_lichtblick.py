@@ -22,12 +22,26 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 TOOL = ROOT / 'tools' / 'lichtblick'
 
 
+def tool_module(name: str):
+    """Import one of the tool's modules as ``python tools/lichtblick/lichtblick.py`` would."""
+    if str(TOOL) not in sys.path:
+        sys.path.insert(0, str(TOOL))   # a script's folder is first on its path
+    return importlib.import_module(name)
+
+
 @pytest.fixture(scope='module')
 def lb():
-    spec = importlib.util.spec_from_file_location('lichtblick_tool', TOOL / 'lichtblick.py')
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return tool_module('lichtblick')
+
+
+@pytest.fixture(scope='module')
+def judge():
+    return tool_module('judge')
+
+
+@pytest.fixture(scope='module')
+def rangeserver():
+    return tool_module('rangeserver')
 
 
 def get(url: str, headers: dict | None = None, method: str = 'GET'):
@@ -39,7 +53,8 @@ def get(url: str, headers: dict | None = None, method: str = 'GET'):
         return exc.code, dict(exc.headers), exc.read()
 
 
-def test_the_server_answers_ranges_with_cors_and_serves_nothing_else(lb, tmp_path):
+def test_the_server_answers_ranges_with_cors_and_serves_nothing_else(rangeserver,
+                                                                          tmp_path):
     """Byte ranges (first-last, open-ended, suffix) as 206 with Content-Range, CORS headers on
     every answer and a preflight, 416 past the end; the app's files at /, the named files under
     /files/, and nothing outside the app's folder."""
@@ -49,7 +64,7 @@ def test_the_server_answers_ranges_with_cors_and_serves_nothing_else(lb, tmp_pat
     (tmp_path / 'secret').write_text('not served')
     data = bytes(range(256)) * 40
     (tmp_path / 'run.mcap').write_bytes(data)
-    base, server = lb.serve(app, {'run.mcap': tmp_path / 'run.mcap'})
+    base, server = rangeserver.serve(app, {'run.mcap': tmp_path / 'run.mcap'})
     try:
         assert base.startswith('http://127.0.0.1:')
         status, headers, body = get(base + '/files/run.mcap', {'Range': 'bytes=10-19'})
@@ -85,7 +100,7 @@ def plot(first: float, last: float, rows: int = 10) -> dict:
 EXPECT = {'from': 0.0, 'to': 80.0, 'events': False, 'scene_colours': 12}
 
 
-def test_the_judge_fails_what_a_person_would_find_wrong(lb):
+def test_the_judge_fails_what_a_person_would_find_wrong(judge):
     """A plot short of the bag, a plot without data, an empty scene, a missing panel, an error
     the panel's settings mark, a persistent warning naming our frame, and an event panel empty
     though the bag had an event by then are each a problem; a startup warning is not."""
@@ -97,7 +112,7 @@ def test_the_judge_fails_what_a_person_would_find_wrong(lb):
                               'text': 'Waiting for next message...'}}
     startup = {'type': 'warning', 'at': 101.0,
                'text': '[general > followTf] Frame payload not found'}
-    assert lb.judge_shot(shot(good, [startup]), EXPECT) == []
+    assert judge.judge_shot(shot(good, [startup]), EXPECT) == []
     cases = {
         'covers 0.0-55.0 s': {'Plot!a': plot(0.0, 55.0)},
         'covers 9.0-80.0 s': {'Plot!a': plot(9.0, 80.0)},
@@ -109,22 +124,22 @@ def test_the_judge_fails_what_a_person_would_find_wrong(lb):
         'settings mark an error': {'Plot!a': {**plot(0, 80), 'settings_errors': ['bad path']}},
     }
     for needle, change in cases.items():
-        got = lb.judge_shot(shot({**good, **change}), EXPECT)
+        got = judge.judge_shot(shot({**good, **change}), EXPECT)
         assert len(got) == 1 and needle in got[0], (needle, got)
-    late = {**startup, 'at': 100.0 + lb.STARTUP + 1}
-    got = lb.judge_shot(shot(good, [late]), EXPECT)
+    late = {**startup, 'at': 100.0 + judge.STARTUP + 1}
+    got = judge.judge_shot(shot(good, [late]), EXPECT)
     assert len(got) == 1 and 'Frame payload not found' in got[0]
     foreign = {'type': 'warning', 'at': 200.0, 'text': 'extension registry unreachable'}
-    assert lb.judge_shot(shot(good, [foreign]), EXPECT) == []   # reported, not ours
-    got = lb.judge_shot(shot(good), {**EXPECT, 'events': True})
+    assert judge.judge_shot(shot(good, [foreign]), EXPECT) == []   # reported, not ours
+    got = judge.judge_shot(shot(good), {**EXPECT, 'events': True})
     assert len(got) == 1 and 'no event shown' in got[0]
 
 
 @pytest.mark.ros
 @pytest.mark.slow
-def test_the_bag_facts_are_the_payloads_span_and_the_event_times(lb, case1_bag):
+def test_the_bag_facts_are_the_payloads_span_and_the_event_times(judge, case1_bag):
     """The span the plots must cover is the bag's /payload/state; the events are /sim/events."""
-    facts = lb.bag_facts(case1_bag[0])
+    facts = judge.bag_facts(case1_bag[0])
     assert facts['bag'] == case1_bag[0] / 'run.mcap'
     assert facts['first'] == 0.0 and facts['last'] == pytest.approx(
         json.loads((case1_bag[0] / 'summary.json').read_text())['summary']['duration'], abs=0.02)
@@ -203,10 +218,9 @@ while True:
 '''
 
 KILLED_TOOL = """
-import importlib.util, pathlib, sys, time
-spec = importlib.util.spec_from_file_location('lb', sys.argv[1])
-lb = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(lb)
+import importlib, pathlib, sys, time
+sys.path.insert(0, str(pathlib.Path(sys.argv[1]).parent))
+lb = importlib.import_module('lichtblick')
 lb.ROOT = pathlib.Path(sys.argv[2])
 lb.MISSION_STOP = 2.0
 args = lb.parse(['src', '--live', 'nominal', '--at', '5'])

@@ -3,16 +3,15 @@
 A developer's tool, not part of setup or CI (the source comes from GitHub, which they cannot
 reach): scripts/lichtblick --help. Given a checkout of Lichtblick's source it
 
-- builds the web app once, with our patch set (lichtblick.patch beside this file: every
-  departure from Lichtblick's lockfile, each with its reason) applied to a copy, and caches it;
-- serves the app, the bag and the layout on 127.0.0.1, answering Range requests with CORS
-  headers (the app reads a remote bag by ranges; Python's http.server does neither);
+- builds the web app once, with our patch set applied to a copy, and caches it (webapp.py);
+- serves the app, the bag and the layout on 127.0.0.1 by byte ranges, with CORS
+  (rangeserver.py);
 - opens them in headless Chromium through Playwright (browse.py, in a virtual environment of
   its own), seeking to the chosen sim times, or against a mission it starts with --foxglove;
 - writes a screenshot of the layout and of each panel, and report.json: the console's errors
   and warnings, whether each panel has data, and each plot's sim-time range;
 - exits 1 when a panel shows nothing, a plot does not cover the bag, or the console reports a
-  problem with our layout or our messages.
+  problem with our layout or our messages (judge.py).
 
 Everything runs in a loopback-only network namespace of its own (swarmlift_sandbox.isolation):
 Chromium's own calls home go nowhere, and a live mission's ROS processes stay in it too.
@@ -21,287 +20,29 @@ Chromium's own calls home go nowhere, and a live mission's ROS processes stay in
 from __future__ import annotations
 
 import argparse
-import hashlib
-import http.server
 import json
-import os
 import pathlib
-import resource
-import shutil
 import socket
 import subprocess
 import sys
-import threading
 import time
 import urllib.parse
+
+from judge import COVER_SLACK, bag_facts, judge_shot, panel_kinds
+from rangeserver import free_port, serve
+from webapp import CACHE, HERE, ToolError, build, chromium, tool_python
 
 from swarmlift_sandbox import isolation
 from swarmlift_sandbox.children import ChildProcesses
 
-HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
-PATCH = HERE / 'lichtblick.patch'
-REQUIREMENTS = HERE / 'requirements.txt'
 LAYOUT = ROOT / 'swarmlift_viewer' / 'foxglove' / 'swarmlift_layout.json'
-CACHE = pathlib.Path(os.environ.get('XDG_CACHE_HOME', pathlib.Path.home() / '.cache')) / \
-    'swarmlift' / 'lichtblick'
-# left out of the copy that is built: the checkout's history and what a build leaves
-SKIP = {'.git', 'node_modules', '.webpack', '.yarn-cache'}
-# a console message is about us when it names one of these (topics, types, frames, the layout)
-OURS = ('/payload/', '/swarm/', '/sim/', '/agent_', '/diagnostics', 'payload_msgs',
-        'visualization_msgs', 'MarkerArray', 'TransformStamped', 'frame', 'Frame', 'layout',
-        'schema', 'Schema', 'decode', 'deserializ', 'WebSocket', 'ws:')
-COVER_SLACK = 1.0   # s: a plot covers the bag when it reaches this near both ends
-STARTUP = 20.0      # wall s after a page load in which a warning of ours is not counted
 LIVE_WAIT = 3.0     # wall s a live shot waits once the mission reached its sim time
 LIVE_SPAN = 5.0     # s: a live plot shows at least the last LIVE_SPAN s
 # sim s a live mission may fly past its last shot (it is stopped once the shots are taken): the
 # pictures and plot exports of a live page took 4 minutes beside a mission on 2 cores
 LIVE_MARGIN = 900.0
 MISSION_STOP = 30.0   # wall s a live mission has to end (its bag) once told to
-
-
-class ToolError(RuntimeError):
-    """Something this tool needs is missing or failed; the message says what to do."""
-
-
-def run(cmd: list[str], cwd: pathlib.Path, env: dict, log: pathlib.Path, what: str) -> float:
-    """Run a build step with its output in ``log``; return its wall seconds."""
-    print(f'lichtblick: {what} (output in {log})', flush=True)
-    t0 = time.monotonic()
-    with open(log, 'a') as f:
-        res = subprocess.run(cmd, cwd=cwd, env=env, stdout=f, stderr=subprocess.STDOUT)
-    if res.returncode:
-        raise ToolError(f'{what} failed (exit {res.returncode}); see the end of {log}')
-    return time.monotonic() - t0
-
-
-def source_key(src: pathlib.Path) -> str:
-    """Return a key of the source's commit (or its manifests) and our patch set."""
-    h = hashlib.sha256(PATCH.read_bytes())
-    try:
-        h.update(subprocess.run(['git', '-C', str(src), 'rev-parse', 'HEAD'], check=True,
-                                capture_output=True).stdout)
-    except (OSError, subprocess.CalledProcessError):
-        for name in ('package.json', 'yarn.lock'):
-            h.update((src / name).read_bytes())
-    return h.hexdigest()[:16]
-
-
-def build(src: pathlib.Path, cache: pathlib.Path) -> pathlib.Path:
-    """Return the built web app of ``src`` with our patches, building it on first use."""
-    if not (src / 'package.json').is_file() or not (src / 'web').is_dir():
-        raise ToolError(f'{src}: not a Lichtblick checkout (no package.json and web/)')
-    tree = cache / f'build-{source_key(src)}'
-    app = tree / 'web' / '.webpack'
-    if (tree / 'built.json').is_file():
-        return app
-    for tool in ('node', 'corepack', 'git'):
-        if shutil.which(tool) is None:
-            raise ToolError(f'{tool} not found: the build needs Node.js 20 with corepack, and git')
-    work = tree.with_name(tree.name + '.partial')
-    shutil.rmtree(work, ignore_errors=True)
-    print(f'lichtblick: copying {src} to {work}', flush=True)
-    shutil.copytree(src, work, ignore=lambda d, names: [n for n in names if n in SKIP])
-    log = work / 'swarmlift-build.log'
-    registry = subprocess.run(['npm', 'config', 'get', 'registry'], capture_output=True,
-                              text=True).stdout.strip().rstrip('/') or 'https://registry.npmjs.org'
-    env = dict(os.environ,
-               # corepack fetches yarn itself; from the npm registry, without asking
-               COREPACK_NPM_REGISTRY=registry, COREPACK_ENABLE_DOWNLOAD_PROMPT='0',
-               COREPACK_HOME=str(cache / 'corepack'),
-               # the desktop app's Electron binary comes from GitHub; the web app needs none
-               ELECTRON_SKIP_BINARY_DOWNLOAD='1')
-    steps = {}
-    steps['patch'] = run(['git', 'apply', '--whitespace=nowarn', str(PATCH)], work, env, log,
-                         'applying our patch set')
-    steps['install'] = run(['corepack', 'yarn', 'install'], work, env, log,
-                           'installing the dependencies (1-3 min)')
-    rss_install = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    steps['build'] = run(['corepack', 'yarn', 'web:build:prod'], work, env, log,
-                         'building the web app (2-4 min, 3 GB)')
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    shutil.rmtree(tree, ignore_errors=True)
-    work.rename(tree)
-    facts = {'seconds': {k: round(v) for k, v in steps.items()},
-             'largest_process_mb': round(peak / 1024),
-             'largest_install_process_mb': round(rss_install / 1024),
-             'app_mb': round(sum(p.stat().st_size for p in app.rglob('*')) / 2 ** 20)}
-    (tree / 'built.json').write_text(json.dumps(facts, indent=1))
-    print(f'lichtblick: built in {tree}: {facts}', flush=True)
-    return app
-
-
-def tool_python(cache: pathlib.Path) -> pathlib.Path:
-    """Return the Python of the tool's own environment (Playwright), made on first use."""
-    key = hashlib.sha256(REQUIREMENTS.read_bytes()).hexdigest()[:12]
-    venv = cache / f'venv-{key}'
-    python = venv / 'bin' / 'python'
-    if python.exists():
-        return python
-    print(f'lichtblick: making the browser driver environment {venv}', flush=True)
-    subprocess.run([sys.executable, '-m', 'venv', str(venv)], check=True)
-    res = subprocess.run([str(python), '-m', 'pip', 'install', '-q', '-r', str(REQUIREMENTS)])
-    if res.returncode:
-        shutil.rmtree(venv, ignore_errors=True)
-        raise ToolError(f'pip could not install {REQUIREMENTS}')
-    return python
-
-
-def chromium() -> str:
-    """Return the Chromium binary (Debian's: Playwright's own download is out of reach)."""
-    for name in ('chromium', 'chromium-browser'):
-        path = shutil.which(name)
-        if path:
-            return path
-    raise ToolError('no chromium on PATH: apt-get install chromium')
-
-
-class Files(http.server.SimpleHTTPRequestHandler):
-    """Serve the app at / and the named files under /files/, by ranges, with CORS."""
-
-    app: pathlib.Path
-    files: dict[str, pathlib.Path]
-
-    def translate_path(self, path: str) -> str:
-        """Map /files/NAME to its file, anything else into the app."""
-        rel = urllib.parse.unquote(urllib.parse.urlsplit(path).path)
-        if rel.startswith('/files/'):
-            found = self.files.get(rel[len('/files/'):])
-            return str(found) if found else '/nonexistent'
-        target = (self.app / rel.lstrip('/')).resolve()
-        return str(target) if target.is_relative_to(self.app) else '/nonexistent'
-
-    def end_headers(self) -> None:
-        """Add the CORS and range headers the app's remote-file reader needs."""
-        self.send_header('Access-Control-Allow-Origin', '*')
-        self.send_header('Access-Control-Allow-Headers', 'Range')
-        self.send_header('Access-Control-Expose-Headers',
-                         'Content-Range, Content-Length, Accept-Ranges')
-        self.send_header('Accept-Ranges', 'bytes')
-        super().end_headers()
-
-    def do_OPTIONS(self) -> None:   # noqa: N802 (http.server's naming)
-        """Answer a CORS preflight."""
-        self.send_response(204)
-        self.end_headers()
-
-    def do_GET(self) -> None:   # noqa: N802
-        """Send a file, or the byte range of it asked for (206)."""
-        try:
-            self._get()
-        except (BrokenPipeError, ConnectionResetError):
-            pass   # the app drops a range reader it no longer needs: nothing to answer
-
-    def _get(self) -> None:
-        spec = self.headers.get('Range', '')
-        path = pathlib.Path(self.translate_path(self.path))
-        if not spec.startswith('bytes=') or not path.is_file():
-            return super().do_GET()
-        size = path.stat().st_size
-        first, _, last = spec[len('bytes='):].split(',')[0].partition('-')
-        start = int(first) if first else max(0, size - int(last))
-        end = min(int(last), size - 1) if first and last else size - 1
-        if start >= size or start > end:
-            self.send_response(416)
-            self.send_header('Content-Range', f'bytes */{size}')
-            self.end_headers()
-            return
-        self.send_response(206)
-        self.send_header('Content-Type', self.guess_type(str(path)))
-        self.send_header('Content-Range', f'bytes {start}-{end}/{size}')
-        self.send_header('Content-Length', str(end - start + 1))
-        self.end_headers()
-        with open(path, 'rb') as f:
-            f.seek(start)
-            left = end - start + 1
-            while left > 0:
-                chunk = f.read(min(left, 1 << 20))
-                if not chunk:
-                    break
-                self.wfile.write(chunk)
-                left -= len(chunk)
-
-    def log_message(self, *args) -> None:
-        """Keep the requests out of the output."""
-
-
-def serve(app: pathlib.Path, files: dict[str, pathlib.Path]) -> tuple[str, object]:
-    """Serve on a free port of 127.0.0.1; return the base URL and the server."""
-    handler = type('Handler', (Files,), {'app': app.resolve(), 'files': files})
-    server = http.server.ThreadingHTTPServer(('127.0.0.1', 0), handler)
-    server.daemon_threads = True
-    threading.Thread(target=server.serve_forever, daemon=True).start()
-    return f'http://127.0.0.1:{server.server_address[1]}', server
-
-
-def bag_facts(run_dir: pathlib.Path) -> dict:
-    """Return what a bag holds that the judge needs: its sim-time span and event times."""
-    from swarmlift_bags import bag
-    path = bag.bag_path(run_dir)
-    bag.require_finished(path)
-    stamps, events = [], []
-    with open(path, 'rb') as f, bag.reading(path):
-        for _, channel, msg in bag.open_reader(f).iter_messages(
-                topics=['/payload/state', '/sim/events']):
-            (stamps if channel.topic == '/payload/state' else events).append(msg.log_time / 1e9)
-    if not stamps:
-        raise ToolError(f'{path}: no /payload/state in the bag')
-    return {'bag': path, 'first': min(stamps), 'last': max(stamps), 'events': sorted(events)}
-
-
-def panel_kinds(layout: dict) -> dict[str, str]:
-    """Return each panel id of a layout with its kind (the id's part before '!')."""
-    return {pid: pid.split('!')[0] for pid in layout['configById']}
-
-
-def judge_shot(shot: dict, expect: dict) -> list[str]:
-    """Return what is wrong with one shot; ``expect`` says what the data holds at its time."""
-    bad = []
-    for pid, p in shot['panels'].items():
-        where = f"{shot['name']}: {pid}"
-        if not p['found']:
-            bad.append(f'{where}: the panel is not on the page')
-            continue
-        text = p.get('text', '')
-        if p['kind'] == 'Plot':
-            export = p.get('csv', {})
-            series = export.get('series', {})
-            if not export.get('rows'):
-                bad.append(f"{where}: the plot has no data ({p.get('csv_error', 'empty export')})")
-            for label, s in series.items():   # against time (an index plot: this message)
-                late = expect['from'] is not None and s['first'] > expect['from'] + COVER_SLACK
-                if late or s['last'] < expect['to'] - COVER_SLACK:
-                    want = f"{expect['from']:.1f}-" if expect['from'] is not None else 'up to '
-                    bad.append(f"{where}: {label} covers {s['first']:.1f}-{s['last']:.1f} s, "
-                               f"not {want}{expect['to']:.1f} s")
-        elif p['kind'] == '3D':
-            if p.get('colours', 0) < expect['scene_colours']:
-                bad.append(f"{where}: the scene shows nothing ({p.get('colours')} colours)")
-        elif p['kind'] == 'DiagnosticSummary':
-            if 'sim_node' not in text:
-                bad.append(f'{where}: no sim status')
-        elif p['kind'] == 'RawMessages':
-            if expect['events'] and 'kind' not in text:
-                bad.append(f'{where}: no event shown though the bag has one by then')
-        for err in p.get('settings_errors', []):
-            bad.append(f'{where}: its settings mark an error: {err[:300]}')
-        if 'Waiting for' in text and p['kind'] != 'RawMessages':
-            bad.append(f'{where}: waiting for data')
-    for m in shot['console']:
-        # a warning while the app starts, before the first message of a topic, is no fault
-        startup = m['type'] == 'warning' and m['at'] - shot['started'] < STARTUP
-        if m['type'] in ('error', 'warning', 'pageerror') and not startup and \
-                any(w in m['text'] for w in OURS):
-            bad.append(f"{shot['name']}: console {m['type']}: {m['text'][:300]}")
-    return bad
-
-
-def free_port() -> int:
-    """Return a TCP port free on 127.0.0.1 now."""
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
 
 
 def start_live(args, out: pathlib.Path, children) -> tuple[int, pathlib.Path]:
