@@ -299,7 +299,12 @@ def test_the_shipped_campaigns_are_valid():
 @pytest.mark.long
 @pytest.mark.slow
 def test_verify_distributed_runs_cases_through_the_ros_system(tmp_path):
-    spec = spec_file(tmp_path, cases=3, duration=3.0)
+    # the failures well before the end: one at 2.74 s of a 3 s case was never declared on a
+    # busy machine, the mission over before the launcher heard its time (paired's test below)
+    spec = spec_file(tmp_path, cases=3)
+    data = yaml.safe_load(spec.read_text())
+    data['vary']['failures']['at'] = {'uniform': [0.5, 1.5]}
+    spec.write_text(yaml.safe_dump(data, sort_keys=False))
     out = tmp_path / 'out'
     res = subprocess.run(campaign_cmd(str(spec), '--out', str(out), '--verify-distributed', '2'),
                          capture_output=True, text=True, timeout=600)
@@ -307,6 +312,18 @@ def test_verify_distributed_runs_cases_through_the_ros_system(tmp_path):
     assert 'verify: 2 of 2 cases equal through the ROS system' in res.stdout
     assert res.stdout.count('distributed summary equals the in-process one') == 2
     assert len(list((out / 'verify').glob('case_*/summary.json'))) == 2
+
+
+def test_verify_pairs_each_scheduled_failure_with_its_agents_later_loss():
+    from swarmlift_experiments.campaign.verify import paired
+    scheduled = [{'agent': 3, 'at': 2.74}, {'agent': 6, 'at': 2.30}]
+    pairs, missed = paired(scheduled, [{'agent': 6, 'at': 2.43}])
+    assert pairs == [({'agent': 6, 'at': 2.30}, {'agent': 6, 'at': 2.43})]
+    assert missed == [{'agent': 3, 'at': 2.74}]
+    # a loss declared before its failure is not its declaration
+    assert paired([{'agent': 1, 'at': 1.0}], [{'agent': 1, 'at': 0.5}]) == \
+        ([], [{'agent': 1, 'at': 1.0}])
+    assert paired([], []) == ([], [])
 
 
 def test_what_failed_names_each_failure_mode_of_a_run():

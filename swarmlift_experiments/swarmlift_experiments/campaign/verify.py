@@ -59,17 +59,18 @@ def verify_distributed(spec: Spec, out: pathlib.Path, rows: list[dict], k: int) 
             continue
         done = json.loads((run_dir / 'summary.json').read_text())
         declared = failures_as_declared(done['events'])
+        pairs, missed = paired(data.get('failures') or [], declared)
         shifts = ', '.join(f'agent {f["agent"]} lost at {f["at"]:.2f} s (scheduled '
-                           f'{s["at"]:.2f} s)' for f, s in zip(
-                               declared, sorted(data.get('failures') or [],
-                                                key=lambda f: (f['agent'], f['at'])),
-                               strict=False))
+                           f'{s["at"]:.2f} s)' for s, f in pairs)
         same_case = dict(data, failures=declared)
         ref = inprocess.run(build(same_case, f'{spec.name}-{i}')).summary.as_dict()
         diff = [f for f in EXACT if not same_value(done['summary'][f], ref[f])]
-        if len(declared) != len(data.get('failures') or []):
-            diff.append(f'{len(declared)} losses declared, {len(data.get("failures") or [])} '
-                        'scheduled')
+        if missed or len(declared) != len(pairs):
+            # a failure scheduled near the end can land after it: the launcher kills when it
+            # hears the sim time, and a lock-step sim may fly the last ticks before that
+            diff.append(f'{len(declared)} losses declared, {len(pairs) + len(missed)} '
+                        'scheduled; never declared: ' + (', '.join(
+                            f'agent {f["agent"]} at {f["at"]:.2f} s' for f in missed) or '-'))
         bad += bool(diff)
         print(f'verify: case {i}: distributed summary ' +
               ('equals the in-process one' if not diff else f'differs in {diff}') +
@@ -77,6 +78,23 @@ def verify_distributed(spec: Spec, out: pathlib.Path, rows: list[dict], k: int) 
               flush=True)
     print(f'verify: {len(picked) - bad} of {len(picked)} cases equal through the ROS system')
     return 0 if not bad else 1
+
+
+def paired(scheduled: list[dict], declared: list[dict]) -> tuple[list, list[dict]]:
+    """Pair each scheduled failure with the agent's next loss declared at or after it.
+
+    Return the (scheduled, declared) pairs and the scheduled failures left without one.
+    """
+    left = sorted(declared, key=lambda f: f['at'])
+    pairs, missed = [], []
+    for s in sorted(scheduled, key=lambda f: f['at']):
+        found = next((f for f in left if f['agent'] == s['agent'] and f['at'] >= s['at']), None)
+        if found is None:
+            missed.append(s)
+        else:
+            left.remove(found)
+            pairs.append((s, found))
+    return pairs, missed
 
 
 def failures_as_declared(events: list[dict]) -> list[dict]:
