@@ -474,43 +474,43 @@ def test_the_links_deliver_what_was_configured_in_real_time_and_on_hosts(procs, 
 def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, tmp_path):
     """The scripts a user runs beside a mission (one mission for the three, to save time):
     scripts/record joins it, scripts/kill_agent and scripts/start_agent end and restart
-    agent 5 by the launcher's record of its PID."""
+    agent 3 of a swarm of three by the launcher's record of its PID."""
     from rosbags.highlevel import AnyReader
     run_dir = tmp_path / 'run'
     # the joined recorder, the kill and the start take about 20 s of wall time: the mission
     # is paced (uncapped, a faster machine ended it before the recorder had joined)
-    child = launch(procs, 'launcher', ['nominal', '--duration', '50', '--max-speed', '2',
+    child = launch(procs, 'launcher', [str(TRIO), '--duration', '50', '--max-speed', '2',
                                        '--no-record'], run_dir)
-    wait_for(lambda: len(read_pids(run_dir)) >= 8, 90, "the mission's eight processes")
+    wait_for(lambda: len(read_pids(run_dir)) >= 4, 90, "the mission's four processes")
     env = {k: v for k, v in os.environ.items() if k != 'SWARMLIFT_ISOLATION'}  # as a user
     rec = subprocess.Popen([str(ROOT / 'scripts' / 'record'), '--out', str(tmp_path / 'j.mcap'),
                             '--join', str(run_dir)], env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, start_new_session=True)
     time.sleep(5.0)
-    old = json.loads((run_dir / 'pids.json').read_text())['agent_5']
-    res = subprocess.run([str(ROOT / 'scripts' / 'kill_agent'), '5', '--run-dir', str(run_dir)],
+    old = json.loads((run_dir / 'pids.json').read_text())['agent_3']
+    res = subprocess.run([str(ROOT / 'scripts' / 'kill_agent'), '3', '--run-dir', str(run_dir)],
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and f'pid {old}' in res.stdout, res.stderr
 
     from payload_msgs.msg import SimEvent
     # a sim starved on a busy machine counts no silence (exchange.py): the start comes after
     # the loss is declared, else a quick restart can hide the kill from the sim
-    wait_for(lambda: (SimEvent.AGENT_LOST, 5) in agent_events(run_dir), 60,
-             'the sim to declare agent 5 lost')
-    res = subprocess.run([str(ROOT / 'scripts' / 'start_agent'), '5', '--run-dir',
+    wait_for(lambda: (SimEvent.AGENT_LOST, 3) in agent_events(run_dir), 60,
+             'the sim to declare agent 3 lost')
+    res = subprocess.run([str(ROOT / 'scripts' / 'start_agent'), '3', '--run-dir',
                           str(run_dir)], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
-    new = json.loads((run_dir / 'pids.json').read_text())['agent_5']
+    new = json.loads((run_dir / 'pids.json').read_text())['agent_3']
     assert new != old
-    wait_for(lambda: (SimEvent.AGENT_RECOVERED, 5) in agent_events(run_dir), 60,
-             'agent 5 back in the swarm')
+    wait_for(lambda: (SimEvent.AGENT_RECOVERED, 3) in agent_events(run_dir), 60,
+             'agent 3 back in the swarm')
     time.sleep(1.0)
     os.killpg(rec.pid, signal.SIGINT)
     out, _ = rec.communicate(timeout=60)
     assert rec.returncode == 0, out
     finish(child, 600)
     kinds = [(e['kind'], e['agent']) for e in run_summary(run_dir)['events'] if e['kind'] < 3]
-    assert kinds == [(1, 5), (2, 5)]
+    assert kinds == [(1, 3), (2, 3)]
     with AnyReader([tmp_path / 'j.mcap']) as r:
         counts = {c.topic: c.msgcount for c in r.connections}
-    assert counts.get('/payload/state', 0) > 50 and counts.get('/agent_7/cmd', 0) > 50, counts
+    assert counts.get('/payload/state', 0) > 50 and counts.get('/agent_3/cmd', 0) > 50, counts
