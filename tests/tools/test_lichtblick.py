@@ -146,7 +146,7 @@ def test_the_bag_facts_are_the_payloads_span_and_the_event_times(judge, case1_ba
     assert facts['events'] and facts['events'][-1] <= facts['last'] + 1e-9
 
 
-def test_the_patch_set_says_why_and_applies_to_the_lockfile_it_names(lb, tmp_path):
+def test_the_patch_set_says_why_and_applies_to_the_lockfile_it_names(tmp_path):
     """Each departure from Lichtblick's lockfile has its reason in the patch set's header, and
     the patch applies to a package.json holding the lines it was made against (its own
     context, in a JSON skeleton)."""

@@ -59,7 +59,8 @@ def verify_distributed(spec: Spec, out: pathlib.Path, rows: list[dict], k: int) 
             continue
         done = json.loads((run_dir / 'summary.json').read_text())
         declared = failures_as_declared(done['events'])
-        pairs, missed = paired(data.get('failures') or [], declared)
+        scheduled = data.get('failures') or []
+        pairs, missed = paired(scheduled, declared)
         shifts = ', '.join(f'agent {f["agent"]} lost at {f["at"]:.2f} s (scheduled '
                            f'{s["at"]:.2f} s)' for s, f in pairs)
         same_case = dict(data, failures=declared)
@@ -68,7 +69,7 @@ def verify_distributed(spec: Spec, out: pathlib.Path, rows: list[dict], k: int) 
         if missed or len(declared) != len(pairs):
             # a failure scheduled near the end can land after it: the launcher kills when it
             # hears the sim time, and a lock-step sim may fly the last ticks before that
-            diff.append(f'{len(declared)} losses declared, {len(pairs) + len(missed)} '
+            diff.append(f'{len(declared)} losses declared, {len(scheduled)} '
                         'scheduled; never declared: ' + (', '.join(
                             f'agent {f["agent"]} at {f["at"]:.2f} s' for f in missed) or '-'))
         bad += bool(diff)
