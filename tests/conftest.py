@@ -23,13 +23,15 @@ from swarmlift_sandbox.children import reap as _reap
 from swarmlift_sandbox.prctl import become_subreaper
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+OWN_NETWORK_HOME = 'SWARMLIFT_TEST_OWN_ROSNET'   # the network folder the session made
 
 
 def pytest_configure(config):
     # a network a developer has up (scripts/rosnet) is not the suite's: scripts the tests start
     # outside the suite's namespace look for one in a folder of the suite's own
     if not isolation.is_isolated() or isolation.NETWORK_HOME not in os.environ:
-        os.environ[isolation.NETWORK_HOME] = tempfile.mkdtemp(prefix='swarmlift-test-rosnet-')
+        home = tempfile.mkdtemp(prefix='swarmlift-test-rosnet-')
+        os.environ[isolation.NETWORK_HOME] = os.environ[OWN_NETWORK_HOME] = home
     if not isolation.is_isolated():
         # Give the real stdout/stderr back before the exec, else the output is lost.
         capman = config.pluginmanager.getplugin('capturemanager')
@@ -51,8 +53,14 @@ def _isolate_workers(config) -> None:
 
 
 def pytest_unconfigure(config):
-    if 'PYTEST_XDIST_WORKER' not in os.environ and 'SWARMLIFT_TEST_TMP' in os.environ:
+    if 'PYTEST_XDIST_WORKER' in os.environ:
+        return
+    if 'SWARMLIFT_TEST_TMP' in os.environ:
         shutil.rmtree(os.environ.pop('SWARMLIFT_TEST_TMP'), ignore_errors=True)
+    # the session's own network folder, not a developer's (kept across the exec by the env)
+    home = os.environ.get(OWN_NETWORK_HOME)
+    if home and home == os.environ.get(isolation.NETWORK_HOME):
+        shutil.rmtree(home, ignore_errors=True)
 
 
 # what several tests read and one worker makes once: the bags of two missions, the paper's runs

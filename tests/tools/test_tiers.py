@@ -45,3 +45,17 @@ def test_a_long_or_alone_test_is_slow_and_the_long_ones_start_their_phase(tmp_pa
     # and that order is the sort's: by files alone a long test would come after another one
     rest = slow_phase[len(long_):]
     assert min(t.split('::')[0] for t in rest) < max(t.split('::')[0] for t in long_)
+
+
+def test_a_session_removes_the_network_folder_it_made(tmp_path):
+    """A pytest session that made its own network folder (no developer's network given)
+    removes it at its end: every run of the suite left one in the temporary folder."""
+    from swarmlift_sandbox import isolation
+    env = {k: v for k, v in os.environ.items() if k != isolation.NETWORK_HOME}
+    env['TMPDIR'] = str(tmp_path)
+    res = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
+                          'tests/core/test_scenario.py', '-k', 'extends'], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    assert 'passed' in res.stdout, res.stdout[-2000:]
+    assert not list(tmp_path.glob('swarmlift-test-rosnet-*')), sorted(tmp_path.iterdir())
