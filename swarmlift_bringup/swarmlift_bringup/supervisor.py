@@ -37,9 +37,10 @@ from swarmlift_sandbox.runfolder import (
 from swarmlift_viewer import viewer
 
 # wall s a Ctrl-C waits at most for a recorder that has not reached the sim yet (one restarted
-# moments before, still importing and discovering on a busy machine), so that its bag holds
-# some of the sim and can be summarized
-RECORDER_CATCHUP = 10.0
+# moments before), so that its bag holds some of the sim and can be summarized. Its start is
+# about 1 CPU-s, and beside a second mission it gets a small share of the cores: twice the
+# longest reach measured so (scripts/bench_recorder --restarts, docs/chaos.md)
+RECORDER_CATCHUP = 20.0
 
 
 # wall s the launcher itself has to end once it began stopping (its children take <= 9 s each)
