@@ -51,7 +51,9 @@ def test_a_session_removes_the_network_folder_it_made(tmp_path):
     """A pytest session that made its own network folder (no developer's network given)
     removes it at its end: every run of the suite left one in the temporary folder."""
     from swarmlift_sandbox import isolation
-    env = {k: v for k, v in os.environ.items() if k != isolation.NETWORK_HOME}
+    # a session of its own: not an xdist worker's, nor the running suite's folders to remove
+    env = {k: v for k, v in os.environ.items() if not k.startswith('PYTEST_XDIST_') and k not in
+           (isolation.NETWORK_HOME, 'SWARMLIFT_TEST_OWN_ROSNET', 'SWARMLIFT_TEST_TMP')}
     env['TMPDIR'] = str(tmp_path)
     res = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
                           'tests/core/test_scenario.py', '-k', 'extends'], cwd=ROOT, env=env,
