@@ -26,12 +26,18 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 OWN_NETWORK_HOME = 'SWARMLIFT_TEST_OWN_ROSNET'   # the network folder the session made
 
 
+def own_network_mark(pid: int, home: str) -> str:
+    """Return what OWN_NETWORK_HOME holds for the network folder ``home`` made by ``pid``."""
+    return f'{pid}:{home}'   # the exec into the namespace keeps the PID
+
+
 def pytest_configure(config):
     # a network a developer has up (scripts/rosnet) is not the suite's: scripts the tests start
     # outside the suite's namespace look for one in a folder of the suite's own
     if not isolation.is_isolated() or isolation.NETWORK_HOME not in os.environ:
         home = tempfile.mkdtemp(prefix='swarmlift-test-rosnet-')
-        os.environ[isolation.NETWORK_HOME] = os.environ[OWN_NETWORK_HOME] = home
+        os.environ[isolation.NETWORK_HOME] = home
+        os.environ[OWN_NETWORK_HOME] = own_network_mark(os.getpid(), home)
     if not isolation.is_isolated():
         # Give the real stdout/stderr back before the exec, else the output is lost.
         capman = config.pluginmanager.getplugin('capturemanager')
@@ -57,9 +63,10 @@ def pytest_unconfigure(config):
         return
     if 'SWARMLIFT_TEST_TMP' in os.environ:
         shutil.rmtree(os.environ.pop('SWARMLIFT_TEST_TMP'), ignore_errors=True)
-    # the session's own network folder, not a developer's (kept across the exec by the env)
-    home = os.environ.get(OWN_NETWORK_HOME)
-    if home and home == os.environ.get(isolation.NETWORK_HOME):
+    # the network folder this session made: not a developer's, nor that of a session that
+    # started this one (a test's own pytest run inherits its environment)
+    home = os.environ.get(isolation.NETWORK_HOME)
+    if home and os.environ.get(OWN_NETWORK_HOME) == own_network_mark(os.getpid(), home):
         shutil.rmtree(home, ignore_errors=True)
 
 

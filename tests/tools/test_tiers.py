@@ -6,6 +6,8 @@ import pathlib
 import subprocess
 import sys
 
+from conftest import OWN_NETWORK_HOME, own_network_mark
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 PROBE = """
@@ -47,17 +49,28 @@ def test_a_long_or_alone_test_is_slow_and_the_long_ones_start_their_phase(tmp_pa
     assert min(t.split('::')[0] for t in rest) < max(t.split('::')[0] for t in long_)
 
 
-def test_a_session_removes_the_network_folder_it_made(tmp_path):
+def test_a_session_removes_the_network_folder_it_made_and_no_other(tmp_path):
     """A pytest session that made its own network folder (no developer's network given)
-    removes it at its end: every run of the suite left one in the temporary folder."""
+    removes it at its end (every run of the suite left one in the temporary folder); a session
+    started by another one (a test's own pytest run) leaves the outer session's folder."""
     from swarmlift_sandbox import isolation
     # a session of its own: not an xdist worker's, nor the running suite's folders to remove
     env = {k: v for k, v in os.environ.items() if not k.startswith('PYTEST_XDIST_') and k not in
-           (isolation.NETWORK_HOME, 'SWARMLIFT_TEST_OWN_ROSNET', 'SWARMLIFT_TEST_TMP')}
+           (isolation.NETWORK_HOME, OWN_NETWORK_HOME, 'SWARMLIFT_TEST_TMP')}
     env['TMPDIR'] = str(tmp_path)
-    res = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
-                          'tests/core/test_scenario.py', '-k', 'extends'], cwd=ROOT, env=env,
-                         capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    assert 'passed' in res.stdout, res.stdout[-2000:]
+    outer = tmp_path / 'outer-session-network'
+    outer.mkdir()
+
+    def session(**extra):
+        res = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
+                              'tests/core/test_scenario.py', '-k', 'extends'], cwd=ROOT,
+                             env={**env, **extra}, capture_output=True, text=True, timeout=300)
+        assert res.returncode == 0 and 'passed' in res.stdout, \
+            res.stdout[-2000:] + res.stderr[-2000:]
+
+    session()
     assert not list(tmp_path.glob('swarmlift-test-rosnet-*')), sorted(tmp_path.iterdir())
+    # what a test's own pytest run inherits from the session that made the folder (this one)
+    session(**{isolation.NETWORK_HOME: str(outer),
+               OWN_NETWORK_HOME: own_network_mark(os.getpid(), str(outer))})
+    assert outer.is_dir()
