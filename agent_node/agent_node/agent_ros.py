@@ -47,6 +47,7 @@ from swarmlift_ros.process import (
     leave,
     overtaken_by_shutdown,
     prepare_node,
+    quiet_logger,
     set_scheduling,
     settle_after_signal,
 )
@@ -308,7 +309,7 @@ class AgentNode(qos.LeanNode):
 
     def report(self) -> None:
         """Log, on the way out, what was dropped, what the link delivered, the CPU by stage."""
-        log = self.get_logger()
+        log = quiet_logger(self)   # after a signal the context is gone, and /rosout with it
         if self.rejected:
             log.warn(f'{self.rejected} messages dropped in all: {self.rejected_by_reason}')
         if self.stages:
@@ -381,7 +382,7 @@ def run(args=None) -> int:
     except Exception:
         if node is None or not overtaken_by_shutdown(node.context):
             raise
-        node.get_logger().info('stopped by a signal during a publish')
+        quiet_logger(node).info('stopped by a signal during a publish')
     finally:
         arm_exit_deadline()
         if node is not None:

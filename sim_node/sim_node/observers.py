@@ -7,7 +7,6 @@ Publish what observers watch: /clock, /payload/state, the 3D scene, /sim/events,
 from __future__ import annotations
 
 import contextlib
-import json
 import time
 
 import numpy as np
@@ -16,6 +15,7 @@ from rosgraph_msgs.msg import Clock
 
 from payload_msgs.msg import SimEvent
 from swarmlift import files, metrics, trajectory
+from swarmlift.files import json_text
 from swarmlift_ros import convert, diagnostics, wire
 
 
@@ -38,7 +38,7 @@ class ObserversMixin:
             self.events.append(record)
             if self.events_file is not None:  # as it happens: what a kill of the sim leaves
                 try:
-                    self.events_file.write(json.dumps(record) + '\n')
+                    self.events_file.write(json_text(record) + '\n')
                 except OSError as exc:
                     if not files.disk_fault(exc):
                         raise
@@ -104,7 +104,7 @@ class ObserversMixin:
         run_dir = self.cfg.run_dir
         if run_dir is None:
             return
-        text = json.dumps({'summary': summary.as_dict(), 'events': self.events,
+        text = json_text({'summary': summary.as_dict(), 'events': self.events,
                            'rejected_by_reason': self.rejections.by_reason,
                            'late_answers': self.late_answers}, indent=1)
         for path, write in ((run_dir / 'trajectory.npz',

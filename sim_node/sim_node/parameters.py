@@ -45,7 +45,11 @@ PARAMETERS = {
         'lock-step: sim s the sim may run ahead of the slowest recorder that reports its '
         'progress on /diagnostics; 0: never wait for recorders', 0.0, 1e6)),
     'recorder_timeout': (1.0, _range(
-        'wall s of silence after which a recorder is no longer waited for', 0.1, 60.0)),
+        'wall s of silence after which a recorder whose process ended (or that runs on '
+        'another machine) is no longer waited for', 0.1, 60.0)),
+    'recorder_wait': (20.0, _range(
+        'wall s of silence a recorder whose process lives (stopped, starved) is waited for, '
+        'so that its bag still gets every tick when it comes back', 0.1, 3600.0)),
     'recorder_stall': (10.0, _range(
         'wall s of waiting on a recorder whose bag does not move (it reports, but takes '
         'nothing) after which it is no longer waited for', 0.1, 3600.0)),

@@ -57,6 +57,7 @@ class SimSettings:
     trail: float = 20.0      # sim s of the scene's trails
     scheduling: str = 'normal'  # the process's policy (swarmlift_ros.process.SCHEDULING)
     wait_for_launcher: bool = False
+    recorder_wait: float = 20.0   # wall s a silent recorder whose process lives is waited for
 
     @classmethod
     def from_values(cls, v: dict) -> 'SimSettings':
@@ -93,7 +94,8 @@ class SimSettings:
                    auth_key_file=v['auth_key_file'], tick_path=v.get('tick_path', 'fast'),
                    max_speed=float(speed), trail=float(v.get('trail', 20.0)),
                    scheduling=v.get('scheduling', 'normal'),
-                   wait_for_launcher=bool(v.get('wait_for_launcher', False)))
+                   wait_for_launcher=bool(v.get('wait_for_launcher', False)),
+                   recorder_wait=float(v.get('recorder_wait', 20.0)))
 
     @property
     def lockstep(self) -> bool:

@@ -112,7 +112,7 @@ class SimNode(CommandsMixin, ExchangeMixin, ObserversMixin, StartupMixin, Node):
             effective_lead(cfg.recorder_lead, [self.clock_every * sc.control_period,
                                                self.payload_every * sc.control_period]),
             cfg.recorder_timeout, self.get_logger().info, self.get_logger().warn,
-            cfg.recorder_stall)
+            cfg.recorder_stall, cfg.recorder_wait)
         self.wall0 = time.monotonic()
         self._looked = math.inf   # wall time of the last look at the answers (none yet)
 

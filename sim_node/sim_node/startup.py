@@ -74,6 +74,8 @@ class StartupMixin:
             self.service_executor.spin_once(timeout_sec=0.0)
             if ready:
                 self.get_logger().info(f'all {self.world.n} agents are in: flying')
+                if self.cfg.wait_for_recorder and self.cfg.lockstep:
+                    self.pacing.expect(time.monotonic())
                 # the graph shows an endpoint a little before every peer has matched it: until
                 # each command reader has matched every writer the graph shows (1 s at most)
                 end = time.monotonic() + SETTLE

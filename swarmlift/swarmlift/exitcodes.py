@@ -12,4 +12,5 @@ class ExitCode(enum.IntEnum):
     BAG_RECOVERED = 3    # completed, but a bag was never finished: a recovered copy was made
     SIM_DIED = 4         # the sim was killed or failed: no summary, the bags are kept
     WRITE_FAILED = 5     # a file of the run could not be written (disk full or read-only)
+    INCOMPLETE = 6       # completed, but a bag (or a recovered copy) misses messages: said
     INTERRUPTED = 130    # Ctrl-C or SIGTERM, as a shell reports SIGINT

@@ -9,16 +9,21 @@ a missing file, a folder, a FIFO, a file too large or bytes that are not UTF-8 e
 :func:`yaml_problem` makes PyYAML's several-line errors one line of the same kind.
 
 Outputs: :func:`write_atomic` for the files other processes poll (a reader sees the old or the
-new file, never a torn one, and no ``.tmp`` is left when the write fails); :func:`disk_fault`
-tells a full or read-only disk from a bug; :class:`Reserve` holds space that a writer frees to
-finish what it began (a bag's summary) once the disk is full.
+new file, never a torn one, and no ``.tmp`` is left when the write fails), :func:`atomic_path`
+for what a library writes itself (arrays, figures, animations); :func:`json_text` for every
+JSON file, strict JSON that any parser reads (NaN and infinities become ``null``);
+:func:`disk_fault` tells a full or read-only disk from a bug; :class:`Reserve` holds space
+that a writer frees to finish what it began (a bag's summary) once the disk is full.
 
 This module does not import rclpy.
 """
 
 from __future__ import annotations
 
+import contextlib
 import errno
+import json
+import math
 import os
 import pathlib
 import resource
@@ -50,14 +55,31 @@ class InvalidContent(ValueError):
         super().__init__(f'{source}: ' + '; '.join(errors))
 
 
-def read_text(path: str | os.PathLike, what: str = 'file', limit: int = MAX_INPUT) -> str:
-    """Return the UTF-8 text of the regular file ``path``; raise InputError otherwise."""
+def missing_reason(path: str | os.PathLike, what: str = 'file') -> str:
+    """Return why ``path`` does not exist, in words: nothing there, or a dangling link or loop."""
+    p = pathlib.Path(path)
+    try:
+        os.stat(p)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return f'a loop of symbolic links, not a {what}'
+        if p.is_symlink():
+            return f'a symbolic link to nothing ({os.readlink(p)}), not a {what}'
+        return f'no such {what}'
+    return f'no such {what}'
+
+
+def check_input(path: str | os.PathLike, what: str = 'file',
+                limit: int = MAX_INPUT) -> os.stat_result:
+    """Return the stat of the regular, readable file ``path``; raise InputError otherwise."""
     p = pathlib.Path(path)
     try:
         st = os.stat(p)
     except FileNotFoundError:
-        raise InputError(p, f'no such {what}') from None
+        raise InputError(p, missing_reason(p, what)) from None
     except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise InputError(p, missing_reason(p, what)) from None
         raise InputError(p, f'cannot read this {what} ({exc.strerror})') from None
     if stat.S_ISDIR(st.st_mode):
         raise InputError(p, f'a folder, not a {what}')
@@ -65,6 +87,15 @@ def read_text(path: str | os.PathLike, what: str = 'file', limit: int = MAX_INPU
         raise InputError(p, f'not a regular file (a FIFO, socket or device), not a {what}')
     if st.st_size > limit:
         raise InputError(p, f'{st.st_size} bytes, more than a {what} may hold ({limit})')
+    if not os.access(p, os.R_OK):
+        raise InputError(p, f'cannot read this {what} (permission denied)')
+    return st
+
+
+def read_text(path: str | os.PathLike, what: str = 'file', limit: int = MAX_INPUT) -> str:
+    """Return the UTF-8 text of the regular file ``path``; raise InputError otherwise."""
+    p = pathlib.Path(path)
+    check_input(p, what, limit)
     try:
         with open(p, 'rb') as f:
             data = f.read(limit + 1)
@@ -149,6 +180,45 @@ def fault_message(path: str | os.PathLike, exc: OSError) -> str:
     """Return one line: which file could not be written, why, and the space left there."""
     return f'cannot write {path}: {exc.strerror or exc} ({megabytes(free_bytes(path))} free ' \
         'on its filesystem)'
+
+
+def json_text(obj, **kwargs) -> str:
+    """Return ``obj`` as strict JSON: a float that is not finite becomes ``null``.
+
+    Python's json writes NaN and Infinity, which strict parsers (a browser's JSON.parse, jq)
+    refuse; numpy scalars and arrays become numbers and lists.
+    """
+    return json.dumps(_strict(obj), allow_nan=False, **kwargs)
+
+
+def _strict(x):
+    if isinstance(x, dict):
+        return {k: _strict(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_strict(v) for v in x]
+    if hasattr(x, 'tolist') and not isinstance(x, (str, bytes)):   # numpy scalar or array
+        return _strict(x.tolist())
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike, suffix: str = ''):
+    """Give a hidden temporary path beside ``path``, renamed to it once the block succeeds.
+
+    For outputs a library writes itself (numpy, matplotlib): a failure (a full disk) leaves
+    neither a partial file nor the temporary one. ``suffix`` is the name's ending a writer
+    needs (``'.npz'``, ``'.png'``), which it would otherwise append itself.
+    """
+    path = pathlib.Path(path)
+    tmp = path.with_name(f'.{path.stem}.{os.getpid()}.tmp{suffix or path.suffix}')
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        with _quiet():
+            tmp.unlink(missing_ok=True)
 
 
 def write_atomic(path: str | os.PathLike, text: str) -> None:
@@ -237,6 +307,12 @@ def make_folder(path: str | os.PathLike) -> pathlib.Path:
     return path
 
 
+def reserve_path(path: str | os.PathLike) -> pathlib.Path:
+    """Return the hidden file that holds the reserve of the file at ``path``."""
+    path = pathlib.Path(path)
+    return path.with_name(f'.{path.name}.reserve')
+
+
 class Reserve:
     """Hold space on a filesystem for a writer to finish with when the disk is full.
 
@@ -291,7 +367,7 @@ class ReservedFile:
     def __init__(self, path: str | os.PathLike, reserve: int, exclusive: bool = True) -> None:
         self.path = pathlib.Path(path)
         self._file = open(self.path, 'xb' if exclusive else 'wb', buffering=0)
-        self.reserve = Reserve(self.path.with_name(f'.{self.path.name}.reserve'), reserve)
+        self.reserve = Reserve(reserve_path(self.path), reserve)
         self.fault: str | None = None
 
     def write(self, data) -> int:

@@ -39,7 +39,7 @@ def make_controllers(sc: Scenario) -> list[AgentController]:
 
 
 def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult:
-    """Run the scenario; ``progress(t, world)`` is called once per sim second."""
+    """Run the scenario; ``progress(t, world)`` is called once per sim second, and at the end."""
     problem = check_duration(duration)
     if problem:
         raise ValueError(problem)
@@ -78,7 +78,7 @@ def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult
         if world.tick == ticks:
             break
         world.step(u, None if got is None else got & ~world.lost)
-        if progress is not None and world.tick % per_second == 0:
+        if progress is not None and (world.tick % per_second == 0 or world.tick == ticks):
             progress(world.t, world)
     wall = time.perf_counter() - wall0
     traj = log.arrays()

@@ -59,6 +59,11 @@ class Summary:
         """Return the summary as a mapping of field to value."""
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, data: dict) -> 'Summary':
+        """Return the summary of a mapping ``as_dict`` made, read back from JSON (null: NaN)."""
+        return cls(**{k: math.nan if v is None else v for k, v in data.items()})
+
 
 def cylinder_distance(points: np.ndarray, r_P: np.ndarray, R: np.ndarray, radius: float,
                       length: float) -> np.ndarray:

@@ -24,7 +24,7 @@ import yaml
 
 from swarmlift.controller import ControlError, ControlParams, Mission
 from swarmlift.failures import Failure
-from swarmlift.files import InputError, InvalidContent, read_text, yaml_problem
+from swarmlift.files import InputError, InvalidContent, missing_reason, read_text, yaml_problem
 from swarmlift.links import EstimateParams, LinkParams
 from swarmlift.physics_params import (
     PhysicsError,
@@ -194,7 +194,7 @@ def resolve(path: str | pathlib.Path, what: str = 'scenario') -> pathlib.Path:
     """Return an existing scenario file's path, or raise ScenarioError."""
     p = pathlib.Path(path)
     if not p.exists():   # a folder or a FIFO is read_text's to refuse, with what it is
-        raise ScenarioError(str(path), [f'no such {what} file'])
+        raise ScenarioError(str(path), [missing_reason(p, f'{what} file')])
     return p.resolve()
 
 
@@ -236,6 +236,22 @@ def load(path: str | pathlib.Path, bases: tuple[pathlib.Path, ...] = ()) -> Scen
     return build(data, str(src))
 
 
+def goal_problems(goal: np.ndarray, obstacles: np.ndarray, repulsion: float) -> list[str]:
+    """Return why a goal cannot be meant: at an obstacle point, or inside its repulsion range.
+
+    The swarm cannot settle where the obstacle field (Eq. 45, range L_o) pushes it away.
+    """
+    out = []
+    for i, point in enumerate(obstacles):
+        d = float(np.linalg.norm(goal - point))
+        if d < repulsion:
+            out.append(f'mission.goal: {goal.tolist()} is {d:.2f} m from world.obstacles[{i}] '
+                       f'{point.tolist()}, inside its repulsion range (control.L_o = '
+                       f'{repulsion:g} m): the swarm cannot settle there; move the goal or the '
+                       'obstacle')
+    return out
+
+
 def build(data: dict, source: str = '<scenario>') -> Scenario:
     """Build the Scenario of a validated raw mapping."""
     ph = dict(data.get('physics') or {})
@@ -270,6 +286,9 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         wind = Wind(float(w['amplitude']), float(w['frequency']), d / np.linalg.norm(d),
                     float(w['start']), float(w['end']))
     obstacles = np.asarray(world.get('obstacles') or [], dtype=float).reshape(-1, 3)
+    goal_errors = goal_problems(np.asarray(ms['goal'], dtype=float), obstacles, control.L_o)
+    if goal_errors:
+        raise ScenarioError(source, goal_errors)
     failures = tuple(Failure(int(f['agent']), float(f['at']),
                              None if f.get('restart_at') is None else float(f['restart_at']))
                      for f in (data.get('failures') or []))

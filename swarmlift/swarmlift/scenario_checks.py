@@ -59,10 +59,24 @@ WIND_KEYS = {'amplitude': 'nonneg', 'frequency': 'nonneg', 'direction': 'vec3',
 TOP_LEVEL = set(SCHEMA) | {'name', 'description', 'extends'}
 
 
+# sim s at most of one mission: a day at the paper's 100 Hz is 8.6 million ticks and about a
+# gigabyte of bag per agent; a longer one is a typo, not a mission
+MAX_DURATION = 86400.0
+
+
 def check_duration(value: float | None, what: str = 'duration') -> str | None:
     """Why a duration override (s) is unusable, or None (None: the scenario's own)."""
     if value is None:
         return None
+    if not math.isfinite(value) or value <= 0:
+        return f'{what} must be a finite number of seconds > 0, got {value!r}'
+    if value > MAX_DURATION:
+        return f'{what} must be at most {MAX_DURATION:g} s (a day of sim time), got {value!r}'
+    return None
+
+
+def check_positive(value: float, what: str) -> str | None:
+    """Why a wall-time setting (s) is unusable, or None."""
     if not math.isfinite(value) or value <= 0:
         return f'{what} must be a finite number of seconds > 0, got {value!r}'
     return None

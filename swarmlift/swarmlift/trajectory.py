@@ -10,8 +10,11 @@ anchors, ``lost`` (N, n) bool. swarmlift.metrics summarizes one.
 from __future__ import annotations
 
 import pathlib
+import zipfile
 
 import numpy as np
+
+from swarmlift.files import InputError, atomic_path, check_input
 
 KEYS = ('t', 'r_P', 'R', 'w', 'r_a', 'nodes', 'p', 'tensions', 'lost')
 
@@ -84,9 +87,10 @@ def save(path: str | pathlib.Path, traj: dict, sc) -> None:
     The mission is the goal, commanded angles, obstacles and scenario name; ``sc`` is the
     swarmlift.scenario.Scenario it ran.
     """
-    np.savez_compressed(path, **traj, goal=sc.mission.goal, azimuth=sc.mission.azimuth,
-                        elevation=sc.mission.elevation, obstacles=sc.obstacles,
-                        scenario=sc.name)
+    with atomic_path(path) as tmp, open(tmp, 'wb') as f:   # a file object: no '.npz' added
+        np.savez_compressed(f, **traj, goal=sc.mission.goal, azimuth=sc.mission.azimuth,
+                            elevation=sc.mission.elevation, obstacles=sc.obstacles,
+                            scenario=sc.name)
 
 
 def load(path: str | pathlib.Path) -> tuple[dict, dict]:
@@ -95,9 +99,27 @@ def load(path: str | pathlib.Path) -> tuple[dict, dict]:
     (trajectory, mission info: goal, azimuth, elevation, obstacles, title) of a file that
     ``save`` wrote.
     """
-    data = np.load(path, allow_pickle=False)
-    traj = {k: data[k] for k in data.files if k in KEYS or k == 'thrust'}
-    info = {'goal': data['goal'], 'azimuth': float(data['azimuth']),
-            'elevation': float(data['elevation']), 'obstacles': data['obstacles'],
-            'title': str(data['scenario'])}
+    what = 'trajectory (.npz)'
+    st = check_input(path, what, limit=1 << 40)
+    if st.st_size == 0:
+        raise InputError(path, f'an empty file, not a {what}')
+    with open(path, 'rb') as f:
+        if f.read(4) != b'PK\x03\x04':
+            raise InputError(path, f'not a {what}: it is no zip archive (a file '
+                             'scripts/simulate --out or the sim wrote)')
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            missing = [k for k in (*KEYS[:-1], 'goal', 'azimuth', 'elevation', 'obstacles',
+                                   'scenario') if k not in data.files]
+            if missing:
+                raise InputError(path, f'a .npz without {", ".join(missing)}: not a '
+                                 f'{what} of swarmlift')
+            traj = {k: data[k] for k in data.files if k in KEYS or k == 'thrust'}
+            info = {'goal': data['goal'], 'azimuth': float(data['azimuth']),
+                    'elevation': float(data['elevation']), 'obstacles': data['obstacles'],
+                    'title': str(data['scenario'])}
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(path, f'a damaged or truncated {what} ({exc})') from None
     return traj, info

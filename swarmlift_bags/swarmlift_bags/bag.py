@@ -24,8 +24,10 @@ This module does not import rclpy: it writes and reads bytes; the recorder node 
 from __future__ import annotations
 
 import contextlib
+import os
 import pathlib
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO
 
@@ -37,10 +39,12 @@ from mcap.writer import CompressionType, Writer
 from zstandard import ZstdError
 
 from swarmlift.files import ReservedFile, disk_fault, write_atomic
+from swarmlift_bags.coverage import COVERAGE_KEY, Coverage
 from swarmlift_ros.msgtypes import schema_text, type_hash
 
 MAGIC = b'\x89MCAP0\r\n'
 EARLY_METADATA = 'swarmlift'
+SCENARIO_KEY = 'swarmlift.scenario'   # custom_data: the merged scenario, YAML
 METADATA_FILE = 'metadata.yaml'
 
 
@@ -144,6 +148,8 @@ def require_finished(path: str | pathlib.Path) -> None:
     if not is_finished(path):
         if not pathlib.Path(path).is_file():
             raise FileNotFoundError(f'{path}: no such bag')
+        if pathlib.Path(path).stat().st_size == 0:
+            raise NotABag(path, 'it is empty: its recorder wrote nothing')
         if not begins_as_mcap(path):
             raise NotABag(path)
         raise UnfinishedBag(path)
@@ -206,9 +212,17 @@ class BagWriter:
     # bytes held beside the bag, freed when the disk is full to write the last chunk and the
     # summary (files.ReservedFile); ``fault`` then says so, and the writer is to finish
     reserve: int = 0
+    # which topics the sim sends at a fixed period (coverage.periodic_topics): what the bag
+    # holds of them, and its holes, go into its metadata (custom_data swarmlift.coverage)
+    periodic: Callable[[str], bool] | None = None
+    # where the finished bag goes (its metadata names it): written under ``path``, a hidden
+    # name beside it, and renamed once finished, so that no half bag ever has this name
+    publish_as: pathlib.Path | None = None
 
     def __post_init__(self) -> None:
         self.path = pathlib.Path(self.path)
+        self.final = pathlib.Path(self.publish_as or self.path)
+        self.coverage = Coverage(self.periodic)
         self._file = ReservedFile(self.path, self.reserve, exclusive=not self.overwrite)
         comp = CompressionType.ZSTD if self.compression == 'zstd' else CompressionType.NONE
         self._writer = Writer(self._file, chunk_size=1 << 20, compression=comp)
@@ -242,6 +256,7 @@ class BagWriter:
         self._writer.add_message(channel_id=info.channel_id, log_time=log_time_ns, data=data,
                                  publish_time=publish_time_ns, sequence=info.count)
         info.count += 1
+        self.coverage.add(topic, log_time_ns)
         if info.first_ns is None or log_time_ns < info.first_ns:
             info.first_ns = log_time_ns
         if info.last_ns is None or log_time_ns > info.last_ns:
@@ -275,12 +290,23 @@ class BagWriter:
                                    'type_description_hash': type_hash(t.type)},
                 'message_count': t.count} for t in self.topics.values()],
             'compression_format': '', 'compression_mode': '',
-            'relative_file_paths': [self.path.name],
-            'files': [{'path': self.path.name,
+            'relative_file_paths': [self.final.name],
+            'files': [{'path': self.final.name,
                        'starting_time': {'nanoseconds_since_epoch': start},
                        'duration': {'nanoseconds': duration}, 'message_count': total}],
-            'custom_data': {str(k): str(v) for k, v in self.custom_data.items()},
+            'custom_data': self._custom_with_coverage(),
             'ros_distro': 'jazzy'}}
+
+    def _custom_with_coverage(self) -> dict[str, str]:
+        custom = {str(k): str(v) for k, v in self.custom_data.items()}
+        if self.coverage.periodic is not None:
+            custom[COVERAGE_KEY] = self.coverage.to_json()
+        return custom
+
+    def close_unfinished(self) -> None:
+        """Close the file as it is, without its summary (a writer that gives up on it)."""
+        self._finished = True
+        self._file.close()
 
     def finish(self) -> None:
         """Finish the bag: the last chunk, the metadata record, summary and indexes."""
@@ -293,11 +319,13 @@ class BagWriter:
             self._writer.finish()
         finally:
             self._file.close()
+        if self.final != self.path:
+            os.replace(self.path, self.final)
         # the bag folder's metadata.yaml, as rosbag2 leaves it (the metadata of every bag is
         # inside its file too, so a disk that refuses it loses nothing)
-        side = self.path.with_name(METADATA_FILE)
+        side = self.final.with_name(METADATA_FILE)
         if self.folder_metadata or self.folder_metadata is None and (
-                not side.exists() or _bag_files(side) == [self.path.name]):
+                not side.exists() or _bag_files(side) == [self.final.name]):
             try:
                 write_atomic(side, meta)
             except OSError as exc:

@@ -42,6 +42,7 @@ from rclpy.signals import SignalHandlerOptions
 from swarmlift.exitcodes import ExitCode
 from swarmlift.files import disk_fault, folder_problem, make_folder
 from swarmlift.scenario import ScenarioError
+from swarmlift_bags.bag import SCENARIO_KEY
 from swarmlift_bags.recording import RECORDER_EXIT_DEADLINE, Recorder, drain, finish, swarm_topics
 from swarmlift_ros.process import (
     SCHEDULING,
@@ -132,7 +133,7 @@ def _custom_data(args: argparse.Namespace) -> dict | None:
     custom = {}
     if args.scenario:  # as merged and validated: what scripts/summary rebuilds the run from
         try:
-            custom['swarmlift.scenario'] = yaml.safe_dump(load_scenario(args.scenario).raw,
+            custom[SCENARIO_KEY] = yaml.safe_dump(load_scenario(args.scenario).raw,
                                                           sort_keys=False)
         except ScenarioError as exc:
             print(f'record: error: {exc}', file=sys.stderr)

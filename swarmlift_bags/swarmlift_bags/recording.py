@@ -12,7 +12,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from swarmlift.files import disk_fault
-from swarmlift_bags.bag import BagWriter
+from swarmlift_bags.bag import SCENARIO_KEY, BagWriter
+from swarmlift_bags.coverage import periodic_topics
 from swarmlift_ros import diagnostics, process, topics
 from swarmlift_ros import qos as swarm_qos
 from swarmlift_ros.convert import message_class
@@ -87,7 +88,8 @@ class Recorder(Node):
         super().__init__('recorder')
         self.bag = BagWriter(out, compression=compression, custom_data=custom_data,
                              folder_metadata=folder_metadata, overwrite=False,
-                             reserve=BAG_RESERVE)
+                             reserve=BAG_RESERVE,
+                             periodic=periodic_topics(custom_data.get(SCENARIO_KEY)))
         self.wanted = dict(topics)
         self.subscribed: set[str] = set()
         # the sim time of the newest /clock (ns): the log time of a message without a stamp

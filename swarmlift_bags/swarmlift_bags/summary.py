@@ -25,8 +25,10 @@ from mcap_ros2.decoder import DecoderFactory
 from payload_msgs.msg import SimEvent
 from swarmlift import metrics, trajectory
 from swarmlift.attitude import quaternion_to_rotation
+from swarmlift.exitcodes import ExitCode
 from swarmlift.scenario import Scenario, build
-from swarmlift_bags.bag import bag_path, custom_data, open_reader, reading
+from swarmlift_bags import coverage
+from swarmlift_bags.bag import SCENARIO_KEY, bag_path, custom_data, open_reader, reading
 from swarmlift_ros.convert import from_time
 
 AGENT_TOPIC = re.compile(r'^/agent_(\d+)/(state|cmd)$')
@@ -35,10 +37,10 @@ AGENT_TOPIC = re.compile(r'^/agent_(\d+)/(state|cmd)$')
 def bag_scenario(path: str | pathlib.Path) -> Scenario:
     """Return the scenario a bag carries in its metadata."""
     custom = custom_data(path)
-    if 'swarmlift.scenario' not in custom:
+    if SCENARIO_KEY not in custom:
         raise ValueError(f'{path}: no swarmlift scenario in the bag metadata (custom_data); '
                          'a recorder started by hand stores it with --scenario')
-    return build(yaml.safe_load(custom['swarmlift.scenario']), str(path))
+    return build(yaml.safe_load(custom[SCENARIO_KEY]), str(path))
 
 
 @dataclasses.dataclass
@@ -147,21 +149,46 @@ def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, 
 
 def bag_summary(path: str | pathlib.Path) -> metrics.Summary:
     """Return the run summary of a bag."""
+    return bag_report(path)[0]
+
+
+def bag_report(path: str | pathlib.Path) -> tuple[metrics.Summary, list[str]]:
+    """Return the run summary of a bag, and what the bag says of its own completeness.
+
+    The lines: the mission's end when the bag holds none (its sim was killed, or its recorder
+    stopped first), and what the bag misses of the topics sent every period (its metadata's
+    coverage, up to the mission's end when it holds it).
+    """
     traj, info = load_bag(path)
-    return metrics.summarize_run(info['scenario'], traj, commands_rejected=info['rejected'],
-                                 real_time_factor=info['rtf'])
+    summary = metrics.summarize_run(info['scenario'], traj, commands_rejected=info['rejected'],
+                                    real_time_factor=info['rtf'])
+    ends = [t for t, kind, _, _ in info['events'] if kind == SimEvent.MISSION_COMPLETE]
+    lines = []
+    if not ends:
+        lines.append(f'the mission never ended in this bag: it holds the run up to t = '
+                     f'{traj["t"][-1]:.2f} s of {info["scenario"].duration:g} s, and no '
+                     'mission-complete event (was the sim killed, or the recorder stopped '
+                     'first?)')
+    held = coverage.read_coverage(custom_data(path))
+    gaps = [] if held is None else coverage.missing([held], ends[-1] if ends else None)
+    if gaps:
+        lines.append(coverage.describe(gaps).replace('the bags', 'this bag'))
+    return summary, lines
 
 
 def main(argv: list[str] | None = None) -> int:
     """Print the run summary of a bag (``scripts/summary BAG``)."""
     import argparse
-    ap = argparse.ArgumentParser(prog='summary', description='The run summary from a bag.')
+    ap = argparse.ArgumentParser(prog='summary', description='The run summary from a bag.',
+                                 epilog='exit codes: 0 the bag holds the whole mission; 2 bad '
+                                 'input; 6 the bag misses messages, or the mission never ended '
+                                 'in it (said in "note:" lines)')
     ap.add_argument('bag', help='a run.mcap written by the recorder, or its run folder')
     args = ap.parse_args(argv)
     try:
         args.bag = bag_path(args.bag)
         with reading(args.bag):
-            s = bag_summary(args.bag)
+            s, notes = bag_report(args.bag)
             name = bag_scenario(args.bag).name
     except (OSError, ValueError) as exc:
         print(f'summary: error: {exc}', file=sys.stderr)
@@ -169,7 +196,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f'--- run summary: {name} (from {args.bag}) ---')
     for line in s.lines():
         print(line)
-    return 0
+    for note in notes:
+        print(f'note: {note}')
+    return int(ExitCode.INCOMPLETE) if notes else 0
 
 
 if __name__ == '__main__':

@@ -85,8 +85,14 @@ def main(argv=None) -> int:
         if name not in pids:
             print(f'{prog}: error: {name} is not running in {run.path}', file=sys.stderr)
             return 1
+        sig = getattr(signal, f'SIG{args.signal}')
         try:
-            os.killpg(pids[name], getattr(signal, f'SIG{args.signal}'))
+            run.note_kill(name, pids[name], sig)   # meant: not a kill from outside
+        except OSError as exc:
+            print(f'{prog}: warning: could not note the kill in {run.kills} ({exc}): the '
+                  'launcher will take it for a kill from outside', file=sys.stderr)
+        try:
+            os.killpg(pids[name], sig)
         except ProcessLookupError:
             print(f'{prog}: error: {name} (pid {pids[name]}) has just ended', file=sys.stderr)
             return 1

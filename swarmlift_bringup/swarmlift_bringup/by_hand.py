@@ -168,7 +168,7 @@ def _print_summary(name: str, run: RunFolder) -> None:
     """Print the summary the sim wrote to the run folder."""
     data = json.loads(run.summary.read_text())
     print(f'--- run summary: {name} (sim_node; agents started by hand) ---')
-    for line in Summary(**data['summary']).lines():
+    for line in Summary.from_dict(data['summary']).lines():
         print(line)
     print(f'run folder: {run.path}')
 
@@ -206,9 +206,9 @@ def agent(argv: list[str] | None = None) -> int:
         except ScenarioError as exc:
             problems.append(str(exc))
         else:
-            if args.k > sc.physics.n:
-                print(f'agent_node: warning: {args.scenario} has {sc.physics.n} agents; '
-                      f'agent {args.k} will get no state from its sim', file=sys.stderr)
+            if not 1 <= args.k <= sc.physics.n:   # it would wait for a state for ever
+                problems.append(f'there is no agent {args.k} in {args.scenario}: its agents '
+                                f'are 1..{sc.physics.n}')
     key = auth_key(args, problems)
     if problems:
         return _fail('agent_node', problems)

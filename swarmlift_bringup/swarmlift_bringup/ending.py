@@ -8,8 +8,9 @@ import json
 from swarmlift import files
 from swarmlift.exitcodes import ExitCode
 from swarmlift.metrics import Summary
-from swarmlift_bags.bag import is_finished
-from swarmlift_bags.recovery import recover
+from swarmlift_bags import coverage
+from swarmlift_bags.bag import NotABag, custom_data, is_finished
+from swarmlift_bags.recovery import recover, report_lines
 from swarmlift_bringup.processes import DISCOVERY_SERVER, RECORDER, RECORDER_STOP, describe_exit
 
 
@@ -31,7 +32,7 @@ class EndingMixin:
                 (run / 'pids.json', run.write_pids, {}),
                 (run / 'status.json', run.write_status, {
                     'sim_time': self.sim_time, 'agents_live': 0, 'recorder': None,
-                    'ended': True})):
+                    'ended': True, 'failed': self.failed})):
             if path.parent.exists() and not self._guarded(path, write, data):
                 self.say(f'could not update {path.name}: {self.fault}')
 
@@ -47,9 +48,10 @@ class EndingMixin:
             self.say(f'stopped: {self.fault}. Kept: what each process wrote before, in '
                      f'{run.path}; free some space (or give --run-dir on another disk) and run '
                      'again')
-        bags_ok = self._check_bags()
+        bags_ok, readable = self._check_bags()
         if code == ExitCode.WRITE_FAILED and run.bag(0).exists():
             self.say(f'scripts/summary {run.bag(0)} reads the mission as far as the bag goes')
+        gaps = self._missing(readable, code == ExitCode.OK)
         if code != ExitCode.OK:
             return int(code)
         data = self._summary()
@@ -57,10 +59,42 @@ class EndingMixin:
             self.say(f'the sim ended without writing {run.summary}; see {run.log("sim")}')
             return int(ExitCode.SIM_DIED)
         print(f'--- run summary: {self.sc.name} (distributed, {self.n} agent processes) ---')
-        for line in Summary(**data['summary']).lines():
+        for line in Summary.from_dict(data['summary']).lines():
             print(line)
+        if gaps:
+            print(f'bags: {coverage.describe(gaps)}')
         print(f'run folder: {run.path}')
+        if gaps:
+            return int(ExitCode.INCOMPLETE)
         return int(ExitCode.OK if bags_ok else ExitCode.BAG_RECOVERED)
+
+    def _missing(self, bags: list, completed: bool) -> list[coverage.Gap]:
+        """Say what the run's bags miss, together, of the topics sent every period.
+
+        Said in one line and in status.json; [] when nothing is missing, or nothing recorded.
+        A completed mission's bags must reach its last tick; an interrupted one's only hold
+        no holes.
+        """
+        held = []
+        for bag in bags:
+            try:
+                found = coverage.read_coverage(custom_data(bag))
+            except (OSError, ValueError):
+                found = None
+            if found is not None:
+                held.append(found)
+        if not held:
+            return []
+        end = self.sc.ticks_in(self.duration) * self.sc.control_period if completed else None
+        gaps = coverage.missing(held, end)
+        status = self.run_folder.status()
+        status['missing'] = coverage.as_json(gaps)
+        if self.run_folder.path.exists() and not self._guarded(
+                self.run_folder / 'status.json', self.run_folder.write_status, status):
+            self.say(f'could not update status.json: {self.fault}')
+        if gaps:
+            self.say(coverage.describe(gaps))
+        return gaps
 
     def _summary(self) -> dict | None:
         try:
@@ -68,15 +102,21 @@ class EndingMixin:
         except (OSError, ValueError):
             return None
 
-    def _check_bags(self) -> bool:
-        """Say what each bag of the run is, recover the unfinished; return whether all finished.
+    def _check_bags(self) -> tuple[bool, list]:
+        """Say what each bag of the run is, recover the unfinished; return what can be read.
 
-        True when every bag was finished by its recorder.
+        (whether every bag was finished by its recorder, the finished bags and recovered
+        copies).
         """
         all_finished = True
+        readable = []
         for bag in self.run_folder.bags():
+            # the reserve of a recorder that was killed: every recorder has ended by now
+            with contextlib.suppress(OSError):
+                files.reserve_path(bag).unlink(missing_ok=True)
             if is_finished(bag):
                 print(f'bag: {bag}')
+                readable.append(bag)
                 continue
             all_finished = False
             fixed = bag.with_name(bag.stem + '.recovered.mcap')
@@ -88,7 +128,10 @@ class EndingMixin:
                 continue
             try:
                 # the first recorder's bag, recovered, is the folder's (metadata.yaml)
-                counts = recover(bag, fixed, folder_metadata=bag == self.run_folder.bag(0))
+                found = recover(bag, fixed, folder_metadata=bag == self.run_folder.bag(0))
+            except NotABag as exc:   # an empty file: killed before its first write
+                print(f'bag: {exc}; nothing to recover')
+                continue
             except OSError as exc:
                 if not files.disk_fault(exc):
                     raise
@@ -99,5 +142,8 @@ class EndingMixin:
                       f'scripts/recover {bag} OUT, with OUT on a disk with room')
                 continue
             print(f'bag: {bag} was never finished (its recorder was stopped); recovered '
-                  f'{sum(counts.values())} messages into {fixed}')
-        return all_finished
+                  f'{found.total} messages into {fixed}')
+            for line in report_lines(found):
+                print(f'bag: {bag.name}: {line}')
+            readable.append(fixed)
+        return all_finished, readable

@@ -15,7 +15,10 @@ on its own (an agent crashed, or a process could not be started); 2 bad input; 3
 completed but a bag was never finished (its recorder was killed): a recovered copy was made
 beside it; 4 the sim died (killed or failed): no summary, the bags are kept; 5 a file of the
 run could not be written (the disk is full or read-only): stopped as on Ctrl-C, every bag
-finished or recovered as far as the disk allows; 130 interrupted (Ctrl-C or SIGTERM).
+finished or recovered as far as the disk allows; 6 the mission completed but its bags miss
+messages of the topics the sim sends every period (a recorder stalled past ``--recorder-wait``,
+or was killed): what is missing is said, in status.json too; 130 interrupted (Ctrl-C or
+SIGTERM).
 
 The modules: ``processes`` (names, command lines, exits), ``monitor`` (what the sim says),
 ``supervisor`` (the mission, start to end); this one is the command line.
@@ -31,7 +34,7 @@ import sys
 from swarmlift import files
 from swarmlift.exitcodes import ExitCode
 from swarmlift.scenario import Scenario, ScenarioError
-from swarmlift.scenario_checks import check_duration
+from swarmlift.scenario_checks import check_duration, check_positive
 from swarmlift_bringup.node_params import rate_problems, speed_problem
 from swarmlift_bringup.supervisor import Launcher
 from swarmlift_ros.process import stop_on_signals
@@ -118,6 +121,10 @@ def _output_flags(ap) -> None:
                     help='write the bag uncompressed (default: zstd chunks, a fifth to a third of '
                     'the size)')
     ap.add_argument('--zstd', action='store_true', help=argparse.SUPPRESS)   # the default now
+    ap.add_argument('--recorder-wait', type=float, default=20.0, metavar='S',
+                    help='lock-step: wall s the sim waits for a recorder that stalls (stopped, '
+                    'starved) while its process lives (default 20); past it the run goes on, '
+                    'and says what the bag misses (exit 6)')
     ap.add_argument('--run-dir', help='run folder (default: runs/<scenario>-<time>-<pid>)')
     ap.add_argument('--clock-rate', type=float, default=10.0,
                     help='Hz of /clock in sim time (default 10; at most the control rate). The '
@@ -139,6 +146,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                                  epilog='exit codes: 0 complete; 1 a process failed; 2 bad '
                                  'input; 3 complete, a bag had to be recovered; 4 the sim died; '
                                  '5 a file could not be written (disk full or read-only); '
+                                 '6 complete, but the bags miss messages (said in status.json); '
                                  '130 interrupted')
     _mission_flags(ap)
     _failures_flags(ap.add_argument_group('failures'))
@@ -155,6 +163,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
     """Every problem of the command line against the scenario (empty: fine)."""
     problems = [p for p in (check_duration(args.duration, '--duration'),
+                            check_positive(args.recorder_wait, '--recorder-wait'),
                             speed_problem(args.max_speed, args.realtime)) if p]
     problems += rate_problems(sc, {'--clock-rate': args.clock_rate,
                                    '--payload-rate': args.payload_rate,
@@ -228,9 +237,6 @@ def main(argv: list[str] | None = None) -> int:
         for p in problems:
             print(f'run_mission: error: {p}', file=sys.stderr)
         return ExitCode.BAD_INPUT
-    warning = space_warning(args, sc)
-    if warning:
-        print(f'run_mission: warning: {warning}', file=sys.stderr)
     if args.foxglove is not None and viewer.SOCKET_ENV not in os.environ:
         try:   # on the machine's loopback: before this process isolates itself
             viewer.start_server(args.foxglove)
@@ -248,6 +254,10 @@ def main(argv: list[str] | None = None) -> int:
     except isolation.IsolationError as exc:   # no namespace, or no room for its profile
         print(f'run_mission: error: {exc}', file=sys.stderr)
         return ExitCode.PROCESS_FAILED
+    # once isolated: the process re-executes itself into its namespace, and said it twice
+    warning = space_warning(args, sc)
+    if warning:
+        print(f'run_mission: warning: {warning}', file=sys.stderr)
     stop_on_signals()
     return Launcher(sc, args).run()
 

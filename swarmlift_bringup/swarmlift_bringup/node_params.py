@@ -34,7 +34,7 @@ def sim_params(sc: Scenario, scenario_file: str, run_dir: str, mode: str, durati
                startup_timeout: float | None = None, auth_key_file: str = '',
                tick_path: str = 'fast', max_speed: float = 0.0,
                marker_rate: float = 30.0, scheduling: str = 'normal',
-               wait_for_launcher: bool = False) -> dict:
+               wait_for_launcher: bool = False, recorder_wait: float = 20.0) -> dict:
     """Return the sim's parameters for a run of scenario ``sc``."""
     prm = {'scenario': str(scenario_file), 'mode': mode, 'duration': float(duration),
            'tick_path': tick_path, 'max_speed': float(max_speed), 'scheduling': scheduling,
@@ -42,7 +42,8 @@ def sim_params(sc: Scenario, scenario_file: str, run_dir: str, mode: str, durati
            'loss_timeout': sc.loss_timeout, 'run_dir': str(run_dir),
            'auth_key_file': str(auth_key_file),
            'clock_rate': float(clock_rate), 'payload_rate': float(payload_rate),
-           'wait_for_recorder': bool(record), 'wait_for_launcher': bool(wait_for_launcher)}
+           'wait_for_recorder': bool(record), 'wait_for_launcher': bool(wait_for_launcher),
+           'recorder_wait': float(recorder_wait)}
     if startup_timeout is not None:
         prm['startup_timeout'] = float(startup_timeout)
     return {'/sim': {'ros__parameters': prm}}

@@ -49,6 +49,7 @@ class RunFilesMixin:
             self.args.payload_rate, self.args.record, auth_key_file=key,
             tick_path=self.args.tick_path, max_speed=self.args.max_speed or 0.0,
             marker_rate=self.args.marker_rate, scheduling=self.args.scheduling,
+            recorder_wait=self.args.recorder_wait,
             # what the launcher does at a sim time needs it to hear the clock from tick 0
             wait_for_launcher=bool(self.schedule or self.link_events))))
         readers = 2 if self.args.record else 1  # the sim (and the recorder) read every cmd

@@ -13,11 +13,14 @@ import time
 import numpy as np
 
 from swarmlift import trajectory
-from swarmlift.files import folder_problem, make_folder
+from swarmlift.exitcodes import ExitCode
+from swarmlift.files import disk_fault, fault_message, folder_problem, make_folder
 from swarmlift.inprocess import run
 from swarmlift.scenario import ScenarioError
 from swarmlift.scenario_checks import check_duration
 from swarmlift_ros.scenarios import load_scenario
+
+PROGRESS_EVERY = 5.0   # wall s between two progress lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -43,10 +46,14 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     dur = sc.duration if args.duration is None else args.duration
     wall0 = time.perf_counter()
+    said = [wall0 - PROGRESS_EVERY]   # wall time of the last line: the first comes at once
 
     def progress(t, world):
-        if args.quiet or (round(t) % 10 and t < dur - 1e-6):
+        # by wall time, as run_mission's: a large swarm takes long per sim second
+        now = time.perf_counter()
+        if args.quiet or (now - said[0] < PROGRESS_EVERY and t < dur - 1e-6):
             return
+        said[0] = now
         lost = world.lost
         err = np.linalg.norm(world.view.r_P - sc.mission.goal)
         rtf = t / max(time.perf_counter() - wall0, 1e-9)
@@ -58,7 +65,14 @@ def main(argv: list[str] | None = None) -> int:
     for line in res.summary.lines():
         print(line)
     if args.out:
-        trajectory.save(make_folder(args.out), res.traj, sc)
+        try:
+            trajectory.save(make_folder(args.out), res.traj, sc)
+        except OSError as exc:
+            if not disk_fault(exc):
+                raise
+            print(f'simulate: error: {fault_message(args.out, exc)}: no file written',
+                  file=sys.stderr)
+            return ExitCode.WRITE_FAILED
         print(f'trajectories written to {args.out}')
     return 0
 

@@ -7,6 +7,7 @@ faults, stop everything, and report.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import subprocess
@@ -74,6 +75,7 @@ class Launcher(RunFilesMixin, EndingMixin):
         self.recorder_starts = 0
         self.sim_time = 0.0  # as the monitor last heard it
         self.fault: str | None = None   # the first file the disk refused (ExitCode.WRITE_FAILED)
+        self.failed: dict | None = None  # the process whose end failed the run (status.json)
 
     @property
     def run_dir(self):
@@ -240,9 +242,10 @@ class Launcher(RunFilesMixin, EndingMixin):
     def _say_progress(self, monitor: Monitor, wall: float) -> None:
         """Say the sim time, the real-time factor, the payload error and the agents live."""
         rtf = monitor.sim_time / max(wall, 1e-9)
+        err = monitor.payload_err   # NaN until the sim's first status
+        error = f'{err:6.2f} m' if math.isfinite(err) else 'not yet known'
         self.say(f't = {monitor.sim_time:7.2f} / {self.duration:g} s  rtf {rtf:5.2f}'
-                 f'  payload error {monitor.payload_err:6.2f} m  agents live '
-                 f'{self.n - len(monitor.lost)}/{self.n}')
+                 f'  payload error {error}  agents live {self.n - len(monitor.lost)}/{self.n}')
 
     def _write_status(self, monitor: Monitor, now: float) -> None:
         """Write status.json and, on hosts, a sample of the links' counters."""
@@ -265,9 +268,15 @@ class Launcher(RunFilesMixin, EndingMixin):
             return ExitCode.OK if sim.popen.returncode == 0 else ExitCode.SIM_DIED
         crashed = self._crashed_agent()
         if crashed:
-            rc = self.procs.children[crashed].popen.returncode
-            self.say(f'{crashed} crashed ({describe_exit(rc)}); see '
-                     f'{self.run_folder.log(crashed)}')
+            child = self.procs.children[crashed]
+            rc = child.popen.returncode
+            how = describe_exit(rc) + (' from outside (not the scenario, not scripts/'
+                                       'kill_agent: the OOM killer?)' if rc < 0 else '')
+            self.say(f'{crashed} (pid {child.pid}) ended: {how}, at about t = '
+                     f'{self.sim_time:.2f} s; see {self.run_folder.log(crashed)}: stopping '
+                     'every process')
+            self.failed = {'name': crashed, 'pid': child.pid, 'how': describe_exit(rc),
+                           'returncode': rc, 'outside': rc < 0, 'sim_time': self.sim_time}
             return ExitCode.PROCESS_FAILED
         return None
 
@@ -309,11 +318,20 @@ class Launcher(RunFilesMixin, EndingMixin):
                  if reach >= 0 else 'the recorder did not reach the sim')
 
     def _crashed_agent(self) -> str | None:
-        """Return the agent that ended on its own with an error, or None."""
+        """Return the agent that failed: ended with an error, or killed from outside; or None.
+
+        A kill the scenario schedules, or that scripts/kill_agent (or the chaos driver) notes
+        in the run folder first, is a loss the mission flies on with; any other signal that
+        ends an agent (the OOM killer, another user's kill) is a failure of the run.
+        """
+        noted = None
         for name, c in self.procs.children.items():
-            if name.startswith('agent_') and not c.alive() and name not in self.killed_by_us \
-                    and c.popen.returncode > 0:
-                return name
+            if not name.startswith('agent_') or c.alive() or name in self.killed_by_us:
+                continue
+            if c.popen.returncode != 0:
+                noted = self.run_folder.noted_kills() if noted is None else noted
+                if (name, c.pid) not in noted:
+                    return name
         return None
 
     def _answer_requests(self) -> None:

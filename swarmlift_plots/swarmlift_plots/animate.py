@@ -28,7 +28,14 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from swarmlift.files import folder_problem, make_folder  # noqa: E402
+from swarmlift.exitcodes import ExitCode  # noqa: E402
+from swarmlift.files import (  # noqa: E402
+    atomic_path,
+    disk_fault,
+    fault_message,
+    folder_problem,
+    make_folder,
+)
 from swarmlift_bags.bag import bag_path, open_reader, reading, require_finished  # noqa: E402
 from swarmlift_ros import scene as kinds  # noqa: E402
 
@@ -195,7 +202,7 @@ def _write_animation(fig, ax, frames, out: pathlib.Path, args, centre, half, tit
     from matplotlib.animation import FFMpegWriter, PillowWriter
     writer = PillowWriter(fps=args.fps) if out.suffix == '.gif' else FFMpegWriter(fps=args.fps)
     t0 = time.monotonic()
-    with writer.saving(fig, str(out), args.dpi):
+    with atomic_path(out) as tmp, writer.saving(fig, str(tmp), args.dpi):
         for i, (t, markers) in enumerate(frames):
             draw(ax, t, markers, centre, half, title)
             writer.grab_frame()
@@ -237,12 +244,19 @@ def main(argv: list[str] | None = None) -> int:
     fig = plt.figure(figsize=(8, 6.5))
     ax = fig.add_subplot(projection='3d')
     title = bag.resolve().parent.name
-    if out.suffix == '.png':
-        draw(ax, *frames[0], centre, half, title)
-        fig.savefig(out, dpi=args.dpi)
-        print(f'animate: {out} (t = {frames[0][0]:.2f} s)')
-        return 0
-    _write_animation(fig, ax, frames, out, args, centre, half, title)
+    try:
+        if out.suffix == '.png':
+            draw(ax, *frames[0], centre, half, title)
+            with atomic_path(out) as tmp:
+                fig.savefig(tmp, dpi=args.dpi)
+            print(f'animate: {out} (t = {frames[0][0]:.2f} s)')
+            return 0
+        _write_animation(fig, ax, frames, out, args, centre, half, title)
+    except OSError as exc:
+        if not disk_fault(exc):
+            raise
+        print(f'animate: error: {fault_message(out, exc)}: no file written', file=sys.stderr)
+        return ExitCode.WRITE_FAILED
     return 0
 
 

@@ -20,6 +20,8 @@ import numpy as np  # noqa: E402
 
 from swarmlift import trajectory  # noqa: E402
 from swarmlift.attitude import angles  # noqa: E402
+from swarmlift.exitcodes import ExitCode  # noqa: E402
+from swarmlift.files import atomic_path, disk_fault, fault_message  # noqa: E402
 
 
 def _views(fig, paths, labels, goal, obstacles, title):
@@ -72,10 +74,14 @@ def write_figures(traj: dict, out_dir: str | pathlib.Path, goal: np.ndarray,
             'tension at anchor [N]', f'Cable tensions {title}', fontsize=7, ncol=4, lw=0.8)),
     ]
     written = []
-    for name, fig in figures:
-        fig.savefig(out / name, dpi=110)
-        plt.close(fig)
-        written.append(out / name)
+    try:
+        for name, fig in figures:
+            with atomic_path(out / name) as tmp:   # never a half-written figure
+                fig.savefig(tmp, dpi=110)
+            written.append(out / name)
+    finally:
+        for _, fig in figures:
+            plt.close(fig)
     return written
 
 
@@ -163,8 +169,15 @@ def main(argv: list[str] | None = None) -> int:
     if problem:
         print(f'plot: error: --out-dir: {problem}', file=sys.stderr)
         return 2
-    for path in write_figures(traj, out, info['goal'], info['azimuth'], info['elevation'],
-                              info['obstacles'], info['title']):
+    try:
+        written = write_figures(traj, out, info['goal'], info['azimuth'], info['elevation'],
+                                info['obstacles'], info['title'])
+    except OSError as exc:
+        if not disk_fault(exc):
+            raise
+        print(f'plot: error: {fault_message(out, exc)}', file=sys.stderr)
+        return ExitCode.WRITE_FAILED
+    for path in written:
         print(path)
     return 0
 

@@ -171,6 +171,34 @@ def settle_after_signal(context=None) -> None:
         time.sleep(0.001)
 
 
+class _ConsoleLogger:
+    """What a node logs once its context is shut down: its console line, without /rosout."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def _line(self, level: str, text: str) -> None:
+        print(f'[{level}] [{time.time():.9f}] [{self.name}]: {text}', file=sys.stderr,
+              flush=True)
+
+    def info(self, text: str) -> None:
+        """Write an INFO line."""
+        self._line('INFO', text)
+
+    def warn(self, text: str) -> None:
+        """Write a WARN line."""
+        self._line('WARN', text)
+
+
+def quiet_logger(node):
+    """Return the node's logger, or, once its context is shut down, one to the console only.
+
+    rcl publishes every log line to /rosout as well, and says "publisher's context is
+    invalid" for each line logged after a signal shut the context down.
+    """
+    return node.get_logger() if node.context.ok() else _ConsoleLogger(node.get_logger().name)
+
+
 def overtaken_by_shutdown(context) -> bool:
     """Return whether an error of a call under way comes of a signal.
 

@@ -36,8 +36,10 @@ MISSION_READER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=MISSION_READE
 # Sim time. Reliable publishers also serve the best-effort subscription of rclpy's TimeSource.
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-# Observers (payload state, markers) and events.
-OBSERVER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+# Observers (payload state, markers) and events. Their writers keep more than recorder_lead
+# (0.5 s, 50 payload states) of samples, so that a recorder that stalls while the sim waits for
+# it is sent again what it missed when it comes back.
+OBSERVER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=WRITER_DEPTH,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,

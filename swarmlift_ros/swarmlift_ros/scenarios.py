@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import pathlib
 
+from swarmlift.files import missing_reason
 from swarmlift.scenario import Scenario, ScenarioError
 from swarmlift.scenario import load as load_file
 from swarmlift.scenario import read_raw as read_raw_file
@@ -36,6 +37,8 @@ def resolve(name: str | pathlib.Path) -> pathlib.Path:
     p = pathlib.Path(name)
     if p.exists() and (p.is_file() or len(p.parts) > 1 or not p.is_dir()):
         return p.resolve()   # a folder or FIFO given as a path: the reader says what it is
+    if p.is_symlink():   # dangling, or a loop: not a name to look up
+        raise ScenarioError(str(name), [missing_reason(p, 'scenario file')])
     folder = shipped_dir()
     for cand in (folder / p.name, folder / f'{p.name}.yaml'):
         if cand.is_file():

@@ -23,6 +23,8 @@ import os
 import time
 from collections import Counter
 
+from swarmlift.files import json_text
+
 ENV = 'SWARMLIFT_TICK_PROFILE'
 PREFIX = 'tick profile: '
 
@@ -67,7 +69,7 @@ class StageClock:
         now = self.switches()
         switches = {'voluntary': round((now[0] - first[0]) / ticks, 2),
                     'involuntary': round((now[1] - first[1]) / ticks, 2)}
-        return PREFIX + json.dumps({'ticks': self.ticks, 'us_per_tick': per,
+        return PREFIX + json_text({'ticks': self.ticks, 'us_per_tick': per,
                                     'switches_per_tick': switches})
 
 

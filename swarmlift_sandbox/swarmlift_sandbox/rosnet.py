@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import pathlib
 import shlex
@@ -36,7 +35,7 @@ import subprocess
 import sys
 import time
 
-from swarmlift.files import write_atomic
+from swarmlift.files import json_text, write_atomic
 from swarmlift_sandbox import auth, isolation
 from swarmlift_sandbox.children import running
 
@@ -171,7 +170,7 @@ def _hold() -> int:
     record = {'pid': os.getpid(), 'namespaces': isolation.namespaces(),
               'ros': {k: os.environ[k] for k in isolation.ROS_KEYS if k in os.environ},
               'started': time.time()}
-    write_atomic(record_path(), json.dumps(record, indent=1))
+    write_atomic(record_path(), json_text(record, indent=1))
     while signal.sigwait({signal.SIGTERM, signal.SIGINT, signal.SIGHUP}) == signal.SIGHUP:
         pass
     record_path().unlink(missing_ok=True)

@@ -26,9 +26,10 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import re
 import time
 
-from swarmlift.files import folder_problem, write_atomic
+from swarmlift.files import folder_problem, json_text, write_atomic
 from swarmlift_sandbox import isolation
 
 RUNS_ENV = 'SWARMLIFT_RUNS'
@@ -64,6 +65,12 @@ def new_folder_problem(path: str | os.PathLike, need: int = 0) -> str | None:
     return f'--run-dir {p}: {problem}' if problem else None
 
 
+def folder_label(name: str) -> str:
+    """Return a scenario name as one safe component of a folder name."""
+    label = re.sub(r'[^A-Za-z0-9._-]', '_', name).lstrip('.')[:64]
+    return label or 'scenario'
+
+
 def latest() -> pathlib.Path:
     """Return the link to the newest run folder."""
     return runs_root() / 'latest'
@@ -77,9 +84,13 @@ class RunFolder:
 
     @classmethod
     def new(cls, scenario_name: str) -> 'RunFolder':
-        """Return a new run folder of a scenario, named by the time and this PID."""
+        """Return a new run folder of a scenario under runs/, named by the time and this PID.
+
+        The scenario's name is a label, never a path: what is not a letter, digit, '.', '_'
+        or '-' becomes '_', and no leading dot is kept.
+        """
         stamp = time.strftime('%Y%m%d-%H%M%S')
-        return cls(runs_root() / f'{scenario_name}-{stamp}-{os.getpid()}')
+        return cls(runs_root() / f'{folder_label(scenario_name)}-{stamp}-{os.getpid()}')
 
     def create(self) -> None:
         """Make the folder and its requests folder."""
@@ -148,7 +159,7 @@ class RunFolder:
     # --- live state ------------------------------------------------------------------------
     def write_pids(self, pids: dict[str, int]) -> None:
         """Write the processes running now."""
-        write_atomic(self.path / 'pids.json', json.dumps(pids, indent=1))
+        write_atomic(self.path / 'pids.json', json_text(pids, indent=1))
 
     def pids(self) -> dict[str, int] | None:
         """Return the processes running now; None when the file is missing or unreadable."""
@@ -160,7 +171,7 @@ class RunFolder:
 
     def write_status(self, status: dict) -> None:
         """Write the launcher's status (sim time, agents live, the recorder's reach)."""
-        write_atomic(self.path / 'status.json', json.dumps(status))
+        write_atomic(self.path / 'status.json', json_text(status))
 
     @property
     def links(self) -> pathlib.Path:
@@ -170,7 +181,7 @@ class RunFolder:
     def add_links(self, sample: dict) -> None:
         """Add one sample of the agent links' counters."""
         with open(self.links, 'a') as f:
-            f.write(json.dumps(sample) + '\n')
+            f.write(json_text(sample) + '\n')
 
     def read_links(self) -> list[dict]:
         """Return the agent links' counter samples so far."""
@@ -197,7 +208,7 @@ class RunFolder:
 
     def write_env(self, env: dict) -> None:
         """Write the mission's environment: its namespaces and ROS settings."""
-        write_atomic(self.path / 'env.json', json.dumps(env, indent=1))
+        write_atomic(self.path / 'env.json', json_text(env, indent=1))
 
     def env(self) -> dict | None:
         """Return the mission's environment, or None."""
@@ -248,6 +259,35 @@ class RunFolder:
                 continue
         return out
 
+    # --- kills on purpose -------------------------------------------------------------------
+    @property
+    def kills(self) -> pathlib.Path:
+        """Return the path of the kills made on purpose (scripts/kill_agent, the chaos driver)."""
+        return self.path / 'kills.jsonl'
+
+    def note_kill(self, name: str, pid: int, signum: int) -> None:
+        """Note, before sending it, that ``signum`` to process ``name`` is meant.
+
+        The launcher tells such a kill from one from outside (the OOM killer, another user).
+        """
+        with open(self.kills, 'a') as f:
+            f.write(json_text({'name': name, 'pid': pid, 'signal': signum}) + '\n')
+
+    def noted_kills(self) -> set[tuple[str, int]]:
+        """Return (name, pid) of every process whose kill was noted as meant."""
+        try:
+            lines = self.kills.read_text().splitlines()
+        except OSError:
+            return set()
+        out = set()
+        for line in lines:
+            try:
+                rec = json.loads(line)
+                out.add((str(rec['name']), int(rec['pid'])))
+            except (ValueError, KeyError, TypeError):
+                continue
+        return out
+
     # --- requests to the launcher ----------------------------------------------------------
     def request_start(self, name: str) -> pathlib.Path:
         """Ask the running launcher to start process ``name``; return its reply's path.
@@ -269,5 +309,5 @@ class RunFolder:
                pid: int | None = None) -> None:
         """Answer a start request with its outcome."""
         write_atomic(request.with_name(request.name + REPLY),
-                     json.dumps({'ok': ok, 'message': message, 'pid': pid}))
+                     json_text({'ok': ok, 'message': message, 'pid': pid}))
         request.unlink(missing_ok=True)

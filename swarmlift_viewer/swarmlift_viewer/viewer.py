@@ -133,7 +133,7 @@ class Forwarder:
         if topic in EVERY_ONE:
             self.whole.add(cid)
         self._send(ADVERTISE, json.dumps({'id': cid, 'topic': topic, 'type': type_name,
-                                          'schema': schema}).encode(), must=True)
+                                          'schema': schema}, allow_nan=False).encode(), must=True)
         return cid
 
     def send(self, cid: int, log_ns: int, data: bytes) -> None:

@@ -137,3 +137,30 @@ def test_one_failure_schedule_for_both_runners(tmp_path):
     t = np.arange(lost.size) * 0.1
     want = ((t >= 1.0 - 1e-9) & (t < 2.0 - 1e-9)) | (t >= 3.0 - 1e-9)
     np.testing.assert_array_equal(lost, want)
+
+
+@pytest.mark.parametrize('goal, at', [([30.0, 0.0, 10.0], 'at it'),
+                                      ([31.0, 1.0, 11.0], 'inside its range')])
+def test_a_goal_at_an_obstacle_or_inside_its_repulsion_range_is_refused(goal, at):
+    """The obstacle field (Eq. 45) pushes the swarm out of L_o around each point: a goal there
+    cannot be reached (it flew 150 s to a 10.7 m error)."""
+    data = copy.deepcopy(scn.read_raw(shipped.resolve('nominal')))
+    data['world'] = {'obstacles': [[30.0, 0.0, 10.0]]}
+    data['mission']['goal'] = goal
+    with pytest.raises(ScenarioError, match='inside its repulsion range'):
+        scn.build(data)
+    data['mission']['goal'] = [30.0, 0.0 + 3.5, 10.0]   # beyond L_o = 3 m: a goal
+    scn.build(data)
+
+
+@pytest.mark.parametrize('name', ['../../../../somewhere/x', '/somewhere/x', '.hidden', ''])
+def test_a_scenario_name_is_a_label_and_never_a_path(name, tmp_path, monkeypatch):
+    """A run folder is always under runs/ (it was made outside it, and runs/latest kept the
+    old run)."""
+    from swarmlift_sandbox.runfolder import RUNS_ENV, RunFolder
+    monkeypatch.setenv(RUNS_ENV, str(tmp_path / 'runs'))
+    run = RunFolder.new(name)
+    assert run.path.parent == tmp_path / 'runs' and not run.path.name.startswith('.')
+    run.create()
+    run.mark_latest()
+    assert (tmp_path / 'runs' / 'latest').resolve() == run.path.resolve()

@@ -1,6 +1,7 @@
 """What the mission tests share: waiting on a run folder, its files, its scripts, small bags."""
 
 import json
+import pathlib
 import subprocess
 import time
 
@@ -65,3 +66,25 @@ def write_bag(path, finish: bool, scenario_text: str = 'name: x\n'):
     else:
         bag._file.flush()  # as a SIGKILL leaves it: no summary, no footer
         bag._file.close()
+
+
+def strict_json_problems(*folders) -> list[str]:
+    """Every .json and .jsonl file under ``folders`` that a strict JSON parser refuses.
+
+    Python's json takes NaN and Infinity, which JSON does not have (a browser's JSON.parse
+    refuses them): here they are errors, as there."""
+    def refuse(token):
+        raise ValueError(f'{token} is not JSON')
+    problems = []
+    for folder in folders:
+        for path in sorted(pathlib.Path(folder).rglob('*.json*')):
+            if path.suffix not in ('.json', '.jsonl') or path.name.startswith('.'):
+                continue
+            lines = path.read_text().splitlines() if path.suffix == '.jsonl' else \
+                [path.read_text()]
+            for i, line in enumerate(lines):
+                try:
+                    json.loads(line, parse_constant=refuse)
+                except ValueError as exc:
+                    problems.append(f'{path} (line {i + 1}): {exc}')
+    return problems

@@ -1,6 +1,7 @@
 """The chaos test, bounded: three missions under random faults, chosen by seed so
 that between them they kill agents (restarted or not), stop agents shorter and much longer
-than the loss timeout, kill and restart the recorder, and end by completing, by Ctrl-C and by
+than the loss timeout, stop the recorder for seconds (the sim waits: its bag misses nothing),
+kill and restart the recorder, and end by completing, by Ctrl-C and by
 a SIGKILL of the launcher, flown two at a time. ``scripts/chaos`` checks its invariants after the
 runs (see swarmlift_experiments.chaos); the test fails on any violation, and if the seeds stop
 covering every kind of fault and ending."""
@@ -100,7 +101,8 @@ def test_the_faults_are_drawn_for_the_scenarios_swarm(tmp_path):
     from swarmlift_experiments.chaos import drive
     for seed in range(1, 40):
         run = drive.Run(seed, 3, argparse.Namespace(duration=40.0), tmp_path)
-        assert all(1 <= f.agent <= 3 for f in run.faults), (seed, run.faults)
+        assert all(1 <= f.agent <= 3 for f in run.faults if f.kind.endswith('_agent')), \
+            (seed, run.faults)
     run.folder.path.mkdir()
     run.folder.events.write_text('')
     assert run.flying() == [1, 2, 3] and sorted(run.expected) == [1, 2, 3]
@@ -137,5 +139,5 @@ def test_chaos_leaves_nothing_behind_and_the_record_matches(tmp_path):
     assert res.returncode == 0 and report['violations'] == 0, res.stdout + res.stderr[-3000:]
     assert {r['ending'] for r in report['results']} == {'complete', 'sigint', 'sigkill'}
     assert {'kill agent', 'restart agent', 'stop agent short', 'stop agent long',
-            'kill recorder', 'restart recorder', 'SIGINT launcher',
+            'kill recorder', 'restart recorder', 'stop recorder', 'SIGINT launcher',
             'SIGKILL launcher'} <= set(report['kinds']), report['kinds']

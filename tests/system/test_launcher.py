@@ -35,6 +35,9 @@ HELPERS = ROOT / 'tests' / 'helpers'
     (['--max-speed', '2', '--realtime'], '--max-speed paces a lock-step run'),
     (['--hosts', '--discovery', 'peers'], "--discovery peers: the recorder finds none of the "
      "sim's topics; add --no-record"),
+    # values that cannot be meant: 1e12 s started, after warning twice of a 245000000000 MB bag
+    (['--duration', '1e12'], '--duration must be at most 86400 s (a day of sim time)'),
+    (['--recorder-wait', '0'], '--recorder-wait must be a finite number of seconds > 0'),
 ])
 def test_run_mission_refuses_bad_arguments_before_starting_anything(argv, needle, tmp_path):
     run_dir = tmp_path / 'run'
@@ -165,6 +168,28 @@ def test_a_killed_sim_ends_the_mission_with_its_own_exit_code(procs, tmp_path):
 
 @pytest.mark.ros
 @pytest.mark.slow
+def test_an_agent_killed_from_outside_ends_the_run_saying_which_and_how(procs, tmp_path):
+    """A SIGKILL no one asked the launcher for (the OOM killer's): the run once ended with
+    exit 0 and only "agent 3 lost". Now the launcher names the process, the signal and the
+    time, in its output and status.json, and exits 1; a kill scripts/kill_agent makes is a
+    loss the mission flies on with (tests/system/test_missions.py)."""
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', [str(TRIO), '--duration', '600'], run_dir)
+    wait_for(lambda: len(read_pids(run_dir)) == TRIO_PROCESSES, 60, 'the processes')
+    time.sleep(3.0)
+    pid = read_pids(run_dir)['agent_2']
+    os.kill(pid, signal.SIGKILL)
+    out, _ = child.popen.communicate(timeout=60)
+    text = out.decode()
+    assert child.popen.returncode == 1, text[-2000:]
+    assert f'agent_2 (pid {pid}) ended: killed by SIGKILL from outside' in text, text[-2000:]
+    failed = json.loads((run_dir / 'status.json').read_text())['failed']
+    assert failed['name'] == 'agent_2' and failed['pid'] == pid and failed['outside']
+    assert failed['how'] == 'killed by SIGKILL' and failed['sim_time'] > 0
+
+
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_stopped_sim_calls_nobody_lost_and_sigint_works_when_it_was_ignored(procs, tmp_path):
     """A sim that did not run for 1 s (SIGSTOP: a busy machine at its worst) takes the
     answers that came meanwhile before it calls anyone silent (else a stall of its own would
@@ -267,3 +292,12 @@ def test_the_space_warning_counts_the_bag_rate_measured_with_and_without_zstd(mo
     assert 'takes about' in launcher.space_warning(args, sc)
     args.record = False
     assert launcher.space_warning(args, sc) is None
+
+
+def test_an_agent_the_scenario_does_not_have_is_refused_by_its_script():
+    """scripts/agent_node 99 with n = 7 waited for a state for ever, after a warning."""
+    res = subprocess.run([str(ROOT / 'scripts' / 'agent_node'), '99', '--scenario', 'nominal'],
+                         capture_output=True, text=True, timeout=120)
+    err = res.stderr.strip()
+    assert res.returncode == 2 and 'there is no agent 99' in err and '1..7' in err, err
+    assert len(err.splitlines()) == 1

@@ -258,6 +258,48 @@ def test_a_copy_that_would_not_fit_is_not_begun(small_disk, tmp_path):
     assert files.copy_room(big, tmp_path) is None   # the root disk has room
 
 
+def test_outputs_on_a_full_disk_are_one_line_exit_5_and_leave_no_partial_file(small_disk,
+                                                                               tmp_path):
+    """scripts/simulate --out and scripts/plot write through the atomic writes: on a full disk
+    one line and exit 5, and nothing of the file left (simulate left a 0-byte .npz and three
+    chained tracebacks)."""
+    good = tmp_path / 'run.npz'
+    res = _script('simulate', 'nominal', '--duration', '0.3', '--quiet', '--out', good)
+    assert res.returncode == 0 and good.stat().st_size > 1000, res.stderr
+    disk = small_disk('1m')
+    fill(disk)
+    res = _script('simulate', 'nominal', '--duration', '0.3', '--quiet', '--out',
+                  disk / 'run.npz')
+    err = res.stderr.strip()
+    assert res.returncode == 5 and len(err.splitlines()) == 1 and 'Traceback' not in err, err
+    assert sorted(p.name for p in disk.iterdir()) == ['filler']
+    res = _script('plot', good, '--out-dir', disk / 'plots')
+    err = res.stderr.strip()
+    assert res.returncode == 5 and len(err.splitlines()) == 1 and 'Traceback' not in err, err
+    assert not list((disk / 'plots').iterdir())
+
+
+def test_plot_refuses_a_file_that_is_no_trajectory_in_one_line(tmp_path):
+    """An empty, a truncated, a text and a foreign .npz: one line each, exit 2 (a text file was
+    called "pickled (object) data", the others gave tracebacks)."""
+    import numpy as np
+    good = tmp_path / 'run.npz'
+    assert _script('simulate', 'nominal', '--duration', '0.3', '--quiet', '--out',
+                   good).returncode == 0
+    cases = {'empty.npz': (b'', 'an empty file'),
+             'cut.npz': (good.read_bytes()[:good.stat().st_size // 2], 'damaged or truncated'),
+             'text.npz': (b'not an archive\n', 'no zip archive')}
+    for name, (data, _) in cases.items():
+        (tmp_path / name).write_bytes(data)
+    np.savez(tmp_path / 'other.npz', x=np.zeros(3))
+    cases['other.npz'] = (None, 'a .npz without')
+    for name, (_, needle) in cases.items():
+        res = _script('plot', tmp_path / name, '--out-dir', tmp_path / 'out')
+        err = res.stderr.strip()
+        assert res.returncode == 2 and needle in err, (name, err)
+        assert len(err.splitlines()) == 1 and 'Traceback' not in err and 'pickle' not in err
+
+
 # --- a read-only disk, the open-file limit, full /tmp and /dev/shm ----------------------------
 
 @pytest.mark.ros
@@ -409,11 +451,15 @@ def _bad_inputs(tmp_path) -> dict[str, tuple[pathlib.Path, str]]:
     os.mkfifo(fifo)
     big = tmp_path / 'big.yaml'
     big.write_bytes(b'#' * (files.MAX_INPUT + 1))
+    loop = tmp_path / 'loop.yaml'   # it was "no such file"
+    loop.symlink_to(tmp_path / 'loop2.yaml')
+    (tmp_path / 'loop2.yaml').symlink_to(loop)
     return {'not UTF-8': (latin1, 'line 2, column 6: byte 0xe9 is not UTF-8'),
             'YAML error': (broken, 'line 3, column 1: not valid YAML'),
             'a folder': (folder, 'a folder, not a'),
             'a FIFO': (fifo, 'not a regular file'),
-            'too large': (big, 'bytes, more than a')}
+            'too large': (big, 'bytes, more than a'),
+            'a symlink loop': (loop, 'a loop of symbolic links')}
 
 
 COMMANDS = {

@@ -10,7 +10,16 @@ import time
 
 import pytest
 import yaml
-from helpers.runs import NOMINAL, TRIO, read_pids, run_script, sim_time_of, wait_for, write_bag
+from helpers.runs import (
+    NOMINAL,
+    TRIO,
+    read_pids,
+    run_script,
+    sim_time_of,
+    strict_json_problems,
+    wait_for,
+    write_bag,
+)
 
 from conftest import ROOT, agent_ticks, launch
 
@@ -27,8 +36,8 @@ def test_a_killed_bag_keeps_its_scenario_and_says_how_to_recover(tmp_path):
     assert not is_finished(tmp_path / 'killed.mcap')
     with pytest.raises(UnfinishedBag, match='scripts/recover'):
         custom_data(tmp_path / 'killed.mcap')
-    counts = recover(tmp_path / 'killed.mcap', tmp_path / 'fixed.mcap')
-    assert counts == {'/clock': 50}
+    found = recover(tmp_path / 'killed.mcap', tmp_path / 'fixed.mcap')
+    assert found.counts == {'/clock': 50} and found.complete
     assert is_finished(tmp_path / 'fixed.mcap')
     # the scenario, written first, survives the kill and the recovery
     assert custom_data(tmp_path / 'fixed.mcap')['swarmlift.scenario'] == text
@@ -227,7 +236,7 @@ def test_recorder_finishes_on_sigint_sigterm_and_recovers_after_sigkill(procs, t
         make_reader(f).get_summary()  # never finished: no footer, no summary
     got = recover(tmp_path / 'kill.mcap', tmp_path / 'fixed.mcap')
     with AnyReader([tmp_path / 'fixed.mcap']) as r:
-        assert sum(c.msgcount for c in r.connections) == sum(got.values())
+        assert sum(c.msgcount for c in r.connections) == got.total
     fixed = last_tick(tmp_path / 'fixed.mcap')
     # Lost: what came after the last chunk flush (0.25 s wall) plus what DDS still held for the
     # recorder. Back-pressure bounds the second: the lock-step sim runs at most recorder_lead
@@ -291,3 +300,91 @@ def test_recorder_progress_is_the_oldest_pacing_topic():
     paced = {topic: type_name for topic, type_name in swarm_topics(3).items()
              if paces_the_sim(topic)}
     assert len(paced) == 5 and all(stamp_offset(t) == 4 for t in paced.values())
+
+
+# --- a stalled recorder -------------------------------------------------------------------------
+
+
+def _payload_ticks(bag) -> list[int]:
+    """The tick of every /payload/state message of a bag, read by rosbags (independent)."""
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as r:
+        conns = [c for c in r.connections if c.topic == '/payload/state']
+        return [r.deserialize(raw, c.msgtype).tick for c, _, raw in r.messages(conns)]
+
+
+def _stop_recorder(run_dir, when, seconds: float) -> int:
+    """SIGSTOP the mission's recorder once ``when(folder)`` holds, SIGCONT it ``seconds`` later."""
+    from swarmlift_sandbox.runfolder import RunFolder
+    folder = RunFolder(run_dir)
+    wait_for(lambda: (folder.pids() or {}).get('recorder') and when(folder), 120,
+             'the moment to stop the recorder')
+    pid = folder.pids()['recorder']
+    os.kill(pid, signal.SIGSTOP)
+    time.sleep(seconds)
+    os.kill(pid, signal.SIGCONT)
+    return pid
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_recorder_stopped_for_5_s_before_and_after_pacing_starts_misses_no_tick(
+        procs, tmp_path):
+    """Stopped (SIGSTOP) for 5 s right after the sim matched it, before its first report, and
+    again for 5 s mid-run, under two CPU hogs: the lock-step sim waits for it while its
+    process lives, and it gets what it missed when it comes back. The bag once held 1436 of
+    2001 payload states (a hole of 5.7 s) and the run said nothing."""
+    _cpu_hogs(procs)
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '12'], run_dir)
+
+    def flying(folder):
+        log = run_dir / 'sim.log'
+        return log.exists() and 'agents are in: flying' in log.read_text()
+    _stop_recorder(run_dir, flying, 5.0)
+    _stop_recorder(run_dir, lambda f: ((f.status().get('recorder') or {}).get('reaches') or
+                                       -1) >= 4.0, 5.0)
+    out, _ = child.popen.communicate(timeout=300)
+    text = out.decode()
+    assert child.popen.returncode == 0, text[-3000:]
+    assert sorted(set(_payload_ticks(run_dir / 'run.mcap'))) == list(range(1201))
+    assert yaml.safe_load((run_dir / 'status.json').read_text())['missing'] == []
+    assert 'no longer waited for' not in (run_dir / 'sim.log').read_text()
+    # nominal has no obstacle: its summary's obstacle distances are NaN, written as null
+    assert not strict_json_problems(run_dir)
+    assert yaml.safe_load((run_dir / 'summary.json').read_text())['summary'][
+        'min_obstacle_to_payload'] is None
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_recorder_stopped_past_the_bound_ends_the_run_saying_what_its_bag_misses(
+        procs, tmp_path):
+    """Stopped for 5 s with --recorder-wait 1: the sim flies on after 1 s, and the run says
+    what the bag misses (topics, spans, counts) in one line, in status.json, in the bag's
+    metadata and in scripts/summary, and exits 6. The counts are the bag's own, read by
+    rosbags."""
+    from swarmlift_bags.bag import custom_data
+    from swarmlift_bags.coverage import read_coverage
+    run_dir = tmp_path / 'run'
+    child = launch(procs, 'launcher', ['nominal', '--duration', '12', '--recorder-wait', '1'],
+                   run_dir)
+    _stop_recorder(run_dir, lambda f: ((f.status().get('recorder') or {}).get('reaches') or
+                                       -1) >= 3.0, 5.0)
+    out, _ = child.popen.communicate(timeout=300)
+    text = out.decode()
+    assert child.popen.returncode == 6, text[-3000:]
+    assert 'messages missing from the bags' in text and '/payload/state' in text, text[-3000:]
+    missing = yaml.safe_load((run_dir / 'status.json').read_text())['missing']
+    payload = [g for g in missing if g['topic'] == '/payload/state']
+    ticks = set(_payload_ticks(run_dir / 'run.mcap'))
+    assert payload and sum(g['missing'] for g in payload) == 1201 - len(ticks), (missing,
+                                                                                 len(ticks))
+    for g in payload:   # each span is where the bag has no payload state, and only there
+        inside = {t for t in ticks if g['start'] * 100 < t < g['end'] * 100 - 0.5}
+        assert not inside, g
+    gaps = read_coverage(custom_data(run_dir / 'run.mcap'))['/payload/state']['gaps']
+    assert gaps and 'no longer waited for' in (run_dir / 'sim.log').read_text()
+    res = subprocess.run([str(ROOT / 'scripts' / 'summary'), str(run_dir / 'run.mcap')],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 6 and 'missing from this bag' in res.stdout, res.stdout

@@ -21,8 +21,9 @@ from conftest import CASE1_BAG_S, ROOT
 def test_recover_refuses_what_is_no_bag_and_never_overwrites_its_own_input(tmp_path):
     """scripts/recover on a file that is no MCAP file (it wrote an empty "recovered" bag and
     exited 0), on itself as the output (it truncated the bag it read), without arguments or
-    on a missing file: exit 2, one line, no traceback. An empty file (a recorder killed before
-    its first write) is still a bag with nothing in it; summary and replay name a non-bag too."""
+    on a missing file, on an empty file (a recorder killed before its first write: it made a bag
+    of 0 messages) or onto an existing copy without --force (it replaced a whole bag with a
+    smaller one): exit 2, one line, no traceback; summary and replay name a non-bag too."""
     def script(*argv):
         return subprocess.run([str(ROOT / 'scripts' / argv[0]), *map(str, argv[1:])],
                               capture_output=True, text=True, timeout=120)
@@ -45,9 +46,19 @@ def test_recover_refuses_what_is_no_bag_and_never_overwrites_its_own_input(tmp_p
     for argv in (('recover',), ('recover', tmp_path / 'missing.mcap')):
         res = script(*argv)
         assert res.returncode == 2 and 'Traceback' not in res.stderr, (argv, res.stderr)
+    copy = tmp_path / 'killed.recovered.mcap'
+    kept = copy.read_bytes()
+    res = script('recover', tmp_path / 'killed.mcap')   # the copy exists: refused
+    assert res.returncode == 2 and 'exists already' in res.stderr and '--force' in res.stderr
+    assert copy.read_bytes() == kept
+    res = script('recover', tmp_path / 'killed.mcap', '--force')
+    assert res.returncode == 0 and '50 messages on 1 topics' in res.stdout, res.stderr
     (tmp_path / 'empty.mcap').write_bytes(b'')
-    res = script('recover', tmp_path / 'empty.mcap')
-    assert res.returncode == 0 and '0 messages' in res.stdout, res.stderr
+    for argv in (('recover', tmp_path / 'empty.mcap'), ('summary', tmp_path / 'empty.mcap')):
+        res = script(*argv)
+        assert res.returncode == 2 and 'it is empty' in res.stderr, (argv, res.stderr)
+        assert 'never finished' not in res.stderr and 'Traceback' not in res.stderr
+    assert not (tmp_path / 'empty.recovered.mcap').exists()
 
 
 def test_a_second_writer_is_refused_and_a_damaged_bag_is_named_as_such(tmp_path, short_bag):
@@ -339,3 +350,24 @@ def test_replay_reproduces_messages_and_timing(short_bag, procs, tmp_path, rate)
     logt = np.array([lt for t, lt, _ in want if t == '/payload/state'])
     slope = np.polyfit(logt, recv, 1)[0]
     assert slope == pytest.approx(1.0 / rate, rel=0.05)
+
+
+def test_summary_says_when_the_mission_never_ended_in_the_bag_and_what_it_misses(short_bag,
+                                                                                 tmp_path):
+    """A bag cut at half (its sim killed, or its recorder) and recovered: scripts/summary
+    still summarizes it, and says that the mission never ended in it (exit 6); a chunk
+    lost in the middle shows as the messages missing from it. The whole bag: no note, exit 0."""
+    from swarmlift_bags.recovery import recover
+
+    def summary(bag):
+        return subprocess.run([str(ROOT / 'scripts' / 'summary'), str(bag)],
+                              capture_output=True, text=True, timeout=120)
+    res = summary(short_bag)
+    assert res.returncode == 0 and 'note:' not in res.stdout, res.stdout + res.stderr
+    data = short_bag.read_bytes()
+    (tmp_path / 'half.mcap').write_bytes(data[:len(data) // 2])
+    recover(tmp_path / 'half.mcap', tmp_path / 'half.recovered.mcap')
+    res = summary(tmp_path / 'half.recovered.mcap')
+    assert res.returncode == 6 and 'the mission never ended in this bag' in res.stdout, \
+        res.stdout + res.stderr
+    assert 'run summary: nominal' in res.stdout

@@ -104,6 +104,9 @@ def test_same_rows_on_one_and_two_workers_and_the_report_counts_them(tmp_path):
     pq.write_table(pa.Table.from_pylist(table), tmp_path / '3/results.parquet')
     res = subprocess.run([*cmp, str(tmp_path / '3')], capture_output=True, text=True, timeout=120)
     assert res.returncode == 1 and 'case 3: s.final_position_error' in res.stdout, res.stdout
+    # every JSON file a campaign writes is strict JSON (rows with NaN once held bare NaN)
+    from helpers.runs import strict_json_problems
+    assert not strict_json_problems(tmp_path / '1', tmp_path / '2', ROOT / 'swarmlift_viewer')
     assert (tmp_path / '1/spec.yaml').exists() and \
         json.loads((tmp_path / '1/version.json').read_text())['dask']
     # the report, rebuilt from the results alone, counts what the rows say

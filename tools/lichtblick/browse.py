@@ -20,6 +20,8 @@ import json
 import sys
 import time
 
+from swarmlift.files import json_text
+
 # headless Chromium renders WebGL through SwiftShader only with both (--use-gl is refused)
 CHROMIUM_FLAGS = ['--use-angle=swiftshader', '--enable-unsafe-swiftshader',
                   '--no-sandbox', '--disable-dev-shm-usage', '--no-first-run']
@@ -233,7 +235,7 @@ def main(argv: list[str]) -> int:
             print(f"browse: shot {shot['name']} taken", file=sys.stderr, flush=True)
         browser.close()
     result['console'] = messages
-    open(argv[2], 'w', encoding='utf-8').write(json.dumps(result, indent=1))
+    open(argv[2], 'w', encoding='utf-8').write(json_text(result, indent=1))
     return 0
 
 

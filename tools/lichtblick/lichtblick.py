@@ -32,6 +32,7 @@ from judge import COVER_SLACK, bag_facts, judge_shot, panel_kinds
 from rangeserver import free_port, serve
 from webapp import CACHE, HERE, ToolError, build, chromium, tool_python
 
+from swarmlift.files import json_text
 from swarmlift_sandbox import isolation
 from swarmlift_sandbox.children import ChildProcesses
 
@@ -129,7 +130,7 @@ def look(args, app: pathlib.Path, out: pathlib.Path) -> dict:
         job = {'url': url, 'panels': panel_kinds(layout), 'chromium': chromium(),
                'out': str(out), 'shots': shots, 'run_dir': str(run_dir) if args.live else None,
                'load_wait': args.wait if args.live else 0.0}
-        (out / 'job.json').write_text(json.dumps(job, indent=1))
+        (out / 'job.json').write_text(json_text(job, indent=1))
         res = subprocess.run([str(tool_python(args.cache)), str(HERE / 'browse.py'),
                               str(out / 'job.json'), str(out / 'result.json')])
         if res.returncode:
@@ -170,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ToolError, FileNotFoundError, ValueError) as exc:
         print(f'lichtblick: error: {exc}', file=sys.stderr)
         return 2
-    (out / 'report.json').write_text(json.dumps(report, indent=1))
+    (out / 'report.json').write_text(json_text(report, indent=1))
     for p in report['problems']:
         print(f'lichtblick: problem: {p}')
     print(f"lichtblick: {len(report['shots'])} shot(s) in {out}; "

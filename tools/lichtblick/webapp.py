@@ -9,7 +9,6 @@ its own; Chromium is Debian's.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import pathlib
 import resource
@@ -17,6 +16,8 @@ import shutil
 import subprocess
 import sys
 import time
+
+from swarmlift.files import json_text
 
 HERE = pathlib.Path(__file__).resolve().parent
 PATCH = HERE / 'lichtblick.patch'
@@ -93,7 +94,7 @@ def build(src: pathlib.Path, cache: pathlib.Path) -> pathlib.Path:
              'largest_process_mb': round(peak / 1024),
              'largest_install_process_mb': round(rss_install / 1024),
              'app_mb': round(sum(p.stat().st_size for p in app.rglob('*')) / 2 ** 20)}
-    (tree / 'built.json').write_text(json.dumps(facts, indent=1))
+    (tree / 'built.json').write_text(json_text(facts, indent=1))
     print(f'lichtblick: built in {tree}: {facts}', flush=True)
     return app
 

@@ -11,8 +11,10 @@ import sys
 import numpy as np
 
 from swarmlift.files import (
+    atomic_path,
     disk_fault,
     fault_message,
+    json_text,
 )
 
 
@@ -44,7 +46,7 @@ class Journal:
         Append ``row`` to the unbuffered journal ``f``; False (and ``fault``) when the disk
         refuses it: at most a cut line is left, which ``done`` skips.
         """
-        data = memoryview((json.dumps(row, default=_jsonable) + '\n').encode())
+        data = memoryview((json_text(row) + '\n').encode())
         try:
             while len(data):
                 data = data[f.write(data):]
@@ -56,14 +58,6 @@ class Journal:
         return True
 
 
-def _jsonable(x):
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    raise TypeError(repr(x))
-
-
 def write_parquet(rows: list[dict], path: pathlib.Path) -> None:
     """Write the rows as a Parquet table, atomically."""
     import pyarrow as pa
@@ -71,9 +65,8 @@ def write_parquet(rows: list[dict], path: pathlib.Path) -> None:
     keys = sorted({k for r in rows for k in r}, key=lambda k: (k != 'index', k))
     cols = {k: [r.get(k) for r in sorted(rows, key=lambda r: r['index'])] for k in keys}
     table = pa.table({k: pa.array(v) for k, v in cols.items()})
-    tmp = path.with_suffix('.tmp')
-    pq.write_table(table, tmp)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp)
 
 
 def software_version() -> dict:
@@ -98,7 +91,9 @@ def software_version() -> dict:
 
 
 def same_value(a, b) -> bool:
-    """Return whether two row values are equal, two NaNs counting as equal."""
+    """Return whether two row values are equal, two NaNs (or NaN and null) counting as equal."""
+    if a is None or b is None:   # JSON holds a NaN as null
+        a, b = (math.nan if a is None else a), (math.nan if b is None else b)
     try:
         fa, fb = float(a), float(b)
     except (TypeError, ValueError):

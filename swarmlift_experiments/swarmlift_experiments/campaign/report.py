@@ -18,6 +18,8 @@ import sys
 
 import numpy as np
 
+from swarmlift.exitcodes import ExitCode
+from swarmlift.files import atomic_path, disk_fault, fault_message, write_atomic
 from swarmlift_experiments.campaign.case import FAILURE_MODES, clearance
 from swarmlift_experiments.campaign.journal import same_value
 
@@ -139,7 +141,7 @@ def report(out: pathlib.Path) -> str:
     plots = _plots(out, rows, facs)
     lines += ['## Plots', ''] + [f'![{p.stem}]({p.name})' for p in plots] + ['']
     text = '\n'.join(lines)
-    (out / 'report.md').write_text(text)
+    write_atomic(out / 'report.md', text)
     print(text)
     return text
 
@@ -171,7 +173,8 @@ def _plots(out: pathlib.Path, rows: list[dict], facs: list[str]) -> list[pathlib
         ax.grid(alpha=0.3)
         fig.tight_layout()
         path = out / f'success_by_{key[2:].replace(".", "_")}.png'
-        fig.savefig(path, dpi=110)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110)
         plt.close(fig)
         made.append(path)
     for field, xlabel in (('s.final_position_error', 'final position error, m'),
@@ -191,7 +194,8 @@ def _plots(out: pathlib.Path, rows: list[dict], facs: list[str]) -> list[pathlib
         ax.grid(alpha=0.3)
         fig.tight_layout()
         path = out / f'hist_{field.split(".")[-1]}.png'
-        fig.savefig(path, dpi=110)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110)
         plt.close(fig)
         made.append(path)
     return made
@@ -239,7 +243,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{len(diffs)} differences' + (' (first 50 shown)' if len(diffs) > 50 else '')
               if diffs else f'identical: {n} cases, every field but the volatile ones')
         return 1 if diffs else 0
-    report(pathlib.Path(args.dir))
+    try:
+        report(pathlib.Path(args.dir))
+    except OSError as exc:
+        if not disk_fault(exc):
+            raise
+        print(f'campaign-report: error: {fault_message(args.dir, exc)}', file=sys.stderr)
+        return ExitCode.WRITE_FAILED
     return 0
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import pathlib
 import signal
@@ -16,6 +15,7 @@ from swarmlift.exitcodes import ExitCode
 from swarmlift.files import (
     disk_fault,
     fault_message,
+    json_text,
     write_atomic,
 )
 from swarmlift_experiments.campaign.case import run_case
@@ -85,7 +85,7 @@ def _prepare(spec: Spec, out: pathlib.Path, args, journal: Journal) -> int | Non
               file=sys.stderr)
         return 2
     for name, text in (('spec.yaml', yaml.safe_dump(spec.raw, sort_keys=False)),
-                       ('version.json', json.dumps(software_version(), indent=1))):
+                       ('version.json', json_text(software_version(), indent=1))):
         try:
             write_atomic(out / name, text)
         except OSError as exc:
@@ -152,7 +152,7 @@ def _run_cases(spec: Spec, out: pathlib.Path, args, todo: list[int], journal: Jo
     finally:
         # how long the cases took on this cluster (its start excluded): bench_campaign
         with contextlib.suppress(OSError):
-            write_atomic(out / 'timing.json', json.dumps({
+            write_atomic(out / 'timing.json', json_text({
                 'start': started, 'end': time.time(), 'cases': progress.new,
                 'workers': workers}))
         client.close()
@@ -198,7 +198,14 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
     if interrupted:
         return ExitCode.INTERRUPTED
     from swarmlift_experiments.campaign.report import report
-    report(out)
+    try:
+        report(out)
+    except OSError as exc:
+        if not disk_fault(exc):
+            raise
+        print(f'campaign: {fault_message(out, exc)}: the rows and results.parquet are kept; '
+              'scripts/campaign-report writes the report once there is room', file=sys.stderr)
+        return ExitCode.WRITE_FAILED
     if args.verify_distributed:
         return verify_distributed(spec, out, rows, args.verify_distributed)
     return 0

@@ -21,6 +21,9 @@ if TYPE_CHECKING:
     from swarmlift_experiments.chaos.drive import Run
 
 LEFTOVER_WAIT = 25.0            # wall s for orphans to end (the guards, recorder: 20 s)
+# sim s a killed recorder's bag may end before the kill: its last chunk (flushed every 0.25
+# wall s, at the chaos runs' 1.5x) and the sim's recorder_lead (0.5 s) ahead of it
+KILL_LOSS = 2.0
 
 
 def match(got: list[int], expected: list[int]) -> tuple[bool, int, bool]:
@@ -87,11 +90,13 @@ def invariants(batch: list[tuple[Run, int | None]], shm_before: set[str]) -> Non
     _check_leftovers([run for run, _ in batch], shm_before)
     for run, _ in batch:
         _check_bags(run)
+        _check_missing(run)
         _check_record(run)
 
 
 def _check_exit(run: Run, code: int | None) -> None:
-    completed = {3} if run.recorder_killed else {0}
+    # a killed recorder's bag is recovered (3), and misses what came before its successor (6)
+    completed = {3, 6} if run.recorder_killed else {0}
     want = {'complete': completed, 'sigint': {130},
             'sigkill': {-signal.SIGKILL}}[run.ending]
     if run.ending != 'complete' and not run.ended_by_us:
@@ -134,6 +139,21 @@ def _check_leftovers(runs: list[Run], shm_before: set[str]) -> None:
     gained = set(os.listdir('/dev/shm')) - shm_before
     if gained:
         runs[0].violations.append(f'/dev/shm gained {sorted(gained)}{whose}')
+
+
+def _check_missing(run: Run) -> None:
+    """Find holes a stopped recorder left: the sim waits for it, so it must leave none.
+
+    What the bags miss must begin after the first kill of a recorder (its successor starts
+    later); a hole before it is a stalled recorder's.
+    """
+    kills = [d['t'] for d in run.done if d['kind'] == 'kill recorder']
+    first_kill = min(kills, default=float('inf'))
+    early = [g for g in run.folder.status().get('missing') or []
+             if g['start'] < first_kill - KILL_LOSS]
+    if early:
+        run.violations.append(f'the bags miss messages before any recorder was killed: '
+                              f'{early}')
 
 
 def _check_bags(run: Run) -> None:

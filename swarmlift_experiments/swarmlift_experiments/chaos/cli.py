@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import pathlib
 import subprocess
@@ -12,6 +11,7 @@ import tempfile
 import threading
 import time
 
+from swarmlift.files import json_text, write_atomic
 from swarmlift.scenario import ScenarioError
 from swarmlift_experiments.chaos.check import invariants
 from swarmlift_experiments.chaos.drive import Run
@@ -87,7 +87,7 @@ def _summarize(out: pathlib.Path, args: argparse.Namespace, results: list[dict],
     summary = {'runs': args.runs, 'faults': faults, 'violations': violations, 'stalls': stalls,
                'kinds': kinds,
                'load': args.load, 'duration': args.duration, 'results': results}
-    (out / 'chaos.json').write_text(json.dumps(summary, indent=1))
+    write_atomic(out / 'chaos.json', json_text(summary, indent=1))
     print(f'chaos: {args.runs} runs, {faults} faults injected, {violations} invariant '
           f'violations, {stalls} stalls (an agent silent > loss timeout with no fault), '
           f'{took:.0f} s; details in {out / "chaos.json"}')

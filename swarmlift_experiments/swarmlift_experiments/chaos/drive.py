@@ -93,6 +93,8 @@ class Run:
         pid = self.pid(name)
         if pid is None:
             return False
+        if sig == signal.SIGKILL:   # as scripts/kill_agent does: meant, not from outside
+            self.folder.note_kill(name, pid, sig)
         try:
             os.killpg(pid, sig)
         except ProcessLookupError:
@@ -110,6 +112,12 @@ class Run:
 
     def inject(self, f: Fault) -> None:
         """Inject one fault."""
+        if f.kind == 'stop_recorder':   # the sim waits for it: its bag must miss nothing
+            if self.signal('recorder', signal.SIGSTOP):
+                time.sleep(f.stop_for)
+                self.signal('recorder', signal.SIGCONT)
+                self.did('stop recorder', 'recorder', f'{f.stop_for:.2f} s')
+            return
         if f.kind == 'kill_recorder':
             if self.signal('recorder', signal.SIGKILL):
                 self.recorder_killed = True

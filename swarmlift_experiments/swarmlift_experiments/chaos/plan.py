@@ -8,6 +8,9 @@ import random
 SHORT_STOP = (0.05, 0.15)       # wall s: well under the loss timeout (0.5 s)
 
 
+RECORDER_STOP = (2.0, 6.0)      # wall s a recorder is stopped: under the sim's recorder_wait
+
+
 LONG_STOP = (1.5, 2.5)          # wall s: well over it
 
 
@@ -27,7 +30,7 @@ class Fault:
     """One fault of a chaos run, at a sim time."""
 
     at: float                   # sim s
-    kind: str                   # kill_agent, stop_agent, kill_recorder
+    kind: str                   # kill_agent, stop_agent, kill_recorder, stop_recorder
     agent: int = 0
     restart_after: float = 0.0  # wall s; 0: not restarted
     stop_for: float = 0.0       # wall s
@@ -49,4 +52,10 @@ def plan(seed: int, n: int, duration: float) -> tuple[list[Fault], str]:
             f.restart_after = rng.uniform(0.5, 1.5)
         f.agent = rng.randint(1, n)  # a wish: the nearest flying agent is taken
         faults.append(f)
-    return sorted(faults, key=lambda f: f.at), rng.choice(ENDINGS)
+    ending = rng.choice(ENDINGS)
+    # a stalled recorder, from a stream of its own: every seed keeps the faults it had before
+    more = random.Random(f'stop_recorder {seed}')
+    if more.random() < 0.5:
+        faults.append(Fault(more.uniform(0.1, 0.6) * duration, 'stop_recorder',
+                            stop_for=more.uniform(*RECORDER_STOP)))
+    return sorted(faults, key=lambda f: f.at), ending
