@@ -154,7 +154,9 @@ def test_a_disk_filled_during_the_mission_stops_it_cleanly(procs, small_disk):
     assert is_finished(kept), text[-3000:]
     assert _rosbags_count(kept) > 1000   # 2 s and more of 7 agents at 100 Hz
     res = _script('summary', kept)
-    assert res.returncode == 0 and 'run summary: nominal' in res.stdout, res.stderr
+    # stopped at the fault: the summary reads it, and says the mission never ended in it
+    assert res.returncode == 6 and 'run summary: nominal' in res.stdout, res.stderr
+    assert 'the mission never ended in this bag' in res.stdout, res.stdout
 
 
 @pytest.mark.ros

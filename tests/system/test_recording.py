@@ -81,8 +81,14 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     assert folder.recorder_reach(new_pid) <= sim_time_of(run_dir) + 0.5
     out, _ = child.popen.communicate(timeout=600)
     text = out.decode()
-    assert child.popen.returncode == 3, text[-3000:]  # complete, a bag had to be recovered
+    # complete, a bag had to be recovered, and the two bags miss what came between the kill
+    # and the successor's start: said, with its span
+    assert child.popen.returncode == 6, text[-3000:]
     assert 'run.mcap was never finished' in text and 'run.recovered.mcap' in text
+    assert 'messages missing from the bags' in text, text[-3000:]
+    gaps = [g for g in yaml.safe_load((run_dir / 'status.json').read_text())['missing']
+            if g['topic'] == '/payload/state']
+    assert len(gaps) == 1 and 3.0 < gaps[0]['start'] < gaps[0]['end'] < 20.0, gaps
     assert '--- run summary' in text
     assert f'bag: {run_dir / "run.1.mcap"}' in text  # the restarted recorder's, finished
     # the folder's bag (metadata.yaml) is the first recorder's, recovered, not the successor's
@@ -91,7 +97,9 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     res = subprocess.run([str(ROOT / 'scripts' / 'summary'),
                           str(run_dir / 'run.recovered.mcap')], capture_output=True, text=True,
                          timeout=300)
-    assert res.returncode == 0, res.stderr
+    # summarized, as far as the killed recorder's bag goes, and said to end there
+    assert res.returncode == 6 and 'the mission never ended in this bag' in res.stdout, \
+        res.stdout + res.stderr
     assert 'run summary: trio' in res.stdout
 
 
