@@ -60,3 +60,13 @@ def test_simulate_refuses_durations_that_are_not_positive(argv):
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2, res.stdout[-500:]
     assert 'simulate: error: --duration must be a finite number of seconds > 0' in res.stderr
+
+
+def test_simulate_says_its_progress_by_wall_time_from_the_first_sim_second():
+    """Progress lines come every 5 wall s, the first at once: a 500-agent run printed nothing
+    for 120 s (a line every 10 sim s). A 3 s run: its first sim second, and its end."""
+    res = subprocess.run([str(ROOT / 'scripts' / 'simulate'), 'nominal', '--duration', '3'],
+                         capture_output=True, text=True, timeout=300)
+    lines = [ln for ln in res.stdout.splitlines() if ln.startswith('[nominal] t =')]
+    assert res.returncode == 0 and len(lines) >= 2, res.stdout
+    assert lines[0].startswith('[nominal] t =    1.0') and ' 3.0 / 3 s' in lines[-1], lines

@@ -10,6 +10,7 @@ turned read-only, for one process tree by an LD_PRELOAD shim of ours
 import json
 import os
 import pathlib
+import signal
 import struct
 import subprocess
 import sys
@@ -258,6 +259,26 @@ def test_a_copy_that_would_not_fit_is_not_begun(small_disk, tmp_path):
     big.write_bytes(b'\0' * (2 << 20))
     assert 'the copy needs up to' in files.copy_room(big, disk)
     assert files.copy_room(big, tmp_path) is None   # the root disk has room
+
+
+@pytest.mark.ros
+def test_the_space_warning_is_said_once_and_the_first_progress_line_has_no_nan(procs,
+                                                                             small_disk):
+    """The launcher re-executes itself into its namespace: its warning came twice. Its first
+    progress line, before the sim's first status, said "payload error nan m"."""
+    disk = small_disk('20M')
+    child = launch(procs, 'launcher', ['nominal', '--duration', '86400', '--max-speed', '1'],
+                   disk / 'r')
+    lines = []
+    deadline = time.monotonic() + 120
+    while not any('payload error' in ln for ln in lines):
+        assert time.monotonic() < deadline, lines
+        lines.append(child.popen.stdout.readline().decode())
+    os.kill(child.pid, signal.SIGINT)
+    lines += child.popen.communicate(timeout=120)[0].decode().splitlines()
+    assert sum('run_mission: warning:' in ln for ln in lines) == 1, lines
+    first = next(ln for ln in lines if 'payload error' in ln)
+    assert 'nan' not in first, first
 
 
 def test_outputs_on_a_full_disk_are_one_line_exit_5_and_leave_no_partial_file(small_disk,

@@ -85,6 +85,7 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     # and the successor's start: said, with its span
     assert child.popen.returncode == 6, text[-3000:]
     assert 'run.mcap was never finished' in text and 'run.recovered.mcap' in text
+    assert not (run_dir / '.run.mcap.reserve').exists()   # the killed recorder's 4 MiB
     assert 'messages missing from the bags' in text, text[-3000:]
     gaps = [g for g in yaml.safe_load((run_dir / 'status.json').read_text())['missing']
             if g['topic'] == '/payload/state']
@@ -358,6 +359,10 @@ def test_a_recorder_stopped_for_5_s_before_and_after_pacing_starts_misses_no_tic
     assert sorted(set(_payload_ticks(run_dir / 'run.mcap'))) == list(range(1201))
     assert yaml.safe_load((run_dir / 'status.json').read_text())['missing'] == []
     assert 'no longer waited for' not in (run_dir / 'sim.log').read_text()
+    # the agents' end (SIGTERM) is quiet: rcl said "publisher's context is invalid" for each
+    # line logged after the signal
+    for log in run_dir.glob('agent_*.log'):
+        assert 'context is invalid' not in log.read_text(), log
     # nominal has no obstacle: its summary's obstacle distances are NaN, written as null
     assert not strict_json_problems(run_dir)
     assert yaml.safe_load((run_dir / 'summary.json').read_text())['summary'][
