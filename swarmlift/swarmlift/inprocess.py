@@ -59,9 +59,9 @@ def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult
         for ev in failures.due(t):  # scheduled loss of control (and restarts)
             k = ev.agent - 1
             if ev.kind is FailureKind.LOSE:
-                world.lost[k] = True
+                world.lose(k)
             else:
-                world.lost[k] = False
+                world.recover(k)
                 ctrls[k] = AgentController(sc.control, sc.mission, sc.control_period)
         out, got = world.outgoing()
         seen, stamp = out.seen, out.tick * sc.control_period

@@ -25,7 +25,7 @@ class World:
         self.x = self.model.hover_state(sc.mission.start_centre)
         self.view = self.model.layout.view(self.x)
         self.tick = 0
-        self.lost = np.zeros(sc.physics.n, dtype=bool)
+        self.lost = np.zeros(sc.physics.n, dtype=bool)   # read it; lose and recover write it
         self.lost_since = np.full(sc.physics.n, np.nan)   # sim s each lost agent was lost at
         self.applied = np.zeros((sc.physics.n, 3))        # the input of the last step
         self._since_set = False
@@ -46,6 +46,14 @@ class World:
     def t(self) -> float:
         """Sim time of the current tick, s."""
         return self.tick * self.sc.control_period
+
+    def lose(self, k: int) -> None:
+        """Declare agent k (0-based) lost: its vehicle gets no control from its next step."""
+        self.lost[k] = True
+
+    def recover(self, k: int) -> None:
+        """Take agent k (0-based) live again: its commands steer its vehicle once more."""
+        self.lost[k] = False
 
     def thrust_forces(self) -> np.ndarray | None:
         """Return each multirotor's thrust force (n, 3) N, T b3; None for point masses."""

@@ -171,6 +171,56 @@ def settle_after_signal(context=None) -> None:
         time.sleep(0.001)
 
 
+N = TypeVar('N')
+
+
+def run_node(name: str, args: list[str] | None, make: Callable[[], N],
+             fly: Callable[[N], int], on_exit: Callable[[N], None] | None = None,
+             teardown: Callable[[N], None] | None = None) -> int:
+    """Run one node from its start to its end; return its exit code (swarmlift.exitcodes).
+
+    The one skeleton of every node's entry point: refuse to start outside a private network,
+    ready the process (``prepare_node``), have SIGUSR2 write the stacks, ``rclpy.init``, then
+    ``fly(make())``. A SIGINT or SIGTERM ends it with 130 (ExitCode.INTERRUPTED), also when it
+    lands during a publish and fails it (``overtaken_by_shutdown``). Once the node exists,
+    ``on_exit(node)`` runs in every case, within the exit deadline (files closed, what it
+    reports on its way out, its last acknowledgements). Only an error on its way out tears the
+    node down (``teardown``) and rclpy, so that its traceback is printed; otherwise the DDS
+    participant is left as it is for ``leave``.
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from swarmlift.exitcodes import ExitCode
+    from swarmlift_sandbox.isolation import require_isolated
+    require_isolated(name)
+    prepare_node(name, args)
+    dump_stacks_on_signal()
+    rclpy.init(args=args)
+    node = None
+    code = ExitCode.OK
+    try:
+        node = make()
+        code = fly(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        settle_after_signal(None if node is None else node.context)
+        code = ExitCode.INTERRUPTED
+    except Exception:
+        if node is None or not overtaken_by_shutdown(node.context):
+            raise
+        quiet_logger(node).info('stopped by a signal during a publish')
+        code = ExitCode.INTERRUPTED
+    finally:
+        arm_exit_deadline()
+        if node is not None and on_exit is not None:
+            on_exit(node)
+        if sys.exc_info()[0] is not None:   # an error on its way out
+            if node is not None and teardown is not None:
+                teardown(node)
+            rclpy.try_shutdown()
+    return int(code)
+
+
 class _ConsoleLogger:
     """What a node logs once its context is shut down: its console line, without /rosout."""
 

@@ -11,7 +11,9 @@ line at the end::
 ``switches_per_tick``: the context switches of that thread from its first stage on, from
 /proc/thread-self/status: voluntary (it waited) and involuntary (it was preempted).
 
-Without it, ``stage_clock()`` is None and the tick path only tests that (one check per stage).
+Without it, ``stage_clock()`` is a NoStages, whose ``mark`` does nothing and which is false:
+the tick path calls ``mark`` unguarded (a call that returns at once, some 50 ns a stage) and
+tests it only for what it does at the end.
 On the typed tick path the executor waits and takes inside its own spin, so its wait and take
 are booked to the first stage after them (the sim's and the agents' ``check``).
 """
@@ -73,9 +75,24 @@ class StageClock:
                                     'switches_per_tick': switches})
 
 
-def stage_clock() -> StageClock | None:
-    """Return a StageClock when SWARMLIFT_TICK_PROFILE is set, else None."""
-    return StageClock() if os.environ.get(ENV, '') not in ('', '0') else None
+class NoStages:
+    """The stage clock when nothing is profiled: marks nothing, and is false."""
+
+    ticks = 0
+
+    def __bool__(self) -> bool:
+        return False
+
+    def mark(self, stage: str) -> None:
+        """Book nothing."""
+
+    def restart(self) -> None:
+        """Do nothing."""
+
+
+def stage_clock() -> StageClock | NoStages:
+    """Return a StageClock when SWARMLIFT_TICK_PROFILE is set, else a NoStages."""
+    return StageClock() if os.environ.get(ENV, '') not in ('', '0') else NoStages()
 
 
 def parse(log_text: str) -> dict | None:

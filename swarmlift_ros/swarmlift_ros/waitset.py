@@ -33,7 +33,7 @@ from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.subscription import Subscription
 
 from swarmlift_ros.process import settle_after_signal
-from swarmlift_ros.tickprofile import StageClock
+from swarmlift_ros.tickprofile import NoStages, StageClock
 
 # handler(message, info): message is bytes for a raw subscription, else the typed message;
 # info is rclpy's message info dict (publication_sequence_number, timestamps)
@@ -95,8 +95,9 @@ class TickWait:
     """
 
     def __init__(self, context, entries: Sequence[tuple[Subscription, Handler]],
-                 stages: StageClock | None = None, batch: bool = False) -> None:
-        self._stages = stages   # swarmlift_ros.tickprofile: books 'wait' and 'take'
+                 stages: StageClock | NoStages | None = None, batch: bool = False) -> None:
+        # swarmlift_ros.tickprofile: books 'wait' and 'take'
+        self._stages = NoStages() if stages is None else stages
         # batch: take every message that waits on a ready subscription and hand them on in one
         # call, oldest first, as a list of (message, info) (an agent answers the newest valid
         # one of them)
@@ -133,8 +134,7 @@ class TickWait:
         if not self._context.ok():
             raise ExternalShutdownException()
         stages = self._stages
-        if stages:
-            stages.mark('wait')
+        stages.mark('wait')
         handled = 0
         for i, (sub, handler) in enumerate(self._entries):
             if ws.is_ready('subscription', i):
@@ -145,8 +145,7 @@ class TickWait:
                         while (taken := sub.handle.take_message(sub.msg_type, sub.raw)):
                             batch.append(taken)
                         taken = batch
-                if stages:
-                    stages.mark('take')
+                stages.mark('take')
                 if taken is not None:
                     if self._batch:
                         handler(taken)
@@ -169,12 +168,10 @@ class TickWait:
             with sub.handle:
                 taken = sub.handle.take_message(sub.msg_type, sub.raw)
             if taken is not None:
-                if stages:
-                    stages.mark('take')
+                stages.mark('take')
                 handler(taken[0], taken[1])
                 handled += 1
-        if stages:
-            stages.mark('take')
+        stages.mark('take')
         return handled
 
     def destroy(self) -> None:

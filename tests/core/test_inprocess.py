@@ -38,7 +38,7 @@ def test_a_lost_vehicle_holds_its_last_input_for_lost_hold_then_gets_none(hold):
     w = World(sc)
     last = np.tile([1.0, -2.0, 30.0], (sc.physics.n, 1))
     w.step(last)
-    w.lost[2] = True
+    w.lose(2)
     applied = []
     for _ in range(8):
         w.step(np.zeros((sc.physics.n, 3)))
@@ -47,7 +47,7 @@ def test_a_lost_vehicle_holds_its_last_input_for_lost_hold_then_gets_none(hold):
     held = round(hold / sc.control_period)
     for i, a in enumerate(applied):
         np.testing.assert_array_equal(a, last[2] if i < held else 0.0)
-    w.lost[2] = False
+    w.recover(2)
     w.step(last)
     np.testing.assert_array_equal(w.applied[2], last[2])
     assert np.isnan(w.lost_since).all()
