@@ -17,14 +17,12 @@ every POLL_WAIT until the mission is in.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from typing import NoReturn
 
 import numpy as np
-import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import deserialize_message
 
 from agent_node.parameters import declare_parameters
@@ -40,21 +38,10 @@ from swarmlift.controller import (
     ControlParams,
 )
 from swarmlift_ros import convert, qos, wire
-from swarmlift_ros.process import (
-    SCHEDULING,
-    arm_exit_deadline,
-    dump_stacks_on_signal,
-    leave,
-    overtaken_by_shutdown,
-    prepare_node,
-    quiet_logger,
-    set_scheduling,
-    settle_after_signal,
-)
+from swarmlift_ros.process import SCHEDULING, leave, quiet_logger, run_node, set_scheduling
 from swarmlift_ros.tickprofile import stage_clock
 from swarmlift_ros.waitset import TickWait
 from swarmlift_sandbox import auth
-from swarmlift_sandbox.isolation import require_isolated
 
 POLL_EVERY = 50   # states between two takes of the polled subscriptions
 POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission
@@ -118,7 +105,50 @@ class AgentNode(qos.LeanNode):
             AgentState, 'state', self._on_state, qos.STATE,
             callback_group=self.default_callback_group, raw=True)
         self.state_topic, self.cmd_topic = self.state_sub.topic_name, self._pub.topic_name
+        self.wait: TickWait | SingleThreadedExecutor | None = None   # made by fly
         self.get_logger().info(f'agent {self.agent_id} up in {self.get_namespace()}')
+
+    # --- start to end -----------------------------------------------------------------------
+    def fly(self) -> int:
+        """Answer states until the context ends; return 0 (a signal ends it in run_node)."""
+        if self.tick_path == 'fast':   # only the state is waited on (see the module's doc)
+            self.wait = TickWait(self.context, [(self.state_sub, self._on_states)],
+                                 self.stages, batch=True)
+        else:
+            self.wait = SingleThreadedExecutor(context=self.context)
+            self.wait.add_node(self)
+        # every thread of the process, the middleware's too (those it starts later inherit it)
+        set_scheduling(self.scheduling)
+        while self.context.ok():
+            if self.controller is None:  # until the mission is in: wake up to take it
+                self.wait.spin_once(timeout_sec=POLL_WAIT)
+                self.poll()
+                self.answer_held()
+                self.retake_mission()
+            else:  # then only a state wakes the agent (which polls every POLL_EVERY ticks),
+                # or a silence of STATE_SILENCE, which it says in its log once
+                self.wait.spin_once(timeout_sec=STATE_SILENCE)
+                self.check_silence()
+        return 0
+
+    def finish(self) -> None:
+        """Say what it dropped and took, and wait for its last commands' acknowledgements.
+
+        What a slow reader (a recorder on a busy machine) has not acknowledged yet goes away
+        with the writer (the sim waits for its own readers' acks before it ends, so this is a
+        second line; after a signal the context may be gone already).
+        """
+        self.report()
+        try:
+            self._pub.wait_for_all_acked(Duration(seconds=ACK_WAIT))
+        except Exception:  # noqa: BLE001 - an invalid context: nothing left to wait for
+            pass
+
+    def close(self) -> None:
+        """Destroy the wait and the node (an error on the way out)."""
+        if isinstance(self.wait, TickWait):
+            self.wait.destroy()
+        self.destroy_node()
 
     def create_subscription(self, *args, **kwargs):
         """Create a subscription, polled between ticks unless given a callback group."""
@@ -258,12 +288,10 @@ class AgentNode(qos.LeanNode):
             self._reject('malformed', str(exc))
             return None
         stages = self.stages
-        if stages:
-            stages.mark('check')
+        stages.mark('check')
         if self.controller is None or msg.tick % POLL_EVERY == 0:
             self.poll()
-            if stages:
-                stages.mark('poll')
+            stages.mark('poll')
         if msg.agent_id != self.agent_id:
             self._reject('wrong agent id', f'agent_id {msg.agent_id}, expected '
                          f'{self.agent_id}')
@@ -327,80 +355,30 @@ class AgentNode(qos.LeanNode):
         except ControlError as exc:
             self._reject('bad state', str(exc))
             return
-        if stages:
-            stages.mark('law')
+        stages.mark('law')
         cmd = self.codec.command(self.agent_id, msg.tick, msg.sec, msg.nanosec, u,
                                  self.controller.centre, self.run)
         if not self.answered:
             self._await_match()
         if self.sealer is not None:
             cmd = self.sealer.seal(self.cmd_topic, cmd)
-        if stages:
-            stages.mark('encode+seal')
+        stages.mark('encode+seal')
         self._pub.publish(cmd)
         self.answered_tick, self.last_cmd = msg.tick, cmd
         self.answered += 1
-        if stages:
-            stages.mark('publish')
-            stages.ticks += 1
+        stages.mark('publish')
+        stages.ticks += 1
 
 
 def run(args=None) -> int:
-    """Run the agent until its mission ends (0) or a signal stops it.
+    """Run the agent until a signal stops it (130), or its context ends (0).
 
     Its DDS participant is left as it is (``main`` and swarmlift_bringup.by_hand end the process
-    with process.leave); only an error on its way out tears the node down, so that its traceback is
-    printed.
+    with process.leave); only an error on its way out tears the node down, so that its traceback
+    is printed.
     """
-    require_isolated('agent_node')
-    prepare_node('agent_node', args)
-    dump_stacks_on_signal()
-    rclpy.init(args=args)
-    node = executor = None
-    try:
-        node = AgentNode()
-        if node.tick_path == 'fast':   # only the state is waited on (see the module's doc)
-            executor = TickWait(node.context, [(node.state_sub, node._on_states)],
-                                node.stages, batch=True)
-        else:
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
-        # every thread of the process, the middleware's too (those it starts later inherit it)
-        set_scheduling(node.scheduling)
-        while rclpy.ok():
-            if node.controller is None:  # until the mission is in: wake up to take it
-                executor.spin_once(timeout_sec=POLL_WAIT)
-                node.poll()
-                node.answer_held()
-                node.retake_mission()
-            else:  # then only a state wakes the agent (which polls every POLL_EVERY ticks),
-                # or a silence of STATE_SILENCE, which it says in its log once
-                executor.spin_once(timeout_sec=STATE_SILENCE)
-                node.check_silence()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        settle_after_signal(None if node is None else node.context)
-    except Exception:
-        if node is None or not overtaken_by_shutdown(node.context):
-            raise
-        quiet_logger(node).info('stopped by a signal during a publish')
-    finally:
-        arm_exit_deadline()
-        if node is not None:
-            node.report()
-            # what a slow reader (a recorder on a busy machine) has not acknowledged yet goes
-            # away with the writer (the sim waits for its own readers' acks before it ends, so
-            # this is a second line; after a signal the context may be gone already)
-            try:
-                node._pub.wait_for_all_acked(Duration(seconds=ACK_WAIT))
-            except Exception:  # noqa: BLE001 - an invalid context: nothing left to wait for
-                pass
-        if sys.exc_info()[0] is not None:   # an error on its way out
-            if isinstance(executor, TickWait):
-                executor.destroy()
-            if node is not None:
-                node.destroy_node()
-            rclpy.try_shutdown()
-    return 0
+    return run_node('agent_node', args, AgentNode, AgentNode.fly, on_exit=AgentNode.finish,
+                    teardown=AgentNode.close)
 
 
 def main(args=None) -> NoReturn:

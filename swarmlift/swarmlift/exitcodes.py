@@ -8,6 +8,7 @@ class ExitCode(enum.IntEnum):
 
     OK = 0
     PROCESS_FAILED = 1   # a process of the run failed on its own (an agent crashed)
+    FAILED = 1           # other commands: refused, differences or violations found
     BAD_INPUT = 2        # refused before anything started: arguments, files, folders
     BAG_RECOVERED = 3    # completed, but a bag was never finished: a recovered copy was made
     SIM_DIED = 4         # the sim was killed or failed: no summary, the bags are kept

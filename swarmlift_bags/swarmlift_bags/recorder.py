@@ -113,7 +113,7 @@ def _enter_mission(args: argparse.Namespace) -> int | None:
     problem = out_problem(pathlib.Path(args.out))
     if problem:
         print(f'record: error: {problem}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     if not is_isolated():
         if rosnet.current() is not None:
             ensure_isolated(argv)  # joins the network (no return)
@@ -122,7 +122,7 @@ def _enter_mission(args: argparse.Namespace) -> int | None:
             print(f'record: error: no running mission in {args.join}; start scripts/run_mission'
                   ' first (it records by itself), give --join RUN_DIR, or start a network '
                   '(scripts/rosnet up) and the nodes in it', file=sys.stderr)
-            return 2
+            return ExitCode.BAD_INPUT
         run.join(argv)
     require_isolated('recorder')
     return None
@@ -195,7 +195,7 @@ def record(argv: list[str] | None = None) -> int:
     topics = {t: known.get(t) for t in args.topics} if args.topics else known
     custom = _custom_data(args)
     if custom is None:
-        return 2
+        return ExitCode.BAD_INPUT
     prepare_node('recorder', [])
     stop = _stop_on_signals()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -205,7 +205,7 @@ def record(argv: list[str] | None = None) -> int:
                         {'auto': None, 'yes': True, 'no': False}[args.folder_metadata])
     except FileExistsError:   # made since the check: by another recorder
         print(f'record: error: {out_problem(out)}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     set_scheduling(args.scheduling)   # every thread, the middleware's too (started by now)
     finished, counts = _record_until_stopped(node, stop)
     if node.bag.fault is not None:
@@ -220,7 +220,7 @@ def record(argv: list[str] | None = None) -> int:
     for topic in sorted(counts):   # and when its first message came (discovery's time)
         first = node.first_after[topic]
         print(f'  {topic:24s} {counts[topic]:8d}   first {first:6.2f} s after start')
-    return 0
+    return ExitCode.OK
 
 
 def main(argv: list[str] | None = None) -> NoReturn:

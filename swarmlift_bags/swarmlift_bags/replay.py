@@ -28,6 +28,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from swarmlift.exitcodes import ExitCode
 from swarmlift_bags.bag import (
     DamagedBag,
     bag_path,
@@ -110,30 +111,30 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if not args.rate > 0:
         print('replay: error: --rate must be > 0', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     try:
         args.bag = bag_path(args.bag)
         require_finished(args.bag)
     except (OSError, ValueError) as exc:
         print(f'replay: error: {exc}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     if args.foxglove is not None and viewer.SOCKET_ENV not in os.environ:
         if args.join:
             print("replay: error: --foxglove and --join: the mission's own --foxglove shows "
                   'what is published into it', file=sys.stderr)
-            return 2
+            return ExitCode.BAD_INPUT
         try:   # on the machine's loopback: before this process isolates itself
             viewer.start_server(args.foxglove)
         except viewer.ViewerError as exc:
             print(f'replay: error: --foxglove: {exc}', file=sys.stderr)
-            return 2
+            return ExitCode.BAD_INPUT
     if not is_isolated():
         if args.join:
             try:
                 RunFolder(args.join).join(sys.orig_argv)
             except IsolationError as exc:
                 print(f'replay: error: {exc}', file=sys.stderr)
-                return 2
+                return ExitCode.BAD_INPUT
         ensure_isolated()
     require_isolated('replay')
     try:
@@ -141,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
             return _replay(args)
     except DamagedBag as exc:
         print(f'replay: error: {exc}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     finally:
         viewer.wait_server()
 
@@ -221,13 +222,13 @@ def _replay(args) -> int:
     try:
         made = _publishers(node, args, out)
         if made is None:
-            return 2
+            return ExitCode.BAD_INPUT
         pubs, channels = made
         missing = wait_for_subscribers(node, pubs, args.wait_for_subscribers, args.wait)
         if missing:
             print(f'replay: error: after {args.wait:g} s, fewer than {args.wait_for_subscribers}'
                   f' subscribers matched on {", ".join(missing)}', file=sys.stderr)
-            return 1
+            return ExitCode.FAILED
         print(f'replay: {args.bag}: {len(pubs)} topics at {args.rate:g} times the recorded '
               'pace', flush=True)
         _play(args, pubs, channels, out, sent)
@@ -250,7 +251,7 @@ def _replay(args) -> int:
             run.write_pids({})
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return ExitCode.OK
 
 
 if __name__ == '__main__':

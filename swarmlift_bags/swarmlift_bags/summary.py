@@ -192,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
             name = bag_scenario(args.bag).name
     except (OSError, ValueError) as exc:
         print(f'summary: error: {exc}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     print(f'--- run summary: {name} (from {args.bag}) ---')
     for line in s.lines():
         print(line)

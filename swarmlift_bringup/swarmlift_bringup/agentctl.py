@@ -22,6 +22,7 @@ import subprocess
 import sys
 import time
 
+from swarmlift.exitcodes import ExitCode
 from swarmlift_sandbox import hosts
 from swarmlift_sandbox.runfolder import RunFolder, latest
 
@@ -74,17 +75,17 @@ def main(argv=None) -> int:
     env = run.env() if args.action in ('cut', 'restore') else run.running()
     if not pids or env is None:
         print(f'{prog}: error: no running mission in {run.path}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     name, why = target_name(args.target, env.get('swarm_size'))
     if name is None:
         print(f'{prog}: error: {why}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     if args.action in ('cut', 'restore'):
         return set_link(prog, run, env, name, args)
     if args.action == 'kill':
         if name not in pids:
             print(f'{prog}: error: {name} is not running in {run.path}', file=sys.stderr)
-            return 1
+            return ExitCode.FAILED
         sig = getattr(signal, f'SIG{args.signal}')
         try:
             run.note_kill(name, pids[name], sig)   # meant: not a kill from outside
@@ -95,16 +96,16 @@ def main(argv=None) -> int:
             os.killpg(pids[name], sig)
         except ProcessLookupError:
             print(f'{prog}: error: {name} (pid {pids[name]}) has just ended', file=sys.stderr)
-            return 1
+            return ExitCode.FAILED
         print(f'{prog}: sent SIG{args.signal} to {name} (pid {pids[name]})')
-        return 0
+        return ExitCode.OK
     reply = wait_reply(run.request_start(name))
     if reply is None:
         print(f'{prog}: error: the launcher did not answer within {REPLY_TIMEOUT:g} s (is the '
               f'mission in {run.path} still running?)', file=sys.stderr)
-        return 1
+        return ExitCode.FAILED
     print(f'{prog}: {reply["message"]}', file=sys.stdout if reply['ok'] else sys.stderr)
-    return 0 if reply['ok'] else 1
+    return ExitCode.OK if reply['ok'] else ExitCode.FAILED
 
 
 def set_link(prog: str, run: RunFolder, env: dict, name: str, args) -> int:
@@ -112,17 +113,17 @@ def set_link(prog: str, run: RunFolder, env: dict, name: str, args) -> int:
     if not env.get('hosts'):
         print(f'{prog}: error: the mission in {run.path} does not fly on hosts of their own '
               '(run_mission --hosts): its agents have no link to cut', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     if name == 'recorder':
         print(f"{prog}: error: the recorder runs on the sim's host; cut an agent's link",
               file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     if args.seconds is not None and not (args.action == 'cut' and args.seconds > 0):
         print(f'{prog}: error: --for takes seconds > 0, with cut only', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     if run.running() is None:
         print(f'{prog}: error: no running mission in {run.path}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     k = int(name[len('agent_'):])
 
     def ip_link(up: bool) -> bool:
@@ -134,16 +135,16 @@ def set_link(prog: str, run: RunFolder, env: dict, name: str, args) -> int:
         return res.returncode == 0
 
     if not ip_link(args.action == 'restore'):
-        return 1
+        return ExitCode.FAILED
     print(f"{prog}: agent {k}'s link ({hosts.link(k)}) is "
           f'{"up" if args.action == "restore" else "down"}', flush=True)
     if args.seconds is not None:
         time.sleep(args.seconds)
         if not ip_link(True):
-            return 1
+            return ExitCode.FAILED
         print(f"{prog}: agent {k}'s link ({hosts.link(k)}) is up again after "
               f'{args.seconds:g} s')
-    return 0
+    return ExitCode.OK
 
 
 if __name__ == '__main__':

@@ -30,6 +30,7 @@ import tempfile
 import yaml
 
 from sim_node.settings import Mode
+from swarmlift.exitcodes import ExitCode
 from swarmlift.files import InputError, read_yaml
 from swarmlift.metrics import Summary
 from swarmlift.scenario import ScenarioError
@@ -77,7 +78,7 @@ def auth_key(args: argparse.Namespace, problems: list[str]) -> str:
 def _fail(prog: str, problems: list[str]) -> int:
     for p in problems:
         print(f'{prog}: error: {p}', file=sys.stderr)
-    return 2
+    return ExitCode.BAD_INPUT
 
 
 def _sim_parser() -> argparse.ArgumentParser:

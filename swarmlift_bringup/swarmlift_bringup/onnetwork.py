@@ -27,6 +27,7 @@ import os
 import shutil
 import sys
 
+from swarmlift.exitcodes import ExitCode
 from swarmlift_sandbox import hosts, isolation
 
 
@@ -60,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     if problems:
         for p in problems:
             print(f'on_network: error: {p}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     env = dict(os.environ)
     for key in isolation.ROS_KEYS:
         env.pop(key, None)

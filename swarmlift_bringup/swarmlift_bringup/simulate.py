@@ -36,14 +36,14 @@ def main(argv: list[str] | None = None) -> int:
         sc = load_scenario(args.scenario)
     except ScenarioError as exc:
         print(f'simulate: error: {exc}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     problem = check_duration(args.duration, '--duration')
     if not problem and args.out:   # before the run, not after it
         problem = folder_problem(pathlib.Path(args.out).absolute().parent)
         problem = problem and f'--out {args.out}: {problem}'
     if problem:
         print(f'simulate: error: {problem}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     dur = sc.duration if args.duration is None else args.duration
     wall0 = time.perf_counter()
     said = [wall0 - PROGRESS_EVERY]   # wall time of the last line: the first comes at once
@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             return ExitCode.WRITE_FAILED
         print(f'trajectories written to {args.out}')
-    return 0
+    return ExitCode.OK
 
 
 if __name__ == '__main__':

@@ -219,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in ('fps', 'speed'):
         if not getattr(args, name) > 0:
             print(f'animate: error: --{name} must be > 0', file=sys.stderr)
-            return 2
+            return ExitCode.BAD_INPUT
     still = args.frame is not None
     try:
         bag = bag_path(args.bag)
@@ -229,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         problem = _out_problem(out, still)
         if problem:
             print(f'animate: error: {problem}', file=sys.stderr)
-            return 2
+            return ExitCode.BAD_INPUT
         with reading(bag):
             if still:
                 frames = scene_frames(bag, args.frame - 0.05, args.frame + 0.05)
@@ -238,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
                 frames = scene_frames(bag, args.start, args.end, every=args.speed / args.fps)
     except (OSError, ValueError) as exc:
         print(f'animate: error: {exc}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     make_folder(out)
     centre, half = extent(frames)
     fig = plt.figure(figsize=(8, 6.5))
@@ -250,14 +250,14 @@ def main(argv: list[str] | None = None) -> int:
             with atomic_path(out) as tmp:
                 fig.savefig(tmp, dpi=args.dpi)
             print(f'animate: {out} (t = {frames[0][0]:.2f} s)')
-            return 0
+            return ExitCode.OK
         _write_animation(fig, ax, frames, out, args, centre, half, title)
     except OSError as exc:
         if not disk_fault(exc):
             raise
         print(f'animate: error: {fault_message(out, exc)}: no file written', file=sys.stderr)
         return ExitCode.WRITE_FAILED
-    return 0
+    return ExitCode.OK
 
 
 if __name__ == '__main__':

@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     src = pathlib.Path(args.run)
     if not src.exists():
         print(f'plot: error: {src} does not exist', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     try:
         if src.is_dir() or src.suffix != '.npz':
             from swarmlift_bags.bag import bag_path
@@ -162,13 +162,13 @@ def main(argv: list[str] | None = None) -> int:
                 traj, info = load_bag(src)
     except (OSError, ValueError) as exc:
         print(f'plot: error: {exc}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     out = pathlib.Path(args.out_dir) if args.out_dir else src.with_name(src.stem + '_plots')
     from swarmlift.files import folder_problem
     problem = folder_problem(out)
     if problem:
         print(f'plot: error: --out-dir: {problem}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     try:
         written = write_figures(traj, out, info['goal'], info['azimuth'], info['elevation'],
                                 info['obstacles'], info['title'])
@@ -179,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         return ExitCode.WRITE_FAILED
     for path in written:
         print(path)
-    return 0
+    return ExitCode.OK
 
 
 if __name__ == '__main__':

@@ -86,7 +86,8 @@ def test_the_nodes_end_their_processes_without_deleting_their_participants(tmp_p
     # sim (as the launcher and as scripts/sim_node start it) and the recorder end without it
     code, out = _ended_by_sigint(['agent_node.agent_ros', '--ros-args', '-r',
                                   '__ns:=/agent_1'], 'agent 1 up in /agent_1')
-    assert code == 0 and 'interpreter teardown' not in out, out
+    # interrupted, as the sim is (the agent said 0 where the sim said 130)
+    assert code == 130 and 'interpreter teardown' not in out, out
     run_dir = tmp_path / 'run'
     code, out = _ended_by_sigint(['swarmlift_bringup.by_hand', 'sim', 'nominal', '--duration',
                                   '1', '--run-dir', str(run_dir)], 'waiting for agents')

@@ -142,8 +142,9 @@ def test_a_mission_of_nodes_started_by_hand_flies_the_in_process_run(terminals, 
     down = t.run('rosnet', 'down')
     assert down.returncode == 0, down.stdout + down.stderr
     assert 'rosnet: down' in down.stdout
-    for name, p in t.started.items():
-        assert p.wait(timeout=5) == 0, (name, t.log(name))
+    for name, p in t.started.items():   # the agents, still waiting for states, interrupted
+        assert p.wait(timeout=5) == (130 if name.startswith('agent_') else 0), \
+            (name, t.log(name))
     assert not net.alive() and not net.members()
     assert not (tmp_path / 'rosnet/rosnet.json').exists()
     assert list((tmp_path / 'rosnet').iterdir()) == []   # holder.log too: nothing left
@@ -167,12 +168,12 @@ def test_ctrl_c_on_an_agent_and_an_own_node_in_its_place(terminals, tmp_path):
     t.wait_for(lambda: 'flying' in t.log('sim'), 120, 'the sim flying')
     time.sleep(2.0)
     # Ctrl-C on agent 3's terminal: it ends cleanly, the sim declares it lost
-    assert t.ctrl_c('agent_3') == 0, t.log('agent_3')
+    assert t.ctrl_c('agent_3') == 130, t.log('agent_3')
     t.wait_for(lambda: lost in agent_events(run_dir), 10, 'agent 3 lost')
     # the same script again: agent 3 answers again
     t.start('agent_3', 'agent_node', '3', '--scenario', str(TRIO))
     t.wait_for(lambda: back in agent_events(run_dir), 30, 'agent 3 recovered')
-    assert t.ctrl_c('agent_3') == 0
+    assert t.ctrl_c('agent_3') == 130
     t.wait_for(lambda: agent_events(run_dir).count(lost) == 2, 10, 'agent 3 lost again')
     # a node of one's own takes its place (the lock went with the loss) ...
     # its hover force is the law's gravity share of a swarm of three (the example's is seven's)

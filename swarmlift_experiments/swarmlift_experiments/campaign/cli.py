@@ -10,6 +10,7 @@ import argparse
 import pathlib
 import sys
 
+from swarmlift.exitcodes import ExitCode
 from swarmlift_experiments.campaign.runner import run_campaign
 from swarmlift_experiments.campaign.spec import SpecError, load_spec
 from swarmlift_ros.share import share_path
@@ -49,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     if problems:
         for p in problems:
             print(f'campaign: error: {p}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     from swarmlift_sandbox import isolation
     isolation.ensure_isolated(shared=False)  # the cluster talks on loopback only
     out = pathlib.Path(args.out or f'campaigns/{spec.name}')

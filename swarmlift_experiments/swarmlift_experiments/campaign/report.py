@@ -234,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
     for d in [args.dir] + ([args.compare] if args.compare else []):
         if not (pathlib.Path(d) / 'results.parquet').is_file():
             print(f'campaign-report: error: no results.parquet in {d}', file=sys.stderr)
-            return 2
+            return ExitCode.BAD_INPUT
     if args.compare:
         diffs = compare(pathlib.Path(args.dir), pathlib.Path(args.compare))
         for line in diffs[:50]:
@@ -242,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
         n = len(load_rows(pathlib.Path(args.dir)))
         print(f'{len(diffs)} differences' + (' (first 50 shown)' if len(diffs) > 50 else '')
               if diffs else f'identical: {n} cases, every field but the volatile ones')
-        return 1 if diffs else 0
+        return ExitCode.FAILED if diffs else ExitCode.OK
     try:
         report(pathlib.Path(args.dir))
     except OSError as exc:
@@ -250,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f'campaign-report: error: {fault_message(args.dir, exc)}', file=sys.stderr)
         return ExitCode.WRITE_FAILED
-    return 0
+    return ExitCode.OK
 
 
 if __name__ == '__main__':

@@ -78,12 +78,12 @@ def _prepare(spec: Spec, out: pathlib.Path, args, journal: Journal) -> int | Non
     if not args.resume and journal.path.exists():
         print(f'campaign: error: {out} has results already: --resume to go on, or another '
               '--out', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     if args.resume and (out / 'spec.yaml').exists() and \
             yaml.safe_load((out / 'spec.yaml').read_text()) != spec.raw:
         print(f'campaign: error: {out} holds the results of another spec; cannot resume',
               file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     for name, text in (('spec.yaml', yaml.safe_dump(spec.raw, sort_keys=False)),
                        ('version.json', json_text(software_version(), indent=1))):
         try:
@@ -208,4 +208,4 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
         return ExitCode.WRITE_FAILED
     if args.verify_distributed:
         return verify_distributed(spec, out, rows, args.verify_distributed)
-    return 0
+    return ExitCode.OK

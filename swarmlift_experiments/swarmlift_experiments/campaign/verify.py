@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import yaml
 
+from swarmlift.exitcodes import ExitCode
 from swarmlift.scenario import build
 from swarmlift_experiments.campaign.journal import same_value
 from swarmlift_experiments.campaign.spec import Spec, case_scenario
@@ -78,7 +79,7 @@ def verify_distributed(spec: Spec, out: pathlib.Path, rows: list[dict], k: int) 
               (f' (losses where the sim declared them: {shifts})' if shifts else ''),
               flush=True)
     print(f'verify: {len(picked) - bad} of {len(picked)} cases equal through the ROS system')
-    return 0 if not bad else 1
+    return ExitCode.OK if not bad else ExitCode.FAILED
 
 
 def paired(scheduled: list[dict], declared: list[dict]) -> tuple[list, list[dict]]:

@@ -11,6 +11,7 @@ import tempfile
 import threading
 import time
 
+from swarmlift.exitcodes import ExitCode
 from swarmlift.files import json_text, write_atomic
 from swarmlift.scenario import ScenarioError
 from swarmlift_experiments.chaos.check import invariants
@@ -40,20 +41,20 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.max_speed is not None and not args.max_speed > 0:
         print('chaos: error: --max-speed must be > 0', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     if args.runs < 1 or not args.duration >= 10 or args.jobs < 1:
         print('chaos: error: --runs and --jobs must be >= 1 and --duration >= 10 s',
               file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     if args.seeds and len(set(args.seeds)) != len(args.seeds):
         print('chaos: error: --seeds names a seed twice (each run has a folder by its seed)',
               file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     try:   # the faults are drawn for the scenario's swarm
         n = load_scenario(args.scenario).physics.n
     except ScenarioError as exc:
         print(f'chaos: error: {exc}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     # each run nests a namespace of its own inside this one
     isolation.ensure_isolated(shared=False)
     become_subreaper()
@@ -71,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
                             'done': run.done, 'violations': run.violations,
                             'stalls': run.stalls})
     _summarize(out, args, results, time.monotonic() - t0)
-    return 1 if any(r['violations'] for r in results) else 0
+    return ExitCode.FAILED if any(r['violations'] for r in results) else ExitCode.OK
 
 
 def _summarize(out: pathlib.Path, args: argparse.Namespace, results: list[dict],
