@@ -15,7 +15,47 @@ from swarmlift_bringup.processes import DISCOVERY_SERVER, RECORDER, RECORDER_STO
 
 
 class EndingMixin:
-    """The supervisor's end: every process stopped, every bag checked, the report printed."""
+    """The supervisor's end: what ends a run, the processes stopped, the bags checked, a report."""
+
+    def _ending(self) -> ExitCode | None:
+        """Return the exit code if a write failed, the sim ended or an agent crashed."""
+        self.fault = self.fault or self._child_fault() or self._space_fault()
+        if self.fault:
+            self.say(f'{self.fault}: stopping every process at t = {self.sim_time:.2f} s')
+            return ExitCode.WRITE_FAILED
+        sim = self.procs.children['sim']
+        if not sim.alive():
+            return ExitCode.OK if sim.popen.returncode == 0 else ExitCode.SIM_DIED
+        crashed = self._crashed_agent()
+        if crashed:
+            child = self.procs.children[crashed]
+            rc = child.popen.returncode
+            how = describe_exit(rc) + (' from outside (not the scenario, not scripts/'
+                                       'kill_agent: the OOM killer?)' if rc < 0 else '')
+            self.say(f'{crashed} (pid {child.pid}) ended: {how}, at about t = '
+                     f'{self.sim_time:.2f} s; see {self.run_folder.log(crashed)}: stopping '
+                     'every process')
+            self.failed = {'name': crashed, 'pid': child.pid, 'how': describe_exit(rc),
+                           'returncode': rc, 'outside': rc < 0, 'sim_time': self.sim_time}
+            return ExitCode.PROCESS_FAILED
+        return None
+
+    def _crashed_agent(self) -> str | None:
+        """Return the agent that failed: ended with an error, or killed from outside; or None.
+
+        A kill the scenario schedules, or that scripts/kill_agent (or the chaos driver) notes
+        in the run folder first, is a loss the mission flies on with; any other signal that
+        ends an agent (the OOM killer, another user's kill) is a failure of the run.
+        """
+        noted = None
+        for name, c in self.procs.children.items():
+            if not name.startswith('agent_') or c.alive() or name in self.killed_by_us:
+                continue
+            if c.popen.returncode != 0:
+                noted = self.run_folder.noted_kills() if noted is None else noted
+                if (name, c.pid) not in noted:
+                    return name
+        return None
 
     def _stop_all(self) -> None:
         # the recorder last, so that it takes everything the others sent

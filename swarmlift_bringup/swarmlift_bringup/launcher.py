@@ -20,8 +20,9 @@ messages of the topics the sim sends every period (a recorder stalled past ``--r
 or was killed): what is missing is said, in status.json too; 130 interrupted (Ctrl-C or
 SIGTERM).
 
-The modules: ``processes`` (names, command lines, exits), ``monitor`` (what the sim says),
-``supervisor`` (the mission, start to end); this one is the command line.
+The modules: ``config`` (the mission's typed configuration, which the flags build),
+``processes`` (names, command lines, exits), ``monitor`` (what the sim says), ``supervisor``
+(the mission, start to end) with ``runfiles`` and ``ending``; this one is the command line.
 """
 
 from __future__ import annotations
@@ -35,8 +36,9 @@ from swarmlift import files
 from swarmlift.exitcodes import ExitCode
 from swarmlift.scenario import Scenario, ScenarioError
 from swarmlift.scenario_checks import check_duration, check_positive
+from swarmlift_bringup.config import MissionConfig
 from swarmlift_bringup.node_params import rate_problems, speed_problem
-from swarmlift_bringup.supervisor import Launcher
+from swarmlift_bringup.supervisor import Supervisor
 from swarmlift_ros.process import stop_on_signals
 from swarmlift_ros.scenarios import load_scenario
 from swarmlift_sandbox import auth, hosts, isolation, rosnet
@@ -259,7 +261,7 @@ def main(argv: list[str] | None = None) -> int:
     if warning:
         print(f'run_mission: warning: {warning}', file=sys.stderr)
     stop_on_signals()
-    return Launcher(sc, args).run()
+    return Supervisor(sc, MissionConfig.from_args(args)).run()
 
 
 def isolate(own_namespace: bool) -> None:

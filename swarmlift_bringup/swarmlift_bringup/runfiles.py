@@ -40,23 +40,24 @@ class RunFilesMixin:
     def _write_files(self) -> None:
         sc, run = self.sc, self.run_folder
         run.create()
-        mode = (Mode.REALTIME if self.args.realtime else Mode.LOCKSTEP).value
+        mode = (Mode.REALTIME if self.cfg.realtime else Mode.LOCKSTEP).value
         # the scenario as merged and validated: what the sim runs and the bag keeps
         run.scenario.write_text(yaml.safe_dump(sc.raw, sort_keys=False))
         key = self._key_file()
         run.sim_params.write_text(yaml.safe_dump(sim_params(
-            sc, run.scenario, run.path, mode, self.duration, self.args.clock_rate,
-            self.args.payload_rate, self.args.record, auth_key_file=key,
-            tick_path=self.args.tick_path, max_speed=self.args.max_speed or 0.0,
-            marker_rate=self.args.marker_rate, scheduling=self.args.scheduling,
-            recorder_wait=self.args.recorder_wait,
+            sc, run.scenario, run.path, mode, self.duration, self.cfg.clock_rate,
+            self.cfg.payload_rate, self.cfg.record, auth_key_file=key,
+            tick_path=self.cfg.tick_path, max_speed=self.cfg.max_speed or 0.0,
+            marker_rate=self.cfg.marker_rate, scheduling=self.cfg.scheduling,
+            recorder_wait=self.cfg.recorder_wait,
             # what the launcher does at a sim time needs it to hear the clock from tick 0
             wait_for_launcher=bool(self.schedule or self.link_events))))
-        readers = 2 if self.args.record else 1  # the sim (and the recorder) read every cmd
+        readers = 2 if self.cfg.record else 1  # the sim (and the recorder) read every cmd
         for k in range(1, self.n + 1):
             run.agent_params(k).write_text(yaml.safe_dump(agent_params(
-                sc, k, readers, key, self.args.tick_path, self.args.scheduling)))
-        run.write_env({k: os.environ[k] for k in isolation.ROS_KEYS if k in os.environ} |
+                sc, k, readers, key, self.cfg.tick_path, self.cfg.scheduling)))
+        env = {**os.environ, **self.host_env}   # the sim host's: what a joiner runs with
+        run.write_env({k: env[k] for k in isolation.ROS_KEYS if k in env} |
                       {'launcher_pid': os.getpid(), 'swarm_size': self.n,
                        'hosts': self.hosts is not None,
                        'namespaces': isolation.namespaces()})
@@ -67,10 +68,10 @@ class RunFilesMixin:
 
         The operator's is --auth-key; a new secret is written with mode 600; '' with --no-auth.
         """
-        if not self.args.auth:
+        if not self.cfg.auth:
             return ''
-        if self.args.auth_key:
-            return str(pathlib.Path(self.args.auth_key).resolve())
+        if self.cfg.auth_key:
+            return str(pathlib.Path(self.cfg.auth_key).resolve())
         return str(auth.write_secret(self.run_folder.path / 'auth.key'))
 
     def _write_pids(self) -> None:

@@ -6,7 +6,6 @@ faults, stop everything, and report.
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import signal
@@ -16,6 +15,7 @@ import time
 from swarmlift.exitcodes import ExitCode
 from swarmlift.failures import FailureEvent, FailureKind, FailureSchedule
 from swarmlift.scenario import Scenario
+from swarmlift_bringup.config import MissionConfig
 from swarmlift_bringup.ending import EndingMixin
 from swarmlift_bringup.monitor import Monitor
 from swarmlift_bringup.processes import (
@@ -24,7 +24,6 @@ from swarmlift_bringup.processes import (
     RECORDER_DEADLINE,
     VIEWER,
     agent_argv,
-    describe_exit,
     recorder_argv,
     sim_argv,
 )
@@ -53,28 +52,30 @@ LAUNCHER_EXIT_DEADLINE = 60.0
 STALL_DUMP = 30.0
 
 
-class Launcher(RunFilesMixin, EndingMixin):
+class Supervisor(RunFilesMixin, EndingMixin):
     """One mission's supervisor: its processes, schedule, requests, faults and end."""
 
-    def __init__(self, sc: Scenario, args: argparse.Namespace) -> None:
+    def __init__(self, sc: Scenario, cfg: MissionConfig) -> None:
         self.sc = sc
-        self.args = args
+        self.cfg = cfg
         self.n = sc.physics.n
         self.procs = ChildProcesses()
-        self.run_folder = RunFolder(args.run_dir) if args.run_dir else RunFolder.new(sc.name)
+        self.run_folder = RunFolder(cfg.run_dir) if cfg.run_dir else RunFolder.new(sc.name)
         self.made_folder = not self.run_folder.path.exists()
-        self.duration = sc.duration if args.duration is None else args.duration
-        extra = [FailureEvent(t, k, FailureKind.LOSE) for k, t in args.kill_agent] + \
-            [FailureEvent(t, k, FailureKind.RESTART) for k, t in args.restart_agent]
+        self.duration = sc.duration if cfg.duration is None else cfg.duration
+        extra = [FailureEvent(t, k, FailureKind.LOSE) for k, t in cfg.kill_agent] + \
+            [FailureEvent(t, k, FailureKind.RESTART) for k, t in cfg.restart_agent]
         self.schedule = FailureSchedule(sc.failures, extra)
         self.killed_by_us: set[str] = set()
         self.hosts: hosts.Hosts | None = None
         # (sim s, agent, up): link cuts and restores of the hosts layout, in time order
-        self.link_events = sorted([(t, k, False) for k, t in args.cut_link] +
-                                  [(t, k, True) for k, t in args.restore_link])
+        self.link_events = sorted([(t, k, False) for k, t in cfg.cut_link] +
+                                  [(t, k, True) for k, t in cfg.restore_link])
         self.recorder_starts = 0
         self.sim_time = 0.0  # as the monitor last heard it
         self.fault: str | None = None   # the first file the disk refused (ExitCode.WRITE_FAILED)
+        # --hosts: the ROS environment of the sim's host (every agent's host has its own)
+        self.host_env: dict[str, str] = {}
         self.failed: dict | None = None  # the process whose end failed the run (status.json)
 
     @property
@@ -84,7 +85,7 @@ class Launcher(RunFilesMixin, EndingMixin):
 
     def say(self, text: str) -> None:
         """Print a line of the launcher's (unless --quiet)."""
-        if not self.args.quiet:
+        if not self.cfg.quiet:
             print(f'[run_mission] {text}', flush=True)
 
 
@@ -106,14 +107,13 @@ class Launcher(RunFilesMixin, EndingMixin):
     def start_agent(self, k: int) -> int:
         """Start agent k's process; return its PID."""
         # a restarted agent waits for the recorder's match only while one runs
-        readers = None if self.alive(RECORDER) or not self.args.record else 1
+        readers = None if self.alive(RECORDER) or not self.cfg.record else 1
         argv = agent_argv(self.run_folder, k, readers)
         if self.hosts is None:
             return self._start(f'agent_{k}', argv)
         host = self.hosts.agents[k]   # on its own host, with that host's ROS setting
         return self._start(f'agent_{k}', host.prefix() + argv,
-                           env=hosts.host_env(host.addr, int(os.environ['ROS_DOMAIN_ID']),
-                                              self.args.discovery))
+                           env=hosts.host_env(host.addr, self.cfg.domain_id, self.cfg.discovery))
 
     def dump_stacks(self) -> None:
         """Have every node of ours write its threads' stacks to its log."""
@@ -134,9 +134,9 @@ class Launcher(RunFilesMixin, EndingMixin):
         """Start a recorder (a successor writes run.<i>.mcap); return its PID."""
         index = self.recorder_starts
         self.recorder_starts += 1
-        return self._start(RECORDER, recorder_argv(self.run_folder, self.sc, self.args.compress,
+        return self._start(RECORDER, recorder_argv(self.run_folder, self.sc, self.cfg.compress,
                                                    index, os.environ.get(viewer.SOCKET_ENV, ''),
-                                                   self.args.scheduling),
+                                                   self.cfg.scheduling),
                            deadline=RECORDER_DEADLINE)
 
     def kill_agent(self, k: int, sim_time: float) -> None:
@@ -151,24 +151,27 @@ class Launcher(RunFilesMixin, EndingMixin):
     # --- the run -------------------------------------------------------------------------------
     def run(self) -> int:
         """Fly the mission from start to report; return the exit code."""
-        if self.args.hosts:
+        if self.cfg.hosts:
             # the launcher's namespace becomes the sim's host, with the switch
             self.hosts = hosts.Hosts(self.n)
-            os.environ.update(hosts.host_env(
-                hosts.address(hosts.SIM_HOST), int(os.environ['ROS_DOMAIN_ID']),
-                self.args.discovery, [h.addr for h in self.hosts.agents.values()]))
+            self.host_env = hosts.host_env(
+                hosts.address(hosts.SIM_HOST), self.cfg.domain_id, self.cfg.discovery,
+                [h.addr for h in self.hosts.agents.values()])
+            # this process is on that host too (its namespace holds the switch): its own
+            # isolation check and its monitor's participant read the host's environment
+            os.environ.update(self.host_env)
         if not self._guarded(self.run_dir, self._write_files):
             self._unmake_folder()
             self.say(f'{self.fault}: nothing started')
             return int(ExitCode.WRITE_FAILED)
-        if self.args.discovery == 'server':   # first: every participant is its client
+        if self.cfg.discovery == 'server':   # first: every participant is its client
             argv, env = hosts.discovery_server_argv()
             self._start(DISCOVERY_SERVER, argv, env=env)
         self.say(f'scenario {self.sc.name}: n = {self.n}, {self.duration:g} s, run folder '
                  f'{self.run_dir}')
-        if self.args.record:
+        if self.cfg.record:
             self.start_recorder()
-        if self.args.foxglove is not None and not self.args.record:
+        if self.cfg.foxglove is not None and not self.cfg.record:
             # the recorder forwards what it records to the live view; without one, a relay
             self._start(VIEWER, viewer.relay_argv(os.environ[viewer.SOCKET_ENV]))
         # the sim first: its start-up (imports, the physics, its writers) is the longest, and
@@ -214,7 +217,7 @@ class Launcher(RunFilesMixin, EndingMixin):
             self._do_what_is_due(monitor)
             self._answer_requests()
             now = time.monotonic()
-            if now - last_print >= self.args.progress_every:
+            if now - last_print >= self.cfg.progress_every:
                 last_print = now
                 self._say_progress(monitor, now - wall0)
             if monitor.sim_time != self.sim_time and now - last_status >= 0.5:
@@ -257,29 +260,6 @@ class Launcher(RunFilesMixin, EndingMixin):
             self._guarded(run.links, run.add_links, {
                 't': monitor.sim_time, 'wall': now, 'links': self.hosts.counters()})
 
-    def _ending(self) -> ExitCode | None:
-        """Return the exit code if a write failed, the sim ended or an agent crashed."""
-        self.fault = self.fault or self._child_fault() or self._space_fault()
-        if self.fault:
-            self.say(f'{self.fault}: stopping every process at t = {self.sim_time:.2f} s')
-            return ExitCode.WRITE_FAILED
-        sim = self.procs.children['sim']
-        if not sim.alive():
-            return ExitCode.OK if sim.popen.returncode == 0 else ExitCode.SIM_DIED
-        crashed = self._crashed_agent()
-        if crashed:
-            child = self.procs.children[crashed]
-            rc = child.popen.returncode
-            how = describe_exit(rc) + (' from outside (not the scenario, not scripts/'
-                                       'kill_agent: the OOM killer?)' if rc < 0 else '')
-            self.say(f'{crashed} (pid {child.pid}) ended: {how}, at about t = '
-                     f'{self.sim_time:.2f} s; see {self.run_folder.log(crashed)}: stopping '
-                     'every process')
-            self.failed = {'name': crashed, 'pid': child.pid, 'how': describe_exit(rc),
-                           'returncode': rc, 'outside': rc < 0, 'sim_time': self.sim_time}
-            return ExitCode.PROCESS_FAILED
-        return None
-
     def _recorder_status(self, monitor: Monitor) -> dict | None:
         """Return the live recorder's pid and the sim s its bag reaches, or None.
 
@@ -317,23 +297,6 @@ class Launcher(RunFilesMixin, EndingMixin):
         self.say(f'the recorder reached the sim (its bag reaches t = {reach:.2f} s)'
                  if reach >= 0 else 'the recorder did not reach the sim')
 
-    def _crashed_agent(self) -> str | None:
-        """Return the agent that failed: ended with an error, or killed from outside; or None.
-
-        A kill the scenario schedules, or that scripts/kill_agent (or the chaos driver) notes
-        in the run folder first, is a loss the mission flies on with; any other signal that
-        ends an agent (the OOM killer, another user's kill) is a failure of the run.
-        """
-        noted = None
-        for name, c in self.procs.children.items():
-            if not name.startswith('agent_') or c.alive() or name in self.killed_by_us:
-                continue
-            if c.popen.returncode != 0:
-                noted = self.run_folder.noted_kills() if noted is None else noted
-                if (name, c.pid) not in noted:
-                    return name
-        return None
-
     def _answer_requests(self) -> None:
         """Answer every start request: a bad one with its reason, never ending the mission.
 
@@ -350,7 +313,7 @@ class Launcher(RunFilesMixin, EndingMixin):
 
     def _start_on_request(self, name: str) -> tuple[bool, str, int | None]:
         if name == RECORDER:
-            if not self.args.record:
+            if not self.cfg.record:
                 return False, 'this mission does not record (--no-record)', None
             if self.alive(RECORDER):
                 return False, f'the recorder is running (pid {self.procs.children[name].pid})', \

@@ -179,7 +179,9 @@ def test_on_network_starts_the_swarm_as_on_real_machines(tmp_path, discovery, sa
                           str(run_dir), discovery], capture_output=True, text=True, timeout=400)
     assert res.returncode == 0, res.stderr[-3000:]
     out = json.loads(res.stdout.splitlines()[-1])
-    assert out == {'sim': 0, 'agents': [0] * 3}, (out, (run_dir / 'sim.log').read_text()[-2000:])
+    # the sim ends its mission (0); the vehicles' agents are ended by their Ctrl-C (130)
+    assert out == {'sim': 0, 'agents': [130] * 3}, (out,
+                                                    (run_dir / 'sim.log').read_text()[-2000:])
     assert says in (run_dir / 'agent_3.log').read_text()
     got = np.load(run_dir / 'sim' / 'trajectory.npz')
     ref = inprocess.run(scenario.load(TRIO), duration=3.0).traj

@@ -175,8 +175,7 @@ def test_an_agent_killed_from_outside_ends_the_run_saying_which_and_how(procs, t
     loss the mission flies on with (tests/system/test_missions.py)."""
     run_dir = tmp_path / 'run'
     child = launch(procs, 'launcher', [str(TRIO), '--duration', '600'], run_dir)
-    wait_for(lambda: len(read_pids(run_dir)) == TRIO_PROCESSES, 60, 'the processes')
-    time.sleep(3.0)
+    wait_for(lambda: sim_time_of(run_dir) >= 1.0, 120, 'the mission flying')
     pid = read_pids(run_dir)['agent_2']
     os.kill(pid, signal.SIGKILL)
     out, _ = child.popen.communicate(timeout=60)
@@ -301,3 +300,21 @@ def test_an_agent_the_scenario_does_not_have_is_refused_by_its_script():
     err = res.stderr.strip()
     assert res.returncode == 2 and 'there is no agent 99' in err and '1..7' in err, err
     assert len(err.splitlines()) == 1
+
+
+def test_the_mission_config_is_the_flags_typed_and_frozen():
+    """The supervisor reads one frozen MissionConfig (it read 16 fields of an untyped
+    argparse.Namespace); Python builds the same one directly."""
+    import dataclasses
+
+    from swarmlift_bringup.config import MissionConfig
+    from swarmlift_bringup.launcher import parse_args
+    cfg = MissionConfig.from_args(parse_args([
+        'nominal', '--duration', '60', '--kill-agent', '3', '20', '--no-record',
+        '--recorder-wait', '5', '--max-speed', '2']))
+    assert cfg == MissionConfig(duration=60.0, kill_agent=((3, 20.0),), record=False,
+                                recorder_wait=5.0, max_speed=2.0, domain_id=cfg.domain_id)
+    assert MissionConfig.from_args(parse_args(['nominal'])) == \
+        MissionConfig(domain_id=cfg.domain_id)   # the command's defaults are the class's
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.duration = 1.0
