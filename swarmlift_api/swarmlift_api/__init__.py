@@ -14,6 +14,6 @@ equals bit for bit; ``read`` gives a recorded mission the same shape. docs/pytho
 table of what each call returns.
 """
 
-from swarmlift_api.run import Run, load, read, simulate
+from swarmlift_api.run import MissionInfo, Run, load, read, simulate
 
-__all__ = ['Run', 'load', 'read', 'simulate']
+__all__ = ['MissionInfo', 'Run', 'load', 'read', 'simulate']

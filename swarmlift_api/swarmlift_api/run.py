@@ -9,10 +9,10 @@ import numpy as np
 
 from swarmlift import inprocess, metrics, trajectory
 from swarmlift.scenario import Scenario, with_changes
-from swarmlift_bags.bag import bag_path, reading
-from swarmlift_bags.summary import load_bag
-from swarmlift_plots.plots import write_figures
 from swarmlift_ros.scenarios import read_scenario_raw, resolve
+
+# Bags (swarmlift_bags) and figures (matplotlib) are imported where they are used: load and
+# simulate need the core alone, with no ROS and no workspace sourced.
 
 
 def load(scenario: str | pathlib.Path, changes: dict | None = None) -> Scenario:
@@ -23,6 +23,24 @@ def load(scenario: str | pathlib.Path, changes: dict | None = None) -> Scenario:
     """
     path = resolve(scenario)
     return with_changes(read_scenario_raw(path), changes or {}, str(path))
+
+
+@dataclass(frozen=True)
+class MissionInfo:
+    """What a run was asked to do, as its figures draw it."""
+
+    goal: np.ndarray          # (3,) m, the payload's goal
+    azimuth: float            # rad, commanded
+    elevation: float          # rad, commanded
+    obstacles: np.ndarray     # (m, 3) m, the obstacle points
+    title: str                # the scenario's name
+
+    @classmethod
+    def of(cls, info: dict) -> 'MissionInfo':
+        """Return the mission info of a swarmlift.trajectory mapping (mission_info, load)."""
+        return cls(np.asarray(info['goal'], dtype=float), float(info['azimuth']),
+                   float(info['elevation']), np.asarray(info['obstacles'], dtype=float),
+                   str(info['title']))
 
 
 @dataclass
@@ -38,7 +56,7 @@ class Run:
     scenario: Scenario
     summary: metrics.Summary
     trajectory: dict
-    mission: dict   # goal, azimuth, elevation, obstacles, title: what the figures draw
+    mission: MissionInfo
 
     @property
     def t(self) -> np.ndarray:
@@ -72,9 +90,10 @@ class Run:
 
     def plot(self, out_dir: str | pathlib.Path) -> list[pathlib.Path]:
         """Write the paper's figures of this run as PNG files into ``out_dir``."""
+        from swarmlift_plots.plots import write_figures
         m = self.mission
-        return write_figures(self.trajectory, out_dir, m['goal'], m['azimuth'], m['elevation'],
-                             m['obstacles'], m['title'])
+        return write_figures(self.trajectory, out_dir, m.goal, m.azimuth, m.elevation,
+                             m.obstacles, m.title)
 
     def save(self, path: str | pathlib.Path) -> pathlib.Path:
         """Write the trajectory as the ``.npz`` that ``scripts/plot`` and ``read`` take."""
@@ -86,24 +105,30 @@ def simulate(scenario: Scenario | str | pathlib.Path, duration: float | None = N
     """Fly a scenario (an object, a shipped name or a file) in-process, without ROS."""
     sc = scenario if isinstance(scenario, Scenario) else load(scenario)
     res = inprocess.run(sc, duration)
-    return Run(sc, res.summary, res.traj, trajectory.mission_info(sc))
+    return Run(sc, res.summary, res.traj, MissionInfo.of(trajectory.mission_info(sc)))
 
 
 def read(path: str | pathlib.Path, scenario: Scenario | str | None = None) -> Run:
     """Read a recorded mission (a bag or its run folder) or a saved ``.npz`` as a Run.
 
-    A bag carries its scenario; a ``.npz`` names it only, so its summary needs ``scenario``
-    when that name is not a shipped scenario's.
+    A bag carries its scenario, so ``scenario`` is refused for one (ValueError); a ``.npz``
+    names it only, so its summary needs ``scenario`` when that name is not a shipped
+    scenario's.
     """
     src = pathlib.Path(path)
     if src.suffix == '.npz':
         traj, info = trajectory.load(src)
         sc = scenario if isinstance(scenario, Scenario) else load(scenario or info['title'])
-        return Run(sc, metrics.summarize_run(sc, traj), traj, info)
+        return Run(sc, metrics.summarize_run(sc, traj), traj, MissionInfo.of(info))
+    if scenario is not None:
+        raise ValueError(f'{src}: a bag carries its own scenario; read it without one (the '
+                         'scenario argument is for a .npz, which only names it)')
+    from swarmlift_bags.bag import bag_path, reading
+    from swarmlift_bags.summary import load_bag
     bag = bag_path(src)
     with reading(bag):
         traj, info = load_bag(bag)
     sc = info['scenario']
     summary = metrics.summarize_run(sc, traj, commands_rejected=info['rejected'],
                                     real_time_factor=info['rtf'])
-    return Run(sc, summary, traj, trajectory.mission_info(sc))
+    return Run(sc, summary, traj, MissionInfo.of(trajectory.mission_info(sc)))

@@ -20,16 +20,14 @@ import sys
 
 import numpy as np
 import yaml
-from mcap_ros2.decoder import DecoderFactory
 
-from payload_msgs.msg import SimEvent
 from swarmlift import metrics, trajectory
 from swarmlift.attitude import quaternion_to_rotation
 from swarmlift.exitcodes import ExitCode
 from swarmlift.scenario import Scenario, build
 from swarmlift_bags import coverage
 from swarmlift_bags.bag import SCENARIO_KEY, bag_path, custom_data, open_reader, reading
-from swarmlift_ros.convert import from_time
+from swarmlift_ros.topics import SimEventKind as SimEvent
 
 AGENT_TOPIC = re.compile(r'^/agent_(\d+)/(state|cmd)$')
 
@@ -60,6 +58,7 @@ def _read_messages(path, sc, every: int) -> _Read:
     n = sc.physics.n
     got = _Read()
     with open(path, 'rb') as f:
+        from mcap_ros2.decoder import DecoderFactory  # decodes by the schemas the bag holds
         reader = open_reader(f, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(
                 topics=['/payload/state', '/sim/events'] +
@@ -69,7 +68,8 @@ def _read_messages(path, sc, every: int) -> _Read:
                 if msg.tick % every == 0:
                     got.payload[msg.tick] = msg
             elif topic == '/sim/events':
-                got.events.append((from_time(msg.header.stamp), msg.kind, msg.agent_id,
+                stamp = msg.header.stamp
+                got.events.append((stamp.sec + stamp.nanosec * 1e-9, msg.kind, msg.agent_id,
                                    msg.detail))
                 if msg.kind == SimEvent.COMMAND_REJECTED:
                     got.rejected += msg.count

@@ -13,7 +13,7 @@ import pathlib
 import re
 import struct
 
-from ament_index_python.packages import get_package_share_directory
+from swarmlift_ros.share import share_path
 
 SEPARATOR = '=' * 80   # between the nested definitions of a ros2msg schema
 PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
@@ -22,7 +22,7 @@ PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'in
 
 def _msg_file(type_name: str) -> pathlib.Path:
     pkg, _, name = _split(type_name)
-    return pathlib.Path(get_package_share_directory(pkg), 'msg', f'{name}.msg')
+    return share_path(pkg, 'msg', f'{name}.msg')
 
 
 def _split(type_name: str) -> tuple[str, str, str]:
@@ -119,7 +119,7 @@ def schema_text(type_name: str) -> str:
 def type_hash(type_name: str) -> str:
     """Return the RIHS01 type hash of a message type, as rosbag2 records it."""
     pkg, sub, name = _split(type_name)
-    path = pathlib.Path(get_package_share_directory(pkg), sub, f'{name}.json')
+    path = share_path(pkg, sub, f'{name}.json')
     data = json.loads(path.read_text())
     full = f'{pkg}/{sub}/{name}'
     for entry in data['type_hashes']:

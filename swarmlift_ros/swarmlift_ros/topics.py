@@ -15,3 +15,15 @@ OBSERVERS = {
 }
 
 LAUNCHER_NODE = 'run_mission_monitor'   # the launcher's node, which the sim may wait for
+
+
+class SimEventKind:
+    """The kinds of payload_msgs/SimEvent, for readers of a bag that has no ROS to import.
+
+    The message's own constants are these (tests/ros/test_wire.py checks it).
+    """
+
+    AGENT_LOST = 1
+    AGENT_RECOVERED = 2
+    COMMAND_REJECTED = 3
+    MISSION_COMPLETE = 4

@@ -240,3 +240,12 @@ def test_a_state_no_link_carries_is_never_made(codec, monkeypatch):
     assert part == [full[0], None, full[2], None]
     if codec is wire.FastCodec:
         assert encoded == [1, 3]   # agent ids: agents 2 and 4 were never encoded
+
+
+def test_the_event_kinds_a_bag_reader_knows_are_the_messages_own():
+    """swarmlift_bags.summary reads bags without importing payload_msgs: its kinds must be
+    SimEvent's constants."""
+    from payload_msgs.msg import SimEvent
+    from swarmlift_ros.topics import SimEventKind
+    for name in ('AGENT_LOST', 'AGENT_RECOVERED', 'COMMAND_REJECTED', 'MISSION_COMPLETE'):
+        assert getattr(SimEventKind, name) == getattr(SimEvent, name), name

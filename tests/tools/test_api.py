@@ -51,6 +51,62 @@ def test_read_gives_a_bag_the_shape_of_a_simulated_run(short_bag):
     assert run.scenario.name == 'nominal' and run.agent_positions.shape[1:] == (7, 3)
     ref = sl.simulate('nominal', duration=4.0)
     np.testing.assert_allclose(run.payload_position, ref.payload_position, atol=1e-9)
+    assert run.mission.title == ref.mission.title == 'nominal'
+    np.testing.assert_array_equal(run.mission.goal, ref.mission.goal)
+    with pytest.raises(ValueError, match='carries its own scenario'):
+        sl.read(short_bag, 'nominal')   # a scenario given for a bag was ignored
+
+
+# what a venv of one's own holds of ROS and figures: nothing (a Python-only researcher's)
+_NO_ROS = """
+import sys, importlib.abc
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name.split('.')[0] in ('rclpy', 'payload_msgs', 'ament_index_python', 'matplotlib',
+                                  'rosidl_runtime_py', 'mcap_ros2'):
+            raise ImportError(f'{name}: not in this venv')
+sys.meta_path.insert(0, Block())
+import swarmlift_api as sl
+run = sl.simulate(sl.load('case1_obstacle', {'mission.azimuth_deg': -45.0}), duration=0.5)
+print('error', run.summary.final_position_error, run.mission.title, len(run.t))
+"""
+
+
+@pytest.mark.slow
+def test_the_core_and_the_api_install_into_a_venv_of_their_own(tmp_path):
+    """docs/python-api.md's install: the core and the API pip-installed into a new venv, then
+    load and simulate with no ROS importable and nothing sourced (they needed a built, sourced
+    workspace: the API imported matplotlib and payload_msgs at import). The suite has no
+    network: the new venv takes numpy, scipy, numba and PyYAML from the project's venv (a .pth
+    file; ROS is blocked from it), and this venv's pip builds the three packages."""
+    import os
+    import pathlib
+    venv = tmp_path / 'venv'
+    subprocess.run([_base_python(), '-m', 'venv', '--without-pip', str(venv)], check=True,
+                   timeout=120)
+    pip = subprocess.run([sys.executable, '-m', 'pip', 'install', '-q', '--no-deps',
+                          '--no-build-isolation', '--no-index', '--prefix', str(venv),
+                          str(ROOT / 'swarmlift'), str(ROOT / 'swarmlift_ros'),
+                          str(ROOT / 'swarmlift_api')], capture_output=True, text=True,
+                         timeout=600, cwd=tmp_path)
+    assert pip.returncode == 0, pip.stdout[-2000:] + pip.stderr[-2000:]
+    site = next(venv.glob('lib/python3*/site-packages'))
+    ours = next(pathlib.Path(sys.prefix).glob('lib/python3*/site-packages'))
+    (site / 'third_party.pth').write_text(f'{ours}\n')
+    env = {'PATH': '/usr/bin:/bin', 'HOME': os.environ['HOME']}   # nothing of ROS
+    res = subprocess.run([str(venv / 'bin' / 'python'), '-c', _NO_ROS], capture_output=True,
+                         text=True, timeout=300, env=env, cwd=tmp_path)
+    assert res.returncode == 0 and 'case1_obstacle 6' in res.stdout, res.stdout + res.stderr
+    assert (venv / 'share' / 'swarmlift' / 'scenarios' / 'nominal.yaml').is_file()
+
+
+def _base_python() -> str:
+    """Return the interpreter the project's venv was made from (no ROS wheels in it)."""
+    import pathlib
+    cfg = (pathlib.Path(sys.prefix) / 'pyvenv.cfg').read_text()
+    home = next(ln.split('=', 1)[1].strip() for ln in cfg.splitlines()
+                if ln.startswith('home'))
+    return str(pathlib.Path(home) / f'python{sys.version_info.major}.{sys.version_info.minor}')
 
 
 def test_the_example_runs(tmp_path):

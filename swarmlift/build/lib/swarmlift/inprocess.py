@@ -1,0 +1,87 @@
+"""Run the in-process reference run: the physics core and n controllers in one loop.
+
+The n controller objects are stepped in one Python loop, no ROS. A lock-step distributed run must
+reproduce it to round-off.
+
+``scripts/simulate`` (swarmlift_bringup.simulate) runs it from the command line.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmlift import metrics
+from swarmlift.controller import AgentController
+from swarmlift.failures import FailureKind, FailureSchedule
+from swarmlift.scenario import Scenario
+from swarmlift.scenario_checks import check_duration
+from swarmlift.trajectory import TrajectoryLog, first_live
+from swarmlift.world import World
+
+
+@dataclass
+class RunResult:
+    """The trajectory, summary and wall time of one in-process run."""
+
+    traj: dict
+    summary: metrics.Summary
+    wall_time: float
+
+
+def make_controllers(sc: Scenario) -> list[AgentController]:
+    """Return one fresh controller per agent of the scenario."""
+    return [AgentController(sc.control, sc.mission, sc.control_period)
+            for _ in range(sc.physics.n)]
+
+
+def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult:
+    """Run the scenario; ``progress(t, world)`` is called once per sim second, and at the end."""
+    problem = check_duration(duration)
+    if problem:
+        raise ValueError(problem)
+    world = World(sc)
+    ctrls = make_controllers(sc)
+    n = sc.physics.n
+    ticks = sc.ticks if duration is None else sc.ticks_in(duration)
+    every = sc.every(sc.output_rate)
+    per_second = sc.every(1.0)
+    log = TrajectoryLog()
+    failures = FailureSchedule(sc.failures)
+    u = np.zeros((n, 3))
+    nowhere = np.full(3, np.nan)
+    wall0 = time.perf_counter()
+    while True:  # ticks 0..ticks: the last one only to record the agents' p there
+        t = world.t
+        for ev in failures.due(t):  # scheduled loss of control (and restarts)
+            k = ev.agent - 1
+            if ev.kind is FailureKind.LOSE:
+                world.lose(k)
+            else:
+                world.recover(k)
+                ctrls[k] = AgentController(sc.control, sc.mission, sc.control_period)
+        out, got = world.outgoing()
+        seen, stamp = out.seen, out.tick * sc.control_period
+        for k in range(n):
+            if world.lost[k]:
+                u[k] = 0.0
+                continue
+            if got is not None and not got[k]:   # no state: no law, the last command held
+                continue
+            u[k] = ctrls[k].update(stamp, out.r[k], out.v[k], out.r[seen.neighbours[k]],
+                                   sc.obstacles[seen.obstacles[k]])
+        if world.tick % every == 0:  # the world and the agents' p of the same tick
+            log.add(world, first_live(world.lost, [c.centre for c in ctrls], nowhere))
+        if world.tick == ticks:
+            break
+        world.step(u, None if got is None else got & ~world.lost)
+        if progress is not None and (world.tick % per_second == 0 or world.tick == ticks):
+            progress(world.t, world)
+    wall = time.perf_counter() - wall0
+    traj = log.arrays()
+    sim_time = ticks * sc.control_period
+    rtf = sim_time / wall if wall > 0 else math.nan
+    return RunResult(traj, metrics.summarize_run(sc, traj, 0, rtf), wall)

@@ -1,0 +1,150 @@
+"""Summarize a mission from its trajectory alone.
+
+The run summary of a mission, computed from a trajectory (swarmlift.trajectory) alone: the
+same function serves the in-process runner, the sim node and a bag. Never imports rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from swarmlift.attitude import angles, normal_of
+
+
+@dataclass
+class Summary:
+    """The numbers a run is judged by."""
+
+    final_position_error: float      # m
+    final_azimuth_deg: float
+    final_elevation_deg: float
+    final_tilt_error_deg: float      # angle between body z and the desired normal
+    max_angular_rate: float          # rad/s
+    settle_time_position: float      # s, within 0.5 m for good (NaN: never)
+    settle_time_attitude: float      # s, within 2 deg for good (NaN: never)
+    min_obstacle_to_payload: float   # m (NaN: no obstacle)
+    min_obstacle_to_agents: float
+    min_obstacle_to_cables: float
+    min_agent_separation: float      # m
+    agents_lost: int
+    commands_rejected: int
+    real_time_factor: float          # sim seconds per wall second (NaN: not measured)
+    duration: float                  # s of sim time covered
+
+    def lines(self) -> list[str]:
+        """Return the summary as the lines the commands print."""
+        f = self
+        return [
+            f'final payload position error   {f.final_position_error:8.3f} m',
+            f'final azimuth / elevation      {f.final_azimuth_deg:8.2f} / '
+            f'{f.final_elevation_deg:.2f} deg',
+            f'final tilt error               {f.final_tilt_error_deg:8.2f} deg',
+            f'max payload angular rate       {f.max_angular_rate:8.3f} rad/s',
+            f'settle time 0.5 m / 2 deg      {f.settle_time_position:8.1f} / '
+            f'{f.settle_time_attitude:.1f} s',
+            f'min obstacle distance payload  {f.min_obstacle_to_payload:8.2f} m',
+            f'min obstacle distance agents   {f.min_obstacle_to_agents:8.2f} m',
+            f'min obstacle distance cables   {f.min_obstacle_to_cables:8.2f} m',
+            f'min agent separation           {f.min_agent_separation:8.2f} m',
+            f'agents lost                    {f.agents_lost:8d}',
+            f'commands rejected              {f.commands_rejected:8d}',
+            f'real-time factor               {f.real_time_factor:8.1f}',
+            f'sim time                       {f.duration:8.1f} s',
+        ]
+
+    def as_dict(self) -> dict:
+        """Return the summary as a mapping of field to value."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> 'Summary':
+        """Return the summary of a mapping ``as_dict`` made, read back from JSON (null: NaN)."""
+        return cls(**{k: math.nan if v is None else v for k, v in data.items()})
+
+
+def cylinder_distance(points: np.ndarray, r_P: np.ndarray, R: np.ndarray, radius: float,
+                      length: float) -> np.ndarray:
+    """Return the distance (m) of world points to the solid payload cylinder.
+
+    Points are (..., 3); the cylinder lies along body z, centred at the CoM; 0 inside. r_P (3,), R
+    (3, 3).
+    """
+    q = (points - r_P) @ R
+    dr = np.maximum(np.hypot(q[..., 0], q[..., 1]) - radius, 0.0)
+    dh = np.maximum(np.abs(q[..., 2]) - length / 2, 0.0)
+    return np.hypot(dr, dh)
+
+
+def segment_distance(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of point o (3,) to segments a-b (..., 3)."""
+    ab = b - a
+    denom = np.maximum(np.sum(ab * ab, axis=-1), 1e-18)
+    s = np.clip(np.sum((o - a) * ab, axis=-1) / denom, 0.0, 1.0)
+    closest = a + s[..., None] * ab
+    return np.linalg.norm(o - closest, axis=-1)
+
+
+def _settle_time(t: np.ndarray, err: np.ndarray, tol: float) -> float:
+    bad = np.flatnonzero(err > tol)
+    if bad.size == 0:
+        return float(t[0])
+    if bad[-1] == len(t) - 1:
+        return math.nan
+    return float(t[bad[-1] + 1])
+
+
+def summarize_run(sc, traj: dict, commands_rejected: int = 0,
+                  real_time_factor: float = math.nan) -> Summary:
+    """Return the summary of a run of scenario ``sc``.
+
+    ``sc`` is a swarmlift.scenario.Scenario: the one call of the in-process runner, the sim node
+    and a bag's summary.
+    """
+    return summarize(traj, sc.mission.goal, sc.mission.azimuth, sc.mission.elevation,
+                     sc.obstacles, sc.payload_radius, sc.payload_length,
+                     commands_rejected=commands_rejected, real_time_factor=real_time_factor)
+
+
+def summarize(traj: dict, goal: np.ndarray, azimuth: float, elevation: float,
+              obstacles: np.ndarray, payload_radius: float, payload_length: float,
+              commands_rejected: int = 0, real_time_factor: float = math.nan) -> Summary:
+    """Return the summary of a trajectory flown towards a goal and attitude."""
+    t = traj['t']
+    pos_err = np.linalg.norm(traj['r_P'] - goal, axis=1)
+    az, el = angles(traj['R'])
+    nd = normal_of(azimuth, elevation)
+    tilt = np.degrees(np.arccos(np.clip(traj['R'][:, :, 2] @ nd, -1.0, 1.0)))
+    r_a = traj['r_a']
+    n = r_a.shape[1]
+    d = np.linalg.norm(r_a[:, :, None, :] - r_a[:, None, :, :], axis=3)
+    d[:, np.arange(n), np.arange(n)] = np.inf
+    obst_p = obst_a = obst_c = math.nan
+    if len(obstacles):
+        obst_p = obst_a = obst_c = math.inf
+        nodes = traj['nodes']
+        for o in obstacles:
+            for i in range(len(t)):
+                obst_p = min(obst_p, float(cylinder_distance(o, traj['r_P'][i], traj['R'][i],
+                                                             payload_radius, payload_length)))
+            obst_a = min(obst_a, float(np.linalg.norm(r_a - o, axis=2).min()))
+            obst_c = min(obst_c, float(segment_distance(o, nodes[:, :, :-1],
+                                                        nodes[:, :, 1:]).min()))
+    return Summary(
+        final_position_error=float(pos_err[-1]),
+        final_azimuth_deg=float(np.degrees(az[-1])),
+        final_elevation_deg=float(np.degrees(el[-1])),
+        final_tilt_error_deg=float(tilt[-1]),
+        max_angular_rate=float(np.linalg.norm(traj['w'], axis=1).max()),
+        settle_time_position=_settle_time(t, pos_err, 0.5),
+        settle_time_attitude=_settle_time(t, tilt, 2.0),
+        min_obstacle_to_payload=obst_p, min_obstacle_to_agents=obst_a,
+        min_obstacle_to_cables=obst_c,
+        min_agent_separation=float(d.min()),
+        agents_lost=int(np.any(traj['lost'], axis=0).sum()),
+        commands_rejected=int(commands_rejected),
+        real_time_factor=float(real_time_factor),
+        duration=float(t[-1] - t[0]),
+    )
