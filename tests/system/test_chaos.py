@@ -18,9 +18,9 @@ SEEDS = ['11', '12', '33']
 
 
 def test_the_record_check_tells_stalls_from_missing_or_foreign_events():
-    from swarmlift_experiments.chaos.check import LOST as L
-    from swarmlift_experiments.chaos.check import RECOVERED as R
-    from swarmlift_experiments.chaos.check import match
+    from swarmlift_experiments.chaos.record import LOST as L
+    from swarmlift_experiments.chaos.record import RECOVERED as R
+    from swarmlift_experiments.chaos.record import match
     assert match([L, R], [L, R]) == (True, 0, True)
     assert match([L, R, L, R], [L, R]) == (True, 1, True)            # one stall after
     assert match([L, R, L, R, L, R], [L, R, L, R]) == (True, 1, True)

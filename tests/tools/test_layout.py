@@ -280,3 +280,39 @@ def test_the_lock_pins_every_package_pip_installed():
                 name not in ('pip', 'setuptools') and lock.get(name) != dist.version:
             unpinned[name] = (dist.version, lock.get(name))
     assert not unpinned, f'installed (version, pinned): {unpinned}'
+
+
+def test_no_module_of_the_workspace_imports_itself_through_others():
+    """The imports between modules, type-only ones and those inside functions included, form
+    no cycle: a reader follows one direction (chaos/check.py and chaos/drive.py imported each
+    other)."""
+    names = {}
+    for pkg in PYTHON_PACKAGES:
+        for path in modules(pkg):
+            parts = path.relative_to(ROOT / pkg).with_suffix('').parts
+            names['.'.join(parts[:-1] if parts[-1] == '__init__' else parts)] = path
+    graph = {}
+    for name, path in names.items():
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            targets = []
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                targets = [node.module] + [f'{node.module}.{a.name}' for a in node.names]
+            deps |= {t for t in targets if t in names and t != name and
+                     not name.startswith(t + '.')}   # a package's own __init__ is no cycle
+        graph[name] = deps
+    state: dict[str, int] = {}
+
+    def visit(m, path):
+        assert state.get(m) != 1, f'import cycle: {" -> ".join(path + [m])}'
+        if state.get(m) == 2:
+            return
+        state[m] = 1
+        for d in sorted(graph[m]):
+            visit(d, path + [m])
+        state[m] = 2
+
+    for m in sorted(graph):
+        visit(m, [])

@@ -10,50 +10,15 @@ import os
 import pathlib
 import signal
 import time
-from typing import TYPE_CHECKING
 
-from payload_msgs.msg import SimEvent
+from swarmlift_experiments.chaos.drive import Run
+from swarmlift_experiments.chaos.record import match
 from swarmlift_sandbox.children import descendants, reap
-
-LOST, RECOVERED = SimEvent.AGENT_LOST, SimEvent.AGENT_RECOVERED
-
-if TYPE_CHECKING:
-    from swarmlift_experiments.chaos.drive import Run
 
 LEFTOVER_WAIT = 25.0            # wall s for orphans to end (the guards, recorder: 20 s)
 # sim s a killed recorder's bag may end before the kill: its last chunk (flushed every 0.25
 # wall s, at the chaos runs' 1.5x) and the sim's recorder_lead (0.5 s) ahead of it
 KILL_LOSS = 2.0
-
-
-def match(got: list[int], expected: list[int]) -> tuple[bool, int, bool]:
-    """Return whether ``got`` is ``expected`` with stalls between, how many, and if complete.
-
-    (consistent, stalls, complete): whether ``got`` is ``expected`` with stalls (an extra
-    LOST at once followed by RECOVERED) between its events, how many stalls (the fewest that
-    explain it), and whether every expected event is there (consistent but not complete: the
-    rest may still come, or a stall is under way).
-    """
-    best: tuple[bool, int, bool] = (False, 0, False)
-
-    def walk(i: int, j: int, stalls: int) -> None:
-        nonlocal best
-        if i == len(got):
-            found = (True, stalls, j == len(expected))
-            if (found[2], -found[1]) > (best[2], -best[1]) or not best[0]:
-                best = found
-            return
-        if j < len(expected) and got[i] == expected[j]:
-            walk(i + 1, j + 1, stalls)
-        if got[i:i + 2] == [LOST, RECOVERED]:
-            walk(i + 2, j, stalls + 1)
-        elif got[i:] == [LOST]:  # a stall under way at the end
-            found = (True, stalls, False)
-            if not best[0]:
-                best = found
-
-    walk(0, 0, 0)
-    return best
 
 
 def in_namespaces(spaces: dict[str, str]) -> set[int]:

@@ -14,12 +14,12 @@ import sys
 import time
 
 from swarmlift_bringup.supervisor import RECORDER_CATCHUP
-from swarmlift_experiments.chaos.check import (
+from swarmlift_experiments.chaos.plan import ENDING_AT, LAST_FAULT, LONG_STOP, Fault, plan
+from swarmlift_experiments.chaos.record import (
     LOST,
     RECOVERED,
     match,
 )
-from swarmlift_experiments.chaos.plan import ENDING_AT, LAST_FAULT, LONG_STOP, Fault, plan
 from swarmlift_ros.process import STACKS
 from swarmlift_sandbox.runfolder import RunFolder
 
