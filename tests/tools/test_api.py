@@ -81,13 +81,17 @@ def test_the_core_and_the_api_install_into_a_venv_of_their_own(tmp_path):
     file; ROS is blocked from it), and this venv's pip builds the three packages."""
     import os
     import pathlib
+    import shutil
     venv = tmp_path / 'venv'
     subprocess.run([_base_python(), '-m', 'venv', '--without-pip', str(venv)], check=True,
                    timeout=120)
+    # copies: pip builds a local folder in place, and leaves build/ and *.egg-info there
+    sources = [shutil.copytree(ROOT / pkg, tmp_path / 'src' / pkg, ignore=shutil.ignore_patterns(
+        'build', '*.egg-info', '__pycache__')) for pkg in ('swarmlift', 'swarmlift_ros',
+                                                           'swarmlift_api')]
     pip = subprocess.run([sys.executable, '-m', 'pip', 'install', '-q', '--no-deps',
                           '--no-build-isolation', '--no-index', '--prefix', str(venv),
-                          str(ROOT / 'swarmlift'), str(ROOT / 'swarmlift_ros'),
-                          str(ROOT / 'swarmlift_api')], capture_output=True, text=True,
+                          *map(str, sources)], capture_output=True, text=True,
                          timeout=600, cwd=tmp_path)
     assert pip.returncode == 0, pip.stdout[-2000:] + pip.stderr[-2000:]
     site = next(venv.glob('lib/python3*/site-packages'))
