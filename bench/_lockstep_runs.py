@@ -16,9 +16,9 @@ import time
 from _mission import ROOT, launcher, nominal_with, proc_cpu
 
 sys.path.insert(0, str(ROOT / 'tests'))
-from workspace_env import without_workspace  # noqa: E402
+from workspace_env import without_workspace
 
-from swarmlift_ros.scenarios import load_scenario  # noqa: E402
+from swarmlift_ros.scenarios import load_scenario
 
 
 def rss_mb(pid):

@@ -19,10 +19,10 @@ import time
 from _mission import ROOT, launcher, machine, nominal_with, proc_cpu
 
 sys.path.insert(0, str(ROOT / 'tests'))
-from workspace_env import without_workspace  # noqa: E402
+from workspace_env import without_workspace
 
-from swarmlift_sandbox import isolation  # noqa: E402
-from swarmlift_sandbox.children import descendants  # noqa: E402
+from swarmlift_sandbox import isolation
+from swarmlift_sandbox.children import descendants
 
 SAMPLE = 0.05   # wall s between two looks at /proc
 SPIN = 2.0      # CPU s of one agent in a short mission that is not its work

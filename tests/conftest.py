@@ -18,7 +18,7 @@ import time
 import pytest
 
 from swarmlift_sandbox import isolation
-from swarmlift_sandbox.children import descendants  # noqa: F401 (tests import it from here)
+from swarmlift_sandbox.children import descendants
 from swarmlift_sandbox.children import reap as _reap
 from swarmlift_sandbox.prctl import become_subreaper
 

@@ -201,7 +201,7 @@ def _play(args, pubs: dict, channels: dict, out, sent: list[int]) -> None:
                 pubs[channel.topic].publish(message.data)
                 if out is not None:
                     out.send(channels[channel.topic], message.log_time, message.data)
-            except Exception:   # noqa: BLE001 - rclpy's Ctrl-C: the context went away
+            except Exception:   # rclpy's Ctrl-C: the context went away under the publish
                 if rclpy.ok():
                     raise
                 raise KeyboardInterrupt from None

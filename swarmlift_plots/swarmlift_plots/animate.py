@@ -25,19 +25,19 @@ import time
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from swarmlift.exitcodes import ExitCode  # noqa: E402
-from swarmlift.files import (  # noqa: E402
+from swarmlift.exitcodes import ExitCode
+from swarmlift.files import (
     atomic_path,
     disk_fault,
     fault_message,
     folder_problem,
     make_folder,
 )
-from swarmlift_bags.bag import bag_path, open_reader, reading, require_finished  # noqa: E402
-from swarmlift_ros import scene as kinds  # noqa: E402
+from swarmlift_bags.bag import bag_path, open_reader, reading, require_finished
+from swarmlift_ros import scene as kinds
 
 TOPIC = '/swarm/markers'
 

@@ -15,13 +15,13 @@ import pathlib
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from swarmlift import trajectory  # noqa: E402
-from swarmlift.attitude import angles  # noqa: E402
-from swarmlift.exitcodes import ExitCode  # noqa: E402
-from swarmlift.files import atomic_path, disk_fault, fault_message  # noqa: E402
+from swarmlift import trajectory
+from swarmlift.attitude import angles
+from swarmlift.exitcodes import ExitCode
+from swarmlift.files import atomic_path, disk_fault, fault_message
 
 
 def _views(fig, paths, labels, goal, obstacles, title):

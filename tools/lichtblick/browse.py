@@ -68,7 +68,7 @@ def plot_data(page, panel, cover: list | None, patience: float = 240.0) -> dict:
     while True:
         try:
             got = {'csv': plot_csv(page, panel, TIMEOUT_MS)}
-        except Exception as exc:   # recorded: the judge fails a plot without data
+        except Exception as exc:  # noqa: BLE001 - recorded: the judge fails a plot without data
             got = {'csv_error': f'{type(exc).__name__}: {exc}'[:500]}
         series = got.get('csv', {}).get('series', {})
         spans = cover is None or not series or all(
@@ -97,7 +97,7 @@ def settings_errors(page, panel) -> list[str]:
         try:
             tip.first.wait_for(timeout=3000)
             found.append(tip.first.inner_text().strip())
-        except Exception:   # an icon without a tooltip: say so rather than drop it
+        except Exception:  # noqa: BLE001 - an icon without a tooltip: say so rather than drop it
             found.append('(an error icon without text)')
         page.mouse.move(0, 0)
         page.wait_for_timeout(300)

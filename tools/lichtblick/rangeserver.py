@@ -37,12 +37,12 @@ class Files(http.server.SimpleHTTPRequestHandler):
         self.send_header('Accept-Ranges', 'bytes')
         super().end_headers()
 
-    def do_OPTIONS(self) -> None:   # noqa: N802 (http.server's naming)
+    def do_OPTIONS(self) -> None:
         """Answer a CORS preflight."""
         self.send_response(204)
         self.end_headers()
 
-    def do_GET(self) -> None:   # noqa: N802
+    def do_GET(self) -> None:
         """Send a file, or the byte range of it asked for (206)."""
         try:
             self._get()
