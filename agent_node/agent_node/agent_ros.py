@@ -81,9 +81,12 @@ class AgentNode(qos.LeanNode):
         self.agent_id = gp('agent_id').value
         self.control_period = gp('control_period').value
         self.receipt = Receipt(self.control_period)
-        self.params = ControlParams(
-            **{n: np.array(gp(n).value, dtype=float) for n in PARAM_VECTORS},
-            **{n: gp(n).value for n in PARAM_SCALARS})
+        try:
+            self.params = ControlParams(
+                **{n: np.array(gp(n).value, dtype=float) for n in PARAM_VECTORS},
+                **{n: gp(n).value for n in PARAM_SCALARS})
+        except ControlError as exc:
+            raise SystemExit(f'agent_node: {exc}') from None
         self.controller: AgentController | None = None
         self.rejected = 0
         self.rejected_by_reason: dict[str, int] = {}

@@ -1,5 +1,7 @@
 """The agent node's ROS parameters: each one's default, range and description."""
 
+import math
+
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 from swarmlift.controller import PARAM_SCALARS, PARAM_VECTORS, ControlParams
@@ -7,7 +9,7 @@ from swarmlift.controller import PARAM_SCALARS, PARAM_VECTORS, ControlParams
 
 def declare_parameters(node) -> None:
     """Declare every parameter of an agent node on ``node``."""
-    defaults = ControlParams()
+    defaults = ControlParams(u_g=0.0)   # u_g itself has none: the system's (Eq. 56)
     node.declare_parameter('agent_id', 1, ParameterDescriptor(
         description='1-based index of this agent; must match the namespace agent_<k>',
         integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)]))
@@ -18,9 +20,13 @@ def declare_parameters(node) -> None:
         node.declare_parameter(name, [float(v) for v in getattr(defaults, name)],
                                ParameterDescriptor(description=f'{name} diagonal (Table 1)'))
     for name in PARAM_SCALARS:
+        if name == 'u_g':   # NaN until given: the agent refuses to fly without it
+            node.declare_parameter(name, math.nan, ParameterDescriptor(
+                description='u_g, N: the weight this agent carries, (m_P / n + m + t_n m_t) g '
+                '(Eq. 56); required (the scenario gives it)'))
+            continue
         node.declare_parameter(name, float(getattr(defaults, name)),
-                               ParameterDescriptor(description=f'{name} (Table 1 / Eq. 5, '
-                                                   '56)'))
+                               ParameterDescriptor(description=f'{name} (Table 1 / Eq. 5)'))
     node.declare_parameter('cmd_subscribers', 1, ParameterDescriptor(
         description='readers of cmd (the sim, and a recorder if one records) that the '
         'publisher must have matched before the first command goes out: a volatile '

@@ -48,7 +48,9 @@ class ControlParams:
     """Hold the gains of one agent's law and what it knows of the system.
 
     Gains of Table 1 (diagonals as 3-vectors), k_z of Eq. 5, and what the agent knows of
-    the system it is part of: cable length L (m) and its gravity compensation u_g (N).
+    the system it is part of: cable length L (m) and its gravity compensation u_g (N), the
+    weight it carries, (m_P / n + m + t_n m_t) g (Eq. 56). u_g has no default: it is the
+    system's, and the scenario derives it from its physics (PhysicsParams.u_hover).
 
     ``integral_leak_time`` tau (s) is not the paper's: with tau > 0 the PID integral leaks,
     dI/dt = e - I / tau. The paper's law (tau = 0, no leak) leaves the split of the load among
@@ -69,9 +71,13 @@ class ControlParams:
     k_z: float = 2.0
     integral_leak_time: float = 0.0
     cable_length: float = 4.5
-    u_g: float = (20.0 / 7 + 1.3 + 2 * 0.003) * 9.8
+    u_g: float = math.nan   # required: see above
 
     def __post_init__(self) -> None:
+        if not math.isfinite(float(self.u_g)):
+            raise ControlError('u_g must be given: the weight this agent carries, '
+                               '(m_P / n + m + t_n m_t) g, N (Eq. 56; a scenario derives it '
+                               f'from its physics), got {self.u_g!r}')
         for name in ('C_S', 'Kp', 'Ki', 'Kd'):
             arr = _vec3(name, getattr(self, name))
             if np.any(arr < 0):
@@ -118,41 +124,35 @@ class Mission:
 
     @property
     def normal(self) -> np.ndarray:
-        """N' of Eq. 42."""
+        """Return n', the desired normal of the anchor plane (Eq. 42), a unit 3-vector."""
         return normal_of(self.azimuth, self.elevation)
 
 
-def transport_field(rho: float | np.ndarray, beta: float) -> float | np.ndarray:
-    """f_xy of Eq. 64 at horizontal distance rho (m) from p: 0 at 0, increasing, in [0, 1)."""
-    exp = math.exp if isinstance(rho, float) else np.exp
-    a = (1.0 + math.exp(beta)) ** 2
-    return 1.0 - a / ((1.0 + exp(beta - rho)) * (1.0 + exp(beta + rho)))
-
+# The law's equations on plain floats: an agent evaluates them every tick, and numpy's call
+# overhead on 3-vectors would be most of its time. tests/core/test_controller.py checks each
+# against the paper's form, written there with numpy.
 
 def _transport(rho: float, beta: float, a: float) -> tuple[float, float]:
-    """Return f_xy and its derivative at rho (Eq. 64).
+    """Return f_xy of Eq. 64 and d f_xy / d rho at rho (m), with a = (1 + e^beta)^2.
 
-    f_xy and d f_xy / d rho at rho, with a = (1 + e^beta)^2; each exponential once (the
-    same arithmetic as transport_field).
+    f_xy = 1 - a / ((1 + e^(beta - rho)) (1 + e^(beta + rho))): 0 at 0, increasing, below 1.
     """
     em, ep = math.exp(beta - rho), math.exp(beta + rho)
     d = (1.0 + em) * (1.0 + ep)
     return 1.0 - a / d, a * (ep - em) / (d * d)
 
 
-def transport_field_slope(rho: float, beta: float) -> float:
-    """D f_xy / d rho."""
-    return _transport(rho, beta, (1.0 + math.exp(beta)) ** 2)[1]
-
-
 def height_offset(normal: np.ndarray, dx: float, dy: float) -> float:
-    """delta_k of Eq. 43 for the horizontal offset (dx, dy) of the agent from p."""
+    """Return delta_k of Eq. 43 (m) for the agent's horizontal offset (dx, dy) from p (m)."""
     return (-normal[0] * dx - normal[1] * dy) / normal[2]
 
 
 def _centre_rate(px: float, py: float, pz: float, goal: tuple, C_S: tuple, L_S: float
                  ) -> tuple[float, float, float]:
-    """dp/dt of Eq. 65 on plain floats (the agent evaluates it five times a tick)."""
+    """Return dp/dt of Eq. 65 at p, with zeta = r_g - p and the sign that moves p to the goal.
+
+    The agent evaluates it five times a tick (the RK4 of the centre, and its law).
+    """
     zx, zy, zz = goal[0] - px, goal[1] - py, goal[2] - pz
     dist = math.sqrt(zx * zx + zy * zy + zz * zz)
     if dist < 1e-12:
@@ -162,15 +162,9 @@ def _centre_rate(px: float, py: float, pz: float, goal: tuple, C_S: tuple, L_S: 
     return gain * ez * C_S[0] * zx, gain * ez * C_S[1] * zy, gain * C_S[2] * zz
 
 
-def centre_rate(p: np.ndarray, goal: np.ndarray, C_S: np.ndarray, L_S: float) -> np.ndarray:
-    """dp/dt of Eq. 65 with zeta = r_g - p and the sign that moves p toward the goal."""
-    return np.array(_centre_rate(float(p[0]), float(p[1]), float(p[2]),
-                                 tuple(map(float, goal)), tuple(map(float, C_S)), L_S))
-
-
 def _repulsion(rx: float, ry: float, rz: float, points, C: float, L: float
                ) -> tuple[float, float, float]:
-    """-grad of sum C exp(-|r - r_j| / L) over ``points`` (rows of 3), on plain floats."""
+    """Return -grad of sum_j C exp(-|r - r_j| / L) over ``points`` (rows of 3), N (Eq. 6, 45)."""
     ax = ay = az = 0.0
     for px, py, pz in points:
         dx, dy, dz = rx - px, ry - py, rz - pz
@@ -180,12 +174,6 @@ def _repulsion(rx: float, ry: float, rz: float, points, C: float, L: float
         ay += w * dy
         az += w * dz
     return ax, ay, az
-
-
-def repulsion(r: np.ndarray, points: np.ndarray, C: float, L: float) -> np.ndarray:
-    """-grad of sum C exp(-|r - r_j| / L) over ``points`` (k, 3) (Eq. 6 and 45), N."""
-    return np.array(_repulsion(float(r[0]), float(r[1]), float(r[2]),
-                               np.asarray(points, dtype=float).reshape(-1, 3).tolist(), C, L))
 
 
 class AgentController:

@@ -13,15 +13,56 @@ from swarmlift.controller import (
     ControlError,
     ControlParams,
     Mission,
-    centre_rate,
+    _centre_rate,
+    _repulsion,
+    _transport,
     height_offset,
-    repulsion,
-    transport_field,
-    transport_field_slope,
 )
 from swarmlift.physics_params import PhysicsParams
 
-PRM = ControlParams()
+PRM = ControlParams(u_g=PhysicsParams().u_hover)
+
+
+# --- the paper's equations, written with numpy: the references of the law's float forms ----
+
+def transport_field(rho, beta: float):
+    """f_xy of Eq. 64 at horizontal distances rho (m) from p."""
+    rho = np.asarray(rho, dtype=float)
+    return 1.0 - (1.0 + np.exp(beta)) ** 2 / ((1.0 + np.exp(beta - rho)) *
+                                               (1.0 + np.exp(beta + rho)))
+
+
+def centre_rate(p, goal, C_S, L_S: float) -> np.ndarray:
+    """dp/dt of Eq. 65, zeta = r_g - p (the sign that moves p toward the goal)."""
+    zeta = np.asarray(goal, dtype=float) - np.asarray(p, dtype=float)
+    dist = np.linalg.norm(zeta)
+    if dist == 0:
+        return np.zeros(3)
+    shape = np.diag([np.exp(-abs(zeta[2])), np.exp(-abs(zeta[2])), 1.0]) @ np.diag(C_S)
+    return (1.0 - np.exp(-dist / L_S)) / L_S * shape @ (zeta / dist)
+
+
+def repulsion(r, points, C: float, L: float) -> np.ndarray:
+    """-grad of sum_j C exp(-|r - r_j| / L) (Eq. 6 and 45), analytically."""
+    d = np.asarray(r, dtype=float) - np.asarray(points, dtype=float).reshape(-1, 3)
+    dist = np.linalg.norm(d, axis=1)
+    return ((C / L) * np.exp(-dist / L) / dist) @ d if len(d) else np.zeros(3)
+
+
+def test_the_law_s_float_forms_are_the_paper_s_equations():
+    """Each float form the agent evaluates equals its equation written with numpy."""
+    a = (1.0 + math.exp(2.0)) ** 2
+    for rho in (0.0, 0.3, 2.0, 7.5, 30.0):
+        assert _transport(rho, 2.0, a)[0] == pytest.approx(transport_field(rho, 2.0), abs=1e-15)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        p, goal = rng.normal(size=3) * 10, rng.normal(size=3) * 10
+        np.testing.assert_allclose(_centre_rate(*p, tuple(goal), tuple(PRM.C_S), PRM.L_S),
+                                   centre_rate(p, goal, PRM.C_S, PRM.L_S), rtol=1e-12,
+                                   atol=1e-15)
+        r, pts = rng.normal(size=3), rng.normal(size=(4, 3)) * 3
+        np.testing.assert_allclose(_repulsion(*r, pts.tolist(), 500.0, 3.0),
+                                   repulsion(r, pts, 500.0, 3.0), rtol=1e-12)
 
 
 MISSION = Mission(goal=[15, 15, 10], azimuth=math.radians(-60), elevation=math.radians(60),
@@ -41,11 +82,11 @@ def test_transport_field_eq_64():
     assert np.all(f >= 0) and np.all(f < 1)
     assert np.all(np.diff(f) > 0)
     assert transport_field(50.0, 2.0) == pytest.approx(1.0, abs=1e-12)  # saturates at 1
-    # its slope is the derivative
+    # the law's slope is the derivative
     for r in (0.3, 2.0, 5.0):
         h = 1e-6
         fd = (transport_field(r + h, 2.0) - transport_field(r - h, 2.0)) / (2 * h)
-        assert transport_field_slope(r, 2.0) == pytest.approx(fd, rel=1e-6)
+        assert _transport(r, 2.0, (1.0 + math.exp(2.0)) ** 2)[1] == pytest.approx(fd, rel=1e-6)
 
 
 def test_height_offsets_eq_43():
@@ -73,8 +114,9 @@ def test_repulsion_is_minus_gradient_of_eq_6_and_45(C, L):
 
     h = 1e-6
     grad = np.array([(U(r + h * e) - U(r - h * e)) / (2 * h) for e in np.eye(3)])
-    np.testing.assert_allclose(repulsion(r, pts, C, L), -grad, rtol=1e-6, atol=1e-9)
-    assert np.all(repulsion(r, np.zeros((0, 3)), C, L) == 0)
+    np.testing.assert_allclose(_repulsion(*r, pts.tolist(), C, L), -grad, rtol=1e-6,
+                               atol=1e-9)
+    assert _repulsion(*r, [], C, L) == (0.0, 0.0, 0.0)
 
 
 def test_centre_moves_toward_goal_and_stops():
@@ -89,7 +131,8 @@ def test_centre_moves_toward_goal_and_stops():
     c = AgentController(PRM, MISSION, 0.01)
     c._advance_centre(1000)
     assert c.centre[2] > 8.0 and c.centre[0] < 1.0
-    assert np.all(centre_rate(MISSION.goal, MISSION.goal, PRM.C_S, PRM.L_S) == 0)
+    assert _centre_rate(*MISSION.goal, tuple(MISSION.goal), tuple(PRM.C_S), PRM.L_S) == \
+        (0.0, 0.0, 0.0)
 
 
 def test_u_g_at_equilibrium_is_eq_56():
@@ -138,7 +181,9 @@ def test_bad_mission_and_gains():
     with pytest.raises(ControlError, match='elevation'):
         Mission(goal=[0, 0, 0], azimuth=0, elevation=0.0, n=3)
     with pytest.raises(ControlError, match='Kp'):
-        ControlParams(Kp=[1, -1, 1])
+        ControlParams(Kp=[1, -1, 1], u_g=1.0)
+    with pytest.raises(ControlError, match='u_g must be given'):
+        ControlParams()   # it baked in case 1's masses: the system's, not the law's
     with pytest.raises(ControlError, match='goal'):
         Mission(goal=[0, float('nan'), 0], azimuth=0, elevation=1, n=3)
 

@@ -100,6 +100,7 @@ def test_a_flood_of_missions_not_of_the_run_does_not_keep_the_sims_from_an_agent
     genuine.publish(auth.Sealer(auth.read_secret(key)).seal('/mission',
                                                              serialize_message(mission)))
     agent = agent_ros.AgentNode(context=ros_context, namespace='agent_2', parameter_overrides=[
+        Parameter('u_g', value=40.0),
         Parameter('agent_id', value=2), Parameter('auth_key_file', value=str(key))])
     ex = SingleThreadedExecutor(context=ros_context)
     for node in (agent, sim, intruder):
@@ -156,7 +157,8 @@ def test_agent_takes_mission_and_clock_between_ticks(ros_context):
     from swarmlift_ros.scenarios import load_scenario
 
     agent = AgentNode(context=ros_context, namespace='agent_1',
-                      parameter_overrides=[Parameter('use_sim_time', value=True)])
+                      parameter_overrides=[Parameter('use_sim_time', value=True),
+                                           Parameter('u_g', value=40.0)])
     tester = rclpy.create_node('tester', context=ros_context)
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(agent)

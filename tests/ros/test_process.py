@@ -85,7 +85,7 @@ def test_the_nodes_end_their_processes_without_deleting_their_participants(tmp_p
     # burned a core for its whole exit deadline and ended -14: process.leave); the agent, the
     # sim (as the launcher and as scripts/sim_node start it) and the recorder end without it
     code, out = _ended_by_sigint(['agent_node.agent_ros', '--ros-args', '-r',
-                                  '__ns:=/agent_1'], 'agent 1 up in /agent_1')
+                                  '__ns:=/agent_1', '-p', 'u_g:=40.0'], 'agent 1 up in /agent_1')
     # interrupted, as the sim is (the agent said 0 where the sim said 130)
     assert code == 130 and 'interpreter teardown' not in out, out
     run_dir = tmp_path / 'run'
