@@ -1,9 +1,8 @@
 """Keep a lock-step sim at most ``lead`` sim s ahead of the slowest recorder.
 
-Recorder back-pressure: a lock-step sim does not run more than ``lead`` sim seconds ahead of
-the slowest recorder that reports how far its bag reaches (swarmlift_ros.diagnostics), so a slow
-recorder slows the run instead of building a backlog that a SIGKILL would lose, and one that
-stalls (stopped, starved) takes what it missed when it comes back: the writers keep more than
+Recorders report how far their bags reach (swarmlift_ros.diagnostics). A slow recorder
+slows the run instead of building a backlog that a SIGKILL would lose, and one that stalls
+(stopped, starved) takes what it missed when it comes back: the writers keep more than
 ``lead`` of every topic.
 
 A silent recorder whose process this machine sees alive (its pid is in its status name) is

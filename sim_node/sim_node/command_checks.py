@@ -1,8 +1,7 @@
 """Check the agents' commands: which are sane, whose they are, and count what is rejected.
 
-The sim's guard on the agents' commands: which commands are sane, whose they are, and how
-rejections are counted and reported. Pure (no rclpy): a command is a swarmlift_ros.wire.Command
-(or anything with its fields); the graph is a callable that returns the publishers' GIDs.
+Pure (no rclpy): a command is a swarmlift_ros.wire.Command (or anything with its fields);
+the graph is a callable that returns the publishers' GIDs.
 """
 
 from __future__ import annotations

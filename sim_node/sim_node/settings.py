@@ -1,7 +1,6 @@
 """Read the sim node's parameters once, checked together, into one object.
 
-The sim node's settings: its parameters, read once and checked, in one object. Pure (no
-rclpy): sim_ros declares the parameters and builds this from their values.
+Pure (no rclpy): sim_ros declares the parameters and builds this from their values.
 """
 
 from __future__ import annotations

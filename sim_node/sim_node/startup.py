@@ -34,10 +34,9 @@ class Startup:
     def _recorder_ready(self) -> bool:
         """Return whether a recorder reads every topic and the sim's writers matched it.
 
-        Whether a recorder subscribes to every topic and each of the sim's writers has
-        matched every reader the graph shows on it (the graph shows a reader before the
-        writer has matched it, and a writer sends a volatile reader nothing from before).
-        The agents' writers are the agents' to match (agent_node's cmd_subscribers).
+        The graph shows a reader before the writer has matched it, and a writer sends a volatile
+        reader nothing from before. The agents' writers are the agents' to match (agent_node's
+        cmd_subscribers).
         """
         obs, node = self._observers, self._node
         for pub in (obs.clock, self._mission, obs.payload, obs.events_pub, obs.diagnostics,
@@ -110,9 +109,8 @@ class Startup:
     def await_acks(self, budget: float) -> None:
         """Wait until every reader has acknowledged what the sim sent, ``budget`` s at most.
 
-        Until every reader of every topic has acknowledged what the sim sent (``budget``
-        wall s at most in all): a writer that goes away takes with it what a slow reader (a
-        recorder on a busy machine) has not acknowledged yet.
+        A writer that goes away takes with it what a slow reader (a recorder on a busy machine) has
+        not acknowledged yet.
         """
         obs = self._observers
         deadline = time.monotonic() + budget

@@ -47,10 +47,10 @@ PARAM_SCALARS = ('L_S', 'beta', 'C_R', 'L_R', 'C_o', 'L_o', 'k_z', 'integral_lea
 class ControlParams:
     """Hold the gains of one agent's law and what it knows of the system.
 
-    Gains of Table 1 (diagonals as 3-vectors), k_z of Eq. 5, and what the agent knows of
-    the system it is part of: cable length L (m) and its gravity compensation u_g (N), the
-    weight it carries, (m_P / n + m + t_n m_t) g (Eq. 56). u_g has no default: it is the
-    system's, and the scenario derives it from its physics (PhysicsParams.u_hover).
+    The gains are Table 1's (diagonals as 3-vectors) and k_z of Eq. 5; what it knows of the
+    system: its cable length L (m) and u_g (N), the weight it carries, (m_P / n + m + t_n m_t)
+    g (Eq. 56). u_g has no default: it is the system's, and the scenario derives it from its
+    physics (PhysicsParams.u_hover).
 
     ``integral_leak_time`` tau (s) is not the paper's: with tau > 0 the PID integral leaks,
     dI/dt = e - I / tau. The paper's law (tau = 0, no leak) leaves the split of the load among

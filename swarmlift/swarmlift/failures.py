@@ -39,8 +39,8 @@ class FailureEvent:
 class FailureSchedule:
     """Hold a run's failures as one time-ordered list of events.
 
-    The failures of a run as one time-ordered list of events, read alike by the in-process
-    runner and the launcher: ``due(t)`` pops every event at or before sim time t.
+    The in-process runner and the launcher read it alike: ``due(t)`` pops every event at or
+    before sim time t.
 
     ``failures`` are the scenario's (validated: one agent's intervals never overlap); ``extra``
     adds events of the launcher's command line.

@@ -135,8 +135,8 @@ def read_yaml(path: str | os.PathLike, what: str = 'YAML file', limit: int = MAX
 def open_files_problem(need: int = OPEN_FILES) -> str | None:
     """Raise the open-file limit to ``need`` where the hard limit allows; return why not.
 
-    Raise this process's open-file limit to ``need`` if it is lower and the hard limit
-    allows (its children inherit it); return why not, or None.
+    Only when the limit is lower than ``need``; children inherit it. None when nothing is
+    wrong.
     """
     soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
     if soft == resource.RLIM_INFINITY or soft >= need:
@@ -158,8 +158,8 @@ def disk_fault(exc: BaseException) -> bool:
 def free_bytes(path: str | os.PathLike) -> int:
     """Return the bytes a writer may still put on the filesystem of ``path``.
 
-    Return the bytes an unprivileged writer may still put on the filesystem of ``path``
-    (of its nearest existing folder); -1 when that cannot be read.
+    What an unprivileged writer may use, on the filesystem of the nearest existing folder;
+    -1 when that cannot be read.
     """
     where = pathlib.Path(path).absolute()
     where = next((a for a in (where, *where.parents) if a.exists()), where)
@@ -246,8 +246,7 @@ def write_atomic(path: str | os.PathLike, text: str) -> None:
 def _overwrite(path: pathlib.Path, text: str) -> bool:
     """Write ``text`` over an existing file in place; return whether it fit.
 
-    Write ``text`` over the existing file in place, padded to its length; False when it
-    does not fit or cannot be written.
+    Padded to the old length; False when it does not fit or cannot be written.
     """
     data = text.encode()
     try:
@@ -316,8 +315,8 @@ def reserve_path(path: str | os.PathLike) -> pathlib.Path:
 class Reserve:
     """Hold space on a filesystem for a writer to finish with when the disk is full.
 
-    Space held on a filesystem in a hidden file, freed when the disk is full so that a
-    writer can still finish (a bag's last chunk and summary, a run's last records).
+    The space is a hidden file, freed when the disk is full so that a writer can still finish
+    (a bag's last chunk and summary, a run's last records).
     """
 
     def __init__(self, path: str | os.PathLike, size: int) -> None:

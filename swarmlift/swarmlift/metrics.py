@@ -1,7 +1,7 @@
 """Summarize a mission from its trajectory alone.
 
-The run summary of a mission, computed from a trajectory (swarmlift.trajectory) alone: the
-same function serves the in-process runner, the sim node and a bag. Never imports rclpy.
+The same function serves the in-process runner, the sim node and a bag. Never imports
+rclpy.
 """
 
 from __future__ import annotations
@@ -100,8 +100,8 @@ def summarize_run(sc, traj: dict, commands_rejected: int = 0,
                   real_time_factor: float = math.nan) -> Summary:
     """Return the summary of a run of scenario ``sc``.
 
-    ``sc`` is a swarmlift.scenario.Scenario: the one call of the in-process runner, the sim node
-    and a bag's summary.
+    ``sc`` is a swarmlift.scenario.Scenario; the one call of the in-process runner, the sim
+    node and a bag's summary.
     """
     return summarize(traj, sc.mission.goal, sc.mission.azimuth, sc.mission.elevation,
                      sc.obstacles, sc.payload_radius, sc.payload_length,

@@ -487,8 +487,8 @@ class Model:
     def hover_state(self, r_P: np.ndarray = (0.0, 0.0, 0.0)) -> np.ndarray:
         """Return the static equilibrium under the hover input, the payload at r_P.
 
-        The static equilibrium under u_k = u_hover z: payload level at rest at r_P, cables
-        vertical over their anchors, each segment at its static tension m_P g / n + j m_t g.
+        Under u_k = u_hover z: the payload level and at rest, cables vertical over their anchors,
+        each segment at its static tension m_P g / n + j m_t g.
         """
         p = self.params
         x = self.layout.zeros()

@@ -33,8 +33,8 @@ def _check_positive(name: str, value: float, allow_zero: bool = False) -> float:
 def ring_anchors(n: int, radius: float) -> np.ndarray:
     """Return n anchors equally spaced on a circle in the body x-y plane.
 
-    Anchors c_k^B, (n, 3) m, body frame: equally spaced on a circle in the body x-y plane
-    through the CoM, anchor k (1-based) at angle 2 pi (k - 1) / n from body x.
+    Anchors c_k^B, (n, 3) m, body frame, on a circle through the CoM: anchor k (1-based) at
+    angle 2 pi (k - 1) / n from body x.
     """
     ang = 2.0 * np.pi * np.arange(n) / n
     return np.stack([radius * np.cos(ang), radius * np.sin(ang), np.zeros(n)], axis=1)

@@ -61,8 +61,7 @@ class Wind:
 class _UniqueKeyLoader(yaml.SafeLoader):
     """Load YAML safely, refusing a key given twice in one mapping.
 
-    YAML's safe loader, but a key given twice in one mapping is an error (plain YAML keeps
-    the last value silently).
+    Plain YAML keeps the last value of a key given twice, silently.
     """
 
 

@@ -1,7 +1,7 @@
 """Model what each agent's own sensors report.
 
-The sensing model: what each agent's own sensors report. One function of the world state,
-used by the in-process runner and the sim node alike. Never imports rclpy.
+One function of the world state, used by the in-process runner and the sim node alike.
+Never imports rclpy.
 
 An agent senses its own position and velocity, the positions and velocities of the other
 agents within ``sensing_radius`` (3D distance), and the obstacle points within

@@ -96,8 +96,8 @@ def save(path: str | pathlib.Path, traj: dict, sc) -> None:
 def load(path: str | pathlib.Path) -> tuple[dict, dict]:
     """Return the trajectory and the mission info of a file that ``save`` wrote.
 
-    (trajectory, mission info: goal, azimuth, elevation, obstacles, title) of a file that
-    ``save`` wrote.
+    The mission info holds goal, azimuth, elevation, obstacles and title. A file that is no
+    such trajectory raises InputError naming what is wrong.
     """
     what = 'trajectory (.npz)'
     st = check_input(path, what, limit=1 << 40)

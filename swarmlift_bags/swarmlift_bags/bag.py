@@ -59,8 +59,8 @@ class UnfinishedBag(ValueError):
 class DamagedBag(ValueError):
     """A bag that ends as a finished one but whose records do not read.
 
-    A bag that ends as a finished one but whose records do not read (two writers on one
-    file, a disk error): what the mcap reader said, with the file's name.
+    Two writers on one file, or a disk error: the message says what the mcap reader said, with
+    the file's name.
     """
 
     def __init__(self, path, exc: Exception) -> None:
@@ -84,8 +84,7 @@ def reading(path: str | pathlib.Path):
 def open_reader(f: IO[bytes], decoder_factories=()):
     """Return the mcap reader every tool here uses, checking each chunk's CRC.
 
-    The mcap reader of every tool here: it checks each chunk's CRC as it reads it, so a
-    damaged chunk is an error (under ``reading``, a DamagedBag), not garbage messages.
+    A damaged chunk is then an error (under ``reading``, a DamagedBag), never garbage messages.
     """
     return make_reader(f, validate_crcs=True, decoder_factories=decoder_factories)
 
@@ -126,9 +125,8 @@ def is_finished(path: str | pathlib.Path) -> bool:
 def bag_path(path: str | pathlib.Path) -> pathlib.Path:
     """Return the bag ``path`` names: the file itself, or a folder's bag.
 
-    Return the bag ``path`` names: the file itself, or a folder's bag (the one its
-    metadata.yaml lists, else its run.mcap), as ``ros2 bag`` takes a bag folder. Raise
-    FileNotFoundError or NotABag naming the problem.
+    A folder's bag is the one its metadata.yaml lists, else its run.mcap, as ``ros2 bag``
+    takes a bag folder. Raise FileNotFoundError or NotABag naming the problem.
     """
     p = pathlib.Path(path)
     if p.is_dir():
@@ -195,8 +193,8 @@ class TopicInfo:
 class BagWriter:
     """Write one MCAP file in rosbag2's layout, chunk by chunk.
 
-    Writes one MCAP file in rosbag2's layout. ``flush()`` closes the chunk in progress, so a
-    SIGKILL loses at most what came after the last flush.
+    ``flush()`` closes the chunk in progress, so a SIGKILL loses at most what came after the
+    last flush.
     """
 
     path: pathlib.Path
@@ -355,8 +353,8 @@ def read_metadata(path: str | pathlib.Path) -> dict:
 def custom_data(path: str | pathlib.Path) -> dict:
     """Return the bag's custom_data: its rosbag2 metadata's, else its early record's.
 
-    The bag's custom_data: from its rosbag2 metadata, else its early ``swarmlift`` record
-    (a bag recovered from one never finished, or written by an older recorder).
+    The early record stands in for a bag recovered from one never finished, or written by an
+    older recorder.
     """
     meta = read_metadata(path)
     custom = meta.get('rosbag2_bagfile_information', {}).get('custom_data') or {}

@@ -43,8 +43,8 @@ BASE_TOPICS = topics.OBSERVERS
 def paces_the_sim(topic: str) -> bool:
     """Return whether the sim sends ``topic`` every tick, lost agents or not.
 
-    Topics the sim itself sends every tick (/clock: at a steady rate), lost agents or not:
-    the recorder's progress is the oldest of their newest stamps.
+    /clock comes at a steady rate of its own. The recorder's progress is the oldest of these
+    topics' newest stamps.
     """
     return topic in ('/clock', '/payload/state') or (
         topic.startswith('/agent_') and topic.endswith('/state'))

@@ -1,7 +1,6 @@
 """Read a recorded run back: its trajectory and its run summary from the bag alone.
 
-A recorded run read back: the trajectory (swarmlift.metrics layout) and the run summary from
-a bag alone, and ``scripts/summary BAG``.
+The trajectory has swarmlift.metrics' layout; ``scripts/summary BAG`` prints the summary.
 
 The bag carries the merged scenario in its rosbag2 metadata (``custom_data``), the payload
 ground truth on ``/payload/state``, every agent's position on its ``/agent_<k>/state``, its

@@ -1,7 +1,7 @@
 """Launch a mission: the sim, one process per agent and the recorder, in a network of their own.
 
-Launch a mission: the sim node, one agent process per agent (and the recorder), all inside
-one loopback-only network namespace; print progress and the run summary.
+All of them run inside one loopback-only network namespace; the launcher prints progress and
+the run summary.
 
     scripts/run_mission [SCENARIO] [--kill-agent K T] [--restart-agent K T] ...
 
@@ -211,8 +211,7 @@ def check_args(args: argparse.Namespace, sc: Scenario) -> list[str]:
 def space_warning(args: argparse.Namespace, sc: Scenario) -> str | None:
     """Return a warning when the whole mission's bag will not fit where it goes, or None.
 
-    A warning when the bag of the whole mission will not fit where it goes (the mission
-    then stops when the disk is full).
+    The mission then stops when the disk is full.
     """
     if not args.record:
         return None

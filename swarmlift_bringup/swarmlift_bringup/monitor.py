@@ -18,8 +18,8 @@ MONITOR_DRAIN = 200
 class Monitor:
     """The launcher's ROS node: the sim's status, its events, and /clock while needed.
 
-    The launcher's ROS node: sim time and payload error from the sim's status, losses and
-    recoveries from its events; ``/clock`` only while a scheduled kill or restart waits.
+    Sim time and payload error come from the sim's status, losses and recoveries from its
+    events; it reads ``/clock`` only while a scheduled kill or restart waits.
     """
 
     def __init__(self, say, with_clock: bool) -> None:

@@ -1,7 +1,7 @@
 """Make the nodes' parameter files from a scenario, for the launcher and the node scripts.
 
-The parameter files of the nodes, made from a scenario: one home for the launcher and the
-node scripts (scripts/sim_node, scripts/agent_node). This module does not import rclpy.
+One home for the launcher and the node scripts (scripts/sim_node, scripts/agent_node). This
+module does not import rclpy.
 """
 
 from __future__ import annotations
@@ -16,9 +16,8 @@ def agent_params(sc: Scenario, k: int, cmd_subscribers: int = 1, auth_key_file: 
                  tick_path: str = 'fast', scheduling: str = 'normal') -> dict:
     """Return the parameters of agent k (1-based): the law and the run's key file, no more.
 
-    The params file of agent k (1-based): the scenario's law, nothing about the payload's
-    state, and the run's key file (its path; '': unsealed). Floats are written with repr, so
-    they load back bit for bit.
+    Nothing about the payload's state; the key file by its path ('': unsealed). Floats are
+    written with repr, so they load back bit for bit.
     """
     c = sc.control
     prm = {'use_sim_time': True, 'agent_id': k, 'control_period': sc.control_period,

@@ -1,7 +1,7 @@
 """Run one of our scripts on a real network, as a vehicle's computer does.
 
-scripts/on_network: run one of our scripts on a real network, as a vehicle's computer (or the
-ground station with the sim) does when the swarm spans machines.
+scripts/on_network: a vehicle's computer, or the ground station with the sim, when the swarm
+spans machines.
 
     scripts/on_network --domain D --interface ADDR [--discovery-server HOST:PORT |
                        --peers HOST;HOST...] -- scripts/agent_node K --scenario S --auth-key F

@@ -81,8 +81,8 @@ class RunFilesMixin:
     def _guarded(self, path, write, *args) -> bool:
         """Run ``write(*args)`` of ``path``; a disk that refuses it stops the mission.
 
-        Run ``write(*args)`` (of ``path``); a disk that refuses it becomes ``self.fault``,
-        which stops the mission, instead of a traceback. Returns whether it was written.
+        The refusal becomes ``self.fault``, which stops the mission, instead of a traceback.
+        Returns whether it was written.
         """
         try:
             write(*args)

@@ -198,8 +198,8 @@ class Supervisor(RunFilesMixin, EndingMixin):
     def _watch(self, monitor: Monitor) -> ExitCode:
         """Watch the mission until the sim ends or an agent crashes; return the exit code.
 
-        Until the sim ends or an agent crashes: scheduled failures, start requests and the
-        progress line, at most ten times a second (the monitor shares the sim's cores).
+        Meanwhile: scheduled failures, start requests and the progress line, at most ten times a
+        second (the monitor shares the sim's cores).
         """
         wall0 = last_move = time.monotonic()
         last_print = last_status = 0.0

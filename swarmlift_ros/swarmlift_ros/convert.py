@@ -114,8 +114,8 @@ class AgentStates:
 def agent_state_values(msg: AgentState):
     """Return what the law takes of an AgentState, as plain floats.
 
-    (t, r, v, neighbour positions, obstacle points) of an AgentState as plain floats:
-    r, v 3-tuples, the others lists of 3-tuples (what AgentController.update takes).
+    (t, r, v, neighbour positions, obstacle points): r and v 3-tuples, the others lists of
+    3-tuples (what AgentController.update takes).
     """
     p, q = msg.position, msg.velocity
     nb = [(m.position.x, m.position.y, m.position.z) for m in msg.neighbours]

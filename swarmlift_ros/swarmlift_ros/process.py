@@ -1,7 +1,6 @@
 """Run and end a ROS process of swarmlift: its scheduling, and an end in bounded time.
 
-How a ROS process of swarmlift runs and ends: its scheduling policy, and an end within a
-bounded time, whatever hangs.
+Whatever hangs, a node ends within a bounded time.
 
 Every node calls ``arm_exit_deadline`` as its shutdown begins. The launcher starts every node
 under a guard (swarmlift_sandbox.guard) that SIGTERMs it when the launcher dies and SIGKILLs
@@ -80,8 +79,7 @@ def set_scheduling(policy: str) -> int:
 def arm_exit_deadline(seconds: float = EXIT_DEADLINE) -> None:
     """Give this process ``seconds`` to exit from now, whoever its parent is.
 
-    From now on this process has ``seconds`` to exit, whoever its parent is (also when
-    the parent that would escalate to SIGKILL is dead).
+    Also when the parent that would escalate to SIGKILL is dead.
 
     Called by every node as its shutdown begins. A node's shutdown can hang in C code (Fast
     DDS's ``destroy_node`` waiting on a mutex one of its threads holds), where no Python
@@ -122,10 +120,9 @@ def prepare_node(name: str, args: list[str] | None) -> None:
 def leave(code: int = 0) -> NoReturn:
     """End this process now with ``code``, once a node's work is done, without teardown.
 
-    End this process now with ``code``, once a node's work is done (its last messages
-    acknowledged, its files closed): stdout, stderr and Python's logging flushed, then
-    ``os._exit``, without destroying the nodes or the context, and without atexit handlers or
-    finalizers.
+    Its last messages acknowledged and its files closed: stdout, stderr and Python's logging are
+    flushed, then ``os._exit``, without destroying the nodes or the context, and without atexit
+    handlers or finalizers.
 
     Destroying a process's last node deletes its DDS participant, and Fast DDS's
     ``delete_participant`` busy-waits in ``DomainParticipantImpl::set_listener`` for as long as
@@ -252,11 +249,9 @@ def quiet_logger(node):
 def overtaken_by_shutdown(context) -> bool:
     """Return whether an error of a call under way comes of a signal.
 
-    Whether an error raised by a call under way comes of a signal: a SIGTERM makes rclpy's
-    signal thread shut the context down (no KeyboardInterrupt), and a publish that was under
-    way then fails with RCLError "publisher's context is invalid" (the sim's log after its
-    launcher was SIGKILLed). A node's main treats that as the end it was asked for, not as a
-    crash.
+    A SIGTERM makes rclpy's signal thread shut the context down (no KeyboardInterrupt), and a
+    publish that was under way then fails with RCLError "publisher's context is invalid". A
+    node's main treats that as the end it was asked for, not as a crash.
     """
     return context is not None and not context.ok()
 
@@ -264,12 +259,10 @@ def overtaken_by_shutdown(context) -> bool:
 def dump_stacks_on_signal() -> None:
     """Have STACKS (SIGUSR2) write every thread's Python stack to the log, from now on.
 
-    From now on STACKS (SIGUSR2) makes this process write the Python stack of every thread
-    to stderr, its log, and run on: the launcher and the chaos test send it to a mission that
-    stopped moving, before they end it, so that a hang leaves its evidence (a stack that ends
-    in rclpy's C calls points below Python). A crash in C code (SIGSEGV, SIGBUS, SIGABRT,
-    SIGFPE, SIGILL) writes them too before the process dies: an agent that ended with -11 at a
-    network's shutdown had left nothing in its log.
+    The process writes them to stderr, its log, and runs on: the launcher and the chaos test
+    send it to a mission that stopped moving, before they end it, so that a hang leaves its
+    evidence (a stack that ends in rclpy's C calls points below Python). A crash in C code
+    (SIGSEGV, SIGBUS, SIGABRT, SIGFPE, SIGILL) writes them too before the process dies.
     """
     faulthandler.register(STACKS, all_threads=True, chain=False)
     faulthandler.enable(all_threads=True)
@@ -284,8 +277,7 @@ def _stop(signum, frame):
 def stop_on_signals() -> None:
     """Have SIGINT and SIGTERM raise KeyboardInterrupt and be remembered, from now on.
 
-    From now on SIGINT and SIGTERM raise KeyboardInterrupt and are remembered
-    (``interruptible``).
+    ``interruptible`` reads what was remembered.
     """
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _stop)
@@ -294,10 +286,9 @@ def stop_on_signals() -> None:
 def interruptible(call: Callable[[], T]) -> T:
     """Return ``call()``; an error it raises after a signal came is the interrupt.
 
-    ``call()``; an exception it raises after a SIGINT or SIGTERM came is the
-    KeyboardInterrupt it stands for. A KeyboardInterrupt raised while pybind11 converts a
-    message in rclpy's ``take_message`` comes out as ``RuntimeError: Unable to convert call
-    argument '0' to Python object``, which would end a Ctrl-C'd process with 1, not 130.
+    A KeyboardInterrupt raised while pybind11 converts a message in rclpy's ``take_message``
+    comes out as ``RuntimeError: Unable to convert call argument '0' to Python object``, which
+    would end a Ctrl-C'd process with 1, not 130.
     """
     try:
         return call()

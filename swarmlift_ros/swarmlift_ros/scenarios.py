@@ -1,8 +1,7 @@
 """Find and load the shipped scenarios by name, through the ament index.
 
-The shipped scenarios, by name: the files the swarmlift package installs under
-``share/swarmlift/scenarios``, found through the ament index (so they work from any install
-space, as ``ros2 run`` users expect), and loaded by the core (swarmlift.scenario).
+The files the swarmlift package installs under ``share/swarmlift/scenarios``
+(swarmlift_ros.share finds them from any install), loaded by the core (swarmlift.scenario).
 """
 
 from __future__ import annotations

@@ -101,11 +101,11 @@ def _text_and_mesh(text: str) -> bytes:
 class MarkerWriter:
     """Write a visualization_msgs/MarkerArray straight to CDR bytes.
 
-    A visualization_msgs/MarkerArray as CDR bytes (XCDR1, little endian, as rmw_fastrtps
-    writes it): ``add`` each marker, then ``bytes()``. Textures, UV coordinates and meshes stay
-    empty. The parts of a marker made only of strings and 32-bit fields are made once (their
-    layout does not depend on where they start, from a 4-aligned offset); the doubles are
-    aligned to 8 where they fall (CDR aligns from the byte after the encapsulation header).
+    XCDR1, little endian, as rmw_fastrtps writes it: ``add`` each marker, then ``bytes()``.
+    Textures, UV coordinates and meshes stay empty. The parts of a marker made only of strings
+    and 32-bit fields are made once (their layout does not depend on where they start, from a
+    4-aligned offset); the doubles are aligned to 8 where they fall (CDR aligns from the byte
+    after the encapsulation header).
     """
 
     def __init__(self, sec: int, nanosec: int) -> None:
@@ -158,8 +158,8 @@ class MarkerWriter:
 def tension_colors(tensions: np.ndarray, hover: np.ndarray) -> np.ndarray:
     """Return the RGBA of cable segments under ``tensions`` against their hover tensions.
 
-    RGBA (..., 4) of segments under ``tensions`` (N) against their hover tensions: grey when
-    slack, green at the hover tension, yellow at twice it, red at TENSION_RED times it.
+    RGBA (..., 4), tensions in N: grey when slack, green at the hover tension, yellow at twice
+    it, red at TENSION_RED times it.
     """
     ratio = np.asarray(tensions, dtype=float) / np.maximum(hover, 1e-9)
     f = np.clip((ratio - 1.0) / (TENSION_RED - 1.0), 0.0, 1.0)

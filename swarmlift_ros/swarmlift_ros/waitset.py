@@ -1,7 +1,6 @@
 """Wait for the tick path's messages without an executor.
 
-A wait without an executor, for the lock-step tick path: the one module of swarmlift that
-touches rclpy below its public API.
+The one module of swarmlift that touches rclpy below its public API.
 
 rclpy's executors build a wait set, a generator of ready work and a task per message on every
 ``spin_once``; that machinery, not DDS, took three quarters of a lock-step tick

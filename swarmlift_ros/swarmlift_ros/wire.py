@@ -78,8 +78,8 @@ class Command(NamedTuple):
 class _Layout:
     """Build the struct format of one message shape, aligned as CDR aligns it.
 
-    Builds the struct format of one message shape: CDR aligns each primitive to its own size
-    (8 at most), counted from the end of the 4-byte encapsulation header.
+    CDR aligns each primitive to its own size (8 at most), counted from the end of the 4-byte
+    encapsulation header.
     """
 
     def __init__(self) -> None:
@@ -206,8 +206,7 @@ def encode_state(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int
 def _counts_at(frame_len: int, n_nb: int | None = None) -> int:
     """Return the offset of the neighbours' count, or of the obstacles' after ``n_nb``.
 
-    Offset (in the bytes, encapsulation included) of the neighbours' count (``n_nb`` None)
-    or of the obstacles' count after ``n_nb`` neighbours.
+    Offsets count the encapsulation header; ``n_nb`` None: the neighbours' count.
     """
     at = _aligned(_aligned(_prefix(frame_len), 8) + 12, 8) + 48   # tick, agent_id, r, v
     if n_nb is None:
@@ -221,8 +220,7 @@ def _counts_at(frame_len: int, n_nb: int | None = None) -> int:
 def state_size(neighbours: int, obstacles: int = 0, frame_id: str = 'world') -> int:
     """Return the size of an AgentState's CDR with this many neighbours and obstacles.
 
-    Bytes of an AgentState's CDR (what goes on the wire before the transport's headers)
-    with this many neighbours and obstacle points.
+    What goes on the wire before the transport's headers.
     """
     zero = (0.0, 0.0, 0.0)
     return len(encode_state(0, 0, frame_id, 0, 0, zero, zero, [(0, zero, zero)] * neighbours,
@@ -273,9 +271,9 @@ def encode_payload_state(tick: int, t: float, r_P, v_P, R, w, tensions_at_anchor
                          cable_points, mission=None, vehicles=None) -> bytes:
     """Return the CDR bytes of the payload's state, bit for bit rclpy's.
 
-    The CDR bytes of ``convert.payload_state(...)`` with ``cable_points`` (k, 3), the same
-    values bit for bit (tests/ros/test_wire.py): what the sim publishes on /payload/state, every
-    tick a recorder listens, without building rclpy messages.
+    The bytes of ``convert.payload_state(...)`` with ``cable_points`` (k, 3)
+    (tests/ros/test_wire.py): what the sim publishes on /payload/state, every tick a recorder
+    listens, without building rclpy messages.
     """
     stamp = convert.to_time(t)
     quat, azimuth, elevation, goal, az_target, el_target = convert.payload_values(r_P, R,

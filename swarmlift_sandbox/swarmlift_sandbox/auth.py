@@ -1,13 +1,12 @@
 """Seal the per-tick traffic where the middleware has no DDS Security.
 
-Authenticated per-tick traffic where the middleware has no DDS Security (the Fast DDS wheel of
-PyPI is built without it): every AgentState, AgentCommand and Mission ends with a
-payload_msgs/Seal, whose ``mac`` is a keyed BLAKE2b-256 (RFC 7693; hashlib, standard library)
-over the message's serialized CDR bytes before the mac (the ``run`` id included), under a key
-of the message's topic. Keyed BLAKE2 is a MAC by design (no HMAC construction needed); it was
-chosen over HMAC-SHA256 for the tick path: a whole seal costs less than the HMAC alone
-(scripts/bench_lockstep --auth-cost times both), and far less code runs cold between two
-ticks.
+The Fast DDS wheel of PyPI is built without DDS Security. Every AgentState, AgentCommand and
+Mission ends with a payload_msgs/Seal, whose ``mac`` is a keyed BLAKE2b-256 (RFC 7693;
+hashlib, standard library) over the message's serialized CDR bytes before the mac (the
+``run`` id included), under a key of the message's topic. Keyed BLAKE2 is a MAC by design
+(no HMAC construction needed); it was chosen over HMAC-SHA256 for the tick path: a whole
+seal costs less than the HMAC alone (scripts/bench_lockstep --auth-cost times both), and far
+less code runs cold between two ticks.
 
 - One secret per run (32 random bytes; the launcher makes one in the run folder, ``rosnet up``
   one for its network, an operator gives one on real machines), read from a file only its

@@ -1,7 +1,7 @@
 """Start and stop the OS processes of a run, each in a process group of its own.
 
-Start and stop the OS processes of a run: each in its own process group, ended by its PGID,
-each under a guard (swarmlift_sandbox.guard) that bounds its end whoever its parent is.
+Each is ended by its PGID, and runs under a guard (swarmlift_sandbox.guard) that bounds its
+end whoever its parent is.
 
 Nothing here ever signals a process it did not start. ``ChildProcesses.start`` refuses to start
 a process unless this one is isolated (``swarmlift_sandbox.isolation``), so no ROS process of the
@@ -30,8 +30,7 @@ DEADLINE = 10.0
 def _guard_dies_with_parent() -> None:
     """Have the guard get PARENT_DIED when its parent dies (run in the guard before exec).
 
-    In the guard before exec: get PARENT_DIED when the parent dies, so that a killed
-    launcher or test never leaves its processes behind (the guard tells its child).
+    So a killed launcher or test never leaves its processes behind (the guard tells its child).
     """
     die_with_parent(guard.PARENT_DIED)
 
@@ -76,8 +75,7 @@ def running(pid: int) -> bool:
 def descendants(pid: int | None = None) -> set[int]:
     """Return the PIDs of every live descendant of ``pid`` (default: this process).
 
-    PIDs of all live (non-zombie) descendants of ``pid`` (default: this process). With
-    PR_SET_CHILD_SUBREAPER set, orphans of its children count too.
+    Zombies do not count. With PR_SET_CHILD_SUBREAPER set, orphans of its children do.
     """
     root = os.getpid() if pid is None else pid
     parent = {}

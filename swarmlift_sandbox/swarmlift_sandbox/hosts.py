@@ -1,7 +1,6 @@
 """Emulate one host per agent, the swarm over a real network inside the run's namespace.
 
-Emulated hosts for one mission: each agent on a host of its own, the swarm over a
-real (emulated) network.
+Each agent on a host of its own, linked by an emulated network.
 
 Everything here happens inside the run's private network namespace (swarmlift_sandbox.isolation),
 which stays the only way out, with nothing routed out of it. That namespace becomes the sim's
@@ -199,8 +198,8 @@ class Hosts:
     def counters(self) -> dict[int, dict[str, int]]:
         """Return each agent link's byte and packet counters, as the bridge port sees them.
 
-        Each agent link's counters as the bridge port sees them: ``tx`` is what went to the
-        agent's host, ``rx`` what came from it (bytes, and packets as ``tx_packets`` ...).
+        ``tx`` is what went to the agent's host, ``rx`` what came from it (bytes, and packets as
+        ``tx_packets`` ...).
         """
         out = {}
         for entry in json.loads(_ip('-s', '-j', 'link', 'show', 'master', BRIDGE)):
@@ -307,10 +306,9 @@ def quietest_per_tick(samples: list[dict], t0: float, t1: float,
 def _run_on_a_new_host(argv: list[str]) -> int:
     """Run CMD on a host of its own plugged into this mission's bridge (an intruder's).
 
-    Python -m swarmlift_sandbox.hosts DOMAIN -- CMD...: run CMD on a host of its own plugged
-    into the bridge of this (a running --hosts mission's) namespace, as a stranger's computer
-    plugged into the swarm's switch (the red-team test's intruder); its address is the
-    subnet's .250.
+    python -m swarmlift_sandbox.hosts DOMAIN -- CMD...: a stranger's computer plugged into the
+    swarm's switch of a running --hosts mission (the red-team test's intruder); its address is
+    the subnet's .250.
     """
     domain, cmd = int(argv[0]), argv[2:]
     if argv[1:2] != ['--'] or not cmd:

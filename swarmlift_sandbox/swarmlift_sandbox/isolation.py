@@ -155,9 +155,8 @@ def _ip_json(*args: str) -> str:
 def on_own_host() -> bool:
     """Return whether this process runs on an emulated host of ours.
 
-    True when this process runs on an emulated host of ours: not in the network namespace
-    the run was started from, every IPv4 address outside loopback in 198.18.0.0/15, no default
-    route, and this host's address among them.
+    Not in the network namespace the run was started from, every IPv4 address outside
+    loopback in 198.18.0.0/15, no default route, and this host's address among them.
     """
     addr = os.environ.get(HOST_MARK, '')
     outer = os.environ.get(OUTER, '')   # where the run was started from
@@ -182,8 +181,8 @@ def opted_out() -> bool:
 def is_isolated() -> bool:
     """Return whether this process may start ROS: isolated, or explicitly opted out.
 
-    True when this process may start ROS: isolated, or explicitly opted out. On an emulated
-    host of the hosts layout (swarmlift_sandbox.hosts) that host must be one of ours.
+    On an emulated host of the hosts layout (swarmlift_sandbox.hosts) that host must be one of
+    ours.
     """
     mark = os.environ.get(MARK)
     if mark == 'network':
@@ -221,9 +220,9 @@ def ros_env(domain_id: int | None = None) -> dict[str, str]:
 def ensure_isolated(argv: Sequence[str] | None = None, shared: bool = True) -> None:
     """Return if this process may start ROS; otherwise re-exec ``argv`` isolated.
 
-    Return if this process may start ROS; otherwise re-exec ``argv`` isolated (no return):
-    inside the local network of ``scripts/rosnet`` when one is up and ``shared``, else in a
-    fresh namespace of its own (benchmarks, tests and the chaos test pass ``shared=False``).
+    The re-exec does not return: inside the local network of ``scripts/rosnet`` when one is up
+    and ``shared``, else in a fresh namespace of its own (benchmarks, tests and the chaos test
+    pass ``shared=False``).
 
     ``argv`` defaults to the interpreter's own command line (``sys.orig_argv``).
 
@@ -284,8 +283,7 @@ def exec_isolated(argv: Sequence[str], domain_id: int | None = None,
                   extra_env: dict[str, str] | None = None) -> NoReturn:
     """Replace this process with ``argv`` in a fresh loopback-only network namespace.
 
-    Replace this process with ``argv`` run in a fresh loopback-only network namespace
-    (with ``extra_env`` in its environment).
+    ``extra_env`` is added to its environment.
     """
     unshare = shutil.which('unshare')
     if unshare is None:
@@ -328,9 +326,8 @@ def namespaces(pid: int | str = 'self') -> dict[str, str]:
 def exec_joined(pid: int, ros: dict, argv: Sequence[str]) -> NoReturn:
     """Replace this process with ``argv`` inside the namespaces of process ``pid``.
 
-    Replace this process with ``argv`` run inside the network and mount namespaces of
-    process ``pid`` (a running mission's launcher), with that mission's ROS environment
-    ``ros`` (its ros_env() values).
+    Its network and mount namespaces (a running mission's launcher's), with that mission's ROS
+    environment ``ros`` (its ros_env() values).
     """
     nsenter = shutil.which('nsenter')
     if nsenter is None:

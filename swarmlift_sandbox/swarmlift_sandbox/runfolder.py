@@ -221,9 +221,9 @@ class RunFolder:
     def running(self) -> dict | None:
         """Return the mission's environment while its launcher runs, else None.
 
-        The env.json of this folder's mission while its launcher runs and has processes
-        up, else None (also while the launcher is still writing its run files). The launcher
-        is recognized by its network namespace, so a reused PID is not taken for it.
+        It is the env.json of the mission while its launcher has processes up (None also while
+        the launcher still writes its run files). The launcher is recognized by its network
+        namespace, so a reused PID is not taken for it.
         """
         env, pids = self.env(), self.pids()
         if not env or not pids:
@@ -237,8 +237,7 @@ class RunFolder:
     def join(self, argv: list[str]) -> None:
         """Replace this process with ``argv`` inside this folder's running mission.
 
-        Replace this process with ``argv`` inside this folder's running mission (its
-        namespaces and ROS environment); IsolationError when it is not running.
+        Its namespaces and ROS environment; IsolationError when it is not running.
         """
         env = self.running()
         if env is None:
@@ -292,8 +291,7 @@ class RunFolder:
     def request_start(self, name: str) -> pathlib.Path:
         """Ask the running launcher to start process ``name``; return its reply's path.
 
-        Ask the running launcher to start process ``name`` (agent_<k> or recorder); returns
-        the path its reply will be written to.
+        ``name`` is agent_<k> or recorder.
         """
         reply = self.requests / f'start_{name}{REPLY}'
         reply.unlink(missing_ok=True)

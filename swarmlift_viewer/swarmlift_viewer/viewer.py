@@ -1,8 +1,7 @@
 """Serve a running mission (or a replay) live over the Foxglove WebSocket protocol.
 
-The live viewer: a running mission (or a replay) served over the Foxglove WebSocket protocol,
-so that Foxglove or Lichtblick connects to ``ws://localhost:PORT`` while every ROS process
-stays inside its network namespace.
+Foxglove or Lichtblick connects to ``ws://localhost:PORT`` while every ROS process stays
+inside its network namespace.
 
 Two processes, joined by a Unix socket (a file: it reaches across network namespaces, and
 nothing else does):
@@ -251,9 +250,8 @@ def _take(buf: bytearray, ids: dict, channels: dict, new_channel) -> tuple[int, 
 def serve(socket_path: str, port: int, parent: int = 0) -> int:
     """Serve forwarders' messages until SIGINT/SIGTERM or the starter is gone.
 
-    The server: until SIGINT/SIGTERM or its starter is gone. It takes any number of
-    forwarders one after the other or at once (a killed recorder's successor connects again);
-    channels are by topic.
+    It takes any number of forwarders, one after the other or at once (a killed recorder's
+    successor connects again); channels are by topic.
     """
     import foxglove  # the SDK only in the server: the forwarders' processes do without it
     from foxglove.websocket import Capability

@@ -43,8 +43,7 @@ class Journal:
     def add(self, f, row: dict) -> bool:
         """Append ``row`` to the journal ``f``; return False (and set ``fault``) when refused.
 
-        Append ``row`` to the unbuffered journal ``f``; False (and ``fault``) when the disk
-        refuses it: at most a cut line is left, which ``done`` skips.
+        The journal is unbuffered: at most a cut line is left, which ``done`` skips.
         """
         data = memoryview((json_text(row) + '\n').encode())
         try:

@@ -102,8 +102,8 @@ def paired(scheduled: list[dict], declared: list[dict]) -> tuple[list, list[dict
 def failures_as_declared(events: list[dict]) -> list[dict]:
     """Return the failures the sim's events say happened, as scenario failures.
 
-    The scenario failures that the sim's events say happened: each loss at the sim time
-    it was declared, with the recovery that followed it as restart_at.
+    Each loss at the sim time it was declared, with the recovery that followed it as
+    restart_at.
     """
     out, open_ = [], {}
     for ev in sorted(events, key=lambda e: e['t']):
