@@ -224,13 +224,13 @@ class Recorder(Node):
                                                            for p in pubs])
         # log time: the message's own stamp (the sim time it was sent for) where it has one, so
         # that a player shows it at its time, not at the next /clock the recorder had; tick 0's
-        # is 0 (a command of tick 0 its writer sent again at the recorder's asking came after
-        # tick 39's, and was logged there while 0 meant "no stamp")
+        # is 0, a stamp like any other (a command of tick 0 its writer sends again at the
+        # recorder's asking comes after later ticks)
         log_ns = stamp_ns if has_stamp else self.sim_ns
         pub_ns = int(info.get('source_timestamp', 0))
         # its own reports stay out of its bag: they are about the bag, and ten a second they
         # would be the last /diagnostics at almost any time a player seeks to, which is all a
-        # viewer's diagnostics panel shows then (Lichtblick showed no sim status)
+        # viewer's diagnostics panel shows then (the sim's status would never show)
         if topic != '/diagnostics' or self.own_report not in data:
             self.bag.write(topic, data, log_ns, pub_ns)
         if topic in self.viewer_ids:

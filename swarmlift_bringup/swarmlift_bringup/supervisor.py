@@ -36,10 +36,9 @@ from swarmlift_sandbox.runfolder import (
 )
 from swarmlift_viewer import viewer
 
-# wall s a Ctrl-C waits at most for a recorder that has not reached the sim yet (one restarted
-# moments before), so that its bag holds some of the sim and can be summarized. Its start is
-# about 1 CPU-s, and beside a second mission it gets a small share of the cores: twice the
-# longest reach measured so (scripts/bench_recorder --restarts, docs/chaos.md)
+# wall s a Ctrl-C waits for a just-started recorder to reach the sim, so that its bag can be
+# summarized (twice the longest reach scripts/bench_recorder --restarts measures on a busy
+# machine: docs/benchmarks.md)
 RECORDER_CATCHUP = 20.0
 
 

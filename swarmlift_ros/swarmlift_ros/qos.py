@@ -13,9 +13,7 @@ COMMAND = STATE
 # its socket's buffer filled) is sent again only while it is still in the writer's history, and
 # it is asked for at the writer's next heartbeat (isolation.HEARTBEAT, 0.2 s), when the sim may
 # be a recorder_lead (0.5 s, 50 ticks) ahead of that recorder and runs some hundred ticks a
-# second: the 10 samples kept before lost single ticks of the bag (tests/tools/test_bag.py).
-# (Keeping 200 over Fast DDS's shared memory once made agents go silent for good under heavy
-# load; the transport is loopback UDP since, isolation's doc.)
+# second (tests/tools/test_bag.py: every tick in the bag).
 WRITER_DEPTH = 256
 STATE_WRITER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=WRITER_DEPTH,
                           reliability=ReliabilityPolicy.RELIABLE,
