@@ -1,8 +1,9 @@
 """agent_node: one agent of the swarm, one OS process, in namespace agent_<k>.
 
 Subscribes only to its own ``state`` (payload_msgs/AgentState), ``/mission`` (latched) and
-``/clock``; publishes only its ``cmd`` (payload_msgs/AgentCommand). The law is
-swarmlift.controller; this node converts messages and checks them.
+``/clock``; publishes only its ``cmd`` (payload_msgs/AgentCommand). The law is the one the
+parameter ``law`` names (swarmlift.laws: the paper's by default); this node converts messages,
+checks them, and hands the law the same Observation the in-process runner does.
 
 Only the state subscription is waited on, the only per-tick traffic: on the default 'fast'
 tick path by swarmlift_ros.waitset (no executor) with the state's bytes decoded and the command
@@ -16,6 +17,7 @@ every POLL_WAIT until the mission is in.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from typing import NoReturn
@@ -30,10 +32,10 @@ from agent_node.polled import PolledGroup
 from agent_node.receipt import Receipt
 from payload_msgs.msg import AgentCommand, AgentState
 from payload_msgs.msg import Mission as MissionMsg
+from swarmlift import laws
 from swarmlift.controller import (
     PARAM_SCALARS,
     PARAM_VECTORS,
-    AgentController,
     ControlError,
     ControlParams,
 )
@@ -87,7 +89,15 @@ class AgentNode(qos.LeanNode):
                 **{n: gp(n).value for n in PARAM_SCALARS})
         except ControlError as exc:
             raise SystemExit(f'agent_node: {exc}') from None
-        self.controller: AgentController | None = None
+        self.controller: laws.Law | None = None
+        self.law = gp('law').value
+        try:
+            self.law_params = json.loads(gp('law_params').value or '{}')
+            laws.resolve(self.law)
+        except (ValueError, laws.LawError) as exc:
+            raise SystemExit(f'agent_node: {exc}') from None
+        self.anchor = tuple(float(c) for c in gp('anchor').value)
+        self.law_failures = 0
         self.rejected = 0
         self.rejected_by_reason: dict[str, int] = {}
         self.run = 0                         # the id of the run whose mission this agent flies
@@ -206,7 +216,14 @@ class AgentNode(qos.LeanNode):
             return
         self.run, self.last_tick = msg.seal.run, -1
         # A restarted agent rebuilds p(t) from the mission start on its first state (Eq. 65).
-        self.controller = AgentController(self.params, mission, self.control_period)
+        try:
+            self.controller = laws.make(self.law, laws.LawSetup(
+                self.agent_id, self.params, mission, self.control_period, self.anchor,
+                self.law_params))
+        except (laws.LawError, ControlError) as exc:
+            self.missions_dropped += 1
+            self.get_logger().error(f'law not made: {exc}')
+            return
         self.get_logger().info(f'mission: goal {mission.goal.tolist()}, azimuth '
                                f'{math.degrees(mission.azimuth):.1f} deg, elevation '
                                f'{math.degrees(mission.elevation):.1f} deg, n {mission.n}')
@@ -352,11 +369,17 @@ class AgentNode(qos.LeanNode):
 
     def _answer(self, msg: wire.State) -> None:
         stages = self.stages
-        try:   # checks that every input is finite
-            u = self.controller.update(msg.t, msg.position, msg.velocity,
-                                       [p for _, p, _ in msg.neighbours], msg.obstacles)
+        try:   # the paper's law checks that every input is finite
+            u, failed = laws.command(self.controller, laws.Observation(
+                msg.t, msg.position, msg.velocity, msg.neighbours, msg.obstacles))
         except ControlError as exc:
             self._reject('bad state', str(exc))
+            return
+        if failed is not None:   # no command: the sim declares this agent lost
+            self.law_failures += 1
+            self.get_logger().error(f'law {self.law} {failed} at tick {msg.tick} (t = '
+                                    f'{msg.t:.2f} s); no command sent ({self.law_failures} '
+                                    'so far)', throttle_duration_sec=2.0)
             return
         stages.mark('law')
         cmd = self.codec.command(self.agent_id, msg.tick, msg.sec, msg.nanosec, u,

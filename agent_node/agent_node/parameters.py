@@ -27,6 +27,13 @@ def declare_parameters(node) -> None:
             continue
         node.declare_parameter(name, float(getattr(defaults, name)),
                                ParameterDescriptor(description=f'{name} (Table 1 / Eq. 5)'))
+    node.declare_parameter('law', 'paper', ParameterDescriptor(
+        description="the agent's law (swarmlift.laws): a built-in or registered name, "
+        'module:Class, or path/to/file.py:Class'))
+    node.declare_parameter('law_params', '{}', ParameterDescriptor(
+        description="the law's own settings, as JSON (the scenario's law_params)"))
+    node.declare_parameter('anchor', [0.0, 0.0, 0.0], ParameterDescriptor(
+        description="m, body frame: where this agent's cable meets the payload"))
     node.declare_parameter('cmd_subscribers', 1, ParameterDescriptor(
         description='readers of cmd (the sim, and a recorder if one records) that the '
         'publisher must have matched before the first command goes out: a volatile '

@@ -14,8 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarmlift import metrics
-from swarmlift.controller import AgentController
+from swarmlift import laws, metrics
 from swarmlift.failures import FailureKind, FailureSchedule
 from swarmlift.scenario import Scenario
 from swarmlift.scenario_checks import check_duration
@@ -32,10 +31,24 @@ class RunResult:
     wall_time: float
 
 
-def make_controllers(sc: Scenario) -> list[AgentController]:
-    """Return one fresh controller per agent of the scenario."""
-    return [AgentController(sc.control, sc.mission, sc.control_period)
-            for _ in range(sc.physics.n)]
+def make_law(sc: Scenario, k: int) -> laws.Law:
+    """Return a fresh law of the scenario for agent k (0-based), as its process makes it."""
+    return laws.make(sc.law, laws.setup_of(sc, k))
+
+
+def make_controllers(sc: Scenario) -> list[laws.Law]:
+    """Return one fresh law per agent of the scenario."""
+    return [make_law(sc, k) for k in range(sc.physics.n)]
+
+
+def observation(out, k: int, stamp: float, sc: Scenario) -> laws.Observation:
+    """Return agent k's observation of a tick, as the agent node decodes it from its state."""
+    seen = out.seen
+    nb = seen.neighbours[k]
+    return laws.Observation(
+        stamp, tuple(out.r[k].tolist()), tuple(out.v[k].tolist()),
+        [(int(j) + 1, tuple(out.r[j].tolist()), tuple(out.v[j].tolist())) for j in nb],
+        [tuple(p) for p in sc.obstacles[seen.obstacles[k]].tolist()])
 
 
 def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult:
@@ -62,17 +75,21 @@ def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult
                 world.lose(k)
             else:
                 world.recover(k)
-                ctrls[k] = AgentController(sc.control, sc.mission, sc.control_period)
+                ctrls[k] = make_law(sc, k)
         out, got = world.outgoing()
-        seen, stamp = out.seen, out.tick * sc.control_period
+        stamp = out.tick * sc.control_period
         for k in range(n):
             if world.lost[k]:
                 u[k] = 0.0
                 continue
             if got is not None and not got[k]:   # no state: no law, the last command held
                 continue
-            u[k] = ctrls[k].update(stamp, out.r[k], out.v[k], out.r[seen.neighbours[k]],
-                                   sc.obstacles[seen.obstacles[k]])
+            force, failed = laws.command(ctrls[k], observation(out, k, stamp, sc))
+            if failed is not None:   # as the distributed run: no answer, so the agent is lost
+                world.lose(k)
+                u[k] = 0.0
+                continue
+            u[k] = force
         if world.tick % every == 0:  # the world and the agents' p of the same tick
             log.add(world, first_live(world.lost, [c.centre for c in ctrls], nowhere))
         if world.tick == ticks:

@@ -17,11 +17,12 @@ from __future__ import annotations
 import copy
 import math
 import pathlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import yaml
 
+from swarmlift import laws
 from swarmlift.controller import ControlError, ControlParams, Mission
 from swarmlift.failures import Failure
 from swarmlift.files import InputError, InvalidContent, missing_reason, read_text, yaml_problem
@@ -113,6 +114,8 @@ class Scenario:
     vehicle: VehicleParams = VehicleParams()   # the paper's point mass unless the file says
     estimate: EstimateParams = EstimateParams()   # the truth unless the file says
     links: LinkParams = LinkParams()              # perfect links unless the file says
+    law: str = 'paper'                            # swarmlift.laws: a name or module:Class
+    law_params: dict = field(default_factory=dict)   # the law's own settings
 
     @property
     def ticks(self) -> int:
@@ -211,6 +214,11 @@ def set_key(data: dict, key: str, value) -> None:
     node[leaf] = value
 
 
+def with_law(sc: Scenario, law: str | None) -> Scenario:
+    """Return ``sc`` flown with ``law`` (None: as it is); ScenarioError for an unknown law."""
+    return sc if not law else with_changes(sc.raw, {'law': law}, sc.source)
+
+
 def with_changes(data: dict, changes: dict, source: str = '<scenario>') -> Scenario:
     """Return the scenario of a raw mapping with dotted keys changed, validated and built.
 
@@ -288,6 +296,12 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
     goal_errors = goal_problems(np.asarray(ms['goal'], dtype=float), obstacles, control.L_o)
     if goal_errors:
         raise ScenarioError(source, goal_errors)
+    law = str(data.get('law', 'paper'))
+    law_params = dict(data.get('law_params') or {})
+    try:   # the law is found (and a user's module imported) here, before anything starts
+        laws.resolve(law)
+    except laws.LawError as exc:
+        raise ScenarioError(source, [f'law: {exc}']) from None
     failures = tuple(Failure(int(f['agent']), float(f['at']),
                              None if f.get('restart_at') is None else float(f['restart_at']))
                      for f in (data.get('failures') or []))
@@ -303,4 +317,4 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         payload_radius=float(shape.get('radius', 5.0)),
         payload_length=float(shape.get('length', 10.0)), source=source, raw=data,
         lost_hold=float(sim.get('lost_hold', 0.0)), vehicle=vehicle, estimate=estimate,
-        links=links)
+        links=links, law=law, law_params=law_params)

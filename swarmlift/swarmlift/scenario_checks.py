@@ -56,7 +56,7 @@ WIND_KEYS = {'amplitude': 'nonneg', 'frequency': 'nonneg', 'direction': 'vec3',
              'start': 'nonneg', 'end': 'nonneg'}
 
 
-TOP_LEVEL = set(SCHEMA) | {'name', 'description', 'extends'}
+TOP_LEVEL = set(SCHEMA) | {'name', 'description', 'extends', 'law', 'law_params'}
 
 
 # sim s at most of one mission: a day at the paper's 100 Hz is 8.6 million ticks and about a
@@ -184,6 +184,11 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
                 errors.append(f'{section}.{key}: unknown key (allowed: {sorted(fields)})')
             else:
                 _check(f'{section}.{key}', fields[key], value, errors)
+    if 'law' in data and not isinstance(data['law'], str):
+        errors.append(f"law: must be a law's name, module:Class or file.py:Class, got "
+                      f'{data["law"]!r}')
+    if 'law_params' in data and not isinstance(data['law_params'] or {}, dict):
+        errors.append(f'law_params: must be a mapping, got {data["law_params"]!r}')
     for section, key in (('mission', 'goal'), ('mission', 'duration')):
         if key not in (data.get(section) or {}):
             errors.append(f'{section}.{key}: missing')

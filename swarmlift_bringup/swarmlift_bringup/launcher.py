@@ -34,7 +34,7 @@ import sys
 
 from swarmlift import files
 from swarmlift.exitcodes import ExitCode
-from swarmlift.scenario import Scenario, ScenarioError
+from swarmlift.scenario import Scenario, ScenarioError, with_law
 from swarmlift.scenario_checks import check_duration, check_positive
 from swarmlift_bringup.config import MissionConfig
 from swarmlift_bringup.node_params import rate_problems, speed_problem
@@ -65,6 +65,8 @@ def _mission_flags(ap) -> None:
     ap.add_argument('scenario', nargs='?', default='case1_obstacle',
                     help='scenario file or shipped name (default: case1_obstacle)')
     ap.add_argument('--duration', type=float, help='sim seconds (default: the scenario)')
+    ap.add_argument('--law', help="every agent's law (swarmlift.laws: a name, module:Class or "
+                    "file.py:Class; default: the scenario's, the paper's unless it says)")
     ap.add_argument('--realtime', action='store_true', help='pace the sim with the wall clock')
     ap.add_argument('--max-speed', type=float, metavar='X',
                     help='lock-step, but at most X times real time (to watch it, or to act '
@@ -228,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run a mission from the command line (``scripts/run_mission``); return its exit code."""
     args = parse_args(argv)
     try:
-        sc = load_scenario(args.scenario)
+        sc = with_law(load_scenario(args.scenario), args.law)
     except ScenarioError as exc:
         print(f'run_mission: error: {exc}', file=sys.stderr)
         return ExitCode.BAD_INPUT

@@ -16,7 +16,7 @@ from swarmlift import trajectory
 from swarmlift.exitcodes import ExitCode
 from swarmlift.files import disk_fault, fault_message, folder_problem, make_folder
 from swarmlift.inprocess import run
-from swarmlift.scenario import ScenarioError
+from swarmlift.scenario import ScenarioError, with_law
 from swarmlift.scenario_checks import check_duration
 from swarmlift_ros.scenarios import load_scenario
 
@@ -30,10 +30,12 @@ def main(argv: list[str] | None = None) -> int:
                     help='scenario file or shipped name (default: case1_obstacle)')
     ap.add_argument('--out', help='write the trajectories (10 Hz) to this .npz file')
     ap.add_argument('--duration', type=float, help='override the mission duration, s')
+    ap.add_argument('--law', help="every agent's law (swarmlift.laws: a name, module:Class or "
+                    "file.py:Class; default: the scenario's)")
     ap.add_argument('--quiet', action='store_true', help='no progress lines')
     args = ap.parse_args(argv)
     try:
-        sc = load_scenario(args.scenario)
+        sc = with_law(load_scenario(args.scenario), args.law)
     except ScenarioError as exc:
         print(f'simulate: error: {exc}', file=sys.stderr)
         return ExitCode.BAD_INPUT

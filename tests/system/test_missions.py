@@ -514,3 +514,32 @@ def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, t
     with AnyReader([tmp_path / 'j.mcap']) as r:
         counts = {c.topic: c.msgcount for c in r.connections}
     assert counts.get('/payload/state', 0) > 50 and counts.get('/agent_3/cmd', 0) > 50, counts
+
+
+@pytest.mark.parametrize('law', ['HoldStart', 'RaisesAfterOne'])
+def test_a_users_law_flies_the_distributed_run_as_the_in_process_run(procs, tmp_path, law):
+    """A law from a file of the user's, given with --law, on multirotors with noisy estimates
+    and late, lossy links: the lock-step distributed run is the in-process run bit for bit.
+    One that raises from 1 s on: each agent says so in one line of its log and sends nothing,
+    the sim declares it lost at that tick, as the in-process run does."""
+    spec = f'{ROOT / "tests/helpers/laws.py"}:{law}'
+    scen = tmp_path / 'trio_real.yaml'
+    scen.write_text(
+        f'extends: {TRIO}\nname: trio_real\n'
+        'vehicle: {model: multirotor}\n'
+        'estimate: {position_noise: 0.05, velocity_noise: 0.02, seed: 3}\n'
+        'links: {state_latency: 0.02, command_latency: 0.01, state_loss: 0.05, '
+        'command_loss: 0.05, seed: 4}\n'
+        'sim: {output_rate: 100.0}\n')
+    run_dir = tmp_path / 'run'
+    seconds = 3.0
+    finish(launch(procs, 'launcher', [str(scen), '--duration', str(seconds), '--law', spec],
+                  run_dir), 300)
+    got = np.load(run_dir / 'trajectory.npz')
+    ref = inprocess.run(scenario.with_law(scenario.load(scen), spec), duration=seconds).traj
+    for key in ('r_P', 'R', 'r_a', 'tensions', 'lost'):
+        assert np.array_equal(got[key], ref[key]), key
+    if law == 'RaisesAfterOne':
+        assert got['lost'][-1].all()
+        log = (run_dir / 'agent_1.log').read_text()
+        assert 'raised RuntimeError: this law gives up at 1 s' in log, log[-2000:]

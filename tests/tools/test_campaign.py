@@ -259,6 +259,13 @@ def test_a_bad_spec_names_every_problem_and_starts_nothing(tmp_path):
                          text=True, timeout=60)
     assert res.returncode == 2 and 'case 0: physics.m_P: must be > 0' in res.stderr, res.stderr
     assert not out.exists()
+    # --law flies every case with a law: an unknown one is named before anything starts
+    path.write_text(yaml.safe_dump({'base': str(NOMINAL), 'cases': 1, 'duration': 0.1,
+                                    'success': {'never_flipped': True}}))
+    res = subprocess.run(campaign_cmd(str(path), '--out', str(out), '--law', 'nope'),
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and "--law: unknown law 'nope'" in res.stderr, res.stderr
+    assert not out.exists()
 
 
 def test_a_spec_extends_another_and_overrides_what_it_names(tmp_path):

@@ -7,6 +7,7 @@ scripts/campaign SPEC.yaml [--out DIR] [--workers N | --scheduler ADDRESS] [--ca
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import pathlib
 import sys
 
@@ -29,6 +30,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--resume', action='store_true', help='skip the cases already in --out')
     ap.add_argument('--verify-distributed', type=int, metavar='K', default=0,
                     help='then run K drawn cases through the lock-step ROS system and compare')
+    ap.add_argument('--law', help='fly every case with this law (swarmlift.laws: a name, '
+                    'module:Class or file.py:Class), on the same draws')
     ap.add_argument('--quiet', action='store_true', help='no progress line')
     args = ap.parse_args(argv)
     problems = []
@@ -47,6 +50,13 @@ def main(argv: list[str] | None = None) -> int:
     except SpecError as exc:
         problems += [f'{path}: {e}' for e in exc.errors]
         spec = None
+    if spec is not None and args.law:
+        from swarmlift import laws
+        try:
+            laws.resolve(args.law)
+        except laws.LawError as exc:
+            problems.append(f'--law: {exc}')
+        spec = dataclasses.replace(spec, base_raw={**spec.base_raw, 'law': args.law})
     if problems:
         for p in problems:
             print(f'campaign: error: {p}', file=sys.stderr)
