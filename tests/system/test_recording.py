@@ -396,8 +396,11 @@ def test_a_recorder_stopped_past_the_bound_ends_the_run_saying_what_its_bag_miss
     for g in payload:   # each span is where the bag has no payload state, and only there
         inside = {t for t in ticks if g['start'] * 100 < t < g['end'] * 100 - 0.5}
         assert not inside, g
-    gaps = read_coverage(custom_data(run_dir / 'run.mcap'))['/payload/state']['gaps']
-    assert gaps and 'no longer waited for' in (run_dir / 'sim.log').read_text()
+    # the bag's own metadata counts what it holds, as rosbags does (the hole is inside it, or
+    # its tail, as the sim's pace on the machine decides)
+    held = read_coverage(custom_data(run_dir / 'run.mcap'))['/payload/state']
+    assert held['count'] == len(ticks) and 'no longer waited for' in \
+        (run_dir / 'sim.log').read_text()
     res = subprocess.run([str(ROOT / 'scripts' / 'summary'), str(run_dir / 'run.mcap')],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 6 and 'missing from this bag' in res.stdout, res.stdout
