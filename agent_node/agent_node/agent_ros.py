@@ -371,7 +371,8 @@ class AgentNode(qos.LeanNode):
         stages = self.stages
         try:   # the paper's law checks that every input is finite
             u, failed = laws.command(self.controller, laws.Observation(
-                msg.t, msg.position, msg.velocity, msg.neighbours, msg.obstacles))
+                msg.t, msg.position, msg.velocity, msg.neighbours, msg.obstacles,
+                msg.tick * self.control_period))
         except ControlError as exc:
             self._reject('bad state', str(exc))
             return

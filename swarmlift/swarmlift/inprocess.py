@@ -41,14 +41,14 @@ def make_controllers(sc: Scenario) -> list[laws.Law]:
     return [make_law(sc, k) for k in range(sc.physics.n)]
 
 
-def observation(out, k: int, stamp: float, sc: Scenario) -> laws.Observation:
+def observation(out, k: int, stamp: float, sc: Scenario, now: float) -> laws.Observation:
     """Return agent k's observation of a tick, as the agent node decodes it from its state."""
     seen = out.seen
     nb = seen.neighbours[k]
     return laws.Observation(
         stamp, tuple(out.r[k].tolist()), tuple(out.v[k].tolist()),
         [(int(j) + 1, tuple(out.r[j].tolist()), tuple(out.v[j].tolist())) for j in nb],
-        [tuple(p) for p in sc.obstacles[seen.obstacles[k]].tolist()])
+        [tuple(p) for p in sc.obstacles[seen.obstacles[k]].tolist()], now)
 
 
 def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult:
@@ -77,14 +77,14 @@ def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult
                 world.recover(k)
                 ctrls[k] = make_law(sc, k)
         out, got = world.outgoing()
-        stamp = out.tick * sc.control_period
+        stamp, now = out.tick * sc.control_period, world.tick * sc.control_period
         for k in range(n):
             if world.lost[k]:
                 u[k] = 0.0
                 continue
             if got is not None and not got[k]:   # no state: no law, the last command held
                 continue
-            force, failed = laws.command(ctrls[k], observation(out, k, stamp, sc))
+            force, failed = laws.command(ctrls[k], observation(out, k, stamp, sc, now))
             if failed is not None:   # as the distributed run: no answer, so the agent is lost
                 world.lose(k)
                 u[k] = 0.0

@@ -48,6 +48,8 @@ class Observation(NamedTuple):
     velocity: Vec                           # m/s, world: its own velocity estimate
     neighbours: list[tuple[int, Vec, Vec]]  # (agent id, position, velocity), sensing radius
     obstacles: list[Vec]                    # m, world: obstacle points, detection radius
+    now: float = math.nan                   # s: the sim time of the tick it answers (t, or
+    #                                         later by the state link's latency)
 
 
 @dataclass(frozen=True)

@@ -93,3 +93,15 @@ def test_simulate_takes_law_and_refuses_an_unknown_one_in_one_line():
                           '--law', f'{USER}:HoldStart'], capture_output=True, text=True,
                          timeout=120)
     assert res.returncode == 0, res.stderr
+
+
+def test_a_law_knows_how_old_its_state_is():
+    """With 20 ms of state latency a law answering tick j is given the state composed at
+    j - 2, and the time of tick j: their difference is the link's delay (0 and 10 ms while
+    the first ticks fill the link)."""
+    import sys
+    sc = _nominal(law=f'{USER}:Clock', links={'state_latency': 0.02})
+    inprocess.run(sc, 0.5)
+    user = next(m for m in list(sys.modules.values()) if getattr(m, '__file__', None) == USER)
+    ages = user.Clock.ages
+    assert set(ages) == {0.0, 0.01, 0.02} and ages.count(0.02) > 0.9 * len(ages)

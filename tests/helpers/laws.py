@@ -27,6 +27,17 @@ class HoldStart(Law):
         return tuple(u)
 
 
+class Clock(HoldStart):
+    """Fly as HoldStart; remember how old each state was when it came (now - t)."""
+
+    ages: list = []
+
+    def update(self, obs):
+        """Note the state's age, then fly."""
+        Clock.ages.append(round(obs.now - obs.t, 9))
+        return super().update(obs)
+
+
 class RaisesAfterOne(HoldStart):
     """Fly as HoldStart, then raise from t = 1 s on."""
 
