@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,14 +42,21 @@ def make_controllers(sc: Scenario) -> list[laws.Law]:
     return [make_law(sc, k) for k in range(sc.physics.n)]
 
 
-def observation(out, k: int, stamp: float, sc: Scenario, now: float) -> laws.Observation:
-    """Return agent k's observation of a tick, as the agent node decodes it from its state."""
+def observations(out, sc: Scenario, stamp: float, now: float) -> Callable[[int], laws.Observation]:
+    """Return agent k's observation of this tick, as the agent node decodes it from its state.
+
+    The agents' estimates and the obstacle points are made plain floats once a tick.
+    """
     seen = out.seen
-    nb = seen.neighbours[k]
-    return laws.Observation(
-        stamp, tuple(out.r[k].tolist()), tuple(out.v[k].tolist()),
-        [(int(j) + 1, tuple(out.r[j].tolist()), tuple(out.v[j].tolist())) for j in nb],
-        [tuple(p) for p in sc.obstacles[seen.obstacles[k]].tolist()], now)
+    r = [tuple(p) for p in out.r.tolist()]
+    v = [tuple(p) for p in out.v.tolist()]
+    points = [tuple(p) for p in sc.obstacles.tolist()]
+
+    def of(k: int) -> laws.Observation:
+        return laws.Observation(stamp, r[k], v[k],
+                                [(int(j) + 1, r[j], v[j]) for j in seen.neighbours[k]],
+                                [points[i] for i in seen.obstacles[k]], now)
+    return of
 
 
 def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult:
@@ -77,14 +85,15 @@ def run(sc: Scenario, duration: float | None = None, progress=None) -> RunResult
                 world.recover(k)
                 ctrls[k] = make_law(sc, k)
         out, got = world.outgoing()
-        stamp, now = out.tick * sc.control_period, world.tick * sc.control_period
+        observe = observations(out, sc, out.tick * sc.control_period,
+                               world.tick * sc.control_period)
         for k in range(n):
             if world.lost[k]:
                 u[k] = 0.0
                 continue
             if got is not None and not got[k]:   # no state: no law, the last command held
                 continue
-            force, failed = laws.command(ctrls[k], observation(out, k, stamp, sc, now))
+            force, failed = laws.command(ctrls[k], observe(k))
             if failed is not None:   # as the distributed run: no answer, so the agent is lost
                 world.lose(k)
                 u[k] = 0.0
