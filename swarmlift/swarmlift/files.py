@@ -28,8 +28,11 @@ import os
 import pathlib
 import resource
 import stat
+import sys
 
 import yaml
+
+from swarmlift.exitcodes import ExitCode
 
 MAX_INPUT = 4 << 20
 # open files each process of a mission may need: a node takes about 14 (Python, rclpy, Fast DDS
@@ -168,6 +171,18 @@ def free_bytes(path: str | os.PathLike) -> int:
     except OSError:
         return -1
     return st.f_bavail * st.f_frsize
+
+
+def write_failed(prog: str, path: str | os.PathLike, exc: OSError, then: str = '') -> int:
+    """Say in one line that the disk refused ``path``, and return exit code 5 (WRITE_FAILED).
+
+    A command's answer to an OSError of a write: one the disk is not to blame for is raised
+    again. ``then`` follows the fault in the line (what was kept, what to do).
+    """
+    if not disk_fault(exc):
+        raise exc
+    print(f'{prog}: error: {fault_message(path, exc)}{then}', file=sys.stderr)
+    return ExitCode.WRITE_FAILED
 
 
 def megabytes(size: int) -> str:

@@ -14,7 +14,7 @@ import numpy as np
 
 from swarmlift import trajectory
 from swarmlift.exitcodes import ExitCode
-from swarmlift.files import disk_fault, fault_message, folder_problem, make_folder
+from swarmlift.files import folder_problem, make_folder, write_failed
 from swarmlift.inprocess import run
 from swarmlift.scenario import ScenarioError, with_law
 from swarmlift.scenario_checks import check_duration
@@ -70,11 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             trajectory.save(make_folder(args.out), res.traj, sc)
         except OSError as exc:
-            if not disk_fault(exc):
-                raise
-            print(f'simulate: error: {fault_message(args.out, exc)}: no file written',
-                  file=sys.stderr)
-            return ExitCode.WRITE_FAILED
+            return write_failed('simulate', args.out, exc, ': no file written')
         print(f'trajectories written to {args.out}')
     return ExitCode.OK
 

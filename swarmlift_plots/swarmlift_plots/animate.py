@@ -31,10 +31,9 @@ import numpy as np
 from swarmlift.exitcodes import ExitCode
 from swarmlift.files import (
     atomic_path,
-    disk_fault,
-    fault_message,
     folder_problem,
     make_folder,
+    write_failed,
 )
 from swarmlift_bags.bag import bag_path, open_reader, reading, require_finished
 from swarmlift_ros import scene as kinds
@@ -253,10 +252,7 @@ def main(argv: list[str] | None = None) -> int:
             return ExitCode.OK
         _write_animation(fig, ax, frames, out, args, centre, half, title)
     except OSError as exc:
-        if not disk_fault(exc):
-            raise
-        print(f'animate: error: {fault_message(out, exc)}: no file written', file=sys.stderr)
-        return ExitCode.WRITE_FAILED
+        return write_failed('animate', out, exc, ': no file written')
     return ExitCode.OK
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from swarmlift import trajectory
 from swarmlift.attitude import angles
 from swarmlift.exitcodes import ExitCode
-from swarmlift.files import atomic_path, disk_fault, fault_message
+from swarmlift.files import atomic_path, write_failed
 
 
 def _views(fig, paths, labels, goal, obstacles, title):
@@ -173,10 +173,7 @@ def main(argv: list[str] | None = None) -> int:
         written = write_figures(traj, out, info['goal'], info['azimuth'], info['elevation'],
                                 info['obstacles'], info['title'])
     except OSError as exc:
-        if not disk_fault(exc):
-            raise
-        print(f'plot: error: {fault_message(out, exc)}', file=sys.stderr)
-        return ExitCode.WRITE_FAILED
+        return write_failed('plot', out, exc)
     for path in written:
         print(path)
     return ExitCode.OK

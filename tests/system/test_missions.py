@@ -347,6 +347,19 @@ def test_launcher_summary_matches_in_process_summary(case1_bag):
     assert not math.isnan(dist['real_time_factor'])
 
 
+def _real_vehicles_and_links(tmp_path, base, name: str) -> pathlib.Path:
+    """Write ``base`` on multirotors with noisy estimates and late, lossy links, at 100 Hz."""
+    scen = tmp_path / f'{name}.yaml'
+    scen.write_text(
+        f'extends: {base}\nname: {name}\n'
+        'vehicle: {model: multirotor}\n'
+        'estimate: {position_noise: 0.05, velocity_noise: 0.02, seed: 3}\n'
+        'links: {state_latency: 0.02, command_latency: 0.01, state_loss: 0.05, '
+        'command_loss: 0.05, seed: 4}\n'
+        'sim: {output_rate: 100.0}\n')
+    return scen
+
+
 def test_a_multirotor_run_with_noise_latency_and_loss_is_the_in_process_run(procs, tmp_path):
     """With the multirotor vehicles, noisy estimates, late and lossy links all on, the
     distributed lock-step run is the in-process run bit for bit (the sim draws what each agent
@@ -355,14 +368,8 @@ def test_a_multirotor_run_with_noise_latency_and_loss_is_the_in_process_run(proc
     vehicle's attitude and thrust on /payload/state and in the scene."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
-    scen = tmp_path / 'nominal_real.yaml'
-    scen.write_text(
-        f'extends: {ROOT / "swarmlift/scenarios/nominal.yaml"}\nname: nominal_real\n'
-        'vehicle: {model: multirotor}\n'
-        'estimate: {position_noise: 0.05, velocity_noise: 0.02, seed: 3}\n'
-        'links: {state_latency: 0.02, command_latency: 0.01, state_loss: 0.05, '
-        'command_loss: 0.05, seed: 4}\n'
-        'sim: {output_rate: 100.0}\n')
+    scen = _real_vehicles_and_links(tmp_path, ROOT / 'swarmlift/scenarios/nominal.yaml',
+                                    'nominal_real')
     run_dir = tmp_path / 'run'
     seconds = 6.0
     finish(launch(procs, 'launcher', [str(scen), '--duration', str(seconds)], run_dir), 300)
@@ -523,14 +530,7 @@ def test_a_users_law_flies_the_distributed_run_as_the_in_process_run(procs, tmp_
     One that raises from 1 s on: each agent says so in one line of its log and sends nothing,
     the sim declares it lost at that tick, as the in-process run does."""
     spec = f'{ROOT / "tests/helpers/laws.py"}:{law}'
-    scen = tmp_path / 'trio_real.yaml'
-    scen.write_text(
-        f'extends: {TRIO}\nname: trio_real\n'
-        'vehicle: {model: multirotor}\n'
-        'estimate: {position_noise: 0.05, velocity_noise: 0.02, seed: 3}\n'
-        'links: {state_latency: 0.02, command_latency: 0.01, state_loss: 0.05, '
-        'command_loss: 0.05, seed: 4}\n'
-        'sim: {output_rate: 100.0}\n')
+    scen = _real_vehicles_and_links(tmp_path, TRIO, 'trio_real')
     run_dir = tmp_path / 'run'
     seconds = 3.0
     finish(launch(procs, 'launcher', [str(scen), '--duration', str(seconds), '--law', spec],

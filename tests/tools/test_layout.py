@@ -122,19 +122,24 @@ def test_the_workspace_dependencies_are_a_layered_dag():
             assert LAYER[dep] < LAYER[pkg], f'{pkg} depends on {dep}, a layer not below it'
     # and no cycle (implied by the layers; checked on its own so that a change of LAYER
     # cannot hide one)
+    assert_acyclic(graph, 'dependency cycle')
+
+
+def assert_acyclic(graph: dict[str, set[str]], what: str) -> None:
+    """Fail naming the first cycle a depth-first walk of ``graph`` finds."""
     state: dict[str, int] = {}
 
-    def visit(p, path):
-        assert state.get(p) != 1, f'dependency cycle: {" -> ".join(path + [p])}'
-        if state.get(p) == 2:
+    def visit(node, path):
+        assert state.get(node) != 1, f'{what}: {" -> ".join(path + [node])}'
+        if state.get(node) == 2:
             return
-        state[p] = 1
-        for d in sorted(graph[p]):
-            visit(d, path + [p])
-        state[p] = 2
+        state[node] = 1
+        for d in sorted(graph[node]):
+            visit(d, path + [node])
+        state[node] = 2
 
-    for pkg in PACKAGES:
-        visit(pkg, [])
+    for node in sorted(graph):
+        visit(node, [])
 
 
 def test_the_launcher_needs_neither_the_figures_nor_the_campaigns():
@@ -303,16 +308,4 @@ def test_no_module_of_the_workspace_imports_itself_through_others():
             deps |= {t for t in targets if t in names and t != name and
                      not name.startswith(t + '.')}   # a package's own __init__ is no cycle
         graph[name] = deps
-    state: dict[str, int] = {}
-
-    def visit(m, path):
-        assert state.get(m) != 1, f'import cycle: {" -> ".join(path + [m])}'
-        if state.get(m) == 2:
-            return
-        state[m] = 1
-        for d in sorted(graph[m]):
-            visit(d, path + [m])
-        state[m] = 2
-
-    for m in sorted(graph):
-        visit(m, [])
+    assert_acyclic(graph, 'import cycle')

@@ -19,7 +19,7 @@ import sys
 import numpy as np
 
 from swarmlift.exitcodes import ExitCode
-from swarmlift.files import atomic_path, disk_fault, fault_message, write_atomic
+from swarmlift.files import atomic_path, write_atomic, write_failed
 from swarmlift_experiments.campaign.case import FAILURE_MODES, clearance
 from swarmlift_experiments.campaign.journal import same_value
 
@@ -246,10 +246,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         report(pathlib.Path(args.dir))
     except OSError as exc:
-        if not disk_fault(exc):
-            raise
-        print(f'campaign-report: error: {fault_message(args.dir, exc)}', file=sys.stderr)
-        return ExitCode.WRITE_FAILED
+        return write_failed('campaign-report', args.dir, exc)
     return ExitCode.OK
 
 

@@ -17,6 +17,7 @@ from swarmlift.files import (
     fault_message,
     json_text,
     write_atomic,
+    write_failed,
 )
 from swarmlift_experiments.campaign.case import run_case
 from swarmlift_experiments.campaign.journal import Journal, software_version, write_parquet
@@ -89,11 +90,7 @@ def _prepare(spec: Spec, out: pathlib.Path, args, journal: Journal) -> int | Non
         try:
             write_atomic(out / name, text)
         except OSError as exc:
-            if not disk_fault(exc):
-                raise
-            print(f'campaign: error: {fault_message(out / name, exc)}: nothing run',
-                  file=sys.stderr)
-            return ExitCode.WRITE_FAILED
+            return write_failed('campaign', out / name, exc, ': nothing run')
     return None
 
 
@@ -201,11 +198,8 @@ def run_campaign(spec: Spec, out: pathlib.Path, args) -> int:
     try:
         report(out)
     except OSError as exc:
-        if not disk_fault(exc):
-            raise
-        print(f'campaign: {fault_message(out, exc)}: the rows and results.parquet are kept; '
-              'scripts/campaign-report writes the report once there is room', file=sys.stderr)
-        return ExitCode.WRITE_FAILED
+        return write_failed('campaign', out, exc, ': the rows and results.parquet are kept; '
+                            'scripts/campaign-report writes the report once there is room')
     if args.verify_distributed:
         return verify_distributed(spec, out, rows, args.verify_distributed)
     return ExitCode.OK
