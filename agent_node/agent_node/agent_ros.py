@@ -17,33 +17,26 @@ every POLL_WAIT until the mission is in.
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import math
 import time
 from typing import NoReturn
 
-import numpy as np
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import deserialize_message
 
-from agent_node.parameters import declare_parameters
+from agent_node.parameters import declare_parameters, read_settings
 from agent_node.polled import PolledGroup
 from agent_node.receipt import Receipt
 from payload_msgs.msg import AgentCommand, AgentState
 from payload_msgs.msg import Mission as MissionMsg
 from swarmlift import laws
-from swarmlift.controller import (
-    PARAM_SCALARS,
-    PARAM_VECTORS,
-    ControlError,
-    ControlParams,
-)
+from swarmlift.controller import ControlError
 from swarmlift_ros import convert, qos, wire
-from swarmlift_ros.process import SCHEDULING, leave, quiet_logger, run_node, set_scheduling
+from swarmlift_ros.process import leave, quiet_logger, run_node, set_scheduling
 from swarmlift_ros.tickprofile import stage_clock
 from swarmlift_ros.waitset import TickWait
-from swarmlift_sandbox import auth
 
 POLL_EVERY = 50   # states between two takes of the polled subscriptions
 POLL_WAIT = 0.05  # wall s between two takes while the agent has no mission
@@ -64,39 +57,12 @@ class AgentNode(qos.LeanNode):
         self.polled = PolledGroup()
         super().__init__('agent', **kwargs)
         declare_parameters(self)
-        gp = self.get_parameter
-        self.tick_path = gp('tick_path').value
-        if self.tick_path not in wire.CODECS:
-            raise SystemExit(f"agent_node: tick_path must be one of {', '.join(wire.CODECS)}, "
-                             f'got {self.tick_path!r}')
+        settings = read_settings(self)   # checked together; SystemExit naming a bad one
+        for f in dataclasses.fields(settings):
+            setattr(self, f.name, getattr(settings, f.name))
         self.codec = wire.CODECS[self.tick_path]()
-        self.scheduling = gp('scheduling').value
-        if self.scheduling not in SCHEDULING:
-            raise SystemExit(f"agent_node: scheduling must be one of {', '.join(SCHEDULING)}, "
-                             f'got {self.scheduling!r}')
-        try:
-            self.sealer = auth.sealer_from(gp('auth_key_file').value)
-        except auth.AuthError as exc:
-            raise SystemExit(f'agent_node: {exc}') from None
-        self.cmd_subscribers = gp('cmd_subscribers').value
-        self.match_timeout = gp('match_timeout').value
-        self.agent_id = gp('agent_id').value
-        self.control_period = gp('control_period').value
         self.receipt = Receipt(self.control_period)
-        try:
-            self.params = ControlParams(
-                **{n: np.array(gp(n).value, dtype=float) for n in PARAM_VECTORS},
-                **{n: gp(n).value for n in PARAM_SCALARS})
-        except ControlError as exc:
-            raise SystemExit(f'agent_node: {exc}') from None
         self.controller: laws.Law | None = None
-        self.law = gp('law').value
-        try:
-            self.law_params = json.loads(gp('law_params').value or '{}')
-            laws.resolve(self.law)
-        except (ValueError, laws.LawError) as exc:
-            raise SystemExit(f'agent_node: {exc}') from None
-        self.anchor = tuple(float(c) for c in gp('anchor').value)
         self.law_failures = 0
         self.rejected = 0
         self.rejected_by_reason: dict[str, int] = {}

@@ -1,10 +1,64 @@
-"""The agent node's ROS parameters: each one's default, range and description."""
+"""The agent node's ROS parameters: each one's default, range and description, and their values.
 
+``declare_parameters`` declares them on the node; ``read_settings`` reads them once, checked
+together, into an ``AgentSettings``.
+"""
+
+import json
 import math
+from dataclasses import dataclass
 
+import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from swarmlift.controller import PARAM_SCALARS, PARAM_VECTORS, ControlParams
+from swarmlift import laws
+from swarmlift.controller import PARAM_SCALARS, PARAM_VECTORS, ControlError, ControlParams
+from swarmlift_ros import wire
+from swarmlift_ros.process import SCHEDULING
+from swarmlift_sandbox import auth
+
+
+@dataclass(frozen=True)
+class AgentSettings:
+    """An agent node's parameters, read once and checked."""
+
+    agent_id: int
+    control_period: float       # s
+    tick_path: str              # swarmlift_ros.wire's 'fast', or 'typed'
+    scheduling: str             # swarmlift_ros.process.SCHEDULING
+    sealer: object              # swarmlift_sandbox.auth.Sealer, or None: unsealed
+    cmd_subscribers: int
+    match_timeout: float        # wall s
+    params: ControlParams       # the paper's gains, the cable length, u_g
+    law: str                    # swarmlift.laws
+    law_params: dict
+    anchor: tuple               # m, body frame
+
+
+def read_settings(node) -> AgentSettings:
+    """Return the node's settings, or raise SystemExit with one line naming a bad value."""
+    gp = node.get_parameter
+
+    def refuse(text: str):
+        raise SystemExit(f'agent_node: {text}')
+
+    tick_path, scheduling = gp('tick_path').value, gp('scheduling').value
+    if tick_path not in wire.CODECS:
+        refuse(f"tick_path must be one of {', '.join(wire.CODECS)}, got {tick_path!r}")
+    if scheduling not in SCHEDULING:
+        refuse(f"scheduling must be one of {', '.join(SCHEDULING)}, got {scheduling!r}")
+    try:
+        sealer = auth.sealer_from(gp('auth_key_file').value)
+        params = ControlParams(**{n: np.array(gp(n).value, dtype=float) for n in PARAM_VECTORS},
+                               **{n: gp(n).value for n in PARAM_SCALARS})
+        law_params = json.loads(gp('law_params').value or '{}')
+        laws.resolve(gp('law').value)
+    except (auth.AuthError, ControlError, laws.LawError, ValueError) as exc:
+        refuse(str(exc))
+    return AgentSettings(gp('agent_id').value, gp('control_period').value, tick_path,
+                         scheduling, sealer, gp('cmd_subscribers').value,
+                         gp('match_timeout').value, params, gp('law').value, law_params,
+                         tuple(float(c) for c in gp('anchor').value))
 
 
 def declare_parameters(node) -> None:
