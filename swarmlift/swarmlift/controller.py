@@ -162,7 +162,7 @@ def _centre_rate(px: float, py: float, pz: float, goal: tuple, C_S: tuple, L_S: 
     return gain * ez * C_S[0] * zx, gain * ez * C_S[1] * zy, gain * C_S[2] * zz
 
 
-def _repulsion(rx: float, ry: float, rz: float, points, C: float, L: float
+def repulsion(rx: float, ry: float, rz: float, points, C: float, L: float
                ) -> tuple[float, float, float]:
     """Return -grad of sum_j C exp(-|r - r_j| / L) over ``points`` (rows of 3), N (Eq. 6, 45)."""
     ax = ay = az = 0.0
@@ -207,6 +207,17 @@ class AgentController:
     def centre(self) -> tuple[float, float, float]:
         """The agent's own swarm centre p at the last tick, m."""
         return self._p
+
+    def centre_at(self, t: float) -> tuple[tuple[float, float, float],
+                                            tuple[float, float, float]]:
+        """Return p and dp/dt at the tick of time t (s), integrating Eq. 65 up to it."""
+        tick = self._tick_of(t)
+        if tick < self._p_tick:
+            raise ControlError(f'time went backwards: tick {tick} after {self._p_tick}')
+        self._advance_centre(tick)
+        if self._p_rate is None:
+            self._p_rate = _centre_rate(*self._p, self._goal, self._C_S, self.params.L_S)
+        return self._p, self._p_rate
 
     def _tick_of(self, t: float) -> int:
         return int(round((t - self.mission.start_time) / self.control_period))
@@ -293,7 +304,7 @@ class AgentController:
             if points is not None and len(points):
                 if isinstance(points, np.ndarray):
                     points = points.reshape(-1, 3).tolist()
-                ax, ay, az = _repulsion(rx, ry, rz, points, C, L)
+                ax, ay, az = repulsion(rx, ry, rz, points, C, L)
                 ux, uy, uz = ux + ax, uy + ay, uz + az
         if not (math.isfinite(ux) and math.isfinite(uy) and math.isfinite(uz)):
             raise ControlError('neighbour or obstacle positions must be finite')

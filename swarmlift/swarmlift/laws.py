@@ -9,7 +9,8 @@ equals the in-process run bit for bit for every law (docs/laws.md).
 
 A law is named in the scenario (``law: paper``, ``law_params: {...}``) or with ``--law``:
 
-- a built-in name (``paper``: the paper's law, swarmlift.controller);
+- a built-in name (``paper``: the paper's law, swarmlift.controller; ``robust``:
+  swarmlift.robust_law);
 - a name an installed package registers in the entry point group ``swarmlift.laws``;
 - ``package.module:Class``, or ``path/to/file.py:Class``, a user's own.
 
@@ -98,7 +99,8 @@ class PaperLaw(Law):
         return self._ctrl.centre
 
 
-BUILTIN: dict[str, type] = {'paper': PaperLaw}
+# the built-in laws; a module named is imported when its law is asked for (it imports this one)
+BUILTIN: dict[str, type | str] = {'paper': PaperLaw, 'robust': 'swarmlift.robust_law:RobustLaw'}
 
 
 def known() -> list[str]:
@@ -114,7 +116,11 @@ def resolve(spec: str) -> type:
     """Return the law class ``spec`` names, or raise LawError saying which are known."""
     spec = str(spec).strip()
     if spec in BUILTIN:
-        return BUILTIN[spec]
+        law = BUILTIN[spec]
+        if isinstance(law, str):
+            module, _, name = law.partition(':')
+            return getattr(importlib.import_module(module), name)
+        return law
     if ':' not in spec:
         for ep in importlib.metadata.entry_points(group=ENTRY_POINTS):
             if ep.name == spec:

@@ -1,9 +1,26 @@
-# Where the law holds: a drifting estimate, the position bias's random walk (m / sqrt(s))
-# Case 1, as envelope_noise.yaml, the white noise replaced by the bias walk: after 150 s the
-# bias of each axis has a spread of walk * sqrt(150 s) (12 walk).
-extends: envelope_noise
+# Where each law holds: a drifting estimate, the position bias's random walk (m / sqrt(s))
+# as envelope_noise.yaml, the white noise replaced by the bias walk: after 150 s the
+# The four cases of the paper, each flown by both laws on the same draws (cases 2j and
+# 2j + 1), 10 cases a cell; obstacles sensed to 15 m (docs/laws.md: the robust law needs it)
+# Case 3 ends 0.96 m off with the paper's law and no factor: success within 2 m there.
 name: envelope_bias
-description: case 1; the random walk of the estimates' position bias (m / sqrt(s))
+description: the four cases, both laws; the random walk of the estimates' position bias (m / sqrt(s))
+base: case1_obstacle
+seed: 30
+cases: 480
 vary:
+  base: {grid: [nominal, case1_obstacle, case2_wind, case3_failure]}
+  law: {grid: [paper, robust]}
+  mission.azimuth_deg: {uniform: [-75.0, -45.0]}
+  mission.elevation_deg: {uniform: [50.0, 70.0]}
+  estimate.seed: {int: [0, 1000000]}
   estimate.position_noise: 0.0
+  control.detection_radius: 15.0
   estimate.position_bias_walk: {grid: [0.0, 0.01, 0.02, 0.05, 0.1, 0.2]}
+success:
+  final_position_error: 1.0    # m
+  final_tilt_error_deg: 5.0    # deg
+  never_flipped: true
+  min_clearance: 0.01          # m: nothing touches the obstacle point
+success_for:
+  case3_failure: {final_position_error: 2.0}

@@ -1,8 +1,25 @@
-# Where the law holds: the command link's latency (s), the state link's none
-# Case 1, as envelope_latency.yaml, the latency moved to the other way.
-extends: envelope_latency
+# Where each law holds: the command link's latency (s), the state link's none
+# as envelope_latency.yaml, the latency moved to the other way.
+# The four cases of the paper, each flown by both laws on the same draws (cases 2j and
+# 2j + 1), 10 cases a cell; obstacles sensed to 15 m (docs/laws.md: the robust law needs it)
+# Case 3 ends 0.96 m off with the paper's law and no factor: success within 2 m there.
 name: envelope_command_latency
-description: case 1; the command link's latency (s)
+description: the four cases, both laws; the command link's latency (s)
+base: case1_obstacle
+seed: 30
+cases: 480
 vary:
+  base: {grid: [nominal, case1_obstacle, case2_wind, case3_failure]}
+  law: {grid: [paper, robust]}
+  mission.azimuth_deg: {uniform: [-75.0, -45.0]}
+  mission.elevation_deg: {uniform: [50.0, 70.0]}
   links.state_latency: 0.0
+  control.detection_radius: 15.0
   links.command_latency: {grid: [0.0, 0.02, 0.05, 0.1, 0.2, 0.3]}
+success:
+  final_position_error: 1.0    # m
+  final_tilt_error_deg: 5.0    # deg
+  never_flipped: true
+  min_clearance: 0.01          # m: nothing touches the obstacle point
+success_for:
+  case3_failure: {final_position_error: 2.0}

@@ -1,9 +1,26 @@
-# Where the law holds: the command link's loss probability, the state link's none
-# Case 1, as envelope_loss.yaml, the loss moved to the other way (a vehicle holds the last
-# command that reached it).
-extends: envelope_loss
+# Where each law holds: the command link's loss probability, the state link's none
+# as envelope_loss.yaml, the loss moved to the other way (a vehicle holds the last
+# The four cases of the paper, each flown by both laws on the same draws (cases 2j and
+# 2j + 1), 10 cases a cell; obstacles sensed to 15 m (docs/laws.md: the robust law needs it)
+# Case 3 ends 0.96 m off with the paper's law and no factor: success within 2 m there.
 name: envelope_command_loss
-description: case 1; the command link's loss probability
+description: the four cases, both laws; the command link's loss probability
+base: case1_obstacle
+seed: 30
+cases: 480
 vary:
+  base: {grid: [nominal, case1_obstacle, case2_wind, case3_failure]}
+  law: {grid: [paper, robust]}
+  mission.azimuth_deg: {uniform: [-75.0, -45.0]}
+  mission.elevation_deg: {uniform: [50.0, 70.0]}
+  links.seed: {int: [0, 1000000]}
   links.state_loss: 0.0
+  control.detection_radius: 15.0
   links.command_loss: {grid: [0.0, 0.1, 0.3, 0.5, 0.7, 0.9]}
+success:
+  final_position_error: 1.0    # m
+  final_tilt_error_deg: 5.0    # deg
+  never_flipped: true
+  min_clearance: 0.01          # m: nothing touches the obstacle point
+success_for:
+  case3_failure: {final_position_error: 2.0}

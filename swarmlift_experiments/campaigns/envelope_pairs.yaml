@@ -1,11 +1,26 @@
-# Where the law holds: two factors together, the state link's latency (s) and the multirotor's
+# Where each law holds: two factors together, the state link's latency (s) and the multirotor's
 # attitude time constant (s), each on a grid of three, crossed (nine pairs)
-# Case 1, the attitudes drawn as envelope_latency.yaml does.
-extends: envelope_latency
+# The four cases of the paper, each flown by both laws on the same draws (cases 2j and
+# 2j + 1), 5 cases a cell; obstacles sensed to 15 m (docs/laws.md: the robust law needs it)
+# Case 3 ends 0.96 m off with the paper's law and no factor: success within 2 m there.
 name: envelope_pairs
-description: case 1; state latency (s) crossed with the multirotor's attitude time constant (s)
+description: the four cases, both laws; state latency (s) crossed with the multirotor's attitude time constant (s)
+base: case1_obstacle
+seed: 30
 cases: 360
 vary:
-  vehicle.model: multirotor
+  base: {grid: [nominal, case1_obstacle, case2_wind, case3_failure]}
+  law: {grid: [paper, robust]}
+  mission.azimuth_deg: {uniform: [-75.0, -45.0]}
+  mission.elevation_deg: {uniform: [50.0, 70.0]}
   links.state_latency: {grid: [0.0, 0.02, 0.05]}
+  vehicle.model: multirotor
   vehicle.attitude_time_constant: {grid: [0.05, 0.15, 0.25]}
+  control.detection_radius: 15.0
+success:
+  final_position_error: 1.0    # m
+  final_tilt_error_deg: 5.0    # deg
+  never_flipped: true
+  min_clearance: 0.01          # m: nothing touches the obstacle point
+success_for:
+  case3_failure: {final_position_error: 2.0}

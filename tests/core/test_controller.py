@@ -14,9 +14,11 @@ from swarmlift.controller import (
     ControlParams,
     Mission,
     _centre_rate,
-    _repulsion,
     _transport,
     height_offset,
+)
+from swarmlift.controller import (
+    repulsion as _repulsion,
 )
 from swarmlift.physics_params import PhysicsParams
 

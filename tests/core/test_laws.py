@@ -28,7 +28,7 @@ def test_a_law_is_found_by_name_module_or_file_and_an_unknown_one_is_named():
     assert laws.resolve('paper') is laws.PaperLaw
     assert laws.resolve(f'{USER}:HoldStart').__name__ == 'HoldStart'
     assert laws.resolve('swarmlift.laws:PaperLaw') is laws.PaperLaw
-    with pytest.raises(laws.LawError, match="unknown law 'nope': known are paper"):
+    with pytest.raises(laws.LawError, match="unknown law 'nope': known are paper, robust"):
         laws.resolve('nope')
     with pytest.raises(laws.LawError, match='has no Missing'):
         laws.resolve(f'{USER}:Missing')

@@ -286,8 +286,8 @@ def test_a_spec_extends_another_and_overrides_what_it_names(tmp_path):
     assert 'extends' not in spec.raw   # a results folder's spec.yaml stands alone
     shipped = tmp_path / 'shipped.yaml'
     shipped.write_text('extends: envelope_latency\nname: x\nbase: nominal\n')
-    assert campaign.load_spec(shipped).grids == [
-        ('links.state_latency', [0.0, 0.02, 0.05, 0.1, 0.2, 0.3])]
+    assert dict(campaign.load_spec(shipped).grids)['links.state_latency'] == \
+        [0.0, 0.02, 0.05, 0.1, 0.2, 0.3]
     child.write_text('extends: nowhere\n')
     with pytest.raises(campaign.SpecError, match='extends: nowhere: no such campaign spec'):
         campaign.load_spec(child)
@@ -364,3 +364,51 @@ def test_what_failed_names_each_failure_mode_of_a_run():
     assert what_failed(rows) == ('flipped 1, cable slack 2, raised 1; missed '
                                  'final_position_error 2, never_flipped 1')
     assert what_failed(rows[:1]) == '-'
+
+
+def test_a_spec_varies_the_base_and_the_law_on_the_same_draws(tmp_path):
+    """One spec flies the paper's cases and both laws: cases 2j and 2j + 1 draw the same values
+    and differ only in the law; each base has its own success criteria where the spec says."""
+    path = tmp_path / 's.yaml'
+    spec_raw = {'name': 's', 'base': str(NOMINAL), 'seed': 5, 'cases': 16,
+                'vary': {'base': {'grid': ['nominal', 'case3_failure']},
+                         'law': {'grid': ['paper', 'robust']},
+                         'mission.azimuth_deg': {'uniform': [-70.0, -50.0]},
+                         'links.state_latency': {'grid': [0.0, 0.1]}},
+                'success': {'final_position_error': 1.0, 'never_flipped': True},
+                'success_for': {'case3_failure': {'final_position_error': 2.0}}}
+    path.write_text(yaml.safe_dump(spec_raw))
+    spec = campaign.load_spec(path)
+    seen = set()
+    for j in range(8):
+        a, b = (campaign.case_scenario(spec, i) for i in (2 * j, 2 * j + 1))
+        assert (a[0]['law'], b[0]['law']) == ('paper', 'robust')
+        assert {k: v for k, v in a[0].items() if k != 'law'} == \
+            {k: v for k, v in b[0].items() if k != 'law'}
+        assert (a[1]['law'], b[1]['law']) == ('paper', 'robust')
+        assert a[1]['failures'] == b[1]['failures'] == \
+            ([{'agent': 1, 'at': 10.0}] if a[0]['base'] == 'case3_failure' else [])
+        want = 2.0 if a[0]['base'] == 'case3_failure' else 1.0
+        assert spec.success_of(a[0])['final_position_error'] == want
+        seen.add((a[0]['base'], a[0]['links.state_latency']))
+    assert len(seen) == 4   # every base with every latency
+    assert len({campaign.draws(spec, i)['mission.azimuth_deg'] for i in range(16)}) == 8
+    spec_raw['vary'].update(base={'grid': ['nominal', 'nowhere']}, law={'grid': ['paper', 'x']})
+    spec_raw['success_for'] = {'nominal': {'settle': 3}}
+    path.write_text(yaml.safe_dump(spec_raw))
+    with pytest.raises(campaign.SpecError) as err:
+        campaign.load_spec(path)
+    text = '\n'.join(err.value.errors)
+    assert 'vary.base' in text and 'nowhere' in text, text
+    assert "vary.law: unknown law 'x': known are paper, robust" in text, text
+    assert 'success_for.nominal: success.settle: unknown criterion' in text, text
+
+
+def test_a_spec_that_varies_the_law_refuses_the_law_flag(tmp_path, capsys):
+    path = tmp_path / 's.yaml'
+    path.write_text(yaml.safe_dump({
+        'name': 's', 'base': str(NOMINAL), 'cases': 2, 'vary': {'law': {'grid': ['paper']}},
+        'success': {'final_position_error': 1.0}}))
+    from swarmlift_experiments.campaign import cli
+    assert cli.main([str(path), '--law', 'robust', '--quiet']) == 2
+    assert 'the spec varies the law itself' in capsys.readouterr().err

@@ -87,7 +87,7 @@ def run_case(spec: Spec, index: int) -> dict:
         # the payload's body z axis (third column of R) against the world's up
         min_bz = float(np.min(res.traj['R'][:, 2, 2]))
         row['s.min_body_z_up'] = min_bz
-        ok = verdicts(spec.success, s, min_bz)
+        ok = verdicts(spec.success_of(d), s, min_bz)
         row.update({f'ok.{k}': v for k, v in ok.items()})
         t_max = sc.vehicle.thrust_to_weight * sc.physics.u_hover if sc.vehicle.multirotor \
             else None

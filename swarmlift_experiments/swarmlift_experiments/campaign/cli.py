@@ -56,7 +56,11 @@ def main(argv: list[str] | None = None) -> int:
             laws.resolve(args.law)
         except laws.LawError as exc:
             problems.append(f'--law: {exc}')
-        spec = dataclasses.replace(spec, base_raw={**spec.base_raw, 'law': args.law})
+        if 'law' in spec.vary:
+            problems.append('--law: the spec varies the law itself (vary.law)')
+        spec = dataclasses.replace(spec, base_raw={**spec.base_raw, 'law': args.law},
+                                   bases={k: {**v, 'law': args.law}
+                                          for k, v in spec.bases.items()})
     if problems:
         for p in problems:
             print(f'campaign: error: {p}', file=sys.stderr)

@@ -78,6 +78,17 @@ def groups(rows: list[dict], key: str) -> list[tuple[str, list[dict]]]:
     return out
 
 
+def grid_keys(vary: dict, prefix: str = '') -> list[str]:
+    """Return the row keys (``p.`` dotted) of the grids of a spec's ``vary``, in its order."""
+    out = []
+    for key, v in vary.items():
+        if isinstance(v, dict) and set(v) == {'grid'}:
+            out.append(f'p.{prefix}{key}')
+        elif isinstance(v, dict) and key not in ('failures', 'obstacles'):
+            out += grid_keys(v, f'{prefix}{key}.')
+    return out
+
+
 def _worst(members: list[dict], field: str) -> float:
     vals = [r[field] for r in members if isinstance(r.get(field), float) and
             not math.isnan(r[field])]
@@ -134,6 +145,16 @@ def report(out: pathlib.Path) -> str:
     lines += [f'Cases that raised: {len(errors)}'] + \
         [f'- case {r["index"]}: {r["error"]}' for r in errors[:20]] + ['']
     facs = factors(rows)
+    crossed = [k for k in grid_keys(spec.get('vary') or {}) if k in facs]
+    if len(crossed) > 1:   # every cell of the grids crossed: base x law x factor, say
+        names = ', '.join(k[2:] for k in crossed)
+        lines += [f'## By {names}', '', head.replace('| group |', f'| {names} |', 1)]
+        cells: dict = {}
+        for r in rows:
+            cells.setdefault(tuple(r.get(k) for k in crossed), []).append(r)
+        for cell in sorted(cells, key=lambda c: [(str(type(v)), v) for v in c]):
+            lines.append(rate_line(' / '.join(map(str, cell)), cells[cell]))
+        lines.append('')
     for key in facs:
         lines += [f'## By {key[2:]}', '', head]
         lines += [rate_line(label, members) for label, members in groups(rows, key)]

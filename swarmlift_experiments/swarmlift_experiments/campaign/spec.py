@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import itertools
 import math
 import os
@@ -17,7 +18,13 @@ from swarmlift.scenario_checks import validate
 from swarmlift_ros.scenarios import read_scenario_raw, resolve
 from swarmlift_ros.share import share_path
 
-SPEC_KEYS = {'name', 'description', 'base', 'seed', 'cases', 'duration', 'vary', 'success'}
+SPEC_KEYS = {'name', 'description', 'base', 'seed', 'cases', 'duration', 'vary', 'success',
+             'success_for'}
+
+# top-level keys a campaign may vary besides section.field ones: the base scenario (a name or
+# file, as ``base``) and the law (swarmlift.laws), so that one spec flies every case and law
+# on the same draws
+WHOLE_KEYS = ('base', 'law')
 
 
 DIST_KINDS = {'uniform', 'int', 'choice', 'grid'}
@@ -91,6 +98,13 @@ class Spec:
     success: dict
     raw: dict
     base_raw: dict
+    success_for: dict = dataclasses.field(default_factory=dict)   # base name: overrides
+    bases: dict = dataclasses.field(default_factory=dict)         # base name: its raw scenario
+
+    def success_of(self, drawn: dict) -> dict:
+        """Return the success criteria of a case: the spec's, and its base's overrides."""
+        base = drawn.get('base', self.raw.get('base'))
+        return {**self.success, **(self.success_for.get(str(base)) or {})}
 
     @property
     def grids(self) -> list[tuple[str, list]]:
@@ -144,8 +158,29 @@ def load_spec(path: str | os.PathLike) -> Spec:
         errors.append(f'duration: must be a number of sim s in (0, 1e5), got {duration!r}')
     vary = _check_vary(raw.get('vary') or {}, errors)
     success = _check_success(raw.get('success') or {}, errors)
+    success_for = raw.get('success_for') or {}
+    if not isinstance(success_for, dict):
+        errors.append(f'success_for: must map a base scenario to criteria, got {success_for!r}')
+        success_for = {}
+    for name, crit in success_for.items():
+        sub: list[str] = []
+        _check_success(crit, sub)
+        errors += [f'success_for.{name}: {e}' for e in sub]
+    bases = {}
+    for name in _choices(vary.get('base')):
+        try:
+            bases[str(name)] = read_scenario_raw(resolve(str(name)))
+        except ScenarioError as exc:
+            errors.append(f'vary.base: {exc}')
+    for name in _choices(vary.get('law')):
+        from swarmlift import laws
+        try:
+            laws.resolve(str(name))
+        except laws.LawError as exc:
+            errors.append(f'vary.law: {exc}')
     spec = Spec(str(raw.get('name', pathlib.Path(src).stem)), base, seed, cases,
-                None if duration is None else float(duration), vary, success, raw, base_raw)
+                None if duration is None else float(duration), vary, success, raw, base_raw,
+                success_for, bases)
     if not errors:  # draw a few cases: a distribution the scenario refuses is named now
         for i in sorted({0, spec.cases - 1, *range(min(spec.cases, 20))}):
             try:
@@ -172,9 +207,10 @@ def _check_vary(vary, errors: list[str]) -> dict:
             errors += [f'vary.{key}.{k}: unknown key (allowed: {sorted(allowed)})'
                        for k in v if k not in allowed]
             errors += [f'vary.{key}.{k}: missing' for k in sorted(required) if k not in v]
-        elif '.' not in key:
+        elif '.' not in key and key not in WHOLE_KEYS:
             errors.append(f'vary.{key}: a scenario key (section.field, e.g. '
-                          f'mission.azimuth_deg), failures or obstacles')
+                          f'mission.azimuth_deg), {", ".join(WHOLE_KEYS)}, failures or '
+                          'obstacles')
     for key, v in _leaves(vary):
         _check_dist(f'vary.{key}', v, errors)
     return vary
@@ -196,6 +232,16 @@ def _check_success(success, errors: list[str]) -> dict:
     return success
 
 
+def _choices(v) -> list:
+    """Return every value a fixed value, a choice or a grid can take (others: none)."""
+    if v is None:
+        return []
+    if not _is_dist(v):
+        return [v]
+    kind, arg = next(iter(v.items()))
+    return list(arg) if kind in ('choice', 'grid') and isinstance(arg, list) else []
+
+
 def _draw(v, rng: np.random.Generator, grid_value):
     if not _is_dist(v):
         return v
@@ -211,10 +257,19 @@ def _draw(v, rng: np.random.Generator, grid_value):
     return x.tolist() if x.ndim else float(x)
 
 
+def _drawn_as(spec: Spec, index: int) -> int:
+    """Return the index whose draws case ``index`` flies: its own, or its first law's."""
+    laws = dict(spec.grids).get('law')
+    return index // len(laws) if laws else index
+
+
 def draws(spec: Spec, index: int) -> dict:
     """Return the drawn value of every varied key for case ``index`` (dotted keys)."""
-    rng = np.random.default_rng([spec.seed, index])
     grids = spec.grids
+    # a grid of laws turns fastest, and its cases share every other draw: index 2j and 2j + 1
+    # fly the same case with two laws
+    grids = [g for g in grids if g[0] != 'law'] + [g for g in grids if g[0] == 'law']
+    rng = np.random.default_rng([spec.seed, _drawn_as(spec, index)])
     combos = list(itertools.product(*[values for _, values in grids])) if grids else [()]
     grid_at = dict(zip([k for k, _ in grids], combos[index % len(combos)], strict=True))
     return {key: _draw(v, rng, grid_at.get(key)) for key, v in _leaves(spec.vary)}
@@ -223,13 +278,16 @@ def draws(spec: Spec, index: int) -> dict:
 def case_scenario(spec: Spec, index: int) -> tuple[dict, dict]:
     """(drawn values, the case's raw scenario); ScenarioError if the scenario refuses it."""
     d = draws(spec, index)
-    data = copy.deepcopy(spec.base_raw)
+    data = copy.deepcopy(spec.bases[str(d['base'])] if 'base' in d else spec.base_raw)
     data['name'] = f'{spec.name}-{index}'
-    rng = np.random.default_rng([spec.seed, index, 1])  # the generators' own choices
+    rng = np.random.default_rng([spec.seed, _drawn_as(spec, index), 1])  # the generators'
     n = int(d.get('physics.n', (data.get('physics') or {}).get('n', 7)))
     for key, value in d.items():
         head = key.split('.')[0]
-        if head in ('failures', 'obstacles'):
+        if head in ('failures', 'obstacles', 'base'):
+            continue
+        if key == 'law':
+            data['law'] = str(value)
             continue
         set_key(data, key, value)
     if 'vary' in spec.raw and 'failures' in spec.vary:

@@ -1,0 +1,163 @@
+"""A decentralized law built against what the envelope measured: ``law: robust``.
+
+Still local-only: each agent is told the mission (as in the paper), its own anchor on the
+payload and what the payload is (radius and length), and it senses only its own estimate, its
+neighbours and the obstacle points within its radii. It never reads the payload's state.
+Its parts, each against a failure the paper's law showed (docs/laws.md has the measurements):
+
+- **Slots** (the case 3 offset, the tilt left): agent k flies to its own place in the formation,
+  s_k = p(t) + R_d c_k + L e_z, with p(t) the paper's centre (Eq. 65), R_d the smallest rotation
+  taking e_z to the commanded normal n' (Eq. 42) and c_k its anchor in the body frame. With
+  every live agent on its slot the payload hangs at p with its normal n', whoever is lost: the
+  paper's attraction of every agent to the one point p leaves the split of the ring to the
+  cables, and an agent lost shifts it (0.96 m).
+- **A softer height loop** (latency and lag): the paper's derivative gain, 16 N s/m on a 1.3 kg
+  vehicle, crosses over near 12 rad/s, which a 0.1 s delay makes unstable; 4 N s/m holds 0.3 s.
+- **Damping and a small integral in x-y** (the swing, what is left of an offset): the paper has
+  none in x-y; the integral is slow so that the formation still yields to an obstacle.
+- **The payload's own clearance** (the swing into an obstacle only the agents see): an agent
+  that detects an obstacle point near where it estimates the payload's cylinder (its own
+  position less its slot offset, the cylinder along n') pushes itself, and so the payload, away
+  from it; the force vanishes 3 m from the cylinder, so that no far point traps the swarm. The
+  agent's own repulsion (Eq. 45) acts within ``agent_obstacle_range`` only. The paper's 7 m
+  detection radius does not reach the payload's lower half from the agents 4.5 m above its
+  anchors; the envelope flies this law with a 15 m obstacle sensor too (docs/laws.md).
+
+Plain floats, as swarmlift.controller, for the per-tick cost. Never imports rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from swarmlift.controller import AgentController, repulsion
+from swarmlift.laws import Law, LawSetup, Observation, Vec
+
+
+@dataclass(frozen=True)
+class RobustParams:
+    """The robust law's settings (the scenario's ``law_params``); an ablation sets one to 0."""
+
+    kp_xy: float = 1.0          # N/m, toward the slot in x-y
+    sat_xy: float = 1.0         # m: the x-y error is bounded to this (the pull to kp_xy sat_xy)
+    kd_xy: float = 2.0          # N s/m, on the velocity relative to the slot's
+    ki_xy: float = 0.05         # N / (m s)
+    kp_z: float = 8.0           # N/m (the paper's Kp_z k_z)
+    kd_z: float = 4.0           # N s/m (the paper's Kd_z k_z is 16)
+    ki_z: float = 1.0           # N / (m s) (the paper's Ki_z k_z)
+    clearance_force: float = 20.0    # N: the push at the payload's surface; 0 turns it off
+    clearance_range: float = 3.0     # m from the payload's cylinder where the push ends
+    payload_radius: float = 5.0      # m, the payload's cylinder (told, as the mission is)
+    payload_length: float = 10.0     # m, along its body z, centred at its centre
+    agent_obstacle_range: float = 7.0   # m: Eq. 45 acts on obstacle points this near
+
+    @classmethod
+    def of(cls, params: dict) -> RobustParams:
+        """Return the settings ``params`` gives; ValueError names an unknown or bad one."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(params) - known)
+        if unknown:
+            raise ValueError(f'unknown law_params {unknown} (the robust law has '
+                             f'{sorted(known)})')
+        out = {}
+        for k, v in params.items():
+            try:
+                v = float(v)
+            except (TypeError, ValueError):
+                raise ValueError(f'law_params.{k} must be a number, got {v!r}') from None
+            if not math.isfinite(v) or v < 0:
+                raise ValueError(f'law_params.{k} must be finite and >= 0, got {v!r}')
+            out[k] = v
+        p = cls(**out)
+        for k in ('sat_xy', 'clearance_range', 'payload_radius', 'payload_length'):
+            if getattr(p, k) <= 0:
+                raise ValueError(f'law_params.{k} must be > 0, got {getattr(p, k)!r}')
+        return p
+
+
+def tilt_to(n: Vec) -> tuple[Vec, Vec, Vec]:
+    """Return the rows of the smallest rotation taking e_z to the unit vector n."""
+    nx, ny, nz = n
+    s = math.hypot(nx, ny)
+    if s < 1e-12:
+        return (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
+    kx, ky = -ny / s, nx / s        # the axis e_z x n / |e_z x n|
+    c, w = nz, 1.0 - nz
+    return ((c + kx * kx * w, kx * ky * w, ky * s),
+            (kx * ky * w, c + ky * ky * w, -kx * s),
+            (-ky * s, kx * s, c))
+
+
+class RobustLaw(Law):
+    """The robust law of one agent (module docstring)."""
+
+    def __init__(self, setup: LawSetup) -> None:
+        super().__init__(setup)
+        self.p = RobustParams.of(setup.params)
+        self._centre = AgentController(setup.control, setup.mission, setup.control_period)
+        self._n = tuple(float(c) for c in setup.mission.normal)
+        rows = tilt_to(self._n)
+        a = setup.anchor
+        off = [sum(rows[i][j] * a[j] for j in range(3)) for i in range(3)]
+        self._offset = (off[0], off[1], off[2] + setup.control.cable_length)
+        self._period = setup.control_period
+        self._integral = (0.0, 0.0, 0.0)
+
+    @property
+    def centre(self) -> Vec:
+        """Return p(t) of Eq. 65, as this agent integrates it."""
+        return self._centre.centre
+
+    def update(self, obs: Observation) -> Vec:
+        """Return u_k: gravity, the slot's PID, the repulsions and the payload's clearance."""
+        (px, py, pz), (vx_p, vy_p, vz_p) = self._centre.centre_at(obs.t)
+        prm, ctl = self.p, self.setup.control
+        rx, ry, rz = obs.position
+        vx, vy, vz = obs.velocity
+        ox, oy, oz = self._offset
+        ex, ey, ez = px + ox - rx, py + oy - ry, pz + oz - rz
+        rho = math.hypot(ex, ey)
+        if rho > prm.sat_xy:   # a bounded pull: what an obstacle's push can overcome
+            ex, ey = ex * prm.sat_xy / rho, ey * prm.sat_xy / rho
+        ix, iy, iz = self._integral
+        ux = prm.kp_xy * ex + prm.kd_xy * (vx_p - vx) + prm.ki_xy * ix
+        uy = prm.kp_xy * ey + prm.kd_xy * (vy_p - vy) + prm.ki_xy * iy
+        uz = ctl.u_g + prm.kp_z * ez + prm.kd_z * (vz_p - vz) + prm.ki_z * iz
+        h = self._period
+        self._integral = (ix + ex * h, iy + ey * h, iz + ez * h)
+        if obs.neighbours:
+            ax, ay, az = repulsion(rx, ry, rz, [q for _, q, _ in obs.neighbours],
+                                   ctl.C_R, ctl.L_R)
+            ux, uy, uz = ux + ax, uy + ay, uz + az
+        if obs.obstacles:
+            reach = prm.agent_obstacle_range ** 2
+            near = [q for q in obs.obstacles
+                    if (q[0] - rx) ** 2 + (q[1] - ry) ** 2 + (q[2] - rz) ** 2 <= reach]
+            if near:
+                ax, ay, az = repulsion(rx, ry, rz, near, ctl.C_o, ctl.L_o)
+                ux, uy, uz = ux + ax, uy + ay, uz + az
+            if prm.clearance_force > 0:
+                cx, cy = self._clearance(rx - ox, ry - oy, rz - oz, obs.obstacles)
+                ux, uy = ux + cx, uy + cy
+        return ux, uy, uz
+
+    def _clearance(self, cx: float, cy: float, cz: float, points) -> tuple[float, float]:
+        """Return the x-y push away from the points near the payload estimated at c (m)."""
+        prm = self.p
+        nx, ny, nz = self._n
+        half = 0.5 * prm.payload_length
+        fx = fy = 0.0
+        for qx, qy, qz in points:
+            dx, dy, dz = qx - cx, qy - cy, qz - cz
+            a = dx * nx + dy * ny + dz * nz            # along the payload's axis
+            sx, sy, sz = dx - a * nx, dy - a * ny, dz - a * nz
+            gap = math.hypot(max(math.sqrt(sx * sx + sy * sy + sz * sz) - prm.payload_radius,
+                                 0.0), max(abs(a) - half, 0.0))
+            if gap >= prm.clearance_range:
+                continue
+            norm = max(math.hypot(sx, sy), 1e-9)    # away from the point, horizontally
+            w = prm.clearance_force * (1.0 - gap / prm.clearance_range) ** 2 / norm
+            fx -= w * sx
+            fy -= w * sy
+        return fx, fy

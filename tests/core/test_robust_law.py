@@ -1,0 +1,99 @@
+"""The robust law (swarmlift.robust_law): its parts one at a time, then the paper's cases and
+a late link flown in-process against the paper's law (the distributed run's equality is in
+tests/system/test_missions.py)."""
+
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from swarmlift import inprocess, laws
+from swarmlift import scenario as scn
+from swarmlift.controller import ControlParams, Mission
+from swarmlift.robust_law import RobustLaw, tilt_to
+from swarmlift_ros import scenarios as shipped
+
+U_G = 40.0
+
+
+def _law(anchor=(5.0, 0.0, 0.0), start=(15.0, 15.0, 10.0), **params) -> RobustLaw:
+    mission = Mission(goal=np.array(start), azimuth=math.radians(-60),
+                      elevation=math.radians(60), n=7, start_centre=np.array(start))
+    setup = laws.LawSetup(1, ControlParams(u_g=U_G), mission, 0.01, anchor, params)
+    return laws.make('robust', setup)
+
+
+def _obs(t, r, v=(0.0, 0.0, 0.0), neighbours=(), obstacles=()):
+    return laws.Observation(t, tuple(r), tuple(v), list(neighbours), list(obstacles), t)
+
+
+def test_the_slot_puts_the_anchor_where_the_commanded_attitude_has_it():
+    n = tuple(Mission(np.zeros(3), math.radians(-60), math.radians(60), 7).normal)
+    R = np.array(tilt_to(n))
+    np.testing.assert_allclose(R @ [0, 0, 1], n, atol=1e-12)
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    law = _law()
+    slot = np.array([15.0, 15.0, 10.0]) + R @ [5.0, 0.0, 0.0] + [0, 0, 4.5]
+    # at its slot, at rest, p at the goal: gravity compensation only, for tick after tick
+    for k in range(3):
+        u = law.update(_obs(0.01 * k, slot))
+        np.testing.assert_allclose(u, (0.0, 0.0, U_G), atol=1e-9)
+    # 3 m off in x: the pull is bounded to kp_xy sat_xy; 0.5 m low: kp_z 0.5 up
+    u = _law().update(_obs(0.0, slot + [3.0, 0.0, -0.5]))
+    np.testing.assert_allclose(u, (-1.0, 0.0, U_G + 4.0), atol=1e-9)
+
+
+def test_an_obstacle_near_the_payload_pushes_the_agent_away_and_a_far_one_does_not():
+    law = _law(anchor=(0.0, 0.0, 0.0), start=(0.0, 0.0, 0.0))
+    above = np.array(law._offset)   # the agent on its slot over the payload's centre at 0
+    # a point 1 m outside the payload's side, 3 m below its centre, 9 m from the agent: only the
+    # payload's clearance acts (the agent's own repulsion reaches 7 m)
+    side = (np.array(tilt_to(tuple(law._n))) @ [6.0, 0.0, -3.0]).tolist()
+    u = law.update(_obs(0.0, above, obstacles=[side]))
+    assert u[0] < -1.0 and abs(u[2] - U_G) < 1e-9, u
+    u_far = _law(anchor=(0.0, 0.0, 0.0), start=(0.0, 0.0, 0.0)).update(
+        _obs(0.0, above, obstacles=[[20.0, 0.0, 0.0]]))
+    np.testing.assert_allclose(u_far, (0.0, 0.0, U_G), atol=1e-9)
+    off = _law(anchor=(0.0, 0.0, 0.0), start=(0.0, 0.0, 0.0), clearance_force=0.0)
+    np.testing.assert_allclose(off.update(_obs(0.0, above, obstacles=[side])), (0.0, 0.0, U_G),
+                               atol=1e-9)
+
+
+def test_unknown_or_bad_settings_are_named():
+    with pytest.raises(laws.LawError, match=r"unknown law_params \['kq'\]"):
+        _law(kq=1.0)
+    with pytest.raises(laws.LawError, match='law_params.kd_z must be finite and >= 0'):
+        _law(kd_z=-1.0)
+    with pytest.raises(laws.LawError, match='law_params.sat_xy must be > 0'):
+        _law(sat_xy=0.0)
+
+
+def _run(name, law, **over):
+    data = copy.deepcopy(scn.read_raw(shipped.resolve(name)))
+    data['law'] = law
+    for key, value in over.items():
+        scn.set_key(data, key, value)
+    return inprocess.run(scn.build(data, name)).summary
+
+
+@pytest.mark.slow
+def test_the_robust_law_holds_the_paper_cases_and_ends_case_3_on_the_goal():
+    """No factor on: as close as the paper's law where it is close, and case 3 on the goal
+    (the paper's law ends it 0.96 m off)."""
+    for name in ('nominal', 'case2_wind'):
+        s = _run(name, 'robust')
+        assert s.final_position_error <= 0.01 and s.final_tilt_error_deg <= 0.1, (name, s)
+    s = _run('case3_failure', 'robust')
+    assert s.final_position_error <= 0.1 and s.final_tilt_error_deg <= 2.0, s
+    assert _run('case3_failure', 'paper').final_position_error > 0.9
+
+
+@pytest.mark.slow
+def test_the_robust_law_holds_a_state_link_late_by_0_3_s_where_the_paper_law_does_not():
+    late = {'links.state_latency': 0.3}
+    s = _run('nominal', 'robust', **late)
+    assert s.final_position_error < 1.0 and s.final_tilt_error_deg < 5.0, s
+    with pytest.raises(Exception, match='non-finite'):   # the paper's law: it blows up
+        _run('nominal', 'paper', **late)
