@@ -205,6 +205,36 @@ def stages_against(args):
                       f'{agent:.3f} |', flush=True)
 
 
+def laws_cost(args):
+    """The mean agent's CPU per tick by stage with the paper's law and the robust one,
+    alternating, on the nominal mission (the target: robust at most twice the paper's)."""
+    print('CPU per tick of the mean agent (its own tick thread), by stage, fast tick path, '
+          f"the paper's law and the robust law alternating, {args.repeats} repeats: medians")
+    for n in args.sizes:
+        with tempfile.TemporaryDirectory() as tmp:
+            robust = pathlib.Path(tmp) / 'robust.yaml'
+            robust.write_text(f'extends: {nominal_with(tmp, n)}\nname: robust\nlaw: robust\n')
+            runs = {'paper': [], 'robust': []}
+            for _ in range(args.repeats):
+                runs['paper'].append(profiled(n, args.duration, 'fast', 'normal')[2])
+                runs['robust'].append(profiled(n, args.duration, 'fast', 'normal',
+                                               scenario=robust)[2])
+        keys = sorted({k for rows in runs.values() for r in rows for k in r})
+        print(f'\nn = {n}')
+        print('| stage | paper (us) | robust (us) |')
+        print('|---|---|---|')
+        for k in keys:
+            print(f'| {k} | ' + ' | '.join(
+                f'{statistics.median(r.get(k, 0.0) for r in runs[law]):.1f}'
+                for law in ('paper', 'robust')) + ' |')
+        total = {law: [sum(r.values()) for r in runs[law]] for law in runs}
+        ratios = [b / a for a, b in zip(total['paper'], total['robust'], strict=True)]
+        print(f'| all | {statistics.median(total["paper"]):.1f} | '
+              f'{statistics.median(total["robust"]):.1f} |')
+        print(f'robust / paper, per repeat: median {statistics.median(ratios):.2f} '
+              f'({min(ratios):.2f}-{max(ratios):.2f})', flush=True)
+
+
 def stages(args):
     """Where a tick's CPU goes: each stage of the sim and of the mean agent, per tick."""
     if args.compare_tree:
@@ -241,6 +271,9 @@ def _parser() -> argparse.ArgumentParser:
                     help='the largest n also runs the whole 150 s mission once')
     ap.add_argument('--compare-tree', type=pathlib.Path, metavar='CHECKOUT',
                     help='also run the system of this other checkout in every repeat')
+    ap.add_argument('--laws', action='store_true',
+                    help="the mean agent's CPU per tick by stage, the paper's law against "
+                    'the robust one')
     ap.add_argument('--stages', action='store_true',
                     help='only where the time goes: one profiled system run per n and tick '
                     'path, the CPU of each stage of the sim and of the mean agent per tick')
@@ -312,7 +345,7 @@ def main():
           f'{args.duration} s sim; {args.repeats} alternating repeats: median rates, median '
           f'(range) of the per-repeat shares')
     for flag, mode in (('auth_cost', auth_cost), ('scheduling_cost', scheduling_cost),
-                       ('stages', stages), ('cpu', cpu_budget)):
+                       ('laws', laws_cost), ('stages', stages), ('cpu', cpu_budget)):
         if getattr(args, flag):
             return mode(args)
     rates(args)
