@@ -185,7 +185,7 @@ class AgentNode(qos.LeanNode):
         try:
             self.controller = laws.make(self.law, laws.LawSetup(
                 self.agent_id, self.params, mission, self.control_period, self.anchor,
-                self.law_params))
+                self.law_params, self.formation))
         except (laws.LawError, ControlError) as exc:
             self.missions_dropped += 1
             self.get_logger().error(f'law not made: {exc}')

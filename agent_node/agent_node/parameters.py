@@ -33,6 +33,7 @@ class AgentSettings:
     law: str                    # swarmlift.laws
     law_params: dict
     anchor: tuple               # m, body frame
+    formation: tuple            # m, body frame: every agent's anchor, agent 1 first
 
 
 def read_settings(node) -> AgentSettings:
@@ -52,13 +53,18 @@ def read_settings(node) -> AgentSettings:
         params = ControlParams(**{n: np.array(gp(n).value, dtype=float) for n in PARAM_VECTORS},
                                **{n: gp(n).value for n in PARAM_SCALARS})
         law_params = json.loads(gp('law_params').value or '{}')
+        flat = [float(c) for c in gp('formation').value]
+        flat = [] if len(flat) == 1 and math.isnan(flat[0]) else flat
+        if len(flat) % 3 or not all(map(math.isfinite, flat)):
+            raise ValueError(f'formation must hold 3 finite numbers an agent, got {flat}')
+        formation = tuple(tuple(flat[i:i + 3]) for i in range(0, len(flat), 3))
         laws.resolve(gp('law').value)
     except (auth.AuthError, ControlError, laws.LawError, ValueError) as exc:
         refuse(str(exc))
     return AgentSettings(gp('agent_id').value, gp('control_period').value, tick_path,
                          scheduling, sealer, gp('cmd_subscribers').value,
                          gp('match_timeout').value, params, gp('law').value, law_params,
-                         tuple(float(c) for c in gp('anchor').value))
+                         tuple(float(c) for c in gp('anchor').value), formation)
 
 
 def declare_parameters(node) -> None:
@@ -88,6 +94,9 @@ def declare_parameters(node) -> None:
         description="the law's own settings, as JSON (the scenario's law_params)"))
     node.declare_parameter('anchor', [0.0, 0.0, 0.0], ParameterDescriptor(
         description="m, body frame: where this agent's cable meets the payload"))
+    node.declare_parameter('formation', [math.nan], ParameterDescriptor(
+        description="m, body frame: every agent's anchor, agent 1 first, flat (3 n numbers); "
+        "what a law is told of the formation (a lone NaN: not told)"))
     node.declare_parameter('cmd_subscribers', 1, ParameterDescriptor(
         description='readers of cmd (the sim, and a recorder if one records) that the '
         'publisher must have matched before the first command goes out: a volatile '

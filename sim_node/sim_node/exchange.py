@@ -112,7 +112,7 @@ class Exchange:
         out, got = w.outgoing()   # estimates and link drops, as the in-process run has them
         seen = out.seen
         states = self._codec.states(w.tick, out.tick * self.sc.control_period, out.r, out.v,
-                                    seen.neighbours, seen.obstacles, got)
+                                    seen.neighbours, seen.obstacles, got, out.measured)
         # an agent whose state the link lost gets nothing and sends nothing: not waited for
         self.delivered = got
         if got is not None:

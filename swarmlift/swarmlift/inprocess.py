@@ -51,10 +51,12 @@ def observations(out, sc: Scenario, stamp: float, now: float) -> Callable[[int],
     r = [tuple(p) for p in out.r.tolist()]
     v = [tuple(p) for p in out.v.tolist()]
     points = [tuple(p) for p in sc.obstacles.tolist()]
+    measured = None if out.measured is None else out.measured.tolist()
 
     def of(k: int) -> laws.Observation:
+        at = r if measured is None else [tuple(p) for p in measured[k]]
         return laws.Observation(stamp, r[k], v[k],
-                                [(int(j) + 1, r[j], v[j]) for j in seen.neighbours[k]],
+                                [(int(j) + 1, at[j], v[j]) for j in seen.neighbours[k]],
                                 [points[i] for i in seen.obstacles[k]], now)
     return of
 

@@ -63,6 +63,7 @@ class LawSetup:
     control_period: float       # s
     anchor: Vec = (0.0, 0.0, 0.0)   # m, body frame: where its cable meets the payload
     params: dict = field(default_factory=dict)   # the scenario's law_params, for this law
+    formation: tuple[Vec, ...] = ()  # m, body frame: every agent's anchor, agent 1 first
 
 
 class Law:
@@ -201,4 +202,9 @@ def setup_of(sc, k: int) -> LawSetup:
     return LawSetup(agent_id=k + 1, control=sc.control, mission=sc.mission,
                     control_period=sc.control_period,
                     anchor=tuple(float(c) for c in np.asarray(sc.physics.anchors)[k]),
-                    params=dict(sc.law_params))
+                    params=dict(sc.law_params), formation=formation_of(sc))
+
+
+def formation_of(sc) -> tuple[Vec, ...]:
+    """Return every agent's anchor (m, body frame) of scenario ``sc``, agent 1 first."""
+    return tuple(tuple(float(c) for c in a) for a in np.asarray(sc.physics.anchors).tolist())

@@ -38,13 +38,23 @@ class EstimateParams:
     velocity_noise: float = 0.0       # m/s
     position_bias_walk: float = 0.0   # m / sqrt(s): the bias's random walk
     velocity_bias_walk: float = 0.0   # m/s / sqrt(s)
+    # where an agent's neighbours are: 'broadcast', each one's own estimate of itself; or
+    # 'measured', by a relative sensor of the agent's (its own estimate plus the true offset,
+    # with white noise of relative_noise m per axis): free of the neighbours' biases
+    neighbours: str = 'broadcast'
+    relative_noise: float = 0.0
     seed: int = 0
 
     @property
+    def measured(self) -> bool:
+        """Return whether the agents measure their neighbours' positions themselves."""
+        return self.neighbours == 'measured'
+
+    @property
     def on(self) -> bool:
-        """Return whether any noise is configured."""
-        return any((self.position_noise, self.velocity_noise, self.position_bias_walk,
-                    self.velocity_bias_walk))
+        """Return whether any noise, or the relative sensor, is configured."""
+        return self.measured or any((self.position_noise, self.velocity_noise,
+                                     self.position_bias_walk, self.velocity_bias_walk))
 
 
 @dataclass(frozen=True)
@@ -83,6 +93,9 @@ class Outgoing(NamedTuple):
     r: np.ndarray          # (n, 3) m, every agent's estimate of its position
     v: np.ndarray          # (n, 3) m/s
     seen: 'Sensed'
+    # (n, n, 3) m: [k, j] where agent k measures agent j (estimate.neighbours: measured);
+    # None: each neighbour where its own estimate has it, r[j]
+    measured: np.ndarray | None = None
 
 
 class Estimator:
@@ -91,6 +104,7 @@ class Estimator:
     def __init__(self, params: EstimateParams, n: int, period: float) -> None:
         self.p = params
         self.rng = np.random.default_rng([params.seed, 1])
+        self.rel_rng = np.random.default_rng([params.seed, 3])   # the relative sensor's
         self.root_period = math.sqrt(period)
         self.bias_r = np.zeros((n, 3))
         self.bias_v = np.zeros((n, 3))
@@ -103,6 +117,15 @@ class Estimator:
         self.bias_v += p.velocity_bias_walk * self.root_period * draws[3]
         return (r + self.bias_r + p.position_noise * draws[0],
                 v + self.bias_v + p.velocity_noise * draws[1])
+
+    def measure(self, r: np.ndarray, r_hat: np.ndarray) -> np.ndarray:
+        """Return (n, n, 3): where each agent k measures each agent j, r_hat[k] + r[j] - r[k].
+
+        The noise comes from a stream of its own, so that turning the sensor on changes no
+        other draw.
+        """
+        noise = self.p.relative_noise * self.rel_rng.standard_normal((r.shape[0],) + r.shape)
+        return r_hat[:, None, :] + (r[None, :, :] - r[:, None, :]) + noise
 
 
 class Links:

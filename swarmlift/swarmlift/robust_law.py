@@ -1,8 +1,8 @@
 """A decentralized law built against what the envelope measured: ``law: robust``.
 
-Still local-only: each agent is told the mission (as in the paper), its own anchor on the
-payload and what the payload is (radius and length), and it senses only its own estimate, its
-neighbours and the obstacle points within its radii. It never reads the payload's state.
+Still local-only: each agent is told the mission (as in the paper), the anchors of the
+formation (its own and the others') and what the payload is (radius and length), and it senses
+only its own estimate, its neighbours and the obstacle points within its radii. It never reads the payload's state.
 Its parts, each against a failure the paper's law showed (docs/laws.md has the measurements):
 
 - **Slots** (the case 3 offset, the tilt left): agent k flies to its own place in the formation,
@@ -15,6 +15,14 @@ Its parts, each against a failure the paper's law showed (docs/laws.md has the m
   vehicle, crosses over near 12 rad/s, which a 0.1 s delay makes unstable; 4 N s/m holds 0.3 s.
 - **Damping and a small integral in x-y** (the swing, what is left of an offset): the paper has
   none in x-y; the integral is slow so that the formation still yields to an obstacle.
+- **Its neighbours' slots** (the drifting bias): each agent's integrals also take the mean
+  offset of the neighbours it sees from their slots, relative to its own (``formation_gain``
+  times it);
+  told every agent's anchor (``LawSetup.formation``), it needs no more than it senses. With the
+  neighbours' positions measured by a relative sensor of its own (``estimate.neighbours:
+  measured``) those offsets carry no bias, and the formation's shape, so the payload's tilt,
+  follows them rather than each agent's drifting estimate; a neighbour off by more than
+  ``formation_gate`` (a lost agent hanging from its anchor) is not followed.
 - **The payload's own clearance** (the swing into an obstacle only the agents see): an agent
   that detects an obstacle point near where it estimates the payload's cylinder (its own
   position less its slot offset, the cylinder along n') pushes itself, and so the payload, away
@@ -51,6 +59,8 @@ class RobustParams:
     payload_radius: float = 5.0      # m, the payload's cylinder (told, as the mission is)
     payload_length: float = 10.0     # m, along its body z, centred at its centre
     agent_obstacle_range: float = 7.0   # m: Eq. 45 acts on obstacle points this near
+    formation_gain: float = 3.0      # the neighbours' offsets from their slots, against its own
+    formation_gate: float = 1.5      # m: a neighbour farther off than this is not followed
 
     @classmethod
     def of(cls, params: dict) -> RobustParams:
@@ -70,7 +80,8 @@ class RobustParams:
                 raise ValueError(f'law_params.{k} must be finite and >= 0, got {v!r}')
             out[k] = v
         p = cls(**out)
-        for k in ('sat_xy', 'clearance_range', 'payload_radius', 'payload_length'):
+        for k in ('sat_xy', 'clearance_range', 'payload_radius', 'payload_length',
+                  'formation_gate'):
             if getattr(p, k) <= 0:
                 raise ValueError(f'law_params.{k} must be > 0, got {getattr(p, k)!r}')
         return p
@@ -98,9 +109,13 @@ class RobustLaw(Law):
         self._centre = AgentController(setup.control, setup.mission, setup.control_period)
         self._n = tuple(float(c) for c in setup.mission.normal)
         rows = tilt_to(self._n)
-        a = setup.anchor
-        off = [sum(rows[i][j] * a[j] for j in range(3)) for i in range(3)]
-        self._offset = (off[0], off[1], off[2] + setup.control.cable_length)
+        length = setup.control.cable_length
+
+        def offset(a):   # a slot's place relative to p: R_d c + L e_z
+            return tuple(sum(rows[i][j] * a[j] for j in range(3)) + (length if i == 2 else 0.0)
+                         for i in range(3))
+        self._offset = offset(setup.anchor)
+        self._offsets = {j + 1: offset(a) for j, a in enumerate(setup.formation)}
         self._period = setup.control_period
         self._integral = (0.0, 0.0, 0.0)
 
@@ -117,6 +132,9 @@ class RobustLaw(Law):
         vx, vy, vz = obs.velocity
         ox, oy, oz = self._offset
         ex, ey, ez = px + ox - rx, py + oy - ry, pz + oz - rz
+        fx = fy = fz = 0.0
+        if prm.formation_gain > 0 and obs.neighbours and self._offsets:
+            fx, fy, fz = self._formation(rx, ry, rz, obs.neighbours)
         rho = math.hypot(ex, ey)
         if rho > prm.sat_xy:   # a bounded pull: what an obstacle's push can overcome
             ex, ey = ex * prm.sat_xy / rho, ey * prm.sat_xy / rho
@@ -124,8 +142,11 @@ class RobustLaw(Law):
         ux = prm.kp_xy * ex + prm.kd_xy * (vx_p - vx) + prm.ki_xy * ix
         uy = prm.kp_xy * ey + prm.kd_xy * (vy_p - vy) + prm.ki_xy * iy
         uz = ctl.u_g + prm.kp_z * ez + prm.kd_z * (vz_p - vz) + prm.ki_z * iz
-        h = self._period
-        self._integral = (ix + ex * h, iy + ey * h, iz + ez * h)
+        # the neighbours' offsets enter the integral only: a bias drifts slowly, and in the
+        # proportional path they would raise the loop's gain and shrink its delay margin
+        h, g = self._period, prm.formation_gain
+        self._integral = (ix + (ex + g * fx) * h, iy + (ey + g * fy) * h,
+                          iz + (ez + g * fz) * h)
         if obs.neighbours:
             ax, ay, az = repulsion(rx, ry, rz, [q for _, q, _ in obs.neighbours],
                                    ctl.C_R, ctl.L_R)
@@ -141,6 +162,29 @@ class RobustLaw(Law):
                 cx, cy = self._clearance(rx - ox, ry - oy, rz - oz, obs.obstacles)
                 ux, uy = ux + cx, uy + cy
         return ux, uy, uz
+
+    def _formation(self, rx: float, ry: float, rz: float, neighbours) -> Vec:
+        """Return the mean offset of the neighbours from their slots, relative to its own (m).
+
+        Each is (q_j - r) - (o_j - o_k): where neighbour j is seen from here, less where its
+        slot is from this agent's. With the neighbours measured (estimate.neighbours:
+        measured) it is free of every bias; one farther off than the gate (a lost agent
+        hanging from its anchor) is left out.
+        """
+        ox, oy, oz = self._offset
+        gate = self.p.formation_gate ** 2
+        sx = sy = sz = 0.0
+        count = 0
+        for j, (qx, qy, qz), _ in neighbours:
+            o = self._offsets.get(j)
+            if o is None:
+                continue
+            dx, dy, dz = qx - rx - (o[0] - ox), qy - ry - (o[1] - oy), qz - rz - (o[2] - oz)
+            if dx * dx + dy * dy + dz * dz > gate:
+                continue
+            sx, sy, sz = sx + dx, sy + dy, sz + dz
+            count += 1
+        return (sx / count, sy / count, sz / count) if count else (0.0, 0.0, 0.0)
 
     def _clearance(self, cx: float, cy: float, cz: float, points) -> tuple[float, float]:
         """Return the x-y push away from the points near the payload estimated at c (m)."""

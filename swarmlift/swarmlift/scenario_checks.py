@@ -41,6 +41,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     'estimate': {
         'position_noise': ('nonneg',), 'velocity_noise': ('nonneg',),
         'position_bias_walk': ('nonneg',), 'velocity_bias_walk': ('nonneg',),
+        'neighbours': ('choice', 'broadcast', 'measured'), 'relative_noise': ('nonneg',),
         'seed': ('int', 0),
     },
     'links': {

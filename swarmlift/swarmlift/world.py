@@ -73,7 +73,8 @@ class World:
         st = self.view
         r, v = (st.r_a.copy(), st.v_a.copy()) if self.estimator is None else \
             self.estimator.estimate(st.r_a, st.v_a)
-        out = Outgoing(self.tick, r, v, self.sense())
+        measured = self.estimator.measure(st.r_a, r) if self.sc.estimate.measured else None
+        out = Outgoing(self.tick, r, v, self.sense(), measured)
         self._out = (out, None) if self.links is None else self.links.deliver(out)
 
     def sense(self) -> Sensed:

@@ -24,6 +24,7 @@ def agent_params(sc: Scenario, k: int, cmd_subscribers: int = 1, auth_key_file: 
     prm = {'use_sim_time': True, 'agent_id': k, 'control_period': sc.control_period,
            'law': sc.law, 'law_params': json.dumps(sc.law_params, sort_keys=True),
            'anchor': [float(c) for c in sc.physics.anchors[k - 1]],
+           'formation': [float(c) for a in sc.physics.anchors for c in a],
            'cmd_subscribers': cmd_subscribers, 'auth_key_file': str(auth_key_file),
            'tick_path': tick_path, 'scheduling': scheduling}
     prm.update({n: [float(v) for v in getattr(c, n)] for n in PARAM_VECTORS})

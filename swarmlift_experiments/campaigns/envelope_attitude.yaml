@@ -1,7 +1,8 @@
 # Where each law holds: the multirotor's attitude time constant (s)
 # 150 s; each grid value flown with 60 commanded attitudes drawn around the paper's
 # The four cases of the paper, each flown by both laws on the same draws (cases 2j and
-# 2j + 1), 10 cases a cell; obstacles sensed to 15 m (docs/laws.md: the robust law needs it)
+# 2j + 1), 10 cases a cell; obstacles sensed to 15 m and the neighbours
+# measured (0.1 m), the two sensors the robust law needs (docs/laws.md)
 # Case 3 ends 0.96 m off with the paper's law and no factor: success within 2 m there.
 name: envelope_attitude
 description: the four cases, both laws; the multirotor's attitude time constant (s)
@@ -16,6 +17,8 @@ vary:
   vehicle.model: multirotor
   vehicle.attitude_time_constant: {grid: [0.05, 0.1, 0.15, 0.25, 0.4, 0.6]}
   control.detection_radius: 15.0
+  estimate.neighbours: measured
+  estimate.relative_noise: 0.1
 success:
   final_position_error: 1.0    # m
   final_tilt_error_deg: 5.0    # deg

@@ -1,7 +1,8 @@
 # Where each law holds: a drifting estimate, the position bias's random walk (m / sqrt(s))
 # as envelope_noise.yaml, the white noise replaced by the bias walk: after 150 s the
 # The four cases of the paper, each flown by both laws on the same draws (cases 2j and
-# 2j + 1), 10 cases a cell; obstacles sensed to 15 m (docs/laws.md: the robust law needs it)
+# 2j + 1), 10 cases a cell; obstacles sensed to 15 m and the neighbours
+# measured (0.1 m), the two sensors the robust law needs (docs/laws.md)
 # Case 3 ends 0.96 m off with the paper's law and no factor: success within 2 m there.
 name: envelope_bias
 description: the four cases, both laws; the random walk of the estimates' position bias (m / sqrt(s))
@@ -17,6 +18,8 @@ vary:
   estimate.position_noise: 0.0
   control.detection_radius: 15.0
   estimate.position_bias_walk: {grid: [0.0, 0.01, 0.02, 0.05, 0.1, 0.2]}
+  estimate.neighbours: measured
+  estimate.relative_noise: 0.1
 success:
   final_position_error: 1.0    # m
   final_tilt_error_deg: 5.0    # deg

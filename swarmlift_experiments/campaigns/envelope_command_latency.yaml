@@ -1,7 +1,8 @@
 # Where each law holds: the command link's latency (s), the state link's none
 # as envelope_latency.yaml, the latency moved to the other way.
 # The four cases of the paper, each flown by both laws on the same draws (cases 2j and
-# 2j + 1), 10 cases a cell; obstacles sensed to 15 m (docs/laws.md: the robust law needs it)
+# 2j + 1), 10 cases a cell; obstacles sensed to 15 m and the neighbours
+# measured (0.1 m), the two sensors the robust law needs (docs/laws.md)
 # Case 3 ends 0.96 m off with the paper's law and no factor: success within 2 m there.
 name: envelope_command_latency
 description: the four cases, both laws; the command link's latency (s)
@@ -16,6 +17,8 @@ vary:
   links.state_latency: 0.0
   control.detection_radius: 15.0
   links.command_latency: {grid: [0.0, 0.02, 0.05, 0.1, 0.2, 0.3]}
+  estimate.neighbours: measured
+  estimate.relative_noise: 0.1
 success:
   final_position_error: 1.0    # m
   final_tilt_error_deg: 5.0    # deg

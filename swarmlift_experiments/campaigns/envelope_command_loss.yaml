@@ -1,7 +1,8 @@
 # Where each law holds: the command link's loss probability, the state link's none
 # as envelope_loss.yaml, the loss moved to the other way (a vehicle holds the last
 # The four cases of the paper, each flown by both laws on the same draws (cases 2j and
-# 2j + 1), 10 cases a cell; obstacles sensed to 15 m (docs/laws.md: the robust law needs it)
+# 2j + 1), 10 cases a cell; obstacles sensed to 15 m and the neighbours
+# measured (0.1 m), the two sensors the robust law needs (docs/laws.md)
 # Case 3 ends 0.96 m off with the paper's law and no factor: success within 2 m there.
 name: envelope_command_loss
 description: the four cases, both laws; the command link's loss probability
@@ -17,6 +18,8 @@ vary:
   links.state_loss: 0.0
   control.detection_radius: 15.0
   links.command_loss: {grid: [0.0, 0.1, 0.3, 0.5, 0.7, 0.9]}
+  estimate.neighbours: measured
+  estimate.relative_noise: 0.1
 success:
   final_position_error: 1.0    # m
   final_tilt_error_deg: 5.0    # deg

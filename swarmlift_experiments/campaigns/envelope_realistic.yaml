@@ -2,8 +2,9 @@
 # sets them (multirotor, GNSS-grade estimates, 20 ms and 1 % links), with the commanded attitudes
 # drawn around the paper's and the noise and link seeds drawn per case.
 # The four cases of the paper, each flown by both laws on the same draws (cases 2j and
-# 2j + 1), 60 cases a cell; obstacles sensed to 15 m (a lidar, docs/laws.md);
-# envelope_realistic_7m.yaml flies the scenario's own 7 m.
+# 2j + 1), 60 cases a cell; obstacles sensed to 15 m and the neighbours
+# measured (0.1 m), the two sensors the robust law needs (docs/laws.md); envelope_realistic_7m.yaml
+# flies the scenario's own sensing.
 # Case 3 ends 0.96 m off with the paper's law and no factor: success within 2 m there.
 name: envelope_realistic
 description: the four cases, both laws; attitudes and seeds drawn
@@ -29,6 +30,8 @@ vary:
   links.state_loss: 0.01
   links.command_loss: 0.01
   control.detection_radius: 15.0
+  estimate.neighbours: measured
+  estimate.relative_noise: 0.1
 success:
   final_position_error: 1.0    # m
   final_tilt_error_deg: 5.0    # deg

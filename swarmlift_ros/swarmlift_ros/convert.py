@@ -83,13 +83,18 @@ class AgentStates:
         self._ob_of: list[list[int] | None] = [None] * n
 
     def fill(self, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
-             neighbours: list[list[int]], obstacles: list[list[int]]):
+             neighbours: list[list[int]], obstacles: list[list[int]],
+             measured: np.ndarray | None = None):
         """Fill and yield the AgentState of every agent for one tick, agent 1 first.
 
         The messages of one tick, agent 1 first: ``neighbours[k]``, ``obstacles[k]`` index
         lists (swarmlift.sensing.Sensed). A generator: each message is filled as it is asked
-        for, so the sim sends the first before it fills the others.
+        for, so the sim sends the first before it fills the others. ``measured`` (n, n, 3):
+        where each agent measures the others (swarmlift.links.Outgoing); the shared neighbour
+        messages then take agent k's values just before its message is yielded, so each must
+        be serialized before the next is asked for.
         """
+        seen = None if measured is None else measured.tolist()
         stamp = to_time(t)
         tick = int(tick)
         r, v = r_a.tolist(), v_a.tolist()
@@ -102,6 +107,10 @@ class AgentStates:
             m.position.x, m.position.y, m.position.z = r[k]
             m.velocity.x, m.velocity.y, m.velocity.z = v[k]
             nb, ob = neighbours[k], obstacles[k]
+            if seen is not None:
+                for j in nb:
+                    q = self._nb[j].position
+                    q.x, q.y, q.z = seen[k][j]
             if nb != self._nb_of[k]:
                 m.neighbours = [self._nb[j] for j in nb]
                 self._nb_of[k] = nb

@@ -304,23 +304,26 @@ class FastCodec:
 
     def states(self, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
                neighbours: list[list[int]], obstacles: list[list[int]],
-               to: np.ndarray | None = None):
+               to: np.ndarray | None = None, measured: np.ndarray | None = None):
         """Yield the bytes of one tick's states, agent 1 first (None where ``to[k]`` is false).
 
         A generator: the first goes out before the others are made, and a state no link
         carries is never made. ``neighbours[k]``, ``obstacles[k]``: index lists
-        (swarmlift.sensing.Sensed).
+        (swarmlift.sensing.Sensed); ``measured`` (n, n, 3): where each agent measures the
+        others (swarmlift.links.Outgoing), None: where their own estimates have them.
         """
         stamp = convert.to_time(t)
         sec, nsec, tick, run = stamp.sec, stamp.nanosec, int(tick), self.run
         r, v = r_a.tolist(), v_a.tolist()
+        seen = None if measured is None else measured.tolist()
         ob = self._ob
         for k in range(self.n):
             if to is not None and not to[k]:
                 yield None
                 continue
+            at = r if seen is None else seen[k]
             yield encode_state(sec, nsec, FRAME, tick, k + 1, r[k], v[k],
-                               [(j + 1, r[j], v[j]) for j in neighbours[k]],
+                               [(j + 1, at[j], v[j]) for j in neighbours[k]],
                                [ob[i] for i in obstacles[k]], run)
 
     @staticmethod
@@ -344,9 +347,10 @@ class TypedCodec(FastCodec):
         self._msgs = convert.AgentStates(n, obstacles, run)
         self._cmd = AgentCommand()
 
-    def states(self, tick, t, r_a, v_a, neighbours, obstacles, to=None):
+    def states(self, tick, t, r_a, v_a, neighbours, obstacles, to=None, measured=None):
         """Yield the bytes of one tick's states through rclpy's serialization."""
-        for k, msg in enumerate(self._msgs.fill(tick, t, r_a, v_a, neighbours, obstacles)):
+        for k, msg in enumerate(self._msgs.fill(tick, t, r_a, v_a, neighbours, obstacles,
+                                                measured)):
             yield None if to is not None and not to[k] else serialize_message(msg)
 
     def command(self, agent_id, tick, sec, nanosec, u, centre, run) -> bytes:

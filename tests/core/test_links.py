@@ -113,3 +113,34 @@ def test_bad_estimate_and_link_settings_name_the_field():
         with_changes(NOMINAL, {'links.state_latency': 0.015})
     with pytest.raises(PhysicsError, match='command_latency'):
         LinkParams(command_latency=0.004).delays(0.01)
+
+
+def test_measured_neighbours_are_where_the_agent_sees_them_free_of_their_biases():
+    """With estimate.neighbours: measured, agent k has agent j at its own estimate plus the
+    true offset, with white noise of relative_noise; the estimates' own draws are unchanged."""
+    n = 40
+    rng = np.random.default_rng(1)
+    r = rng.normal(size=(n, 3))
+    plain = Estimator(EstimateParams(position_bias_walk=0.5, seed=6), n, 0.01)
+    est = Estimator(EstimateParams(position_bias_walk=0.5, neighbours='measured',
+                                   relative_noise=0.2, seed=6), n, 0.01)
+    draws = []
+    for _ in range(30):
+        r_hat, _ = est.estimate(r, r)
+        assert np.array_equal(r_hat, plain.estimate(r, r)[0])
+        seen = est.measure(r, r_hat)
+        draws.append(seen - (r_hat[:, None, :] + r[None, :, :] - r[:, None, :]))
+    assert_white_noise(np.array(draws), 0.2)   # 144000 samples
+    exact = Estimator(EstimateParams(position_bias_walk=0.5, neighbours='measured', seed=6), n,
+                      0.01)
+    r_hat, _ = exact.estimate(r, r)
+    seen = exact.measure(r, r_hat)
+    # the offset an agent measures to a neighbour is the true one, whatever either's bias
+    np.testing.assert_allclose(seen[3, 7] - seen[3, 3], r[7] - r[3], atol=1e-12)
+    world = World(with_changes(NOMINAL, {'estimate.neighbours': 'measured'}))
+    out, _ = world.outgoing()
+    obs = inprocess.observations(out, world.sc, 0.0, 0.0)
+    assert [p for _, p, _ in obs(0).neighbours] == \
+        [tuple(out.measured[0, j]) for j in out.seen.neighbours[0]]
+    with pytest.raises(ScenarioError, match='estimate.neighbours'):
+        with_changes(NOMINAL, {'estimate.neighbours': 'guessed'})

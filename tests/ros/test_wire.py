@@ -155,12 +155,16 @@ def test_the_fast_and_the_typed_codec_send_the_same_messages():
                for _ in range(n)]
         obs = [sorted(rng.choice(4, size=rng.integers(0, 5), replace=False).tolist())
                for _ in range(n)]
-        ours = list(fast.states(tick, t, r_a, v_a, nbs, obs))
-        theirs = list(typed.states(tick, t, r_a, v_a, nbs, obs))
+        measured = rng.normal(size=(n, n, 3)) if tick % 2 else None
+        ours = list(fast.states(tick, t, r_a, v_a, nbs, obs, measured=measured))
+        theirs = list(typed.states(tick, t, r_a, v_a, nbs, obs, measured=measured))
         for k, (a, b) in enumerate(zip(ours, theirs, strict=True)):
             fmt = wire._STATES[5, len(nbs[k]), len(obs[k])].format
             assert same_but_padding(a, b, fmt), k
             assert wire.decode_state(a) == wire.decode_state(b)
+            at = r_a if measured is None else measured[k]   # where agent k has each neighbour
+            assert [p for _, p, _ in wire.decode_state(a).neighbours] == \
+                [tuple(at[j]) for j in nbs[k]], k
         u, centre = rng.normal(size=3), rng.normal(size=3)
         a = fast.command(3, tick, 5, 6, u, centre, 99)
         assert same_but_padding(a, typed.command(3, tick, 5, 6, u, centre, 99),

@@ -347,13 +347,13 @@ def test_launcher_summary_matches_in_process_summary(case1_bag):
     assert not math.isnan(dist['real_time_factor'])
 
 
-def _real_vehicles_and_links(tmp_path, base, name: str) -> pathlib.Path:
+def _real_vehicles_and_links(tmp_path, base, name: str, estimate: str = '') -> pathlib.Path:
     """Write ``base`` on multirotors with noisy estimates and late, lossy links, at 100 Hz."""
     scen = tmp_path / f'{name}.yaml'
     scen.write_text(
         f'extends: {base}\nname: {name}\n'
         'vehicle: {model: multirotor}\n'
-        'estimate: {position_noise: 0.05, velocity_noise: 0.02, seed: 3}\n'
+        f'estimate: {{position_noise: 0.05, velocity_noise: 0.02, seed: 3{estimate}}}\n'
         'links: {state_latency: 0.02, command_latency: 0.01, state_loss: 0.05, '
         'command_loss: 0.05, seed: 4}\n'
         'sim: {output_rate: 100.0}\n')
@@ -526,11 +526,14 @@ def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, t
 @pytest.mark.parametrize('law', ['robust', 'RaisesAfterOne'])
 def test_a_users_law_flies_the_distributed_run_as_the_in_process_run(procs, tmp_path, law):
     """The robust law, and a law from a file of the user's, given with --law, on multirotors
-    with noisy estimates and late, lossy links: the lock-step distributed run is the in-process
-    run bit for bit. The user's law raises from 1 s on: each agent says so in one line of its
+    with noisy estimates, measured neighbours and late, lossy links: the lock-step distributed
+    run is the in-process run bit for bit. The user's law raises from 1 s on: each agent says so in one line of its
     log and sends nothing, the sim declares it lost at that tick, as the in-process run does."""
     spec = law if law == 'robust' else f'{ROOT / "tests/helpers/laws.py"}:{law}'
-    scen = _real_vehicles_and_links(tmp_path, TRIO, 'trio_real')
+    # the neighbours measured, with noise of their own, and in sight (the trio's are 8.7 m apart)
+    scen = _real_vehicles_and_links(tmp_path, TRIO, 'trio_real',
+                                    ', neighbours: measured, relative_noise: 0.1')
+    scen.write_text(scen.read_text() + 'control: {sensing_radius: 10.0}\n')
     run_dir = tmp_path / 'run'
     seconds = 3.0
     finish(launch(procs, 'launcher', [str(scen), '--duration', str(seconds), '--law', spec],

@@ -412,3 +412,18 @@ def test_a_spec_that_varies_the_law_refuses_the_law_flag(tmp_path, capsys):
     from swarmlift_experiments.campaign import cli
     assert cli.main([str(path), '--law', 'robust', '--quiet']) == 2
     assert 'the spec varies the law itself' in capsys.readouterr().err
+
+
+def test_an_ablation_varies_the_law_params_on_the_same_draws(tmp_path):
+    path = tmp_path / 's.yaml'
+    path.write_text(yaml.safe_dump({
+        'name': 's', 'base': str(NOMINAL), 'seed': 5, 'cases': 6,
+        'vary': {'law': 'robust', 'law_params': {'grid': [{}, {'kd_xy': 0.0}, {'kd_z': 16.0}]},
+                 'mission.azimuth_deg': {'uniform': [-70.0, -50.0]}},
+        'success': {'final_position_error': 1.0}}))
+    spec = campaign.load_spec(path)
+    cases = [campaign.case_scenario(spec, i) for i in range(6)]
+    assert [c[1]['law_params'] for c in cases[:3]] == [{}, {'kd_xy': 0.0}, {'kd_z': 16.0}]
+    assert cases[1][0]['law_params'] == '{"kd_xy": 0.0}'   # a label a report groups by
+    assert len({c[0]['mission.azimuth_deg'] for c in cases[:3]}) == 1
+    assert cases[0][0]['mission.azimuth_deg'] != cases[3][0]['mission.azimuth_deg']

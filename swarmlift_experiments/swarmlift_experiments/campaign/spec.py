@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import itertools
+import json
 import math
 import os
 import pathlib
@@ -22,9 +23,10 @@ SPEC_KEYS = {'name', 'description', 'base', 'seed', 'cases', 'duration', 'vary',
              'success_for'}
 
 # top-level keys a campaign may vary besides section.field ones: the base scenario (a name or
-# file, as ``base``) and the law (swarmlift.laws), so that one spec flies every case and law
-# on the same draws
-WHOLE_KEYS = ('base', 'law')
+# file, as ``base``), the law (swarmlift.laws) and its settings (a whole mapping, drawn as its
+# JSON text so that a report can group by it), so that one spec flies every case, law and
+# ablation on the same draws
+WHOLE_KEYS = ('base', 'law', 'law_params')
 
 
 DIST_KINDS = {'uniform', 'int', 'choice', 'grid'}
@@ -257,22 +259,28 @@ def _draw(v, rng: np.random.Generator, grid_value):
     return x.tolist() if x.ndim else float(x)
 
 
+SHARED = ('law', 'law_params')   # grids whose cells fly the same draws
+
+
 def _drawn_as(spec: Spec, index: int) -> int:
     """Return the index whose draws case ``index`` flies: its own, or its first law's."""
-    laws = dict(spec.grids).get('law')
-    return index // len(laws) if laws else index
+    grids = dict(spec.grids)
+    return index // math.prod(len(grids[k]) for k in SHARED if k in grids)
 
 
 def draws(spec: Spec, index: int) -> dict:
     """Return the drawn value of every varied key for case ``index`` (dotted keys)."""
-    grids = spec.grids
-    # a grid of laws turns fastest, and its cases share every other draw: index 2j and 2j + 1
-    # fly the same case with two laws
-    grids = [g for g in grids if g[0] != 'law'] + [g for g in grids if g[0] == 'law']
+    # the grids of laws and their settings turn fastest, and their cases share every other
+    # draw: with two laws, index 2j and 2j + 1 fly the same case with each
+    grids = [g for g in spec.grids if g[0] not in SHARED] + \
+        [g for g in spec.grids if g[0] in SHARED]
     rng = np.random.default_rng([spec.seed, _drawn_as(spec, index)])
     combos = list(itertools.product(*[values for _, values in grids])) if grids else [()]
     grid_at = dict(zip([k for k, _ in grids], combos[index % len(combos)], strict=True))
-    return {key: _draw(v, rng, grid_at.get(key)) for key, v in _leaves(spec.vary)}
+    out = {key: _draw(v, rng, grid_at.get(key)) for key, v in _leaves(spec.vary)}
+    if 'law_params' in out:
+        out['law_params'] = json.dumps(out['law_params'] or {}, sort_keys=True)
+    return out
 
 
 def case_scenario(spec: Spec, index: int) -> tuple[dict, dict]:
@@ -288,6 +296,9 @@ def case_scenario(spec: Spec, index: int) -> tuple[dict, dict]:
             continue
         if key == 'law':
             data['law'] = str(value)
+            continue
+        if key == 'law_params':
+            data['law_params'] = json.loads(value)
             continue
         set_key(data, key, value)
     if 'vary' in spec.raw and 'failures' in spec.vary:
