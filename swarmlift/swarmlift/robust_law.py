@@ -3,7 +3,8 @@
 Still local-only: each agent is told the mission (as in the paper), the anchors of the
 formation (its own and the others') and what the payload is (radius and length), and it senses
 only its own estimate, its neighbours and the obstacle points within its radii. It never reads
-the payload's state. Its parts, each against a failure the paper's law showed (docs/laws.md has the measurements):
+the payload's state. Its parts, each against a failure the paper's law showed (docs/laws.md
+has the measurements):
 
 - **Slots** (the case 3 offset, the tilt left): agent k flies to its own place in the formation,
   s_k = p(t) + R_d c_k + L e_z, with p(t) the paper's centre (Eq. 65), R_d the smallest rotation
