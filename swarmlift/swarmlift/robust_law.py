@@ -59,7 +59,7 @@ class RobustParams:
     clearance_range: float = 3.0     # m from the payload's cylinder where the push ends
     payload_radius: float = 5.0      # m, the payload's cylinder (told, as the mission is)
     payload_length: float = 10.0     # m, along its body z, centred at its centre
-    agent_obstacle_range: float = 7.0   # m: Eq. 45 acts on obstacle points this near
+    agent_obstacle_range: float = 6.0   # m: Eq. 45 acts on obstacle points this near
     formation_gain: float = 3.0      # the neighbours' offsets from their slots, against its own
     formation_gate: float = 1.5      # m: a neighbour farther off than this is not followed
 

@@ -55,7 +55,7 @@ def test_an_obstacle_near_the_payload_pushes_the_agent_away_and_a_far_one_does_n
     law = _law(anchor=(0.0, 0.0, 0.0), start=(0.0, 0.0, 0.0))
     above = np.array(law._offset)   # the agent on its slot over the payload's centre at 0
     # a point 1 m outside the payload's side, 3 m below its centre, 9 m from the agent: only the
-    # payload's clearance acts (the agent's own repulsion reaches 7 m)
+    # payload's clearance acts (the agent's own repulsion reaches 6 m)
     side = (np.array(tilt_to(tuple(law._n))) @ [6.0, 0.0, -3.0]).tolist()
     u = law.update(_obs(0.0, above, obstacles=[side]))
     assert u[0] < -1.0 and abs(u[2] - U_G) < 1e-9, u
