@@ -1,9 +1,19 @@
 name: envelope_command_latency
-description: case 1; the command link's latency (s)
+description: the four cases, both laws; the command link's latency (s)
 base: case1_obstacle
 seed: 30
-cases: 360
+cases: 480
 vary:
+  base:
+    grid:
+    - nominal
+    - case1_obstacle
+    - case2_wind
+    - case3_failure
+  law:
+    grid:
+    - paper
+    - robust
   mission.azimuth_deg:
     uniform:
     - -75.0
@@ -13,6 +23,7 @@ vary:
     - 50.0
     - 70.0
   links.state_latency: 0.0
+  control.detection_radius: 15.0
   links.command_latency:
     grid:
     - 0.0
@@ -21,8 +32,13 @@ vary:
     - 0.1
     - 0.2
     - 0.3
+  estimate.neighbours: measured
+  estimate.relative_noise: 0.1
 success:
   final_position_error: 1.0
   final_tilt_error_deg: 5.0
   never_flipped: true
   min_clearance: 0.01
+success_for:
+  case3_failure:
+    final_position_error: 2.0
