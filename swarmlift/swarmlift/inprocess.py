@@ -54,9 +54,10 @@ def observations(out, sc: Scenario, stamp: float, now: float) -> Callable[[int],
     measured = None if out.measured is None else out.measured.tolist()
 
     def of(k: int) -> laws.Observation:
-        at = r if measured is None else [tuple(p) for p in measured[k]]
+        nb = seen.neighbours[k]
+        at = [r[j] for j in nb] if measured is None else [tuple(measured[k][j]) for j in nb]
         return laws.Observation(stamp, r[k], v[k],
-                                [(int(j) + 1, at[j], v[j]) for j in seen.neighbours[k]],
+                                [(int(j) + 1, p, v[j]) for j, p in zip(nb, at, strict=True)],
                                 [points[i] for i in seen.obstacles[k]], now)
     return of
 

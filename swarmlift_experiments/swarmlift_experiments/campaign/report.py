@@ -22,6 +22,7 @@ from swarmlift.exitcodes import ExitCode
 from swarmlift.files import atomic_path, write_atomic, write_failed
 from swarmlift_experiments.campaign.case import FAILURE_MODES, clearance
 from swarmlift_experiments.campaign.journal import same_value
+from swarmlift_experiments.campaign.spec import grids_of
 
 Z95 = 1.959963984540054
 BINS = 5
@@ -75,17 +76,6 @@ def groups(rows: list[dict], key: str) -> list[tuple[str, list[dict]]]:
         members = [r for r in rows if r.get(key) is not None and
                    (lo <= r[key] < hi or (last and r[key] == hi))]
         out.append((f'[{lo:.3g}, {hi:.3g}{"]" if last else ")"}', members))
-    return out
-
-
-def grid_keys(vary: dict, prefix: str = '') -> list[str]:
-    """Return the row keys (``p.`` dotted) of the grids of a spec's ``vary``, in its order."""
-    out = []
-    for key, v in vary.items():
-        if isinstance(v, dict) and set(v) == {'grid'}:
-            out.append(f'p.{prefix}{key}')
-        elif isinstance(v, dict) and key not in ('failures', 'obstacles'):
-            out += grid_keys(v, f'{prefix}{key}.')
     return out
 
 
@@ -145,7 +135,7 @@ def report(out: pathlib.Path) -> str:
     lines += [f'Cases that raised: {len(errors)}'] + \
         [f'- case {r["index"]}: {r["error"]}' for r in errors[:20]] + ['']
     facs = factors(rows)
-    crossed = [k for k in grid_keys(spec.get('vary') or {}) if k in facs]
+    crossed = [f'p.{k}' for k, _ in grids_of(spec.get('vary') or {}) if f'p.{k}' in facs]
     if len(crossed) > 1:   # every cell of the grids crossed: base x law x factor, say
         names = ', '.join(k[2:] for k in crossed)
         lines += [f'## By {names}', '', head.replace('| group |', f'| {names} |', 1)]

@@ -111,11 +111,12 @@ class Spec:
     @property
     def grids(self) -> list[tuple[str, list]]:
         """(path, values) of every grid, in the spec's order."""
-        out = []
-        for key, v in _leaves(self.vary):
-            if _is_dist(v) and 'grid' in v:
-                out.append((key, v['grid']))
-        return out
+        return grids_of(self.vary)
+
+
+def grids_of(vary: dict) -> list[tuple[str, list]]:
+    """Return (dotted key, values) of every grid of a spec's ``vary``, in its order."""
+    return [(key, v['grid']) for key, v in _leaves(vary) if _is_dist(v) and 'grid' in v]
 
 
 def _leaves(vary: dict, prefix: str = ''):
