@@ -6,4 +6,14 @@ float64 elevation                 # rad, desired elevation theta of the anchor-p
 uint32 swarm_size                 # n (assumption 5)
 builtin_interfaces/Time start_time  # sim time at which p(t) starts evolving (Eq. 65)
 geometry_msgs/Point start_centre  # p(start_time), m
+# a delivery (swarmlift.plan): the stops flown before the goal, each x, y, z (m), then the
+# normal's azimuth and elevation (rad), unused rows 0 (fixed size: an empty sequence would pad
+# the CDR past the seal's mac); whether it lifts off the ground first and sets the payload down
+# at the goal; the payload centre's height when it rests on the ground (NaN: no ground)
+uint32 MAX_WAYPOINTS = 8
+uint32 waypoint_count
+float64[40] waypoints
+bool lift_off
+bool set_down
+float64 rest_height
 Seal seal                         # last: its mac closes the serialized message

@@ -122,7 +122,7 @@ class Observers:
         w = self.world
         wall = time.monotonic() - self.wall0
         rtf = w.t / wall if wall > 0 else 0.0
-        err = float(np.linalg.norm(w.view.r_P - self.sc.mission.goal))
+        err = float(np.linalg.norm(w.view.r_P - self.sc.mission.target))
         live = int(w.n - w.lost.sum())
         status = DiagnosticStatus(
             level=DiagnosticStatus.OK if live == w.n else DiagnosticStatus.WARN,

@@ -210,10 +210,13 @@ class SimNode(Node):
                   f'real-time factor {rtf:.2f}, {guard.rejections.total} commands rejected, '
                   f'{guard.late_answers} late answers of the agents dropped', rtf=rtf)
         traj = log.arrays()
+        extra = {'rejected_by_reason': guard.rejections.by_reason,
+                 'late_answers': guard.late_answers}
+        if self.sc.mission.delivery:
+            extra['delivery'] = metrics.delivery(self.sc, traj).as_dict()
         obs.write_outputs(traj, metrics.summarize_run(
             self.sc, traj, commands_rejected=guard.rejections.total, real_time_factor=rtf),
-            {'rejected_by_reason': guard.rejections.by_reason,
-             'late_answers': guard.late_answers})
+            extra)
         self.startup.await_acks(ACK_WAIT)
         return ExitCode.OK if obs.write_fault is None else ExitCode.WRITE_FAILED
 

@@ -100,7 +100,10 @@ class Mission:
     """Hold what every agent is told of its mission.
 
     Goal r_g (m), desired azimuth and elevation (rad) of the normal of the anchor plane, swarm size
-    n, start time (s) and p(start) (m).
+    n, start time (s) and p(start) (m). A delivery (swarmlift.plan) adds the waypoints flown
+    before the goal, each (goal, azimuth, elevation), whether the payload starts resting on the
+    ground (``lift_off``) and is set down at the goal (``set_down``), and ``rest_height``, the
+    payload centre's height when it rests on the ground (NaN: no ground).
     """
 
     goal: np.ndarray
@@ -109,6 +112,22 @@ class Mission:
     n: int
     start_time: float = 0.0
     start_centre: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    waypoints: tuple = ()
+    lift_off: bool = False
+    set_down: bool = False
+    rest_height: float = math.nan
+
+    @property
+    def target(self) -> np.ndarray:
+        """Return where the payload's centre is to end: the goal, or on the ground below it."""
+        if self.set_down:
+            return np.array([self.goal[0], self.goal[1], self.rest_height])
+        return self.goal
+
+    @property
+    def delivery(self) -> bool:
+        """Return whether the mission is a delivery: waypoints, a lift-off or a set-down."""
+        return bool(self.waypoints or self.lift_off or self.set_down)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'goal', _vec3('goal', self.goal))
@@ -121,6 +140,19 @@ class Mission:
                                f'(Eq. 43 divides by n_z), got {math.degrees(self.elevation)!r}')
         if int(self.n) < 3:
             raise ControlError(f'n must be >= 3 (assumption 3), got {self.n!r}')
+        points = []
+        for i, w in enumerate(self.waypoints):
+            try:
+                q, az, el = w
+                points.append((_vec3(f'waypoints[{i}].goal', q), float(az), float(el)))
+            except (TypeError, ValueError):
+                raise ControlError(f'waypoints[{i}] must be (goal, azimuth, elevation), got '
+                                   f'{w!r}') from None
+            if not 0 < el <= math.pi / 2:
+                raise ControlError(f'waypoints[{i}]: elevation must be in (0, 90] deg')
+        object.__setattr__(self, 'waypoints', tuple(points))
+        if (self.lift_off or self.set_down) and not math.isfinite(self.rest_height):
+            raise ControlError('lift_off and set_down need a ground (world.ground)')
 
     @property
     def normal(self) -> np.ndarray:

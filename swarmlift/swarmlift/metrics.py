@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from swarmlift import plan
 from swarmlift.attitude import angles, normal_of
 
 
@@ -103,7 +104,11 @@ def summarize_run(sc, traj: dict, commands_rejected: int = 0,
     ``sc`` is a swarmlift.scenario.Scenario; the one call of the in-process runner, the sim
     node and a bag's summary.
     """
-    return summarize(traj, sc.mission.goal, sc.mission.azimuth, sc.mission.elevation,
+    m = sc.mission
+    goal, azimuth, elevation = m.target, m.azimuth, m.elevation
+    if m.set_down:   # judged where it was to rest: on the ground below the goal, level
+        azimuth, elevation = 0.0, math.pi / 2
+    return summarize(traj, goal, azimuth, elevation,
                      sc.obstacles, sc.payload_radius, sc.payload_length,
                      commands_rejected=commands_rejected, real_time_factor=real_time_factor)
 
@@ -148,3 +153,85 @@ def summarize(traj: dict, goal: np.ndarray, azimuth: float, elevation: float,
         real_time_factor=float(real_time_factor),
         duration=float(t[-1] - t[0]),
     )
+
+
+@dataclass
+class Delivery:
+    """The numbers a delivery (swarmlift.plan) is judged by, beside its Summary."""
+
+    lift_peak_tension_ratio: float   # the largest anchor tension from the lift's start to
+    #                                  the end of the first move, over the hover share m_P g / n
+    set_down_error: float            # m, x-y: where the payload rests, from the goal
+    set_down_tilt_deg: float         # the resting payload's body z from the vertical
+    touch_down_speed: float          # m/s, the payload's vertical speed as it meets the ground
+    landed_clearance: float          # m: the nearest live agent to the payload's cylinder, at
+    #                                  the end (a lost one lies where it fell)
+    landed_separation: float         # m: the two nearest live agents at the end
+    agents_landed: int               # live agents within 0.1 m of the ground at the end
+
+    def lines(self) -> list[str]:
+        """Return the report as the lines the commands print."""
+        f = self
+        return [
+            f'lift-off peak tension / share  {f.lift_peak_tension_ratio:8.2f}',
+            f'set-down error / tilt          {f.set_down_error:8.3f} m / '
+            f'{f.set_down_tilt_deg:.2f} deg',
+            f'touch-down speed               {f.touch_down_speed:8.3f} m/s',
+            f'landed: clear of payload       {f.landed_clearance:8.2f} m',
+            f'landed: agent separation       {f.landed_separation:8.2f} m',
+            f'agents landed                  {f.agents_landed:8d}',
+        ]
+
+    def as_dict(self) -> dict:
+        """Return the report as a mapping of field to value."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> 'Delivery':
+        """Return the report of a mapping ``as_dict`` made, read back from JSON (null: NaN)."""
+        return cls(**{k: math.nan if v is None else v for k, v in data.items()})
+
+
+def delivery(sc, traj: dict) -> Delivery:
+    """Return the delivery report of a run of scenario ``sc``; NaN where a phase is absent."""
+    m, ph = sc.mission, sc.physics
+    pl = plan.of_mission(m)
+    t, r_P, R = traj['t'], traj['r_P'], traj['R']
+    share = ph.m_P * ph.g / ph.n
+    peak = math.nan
+    if m.lift_off:
+        first = pl.segments[0]
+        during = (t >= pl.t_lift) & (t <= first.t1 + pl.timing.dwell)
+        if during.any():
+            peak = float(traj['tensions'][during].max() / share)
+    err = tilt = speed = clear = sep = math.nan
+    landed = 0
+    ground = m.rest_height - 0.5 * sc.payload_length
+    if m.set_down:
+        err = float(np.hypot(*(r_P[-1, :2] - m.goal[:2])))
+        tilt = float(np.degrees(np.arccos(np.clip(R[-1, 2, 2], -1.0, 1.0))))
+        # the payload's lowest point: its centre less the half-extent of its tilted cylinder
+        bz = R[:, 2, :]   # rows: the world z of the body axes
+        low = r_P[:, 2] - 0.5 * sc.payload_length * np.abs(bz[:, 2]) - \
+            sc.payload_radius * np.hypot(bz[:, 0], bz[:, 1])
+        down = np.flatnonzero((t >= pl.segments[-1].t0) & (low <= ground + 0.01))
+        if down.size:
+            vz = np.gradient(r_P[:, 2], t)
+            i = down[0]
+            speed = float(np.abs(vz[max(i - 2, 0):i + 1]).max())
+        r_a = traj['r_a'][-1][~np.asarray(traj['lost'][-1], dtype=bool)]   # the live ones
+        on = np.abs(r_a[:, 2] - ground) < 0.1
+        landed = int(on.sum())
+        clear = float(cylinder_distance(r_a, r_P[-1], R[-1], sc.payload_radius,
+                                        sc.payload_length).min())
+        d = np.linalg.norm(r_a[:, None] - r_a[None], axis=2) + np.diag(np.full(len(r_a), np.inf))
+        sep = float(d.min()) if len(r_a) > 1 else math.nan
+    return Delivery(peak, err, tilt, speed, clear, sep, landed)
+
+
+def summary_lines(data: dict) -> list[str]:
+    """Return the lines of a summary.json's mapping: the summary, and a delivery's report."""
+    lines = Summary.from_dict(data['summary']).lines()
+    if data.get('delivery'):
+        lines += Delivery.from_dict(data['delivery']).lines()
+    return lines

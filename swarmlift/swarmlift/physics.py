@@ -33,7 +33,14 @@ import numpy as np
 
 from swarmlift.multirotor import hover as vehicles_at_hover
 from swarmlift.multirotor import vehicle_rates
-from swarmlift.physics_params import PhysicsError, PhysicsParams, VehicleParams, check_rates
+from swarmlift.physics_params import (
+    NO_GROUND,
+    GroundParams,
+    PhysicsError,
+    PhysicsParams,
+    VehicleParams,
+    check_rates,
+)
 
 
 class State(NamedTuple):
@@ -128,8 +135,12 @@ def _segment(plx, ply, plz, vlx, vly, vlz, pux, puy, puz, vux, vuy, vuz, k_t, b_
 
 
 @numba.njit(cache=True)
-def _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, out, tensions):
-    """dx/dt of the full model into ``out``; segment tensions (n, t_n + 1) into ``tensions``."""
+def _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, gnd, rim, out, tensions, contact):
+    """dx/dt of the full model into ``out``; segment tensions (n, t_n + 1) into ``tensions``.
+
+    With a ground (gnd[0] > 0, GroundParams.packed) its contact forces are added, and their
+    normal parts summed into ``contact`` (payload, cable elements, agents), N.
+    """
     n = int(prm[0])
     tn = int(prm[1])
     m_P = prm[2]
@@ -234,6 +245,85 @@ def _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, out, tensions):
     e2 = tb2 - (w0 * Iw1 - w1 * Iw0)
     for i in range(3):
         out[O_W + i] = inertia_inv[i, 0] * e0 + inertia_inv[i, 1] * e1 + inertia_inv[i, 2] * e2
+    if gnd[0] > 0.0:
+        _ground(x, gnd, rim, prm, inertia_inv, out, contact)
+
+
+@numba.njit(cache=True, inline='always')
+def _friction(vx, vy, fn, mu, vs):
+    """Return the x-y friction force on a point sliding at (vx, vy) under normal force fn."""
+    s = mu * fn / math.sqrt(vx * vx + vy * vy + vs * vs)
+    return -s * vx, -s * vy
+
+
+@numba.njit(cache=True)
+def _ground(x, gnd, rim, prm, inertia_inv, out, contact):
+    """Add the ground's contact accelerations to ``out`` (GroundParams has the model)."""
+    n = int(prm[0])
+    tn = int(prm[1])
+    m_P = prm[2]
+    o_va, o_s, o_sd, _ = _offsets(n, tn)
+    h, w, zeta, mu, vs = gnd[1], gnd[2], gnd[3], gnd[4], gnd[5]
+    kk = w * w            # stiffness and damping per kg of the body a point belongs to
+    bb = 2.0 * zeta * w
+    contact[0] = contact[1] = contact[2] = 0.0
+    # the payload's rim points: force and moment about the CoM
+    share = m_P   # each rim point as stiff as the whole payload on one point
+    r00, r01, r02 = x[O_R], x[O_R + 1], x[O_R + 2]
+    r10, r11, r12 = x[O_R + 3], x[O_R + 4], x[O_R + 5]
+    r20, r21, r22 = x[O_R + 6], x[O_R + 7], x[O_R + 8]
+    w0, w1, w2 = x[O_W], x[O_W + 1], x[O_W + 2]
+    wx = r00 * w0 + r01 * w1 + r02 * w2
+    wy = r10 * w0 + r11 * w1 + r12 * w2
+    wz = r20 * w0 + r21 * w1 + r22 * w2
+    Fx = Fy = Fz = tx = ty = tz = 0.0
+    for i in range(rim.shape[0]):
+        az = r20 * rim[i, 0] + r21 * rim[i, 1] + r22 * rim[i, 2]
+        depth = h - x[O_RP + 2] - az
+        if depth <= 0.0:
+            continue
+        ax = r00 * rim[i, 0] + r01 * rim[i, 1] + r02 * rim[i, 2]
+        ay = r10 * rim[i, 0] + r11 * rim[i, 1] + r12 * rim[i, 2]
+        vx = x[O_VP] + wy * az - wz * ay
+        vy = x[O_VP + 1] + wz * ax - wx * az
+        vz = x[O_VP + 2] + wx * ay - wy * ax
+        fn = share * (kk * depth - bb * vz)
+        if fn <= 0.0:   # the ground pushes, never pulls
+            continue
+        fx, fy = _friction(vx, vy, fn, mu, vs)
+        Fx += fx
+        Fy += fy
+        Fz += fn
+        tx += ay * fn - az * fy
+        ty += az * fx - ax * fn
+        tz += ax * fy - ay * fx
+        contact[0] += fn
+    out[O_VP] += Fx / m_P
+    out[O_VP + 1] += Fy / m_P
+    out[O_VP + 2] += Fz / m_P
+    tb0 = r00 * tx + r10 * ty + r20 * tz
+    tb1 = r01 * tx + r11 * ty + r21 * tz
+    tb2 = r02 * tx + r12 * ty + r22 * tz
+    for i in range(3):
+        out[O_W + i] += inertia_inv[i, 0] * tb0 + inertia_inv[i, 1] * tb1 + \
+            inertia_inv[i, 2] * tb2
+    # the point masses: cable elements (m_t), then agents (m); accelerations per kg
+    for j in range(n * tn + n):
+        if j < n * tn:
+            p, v, mass, c = o_s + 3 * j, o_sd + 3 * j, prm[4], 1
+        else:
+            p, v, mass, c = O_RA + 3 * (j - n * tn), o_va + 3 * (j - n * tn), prm[3], 2
+        depth = h - x[p + 2]
+        if depth <= 0.0:
+            continue
+        an = kk * depth - bb * x[v + 2]
+        if an <= 0.0:
+            continue
+        fx, fy = _friction(x[v], x[v + 1], an, mu, vs)
+        out[v] += fx
+        out[v + 1] += fy
+        out[v + 2] += an
+        contact[c] += mass * an
 
 
 @numba.njit(cache=True)
@@ -328,29 +418,33 @@ def _orthonormalize_at(x, o_r):
 
 
 @numba.njit(cache=True)
-def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, dt, nsteps, tensions):
+def _integrate(x, u, f_ext, prm, anchors, inertia, inertia_inv, gnd, rim, dt, nsteps,
+               tensions, contact):
     """Take nsteps of semi-implicit Euler with an exact rotation update (point masses)."""
     n = int(prm[0])
     tn = int(prm[1])
     xd = np.empty(_offsets(n, tn)[3])
     for _ in range(nsteps):
-        _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, xd, tensions)
+        _xdot(x, u, f_ext, prm, anchors, inertia, inertia_inv, gnd, rim, xd, tensions,
+              contact)
         _euler(x, xd, dt, n, tn)
     _orthonormalize_at(x, O_R)
 
 
 @numba.njit(cache=True)
-def _xdot_mr(x, u, f_ext, prm, anchors, inertia, inertia_inv, vprm, out, tensions, force):
+def _xdot_mr(x, u, f_ext, prm, anchors, inertia, inertia_inv, gnd, rim, vprm, out, tensions,
+             force, contact):
     """dx/dt with multirotor vehicles: the vehicles' rates, then the rest under their thrust."""
     n = int(prm[0])
     o_v = _offsets(n, int(prm[1]))[3]
     vehicle_rates(x, u, vprm, n, o_v, out, force)
-    _xdot(x, force, f_ext, prm, anchors, inertia, inertia_inv, out, tensions)
+    _xdot(x, force, f_ext, prm, anchors, inertia, inertia_inv, gnd, rim, out, tensions,
+          contact)
 
 
 @numba.njit(cache=True)
-def _integrate_mr(x, u, f_ext, prm, anchors, inertia, inertia_inv, vprm, dt, nsteps,
-                  tensions, force):
+def _integrate_mr(x, u, f_ext, prm, anchors, inertia, inertia_inv, gnd, rim, vprm, dt,
+                  nsteps, tensions, force, contact):
     """Take nsteps of semi-implicit Euler with multirotor vehicles.
 
     The vehicles' body rates and thrusts step with the velocities, their attitudes by the exact
@@ -363,7 +457,8 @@ def _integrate_mr(x, u, f_ext, prm, anchors, inertia, inertia_inv, vprm, dt, nst
     size = o_v + 13 * n
     xd = np.empty(size)
     for _ in range(nsteps):
-        _xdot_mr(x, u, f_ext, prm, anchors, inertia, inertia_inv, vprm, xd, tensions, force)
+        _xdot_mr(x, u, f_ext, prm, anchors, inertia, inertia_inv, gnd, rim, vprm, xd, tensions,
+                 force, contact)
         _euler(x, xd, dt, n, tn)
         for i in range(o_w, size):
             x[i] += dt * xd[i]
@@ -392,28 +487,43 @@ class KernelConstants(NamedTuple):
     """The arrays the compiled kernels take of a Model besides the state.
 
     Packed parameters (PhysicsParams.packed), anchors (n, 3) m body, the payload's inertia and
-    its inverse (3, 3).
+    its inverse (3, 3), the ground (GroundParams.packed, or NO_GROUND) and the payload's contact
+    points (k, 3) m body.
     """
 
     prm: np.ndarray
     anchors: np.ndarray
     inertia: np.ndarray
     inertia_inv: np.ndarray
+    ground: np.ndarray
+    rim: np.ndarray
 
 
 class Model:
     """The equations of one system (parameters fixed): rhs, fixed-step stepper, diagnostics."""
 
-    def __init__(self, params: PhysicsParams, vehicle: VehicleParams | None = None) -> None:
+    def __init__(self, params: PhysicsParams, vehicle: VehicleParams | None = None,
+                 ground: GroundParams | None = None, shape: tuple[float, float] = (5.0, 10.0)
+                 ) -> None:
+        """Hold the equations of ``params``; ``ground`` None: none (the paper's world).
+
+        ``shape`` is the payload's cylinder (radius, length) m, along its body z and centred at
+        its CoM, where the ground meets it.
+        """
         self.params = params
         self.vehicle = VehicleParams() if vehicle is None else vehicle
+        self.ground = ground
+        self.shape = (float(shape[0]), float(shape[1]))
         self.multirotor = self.vehicle.multirotor
         self.layout = Layout(params.n, params.t_n, vehicles=self.multirotor)
         self.constants = KernelConstants(
             params.packed(), np.ascontiguousarray(params.anchors),
             np.ascontiguousarray(params.inertia),
-            np.ascontiguousarray(np.linalg.inv(params.inertia)))
+            np.ascontiguousarray(np.linalg.inv(params.inertia)),
+            NO_GROUND if ground is None else ground.packed(),
+            np.zeros((0, 3)) if ground is None else ground.rim(*self.shape))
         self.vehicle_constants = self.vehicle.packed(params.u_hover)
+        self._contact = np.zeros(3)                              # rhs's, copied out
         self._tensions = np.zeros((params.n, params.t_n + 1))  # rhs's, copied out
         self._force = np.zeros((params.n, 3))                   # the kernel's scratch, rhs's
         self._zero_u = np.zeros((params.n, 3))
@@ -442,9 +552,9 @@ class Model:
         x = np.ascontiguousarray(x, dtype=np.float64)
         if self.multirotor:
             _xdot_mr(x, self.check_u(u), fe, *self.constants, self.vehicle_constants, out,
-                     self._tensions, self._force)
+                     self._tensions, self._force, self._contact)
         else:
-            _xdot(x, self.check_u(u), fe, *self.constants, out, self._tensions)
+            _xdot(x, self.check_u(u), fe, *self.constants, out, self._tensions, self._contact)
         return out
 
     def vehicle_forces(self, x: np.ndarray) -> np.ndarray | None:
@@ -463,6 +573,11 @@ class Model:
         self.rhs(0.0, x)
         return self._tensions.copy()
 
+    def contact(self, x: np.ndarray) -> np.ndarray:
+        """Return the ground's normal force on the payload, cable elements and agents (3,) N."""
+        self.rhs(0.0, x)
+        return self._contact.copy()
+
     def energy(self, x: np.ndarray, u_const: np.ndarray | None = None) -> float:
         """Total mechanical energy, J: kinetic + gravity + springs (- u.r for a constant u)."""
         p = self.params
@@ -474,6 +589,13 @@ class Model:
         lengths = np.linalg.norm(np.diff(nodes, axis=1), axis=2)
         stretch = np.maximum(lengths - p.l_free, 0.0)
         pe += 0.5 * p.k_t * np.sum(stretch ** 2)
+        if self.ground is not None:   # the contact springs: 1/2 k depth^2, k per point's kg
+            gr = self.ground
+            k = gr.frequency ** 2
+            rim_z = st.r_P[2] + (self.constants.rim @ st.R.T)[:, 2]
+            pe += 0.5 * k * p.m_P * np.sum(np.maximum(gr.height - rim_z, 0) ** 2)
+            pe += 0.5 * k * p.m_t * np.sum(np.maximum(gr.height - st.s[..., 2], 0) ** 2)
+            pe += 0.5 * k * p.m * np.sum(np.maximum(gr.height - st.r_a[:, 2], 0) ** 2)
         if u_const is not None:
             pe -= np.sum(u_const * st.r_a)
         return float(ke + pe)
@@ -505,6 +627,40 @@ class Model:
             x[self.layout.o_v:] = vehicles_at_hover(p.n, p.u_hover)
         return x
 
+    def landed_state(self, centre: np.ndarray = (0.0, 0.0), clearance: float = 2.0
+                     ) -> np.ndarray:
+        """Return the payload resting level on the ground at ``centre`` (x, y) m, all at rest.
+
+        Each agent landed ``clearance`` m outside its anchor's radius, on the ground, its
+        cable slack on the ground between them: every body sinks its static depth (the
+        payload on its rim_points g / (rim_points frequency^2), the others g / frequency^2), an
+        exact equilibrium under zero input.
+        """
+        if self.ground is None:
+            raise PhysicsError('a landed state needs a ground (world.ground)')
+        p, gr = self.params, self.ground
+        sink = p.g / gr.frequency ** 2
+        x = self.layout.zeros()
+        st = self.layout.view(x)
+        st.r_P[:2] = centre[:2]
+        st.r_P[2] = gr.height + 0.5 * self.shape[1] - sink / gr.rim_points
+        anchors = st.r_P + p.anchors
+        radial = np.linalg.norm(p.anchors[:, :2], axis=1)
+        out = p.anchors[:, :2] / np.maximum(radial, 1e-9)[:, None]
+        st.r_a[:, :2] = anchors[:, :2] + clearance * out
+        st.r_a[:, 2] = gr.height - sink
+        if np.any(np.linalg.norm(st.r_a - anchors, axis=1) >= p.cable_length):
+            raise PhysicsError(f'landed {clearance:g} m outside the anchors, the agents are '
+                               f'beyond their {p.cable_length:g} m cables')
+        frac = np.arange(1, p.t_n + 1) / (p.t_n + 1)   # the elements on the ground between
+        st.s[..., :2] = anchors[:, None, :2] + frac[None, :, None] * (
+            st.r_a[:, None, :2] - anchors[:, None, :2])
+        st.s[..., 2] = gr.height - sink
+        if self.multirotor:
+            x[self.layout.o_v:] = vehicles_at_hover(p.n, p.u_hover)
+            x[self.layout.o_v + 12 * p.n:] = 0.0   # motors off
+        return x
+
     def hover_input(self) -> np.ndarray:
         """Return the input that holds every agent at hover."""
         u = np.zeros((self.params.n, 3))
@@ -526,9 +682,12 @@ class Stepper:
         self.substeps = check_rates(self.dt, self.control_period)
         if model.multirotor:
             model.vehicle.check_step(self.dt)
+        if model.ground is not None:
+            model.ground.check_step(self.dt)
         # the stepper's own: no other call of the model overwrites them
         self._tensions = np.zeros((model.params.n, model.params.t_n + 1))
         self._force = np.zeros((model.params.n, 3))
+        self._contact = np.zeros(3)
 
     def advance(self, x: np.ndarray, u: np.ndarray | None = None,
                 f_ext: np.ndarray | None = None, periods: int = 1) -> np.ndarray:
@@ -540,10 +699,11 @@ class Stepper:
         m = self.model
         if m.multirotor:
             _integrate_mr(x, m.check_u(u), fe, *m.constants, m.vehicle_constants, self.dt,
-                          self.substeps * periods, self._tensions, self._force)
+                          self.substeps * periods, self._tensions, self._force,
+                          self._contact)
         else:
             _integrate(x, m.check_u(u), fe, *m.constants, self.dt, self.substeps * periods,
-                       self._tensions)
+                       self._tensions, self._contact)
         if not _all_finite(x):
             raise PhysicsError('state became non-finite: physics dt too large for the '
                                f'cable stiffness? (dt = {self.dt} s)')
@@ -553,3 +713,11 @@ class Stepper:
     def last_tensions(self) -> np.ndarray:
         """Segment tensions at the start of the last physics step, (n, t_n + 1), N (a copy)."""
         return self._tensions.copy()
+
+    @property
+    def last_contact(self) -> np.ndarray:
+        """The ground's normal force on the payload, the cable elements and the agents (3,) N.
+
+        At the start of the last physics step, a copy; zeros without a ground.
+        """
+        return self._contact.copy()

@@ -192,3 +192,75 @@ class VehicleParams:
         torque_max = self.arm_length * t_max / 4.0   # one rotor at full thrust
         return np.array([t_max, 1.0 / self.motor_time_constant, k_r, 4.0 * k_r,
                          self.max_body_rate, torque_max, *self.inertia], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class GroundParams:
+    """A flat ground at z = ``height``: compliant contact with regularized Coulomb friction.
+
+    Every contact point (the payload's two rims, each cable element, each agent) is a
+    spring-damper against the plane, scaled to the body it belongs to so that one setting fits
+    a 3 g cable element and a 20 kg payload: a point mass resting on the ground sinks
+    g / frequency^2 (2.7 mm at 60 rad/s), with ``damping_ratio`` of its critical damping, and
+    so does the payload resting on one rim point (resting flat on a rim, g / (rim_points
+    frequency^2)), so that a corner landing does not sink deep. The normal force only pushes.
+    Friction opposes the point's sliding velocity v_t with ``friction`` times the normal force,
+    smoothed below ``slip_speed`` (|F_t| = mu N |v_t| / sqrt(|v_t|^2 + v_s^2)), so it never
+    adds energy. The payload meets the ground at
+    ``rim_points`` points equally spaced on each rim of its cylinder (payload_shape).
+    """
+
+    height: float = 0.0
+    frequency: float = 60.0       # rad/s
+    damping_ratio: float = 1.0
+    friction: float = 0.6
+    slip_speed: float = 0.02      # m/s
+    rim_points: int = 16
+
+    def __post_init__(self) -> None:
+        h = float(self.height)
+        if not math.isfinite(h):
+            raise PhysicsError(f'world.ground.height must be finite, got {self.height!r}')
+        object.__setattr__(self, 'height', h)
+        for name in ('frequency', 'slip_speed'):
+            object.__setattr__(self, name, _check_positive(f'world.ground.{name}',
+                                                           getattr(self, name)))
+        for name in ('damping_ratio', 'friction'):
+            object.__setattr__(self, name, _check_positive(f'world.ground.{name}',
+                                                           getattr(self, name), True))
+        k = self.rim_points
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 3:
+            raise PhysicsError(f'world.ground.rim_points must be an integer >= 3, got {k!r}')
+        object.__setattr__(self, 'rim_points', int(k))
+
+    def check_step(self, dt: float) -> None:
+        """Refuse a physics step the explicit contact cannot follow stably."""
+        # semi-implicit Euler on a damped oscillator is stable for dt w (zeta + sqrt(1 +
+        # zeta^2)) < 2 (kept below 1); the stiffest mode is the payload flat on a rim, w and
+        # zeta both sqrt(rim_points) times; the friction's stiffest rate is mu g / v_s
+        root = math.sqrt(self.rim_points)
+        w, zeta = self.frequency * root, self.damping_ratio * root
+        if dt * w * (zeta + math.sqrt(1.0 + zeta ** 2)) >= 1.0 or \
+                dt * self.friction * 9.81 / self.slip_speed >= 1.0:
+            raise PhysicsError(f'world.ground: the physics dt ({dt:g} s) is too long for '
+                               f'frequency {self.frequency:g} rad/s, damping_ratio '
+                               f'{self.damping_ratio:g}, '
+                               f'friction {self.friction:g} and slip_speed {self.slip_speed:g} '
+                               'm/s: lower the frequency or raise the slip speed')
+
+    def rim(self, radius: float, length: float) -> np.ndarray:
+        """Return the payload's contact points (2 rim_points, 3), m, body frame."""
+        ang = 2.0 * np.pi * np.arange(self.rim_points) / self.rim_points
+        ring = np.stack([radius * np.cos(ang), radius * np.sin(ang),
+                         np.zeros(self.rim_points)], axis=1)
+        lo, hi = ring.copy(), ring.copy()
+        lo[:, 2], hi[:, 2] = -0.5 * length, 0.5 * length
+        return np.concatenate([lo, hi])
+
+    def packed(self) -> np.ndarray:
+        """Scalars in the order the compiled contact kernel reads them (first: on)."""
+        return np.array([1.0, self.height, self.frequency, self.damping_ratio, self.friction,
+                         self.slip_speed, float(self.rim_points)], dtype=np.float64)
+
+
+NO_GROUND = np.zeros(7)   # the packed form of no ground: the kernels skip the contact

@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from swarmlift import plan
 from swarmlift.controller import AgentController, repulsion
 from swarmlift.laws import Law, LawSetup, Observation, Vec
 
@@ -62,6 +63,9 @@ class RobustParams:
     agent_obstacle_range: float = 6.0   # m: Eq. 45 acts on obstacle points this near
     formation_gain: float = 3.0      # the neighbours' offsets from their slots, against its own
     formation_gate: float = 1.5      # m: a neighbour farther off than this is not followed
+    payload_mass: float = 20.0       # kg (told): its share of the weight is taken up on a lift
+    gravity: float = 9.8             # m/s^2
+    landing_clearance: float = 2.0   # m: where it lands, outside its anchor's radius
 
     @classmethod
     def of(cls, params: dict) -> RobustParams:
@@ -82,7 +86,7 @@ class RobustParams:
             out[k] = v
         p = cls(**out)
         for k in ('sat_xy', 'clearance_range', 'payload_radius', 'payload_length',
-                  'formation_gate'):
+                  'formation_gate', 'landing_clearance'):
             if getattr(p, k) <= 0:
                 raise ValueError(f'law_params.{k} must be > 0, got {getattr(p, k)!r}')
         return p
@@ -119,22 +123,97 @@ class RobustLaw(Law):
         self._offsets = {j + 1: offset(a) for j, a in enumerate(setup.formation)}
         self._period = setup.control_period
         self._integral = (0.0, 0.0, 0.0)
+        self._plan = plan.of_mission(setup.mission) if setup.mission.delivery else None
+        self._p = tuple(float(c) for c in setup.mission.start_centre)
+        self._phase = ''
+        self._share = self.p.payload_mass * self.p.gravity / setup.mission.n
 
     @property
     def centre(self) -> Vec:
-        """Return p(t) of Eq. 65, as this agent integrates it."""
-        return self._centre.centre
+        """Return p(t): the plan's on a delivery, else Eq. 65 as this agent integrates it."""
+        return self._p if self._plan is not None else self._centre.centre
+
+    @property
+    def phase(self) -> str:
+        """Return the phase of the delivery at the last tick (swarmlift.plan; '' if none)."""
+        return self._phase
+
+    def _tilt(self, n: Vec) -> None:
+        """Take n as the commanded normal: the slots' offsets follow it."""
+        if n == self._n:
+            return
+        self._n = n
+        rows = tilt_to(n)
+        length = self.setup.control.cable_length
+
+        def offset(a):
+            return tuple(sum(rows[i][j] * a[j] for j in range(3)) + (length if i == 2 else 0.0)
+                         for i in range(3))
+        self._offset = offset(self.setup.anchor)
+        self._offsets = {j + 1: offset(a) for j, a in enumerate(self.setup.formation)}
+
+    def _landing(self, centre: Vec) -> Vec:
+        """Return where this agent lands beside a payload resting at ``centre``: clear of it."""
+        ax, ay, _ = self.setup.anchor
+        radius = math.hypot(ax, ay)
+        scale = (radius + self.p.landing_clearance) / max(radius, 1e-9)
+        ground = self.setup.mission.rest_height - 0.5 * self.p.payload_length
+        return centre[0] + scale * ax, centre[1] + scale * ay, ground
+
+    def _delivery(self, obs: Observation):
+        """Return the target, its velocity, the weight to carry and whether the formation acts.
+
+        None for the motors off: landed. Each phase from the plan and the agent's own state.
+        """
+        pl, ctl = self._plan, self.setup.control
+        t = obs.t
+        phase = pl.phase(t)
+        if phase != self._phase and phase in ('climb', 'lift', 'land'):
+            self._integral = (0.0, 0.0, 0.0)
+        self._phase = phase
+        p, v, n = pl.at(t)
+        self._p = p
+        self._tilt(n)
+        own = ctl.u_g - self._share
+        if phase in ('climb', 'land', 'landed'):
+            if phase == 'climb':
+                a = self._landing(p)
+                b = tuple(c + o for c, o in zip(p, self._offset, strict=True))
+                s, ds = plan.min_jerk((t - (pl.t_lift - pl.timing.climb)) / pl.timing.climb)
+                rate = ds / pl.timing.climb
+            else:
+                a = tuple(c + o for c, o in zip(p, self._offset, strict=True))
+                b = self._landing(p)
+                b = (b[0], b[1], b[2] - 0.1)   # a little below the ground: it settles there
+                s, ds = plan.min_jerk((t - pl.t_land) / pl.timing.land)
+                rate = ds / pl.timing.land if t < pl.t_landed else 0.0
+                if phase == 'landed' and obs.position[2] < b[2] + 0.25:
+                    return None
+            target = tuple(x + s * (y - x) for x, y in zip(a, b, strict=True))
+            vel = tuple(rate * (y - x) for x, y in zip(a, b, strict=True))
+            return target, vel, own, False
+        target = tuple(c + o for c, o in zip(p, self._offset, strict=True))
+        return target, v, own + pl.share(t) * self._share, True
 
     def update(self, obs: Observation) -> Vec:
         """Return u_k: gravity, the slot's PID, the repulsions and the payload's clearance."""
-        (px, py, pz), (vx_p, vy_p, vz_p) = self._centre.centre_at(obs.t)
         prm, ctl = self.p, self.setup.control
         rx, ry, rz = obs.position
         vx, vy, vz = obs.velocity
-        ox, oy, oz = self._offset
-        ex, ey, ez = px + ox - rx, py + oy - ry, pz + oz - rz
+        carry, formation = ctl.u_g, True
+        if self._plan is None:
+            (px, py, pz), (vx_p, vy_p, vz_p) = self._centre.centre_at(obs.t)
+            ox, oy, oz = self._offset
+            sx, sy, sz = px + ox, py + oy, pz + oz
+        else:
+            got = self._delivery(obs)
+            if got is None:
+                return 0.0, 0.0, 0.0   # landed: motors off
+            (sx, sy, sz), (vx_p, vy_p, vz_p), carry, formation = got
+            ox, oy, oz = self._offset
+        ex, ey, ez = sx - rx, sy - ry, sz - rz
         fx = fy = fz = 0.0
-        if prm.formation_gain > 0 and obs.neighbours and self._offsets:
+        if formation and prm.formation_gain > 0 and obs.neighbours and self._offsets:
             fx, fy, fz = self._formation(rx, ry, rz, obs.neighbours)
         rho = math.hypot(ex, ey)
         if rho > prm.sat_xy:   # a bounded pull: what an obstacle's push can overcome
@@ -142,7 +221,7 @@ class RobustLaw(Law):
         ix, iy, iz = self._integral
         ux = prm.kp_xy * ex + prm.kd_xy * (vx_p - vx) + prm.ki_xy * ix
         uy = prm.kp_xy * ey + prm.kd_xy * (vy_p - vy) + prm.ki_xy * iy
-        uz = ctl.u_g + prm.kp_z * ez + prm.kd_z * (vz_p - vz) + prm.ki_z * iz
+        uz = carry + prm.kp_z * ez + prm.kd_z * (vz_p - vz) + prm.ki_z * iz
         # the neighbours' offsets enter the integral only: a bias drifts slowly, and in the
         # proportional path they would raise the loop's gain and shrink its delay margin
         h, g = self._period, prm.formation_gain
@@ -159,7 +238,7 @@ class RobustLaw(Law):
             if near:
                 ax, ay, az = repulsion(rx, ry, rz, near, ctl.C_o, ctl.L_o)
                 ux, uy, uz = ux + ax, uy + ay, uz + az
-            if prm.clearance_force > 0:
+            if prm.clearance_force > 0 and formation:
                 cx, cy = self._clearance(rx - ox, ry - oy, rz - oz, obs.obstacles)
                 ux, uy = ux + cx, uy + cy
         return ux, uy, uz

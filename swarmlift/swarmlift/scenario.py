@@ -28,6 +28,7 @@ from swarmlift.failures import Failure
 from swarmlift.files import InputError, InvalidContent, missing_reason, read_text, yaml_problem
 from swarmlift.links import EstimateParams, LinkParams
 from swarmlift.physics_params import (
+    GroundParams,
     PhysicsError,
     PhysicsParams,
     VehicleParams,
@@ -116,6 +117,7 @@ class Scenario:
     links: LinkParams = LinkParams()              # perfect links unless the file says
     law: str = 'paper'                            # swarmlift.laws: a name or module:Class
     law_params: dict = field(default_factory=dict)   # the law's own settings
+    ground: GroundParams | None = None            # world.ground; None: the paper's, none
 
     @property
     def ticks(self) -> int:
@@ -269,6 +271,7 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
     shape = data.get('payload_shape') or {}
     try:
         vehicle = VehicleParams(**(data.get('vehicle') or {}))
+        ground = None if world.get('ground') is None else GroundParams(**world['ground'])
         estimate = EstimateParams(**(data.get('estimate') or {}))
         links = LinkParams(**(data.get('links') or {}))
         links.delays(float(sim.get('control_period', 0.01)))
@@ -279,9 +282,20 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         detection = ct.pop('detection_radius', 7.0)
         control = ControlParams(**ct, cable_length=physics.cable_length,
                                 u_g=physics.u_hover)
+        rest = math.nan if ground is None else \
+            ground.height + 0.5 * float(shape.get('length', 10.0))
+        waypoints = tuple((w['goal'], math.radians(w.get('azimuth_deg', 0.0)),
+                           math.radians(w.get('elevation_deg', 90.0)))
+                          for w in ms.get('waypoints') or [])
+        lift_off = bool(ms.get('lift_off', False))
+        start = ms.get('start', [0.0, 0.0, 0.0])
+        if lift_off:   # resting on the ground at the start's x, y
+            start = [start[0], start[1], rest]
         mission = Mission(goal=ms['goal'], azimuth=math.radians(ms.get('azimuth_deg', 0.0)),
                           elevation=math.radians(ms.get('elevation_deg', 90.0)), n=physics.n,
-                          start_time=0.0, start_centre=ms.get('start', [0.0, 0.0, 0.0]))
+                          start_time=0.0, start_centre=start, waypoints=waypoints,
+                          lift_off=lift_off, set_down=bool(ms.get('set_down', False)),
+                          rest_height=rest)
     except (PhysicsError, ControlError, TypeError) as exc:
         raise ScenarioError(source, [str(exc)]) from None
     wind = None
@@ -298,6 +312,10 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         raise ScenarioError(source, goal_errors)
     law = str(data.get('law', 'paper'))
     law_params = dict(data.get('law_params') or {})
+    if mission.delivery and law == 'paper':
+        raise ScenarioError(source, ["mission: waypoints, lift_off and set_down are a "
+                                     "delivery, which the paper's law does not fly (it takes one "
+                                     "goal, from the air): use law: robust"])
     try:   # the law is found (and a user's module imported) here, before anything starts
         laws.resolve(law)
     except laws.LawError as exc:
@@ -317,4 +335,4 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         payload_radius=float(shape.get('radius', 5.0)),
         payload_length=float(shape.get('length', 10.0)), source=source, raw=data,
         lost_hold=float(sim.get('lost_hold', 0.0)), vehicle=vehicle, estimate=estimate,
-        links=links, law=law, law_params=law_params)
+        links=links, law=law, law_params=law_params, ground=ground)

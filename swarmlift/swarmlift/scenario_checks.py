@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from swarmlift.physics_params import PhysicsError, VehicleParams, check_rates
+from swarmlift.physics_params import GroundParams, PhysicsError, VehicleParams, check_rates
 
 # section -> field -> (kind, *bounds). Kinds: 'pos' a finite number > 0, 'nonneg' >= 0,
 # ('range', lo, hi) in [lo, hi], ('int', lo) an integer >= lo, 'vec3' three finite numbers
@@ -27,8 +27,9 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     'mission': {
         'goal': ('vec3',), 'azimuth_deg': ('range', -360.0, 360.0),
         'elevation_deg': ('range', 1e-3, 90.0), 'duration': ('pos',), 'start': ('vec3',),
+        'waypoints': ('waypoints',), 'lift_off': ('bool',), 'set_down': ('bool',),
     },
-    'world': {'obstacles': ('points',), 'wind': ('wind',)},
+    'world': {'obstacles': ('points',), 'wind': ('wind',), 'ground': ('ground',)},
     'payload_shape': {'radius': ('pos',), 'length': ('pos',)},
     'sim': {'control_period': ('pos',), 'physics_dt': ('pos',), 'output_rate': ('pos',),
             'loss_timeout': ('pos',), 'lost_hold': ('nonneg',)},
@@ -55,6 +56,13 @@ SCHEMA: dict[str, dict[str, tuple]] = {
 
 WIND_KEYS = {'amplitude': 'nonneg', 'frequency': 'nonneg', 'direction': 'vec3',
              'start': 'nonneg', 'end': 'nonneg'}
+MAX_WAYPOINTS = 8   # payload_msgs/Mission's MAX_WAYPOINTS
+WAYPOINT_KEYS = {'goal': ('vec3',), 'azimuth_deg': ('range', -360.0, 360.0),
+                 'elevation_deg': ('range', 1e-3, 90.0)}
+# world.ground: every key optional (GroundParams has the defaults); null or absent: no ground
+GROUND_KEYS = {'height': ('range', -1e4, 1e4), 'frequency': ('pos',),
+               'damping_ratio': ('nonneg',), 'friction': ('nonneg',), 'slip_speed': ('pos',),
+               'rim_points': ('int', 3)}
 
 
 TOP_LEVEL = set(SCHEMA) | {'name', 'description', 'extends', 'law', 'law_params'}
@@ -124,6 +132,38 @@ def _check(where: str, kind: tuple, value, errors: list[str]):
         else:
             for i, pt in enumerate(value):
                 _check(f'{where}[{i}]', ('vec3',), pt, errors)
+    elif k == 'bool':
+        if not isinstance(value, bool):
+            errors.append(f'{where}: must be true or false, got {value!r}')
+    elif k == 'waypoints':
+        if not isinstance(value, list):
+            errors.append(f'{where}: must be a list of {{goal, azimuth_deg, elevation_deg}}, '
+                          f'got {value!r}')
+            return
+        if len(value) > MAX_WAYPOINTS:
+            errors.append(f'{where}: at most {MAX_WAYPOINTS} (what the mission message holds), '
+                          f'got {len(value)}')
+        for i, w in enumerate(value):
+            if not isinstance(w, dict) or 'goal' not in w:
+                errors.append(f'{where}[{i}]: must be a mapping with a goal, got {w!r}')
+                continue
+            for key, v in w.items():
+                if key not in WAYPOINT_KEYS:
+                    errors.append(f'{where}[{i}].{key}: unknown key (allowed: '
+                                  f'{sorted(WAYPOINT_KEYS)})')
+                else:
+                    _check(f'{where}[{i}].{key}', WAYPOINT_KEYS[key], v, errors)
+    elif k == 'ground':
+        if value is None:
+            return
+        if not isinstance(value, dict):
+            errors.append(f'{where}: must be a mapping (every key optional), got {value!r}')
+            return
+        for key, v in value.items():
+            if key not in GROUND_KEYS:
+                errors.append(f'{where}.{key}: unknown key (allowed: {sorted(GROUND_KEYS)})')
+            else:
+                _check(f'{where}.{key}', GROUND_KEYS[key], v, errors)
     elif k == 'wind':
         if value is None:
             return
@@ -223,6 +263,12 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
             check_rates(sim.get('physics_dt', 2.5e-4), sim.get('control_period', 0.01))
         except PhysicsError as exc:
             errors.append(f'sim.physics_dt: {exc}')
+    ground = (data.get('world') or {}).get('ground')
+    if isinstance(ground, dict) and not errors:
+        try:
+            GroundParams(**ground).check_step(sim.get('physics_dt', 2.5e-4))
+        except PhysicsError as exc:
+            errors.append(str(exc))
     vehicle = data.get('vehicle') or {}
     if isinstance(vehicle, dict) and vehicle.get('model') == 'multirotor' and not errors:
         try:

@@ -20,9 +20,11 @@ class World:
 
     def __init__(self, sc: Scenario) -> None:
         self.sc = sc
-        self.model = Model(sc.physics, sc.vehicle)
+        self.model = Model(sc.physics, sc.vehicle, sc.ground,
+                           (sc.payload_radius, sc.payload_length))
         self.stepper = Stepper(self.model, sc.physics_dt, sc.control_period)
-        self.x = self.model.hover_state(sc.mission.start_centre)
+        self.x = self.model.landed_state(sc.mission.start_centre) if sc.mission.lift_off \
+            else self.model.hover_state(sc.mission.start_centre)
         self.view = self.model.layout.view(self.x)
         self.tick = 0
         self.lost = np.zeros(sc.physics.n, dtype=bool)   # read it; lose and recover write it

@@ -32,7 +32,7 @@ import yaml
 from sim_node.settings import Mode
 from swarmlift.exitcodes import ExitCode
 from swarmlift.files import InputError, read_yaml
-from swarmlift.metrics import Summary
+from swarmlift.metrics import summary_lines
 from swarmlift.scenario import ScenarioError
 from swarmlift.scenario_checks import check_duration
 from swarmlift_bringup.node_params import agent_params, rate_problems, sim_params, speed_problem
@@ -169,7 +169,7 @@ def _print_summary(name: str, run: RunFolder) -> None:
     """Print the summary the sim wrote to the run folder."""
     data = json.loads(run.summary.read_text())
     print(f'--- run summary: {name} (sim_node; agents started by hand) ---')
-    for line in Summary.from_dict(data['summary']).lines():
+    for line in summary_lines(data):
         print(line)
     print(f'run folder: {run.path}')
 

@@ -7,7 +7,7 @@ import json
 
 from swarmlift import files
 from swarmlift.exitcodes import ExitCode
-from swarmlift.metrics import Summary
+from swarmlift.metrics import summary_lines
 from swarmlift_bags import coverage
 from swarmlift_bags.bag import NotABag, custom_data, is_finished
 from swarmlift_bags.recovery import recover, report_lines
@@ -99,7 +99,7 @@ class EndingMixin:
             self.say(f'the sim ended without writing {run.summary}; see {run.log("sim")}')
             return int(ExitCode.SIM_DIED)
         print(f'--- run summary: {self.sc.name} (distributed, {self.n} agent processes) ---')
-        for line in Summary.from_dict(data['summary']).lines():
+        for line in summary_lines(data):
             print(line)
         if gaps:
             print(f'bags: {coverage.describe(gaps)}')

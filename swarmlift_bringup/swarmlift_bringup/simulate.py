@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from swarmlift import trajectory
+from swarmlift import metrics, trajectory
 from swarmlift.exitcodes import ExitCode
 from swarmlift.files import folder_problem, make_folder, write_failed
 from swarmlift.inprocess import run
@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
             return
         said[0] = now
         lost = world.lost
-        err = np.linalg.norm(world.view.r_P - sc.mission.goal)
+        err = np.linalg.norm(world.view.r_P - sc.mission.target)
         rtf = t / max(time.perf_counter() - wall0, 1e-9)
         print(f'[{sc.name}] t = {t:6.1f} / {dur:.0f} s  rtf {rtf:6.1f}  payload error '
               f'{err:6.2f} m  agents live {int((~lost).sum())}/{len(lost)}', flush=True)
@@ -66,6 +66,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f'--- run summary: {sc.name} (in-process) ---')
     for line in res.summary.lines():
         print(line)
+    if sc.mission.delivery:
+        for line in metrics.delivery(sc, res.traj).lines():
+            print(line)
     if args.out:
         try:
             trajectory.save(make_folder(args.out), res.traj, sc)

@@ -16,7 +16,7 @@ from geometry_msgs.msg import Point, Quaternion, TransformStamped, Vector3
 from payload_msgs.msg import AgentCommand, AgentState, NeighbourState, PayloadState
 from payload_msgs.msg import Mission as MissionMsg
 from swarmlift.attitude import rotation_to_quaternion
-from swarmlift.controller import Mission
+from swarmlift.controller import ControlError, Mission
 
 FRAME = 'world'
 # the payload's body frame, child of FRAME on /payload/transform: what a 3D view follows
@@ -161,7 +161,7 @@ def payload_values(r_P, R, mission: Mission | None = None) -> tuple:
     elevation = float(math.atan2(bz[2], math.hypot(bz[0], bz[1])))
     goal = az_target = el_target = 0.0
     if mission is not None:
-        goal = float(np.linalg.norm(np.asarray(r_P) - np.asarray(mission.goal)))
+        goal = float(np.linalg.norm(np.asarray(r_P) - np.asarray(mission.target)))
         az_target, el_target = float(mission.azimuth), float(mission.elevation)
     return (tuple(float(q) for q in rotation_to_quaternion(R)), azimuth, elevation, goal,
             az_target, el_target)
@@ -225,11 +225,27 @@ def mission_msg(m: Mission) -> MissionMsg:
     msg.swarm_size = int(m.n)
     msg.start_time = to_time(m.start_time)
     msg.start_centre = point(m.start_centre)
+    if len(m.waypoints) > MissionMsg.MAX_WAYPOINTS:
+        raise ControlError(f'a mission message holds at most {MissionMsg.MAX_WAYPOINTS} '
+                           f'waypoints, got {len(m.waypoints)}')
+    rows = [[*map(float, q), float(az), float(el)] for q, az, el in m.waypoints]
+    flat = [c for row in rows for c in row]
+    msg.waypoint_count = len(rows)
+    msg.waypoints = flat + [0.0] * (5 * MissionMsg.MAX_WAYPOINTS - len(flat))
+    msg.lift_off, msg.set_down = bool(m.lift_off), bool(m.set_down)
+    msg.rest_height = float(m.rest_height)
     return msg
 
 
 def mission_from_msg(msg: MissionMsg) -> Mission:
-    """Return the mission of a Mission message."""
+    """Return the mission of a Mission message; ControlError if it does not hold one."""
+    if msg.waypoint_count > MissionMsg.MAX_WAYPOINTS:
+        raise ControlError(f'waypoint_count {msg.waypoint_count} is more than '
+                           f'{MissionMsg.MAX_WAYPOINTS}')
+    w = [float(c) for c in msg.waypoints]
     return Mission(goal=xyz(msg.goal), azimuth=msg.azimuth, elevation=msg.elevation,
                    n=msg.swarm_size, start_time=from_time(msg.start_time),
-                   start_centre=xyz(msg.start_centre))
+                   start_centre=xyz(msg.start_centre),
+                   waypoints=tuple((np.array(w[5 * i:5 * i + 3]), w[5 * i + 3], w[5 * i + 4])
+                                   for i in range(msg.waypoint_count)),
+                   lift_off=msg.lift_off, set_down=msg.set_down, rest_height=msg.rest_height)

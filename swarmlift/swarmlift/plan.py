@@ -1,0 +1,191 @@
+"""A delivery's plan: the swarm centre p(t), the attitude n(t) and the phase at every time.
+
+Every agent builds the same plan from what it is told (the mission: where the payload rests at
+the start, the waypoints, the goal, whether to lift off and to set down), so all agents hold the
+same p(t) without talking, as they do with the paper's p(t) (Eq. 65). A plan is a chain of
+segments, each a minimum-jerk move of the centre and a rotation of the normal between two rests,
+so the payload starts and stops without a jerk; the phases around them:
+
+    climb    the agents rise from where they landed to their slots, the cables coming taut
+    lift     each takes up its share of the payload's weight, smoothly, the payload still resting
+    carry    the centre moves: up off the ground, through the waypoints, to the goal
+    release  the payload rests on the ground; each agent lets go of its share, smoothly
+    land     each flies out and down to a spot clear of the payload, and stops its motors
+
+Pure (no rclpy, no numpy): the agents evaluate it every tick.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+Vec = tuple[float, float, float]
+
+PHASES = ('climb', 'lift', 'carry', 'release', 'land', 'landed')
+
+
+@dataclass(frozen=True)
+class PlanTiming:
+    """The plan's fixed durations (s) and limits; the same in every agent."""
+
+    climb: float = 8.0          # from landed to the slot, cable taut at its end
+    ramp: float = 5.0           # taking up (lift) or letting go of (release) the weight share
+    dwell: float = 3.0          # a rest at each waypoint, for the swing to settle
+    land: float = 8.0           # from the slot to the landing spot
+    lift_height: float = 3.0    # m the payload rises straight up before it moves on
+    speed: float = 1.0          # m/s, the centre's top speed on a move
+    descent_speed: float = 0.3  # m/s, top speed of the set-down's last, vertical move
+    turn_rate: float = 0.15     # rad/s, the normal's top rate on a move
+    shortest: float = 3.0       # s, the shortest move
+    press: float = 0.05         # m the set-down aims below where the payload rests
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A minimum-jerk move of the centre from p0 to p1 and of the normal n0 to n1."""
+
+    t0: float
+    duration: float
+    p0: Vec
+    p1: Vec
+    n0: Vec
+    n1: Vec
+
+    @property
+    def t1(self) -> float:
+        """Return when the move ends, s."""
+        return self.t0 + self.duration
+
+
+def min_jerk(tau: float) -> tuple[float, float]:
+    """Return s and ds/dtau of the minimum-jerk profile at tau in [0, 1] (clamped)."""
+    tau = min(max(tau, 0.0), 1.0)
+    t2 = tau * tau
+    return t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2), 30.0 * t2 * (1.0 - tau) ** 2
+
+
+def _angle(a: Vec, b: Vec) -> float:
+    dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    return math.acos(min(max(dot, -1.0), 1.0))
+
+
+def slerp(a: Vec, b: Vec, s: float) -> Vec:
+    """Return the unit vector a fraction s of the way from a to b on the great circle."""
+    ang = _angle(a, b)
+    if ang < 1e-9:
+        return a
+    wa, wb = math.sin((1.0 - s) * ang) / math.sin(ang), math.sin(s * ang) / math.sin(ang)
+    return tuple(wa * x + wb * y for x, y in zip(a, b, strict=True))
+
+
+def normal(azimuth: float, elevation: float) -> Vec:
+    """Return n' of Eq. 42 at ``azimuth`` and ``elevation`` (rad), as plain floats."""
+    c = math.cos(elevation)
+    return (c * math.cos(azimuth), c * math.sin(azimuth), math.sin(elevation))
+
+
+UP: Vec = (0.0, 0.0, 1.0)
+
+
+class Plan:
+    """The centre, the normal and the phase of a delivery at every time (module docstring).
+
+    ``start`` is the payload's centre at the start (resting on the ground when ``lift_off``),
+    ``stops`` the (centre, normal) rests the swarm flies to in turn, the last one the goal;
+    with ``set_down`` the payload is lowered, level, from above the goal to ``rest_height``
+    (the centre's height when the payload rests on the ground) and let go.
+    """
+
+    def __init__(self, start: Vec, stops: list[tuple[Vec, Vec]], lift_off: bool,
+                 set_down: bool, rest_height: float = math.nan,
+                 timing: PlanTiming = PlanTiming(), t_start: float = 0.0,
+                 n_start: Vec = UP) -> None:
+        if (lift_off or set_down) and not math.isfinite(rest_height):
+            raise ValueError('a plan that lifts off or sets down needs the ground '
+                             '(rest_height)')
+        self.timing = tm = timing
+        self.lift_off, self.set_down = lift_off, set_down
+        self.rest_height = rest_height
+        t = t_start
+        self.t_lift = self.t_carry = t
+        if lift_off:
+            self.t_lift = t + tm.climb
+            self.t_carry = t = self.t_lift + tm.ramp
+        self.segments: list[Segment] = []
+        p, n = tuple(start), tuple(n_start)
+        if lift_off:   # straight up off the ground first
+            t, p, n = self._move(t, p, n, (p[0], p[1], p[2] + tm.lift_height), n)
+        route = list(stops)
+        if set_down:
+            goal = route.pop()[0]
+            route.append(((goal[0], goal[1], max(goal[2], rest_height + tm.lift_height)), UP))
+        for q, m in route:
+            t, p, n = self._move(t, p, n, tuple(q), tuple(m))
+        self.t_release = self.t_land = self.t_landed = math.inf
+        if set_down:
+            down = (p[0], p[1], rest_height - tm.press)
+            t, p, n = self._move(t, p, n, down, UP, tm.descent_speed)
+            self.t_release = t
+            self.t_land = t + tm.ramp
+            self.t_landed = self.t_land + tm.land
+        self.t_end = t
+
+    def _move(self, t: float, p: Vec, n: Vec, q: Vec, m: Vec, speed: float | None = None
+              ) -> tuple[float, Vec, Vec]:
+        """Append a move from (p, n) to (q, m) at t; return when and where it ends."""
+        tm = self.timing
+        dist = math.dist(p, q)
+        # the minimum-jerk profile's top rate is 1.875 times its mean
+        duration = max(tm.shortest, 1.875 * dist / (speed or tm.speed),
+                       1.875 * _angle(n, m) / tm.turn_rate)
+        self.segments.append(Segment(t, duration, p, q, n, m))
+        return t + duration + tm.dwell, q, m
+
+    def phase(self, t: float) -> str:
+        """Return the phase at time t (s)."""
+        if t < self.t_lift:
+            return 'climb'
+        if t < self.t_carry:
+            return 'lift'
+        if t < self.t_release:
+            return 'carry'
+        if t < self.t_land:
+            return 'release'
+        return 'land' if t < self.t_landed else 'landed'
+
+    def share(self, t: float) -> float:
+        """Return the fraction of its weight share an agent carries at time t, in [0, 1]."""
+        if t < self.t_lift:
+            return 0.0 if self.lift_off else 1.0
+        if t < self.t_carry:
+            return min_jerk((t - self.t_lift) / self.timing.ramp)[0]
+        if t < self.t_release:
+            return 1.0
+        return 1.0 - min_jerk((t - self.t_release) / self.timing.ramp)[0]
+
+    def at(self, t: float) -> tuple[Vec, Vec, Vec]:
+        """Return the centre p (m), its rate dp/dt (m/s) and the normal n at time t (s)."""
+        seg = None
+        for s in self.segments:
+            if s.t0 > t:
+                break
+            seg = s
+        if seg is None:   # before the first move: at its start
+            first = self.segments[0]
+            return first.p0, (0.0, 0.0, 0.0), first.n0
+        s, ds = min_jerk((t - seg.t0) / seg.duration)
+        rate = ds / seg.duration if t < seg.t1 else 0.0
+        p = tuple(a + s * (b - a) for a, b in zip(seg.p0, seg.p1, strict=True))
+        v = tuple(rate * (b - a) for a, b in zip(seg.p0, seg.p1, strict=True))
+        return p, v, slerp(seg.n0, seg.n1, s)
+
+
+def of_mission(mission, timing: PlanTiming = PlanTiming()) -> Plan:
+    """Return the plan of a mission (swarmlift.controller.Mission): waypoints, then the goal."""
+    stops = [(tuple(float(c) for c in q), normal(az, el)) for q, az, el in mission.waypoints]
+    stops.append((tuple(float(c) for c in mission.goal), normal(mission.azimuth,
+                                                                mission.elevation)))
+    start = tuple(float(c) for c in mission.start_centre)
+    return Plan(start, stops, mission.lift_off, mission.set_down, mission.rest_height,
+                timing, mission.start_time)
