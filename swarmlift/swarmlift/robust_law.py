@@ -166,7 +166,10 @@ class RobustLaw(Law):
         None for the motors off: landed. Each phase from the plan and the agent's own state.
         """
         pl, ctl = self._plan, self.setup.control
-        t = obs.t
+        # on the tick grid, as p(t) of Eq. 65 is: a stamp decoded from a message may be an ulp
+        # off the in-process runner's tick times, and the plan must not see it
+        h, t0 = self._period, self.setup.mission.start_time
+        t = t0 + round((obs.t - t0) / h) * h
         phase = pl.phase(t)
         if phase != self._phase and phase in ('climb', 'lift', 'land'):
             self._integral = (0.0, 0.0, 0.0)

@@ -263,7 +263,13 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
             check_rates(sim.get('physics_dt', 2.5e-4), sim.get('control_period', 0.01))
         except PhysicsError as exc:
             errors.append(f'sim.physics_dt: {exc}')
-    ground = (data.get('world') or {}).get('ground')
+    ground = (data.get('world') or {}).get('ground') if isinstance(data.get('world'), dict) \
+        else None
+    mission = data.get('mission') if isinstance(data.get('mission'), dict) else {}
+    for key in ('lift_off', 'set_down'):
+        if mission.get(key) is True and ground is None:
+            errors.append(f'mission.{key}: lift_off and set_down need a ground (world.ground) '
+                          'for the payload to rest on')
     if isinstance(ground, dict) and not errors:
         try:
             GroundParams(**ground).check_step(sim.get('physics_dt', 2.5e-4))

@@ -547,3 +547,27 @@ def test_a_users_law_flies_the_distributed_run_as_the_in_process_run(procs, tmp_
         assert got['lost'][-1].all()
         log = (run_dir / 'agent_1.log').read_text()
         assert 'raised RuntimeError: this law gives up at 1 s' in log, log[-2000:]
+
+
+def test_a_delivery_from_the_ground_flies_the_distributed_run_as_the_in_process_run(
+        procs, tmp_path):
+    """The shipped delivery, from the landed start through the climb and the lift to the move
+    off the ground: the agents learn the delivery from /mission alone, and the lock-step run is
+    the in-process run bit for bit. Agent 3's process is then killed as the payload leaves the
+    ground: it is declared lost, and the six lift the payload on; the sim's summary carries
+    the delivery's report."""
+    sc = shipped.load_scenario('delivery')
+    kill = 14.0   # just off the ground
+    run_dir = tmp_path / 'run'
+    seconds = 22.0
+    finish(launch(procs, 'launcher', ['delivery', '--duration', str(seconds),
+                                      '--kill-agent', '3', str(kill)], run_dir), 300)
+    got = np.load(run_dir / 'trajectory.npz')
+    ref = inprocess.run(sc, duration=seconds).traj
+    before = ref['t'] < kill
+    for key in ('r_P', 'R', 'r_a', 'tensions', 'p', 'lost'):
+        assert np.array_equal(got[key][before], ref[key][before]), key
+    assert got['lost'][-1].tolist() == [False, False, True, False, False, False, False]
+    assert got['r_P'][-1, 2] > sc.mission.rest_height + 1.0   # the six lifted it
+    report = run_summary(run_dir)['delivery']
+    assert report['lift_peak_tension_ratio'] < 2.0
