@@ -128,7 +128,7 @@ def seal_costs(rounds=20000):
 
     from swarmlift_ros import wire
     from swarmlift_sandbox import auth
-    data = wire.encode_state(5, 0, 'world', 5, 3, (0.0, 0.0, 10.0), (0.0, 0.0, 0.0),
+    data = wire.encode_state(5, 0, 'world', 5, 3, 0, (0.0, 0.0, 10.0), (0.0, 0.0, 0.0),
                              [(2, (1.0, 0.0, 10.0), (0.0, 0.0, 0.0)),
                               (4, (0.0, 1.0, 10.0), (0.0, 0.0, 0.0))], [(6.0, 11.0, 10.0)], 9)
     sealer = auth.Sealer(auth.new_secret())

@@ -3,7 +3,7 @@
 <package format="3">
   <name>payload_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of swarmlift: agent state and command, payload state, mission, sim events.</description>
+  <description>Messages of swarmlift: agent state and command, payload state, mission and its run-time goals, sim events; the Transport action.</description>
   <maintainer email="swarmlift@example.com">swarmlift maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,6 +13,7 @@
   <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>

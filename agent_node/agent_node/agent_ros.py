@@ -29,8 +29,9 @@ from rclpy.serialization import deserialize_message
 from agent_node.parameters import declare_parameters, read_settings
 from agent_node.polled import PolledGroup
 from agent_node.receipt import Receipt
-from payload_msgs.msg import AgentCommand, AgentState
+from payload_msgs.msg import AgentCommand, AgentState, MissionGoal
 from payload_msgs.msg import Mission as MissionMsg
+from swarmlift import goals as goals_mod
 from swarmlift import laws
 from swarmlift.controller import ControlError
 from swarmlift_ros import convert, qos, wire
@@ -46,6 +47,7 @@ MISSION_RETAKE = 1.0
 ACK_WAIT = 2.0    # wall s at most, at the end, for the readers to acknowledge every command
 STATE_SILENCE = 2.0  # wall s without a state after which the agent logs that it hears nothing
 REPEAT = object()   # what _accept returns for the state last taken, sent again by the sim
+GOALS_WAIT = 1.0    # wall s at most a state waits for the goals it says are in force
 
 
 class AgentNode(qos.LeanNode):
@@ -80,6 +82,11 @@ class AgentNode(qos.LeanNode):
         # raw: a sealed message is checked on the bytes that came, then deserialized
         self.missions_dropped = 0   # missions not of this run since the reader was made
         self._make_mission_reader()
+        # goals by (run, seq) as they came: before the mission, the run is not known yet
+        self.goals: dict[tuple[int, int], goals_mod.Goal] = {}
+        self.given = 0   # the goals handed to the law, in order (1..given)
+        self.goals_sub = self.create_subscription(MissionGoal, '/mission/goals',
+                                                  self._on_goal, qos.GOALS, raw=True)
         self.state_sub = self.create_subscription(
             AgentState, 'state', self._on_state, qos.STATE,
             callback_group=self.default_callback_group, raw=True)
@@ -193,6 +200,48 @@ class AgentNode(qos.LeanNode):
         self.get_logger().info(f'mission: goal {mission.goal.tolist()}, azimuth '
                                f'{math.degrees(mission.azimuth):.1f} deg, elevation '
                                f'{math.degrees(mission.elevation):.1f} deg, n {mission.n}')
+        self.given = 0
+        self._give_goals()   # those that came before the mission
+
+    def _on_goal(self, data: bytes) -> None:
+        """Keep a goal of this run; hand the law every goal it has, in order."""
+        if self.sealer is not None and not self.sealer.genuine('/mission/goals', data):
+            self._reject('unauthenticated', 'a goal not sealed with the run key')
+            return
+        msg = deserialize_message(data, MissionGoal)
+        if self.run and msg.seal.run != self.run:
+            self._reject('another run', f'a goal of run {msg.seal.run:x}')
+            return
+        if len(self.goals) >= qos.MAX_GOALS:
+            self._reject('too many goals', f'{len(self.goals)} kept already')
+            return
+        self.goals[msg.seal.run, msg.seq] = goals_mod.Goal.of_flat(
+            msg.seq, msg.tick, msg.stops, msg.stop_count, msg.set_down, msg.cancel)
+        self._give_goals()
+
+    def _give_goals(self) -> None:
+        """Hand the law the goals that follow the last given, while there is no gap."""
+        if self.controller is None:
+            return
+        while (self.run, self.given + 1) in self.goals:
+            g = self.goals[self.run, self.given + 1]
+            try:
+                self.controller.goal(g)
+            except laws.LawError as exc:
+                self.get_logger().error(f'goal {g.seq} not taken: {exc}')
+            self.given += 1
+            self.get_logger().info(f'goal {g.seq} from tick {g.tick}: ' + (
+                'hold' if g.cancel else f'to {list(g.stops[-1][0])}'))
+
+    def _await_goals(self, wanted: int) -> bool:
+        """Wait, polling, until the law has ``wanted`` goals; False if they do not come."""
+        deadline = time.monotonic() + GOALS_WAIT
+        while self.given < wanted and self.context.ok():
+            self.poll()
+            if self.given >= wanted or time.monotonic() > deadline:
+                break
+            time.sleep(0.002)
+        return self.given >= wanted
 
     def _await_match(self) -> None:
         """Wait, before the first command, until the cmd publisher matched its readers.
@@ -292,6 +341,11 @@ class AgentNode(qos.LeanNode):
         if msg.run != self.run:
             self._reject('another run', f'a state of run {msg.run:x}, flying run '
                          f'{self.run:x}')
+            return None
+        if msg.goals > self.given and not self._await_goals(msg.goals):
+            # not answered: the sim sends it again (RESEND), by when the goals may be in
+            self._reject('goals missing', f'tick {msg.tick} has {msg.goals} goals in force, '
+                         f'{self.given} came')
             return None
         if msg.tick <= self.last_tick:
             if msg.tick == self.last_tick and data == self.last_data:

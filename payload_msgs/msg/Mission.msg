@@ -16,4 +16,5 @@ float64[40] waypoints
 bool lift_off
 bool set_down
 float64 rest_height
+bool wait_for_goals               # no goal of its own: it holds until one comes on /mission/goals
 Seal seal                         # last: its mac closes the serialized message

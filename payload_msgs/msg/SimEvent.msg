@@ -1,8 +1,11 @@
-# Something the sim noticed: an agent lost or back, a command rejected, the mission end.
+# Something the sim noticed: an agent lost or back, a command rejected, the mission end, a goal
+# in force or refused.
 uint8 AGENT_LOST=1
 uint8 AGENT_RECOVERED=2
 uint8 COMMAND_REJECTED=3
 uint8 MISSION_COMPLETE=4
+uint8 GOAL=5
+uint8 GOAL_REFUSED=6
 std_msgs/Header header            # stamp: sim time of the event
 uint8 kind
 uint32 agent_id                   # 0 when no agent is concerned

@@ -39,6 +39,7 @@ from payload_msgs.msg import Mission as MissionMsg
 from sim_node.backpressure import RecorderPacing, effective_lead
 from sim_node.commands import CommandGuard
 from sim_node.exchange import RESEND, Exchange
+from sim_node.goalboard import GoalBoard
 from sim_node.observers import Observers
 from sim_node.parameters import PARAMETERS
 from sim_node.settings import SettingsError, SimSettings
@@ -90,6 +91,8 @@ class SimNode(Node):
                                   self.observers.event)
         self.exchange = Exchange(self, self.world, sc, cfg, self.codec, self.guard,
                                  self.pacing, self.observers.event, self.stages)
+        self.goals = GoalBoard(self, self.cmd_node, sc, self.codec, self.run_id, self.sealer,
+                               self.observers.event)
         self._make_command_wait()
         self.startup = Startup(self, cfg, self.observers, self.pub_mission, self.exchange,
                                self.cmd_subs, self.command_executor.spin_once,
@@ -123,6 +126,7 @@ class SimNode(Node):
             waited.append((self.cmd_node.create_subscription(
                 AgentCommand, f'/agent_{k + 1}/cmd', handler, qos.COMMAND, raw=True), handler))
         self.cmd_subs = [sub for sub, _ in waited]
+        waited.append((self.goals.sub, self.goals._on_request))
         if cfg.lockstep and self.pacing.lead > 0:
             def heard(msg, info=None):
                 self.pacing.heard(diagnostics.recorder_progress(msg), time.monotonic())
@@ -174,6 +178,7 @@ class SimNode(Node):
         self.get_logger().info(f'scenario {sc.name}: n = {self.world.n}, {ticks} ticks, '
                                f'{self.cfg.mode.value}; waiting for agents')
         self.startup.wait_for_everyone()
+        self.goals.take(0, 0.0)   # the scenario's goals of tick 0, before its states
         self._publish_world()
 
     def _publish_world(self) -> None:
@@ -187,6 +192,8 @@ class SimNode(Node):
         ex.stepped()
         stages.mark('physics')
         stages.ticks += 1
+        if self.goals.requests or self.goals.due(w.tick):   # before the tick's states
+            self.goals.take(w.tick, w.t)
         # the new tick's states go out at once: the agents compute while the sim publishes
         # the observer topics and records (after the last tick: the agents' final positions,
         # for observers and bags)

@@ -116,6 +116,7 @@ class Mission:
     lift_off: bool = False
     set_down: bool = False
     rest_height: float = math.nan
+    wait: bool = False   # wait_for_goals: no goal of its own; it holds until one comes
 
     @property
     def target(self) -> np.ndarray:
@@ -126,8 +127,8 @@ class Mission:
 
     @property
     def delivery(self) -> bool:
-        """Return whether the mission is a delivery: waypoints, a lift-off or a set-down."""
-        return bool(self.waypoints or self.lift_off or self.set_down)
+        """Return whether the mission is a delivery: waypoints, a lift-off, a set-down, a wait."""
+        return bool(self.waypoints or self.lift_off or self.set_down or self.wait)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'goal', _vec3('goal', self.goal))

@@ -33,8 +33,15 @@ class RunResult:
 
 
 def make_law(sc: Scenario, k: int) -> laws.Law:
-    """Return a fresh law of the scenario for agent k (0-based), as its process makes it."""
-    return laws.make(sc.law, laws.setup_of(sc, k))
+    """Return a fresh law of the scenario for agent k (0-based), as its process makes it.
+
+    It is given the scenario's goals at once: a law applies each at its own tick, as an agent
+    applies the goals /mission/goals brings it.
+    """
+    law = laws.make(sc.law, laws.setup_of(sc, k))
+    for g in sc.goals:
+        law.goal(g)
+    return law
 
 
 def make_controllers(sc: Scenario) -> list[laws.Law]:

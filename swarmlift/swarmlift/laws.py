@@ -69,12 +69,20 @@ class LawSetup:
 class Law:
     """The interface of a law: subclass it (or provide the same two members)."""
 
+    # whether it takes goals at run time (swarmlift.goals): ``goal`` is then called with every
+    # goal of the run, in order, before the first tick it is in force at
+    accepts_goals = False
+
     def __init__(self, setup: LawSetup) -> None:
         self.setup = setup
 
     def update(self, obs: Observation) -> Vec:
         """Return u_k (N, world frame) for this tick."""
         raise NotImplementedError
+
+    def goal(self, goal) -> None:
+        """Take a goal given at run time (swarmlift.goals.Goal), in force from goal.tick on."""
+        raise LawError(f'law {type(self).__name__} takes no goals at run time')
 
     @property
     def centre(self) -> Vec:

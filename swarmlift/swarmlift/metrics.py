@@ -105,9 +105,11 @@ def summarize_run(sc, traj: dict, commands_rejected: int = 0,
     node and a bag's summary.
     """
     m = sc.mission
-    goal, azimuth, elevation = m.target, m.azimuth, m.elevation
-    if m.set_down:   # judged where it was to rest: on the ground below the goal, level
-        azimuth, elevation = 0.0, math.pi / 2
+    goal, azimuth, elevation = m.goal, m.azimuth, m.elevation
+    if m.delivery or sc.goals:   # where the last plan ends: on the ground, if set down
+        goal, normal = plan.target(m, sc.goals, sc.control_period, centre_of(sc))
+        goal = np.array(goal)
+        azimuth, elevation = math.atan2(normal[1], normal[0]), math.asin(min(normal[2], 1.0))
     return summarize(traj, goal, azimuth, elevation,
                      sc.obstacles, sc.payload_radius, sc.payload_length,
                      commands_rejected=commands_rejected, real_time_factor=real_time_factor)
@@ -192,23 +194,39 @@ class Delivery:
         return cls(**{k: math.nan if v is None else v for k, v in data.items()})
 
 
+def centre_of(sc):
+    """Return p and dp/dt of Eq. 65 at t, as the agents of ``sc`` integrate it."""
+    from swarmlift.controller import AgentController
+    ctrl = AgentController(sc.control, sc.mission, sc.control_period)
+    return ctrl.centre_at
+
+
 def delivery(sc, traj: dict) -> Delivery:
-    """Return the delivery report of a run of scenario ``sc``; NaN where a phase is absent."""
+    """Return the delivery report of a run of scenario ``sc``; NaN where a phase is absent.
+
+    The lift-offs are those of every plan the run flew (the mission's and its goals'); the
+    set-down that of the last.
+    """
     m, ph = sc.mission, sc.physics
-    pl = plan.of_mission(m)
+    plans = plan.pieces(m, sc.goals, sc.control_period, centre_of(sc))
     t, r_P, R = traj['t'], traj['r_P'], traj['R']
     share = ph.m_P * ph.g / ph.n
     peak = math.nan
-    if m.lift_off:
-        first = pl.segments[0]
-        during = (t >= pl.t_lift) & (t <= first.t1 + pl.timing.dwell)
-        if during.any():
-            peak = float(traj['tensions'][during].max() / share)
+    ends = [a for a, _ in plans[1:]] + [math.inf]
+    during = np.zeros(len(t), dtype=bool)
+    for (start, pl), end in zip(plans, ends, strict=True):
+        if pl.lift_off and pl.segments and start <= pl.t_lift < end:
+            first = pl.segments[0]
+            during |= (t >= pl.t_lift) & (t <= first.t1 + pl.timing.dwell)
+    if during.any():
+        peak = float(traj['tensions'][during].max() / share)
     err = tilt = speed = clear = sep = math.nan
     landed = 0
     ground = m.rest_height - 0.5 * sc.payload_length
-    if m.set_down:
-        err = float(np.hypot(*(r_P[-1, :2] - m.goal[:2])))
+    pl = plans[-1][1] if plans else None
+    if pl is not None and pl.set_down and pl.segments:
+        goal = plan.target(m, sc.goals, sc.control_period, centre_of(sc))[0]
+        err = float(np.hypot(r_P[-1, 0] - goal[0], r_P[-1, 1] - goal[1]))
         tilt = float(np.degrees(np.arccos(np.clip(R[-1, 2, 2], -1.0, 1.0))))
         # the payload's lowest point: its centre less the half-extent of its tilted cylinder
         bz = R[:, 2, :]   # rows: the world z of the body axes

@@ -108,6 +108,8 @@ def tilt_to(n: Vec) -> tuple[Vec, Vec, Vec]:
 class RobustLaw(Law):
     """The robust law of one agent (module docstring)."""
 
+    accepts_goals = True
+
     def __init__(self, setup: LawSetup) -> None:
         super().__init__(setup)
         self.p = RobustParams.of(setup.params)
@@ -127,6 +129,22 @@ class RobustLaw(Law):
         self._p = tuple(float(c) for c in setup.mission.start_centre)
         self._phase = ''
         self._share = self.p.payload_mass * self.p.gravity / setup.mission.n
+        self._goals: list = []   # given, not yet in force (swarmlift.goals.Goal), in order
+
+    def goal(self, goal) -> None:
+        """Take a goal at run time: from its tick on, the plan goes where it says."""
+        self._goals.append(goal)
+
+    def _take_goals(self, tick: int) -> None:
+        """Replan for each goal in force by ``tick``, from the plan's state at the goal's tick."""
+        m, h = self.setup.mission, self._period
+        while self._goals and self._goals[0].tick <= tick:
+            g = self._goals.pop(0)
+            t = m.start_time + g.tick * h
+            if self._plan is None:   # from p(t) of Eq. 65, as it moves at the goal's tick
+                p, v = self._centre.centre_at(t)
+                self._plan = plan.moving(p, v, self._n, t, m.rest_height)
+            self._plan = self._plan.replan(t, g.plan_stops(), g.set_down, g.cancel)
 
     @property
     def centre(self) -> Vec:
@@ -182,7 +200,7 @@ class RobustLaw(Law):
             if phase == 'climb':
                 a = self._landing(p)
                 b = tuple(c + o for c, o in zip(p, self._offset, strict=True))
-                s, ds = plan.min_jerk((t - (pl.t_lift - pl.timing.climb)) / pl.timing.climb)
+                s, ds = plan.min_jerk((t - pl.t_climb) / pl.timing.climb)
                 rate = ds / pl.timing.climb
             else:
                 a = tuple(c + o for c, o in zip(p, self._offset, strict=True))
@@ -204,6 +222,8 @@ class RobustLaw(Law):
         rx, ry, rz = obs.position
         vx, vy, vz = obs.velocity
         carry, formation = ctl.u_g, True
+        if self._goals:
+            self._take_goals(round((obs.t - self.setup.mission.start_time) / self._period))
         if self._plan is None:
             (px, py, pz), (vx_p, vy_p, vz_p) = self._centre.centre_at(obs.t)
             ox, oy, oz = self._offset

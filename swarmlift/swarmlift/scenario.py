@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import yaml
 
+from swarmlift import goals as goals_mod
 from swarmlift import laws
 from swarmlift.controller import ControlError, ControlParams, Mission
 from swarmlift.failures import Failure
@@ -118,6 +119,8 @@ class Scenario:
     law: str = 'paper'                            # swarmlift.laws: a name or module:Class
     law_params: dict = field(default_factory=dict)   # the law's own settings
     ground: GroundParams | None = None            # world.ground; None: the paper's, none
+    goals: tuple = ()                             # swarmlift.goals.Goal: the goals: list
+    bounds: tuple = goals_mod.DEFAULT_BOUNDS      # world.bounds (min, max): where goals may go
 
     @property
     def ticks(self) -> int:
@@ -289,13 +292,15 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
                           for w in ms.get('waypoints') or [])
         lift_off = bool(ms.get('lift_off', False))
         start = ms.get('start', [0.0, 0.0, 0.0])
-        if lift_off:   # resting on the ground at the start's x, y
+        if lift_off and ground is not None:   # resting on the ground at the start's x, y
             start = [start[0], start[1], rest]
-        mission = Mission(goal=ms['goal'], azimuth=math.radians(ms.get('azimuth_deg', 0.0)),
+        wait = bool(ms.get('wait_for_goals', False))
+        mission = Mission(goal=ms.get('goal', start),
+                          azimuth=math.radians(ms.get('azimuth_deg', 0.0)),
                           elevation=math.radians(ms.get('elevation_deg', 90.0)), n=physics.n,
                           start_time=0.0, start_centre=start, waypoints=waypoints,
                           lift_off=lift_off, set_down=bool(ms.get('set_down', False)),
-                          rest_height=rest)
+                          rest_height=rest, wait=wait)
     except (PhysicsError, ControlError, TypeError) as exc:
         raise ScenarioError(source, [str(exc)]) from None
     wind = None
@@ -307,15 +312,23 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         wind = Wind(float(w['amplitude']), float(w['frequency']), d / np.linalg.norm(d),
                     float(w['start']), float(w['end']))
     obstacles = np.asarray(world.get('obstacles') or [], dtype=float).reshape(-1, 3)
-    goal_errors = goal_problems(np.asarray(ms['goal'], dtype=float), obstacles, control.L_o)
+    goal_errors = goal_problems(mission.goal, obstacles, control.L_o)
     if goal_errors:
         raise ScenarioError(source, goal_errors)
     law = str(data.get('law', 'paper'))
     law_params = dict(data.get('law_params') or {})
-    if mission.delivery and law == 'paper':
-        raise ScenarioError(source, ["mission: waypoints, lift_off and set_down are a "
-                                     "delivery, which the paper's law does not fly (it takes one "
-                                     "goal, from the air): use law: robust"])
+    period = float(sim.get('control_period', 0.01))
+    bounds = goals_mod.DEFAULT_BOUNDS if not world.get('bounds') else \
+        (tuple(map(float, world['bounds']['min'])), tuple(map(float, world['bounds']['max'])))
+    goals = goals_mod.of_scenario(data.get('goals'), period)
+    errors = [f'goals[{i}]: {why}' for i, g in enumerate(goals)
+              for why in goals_mod.problems(g.stops, g.set_down, g.cancel, bounds, rest)]
+    if errors:
+        raise ScenarioError(source, errors)
+    if (mission.delivery or goals) and law == 'paper':
+        raise ScenarioError(source, ["mission: waypoints, lift_off, set_down, wait_for_goals "
+                                     "and goals are a delivery, which the paper's law does not "
+                                     "fly (it takes one goal, from the air): use law: robust"])
     try:   # the law is found (and a user's module imported) here, before anything starts
         laws.resolve(law)
     except laws.LawError as exc:
@@ -335,4 +348,5 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         payload_radius=float(shape.get('radius', 5.0)),
         payload_length=float(shape.get('length', 10.0)), source=source, raw=data,
         lost_hold=float(sim.get('lost_hold', 0.0)), vehicle=vehicle, estimate=estimate,
-        links=links, law=law, law_params=law_params, ground=ground)
+        links=links, law=law, law_params=law_params, ground=ground, goals=goals,
+        bounds=bounds)

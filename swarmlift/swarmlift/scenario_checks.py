@@ -28,8 +28,10 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         'goal': ('vec3',), 'azimuth_deg': ('range', -360.0, 360.0),
         'elevation_deg': ('range', 1e-3, 90.0), 'duration': ('pos',), 'start': ('vec3',),
         'waypoints': ('waypoints',), 'lift_off': ('bool',), 'set_down': ('bool',),
+        'wait_for_goals': ('bool',),
     },
-    'world': {'obstacles': ('points',), 'wind': ('wind',), 'ground': ('ground',)},
+    'world': {'obstacles': ('points',), 'wind': ('wind',), 'ground': ('ground',),
+              'bounds': ('bounds',)},
     'payload_shape': {'radius': ('pos',), 'length': ('pos',)},
     'sim': {'control_period': ('pos',), 'physics_dt': ('pos',), 'output_rate': ('pos',),
             'loss_timeout': ('pos',), 'lost_hold': ('nonneg',)},
@@ -51,6 +53,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         'seed': ('int', 0),
     },
     'failures': {},
+    'goals': {},
 }
 
 
@@ -136,23 +139,17 @@ def _check(where: str, kind: tuple, value, errors: list[str]):
         if not isinstance(value, bool):
             errors.append(f'{where}: must be true or false, got {value!r}')
     elif k == 'waypoints':
-        if not isinstance(value, list):
-            errors.append(f'{where}: must be a list of {{goal, azimuth_deg, elevation_deg}}, '
-                          f'got {value!r}')
+        _waypoints(where, value, errors)
+    elif k == 'bounds':
+        if not isinstance(value, dict) or set(value) != {'min', 'max'}:
+            errors.append(f'{where}: must be a mapping of min and max, each [x, y, z], got '
+                          f'{value!r}')
             return
-        if len(value) > MAX_WAYPOINTS:
-            errors.append(f'{where}: at most {MAX_WAYPOINTS} (what the mission message holds), '
-                          f'got {len(value)}')
-        for i, w in enumerate(value):
-            if not isinstance(w, dict) or 'goal' not in w:
-                errors.append(f'{where}[{i}]: must be a mapping with a goal, got {w!r}')
-                continue
-            for key, v in w.items():
-                if key not in WAYPOINT_KEYS:
-                    errors.append(f'{where}[{i}].{key}: unknown key (allowed: '
-                                  f'{sorted(WAYPOINT_KEYS)})')
-                else:
-                    _check(f'{where}[{i}].{key}', WAYPOINT_KEYS[key], v, errors)
+        _check(f'{where}.min', ('vec3',), value['min'], errors)
+        _check(f'{where}.max', ('vec3',), value['max'], errors)
+        lo, hi = value['min'], value['max']
+        if not errors and any(a >= b for a, b in zip(lo, hi, strict=True)):
+            errors.append(f'{where}: min {lo} must be below max {hi} on every axis')
     elif k == 'ground':
         if value is None:
             return
@@ -178,6 +175,59 @@ def _check(where: str, kind: tuple, value, errors: list[str]):
                 errors.append(f'{where}.{key}: missing')
             else:
                 _check(f'{where}.{key}', (kk,), value[key], errors)
+
+
+def _waypoints(where: str, value, errors: list[str]) -> None:
+    """Add the errors of a list of waypoints (mission.waypoints, a goal's)."""
+    if not isinstance(value, list):
+        errors.append(f'{where}: must be a list of {{goal, azimuth_deg, elevation_deg}}, '
+                      f'got {value!r}')
+        return
+    if len(value) > MAX_WAYPOINTS:
+        errors.append(f'{where}: at most {MAX_WAYPOINTS} (what the mission message holds), '
+                      f'got {len(value)}')
+    for i, w in enumerate(value):
+        if not isinstance(w, dict) or 'goal' not in w:
+            errors.append(f'{where}[{i}]: must be a mapping with a goal, got {w!r}')
+            continue
+        for key, v in w.items():
+            if key not in WAYPOINT_KEYS:
+                errors.append(f'{where}[{i}].{key}: unknown key (allowed: '
+                              f'{sorted(WAYPOINT_KEYS)})')
+            else:
+                _check(f'{where}[{i}].{key}', WAYPOINT_KEYS[key], v, errors)
+
+
+GOAL_KEYS = {'at': ('nonneg',), 'waypoints': ('waypoints',), 'goal': ('vec3',),
+             'azimuth_deg': ('range', -360.0, 360.0), 'elevation_deg': ('range', 1e-3, 90.0),
+             'set_down': ('bool',), 'cancel': ('bool',)}
+
+
+def _goal_entries(entries) -> list[str]:
+    """Return the errors of a scenario's ``goals:`` list (swarmlift.goals)."""
+    if entries is None:
+        return []
+    if not isinstance(entries, list):
+        return [f'goals: must be a list of {{at, goal, ...}} or {{at, cancel: true}}, got '
+                f'{entries!r}']
+    errors: list[str] = []
+    for i, g in enumerate(entries):
+        where = f'goals[{i}]'
+        if not isinstance(g, dict) or 'at' not in g:
+            errors.append(f'{where}: must be a mapping with at (s), got {g!r}')
+            continue
+        for key, v in g.items():
+            if key not in GOAL_KEYS:
+                errors.append(f'{where}.{key}: unknown key (allowed: {sorted(GOAL_KEYS)})')
+            else:
+                _check(f'{where}.{key}', GOAL_KEYS[key], v, errors)
+        if g.get('cancel') is True:
+            extra = sorted(set(g) - {'at', 'cancel'})
+            if extra:
+                errors.append(f'{where}: a cancel takes no {", ".join(extra)}')
+        elif 'goal' not in g:
+            errors.append(f'{where}.goal: missing (or cancel: true)')
+    return errors
 
 
 def _overlapping_failures(fails: list) -> list[str]:
@@ -212,7 +262,7 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
         if key not in TOP_LEVEL:
             errors.append(f'{key}: unknown section (allowed: {sorted(TOP_LEVEL)})')
     for section, fields in SCHEMA.items():
-        if section == 'failures':
+        if section in ('failures', 'goals'):   # lists, checked below
             continue
         sec = data.get(section, {})
         if sec is None:
@@ -230,9 +280,11 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
                       f'{data["law"]!r}')
     if 'law_params' in data and not isinstance(data['law_params'] or {}, dict):
         errors.append(f'law_params: must be a mapping, got {data["law_params"]!r}')
-    for section, key in (('mission', 'goal'), ('mission', 'duration')):
-        if key not in (data.get(section) or {}):
-            errors.append(f'{section}.{key}: missing')
+    ms = data.get('mission') if isinstance(data.get('mission'), dict) else {}
+    for key in ('goal', 'duration'):
+        if key not in ms and not (key == 'goal' and ms.get('wait_for_goals') is True):
+            errors.append(f'mission.{key}: missing')
+    errors += _goal_entries(data.get('goals'))
     fails = data.get('failures', []) or []
     n = (data.get('physics') or {}).get('n', 7)
     if not isinstance(fails, list):

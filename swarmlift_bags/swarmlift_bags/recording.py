@@ -167,7 +167,7 @@ class Recorder(Node):
                     continue
                 type_name = types[0]
                 self.wanted[topic] = type_name
-            durability = DurabilityPolicy.TRANSIENT_LOCAL if topic == '/mission' else \
+            durability = DurabilityPolicy.TRANSIENT_LOCAL if topic in topics.LATCHED else \
                 DurabilityPolicy.VOLATILE
             # KEEP_ALL: a slow moment of the recorder must not overwrite what DDS delivered
             qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000,

@@ -81,6 +81,7 @@ class AgentStates:
         # the message's setter) when it changes
         self._nb_of: list[list[int] | None] = [None] * n
         self._ob_of: list[list[int] | None] = [None] * n
+        self.goals = 0   # the run-time goals in force, what every message says
 
     def fill(self, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
              neighbours: list[list[int]], obstacles: list[list[int]],
@@ -104,6 +105,7 @@ class AgentStates:
         for k, m in enumerate(self.msgs):
             m.header.stamp = stamp
             m.tick = tick
+            m.goals = self.goals
             m.position.x, m.position.y, m.position.z = r[k]
             m.velocity.x, m.velocity.y, m.velocity.z = v[k]
             nb, ob = neighbours[k], obstacles[k]
@@ -234,6 +236,7 @@ def mission_msg(m: Mission) -> MissionMsg:
     msg.waypoints = flat + [0.0] * (5 * MissionMsg.MAX_WAYPOINTS - len(flat))
     msg.lift_off, msg.set_down = bool(m.lift_off), bool(m.set_down)
     msg.rest_height = float(m.rest_height)
+    msg.wait_for_goals = bool(m.wait)
     return msg
 
 
@@ -248,4 +251,5 @@ def mission_from_msg(msg: MissionMsg) -> Mission:
                    start_centre=xyz(msg.start_centre),
                    waypoints=tuple((np.array(w[5 * i:5 * i + 3]), w[5 * i + 3], w[5 * i + 4])
                                    for i in range(msg.waypoint_count)),
-                   lift_off=msg.lift_off, set_down=msg.set_down, rest_height=msg.rest_height)
+                   lift_off=msg.lift_off, set_down=msg.set_down, rest_height=msg.rest_height,
+                   wait=msg.wait_for_goals)

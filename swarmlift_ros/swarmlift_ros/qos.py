@@ -31,6 +31,16 @@ MISSION_READER_DEPTH = 32
 MISSION_READER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=MISSION_READER_DEPTH,
                             reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The run-time goals are latched, every one: an agent that starts (or restarts) late replans
+# through all of them from the mission's start (swarmlift.goals). MAX_GOALS at most a run.
+MAX_GOALS = 1000
+GOALS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=MAX_GOALS,
+                   reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# A goal's request, from the ground station to the sim (which stamps its tick).
+GOAL_REQUESTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE)
 # Sim time. Reliable publishers also serve the best-effort subscription of rclpy's TimeSource.
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

@@ -7,6 +7,7 @@ per-tick agent topics are not here: they are per swarm size (``swarmlift_bags.re
 OBSERVERS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/mission': 'payload_msgs/msg/Mission',
+    '/mission/goals': 'payload_msgs/msg/MissionGoal',
     '/payload/state': 'payload_msgs/msg/PayloadState',
     '/swarm/markers': 'visualization_msgs/msg/MarkerArray',
     '/payload/transform': 'geometry_msgs/msg/TransformStamped',
@@ -14,6 +15,8 @@ OBSERVERS = {
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
 
+LATCHED = ('/mission', '/mission/goals')   # transient local: a late reader gets them
+GOAL_REQUESTS = '/mission/goal_requests'   # the ground station's goals, before their tick
 LAUNCHER_NODE = 'run_mission_monitor'   # the launcher's node, which the sim may wait for
 
 
@@ -27,3 +30,5 @@ class SimEventKind:
     AGENT_RECOVERED = 2
     COMMAND_REJECTED = 3
     MISSION_COMPLETE = 4
+    GOAL = 5
+    GOAL_REFUSED = 6

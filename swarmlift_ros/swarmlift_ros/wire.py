@@ -46,6 +46,7 @@ class State(NamedTuple):
     frame_id: str
     tick: int
     agent_id: int
+    goals: int                               # the run-time goals in force at this tick
     position: Vec
     velocity: Vec
     neighbours: list[tuple[int, Vec, Vec]]   # (agent_id, position, velocity)
@@ -122,7 +123,7 @@ class _Layout:
 
 
 def _state_layout(frame_len: int, n_nb: int, n_ob: int) -> struct.Struct:
-    lay = _Layout().header(frame_len).prim('Q').prim('I').prim('d', 6).prim('I')
+    lay = _Layout().header(frame_len).prim('Q').prim('I').prim('I').prim('d', 6).prim('I')
     for _ in range(n_nb):   # NeighbourState: agent_id, position, velocity
         lay.prim('I').prim('d', 6)
     return lay.prim('I').prim('d', 3 * n_ob).seal().compile()
@@ -182,7 +183,7 @@ def _frame(raw: bytes) -> str:
     return raw[:-1].decode()
 
 
-def encode_state(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int,
+def encode_state(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int, goals: int,
                  position, velocity, neighbours, obstacles, run: int,
                  mac: bytes = bytes(MAC_SIZE)) -> bytes:
     """Return the CDR bytes of an AgentState.
@@ -191,7 +192,7 @@ def encode_state(sec: int, nanosec: int, frame_id: str, tick: int, agent_id: int
     3-sequences of floats.
     """
     frame = frame_id.encode()
-    values = [sec, nanosec, len(frame) + 1, frame + b'\x00', tick, agent_id, *position,
+    values = [sec, nanosec, len(frame) + 1, frame + b'\x00', tick, agent_id, goals, *position,
               *velocity, len(neighbours)]
     for j, p, v in neighbours:
         values += (j, *p, *v)
@@ -208,7 +209,7 @@ def _counts_at(frame_len: int, n_nb: int | None = None) -> int:
 
     Offsets count the encapsulation header; ``n_nb`` None: the neighbours' count.
     """
-    at = _aligned(_aligned(_prefix(frame_len), 8) + 12, 8) + 48   # tick, agent_id, r, v
+    at = _aligned(_aligned(_prefix(frame_len), 8) + 16, 8) + 48   # tick, agent_id, goals, r, v
     if n_nb is None:
         return 4 + at
     at += 4
@@ -223,7 +224,7 @@ def state_size(neighbours: int, obstacles: int = 0, frame_id: str = 'world') -> 
     What goes on the wire before the transport's headers.
     """
     zero = (0.0, 0.0, 0.0)
-    return len(encode_state(0, 0, frame_id, 0, 0, zero, zero, [(0, zero, zero)] * neighbours,
+    return len(encode_state(0, 0, frame_id, 0, 0, 0, zero, zero, [(0, zero, zero)] * neighbours,
                             [zero] * obstacles, 0))
 
 
@@ -240,9 +241,9 @@ def decode_state(data: bytes) -> State:
         v = lay.unpack_from(data, 4)
     except (struct.error, UnicodeDecodeError, IndexError) as exc:
         raise Malformed(f'not an AgentState: {exc}') from None
-    end = 13 + 7 * n_nb
-    return State(v[0], v[1], _frame(v[3]), v[4], v[5], v[6:9], v[9:12],
-                 [(v[i], v[i + 1:i + 4], v[i + 4:i + 7]) for i in range(13, end, 7)],
+    end = 14 + 7 * n_nb
+    return State(v[0], v[1], _frame(v[3]), v[4], v[5], v[6], v[7:10], v[10:13],
+                 [(v[i], v[i + 1:i + 4], v[i + 4:i + 7]) for i in range(14, end, 7)],
                  [v[i:i + 3] for i in range(end + 1, end + 1 + 3 * n_ob, 3)], v[-2], v[-1])
 
 
@@ -300,6 +301,7 @@ class FastCodec:
 
     def __init__(self, n: int = 0, obstacles=(), run: int = 0) -> None:
         self.n, self.run = n, run
+        self.goals = 0   # the run-time goals in force: what the states say (the sim sets it)
         self._ob = [tuple(o) for o in np.asarray(obstacles, dtype=float).reshape(-1, 3).tolist()]
 
     def states(self, tick: int, t: float, r_a: np.ndarray, v_a: np.ndarray,
@@ -322,7 +324,7 @@ class FastCodec:
                 yield None
                 continue
             at = r if seen is None else seen[k]
-            yield encode_state(sec, nsec, FRAME, tick, k + 1, r[k], v[k],
+            yield encode_state(sec, nsec, FRAME, tick, k + 1, self.goals, r[k], v[k],
                                [(j + 1, at[j], v[j]) for j in neighbours[k]],
                                [ob[i] for i in obstacles[k]], run)
 
@@ -349,6 +351,7 @@ class TypedCodec(FastCodec):
 
     def states(self, tick, t, r_a, v_a, neighbours, obstacles, to=None, measured=None):
         """Yield the bytes of one tick's states through rclpy's serialization."""
+        self._msgs.goals = self.goals
         for k, msg in enumerate(self._msgs.fill(tick, t, r_a, v_a, neighbours, obstacles,
                                                 measured)):
             yield None if to is not None and not to[k] else serialize_message(msg)
@@ -365,7 +368,7 @@ class TypedCodec(FastCodec):
         """Return the State of an AgentState's bytes through rclpy."""
         m = _deserialized(data, AgentState)
         return State(m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id, m.tick,
-                     m.agent_id, _xyz(m.position), _xyz(m.velocity),
+                     m.agent_id, m.goals, _xyz(m.position), _xyz(m.velocity),
                      [(s.agent_id, _xyz(s.position), _xyz(s.velocity)) for s in m.neighbours],
                      [_xyz(o) for o in m.obstacles], m.seal.run, bytes(m.seal.mac))
 

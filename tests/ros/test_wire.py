@@ -30,7 +30,8 @@ def random_state(rng, n_nb, n_ob, frame):
     from geometry_msgs.msg import Point
 
     from payload_msgs.msg import AgentState, NeighbourState
-    m = AgentState(tick=rng.randrange(2 ** 64), agent_id=rng.randrange(2 ** 32))
+    m = AgentState(tick=rng.randrange(2 ** 64), agent_id=rng.randrange(2 ** 32),
+                   goals=rng.randrange(2 ** 32))
     m.header.stamp.sec = rng.randrange(-2 ** 31, 2 ** 31)
     m.header.stamp.nanosec = rng.randrange(2 ** 32)
     m.header.frame_id = frame
@@ -103,9 +104,9 @@ def test_states_decode_and_encode_as_rclpy_serializes_them(n_nb, n_ob, frame):
         m = random_state(rng, n_nb, n_ob, frame)
         cdr = serialize_message(m)
         s = wire.decode_state(cdr)
-        assert (s.sec, s.nanosec, s.frame_id, s.tick, s.agent_id, s.run, s.mac) == (
-            m.header.stamp.sec, m.header.stamp.nanosec, frame, m.tick, m.agent_id, m.seal.run,
-            bytes(m.seal.mac))
+        assert (s.sec, s.nanosec, s.frame_id, s.tick, s.agent_id, s.goals, s.run, s.mac) == (
+            m.header.stamp.sec, m.header.stamp.nanosec, frame, m.tick, m.agent_id, m.goals,
+            m.seal.run, bytes(m.seal.mac))
         assert _same_floats(s.position + s.velocity, _xyz(m.position) + _xyz(m.velocity))
         assert [j for j, _, _ in s.neighbours] == [x.agent_id for x in m.neighbours]
         for (_, p, v), x in zip(s.neighbours, m.neighbours, strict=True):
