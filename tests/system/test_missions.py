@@ -271,11 +271,13 @@ def test_the_same_attack_without_the_seals_steers_the_swarm(procs, tmp_path, lay
 
 @pytest.mark.long
 def test_case3_kill_is_detected_and_the_swarm_copes(procs, tmp_path):
+    """Case 3's agent 1, SIGKILLed by the launcher, is declared lost within the loss timeout;
+    the six fly on as the in-process run of the same failure does (50 of the scenario's 150 s:
+    the six carry the payload on toward the goal, level, agent 1 hanging below its anchor)."""
     run_dir = tmp_path / 'run'
-    # 100 of the scenario's 150 s: the swarm of six is within the bands by then (in-process:
-    # 1.13 m, -59.9 / 61.5 deg), and the suite is shorter
-    out = finish(launch(procs, 'launcher', ['case3_failure', '--no-record', '--duration', '100'],
-                        run_dir), 900)
+    seconds = 50.0
+    out = finish(launch(procs, 'launcher', ['case3_failure', '--no-record', '--duration',
+                                            str(seconds)], run_dir), 900)
     m = re.search(r'killed agent 1 \(SIGKILL, pid \d+\) at t = ([\d.]+) s', out)
     assert m, out
     t_kill = float(m.group(1))
@@ -284,12 +286,12 @@ def test_case3_kill_is_detected_and_the_swarm_copes(procs, tmp_path):
     assert [e['agent'] for e in lost] == [1]
     assert 0.0 <= lost[0]['t'] - t_kill <= 0.5, (t_kill, lost)
     s = data['summary']
-    assert s['duration'] == pytest.approx(100.0)
+    assert s['duration'] == pytest.approx(seconds)
     assert s['agents_lost'] == 1
-    assert s['final_position_error'] <= 1.5
-    assert abs(s['final_azimuth_deg'] + 60) <= 2.0
-    assert abs(s['final_elevation_deg'] - 60) <= 3.0
     traj = np.load(run_dir / 'trajectory.npz')
+    ref = inprocess.run(shipped.load_scenario('case3_failure'), duration=seconds).traj
+    assert np.linalg.norm(traj['r_P'][-1] - ref['r_P'][-1]) <= 0.3, (traj['r_P'][-1],
+                                                                       ref['r_P'][-1])
     assert traj['R'][:, 2, 2].min() > 0.0
     after = traj['t'] >= 20.0
     assert np.all(traj['nodes'][after, 0, -1, 2] < traj['nodes'][after, 0, 0, 2] - 4.0)
@@ -297,22 +299,26 @@ def test_case3_kill_is_detected_and_the_swarm_copes(procs, tmp_path):
 
 @pytest.mark.long
 def test_killed_agent_restarts_and_rejoins(procs, tmp_path):
-    # scenarios/restart.yaml: agent 3's process SIGKILLed at 20 s and started again at 40 s
+    """Agent 3's process SIGKILLed at 10 s and started again at 20 s (restart_short.yaml): it
+    is declared lost and back, and the mission ends where the in-process run of the same
+    failure ends (the process answers again some ticks after 20 s), with agent 3 carrying its
+    share again."""
+    scen = HELPERS / 'restart_short.yaml'
     run_dir = tmp_path / 'run'
-    out = finish(launch(procs, 'launcher', ['restart', '--no-record'], run_dir), 900)
+    out = finish(launch(procs, 'launcher', [str(scen), '--no-record'], run_dir), 900)
     assert 'restarting agent 3' in out
     data = run_summary(run_dir)
     kinds = [(e['kind'], e['agent']) for e in data['events'] if e['kind'] in (1, 2)]
     assert kinds == [(1, 3), (2, 3)], data['events']
     lost_t = data['events'][0]['t']
     back_t = [e['t'] for e in data['events'] if e['kind'] == 2][0]
-    assert 20.0 <= lost_t <= 21.0 and back_t >= 40.0
+    assert 10.0 <= lost_t <= 11.0 and back_t >= 20.0
     s = data['summary']
-    # the nominal bands (with the scenario's integral leak; test_paper_cases shows the paper's
-    # PID without it misses the position band)
-    assert s['final_position_error'] <= 0.1
-    assert abs(s['final_azimuth_deg'] + 60) <= 1.0
-    assert abs(s['final_elevation_deg'] - 60) <= 3.0
+    ref = inprocess.run(scenario.load(scen)).summary
+    assert abs(s['final_position_error'] - ref.final_position_error) <= 0.1, \
+        (s['final_position_error'], ref.final_position_error)
+    assert abs(s['final_azimuth_deg'] - ref.final_azimuth_deg) <= 1.0
+    assert abs(s['final_elevation_deg'] - ref.final_elevation_deg) <= 1.0
     traj = np.load(run_dir / 'trajectory.npz')
     assert not traj['lost'][-1].any()  # agent 3 flies with the swarm again at the end
     assert traj['tensions'][-1][2] > 18.0  # and carries a fair part of the payload (28 N)

@@ -21,6 +21,7 @@ declare fails, and so does any cycle among the workspace's packages.
 import ast
 import os
 import pathlib
+import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -214,11 +215,16 @@ def test_an_installed_workspace_runs_without_the_source_tree(tmp_path):
     env = without_workspace(ROOT, venv)
     env.update(PATH=f'{venv}/bin:{env["PATH"]}', AMENT_PREFIX_PATH=str(venv),
                CMAKE_PREFIX_PATH=str(venv))
-    # the same colcon call as scripts/setup, without --symlink-install
+    # payload_msgs, the one CMake package, is most of a build's time (its C and C++ type
+    # support): the install base starts with a real copy of the one setup built, and the same
+    # colcon call as scripts/setup, without --symlink-install, builds every other package on it
+    shutil.copytree(ROOT / 'ros_ws' / 'install' / 'payload_msgs', install / 'payload_msgs',
+                    symlinks=False)
     build = subprocess.run(
         [str(venv / 'bin' / 'colcon'), '--log-base', str(tmp_path / 'log'), 'build',
          '--base-paths', str(ROOT / 'ros_ws' / 'src'), '--build-base', str(tmp_path / 'build'),
-         '--install-base', str(install), '--cmake-args', f'-DPython3_EXECUTABLE={sys.executable}',
+         '--install-base', str(install), '--packages-skip', 'payload_msgs',
+         '--cmake-args', f'-DPython3_EXECUTABLE={sys.executable}',
          '-DBUILD_TESTING=OFF', '--event-handlers', 'console_cohesion-', 'summary-'],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
     assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
