@@ -21,6 +21,8 @@ setup(
             'run_mission = swarmlift_bringup.launcher:main',
             'simulate = swarmlift_bringup.simulate:main',
             'agentctl = swarmlift_bringup.agentctl:main',
+            'ground_station = swarmlift_bringup.ground_station:main',
+            'goto = swarmlift_bringup.goto:main',
         ],
     },
 )

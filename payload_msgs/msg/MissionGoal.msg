@@ -4,6 +4,8 @@
 std_msgs/Header header            # stamp: sim time of its tick
 uint32 seq                        # 1, 2, ...: the run's goals in order
 uint64 tick                       # the control tick it takes effect at
+uint32 request                    # the ground station's number of the request it answers (0:
+                                  # the scenario's)
 uint32 stop_count                 # waypoints then the goal, at most Mission's MAX_WAYPOINTS + 1
 float64[45] stops                 # each x, y, z (m), the normal's azimuth, elevation (rad)
 bool set_down                     # set the payload down at the last stop

@@ -43,6 +43,9 @@ class Observers:
         self.listeners_every = sc.every(1.0)            # ticks between two looks
         self._listeners: tuple[int, int, int] | None = None  # payload, markers, transform
         self.wall0 = time.monotonic()   # the mission's start, for the real-time factor
+        # what the payload's distance and commanded angles are of: the mission, as the run's
+        # goals have moved it (sim_node.goalboard)
+        self.mission = sc.mission
         self.events: list[dict] = []
         self.write_fault: str | None = None   # the first output the disk refused
         self._events_file = None
@@ -107,7 +110,7 @@ class Observers:
         if w.tick % self.payload_every == 0 and self._listeners[0]:
             self.payload.publish(wire.encode_payload_state(
                 w.tick, w.t, st.r_P, st.v_P, st.R, st.w, w.tensions[:, 0], st.s.reshape(-1, 3),
-                self.sc.mission, None if st.R_v is None else (st.R_v, st.thrust)))
+                self.mission, None if st.R_v is None else (st.R_v, st.thrust)))
         if self.marker_every and w.tick % self.marker_every == 0:
             if self._listeners[1]:
                 self.markers.publish(self.scene.frame(
@@ -122,7 +125,7 @@ class Observers:
         w = self.world
         wall = time.monotonic() - self.wall0
         rtf = w.t / wall if wall > 0 else 0.0
-        err = float(np.linalg.norm(w.view.r_P - self.sc.mission.target))
+        err = float(np.linalg.norm(w.view.r_P - self.mission.target))
         live = int(w.n - w.lost.sum())
         status = DiagnosticStatus(
             level=DiagnosticStatus.OK if live == w.n else DiagnosticStatus.WARN,

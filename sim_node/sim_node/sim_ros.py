@@ -92,7 +92,8 @@ class SimNode(Node):
         self.exchange = Exchange(self, self.world, sc, cfg, self.codec, self.guard,
                                  self.pacing, self.observers.event, self.stages)
         self.goals = GoalBoard(self, self.cmd_node, sc, self.codec, self.run_id, self.sealer,
-                               self.observers.event)
+                               self.observers.event,
+                               lambda m: setattr(self.observers, 'mission', m))
         self._make_command_wait()
         self.startup = Startup(self, cfg, self.observers, self.pub_mission, self.exchange,
                                self.cmd_subs, self.command_executor.spin_once,

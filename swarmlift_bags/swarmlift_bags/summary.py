@@ -20,6 +20,7 @@ import sys
 import numpy as np
 import yaml
 
+from swarmlift import goals as goals_mod
 from swarmlift import metrics, trajectory
 from swarmlift.attitude import quaternion_to_rotation
 from swarmlift.exitcodes import ExitCode
@@ -48,6 +49,7 @@ class _Read:
     agents: dict = dataclasses.field(default_factory=dict)    # tick: (n, 3) positions
     centres: dict = dataclasses.field(default_factory=dict)   # tick: {agent: p(t)}
     events: list = dataclasses.field(default_factory=list)    # (t, kind, agent, detail)
+    goals: dict = dataclasses.field(default_factory=dict)     # seq: swarmlift.goals.Goal
     rejected: int = 0
     rtf: float = math.nan
 
@@ -60,12 +62,15 @@ def _read_messages(path, sc, every: int) -> _Read:
         from mcap_ros2.decoder import DecoderFactory  # decodes by the schemas the bag holds
         reader = open_reader(f, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(
-                topics=['/payload/state', '/sim/events'] +
+                topics=['/payload/state', '/sim/events', '/mission/goals'] +
                 [f'/agent_{k}/{kind}' for k in range(1, n + 1) for kind in ('state', 'cmd')]):
             topic = channel.topic
             if topic == '/payload/state':
                 if msg.tick % every == 0:
                     got.payload[msg.tick] = msg
+            elif topic == '/mission/goals':
+                got.goals[msg.seq] = goals_mod.Goal.of_flat(
+                    msg.seq, msg.tick, msg.stops, msg.stop_count, msg.set_down, msg.cancel)
             elif topic == '/sim/events':
                 stamp = msg.header.stamp
                 got.events.append((stamp.sec + stamp.nanosec * 1e-9, msg.kind, msg.agent_id,
@@ -129,12 +134,15 @@ def load_bag(path: str | pathlib.Path, every: int | None = None) -> tuple[dict, 
     """Return the trajectory and info of a recorded run.
 
     Sampled at the scenario's output rate (or every ``every`` ticks); info has goal, azimuth,
-    elevation, obstacles, title, rejected, rtf, scenario and events. A bag that holds no whole
+    elevation, obstacles, title, rejected, rtf, scenario (with the goals the run was given,
+    swarmlift.goals: in-process, it flies the recorded run) and events. A bag that holds no whole
     output period (a recorder killed soon after it started) is sampled at every tick it holds.
     """
     sc = bag_scenario(path)
     every = sc.every(sc.output_rate) if every is None else every
     got = _read_messages(path, sc, every)
+    if got.goals:   # the run's goals, the scenario's among them, as the sim stamped them
+        sc = dataclasses.replace(sc, goals=tuple(got.goals[s] for s in sorted(got.goals)))
     ticks = sorted(t for t in got.payload if t in got.agents)
     if not ticks and every > 1:
         return load_bag(path, every=1)

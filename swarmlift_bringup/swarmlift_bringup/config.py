@@ -44,6 +44,7 @@ class MissionConfig:
     foxglove: int | None = None          # the live view's port
     progress_every: float = 5.0          # wall s between two progress lines
     quiet: bool = False
+    wait_for_goals: bool = False         # the ground station from the start; no goal of its own
     # the run's ROS domain, read once from this process's environment (the isolation sets it)
     domain_id: int = dataclasses.field(
         default_factory=lambda: int(os.environ.get('ROS_DOMAIN_ID', '0')))

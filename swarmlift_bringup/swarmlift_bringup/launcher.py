@@ -34,7 +34,7 @@ import sys
 
 from swarmlift import files
 from swarmlift.exitcodes import ExitCode
-from swarmlift.scenario import Scenario, ScenarioError, with_law
+from swarmlift.scenario import Scenario, ScenarioError, with_changes, with_law
 from swarmlift.scenario_checks import check_duration, check_positive
 from swarmlift_bringup.config import MissionConfig
 from swarmlift_bringup.node_params import rate_problems, speed_problem
@@ -67,6 +67,10 @@ def _mission_flags(ap) -> None:
     ap.add_argument('--duration', type=float, help='sim seconds (default: the scenario)')
     ap.add_argument('--law', help="every agent's law (swarmlift.laws: a name, module:Class or "
                     "file.py:Class; default: the scenario's, the paper's unless it says)")
+    ap.add_argument('--wait-for-goals', action='store_true',
+                    help="fly no goal of the scenario's: the swarm holds (on the ground, or "
+                    'where it starts) until scripts/goto or the Transport action gives it one '
+                    '(the ground station starts with the mission; the robust law flies goals)')
     ap.add_argument('--realtime', action='store_true', help='pace the sim with the wall clock')
     ap.add_argument('--max-speed', type=float, metavar='X',
                     help='lock-step, but at most X times real time (to watch it, or to act '
@@ -231,6 +235,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         sc = with_law(load_scenario(args.scenario), args.law)
+        if args.wait_for_goals:
+            sc = with_changes(sc.raw, {'mission.wait_for_goals': True}, sc.source)
     except ScenarioError as exc:
         print(f'run_mission: error: {exc}', file=sys.stderr)
         return ExitCode.BAD_INPUT

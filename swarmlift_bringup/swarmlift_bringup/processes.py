@@ -15,6 +15,7 @@ from swarmlift_sandbox.runfolder import RunFolder
 RECORDER = 'recorder'
 VIEWER = 'viewer'   # the relay to --foxglove's server (swarmlift_viewer.viewer)
 DISCOVERY_SERVER = 'discovery_server'
+GROUND_STATION = 'ground_station'   # the Transport action's server (ground_station.py)
 # wall s the recorder has from SIGINT to its end before SIGTERM (its drain takes up to 10 s)
 RECORDER_STOP = 14.0
 # wall s the recorder has to end once told to before its guard SIGKILLs it (past RECORDER_STOP)
@@ -32,6 +33,13 @@ def sim_argv(run: RunFolder) -> list[str]:
     """Return the command line of the sim node."""
     return [sys.executable, '-m', 'sim_node.sim_ros', '--ros-args', '--params-file',
             str(run.sim_params)]
+
+
+def ground_station_argv(run: RunFolder, auth_key_file: str = '') -> list[str]:
+    """Return the command line of the ground station's node."""
+    return [sys.executable, '-m', 'swarmlift_bringup.ground_station', '--ros-args', '-p',
+            f'scenario:={run.scenario}', '-p', f'auth_key_file:={auth_key_file}',
+            '-p', 'use_sim_time:=true']
 
 
 def recorder_argv(run: RunFolder, sc: Scenario, compress: bool, index: int,

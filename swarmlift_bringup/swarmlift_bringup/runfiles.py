@@ -43,7 +43,7 @@ class RunFilesMixin:
         mode = (Mode.REALTIME if self.cfg.realtime else Mode.LOCKSTEP).value
         # the scenario as merged and validated: what the sim runs and the bag keeps
         run.scenario.write_text(yaml.safe_dump(sc.raw, sort_keys=False))
-        key = self._key_file()
+        key = self.key_file = self._key_file()
         run.sim_params.write_text(yaml.safe_dump(sim_params(
             sc, run.scenario, run.path, mode, self.duration, self.cfg.clock_rate,
             self.cfg.payload_rate, self.cfg.record, auth_key_file=key,

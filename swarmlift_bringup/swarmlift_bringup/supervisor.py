@@ -20,10 +20,12 @@ from swarmlift_bringup.ending import EndingMixin
 from swarmlift_bringup.monitor import Monitor
 from swarmlift_bringup.processes import (
     DISCOVERY_SERVER,
+    GROUND_STATION,
     RECORDER,
     RECORDER_DEADLINE,
     VIEWER,
     agent_argv,
+    ground_station_argv,
     recorder_argv,
     sim_argv,
 )
@@ -75,6 +77,7 @@ class Supervisor(RunFilesMixin, EndingMixin):
         self.fault: str | None = None   # the first file the disk refused (ExitCode.WRITE_FAILED)
         # --hosts: the ROS environment of the sim's host (every agent's host has its own)
         self.host_env: dict[str, str] = {}
+        self.key_file = ''   # the run's key file, once written (runfiles)
         self.failed: dict | None = None  # the process whose end failed the run (status.json)
 
     @property
@@ -178,6 +181,8 @@ class Supervisor(RunFilesMixin, EndingMixin):
         self._start('sim', sim_argv(self.run_folder))
         for k in range(1, self.n + 1):
             self.start_agent(k)
+        if self.cfg.wait_for_goals:
+            self.start_ground_station()
         monitor = Monitor(self.say, with_clock=bool(self.schedule or self.link_events))
         try:
             code = self._watch(monitor)
@@ -310,7 +315,17 @@ class Supervisor(RunFilesMixin, EndingMixin):
             self.say(f'start request for {name}: {message}')
             self._guarded(request, self.run_folder.answer, request, ok, message, pid)
 
+    def start_ground_station(self) -> int:
+        """Start the ground station, the Transport action's server; return its pid."""
+        return self._start(GROUND_STATION, ground_station_argv(self.run_folder, self.key_file))
+
     def _start_on_request(self, name: str) -> tuple[bool, str, int | None]:
+        if name == GROUND_STATION:
+            if self.alive(name):
+                return True, f'the ground station is running (pid ' \
+                    f'{self.procs.children[name].pid})', self.procs.children[name].pid
+            pid = self.start_ground_station()
+            return True, f'ground station started (pid {pid})', pid
         if name == RECORDER:
             if not self.cfg.record:
                 return False, 'this mission does not record (--no-record)', None
