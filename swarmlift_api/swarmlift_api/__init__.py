@@ -8,12 +8,14 @@
     run.plot('figures/')
 
     recorded = sl.read('runs/latest')     # a bag, its run folder, or a .npz
+    sl.simulate(recorded.scenario)        # flies it again, with the goals it was given
+    sl.goto((5, 0, 4), set_down=True)     # a goal for the running mission (its action)
 
 ``simulate`` is the in-process reference run (no ROS), the one a lock-step distributed mission
 equals bit for bit; ``read`` gives a recorded mission the same shape. docs/python-api.md has the
 table of what each call returns.
 """
 
-from swarmlift_api.run import MissionInfo, Run, load, read, simulate
+from swarmlift_api.run import MissionInfo, Run, goto, load, read, simulate
 
-__all__ = ['MissionInfo', 'Run', 'load', 'read', 'simulate']
+__all__ = ['MissionInfo', 'Run', 'goto', 'load', 'read', 'simulate']

@@ -132,3 +132,36 @@ def read(path: str | pathlib.Path, scenario: Scenario | str | None = None) -> Ru
     summary = metrics.summarize_run(sc, traj, commands_rejected=info['rejected'],
                                     real_time_factor=info['rtf'])
     return Run(sc, summary, traj, MissionInfo.of(trajectory.mission_info(sc)))
+
+
+def goto(goal, azimuth: float = 0.0, elevation: float = 90.0, waypoints=(),
+         set_down: bool = False, run_dir: str | pathlib.Path | None = None,
+         wait: bool = True) -> dict:
+    """Give a running mission a goal through its Transport action (what scripts/goto does).
+
+    ``goal`` (x, y, z) m; ``azimuth`` and ``elevation`` deg; ``waypoints`` rows of (x, y, z)
+    or (x, y, z, azimuth, elevation); ``run_dir`` the mission's (default: the newest run).
+    Returns the result: reached, set_down, reason and distance (m), as the ground station
+    gives it; with ``wait`` False, once the goal is accepted ({'accepted': True}). The call
+    joins the run's network in a process of its own, so that this one needs no ROS.
+    """
+    import json
+    import subprocess
+    import sys
+    args = [sys.executable, '-m', 'swarmlift_bringup.goto', *map(str, goal), '--azimuth',
+            str(azimuth), '--elevation', str(elevation)]
+    for w in waypoints:
+        args += ['--via', ','.join(map(str, w))]
+    if set_down:
+        args.append('--set-down')
+    if run_dir is not None:
+        args += ['--run', str(run_dir)]
+    args.append('--json' if wait else '--no-wait')
+    res = subprocess.run(args, capture_output=True, text=True)
+    if not wait:
+        return {'accepted': res.returncode == 0, 'reason': res.stderr.strip()}
+    lines = [ln for ln in res.stdout.splitlines() if ln.startswith('{')]
+    if not lines:
+        return {'reached': False, 'set_down': False, 'reason': res.stderr.strip(),
+                'distance': None}
+    return json.loads(lines[-1])

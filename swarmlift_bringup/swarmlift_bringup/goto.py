@@ -23,7 +23,12 @@ import time
 
 from swarmlift.exitcodes import ExitCode
 from swarmlift_sandbox import rosnet
-from swarmlift_sandbox.isolation import ensure_isolated, is_isolated, require_isolated
+from swarmlift_sandbox.isolation import (
+    ensure_isolated,
+    is_isolated,
+    namespaces,
+    require_isolated,
+)
 from swarmlift_sandbox.runfolder import RunFolder, latest
 
 SERVER_WAIT = 20.0   # wall s for the ground station's action server to be found
@@ -66,18 +71,24 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def _join(args) -> int | None:
-    """Run inside the mission's network (re-exec into it); return 2 when there is none."""
+    """Run inside the mission's network (re-exec into it); return 2 when there is none.
+
+    The run's, when it runs (unless this process is in it already); else the network this
+    process is isolated in, or the one scripts/rosnet holds (nodes started by hand).
+    """
+    run = RunFolder(args.run)
+    env = run.running()
+    if env is not None:
+        if env.get('namespaces') != namespaces() or not is_isolated():
+            run.join(sys.orig_argv)   # its namespaces and ROS environment (no return)
+        return None
     if is_isolated():
         return None
     if rosnet.current() is not None:
         ensure_isolated(sys.orig_argv)   # joins the network (no return)
-    run = RunFolder(args.run)
-    if run.running() is None:
-        print(f'goto: error: no running mission in {args.run}; start scripts/run_mission '
-              '(--wait-for-goals to give it every goal), or give --run DIR', file=sys.stderr)
-        return ExitCode.BAD_INPUT
-    run.join(sys.orig_argv)   # no return
-    return None
+    print(f'goto: error: no running mission in {args.run}; start scripts/run_mission '
+          '(--wait-for-goals to give it every goal), or give --run DIR', file=sys.stderr)
+    return ExitCode.BAD_INPUT
 
 
 def _start_ground_station(args) -> None:

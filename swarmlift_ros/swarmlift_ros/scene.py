@@ -22,6 +22,7 @@ namespace               what
 ``swarm centres``       each agent's own swarm centre p(t) (Eq. 64), as its last command said
 ``goal``                the goal and the commanded normal n' (Eq. 42) as an arrow
 ``obstacles``           obstacles, and their detection spheres (translucent)
+``ground``              the ground (world.ground), a square under the start and the goal
 ``trails``              the payload's and each agent's path over the last ``trail`` s
 ======================  =========================================================================
 
@@ -59,7 +60,8 @@ TRAIL_EVERY = 0.25     # sim s between trail samples, and between frames with th
 # on alone (Lichtblick did, and showed no obstacle).
 SLOW = ('trails',)
 # visualization_msgs/Marker types and actions
-ARROW, SPHERE, CYLINDER, LINE_STRIP, SPHERE_LIST, TEXT_VIEW_FACING = 0, 2, 3, 4, 7, 9
+ARROW, CUBE, SPHERE, CYLINDER, LINE_STRIP, SPHERE_LIST, TEXT_VIEW_FACING = 0, 1, 2, 3, 4, 7, 9
+GROUND_MARGIN = 20.0   # m the ground's square reaches beyond the start and the goal
 ADD = 0
 _NO_ROTATION = (0.0, 0.0, 0.0, 1.0)
 
@@ -181,7 +183,7 @@ class Scene:
             maxlen=max(2, int(round(trail / trail_every)) + 1))
         self.next_trail = 0.0
         self.was_lost = np.zeros(sc.physics.n, dtype=bool)
-        goal = np.asarray(sc.mission.goal, dtype=float)
+        goal = np.asarray(sc.mission.target, dtype=float)
         self.goal_arrow = np.array([goal, goal + 2.0 * normal_of(sc.mission.azimuth,
                                                                  sc.mission.elevation)])
 
@@ -245,6 +247,12 @@ class Scene:
                 position=self.goal_arrow[0])
         out.add('goal', 1, ARROW, (0.1, 0.8, 0.1, 1.0), (0.08, 0.16, 0.2),
                 points=self.goal_arrow)
+        if sc.ground is not None:
+            a, b = np.asarray(sc.mission.start_centre)[:2], self.goal_arrow[0][:2]
+            side = float(np.abs(b - a).max()) + 2 * GROUND_MARGIN
+            centre = 0.5 * (a + b)
+            out.add('ground', 0, CUBE, (0.45, 0.5, 0.4, 0.5), (side, side, 0.02),
+                    position=(float(centre[0]), float(centre[1]), sc.ground.height - 0.01))
         if len(sc.obstacles):
             out.add('obstacles', 0, SPHERE_LIST, (0.1, 0.1, 0.1, 1.0), (0.6, 0.6, 0.6),
                     points=sc.obstacles)

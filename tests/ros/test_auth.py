@@ -15,7 +15,7 @@ pytestmark = pytest.mark.ros   # rclpy's serialization (no node, no network)
 def sealed_messages():
     from geometry_msgs.msg import Point
 
-    from payload_msgs.msg import AgentCommand, AgentState, Mission, NeighbourState
+    from payload_msgs.msg import AgentCommand, AgentState, Mission, MissionGoal, NeighbourState
     state = AgentState(tick=123456, agent_id=3)
     state.header.frame_id = 'world'
     state.position.x = 1.5
@@ -24,10 +24,14 @@ def sealed_messages():
     cmd = AgentCommand(tick=7, agent_id=3)
     cmd.force.z = 40.0
     mission = Mission(swarm_size=7, azimuth=-1.0)
-    return {'/agent_3/state': state, '/agent_3/cmd': cmd, '/mission': mission}
+    goal = MissionGoal(seq=2, tick=500, stop_count=1, set_down=True)
+    goal.stops[:3] = [1.0, 2.0, 5.0]
+    return {'/agent_3/state': state, '/agent_3/cmd': cmd, '/mission': mission,
+            '/mission/goals': goal, '/mission/goal_requests': goal}
 
 
-@pytest.mark.parametrize('topic', ['/agent_3/state', '/agent_3/cmd', '/mission'])
+@pytest.mark.parametrize('topic', ['/agent_3/state', '/agent_3/cmd', '/mission',
+                                   '/mission/goals', '/mission/goal_requests'])
 def test_the_mac_is_the_last_32_bytes_of_every_sealed_type(topic):
     """What auth.Sealer relies on; fails loudly if a message or the CDR layout changes."""
     from rclpy.serialization import deserialize_message, serialize_message

@@ -159,3 +159,29 @@ def test_multirotor_vehicles_show_their_thrust_along_their_body_z():
     np.testing.assert_allclose(d, scene_mod.FORCE_SCALE * 25.0 * st.R_v[1][:, 2], atol=1e-12)
     # the paper's point masses have no vehicle to show
     assert World(load_scenario('case1_obstacle')).thrust_forces() is None
+
+
+def test_a_delivery_shows_its_ground_under_the_payload_and_its_goal_on_it():
+    from rclpy.serialization import deserialize_message
+    from visualization_msgs.msg import Marker, MarkerArray
+    sc = load_scenario('delivery')
+    w = World(sc)
+    scene = scene_mod.Scene(sc, w.model.tensions(w.x))
+    markers = {(m.ns, m.id): m for m in deserialize_message(frame_of(w, scene, 0.0),
+                                                            MarkerArray).markers}
+    ground = markers['ground', 0]
+    assert ground.type == Marker.CUBE and ground.pose.position.z < sc.ground.height
+    reach = ground.scale.x / 2
+    for xy in (sc.mission.start_centre[:2], sc.mission.goal[:2]):
+        assert np.all(np.abs(np.asarray(xy) - [ground.pose.position.x,
+                                               ground.pose.position.y]) < reach)
+    goal = markers['goal', 0].pose.position
+    assert [goal.x, goal.y, goal.z] == sc.mission.target.tolist()   # where it is set down
+    assert ('ground', 0) not in {(m.ns, m.id) for m in deserialize_message(
+        frame_of(*_world('case1_obstacle')), MarkerArray).markers}
+
+
+def _world(name):
+    sc = load_scenario(name)
+    w = World(sc)
+    return w, scene_mod.Scene(sc, w.model.tensions(w.x)), 0.0

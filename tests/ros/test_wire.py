@@ -254,3 +254,11 @@ def test_the_event_kinds_a_bag_reader_knows_are_the_messages_own():
     from swarmlift_ros.topics import SimEventKind
     for name in ('AGENT_LOST', 'AGENT_RECOVERED', 'COMMAND_REJECTED', 'MISSION_COMPLETE'):
         assert getattr(SimEventKind, name) == getattr(SimEvent, name), name
+
+
+def test_the_mission_messages_hold_what_a_scenario_and_a_goal_may_say():
+    from payload_msgs.msg import Mission, MissionGoal
+    from swarmlift import goals, scenario_checks
+    assert Mission.MAX_WAYPOINTS == scenario_checks.MAX_WAYPOINTS
+    assert len(Mission().waypoints) == 5 * Mission.MAX_WAYPOINTS
+    assert len(MissionGoal().stops) == 5 * goals.MAX_STOPS == 5 * (Mission.MAX_WAYPOINTS + 1)

@@ -54,8 +54,10 @@ def test_goals_sent_mid_run_fly_as_the_in_process_run_given_them(procs, tmp_path
     res = goto(run_dir, '--cancel')
     assert res.returncode == 0 and 'cancelling 1 goal' in res.stdout, res.stdout + res.stderr
     # the last: through a waypoint, set down (the mission ends before it has landed)
-    wait_for(lambda: goto(run_dir, -4, 4, 4, '--via', '0,4,5', '--set-down', '--no-wait')
-             .returncode == 0, 30, 'the set-down goal accepted once the cancel has ended')
+    # (from the Python API, which joins the run's network as goto does)
+    wait_for(lambda: sl.goto((-4, 4, 4), waypoints=[(0, 4, 5)], set_down=True, run_dir=run_dir,
+                             wait=False)['accepted'], 30,
+             'the set-down goal accepted once the cancel has ended')
     finish(child, 600)
     recorded = sl.read(run_dir)
     goals = recorded.scenario.goals
