@@ -11,6 +11,8 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
   <exec_depend>payload_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>swarmlift</exec_depend>
