@@ -15,8 +15,21 @@ from swarmlift import plan
 from swarmlift.attitude import angles, normal_of
 
 
+class _Numbers:
+    """A record of numbers that goes to JSON and back (a NaN is written null)."""
+
+    def as_dict(self) -> dict:
+        """Return the record as a mapping of field to value."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict):
+        """Return the record of a mapping ``as_dict`` made, read back from JSON (null: NaN)."""
+        return cls(**{k: math.nan if v is None else v for k, v in data.items()})
+
+
 @dataclass
-class Summary:
+class Summary(_Numbers):
     """The numbers a run is judged by."""
 
     final_position_error: float      # m
@@ -56,14 +69,6 @@ class Summary:
             f'sim time                       {f.duration:8.1f} s',
         ]
 
-    def as_dict(self) -> dict:
-        """Return the summary as a mapping of field to value."""
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict) -> 'Summary':
-        """Return the summary of a mapping ``as_dict`` made, read back from JSON (null: NaN)."""
-        return cls(**{k: math.nan if v is None else v for k, v in data.items()})
 
 
 def cylinder_distance(points: np.ndarray, r_P: np.ndarray, R: np.ndarray, radius: float,
@@ -158,7 +163,7 @@ def summarize(traj: dict, goal: np.ndarray, azimuth: float, elevation: float,
 
 
 @dataclass
-class Delivery:
+class Delivery(_Numbers):
     """The numbers a delivery (swarmlift.plan) is judged by, beside its Summary."""
 
     lift_peak_tension_ratio: float   # the largest anchor tension from the lift's start to
@@ -184,14 +189,6 @@ class Delivery:
             f'agents landed                  {f.agents_landed:8d}',
         ]
 
-    def as_dict(self) -> dict:
-        """Return the report as a mapping of field to value."""
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict) -> 'Delivery':
-        """Return the report of a mapping ``as_dict`` made, read back from JSON (null: NaN)."""
-        return cls(**{k: math.nan if v is None else v for k, v in data.items()})
 
 
 def centre_of(sc):

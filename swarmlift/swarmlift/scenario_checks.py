@@ -156,11 +156,7 @@ def _check(where: str, kind: tuple, value, errors: list[str]):
         if not isinstance(value, dict):
             errors.append(f'{where}: must be a mapping (every key optional), got {value!r}')
             return
-        for key, v in value.items():
-            if key not in GROUND_KEYS:
-                errors.append(f'{where}.{key}: unknown key (allowed: {sorted(GROUND_KEYS)})')
-            else:
-                _check(f'{where}.{key}', GROUND_KEYS[key], v, errors)
+        _fields(where, value, GROUND_KEYS, errors)
     elif k == 'wind':
         if value is None:
             return
@@ -177,6 +173,15 @@ def _check(where: str, kind: tuple, value, errors: list[str]):
                 _check(f'{where}.{key}', (kk,), value[key], errors)
 
 
+def _fields(where: str, mapping: dict, kinds: dict, errors: list[str]) -> None:
+    """Add the errors of a mapping's fields: an unknown key, or a value not of its kind."""
+    for key, value in mapping.items():
+        if key not in kinds:
+            errors.append(f'{where}.{key}: unknown key (allowed: {sorted(kinds)})')
+        else:
+            _check(f'{where}.{key}', kinds[key], value, errors)
+
+
 def _waypoints(where: str, value, errors: list[str]) -> None:
     """Add the errors of a list of waypoints (mission.waypoints, a goal's)."""
     if not isinstance(value, list):
@@ -190,12 +195,7 @@ def _waypoints(where: str, value, errors: list[str]) -> None:
         if not isinstance(w, dict) or 'goal' not in w:
             errors.append(f'{where}[{i}]: must be a mapping with a goal, got {w!r}')
             continue
-        for key, v in w.items():
-            if key not in WAYPOINT_KEYS:
-                errors.append(f'{where}[{i}].{key}: unknown key (allowed: '
-                              f'{sorted(WAYPOINT_KEYS)})')
-            else:
-                _check(f'{where}[{i}].{key}', WAYPOINT_KEYS[key], v, errors)
+        _fields(f'{where}[{i}]', w, WAYPOINT_KEYS, errors)
 
 
 GOAL_KEYS = {'at': ('nonneg',), 'waypoints': ('waypoints',), 'goal': ('vec3',),
@@ -216,11 +216,7 @@ def _goal_entries(entries) -> list[str]:
         if not isinstance(g, dict) or 'at' not in g:
             errors.append(f'{where}: must be a mapping with at (s), got {g!r}')
             continue
-        for key, v in g.items():
-            if key not in GOAL_KEYS:
-                errors.append(f'{where}.{key}: unknown key (allowed: {sorted(GOAL_KEYS)})')
-            else:
-                _check(f'{where}.{key}', GOAL_KEYS[key], v, errors)
+        _fields(where, g, GOAL_KEYS, errors)
         if g.get('cancel') is True:
             extra = sorted(set(g) - {'at', 'cancel'})
             if extra:
@@ -270,11 +266,7 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
         if not isinstance(sec, dict):
             errors.append(f'{section}: must be a mapping, got {sec!r}')
             continue
-        for key, value in sec.items():
-            if key not in fields:
-                errors.append(f'{section}.{key}: unknown key (allowed: {sorted(fields)})')
-            else:
-                _check(f'{section}.{key}', fields[key], value, errors)
+        _fields(section, sec, fields, errors)
     if 'law' in data and not isinstance(data['law'], str):
         errors.append(f"law: must be a law's name, module:Class or file.py:Class, got "
                       f'{data["law"]!r}')
