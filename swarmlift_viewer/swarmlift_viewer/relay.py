@@ -14,6 +14,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from swarmlift_ros import topics
 from swarmlift_ros.convert import message_class
 from swarmlift_ros.msgtypes import leading_stamp_ns, schema_text, stamp_offset
 from swarmlift_ros.process import settle_after_signal
@@ -41,7 +42,7 @@ def relay(socket_path: str) -> int:
 
     for topic, type_name in TOPICS.items():
         cid = out.advertise(topic, type_name, schema_text(type_name))
-        latched = topic == '/mission'
+        latched = topic in topics.LATCHED
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=1 if latched else 100,
             reliability=ReliabilityPolicy.RELIABLE if latched else ReliabilityPolicy.BEST_EFFORT,

@@ -52,7 +52,7 @@ PENDING_MAX = 4 << 20  # bytes a forwarder holds for a server that is slow to ta
 # topic): a lock-step run at several times real time sends far more than a screen shows, and
 # every message costs the two cores the swarm runs on (scripts/bench_viewer); the bag keeps all
 LIVE_RATE = 30.0
-EVERY_ONE = ('/sim/events', '/mission', '/diagnostics')   # sparse: never thinned
+EVERY_ONE = ('/sim/events', '/mission', '/mission/goals', '/diagnostics')   # sparse: never thinned
 ADVERTISE, MESSAGE = 0, 1
 _FRAME = struct.Struct('<BI')
 _MSG = struct.Struct('<Iq')

@@ -203,6 +203,7 @@ def test_the_shipped_foxglove_layout_names_only_what_the_swarm_publishes():
     assert '/payload/transform' in served
     assert cfg['DiagnosticSummary!diagnostics']['topicToRender'] in served
     assert cfg['RawMessages!events']['topicPath'] in served
+    assert cfg['RawMessages!goals']['topicPath'] == '/mission/goals' in served
     plotted = 0
     for panel, conf in cfg.items():
         if not panel.startswith('Plot!'):
