@@ -61,7 +61,7 @@ def test_agents_use_only_their_own_topics_and_ctrl_c_cleans_up(procs, ros_contex
                                                                             f'/agent_{k}')}
         pubs = {t for t, _ in node.get_publisher_names_and_types_by_node('agent',
                                                                           f'/agent_{k}')}
-        assert subs == {f'/agent_{k}/state', '/mission', '/clock'}, (k, subs)
+        assert subs == {f'/agent_{k}/state', '/mission', '/mission/goals', '/clock'}, (k, subs)
         assert pubs - infrastructure == {f'/agent_{k}/cmd'}, (k, pubs)
     # nobody but observers reads the payload's state; every state topic has one reader
     readers = {i.node_namespace for i in node.get_subscriptions_info_by_topic('/payload/state')}
