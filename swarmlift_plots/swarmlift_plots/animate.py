@@ -160,6 +160,16 @@ def draw(ax, t: float, markers, centre: np.ndarray, half: float, title: str = ''
                 ax.plot(*gen.T, color=color[:3], alpha=color[3], lw=0.8)
         elif m.type == kinds.TEXT_VIEW_FACING:
             ax.text(pos[0], pos[1], pos[2], m.text, fontsize=7, color='k')
+        elif m.type == kinds.CUBE:   # the ground: its top, where the view shows it
+            top = pos[2] + m.scale.z / 2
+            x0, x1 = max(pos[0] - m.scale.x / 2, centre[0] - half), \
+                min(pos[0] + m.scale.x / 2, centre[0] + half)
+            y0, y1 = max(pos[1] - m.scale.y / 2, centre[1] - half), \
+                min(pos[1] + m.scale.y / 2, centre[1] + half)
+            if x0 < x1 and y0 < y1:
+                xs, ys = np.meshgrid([x0, x1], [y0, y1])
+                ax.plot_surface(xs, ys, np.full_like(xs, top), color=color[:3],
+                                alpha=color[3] * 0.6, shade=False)
     ax.set_xlim(centre[0] - half, centre[0] + half)
     ax.set_ylim(centre[1] - half, centre[1] + half)
     ax.set_zlim(max(centre[2] - half, 0.0), max(centre[2] - half, 0.0) + 2 * half)
