@@ -159,16 +159,21 @@ def bag_summary(path: str | pathlib.Path) -> metrics.Summary:
     return bag_report(path)[0]
 
 
-def bag_report(path: str | pathlib.Path) -> tuple[metrics.Summary, list[str]]:
+def bag_report(path: str | pathlib.Path, delivery: list | None = None
+               ) -> tuple[metrics.Summary, list[str]]:
     """Return the run summary of a bag, and what the bag says of its own completeness.
 
     The lines: the mission's end when the bag holds none (its sim was killed, or its recorder
     stopped first), and what the bag misses of the topics sent every period (its metadata's
-    coverage, up to the mission's end when it holds it).
+    coverage, up to the mission's end when it holds it). A list given as ``delivery`` gets a
+    delivery's report (swarmlift.metrics.Delivery), when the run is one.
     """
     traj, info = load_bag(path)
-    summary = metrics.summarize_run(info['scenario'], traj, commands_rejected=info['rejected'],
+    sc = info['scenario']
+    summary = metrics.summarize_run(sc, traj, commands_rejected=info['rejected'],
                                     real_time_factor=info['rtf'])
+    if delivery is not None and (sc.mission.delivery or sc.goals):
+        delivery.append(metrics.delivery(sc, traj))
     ends = [t for t, kind, _, _ in info['events'] if kind == SimEvent.MISSION_COMPLETE]
     lines = []
     if not ends:
@@ -195,13 +200,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args.bag = bag_path(args.bag)
         with reading(args.bag):
-            s, notes = bag_report(args.bag)
+            report: list = []
+            s, notes = bag_report(args.bag, report)
             name = bag_scenario(args.bag).name
     except (OSError, ValueError) as exc:
         print(f'summary: error: {exc}', file=sys.stderr)
         return ExitCode.BAD_INPUT
     print(f'--- run summary: {name} (from {args.bag}) ---')
-    for line in s.lines():
+    for line in s.lines() + [ln for d in report for ln in d.lines()]:
         print(line)
     for note in notes:
         print(f'note: {note}')

@@ -577,3 +577,9 @@ def test_a_delivery_from_the_ground_flies_the_distributed_run_as_the_in_process_
     assert got['r_P'][-1, 2] > sc.mission.rest_height + 1.0   # the six lifted it
     report = run_summary(run_dir)['delivery']
     assert report['lift_peak_tension_ratio'] < 2.0
+    # the bag says the same, with the scenario it carries
+    res = subprocess.run([str(ROOT / 'scripts' / 'summary'), str(run_dir)], capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    ratio = float(re.search(r'lift-off peak tension / share +([\d.]+)', res.stdout).group(1))
+    assert ratio == pytest.approx(report['lift_peak_tension_ratio'], abs=0.01)
