@@ -230,9 +230,43 @@ def agent(argv: list[str] | None = None) -> int:
     return code
 
 
+def ground_station(argv: list[str] | None = None) -> int:
+    """Run the ground station in the foreground (``scripts/ground_station``)."""
+    own, ros = split_ros_args(list(sys.argv[1:] if argv is None else argv))
+    ap = argparse.ArgumentParser(prog='ground_station', description='The ground station: '
+                                 "serves the Transport action for the network's mission "
+                                 '(docs/delivery.md).')
+    ap.add_argument('scenario', nargs='?', default='delivery',
+                    help="the mission's scenario, file or shipped name (default: delivery)")
+    ap.add_argument('--queue', action='store_true',
+                    help='queue a goal behind the one flying rather than refuse it')
+    add_auth_flags(ap)
+    args = ap.parse_args(own)
+    problems: list[str] = []
+    try:
+        sc_path = load_scenario(args.scenario).source
+    except ScenarioError as exc:
+        problems.append(str(exc))
+        sc_path = ''
+    key = auth_key(args, problems)
+    if problems:
+        return _fail('ground_station', problems)
+    isolation.ensure_isolated()
+    from swarmlift_bringup import ground_station as node
+    try:
+        return node.run(args=['ground_station', '--ros-args', '-p', f'scenario:={sc_path}',
+                              '-p', f'auth_key_file:={key}', '-p',
+                              f'queue:={str(args.queue).lower()}', '-p', 'use_sim_time:=true',
+                              *ros[1:]])
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else 1
+
+
+NODES = {'sim': sim, 'agent': agent, 'ground_station': ground_station}
+
 if __name__ == '__main__':
-    if len(sys.argv) < 2 or sys.argv[1] not in ('sim', 'agent'):
-        sys.exit('usage: python -m swarmlift_bringup.by_hand sim|agent ...')
+    if len(sys.argv) < 2 or sys.argv[1] not in NODES:
+        sys.exit(f'usage: python -m swarmlift_bringup.by_hand {"|".join(NODES)} ...')
     which = sys.argv.pop(1)
     # the node's participant was left as it was: the process ends without tearing it down
-    leave(sim() if which == 'sim' else agent())
+    leave(NODES[which]())
