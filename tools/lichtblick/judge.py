@@ -58,7 +58,7 @@ def judge_shot(shot: dict, expect: dict) -> list[str]:
         elif p['kind'] == 'DiagnosticSummary':
             if 'sim_node' not in text:
                 bad.append(f'{where}: no sim status')
-        elif p['kind'] == 'RawMessages' and pid.endswith('events'):   # not the goals' panel
+        elif p['kind'] == 'RawMessages' and not pid.endswith('!goals'):   # the events' panel
             if expect['events'] and 'kind' not in text:
                 bad.append(f'{where}: no event shown though the bag has one by then')
         for err in p.get('settings_errors', []):
