@@ -63,13 +63,13 @@ def frame_cost(n: int, frames: int = 300) -> tuple[float, int]:
     with tempfile.TemporaryDirectory() as tmp:
         sc = load_scenario(str(nominal_with(tmp, n)))
     w = World(sc)
-    scene = Scene(sc, w.model.tensions(w.x))
+    scene = Scene(sc, w.engine.tensions(w.x))
     for _ in range(100):
         w.step(np.tile([0.0, 0.0, 30.0], (n, 1)))
     st = w.view
     t0 = time.process_time()
     for i in range(frames):
-        data = scene.frame(w.t + 0.03 * i, w.model.node_positions(w.x), st.r_P, st.R, w.lost,
+        data = scene.frame(w.t + 0.03 * i, w.engine.node_positions(w.x), st.r_P, st.R, w.lost,
                            w.tensions, w.applied, np.zeros((n, 3)))
     return (time.process_time() - t0) / frames * 1e3, len(data)
 

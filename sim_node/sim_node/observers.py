@@ -114,7 +114,7 @@ class Observers:
         if self.marker_every and w.tick % self.marker_every == 0:
             if self._listeners[1]:
                 self.markers.publish(self.scene.frame(
-                    w.t, w.model.node_positions(w.x), st.r_P, st.R, w.lost, w.tensions,
+                    w.t, w.engine.node_positions(w.x), st.r_P, st.R, w.lost, w.tensions,
                     w.applied, centres, w.thrust_forces()))
             if self._listeners[2]:   # the frame a 3D view follows, at the scene's stamps
                 self.transform.publish(convert.payload_transform(w.t, st.r_P, st.R))

@@ -77,7 +77,7 @@ class SimNode(Node):
         sc, cfg = self.sc, self.cfg
         self.world = World(sc)
         self.stages = stage_clock()   # SWARMLIFT_TICK_PROFILE: CPU per stage of the tick
-        scene = Scene(sc, self.world.model.tensions(self.world.x), trail=cfg.trail)
+        scene = Scene(sc, self.world.engine.tensions(self.world.x), trail=cfg.trail)
         self.observers = Observers(self, sc, cfg, self.world, scene)
         self.pub_mission = self.create_publisher(MissionMsg, '/mission', qos.MISSION)
         self.run_id = auth.new_run_id()   # in every state and the mission: a replay guard

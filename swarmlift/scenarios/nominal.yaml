@@ -16,6 +16,7 @@ physics:
   c_payload: 1.0          # N s/m, drag on the payload
   g: 9.8                  # m/s^2
   anchor_radius: 5.0      # m, anchors equally spaced on a circle in the body x-y plane
+  engine: lumped          # the paper's lumped-mass model; mujoco: MuJoCo (docs/engines.md)
 control:
   C_S: [2.0, 2.0, 20.0]
   L_S: 5.0
@@ -44,7 +45,8 @@ payload_shape:            # for clearance metrics: cylinder along body z, centre
   length: 10.0
 sim:
   control_period: 0.01    # s (100 Hz)
-  physics_dt: 0.00025     # s, must divide control_period
+  # physics_dt: s, must divide control_period; unset, the engine's own (0.25 ms lumped, 1 ms
+  # mujoco: swarmlift.physics_params.default_dt)
   output_rate: 10.0       # Hz, trajectory samples written by the in-process runner
   loss_timeout: 0.5       # s wall clock: an agent silent that long is declared lost
 failures: []

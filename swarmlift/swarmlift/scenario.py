@@ -34,6 +34,7 @@ from swarmlift.physics_params import (
     PhysicsParams,
     VehicleParams,
     check_rates,
+    default_dt,
     ring_anchors,
 )
 from swarmlift.scenario_checks import validate
@@ -121,6 +122,7 @@ class Scenario:
     ground: GroundParams | None = None            # world.ground; None: the paper's, none
     goals: tuple = ()                             # swarmlift.goals.Goal: the goals: list
     bounds: tuple = goals_mod.DEFAULT_BOUNDS      # world.bounds (min, max): where goals may go
+    engine: str = 'lumped'                        # physics.engine: swarmlift.engines
 
     @property
     def ticks(self) -> int:
@@ -221,7 +223,32 @@ def set_key(data: dict, key: str, value) -> None:
 
 def with_law(sc: Scenario, law: str | None) -> Scenario:
     """Return ``sc`` flown with ``law`` (None: as it is); ScenarioError for an unknown law."""
-    return sc if not law else with_changes(sc.raw, {'law': law}, sc.source)
+    return with_flags(sc, law=law)
+
+
+def with_flags(sc: Scenario, law: str | None = None, engine: str | None = None,
+               sets: tuple[str, ...] | list[str] = ()) -> Scenario:
+    """Return ``sc`` with a command line's --law, --engine and --set KEY=VALUE applied.
+
+    A VALUE is read as YAML (``--set links.state_latency=0.05``, ``--set 'failures=[{agent: 3,
+    at: 12}]'``); the result is validated as a file with those values would be.
+    """
+    changes: dict = {}
+    if law:
+        changes['law'] = law
+    if engine:
+        changes['physics.engine'] = engine
+    for item in sets:
+        key, eq, value = item.partition('=')
+        if not eq or not key.strip():
+            raise ScenarioError(sc.source, [f'--set {item!r}: must be KEY=VALUE (a dotted key '
+                                            'of the scenario, a YAML value)'])
+        try:
+            changes[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise ScenarioError(sc.source, [f'--set {item!r}: the value is not YAML '
+                                            f'({yaml_problem(exc)})']) from None
+    return sc if not changes else with_changes(sc.raw, changes, sc.source)
 
 
 def with_changes(data: dict, changes: dict, source: str = '<scenario>') -> Scenario:
@@ -279,6 +306,7 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         links = LinkParams(**(data.get('links') or {}))
         links.delays(float(sim.get('control_period', 0.01)))
         radius = ph.pop('anchor_radius', 5.0)
+        engine = str(ph.pop('engine', 'lumped'))
         n = ph.get('n', 7)
         physics = PhysicsParams(**ph, anchors=ring_anchors(n, radius))
         sensing = ct.pop('sensing_radius', 6.0)
@@ -342,11 +370,11 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         sensing_radius=float(sensing), detection_radius=float(detection),
         obstacles=obstacles, wind=wind, failures=failures,
         control_period=float(sim.get('control_period', 0.01)),
-        physics_dt=float(sim.get('physics_dt', 2.5e-4)),
+        physics_dt=float(sim.get('physics_dt', default_dt(engine))),
         output_rate=float(sim.get('output_rate', 10.0)),
         loss_timeout=float(sim.get('loss_timeout', 0.5)),
         payload_radius=float(shape.get('radius', 5.0)),
         payload_length=float(shape.get('length', 10.0)), source=source, raw=data,
         lost_hold=float(sim.get('lost_hold', 0.0)), vehicle=vehicle, estimate=estimate,
         links=links, law=law, law_params=law_params, ground=ground, goals=goals,
-        bounds=bounds)
+        bounds=bounds, engine=engine)

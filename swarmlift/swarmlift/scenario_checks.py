@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import math
 
-from swarmlift.physics_params import GroundParams, PhysicsError, VehicleParams, check_rates
+from swarmlift.physics_params import (
+    GroundParams,
+    PhysicsError,
+    VehicleParams,
+    check_rates,
+    default_dt,
+)
 
 # section -> field -> (kind, *bounds). Kinds: 'pos' a finite number > 0, 'nonneg' >= 0,
 # ('range', lo, hi) in [lo, hi], ('int', lo) an integer >= lo, 'vec3' three finite numbers
@@ -15,7 +21,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         'n': ('int', 3), 't_n': ('int', 1), 'm_P': ('pos',), 'inertia': ('vec3pos',),
         'm': ('pos',), 'm_t': ('pos',), 'l_free': ('pos',), 'k_t': ('pos',),
         'b_t': ('nonneg',), 'c_agent': ('nonneg',), 'c_payload': ('nonneg',), 'g': ('nonneg',),
-        'anchor_radius': ('pos',),
+        'anchor_radius': ('pos',), 'engine': ('choice', 'lumped', 'mujoco'),
     },
     'control': {
         'C_S': ('vec3nonneg',), 'L_S': ('pos',), 'beta': ('nonneg',), 'Kp': ('vec3nonneg',),
@@ -302,9 +308,12 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
                               f'{f["restart_at"]!r}')
     errors += _overlapping_failures(fails)
     sim = data.get('sim') or {}
+    engine = (data.get('physics') or {}).get('engine', 'lumped') \
+        if isinstance(data.get('physics'), dict) else 'lumped'
+    dt = sim.get('physics_dt', default_dt(engine)) if isinstance(sim, dict) else None
     if isinstance(sim, dict) and not errors:
         try:
-            check_rates(sim.get('physics_dt', 2.5e-4), sim.get('control_period', 0.01))
+            check_rates(dt, sim.get('control_period', 0.01))
         except PhysicsError as exc:
             errors.append(f'sim.physics_dt: {exc}')
     ground = (data.get('world') or {}).get('ground') if isinstance(data.get('world'), dict) \
@@ -314,15 +323,15 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
         if mission.get(key) is True and ground is None:
             errors.append(f'mission.{key}: lift_off and set_down need a ground (world.ground) '
                           'for the payload to rest on')
-    if isinstance(ground, dict) and not errors:
+    if isinstance(ground, dict) and not errors and engine == 'lumped':   # MuJoCo's own contact
         try:
-            GroundParams(**ground).check_step(sim.get('physics_dt', 2.5e-4))
+            GroundParams(**ground).check_step(dt)
         except PhysicsError as exc:
             errors.append(str(exc))
     vehicle = data.get('vehicle') or {}
     if isinstance(vehicle, dict) and vehicle.get('model') == 'multirotor' and not errors:
         try:
-            VehicleParams(**vehicle).check_step(sim.get('physics_dt', 2.5e-4))
+            VehicleParams(**vehicle).check_step(dt)
         except PhysicsError as exc:
             errors.append(str(exc))
     return errors

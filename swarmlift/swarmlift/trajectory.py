@@ -50,7 +50,7 @@ class TrajectoryLog:
 
     def add(self, world, p) -> None:
         """Keep the world's state at its tick and p of that tick."""
-        self._model = world.model
+        self._model = world.engine
         self._t.append(world.t)
         self._x.append(world.x.copy())
         self._p.append(np.array(p, dtype=float))

@@ -2,15 +2,15 @@
 
 The world holds the physics state, the lost agents and the sensing. The in-process runner and the
 sim node both step this same object, so the distributed run and the reference run integrate
-identically. Never imports rclpy.
+identically, on whichever engine the scenario names (swarmlift.engines). Never imports rclpy.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from swarmlift import engines
 from swarmlift.links import Estimator, Links, Outgoing
-from swarmlift.physics import Model, Stepper
 from swarmlift.scenario import Scenario
 from swarmlift.sensing import Sensed, sense
 
@@ -20,21 +20,18 @@ class World:
 
     def __init__(self, sc: Scenario) -> None:
         self.sc = sc
-        self.model = Model(sc.physics, sc.vehicle, sc.ground,
-                           (sc.payload_radius, sc.payload_length))
-        self.stepper = Stepper(self.model, sc.physics_dt, sc.control_period)
-        self.x = self.model.landed_state(sc.mission.start_centre) if sc.mission.lift_off \
-            else self.model.hover_state(sc.mission.start_centre)
-        self.view = self.model.layout.view(self.x)
+        self.engine = engines.make(sc)
+        self.x = self.engine.initial_state()   # the engine's state: read it, never write it
+        self.view = self.engine.layout.view(self.x)
         self.tick = 0
         self.lost = np.zeros(sc.physics.n, dtype=bool)   # read it; lose and recover write it
         self.lost_since = np.full(sc.physics.n, np.nan)   # sim s each lost agent was lost at
         self.applied = np.zeros((sc.physics.n, 3))        # the input of the last step
         self._since_set = False
-        self.tensions = self.model.tensions(self.x)
+        self.tensions = self.engine.tensions(self.x)
         n, period = sc.physics.n, sc.control_period
         self.estimator = Estimator(sc.estimate, n, period) if sc.estimate.on else None
-        self.links = Links(sc.links, n, period, self.model.hover_input()) if sc.links.on \
+        self.links = Links(sc.links, n, period, self.engine.hover_input()) if sc.links.on \
             else None
         self._out: tuple[Outgoing, np.ndarray | None] | None = None
         self._compose()
@@ -59,7 +56,7 @@ class World:
 
     def thrust_forces(self) -> np.ndarray | None:
         """Return each multirotor's thrust force (n, 3) N, T b3; None for point masses."""
-        return self.model.vehicle_forces(self.x)
+        return self.engine.vehicle_forces(self.x)
 
     def outgoing(self) -> tuple[Outgoing, np.ndarray | None]:
         """Return what the agents are sent at this tick, and who gets it (None: every one)."""
@@ -105,7 +102,7 @@ class World:
             self.lost_since[:] = np.nan
             self._since_set = False
         self.applied[:] = u
-        self.stepper.advance(self.x, u, self.sc.wind_force(self.t))
-        self.tensions = self.stepper.last_tensions
+        self.engine.advance(self.x, u, self.sc.wind_force(self.t))
+        self.tensions = self.engine.last_tensions
         self.tick += 1
         self._compose()

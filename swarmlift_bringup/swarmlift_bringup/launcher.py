@@ -33,8 +33,9 @@ import os
 import sys
 
 from swarmlift import files
+from swarmlift.engines import ENGINES
 from swarmlift.exitcodes import ExitCode
-from swarmlift.scenario import Scenario, ScenarioError, with_changes, with_law
+from swarmlift.scenario import Scenario, ScenarioError, with_changes, with_flags
 from swarmlift.scenario_checks import check_duration, check_positive
 from swarmlift_bringup.config import MissionConfig
 from swarmlift_bringup.node_params import rate_problems, speed_problem
@@ -67,6 +68,11 @@ def _mission_flags(ap) -> None:
     ap.add_argument('--duration', type=float, help='sim seconds (default: the scenario)')
     ap.add_argument('--law', help="every agent's law (swarmlift.laws: a name, module:Class or "
                     "file.py:Class; default: the scenario's, the paper's unless it says)")
+    ap.add_argument('--engine', choices=ENGINES, help="the physics engine (swarmlift.engines; "
+                    "default: the scenario's physics.engine, lumped unless it says)")
+    ap.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                    help='change one scenario key (dotted, the value as YAML), e.g. '
+                    "--set 'failures=[{agent: 3, at: 12}]'; may be given again")
     ap.add_argument('--wait-for-goals', action='store_true',
                     help="fly no goal of the scenario's: the swarm holds (on the ground, or "
                     'where it starts) until scripts/goto or the Transport action gives it one '
@@ -234,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run a mission from the command line (``scripts/run_mission``); return its exit code."""
     args = parse_args(argv)
     try:
-        sc = with_law(load_scenario(args.scenario), args.law)
+        sc = with_flags(load_scenario(args.scenario), args.law, args.engine, args.set)
         if args.wait_for_goals:
             sc = with_changes(sc.raw, {'mission.wait_for_goals': True}, sc.source)
     except ScenarioError as exc:

@@ -13,10 +13,11 @@ import time
 import numpy as np
 
 from swarmlift import metrics, trajectory
+from swarmlift.engines import ENGINES
 from swarmlift.exitcodes import ExitCode
 from swarmlift.files import folder_problem, make_folder, write_failed
 from swarmlift.inprocess import run
-from swarmlift.scenario import ScenarioError, with_law
+from swarmlift.scenario import ScenarioError, with_flags
 from swarmlift.scenario_checks import check_duration
 from swarmlift_ros.scenarios import load_scenario
 
@@ -32,10 +33,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--duration', type=float, help='override the mission duration, s')
     ap.add_argument('--law', help="every agent's law (swarmlift.laws: a name, module:Class or "
                     "file.py:Class; default: the scenario's)")
+    ap.add_argument('--engine', choices=ENGINES, help="the physics engine (swarmlift.engines; "
+                    "default: the scenario's physics.engine, lumped unless it says)")
+    ap.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                    help='change one scenario key (dotted, the value as YAML), e.g. '
+                    "--set 'failures=[{agent: 3, at: 12}]'; may be given again")
     ap.add_argument('--quiet', action='store_true', help='no progress lines')
     args = ap.parse_args(argv)
     try:
-        sc = with_law(load_scenario(args.scenario), args.law)
+        sc = with_flags(load_scenario(args.scenario), args.law, args.engine, args.set)
     except ScenarioError as exc:
         print(f'simulate: error: {exc}', file=sys.stderr)
         return ExitCode.BAD_INPUT

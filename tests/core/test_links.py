@@ -48,7 +48,7 @@ def test_states_arrive_the_configured_ticks_late_and_drop_at_the_configured_rate
     sc = with_changes(NOMINAL, {'links.state_latency': 0.03, 'links.state_loss': 0.05,
                                 'links.seed': 9})
     w = World(sc)
-    u = w.model.hover_input()
+    u = w.engine.hover_input()
     ticks, dropped = 600, 0
     for _ in range(ticks):
         out, got = w.outgoing()

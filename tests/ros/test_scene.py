@@ -53,14 +53,14 @@ def frames(monkeypatch):
     monkeypatch.setattr(scene_mod.MarkerWriter, 'add', recording)
     sc = load_scenario('case1_obstacle')
     w = World(sc)
-    sc_scene = scene_mod.Scene(sc, w.model.tensions(w.x), trail=1.0)
+    sc_scene = scene_mod.Scene(sc, w.engine.tensions(w.x), trail=1.0)
     return sc, w, sc_scene, calls
 
 
 def frame_of(w, scene, t, lost=None, tensions=None, forces=None):
     n = w.n
     st = w.view
-    return scene.frame(t, w.model.node_positions(w.x), st.r_P, st.R,
+    return scene.frame(t, w.engine.node_positions(w.x), st.r_P, st.R,
                        np.zeros(n, bool) if lost is None else lost,
                        w.tensions if tensions is None else tensions,
                        np.tile([1.0, 2.0, 30.0], (n, 1)) if forces is None else forces,
@@ -148,9 +148,9 @@ def test_multirotor_vehicles_show_their_thrust_along_their_body_z():
     tilt = 0.4
     w.view.R_v[1] = [[np.cos(tilt), 0, np.sin(tilt)], [0, 1, 0], [-np.sin(tilt), 0, np.cos(tilt)]]
     w.view.thrust[1] = 25.0
-    scene = scene_mod.Scene(sc, w.model.tensions(w.x))
+    scene = scene_mod.Scene(sc, w.engine.tensions(w.x))
     st = w.view
-    data = scene.frame(0.0, w.model.node_positions(w.x), st.r_P, st.R, np.zeros(w.n, bool),
+    data = scene.frame(0.0, w.engine.node_positions(w.x), st.r_P, st.R, np.zeros(w.n, bool),
                        w.tensions, np.zeros((w.n, 3)), np.zeros((w.n, 3)), w.thrust_forces())
     arrows = [m for m in deserialize_message(data, MarkerArray).markers if m.ns == 'thrust']
     assert len(arrows) == w.n
@@ -166,7 +166,7 @@ def test_a_delivery_shows_its_ground_under_the_payload_and_its_goal_on_it():
     from visualization_msgs.msg import Marker, MarkerArray
     sc = load_scenario('delivery')
     w = World(sc)
-    scene = scene_mod.Scene(sc, w.model.tensions(w.x))
+    scene = scene_mod.Scene(sc, w.engine.tensions(w.x))
     markers = {(m.ns, m.id): m for m in deserialize_message(frame_of(w, scene, 0.0),
                                                             MarkerArray).markers}
     ground = markers['ground', 0]
@@ -184,4 +184,4 @@ def test_a_delivery_shows_its_ground_under_the_payload_and_its_goal_on_it():
 def _world(name):
     sc = load_scenario(name)
     w = World(sc)
-    return w, scene_mod.Scene(sc, w.model.tensions(w.x)), 0.0
+    return w, scene_mod.Scene(sc, w.engine.tensions(w.x)), 0.0

@@ -533,14 +533,16 @@ def test_scripts_record_kill_agent_and_start_agent_on_a_running_mission(procs, t
 def test_a_users_law_flies_the_distributed_run_as_the_in_process_run(procs, tmp_path, law):
     """The robust law, and a law from a file of the user's, given with --law, on multirotors
     with noisy estimates, measured neighbours and late, lossy links: the lock-step distributed
-    run is the in-process run bit for bit. The user's law raises from 1 s on: each agent says
-    so in one line of its log and sends nothing, the sim declares it lost at that tick, as the
-    in-process run does."""
+    run is the in-process run bit for bit; the robust law's on the MuJoCo engine (its rigid
+    vehicles on their rotors), the user's on the lumped one. The user's law raises from 1 s on:
+    each agent says so in one line of its log and sends nothing, the sim declares it lost at
+    that tick, as the in-process run does."""
     spec = law if law == 'robust' else f'{ROOT / "tests/helpers/laws.py"}:{law}'
     # the neighbours measured, with noise of their own, and in sight (the trio's are 8.7 m apart)
     scen = _real_vehicles_and_links(tmp_path, TRIO, 'trio_real',
                                     ', neighbours: measured, relative_noise: 0.1')
-    scen.write_text(scen.read_text() + 'control: {sensing_radius: 10.0}\n')
+    scen.write_text(scen.read_text() + 'control: {sensing_radius: 10.0}\n' +
+                    ('physics: {engine: mujoco}\n' if law == 'robust' else ''))
     run_dir = tmp_path / 'run'
     seconds = 3.0
     finish(launch(procs, 'launcher', [str(scen), '--duration', str(seconds), '--law', spec],
@@ -549,6 +551,7 @@ def test_a_users_law_flies_the_distributed_run_as_the_in_process_run(procs, tmp_
     ref = inprocess.run(scenario.with_law(scenario.load(scen), spec), duration=seconds).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'lost'):
         assert np.array_equal(got[key], ref[key]), key
+    assert scenario.load(scen).engine == ('mujoco' if law == 'robust' else 'lumped')
     if law == 'RaisesAfterOne':
         assert got['lost'][-1].all()
         log = (run_dir / 'agent_1.log').read_text()
