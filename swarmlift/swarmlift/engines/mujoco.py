@@ -8,7 +8,8 @@ The model is written as MJCF from the scenario (``mjcf``):
 - each cable: a spatial tendon from its anchor to its agent, ``limited`` to [0, L]: slack and
   without mass when shorter than L, a stiff constraint at L, its tension the limit force
   (``tendonlimitfrc``). The lumped engine's cable stretches by T / k_t a segment and carries
-  3 g elements; this one does neither (docs/engines.md measures what that changes);
+  its t_n elements' mass; this one does not stretch, and its agent carries the cable's mass
+  (so the hover input is the same); docs/engines.md measures what that changes;
 - each agent, a point mass on three damped slides pushed by u_k (``vehicle.model:
   point_mass``), or a rigid multirotor (``multirotor``): the slides plus a ball joint, the
   vehicle's inertia, four rotors in an X at the arm whose thrusts are bounded actuators with
@@ -109,6 +110,7 @@ def mjcf(sc, visual: bool = True) -> str:
               for k, a in enumerate(p.anchors)),
             '    </body>']
     arm = v.arm_length
+    m_agent = p.m + p.t_n * p.m_t   # a tendon has no mass: its agent carries the cable's
     for k in range(p.n):
         out.append(f'    <body name="agent{k}">')
         out += [f'      <joint name="agent{k}_{a}" type="slide" axis="{ax}" '
@@ -116,7 +118,7 @@ def mjcf(sc, visual: bool = True) -> str:
                 (('x', '1 0 0'), ('y', '0 1 0'), ('z', '0 0 1'))]
         if v.multirotor:
             out += [f'      <joint name="agent{k}_rot" type="ball"/>',
-                    f'      <inertial pos="0 0 0" mass="{p.m:.17g}" '
+                    f'      <inertial pos="0 0 0" mass="{m_agent:.17g}" '
                     f'diaginertia="{_f(v.inertia)}"/>',
                     f'      <geom type="box" size="{arm / math.sqrt(2):.6g} '
                     f'{arm / math.sqrt(2):.6g} {AGENT_RADIUS}" contype="{AGENT}" '
@@ -124,7 +126,7 @@ def mjcf(sc, visual: bool = True) -> str:
             out += [f'      <site name="rotor{k}_{i}" pos="{_f(r)}" size="0.06"/>'
                     for i, r in enumerate(rotors(arm))]
         else:
-            out += [f'      <inertial pos="0 0 0" mass="{p.m:.17g}" '
+            out += [f'      <inertial pos="0 0 0" mass="{m_agent:.17g}" '
                     'diaginertia="1e-4 1e-4 1e-4"/>',
                     f'      <geom type="sphere" size="{AGENT_RADIUS}" contype="{AGENT}" '
                     f'conaffinity="{GROUND}" mass="0"{rgba("0.9 0.6 0.1 1")}/>']
@@ -320,7 +322,8 @@ class Engine:
 
         The lumped engine's start, each body moved to where MuJoCo's holds it: a cable at its
         length L (the lumped cable is longer by its static stretch), a landed body resting on
-        its contact geom.
+        its contact geom. A cable at exactly L reads no tension until its first step (a limit
+        acts once it is reached).
         """
         ms, p = self.sc.mission, self.sc.physics
         x = self._lumped.landed_state(ms.start_centre) if ms.lift_off \
