@@ -124,13 +124,14 @@ def check_rates(dt: float, control_period: float) -> int:
     return steps
 
 
-def default_dt(engine: str) -> float:
+def default_dt(engine: str, cable: str = 'tendon') -> float:
     """Return the physics step an engine takes when sim.physics_dt is not given, s.
 
-    The lumped cable's axial mode needs 0.25 ms (swarmlift.physics.Stepper); MuJoCo's
-    inextensible tendons take 1 ms (docs/engines.md measures both).
+    The lumped cable's axial mode needs 0.25 ms (swarmlift.physics.Stepper), and so does
+    MuJoCo's chain of the same masses and springs; MuJoCo's inextensible tendons take 1 ms
+    (docs/engines.md measures them).
     """
-    return 1e-3 if engine == 'mujoco' else 2.5e-4
+    return 1e-3 if engine == 'mujoco' and cable == 'tendon' else 2.5e-4
 
 
 # The PX4 SITL model of the 3DR Iris (Tools/sitl_gazebo, models/iris/iris.sdf): a 1.5 kg

@@ -123,6 +123,7 @@ class Scenario:
     goals: tuple = ()                             # swarmlift.goals.Goal: the goals: list
     bounds: tuple = goals_mod.DEFAULT_BOUNDS      # world.bounds (min, max): where goals may go
     engine: str = 'lumped'                        # physics.engine: swarmlift.engines
+    mujoco_cable: str = 'tendon'                  # physics.mujoco_cable: tendon | chain
 
     @property
     def ticks(self) -> int:
@@ -307,6 +308,7 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         links.delays(float(sim.get('control_period', 0.01)))
         radius = ph.pop('anchor_radius', 5.0)
         engine = str(ph.pop('engine', 'lumped'))
+        cable = str(ph.pop('mujoco_cable', 'tendon'))
         n = ph.get('n', 7)
         physics = PhysicsParams(**ph, anchors=ring_anchors(n, radius))
         sensing = ct.pop('sensing_radius', 6.0)
@@ -370,11 +372,11 @@ def build(data: dict, source: str = '<scenario>') -> Scenario:
         sensing_radius=float(sensing), detection_radius=float(detection),
         obstacles=obstacles, wind=wind, failures=failures,
         control_period=float(sim.get('control_period', 0.01)),
-        physics_dt=float(sim.get('physics_dt', default_dt(engine))),
+        physics_dt=float(sim.get('physics_dt', default_dt(engine, cable))),
         output_rate=float(sim.get('output_rate', 10.0)),
         loss_timeout=float(sim.get('loss_timeout', 0.5)),
         payload_radius=float(shape.get('radius', 5.0)),
         payload_length=float(shape.get('length', 10.0)), source=source, raw=data,
         lost_hold=float(sim.get('lost_hold', 0.0)), vehicle=vehicle, estimate=estimate,
         links=links, law=law, law_params=law_params, ground=ground, goals=goals,
-        bounds=bounds, engine=engine)
+        bounds=bounds, engine=engine, mujoco_cable=cable)

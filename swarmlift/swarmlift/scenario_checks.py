@@ -22,6 +22,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         'm': ('pos',), 'm_t': ('pos',), 'l_free': ('pos',), 'k_t': ('pos',),
         'b_t': ('nonneg',), 'c_agent': ('nonneg',), 'c_payload': ('nonneg',), 'g': ('nonneg',),
         'anchor_radius': ('pos',), 'engine': ('choice', 'lumped', 'mujoco'),
+        'mujoco_cable': ('choice', 'tendon', 'chain'),
     },
     'control': {
         'C_S': ('vec3nonneg',), 'L_S': ('pos',), 'beta': ('nonneg',), 'Kp': ('vec3nonneg',),
@@ -308,9 +309,10 @@ def validate(data: dict, source: str = '<scenario>') -> list[str]:
                               f'{f["restart_at"]!r}')
     errors += _overlapping_failures(fails)
     sim = data.get('sim') or {}
-    engine = (data.get('physics') or {}).get('engine', 'lumped') \
-        if isinstance(data.get('physics'), dict) else 'lumped'
-    dt = sim.get('physics_dt', default_dt(engine)) if isinstance(sim, dict) else None
+    ph = data.get('physics') if isinstance(data.get('physics'), dict) else {}
+    engine = ph.get('engine', 'lumped')
+    dt = sim.get('physics_dt', default_dt(engine, ph.get('mujoco_cable', 'tendon'))) \
+        if isinstance(sim, dict) else None
     if isinstance(sim, dict) and not errors:
         try:
             check_rates(dt, sim.get('control_period', 0.01))

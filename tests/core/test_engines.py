@@ -76,30 +76,60 @@ def test_on_mujoco_a_hovering_swarm_holds_the_payload_at_the_cables_length():
                                atol=1e-12)
 
 
-def test_a_slack_cable_carries_nothing_on_mujoco():
-    """An agent that drops towards its anchor slackens its tendon: no tension, while the
+@pytest.mark.parametrize('cable', ['tendon', 'chain'])
+def test_a_slack_cable_carries_nothing_on_mujoco(cable):
+    """An agent that drops towards its anchor slackens its cable: no tension, while the
     others carry the payload."""
-    w = mujoco_world()
+    w = mujoco_world(**{'physics.mujoco_cable': cable})
     u = w.engine.hover_input()
     u[0, 2] = 0.0   # agent 1 falls towards its anchor: its cable slackens at once
     for _ in range(10):
         w.step(u)
-    assert w.tensions[0, 0] == 0.0 and np.all(w.tensions[1:, 0] > 20.0), w.tensions[:, 0]
+    assert np.all(w.tensions[0] == 0.0) and np.all(w.tensions[1:, 0] > 20.0), w.tensions
 
 
-def test_mujoco_and_lumped_fly_the_paper_mission_alike():
-    """The nominal mission's first 20 s on both engines with the paper's law: the payload
-    paths differ by less than 2 cm over a 9.7 m move (elastic against inextensible cables);
-    the tensions after the first second by less than 3 N rms."""
+@pytest.fixture(scope='module')
+def nominal_on_both():
+    """The nominal mission's first 20 s on the lumped engine and on MuJoCo's two cables."""
     changes = {'sim.output_rate': 100.0}
-    a = inprocess.run(shipped('nominal', **changes), 20.0).traj
-    b = inprocess.run(shipped('nominal', **changes, **{'physics.engine': 'mujoco'}), 20.0).traj
+    mj = {'physics.engine': 'mujoco'}
+    return {name: inprocess.run(shipped('nominal', **changes, **more), 20.0).traj
+            for name, more in (('lumped', {}), ('tendon', mj),
+                               ('chain', {**mj, 'physics.mujoco_cable': 'chain'}))}
+
+
+def test_mujoco_and_lumped_fly_the_paper_mission_alike(nominal_on_both):
+    """With the paper's law, the payload paths on the tendons differ from the lumped cables' by
+    less than 2 cm over a 9.7 m move (inextensible against elastic cables), the tensions after
+    the first second by less than 0.05 N rms."""
+    a, b = nominal_on_both['lumped'], nominal_on_both['tendon']
     gap = np.linalg.norm(a['r_P'] - b['r_P'], axis=1)
     assert gap.max() < 0.02, gap.max()
     assert np.linalg.norm(a['r_P'][-1] - a['r_P'][0]) > 9.0
     later = a['t'] >= 1.0
     rms = np.sqrt(np.mean((a['tensions'][later] - b['tensions'][later]) ** 2))
-    assert rms < 3.0, rms
+    assert rms < 0.05, rms
+
+
+def test_mujocos_chain_of_the_lumped_masses_and_springs_is_the_lumped_model(nominal_on_both):
+    """MuJoCo's chain (the same t_n masses, springs dead below l_free and dampers, integrated
+    by MuJoCo) flies the same 20 s within 0.1 mm and 0.001 N rms: the lumped model's cable
+    checked by an integrator nobody here wrote. A chain at hover is an exact equilibrium."""
+    a, b = nominal_on_both['lumped'], nominal_on_both['chain']
+    assert np.linalg.norm(a['r_P'] - b['r_P'], axis=1).max() < 1e-4
+    assert np.abs(a['nodes'] - b['nodes']).max() < 1e-3
+    later = a['t'] >= 1.0
+    rms = np.sqrt(np.mean((a['tensions'][later] - b['tensions'][later]) ** 2))
+    assert rms < 1e-3, rms
+    w = mujoco_world(**{'physics.mujoco_cable': 'chain'})
+    assert w.sc.physics_dt == 2.5e-4
+    x0 = w.x.copy()
+    for _ in range(100):
+        w.step(w.engine.hover_input())
+    assert np.abs(w.x - x0).max() < 1e-9
+    p = w.sc.physics
+    np.testing.assert_allclose(w.tensions, p.m_P * p.g / p.n + np.arange(p.t_n + 1) * p.m_t
+                               * p.g + np.zeros((p.n, 1)), rtol=1e-9)
 
 
 def test_mujoco_runs_are_the_same_bit_for_bit():

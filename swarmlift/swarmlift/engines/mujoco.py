@@ -37,6 +37,7 @@ from swarmlift.physics_params import PhysicsError, check_rates
 
 AGENT_RADIUS = 0.05       # m: an agent's contact sphere (point mass) or half-height (vehicle)
 OBSTACLE_RADIUS = 0.1     # m: an obstacle point's contact sphere
+ELEMENT_RADIUS = 0.01     # m: a chain's cable element's contact sphere
 SPIN = (1.0, -1.0, 1.0, -1.0)   # rotor k's spin: the sign of its drag torque about body z
 # contact bits: the ground meets payload and agents, an obstacle only the payload
 GROUND, PAYLOAD, AGENT, OBSTACLE = 1, 2, 4, 8
@@ -110,7 +111,18 @@ def mjcf(sc, visual: bool = True) -> str:
               for k, a in enumerate(p.anchors)),
             '    </body>']
     arm = v.arm_length
-    m_agent = p.m + p.t_n * p.m_t   # a tendon has no mass: its agent carries the cable's
+    chain = sc.mujoco_cable == 'chain'
+    m_agent = p.m if chain else p.m + p.t_n * p.m_t   # a tendon's agent carries its mass
+    for k in range(p.n if chain else 0):
+        for j in range(p.t_n):
+            out += [f'    <body name="element{k}_{j}">',
+                    *(f'      <joint name="element{k}_{j}_{a}" type="slide" axis="{ax}"/>'
+                      for a, ax in (('x', '1 0 0'), ('y', '0 1 0'), ('z', '0 0 1'))),
+                    f'      <inertial pos="0 0 0" mass="{p.m_t:.17g}" '
+                    'diaginertia="1e-9 1e-9 1e-9"/>',
+                    f'      <geom type="sphere" size="{ELEMENT_RADIUS}" contype="{AGENT}" '
+                    f'conaffinity="{GROUND}" mass="0"{rgba("0.1 0.1 0.1 1")}/>',
+                    f'      <site name="element{k}_{j}"/>', '    </body>']
     for k in range(p.n):
         out.append(f'    <body name="agent{k}">')
         out += [f'      <joint name="agent{k}_{a}" type="slide" axis="{ax}" '
@@ -132,12 +144,24 @@ def mjcf(sc, visual: bool = True) -> str:
                     f'conaffinity="{GROUND}" mass="0"{rgba("0.9 0.6 0.1 1")}/>']
         out += [f'      <site name="agent{k}"/>', '    </body>']
     out += ['  </worldbody>', '  <tendon>']
-    out += [f'    <spatial name="cable{k}" limited="true" range="0 {p.cable_length:.17g}" '
-            f'width="0.03"{rgba("0.1 0.1 0.1 1")}><site site="anchor{k}"/>'
-            f'<site site="agent{k}"/></spatial>' for k in range(p.n)]
-    out += ['  </tendon>', '  <sensor>']
-    out += [f'    <tendonlimitfrc name="tension{k}" tendon="cable{k}"/>' for k in range(p.n)]
-    out.append('  </sensor>')
+    if chain:   # each segment a spring-damper whose spring is dead below l_free
+        ends = lambda k: [f'anchor{k}', *(f'element{k}_{j}' for j in range(p.t_n)),  # noqa
+                          f'agent{k}']
+        out += [f'    <spatial name="cable{k}_{j}" stiffness="{p.k_t:.17g}" '
+                f'damping="{p.b_t:.17g}" springlength="0 {p.l_free:.17g}" width="0.03"'
+                f'{rgba("0.1 0.1 0.1 1")}><site site="{ends(k)[j]}"/>'
+                f'<site site="{ends(k)[j + 1]}"/></spatial>'
+                for k in range(p.n) for j in range(p.t_n + 1)]
+        out.append('  </tendon>')
+    else:
+        out += [f'    <spatial name="cable{k}" limited="true" '
+                f'range="0 {p.cable_length:.17g}" width="0.03"{rgba("0.1 0.1 0.1 1")}>'
+                f'<site site="anchor{k}"/><site site="agent{k}"/></spatial>'
+                for k in range(p.n)]
+        out += ['  </tendon>', '  <sensor>']
+        out += [f'    <tendonlimitfrc name="tension{k}" tendon="cable{k}"/>'
+                for k in range(p.n)]
+        out.append('  </sensor>')
     if v.multirotor:
         t_rotor = v.thrust_to_weight * p.u_hover / 4.0
         kappa = YAW_TORQUE_SHARE * arm
@@ -176,13 +200,14 @@ def _quat_rows(q, i, x, o):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _mirror(qpos, qvel, act, idx, anchors, n, tn, o_v, x):  # pragma: no cover - compiled
+def _mirror(qpos, qvel, act, idx, anchors, n, tn, o_v, chain, x):  # pragma: no cover
     """Write MuJoCo's qpos, qvel (and rotor act) into the flat state x of the lumped layout.
 
     ``idx``: the addresses of payload position (3), quaternion (4), velocity (3), body rate
     (3), then per agent position (3 n), velocity (3 n), vehicle quaternion (4 n) and body
-    rate (3 n); ``o_v`` the vehicles' offset in x (-1: point masses). The cable elements go on
-    the chord anchor to agent, with velocities to match.
+    rate (3 n), then the cable elements' positions and velocities (3 n t_n each); ``o_v`` the
+    vehicles' offset in x (-1: point masses). Without a ``chain`` the cable elements go on the
+    chord anchor to agent, with velocities to match.
     """
     o_va, o_s, o_sd, _ = _offsets(n, tn)
     for i in range(3):
@@ -208,8 +233,13 @@ def _mirror(qpos, qvel, act, idx, anchors, n, tn, o_v, x):  # pragma: no cover -
         for j in range(tn):
             f = (j + 1.0) / (tn + 1.0)
             for i in range(3):
-                x[o_s + 3 * (k * tn + j) + i] = p[i] + f * (x[O_RA + 3 * k + i] - p[i])
-                x[o_sd + 3 * (k * tn + j) + i] = v[i] + f * (x[o_va + 3 * k + i] - v[i])
+                e = 3 * (k * tn + j) + i
+                if chain:
+                    x[o_s + e] = qpos[idx[13 + 13 * n + e]]
+                    x[o_sd + e] = qvel[idx[13 + 13 * n + 3 * n * tn + e]]
+                else:
+                    x[o_s + e] = p[i] + f * (x[O_RA + 3 * k + i] - p[i])
+                    x[o_sd + e] = v[i] + f * (x[o_va + 3 * k + i] - v[i])
         if o_v >= 0:
             _quat_rows(qpos, idx[13 + 6 * n + 4 * k], x, o_v + 9 * k)
             for i in range(3):
@@ -283,12 +313,19 @@ class Engine:
                                       for i in range(3)] for k in range(p.n)])
             self._vprm = sc.vehicle.packed(p.u_hover)
             self._mix = mixer(sc.vehicle.arm_length)
+        self.chain = sc.mujoco_cable == 'chain'
+        e = [f'element{k}_{j}_x' for k in range(p.n) for j in range(p.t_n)] if self.chain \
+            else []
+        self._e_pos = np.array([[int(jnt(name).qposadr[0]) + i for i in range(3)]
+                                for name in e], dtype=int).reshape(-1)
+        self._e_vel = np.array([[int(jnt(name).dofadr[0]) + i for i in range(3)]
+                                for name in e], dtype=int).reshape(-1)
         # qpos and qvel addresses, in the order _mirror reads them
         v_q = self._v_quat if self.multirotor else np.zeros((p.n, 4), dtype=int)
         v_w = self._v_rate if self.multirotor else np.zeros((p.n, 3), dtype=int)
         self._index = np.concatenate([self._pos, self._quat, self._vel, self._rate,
                                       self._a_pos.ravel(), self._a_vel.ravel(), v_q.ravel(),
-                                      v_w.ravel()]).astype(np.int64)
+                                      v_w.ravel(), self._e_pos, self._e_vel]).astype(np.int64)
         self._no_act = np.zeros(4 * p.n)
         self._tensions = np.zeros((p.n, p.t_n + 1))
         self._bad = int(self.mj.mjtWarning.mjWARN_BADQACC)
@@ -296,7 +333,7 @@ class Engine:
     # --- the flat state and MuJoCo's ---------------------------------------------------
 
     def _load(self, d, x: np.ndarray) -> None:
-        """Write the flat state x into MuJoCo's data d (the cable elements are not read)."""
+        """Write the flat state x into MuJoCo's data d (a tendon's elements are not read)."""
         st = self.layout.view(x)
         d.qpos[self._pos] = st.r_P
         d.qpos[self._quat] = matrix_to_quat(st.R)
@@ -310,12 +347,25 @@ class Engine:
             d.qvel[self._v_rate] = st.w_v
             d.act[:] = np.repeat(st.thrust / 4.0, 4)
             d.ctrl[:] = d.act
+        if self.chain:
+            d.qpos[self._e_pos] = st.s.ravel()
+            d.qvel[self._e_vel] = st.sd.ravel()
 
     def _store(self, d, x: np.ndarray) -> None:
         """Write MuJoCo's data d into the flat state x, the cable elements on the chords."""
         act = d.act if self.multirotor else self._no_act
         _mirror(d.qpos, d.qvel, act, self._index, self.sc.physics.anchors, self.n, self.t_n,
-                self.layout.o_v if self.multirotor else -1, x)
+                self.layout.o_v if self.multirotor else -1, self.chain, x)
+
+    def _read_tensions(self, d, out: np.ndarray) -> None:
+        """Write the cables' tensions of d's last forward pass into out (n, t_n + 1) N."""
+        if not self.chain:   # a tendon's one tension: its limit's force
+            out[:] = d.sensordata[:self.n, None]
+            return
+        p = self.sc.physics   # what a segment pulls with, as the lumped engine reports it
+        stretch = d.ten_length.reshape(out.shape) - p.l_free
+        out[:] = np.where(stretch > 0, p.k_t * stretch +
+                          p.b_t * d.ten_velocity.reshape(out.shape), 0.0)
 
     def initial_state(self) -> np.ndarray:
         """Return the state at the mission's start, landed for a lift-off, else hovering.
@@ -333,17 +383,19 @@ class Engine:
         chord = st.r_a - anchors
         length = np.linalg.norm(chord, axis=1)
         over = length > p.cable_length
-        st.r_a[over] = anchors[over] + chord[over] * (p.cable_length / length[over])[:, None]
+        if not self.chain:   # the chain is the lumped cable: its hover is MuJoCo's too
+            st.r_a[over] = anchors[over] + chord[over] * (p.cable_length /
+                                                          length[over])[:, None]
         if ms.lift_off:
             h = self.sc.ground.height
-            lift = h + 0.5 * self.sc.payload_length - st.r_P[2]
-            st.r_P[2] += lift
+            st.r_P[2] = h + 0.5 * self.sc.payload_length
             st.r_a[:, 2] = h + AGENT_RADIUS
+            st.s[..., 2] = h + ELEMENT_RADIUS
         d = self.data
         self.mj.mj_resetData(self.model, d)
         self._load(d, x)
         self.mj.mj_forward(self.model, d)
-        self._tensions[:] = d.sensordata[:self.n, None]
+        self._read_tensions(d, self._tensions)
         self._store(d, x)
         return x
 
@@ -371,7 +423,7 @@ class Engine:
             raise PhysicsError('MuJoCo: the state became non-finite (bad accelerations at '
                                f't = {d.time:g} s): physics dt too large? '
                                f'(dt = {self.sc.physics_dt} s)')
-        self._tensions[:] = d.sensordata[:self.n, None]
+        self._read_tensions(d, self._tensions)
         self._store(d, x)
 
     @property
@@ -387,7 +439,9 @@ class Engine:
         d = self.mj.MjData(self.model)
         self._load(d, x)
         self.mj.mj_forward(self.model, d)
-        return np.repeat(d.sensordata[:self.n, None], self.t_n + 1, axis=1)
+        out = np.zeros((self.n, self.t_n + 1))
+        self._read_tensions(d, out)
+        return out
 
     def node_positions(self, x: np.ndarray) -> np.ndarray:
         """Return anchor, cable points and agent of every cable (n, t_n + 2, 3) m."""
