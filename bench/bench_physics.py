@@ -1,11 +1,19 @@
 """Physics benchmark: fixed-step Stepper vs scipy solve_ivp RK45 (rtol 1e-6, the paper's ode45)
-on the same equations, same start, same horizon, measured in the same run.
+on the same equations, same start, same horizon, measured in the same run; or, with --engines,
+the engines (swarmlift.engines) against each other.
 
     scripts/bench_physics [--horizon S] [--sizes 7 30 100] [--vehicles point_mass multirotor]
+    scripts/bench_physics --engines [--sizes 7 30] [--vehicles ...]
 
 Prints, per vehicle model and swarm size n (t_n = 2): sim-seconds per wall-second of each, their
 ratio, the end-state difference between them, and (for the first n) each one's error against
 DOP853 at rtol 1e-10. The multirotor's vehicles are the scenario defaults (swarmlift.multirotor).
+
+With --engines: per vehicle and n, the sim-seconds per wall-second of one control period after
+another through the engine interface (what the World calls; no law), for the lumped engine and
+MuJoCo with its tendons and with its chain, each at its default step; and where MuJoCo's time
+goes: mj_step itself (the same steps with nothing between them), what Python does between
+steps (the multirotors' flight controller), and the mirror of its state into the flat layout.
 """
 
 import argparse
@@ -67,12 +75,81 @@ def bench(n, horizon, reference, vehicle):
     return row
 
 
+def engine_row(n, vehicle, engine, cable, horizon):
+    """Return the sim-s per wall-s of an engine, and for MuJoCo the shares of its time."""
+    from swarmlift import scenario
+    from swarmlift.world import World
+    from swarmlift_ros.scenarios import load_scenario
+    base = load_scenario('nominal')
+    sc = scenario.with_changes(base.raw, {'physics.n': n, 'vehicle.model': vehicle,
+                                          'physics.engine': engine,
+                                          'physics.mujoco_cable': cable}, base.source)
+    w = World(sc)
+    eng, u, f = w.engine, w.engine.hover_input(), np.zeros(3)
+    periods = int(round(horizon / sc.control_period))
+    for _ in range(5):   # compile, warm up
+        eng.advance(w.x, u, f)
+    best = np.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(periods):
+            eng.advance(w.x, u, f)
+        best = min(best, time.perf_counter() - t0)
+    row = {'rtf': horizon / best, 'dt': sc.physics_dt}
+    if engine == 'mujoco':
+        import mujoco
+        m, d = eng.model, eng.data
+        steps = periods * eng.substeps
+        t0 = time.perf_counter()
+        if eng.multirotor:   # the same steps, split as the engine splits them, nothing between
+            for _ in range(steps):
+                mujoco.mj_step1(m, d)
+                mujoco.mj_step2(m, d)
+        else:
+            for _ in range(periods):
+                mujoco.mj_step(m, d, eng.substeps)
+        bare = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for _ in range(periods):
+            eng._store(d, w.x)
+        mirror = time.perf_counter() - t0
+        row.update(step=bare / best, mirror=mirror / best,
+                   python=max(0.0, 1.0 - (bare + mirror) / best),
+                   us_per_step=1e6 * bare / steps)
+    return row
+
+
+def engines_table(args):
+    """Print the engines' speeds, side by side per vehicle and n, measured in one run."""
+    print(f'machine: {machine()}; one core; {args.horizon} s of hover per measurement, '
+          'through the engine interface (no law)')
+    print('| vehicle | n | engine | step | sim-s/wall-s | MuJoCo: mj_step | between steps '
+          '| mirror | us per mj_step |')
+    print('|---|---|---|---|---|---|---|---|---|')
+    for vehicle in args.vehicles:
+        for n in args.sizes:
+            for engine, cable in (('lumped', 'tendon'), ('mujoco', 'tendon'),
+                                  ('mujoco', 'chain')):
+                r = engine_row(n, vehicle, engine, cable, args.horizon)
+                name = 'lumped' if engine == 'lumped' else f'mujoco {cable}'
+                shares = ' | '.join(f'{100 * r[k]:.0f} %' for k in ('step', 'python', 'mirror')) \
+                    + f' | {r["us_per_step"]:.1f}' if 'step' in r else '- | - | - | -'
+                print(f'| {vehicle} | {n} | {name} | {1e3 * r["dt"]:g} ms | {r["rtf"]:.0f} | '
+                      f'{shares} |', flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--horizon', type=float, default=2.0, help='sim seconds per measurement')
     ap.add_argument('--sizes', type=int, nargs='+', default=[7, 30, 100])
     ap.add_argument('--vehicles', nargs='+', choices=VEHICLES, default=list(VEHICLES))
+    ap.add_argument('--engines', action='store_true',
+                    help='compare the physics engines instead (default sizes 7 30)')
     args = ap.parse_args()
+    if args.engines:
+        if args.sizes == [7, 30, 100]:
+            args.sizes = [7, 30]
+        return engines_table(args)
     print(f'machine: {machine()}; one core; horizon {args.horizon} s; '
           'dt 0.25 ms semi-implicit Euler vs RK45 rtol 1e-6 atol 1e-9')
     print('| vehicle | n | fixed-step sim-s/wall-s | RK45 sim-s/wall-s | speed-up '

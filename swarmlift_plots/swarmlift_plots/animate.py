@@ -6,6 +6,10 @@ shows, without Foxglove.
 
     scripts/animate BAG|RUN_DIR [--out FILE.gif|.mp4] [--fps F] [--speed X] [--from T] [--to T]
     scripts/animate BAG|RUN_DIR --frame T --out FILE.png
+    scripts/animate BAG|RUN_DIR --renderer mujoco [...]
+
+With ``--renderer mujoco`` the run is drawn by MuJoCo's own renderer instead (offscreen, on the
+CPU: swarmlift_plots.render_mujoco), from the bag's states and its scenario's MuJoCo model.
 
 It draws the markers by their type, whatever their namespace: spheres and sphere lists, line
 strips with their per-vertex colours, arrows, the cylinder (its rim and axis), and the agents'
@@ -193,6 +197,9 @@ def _parser() -> argparse.ArgumentParser:
                     help='sim s (default: the end)')
     ap.add_argument('--frame', type=float, metavar='T', help='one still frame at sim time T')
     ap.add_argument('--dpi', type=int, default=90)
+    ap.add_argument('--renderer', choices=('matplotlib', 'mujoco'), default='matplotlib',
+                    help="matplotlib: the bag's 3D scene (default); mujoco: MuJoCo's renderer "
+                    'of the scenario posed from the states (EGL or OSMesa)')
     return ap
 
 
@@ -222,6 +229,32 @@ def _write_animation(fig, ax, frames, out: pathlib.Path, args, centre, half, tit
           f'sim time at {args.speed:g}x, {args.fps:g} fps')
 
 
+def _mujoco(bag: pathlib.Path, out: pathlib.Path, still: bool, args) -> int:
+    """Draw the run with MuJoCo's renderer into ``out``; return the exit code."""
+    from swarmlift_plots import render_mujoco
+    with reading(bag):
+        if still:
+            sc, frames = render_mujoco.frames_of(bag, args.frame - 0.05, args.frame + 0.05, 0.0)
+            frames = [min(frames, key=lambda f: abs(f[0] - args.frame))]
+        else:
+            sc, frames = render_mujoco.frames_of(bag, args.start, args.end,
+                                                 args.speed / args.fps)
+    make_folder(out)
+    try:
+        render_mujoco.write(sc, frames, out, args.fps,
+                            progress=lambda line: print(line, flush=True))
+    except render_mujoco.NoRenderer as exc:
+        print(f'animate: error: {exc}', file=sys.stderr)
+        return ExitCode.BAD_INPUT
+    except OSError as exc:
+        return write_failed('animate', out, exc, ': no file written')
+    what = f't = {frames[0][0]:.2f} s' if still else \
+        f'{len(frames)} frames, {frames[0][0]:.1f}-{frames[-1][0]:.1f} s of sim time at ' \
+        f'{args.speed:g}x, {args.fps:g} fps'
+    print(f'animate: {out} (MuJoCo): {what}')
+    return ExitCode.OK
+
+
 def main(argv: list[str] | None = None) -> int:
     """Write the animation or the still frame; return the exit code."""
     args = _parser().parse_args(argv)
@@ -239,6 +272,8 @@ def main(argv: list[str] | None = None) -> int:
         if problem:
             print(f'animate: error: {problem}', file=sys.stderr)
             return ExitCode.BAD_INPUT
+        if args.renderer == 'mujoco':
+            return _mujoco(bag, out, still, args)
         with reading(bag):
             if still:
                 frames = scene_frames(bag, args.frame - 0.05, args.frame + 0.05)

@@ -80,10 +80,13 @@ def mjcf(sc, visual: bool = True) -> str:
            f'  <option timestep="{sc.physics_dt:.17g}" gravity="0 0 {-p.g:.17g}" '
            'integrator="implicitfast"/>',
            '  <visual><global offwidth="1280" offheight="960"/>'
-           '<map znear="0.05" zfar="400"/></visual>',
+           '<headlight ambient="0.35 0.35 0.35" diffuse="0.55 0.55 0.55"/>'
+           '<map znear="0.05" zfar="600"/></visual>',
            '  <asset><texture name="grid" type="2d" builtin="checker" width="512" height="512" '
            'rgb1="0.82 0.84 0.86" rgb2="0.72 0.75 0.78"/><material name="grid" '
-           'texture="grid" texrepeat="40 40"/></asset>',
+           'texture="grid" texrepeat="80 80"/><texture name="sky" type="skybox" '
+           'builtin="gradient" rgb1="0.55 0.7 0.9" rgb2="0.95 0.97 1" width="256" '
+           'height="256"/></asset>',
            f'  <default><geom friction="{mu:.17g} 0.005 0.0001"/></default>',
            '  <worldbody>',
            '    <light pos="0 0 60" dir="0 0 -1" directional="true" diffuse="0.8 0.8 0.8"/>']
@@ -91,10 +94,17 @@ def mjcf(sc, visual: bool = True) -> str:
         out.append(f'    <geom name="ground" type="plane" size="200 200 1" '
                    f'pos="0 0 {sc.ground.height:.17g}" contype="{GROUND}" '
                    f'conaffinity="{PAYLOAD | AGENT}" material="grid"/>')
+    elif visual:   # no ground in the world: a floor to see the height by, that nothing meets
+        low = min(sc.mission.start_centre[2], sc.mission.goal[2]) - sc.payload_length
+        out.append(f'    <geom type="plane" size="200 200 1" pos="0 0 {low:.6g}" contype="0" '
+                   'conaffinity="0" group="1" material="grid"/>')
     for i, o in enumerate(sc.obstacles):
         out.append(f'    <geom name="obstacle{i}" type="sphere" size="{OBSTACLE_RADIUS}" '
                    f'pos="{_f(o)}" contype="{OBSTACLE}" conaffinity="{PAYLOAD}"'
                    f'{rgba("0.85 0.2 0.2 1")}/>')
+        if visual:   # its repulsion's reach, as the lumped scene draws it
+            out.append(f'    <geom type="sphere" size="{sc.control.L_o:.6g}" pos="{_f(o)}" '
+                       'contype="0" conaffinity="0" group="1" rgba="0.85 0.2 0.2 0.15"/>')
     i6 = [p.inertia[0, 0], p.inertia[1, 1], p.inertia[2, 2], p.inertia[0, 1], p.inertia[0, 2],
           p.inertia[1, 2]]
     out += ['    <body name="payload">',
@@ -106,7 +116,7 @@ def mjcf(sc, visual: bool = True) -> str:
             f'{_f(i6)}"/>',
             f'      <geom name="payload" type="cylinder" size="{sc.payload_radius:.17g} '
             f'{half:.17g}" contype="{PAYLOAD}" conaffinity="{GROUND | OBSTACLE}" '
-            f'mass="0"{rgba("0.3 0.5 0.8 0.6")}/>',
+            f'mass="0"{rgba("0.35 0.55 0.85 0.45")}/>',
             *(f'      <site name="anchor{k}" pos="{_f(a)}" size="0.08"/>'
               for k, a in enumerate(p.anchors)),
             '    </body>']
@@ -137,11 +147,18 @@ def mjcf(sc, visual: bool = True) -> str:
                     f'conaffinity="{GROUND}" mass="0"{rgba("0.2 0.2 0.2 1")}/>']
             out += [f'      <site name="rotor{k}_{i}" pos="{_f(r)}" size="0.06"/>'
                     for i, r in enumerate(rotors(arm))]
+            if visual:   # drawn larger than life: a 0.5 m vehicle is a speck at 40 m
+                out += [f'      <geom type="cylinder" size="{2 * arm:.6g} 0.03" '
+                        f'pos="{_f(3 * r)}" contype="0" conaffinity="0" mass="0" '
+                        f'group="1" rgba="0.2 0.2 0.2 0.8"/>' for r in rotors(arm)]
         else:
             out += [f'      <inertial pos="0 0 0" mass="{m_agent:.17g}" '
                     'diaginertia="1e-4 1e-4 1e-4"/>',
                     f'      <geom type="sphere" size="{AGENT_RADIUS}" contype="{AGENT}" '
                     f'conaffinity="{GROUND}" mass="0"{rgba("0.9 0.6 0.1 1")}/>']
+            if visual:
+                out.append('      <geom type="sphere" size="0.4" contype="0" conaffinity="0" '
+                           'mass="0" group="1" rgba="0.95 0.55 0.1 1"/>')
         out += [f'      <site name="agent{k}"/>', '    </body>']
     out += ['  </worldbody>', '  <tendon>']
     if chain:   # each segment a spring-damper whose spring is dead below l_free
@@ -155,7 +172,7 @@ def mjcf(sc, visual: bool = True) -> str:
         out.append('  </tendon>')
     else:
         out += [f'    <spatial name="cable{k}" limited="true" '
-                f'range="0 {p.cable_length:.17g}" width="0.03"{rgba("0.1 0.1 0.1 1")}>'
+                f'range="0 {p.cable_length:.17g}" width="{0.08 if visual else 0.03}"{rgba("0.1 0.1 0.1 1")}>'
                 f'<site site="anchor{k}"/><site site="agent{k}"/></spatial>'
                 for k in range(p.n)]
         out += ['  </tendon>', '  <sensor>']
