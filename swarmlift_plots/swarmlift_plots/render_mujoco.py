@@ -36,7 +36,8 @@ def _mujoco():
 def frames_of(bag: pathlib.Path, start: float, end: float, every: float):
     """Return the scenario and (t, pose) frames of a bag: a pose holds r_P, R, r_a, nodes, R_v.
 
-    A frame is taken at the first state at or after each multiple of ``every`` s from start.
+    A frame is taken at the first state at or after each multiple of ``every`` s from start
+    (every state when 0).
     """
     from rclpy.serialization import deserialize_message
 
@@ -60,8 +61,8 @@ def frames_of(bag: pathlib.Path, start: float, end: float, every: float):
         out.append((float(t), {'r_P': traj['r_P'][i], 'R': traj['R'][i], 'r_a': traj['r_a'][i],
                                'nodes': traj['nodes'][i],
                                'R_v': attitudes.get(int(round(t / period)))}))
-        while due <= t + 1e-9:
-            due += every if every > 0 else np.inf
+        while every > 0 and due <= t + 1e-9:   # every 0: every state in the window
+            due += every
     if not out:
         raise ValueError(f'{bag}: no states between {start:g} and {end:g} s')
     return sc, out

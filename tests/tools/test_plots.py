@@ -123,3 +123,40 @@ def test_animate_draws_arrows_and_labels_over_the_dots_they_start_in():
         assert kinds == ['Path3DCollection', 'Text3D', 'Line3DCollection'], kinds
     finally:
         plt.close(fig)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_mujocos_renderer_draws_a_run_from_its_bag(case1_bag, tmp_path):
+    """scripts/animate --renderer mujoco: the scenario's MuJoCo model posed from the bag's
+    states (its anchors where the bag's cables start, its agents where the bag's are), drawn
+    offscreen into a still with the payload in the middle and into a GIF of a stretch."""
+    from PIL import Image
+
+    from swarmlift_plots import render_mujoco
+    run_dir, _ = case1_bag
+    sc, frames = render_mujoco.frames_of(run_dir / 'run.mcap', 30.0, 31.0, 0.5)
+    assert [round(t, 2) for t, _ in frames] == [30.0, 30.5, 31.0]
+    painter = render_mujoco.Painter(sc, 320, 240)
+    for _, frame in frames:
+        painter.pose(frame)
+        sites = np.array([painter.data.site(f'anchor{k}').xpos for k in range(sc.physics.n)])
+        np.testing.assert_allclose(sites, frame['nodes'][:, 0], atol=1e-9)
+        agents = np.array([painter.data.body(f'agent{k}').xpos for k in range(sc.physics.n)])
+        np.testing.assert_allclose(agents, frame['r_a'], atol=1e-12)
+    tool = str(ROOT / 'scripts' / 'animate')
+    res = subprocess.run([tool, str(run_dir), '--renderer', 'mujoco', '--frame', '30', '--out',
+                          str(tmp_path / 'f.png')], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0 and 't = 30.00 s' in res.stdout, res.stdout + res.stderr
+    with Image.open(tmp_path / 'f.png') as im:
+        rgb = np.asarray(im.convert('RGB')).astype(int)
+    h, w, _ = rgb.shape
+    blue = (rgb[..., 2] > rgb[..., 0] + 40) & (rgb[..., 2] > 120)   # the payload's colour
+    centre = blue[h // 3:2 * h // 3, w // 3:2 * w // 3]
+    assert centre.mean() > 0.3 and blue.mean() < 0.5, (centre.mean(), blue.mean())
+    res = subprocess.run([tool, str(run_dir), '--renderer', 'mujoco', '--from', '10', '--to',
+                          '11', '--fps', '4', '--speed', '1', '--out', str(tmp_path / 'a.gif')],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    with Image.open(tmp_path / 'a.gif') as gif:
+        assert gif.n_frames == 5   # 10.0, 10.25, ... 11.0 s
