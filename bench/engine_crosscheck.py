@@ -11,7 +11,8 @@ tension, and the rms of the tension's difference after the first second. Then th
 that say where a difference comes from: the tendon's gap as the lumped cable gets stiffer
 (elastic against inextensible), as MuJoCo's step gets shorter, and the rigid quadrotor's gap
 to the lumped multirotor as the motors get faster (four lagged rotors against one lagged
-collective thrust with instant torques), and the chain against the lumped cable in case 3 with
+collective thrust with instant torques; a rotor that saturates, where the lumped vehicle bounds
+thrust and torques apart, at T/W 2), and the chain against the lumped cable in case 3 with
 and without the cable's dampers (MuJoCo damps a slack segment too).
 """
 
@@ -102,9 +103,10 @@ def trends(duration: float) -> None:
     trend(f'The time step (nominal, {duration:g} s; the lumped engine at 0.25 ms unless said)',
           steps, duration)
     chain = {**mj, 'physics.mujoco_cable': 'chain'}
-    motors = [(f'motors {tau * 1e3:g} ms', 'nominal+multirotor',
-               {'vehicle.motor_time_constant': tau}, {**chain, 'vehicle.motor_time_constant': tau})
-              for tau in (0.03, 0.01, 0.003)]
+    motors = [(f'motors {tau * 1e3:g} ms, T/W {ttw:g}', 'nominal+multirotor',
+               {'vehicle.motor_time_constant': tau, 'vehicle.thrust_to_weight': ttw},
+               {**chain, 'vehicle.motor_time_constant': tau, 'vehicle.thrust_to_weight': ttw})
+              for tau, ttw in ((0.03, 2), (0.01, 2), (0.003, 2), (0.001, 2), (0.001, 10))]
     trend(f'Rigid quadrotor on four lagged rotors against the lumped multirotor, both on the '
           f"lumped cable (MuJoCo's chain; nominal, {duration:g} s)", motors, duration)
     slack = [(f'b_t {b:g} N s/m', 'case3_failure', {'physics.b_t': b}, {**chain, 'physics.b_t': b})

@@ -90,7 +90,7 @@ class Painter:
                      [m.joint(i).name for i in range(m.njnt)]}
         self.camera = mujoco.MjvCamera()
         self.camera.distance = 4.5 * (sc.payload_radius + sc.physics.cable_length)
-        self.camera.azimuth, self.camera.elevation = 135.0, -28.0
+        self.camera.azimuth, self.camera.elevation = 135.0, -16.0
         self.option = mujoco.MjvOption()
         self.option.geomgroup[:] = 1
         self.option.sitegroup[:] = 0
@@ -115,6 +115,8 @@ class Painter:
         """Return one frame's picture (height, width, 3) uint8, the camera on the payload."""
         self.pose(frame)
         self.camera.lookat[:] = frame['r_P']
+        if self.sc.ground is not None:   # the ground in sight: halfway down to it
+            self.camera.lookat[2] = 0.5 * (frame['r_P'][2] + self.sc.ground.height)
         self.renderer.update_scene(self.data, self.camera, self.option)
         return self.renderer.render()
 

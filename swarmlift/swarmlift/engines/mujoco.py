@@ -9,7 +9,9 @@ The model is written as MJCF from the scenario (``mjcf``):
   without mass when shorter than L, a stiff constraint at L, its tension the limit force
   (``tendonlimitfrc``). The lumped engine's cable stretches by T / k_t a segment and carries
   its t_n elements' mass; this one does not stretch, and its agent carries the cable's mass
-  (so the hover input is the same); docs/engines.md measures what that changes;
+  (so the hover input is the same); docs/engines.md measures what that changes. With
+  ``physics.mujoco_cable: chain`` the cable is the lumped one instead: t_n point masses joined
+  by tendon springs dead below l_free, with their dampers (which MuJoCo keeps on when slack);
 - each agent, a point mass on three damped slides pushed by u_k (``vehicle.model:
   point_mass``), or a rigid multirotor (``multirotor``): the slides plus a ball joint, the
   vehicle's inertia, four rotors in an X at the arm whose thrusts are bounded actuators with
@@ -18,8 +20,8 @@ The model is written as MJCF from the scenario (``mjcf``):
 - the ground (a plane) and the obstacle points (small spheres) as geoms with contact: the
   payload meets both, an agent only the ground.
 
-The engine keeps the lumped layout's flat state up to date after every control period (the
-cable elements on the straight line anchor to agent: a tendon has no shape), so everything
+The engine keeps the lumped layout's flat state up to date after every control period (a
+tendon's elements on the straight line anchor to agent: it has no shape), so everything
 downstream of the World reads the same arrays. MuJoCo is deterministic and steps on one thread
 (no thread pool is made), so the lock-step and the in-process runs agree bit for bit.
 """
@@ -76,9 +78,15 @@ def mjcf(sc, visual: bool = True) -> str:
     rgba = (lambda c: f' rgba="{c}"') if visual else (lambda c: '')
     mu = 0.6 if sc.ground is None else sc.ground.friction
     half = 0.5 * sc.payload_length
+    ends = np.array([sc.mission.start_centre, sc.mission.goal, *(w[0] for w in
+                                                                 sc.mission.waypoints)])
+    centre = 0.5 * (ends.min(axis=0) + ends.max(axis=0))
+    extent = float(np.ptp(ends, axis=0).max()) + 4 * (sc.payload_radius + p.cable_length)
     out = ['<mujoco model="swarmlift">',
            f'  <option timestep="{sc.physics_dt:.17g}" gravity="0 0 {-p.g:.17g}" '
            'integrator="implicitfast"/>',
+           # the world's size (for the shadows' reach), not the bodies' at their qpos0
+           f'  <statistic extent="{extent:.6g}" center="{_f(centre)}"/>',
            '  <visual><global offwidth="1280" offheight="960"/>'
            '<headlight ambient="0.35 0.35 0.35" diffuse="0.55 0.55 0.55"/>'
            '<map znear="0.05" zfar="600"/></visual>',
@@ -89,7 +97,8 @@ def mjcf(sc, visual: bool = True) -> str:
            'height="256"/></asset>',
            f'  <default><geom friction="{mu:.17g} 0.005 0.0001"/></default>',
            '  <worldbody>',
-           '    <light pos="0 0 60" dir="0 0 -1" directional="true" diffuse="0.8 0.8 0.8"/>']
+           '    <light pos="0 0 60" dir="0.3 0.2 -1" directional="true" diffuse="0.7 0.7 0.7" '
+           'castshadow="true"/>']
     if sc.ground is not None:
         out.append(f'    <geom name="ground" type="plane" size="200 200 1" '
                    f'pos="0 0 {sc.ground.height:.17g}" contype="{GROUND}" '
@@ -171,8 +180,9 @@ def mjcf(sc, visual: bool = True) -> str:
                 for k in range(p.n) for j in range(p.t_n + 1)]
         out.append('  </tendon>')
     else:
+        width = 0.08 if visual else 0.03
         out += [f'    <spatial name="cable{k}" limited="true" '
-                f'range="0 {p.cable_length:.17g}" width="{0.08 if visual else 0.03}"{rgba("0.1 0.1 0.1 1")}>'
+                f'range="0 {p.cable_length:.17g}" width="{width}"{rgba("0.1 0.1 0.1 1")}>'
                 f'<site site="anchor{k}"/><site site="agent{k}"/></spatial>'
                 for k in range(p.n)]
         out += ['  </tendon>', '  <sensor>']
@@ -190,17 +200,6 @@ def mjcf(sc, visual: bool = True) -> str:
         out.append('  </actuator>')
     out.append('</mujoco>')
     return '\n'.join(out)
-
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Return the rotation matrices (..., 3, 3) of unit quaternions (..., 4), w first."""
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)],
-        -2)
 
 
 @numba.njit(cache=True, inline='always')
