@@ -177,7 +177,8 @@ class SimNode(Node):
         self.pub_mission.publish(mission if self.sealer is None else
                                  self.sealer.seal('/mission', serialize_message(mission)))
         self.get_logger().info(f'scenario {sc.name}: n = {self.world.n}, {ticks} ticks, '
-                               f'{self.cfg.mode.value}; waiting for agents')
+                               f'{self.cfg.mode.value}, {sc.engine} physics at '
+                               f'{sc.physics_dt * 1e3:g} ms; waiting for agents')
         self.startup.wait_for_everyone()
         self.goals.take(0, 0.0)   # the scenario's goals of tick 0, before its states
         self._publish_world()

@@ -551,7 +551,8 @@ def test_a_users_law_flies_the_distributed_run_as_the_in_process_run(procs, tmp_
     ref = inprocess.run(scenario.with_law(scenario.load(scen), spec), duration=seconds).traj
     for key in ('r_P', 'R', 'r_a', 'tensions', 'lost'):
         assert np.array_equal(got[key], ref[key]), key
-    assert scenario.load(scen).engine == ('mujoco' if law == 'robust' else 'lumped')
+    engine = 'mujoco physics at 1 ms' if law == 'robust' else 'lumped physics at 0.25 ms'
+    assert engine in (run_dir / 'sim.log').read_text()
     if law == 'RaisesAfterOne':
         assert got['lost'][-1].all()
         log = (run_dir / 'agent_1.log').read_text()
