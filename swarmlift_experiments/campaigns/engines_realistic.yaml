@@ -3,12 +3,13 @@
 # (its tendons, rigid quadrotors on four bounded, lagged rotors, the obstacle points as contact
 # geoms), the paper's four cases, both laws. A case of 'realistic' amplifies a millimetre into
 # metres (docs/engines.md), so the engines are compared by how often each law succeeds on the
-# same draws: cases 4j .. 4j + 3 are one draw, each law on each engine; 10 cases a cell.
+# same draws: cases 4j .. 4j + 3 are one draw, each law on each engine; 60 cases a cell
+# (docs/engines.md reports --cases 160, 10 a cell).
 name: engines_realistic
 description: both engines, both laws, the four cases; attitudes and seeds drawn
 base: case1_obstacle
 seed: 31
-cases: 160
+cases: 480
 vary:
   base: {grid: [nominal, case1_obstacle, case2_wind, case3_failure]}
   physics.engine: {grid: [lumped, mujoco]}

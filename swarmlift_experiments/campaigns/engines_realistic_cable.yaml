@@ -3,12 +3,13 @@
 # better on MuJoCo than on the lumped engine: the chain (the lumped cable, on MuJoCo's rigid
 # quadrotors) against the tendon says whether the cable or the vehicle makes the difference.
 # Case 1 is left out: there the paper's law is held off the goal by its own repulsion on both
-# engines. Cases 2j and 2j + 1 are one draw, each cable; 10 cases a cell.
+# engines. Cases 2j and 2j + 1 are one draw, each cable; 60 cases a cell (docs/engines.md
+# reports --cases 60, 10 a cell).
 name: engines_realistic_cable
 description: MuJoCo's tendon and chain, the paper's law, three cases; attitudes and seeds drawn
 base: case1_obstacle
 seed: 31
-cases: 60
+cases: 360
 vary:
   base: {grid: [nominal, case2_wind, case3_failure]}
   physics.mujoco_cable: {grid: [tendon, chain]}

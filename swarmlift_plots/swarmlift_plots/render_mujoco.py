@@ -27,9 +27,17 @@ class NoRenderer(RuntimeError):
     """MuJoCo cannot open an offscreen context here; the message says what is missing."""
 
 
+HELP = ('it needs EGL (libEGL, e.g. Mesa: apt-get install libegl1) or OSMesa '
+        '(MUJOCO_GL=osmesa, apt-get install libosmesa6)')
+
+
 def _mujoco():
     os.environ.setdefault('MUJOCO_GL', 'egl')   # before mujoco is imported: it reads it once
-    import mujoco
+    try:
+        import mujoco
+    except (RuntimeError, OSError) as exc:   # its GL back end is chosen at import
+        raise NoRenderer(f'MuJoCo cannot render here (MUJOCO_GL='
+                         f'{os.environ.get("MUJOCO_GL")}: {exc}); {HELP}') from None
     return mujoco
 
 
@@ -82,9 +90,7 @@ class Painter:
             self.renderer = mujoco.Renderer(self.model, height, width)
         except Exception as exc:   # noqa: BLE001 - the GL backends raise many kinds
             raise NoRenderer(f'MuJoCo has no offscreen context (MUJOCO_GL='
-                             f'{os.environ.get("MUJOCO_GL")}: {exc}); it needs EGL (libEGL, '
-                             'e.g. Mesa: apt-get install libegl1) or OSMesa (MUJOCO_GL=osmesa, '
-                             'apt-get install libosmesa6)') from None
+                             f'{os.environ.get("MUJOCO_GL")}: {exc}); {HELP}') from None
         m = self.model
         self._adr = {j: int(m.joint(j).qposadr[0]) for j in
                      [m.joint(i).name for i in range(m.njnt)]}

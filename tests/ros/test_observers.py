@@ -29,7 +29,7 @@ def sim(payload: int, markers: int, transform: int) -> observers.Observers:
     world = SimpleNamespace(
         tick=0, t=0.0, n=2, view=view, x=None, lost=np.zeros(2, bool),
         tensions=np.zeros((2, 1)), applied=np.zeros((2, 3)),
-        model=SimpleNamespace(node_positions=lambda x: None), thrust_forces=lambda: None)
+        engine=SimpleNamespace(node_positions=lambda x: None), thrust_forces=lambda: None)
     listeners = {'/payload/state': payload, '/swarm/markers': markers,
                  '/payload/transform': transform}
     node = SimpleNamespace(get_logger=lambda: None,

@@ -380,7 +380,9 @@ def test_a_recorder_stopped_past_the_bound_ends_the_run_saying_what_its_bag_miss
     from swarmlift_bags.bag import custom_data
     from swarmlift_bags.coverage import read_coverage
     run_dir = tmp_path / 'run'
-    child = launch(procs, 'launcher', ['nominal', '--duration', '12', '--recorder-wait', '1'],
+    # long enough that the sim cannot end its mission while the recorder is stopped: its last
+    # states and the mission's end would go with it, and the bag not say what it misses
+    child = launch(procs, 'launcher', ['nominal', '--duration', '30', '--recorder-wait', '1'],
                    run_dir)
     _stop_recorder(run_dir, lambda f: ((f.status().get('recorder') or {}).get('reaches') or
                                        -1) >= 3.0, 5.0)
@@ -391,7 +393,7 @@ def test_a_recorder_stopped_past_the_bound_ends_the_run_saying_what_its_bag_miss
     missing = yaml.safe_load((run_dir / 'status.json').read_text())['missing']
     payload = [g for g in missing if g['topic'] == '/payload/state']
     ticks = set(_payload_ticks(run_dir / 'run.mcap'))
-    assert payload and sum(g['missing'] for g in payload) == 1201 - len(ticks), (missing,
+    assert payload and sum(g['missing'] for g in payload) == 3001 - len(ticks), (missing,
                                                                                  len(ticks))
     for g in payload:   # each span is where the bag has no payload state, and only there
         inside = {t for t in ticks if g['start'] * 100 < t < g['end'] * 100 - 0.5}

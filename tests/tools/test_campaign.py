@@ -427,3 +427,25 @@ def test_an_ablation_varies_the_law_params_on_the_same_draws(tmp_path):
     assert cases[1][0]['law_params'] == '{"kd_xy": 0.0}'   # a label a report groups by
     assert len({c[0]['mission.azimuth_deg'] for c in cases[:3]}) == 1
     assert cases[0][0]['mission.azimuth_deg'] != cases[3][0]['mission.azimuth_deg']
+
+
+def test_a_spec_varies_the_engine_and_the_law_on_the_same_draws(tmp_path):
+    """The engines are compared as the laws are: cases 4j .. 4j + 3 fly one draw, each law on
+    each engine (shipped: engines_realistic), and the case's scenario names its engine."""
+    path = tmp_path / 's.yaml'
+    path.write_text(yaml.safe_dump({
+        'name': 's', 'base': str(NOMINAL), 'seed': 5, 'cases': 8,
+        'vary': {'physics.engine': {'grid': ['lumped', 'mujoco']},
+                 'law': {'grid': ['paper', 'robust']},
+                 'mission.azimuth_deg': {'uniform': [-70.0, -50.0]},
+                 'links.seed': {'int': [0, 1000]}},
+        'success': {'final_position_error': 1.0}}))
+    spec = campaign.load_spec(path)
+    cases = [campaign.case_scenario(spec, i) for i in range(8)]
+    assert {(c[0]['physics.engine'], c[0]['law']) for c in cases[:4]} == {
+        ('lumped', 'paper'), ('lumped', 'robust'), ('mujoco', 'paper'), ('mujoco', 'robust')}
+    assert [c[1]['physics']['engine'] for c in cases[:4]] == [c[0]['physics.engine']
+                                                              for c in cases[:4]]
+    for key in ('mission.azimuth_deg', 'links.seed'):
+        assert len({c[0][key] for c in cases[:4]}) == 1, key
+        assert cases[0][0][key] != cases[4][0][key], key

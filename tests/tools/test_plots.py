@@ -1,6 +1,7 @@
 """Figures from runs and bags (swarmlift_plots): the paper's plots and the animations of the 3D
 scene."""
 
+import os
 import pathlib
 import subprocess
 
@@ -160,3 +161,10 @@ def test_mujocos_renderer_draws_a_run_from_its_bag(case1_bag, tmp_path):
     assert res.returncode == 0, res.stderr
     with Image.open(tmp_path / 'a.gif') as gif:
         assert gif.n_frames == 5   # 10.0, 10.25, ... 11.0 s
+    # no GL back end to render with: one line of what to install, no file
+    res = subprocess.run([tool, str(run_dir), '--renderer', 'mujoco', '--frame', '30', '--out',
+                          str(tmp_path / 'g.png')], capture_output=True, text=True, timeout=300,
+                         env={**os.environ, 'MUJOCO_GL': 'nowhere'})
+    assert res.returncode == 2 and 'it needs EGL' in res.stderr and \
+        'Traceback' not in res.stderr, res.stderr
+    assert not (tmp_path / 'g.png').exists()

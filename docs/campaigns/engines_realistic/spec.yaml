@@ -2,7 +2,7 @@ name: engines_realistic
 description: both engines, both laws, the four cases; attitudes and seeds drawn
 base: case1_obstacle
 seed: 31
-cases: 160
+cases: 480
 vary:
   base:
     grid:

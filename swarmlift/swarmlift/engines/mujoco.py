@@ -51,6 +51,9 @@ def _import_mujoco():
     except ImportError:
         raise PhysicsError('physics.engine: mujoco needs the mujoco package, which '
                            'scripts/setup installs (requirements.lock)') from None
+    except (RuntimeError, OSError) as exc:   # its renderer's set-up runs at import: MUJOCO_GL
+        raise PhysicsError(f'physics.engine: mujoco cannot be imported here ({exc}); the '
+                           'physics needs no renderer: unset MUJOCO_GL') from None
     return mujoco
 
 

@@ -260,19 +260,20 @@ def _draw(v, rng: np.random.Generator, grid_value):
     return x.tolist() if x.ndim else float(x)
 
 
-SHARED = ('law', 'law_params')   # grids whose cells fly the same draws
+# grids whose cells fly the same draws: what compares models (laws, engines) on the same case
+SHARED = ('law', 'law_params', 'physics.engine', 'physics.mujoco_cable')
 
 
 def _drawn_as(spec: Spec, index: int) -> int:
-    """Return the index whose draws case ``index`` flies: its own, or its first law's."""
+    """Return the index whose draws case ``index`` flies: its own, or its shared cells' first."""
     grids = dict(spec.grids)
     return index // math.prod(len(grids[k]) for k in SHARED if k in grids)
 
 
 def draws(spec: Spec, index: int) -> dict:
     """Return the drawn value of every varied key for case ``index`` (dotted keys)."""
-    # the grids of laws and their settings turn fastest, and their cases share every other
-    # draw: with two laws, index 2j and 2j + 1 fly the same case with each
+    # the shared grids (laws, their settings, engines) turn fastest, and their cases share
+    # every other draw: with two laws, index 2j and 2j + 1 fly the same case with each
     grids = [g for g in spec.grids if g[0] not in SHARED] + \
         [g for g in spec.grids if g[0] in SHARED]
     rng = np.random.default_rng([spec.seed, _drawn_as(spec, index)])
