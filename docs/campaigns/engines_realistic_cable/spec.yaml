@@ -1,0 +1,56 @@
+name: engines_realistic_cable
+description: MuJoCo's tendon and chain, the paper's law, three cases; attitudes and
+  seeds drawn
+base: case1_obstacle
+seed: 31
+cases: 360
+vary:
+  base:
+    grid:
+    - nominal
+    - case2_wind
+    - case3_failure
+  physics.mujoco_cable:
+    grid:
+    - tendon
+    - chain
+  physics.engine: mujoco
+  law: paper
+  mission.azimuth_deg:
+    uniform:
+    - -75.0
+    - -45.0
+  mission.elevation_deg:
+    uniform:
+    - 50.0
+    - 70.0
+  estimate.seed:
+    int:
+    - 0
+    - 1000000
+  links.seed:
+    int:
+    - 0
+    - 1000000
+  vehicle.model: multirotor
+  vehicle.thrust_to_weight: 2.0
+  vehicle.motor_time_constant: 0.03
+  vehicle.attitude_time_constant: 0.15
+  estimate.position_noise: 0.1
+  estimate.velocity_noise: 0.05
+  estimate.position_bias_walk: 0.02
+  links.state_latency: 0.02
+  links.command_latency: 0.02
+  links.state_loss: 0.01
+  links.command_loss: 0.01
+  control.detection_radius: 15.0
+  estimate.neighbours: measured
+  estimate.relative_noise: 0.1
+success:
+  final_position_error: 1.0
+  final_tilt_error_deg: 5.0
+  never_flipped: true
+  min_clearance: 0.01
+success_for:
+  case3_failure:
+    final_position_error: 2.0
