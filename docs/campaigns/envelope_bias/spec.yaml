@@ -1,9 +1,20 @@
 name: envelope_bias
-description: case 1; the random walk of the estimates' position bias (m / sqrt(s))
+description: the four cases, both laws; the random walk of the estimates' position
+  bias (m / sqrt(s))
 base: case1_obstacle
 seed: 30
-cases: 360
+cases: 480
 vary:
+  base:
+    grid:
+    - nominal
+    - case1_obstacle
+    - case2_wind
+    - case3_failure
+  law:
+    grid:
+    - paper
+    - robust
   mission.azimuth_deg:
     uniform:
     - -75.0
@@ -17,6 +28,7 @@ vary:
     - 0
     - 1000000
   estimate.position_noise: 0.0
+  control.detection_radius: 15.0
   estimate.position_bias_walk:
     grid:
     - 0.0
@@ -25,8 +37,13 @@ vary:
     - 0.05
     - 0.1
     - 0.2
+  estimate.neighbours: measured
+  estimate.relative_noise: 0.1
 success:
   final_position_error: 1.0
   final_tilt_error_deg: 5.0
   never_flipped: true
   min_clearance: 0.01
+success_for:
+  case3_failure:
+    final_position_error: 2.0
