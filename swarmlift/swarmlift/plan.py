@@ -296,9 +296,13 @@ def pieces(mission, goals=(), period: float = 0.01, centre=None,
     return out
 
 
-def target(mission, goals=(), period: float = 0.01, centre=None) -> tuple[Vec, Vec]:
-    """Return where the payload's centre is to end, and its normal there, after every goal."""
-    plans = pieces(mission, goals, period, centre)
+def target(mission, goals=(), period: float = 0.01, centre=None, plans=None
+           ) -> tuple[Vec, Vec]:
+    """Return where the payload's centre is to end, and its normal there, after every goal.
+
+    ``plans``: the ``pieces`` of these goals when the caller has them already.
+    """
+    plans = pieces(mission, goals, period, centre) if plans is None else plans
     if not plans:
         return tuple(float(c) for c in mission.goal), normal(mission.azimuth, mission.elevation)
     last = plans[-1][1]

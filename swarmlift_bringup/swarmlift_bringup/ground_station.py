@@ -133,14 +133,17 @@ class GroundStation(Node):
                     self.refusals[int(number)] = msg.detail
 
     # --- the plan, as every agent has it ------------------------------------------------------
-    def plan_now(self) -> tuple[plan.Plan | None, list[goals_mod.Goal]]:
-        """Return the plan in force (None: Eq. 65's p, no goal yet) and the goals so far."""
+    def plan_now(self) -> tuple[plan.Plan | None, list[goals_mod.Goal], list]:
+        """Return the plan in force, the goals so far and the plans they make (plan.pieces).
+
+        The plan in force is None before any goal of a mission without a plan (Eq. 65's p).
+        """
         with self.lock:
             seqs = sorted(self.goals)
             goals = [self.goals[s][0] for s in seqs if s == seqs.index(s) + 1]
         pieces = plan.pieces(self.sc.mission, goals, self.sc.control_period,
                              metrics.centre_of(self.sc))
-        return (pieces[-1][1] if pieces else None), goals
+        return (pieces[-1][1] if pieces else None), goals, pieces
 
     def refusal(self, stops, set_down: bool) -> str:
         """Return why a goal is refused now ('' if it is not)."""
@@ -162,7 +165,7 @@ class GroundStation(Node):
         if busy and not self.queue:
             return 'a goal is running and queuing is off (cancel it first, or start the ' \
                 'ground station with queue: true)'
-        pl, _ = self.plan_now()
+        pl, _, _ = self.plan_now()
         return '' if pl is None else pl.goal_problem(self.t)
 
     def _request(self, stops, set_down: bool, cancel: bool) -> int:
@@ -228,9 +231,8 @@ class GroundStation(Node):
         feedback = Transport.Feedback()
         while True:
             time.sleep(LOOK)
-            pl, goals = self.plan_now()
-            target, _ = plan.target(self.sc.mission, goals, self.sc.control_period,
-                                    metrics.centre_of(self.sc))
+            pl, goals, plans = self.plan_now()
+            target, _ = plan.target(self.sc.mission, goals, plans=plans)
             with self.lock:
                 r_P, t, ended, lost = self.r_P, self.t, self.ended, len(self.lost)
             distance = math.dist(r_P, target) if r_P is not None else math.nan
