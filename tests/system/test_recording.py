@@ -322,15 +322,24 @@ def _payload_ticks(bag) -> list[int]:
         return [r.deserialize(raw, c.msgtype).tick for c, _, raw in r.messages(conns)]
 
 
-def _stop_recorder(run_dir, when, seconds: float) -> int:
-    """SIGSTOP the mission's recorder once ``when(folder)`` holds, SIGCONT it ``seconds`` later."""
+def _stop_recorder(run_dir, when, seconds: float, sim_seconds: float = 0.0) -> int:
+    """SIGSTOP the mission's recorder once ``when(folder)`` holds, SIGCONT it ``seconds`` later.
+
+    With ``sim_seconds``, also not before the sim has flown that many sim s on: a pace that
+    a busy machine sets cannot then decide whether the writers' history still holds what
+    the recorder missed.
+    """
     from swarmlift_sandbox.runfolder import RunFolder
     folder = RunFolder(run_dir)
     wait_for(lambda: (folder.pids() or {}).get('recorder') and when(folder), 120,
              'the moment to stop the recorder')
     pid = folder.pids()['recorder']
     os.kill(pid, signal.SIGSTOP)
+    stopped_at = folder.status().get('sim_time', 0.0)
     time.sleep(seconds)
+    if sim_seconds:
+        wait_for(lambda: folder.status().get('sim_time', 0.0) >= stopped_at + sim_seconds,
+                 120, f'the sim to fly {sim_seconds} s on past a stopped recorder')
     os.kill(pid, signal.SIGCONT)
     return pid
 
@@ -384,8 +393,10 @@ def test_a_recorder_stopped_past_the_bound_ends_the_run_saying_what_its_bag_miss
     # states and the mission's end would go with it, and the bag not say what it misses
     child = launch(procs, 'launcher', ['nominal', '--duration', '30', '--recorder-wait', '1'],
                    run_dir)
+    # the sim flies on 6 sim s (600 payload states) past the stop: more than the writers keep
+    # (qos.WRITER_DEPTH), so the bag misses some whatever the machine's pace
     _stop_recorder(run_dir, lambda f: ((f.status().get('recorder') or {}).get('reaches') or
-                                       -1) >= 3.0, 5.0)
+                                       -1) >= 3.0, 5.0, sim_seconds=6.0)
     out, _ = child.popen.communicate(timeout=300)
     text = out.decode()
     assert child.popen.returncode == 6, text[-3000:]
