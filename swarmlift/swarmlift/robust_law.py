@@ -23,7 +23,11 @@ has the measurements):
   neighbours' positions measured by a relative sensor of its own (``estimate.neighbours:
   measured``) those offsets carry no bias, and the formation's shape, so the payload's tilt,
   follows them rather than each agent's drifting estimate; a neighbour off by more than
-  ``formation_gate`` (a lost agent hanging from its anchor) is not followed.
+  ``formation_gate`` (a lost agent hanging from its anchor) is not followed. Agent k's integrand
+  is e_k + g (e_k - mean of its neighbours' e_j): a bias b_k leaves b_k / (1 + g) of the shape,
+  and the shape integrates at (1 + g) ki. So g is large (8) and ki_z small (0.22): the shape
+  at 2 N/(m s), as a slow vehicle or a late command link still allow (4 N/(m s) swung the
+  payload in a 20 s cycle with 0.4 s motors), and a ninth of the bias left.
 - **The payload's own clearance** (the swing into an obstacle only the agents see): an agent
   that detects an obstacle point near where it estimates the payload's cylinder (its own
   position less its slot offset, the cylinder along n') pushes itself, and so the payload, away
@@ -55,13 +59,15 @@ class RobustParams:
     ki_xy: float = 0.05         # N / (m s)
     kp_z: float = 8.0           # N/m (the paper's Kp_z k_z)
     kd_z: float = 4.0           # N s/m (the paper's Kd_z k_z is 16)
-    ki_z: float = 1.0           # N / (m s) (the paper's Ki_z k_z)
+    # N / (m s), on its own height error: the formation's common height; its shape, the
+    # neighbours' offsets too, at (1 + formation_gain) ki_z, 2 N / (m s) (module docstring)
+    ki_z: float = 0.22
     clearance_force: float = 20.0    # N: the push at the payload's surface; 0 turns it off
     clearance_range: float = 3.0     # m from the payload's cylinder where the push ends
     payload_radius: float = 5.0      # m, the payload's cylinder (told, as the mission is)
     payload_length: float = 10.0     # m, along its body z, centred at its centre
     agent_obstacle_range: float = 6.0   # m: Eq. 45 acts on obstacle points this near
-    formation_gain: float = 3.0      # the neighbours' offsets from their slots, against its own
+    formation_gain: float = 8.0      # the neighbours' offsets from their slots, against its own
     formation_gate: float = 1.5      # m: a neighbour farther off than this is not followed
     payload_mass: float = 20.0       # kg (told): its share of the weight is taken up on a lift
     gravity: float = 9.8             # m/s^2

@@ -120,11 +120,30 @@ def test_the_neighbours_offsets_from_their_slots_enter_the_integral_only():
     np.testing.assert_allclose(first, deaf.update(_obs(0.0, slot(0), neighbours=high)),
                                atol=1e-12)   # nothing yet: the neighbour's repulsion only
     second = np.array(law.update(_obs(0.01, slot(0), neighbours=high)))
-    # ki_z formation_gain (1 m) T = 1 * 3 * 0.01 N up, after one tick
-    np.testing.assert_allclose(second - first, (0.0, 0.0, 0.03), atol=1e-9)
+    # ki_z formation_gain (1 m) T up, after one tick
+    np.testing.assert_allclose(second - first,
+                               (0.0, 0.0, law.p.ki_z * law.p.formation_gain * 0.01), atol=1e-9)
+    assert law.p.ki_z * law.p.formation_gain > 0.5   # not a vanishing step
     hanging = [(2, tuple(slot(1) - [0, 0, 3.0]), (0.0, 0.0, 0.0))]
     law, deaf = _law(anchor=RING[0]), _law(anchor=RING[0], formation_gain=0.0)
     for k in range(2):
         u = law.update(_obs(0.01 * k, slot(0), neighbours=hanging))
         v = deaf.update(_obs(0.01 * k, slot(0), neighbours=hanging))
     np.testing.assert_allclose(u, v, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_case_3_on_slow_motors_settles_without_a_tilt_cycle():
+    """Multirotors with 0.4 s motors after the loss of agent 1: the formation's shape
+    integrates slowly enough that the payload settles. With the shape at 4 N/(m s) (ki_z 1,
+    formation_gain 3) it swung in a 20 s cycle and ended 9.6 deg off."""
+    data = copy.deepcopy(scn.read_raw(shipped.resolve('case3_failure')))
+    data['law'] = 'robust'
+    for key, value in {'vehicle.model': 'multirotor', 'vehicle.motor_time_constant': 0.4,
+                       'estimate.neighbours': 'measured',
+                       'estimate.relative_noise': 0.1}.items():
+        scn.set_key(data, key, value)
+    res = inprocess.run(scn.build(data, 'case3_slow_motors'))
+    up = res.traj['R'][:, 2, 2][res.traj['t'] > 100.0]   # the body z axis against the world's
+    assert res.summary.final_tilt_error_deg < 1.0, res.summary
+    assert up.max() - up.min() < 0.01, (up.min(), up.max())
