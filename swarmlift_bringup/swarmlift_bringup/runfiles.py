@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import copy
 import os
 import pathlib
 import shutil
@@ -41,8 +42,11 @@ class RunFilesMixin:
         sc, run = self.sc, self.run_folder
         run.create()
         mode = (Mode.REALTIME if self.cfg.realtime else Mode.LOCKSTEP).value
-        # the scenario as merged and validated: what the sim runs and the bag keeps
-        run.scenario.write_text(yaml.safe_dump(sc.raw, sort_keys=False))
+        # the scenario as merged and validated: what the sim runs and the bag keeps, with the
+        # run's duration, so that a bag read alone knows when its mission was to end
+        raw = copy.deepcopy(sc.raw)
+        raw.setdefault('mission', {})['duration'] = float(self.duration)
+        run.scenario.write_text(yaml.safe_dump(raw, sort_keys=False))
         key = self.key_file = self._key_file()
         run.sim_params.write_text(yaml.safe_dump(sim_params(
             sc, run.scenario, run.path, mode, self.duration, self.cfg.clock_rate,

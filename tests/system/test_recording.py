@@ -98,9 +98,11 @@ def test_a_killed_recorder_restarts_and_its_bag_is_recovered_and_summarized(proc
     res = subprocess.run([str(ROOT / 'scripts' / 'summary'),
                           str(run_dir / 'run.recovered.mcap')], capture_output=True, text=True,
                          timeout=300)
-    # summarized, as far as the killed recorder's bag goes, and said to end there
+    # summarized, as far as the killed recorder's bag goes, and said to end there, before the
+    # run's own duration (--duration, not the scenario's)
     assert res.returncode == 6 and 'the mission never ended in this bag' in res.stdout, \
         res.stdout + res.stderr
+    assert ' s of 20 s, and no mission-complete' in res.stdout, res.stdout
     assert 'run summary: trio' in res.stdout
 
 
