@@ -14,6 +14,11 @@ has the measurements):
   cables, and an agent lost shifts it (0.96 m).
 - **A softer height loop** (latency and lag): the paper's derivative gain, 16 N s/m on a 1.3 kg
   vehicle, crosses over near 12 rad/s, which a 0.1 s delay makes unstable; 4 N s/m holds 0.3 s.
+- **Its own estimate, low-passed** (late links, a noisy estimate): the PID acts on its position
+  and velocity through a first-order filter of ``state_filter`` (0.1 s). An agent bounces on
+  its taut cable faster than the swarm moves; damping that bounce through a late link (50 ms
+  and more) drove it instead, and a noisy estimate excited it: the cables went slack in 60-85 %
+  of the ticks. The filter leaves the bounce to the cable's own damping.
 - **Damping and a small integral in x-y** (the swing, what is left of an offset): the paper has
   none in x-y; the integral is slow so that the formation still yields to an obstacle.
 - **Its neighbours' slots** (the drifting bias): each agent's integrals also take the mean
@@ -72,6 +77,7 @@ class RobustParams:
     payload_mass: float = 20.0       # kg (told): its share of the weight is taken up on a lift
     gravity: float = 9.8             # m/s^2
     landing_clearance: float = 2.0   # m: where it lands, outside its anchor's radius
+    state_filter: float = 0.1        # s: the low-pass on its own estimate that its PID acts on
 
     @classmethod
     def of(cls, params: dict) -> RobustParams:
@@ -135,6 +141,7 @@ class RobustLaw(Law):
         self._p = tuple(float(c) for c in setup.mission.start_centre)
         self._phase = ''
         self._share = self.p.payload_mass * self.p.gravity / setup.mission.n
+        self._filtered: tuple[Vec, Vec] | None = None   # its own (position, velocity), low-passed
         self._goals: list = []   # given, not yet in force (swarmlift.goals.Goal), in order
 
     def goal(self, goal) -> None:
@@ -226,7 +233,6 @@ class RobustLaw(Law):
         """Return u_k: gravity, the slot's PID, the repulsions and the payload's clearance."""
         prm, ctl = self.p, self.setup.control
         rx, ry, rz = obs.position
-        vx, vy, vz = obs.velocity
         carry, formation = ctl.u_g, True
         if self._goals:
             self._take_goals(round((obs.t - self.setup.mission.start_time) / self._period))
@@ -240,7 +246,8 @@ class RobustLaw(Law):
                 return 0.0, 0.0, 0.0   # landed: motors off
             (sx, sy, sz), (vx_p, vy_p, vz_p), carry, formation = got
             ox, oy, oz = self._offset
-        ex, ey, ez = sx - rx, sy - ry, sz - rz
+        qx, qy, qz, wx, wy, wz = self._low_pass(obs.position, obs.velocity)
+        ex, ey, ez = sx - qx, sy - qy, sz - qz
         fx = fy = fz = 0.0
         if formation and prm.formation_gain > 0 and obs.neighbours and self._offsets:
             fx, fy, fz = self._formation(rx, ry, rz, obs.neighbours)
@@ -248,9 +255,9 @@ class RobustLaw(Law):
         if rho > prm.sat_xy:   # a bounded pull: what an obstacle's push can overcome
             ex, ey = ex * prm.sat_xy / rho, ey * prm.sat_xy / rho
         ix, iy, iz = self._integral
-        ux = prm.kp_xy * ex + prm.kd_xy * (vx_p - vx) + prm.ki_xy * ix
-        uy = prm.kp_xy * ey + prm.kd_xy * (vy_p - vy) + prm.ki_xy * iy
-        uz = carry + prm.kp_z * ez + prm.kd_z * (vz_p - vz) + prm.ki_z * iz
+        ux = prm.kp_xy * ex + prm.kd_xy * (vx_p - wx) + prm.ki_xy * ix
+        uy = prm.kp_xy * ey + prm.kd_xy * (vy_p - wy) + prm.ki_xy * iy
+        uz = carry + prm.kp_z * ez + prm.kd_z * (vz_p - wz) + prm.ki_z * iz
         # the neighbours' offsets enter the integral only: a bias drifts slowly, and in the
         # proportional path they would raise the loop's gain and shrink its delay margin
         h, g = self._period, prm.formation_gain
@@ -271,6 +278,24 @@ class RobustLaw(Law):
                 cx, cy = self._clearance(rx - ox, ry - oy, rz - oz, obs.obstacles)
                 ux, uy = ux + cx, uy + cy
         return ux, uy, uz
+
+    def _low_pass(self, r: Vec, v: Vec) -> tuple[float, ...]:
+        """Return its own position and velocity estimate through the first-order state_filter.
+
+        The neighbours' offsets and the repulsions keep the raw estimate: a measured neighbour
+        is its own estimate plus the offset sensed, so only the raw one cancels from it.
+        """
+        tau = self.p.state_filter
+        if tau <= 0:
+            return (*r, *v)
+        if self._filtered is None:
+            self._filtered = (r, v)
+        a = self._period / (tau + self._period)
+        r0, v0 = self._filtered
+        r1 = tuple(f + a * (x - f) for f, x in zip(r0, r, strict=True))
+        v1 = tuple(f + a * (x - f) for f, x in zip(v0, v, strict=True))
+        self._filtered = (r1, v1)
+        return (*r1, *v1)
 
     def _formation(self, rx: float, ry: float, rz: float, neighbours) -> Vec:
         """Return the mean offset of the neighbours from their slots, relative to its own (m).

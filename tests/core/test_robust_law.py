@@ -51,6 +51,20 @@ def test_the_slot_puts_the_anchor_where_the_commanded_attitude_has_it():
     np.testing.assert_allclose(u, (-1.0, 0.0, U_G + 4.0), atol=1e-9)
 
 
+def test_the_pid_acts_on_its_own_estimate_low_passed():
+    """A velocity estimate that jumps 1 m/s down at its slot: the damping follows it through
+    the first-order state_filter (h / (tau + h) of it at the next tick), at once without it."""
+    n = tuple(Mission(np.zeros(3), math.radians(-60), math.radians(60), 7).normal)
+    slot = np.array([15.0, 15.0, 10.0]) + np.array(tilt_to(n)) @ [5.0, 0.0, 0.0] + [0, 0, 4.5]
+    for tau in (0.1, 0.0):
+        law = _law(state_filter=tau)
+        law.update(_obs(0.0, slot))
+        u = law.update(_obs(0.01, slot, v=(0.0, 0.0, -1.0)))
+        a = 0.01 / (tau + 0.01)
+        np.testing.assert_allclose(u, (0.0, 0.0, U_G + law.p.kd_z * a), atol=1e-9)
+    assert _law().p.state_filter == 0.1
+
+
 def test_an_obstacle_near_the_payload_pushes_the_agent_away_and_a_far_one_does_not():
     law = _law(anchor=(0.0, 0.0, 0.0), start=(0.0, 0.0, 0.0))
     above = np.array(law._offset)   # the agent on its slot over the payload's centre at 0
@@ -147,3 +161,19 @@ def test_case_3_on_slow_motors_settles_without_a_tilt_cycle():
     up = res.traj['R'][:, 2, 2][res.traj['t'] > 100.0]   # the body z axis against the world's
     assert res.summary.final_tilt_error_deg < 1.0, res.summary
     assert up.max() - up.min() < 0.01, (up.min(), up.max())
+
+
+@pytest.mark.slow
+def test_a_late_command_link_does_not_bounce_the_agents_on_their_cables():
+    """Point masses, the command link 50 ms late: the damping of an agent's bounce on its taut
+    cable, late, drove it, and a cable was slack in 68 % of the ticks; through the 0.1 s
+    state_filter none is."""
+    def slack_share(tau):
+        data = copy.deepcopy(scn.read_raw(shipped.resolve('nominal')))
+        data['law'], data['law_params'] = 'robust', {'state_filter': tau}
+        scn.set_key(data, 'links.command_latency', 0.05)
+        traj = inprocess.run(scn.build(data, 'late_commands'), duration=40.0).traj
+        late = traj['t'] >= 1.0
+        return float((traj['tensions'][late] <= 0.0).any(axis=1).mean())
+    assert slack_share(0.1) < 0.02
+    assert slack_share(0.0) > 0.3
