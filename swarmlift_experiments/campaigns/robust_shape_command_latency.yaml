@@ -4,7 +4,7 @@
 extends: envelope_command_latency
 name: robust_shape_command_latency
 description: case 3, the robust law's integral settings; a command link 0.3 s late
-cases: 50
+cases: 300
 vary:
   base: case3_failure
   law: robust

@@ -5,7 +5,7 @@
 extends: envelope_motors
 name: robust_shape_motors
 description: case 3, the robust law's integral settings; multirotors with 0.4 s motors
-cases: 50
+cases: 300
 vary:
   base: case3_failure
   law: robust
