@@ -141,7 +141,7 @@ class RobustLaw(Law):
         self._p = tuple(float(c) for c in setup.mission.start_centre)
         self._phase = ''
         self._share = self.p.payload_mass * self.p.gravity / setup.mission.n
-        self._filtered: tuple[Vec, Vec] | None = None   # its own (position, velocity), low-passed
+        self._filtered: tuple | None = None   # (stamp, position, velocity), its own, low-passed
         self._goals: list = []   # given, not yet in force (swarmlift.goals.Goal), in order
 
     def goal(self, goal) -> None:
@@ -246,7 +246,7 @@ class RobustLaw(Law):
                 return 0.0, 0.0, 0.0   # landed: motors off
             (sx, sy, sz), (vx_p, vy_p, vz_p), carry, formation = got
             ox, oy, oz = self._offset
-        qx, qy, qz, wx, wy, wz = self._low_pass(obs.position, obs.velocity)
+        qx, qy, qz, wx, wy, wz = self._low_pass(obs.t, obs.position, obs.velocity)
         ex, ey, ez = sx - qx, sy - qy, sz - qz
         fx = fy = fz = 0.0
         if formation and prm.formation_gain > 0 and obs.neighbours and self._offsets:
@@ -279,23 +279,28 @@ class RobustLaw(Law):
                 ux, uy = ux + cx, uy + cy
         return ux, uy, uz
 
-    def _low_pass(self, r: Vec, v: Vec) -> tuple[float, ...]:
+    def _low_pass(self, t: float, r: Vec, v: Vec) -> tuple[float, ...]:
         """Return its own position and velocity estimate through the first-order state_filter.
 
-        The neighbours' offsets and the repulsions keep the raw estimate: a measured neighbour
-        is its own estimate plus the offset sensed, so only the raw one cancels from it.
+        Each state enters with the time since the last one by their stamps: a state lost, or
+        one held again, must not slow the filter (with 9 states in 10 lost, a per-tick gain
+        made its 0.1 s a second, and flipped the payload). The neighbours' offsets and the
+        repulsions keep the raw estimate: a measured neighbour is its own estimate plus the
+        offset sensed, so only the raw one cancels from it.
         """
         tau = self.p.state_filter
         if tau <= 0:
             return (*r, *v)
         if self._filtered is None:
-            self._filtered = (r, v)
-        a = self._period / (tau + self._period)
-        r0, v0 = self._filtered
-        r1 = tuple(f + a * (x - f) for f, x in zip(r0, r, strict=True))
-        v1 = tuple(f + a * (x - f) for f, x in zip(v0, v, strict=True))
-        self._filtered = (r1, v1)
-        return (*r1, *v1)
+            self._filtered = (t, r, v)
+        t0, r0, v0 = self._filtered
+        dt = t - t0
+        if dt > 0:
+            a = dt / (tau + dt)
+            r0 = tuple(f + a * (x - f) for f, x in zip(r0, r, strict=True))
+            v0 = tuple(f + a * (x - f) for f, x in zip(v0, v, strict=True))
+            self._filtered = (t, r0, v0)
+        return (*r0, *v0)
 
     def _formation(self, rx: float, ry: float, rz: float, neighbours) -> Vec:
         """Return the mean offset of the neighbours from their slots, relative to its own (m).

@@ -63,6 +63,14 @@ def test_the_pid_acts_on_its_own_estimate_low_passed():
         a = 0.01 / (tau + 0.01)
         np.testing.assert_allclose(u, (0.0, 0.0, U_G + law.p.kd_z * a), atol=1e-9)
     assert _law().p.state_filter == 0.1
+    # a state held again moves nothing; one 0.1 s after the last (nine lost) enters by its
+    # stamps' interval: dt / (tau + dt), not a tick's share
+    law = _law(state_filter=0.1)
+    law.update(_obs(0.0, slot))
+    held = law.update(_obs(0.0, slot, v=(0.0, 0.0, -1.0)))
+    np.testing.assert_allclose(held, (0.0, 0.0, U_G), atol=1e-9)
+    u = law.update(_obs(0.1, slot, v=(0.0, 0.0, -1.0)))
+    np.testing.assert_allclose(u, (0.0, 0.0, U_G + law.p.kd_z * 0.5), atol=1e-9)
 
 
 def test_an_obstacle_near_the_payload_pushes_the_agent_away_and_a_far_one_does_not():
