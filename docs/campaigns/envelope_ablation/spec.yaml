@@ -3,7 +3,7 @@ description: the four cases, the robust law with each part off in turn; every mo
   of the realistic scenario
 base: case1_obstacle
 seed: 31
-cases: 480
+cases: 560
 vary:
   base:
     grid:
@@ -50,6 +50,7 @@ vary:
     - kd_xy: 0.0
     - ki_xy: 0.0
     - kd_z: 16.0
+    - state_filter: 0.0
 success:
   final_position_error: 1.0
   final_tilt_error_deg: 5.0
