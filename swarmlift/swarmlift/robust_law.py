@@ -294,7 +294,9 @@ class RobustLaw(Law):
         if self._filtered is None:
             self._filtered = (t, r, v)
         t0, r0, v0 = self._filtered
-        dt = t - t0
+        # whole ticks: a stamp decoded from a message may be an ulp off the in-process
+        # runner's, and the distributed run must equal it bit for bit
+        dt = round((t - t0) / self._period) * self._period
         if dt > 0:
             a = dt / (tau + dt)
             r0 = tuple(f + a * (x - f) for f, x in zip(r0, r, strict=True))

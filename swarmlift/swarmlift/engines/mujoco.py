@@ -28,7 +28,9 @@ downstream of the World reads the same arrays. MuJoCo is deterministic and steps
 
 from __future__ import annotations
 
+import ctypes.util
 import math
+import os
 
 import numba
 import numpy as np
@@ -46,6 +48,10 @@ GROUND, PAYLOAD, AGENT, OBSTACLE = 1, 2, 4, 8
 
 
 def _import_mujoco():
+    # MuJoCo picks its renderer's GL back end once, at import: a renderer made later in this
+    # process (swarmlift_plots.render_mujoco) needs EGL chosen by then, where there is one
+    if 'MUJOCO_GL' not in os.environ and ctypes.util.find_library('EGL'):
+        os.environ['MUJOCO_GL'] = 'egl'
     try:
         import mujoco
     except ImportError:
